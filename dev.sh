@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# One entry point for people and CI:
+#   ./dev.sh app    set up (first time only) and start the dashboard on the sample data
+#   ./dev.sh test   set up (first time only) and run the whole test suite (lint + unit + app + browser)
+set -euo pipefail
+cd "$(dirname "$0")"
+VENV=.venv
+PY="$VENV/bin/python"
+
+setup_python() {
+  if [ ! -x "$PY" ]; then
+    python3 -m venv "$VENV"
+  fi
+  local stamp="$VENV/.requirements.sha256"
+  local want
+  want=$(cat requirements.txt requirements-dev.txt | sha256sum | cut -d' ' -f1)
+  if [ ! -f "$stamp" ] || [ "$(cat "$stamp")" != "$want" ]; then
+    "$PY" -m pip install --quiet --upgrade pip
+    "$PY" -m pip install --quiet -r requirements-dev.txt
+    echo "$want" > "$stamp"
+  fi
+}
+
+setup_browser() {
+  if [ ! -x /usr/bin/chromium ]; then
+    if [ "$(id -u)" = "0" ]; then
+      apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq chromium >/dev/null
+    else
+      echo "Browser tests need Debian's Chromium: sudo apt-get install -y chromium" >&2
+    fi
+  fi
+}
+
+case "${1:-}" in
+  app)
+    setup_python
+    shift
+    exec "$VENV/bin/streamlit" run app.py "$@"
+    ;;
+  test)
+    setup_python
+    setup_browser
+    shift
+    "$VENV/bin/ruff" check nnfb tests app.py pages sample_data
+    exec "$PY" -m pytest "$@"
+    ;;
+  *)
+    echo "usage: ./dev.sh app | ./dev.sh test [pytest args]" >&2
+    exit 2
+    ;;
+esac

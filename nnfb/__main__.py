@@ -1,0 +1,5 @@
+import sys
+
+from nnfb.cli import main
+
+sys.exit(main())

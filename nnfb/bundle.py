@@ -1,0 +1,244 @@
+"""A trained model bundle: schema, scaling, the network (and the forest), saved without pickle.
+
+Layout of a bundle directory::
+
+    metadata.json   format tag and version, schema, scaler, hyper-parameters, training summary, file hashes
+    nn.pt           the MLP's tensors (torch.save of a plain state dict; loaded with weights_only=True)
+    forest.npz      the random forest's node arrays, if trained (numpy arrays; loaded with allow_pickle=False)
+
+Loading refuses a directory that is not ours, of another format version, or whose files do not match the
+hashes recorded at save time — so a corrupt or tampered bundle gives a clear error, never arbitrary code.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Protocol
+
+import numpy as np
+import torch
+
+from nnfb.constraints import FeedbackSettings, resolve_constraints, Constraints
+from nnfb.data import StrokeTable, check_training_table
+from nnfb.errors import BundleError, InputError
+from nnfb.models.mlp import MLPClassifier
+from nnfb.scaling import MinMaxScaler
+from nnfb.schema import Schema
+from nnfb.text import quote
+from nnfb.version import BUNDLE_FORMAT_VERSION, __version__
+
+FORMAT_TAG = "nnfb-model-bundle"
+METADATA_FILE = "metadata.json"
+NN_FILE = "nn.pt"
+
+
+class ExpertModel(Protocol):
+    """Anything that rates scaled strokes: H(x), the expert probability, shape (n,)."""
+
+    def expert_probability(self, X: np.ndarray) -> np.ndarray: ...
+
+
+@dataclass(frozen=True)
+class ModelKind:
+    """How one kind of model is trained, saved and loaded (one entry per kind in ``MODEL_KINDS``)."""
+
+    name: str
+    train: Callable[[np.ndarray, np.ndarray, dict[str, Any], int], Any]
+    save: Callable[[Any, Path], dict[str, Any]]
+    load: Callable[[Path, dict[str, Any], int], Any]
+    filename: str
+
+
+def _train_nn(X: np.ndarray, y: np.ndarray, params: dict[str, Any], random_state: int) -> MLPClassifier:
+    return MLPClassifier(**{**params, "random_state": random_state}).fit(X, y)
+
+
+def _save_nn(model: MLPClassifier, directory: Path) -> dict[str, Any]:
+    torch.save(model.state(), directory / NN_FILE)
+    return {"params": model.get_params(), "n_epochs": model.n_epochs_ if hasattr(model, "n_epochs_") else None}
+
+
+def _load_nn(directory: Path, meta: dict[str, Any], n_features: int) -> MLPClassifier:
+    state = torch.load(directory / NN_FILE, weights_only=True, map_location="cpu")
+    return MLPClassifier.from_state(meta["params"], state, n_features)
+
+
+MODEL_KINDS: dict[str, ModelKind] = {"nn": ModelKind("nn", _train_nn, _save_nn, _load_nn, NN_FILE)}
+
+
+def register_model_kind(kind: ModelKind) -> None:
+    MODEL_KINDS[kind.name] = kind
+
+
+@dataclass(eq=False)
+class ModelBundle:
+    """Everything needed to rate strokes and generate feedback, for one training table."""
+
+    schema: Schema
+    scaler: MinMaxScaler
+    models: dict[str, Any]
+    training: dict[str, Any] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
+    version: str = __version__
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return self.schema.names
+
+    @property
+    def model_id(self) -> str:
+        """Short stable id of this trained bundle (data hash + hyper-parameters), shown in reports."""
+        return str(self.training.get("model_id", "unsaved"))
+
+    def model(self, kind: str) -> ExpertModel:
+        if kind not in self.models:
+            raise InputError(
+                f"This model bundle has no {quote(kind)} model (it has {sorted(self.models)}); retrain it "
+                f"with that model kind."
+            )
+        return self.models[kind]
+
+    def scale(self, X: np.ndarray) -> np.ndarray:
+        return self.scaler.transform(X)
+
+    def constraints(self, settings: FeedbackSettings) -> Constraints:
+        return resolve_constraints(self.schema, self.scaler, settings)
+
+    def expert_probability(self, X_original: np.ndarray, kind: str = "nn") -> np.ndarray:
+        return self.model(kind).expert_probability(self.scale(X_original))
+
+    # -- persistence ------------------------------------------------------------------------------------------
+    def save(self, directory: str | Path) -> Path:
+        directory = Path(directory)
+        directory.mkdir(parents=True, exist_ok=True)
+        models_meta = {}
+        for kind, model in self.models.items():
+            meta = MODEL_KINDS[kind].save(model, directory)
+            meta["sha256"] = _sha256(directory / MODEL_KINDS[kind].filename)
+            models_meta[kind] = meta
+        metadata = {
+            "format": FORMAT_TAG,
+            "format_version": BUNDLE_FORMAT_VERSION,
+            "nnfb_version": self.version,
+            "schema": self.schema.to_dict(),
+            "scaler": self.scaler.to_dict(),
+            "models": models_meta,
+            "training": self.training,
+            "warnings": list(self.warnings),
+        }
+        (directory / METADATA_FILE).write_text(json.dumps(metadata, indent=2), encoding="utf-8")
+        return directory
+
+    @classmethod
+    def load(cls, directory: str | Path) -> ModelBundle:
+        directory = Path(directory)
+        where = quote(str(directory))
+        meta_path = directory / METADATA_FILE
+        if not directory.is_dir():
+            raise BundleError(f"Model directory {where} does not exist; train one with 'python -m nnfb train'.")
+        if not meta_path.is_file():
+            raise BundleError(
+                f"{where} is not an nnfb model bundle (no {METADATA_FILE}); train one with 'python -m nnfb train'."
+            )
+        try:
+            metadata = json.loads(meta_path.read_text(encoding="utf-8"))
+        except (UnicodeDecodeError, json.JSONDecodeError) as err:
+            raise BundleError(f"{where}: {METADATA_FILE} is corrupt ({err}); retrain the model.") from err
+        if not isinstance(metadata, dict) or metadata.get("format") != FORMAT_TAG:
+            raise BundleError(f"{where} is not an nnfb model bundle (wrong format tag); retrain the model.")
+        if metadata.get("format_version") != BUNDLE_FORMAT_VERSION:
+            raise BundleError(
+                f"{where} was saved in bundle format {quote(metadata.get('format_version'))} by nnfb "
+                f"{quote(metadata.get('nnfb_version'))}; this nnfb reads format {BUNDLE_FORMAT_VERSION}. "
+                "Retrain the model with this version."
+            )
+        try:
+            schema = Schema.from_dict(metadata["schema"], source=f"bundle {where}")
+            scaler = MinMaxScaler.from_dict(metadata["scaler"])
+            models = {}
+            for kind, model_meta in metadata["models"].items():
+                if kind not in MODEL_KINDS:
+                    raise BundleError(f"{where} holds an unknown model kind {quote(kind)}; retrain the model.")
+                path = directory / MODEL_KINDS[kind].filename
+                if not path.is_file():
+                    raise BundleError(f"{where}: {path.name} is missing; retrain the model.")
+                if _sha256(path) != model_meta.get("sha256"):
+                    raise BundleError(
+                        f"{where}: {path.name} does not match the hash recorded when it was saved (corrupt or "
+                        "modified); retrain the model."
+                    )
+                models[kind] = MODEL_KINDS[kind].load(directory, model_meta, len(schema))
+        except BundleError:
+            raise
+        except (KeyError, TypeError, ValueError, RuntimeError, OSError, EOFError) as err:
+            raise BundleError(f"{where} is corrupt ({type(err).__name__}: {err}); retrain the model.") from err
+        if "nn" not in models:
+            raise BundleError(f"{where} has no neural network; retrain the model.")
+        return cls(
+            schema=schema,
+            scaler=scaler,
+            models=models,
+            training=dict(metadata.get("training", {})),
+            warnings=tuple(metadata.get("warnings", [])),
+            version=str(metadata.get("nnfb_version")),
+        )
+
+
+def train_bundle(
+    table: StrokeTable,
+    *,
+    schema: Schema | None = None,
+    kinds: tuple[str, ...] = ("nn",),
+    params: dict[str, dict[str, Any]] | None = None,
+    random_state: int = 0,
+) -> ModelBundle:
+    """Fit the scaler on ``table`` and train each model kind on the scaled strokes.
+
+    A constant feature cannot be scaled or changed: it is frozen, with a warning in ``bundle.warnings``.
+    """
+    check_training_table(table)
+    unknown = [k for k in kinds if k not in MODEL_KINDS]
+    if unknown:
+        raise InputError(f"Unknown model kind {quote(unknown[0])}; available: {sorted(MODEL_KINDS)}.")
+    schema = (schema or table.schema or Schema.infer(table.feature_names)).restricted_to(table.feature_names)
+    X = table.X
+    scaler = MinMaxScaler.fit(X, table.feature_names)
+    schema = schema.with_data_bounds(scaler.minimum, scaler.maximum)
+    warnings = list(table.warnings)
+    for name in np.asarray(table.feature_names)[scaler.constant]:
+        warnings.append(
+            f"Feature {quote(name)} has the same value in every training stroke; it cannot be scaled or learned, "
+            "so it is frozen."
+        )
+    if scaler.constant.all():
+        raise InputError(f"{quote(table.name)}: every feature is constant; no model can be learned from it.")
+    X_scaled = scaler.transform(X)
+    params = params or {}
+    models = {}
+    started = time.perf_counter()
+    for kind in kinds:
+        models[kind] = MODEL_KINDS[kind].train(X_scaled, table.labels, dict(params.get(kind, {})), random_state)
+    identity = json.dumps(
+        {"data": table.content_hash, "params": params, "kinds": kinds, "seed": random_state}, sort_keys=True
+    )
+    training = {
+        "source": table.name,
+        "data_sha256": table.content_hash,
+        "n_strokes": len(table),
+        "n_expert": int((table.labels == 1).sum()),
+        "n_novice": int((table.labels == 0).sum()),
+        "participants": sorted(set(table.column_or_none("participant")) - {None}),
+        "random_state": random_state,
+        "seconds": round(time.perf_counter() - started, 3),
+        "model_id": hashlib.sha256(identity.encode()).hexdigest()[:12],
+    }
+    return ModelBundle(schema, scaler, models, training, tuple(warnings))
+
+
+def _sha256(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()

@@ -1,0 +1,91 @@
+"""Options and steps shared by the sub-commands: getting a model, reading constraints, writing output."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+from nnfb.bundle import ModelBundle, train_bundle
+from nnfb.constraints import FeedbackSettings
+from nnfb.data import load_strokes, StrokeTable
+from nnfb.errors import InputError
+from nnfb.methods import METHODS
+from nnfb.text import quote
+
+
+def add_model_source(parser: argparse.ArgumentParser) -> None:
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--model", metavar="MODEL_DIR", help="a bundle made by 'python -m nnfb train'")
+    source.add_argument("--train", metavar="TRAIN.csv", help="train a model on this labelled table first")
+    parser.add_argument("--schema", metavar="SCHEMA.json", help="feature schema for --train (default: next to it)")
+    parser.add_argument("--seed", type=int, default=0, help="random seed for training and seeded methods")
+
+
+def add_constraint_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--lambda", dest="lam", type=float, default=None, help="NNFB's L1 weight λ")
+    parser.add_argument("--epsilon", dest="eps", type=float, default=None, help="NNFB's relative step ε")
+    parser.add_argument("--max-changes", type=int, default=1, metavar="C", help="most features a feedback changes")
+    parser.add_argument("--freeze", default="", metavar="F1,F2", help="features that must not change")
+    parser.add_argument(
+        "--bound", action="append", default=[], metavar="FEATURE=LO:HI",
+        help="allowed range in original units (repeatable; LO or HI may be empty)",
+    )
+
+
+def model_kinds_for(methods: tuple[str, ...]) -> tuple[str, ...]:
+    kinds = []
+    for name in methods:
+        kind = METHODS[name].model_kind
+        if kind not in kinds:
+            kinds.append(kind)
+    return tuple(kinds) or ("nn",)
+
+
+def get_bundle(args: argparse.Namespace, kinds: tuple[str, ...] = ("nn",)) -> ModelBundle:
+    if args.model:
+        return ModelBundle.load(args.model)
+    table = load_strokes(args.train, schema=args.schema, require_labels=True)
+    return train_bundle(table, kinds=kinds, random_state=args.seed)
+
+
+def load_session(path: str, bundle: ModelBundle) -> StrokeTable:
+    return load_strokes(path, features=bundle.feature_names, schema=bundle.schema)
+
+
+def parse_settings(args: argparse.Namespace) -> FeedbackSettings:
+    frozen = [f.strip() for f in args.freeze.split(",") if f.strip()]
+    bounds: dict[str, tuple[float | None, float | None]] = {}
+    for text in args.bound:
+        name, sep, rest = text.partition("=")
+        lo_text, colon, hi_text = rest.partition(":")
+        if not sep or not colon or not name.strip():
+            raise InputError(f"--bound {quote(text)} is not FEATURE=LO:HI, e.g. --bound drill_force=0.2:0.9.")
+        try:
+            lo = float(lo_text) if lo_text.strip() else None
+            hi = float(hi_text) if hi_text.strip() else None
+        except ValueError:
+            raise InputError(f"--bound {quote(text)}: LO and HI must be numbers, e.g. drill_force=0.2:0.9.") from None
+        bounds[name.strip()] = (lo, hi)
+    return FeedbackSettings.create(max_changes=args.max_changes, bounds=bounds, frozen=frozen)
+
+
+def nnfb_params(args: argparse.Namespace) -> dict[str, dict[str, float]]:
+    params = {}
+    if args.lam is not None:
+        params["lam"] = args.lam
+    if args.eps is not None:
+        params["eps"] = args.eps
+    return {"nnfb": params} if params else {}
+
+
+def write_output(text: str, out: str | None) -> None:
+    if out is None:
+        sys.stdout.write(text if text.endswith("\n") else text + "\n")
+        return
+    path = Path(out)
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(text, encoding="utf-8")
+    except OSError as err:
+        raise InputError(f"Cannot write {quote(str(path))}: {err.strerror}; choose another --out.") from err

@@ -1,0 +1,379 @@
+"""Loading and validating stroke tables: the one boundary where user files enter the library.
+
+A stroke table is CSV text, one row per stroke. Columns:
+
+* optional id columns ``participant``, ``session``, ``stroke``, ``time`` (any case);
+* ``label`` (``expert``/``novice`` in any case, or ``1``/``0``) — required for training, optional for a session;
+* every other column is a numeric feature.
+
+Everything that can be wrong with such a file raises :class:`~nnfb.errors.InputError` with one line saying what,
+where (column, line of the file) and how to fix it. Nothing here executes or unpickles anything it reads.
+"""
+
+from __future__ import annotations
+
+import csv
+import hashlib
+import io
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+import numpy as np
+import pandas as pd
+
+from nnfb.errors import InputError
+from nnfb.schema import Schema, find_schema_file
+from nnfb.text import quote
+
+ID_COLUMNS = ("participant", "session", "stroke", "time")
+LABEL_COLUMN = "label"
+EXPERT, NOVICE = 1, 0
+LABEL_SPELLINGS = {"expert": EXPERT, "novice": NOVICE, "1": EXPERT, "0": NOVICE, "1.0": EXPERT, "0.0": NOVICE}
+DEFAULT_MAX_BYTES = 200 * 1024 * 1024
+MIN_STROKES_PER_CLASS = 10
+_DELIMITERS = ",;\t|"
+_MAGIC = {
+    b"\x89PNG": "a PNG image",
+    b"\xff\xd8\xff": "a JPEG image",
+    b"GIF8": "a GIF image",
+    b"%PDF": "a PDF document",
+    b"PK\x03\x04": "a ZIP archive (or an Excel .xlsx workbook)",
+    b"\xd0\xcf\x11\xe0": "an old Excel/Office document",
+    b"\x1f\x8b": "a gzip archive",
+    b"SQLite format 3": "an SQLite database",
+    b"\x80\x02": "a Python pickle",
+    b"\x80\x04": "a Python pickle",
+}
+
+Source = str | Path | bytes | IO[bytes] | IO[str]
+
+
+@dataclass(frozen=True, eq=False)
+class StrokeTable:
+    """A validated stroke table. ``frame`` keeps the id columns and the features in original units."""
+
+    frame: pd.DataFrame
+    feature_names: tuple[str, ...]
+    labels: np.ndarray | None = None
+    name: str = "table"
+    content_hash: str = ""
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+    schema: Schema | None = None
+
+    @property
+    def X(self) -> np.ndarray:
+        """Feature values, shape (n_strokes, n_features), float64, original units."""
+        return self.frame.loc[:, list(self.feature_names)].to_numpy(dtype=np.float64)
+
+    @property
+    def has_labels(self) -> bool:
+        return self.labels is not None
+
+    @property
+    def id_columns(self) -> tuple[str, ...]:
+        return tuple(c for c in ID_COLUMNS if c in self.frame.columns)
+
+    def __len__(self) -> int:
+        return len(self.frame)
+
+    def stroke_ids(self) -> list[str]:
+        """A readable id per stroke: the ``stroke`` column if present, else the 1-based row number."""
+        if "stroke" in self.frame.columns:
+            return [str(v) for v in self.frame["stroke"].tolist()]
+        return [str(i + 1) for i in range(len(self.frame))]
+
+    def column_or_none(self, name: str) -> list[str | None]:
+        if name in self.frame.columns:
+            return [None if pd.isna(v) else str(v) for v in self.frame[name].tolist()]
+        return [None] * len(self.frame)
+
+    def subset(self, rows: np.ndarray | Sequence[int], name: str | None = None) -> StrokeTable:
+        """The same table restricted to ``rows`` (positions), e.g. one participant's strokes."""
+        rows = np.asarray(rows)
+        return StrokeTable(
+            frame=self.frame.iloc[rows].reset_index(drop=True),
+            feature_names=self.feature_names,
+            labels=None if self.labels is None else self.labels[rows],
+            name=name or self.name,
+            content_hash=self.content_hash,
+            warnings=self.warnings,
+            schema=self.schema,
+        )
+
+
+def load_strokes(
+    source: Source,
+    *,
+    name: str | None = None,
+    schema: Schema | str | Path | None = None,
+    features: Sequence[str] | None = None,
+    require_labels: bool = False,
+    max_bytes: int = DEFAULT_MAX_BYTES,
+) -> StrokeTable:
+    """Read and validate a stroke table.
+
+    ``features`` (e.g. a model's feature names) or ``schema`` fix which columns are features; otherwise every
+    non-id, non-label column is. With a path and no schema, a schema file next to the CSV is used if present.
+    Raises :class:`InputError` for anything unusable.
+    """
+    raw, name = _read_bytes(source, name, max_bytes)
+    if schema is None and isinstance(source, (str, Path)):
+        schema = find_schema_file(source)
+    if isinstance(schema, (str, Path)):
+        schema = Schema.load(schema)
+    text = _decode(raw, name)
+    frame = _parse_csv(text, name)
+    return validate_frame(
+        frame,
+        name=name,
+        schema=schema,
+        features=features,
+        require_labels=require_labels,
+        content_hash=hashlib.sha256(raw).hexdigest(),
+    )
+
+
+def validate_frame(
+    frame: pd.DataFrame,
+    *,
+    name: str = "table",
+    schema: Schema | None = None,
+    features: Sequence[str] | None = None,
+    require_labels: bool = False,
+    content_hash: str = "",
+) -> StrokeTable:
+    """Validate an all-text (or already typed) DataFrame into a :class:`StrokeTable`."""
+    where = quote(name)
+    frame = frame.copy()
+    frame.columns = [_canonical_column(c) for c in frame.columns]
+    if len(frame) == 0:
+        raise InputError(f"{where} has a header but no strokes; add at least one data row.")
+    wanted = list(features) if features is not None else (list(schema.names) if schema else None)
+    candidates = [c for c in frame.columns if c not in ID_COLUMNS and c != LABEL_COLUMN]
+    warnings: list[str] = []
+    if wanted is None:
+        feature_names = candidates
+    else:
+        missing = [f for f in wanted if f not in frame.columns]
+        if missing:
+            raise InputError(
+                f"{where}: column {quote(missing[0])} is missing"
+                + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else "")
+                + f"; expected feature columns: {wanted}. Rename or add the column."
+            )
+        extra = [c for c in candidates if c not in wanted]
+        if extra:
+            warnings.append(f"Ignored column(s) {extra}: they are not features of this model.")
+        feature_names = wanted
+    if not feature_names:
+        raise InputError(
+            f"{where} has no feature columns (only {list(frame.columns)}); add numeric columns such as "
+            "stroke_length or drill_force."
+        )
+    for column in feature_names:
+        frame[column] = _numeric_column(frame[column], column, where)
+    labels = None
+    if LABEL_COLUMN in frame.columns:
+        labels = _parse_labels(frame[LABEL_COLUMN], where)
+        frame[LABEL_COLUMN] = np.where(labels == EXPERT, "expert", "novice")
+    elif require_labels:
+        raise InputError(
+            f"{where}: column 'label' is missing; a training table needs a label column with expert/novice "
+            "(or 1/0) per stroke."
+        )
+    for column in ID_COLUMNS:
+        if column in frame.columns and column != "time":
+            frame[column] = frame[column].astype(str).str.strip()
+    if "time" in frame.columns:
+        frame["time"] = _numeric_column(frame["time"], "time", where)
+    if schema is not None:
+        schema = schema.restricted_to(feature_names)
+    keep = [c for c in ID_COLUMNS if c in frame.columns] + ([LABEL_COLUMN] if labels is not None else [])
+    frame = frame.loc[:, keep + list(feature_names)].reset_index(drop=True)
+    return StrokeTable(frame, tuple(feature_names), labels, name, content_hash, tuple(warnings), schema)
+
+
+def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PER_CLASS) -> None:
+    """A table a model can learn from: labelled, both classes, enough strokes of each."""
+    where = quote(table.name)
+    if table.labels is None:
+        raise InputError(f"{where}: column 'label' is missing; training needs expert/novice labels.")
+    n_expert = int((table.labels == EXPERT).sum())
+    n_novice = int((table.labels == NOVICE).sum())
+    if n_expert == 0 or n_novice == 0:
+        only = "expert" if n_novice == 0 else "novice"
+        raise InputError(
+            f"{where}: every stroke is labelled {only}; training needs both expert and novice strokes."
+        )
+    if min(n_expert, n_novice) < min_per_class:
+        raise InputError(
+            f"{where}: only {n_expert} expert and {n_novice} novice strokes; training needs at least "
+            f"{min_per_class} of each class. Add more labelled strokes."
+        )
+
+
+def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes, str]:
+    if isinstance(source, (str, Path)):
+        path = Path(source)
+        name = name or path.name
+        try:
+            size = path.stat().st_size
+        except FileNotFoundError:
+            raise InputError(f"File {quote(str(path))} does not exist; check the path.") from None
+        except OSError as err:
+            raise InputError(f"File {quote(str(path))} cannot be read ({err.strerror}).") from err
+        if path.is_dir():
+            raise InputError(f"{quote(str(path))} is a folder, not a CSV file; give the path of the file.")
+        _check_size(size, max_bytes, name)
+        with path.open("rb") as handle:
+            return handle.read(), name
+    if isinstance(source, bytes):
+        _check_size(len(source), max_bytes, name or "upload")
+        return source, name or "upload"
+    data = source.read(max_bytes + 1)
+    if isinstance(data, str):
+        data = data.encode("utf-8")
+    _check_size(len(data), max_bytes, name or getattr(source, "name", "upload"))
+    return data, name or str(getattr(source, "name", "upload"))
+
+
+def _check_size(size: int, max_bytes: int, name: str) -> None:
+    if size > max_bytes:
+        raise InputError(
+            f"{quote(name)} is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit; "
+            "split it into smaller files (for example one per session)."
+        )
+
+
+def _decode(raw: bytes, name: str) -> str:
+    where = quote(name)
+    if not raw.strip():
+        raise InputError(f"{where} is empty; upload a CSV file with a header row and one row per stroke.")
+    for magic, kind in _MAGIC.items():
+        if raw.startswith(magic):
+            raise InputError(f"{where} is {kind}, not CSV text; export the table as a .csv file.")
+    if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
+        try:
+            return raw.decode("utf-16")
+        except UnicodeDecodeError as err:
+            raise InputError(f"{where} claims UTF-16 but cannot be decoded; save it as CSV UTF-8.") from err
+    if b"\x00" in raw[:8192]:
+        raise InputError(f"{where} contains binary data (NUL bytes), not CSV text; export it as a .csv file.")
+    try:
+        return raw.decode("utf-8-sig")
+    except UnicodeDecodeError as err:
+        line = raw[: err.start].count(b"\n") + 1
+        raise InputError(
+            f"{where} is not UTF-8 text (byte 0x{raw[err.start]:02X} on line {line}); save it as "
+            "'CSV UTF-8' and load it again."
+        ) from None
+
+
+def _parse_csv(text: str, name: str) -> pd.DataFrame:
+    where = quote(name)
+    lines = text.splitlines()
+    header_line = next((ln for ln in lines if ln.strip()), "")
+    delimiter = _guess_delimiter(header_line)
+    reader = csv.reader(io.StringIO(text), delimiter=delimiter)
+    try:
+        rows = [row for row in reader if any(cell.strip() for cell in row)]
+    except csv.Error as err:
+        raise InputError(f"{where} is not valid CSV ({err}); check quotes and delimiters.") from err
+    if not rows:
+        raise InputError(f"{where} has no header row and no data; upload a CSV with a header and strokes.")
+    header = [cell.strip() for cell in rows[0]]
+    if len(header) < 2 and len(lines) > 1 and delimiter == ",":
+        raise InputError(
+            f"{where}: the header has a single column {quote(header[0])}; separate columns with commas "
+            "(semicolons and tabs also work)."
+        )
+    if any(not h for h in header):
+        position = header.index("") + 1
+        raise InputError(f"{where}: column {position} of the header has no name; name every column.")
+    canonical = [_canonical_column(h) for h in header]
+    seen: dict[str, int] = {}
+    for i, column in enumerate(canonical):
+        if column in seen:
+            raise InputError(
+                f"{where}: column name {quote(header[i])} appears twice (columns {seen[column] + 1} and "
+                f"{i + 1}); give every column a unique name."
+            )
+        seen[column] = i
+    body = rows[1:]
+    for line_no, row in enumerate(body, start=2):
+        if len(row) != len(header):
+            raise InputError(
+                f"{where}: line {line_no} has {len(row)} fields but the header has {len(header)}; "
+                "fix that line (a stray delimiter or a missing value?)."
+            )
+    frame = pd.DataFrame(body, columns=header, dtype=object)
+    if delimiter == ";":
+        frame = frame.apply(_decimal_commas)
+    return frame
+
+
+def _guess_delimiter(header_line: str) -> str:
+    counts = {d: header_line.count(d) for d in _DELIMITERS}
+    best = max(counts, key=lambda d: counts[d])
+    return best if counts[best] > 0 else ","
+
+
+def _decimal_commas(column: pd.Series) -> pd.Series:
+    # Semicolon-separated files from European spreadsheets write 0,22 for 0.22.
+    text = column.astype(str).str.strip()
+    if text.str.fullmatch(r"-?\d+,\d+").any():
+        return text.str.replace(",", ".", regex=False)
+    return column
+
+
+def _canonical_column(name: object) -> str:
+    text = str(name).strip()
+    lowered = text.lower()
+    return lowered if lowered in ID_COLUMNS or lowered == LABEL_COLUMN else text
+
+
+def _numeric_column(column: pd.Series, name: str, where: str) -> pd.Series:
+    if pd.api.types.is_numeric_dtype(column):
+        values = column.astype(np.float64)
+    else:
+        text = column.astype(str).str.strip()
+        values = pd.to_numeric(text, errors="coerce")
+        bad = values.isna() & ~text.str.lower().isin(["", "nan", "na", "n/a", "null", "none"])
+        if bad.any():
+            row = int(np.flatnonzero(bad.to_numpy())[0])
+            raise InputError(
+                f"{where}: column {quote(name)} has text {quote(text.iloc[row])} on line {row + 2} where a number "
+                f"is expected ({int(bad.sum())} such cell(s)); fix or remove those rows."
+            )
+    array = values.to_numpy(dtype=np.float64)
+    missing = np.isnan(array)
+    if missing.any():
+        row = int(np.flatnonzero(missing)[0])
+        raise InputError(
+            f"{where}: column {quote(name)} has {int(missing.sum())} empty or NaN value(s), first on line "
+            f"{row + 2}; fill them in or remove those rows."
+        )
+    infinite = ~np.isfinite(array)
+    if infinite.any():
+        row = int(np.flatnonzero(infinite)[0])
+        raise InputError(
+            f"{where}: column {quote(name)} has {int(infinite.sum())} infinite value(s), first on line {row + 2}; "
+            "replace them with finite numbers."
+        )
+    return pd.Series(array, index=column.index, name=name)
+
+
+def _parse_labels(column: pd.Series, where: str) -> np.ndarray:
+    text = column.astype(str).str.strip().str.lower()
+    mapped = text.map(LABEL_SPELLINGS)
+    bad = mapped.isna()
+    if bad.any():
+        row = int(np.flatnonzero(bad.to_numpy())[0])
+        odd = sorted(set(column[bad].astype(str).str.strip()))[:5]
+        raise InputError(
+            f"{where}: column 'label' has unexpected value {quote(column.iloc[row])} on line {row + 2} "
+            f"({int(bad.sum())} such cell(s); values seen: {[quote(v) for v in odd]}); use expert/novice or 1/0."
+        )
+    return mapped.to_numpy(dtype=np.int64)

@@ -1,0 +1,36 @@
+"""Writing results out safely: CSV that spreadsheets cannot execute, JSON with no NaN tokens."""
+
+from __future__ import annotations
+
+import io
+import json
+from typing import Any
+
+import pandas as pd
+
+# A cell starting with one of these is a formula to Excel/LibreOffice/Sheets (OWASP "CSV injection").
+_FORMULA_PREFIXES = ("=", "+", "-", "@", "\t", "\r", "\n")
+
+
+def safe_cell(value: Any) -> Any:
+    """Neutralise a text cell a spreadsheet would run as a formula by prefixing a single quote."""
+    if isinstance(value, str) and value.startswith(_FORMULA_PREFIXES):
+        return "'" + value
+    return value
+
+
+def frame_to_csv(frame: pd.DataFrame) -> str:
+    """CSV text of ``frame`` with every text cell (and header) made safe; numbers are left as numbers."""
+    safe = frame.copy()
+    safe.columns = [safe_cell(str(c)) for c in safe.columns]
+    for column in safe.columns:
+        if safe[column].dtype == object or pd.api.types.is_string_dtype(safe[column]):
+            safe[column] = safe[column].map(safe_cell)
+    buffer = io.StringIO()
+    safe.to_csv(buffer, index=False, lineterminator="\n")
+    return buffer.getvalue()
+
+
+def to_json(records: Any) -> str:
+    """Strict JSON (no NaN/Infinity tokens, which many parsers reject)."""
+    return json.dumps(records, indent=2, allow_nan=False, ensure_ascii=False)

@@ -1,0 +1,65 @@
+"""Exhaustive reference (beyond the paper): a dense grid search on the network itself.
+
+For C = 1 it tries ``grid_size`` evenly spaced values across [a, b] of every mutable feature; for C ≥ 2 it also
+tries every pair of features on a coarser ``pair_grid_size`` × ``pair_grid_size`` grid. Up to the grid's
+resolution this is the optimum of Problem 1 for the network, which tells how close NNFB's gradient search gets.
+Cost grows with m·G (and m²·G² for pairs), so it is a yardstick, not a real-time method.
+"""
+
+from __future__ import annotations
+
+import time
+from itertools import combinations
+
+import numpy as np
+
+from nnfb.constraints import FeedbackProblem
+from nnfb.errors import InputError
+from nnfb.methods.base import FeedbackMethod, SearchOutput
+
+_MAX_CANDIDATES_PER_CHUNK = 2_000_000
+
+
+class Exhaustive(FeedbackMethod):
+    name = "exhaustive"
+    model_kind = "nn"
+    description = "Dense grid search over single features (and pairs for C ≥ 2): the optimum NNFB aims for"
+
+    def __init__(self, grid_size: int = 201, pair_grid_size: int = 41) -> None:
+        self.grid_size = grid_size
+        self.pair_grid_size = pair_grid_size
+
+    def search(self, model, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
+        if self.grid_size < 2 or self.pair_grid_size < 2:
+            raise InputError("grid_size and pair_grid_size must be at least 2.")
+        started = time.perf_counter()
+        X = problem.X
+        n, m = X.shape
+        lower, upper = problem.stroke_bounds()
+        best = X.copy()
+        best_score = model.expert_probability(X) + 1e-9  # a change must beat the stroke itself
+        mutable = np.flatnonzero(problem.mutable)
+        groups: list[tuple[int, ...]] = [(j,) for j in mutable]
+        if problem.max_changes >= 2:
+            groups += list(combinations(mutable, 2))
+        for group in groups:
+            size = self.grid_size if len(group) == 1 else self.pair_grid_size
+            axes = np.linspace(0.0, 1.0, size)
+            grid = np.stack(np.meshgrid(*([axes] * len(group)), indexing="ij"), axis=-1).reshape(-1, len(group))
+            chunk = max(1, _MAX_CANDIDATES_PER_CHUNK // len(grid))
+            for start in range(0, n, chunk):
+                rows = slice(start, start + chunk)
+                cols = list(group)
+                lo, hi = lower[rows][:, cols], upper[rows][:, cols]
+                values = lo[:, None, :] + grid[None, :, :] * (hi - lo)[:, None, :]  # (r, G, |group|)
+                candidates = np.repeat(X[rows][:, None, :], len(grid), axis=1)
+                candidates[:, :, cols] = values
+                scores = model.expert_probability(candidates.reshape(-1, m)).reshape(-1, len(grid))
+                arg = scores.argmax(axis=1)
+                top = scores[np.arange(len(arg)), arg]
+                better = top > best_score[rows]
+                idx = np.flatnonzero(better) + start
+                best[idx] = candidates[better, arg[better]]
+                best_score[idx] = top[better]
+        seconds = (time.perf_counter() - started) / max(n, 1)
+        return SearchOutput(best, np.full(n, seconds))

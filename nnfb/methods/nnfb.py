@@ -1,0 +1,131 @@
+"""NNFB (Ma et al. 2017): a bounded, L1-regularised sign update of the stroke on the network, then post-selection.
+
+Per iteration (Eqs. 4–6): ``S = sign(∇x [CE(net(x), expert) + λ‖x − x0‖₁])`` and
+``x ← x − ε·S·(x·S − a/2·(1+S) + b/2·(1−S))``: a step of relative size ε towards the lower bound where the
+gradient is positive and towards the upper bound where it is negative, so x never leaves [a, b] (Lemma 1).
+A stroke stops when its objective changes by less than ``tol`` or at ``max_iter``.
+
+Post-selection (the paper's "tests all feature changes"): every subset of at most C features, with its values
+taken from one point of the search path, is applied to the original stroke; the subset and point with the
+highest H win, and the original stroke itself is a candidate, so H(x_f) ≥ H(x) always. Taking values from
+``n_checkpoints`` points along the path rather than only its end is our addition: the end of an unconstrained
+search usually changes several features at once, and the best *single* change often lies part-way.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from nnfb.constraints import FeedbackProblem
+from nnfb.errors import InputError
+from nnfb.methods.base import FeedbackMethod, SearchOutput, subset_masks
+from nnfb.models.mlp import EXPERT_CLASS
+
+
+def bounded_sign_update(
+    x: torch.Tensor, sign: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor, eps: float
+) -> torch.Tensor:
+    """Eq. 5 of the paper. For any x in [a, b], sign in {-1, 0, 1} and 0 < eps < 1, the result is in [a, b]."""
+    return x - eps * sign * (x * sign - lower / 2 * (1 + sign) + upper / 2 * (1 - sign))
+
+
+class NNFB(FeedbackMethod):
+    chunk_size = 2048
+    name = "nnfb"
+    model_kind = "nn"
+    description = "Neural-network feedback: bounded L1-regularised adversarial update (the paper's method)"
+
+    def __init__(
+        self,
+        lam: float = 0.05,
+        eps: float = 0.1,
+        max_iter: int = 60,
+        tol: float = 1e-5,
+        n_checkpoints: int = 16,
+        min_change: float = 0.01,
+    ) -> None:
+        self.lam = lam
+        self.eps = eps
+        self.max_iter = max_iter
+        self.tol = tol
+        self.n_checkpoints = n_checkpoints
+        self.min_change = min_change
+
+    def _check_params(self) -> None:
+        if not 0 < self.eps < 1:
+            raise InputError(f"eps must be in (0, 1), got {self.eps}.")
+        if self.lam < 0:
+            raise InputError(f"lambda must be ≥ 0, got {self.lam}.")
+        if self.max_iter < 1 or self.n_checkpoints < 1:
+            raise InputError("max_iter and n_checkpoints must be at least 1.")
+
+    def search(self, model, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
+        self._check_params()
+        started = time.perf_counter()
+        X_f = np.empty_like(problem.X)
+        # Chunks bound the memory of post-selection (checkpoints × strokes × subsets × features).
+        for start in range(0, problem.n_strokes, self.chunk_size):
+            part = problem.take(slice(start, start + self.chunk_size))
+            X_f[start : start + self.chunk_size] = self.post_select(model, part, self.search_path(model, part))
+        seconds = (time.perf_counter() - started) / max(problem.n_strokes, 1)
+        return SearchOutput(X_f, np.full(problem.n_strokes, seconds))
+
+    def search_path(self, model, problem: FeedbackProblem) -> np.ndarray:
+        """The update's iterates, shape (n_iterations + 1, n, m), starting with the clipped stroke."""
+        lower_np, upper_np = problem.stroke_bounds()
+        x0 = torch.from_numpy(problem.start().astype(np.float32))
+        lower = torch.from_numpy(lower_np.astype(np.float32))
+        upper = torch.from_numpy(upper_np.astype(np.float32))
+        mutable = torch.from_numpy(problem.mutable.astype(np.float32))
+        target = torch.full((x0.shape[0],), EXPERT_CLASS, dtype=torch.long)
+        x = x0.clone()
+        active = torch.ones(x0.shape[0], dtype=torch.bool)
+        previous = torch.full((x0.shape[0],), float("inf"))
+        path = [x0.clone()]
+        for _ in range(self.max_iter):
+            x.requires_grad_(True)
+            objective = F.cross_entropy(model.logits(x), target, reduction="none")
+            objective = objective + self.lam * (x - x0).abs().sum(dim=1)
+            (gradient,) = torch.autograd.grad(objective.sum(), x)
+            with torch.no_grad():
+                sign = torch.sign(gradient) * mutable * active[:, None]
+                x = bounded_sign_update(x.detach(), sign, lower, upper, self.eps)
+                # float32 rounding can put x a hair outside [a, b]; Lemma 1 holds exactly in real numbers.
+                x = torch.minimum(torch.maximum(x, lower), upper)
+                active &= (previous - objective.detach()).abs() >= self.tol
+                previous = objective.detach()
+            path.append(x.clone())
+            if not active.any():
+                break
+        return torch.stack(path).numpy().astype(np.float64)
+
+    def post_select(self, model, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
+        """Best subset of ≤ C changed features, values from one checkpoint of the path; never worse than x."""
+        x0 = problem.X
+        n, m = x0.shape
+        steps = path.shape[0] - 1
+        if steps == 0 or n == 0:
+            return x0.copy()
+        picks = np.unique(np.geomspace(1, steps, num=min(self.n_checkpoints, steps)).round().astype(int))
+        checkpoints = path[picks]  # (K, n, m)
+        masks = subset_masks(m, problem.max_changes, problem.mutable)  # (S, m)
+        if len(masks) == 0:
+            return x0.copy()
+        moved = np.abs(checkpoints - x0[None]) >= self.min_change  # (K, n, m)
+        # A subset is a candidate at a checkpoint only if every feature in it really moved there.
+        valid = ~(masks[None, None, :, :] & ~moved[:, :, None, :]).any(axis=3)  # (K, n, S)
+        candidates = np.where(masks[None, None], checkpoints[:, :, None, :], x0[None, :, None, :])
+        scores = model.expert_probability(candidates.reshape(-1, m)).reshape(valid.shape)
+        scores = np.where(valid, scores - 1e-7 * masks.sum(axis=1)[None, None, :], -np.inf)
+        flat = scores.transpose(1, 0, 2).reshape(n, -1)  # (n, K*S)
+        best = flat.argmax(axis=1)
+        best_score = flat[np.arange(n), best]
+        base = model.expert_probability(x0)
+        k_best, s_best = np.unravel_index(best, (len(picks), len(masks)))
+        chosen = candidates[k_best, np.arange(n), s_best]
+        improve = best_score > base + 1e-9
+        return np.where(improve[:, None], chosen, x0)

@@ -1,0 +1,173 @@
+"""The paper's network: a two-layer MLP (one ReLU hidden layer) trained with cross-entropy, in torch.
+
+Follows the scikit-learn estimator contract: the constructor stores hyper-parameters, ``fit`` learns ``module_``
+and returns ``self``. Training is reproducible for a given ``random_state`` without touching torch's global RNG.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+from nnfb.errors import InputError, NotFittedError
+
+EXPERT_CLASS = 1
+
+
+@dataclass(frozen=True)
+class MLPParams:
+    hidden_size: int = 120
+    max_epochs: int = 60
+    batch_size: int = 256
+    learning_rate: float = 3e-3
+    weight_decay: float = 1e-5
+    validation_fraction: float = 0.1
+    patience: int = 6
+    random_state: int = 0
+
+
+class MLPClassifier:
+    """Two-layer ReLU network for expert (1) vs novice (0) on scaled features.
+
+    Early stopping on a seeded validation split keeps the best epoch (by validation loss).
+    """
+
+    def __init__(
+        self,
+        hidden_size: int = 120,
+        max_epochs: int = 60,
+        batch_size: int = 256,
+        learning_rate: float = 3e-3,
+        weight_decay: float = 1e-5,
+        validation_fraction: float = 0.1,
+        patience: int = 6,
+        random_state: int = 0,
+    ) -> None:
+        self.hidden_size = hidden_size
+        self.max_epochs = max_epochs
+        self.batch_size = batch_size
+        self.learning_rate = learning_rate
+        self.weight_decay = weight_decay
+        self.validation_fraction = validation_fraction
+        self.patience = patience
+        self.random_state = random_state
+
+    def get_params(self) -> dict[str, Any]:
+        return asdict(
+            MLPParams(
+                self.hidden_size,
+                self.max_epochs,
+                self.batch_size,
+                self.learning_rate,
+                self.weight_decay,
+                self.validation_fraction,
+                self.patience,
+                self.random_state,
+            )
+        )
+
+    def fit(self, X: np.ndarray, y: np.ndarray) -> MLPClassifier:
+        X = np.asarray(X, dtype=np.float32)
+        y = np.asarray(y, dtype=np.int64)
+        if X.ndim != 2 or len(X) != len(y) or len(X) < 2:
+            raise InputError(f"fit needs X of shape (n, m) and y of length n, got {X.shape} and {y.shape}.")
+        if set(np.unique(y)) != {0, 1}:
+            raise InputError(f"fit needs both classes 0 (novice) and 1 (expert), got {sorted(set(y.tolist()))}.")
+        rng = np.random.default_rng(self.random_state)
+        order = rng.permutation(len(X))
+        n_val = int(round(len(X) * self.validation_fraction)) if len(X) >= 50 else 0
+        val_idx, train_idx = order[:n_val], order[n_val:]
+        generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
+        module = _build(X.shape[1], self.hidden_size, generator)
+        optimiser = torch.optim.Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
+        loss_fn = nn.CrossEntropyLoss()
+        X_train, y_train = torch.from_numpy(X[train_idx]), torch.from_numpy(y[train_idx])
+        X_val, y_val = torch.from_numpy(X[val_idx]), torch.from_numpy(y[val_idx])
+        best_loss, best_state, stale = np.inf, copy.deepcopy(module.state_dict()), 0
+        self.n_epochs_ = 0
+        for _epoch in range(self.max_epochs):
+            module.train()
+            permutation = torch.randperm(len(X_train), generator=generator)
+            for start in range(0, len(X_train), self.batch_size):
+                batch = permutation[start : start + self.batch_size]
+                optimiser.zero_grad()
+                loss = loss_fn(module(X_train[batch]), y_train[batch])
+                loss.backward()
+                optimiser.step()
+            self.n_epochs_ += 1
+            if n_val == 0:
+                best_state = copy.deepcopy(module.state_dict())
+                continue
+            module.eval()
+            with torch.no_grad():
+                val_loss = float(loss_fn(module(X_val), y_val))
+            if val_loss < best_loss - 1e-5:
+                best_loss, best_state, stale = val_loss, copy.deepcopy(module.state_dict()), 0
+            else:
+                stale += 1
+                if stale >= self.patience:
+                    break
+        module.load_state_dict(best_state)
+        module.eval()
+        for parameter in module.parameters():
+            parameter.requires_grad_(False)
+        self.module_ = module
+        self.n_features_in_ = X.shape[1]
+        self.validation_loss_ = float(best_loss) if n_val else None
+        return self
+
+    # -- prediction -------------------------------------------------------------------------------------------
+    def _module(self) -> nn.Module:
+        if not hasattr(self, "module_"):
+            raise NotFittedError("This MLPClassifier is not fitted yet; call fit(X, y) or load a model bundle.")
+        return self.module_
+
+    def logits(self, X: torch.Tensor) -> torch.Tensor:
+        """Differentiable logits for a float32 tensor (used by the NNFB search)."""
+        return self._module()(X)
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        module = self._module()
+        X = np.asarray(X, dtype=np.float32)
+        if X.ndim == 1:
+            X = X[None, :]
+        if X.shape[1] != self.n_features_in_:
+            raise InputError(f"X has {X.shape[1]} features, but the model expects {self.n_features_in_}.")
+        with torch.no_grad():
+            return torch.softmax(module(torch.from_numpy(np.ascontiguousarray(X))), dim=1).numpy().astype(np.float64)
+
+    def expert_probability(self, X: np.ndarray) -> np.ndarray:
+        """H(x): the probability of the expert class, shape (n,)."""
+        return self.predict_proba(X)[:, EXPERT_CLASS]
+
+    # -- persistence (tensors only; loaded with weights_only=True) -------------------------------------------
+    def state(self) -> dict[str, torch.Tensor]:
+        return {k: v.detach().clone() for k, v in self._module().state_dict().items()}
+
+    @classmethod
+    def from_state(cls, params: dict[str, Any], state: dict[str, torch.Tensor], n_features: int) -> MLPClassifier:
+        model = cls(**params)
+        module = _build(n_features, model.hidden_size, torch.Generator().manual_seed(0))
+        module.load_state_dict(state)
+        module.eval()
+        for parameter in module.parameters():
+            parameter.requires_grad_(False)
+        model.module_ = module
+        model.n_features_in_ = n_features
+        return model
+
+
+def _build(n_features: int, hidden_size: int, generator: torch.Generator) -> nn.Sequential:
+    module = nn.Sequential(nn.Linear(n_features, hidden_size), nn.ReLU(), nn.Linear(hidden_size, 2))
+    # Initialise from our own generator (PyTorch's default uses the global RNG, which a library must not touch).
+    for layer in (module[0], module[2]):
+        bound = 1.0 / np.sqrt(layer.in_features)
+        with torch.no_grad():
+            layer.weight.uniform_(-bound, bound, generator=generator)
+            layer.bias.uniform_(-bound, bound, generator=generator)
+    return module

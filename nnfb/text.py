@@ -1,0 +1,30 @@
+"""Small text helpers shared by error messages and feedback sentences."""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+_MAX_ECHO = 40
+
+
+def quote(value: Any) -> str:
+    """Echo a user-supplied value safely in a message: repr-quoted, control characters escaped, truncated."""
+    text = value if isinstance(value, str) else str(value)
+    if len(text) > _MAX_ECHO:
+        text = text[: _MAX_ECHO - 1] + "…"
+    return repr(text)
+
+
+def format_value(value: float, span: float) -> str:
+    """Format a value with a precision that suits the feature's range (about 1/100 of ``span``).
+
+    >>> format_value(0.2234, 1.5)
+    '0.22'
+    >>> format_value(123.4, 400.0)
+    '123'
+    """
+    if not math.isfinite(value):
+        return str(value)
+    decimals = 2 if span <= 0 or not math.isfinite(span) else max(0, 2 - math.floor(math.log10(span)))
+    return f"{value:.{min(decimals, 6)}f}"
