@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import os
 import sys
 from collections.abc import Sequence
@@ -16,7 +17,7 @@ from nnfb.errors import InputError, NNFBError
 from nnfb.version import __version__
 
 # Sub-command modules under nnfb.cli, in the order ``--help`` lists them.
-COMMANDS = ("train", "feedback")
+COMMANDS = ("train", "feedback", "benchmark", "report", "stream", "sessions")
 EXIT_OK, EXIT_INTERNAL, EXIT_USAGE = 0, 1, 2
 
 
@@ -34,7 +35,8 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"nnfb {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        importlib.import_module(f"nnfb.cli.{name}").add_parser(subparsers)
+        if importlib.util.find_spec(f"nnfb.cli.{name}") is not None:
+            importlib.import_module(f"nnfb.cli.{name}").add_parser(subparsers)
     return parser
 
 
