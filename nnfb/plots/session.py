@@ -1,0 +1,284 @@
+"""Figures of one session: the expert-probability timeline, the session's features against expert ranges, and one
+stroke against the expert and novice distributions of the training data.
+
+Pure functions from arrays to ``plotly.graph_objects.Figure``: no Streamlit, no I/O. The dashboard and the HTML
+report both call them, so a chart looks the same in both places.
+
+Every user-supplied string (stroke ids, feature names, units) is HTML-escaped before it reaches Plotly, because
+Plotly renders a subset of HTML tags in titles, labels and hover text; an escaped ``<script>`` is shown as text.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from nnfb.errors import InputError
+from nnfb.schema import FeatureSpec, Schema
+
+EXPERT_COLOR = "#1b7837"
+NOVICE_COLOR = "#c51b7d"
+SESSION_COLOR = "#2c7fb8"
+TARGET_COLOR = "#e08214"
+BAND_COLOR = "rgba(27, 120, 55, 0.18)"
+# Violins of a 60K-stroke training table would embed every value in the figure; a fixed-size sample drawn with a
+# fixed local generator keeps the figure small and identical from run to run.
+MAX_DISTRIBUTION_POINTS = 2000
+_COLUMNS = 3
+
+
+def safe_text(value: object) -> str:
+    """``value`` as text Plotly shows literally: tags and entities escaped, so ``<b>`` is not bold."""
+    return html.escape(str(value), quote=False)
+
+
+def feature_title(spec: FeatureSpec) -> str:
+    """``drill force (N)``, escaped for Plotly."""
+    unit = f" ({spec.unit})" if spec.unit else ""
+    return safe_text(spec.label + unit)
+
+
+def probability_timeline(
+    p_expert: Sequence[float] | np.ndarray,
+    *,
+    stroke_ids: Sequence[object],
+    times: Sequence[float] | np.ndarray | None = None,
+    novice: Sequence[bool] | np.ndarray | None = None,
+    threshold: float = 0.5,
+    title: str | None = None,
+) -> go.Figure:
+    """The expert probability of every stroke over the session, novice strokes flagged.
+
+    x is ``times`` (seconds) when given, else the stroke's position (1, 2, ...). ``novice`` defaults to
+    ``p_expert < threshold``. Traces: a thin line through all strokes ("session"), markers for expert-like strokes
+    ("expert-like") and red crosses for novice strokes ("novice"); a dashed line marks the threshold. Hover shows
+    the stroke id and its probability.
+    """
+    p = np.asarray(p_expert, dtype=float).reshape(-1)
+    ids = [safe_text(s) for s in stroke_ids]
+    if len(ids) != p.size:
+        raise InputError(f"probability_timeline: {p.size} probabilities but {len(ids)} stroke ids; give one id each.")
+    if times is None:
+        x = np.arange(1, p.size + 1, dtype=float)
+        x_title = "stroke (order in the session)"
+    else:
+        x = np.asarray(times, dtype=float).reshape(-1)
+        if x.size != p.size:
+            raise InputError(f"probability_timeline: {p.size} probabilities but {x.size} times; give one time each.")
+        x_title = "time (s)"
+    flags = p < threshold if novice is None else np.asarray(novice, dtype=bool).reshape(-1)
+    if flags.size != p.size:
+        raise InputError(f"probability_timeline: {p.size} probabilities but {flags.size} novice flags.")
+    order = np.argsort(x, kind="stable")
+    ids_array = np.asarray(ids, dtype=object)
+    hover = "stroke %{customdata}<br>" + ("t = %{x:.2f} s" if times is not None else "#%{x:.0f}")
+    hover += "<br>expert probability %{y:.2f}<extra></extra>"
+    fig = go.Figure()
+    fig.add_trace(
+        go.Scatter(
+            x=x[order], y=p[order], mode="lines", name="session", line={"color": "#9e9e9e", "width": 1},
+            hoverinfo="skip", showlegend=False,
+        )
+    )
+    for label, mask, marker in (
+        ("expert-like", ~flags, {"color": EXPERT_COLOR, "size": 7, "symbol": "circle"}),
+        ("novice", flags, {"color": NOVICE_COLOR, "size": 9, "symbol": "x"}),
+    ):
+        fig.add_trace(
+            go.Scatter(
+                x=x[mask], y=p[mask], mode="markers", name=label, marker=marker,
+                customdata=ids_array[mask], hovertemplate=hover,
+            )
+        )
+    fig.add_hline(
+        y=threshold, line_dash="dash", line_color="#555555",
+        annotation_text=f"expert threshold {threshold:g}", annotation_position="top left",
+    )
+    n_novice = int(flags.sum())
+    default_title = f"Expert probability per stroke ({n_novice} of {p.size} novice)"
+    fig.update_layout(
+        title=safe_text(title) if title is not None else default_title,
+        xaxis_title=x_title,
+        yaxis={"title": "expert probability", "range": [-0.03, 1.03]},
+        legend={"orientation": "h", "yanchor": "bottom", "y": 1.0, "xanchor": "right", "x": 1.0},
+        margin={"l": 60, "r": 20, "t": 70, "b": 50},
+        height=360,
+        template="plotly_white",
+    )
+    return fig
+
+
+def feature_ranges(
+    session_X: np.ndarray,
+    training_X: np.ndarray,
+    training_labels: np.ndarray,
+    schema: Schema,
+    *,
+    stroke_ids: Sequence[object] | None = None,
+) -> go.Figure:
+    """One panel per feature: the session's values (box with every point) against the expert 10–90% band and the
+    expert median of the training data, on the feature's own axis (titled with its unit).
+
+    ``training_labels`` uses 1 = expert, 0 = novice. Works for any number of features (3 panels per row).
+    Per panel traces: "expert 10–90%" (filled band), "expert median" (dashed line), "session" (box).
+    """
+    specs = schema.features
+    session_X = _matrix(session_X, len(specs), "session_X")
+    training_X = _matrix(training_X, len(specs), "training_X")
+    expert = _expert_rows(training_X, training_labels)
+    ids = None if stroke_ids is None else np.asarray([safe_text(s) for s in stroke_ids], dtype=object)
+    if ids is not None and ids.size != session_X.shape[0]:
+        raise InputError(f"feature_ranges: {session_X.shape[0]} session strokes but {ids.size} stroke ids.")
+    fig, positions = _grid([feature_title(s) for s in specs], row_height=250)
+    for j, (row, col) in enumerate(positions):
+        first = j == 0
+        if expert.any():
+            lo, median, hi = np.quantile(training_X[expert, j], [0.1, 0.5, 0.9])
+            fig.add_trace(
+                go.Scatter(
+                    x=[-0.45, 0.45, 0.45, -0.45, -0.45], y=[lo, lo, hi, hi, lo], fill="toself", mode="lines",
+                    line={"width": 0}, fillcolor=BAND_COLOR, name="expert 10–90%", legendgroup="band",
+                    showlegend=first, hovertemplate=f"expert 10–90%: {lo:.4g} – {hi:.4g}<extra></extra>",
+                ),
+                row=row, col=col,
+            )
+            fig.add_trace(
+                go.Scatter(
+                    x=[-0.45, 0.45], y=[median, median], mode="lines", name="expert median",
+                    line={"color": EXPERT_COLOR, "dash": "dash", "width": 2}, legendgroup="median",
+                    showlegend=first, hovertemplate=f"expert median: {median:.4g}<extra></extra>",
+                ),
+                row=row, col=col,
+            )
+        fig.add_trace(
+            go.Box(
+                y=session_X[:, j], x=np.zeros(session_X.shape[0]), name="session", legendgroup="session",
+                showlegend=first, boxpoints="all", jitter=0.5, pointpos=0, width=0.5,
+                marker={"color": SESSION_COLOR, "size": 4, "opacity": 0.7}, line={"color": SESSION_COLOR},
+                fillcolor="rgba(44, 127, 184, 0.15)", customdata=ids,
+                hovertemplate=("stroke %{customdata}: %{y:.4g}<extra></extra>" if ids is not None
+                               else "%{y:.4g}<extra></extra>"),
+            ),
+            row=row, col=col,
+        )
+        fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, row=row, col=col)
+    fig.update_layout(title="Session features against the expert range (training data)", boxmode="overlay")
+    return fig
+
+
+def stroke_profile(
+    values: Sequence[float] | np.ndarray,
+    training_X: np.ndarray,
+    training_labels: np.ndarray,
+    schema: Schema,
+    target: Sequence[float] | np.ndarray | None = None,
+) -> go.Figure:
+    """One stroke against the expert and novice distributions, one panel per feature on its own axis.
+
+    Each panel has a split violin (expert on the right, novice on the left) of the training data, the stroke's
+    value (diamond, "this stroke") and, where ``target`` differs from it, the suggested value (star, "suggested")
+    joined to the stroke's value by an arrow-like line. Violins use at most ``MAX_DISTRIBUTION_POINTS`` strokes
+    per class (a fixed sample), so the figure stays small for large training tables.
+    """
+    specs = schema.features
+    m = len(specs)
+    stroke = np.asarray(values, dtype=float).reshape(-1)
+    if stroke.size != m:
+        raise InputError(f"stroke_profile: the stroke has {stroke.size} values but the schema {m} features.")
+    goal = None if target is None else np.asarray(target, dtype=float).reshape(-1)
+    if goal is not None and goal.size != m:
+        raise InputError(f"stroke_profile: the target has {goal.size} values but the schema {m} features.")
+    training_X = _matrix(training_X, m, "training_X")
+    expert = _expert_rows(training_X, training_labels)
+    rng = np.random.default_rng(0)
+    samples = {
+        "expert": _sample(np.flatnonzero(expert), rng),
+        "novice": _sample(np.flatnonzero(~expert), rng),
+    }
+    fig, positions = _grid([feature_title(s) for s in specs], row_height=250)
+    for j, (row, col) in enumerate(positions):
+        first = j == 0
+        for label, side, color in (("expert", "positive", EXPERT_COLOR), ("novice", "negative", NOVICE_COLOR)):
+            rows = samples[label]
+            if rows.size == 0:
+                continue
+            fig.add_trace(
+                go.Violin(
+                    y=training_X[rows, j], x0=0, name=f"{label} strokes", side=side, width=0.9,
+                    line={"color": color}, fillcolor=color, opacity=0.35, points=False, spanmode="hard",
+                    meanline={"visible": False}, legendgroup=label, showlegend=first, hoverinfo="skip",
+                ),
+                row=row, col=col,
+            )
+        unit = f" {safe_text(specs[j].unit)}" if specs[j].unit else ""
+        fig.add_trace(
+            go.Scatter(
+                x=[0], y=[stroke[j]], mode="markers", name="this stroke", legendgroup="stroke", showlegend=first,
+                marker={"symbol": "diamond", "size": 12, "color": SESSION_COLOR, "line": {"color": "white", "width": 1}},
+                hovertemplate=f"this stroke: %{{y:.4g}}{unit}<extra></extra>",
+            ),
+            row=row, col=col,
+        )
+        if goal is not None and not math.isclose(goal[j], stroke[j], rel_tol=1e-9, abs_tol=1e-12):
+            fig.add_trace(
+                go.Scatter(
+                    x=[0, 0], y=[stroke[j], goal[j]], mode="lines+markers", name="suggested",
+                    legendgroup="target", showlegend=not any(t.name == "suggested" for t in fig.data),
+                    line={"color": TARGET_COLOR, "width": 2, "dash": "dot"},
+                    marker={"symbol": "star", "size": [0, 15], "color": TARGET_COLOR},
+                    hovertemplate=f"suggested: %{{y:.4g}}{unit}<extra></extra>",
+                ),
+                row=row, col=col,
+            )
+        fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, row=row, col=col)
+    fig.update_layout(title="This stroke against expert and novice strokes (training data)", violinmode="overlay")
+    return fig
+
+
+def _grid(titles: list[str], row_height: int) -> tuple[go.Figure, list[tuple[int, int]]]:
+    """A grid of ``len(titles)`` panels, each with its own y axis; returns the figure and (row, col) per panel."""
+    n = len(titles)
+    if n == 0:
+        fig = go.Figure()
+        fig.add_annotation(text="No features to show.", showarrow=False, x=0.5, y=0.5, xref="paper", yref="paper")
+        fig.update_layout(template="plotly_white", height=200)
+        return fig, []
+    cols = min(_COLUMNS, n)
+    rows = math.ceil(n / cols)
+    # make_subplots requires vertical_spacing <= 1 / (rows - 1); keep gaps a constant ~70 px whatever the count.
+    total = row_height * rows + 100
+    spacing = min(70 / total, 1 / max(rows - 1, 1) * 0.9) if rows > 1 else 0.0
+    fig = make_subplots(rows=rows, cols=cols, subplot_titles=titles, vertical_spacing=spacing,
+                        horizontal_spacing=0.08)
+    fig.update_layout(
+        height=total, template="plotly_white", margin={"l": 50, "r": 20, "t": 90, "b": 30},
+        legend={"orientation": "h", "yanchor": "bottom", "y": 1.0 + 40 / total, "xanchor": "right", "x": 1.0},
+    )
+    return fig, [(k // cols + 1, k % cols + 1) for k in range(n)]
+
+
+def _matrix(X: np.ndarray, m: int, name: str) -> np.ndarray:
+    array = np.asarray(X, dtype=float)
+    if array.ndim == 1 and m == 1:
+        array = array.reshape(-1, 1)
+    if array.ndim != 2 or array.shape[1] != m:
+        raise InputError(f"{name} has shape {array.shape}, but the schema has {m} features; pass (n, {m}).")
+    return array
+
+
+def _expert_rows(training_X: np.ndarray, training_labels: np.ndarray) -> np.ndarray:
+    labels = np.asarray(training_labels).reshape(-1)
+    if labels.size != training_X.shape[0]:
+        raise InputError(f"training_labels has {labels.size} entries but training_X {training_X.shape[0]} rows.")
+    return labels == 1
+
+
+def _sample(rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
+    if rows.size <= MAX_DISTRIBUTION_POINTS:
+        return rows
+    return np.sort(rng.choice(rows, MAX_DISTRIBUTION_POINTS, replace=False))
