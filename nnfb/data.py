@@ -15,6 +15,7 @@ from __future__ import annotations
 import csv
 import hashlib
 import io
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -43,9 +44,20 @@ _MAGIC = {
     b"\xd0\xcf\x11\xe0": "an old Excel/Office document",
     b"\x1f\x8b": "a gzip archive",
     b"SQLite format 3": "an SQLite database",
+    # Pickle protocols 2-5 (protocol 0/1 pickles are text and fail as CSV); nothing here ever unpickles.
     b"\x80\x02": "a Python pickle",
+    b"\x80\x03": "a Python pickle",
     b"\x80\x04": "a Python pickle",
+    b"\x80\x05": "a Python pickle",
+    b"7z\xbc\xaf\x27\x1c": "a 7-Zip archive",
+    b"Rar!": "a RAR archive",
+    b"\x93NUMPY": "a NumPy array file",
 }
+_MARKUP_PREFIXES = ("<!doctype", "<html", "<?xml", "<svg", "<table")
+# Characters common inside column names; any other punctuation in a one-column header suggests a delimiter we
+# do not read (e.g. "a:b:c").
+_NAME_CHARACTERS = set("_-.()[]%/'\"")
+_MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 
 Source = str | Path | bytes | IO[bytes] | IO[str]
 
@@ -114,9 +126,14 @@ def load_strokes(
 ) -> StrokeTable:
     """Read and validate a stroke table.
 
-    ``features`` (e.g. a model's feature names) or ``schema`` fix which columns are features; otherwise every
-    non-id, non-label column is. With a path and no schema, a schema file next to the CSV is used if present.
-    Raises :class:`InputError` for anything unusable.
+    ``source`` is a path, the file's bytes, or an open (binary or text) file such as an upload. ``features``
+    (e.g. a model's feature names) or ``schema`` fix which columns are features; otherwise every non-id, non-label
+    column is. With a path and no schema, a schema file next to the CSV is used if present. Commas, semicolons
+    (with decimal commas), tabs and ``|`` are recognised as delimiters; UTF-8 (with or without BOM) and UTF-16
+    with BOM as encodings. A file over ``max_bytes`` is refused before it is read.
+
+    Raises :class:`InputError` — and nothing else — for anything unusable, with the column and the line of the
+    file. Values outside the schema's bounds are kept and reported in ``StrokeTable.warnings``.
     """
     raw, name = _read_bytes(source, name, max_bytes)
     if schema is None and isinstance(source, (str, Path)):
@@ -124,7 +141,7 @@ def load_strokes(
     if isinstance(schema, (str, Path)):
         schema = Schema.load(schema)
     text = _decode(raw, name)
-    frame = _parse_csv(text, name)
+    frame, lines = _parse_csv(text, name)
     return validate_frame(
         frame,
         name=name,
@@ -132,6 +149,7 @@ def load_strokes(
         features=features,
         require_labels=require_labels,
         content_hash=hashlib.sha256(raw).hexdigest(),
+        line_numbers=lines,
     )
 
 
@@ -143,13 +161,22 @@ def validate_frame(
     features: Sequence[str] | None = None,
     require_labels: bool = False,
     content_hash: str = "",
+    line_numbers: Sequence[int] | None = None,
 ) -> StrokeTable:
-    """Validate an all-text (or already typed) DataFrame into a :class:`StrokeTable`."""
+    """Validate an all-text (or already typed) DataFrame into a :class:`StrokeTable`.
+
+    ``line_numbers`` gives the file line of each row for messages; by default row ``i`` is line ``i + 2`` (the
+    header is line 1), as it would be if the frame were written to CSV.
+    """
     where = quote(name)
     frame = frame.copy()
     frame.columns = [_canonical_column(c) for c in frame.columns]
+    _check_unique(list(frame.columns), list(frame.columns), where)
     if len(frame) == 0:
         raise InputError(f"{where} has a header but no strokes; add at least one data row.")
+    lines = np.arange(2, len(frame) + 2) if line_numbers is None else np.asarray(line_numbers, dtype=np.int64)
+    if lines.shape != (len(frame),):
+        raise InputError(f"line_numbers has {lines.size} entries for {len(frame)} rows; give one per row.")
     wanted = list(features) if features is not None else (list(schema.names) if schema else None)
     candidates = [c for c in frame.columns if c not in ID_COLUMNS and c != LABEL_COLUMN]
     warnings: list[str] = []
@@ -173,10 +200,10 @@ def validate_frame(
             "stroke_length or drill_force."
         )
     for column in feature_names:
-        frame[column] = _numeric_column(frame[column], column, where)
+        frame[column] = _numeric_column(frame[column], column, where, lines)
     labels = None
     if LABEL_COLUMN in frame.columns:
-        labels = _parse_labels(frame[LABEL_COLUMN], where)
+        labels = _parse_labels(frame[LABEL_COLUMN], where, lines)
         frame[LABEL_COLUMN] = np.where(labels == EXPERT, "expert", "novice")
     elif require_labels:
         raise InputError(
@@ -187,16 +214,20 @@ def validate_frame(
         if column in frame.columns and column != "time":
             frame[column] = frame[column].astype(str).str.strip()
     if "time" in frame.columns:
-        frame["time"] = _numeric_column(frame["time"], "time", where)
+        frame["time"] = _numeric_column(frame["time"], "time", where, lines)
     if schema is not None:
         schema = schema.restricted_to(feature_names)
+        warnings.extend(_bounds_warnings(frame, schema, lines))
     keep = [c for c in ID_COLUMNS if c in frame.columns] + ([LABEL_COLUMN] if labels is not None else [])
     frame = frame.loc[:, keep + list(feature_names)].reset_index(drop=True)
     return StrokeTable(frame, tuple(feature_names), labels, name, content_hash, tuple(warnings), schema)
 
 
 def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PER_CLASS) -> None:
-    """A table a model can learn from: labelled, both classes, enough strokes of each."""
+    """A table a model can learn from: labelled, both classes, enough strokes of each, ranges a float can hold.
+
+    A constant feature is allowed here: :func:`nnfb.bundle.train_bundle` freezes it with a warning.
+    """
     where = quote(table.name)
     if table.labels is None:
         raise InputError(f"{where}: column 'label' is missing; training needs expert/novice labels.")
@@ -212,6 +243,14 @@ def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PE
             f"{where}: only {n_expert} expert and {n_novice} novice strokes; training needs at least "
             f"{min_per_class} of each class. Add more labelled strokes."
         )
+    X = table.X
+    with np.errstate(over="ignore", invalid="ignore"):
+        span = X.max(axis=0) - X.min(axis=0)
+    for j in np.flatnonzero(~np.isfinite(span)):
+        raise InputError(
+            f"{where}: column {quote(table.feature_names[j])} ranges from {X[:, j].min():g} to {X[:, j].max():g}, "
+            "too wide to scale; check its unit or remove the extreme values."
+        )
 
 
 def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes, str]:
@@ -219,32 +258,42 @@ def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes
         path = Path(source)
         name = name or path.name
         try:
-            size = path.stat().st_size
+            if path.is_dir():
+                raise InputError(f"{quote(str(path))} is a folder, not a CSV file; give the path of the file.")
+            _check_size(path.stat().st_size, max_bytes, name)
+            with path.open("rb") as handle:
+                return handle.read(max_bytes + 1), name
         except FileNotFoundError:
             raise InputError(f"File {quote(str(path))} does not exist; check the path.") from None
         except OSError as err:
-            raise InputError(f"File {quote(str(path))} cannot be read ({err.strerror}).") from err
-        if path.is_dir():
-            raise InputError(f"{quote(str(path))} is a folder, not a CSV file; give the path of the file.")
-        _check_size(size, max_bytes, name)
-        with path.open("rb") as handle:
-            return handle.read(), name
-    if isinstance(source, bytes):
-        _check_size(len(source), max_bytes, name or "upload")
-        return source, name or "upload"
+            raise InputError(f"File {quote(str(path))} cannot be read ({err.strerror or err}).") from err
+        except ValueError as err:  # e.g. a NUL character in the path
+            raise InputError(f"{quote(str(path))} is not a usable file path ({err}).") from err
+    if isinstance(source, (bytes, bytearray, memoryview)):
+        data = bytes(source)
+        _check_size(len(data), max_bytes, name or "upload")
+        return data, name or "upload"
+    name = name or str(getattr(source, "name", None) or "upload")
+    # Read one byte past the limit: enough to know the file is too big without reading all of it.
     data = source.read(max_bytes + 1)
     if isinstance(data, str):
         data = data.encode("utf-8")
-    _check_size(len(data), max_bytes, name or getattr(source, "name", "upload"))
-    return data, name or str(getattr(source, "name", "upload"))
+    if not isinstance(data, bytes):
+        raise InputError(f"{quote(name)} could not be read as a file (got {type(data).__name__}).")
+    _check_size(len(data), max_bytes, name)
+    return data, name
 
 
 def _check_size(size: int, max_bytes: int, name: str) -> None:
     if size > max_bytes:
         raise InputError(
-            f"{quote(name)} is {size / 2**20:.1f} MiB, over the {max_bytes / 2**20:.0f} MiB limit; "
+            f"{quote(name)} is {_size_text(size)}, over the {_size_text(max_bytes)} limit; "
             "split it into smaller files (for example one per session)."
         )
+
+
+def _size_text(size: int) -> str:
+    return f"{size / 2**20:.1f} MiB" if size >= 2**20 else f"{size} bytes"
 
 
 def _decode(raw: bytes, name: str) -> str:
@@ -256,68 +305,130 @@ def _decode(raw: bytes, name: str) -> str:
             raise InputError(f"{where} is {kind}, not CSV text; export the table as a .csv file.")
     if raw.startswith((b"\xff\xfe", b"\xfe\xff")):
         try:
-            return raw.decode("utf-16")
+            text = raw.decode("utf-16")
+        except UnicodeDecodeError:
+            raise InputError(f"{where} claims UTF-16 but cannot be decoded; save it as CSV UTF-8.") from None
+    else:
+        if b"\x00" in raw:
+            line = raw[: raw.index(b"\x00")].count(b"\n") + 1
+            raise InputError(
+                f"{where} contains binary data (a NUL byte on line {line}), not CSV text; export it as a .csv file."
+            )
+        try:
+            text = raw.decode("utf-8-sig")
         except UnicodeDecodeError as err:
-            raise InputError(f"{where} claims UTF-16 but cannot be decoded; save it as CSV UTF-8.") from err
-    if b"\x00" in raw[:8192]:
-        raise InputError(f"{where} contains binary data (NUL bytes), not CSV text; export it as a .csv file.")
-    try:
-        return raw.decode("utf-8-sig")
-    except UnicodeDecodeError as err:
-        line = raw[: err.start].count(b"\n") + 1
-        raise InputError(
-            f"{where} is not UTF-8 text (byte 0x{raw[err.start]:02X} on line {line}); save it as "
-            "'CSV UTF-8' and load it again."
-        ) from None
+            line = raw[: err.start].count(b"\n") + 1
+            raise InputError(
+                f"{where} is not UTF-8 text (byte 0x{raw[err.start]:02X} on line {line}); save it as "
+                "'CSV UTF-8' and load it again."
+            ) from None
+    if "\x00" in text:
+        raise InputError(f"{where} contains binary data (NUL characters), not CSV text; export it as a .csv file.")
+    kind = _document_kind(text)
+    if kind:
+        raise InputError(f"{where} is {kind}, not CSV text; export the table as a .csv file.")
+    return text
 
 
-def _parse_csv(text: str, name: str) -> pd.DataFrame:
+def _document_kind(text: str) -> str | None:
+    """Name text formats people upload by mistake (a web page, a JSON export); None for anything else."""
+    start = text.lstrip()[:16].lower()
+    if start.startswith(_MARKUP_PREFIXES):
+        return "an HTML/XML document"
+    if start.startswith(("{", "[")):
+        try:
+            document = json.loads(text)
+        except (ValueError, RecursionError):
+            return None
+        if isinstance(document, (dict, list)):
+            return "a JSON document"
+    return None
+
+
+def _parse_csv(text: str, name: str) -> tuple[pd.DataFrame, list[int]]:
+    """Split CSV text into an all-text frame and the file line where each of its rows starts."""
     where = quote(name)
-    lines = text.splitlines()
-    header_line = next((ln for ln in lines if ln.strip()), "")
+    header_line = next((ln for ln in text.splitlines() if ln.strip()), "")
     delimiter = _guess_delimiter(header_line)
-    reader = csv.reader(io.StringIO(text), delimiter=delimiter)
+    # newline=None reads \n, \r\n and old-Mac \r line ends alike (as open(..., newline=None) would).
+    reader = csv.reader(io.StringIO(text, newline=None), delimiter=delimiter)
+    rows: list[list[str]] = []
+    lines: list[int] = []
+    previous = 0
     try:
-        rows = [row for row in reader if any(cell.strip() for cell in row)]
+        for row in reader:
+            if "".join(row).strip():  # skip blank lines and lines of empty fields (",,,")
+                rows.append(row)
+                lines.append(previous + 1)
+            previous = reader.line_num
     except csv.Error as err:
-        raise InputError(f"{where} is not valid CSV ({err}); check quotes and delimiters.") from err
+        raise InputError(
+            f"{where} is not valid CSV on line {reader.line_num} ({err}); check quotes and delimiters."
+        ) from None
     if not rows:
         raise InputError(f"{where} has no header row and no data; upload a CSV with a header and strokes.")
     header = [cell.strip() for cell in rows[0]]
-    if len(header) < 2 and len(lines) > 1 and delimiter == ",":
-        raise InputError(
-            f"{where}: the header has a single column {quote(header[0])}; separate columns with commas "
-            "(semicolons and tabs also work)."
-        )
+    if len(header) == 1:
+        suspect = _suspect_delimiter(header[0])
+        if suspect is not None:
+            raise InputError(
+                f"{where}: the header is a single column {quote(header[0])}; the file seems to be separated by "
+                f"{quote(suspect)}, which is not read. Separate columns with commas (semicolons, tabs and '|' "
+                "also work)."
+            )
     if any(not h for h in header):
         position = header.index("") + 1
-        raise InputError(f"{where}: column {position} of the header has no name; name every column.")
-    canonical = [_canonical_column(h) for h in header]
-    seen: dict[str, int] = {}
-    for i, column in enumerate(canonical):
-        if column in seen:
-            raise InputError(
-                f"{where}: column name {quote(header[i])} appears twice (columns {seen[column] + 1} and "
-                f"{i + 1}); give every column a unique name."
-            )
-        seen[column] = i
+        raise InputError(
+            f"{where}: column {position} of the header (line {lines[0]}) has no name; name every column."
+        )
+    _check_unique(header, [_canonical_column(h) for h in header], where)
     body = rows[1:]
-    for line_no, row in enumerate(body, start=2):
+    for line_no, row in zip(lines[1:], body, strict=True):
         if len(row) != len(header):
+            if any("\n" in cell for cell in row):
+                raise InputError(
+                    f"{where}: a quoted field opened on line {line_no} runs over several lines and leaves "
+                    f"{len(row)} fields where the header has {len(header)}; close the quote (\") on that line."
+                )
             raise InputError(
                 f"{where}: line {line_no} has {len(row)} fields but the header has {len(header)}; "
                 "fix that line (a stray delimiter or a missing value?)."
             )
     frame = pd.DataFrame(body, columns=header, dtype=object)
     if delimiter == ";":
-        frame = frame.apply(_decimal_commas)
-    return frame
+        for column in frame.columns:
+            if _canonical_column(column) not in ID_COLUMNS and _canonical_column(column) != LABEL_COLUMN:
+                frame[column] = _decimal_commas(frame[column])
+    return frame, lines[1:]
+
+
+def _check_unique(shown: list[str], canonical: list[str], where: str) -> None:
+    seen: dict[str, int] = {}
+    for i, column in enumerate(canonical):
+        if column in seen:
+            raise InputError(
+                f"{where}: column name {quote(shown[i])} appears twice (columns {seen[column] + 1} and "
+                f"{i + 1}); give every column a unique name."
+            )
+        seen[column] = i
 
 
 def _guess_delimiter(header_line: str) -> str:
     counts = {d: header_line.count(d) for d in _DELIMITERS}
     best = max(counts, key=lambda d: counts[d])
     return best if counts[best] > 0 else ","
+
+
+def _suspect_delimiter(header: str) -> str | None:
+    """The punctuation that most likely separates a one-column header we could not split, if any."""
+    counts: dict[str, int] = {}
+    for char in header:
+        if not char.isalnum() and char not in _NAME_CHARACTERS and not char.isspace():
+            counts[char] = counts.get(char, 0) + 1
+    if counts:
+        return max(counts, key=lambda c: counts[c])
+    words = header.split()
+    return " " if len(words) > 2 else None
 
 
 def _decimal_commas(column: pd.Series) -> pd.Series:
@@ -334,46 +445,86 @@ def _canonical_column(name: object) -> str:
     return lowered if lowered in ID_COLUMNS or lowered == LABEL_COLUMN else text
 
 
-def _numeric_column(column: pd.Series, name: str, where: str) -> pd.Series:
+def _numeric_column(column: pd.Series, name: str, where: str, lines: np.ndarray) -> pd.Series:
+    if pd.api.types.is_bool_dtype(column):
+        raise InputError(f"{where}: column {quote(name)} holds true/false values; it must hold numbers.")
     if pd.api.types.is_numeric_dtype(column):
         values = column.astype(np.float64)
+    elif (values := _all_numbers(column)) is not None:
+        pass
     else:
-        text = column.astype(str).str.strip()
+        text = column.map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v))
+        text = text.astype(object).str.strip()
         values = pd.to_numeric(text, errors="coerce")
-        bad = values.isna() & ~text.str.lower().isin(["", "nan", "na", "n/a", "null", "none"])
+        bad = values.isna().to_numpy() & ~text.str.lower().isin(_MISSING_TEXT).to_numpy()
         if bad.any():
-            row = int(np.flatnonzero(bad.to_numpy())[0])
+            row = int(np.flatnonzero(bad)[0])
             raise InputError(
-                f"{where}: column {quote(name)} has text {quote(text.iloc[row])} on line {row + 2} where a number "
-                f"is expected ({int(bad.sum())} such cell(s)); fix or remove those rows."
+                f"{where}: column {quote(name)} has text {quote(text.iloc[row])} on line {lines[row]} where a "
+                f"number is expected ({int(bad.sum())} such cell(s)); fix or remove those rows."
             )
-    array = values.to_numpy(dtype=np.float64)
+    with np.errstate(over="ignore", invalid="ignore"):
+        array = values.to_numpy(dtype=np.float64)
     missing = np.isnan(array)
     if missing.any():
         row = int(np.flatnonzero(missing)[0])
         raise InputError(
             f"{where}: column {quote(name)} has {int(missing.sum())} empty or NaN value(s), first on line "
-            f"{row + 2}; fill them in or remove those rows."
+            f"{lines[row]}; fill them in or remove those rows."
         )
     infinite = ~np.isfinite(array)
     if infinite.any():
         row = int(np.flatnonzero(infinite)[0])
         raise InputError(
-            f"{where}: column {quote(name)} has {int(infinite.sum())} infinite value(s), first on line {row + 2}; "
-            "replace them with finite numbers."
+            f"{where}: column {quote(name)} has {int(infinite.sum())} infinite value(s), first on line "
+            f"{lines[row]}; replace them with finite numbers."
         )
     return pd.Series(array, index=column.index, name=name)
 
 
-def _parse_labels(column: pd.Series, where: str) -> np.ndarray:
-    text = column.astype(str).str.strip().str.lower()
-    mapped = text.map(LABEL_SPELLINGS)
-    bad = mapped.isna()
+def _all_numbers(column: pd.Series) -> pd.Series | None:
+    """The column as numbers if every cell parses (the common case, fast), else None to explain what failed."""
+    try:
+        return pd.Series(pd.to_numeric(column.to_numpy(dtype=object)), index=column.index)
+    except (ValueError, TypeError, OverflowError):
+        return None
+
+
+def _parse_labels(column: pd.Series, where: str, lines: np.ndarray) -> np.ndarray:
+    shown = column.map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v).strip())
+    mapped = shown.str.lower().map(LABEL_SPELLINGS)
+    bad = mapped.isna().to_numpy()
     if bad.any():
-        row = int(np.flatnonzero(bad.to_numpy())[0])
-        odd = sorted(set(column[bad].astype(str).str.strip()))[:5]
+        row = int(np.flatnonzero(bad)[0])
+        if shown.iloc[row] == "":
+            raise InputError(
+                f"{where}: column 'label' is empty on line {lines[row]} ({int(bad.sum())} unlabelled or "
+                "unreadable cell(s)); label every stroke expert or novice (or 1/0), or remove those rows."
+            )
+        odd = sorted(set(shown[bad]))[:5]
         raise InputError(
-            f"{where}: column 'label' has unexpected value {quote(column.iloc[row])} on line {row + 2} "
+            f"{where}: column 'label' has unexpected value {quote(shown.iloc[row])} on line {lines[row]} "
             f"({int(bad.sum())} such cell(s); values seen: {[quote(v) for v in odd]}); use expert/novice or 1/0."
         )
     return mapped.to_numpy(dtype=np.int64)
+
+
+def _bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
+    """One warning per feature with values outside the schema's range (kept: a trainee may exceed it)."""
+    warnings = []
+    for spec in schema.features:
+        values = frame[spec.name].to_numpy(dtype=np.float64)
+        outside = np.zeros(len(values), dtype=bool)
+        if spec.lower is not None:
+            outside |= values < spec.lower
+        if spec.upper is not None:
+            outside |= values > spec.upper
+        if outside.any():
+            lo = "-inf" if spec.lower is None else f"{spec.lower:g}"
+            hi = "inf" if spec.upper is None else f"{spec.upper:g}"
+            warnings.append(
+                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}], "
+                f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
+                "searches from the value moved into the range."
+            )
+    return warnings
