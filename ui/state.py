@@ -22,7 +22,7 @@ import json
 import os
 import weakref
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -291,6 +291,11 @@ def _effective_session(bundle: ModelBundle, training: StrokeTable) -> tuple[Stro
     first = participants[0]
     rows = np.flatnonzero(np.asarray([p == first for p in participants]))[:500]
     return training.subset(rows), f"{training.name}, participant {first} (upload a session to review your own)"
+
+
+def refreshed(ctx: AppContext) -> AppContext:
+    """``ctx`` with the settings as they are now (after a page changed bounds or frozen features this run)."""
+    return replace(ctx, settings=_settings(ctx.bundle))
 
 
 def _settings(bundle: ModelBundle) -> FeedbackSettings:

@@ -1,0 +1,112 @@
+"""Session: every stroke's expert probability over the session, the strokes table, and a way to open a stroke."""
+
+from __future__ import annotations
+
+import numpy as np
+import streamlit as st
+
+from nnfb.plots.session import feature_ranges, probability_timeline
+from ui.state import feedback_for, get_context, select_stroke, selected_stroke, session_probabilities
+from ui.widgets import strokes_frame
+
+ctx = get_context()
+session = ctx.session
+st.title("Session")
+st.caption(f"{ctx.session_label} · {len(session):,} strokes · model: {ctx.source_label}")
+
+p = session_probabilities(ctx)
+novice = p < 0.5
+
+# -- filters --------------------------------------------------------------------------------------------------
+left, middle, right = st.columns([1, 2, 2])
+only_novice = left.toggle("Novice strokes only", key="session.only_novice", help="Strokes the model rates below 0.5.")
+keep = novice.copy() if only_novice else np.ones(len(session), dtype=bool)
+participants = session.column_or_none("participant")
+choices = sorted({p_ for p_ in participants if p_ is not None})
+if len(choices) > 1:
+    picked = middle.multiselect("Participants", choices, key="session.participants", placeholder="All participants")
+    if picked:
+        keep &= np.isin(np.asarray(participants, dtype=object), picked)
+times = session.frame["time"].to_numpy(dtype=float) if "time" in session.frame.columns else None
+if times is not None and len(times) and float(times.min()) < float(times.max()):
+    low, high = float(np.floor(times.min())), float(np.ceil(times.max()))
+    window = right.slider("Time in the session (s)", low, high, (low, high), step=1.0, key="session.time")
+    keep &= (times >= window[0]) & (times <= window[1])
+rows = np.flatnonzero(keep)
+
+a, b, c = st.columns(3)
+a.metric("Strokes shown", f"{len(rows):,} of {len(session):,}")
+b.metric("Rated novice", f"{int(novice[rows].sum()):,}")
+c.metric("Mean expert probability", f"{p[rows].mean():.2f}" if len(rows) else "–")
+if not len(rows):
+    st.info("No stroke matches the filters; widen the time range or show all participants.")
+    st.stop()
+
+# -- timeline -------------------------------------------------------------------------------------------------
+ids = session.stroke_ids()
+st.plotly_chart(
+    probability_timeline(
+        p[rows],
+        stroke_ids=[ids[r] for r in rows],
+        times=None if times is None else times[rows],
+        novice=novice[rows],
+        title="Expert probability of each stroke (neural network); below the line = novice",
+    ),
+    key="session.timeline",
+)
+
+# -- strokes table with NNFB's suggestion ---------------------------------------------------------------------
+table = strokes_frame(session, ctx.bundle, p, rows)
+novice_shown = [int(r) for r in rows if novice[r]]
+if novice_shown:
+    with st.spinner("Finding a suggestion for every novice stroke…"):
+        run = feedback_for(ctx, "nnfb", rows=novice_shown)
+    messages = {r.row: r.message for r in run.results}
+    table.insert(table.columns.get_loc("rated") + 1, "NNFB suggestion", [messages.get(int(r), "") for r in rows])
+st.subheader("Strokes")
+st.caption("Click a row to open that stroke. Metrics are in original units.")
+event = st.dataframe(
+    table,
+    hide_index=True,
+    on_select="rerun",
+    selection_mode="single-row",
+    key="session.table",
+    column_config={
+        "expert probability": st.column_config.ProgressColumn(
+            "expert probability",
+            min_value=0.0,
+            max_value=1.0,
+            format="%.2f",
+            help="How expert-like the neural network finds the stroke (0–1); below 0.5 counts as novice.",
+        ),
+        "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
+    },
+)
+if event.selection.rows:
+    select_stroke(int(rows[event.selection.rows[0]]))
+    st.switch_page("pages/stroke.py")
+
+# A keyboard-friendly way to open a stroke, too (and one that lists novice strokes first).
+order = sorted(rows.tolist(), key=lambda r: (not novice[r], r))
+current = selected_stroke(ctx)
+pick_col, button_col = st.columns([3, 1], vertical_alignment="bottom")
+choice = pick_col.selectbox(
+    "Open a stroke",
+    order,
+    index=order.index(current) if current in order else 0,
+    format_func=lambda r: (
+        f"Stroke {ids[r]} — {'novice' if novice[r] else 'expert-like'}, expert probability {p[r]:.2f}"
+    ),
+    key="session.pick",
+)
+if button_col.button("Open stroke", type="primary", key="session.open", use_container_width=True):
+    select_stroke(int(choice))
+    st.switch_page("pages/stroke.py")
+
+with st.expander("This session's metrics against the expert range of the training data"):
+    st.plotly_chart(
+        feature_ranges(
+            session.X[rows], ctx.training.X, ctx.training.labels, ctx.bundle.schema, stroke_ids=[ids[r] for r in rows]
+        ),
+        key="session.ranges",
+    )

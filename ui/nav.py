@@ -1,0 +1,39 @@
+"""The dashboard's pages and their menu, shared by ``app.py`` and the page tests."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import streamlit as st
+from streamlit.navigation.page import StreamlitPage
+
+ROOT = Path(__file__).resolve().parents[1]
+# (file, menu title, icon, section), in menu order. A page whose file does not exist (yet) is left out.
+PAGES = (
+    ("pages/overview.py", "Overview", ":material/home:", "Review"),
+    ("pages/session.py", "Session", ":material/timeline:", "Review"),
+    ("pages/stroke.py", "Stroke", ":material/target:", "Review"),
+    ("pages/report.py", "Report", ":material/description:", "Review"),
+    ("pages/tuning.py", "Tuning", ":material/tune:", "Adjust"),
+    ("pages/benchmark.py", "Benchmark", ":material/leaderboard:", "Adjust"),
+    ("pages/live.py", "Live", ":material/sensors:", "More"),
+    ("pages/sessions.py", "Sessions", ":material/folder_open:", "More"),
+    ("pages/progress.py", "Progress", ":material/trending_up:", "More"),
+)
+
+
+def available_pages() -> list[str]:
+    return [path for path, *_ in PAGES if (ROOT / path).is_file()]
+
+
+def build_navigation(default: str | None = None) -> StreamlitPage:
+    """``st.navigation`` over the existing pages, grouped by section; ``default`` (a file) opens first."""
+    existing = available_pages()
+    default = default if default in existing else existing[0]
+    sections: dict[str, list[StreamlitPage]] = {}
+    for path, title, icon, section in PAGES:
+        if path in existing:
+            sections.setdefault(section, []).append(
+                st.Page(str(ROOT / path), title=title, icon=icon, default=path == default, url_path=Path(path).stem)
+            )
+    return st.navigation(sections)

@@ -1,0 +1,81 @@
+"""Small helpers the pages share: column titles with units, the strokes table, second opinions, result tables.
+
+Pure pandas/numpy (no widgets are drawn here), so pages stay thin and these pieces are easy to test.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import pandas as pd
+
+from nnfb import FeedbackResult, ModelBundle, StrokeTable
+from nnfb.schema import FeatureSpec
+from nnfb.text import format_value
+from ui.state import MODEL_LABELS, AppContext, method_label
+
+
+def column_title(spec: FeatureSpec) -> str:
+    """``drill force (N)``: the feature's plain name with its unit, for table headers and inputs."""
+    return f"{spec.label} ({spec.unit})" if spec.unit else spec.label
+
+
+def format_feature(bundle: ModelBundle, feature: str, value: float) -> str:
+    """A value with the precision its range calls for, and its unit: ``0.48 N``."""
+    j = bundle.feature_names.index(feature)
+    unit = bundle.schema[feature].unit
+    text = format_value(float(value), float(bundle.scaler.span[j]))
+    return f"{text} {unit}".strip()
+
+
+def strokes_frame(
+    session: StrokeTable, bundle: ModelBundle, p_expert: np.ndarray, rows: Sequence[int] | np.ndarray
+) -> pd.DataFrame:
+    """The strokes of ``rows`` for display: ids, the model's rating, and every metric in original units."""
+    rows = np.asarray(rows, dtype=int)
+    frame = session.frame.iloc[rows]
+    out = pd.DataFrame(index=pd.RangeIndex(len(rows)))
+    out["stroke"] = [session.stroke_ids()[r] for r in rows]
+    for column in ("participant", "session"):
+        if column in frame.columns:
+            out[column] = frame[column].to_numpy()
+    if "time" in frame.columns:
+        out["time (s)"] = frame["time"].to_numpy()
+    if "label" in frame.columns:
+        out["label (given)"] = frame["label"].to_numpy()
+    out["expert probability"] = p_expert[rows]
+    out["rated"] = np.where(p_expert[rows] < 0.5, "novice", "expert-like")
+    for spec in bundle.schema.features:
+        out[column_title(spec)] = frame[spec.name].to_numpy()
+    return out
+
+
+def other_model_probability(bundle: ModelBundle, targets: np.ndarray, kind: str) -> np.ndarray:
+    """How model ``kind`` rates target strokes given in original units (the second opinion)."""
+    targets = np.atleast_2d(np.asarray(targets, dtype=float))
+    return bundle.model(kind).expert_probability(bundle.scale(targets))
+
+
+def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult]) -> pd.DataFrame:
+    """One row per method for one stroke: the suggestion, the expert probability after it by *both* models (the
+    method's own model, and the other one as a second opinion), and the time it took. Each result's ``target``
+    (original units) is rated by every model of the bundle, so all methods are compared on the same footing."""
+    rows = []
+    for result in results:
+        row = {
+            "method": method_label(result.method),
+            "suggestion": result.message,
+            "searched on": MODEL_LABELS.get(result.model, result.model),
+            "changes": len(result.changes),
+        }
+        for kind in ctx.bundle.models:
+            after = (
+                result.p_expert_after
+                if kind == result.model
+                else other_model_probability(ctx.bundle, np.asarray(result.target), kind)[0]
+            )
+            row[f"after: {MODEL_LABELS.get(kind, kind)}"] = float(after)
+        row["time (ms)"] = result.seconds * 1000.0
+        rows.append(row)
+    return pd.DataFrame(rows)
