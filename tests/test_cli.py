@@ -1,0 +1,105 @@
+"""The command line contract (DESIGN §5): train, feedback, JSON/CSV records, exit status 2 on bad input."""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+
+import pytest
+
+from nnfb.cli import main
+from nnfb.results import RECORD_KEYS
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory, small_table):
+    folder = tmp_path_factory.mktemp("cli")
+    train = folder / "train.csv"
+    small_table.frame.to_csv(train, index=False)
+    session = folder / "session.csv"
+    small_table.frame.drop(columns=["label"]).iloc[:60].to_csv(session, index=False)
+    return folder, train, session
+
+
+@pytest.fixture(scope="module")
+def model_dir(files):
+    folder, train, _ = files
+    assert main(["train", "--data", str(train), "--out", str(folder / "model"), "--hidden-size", "32"]) == 0
+    return folder / "model"
+
+
+def run(capsys, *argv):
+    code = main(list(argv))
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
+def test_train_writes_a_bundle_and_says_so(model_dir, capsys):
+    assert (model_dir / "metadata.json").is_file() and (model_dir / "nn.pt").is_file()
+
+
+def test_feedback_json_matches_the_contract(model_dir, files, capsys):
+    _, _, session = files
+    code, out, err = run(capsys, "feedback", "--model", str(model_dir), "--session", str(session))
+    assert code == 0, err
+    records = json.loads(out)
+    assert len(records) == 60
+    for record in records:
+        assert set(RECORD_KEYS) <= set(record)
+        assert record["method"] == "nnfb"
+        assert 0 <= record["p_expert_before"] <= 1 and 0 <= record["p_expert_after"] <= 1
+        assert record["p_expert_after"] >= record["p_expert_before"] - 1e-12
+        assert isinstance(record["predicted_novice"], bool)
+        assert record["predicted_novice"] == (record["p_expert_before"] < 0.5)
+        assert len(record["changes"]) <= 1
+        for change in record["changes"]:
+            assert set(change) == {"feature", "from", "to", "unit"}
+            assert change["feature"] in record["message"].replace(" ", "_") or change["feature"].replace(
+                "_", " ") in record["message"]
+    assert any(r["changes"] for r in records), "some novice stroke should get a suggestion"
+
+
+def test_feedback_options_freeze_bound_and_csv(model_dir, files, capsys, tmp_path):
+    _, _, session = files
+    out_file = tmp_path / "fb.csv"
+    code, _, err = run(capsys, "feedback", "--model", str(model_dir), "--session", str(session), "--method",
+                       "nnfb,exhaustive", "--max-changes", "2", "--freeze", "drill_force", "--bound",
+                       "drill_speed=10:30", "--lambda", "0.1", "--format", "csv", "--out", str(out_file))
+    assert code == 0, err
+    rows = list(csv.DictReader(io.StringIO(out_file.read_text())))
+    assert {r["method"] for r in rows} == {"nnfb", "exhaustive"}
+    assert all("drill_force" not in r["changed_features"] for r in rows)
+    assert all(int(r["n_changes"]) <= 2 for r in rows)
+
+
+def test_feedback_can_train_on_the_fly(files, capsys):
+    _, train, session = files
+    code, out, err = run(capsys, "feedback", "--train", str(train), "--session", str(session))
+    assert code == 0, err
+    assert len(json.loads(out)) == 60
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [
+        (["feedback", "--model", "MISSING", "--session", "x.csv"], "does not exist"),
+        (["feedback", "--session", "x.csv"], "one of the arguments --model --train is required"),
+        (["feedback", "--model", "{model}", "--session", "{session}", "--method", "nope"], "Unknown method 'nope'"),
+        (["feedback", "--model", "{model}", "--session", "{session}", "--bound", "drill_force=a:b"], "must be numbers"),
+        (["feedback", "--model", "{model}", "--session", "{session}", "--bound", "drill_force"], "FEATURE=LO:HI"),
+        (["feedback", "--model", "{model}", "--session", "{session}", "--freeze", "nose"], "Unknown feature 'nose'"),
+        (["feedback", "--model", "{model}", "--session", "{session}", "--max-changes", "0"], "at least 1"),
+        (["feedback", "--model", "{model}", "--session", "{train_dir}"], "is a folder"),
+        (["train", "--data", "nowhere.csv", "--out", "x"], "does not exist"),
+        (["frobnicate"], "invalid choice"),
+    ],
+)
+def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
+    folder, _, session = files
+    argv = [a.format(model=model_dir, session=session, train_dir=folder) for a in argv]
+    code, out, err = run(capsys, *argv)
+    assert code == 2
+    assert err.count("\n") == 1 and err.startswith("error: ")
+    assert match in err
+    assert "Traceback" not in err

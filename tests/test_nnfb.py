@@ -1,0 +1,144 @@
+"""NNFB: Lemma 1, the constraints, post-selection, reproducibility, and closeness to the exhaustive optimum."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from hypothesis.extra import numpy as hnp
+
+from nnfb.constraints import FeedbackProblem, FeedbackSettings, changed_mask, check_targets
+from nnfb.errors import InputError
+from nnfb.feedback import generate_feedback
+from nnfb.methods import get_method
+from nnfb.methods.nnfb import NNFB, bounded_sign_update
+
+FAST = settings(max_examples=60, deadline=None, derandomize=True)
+
+
+@FAST
+@given(
+    data=st.data(),
+    m=st.integers(1, 8),
+    eps=st.floats(1e-6, 1 - 1e-6),
+)
+def test_lemma_1_update_stays_within_bounds(data, m, eps):
+    """Any x in [a, b], any gradient signs, any ε in (0, 1): the bounded update stays in [a, b]."""
+    a = data.draw(hnp.arrays(np.float64, m, elements=st.floats(-10, 10)))
+    width = data.draw(hnp.arrays(np.float64, m, elements=st.floats(0, 10)))
+    b = a + width
+    t = data.draw(hnp.arrays(np.float64, m, elements=st.floats(0, 1)))
+    x = a + t * (b - a)
+    sign = data.draw(hnp.arrays(np.float64, m, elements=st.sampled_from([-1.0, 0.0, 1.0])))
+    x_new = bounded_sign_update(*(torch.tensor(v) for v in (x, sign, a, b)), eps).numpy()
+    assert np.all(x_new >= a - 1e-12) and np.all(x_new <= b + 1e-12)
+    # and the direction is the paper's: towards a where the gradient is positive, towards b where negative
+    assert np.all(x_new[sign > 0] <= x[sign > 0] + 1e-12)
+    assert np.all(x_new[sign < 0] >= x[sign < 0] - 1e-12)
+    assert np.all(x_new[sign == 0] == x[sign == 0])
+
+
+def _problem(bundle, table, settings_: FeedbackSettings, rows=slice(0, 200)) -> FeedbackProblem:
+    return FeedbackProblem(bundle.scale(table.X[rows]), bundle.constraints(settings_))
+
+
+feature_subsets = st.sets(st.sampled_from(
+    ["stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force"]), max_size=5)
+
+
+@settings(max_examples=25, deadline=None, derandomize=True)
+@given(frozen=feature_subsets, max_changes=st.integers(1, 3), lam=st.floats(0, 2), eps=st.floats(0.01, 0.5),
+       start=st.integers(0, 1000))
+def test_nnfb_respects_constraints_and_never_lowers_confidence(small_bundle, small_table, frozen, max_changes, lam,
+                                                                 eps, start):
+    fs = FeedbackSettings.create(max_changes=max_changes, frozen=frozen)
+    problem = _problem(small_bundle, small_table, fs, slice(start, start + 40))
+    model = small_bundle.model("nn")
+    X_f = NNFB(lam=lam, eps=eps, max_iter=30).search(model, problem, np.random.default_rng(0)).X_f
+    assert check_targets(problem, X_f) == [None] * problem.n_strokes
+    changed = changed_mask(problem.X, X_f)
+    assert changed.sum(axis=1).max() <= max_changes
+    frozen_idx = [small_bundle.feature_names.index(f) for f in frozen]
+    assert not changed[:, frozen_idx].any()
+    assert np.all(model.expert_probability(X_f) >= model.expert_probability(problem.X) - 1e-12)
+
+
+def test_user_bounds_hold_in_original_units(small_bundle, small_table):
+    fs = FeedbackSettings.create(max_changes=2, bounds={"drill_force": (0.3, 0.45), "drill_speed": (None, 33.0)})
+    run = generate_feedback(small_bundle, small_table.subset(range(300)), methods="nnfb", settings=fs)
+    moved = [c for r in run for c in r.changes]
+    assert moved, "expected some suggestions on novice strokes"
+    for change in moved:
+        if change.feature == "drill_force":
+            assert 0.3 - 1e-9 <= change.to_value <= 0.45 + 1e-9
+        if change.feature == "drill_speed":
+            assert change.to_value <= 33.0 + 1e-9
+
+
+def test_frozen_feature_never_appears_in_any_suggestion(small_bundle, small_table):
+    plain = generate_feedback(small_bundle, small_table, methods="nnfb")
+    favourite = max(small_bundle.feature_names,
+                    key=lambda f: sum(f in r.changed_features for r in plain))
+    frozen = generate_feedback(small_bundle, small_table, methods="nnfb",
+                               settings=FeedbackSettings.create(frozen=[favourite]))
+    assert sum(favourite in r.changed_features for r in plain) > 0
+    assert all(favourite not in r.changed_features for r in frozen)
+
+
+def test_same_seed_same_feedback(small_bundle, small_table):
+    a = generate_feedback(small_bundle, small_table, methods="nnfb", random_state=3).to_records()
+    b = generate_feedback(small_bundle, small_table, methods="nnfb", random_state=3).to_records()
+    for ra, rb in zip(a, b, strict=True):
+        ra.pop("seconds"), rb.pop("seconds")
+        assert ra == rb
+
+
+def test_nnfb_gets_close_to_the_exhaustive_optimum(small_bundle, small_table):
+    """On strokes the network calls novice, NNFB turns ≥ 95% as many expert as a dense grid search does."""
+    problem = _problem(small_bundle, small_table, FeedbackSettings(), slice(0, 1200))
+    model = small_bundle.model("nn")
+    novice = model.expert_probability(problem.X) < 0.5
+    problem = FeedbackProblem(problem.X[novice], problem.constraints)
+    rng = np.random.default_rng(0)
+    p_nnfb = model.expert_probability(NNFB().search(model, problem, rng).X_f)
+    p_exh = model.expert_probability(get_method("exhaustive").search(model, problem, rng).X_f)
+    assert problem.n_strokes > 100
+    assert (p_nnfb >= 0.5).mean() >= 0.95 * (p_exh >= 0.5).mean()
+    # the grid is a yardstick, not a bound NNFB can beat by much (NNFB's values are off-grid)
+    assert p_nnfb.mean() <= p_exh.mean() + 0.02
+
+
+def test_a_stroke_outside_its_bounds_is_changed_into_them(small_bundle, small_table):
+    x = small_table.X[:1].copy()
+    force = small_bundle.feature_names.index("drill_force")
+    x[0, force] = 5.0  # far beyond any bound
+    problem = FeedbackProblem(small_bundle.scale(x), small_bundle.constraints(FeedbackSettings()))
+    X_f = NNFB().search(small_bundle.model("nn"), problem, np.random.default_rng(0)).X_f
+    assert check_targets(problem, X_f) == [None]
+
+
+def test_everything_frozen_gives_no_change_and_says_why(small_bundle, small_table):
+    fs = FeedbackSettings.create(frozen=small_bundle.feature_names)
+    run = generate_feedback(small_bundle, small_table.subset(range(100)), methods="nnfb", settings=fs)
+    novice = [r for r in run if r.predicted_novice]
+    assert novice and all(not r.changes for r in novice)
+    assert all("frozen" in r.message for r in novice)
+
+
+@pytest.mark.parametrize(("params", "match"), [({"eps": 0.0}, "eps must be in"), ({"eps": 1.5}, "eps must be in"),
+                                               ({"lam": -1}, "lambda must be")])
+def test_bad_hyper_parameters_are_refused(small_bundle, small_table, params, match):
+    with pytest.raises(InputError, match=match):
+        generate_feedback(small_bundle, small_table, methods="nnfb", method_params={"nnfb": params})
+
+
+def test_batched_equals_one_by_one(small_bundle, small_table):
+    """Batching is an implementation detail: each stroke's feedback is the same alone or in a batch."""
+    problem = _problem(small_bundle, small_table, FeedbackSettings(), slice(0, 30))
+    model = small_bundle.model("nn")
+    batched = NNFB().search(model, problem, np.random.default_rng(0)).X_f
+    single = np.vstack([NNFB().search(model, problem.take(slice(i, i + 1)), np.random.default_rng(0)).X_f
+                        for i in range(30)])
+    np.testing.assert_allclose(batched, single, atol=1e-5)
