@@ -257,39 +257,50 @@ def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes
     if isinstance(source, (str, Path)):
         path = Path(source)
         name = name or path.name
+        shown = _quote_path(path)
         try:
             if path.is_dir():
-                raise InputError(f"{quote(str(path))} is a folder, not a CSV file; give the path of the file.")
+                raise InputError(f"{shown} is a folder, not a CSV file; give the path of the file.")
             _check_size(path.stat().st_size, max_bytes, name)
             with path.open("rb") as handle:
                 return handle.read(max_bytes + 1), name
         except FileNotFoundError:
-            raise InputError(f"File {quote(str(path))} does not exist; check the path.") from None
+            raise InputError(f"File {shown} does not exist; check the path.") from None
         except OSError as err:
-            raise InputError(f"File {quote(str(path))} cannot be read ({err.strerror or err}).") from err
+            raise InputError(f"File {shown} cannot be read ({err.strerror or err}).") from err
         except ValueError as err:  # e.g. a NUL character in the path
-            raise InputError(f"{quote(str(path))} is not a usable file path ({err}).") from err
+            raise InputError(f"{shown} is not a usable file path ({err}).") from err
     if isinstance(source, (bytes, bytearray, memoryview)):
         data = bytes(source)
         _check_size(len(data), max_bytes, name or "upload")
         return data, name or "upload"
     name = name or str(getattr(source, "name", None) or "upload")
+    size = getattr(source, "size", None)  # an upload (e.g. Streamlit's UploadedFile) knows its size
+    if isinstance(size, int):
+        _check_size(size, max_bytes, name)
     # Read one byte past the limit: enough to know the file is too big without reading all of it.
     data = source.read(max_bytes + 1)
     if isinstance(data, str):
         data = data.encode("utf-8")
     if not isinstance(data, bytes):
         raise InputError(f"{quote(name)} could not be read as a file (got {type(data).__name__}).")
-    _check_size(len(data), max_bytes, name)
+    _check_size(len(data), max_bytes, name, known=False)
     return data, name
 
 
-def _check_size(size: int, max_bytes: int, name: str) -> None:
+def _check_size(size: int, max_bytes: int, name: str, known: bool = True) -> None:
     if size > max_bytes:
+        size_text = f"{_size_text(size)}, over" if known else "over"
         raise InputError(
-            f"{quote(name)} is {_size_text(size)}, over the {_size_text(max_bytes)} limit; "
-            "split it into smaller files (for example one per session)."
+            f"{quote(name)} is {size_text} the {_size_text(max_bytes)} limit; split it into smaller files (for "
+            "example one per session)."
         )
+
+
+def _quote_path(path: Path) -> str:
+    # Keep the end of a long path (the file name), not the start that quote() would keep.
+    text = str(path)
+    return repr(text) if len(text) <= 60 else repr("…" + text[-59:])
 
 
 def _size_text(size: int) -> str:
@@ -396,8 +407,9 @@ def _parse_csv(text: str, name: str) -> tuple[pd.DataFrame, list[int]]:
             )
     frame = pd.DataFrame(body, columns=header, dtype=object)
     if delimiter == ";":
+        text_columns = {"participant", "session", "stroke", LABEL_COLUMN}  # ids stay as written
         for column in frame.columns:
-            if _canonical_column(column) not in ID_COLUMNS and _canonical_column(column) != LABEL_COLUMN:
+            if _canonical_column(column) not in text_columns:
                 frame[column] = _decimal_commas(frame[column])
     return frame, lines[1:]
 
