@@ -14,7 +14,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+import pickle
 import time
+import warnings
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -137,8 +139,11 @@ class ModelBundle:
     @classmethod
     def load(cls, directory: str | Path) -> ModelBundle:
         directory = Path(directory)
-        where = quote(str(directory))
+        # Keep the end of a long path (its folder name), not the start quote() would keep.
+        where = repr(str(directory)) if len(str(directory)) <= 60 else repr("…" + str(directory)[-59:])
         meta_path = directory / METADATA_FILE
+        if directory.is_file():
+            raise BundleError(f"{where} is a file; give the model directory that 'python -m nnfb train' wrote.")
         if not directory.is_dir():
             raise BundleError(f"Model directory {where} does not exist; train one with 'python -m nnfb train'.")
         if not meta_path.is_file():
@@ -147,8 +152,9 @@ class ModelBundle:
             )
         try:
             metadata = json.loads(meta_path.read_text(encoding="utf-8"))
-        except (UnicodeDecodeError, json.JSONDecodeError) as err:
-            raise BundleError(f"{where}: {METADATA_FILE} is corrupt ({err}); retrain the model.") from err
+        except (UnicodeDecodeError, json.JSONDecodeError, OSError, RecursionError) as err:
+            detail = (str(err).strip().splitlines() or [""])[0][:160]
+            raise BundleError(f"{where}: {METADATA_FILE} is corrupt ({detail}); retrain the model.") from err
         if not isinstance(metadata, dict) or metadata.get("format") != FORMAT_TAG:
             raise BundleError(f"{where} is not an nnfb model bundle (wrong format tag); retrain the model.")
         if metadata.get("format_version") != BUNDLE_FORMAT_VERSION:
@@ -160,7 +166,14 @@ class ModelBundle:
         try:
             schema = Schema.from_dict(metadata["schema"], source=f"bundle {where}")
             scaler = MinMaxScaler.from_dict(metadata["scaler"])
+            # A scaler that disagrees with the schema would only fail later, on the first stroke rated.
+            if scaler.feature_names != schema.names or any(
+                v.shape != (len(schema),) or not np.isfinite(v).all() for v in (scaler.minimum, scaler.maximum)
+            ):
+                raise BundleError(f"{where} is corrupt (its scaler does not match its schema); retrain the model.")
             models = {}
+            if not isinstance(metadata["models"], dict):
+                raise TypeError("'models' is not a JSON object")
             for kind, model_meta in metadata["models"].items():
                 if kind not in MODEL_KINDS:
                     raise BundleError(f"{where} holds an unknown model kind {quote(kind)}; retrain the model.")
@@ -172,19 +185,32 @@ class ModelBundle:
                         f"{where}: {path.name} does not match the hash recorded when it was saved (corrupt or "
                         "modified); retrain the model."
                     )
-                models[kind] = MODEL_KINDS[kind].load(directory, model_meta, len(schema))
+                try:
+                    with warnings.catch_warnings():  # torch warns about odd pickles before refusing them
+                        warnings.simplefilter("ignore")
+                        models[kind] = MODEL_KINDS[kind].load(directory, model_meta, len(schema))
+                except pickle.UnpicklingError as err:
+                    # torch.load(weights_only=True) refuses any pickled object that is not a plain tensor.
+                    raise BundleError(
+                        f"{where}: {path.name} is not a plain tensor file (corrupt, or it holds Python objects); "
+                        "nnfb refused to load it. Retrain the model."
+                    ) from err
+            training = dict(metadata.get("training", {}))
+            notes = tuple(str(w) for w in metadata.get("warnings", []))
         except BundleError:
             raise
-        except (KeyError, TypeError, ValueError, RuntimeError, OSError, EOFError) as err:
-            raise BundleError(f"{where} is corrupt ({type(err).__name__}: {err}); retrain the model.") from err
+        except (KeyError, TypeError, ValueError, AttributeError, RuntimeError, OSError, EOFError) as err:
+            # One short line: torch's messages can run over many.
+            detail = (str(err).strip().splitlines() or [""])[0][:160]
+            raise BundleError(f"{where} is corrupt ({type(err).__name__}: {detail}); retrain the model.") from err
         if "nn" not in models:
             raise BundleError(f"{where} has no neural network; retrain the model.")
         return cls(
             schema=schema,
             scaler=scaler,
             models=models,
-            training=dict(metadata.get("training", {})),
-            warnings=tuple(metadata.get("warnings", [])),
+            training=training,
+            warnings=notes,
             version=str(metadata.get("nnfb_version")),
         )
 
