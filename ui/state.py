@@ -211,6 +211,11 @@ def _sample_table(filename: str, folder: str) -> StrokeTable:
     return load_strokes(Path(folder) / filename, require_labels=folder == str(SAMPLE_DIR))
 
 
+def sample_table(filename: str) -> StrokeTable:
+    """A sample training table of ``sample_data/`` (loaded once per server)."""
+    return _sample_table(filename, str(SAMPLE_DIR))
+
+
 @st.cache_resource(show_spinner=False, max_entries=32)
 def _session_table(
     key: str, name: str, features: tuple[str, ...], schema_key: str, _raw: bytes, _schema: Schema

@@ -1,0 +1,163 @@
+"""Benchmark: the paper's evaluation protocol on the loaded data, with a progress bar; Tables 1–2 and Figure 4."""
+
+from __future__ import annotations
+
+import numpy as np
+import streamlit as st
+
+from nnfb import InputError, StrokeTable
+from nnfb.evaluation import (
+    effectiveness_summary,
+    novice_participants,
+    quality_table,
+    results_to_json,
+    run_protocol,
+    table1,
+    table2,
+)
+from nnfb.methods import PAPER_METHODS
+from nnfb.plots.evaluation import effectiveness_vs_time
+from ui.state import SAMPLE_DIR, SAMPLE_TRAINING, get_context, method_label, sample_table
+
+RESULTS = "benchmark.results"  # list of ProtocolResult, kept for the whole browser session
+
+ctx = get_context()
+st.title("Benchmark")
+st.markdown(
+    "Re-run the paper's evaluation (Ma et al. 2017, section 5) on your data: the strokes of a randomly chosen novice "
+    "are held out, every method suggests a change for each of them, and six independent classifiers judge whether "
+    "the changed strokes look expert (**effectiveness**, Table 1). Table 2 gives the **time per suggestion**. "
+    "Each held-out novice retrains every model, so start small."
+)
+
+
+def _datasets() -> dict[str, StrokeTable]:
+    tables = {ctx.source_label: ctx.training}
+    for filename, label in SAMPLE_TRAINING.items():
+        if label != ctx.source_label and (SAMPLE_DIR / filename).is_file():
+            tables[label] = sample_table(filename)
+    return tables
+
+
+tables = _datasets()
+with st.form("benchmark.form"):
+    chosen = st.multiselect(
+        "Data sets",
+        list(tables),
+        default=[ctx.source_label],
+        key="benchmark.datasets",
+        help="Table 2 has one column per data set. The first entry is the training data chosen in the sidebar.",
+    )
+    left, middle, right = st.columns(3)
+    folds = left.number_input(
+        "Held-out novices per data set",
+        1,
+        5,
+        1,
+        key="benchmark.folds",
+        help="The paper averages over several; each one retrains every model.",
+    )
+    per_novice = middle.number_input(
+        "Strokes scored per held-out novice",
+        10,
+        5000,
+        60,
+        step=10,
+        key="benchmark.strokes",
+        help="A random sample of the held-out novice's strokes (the paper scores all of them).",
+    )
+    train_rows = right.number_input(
+        "Training strokes per data set (0 = all)",
+        0,
+        1_000_000,
+        8000,
+        step=1000,
+        key="benchmark.rows",
+        help="A random sample of the table keeps a run to a few minutes; 0 uses every stroke, as the paper does.",
+    )
+    methods = st.multiselect(
+        "Methods", list(PAPER_METHODS), default=list(PAPER_METHODS), format_func=method_label, key="benchmark.methods"
+    )
+    st.caption(
+        f"Uses the sidebar's C = {ctx.settings.max_changes} (the paper uses 1), λ = "
+        f"{ctx.method_params['nnfb']['lam']:g}, ε = {ctx.method_params['nnfb']['eps']:g}, seed {ctx.seed}, and the "
+        "ranges set on the Tuning page."
+    )
+    submitted = st.form_submit_button("Run the evaluation", type="primary")
+
+
+def _sample(table: StrokeTable, rows: int, seed: int) -> StrokeTable:
+    if rows <= 0 or len(table) <= rows:
+        return table
+    picked = np.sort(np.random.default_rng(seed).choice(len(table), size=rows, replace=False))
+    return table.subset(picked)
+
+
+if submitted:
+    if not chosen or not methods:
+        st.error("Choose at least one data set and one method.")
+    else:
+        results = []
+        bar = st.progress(0.0, text="Starting…")
+        try:
+            for i, label in enumerate(chosen):
+                table = _sample(tables[label], int(train_rows), ctx.seed)
+                if len(novice_participants(table)) <= int(folds):
+                    raise InputError(
+                        f"{label} has {len(novice_participants(table))} novice participant(s); the protocol needs "
+                        f"more than {int(folds)} (one must stay in training). Ask for fewer held-out novices."
+                    )
+
+                def report(done: int, total: int, message: str, i: int = i, label: str = label) -> None:
+                    share = (i + done / max(total, 1)) / len(chosen)
+                    bar.progress(min(share, 1.0), text=f"{label}: {message} ({done}/{total})")
+
+                results.append(
+                    run_protocol(
+                        table,
+                        test_novices=int(folds),
+                        methods=methods,
+                        settings=ctx.settings,
+                        method_params=ctx.method_params,
+                        max_test_strokes=int(per_novice),
+                        random_state=ctx.seed,
+                        progress=report,
+                    )
+                )
+        except InputError as err:
+            bar.empty()
+            st.error(f"Not run — {err}")
+        else:
+            bar.progress(1.0, text=f"Done in {sum(r.seconds for r in results):.0f} s.")
+            st.session_state[RESULTS] = results
+
+results = st.session_state.get(RESULTS)
+if not results:
+    st.info("Set the options above and press **Run the evaluation**; a small run takes about a minute.")
+    st.stop()
+
+st.subheader("Table 1 · Effectiveness")
+st.caption(
+    "Share of the suggested strokes each evaluation classifier labels expert (mean ± std over held-out novices)."
+)
+st.dataframe(table1(results), key="benchmark.table1")
+st.subheader("Table 2 · Seconds per suggestion")
+st.caption("Mean ± std over every scored stroke; batched methods report the batch time divided by its strokes.")
+st.dataframe(table2(results), key="benchmark.table2")
+with st.expander("Latency of one stroke searched alone, and quality beyond the paper"):
+    st.dataframe(table2(results, latency=True), key="benchmark.latency")
+    st.caption(
+        "Violations must be 0; plausibility = share of suggested strokes whose 10 nearest training strokes are "
+        "mostly expert."
+    )
+    st.dataframe(quality_table(results), key="benchmark.quality")
+st.subheader("Figure 4 · Effectiveness against time per suggestion")
+st.plotly_chart(effectiveness_vs_time(effectiveness_summary(results)), key="benchmark.figure4")
+st.download_button(
+    "Download the results (JSON)",
+    results_to_json(results),
+    file_name="nnfb-benchmark.json",
+    mime="application/json",
+    key="benchmark.download",
+    help="The same format as 'python -m nnfb benchmark --out'.",
+)
