@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-import torch
 from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
@@ -32,7 +31,7 @@ def test_lemma_1_update_stays_within_bounds(data, m, eps):
     t = data.draw(hnp.arrays(np.float64, m, elements=st.floats(0, 1)))
     x = a + t * (b - a)
     sign = data.draw(hnp.arrays(np.float64, m, elements=st.sampled_from([-1.0, 0.0, 1.0])))
-    x_new = bounded_sign_update(*(torch.tensor(v) for v in (x, sign, a, b)), eps).numpy()
+    x_new = bounded_sign_update(x, sign, a, b, eps)
     assert np.all(x_new >= a - 1e-12) and np.all(x_new <= b + 1e-12)
     # and the direction is the paper's: towards a where the gradient is positive, towards b where negative
     assert np.all(x_new[sign > 0] <= x[sign > 0] + 1e-12)
@@ -142,3 +141,29 @@ def test_batched_equals_one_by_one(small_bundle, small_table):
     single = np.vstack([NNFB().search(model, problem.take(slice(i, i + 1)), np.random.default_rng(0)).X_f
                         for i in range(30)])
     np.testing.assert_allclose(batched, single, atol=1e-5)
+
+
+def test_analytic_input_gradient_matches_autograd(small_bundle, small_table):
+    model = small_bundle.model("nn")
+    X = small_bundle.scale(small_table.X[:64])
+    loss, grad = model.expert_loss_and_gradient(X)
+    import torch
+
+    x = torch.tensor(X, dtype=torch.float64, requires_grad=True)
+    module = model.module_.double()
+    try:
+        torch_loss = torch.nn.functional.cross_entropy(module(x), torch.ones(64, dtype=torch.long), reduction="none")
+        (torch_grad,) = torch.autograd.grad(torch_loss.sum(), x)
+    finally:
+        model.module_.float()
+    np.testing.assert_allclose(loss, torch_loss.detach().numpy(), rtol=1e-6, atol=1e-9)
+    np.testing.assert_allclose(grad, torch_grad.numpy(), rtol=1e-6, atol=1e-9)
+
+
+@settings(max_examples=30, deadline=None, derandomize=True)
+@given(offsets=hnp.arrays(np.float64, (20, 6), elements=st.floats(-1.5, 1.5)), max_changes=st.integers(1, 2))
+def test_strokes_beyond_the_training_range_still_get_valid_feedback(small_bundle, offsets, max_changes):
+    """Session strokes can lie outside the bounds (a new trainee); changed values must still land inside."""
+    problem = FeedbackProblem(0.5 + offsets, small_bundle.constraints(FeedbackSettings(max_changes=max_changes)))
+    X_f = NNFB().search(small_bundle.model("nn"), problem, np.random.default_rng(0)).X_f
+    assert check_targets(problem, X_f) == [None] * 20

@@ -17,18 +17,12 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import torch
-import torch.nn.functional as F
-
 from nnfb.constraints import FeedbackProblem
 from nnfb.errors import InputError
 from nnfb.methods.base import FeedbackMethod, SearchOutput, subset_masks
-from nnfb.models.mlp import EXPERT_CLASS
 
 
-def bounded_sign_update(
-    x: torch.Tensor, sign: torch.Tensor, lower: torch.Tensor, upper: torch.Tensor, eps: float
-) -> torch.Tensor:
+def bounded_sign_update(x: np.ndarray, sign: np.ndarray, lower: np.ndarray, upper: np.ndarray, eps: float) -> np.ndarray:
     """Eq. 5 of the paper. For any x in [a, b], sign in {-1, 0, 1} and 0 < eps < 1, the result is in [a, b]."""
     return x - eps * sign * (x * sign - lower / 2 * (1 + sign) + upper / 2 * (1 - sign))
 
@@ -76,32 +70,43 @@ class NNFB(FeedbackMethod):
 
     def search_path(self, model, problem: FeedbackProblem) -> np.ndarray:
         """The update's iterates, shape (n_iterations + 1, n, m), starting with the clipped stroke."""
-        lower_np, upper_np = problem.stroke_bounds()
-        x0 = torch.from_numpy(problem.start().astype(np.float32))
-        lower = torch.from_numpy(lower_np.astype(np.float32))
-        upper = torch.from_numpy(upper_np.astype(np.float32))
-        mutable = torch.from_numpy(problem.mutable.astype(np.float32))
-        target = torch.full((x0.shape[0],), EXPERT_CLASS, dtype=torch.long)
-        x = x0.clone()
-        active = torch.ones(x0.shape[0], dtype=torch.bool)
-        previous = torch.full((x0.shape[0],), float("inf"))
-        path = [x0.clone()]
+        lower, upper = problem.stroke_bounds()
+        x0 = problem.start()
+        mutable = problem.mutable.astype(np.float64)
+        x = x0.copy()
+        active = np.ones(len(x0), dtype=bool)
+        previous = np.full(len(x0), np.inf)
+        path = [x0]
         for _ in range(self.max_iter):
-            x.requires_grad_(True)
-            objective = F.cross_entropy(model.logits(x), target, reduction="none")
-            objective = objective + self.lam * (x - x0).abs().sum(dim=1)
-            (gradient,) = torch.autograd.grad(objective.sum(), x)
-            with torch.no_grad():
-                sign = torch.sign(gradient) * mutable * active[:, None]
-                x = bounded_sign_update(x.detach(), sign, lower, upper, self.eps)
-                # float32 rounding can put x a hair outside [a, b]; Lemma 1 holds exactly in real numbers.
-                x = torch.minimum(torch.maximum(x, lower), upper)
-                active &= (previous - objective.detach()).abs() >= self.tol
-                previous = objective.detach()
-            path.append(x.clone())
+            loss, gradient = model.expert_loss_and_gradient(x)
+            # J' = J + λ‖x − x0‖₁; the subgradient of |·| at 0 is taken as 0, as autograd does.
+            objective = loss + self.lam * np.abs(x - x0).sum(axis=1)
+            gradient = gradient + self.lam * np.sign(x - x0)
+            sign = np.sign(gradient) * mutable * active[:, None]
+            x = bounded_sign_update(x, sign, lower, upper, self.eps)
+            active &= np.abs(previous - objective) >= self.tol
+            previous = objective
+            path.append(x)
             if not active.any():
                 break
-        return torch.stack(path).numpy().astype(np.float64)
+        return np.stack(path)
+
+    def _continuation(self, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
+        """Where the update would take each moved feature if its sign held: x0 + (1 − (1−ε)^k)(bound − x0).
+
+        The bounded update converges geometrically to the bound it moves towards; an unconstrained search stops
+        once *several* features together reach the expert region, so a single feature's best value often lies
+        further along its own direction than the path went. These points are that direction's iterates.
+        """
+        x0 = path[0]  # the stroke clipped into its bounds, so every continuation point is within them
+        lower, upper = problem.stroke_bounds()
+        direction = np.sign(path[-1] - x0)
+        bound = np.where(direction > 0, upper, lower)
+        ks = np.unique(np.geomspace(1, 4 * self.max_iter, num=self.n_checkpoints).round())
+        fraction = 1.0 - (1.0 - self.eps) ** ks
+        fraction = np.append(fraction, 1.0)  # the limit itself: the bound
+        steps = np.where(direction[None] != 0, fraction[:, None, None] * (bound - x0)[None], 0.0)
+        return x0[None] + steps
 
     def post_select(self, model, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
         """Best subset of ≤ C changed features, values from one checkpoint of the path; never worse than x."""
@@ -111,7 +116,7 @@ class NNFB(FeedbackMethod):
         if steps == 0 or n == 0:
             return x0.copy()
         picks = np.unique(np.geomspace(1, steps, num=min(self.n_checkpoints, steps)).round().astype(int))
-        checkpoints = path[picks]  # (K, n, m)
+        checkpoints = np.concatenate([path[picks], self._continuation(problem, path)])  # (K, n, m)
         masks = subset_masks(m, problem.max_changes, problem.mutable)  # (S, m)
         if len(masks) == 0:
             return x0.copy()
@@ -125,7 +130,7 @@ class NNFB(FeedbackMethod):
         best = flat.argmax(axis=1)
         best_score = flat[np.arange(n), best]
         base = model.expert_probability(x0)
-        k_best, s_best = np.unravel_index(best, (len(picks), len(masks)))
+        k_best, s_best = np.unravel_index(best, (len(checkpoints), len(masks)))
         chosen = candidates[k_best, np.arange(n), s_best]
         improve = best_score > base + 1e-9
         return np.where(improve[:, None], chosen, x0)

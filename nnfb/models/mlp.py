@@ -128,22 +128,61 @@ class MLPClassifier:
         return self.module_
 
     def logits(self, X: torch.Tensor) -> torch.Tensor:
-        """Differentiable logits for a float32 tensor (used by the NNFB search)."""
+        """Differentiable torch logits (for callers that want autograd; inference uses numpy below)."""
         return self._module()(X)
 
-    def predict_proba(self, X: np.ndarray) -> np.ndarray:
-        module = self._module()
-        X = np.asarray(X, dtype=np.float32)
+    def _weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # Inference and input gradients run in numpy float64: for a net this small, torch's per-call overhead
+        # dominates single-stroke latency, and float64 keeps post-selection comparisons stable.
+        cached = getattr(self, "_weights_np", None)
+        if cached is None:
+            module = self._module()
+            cached = tuple(t.detach().numpy().astype(np.float64)
+                           for t in (module[0].weight, module[0].bias, module[2].weight, module[2].bias))
+            self._weights_np = cached
+        return cached
+
+    def _check_X(self, X: np.ndarray) -> np.ndarray:
+        X = np.asarray(X, dtype=np.float64)
         if X.ndim == 1:
             X = X[None, :]
-        if X.shape[1] != self.n_features_in_:
-            raise InputError(f"X has {X.shape[1]} features, but the model expects {self.n_features_in_}.")
-        with torch.no_grad():
-            return torch.softmax(module(torch.from_numpy(np.ascontiguousarray(X))), dim=1).numpy().astype(np.float64)
+        if X.ndim != 2 or X.shape[1] != self.n_features_in_:
+            raise InputError(f"X has {X.shape[-1]} features, but the model expects {self.n_features_in_}.")
+        return X
+
+    def decision_margin(self, X: np.ndarray) -> np.ndarray:
+        """logit(expert) − logit(novice), shape (n,)."""
+        W1, b1, W2, b2 = self._weights()
+        hidden = np.maximum(self._check_X(X) @ W1.T + b1, 0.0)
+        logits = hidden @ W2.T + b2
+        return logits[:, EXPERT_CLASS] - logits[:, 1 - EXPERT_CLASS]
+
+    def predict_proba(self, X: np.ndarray) -> np.ndarray:
+        p_expert = self.expert_probability(X)
+        out = np.empty((len(p_expert), 2))
+        out[:, EXPERT_CLASS], out[:, 1 - EXPERT_CLASS] = p_expert, 1.0 - p_expert
+        return out
 
     def expert_probability(self, X: np.ndarray) -> np.ndarray:
         """H(x): the probability of the expert class, shape (n,)."""
-        return self.predict_proba(X)[:, EXPERT_CLASS]
+        margin = self.decision_margin(X)
+        return 0.5 * (1.0 + np.tanh(0.5 * margin))  # the logistic function, overflow-free
+
+    def expert_loss_and_gradient(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Cross-entropy towards the expert class per stroke (n,) and its gradient with respect to X (n, m)."""
+        W1, b1, W2, b2 = self._weights()
+        X = self._check_X(X)
+        pre = X @ W1.T + b1
+        hidden = np.maximum(pre, 0.0)
+        logits = hidden @ W2.T + b2
+        margin = logits[:, EXPERT_CLASS] - logits[:, 1 - EXPERT_CLASS]
+        loss = np.logaddexp(0.0, -margin)  # −log σ(margin)
+        p_expert = 0.5 * (1.0 + np.tanh(0.5 * margin))
+        d_logits = np.empty_like(logits)
+        d_logits[:, EXPERT_CLASS] = p_expert - 1.0
+        d_logits[:, 1 - EXPERT_CLASS] = 1.0 - p_expert
+        d_hidden = (d_logits @ W2) * (pre > 0)
+        return loss, d_hidden @ W1
 
     # -- persistence (tensors only; loaded with weights_only=True) -------------------------------------------
     def state(self) -> dict[str, torch.Tensor]:
