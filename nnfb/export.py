@@ -10,12 +10,21 @@ import pandas as pd
 
 # A cell starting with one of these is a formula to Excel/LibreOffice/Sheets (OWASP "CSV injection").
 _FORMULA_PREFIXES = ("=", "+", "-", "@", "\t", "\r", "\n")
+# A text that already starts with a quote is quoted once more, so that restore_cell can undo safe_cell exactly.
+_ESCAPED_PREFIXES = (*_FORMULA_PREFIXES, "'")
 
 
 def safe_cell(value: Any) -> Any:
     """Neutralise a text cell a spreadsheet would run as a formula by prefixing a single quote."""
-    if isinstance(value, str) and value.startswith(_FORMULA_PREFIXES):
+    if isinstance(value, str) and value.startswith(_ESCAPED_PREFIXES):
         return "'" + value
+    return value
+
+
+def restore_cell(value: Any) -> Any:
+    """The inverse of :func:`safe_cell` for a cell read back from the CSV: ``restore_cell(safe_cell(s)) == s``."""
+    if isinstance(value, str) and value.startswith("'") and value[1:].startswith(_ESCAPED_PREFIXES):
+        return value[1:]
     return value
 
 
