@@ -1,0 +1,136 @@
+"""The paper's evaluation figures as pure functions: Figure 3 (the λ curve) and Figure 4 (effectiveness vs time).
+
+Inputs are the frames :mod:`nnfb.evaluation` builds (:func:`~nnfb.evaluation.lambda_sweep`,
+:func:`~nnfb.evaluation.effectiveness_summary`); outputs are ``plotly.graph_objects.Figure`` objects that the
+dashboard shows and the HTML report embeds. Nothing here trains, searches or reads files.
+"""
+
+from __future__ import annotations
+
+import html
+
+import numpy as np
+import pandas as pd
+import plotly.graph_objects as go
+
+from nnfb.errors import InputError
+
+# One colour per method (stable across figures and pages); unknown methods cycle through the rest.
+METHOD_COLOURS = {
+    "rr": "#9e9e9e",
+    "ri": "#ff9800",
+    "sv": "#4caf50",
+    "ilp": "#2196f3",
+    "nnfb": "#e91e63",
+    "exhaustive": "#6d4c41",
+}
+_EXTRA_COLOURS = ("#9c27b0", "#00bcd4", "#795548", "#607d8b", "#cddc39")
+# Two data sets side by side (the paper's D1 and D2): the second is drawn lighter.
+_DATASET_OPACITY = (1.0, 0.55, 0.35)
+_BOX_WIDTH = 0.16  # in decades of seconds
+
+
+def _check_columns(frame: pd.DataFrame, columns: tuple[str, ...], what: str) -> None:
+    missing = [c for c in columns if c not in frame.columns]
+    if missing:
+        raise InputError(f"{what} needs columns {list(columns)}; {missing} missing.")
+
+
+def method_colour(method: str, index: int = 0) -> str:
+    return METHOD_COLOURS.get(method, _EXTRA_COLOURS[index % len(_EXTRA_COLOURS)])
+
+
+def lambda_curve(sweep_frame: pd.DataFrame) -> go.Figure:
+    """Figure 3: λ (log x-axis) against the mean number of changed features (left) and mean H(x_f) (right).
+
+    ``sweep_frame`` is :func:`nnfb.evaluation.lambda_sweep`'s output (columns ``lam``, ``mean_changes``,
+    ``mean_p_after``; ``share_expert`` is shown in the hover). λ = 0 cannot sit on a log axis: it is drawn at a
+    tenth of the smallest positive λ and labelled "λ = 0" in the hover.
+    """
+    _check_columns(sweep_frame, ("lam", "mean_changes", "mean_p_after"), "lambda_curve")
+    frame = sweep_frame.sort_values("lam")
+    lam = frame["lam"].to_numpy(dtype=float)
+    positive = lam[lam > 0]
+    zero_at = positive.min() / 10 if positive.size else 1e-3
+    x = np.where(lam > 0, lam, zero_at)
+    labels = [f"λ = {v:g}" for v in lam]
+    share = frame["share_expert"].to_numpy(dtype=float) if "share_expert" in frame else np.full(len(frame), np.nan)
+    hover = [
+        f"{label}<br>changed features: {c:.2f}<br>mean H(x_f): {p:.3f}<br>H(x_f) ≥ 0.5: {s:.0%}"
+        for label, c, p, s in zip(labels, frame["mean_changes"], frame["mean_p_after"], share, strict=True)
+    ]
+    figure = go.Figure()
+    figure.add_trace(
+        go.Scatter(x=x, y=frame["mean_changes"], name="changed features", mode="lines+markers", yaxis="y",
+                   line={"color": "#3f51b5"}, hovertext=hover, hoverinfo="text")
+    )
+    figure.add_trace(
+        go.Scatter(x=x, y=frame["mean_p_after"], name="mean H(x_f)", mode="lines+markers", yaxis="y2",
+                   line={"color": "#e91e63", "dash": "dash"}, hovertext=hover, hoverinfo="text")
+    )
+    figure.update_layout(
+        title="NNFB: λ against sparsity and confidence (C = all features)",
+        xaxis={"title": "λ (L1 weight)", "type": "log"},
+        yaxis={"title": "mean number of changed features", "rangemode": "tozero"},
+        yaxis2={"title": "mean H(x_f)", "overlaying": "y", "side": "right", "range": [0, 1.02]},
+        legend={"orientation": "h", "y": -0.2},
+        margin={"t": 50, "r": 60},
+    )
+    return figure
+
+
+def effectiveness_vs_time(summary: pd.DataFrame, time_column: str = "seconds") -> go.Figure:
+    """Figure 4: per method and data set, a box of effectiveness over the classifiers at its time per feedback.
+
+    ``summary`` is :func:`nnfb.evaluation.effectiveness_summary`'s output (one row per data set, method and
+    classifier: ``effectiveness`` and the times ``seconds`` — per stroke within a batch — and ``latency`` — one
+    stroke searched alone); ``time_column`` picks which time is the x-axis. The x-axis is logarithmic; the paper's
+    1 s real-time limit is drawn as a dotted line.
+    """
+    _check_columns(summary, ("dataset", "method", "classifier", "effectiveness", time_column), "effectiveness_vs_time")
+    figure = go.Figure()
+    datasets = list(dict.fromkeys(summary["dataset"]))
+    methods = list(dict.fromkeys(summary["method"]))
+    positive = summary.loc[summary[time_column] > 0, time_column]
+    floor = float(positive.min()) / 2 if len(positive) else 1e-6
+    # Boxes are drawn at log10(seconds) on a linear axis labelled in seconds: plotly sizes a box on a real log axis
+    # in linear units, which makes boxes at 1 ms invisible next to boxes at 1 s.
+    positions = []
+    for d, dataset in enumerate(datasets):
+        for m, method in enumerate(methods):
+            rows = summary[(summary["dataset"] == dataset) & (summary["method"] == method)]
+            if rows.empty:
+                continue
+            seconds = max(float(rows[time_column].mean()), floor)  # a zero time cannot sit on a log axis
+            position = float(np.log10(seconds))
+            positions.append(position)
+            name = f"{html.escape(str(method))} · {html.escape(str(dataset))}"
+            figure.add_trace(
+                go.Box(
+                    x=[position] * len(rows),
+                    y=rows["effectiveness"],
+                    name=name,
+                    legendgroup=str(method),
+                    marker={"color": method_colour(str(method), m)},
+                    opacity=_DATASET_OPACITY[min(d, len(_DATASET_OPACITY) - 1)],
+                    boxpoints="all",
+                    jitter=0.3,
+                    pointpos=0,
+                    width=_BOX_WIDTH,
+                    text=[html.escape(str(c)) for c in rows["classifier"]],
+                    hovertemplate=f"{name}<br>%{{text}}: %{{y:.2f}}<br>{seconds:.3g} s per feedback<extra></extra>",
+                )
+            )
+    positions.append(0.0)  # the real-time limit is always on the axis
+    low, high = int(np.floor(min(positions) - 0.3)), int(np.ceil(max(positions) + 0.3))
+    ticks = list(range(low, high + 1))
+    figure.add_vline(x=0.0, line_dash="dot", line_color="#616161", annotation_text="real-time limit (1 s)")
+    figure.update_layout(
+        title="Effectiveness over the six evaluation classifiers against time-cost",
+        xaxis={"title": "seconds per feedback (log scale)", "tickvals": ticks, "ticktext": [f"{10.0**t:g}" for t in ticks],
+               "range": [low, high], "zeroline": False},
+        yaxis={"title": "effectiveness (share of x_f labelled expert)", "range": [0, 1.02]},
+        boxmode="overlay",
+        margin={"t": 50},
+    )
+    return figure
