@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import streamlit as st
 
+from ui.nav import go_to
 from ui.state import get_context, novice_rows, session_probabilities
 
 ctx = get_context()
@@ -40,7 +41,7 @@ Settings in the sidebar (C, λ, the baselines, the ranges set on *Tuning*) apply
 """
 )
 if st.button("Open the session", type="primary", key="overview.open_session"):
-    st.switch_page("pages/session.py")
+    go_to("pages/session.py")
 
 with st.expander("What the numbers mean"):
     st.markdown(

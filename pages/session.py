@@ -6,6 +6,7 @@ import numpy as np
 import streamlit as st
 
 from nnfb.plots.session import feature_ranges, probability_timeline
+from ui.nav import go_to
 from ui.state import feedback_for, get_context, select_stroke, selected_stroke, session_probabilities
 from ui.widgets import strokes_frame
 
@@ -84,7 +85,7 @@ event = st.dataframe(
 )
 if event.selection.rows:
     select_stroke(int(rows[event.selection.rows[0]]))
-    st.switch_page("pages/stroke.py")
+    go_to("pages/stroke.py")
 
 # A keyboard-friendly way to open a stroke, too (and one that lists novice strokes first).
 order = sorted(rows.tolist(), key=lambda r: (not novice[r], r))
@@ -101,7 +102,7 @@ choice = pick_col.selectbox(
 )
 if button_col.button("Open stroke", type="primary", key="session.open", use_container_width=True):
     select_stroke(int(choice))
-    st.switch_page("pages/stroke.py")
+    go_to("pages/stroke.py")
 
 with st.expander("This session's metrics against the expert range of the training data"):
     st.plotly_chart(

@@ -78,6 +78,11 @@ if nnfb_result.changes:
     st.success(f"**{nnfb_result.message}**", icon=":material/lightbulb:")
 else:
     st.info(nnfb_result.message)
+used = dict(nnfb_result.params)  # read back from the result: what the search really ran with
+st.caption(
+    f"NNFB ran with λ = {used.get('lam', float('nan')):g}, ε = {used.get('eps', float('nan')):g} and at most "
+    f"C = {ctx.settings.max_changes} changed metric(s) within the ranges set on the Tuning page."
+)
 cols = st.columns(3 if second else 2)
 cols[0].metric(
     "Expert probability (neural network)",

@@ -10,6 +10,7 @@ import streamlit as st
 
 from nnfb.evaluation import lambda_sweep
 from nnfb.plots.evaluation import lambda_curve
+from ui.nav import go_to
 from ui.state import (
     Keys,
     feedback_for,
@@ -132,7 +133,7 @@ st.dataframe(
     column_config={"suggestion": st.column_config.TextColumn(width="large")},
 )
 if st.button("Open this stroke", key="tuning.open"):
-    st.switch_page("pages/stroke.py")
+    go_to("pages/stroke.py")
 
 # -- effect on the session ------------------------------------------------------------------------------------
 novices = novice_rows(ctx)

@@ -37,3 +37,8 @@ def build_navigation(default: str | None = None) -> StreamlitPage:
                 st.Page(str(ROOT / path), title=title, icon=icon, default=path == default, url_path=Path(path).stem)
             )
     return st.navigation(sections)
+
+
+def go_to(path: str) -> None:
+    """Switch to page ``path`` (e.g. ``"pages/stroke.py"``), whichever script started the app."""
+    st.switch_page(str(ROOT / path))

@@ -1,0 +1,227 @@
+"""AppTest tests of the dashboard: the entry point and every page load, show their elements and react to widgets.
+
+The models train on a small random subset of the sample data (``NNFB_APP_TRAIN_ROWS``) and are cached for the
+whole process, so only the first test pays for training. Each page test starts on its page through
+``tests/app/harness.py`` (AppTest does not report the entry script's sidebar after ``switch_page``).
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from streamlit.testing.v1 import AppTest
+
+ROOT = Path(__file__).resolve().parents[2]
+HARNESS = str(ROOT / "tests" / "app" / "harness.py")
+SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session2.csv"
+TIMEOUT = 180  # the first run trains the models
+
+
+@pytest.fixture(scope="module", autouse=True)
+def small_training(tmp_path_factory):
+    old = os.environ.get("NNFB_APP_TRAIN_ROWS")
+    os.environ["NNFB_APP_TRAIN_ROWS"] = "2500"
+    yield
+    if old is None:
+        os.environ.pop("NNFB_APP_TRAIN_ROWS", None)
+    else:
+        os.environ["NNFB_APP_TRAIN_ROWS"] = old
+
+
+def open_page(page: str, **state) -> AppTest:
+    at = AppTest.from_file(HARNESS, default_timeout=TIMEOUT)
+    at.session_state["_test.page"] = page
+    for key, value in state.items():
+        at.session_state[key] = value
+    at.run()
+    assert not at.exception, at.exception
+    return at
+
+
+def nnfb_sentence(at: AppTest) -> str:
+    boxes = [s.value for s in at.success] or [i.value for i in at.info]
+    return boxes[0]
+
+
+TABLE_COLUMNS = {  # AppTest reports no key for display-only dataframes: find each table by a column of its own
+    "session.table": "NNFB suggestion",
+    "stroke.methods": "searched on",
+    "tuning.stroke": "searched on",
+    "benchmark.table1": "mean",
+}
+
+
+def method_table(at: AppTest, key: str):
+    return next(df.value for df in at.dataframe if df.key == key or TABLE_COLUMNS[key] in df.value.columns)
+
+
+def test_entry_point_opens_on_the_sample_data_with_a_trained_model():
+    at = AppTest.from_file(str(ROOT / "app.py"), default_timeout=TIMEOUT).run()
+    assert not at.exception, at.exception
+    assert at.title[0].value == "Feedback for simulator strokes"
+    metrics = {m.label: m.value for m in at.metric}
+    assert metrics["Strokes in this session"] == "320"
+    assert at.selectbox(key="nnfb.training_choice").value == "mastoidectomy.csv"
+    assert at.selectbox(key="nnfb.session_choice").value == "novice13_session1.csv"
+    assert at.number_input(key="nnfb.max_changes").value == 1
+    assert set(at.multiselect(key="nnfb.methods").value) == {"rr", "ri", "sv", "ilp"}
+    assert at.select_slider(key="nnfb.lam").value == 0.05
+    summary = " ".join(c.value for c in at.caption)
+    assert "trained on 2,500 strokes" in summary and "novice13_session1" in summary
+
+
+def test_session_page_shows_timeline_table_and_filters():
+    at = open_page("pages/session.py")
+    assert at.title[0].value == "Session"
+    table = method_table(at, "session.table")
+    assert {"stroke", "time (s)", "expert probability", "NNFB suggestion", "drill force (N)", "duration (s)"} <= set(
+        table.columns
+    )
+    assert len(table) == 320
+    novice_count = int(at.metric[1].value.replace(",", ""))
+    at.toggle(key="session.only_novice").set_value(True).run()
+    assert not at.exception
+    table = method_table(at, "session.table")
+    assert len(table) == novice_count
+    assert (table["expert probability"] < 0.5).all()
+    assert table["NNFB suggestion"].str.len().gt(0).all()
+    window = at.slider(key="session.time")
+    window.set_value((window.min, window.min + 30.0)).run()
+    times = method_table(at, "session.table")["time (s)"]
+    assert 0 < len(times) < novice_count and times.max() <= window.min + 30.0
+
+
+def test_session_page_opens_the_chosen_stroke():
+    at = open_page("pages/session.py")
+    picker = at.selectbox(key="session.pick")
+    novice = [i for i, label in enumerate(picker.options) if "novice" in label]
+    assert len(novice) >= 2  # novice strokes are listed first
+    chosen = picker.options[novice[1]]
+    picker.select_index(novice[1]).run()
+    at.button(key="session.open").click().run()
+    assert not at.exception
+    assert at.title[0].value == chosen.split(" — ")[0]
+
+
+def test_stroke_page_suggestion_reacts_to_lambda_and_c():
+    at = open_page("pages/stroke.py", **{"nnfb.lam": 0.0})
+    assert at.title[0].value.startswith("Stroke ")
+    free = nnfb_sentence(at)
+    assert free.startswith("**") and " from " in free
+    labels = [m.label for m in at.metric]
+    assert "Expert probability (neural network)" in labels and "Second opinion (random forest)" in labels
+    table = method_table(at, "stroke.methods")
+    assert {"method", "suggestion", "after: neural network", "after: random forest", "time (ms)"} <= set(table.columns)
+    assert len(table) == 1 + len(at.multiselect(key="nnfb.methods").value)
+    assert (table["changes"] <= 1).all()
+
+    assert any(c.value.startswith("NNFB ran with λ = 0, ε = 0.1 and at most C = 1") for c in at.caption)
+    at.select_slider(key="nnfb.lam").set_value(1.0).run()
+    assert not at.exception
+    # The caption is read back from the result's recorded parameters, so this proves the search reran with λ = 1.
+    assert any(c.value.startswith("NNFB ran with λ = 1, ε = 0.1") for c in at.caption)
+
+    at.select_slider(key="nnfb.lam").set_value(0.0).run()
+    at.number_input(key="nnfb.max_changes").set_value(3).run()
+    assert not at.exception
+    table = method_table(at, "stroke.methods")
+    assert (table["changes"] <= 3).all()
+    assert table["changes"].max() >= 2  # with λ = 0 and C = 3, some method uses more than one change
+
+
+def test_stroke_page_navigation_and_what_if():
+    at = open_page("pages/stroke.py")
+    first = at.title[0].value
+    at.button(key="stroke.next").click().run()
+    assert at.title[0].value != first
+    at.button(key="stroke.prev").click().run()
+    assert at.title[0].value == first
+
+    before = {m.label: m.value for m in at.metric}
+    force = at.number_input(key="whatif.drill_force")
+    at.number_input(key="whatif.drill_force").set_value(force.value + 0.4).run()
+    assert not at.exception
+    after = [m for m in at.metric if m.label == "Expert probability (random forest)"]
+    assert after and "from" in after[0].proto.delta
+    assert any("drill force" in c.value for c in at.caption if c.value.startswith("Changed:"))
+    assert before  # the page showed its metrics before the edit too
+
+
+def test_freezing_a_feature_removes_it_from_every_suggestion():
+    at = open_page("pages/tuning.py")
+    assert at.title[0].value == "Tuning"
+    table = method_table(at, "tuning.stroke")
+    suggested = table["suggestion"].iloc[0]  # NNFB's
+    feature = next(
+        f
+        for f in ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
+        if f.replace("_", " ") in suggested
+    )
+    label = feature.replace("_", " ")
+    at.toggle(key=f"tuning.frozen.{feature}").set_value(True).run()
+    assert not at.exception
+    table = method_table(at, "tuning.stroke")
+    assert not table["suggestion"].str.contains(label).any(), table["suggestion"].tolist()
+    assert any(c.value.startswith("In use — frozen: " + label) for c in at.caption)
+    # The setting is shared: the Session page's suggestions for every novice stroke leave it alone too.
+    at.switch_page(str(ROOT / "pages" / "session.py")).run()
+    assert not at.exception
+    suggestions = method_table(at, "session.table")["NNFB suggestion"]
+    assert suggestions.str.len().gt(0).any()
+    assert not suggestions.str.contains(label).any()
+
+
+def test_tuning_rejects_an_inverted_range_and_keeps_the_settings():
+    at = open_page("pages/tuning.py")
+    at.number_input(key="tuning.lo.drill_force").set_value(5.0).run()
+    assert not at.exception
+    assert any("above the highest" in e.value for e in at.error)
+    assert at.session_state["nnfb.bounds"] == {}
+    at.number_input(key="tuning.lo.drill_force").set_value(0.5).run()
+    assert not at.error
+    assert at.session_state["nnfb.bounds"]["drill_force"][0] == 0.5
+    table = method_table(at, "tuning.stroke")
+    assert table["suggestion"].str.len().gt(0).all()
+    at.button(key="tuning.reset").click().run()
+    assert at.session_state["nnfb.bounds"] == {}
+
+
+def test_uploading_a_session_and_a_bad_file():
+    at = open_page("pages/session.py")
+    at.selectbox(key="nnfb.session_choice").set_value("upload").run()
+    at.file_uploader(key="nnfb.session_upload").set_value(("mine.csv", SESSION_CSV.read_bytes(), "text/csv")).run()
+    assert not at.exception
+    assert any("Loaded 300 strokes from mine.csv" in s.value for s in at.sidebar.success)
+    assert at.metric[0].value == "300 of 300"
+    bad = b"participant,stroke,drill_force\nN1,1,abc\n"
+    at.file_uploader(key="nnfb.session_upload").set_value(("broken.csv", bad, "text/csv")).run()
+    assert not at.exception
+    errors = [e.value for e in at.sidebar.error]
+    assert errors and errors[0].startswith("Not loaded — ") and "broken.csv" in errors[0]
+    assert at.metric[0].value == "300 of 300"  # the previous session stays under review
+
+
+def test_uploading_a_bad_training_table_keeps_the_model():
+    at = open_page("pages/overview.py")
+    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
+    assert not at.exception
+    at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", SESSION_CSV.read_bytes(), "text/csv")).run()
+    assert not at.exception
+    errors = [e.value for e in at.sidebar.error]
+    assert errors and "novice" in errors[0]  # a single novice's session cannot train a model
+    assert any("trained on 2,500 strokes" in c.value for c in at.sidebar.caption)
+
+
+def test_benchmark_page_runs_a_small_protocol():
+    at = open_page("pages/benchmark.py")
+    assert at.title[0].value == "Benchmark"
+    at.number_input(key="benchmark.rows").set_value(2500)
+    at.number_input(key="benchmark.strokes").set_value(10)
+    at.multiselect(key="benchmark.methods").set_value(["nnfb", "rr"])
+    at.button[0].click().run(timeout=300)
+    assert not at.exception
+    assert [s.value for s in at.subheader][:2] == ["Table 1 · Effectiveness", "Table 2 · Seconds per suggestion"]
+    table = method_table(at, "benchmark.table1")
+    assert list(table.index.get_level_values("method")) == ["nnfb", "rr"]
