@@ -1,0 +1,151 @@
+"""Report: the session's feedback report — a preview of its summary, advice, charts and strokes, and downloads
+(self-contained HTML for the debrief, CSV for spreadsheets, JSON for other tools)."""
+
+from __future__ import annotations
+
+import json
+import re
+
+import streamlit as st
+import streamlit.components.v1 as components
+
+from nnfb.plots.session import feature_ranges, probability_timeline
+from nnfb.report import Report, build_report, report_to_csv, report_to_frame, report_to_html, report_to_json
+from ui.state import AppContext, feedback_for, get_context, method_label
+
+
+def _plain(text: str) -> str:
+    """``text`` shown literally in Streamlit markdown (feature names and ids come from the user's files)."""
+    return re.sub(r"([\\`*_{}\[\]()#+\-.!|<>~$:])", r"\\\1", text)
+
+
+ctx = get_context()
+st.title("Report")
+st.caption(f"{ctx.session_label} · {len(ctx.session):,} strokes · model: {ctx.source_label}")
+
+# -- what goes into the report ------------------------------------------------------------------------------------
+chosen = ["nnfb", *ctx.methods]
+include = st.toggle(
+    "Include the chosen baselines",
+    value=True,
+    key="report.baselines",
+    disabled=not ctx.methods,
+    help="The baselines picked in the sidebar get a column each in the stroke table and a row each in the CSV.",
+)
+methods = chosen if include else ["nnfb"]
+st.caption("Methods in the report: " + ", ".join(method_label(m) for m in methods))
+
+# Each method is computed (and cached) on its own, so the bar moves method by method; the merged call below is
+# then served from the cache.
+progress = st.progress(0.0, text="Generating feedback…")
+for i, method in enumerate(methods):
+    progress.progress(i / len(methods), text=f"Generating feedback with {method_label(method)}…")
+    feedback_for(ctx, [method])
+progress.empty()
+run = feedback_for(ctx, methods)
+
+
+@st.cache_data(show_spinner=False, max_entries=16)
+def _render(key: str, fmt: str, _report: Report) -> str:
+    writers = {"html": report_to_html, "csv": report_to_csv, "json": report_to_json}
+    return writers[fmt](_report)
+
+
+def _report_key(ctx: AppContext, methods: list[str]) -> str:
+    return json.dumps(
+        {"model": ctx.bundle.model_id, "model_obj": id(ctx.bundle), "session": ctx.session_key, "methods": methods,
+         "settings": ctx.settings.to_dict(), "params": ctx.method_params, "seed": ctx.seed,
+         "training": ctx.training.content_hash},
+        sort_keys=True, default=str,
+    )
+
+
+report = build_report(ctx.bundle, ctx.session, run, ctx.training)
+key = _report_key(ctx, methods)
+summary = report.summary
+
+# -- downloads ----------------------------------------------------------------------------------------------------
+stem = "nnfb_report_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", "_".join(summary.sessions or summary.participants or
+                                                                   (summary.session_name,)))[:80].strip("_.")
+st.subheader("Download")
+left, middle, right = st.columns(3)
+with st.spinner("Preparing the files…"):
+    html_text = _render(key, "html", report)
+    csv_text = _render(key, "csv", report)
+    json_text = _render(key, "json", report)
+left.download_button(
+    "HTML report (opens offline, prints to PDF)", html_text, file_name=f"{stem}.html", mime="text/html",
+    key="report.download_html", icon=":material/description:", use_container_width=True,
+)
+middle.download_button(
+    "CSV (one row per stroke and method)", csv_text, file_name=f"{stem}.csv", mime="text/csv",
+    key="report.download_csv", icon=":material/table:", use_container_width=True,
+)
+right.download_button(
+    "JSON (records, summary, settings)", json_text, file_name=f"{stem}.json", mime="application/json",
+    key="report.download_json", icon=":material/data_object:", use_container_width=True,
+)
+st.caption(
+    f"HTML {len(html_text.encode()) / 2**20:.1f} MiB (plotly.js included, so it opens without a network) · "
+    f"CSV {len(csv_text.encode()) / 1024:.0f} KiB · JSON {len(json_text.encode()) / 1024:.0f} KiB. "
+    "From the command line: `python -m nnfb report --train TRAIN.csv --session SESSION.csv --out report.html`."
+)
+
+# -- preview ------------------------------------------------------------------------------------------------------
+st.subheader("Preview")
+st.markdown(f"**{_plain(summary.title)}**")
+cards = st.columns(4)
+cards[0].metric("Strokes", f"{summary.n_strokes:,}")
+cards[1].metric("Rated novice", f"{summary.n_novice:,} ({summary.novice_share:.0%})")
+if summary.n_searched:
+    cards[2].metric(
+        "NNFB confidence before → after",
+        f"{summary.mean_p_expert_before:.2f} → {summary.mean_p_expert_after:.2f}",
+    )
+    cards[3].metric("Made expert-like", f"{summary.n_improved} of {summary.n_searched}")
+
+st.markdown("##### Most frequent advice")
+if not summary.n_searched:
+    st.info("No stroke of this session is rated novice: no feedback needed.")
+elif not summary.advice:
+    st.warning("No change within the allowed ranges helped any novice stroke; widen the bounds on the Tuning page.")
+else:
+    for advice in summary.advice[:6]:
+        st.progress(advice.share, text=f"**{_plain(advice.text)}** — {advice.share:.0%} of novice strokes ({advice.count})")
+
+strokes = report.strokes
+times = strokes["time"].to_numpy(dtype=float)
+st.plotly_chart(
+    probability_timeline(
+        strokes["p_expert"].to_numpy(dtype=float), stroke_ids=strokes["stroke"].tolist(),
+        times=times if len(times) and (times == times).all() else None,
+    ),
+    key="report.timeline",
+)
+st.plotly_chart(
+    feature_ranges(report.values, ctx.training.X, ctx.training.labels, ctx.bundle.schema,
+                   stroke_ids=strokes["stroke"].tolist()),
+    key="report.ranges",
+)
+
+st.markdown("##### Every stroke and method (as in the CSV)")
+frame = report_to_frame(report)
+shown = ["stroke", "method", "predicted_novice", "p_expert_before", "p_expert_after", "message"]
+st.dataframe(
+    frame[shown], hide_index=True, key="report.table",
+    column_config={
+        "predicted_novice": st.column_config.CheckboxColumn("novice"),
+        "p_expert_before": st.column_config.NumberColumn("before", format="%.2f"),
+        "p_expert_after": st.column_config.NumberColumn("after", format="%.2f"),
+        "message": st.column_config.TextColumn("suggestion", width="large"),
+    },
+)
+
+with st.expander("Settings recorded in the report (to reproduce it)"):
+    st.code(report.settings["command"], language="bash")
+    st.json({k: report.settings[k] for k in ("methods", "lambda", "epsilon", "max_changes", "bounds", "frozen",
+                                             "random_state", "model_id", "nnfb_version")})
+
+if st.toggle("Show the HTML report as it will look", key="report.show_html",
+             help="Renders the downloadable file below (a few MB; it may take a moment)."):
+    components.html(html_text, height=900, scrolling=True)
