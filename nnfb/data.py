@@ -183,6 +183,16 @@ def validate_frame(
     if wanted is None:
         feature_names = candidates
     else:
+        wanted = [_canonical_column(f) for f in wanted]
+        reserved = [f for f in wanted if f in ID_COLUMNS or f == LABEL_COLUMN]
+        if reserved:
+            raise InputError(
+                f"{where}: {quote(reserved[0])} is an id or label column and cannot be a feature; give the model "
+                "features other than participant, session, stroke, time and label."
+            )
+        if len(set(wanted)) != len(wanted):
+            raise InputError(f"{where}: feature {quote(next(f for f in wanted if wanted.count(f) > 1))} is listed "
+                             "twice; list each feature once.")
         missing = [f for f in wanted if f not in frame.columns]
         if missing:
             raise InputError(
@@ -475,8 +485,11 @@ def _numeric_column(column: pd.Series, name: str, where: str, lines: np.ndarray)
                 f"{where}: column {quote(name)} has text {quote(text.iloc[row])} on line {lines[row]} where a "
                 f"number is expected ({int(bad.sum())} such cell(s)); fix or remove those rows."
             )
-    with np.errstate(over="ignore", invalid="ignore"):
-        array = values.to_numpy(dtype=np.float64)
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            array = values.to_numpy(dtype=np.float64)
+    except (OverflowError, ValueError, TypeError):  # e.g. a 400-digit integer, which pandas keeps as a Python int
+        array = np.array([_to_float(v) for v in values], dtype=np.float64)
     missing = np.isnan(array)
     if missing.any():
         row = int(np.flatnonzero(missing)[0])
@@ -488,10 +501,19 @@ def _numeric_column(column: pd.Series, name: str, where: str, lines: np.ndarray)
     if infinite.any():
         row = int(np.flatnonzero(infinite)[0])
         raise InputError(
-            f"{where}: column {quote(name)} has {int(infinite.sum())} infinite value(s), first on line "
+            f"{where}: column {quote(name)} has {int(infinite.sum())} infinite or too large value(s), first on line "
             f"{lines[row]}; replace them with finite numbers."
         )
     return pd.Series(array, index=column.index, name=name)
+
+
+def _to_float(value: object) -> float:
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        return float("inf") if value > 0 else float("-inf")  # type: ignore[operator]
+    except (TypeError, ValueError):
+        return float("nan")
 
 
 def _all_numbers(column: pd.Series) -> pd.Series | None:
