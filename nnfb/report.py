@@ -46,7 +46,8 @@ from nnfb.methods import METHODS
 from nnfb.plots.session import feature_ranges, probability_timeline
 from nnfb.results import Change, FeedbackResult, FeedbackRun
 from nnfb.schema import Schema
-from nnfb.text import format_value, quote
+from nnfb.text import format_value as _format_value
+from nnfb.text import quote
 from nnfb.version import __version__
 
 REPORT_FORMAT = "nnfb-report"
@@ -645,6 +646,12 @@ def _e(value: Any) -> str:
     return html.escape("" if value is None else str(value), quote=True)
 
 
+def _number(value: float, span: float) -> str:
+    """:func:`nnfb.text.format_value` without a minus sign on a value that rounds to zero (``-0`` → ``0``)."""
+    text = _format_value(value, span)
+    return text[1:] if text.startswith("-") and not text.strip("-0.") else text
+
+
 def _pct(share: float) -> str:
     return f"{share:.0%}"
 
@@ -741,19 +748,31 @@ def _stroke_table(report: Report) -> str:
             cells.append("" if pd.isna(stroke.time) else f"{stroke.time:.2f}")
         cells.append(f"{stroke.p_expert:.2f}")
         for j, n in enumerate(names):
-            text = _e(format_value(float(report.values[i, j]), spans[n]))
+            text = _e(_number(float(report.values[i, j]), spans[n]))
             if n in changed:
-                target = _e(format_value(changed[n].to_value, spans[n]))
+                target = _e(_number(changed[n].to_value, spans[n]))
                 text = f"<span class='chg'>{text} → {target}</span>"
             cells.append(text)
-        cells.append(_e(main.message) if main else "–")
+        if main is None:
+            message = "–"
+        elif main.predicted_novice:
+            message = _e(main.message)
+        else:  # the full "expert-like stroke ..." sentence would repeat the probability shown two columns left
+            message = "expert-like: no change needed"
+        cells.append(message)
         cells.append(f"{main.p_expert_before:.2f} → {main.p_expert_after:.2f}" if main else "–")
         for m in others:
             r = results.get(m)
             cells.append(f"{_e(_short(r.changes, specs, spans))}<br><span class='p'>→ {r.p_expert_after:.2f}</span>"
                          if r and r.predicted_novice else ("–" if r is None else "no change needed"))
         row_class = "novice" if novice else "expert"
-        lines.append(f"<tr class='{row_class}'>" + "".join(f"<td>{c}</td>" for c in cells) + "</tr>")
+        n_fixed = len(cells) - len(others) - 2
+        kinds = [""] * n_fixed + ["msg", ""] + ["alt"] * len(others)
+        lines.append(
+            f"<tr class='{row_class}'>"
+            + "".join(f"<td class='{k}'>{c}</td>" if k else f"<td>{c}</td>" for k, c in zip(kinds, cells, strict=True))
+            + "</tr>"
+        )
     return (
         "<section class='wide'><h2>Every stroke</h2><p class='note'>Rows in red are rated novice by the primary "
         "model. A changed metric shows <span class='chg'>now → suggested</span>; confidence is the method's own "
@@ -769,7 +788,7 @@ def _short(changes: Sequence[Change], specs, spans) -> str:
     for c in changes:
         spec = specs.get(c.feature)
         label = spec.label if spec else c.feature
-        parts.append(f"{label} → {format_value(c.to_value, spans.get(c.feature, 1.0))}")
+        parts.append(f"{label} → {_number(c.to_value, spans.get(c.feature, 1.0))}")
     return "; ".join(parts)
 
 
@@ -837,7 +856,7 @@ ol.advice .bar { position: absolute; left: 0; top: 0; bottom: 0; background: #fb
 table { border-collapse: collapse; font-size: .85rem; }
 th, td { border: 1px solid var(--line); padding: 3px 6px; text-align: left; vertical-align: top; }
 table.strokes { width: 100%; } table.strokes td { white-space: nowrap; }
-table.strokes td:nth-last-child(-n+3) { white-space: normal; min-width: 160px; }
+table.strokes td.msg { white-space: normal; min-width: 220px; } table.strokes td.alt { white-space: normal; }
 table.strokes thead th { background: #f4f6f8; position: sticky; top: 0; }
 tr.novice td:first-child { border-left: 4px solid var(--accent); } tr.expert { color: var(--muted); }
 .chg { background: #fff1c2; font-weight: 600; } .p { color: var(--muted); }
@@ -851,7 +870,8 @@ footer { margin-top: 32px; border-top: 1px solid var(--line); padding-top: 8px; 
   .modebar-container, .modebar { display: none !important; }
   section { break-inside: avoid-page; } section.wide { page: wide; break-inside: auto; break-before: page; }
   .chart { break-inside: avoid; } h2, h3 { break-after: avoid; }
-  table { font-size: 7.5pt; } table.strokes td { white-space: normal; }
+  table { font-size: 7pt; } table.strokes td { white-space: normal; padding: 2px 3px; }
+  table.strokes td.msg { min-width: 0; width: 22%; }
   thead { display: table-header-group; } tr { break-inside: avoid; }
   table.strokes thead th { position: static; }
   tr.novice td:first-child { border-left: 3px solid #000; }

@@ -256,8 +256,9 @@ def _grid(titles: list[str], row_height: int) -> tuple[go.Figure, list[tuple[int
     fig = make_subplots(rows=rows, cols=cols, subplot_titles=titles, vertical_spacing=spacing,
                         horizontal_spacing=0.08)
     fig.update_layout(
-        height=total, template="plotly_white", margin={"l": 50, "r": 20, "t": 90, "b": 30},
-        legend={"orientation": "h", "yanchor": "bottom", "y": 1.0 + 40 / total, "xanchor": "right", "x": 1.0},
+        height=total, template="plotly_white", margin={"l": 50, "r": 20, "t": 80, "b": 60},
+        # Below the panels: above them it collides with the figure title on narrow screens and paper.
+        legend={"orientation": "h", "yanchor": "top", "y": -20 / total, "xanchor": "center", "x": 0.5},
     )
     return fig, [(k // cols + 1, k % cols + 1) for k in range(n)]
 
