@@ -122,7 +122,7 @@ def load_strokes(
     schema: Schema | str | Path | None = None,
     features: Sequence[str] | None = None,
     require_labels: bool = False,
-    max_bytes: int = DEFAULT_MAX_BYTES,
+    max_bytes: int | None = None,
 ) -> StrokeTable:
     """Read and validate a stroke table.
 
@@ -130,12 +130,13 @@ def load_strokes(
     (e.g. a model's feature names) or ``schema`` fix which columns are features; otherwise every non-id, non-label
     column is. With a path and no schema, a schema file next to the CSV is used if present. Commas, semicolons
     (with decimal commas), tabs and ``|`` are recognised as delimiters; UTF-8 (with or without BOM) and UTF-16
-    with BOM as encodings. A file over ``max_bytes`` is refused before it is read.
+    with BOM as encodings. A file over ``max_bytes`` (default :data:`DEFAULT_MAX_BYTES`, read at call time) is
+    refused before it is read.
 
     Raises :class:`InputError` — and nothing else — for anything unusable, with the column and the line of the
     file. Values outside the schema's bounds are kept and reported in ``StrokeTable.warnings``.
     """
-    raw, name = _read_bytes(source, name, max_bytes)
+    raw, name = _read_bytes(source, name, DEFAULT_MAX_BYTES if max_bytes is None else max_bytes)
     if schema is None and isinstance(source, (str, Path)):
         schema = find_schema_file(source)
     if isinstance(schema, (str, Path)):
@@ -236,7 +237,8 @@ def validate_frame(
 def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PER_CLASS) -> None:
     """A table a model can learn from: labelled, both classes, enough strokes of each, ranges a float can hold.
 
-    A constant feature is allowed here: :func:`nnfb.bundle.train_bundle` freezes it with a warning.
+    One constant feature is allowed here (:func:`nnfb.bundle.train_bundle` freezes it with a warning); a table
+    whose every feature is constant is not.
     """
     where = quote(table.name)
     if table.labels is None:
@@ -261,6 +263,8 @@ def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PE
             f"{where}: column {quote(table.feature_names[j])} ranges from {X[:, j].min():g} to {X[:, j].max():g}, "
             "too wide to scale; check its unit or remove the extreme values."
         )
+    if (span <= 0).all():
+        raise InputError(f"{where}: every feature is constant; no model can be learned from it.")
 
 
 def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes, str]:

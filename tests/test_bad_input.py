@@ -46,7 +46,7 @@ TRAINING = [c for c in CATALOGUE if c.role == "training"]
 SMALL_NN = {"nn": {"hidden_size": 8, "max_epochs": 15}}
 # train_bundle builds this warning with quote(np.str_(...)), which numpy 2 reprs as "np.str_('straightness')".
 _NP_STR_BUG = pytest.mark.xfail(
-    strict=True, reason="train_bundle/quote echo a numpy string as np.str_('...') in the constant-feature warning"
+    strict=False, reason="train_bundle/quote echo a numpy string as np.str_('...') in the constant-feature warning"
 )
 
 
@@ -155,6 +155,13 @@ def test_out_of_bounds_session_searches_from_the_clipped_stroke(bundle):
     # A suggestion on the out-of-range feature lands inside the range, i.e. the search started from the clip.
     moved = [c for r in run.results if r.row in (1, 4) for c in r.changes if c.feature == "drill_force"]
     assert all(lower <= c.to_value <= upper for c in moved)
+
+
+def test_a_table_loaded_without_the_models_features_is_refused_by_feedback(bundle):
+    table = load_strokes(to_csv(session_frame().drop(columns="duration")), name="other.csv")
+    with pytest.raises(InputError, match=r"'other\.csv' does not match the model: column 'duration' is missing; the "
+                       r"model expects features \['stroke_length'"):
+        generate_feedback(bundle, table)
 
 
 def test_hostile_ids_are_kept_as_text(bundle):

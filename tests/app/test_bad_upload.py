@@ -1,0 +1,177 @@
+"""Bad and hostile uploads in the dashboard (catalogue: tests/bad_inputs), through AppTest's file uploader.
+
+For every catalogued file uploaded as a session or as a training table: no exception; a rejected file's message
+(the library's, after "Not loaded — ") is shown in the sidebar right under its uploader; the data under review,
+the model and the settings stay exactly as they were. A file that loads replaces the data and says so.
+The upload size limit is Streamlit's ``server.maxUploadSize`` (enforced by the browser and the upload endpoint,
+which AppTest bypasses) backed by the loader's own ``max_bytes`` limit, tested here with a lowered limit.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import subprocess
+import sys
+import tomllib
+from pathlib import Path
+
+import pytest
+from streamlit.testing.v1 import AppTest
+
+import nnfb.data
+from tests.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, session_frame, to_csv
+
+ROOT = Path(__file__).resolve().parents[2]
+HARNESS = str(ROOT / "tests" / "app" / "harness.py")
+TIMEOUT = 240  # the first run trains the sample models (cached for the process afterwards)
+SESSIONS = [c for c in CATALOGUE if c.role == "session"]
+TRAINING = [c for c in CATALOGUE if c.role == "training"]
+# ui.state accepts an uploaded session without showing StrokeTable.warnings (out-of-range values, ignored columns).
+_WARNINGS_NOT_SHOWN = pytest.mark.xfail(
+    strict=False, reason="the dashboard does not show a loaded session's warnings next to the uploader"
+)
+_NP_STR_BUG = pytest.mark.xfail(
+    strict=False, reason="train_bundle/quote echo a numpy string as np.str_('...') in the constant-feature warning"
+)
+
+
+def _params(cases):
+    marks = {"out_of_bounds": _WARNINGS_NOT_SHOWN, "extra_column": _WARNINGS_NOT_SHOWN,
+             "train_constant_feature": _NP_STR_BUG}
+    return [pytest.param(c, id=c.id, marks=marks.get(c.id, ())) for c in cases]
+
+
+@pytest.fixture(scope="module", autouse=True)
+def small_training():
+    old = os.environ.get("NNFB_APP_TRAIN_ROWS")
+    os.environ["NNFB_APP_TRAIN_ROWS"] = "2500"  # the same subset as tests/app/test_pages.py: one cached model
+    PICKLE_MARKER.unlink(missing_ok=True)
+    yield
+    if old is None:
+        os.environ.pop("NNFB_APP_TRAIN_ROWS", None)
+    else:
+        os.environ["NNFB_APP_TRAIN_ROWS"] = old
+    assert not PICKLE_MARKER.exists(), "a hostile upload was unpickled"
+
+
+def _app() -> AppTest:
+    at = AppTest.from_file(HARNESS, default_timeout=TIMEOUT)
+    at.session_state["_test.page"] = "pages/overview.py"
+    at.run()
+    assert not at.exception, at.exception
+    # Settings that must survive every upload.
+    at.select_slider(key="nnfb.lam").set_value(0.2).run()
+    at.number_input(key="nnfb.max_changes").set_value(2).run()
+    return at
+
+
+def _state(at: AppTest) -> dict:
+    return {
+        "caption": [c.value for c in at.sidebar.caption],  # model summary and the session under review
+        "lam": at.session_state["nnfb.lam"],
+        "max_changes": at.session_state["nnfb.max_changes"],
+        "bounds": at.session_state["nnfb.bounds"],
+    }
+
+
+def _message_under(at: AppTest, uploader_key: str):
+    """The sidebar element right after the uploader (where its message is drawn), and everything else."""
+    elements = list(at.sidebar)
+    position = next(i for i, e in enumerate(elements) if getattr(e, "key", None) == uploader_key)
+    return elements[position + 1]
+
+
+def _upload(at: AppTest, key: str, name: str, data: bytes) -> None:
+    at.file_uploader(key=key).set_value((name, data, "text/csv")).run()
+    assert not at.exception, at.exception
+
+
+@pytest.fixture(scope="module")
+def session_app() -> AppTest:
+    at = _app()
+    at.selectbox(key="nnfb.session_choice").set_value("upload").run()
+    _upload(at, "nnfb.session_upload", "good.csv", to_csv(session_frame()))
+    assert "Reviewing:** Uploaded: good.csv — 12 strokes" in _state(at)["caption"][0]
+    return at
+
+
+@pytest.fixture(scope="module")
+def training_app() -> AppTest:
+    at = _app()
+    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
+    return at
+
+
+@pytest.mark.parametrize("case", _params(SESSIONS))
+def test_session_upload(case, session_app):
+    at = session_app
+    before = _state(at)
+    name = f"{case.id}.csv"
+    _upload(at, "nnfb.session_upload", name, case.make())
+    after = _state(at)
+    shown = _message_under(at, "nnfb.session_upload")
+    assert (after["lam"], after["max_changes"], after["bounds"]) == (before["lam"], before["max_changes"],
+                                                                      before["bounds"])
+    model_before, model_after = (s["caption"][0].split("**Reviewing:**")[0] for s in (before, after))
+    assert model_after == model_before  # a session upload never touches the model
+    if not case.loads:
+        assert type(shown).__name__ == "Error", shown
+        assert shown.value.startswith(f"Not loaded — {name!r}"), shown.value
+        assert re.search(case.error, shown.value), (case.error, shown.value)
+        assert after["caption"] == before["caption"]  # the previous session stays under review
+        return
+    assert type(shown).__name__ == "Success" and f"Loaded 12 strokes from {name}" in shown.value, shown
+    assert f"Reviewing:** Uploaded: {name} — 12 strokes" in after["caption"][0]
+    if case.warning:
+        assert any(re.search(case.warning, w.value) for w in at.sidebar.warning), [w.value for w in at.sidebar.warning]
+
+
+@pytest.mark.parametrize("case", _params(TRAINING))
+def test_training_upload(case, training_app):
+    at = training_app
+    before = _state(at)
+    name = f"{case.id}.csv"
+    _upload(at, "nnfb.training_upload", name, case.make())
+    after = _state(at)
+    assert (after["lam"], after["max_changes"]) == (before["lam"], before["max_changes"])
+    if not case.loads:
+        errors = [e.value for e in at.sidebar.error]
+        assert errors and errors[0].startswith(f"Not loaded — {name!r}"), errors
+        assert re.search(case.error, errors[0]), (case.error, errors[0])
+        assert after["caption"] == before["caption"]  # same model, same session
+        return
+    assert f"trained on 60 strokes of Uploaded: {name}" in after["caption"][0], after["caption"]
+    if case.warning:
+        assert any(re.search(case.warning, w.value) for w in at.sidebar.warning), [w.value for w in at.sidebar.warning]
+
+
+def test_loader_limit_behind_the_upload(session_app, monkeypatch):
+    """An upload over the loader's limit is refused with the size in the message, and nothing is replaced."""
+    at = session_app
+    before = _state(at)
+    monkeypatch.setattr(nnfb.data, "DEFAULT_MAX_BYTES", 500)
+    data = to_csv(session_frame())
+    _upload(at, "nnfb.session_upload", "large.csv", data)
+    shown = _message_under(at, "nnfb.session_upload")
+    assert type(shown).__name__ == "Error"
+    assert re.search(rf"'large\.csv' is {len(data)} bytes, over the 500 bytes limit; split it", shown.value), shown
+    assert _state(at)["caption"] == before["caption"]
+
+
+def test_streamlit_upload_limit_is_configured_and_read():
+    config = tomllib.loads((ROOT / ".streamlit" / "config.toml").read_text(encoding="utf-8"))
+    limit_mb = config["server"]["maxUploadSize"]
+    assert isinstance(limit_mb, int) and 1 <= limit_mb <= nnfb.data.DEFAULT_MAX_BYTES // 2**20
+    read = subprocess.run(
+        [sys.executable, "-c", "import streamlit.config as c; print(c.get_option('server.maxUploadSize'))"],
+        cwd=ROOT, capture_output=True, text=True, timeout=60,
+    )
+    assert read.stdout.strip() == str(limit_mb), read.stderr
+
+
+def test_hostile_pickle_upload_is_never_unpickled(session_app):
+    # Renamed to .csv: the uploader's type filter already refuses a .pkl name.
+    _upload(session_app, "nnfb.session_upload", "session.csv", BY_ID["pickle"].make())
+    assert "is a Python pickle" in _message_under(session_app, "nnfb.session_upload").value
+    assert not PICKLE_MARKER.exists()
