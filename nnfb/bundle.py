@@ -28,6 +28,7 @@ import torch
 from nnfb.constraints import FeedbackSettings, resolve_constraints, Constraints
 from nnfb.data import StrokeTable, check_training_table
 from nnfb.errors import BundleError, InputError
+from nnfb.models import forest
 from nnfb.models.mlp import MLPClassifier
 from nnfb.scaling import MinMaxScaler
 from nnfb.schema import Schema
@@ -71,6 +72,7 @@ def _load_nn(directory: Path, meta: dict[str, Any], n_features: int) -> MLPClass
 
 
 MODEL_KINDS: dict[str, ModelKind] = {"nn": ModelKind("nn", _train_nn, _save_nn, _load_nn, NN_FILE)}
+MODEL_KINDS["forest"] = ModelKind("forest", forest.train_forest, forest.save_forest, forest.load_forest, forest.FOREST_FILE)
 
 
 def register_model_kind(kind: ModelKind) -> None:

@@ -7,12 +7,20 @@ from typing import Any
 from nnfb.errors import InputError
 from nnfb.methods.base import FeedbackMethod, SearchOutput
 from nnfb.methods.exhaustive import Exhaustive
+from nnfb.methods.ilp import ILP
 from nnfb.methods.nnfb import NNFB
+from nnfb.methods.ri import RandomIterative
+from nnfb.methods.rr import RandomRandom
+from nnfb.methods.sv import SplitVoting
 from nnfb.text import quote
 
 METHODS: dict[str, type[FeedbackMethod]] = {
     NNFB.name: NNFB,
     Exhaustive.name: Exhaustive,
+    RandomRandom.name: RandomRandom,
+    RandomIterative.name: RandomIterative,
+    SplitVoting.name: SplitVoting,
+    ILP.name: ILP,
 }
 # What ``--method all`` runs: the paper's comparison (the exhaustive yardstick is asked for by name).
 PAPER_METHODS: tuple[str, ...] = tuple(m for m in ("nnfb", "rr", "ri", "sv", "ilp") if m in METHODS)

@@ -1,0 +1,38 @@
+"""RR, random random (the paper's weakest baseline): one random mutable feature set to a uniform random value.
+
+For each stroke, a mutable feature is drawn uniformly, and its new value uniformly from that stroke's [a, b].
+It needs no model to search, but it is rated (and listed) with the forest like the other baselines, so
+``model_kind`` is "forest". It changes exactly one feature whatever C is (C only caps changes), may lower the
+expert probability, and reproduces exactly for the same ``rng``. Vectorised over all strokes.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from nnfb.constraints import FeedbackProblem
+from nnfb.methods.base import FeedbackMethod, SearchOutput
+
+
+class RandomRandom(FeedbackMethod):
+    name = "rr"
+    model_kind = "forest"
+    description = "Random random: a random mutable feature set to a random value within its bounds"
+
+    def __init__(self) -> None:
+        pass
+
+    def search(self, model, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
+        started = time.perf_counter()
+        X_f = problem.X.copy()
+        n = problem.n_strokes
+        mutable = np.flatnonzero(problem.mutable)
+        if n and mutable.size:
+            lower, upper = problem.stroke_bounds()
+            rows = np.arange(n)
+            cols = mutable[rng.integers(0, mutable.size, n)]
+            X_f[rows, cols] = rng.uniform(lower[rows, cols], upper[rows, cols])
+        seconds = (time.perf_counter() - started) / max(n, 1)
+        return SearchOutput(X_f, np.full(n, seconds))
