@@ -395,6 +395,21 @@ def test_cli_writes_each_format(saved_bundle, session_csv, tmp_path, capsys, ext
         assert text.startswith("<!DOCTYPE html>") and "Every stroke" in text
 
 
+def test_cli_report_records_equal_feedback_json(saved_bundle, session_csv, tmp_path, capsys):
+    options = ["--model", str(saved_bundle), "--session", str(session_csv), "--method", "nnfb,exhaustive",
+               "--lambda", "0.07", "--bound", "drill_force=0.1:0.9", "--seed", "4"]
+    assert main(["feedback", *options, "--format", "json", "--out", str(tmp_path / "f.json")]) == 0
+    # One chunk covers the session, so the batch is the same as feedback's and the numbers match exactly.
+    assert main(["report", *options, "--chunk-size", "1000", "--out", str(tmp_path / "r.json")]) == 0
+    feedback = json.loads((tmp_path / "f.json").read_text())
+    records = json.loads((tmp_path / "r.json").read_text())["records"]
+
+    def strip(rows):
+        return [{k: v for k, v in r.items() if k != "seconds"} for r in rows]
+
+    assert strip(records) == strip(feedback)
+
+
 def test_cli_reference_table_gives_expert_ranges(saved_bundle, session_csv, small_table, tmp_path):
     reference = tmp_path / "train.csv"
     small_table.frame.to_csv(reference, index=False)
