@@ -18,7 +18,9 @@ from ui.state import render_sidebar
 # busy one, where torch's worker threads fight for the cores (measured: 35 s against 300 s for 60K strokes).
 torch.set_num_threads(int(os.environ.get("NNFB_TORCH_THREADS", "1")))
 
-st.set_page_config(page_title="nnfb — stroke feedback", page_icon=":material/school:", layout="wide")
+# An emoji favicon is drawn locally; a Material one (or a page's icon) is fetched from fonts.gstatic.com, which
+# offline machines cannot reach.
+st.set_page_config(page_title="nnfb — stroke feedback", page_icon="🩺", layout="wide")
 page = build_navigation()
 render_sidebar()
 page.run()

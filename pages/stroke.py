@@ -113,13 +113,14 @@ if ctx.methods:
     st.caption(
         "Expert probability of the stroke as performed: "
         + ", ".join(f"{MODEL_LABELS.get(k, k)} {v:.2f}" for k, v in before.items())
-        + ". Each column *after* rates the suggested stroke by one model; a method's own model is in "
-        "*searched on*, the other is a second opinion."
+        + ". *NN after* and *forest after* rate the suggested stroke by the neural network and by the random forest: "
+        "a method's own model is in *searched on*, the other one is a second opinion. "
+        + " ".join(f"{method_label(m)}." for m in ("nnfb", *ctx.methods))
     )
     probability = {
         c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="%.2f")
         for c in frame.columns
-        if c.startswith("after:")
+        if c.endswith(" after")
     }
     st.dataframe(
         frame,

@@ -32,6 +32,7 @@ import streamlit as st
 
 from nnfb import FeedbackRun, FeedbackSettings, InputError, ModelBundle, Schema, StrokeTable, load_strokes
 from nnfb.bundle import MODEL_KINDS, train_bundle
+from nnfb.data import check_training_table
 from nnfb.feedback import NOVICE_THRESHOLD, generate_feedback
 from nnfb.methods import METHODS, PAPER_METHODS
 
@@ -42,8 +43,8 @@ UPLOAD = "upload"
 OPENED = "opened"
 # The sample procedures, by file name, with the words shown in the sidebar.
 SAMPLE_TRAINING = {
-    "mastoidectomy.csv": "Sample: mastoidectomy (procedure D1)",
-    "tympanotomy.csv": "Sample: tympanotomy (procedure D2)",
+    "mastoidectomy.csv": "Mastoidectomy (sample)",
+    "tympanotomy.csv": "Tympanotomy (sample)",
 }
 DEFAULT_TRAINING = "mastoidectomy.csv"
 DEFAULT_SESSION = "novice13_session1.csv"
@@ -55,6 +56,7 @@ LAMBDA_CHOICES = (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0
 EPS_CHOICES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 DEFAULT_LAMBDA = 0.05
 DEFAULT_EPS = 0.1
+METHOD_NAMES = {"nnfb": "NNFB", "rr": "RR", "ri": "RI", "sv": "SV", "ilp": "ILP", "exhaustive": "Exhaustive"}
 METHOD_LABELS = {
     "nnfb": "NNFB (neural network, the paper's method)",
     "rr": "RR — random feature, random value",
@@ -85,10 +87,10 @@ class Keys:
     STROKE = "nnfb.stroke"  # (session key, row) of the stroke opened on the Stroke page
     # Internal: what was accepted last, so a bad upload never replaces good data.
     UPLOADED_TRAINING = "_nnfb.uploaded_training"
-    TRAINING_ERROR = "_nnfb.training_error"
+    TRAINING_ERROR = "_nnfb.training_status"  # (kind, message, warnings) of the last training upload
     TRAINING_SEEN = "_nnfb.training_seen"
     SESSION_BYTES = "_nnfb.session_bytes"
-    SESSION_ERROR = "_nnfb.session_error"
+    SESSION_ERROR = "_nnfb.session_status"  # (kind, message, warnings) of the last session upload
     SESSION_SEEN = "_nnfb.session_seen"
     OPENED_SESSION = "_nnfb.opened_session"
     PENDING_SESSION = "_nnfb.pending_session_choice"
@@ -155,7 +157,13 @@ def baseline_choices() -> list[str]:
 
 
 def method_label(name: str) -> str:
+    """The method's name with a few words on what it does: ``RR — random feature, random value``."""
     return METHOD_LABELS.get(name, name)
+
+
+def method_name(name: str) -> str:
+    """The method's short name for tables and tags: ``NNFB``, ``RR``, ..."""
+    return METHOD_NAMES.get(name, name)
 
 
 def sample_sessions() -> list[str]:
@@ -318,8 +326,20 @@ def _settings(bundle: ModelBundle) -> FeedbackSettings:
     return settings
 
 
+def _through_the_entry_script() -> None:
+    # Streamlit runs a deep link (e.g. /stroke) on a freshly started server as a lone file of the pages/ folder
+    # (its legacy multipage mode) until app.py has called st.navigation once: no sidebar, no settings. Switching
+    # that mode off and rerunning sends the same URL through app.py, which then opens the page properly.
+    from streamlit.runtime.pages_manager import PagesManager
+
+    if PagesManager.uses_pages_directory:
+        PagesManager.uses_pages_directory = False
+        st.rerun()
+
+
 def get_context() -> AppContext:
     """The data, model and settings for this run (trains the model on first use, showing a spinner)."""
+    _through_the_entry_script()
     init_state()
     training, source_label = _effective_training()
     size, model_seed = applied_model_options()
@@ -528,7 +548,7 @@ def render_sidebar() -> AppContext:
             key=Keys.SESSION_UPLOAD,
             help="Columns: participant, session, stroke, time (all optional) and the metric columns.",
         )
-        session_error = bar.empty()
+        session_error, session_notes = bar.empty(), bar.empty()
     else:
         upload = None
 
@@ -593,7 +613,7 @@ def render_sidebar() -> AppContext:
 
     ctx = get_context()
     if upload is not None and session_error is not None:
-        if _accept_session(upload, ctx.bundle, session_error):
+        if _accept_session(upload, ctx.bundle, session_error, session_notes):
             ctx = get_context()
     _model_summary(bar, ctx)
     return ctx
@@ -621,57 +641,70 @@ def _training_uploader(bar: Any) -> None:
         key=Keys.SCHEMA_UPLOAD,
         help='Example: {"version": 1, "features": {"drill_force": {"unit": "N", "lower": 0, "upper": 1.5}}}',
     )
-    message = bar.empty()
+    message, notes = bar.empty(), bar.empty()
     if upload is None:
         if st.session_state.get(Keys.UPLOADED_TRAINING) is None:
             message.info("Upload a labelled table; until then the sample model stays in use.")
         return
     seen = (upload.file_id, None if schema_file is None else schema_file.file_id)
-    if st.session_state.get(Keys.TRAINING_SEEN) == seen:
-        if st.session_state.get(Keys.TRAINING_ERROR):
-            message.error(st.session_state[Keys.TRAINING_ERROR])
-        return
-    st.session_state[Keys.TRAINING_SEEN] = seen
-    try:
-        schema = None
-        if schema_file is not None:
-            try:
-                document = json.loads(schema_file.getvalue().decode("utf-8-sig"))
-            except (UnicodeDecodeError, json.JSONDecodeError) as err:
-                raise InputError(f"{schema_file.name!r} is not valid JSON ({err}); fix the syntax.") from err
-            schema = Schema.from_dict(document, source=f"schema {schema_file.name!r}")
-        table = load_strokes(upload.getvalue(), name=upload.name, schema=schema, require_labels=True)
-        from nnfb.data import check_training_table
-
-        check_training_table(table)
-    except InputError as err:
-        st.session_state[Keys.TRAINING_ERROR] = f"Not loaded — {err}"
-        message.error(st.session_state[Keys.TRAINING_ERROR])
-        return
-    st.session_state[Keys.TRAINING_ERROR] = None
-    st.session_state[Keys.UPLOADED_TRAINING] = table
-    message.success(f"Loaded {len(table):,} strokes from {upload.name}.")
+    if st.session_state.get(Keys.TRAINING_SEEN) != seen:
+        st.session_state[Keys.TRAINING_SEEN] = seen
+        try:
+            schema = None
+            if schema_file is not None:
+                try:
+                    document = json.loads(schema_file.getvalue().decode("utf-8-sig"))
+                except (UnicodeDecodeError, json.JSONDecodeError) as err:
+                    raise InputError(f"{schema_file.name!r} is not valid JSON ({err}); fix the syntax.") from err
+                schema = Schema.from_dict(document, source=f"schema {schema_file.name!r}")
+            table = load_strokes(upload.getvalue(), name=upload.name, schema=schema, require_labels=True)
+            check_training_table(table)
+        except InputError as err:
+            st.session_state[Keys.TRAINING_ERROR] = ("error", f"Not loaded — {err}", ())
+        else:
+            st.session_state[Keys.UPLOADED_TRAINING] = table
+            st.session_state[Keys.TRAINING_ERROR] = (
+                "success",
+                f"Loaded {len(table):,} strokes from {upload.name}.",
+                table.warnings,
+            )
+    _show_status(st.session_state.get(Keys.TRAINING_ERROR), message, notes)
 
 
-def _accept_session(upload: Any, bundle: ModelBundle, message: Any) -> bool:
-    """Validate an uploaded session against the model; True if it replaced the session under review."""
+def _accept_session(upload: Any, bundle: ModelBundle, message: Any, notes: Any) -> bool:
+    """Validate an uploaded session against the model; True if it replaced the session under review.
+
+    The outcome (loaded, with the file's warnings, or the reason it was refused) stays under the uploader for as
+    long as the file is in it.
+    """
     seen = (upload.file_id, bundle.feature_names)
-    if st.session_state.get(Keys.SESSION_SEEN) == seen:
-        if st.session_state.get(Keys.SESSION_ERROR):
-            message.error(st.session_state[Keys.SESSION_ERROR])
-        return False
-    st.session_state[Keys.SESSION_SEEN] = seen
-    raw = upload.getvalue()
-    try:
-        table = load_session_bytes(raw, upload.name, bundle)
-    except InputError as err:
-        st.session_state[Keys.SESSION_ERROR] = f"Not loaded — {err}"
-        message.error(st.session_state[Keys.SESSION_ERROR])
-        return False
-    st.session_state[Keys.SESSION_ERROR] = None
-    st.session_state[Keys.SESSION_BYTES] = (upload.name, raw)
-    message.success(f"Loaded {len(table):,} strokes from {upload.name}.")
-    return True
+    accepted = False
+    if st.session_state.get(Keys.SESSION_SEEN) != seen:
+        st.session_state[Keys.SESSION_SEEN] = seen
+        raw = upload.getvalue()
+        try:
+            table = load_session_bytes(raw, upload.name, bundle)
+        except InputError as err:
+            st.session_state[Keys.SESSION_ERROR] = ("error", f"Not loaded — {err}", ())
+        else:
+            st.session_state[Keys.SESSION_BYTES] = (upload.name, raw)
+            st.session_state[Keys.SESSION_ERROR] = (
+                "success",
+                f"Loaded {len(table):,} strokes from {upload.name}.",
+                table.warnings,
+            )
+            accepted = True
+    _show_status(st.session_state.get(Keys.SESSION_ERROR), message, notes)
+    return accepted
+
+
+def _show_status(status: tuple[str, str, tuple[str, ...]] | None, message: Any, notes: Any) -> None:
+    if not status:
+        return
+    kind, text, warnings = status
+    (message.error if kind == "error" else message.success)(text)
+    if warnings:
+        notes.warning("\n\n".join(warnings))
 
 
 def _model_summary(bar: Any, ctx: AppContext) -> None:

@@ -13,7 +13,9 @@ import pandas as pd
 from nnfb import FeedbackResult, ModelBundle, StrokeTable
 from nnfb.schema import FeatureSpec
 from nnfb.text import format_value
-from ui.state import MODEL_LABELS, AppContext, method_label
+from ui.state import MODEL_LABELS, AppContext, method_name
+
+SHORT_MODEL = {"nn": "NN", "forest": "forest"}
 
 
 def column_title(spec: FeatureSpec) -> str:
@@ -64,7 +66,7 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult]) -> pd.D
     rows = []
     for result in results:
         row = {
-            "method": method_label(result.method),
+            "method": method_name(result.method),
             "suggestion": result.message,
             "searched on": MODEL_LABELS.get(result.model, result.model),
             "changes": len(result.changes),
@@ -75,7 +77,7 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult]) -> pd.D
                 if kind == result.model
                 else other_model_probability(ctx.bundle, np.asarray(result.target), kind)[0]
             )
-            row[f"after: {MODEL_LABELS.get(kind, kind)}"] = float(after)
+            row[f"{SHORT_MODEL.get(kind, kind)} after"] = float(after)
         row["time (ms)"] = result.seconds * 1000.0
         rows.append(row)
     return pd.DataFrame(rows)

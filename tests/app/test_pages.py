@@ -113,7 +113,7 @@ def test_stroke_page_suggestion_reacts_to_lambda_and_c():
     labels = [m.label for m in at.metric]
     assert "Expert probability (neural network)" in labels and "Second opinion (random forest)" in labels
     table = method_table(at, "stroke.methods")
-    assert {"method", "suggestion", "after: neural network", "after: random forest", "time (ms)"} <= set(table.columns)
+    assert {"method", "suggestion", "NN after", "forest after", "time (ms)"} <= set(table.columns)
     assert len(table) == 1 + len(at.multiselect(key="nnfb.methods").value)
     assert (table["changes"] <= 1).all()
 

@@ -1,0 +1,196 @@
+"""The dashboard's side of the session library (``nnfb.store``): where the database is, storing uploads, and the
+per-session numbers the Sessions and Progress pages show.
+
+The database file is, in this order: the environment variable ``NNFB_DB``; ``nnfb_db`` in Streamlit's secrets
+(``.streamlit/secrets.toml``); ``~/.local/share/nnfb/sessions.db``. Nothing here imports ``ui.state`` (which calls
+:func:`store_upload`), so there is no import cycle.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import streamlit as st
+
+from nnfb import FeedbackRun, FeedbackSettings, InputError, ModelBundle, StrokeTable, generate_feedback, validate_frame
+from nnfb.feedback import NOVICE_THRESHOLD
+from nnfb.store import DB_ENV, ImportResult, SessionStore, StoredSession, resolve_db_path
+
+SAMPLE_SESSIONS = Path(__file__).resolve().parents[1] / "sample_data" / "sessions"
+SECRET_KEY = "nnfb_db"
+PROGRESS_TRAINEE = "progress.trainee"  # session_state key: the trainee the Progress page shows
+
+
+def db_path() -> Path:
+    """The library's file: ``$NNFB_DB``, else the ``nnfb_db`` secret, else the default location."""
+    if os.environ.get(DB_ENV, "").strip():
+        return resolve_db_path()
+    try:
+        secret = st.secrets.get(SECRET_KEY)
+    except (FileNotFoundError, st.errors.StreamlitSecretNotFoundError):  # no secrets file: not an error
+        secret = None
+    return resolve_db_path(str(secret) if secret else None)
+
+
+def get_store() -> SessionStore:
+    """The session library of this run (a new light object each time: the path may change between runs)."""
+    return SessionStore(db_path())
+
+
+def store_upload(name: str, raw: bytes) -> ImportResult | None:
+    """Keep an accepted session upload in the library; a short toast says what happened. Never raises for a
+    library that cannot be used (it says so and the review goes on without storing)."""
+    try:
+        result = get_store().import_bytes(raw, name)
+    except InputError as err:
+        st.toast(f"Not stored in the session library: {err}", icon=":material/warning:")
+        return None
+    st.toast(result.message, icon=":material/folder_open:")
+    return result
+
+
+def import_samples(store: SessionStore) -> list[ImportResult]:
+    """Store every sample session of ``sample_data/sessions`` (already stored ones are recognised)."""
+    return [store.import_file(path) for path in sorted(SAMPLE_SESSIONS.glob("*.csv"))]
+
+
+def table_for_model(store: SessionStore, session: StoredSession, bundle: ModelBundle) -> StrokeTable:
+    """A stored session restricted to the model's features and schema, ready for the review pages.
+
+    Raises :class:`InputError` when the session lacks one of the model's features.
+    """
+    return validate_frame(
+        store.session_frame(session.id),
+        name=f"{session.session} ({session.source_name})",
+        features=list(bundle.feature_names),
+        schema=bundle.schema,
+        content_hash=session.content_sha256,
+    )
+
+
+def session_label(session: StoredSession) -> str:
+    """How an opened stored session is named in the sidebar and page captions."""
+    who = f"{session.trainee} · " if session.trainee else ""
+    return f"Library #{session.id}: {who}{session.session}"
+
+
+def _model_key(bundle: ModelBundle) -> str:
+    return f"{bundle.model_id}:{id(bundle)}"
+
+
+@st.cache_data(show_spinner=False, max_entries=16)
+def _ratings(
+    db: str, model_key: str, keys: tuple[tuple[int, str], ...], _bundle: ModelBundle
+) -> dict[int, tuple[float, float]]:
+    store = SessionStore(db)
+    values = store.feature_values([sid for sid, _ in keys], _bundle.feature_names)
+    out = {}
+    for sid, X in values.items():
+        p = _bundle.expert_probability(X)
+        out[sid] = (float(np.mean(p < NOVICE_THRESHOLD)), float(np.mean(p)))
+    return out
+
+
+def model_ratings(
+    store: SessionStore, sessions: Sequence[StoredSession], bundle: ModelBundle
+) -> dict[int, tuple[float, float]]:
+    """Per session id: (share of strokes the network rates novice, mean expert probability); cached per model
+    and session content. Sessions without the model's features are left out."""
+    keys = tuple((s.id, s.content_sha256) for s in sessions)
+    return _ratings(str(store.path), _model_key(bundle), keys, bundle)
+
+
+def sessions_frame(sessions: Sequence[StoredSession], ratings: dict[int, tuple[float, float]]) -> pd.DataFrame:
+    """The Sessions page's table: one row per stored session. "novice share" comes from the labels when the
+    session has them, else from the model; the model's own rating is always shown beside it."""
+    rows = []
+    for s in sessions:
+        rated = ratings.get(s.id)
+        share = s.novice_share if s.novice_share is not None else (rated[0] if rated else None)
+        rows.append(
+            {
+                "id": s.id,
+                "trainee": s.trainee or "",
+                "session": s.session,
+                "date": s.date or "",
+                "strokes": s.n_strokes,
+                "novice share": share,
+                "from": "labels" if s.novice_share is not None else ("model" if rated else ""),
+                "rated novice (model)": None if rated is None else rated[0],
+                "mean expert probability": None if rated is None else rated[1],
+                "runs": s.n_runs,
+                "source file": s.source_name,
+                "imported (UTC)": s.imported_at[:19].replace("T", " "),
+            }
+        )
+    columns = [
+        "id",
+        "trainee",
+        "session",
+        "date",
+        "strokes",
+        "novice share",
+        "from",
+        "rated novice (model)",
+        "mean expert probability",
+        "runs",
+        "source file",
+        "imported (UTC)",
+    ]
+    return pd.DataFrame(rows, columns=columns)
+
+
+def filter_frame(frame: pd.DataFrame, text: str) -> pd.DataFrame:
+    """Rows where every word of ``text`` occurs (case-insensitive) in the trainee, session, date or file name."""
+    words = text.lower().split()
+    if not words or frame.empty:
+        return frame
+    haystack = (
+        frame["trainee"].astype(str)
+        + " "
+        + frame["session"].astype(str)
+        + " "
+        + frame["date"].astype(str)
+        + " "
+        + frame["source file"].astype(str)
+        + " #"
+        + frame["id"].astype(str)
+    ).str.lower()
+    keep = np.ones(len(frame), dtype=bool)
+    for word in words:
+        keep &= haystack.str.contains(word, regex=False).to_numpy()
+    return frame[keep].reset_index(drop=True)
+
+
+def nnfb_run(
+    store: SessionStore,
+    session: StoredSession,
+    table: StrokeTable,
+    bundle: ModelBundle,
+    settings: FeedbackSettings,
+    params: dict[str, Any],
+    seed: int,
+) -> FeedbackRun:
+    """NNFB's feedback for a stored session with these settings: read from the library when it was computed
+    before with the same model, settings, parameters and seed; else computed now and stored (so the report of
+    that session can be rebuilt later exactly)."""
+    wanted = {
+        "methods": ["nnfb"],
+        "model_id": bundle.model_id,
+        "random_state": int(seed),
+        "method_params": {"nnfb": dict(params)},
+        **settings.to_dict(),
+    }
+    found = store.find_run(session.id, wanted)
+    if found is not None:
+        return store.load_run(found)
+    run = generate_feedback(
+        bundle, table, methods=["nnfb"], settings=settings, method_params={"nnfb": params}, random_state=seed
+    )
+    store.save_run(session.id, run)
+    return run
