@@ -610,12 +610,19 @@ class SessionStore:
         return [_stored_run(r) for r in rows]
 
     def find_run(self, session_id: int, settings: dict[str, Any]) -> int | None:
-        """The newest stored run of the session made with exactly these ``FeedbackRun.settings``, if any."""
+        """The newest stored run of the session whose ``FeedbackRun.settings`` agree with ``settings``.
+
+        Every key given must match; ``method_params`` matches when each given method's given parameters match
+        (a run stores all its parameters, defaults included, so the caller need not know the defaults).
+        """
+        wanted = _jsonable(settings)
         with self._connect() as conn:
-            row = conn.execute("SELECT id FROM feedback_runs WHERE session_id = ? AND settings_json = ? "
-                               "ORDER BY id DESC LIMIT 1", (int(session_id), _canonical(_jsonable(settings)))
-                               ).fetchone()
-        return None if row is None else int(row[0])
+            rows = conn.execute("SELECT id, settings_json FROM feedback_runs WHERE session_id = ? ORDER BY id DESC",
+                                (int(session_id),)).fetchall()
+        for run_id, text in rows:
+            if _settings_match(json.loads(text), wanted):
+                return int(run_id)
+        return None
 
     def load_run(self, run_id: int) -> FeedbackRun:
         """The stored run ``run_id`` as the :class:`FeedbackRun` that was saved (equal results and settings)."""
@@ -731,6 +738,18 @@ def _json_default(value: Any) -> Any:
 
 def _canonical(value: Any) -> str:
     return json.dumps(value, sort_keys=True, default=_json_default)
+
+
+def _settings_match(stored: dict[str, Any], wanted: dict[str, Any]) -> bool:
+    for key, value in wanted.items():
+        if key == "method_params" and isinstance(value, dict):
+            have = stored.get(key, {})
+            if any(not isinstance(have.get(m), dict) or any(have[m].get(k, object()) != v for k, v in p.items())
+                   for m, p in value.items()):
+                return False
+        elif stored.get(key, object()) != value:
+            return False
+    return True
 
 
 def _result_record(result: FeedbackResult) -> dict[str, Any]:

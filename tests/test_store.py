@@ -349,6 +349,10 @@ def test_feedback_runs_are_stored_and_rebuilt_exactly(db, small_bundle):
     assert loaded.settings == json.loads(json.dumps(run.settings))
     assert store.find_run(s.id, run.settings) == run_id
     assert store.find_run(s.id, {**run.settings, "random_state": 5}) is None
+    lam = run.settings["method_params"]["nnfb"]["lam"]
+    assert store.find_run(s.id, {"model_id": small_bundle.model_id, "method_params": {"nnfb": {"lam": lam}}}) == run_id
+    assert store.find_run(s.id, {"method_params": {"nnfb": {"lam": lam + 1}}}) is None
+    assert store.find_run(s.id, {"method_params": {"sv": {}}}) is None
     (stored,) = store.runs(s.id)
     assert (stored.methods, stored.model_id, stored.seed, stored.n_results) == (
         ("nnfb",), small_bundle.model_id, 4, len(run))

@@ -1,0 +1,122 @@
+"""AppTest tests of the Sessions and Progress pages on a real session library in a temporary file (NNFB_DB)."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+from streamlit.testing.v1 import AppTest
+
+from nnfb.store import SessionStore
+
+ROOT = Path(__file__).resolve().parents[2]
+HARNESS = str(ROOT / "tests" / "app" / "harness.py")
+SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
+TIMEOUT = 180  # the first run trains the models
+
+
+@pytest.fixture(scope="module", autouse=True)
+def environment():
+    saved = {k: os.environ.get(k) for k in ("NNFB_APP_TRAIN_ROWS", "NNFB_DB")}
+    os.environ["NNFB_APP_TRAIN_ROWS"] = "2500"
+    yield
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
+
+
+@pytest.fixture
+def library(tmp_path) -> SessionStore:
+    """A library holding every sample session, and the app pointed at it."""
+    store = SessionStore(tmp_path / "sessions.db")
+    for path in SAMPLES:
+        store.import_file(path)
+    os.environ["NNFB_DB"] = str(store.path)
+    return store
+
+
+def open_page(page: str) -> AppTest:
+    at = AppTest.from_file(HARNESS, default_timeout=TIMEOUT)
+    at.session_state["_test.page"] = page
+    at.run()
+    assert not at.exception, at.exception
+    return at
+
+
+def sessions_table(at: AppTest):
+    return next(df.value for df in at.dataframe if "source file" in df.value.columns)
+
+
+def test_sessions_page_lists_what_was_imported_and_searches(library):
+    at = open_page("pages/sessions.py")
+    assert at.title[0].value == "Sessions"
+    table = sessions_table(at)
+    stored = library.list_sessions()
+    assert list(table["id"]) == [s.id for s in stored]
+    assert {"N13-S1", "N13-S2", "N13-S3", "N13-S4", "E03-S7"} <= set(table["session"])
+    row = table[table["session"] == "N13-S4"].iloc[0]  # no labels in this file: the share comes from the model
+    assert row["from"] == "model" and 0.0 <= row["novice share"] <= 1.0
+    labelled = table[table["session"] == "E03-S7"].iloc[0]
+    assert labelled["from"] == "labels" and labelled["novice share"] == 0.0
+    at.text_input(key="sessions.search").input("n13 s2").run()
+    assert list(sessions_table(at)["session"]) == ["N13-S2"]
+
+
+def test_import_button_fills_an_empty_library(tmp_path):
+    os.environ["NNFB_DB"] = str(tmp_path / "empty.db")
+    at = open_page("pages/sessions.py")
+    assert "empty" in at.info[0].value
+    at.button(key="sessions.import_samples").click().run()
+    assert not at.exception, at.exception
+    assert len(sessions_table(at)) == len(SAMPLES)
+    at.button(key="sessions.import_samples").click().run()  # a second time: recognised, nothing added
+    assert len(SessionStore(tmp_path / "empty.db").list_sessions()) == len(SAMPLES)
+    assert "were stored already" in at.success[0].value
+
+
+def test_opening_a_session_reviews_it_on_the_session_page(library):
+    target = next(s for s in library.list_sessions() if s.session == "N13-S3")
+    at = open_page("pages/sessions.py")
+    at.selectbox(key="sessions.chosen").set_value(target.id).run()
+    at.button(key="sessions.open").click().run()
+    assert not at.exception, at.exception
+    table, label = at.session_state["_nnfb.opened_session"]
+    assert label == f"Library #{target.id}: N13 · N13-S3" and len(table) == target.n_strokes
+    assert at.title[0].value == "Session"  # switched to the Session page, reviewing the stored session
+    assert any(label in c.value for c in at.caption)
+
+
+def test_deleting_asks_for_confirmation(library):
+    target = library.list_sessions()[0]
+    at = open_page("pages/sessions.py")
+    at.selectbox(key="sessions.chosen").set_value(target.id).run()
+    at.button(key="sessions.delete").click().run()
+    assert "cannot be undone" in at.warning[0].value
+    assert len(library.list_sessions()) == len(SAMPLES)
+    at.button(key="sessions.delete_no").click().run()
+    assert not at.warning and len(library.list_sessions()) == len(SAMPLES)
+    at.button(key="sessions.delete").click().run()
+    at.button(key="sessions.delete_yes").click().run()
+    assert not at.exception, at.exception
+    assert target.id not in [s.id for s in library.list_sessions()]
+    assert target.id not in list(sessions_table(at)["id"])
+
+
+def test_progress_draws_for_a_trainee_with_several_sessions(library):
+    at = open_page("pages/progress.py")
+    assert at.title[0].value == "Progress"
+    assert at.selectbox(key="progress.trainee").value == "N13"  # the trainee with the most sessions
+    charts = at.get("plotly_chart")
+    assert len(charts) == 2
+    table = next(df.value for df in at.dataframe if "most frequent advice" in df.value.columns)
+    assert len(table) == len(library.list_sessions(trainee="N13")) >= 4
+    assert (table["most frequent advice"] != "").any()
+    assert set(table.loc[table["direction"] != "", "direction"]) <= {"increase", "decrease"}
+    # The advice was computed once and kept: every session now has a stored NNFB run, reused on the next visit.
+    runs = {s.id: s.n_runs for s in library.list_sessions(trainee="N13")}
+    assert set(runs.values()) == {1}
+    open_page("pages/progress.py")
+    assert {s.id: s.n_runs for s in library.list_sessions(trainee="N13")} == runs
