@@ -1,0 +1,322 @@
+"""Live feedback (nnfb.stream and ``python -m nnfb stream``): every line answered in order, malformed lines
+survived with the loader's wording, records equal to batch feedback, a clean end of input, flushing per line."""
+
+from __future__ import annotations
+
+import json
+import os
+import select
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from nnfb.bundle import ModelBundle, train_bundle
+from nnfb.data import StrokeTable, validate_frame
+from nnfb.errors import InputError
+from nnfb.feedback import generate_feedback
+from nnfb.results import RECORD_KEYS
+from nnfb.stream import MAX_LINE_LENGTH, FeedbackStream, StreamAnswer, StrokeParser
+from tests.conftest import make_table
+
+ROOT = Path(__file__).resolve().parents[1]
+HEADER = "participant,session,stroke,time,stroke_length,drill_speed,acceleration,duration,straightness,drill_force"
+
+
+def session_lines(table: StrokeTable, n: int, *, label: bool = False) -> list[str]:
+    frame = table.frame.iloc[:n]
+    if not label:
+        frame = frame.drop(columns=["label"])
+    return frame.to_csv(index=False).splitlines(keepends=True)
+
+
+def records(answers: list[StreamAnswer]) -> list[dict]:
+    return [a.record for a in answers if a.record is not None]
+
+
+@pytest.fixture(scope="module")
+def session(small_table: StrokeTable) -> StrokeTable:
+    return make_table(n=120, seed=7)
+
+
+@pytest.fixture(scope="module")
+def forest_bundle(small_table: StrokeTable) -> ModelBundle:
+    return train_bundle(
+        small_table, kinds=("nn", "forest"),
+        params={"nn": {"hidden_size": 16, "max_epochs": 20}, "forest": {"n_estimators": 20, "max_depth": 5}},
+        random_state=0,
+    )
+
+
+# -- the engine ---------------------------------------------------------------------------------------------------
+
+
+def test_every_line_is_answered_in_order_with_the_records_of_batch_feedback(small_bundle, session):
+    lines = session_lines(session, 60)
+    stream = FeedbackStream(small_bundle, methods="nnfb")
+    stream.warm_up()
+    answers = list(stream.run(lines))
+    assert [a.line for a in answers] == list(range(2, 62))
+    assert not any(a.error for a in answers)
+    got = records(answers)
+    unlabelled = validate_frame(session.frame.drop(columns=["label"]).iloc[:60], name="s.csv")
+    expected = generate_feedback(small_bundle, unlabelled, methods="nnfb").to_records()
+    assert len(got) == len(expected) == 60
+    for mine, theirs in zip(got, expected, strict=True):
+        for key in theirs:
+            if key in ("p_expert_before", "p_expert_after", "seconds"):
+                continue  # probabilities agree to float rounding (one row vs a batch); seconds are per call
+            assert mine[key] == theirs[key], key
+        assert mine["p_expert_before"] == pytest.approx(theirs["p_expert_before"], abs=1e-12)
+        assert mine["p_expert_after"] == pytest.approx(theirs["p_expert_after"], abs=1e-12)
+
+
+def test_expert_strokes_get_a_record_without_changes(small_bundle, session):
+    answers = list(FeedbackStream(small_bundle).run(session_lines(session, 120)))
+    got = records(answers)
+    experts = [r for r in got if not r["predicted_novice"]]
+    novices = [r for r in got if r["predicted_novice"]]
+    assert experts and novices, "the sample should hold both kinds of strokes"
+    for record in experts:
+        assert record["changes"] == [] and "no change needed" in record["message"]
+        assert record["p_expert_before"] >= 0.5
+    assert any(r["changes"] for r in novices)
+
+
+@pytest.mark.parametrize(
+    ("line", "wording"),
+    [
+        ("N01,S1,5,0.3,abc,30,100,0.4,0.9,0.3\n", "column 'stroke_length' has text 'abc' on line 3 where a number"),
+        ("N01,S1,5,0.3,12,30,100,0.4\n", "line 3 has 8 fields but the header has 10"),
+        ("N01,S1,5,0.3,12,30,100,0.4,0.9,0.3,7\n", "line 3 has 11 fields but the header has 10"),
+        ("N01,S1,5,0.3,NaN,30,100,0.4,0.9,0.3\n", "column 'stroke_length' has 1 empty or NaN value(s), first on line 3"),
+        ("N01,S1,5,0.3,12,,100,0.4,0.9,0.3\n", "column 'drill_speed' has 1 empty or NaN value(s), first on line 3"),
+        ("N01,S1,5,0.3,12,30,1e999,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite"),
+        ("N01,S1,5,0.3,12,30,inf,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite"),
+        ("N01,S1,5,later,12,30,100,0.4,0.9,0.3\n", "column 'time' has text 'later' on line 3"),
+        ('N01,S1,"5,0.3,12,30,100,0.4,0.9,0.3\n', "a quoted field opened on line 3 is not closed"),
+        (b"N01,S1,5,0.3,\xff12,30,100,0.4,0.9,0.3\n", "line 3 is not UTF-8 text (byte 0xFF)"),
+        ("N01,S1,5,0.3,12,30,100,0.4,0.9,\x000.3\n", "line 3 contains binary data"),
+        ("1" * (MAX_LINE_LENGTH + 1) + "\n", "line 3 is over"),
+    ],
+)
+def test_a_malformed_line_gets_an_error_and_the_stream_goes_on(small_bundle, session, line, wording):
+    good = session_lines(session, 3)
+    answers = list(FeedbackStream(small_bundle).run([good[0], good[1], line, good[2]]))
+    assert [a.line for a in answers] == [2, 3, 4]
+    error = answers[1]
+    assert error.record is None and wording in error.error
+    assert error.to_dict() == {"error": error.error, "line": 3}
+    assert [r["row"] for r in records(answers)] == [0, 1], "a bad line takes no stroke position"
+    assert [r["stroke"] for r in records(answers)] == session.stroke_ids()[:2]
+
+
+def test_line_numbers_count_blank_lines_and_labels_are_checked(small_bundle, session):
+    lines = session_lines(session, 4, label=True)
+    bad_label = lines[2].replace(",novice,", ",beginner,").replace(",expert,", ",beginner,")
+    answers = list(FeedbackStream(small_bundle).run([lines[0], "\n", lines[1], "  \r\n", bad_label, lines[3]]))
+    assert [a.line for a in answers] == [3, 5, 6]
+    assert "column 'label' has unexpected value 'beginner' on line 5" in answers[1].error
+    assert records(answers)[1]["row"] == 1
+
+
+def test_a_bad_header_or_no_input_is_fatal(small_bundle):
+    stream = FeedbackStream(small_bundle)
+    with pytest.raises(InputError, match=r"column 'drill_force' is missing; expected feature columns"):
+        list(stream.run([HEADER.replace("drill_force", "force") + "\n", "1,2,3\n"]))
+    with pytest.raises(InputError, match="column name 'duration' appears twice"):
+        list(FeedbackStream(small_bundle).run([HEADER + ",duration\n"]))
+    with pytest.raises(InputError, match="is empty; send a header line"):
+        list(FeedbackStream(small_bundle).run(["\n", "  \n"]))
+    with pytest.raises(InputError, match="is empty"):
+        list(FeedbackStream(small_bundle).run([]))
+
+
+def test_header_warnings_come_first_as_a_notice(small_bundle, session):
+    lines = session_lines(session, 2)
+    header = lines[0].rstrip("\n") + ",comment\n"
+    answers = list(FeedbackStream(small_bundle).run([header, lines[1].rstrip("\n") + ",ok\n"]))
+    assert answers[0].is_notice and "Ignored column(s) ['comment']" in answers[0].warnings[0]
+    with pytest.raises(ValueError, match="notice"):
+        answers[0].to_dict()
+    assert answers[1].record is not None
+
+
+def test_out_of_range_values_are_kept_with_the_loaders_warning(small_bundle, session):
+    lines = session_lines(session, 2)
+    cells = lines[1].rstrip("\n").split(",")
+    cells[-1] = "99"  # drill force far above the training range
+    answers = list(FeedbackStream(small_bundle).run([lines[0], ",".join(cells) + "\n"]))
+    (answer,) = answers
+    assert answer.record is not None
+    assert any("Column 'drill_force' has 1 value(s) outside its range" in w and "line 2" in w for w in answer.warnings)
+
+
+def test_semicolons_with_decimal_commas_read_as_the_loader_reads_them(small_bundle, session):
+    frame = session.frame.drop(columns=["label"]).iloc[:5]
+    text = frame.to_csv(index=False, sep=";").replace(".", ",")
+    semicolon = records(list(FeedbackStream(small_bundle).run(text.splitlines(keepends=True))))
+    plain = records(list(FeedbackStream(small_bundle).run(session_lines(session, 5))))
+    assert [r["message"] for r in semicolon] == [r["message"] for r in plain]
+    assert [r["changes"] for r in semicolon] == [r["changes"] for r in plain]
+
+
+def test_each_answer_carries_its_read_time_for_the_latency(small_bundle, session):
+    ticks = iter(range(1, 1000))
+    stream = FeedbackStream(small_bundle, clock=lambda: float(next(ticks)))
+    answers = list(stream.run(session_lines(session, 3)))
+    assert all(a.read_at > 0 for a in answers)
+    assert answers[0].read_at < answers[1].read_at
+    record = answers[0].to_dict(latency_ms=12.3456)
+    assert record["latency_ms"] == 12.346 and record["line"] == 2
+    assert set(RECORD_KEYS) <= set(record)
+    assert stream.latency_ms(StreamAnswer(2, read_at=stream.clock() - 0.5)) == pytest.approx(500.0, abs=1000.0)
+
+
+def test_every_method_answers_in_turn_and_seeded_methods_vary_per_stroke(forest_bundle, session):
+    lines = session_lines(session, 40)
+    stream = FeedbackStream(forest_bundle, methods="all", random_state=3)
+    stream.warm_up()
+    answers = list(stream.run(lines))
+    methods = list(stream.methods)
+    assert methods[0] == "nnfb" and {"rr", "ri", "sv", "ilp"} <= set(methods)
+    got = records(answers)
+    assert [r["method"] for r in got] == methods * 40
+    assert [r["row"] for r in got] == [i for i in range(40) for _ in methods]
+    rr = [r for r in got if r["method"] == "rr" and r["changes"]]
+    assert len({r["changes"][0]["feature"] for r in rr}) > 1, "RR must not draw the same feature every stroke"
+    again = records(list(FeedbackStream(forest_bundle, methods="all", random_state=3).run(lines)))
+    assert [r["changes"] for r in again] == [r["changes"] for r in got], "same seed, same feedback"
+
+
+def test_unknown_method_or_missing_model_fails_before_any_stroke(small_bundle):
+    with pytest.raises(InputError, match="Unknown method 'nope'"):
+        FeedbackStream(small_bundle, methods="nope")
+    with pytest.raises(InputError, match="no 'forest' model"):
+        FeedbackStream(small_bundle, methods="rr")
+
+
+# -- the parser's fast path agrees with the loader ----------------------------------------------------------------
+
+_NUMBER_SPELLINGS = st.one_of(
+    st.floats(-1e6, 1e6, allow_nan=False).map(repr),
+    st.floats(0, 200, allow_nan=False).map(lambda v: f"{v:.3f}"),
+    st.integers(-(10**17), 10**17).map(str),
+    st.floats(0, 1e3).map(lambda v: f"{v:.4e}"),
+    st.sampled_from(["", " ", "nan", "NaN", "inf", "-inf", "1e400", "abc", "1,5", " 2.5 ", "+3", ".5", "5.", "1_000",
+                     "0x10", "1e5", "--1", "١٢", "True"]),
+)
+_LABELS = st.sampled_from(["expert", "novice", " Expert ", "NOVICE", "1", "0", "1.0", "0.0", "", "x", "2"])
+
+
+@settings(max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(cells=st.lists(_NUMBER_SPELLINGS, min_size=7, max_size=7), label=_LABELS,
+       ids=st.lists(st.sampled_from(["N01", " S2 ", "", "7", "a b"]), min_size=3, max_size=3))
+def test_a_parsed_line_equals_the_loaders_one_row_table(small_bundle, cells, label, ids):
+    header = "participant,session,stroke,time,label,stroke_length,drill_speed,acceleration,duration,straightness," \
+             "drill_force"
+    parser = StrokeParser(header, small_bundle)
+    row = [*ids, cells[0], label, *cells[1:]]
+    line = ",".join(f'"{c}"' if "," in c else c for c in row) + "\n"
+    frame = pd.DataFrame([row], columns=header.split(","), dtype=object)
+    try:
+        expected = validate_frame(frame, name="standard input", schema=small_bundle.schema,
+                                  features=small_bundle.feature_names, line_numbers=[9])
+    except InputError as err:
+        with pytest.raises(InputError) as raised:
+            parser.parse(line, 9)
+        assert str(raised.value) == str(err)
+        return
+    got = parser.parse(line, 9)
+    assert np.array_equal(got.X, expected.X)
+    assert np.array_equal(got.labels, expected.labels)
+    assert got.warnings == expected.warnings
+    assert got.stroke_ids() == expected.stroke_ids()
+    for column in ("participant", "session", "time"):
+        assert got.column_or_none(column) == expected.column_or_none(column)
+    assert list(got.frame.columns) == list(expected.frame.columns)
+
+
+# -- the command --------------------------------------------------------------------------------------------------
+
+
+def stream_command(model: Path, *options: str) -> list[str]:
+    return [sys.executable, "-m", "nnfb", "stream", "--model", str(model), *options]
+
+
+def environment() -> dict[str, str]:
+    return {**os.environ, "PYTHONPATH": str(ROOT), "NNFB_TORCH_THREADS": "1"}
+
+
+def test_command_answers_every_line_survives_bad_ones_and_ends_cleanly(saved_bundle, session):
+    lines = session_lines(session, 25)
+    bad = ["N01,S1,x,0.3,abc,30,100,0.4,0.9,0.3\n", "1,2\n", "N01,S1,y,0.3,nan,30,100,0.4,0.9,0.3\n"]
+    text = "".join(lines[:10] + bad + lines[10:])
+    done = subprocess.run(stream_command(saved_bundle), input=text.encode(), capture_output=True, cwd=ROOT,
+                          env=environment(), timeout=120)
+    assert done.returncode == 0, done.stderr.decode()
+    assert done.stderr == b""
+    out = [json.loads(line) for line in done.stdout.decode().splitlines()]
+    assert len(out) == 28
+    assert [r["line"] for r in out] == list(range(2, 30))
+    errors = [r for r in out if "error" in r]
+    assert [e["line"] for e in errors] == [11, 12, 13]
+    assert "has text 'abc' on line 11" in errors[0]["error"] and "2 fields" in errors[1]["error"]
+    assert "NaN value(s), first on line 13" in errors[2]["error"]
+    good = [r for r in out if "error" not in r]
+    assert [r["stroke"] for r in good] == session.stroke_ids()[:25]
+    for record in good:
+        assert set(RECORD_KEYS) <= set(record) and record["method"] == "nnfb"
+        assert 0 <= record["latency_ms"] < 1000, "the paper's real-time limit is 1 s"
+
+
+def test_command_bad_header_exits_2_with_one_line(saved_bundle):
+    done = subprocess.run(stream_command(saved_bundle), input=b"a,b,c\n1,2,3\n", capture_output=True, cwd=ROOT,
+                          env=environment(), timeout=120)
+    assert done.returncode == 2 and done.stdout == b""
+    err = done.stderr.decode().strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("error: 'standard input': column 'stroke_length' is missing")
+
+
+def test_command_answers_each_line_while_input_is_open_and_stops_quietly_on_hang_up(saved_bundle, session):
+    """A simulator waits for the answer to a stroke: it must come while standard input is still open. A reader
+    that goes away (like '| head -3') ends the command quietly with status 0."""
+    lines = session_lines(session, 120)
+    process = subprocess.Popen(stream_command(saved_bundle), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, cwd=ROOT, env=environment(), bufsize=0)
+    try:
+        process.stdin.write(lines[0].encode())
+        for number, line in enumerate(lines[1:4], start=2):
+            process.stdin.write(line.encode())
+            record = json.loads(read_line(process.stdout.fileno(), timeout=60))  # while stdin stays open
+            assert record["line"] == number and record["latency_ms"] >= 0
+        process.stdout.close()  # the reader hangs up
+        try:
+            process.stdin.write("".join(lines[4:]).encode())
+            process.stdin.close()
+        except BrokenPipeError:  # the command already ended: nothing more to feed
+            pass
+        assert process.wait(timeout=60) == 0
+        assert process.stderr.read() == b""
+    finally:
+        if process.poll() is None:
+            process.kill()
+
+
+def read_line(fd: int, timeout: float) -> bytes:
+    """One line from a pipe, failing (not hanging) if it does not come within ``timeout`` seconds."""
+    data = b""
+    deadline = time.monotonic() + timeout
+    while not data.endswith(b"\n"):
+        ready, _, _ = select.select([fd], [], [], max(0.0, deadline - time.monotonic()))
+        assert ready, f"no answer within {timeout} s (got {data!r}): the command did not flush its line"
+        chunk = os.read(fd, 65536)
+        assert chunk, "the command ended before answering"
+        data += chunk
+    return data
