@@ -459,15 +459,15 @@ class SessionStore:
         groups = _split_sessions(table, source_name, default_trainee)
         with self._write() as conn:
             # Checked inside the write lock: a concurrent import of the same file waits and then finds it.
-            ids = [r[0] for r in conn.execute("SELECT id FROM sessions WHERE content_sha256 = ? ORDER BY id",
-                                              (digest,))]
-            created = not ids
+            found = conn.execute("SELECT 1 FROM sessions WHERE content_sha256 = ? LIMIT 1", (digest,)).fetchone()
+            created = found is None
             if created:
                 imported_at = _now()
+                data = _Rows.of(table)
                 for trainee_code, session_code, rows in groups:
-                    ids.append(_insert_session(conn, table, rows, trainee_code, session_code, source_name, digest,
-                                               when, imported_at))
-            sessions = _select_sessions(conn, "WHERE s.id IN ({})".format(",".join("?" * len(ids))), ids)
+                    _insert_session(conn, table, data, rows, trainee_code, session_code, source_name, digest, when,
+                                    imported_at)
+            sessions = _select_sessions(conn, "WHERE s.content_sha256 = ?", [digest])
         return ImportResult(source_name, digest, tuple(sessions), created)
 
     # -- reading ----------------------------------------------------------------------------------------------
@@ -683,7 +683,7 @@ def _split_sessions(table: StrokeTable, source_name: str, default_trainee: str |
     return [(trainee, session, np.asarray(rows)) for (trainee, session), rows in order.items()]
 
 
-def _insert_session(conn: sqlite3.Connection, table: StrokeTable, rows: np.ndarray, trainee: str | None,
+def _insert_session(conn: sqlite3.Connection, table: StrokeTable, data: _Rows, rows: np.ndarray, trainee: str | None,
                     session_code: str, source_name: str, digest: str, when: str | None, imported_at: str) -> int:
     trainee_id = None
     if trainee is not None:
@@ -701,24 +701,37 @@ def _insert_session(conn: sqlite3.Connection, table: StrokeTable, rows: np.ndarr
          0 if labels is None else int((labels == NOVICE).sum()), schema_json),
     )
     session_id = int(cursor.lastrowid)
-    _insert_strokes(conn, session_id, table, rows)
+    _insert_strokes(conn, session_id, data, rows)
     return session_id
 
 
-def _insert_strokes(conn: sqlite3.Connection, session_id: int, table: StrokeTable, rows: np.ndarray) -> None:
-    frame = table.frame.iloc[rows]
-    X = table.X[rows]
-    strokes = frame["stroke"].tolist() if "stroke" in frame.columns else [None] * len(rows)
-    times = frame["time"].tolist() if "time" in frame.columns else [None] * len(rows)
-    labels = [None] * len(rows) if table.labels is None else table.labels[rows].tolist()
+@dataclass(frozen=True)
+class _Rows:
+    """A table's columns as Python lists, made once per import (slicing per stored session is then cheap)."""
+
+    X: np.ndarray
+    strokes: list[str | None]
+    times: list[float | None]
+    labels: list[int | None]
+
+    @classmethod
+    def of(cls, table: StrokeTable) -> _Rows:
+        frame, n = table.frame, len(table)
+        return cls(
+            X=table.X,
+            strokes=[str(v) for v in frame["stroke"].tolist()] if "stroke" in frame.columns else [None] * n,
+            times=[float(v) for v in frame["time"].tolist()] if "time" in frame.columns else [None] * n,
+            labels=[None] * n if table.labels is None else [int(v) for v in table.labels.tolist()],
+        )
+
+
+def _insert_strokes(conn: sqlite3.Connection, session_id: int, data: _Rows, rows: np.ndarray) -> None:
     # json.dumps writes repr(float): the shortest text that reads back to the same float64, so values are exact.
     conn.executemany(
         "INSERT INTO strokes (session_id, position, stroke, time, label, values_json) VALUES (?, ?, ?, ?, ?, ?)",
         [
-            (session_id, i, None if strokes[i] is None else str(strokes[i]),
-             None if times[i] is None else float(times[i]), None if labels[i] is None else int(labels[i]),
-             json.dumps(X[i].tolist()))
-            for i in range(len(rows))
+            (session_id, i, data.strokes[r], data.times[r], data.labels[r], json.dumps(data.X[r].tolist()))
+            for i, r in enumerate(rows.tolist())
         ],
     )
 

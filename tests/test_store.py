@@ -220,9 +220,9 @@ def test_failed_import_leaves_the_database_as_it_was(db, monkeypatch):
     real = store_module._insert_strokes
     calls = []
 
-    def fail_on_second_session(conn, session_id, table, rows):
+    def fail_on_second_session(conn, session_id, data, rows):
         calls.append(session_id)
-        real(conn, session_id, table, rows)  # the first session's strokes are written, then the import breaks
+        real(conn, session_id, data, rows)  # the first session's strokes are written, then the import breaks
         if len(calls) == 2:
             raise RuntimeError("disk pulled out half-way")
 
