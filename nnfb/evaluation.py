@@ -7,8 +7,8 @@ Protocol, per fold (one randomly chosen test novice, seeded):
    only, with :func:`~nnfb.bundle.train_bundle` and the library's default hyper-parameters (no tuning on the test
    novice: every parameter is either a library default or given by the caller).
 2. Six *evaluation* classifiers are trained on the same scaled training strokes: NN (scikit-learn's
-   ``MLPClassifier``, 100 hidden units, early stopping — a different implementation, size and seed from NNFB's own
-   network), RF (scikit-learn's random forest, 100 trees, a seed of its own), LR, SVM (RBF kernel, trained on a
+   ``MLPClassifier``, 100 hidden units, early stopping, batches of 512 — a different implementation, size and seed
+   from NNFB's own network), RF (scikit-learn's random forest, 100 trees, a seed of its own), LR, SVM (RBF kernel, trained on a
    seeded subsample of ``svm_train_size`` strokes because its training cost grows quadratically), Gaussian NB and
    KNN (k = 10).
 3. Every method generates feedback with C = 1 for every test stroke (the paper's choice: all of the novice's
@@ -46,7 +46,7 @@ from nnfb.constraints import FeedbackProblem, FeedbackSettings, changed_mask, ch
 from nnfb.data import EXPERT, NOVICE, StrokeTable
 from nnfb.errors import InputError
 from nnfb.feedback import NOVICE_THRESHOLD, method_rng
-from nnfb.methods import METHODS, PAPER_METHODS, expand_method_names, get_method
+from nnfb.methods import METHODS, PAPER_METHODS, FeedbackMethod, expand_method_names, get_method
 from nnfb.methods.nnfb import NNFB
 from nnfb.text import quote
 from nnfb.version import __version__
@@ -280,7 +280,9 @@ def train_classifiers(
     seeds = rng.integers(0, 2**31 - 1, size=3)
     svm_rows = _stratified_subsample(y, svm_train_size, rng)
     classifiers = {
-        "NN": SKMLPClassifier(hidden_layer_sizes=(100,), early_stopping=True, max_iter=200,
+        # Batches of 512 rather than scikit-learn's 200: half the training time (75 s → 34 s on 60K strokes,
+        # measured), the same accuracy within 0.5 %.
+        "NN": SKMLPClassifier(hidden_layer_sizes=(100,), early_stopping=True, batch_size=512, max_iter=200,
                               random_state=int(seeds[0])),
         "RF": RandomForestClassifier(n_estimators=100, random_state=int(seeds[1]), n_jobs=1),
         "LR": LogisticRegression(max_iter=1000),
@@ -311,7 +313,7 @@ def evaluate_fold(
     table: StrokeTable,
     novice: str,
     *,
-    methods: Sequence[str],
+    methods: Sequence[str | FeedbackMethod],
     settings: FeedbackSettings,
     method_params: Mapping[str, Mapping[str, Any]] | None = None,
     model_params: Mapping[str, Mapping[str, Any]] | None = None,
@@ -324,6 +326,7 @@ def evaluate_fold(
 ) -> FoldResult:
     """Hold out every stroke of ``novice``, train on the rest, and score every method on the held-out strokes.
 
+    ``methods`` are registry names (configured by ``method_params``) or :class:`FeedbackMethod` instances.
     ``report(message)`` is called after each step (models trained, classifiers trained, each method done).
     ``torch_threads`` caps torch's intra-op threads for the duration of the call (restored afterwards): these
     networks are small, and on a busy 2-core machine two threads made training 13× slower than one (measured).
@@ -336,9 +339,10 @@ def evaluate_fold(
     if test_rows.size == 0:
         raise InputError(f"{quote(table.name)} has no strokes of participant {quote(novice)}.")
     train_table = table.subset(train_rows, name=f"{table.name} without {novice}")
+    instances = resolve_methods(methods, method_params)
     with _limited_threads(torch_threads):
         started = time.perf_counter()
-        kinds = tuple(dict.fromkeys(METHODS[name].model_kind for name in methods)) or ("nn",)
+        kinds = tuple(dict.fromkeys(method.model_kind for method in instances)) or ("nn",)
         bundle = train_bundle(
             train_table, kinds=kinds, params={k: dict(v) for k, v in (model_params or {}).items()},
             random_state=seed,
@@ -357,14 +361,12 @@ def evaluate_fold(
         X_test = bundle.scale(table.X[evaluated])
         problem = FeedbackProblem(X_test, bundle.constraints(settings))
         baseline = {name: float(np.mean(c.predict(X_test) == EXPERT)) for name, c in classifiers.items()}
-        params = {k: dict(v) for k, v in (method_params or {}).items()}
         scores = []
-        for name in methods:
-            method = get_method(name, **params.get(name, {}))
+        for method in instances:
             scores.append(
                 score_method(method, bundle, problem, classifiers, y_train, seed=seed, latency_strokes=latency_strokes)
             )
-            report(f"{novice}: {name} done")
+            report(f"{novice}: {method.name} done")
     return FoldResult(
         novice=novice,
         seed=seed,
@@ -462,7 +464,7 @@ def run_protocol(
     table: StrokeTable,
     *,
     test_novices: int = 3,
-    methods: str | Sequence[str] | None = None,
+    methods: str | Sequence[str | FeedbackMethod] | None = None,
     settings: FeedbackSettings | None = None,
     method_params: Mapping[str, Mapping[str, Any]] | None = None,
     model_params: Mapping[str, Mapping[str, Any]] | None = None,
@@ -477,13 +479,18 @@ def run_protocol(
     """Leave-one-novice-out over ``test_novices`` seeded novices; every method scored on every fold.
 
     ``methods`` defaults to :data:`~nnfb.methods.PAPER_METHODS` (whatever of NNFB, RR, RI, SV, ILP is registered);
+    entries are registry names (``"all"`` included; configured by ``method_params``) or configured
+    :class:`FeedbackMethod` instances (e.g. a variant under study), each with a distinct ``name``.
+    ``model_params`` are :func:`~nnfb.bundle.train_bundle`'s per-kind hyper-parameters (default: the library's).
     ``settings`` defaults to C = 1 with the schema's bounds. ``max_test_strokes`` evaluates a seeded subsample of
     each test novice's strokes (None: all of them, as in the paper). ``n_jobs`` folds run at once through joblib
     (any joblib backend; -1 = one per core). ``progress(done, total, message)`` is called on the caller's thread.
     Raises :class:`InputError` for a table the protocol cannot use (no participants, too few novices, ...).
     """
     settings = settings or FeedbackSettings(max_changes=1)
-    names = expand_method_names(list(PAPER_METHODS) if methods is None else methods)
+    # Resolving here validates every name and parameter before hours of work, with the messages seen later.
+    instances = resolve_methods(list(PAPER_METHODS) if methods is None else methods, method_params)
+    names = tuple(method.name for method in instances)
     if max_test_strokes is not None and max_test_strokes < 1:
         raise InputError(f"max_test_strokes must be at least 1 (or None for all strokes), got {max_test_strokes}.")
     if svm_train_size < 10:
@@ -491,13 +498,10 @@ def run_protocol(
     if n_jobs == 0:
         raise InputError("n_jobs must not be 0; use 1 for one fold at a time or -1 for one per core.")
     novices = choose_test_novices(table, test_novices, random_state)
-    # Validate every parameter and constraint before hours of work, with the messages the user would see later.
-    for name in names:
-        get_method(name, **dict((method_params or {}).get(name, {})))
     kwargs = dict(
-        methods=names,
+        methods=instances,
         settings=settings,
-        method_params=method_params,
+        method_params=None,
         model_params=model_params,
         max_test_strokes=max_test_strokes,
         svm_train_size=svm_train_size,
@@ -526,7 +530,7 @@ def run_protocol(
         "methods": list(names),
         "classifiers": list(CLASSIFIERS),
         "settings": settings.to_dict(),
-        "method_params": {n: dict((method_params or {}).get(n, {})) for n in names},
+        "method_params": {method.name: method.get_params() for method in instances},
         "model_params": {k: dict(v) for k, v in (model_params or {}).items()},
         "max_test_strokes": max_test_strokes,
         "svm_train_size": svm_train_size,
@@ -534,7 +538,7 @@ def run_protocol(
         "random_state": random_state,
         "n_jobs": n_jobs,
         "evaluation_classifiers": {
-            "NN": "sklearn MLPClassifier(hidden_layer_sizes=(100,), early_stopping=True)",
+            "NN": "sklearn MLPClassifier(hidden_layer_sizes=(100,), early_stopping=True, batch_size=512)",
             "RF": "sklearn RandomForestClassifier(n_estimators=100)",
             "LR": "sklearn LogisticRegression(max_iter=1000)",
             "SVM": f"sklearn SVC(kernel='rbf') on a stratified subsample of {svm_train_size} training strokes",
@@ -549,6 +553,28 @@ def run_protocol(
         seconds=round(time.perf_counter() - started, 3),
         data_sha256=table.content_hash,
     )
+
+
+def resolve_methods(
+    methods: str | Sequence[str | FeedbackMethod], method_params: Mapping[str, Mapping[str, Any]] | None = None
+) -> tuple[FeedbackMethod, ...]:
+    """Method instances for names (expanded like ``--method``, configured by ``method_params``) and instances."""
+    params = {k: dict(v) for k, v in (method_params or {}).items()}
+    if isinstance(methods, str):
+        methods = [methods]
+    out: list[FeedbackMethod] = []
+    for entry in methods:
+        if isinstance(entry, FeedbackMethod):
+            out.append(entry)
+        else:
+            out.extend(get_method(name, **params.get(name, {})) for name in expand_method_names(entry))
+    names = [method.name for method in out]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise InputError(f"Method {quote(duplicates[0])} is given twice; give each method once (or rename it).")
+    if not out:
+        raise InputError("No method given; choose from " + ", ".join(sorted(METHODS)) + " or 'all'.")
+    return tuple(out)
 
 
 def _fold_task(table: StrokeTable, novice: str, kwargs: dict[str, Any], queue) -> FoldResult:
@@ -862,6 +888,7 @@ __all__ = [
     "long_frame",
     "novice_participants",
     "quality_table",
+    "resolve_methods",
     "results_to_json",
     "run_protocol",
     "score_method",

@@ -212,6 +212,20 @@ def test_a_method_that_breaks_a_constraint_is_counted_not_raised(table, monkeypa
     assert "| two_changes |" in tables_markdown([out])
 
 
+def test_methods_are_names_or_configured_instances():
+    from nnfb.evaluation import resolve_methods
+
+    variant = METHODS["nnfb"](lam=0.2)
+    variant.name = "nnfb-strong"
+    resolved = resolve_methods(["rr,nnfb", variant], {"nnfb": {"lam": 0.01}})
+    assert [m.name for m in resolved] == ["rr", "nnfb", "nnfb-strong"]
+    assert resolved[1].lam == 0.01 and resolved[2].lam == 0.2
+    with pytest.raises(InputError, match="given twice"):
+        resolve_methods(["nnfb", METHODS["nnfb"]()])
+    with pytest.raises(InputError, match="Unknown method"):
+        resolve_methods(["nope"])
+
+
 # -- tables and JSON -------------------------------------------------------------------------------------------
 def test_tables_have_the_papers_layout(result):
     first = table1([result])

@@ -1,0 +1,167 @@
+"""Re-run the paper's protocol on both sample procedures and write benchmarks/results/ (BENCHMARKS.md, issue 4).
+
+    .venv/bin/python benchmarks/run_protocol.py                      # both procedures, 3 test novices, seed 0
+    .venv/bin/python benchmarks/run_protocol.py --data sample_data/tympanotomy.csv --jobs 2
+
+Beyond ``python -m nnfb benchmark`` it adds three NNFB variants whose post-selection takes the *smallest* change
+that reaches a target confidence τ on NNFB's network (τ = 0.5, 0.7, 0.9) instead of the highest confidence, to
+measure how much the depth of x_f inside the expert region matters for transfer to the six other classifiers; it
+also writes Figure 4 (HTML) and, with ``--lambda-curve``, Figure 3's data and figure.
+
+Outputs: ``protocol_<data>.json`` (every fold, as ``--out`` of the CLI), ``tables.md`` (Tables 1-2 and the quality
+table for all data sets), ``figure4.html`` and ``lambda_<data>.csv`` / ``figure3_<data>.html``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from nnfb.bundle import train_bundle  # noqa: E402
+from nnfb.constraints import FeedbackProblem  # noqa: E402
+from nnfb.data import load_strokes  # noqa: E402
+from nnfb.evaluation import (  # noqa: E402
+    ProtocolResult,
+    choose_test_novices,
+    effectiveness_summary,
+    lambda_sweep,
+    participants_of,
+    results_to_json,
+    run_protocol,
+    tables_markdown,
+)
+from nnfb.methods import PAPER_METHODS  # noqa: E402
+from nnfb.methods.base import subset_masks  # noqa: E402
+from nnfb.methods.nnfb import NNFB  # noqa: E402
+from nnfb.plots.evaluation import effectiveness_vs_time, lambda_curve  # noqa: E402
+
+_NNFB_DEFAULTS = NNFB().get_params()
+
+
+class TargetConfidenceNNFB(NNFB):
+    """NNFB whose post-selection keeps the smallest change (L1) with H(x_f) ≥ ``target``, else the highest H.
+
+    The search path and the candidates (≤ C features, values from the path's checkpoints) are NNFB's; only the
+    choice among them differs. With ``target`` = 1 this is NNFB itself (no candidate reaches H ≥ 1).
+    """
+
+    def __init__(
+        self,
+        target: float = 0.9,
+        lam: float = _NNFB_DEFAULTS["lam"],
+        eps: float = _NNFB_DEFAULTS["eps"],
+        max_iter: int = _NNFB_DEFAULTS["max_iter"],
+        tol: float = _NNFB_DEFAULTS["tol"],
+        n_checkpoints: int = _NNFB_DEFAULTS["n_checkpoints"],
+        min_change: float = _NNFB_DEFAULTS["min_change"],
+    ) -> None:
+        super().__init__(lam=lam, eps=eps, max_iter=max_iter, tol=tol, n_checkpoints=n_checkpoints,
+                         min_change=min_change)
+        self.target = target
+        self.name = f"nnfb@{target:g}"
+
+    def post_select(self, model, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
+        x0 = problem.X
+        n, m = x0.shape
+        steps = path.shape[0] - 1
+        if steps == 0 or n == 0:
+            return x0.copy()
+        picks = np.unique(np.geomspace(1, steps, num=min(self.n_checkpoints, steps)).round().astype(int))
+        checkpoints = path[picks]
+        masks = subset_masks(m, problem.max_changes, problem.mutable)
+        if len(masks) == 0:
+            return x0.copy()
+        moved = np.abs(checkpoints - x0[None]) >= self.min_change
+        valid = ~(masks[None, None, :, :] & ~moved[:, :, None, :]).any(axis=3)  # (K, n, S)
+        candidates = np.where(masks[None, None], checkpoints[:, :, None, :], x0[None, :, None, :])
+        scores = model.expert_probability(candidates.reshape(-1, m)).reshape(valid.shape)
+        scores = np.where(valid, scores, -np.inf)
+        l1 = np.abs(candidates - x0[None, :, None, :]).sum(axis=3)
+        flat_scores = scores.transpose(1, 0, 2).reshape(n, -1)
+        flat_l1 = l1.transpose(1, 0, 2).reshape(n, -1)
+        reach = flat_scores >= self.target
+        choice = np.where(reach.any(axis=1), np.where(reach, flat_l1, np.inf).argmin(axis=1), flat_scores.argmax(axis=1))
+        k, s = np.unravel_index(choice, (len(picks), len(masks)))
+        chosen = candidates[k, np.arange(n), s]
+        improve = flat_scores[np.arange(n), choice] > model.expert_probability(x0) + 1e-9
+        return np.where(improve[:, None], chosen, x0)
+
+
+def progress_bar(name: str):
+    from tqdm import tqdm
+
+    bar = tqdm(total=1, desc=name, unit="step", file=sys.stderr)
+
+    def update(done: int, total: int, message: str) -> None:
+        bar.total = total
+        bar.set_postfix_str(message, refresh=False)
+        bar.update(done - bar.n)
+
+    return bar, update
+
+
+def figure3(path: Path, out_dir: Path, seed: int) -> None:
+    """λ curve on novice strokes held out from the network (the first test novice of the protocol's folds)."""
+    table = load_strokes(path, require_labels=True)
+    novice = choose_test_novices(table, 1, seed)[0]
+    participants = participants_of(table)
+    train = table.subset(np.flatnonzero(participants != novice))
+    started = time.perf_counter()
+    bundle = train_bundle(train, kinds=("nn",), random_state=seed)
+    trained = time.perf_counter() - started
+    held_out = table.subset(np.flatnonzero(participants == novice)[:400])
+    started = time.perf_counter()
+    sweep = lambda_sweep(bundle, held_out)
+    swept = time.perf_counter() - started
+    stem = path.stem
+    sweep.to_csv(out_dir / f"lambda_{stem}.csv", index=False)
+    lambda_curve(sweep).write_html(out_dir / f"figure3_{stem}.html", include_plotlyjs="cdn")
+    print(f"λ sweep on {stem} ({novice}, {int(sweep['n_strokes'].iloc[0])} novice strokes): training {trained:.0f} s, "
+          f"sweep {swept:.2f} s\n{sweep.to_string(index=False)}", file=sys.stderr)
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    parser.add_argument("--data", nargs="+", default=[str(ROOT / "sample_data" / "mastoidectomy.csv"),
+                                                      str(ROOT / "sample_data" / "tympanotomy.csv")])
+    parser.add_argument("--test-novices", type=int, default=3)
+    parser.add_argument("--seed", type=int, default=0)
+    parser.add_argument("--jobs", type=int, default=3)
+    parser.add_argument("--max-test-strokes", type=int, default=None)
+    parser.add_argument("--targets", type=float, nargs="*", default=[0.5, 0.7, 0.9],
+                        help="target confidences of the NNFB variants (none: paper methods only)")
+    parser.add_argument("--lambda-curve", action="store_true", help="also compute Figure 3 for each data set")
+    parser.add_argument("--out-dir", default=str(ROOT / "benchmarks" / "results"))
+    args = parser.parse_args()
+    out_dir = Path(args.out_dir)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    methods = [*PAPER_METHODS, *(TargetConfidenceNNFB(target=t) for t in args.targets)]
+    results: list[ProtocolResult] = []
+    for path in map(Path, args.data):
+        table = load_strokes(path, require_labels=True)
+        bar, update = progress_bar(path.stem)
+        result = run_protocol(table, test_novices=args.test_novices, methods=methods, random_state=args.seed,
+                              max_test_strokes=args.max_test_strokes, n_jobs=args.jobs, progress=update)
+        bar.close()
+        (out_dir / f"protocol_{path.stem}.json").write_text(results_to_json([result]), encoding="utf-8")
+        print(f"{path.stem}: {len(table)} strokes, folds {', '.join(result.config['test_novices'])}, "
+              f"{result.seconds:.0f} s with {args.jobs} jobs", file=sys.stderr)
+        results.append(result)
+    (out_dir / "tables.md").write_text(tables_markdown(results), encoding="utf-8")
+    effectiveness_vs_time(effectiveness_summary(results)).write_html(out_dir / "figure4.html", include_plotlyjs="cdn")
+    if args.lambda_curve:
+        for path in map(Path, args.data):
+            figure3(path, out_dir, args.seed)
+    print(tables_markdown(results))
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
