@@ -1,0 +1,118 @@
+"""AppTest of the Live page: it replays the session stroke by stroke, plays, pauses, restarts, and shows a feedback
+card with the measured latency for novice strokes.
+
+AppTest cannot wait for the fragment's ``run_every`` ticks, so the tests drive the same tick through reruns (a run
+while playing takes in the strokes due by the wall clock) and the "Next stroke" button.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+import time
+from pathlib import Path
+
+import pytest
+from streamlit.testing.v1 import AppTest
+
+ROOT = Path(__file__).resolve().parents[2]
+HARNESS = str(ROOT / "tests" / "app" / "harness.py")
+TIMEOUT = 240  # the first run trains the models
+
+
+@pytest.fixture(scope="module", autouse=True)
+def small_training():
+    old = os.environ.get("NNFB_APP_TRAIN_ROWS")
+    os.environ["NNFB_APP_TRAIN_ROWS"] = "2500"
+    yield
+    if old is None:
+        os.environ.pop("NNFB_APP_TRAIN_ROWS", None)
+    else:
+        os.environ["NNFB_APP_TRAIN_ROWS"] = old
+
+
+def open_live() -> AppTest:
+    at = AppTest.from_file(HARNESS, default_timeout=TIMEOUT)
+    at.session_state["_test.page"] = "pages/live.py"
+    at.run()
+    assert not at.exception, at.exception
+    return at
+
+
+def metrics(at: AppTest) -> dict[str, str]:
+    return {m.label: m.value for m in at.metric}
+
+
+def arrived(at: AppTest) -> int:
+    shown = metrics(at)["Strokes arrived"]
+    return int(shown.split(" of ")[0].replace(",", ""))
+
+
+def click(at: AppTest, key: str) -> AppTest:
+    at.button(key=key).click().run()
+    assert not at.exception, at.exception
+    return at
+
+
+def test_live_page_opens_paused_at_the_first_stroke():
+    at = open_live()
+    assert at.title[0].value == "Live"
+    assert metrics(at)["Strokes arrived"] == "0 of 320"
+    assert at.button(key="live.play").label == "Play"
+    assert at.select_slider(key="live.speed").value == 15
+    assert any("Press **Play**" in i.value for i in at.info)
+
+
+def test_next_stroke_sends_one_stroke_and_a_novice_stroke_brings_up_its_card():
+    at = open_live()
+    for expected in range(1, 41):
+        click(at, "live.step")
+        assert arrived(at) == expected
+        if metrics(at)["Rated novice"] != "0":
+            break
+    else:
+        pytest.fail("no novice stroke among the first 40 of a novice's session")
+    card = metrics(at)
+    assert "Expert probability" in card and re.fullmatch(r"\d+\.\d ms", card["Latency"])
+    assert float(card["Latency"].removesuffix(" ms")) < 1000.0, "the paper's real-time limit"
+    sentences = [s.value for s in at.success] + [i.value for i in at.info]
+    assert any(re.search(r"(Increase|Decrease) .+ from .+ to ", s) for s in sentences), sentences
+    assert any(h.value.startswith("Latest feedback — stroke") for h in at.subheader)
+
+
+def test_play_takes_in_strokes_at_the_wall_clock_pace_then_pause_holds_still():
+    at = open_live()
+    at.select_slider(key="live.speed").set_value(60).run()
+    click(at, "live.play")
+    assert at.button(key="live.play").label == "Pause"
+    time.sleep(0.6)
+    at.run()  # one tick: the strokes due since Play (about 60 per second, at most 2 s' worth)
+    first = arrived(at)
+    assert 1 <= first <= 120
+    time.sleep(0.3)
+    at.run()
+    assert arrived(at) > first, "playing keeps taking in strokes"
+    click(at, "live.play")  # pause
+    paused = arrived(at)
+    assert at.button(key="live.play").label == "Resume"
+    time.sleep(0.3)
+    at.run()
+    assert arrived(at) == paused, "paused: no stroke arrives"
+    assert metrics(at)["Median latency"].endswith(" ms")
+    click(at, "live.restart")
+    assert arrived(at) == 0 and at.button(key="live.play").label == "Play"
+
+
+def test_a_replay_runs_to_the_end_of_the_session_and_stops():
+    at = open_live()
+    at.select_slider(key="live.speed").set_value(60).run()
+    click(at, "live.play")
+    for _ in range(30):
+        if at.button(key="live.play").label != "Pause":
+            break
+        time.sleep(0.5)
+        at.run()
+        assert not at.exception, at.exception
+    assert metrics(at)["Strokes arrived"] == "320 of 320"
+    assert at.button(key="live.play").label == "Replay"
+    assert at.button(key="live.step").disabled
