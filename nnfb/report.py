@@ -264,6 +264,13 @@ def build_report(
             f"The feedback refers to row {bad_rows[0]}, but session {quote(session.name)} has {len(session)} "
             "strokes; generate the feedback for this session."
         )
+    ids = session.stroke_ids()
+    foreign = next((r for r in run.results if r.stroke != ids[r.row]), None)
+    if foreign is not None:
+        raise InputError(
+            f"The feedback's row {foreign.row} is stroke {quote(foreign.stroke)}, but in session {quote(session.name)} "
+            f"it is stroke {quote(ids[foreign.row])}; generate the feedback for this session."
+        )
     methods = tuple(run.settings.get("methods") or dict.fromkeys(r.method for r in run.results))
     primary = PRIMARY_METHOD if PRIMARY_METHOD in methods else (methods[0] if methods else PRIMARY_METHOD)
     kind = METHODS[primary].model_kind if primary in METHODS else "nn"

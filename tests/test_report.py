@@ -16,13 +16,15 @@ from html.parser import HTMLParser
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nnfb.bundle import train_bundle
 from nnfb.cli import main
 from nnfb.constraints import FeedbackSettings
 from nnfb.data import StrokeTable, validate_frame
 from nnfb.errors import InputError
-from nnfb.export import to_json
+from nnfb.export import restore_cell, safe_cell, to_json
 from nnfb.feedback import generate_feedback
 from nnfb.report import (
     REPORT_FORMAT,
@@ -281,6 +283,14 @@ def test_hostile_json_keeps_text_exactly(hostile):
     assert document["settings"]["frozen"] == [HOSTILE[2]]
 
 
+@settings(max_examples=200, derandomize=True, deadline=None)
+@given(st.text(max_size=20))
+def test_safe_cell_is_inert_and_restore_cell_undoes_it(text):
+    cell = safe_cell(text)
+    assert not cell.startswith(("=", "+", "-", "@", "\t", "\r", "\n"))
+    assert restore_cell(cell) == text
+
+
 # -- building ---------------------------------------------------------------------------------------------------
 def test_advice_counts_match_brute_force(report):
     searched = [r for r in report.results if r.method == "nnfb" and r.predicted_novice]
@@ -329,6 +339,12 @@ def test_build_report_rejects_a_run_of_another_model(small_bundle, session, run)
 def test_build_report_rejects_rows_outside_the_session(small_bundle, session, run):
     with pytest.raises(InputError, match="refers to row"):
         build_report(small_bundle, session.subset(np.arange(10)), run)
+
+
+def test_build_report_rejects_a_run_of_another_session(small_bundle, small_table, run):
+    other = small_table.subset(np.arange(0, 60), name="other.csv")
+    with pytest.raises(InputError, match="generate the feedback for this session"):
+        build_report(small_bundle, other, run)
 
 
 def test_build_report_rejects_an_unlabelled_reference(small_bundle, session, run):
