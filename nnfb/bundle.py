@@ -191,10 +191,13 @@ class ModelBundle:
                     with warnings.catch_warnings():  # torch warns about odd pickles before refusing them
                         warnings.simplefilter("ignore")
                         models[kind] = MODEL_KINDS[kind].load(directory, model_meta, len(schema))
-                except pickle.UnpicklingError as err:
-                    # torch.load(weights_only=True) refuses any pickled object that is not a plain tensor.
+                except (pickle.UnpicklingError, ValueError) as err:
+                    # torch.load(weights_only=True) and np.load(allow_pickle=False) refuse pickled objects; say so
+                    # instead of echoing numpy's hint to load the file "unsafely".
+                    if isinstance(err, ValueError) and "pickle" not in str(err):
+                        raise
                     raise BundleError(
-                        f"{where}: {path.name} is not a plain tensor file (corrupt, or it holds Python objects); "
+                        f"{where}: {path.name} is not a plain data file (corrupt, or it holds Python objects); "
                         "nnfb refused to load it. Retrain the model."
                     ) from err
             training = dict(metadata.get("training", {}))

@@ -21,7 +21,7 @@ import numpy as np
 import pytest
 import torch
 
-from nnfb.bundle import ModelBundle, train_bundle
+from nnfb.bundle import MODEL_KINDS, ModelBundle, train_bundle
 from nnfb.cli import main
 from nnfb.constraints import FeedbackSettings
 from nnfb.data import DEFAULT_MAX_BYTES, load_strokes, validate_frame
@@ -74,7 +74,9 @@ def no_pickle_marker():
 @pytest.fixture(scope="module")
 def bundle() -> ModelBundle:
     table = validate_frame(training_frame(), name="train.csv", content_hash="bad-input-train")
-    return train_bundle(table, kinds=("nn",), params=SMALL_NN, random_state=0)
+    # Both kinds the dashboard trains, so the forest's file is attacked too.
+    forest = {"forest": {"n_estimators": 5, "max_depth": 3}} if "forest" in MODEL_KINDS else {}
+    return train_bundle(table, kinds=("nn", *forest), params={**SMALL_NN, **forest}, random_state=0)
 
 
 @pytest.fixture(scope="module")
@@ -403,3 +405,57 @@ def test_subprocess_exit_status_and_single_line(kind, bundle_dir, tmp_path):
     assert len(lines) == 1 and lines[0].startswith("error: "), proc.stderr
     assert "Traceback" not in proc.stderr and proc.stdout == ""
     assert not PICKLE_MARKER.exists()
+
+
+# -- the other commands that read files ------------------------------------------------------------------------
+
+FORMAT_ERRORS = ["empty", "png", "pickle", "latin1", "colon", "text_in_number", "label_unexpected", "unclosed_quote"]
+
+
+@pytest.mark.parametrize("case_id", [*FORMAT_ERRORS, "missing_column"])
+def test_cli_report_session(case_id, bundle_dir, tmp_path, capsys):
+    case = BY_ID[case_id]
+    out = tmp_path / "report.html"
+    code, _, err = cli(capsys, "report", "--model", bundle_dir, "--session", write_case(tmp_path, case),
+                       "--out", out, "--quiet")
+    assert_cli_error(code, err, case.error)
+    assert not out.exists()
+
+
+def test_cli_report_escapes_hostile_ids(bundle_dir, tmp_path, capsys):
+    out = tmp_path / "report.html"
+    code, _, err = cli(capsys, "report", "--model", bundle_dir, "--session", write_case(tmp_path, BY_ID["hostile_ids"]),
+                       "--out", out, "--quiet")
+    assert code == 0, err
+    html = out.read_text(encoding="utf-8")
+    assert "<script>alert(1)" not in html and "&lt;script&gt;alert(1)" in html
+
+
+@pytest.mark.parametrize("case_id", FORMAT_ERRORS)
+def test_cli_sessions_import(case_id, tmp_path, capsys):
+    case = BY_ID[case_id]
+    code, _, err = cli(capsys, "sessions", "--db", tmp_path / "library.db", "import", write_case(tmp_path, case))
+    assert_cli_error(code, err, case.error)
+
+
+@pytest.mark.parametrize("case_id", ["empty", "png", "latin1", "text_in_number", "train_no_label"])
+def test_cli_benchmark_data(case_id, tmp_path, capsys):
+    case = BY_ID[case_id]
+    code, _, err = cli(capsys, "benchmark", "--data", write_case(tmp_path, case), "--no-progress")
+    assert_cli_error(code, err, case.error)
+
+
+@pytest.mark.parametrize(
+    ("case_id", "pattern"),
+    [
+        ("missing_column", BY_ID["missing_column"].error),
+        ("duplicate_column", BY_ID["duplicate_column"].error),
+        ("colon", BY_ID["colon"].error),
+        ("png", r"'standard input': line 1 is not UTF-8 text"),  # stream reads line by line: its own wording
+        ("empty", r"'standard input' is empty; send a header line"),
+    ],
+)
+def test_cli_stream_header(case_id, pattern, bundle_dir, capsys, monkeypatch):
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(BY_ID[case_id].make()), encoding="utf-8"))
+    code, _, err = cli(capsys, "stream", "--model", bundle_dir)
+    assert_cli_error(code, err, pattern)

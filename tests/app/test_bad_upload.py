@@ -27,18 +27,13 @@ HARNESS = str(ROOT / "tests" / "app" / "harness.py")
 TIMEOUT = 240  # the first run trains the sample models (cached for the process afterwards)
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
 TRAINING = [c for c in CATALOGUE if c.role == "training"]
-# ui.state accepts an uploaded session without showing StrokeTable.warnings (out-of-range values, ignored columns).
-_WARNINGS_NOT_SHOWN = pytest.mark.xfail(
-    strict=False, reason="the dashboard does not show a loaded session's warnings next to the uploader"
-)
 _NP_STR_BUG = pytest.mark.xfail(
     strict=False, reason="train_bundle/quote echo a numpy string as np.str_('...') in the constant-feature warning"
 )
 
 
 def _params(cases):
-    marks = {"out_of_bounds": _WARNINGS_NOT_SHOWN, "extra_column": _WARNINGS_NOT_SHOWN,
-             "train_constant_feature": _NP_STR_BUG}
+    marks = {"train_constant_feature": _NP_STR_BUG}
     return [pytest.param(c, id=c.id, marks=marks.get(c.id, ())) for c in cases]
 
 
@@ -75,11 +70,11 @@ def _state(at: AppTest) -> dict:
     }
 
 
-def _message_under(at: AppTest, uploader_key: str):
-    """The sidebar element right after the uploader (where its message is drawn), and everything else."""
+def _message_under(at: AppTest, uploader_key: str, offset: int = 1):
+    """The sidebar element ``offset`` places after the uploader (its message comes first, then its warnings)."""
     elements = list(at.sidebar)
     position = next(i for i, e in enumerate(elements) if getattr(e, "key", None) == uploader_key)
-    return elements[position + 1]
+    return elements[position + offset]
 
 
 def _upload(at: AppTest, key: str, name: str, data: bytes) -> None:
@@ -124,7 +119,8 @@ def test_session_upload(case, session_app):
     assert type(shown).__name__ == "Success" and f"Loaded 12 strokes from {name}" in shown.value, shown
     assert f"Reviewing:** Uploaded: {name} — 12 strokes" in after["caption"][0]
     if case.warning:
-        assert any(re.search(case.warning, w.value) for w in at.sidebar.warning), [w.value for w in at.sidebar.warning]
+        notes = _message_under(at, "nnfb.session_upload", offset=2)
+        assert type(notes).__name__ == "Warning" and re.search(case.warning, notes.value), notes
 
 
 @pytest.mark.parametrize("case", _params(TRAINING))

@@ -297,11 +297,23 @@ def _write_meta(directory: Path, meta: object) -> None:
     (directory / "metadata.json").write_text(json.dumps(meta), encoding="utf-8")
 
 
-def _rehash(directory: Path) -> None:
-    """Make the recorded hash match a replaced nn.pt, as a forger editing metadata.json would."""
+def _rehash(directory: Path, kind: str = "nn", filename: str = "nn.pt") -> None:
+    """Make the recorded hash match a replaced model file, as a forger editing metadata.json would."""
     meta = _meta(directory)
-    meta["models"]["nn"]["sha256"] = hashlib.sha256((directory / "nn.pt").read_bytes()).hexdigest()
+    meta["models"][kind]["sha256"] = hashlib.sha256((directory / filename).read_bytes()).hexdigest()
     _write_meta(directory, meta)
+
+
+def _forest_object_array(directory: Path) -> None:
+    # An .npz whose array is a pickled object: np.load(allow_pickle=False) must refuse to unpickle it.
+    with open(directory / "forest.npz", "wb") as handle:
+        np.savez(handle, threshold=np.array([_Hostile()], dtype=object))
+    _rehash(directory, "forest", "forest.npz")
+
+
+def _forest_pickle(directory: Path) -> None:
+    (directory / "forest.npz").write_bytes(hostile_pickle())
+    _rehash(directory, "forest", "forest.npz")
 
 
 def _pickle_weights(directory: Path) -> None:
@@ -386,9 +398,16 @@ BUNDLES: tuple[BadBundle, ...] = (
               r"nn\.pt does not match the hash recorded when it was saved \(corrupt or modified\)"),
     BadBundle("weights_truncated", "nn.pt truncated (hash forged)", _truncate_rehashed, r"is corrupt \(.*retrain"),
     BadBundle("weights_pickle", "a hostile pickle as nn.pt (hash forged)", _pickle_weights,
-              r"nn\.pt is not a plain tensor file.*refused to load it"),
+              r"nn\.pt is not a plain data file \(corrupt, or it holds Python objects\); nnfb refused to load it"),
     BadBundle("weights_torch_pickle", "a torch.save file holding a hostile object (hash forged)",
-              _torch_pickle_weights, r"nn\.pt is not a plain tensor file.*refused to load it"),
+              _torch_pickle_weights, r"nn\.pt is not a plain data file \(corrupt, or it holds Python objects\)"),
+    BadBundle("forest_object_array", "a forest.npz holding a pickled object (hash forged)", _forest_object_array,
+              r"forest\.npz is not a plain data file \(corrupt, or it holds Python objects\); nnfb refused"),
+    BadBundle("forest_pickle", "a hostile pickle as forest.npz (hash forged)", _forest_pickle,
+              r"forest\.npz is not a plain data file.*nnfb refused to load it"),
+    BadBundle("forest_tampered", "forest.npz modified after saving",
+              lambda d: (d / "forest.npz").write_bytes((d / "forest.npz").read_bytes() + b"x"),
+              r"forest\.npz does not match the hash recorded when it was saved"),
     BadBundle("models_not_object", "metadata 'models' is not an object", _models_not_object, r"is corrupt"),
     BadBundle("scaler_mismatch", "scaler and schema disagree", _scaler_mismatch, r"is corrupt .*scaler"),
     BadBundle("training_not_object", "metadata 'training' is not an object", _training_not_object, r"is corrupt"),
