@@ -67,10 +67,10 @@ st.caption(" · ".join([position, *details]))
 
 # -- NNFB's suggestion ----------------------------------------------------------------------------------------
 values = session.X[row]
+# NNFB first and shown at once; the baselines (ILP with C ≥ 2 solves an integer program for seconds) follow.
 started = time.perf_counter()
 nnfb_result = feedback_for(ctx, "nnfb", rows=[row]).results[0]
-baseline_results = feedback_for(ctx, ctx.methods, rows=[row]).results if ctx.methods else ()
-server_ms = (time.perf_counter() - started) * 1000.0
+nnfb_ms = (time.perf_counter() - started) * 1000.0
 second = ctx.other_model
 
 st.subheader("NNFB's suggestion")
@@ -99,15 +99,26 @@ if second:
         help="A different model rates the same suggestion: agreement means the advice does not rely on one "
         "model's quirks.",
     )
-cols[-1].metric(
-    "Server time for the suggestions",
-    f"{server_ms:.0f} ms",
-    help="Time to compute (or fetch) every suggestion on this page after the last change.",
-)
+timing = cols[-1].empty()
+timing.metric("Server time for the suggestions", f"{nnfb_ms:.0f} ms", help="NNFB's suggestion; the baselines follow.")
 
 # -- baselines ------------------------------------------------------------------------------------------------
 st.subheader("All methods side by side")
 if ctx.methods:
+    spinner = "Running the baselines…" + (
+        " ILP solves an exact integer program when C ≥ 2, which can take a few seconds per stroke."
+        if "ilp" in ctx.methods and ctx.settings.max_changes > 1
+        else ""
+    )
+    with st.spinner(spinner):
+        baseline_results = feedback_for(ctx, ctx.methods, rows=[row]).results
+    server_ms = (time.perf_counter() - started) * 1000.0
+    timing.metric(
+        "Server time for the suggestions",
+        f"{server_ms:.0f} ms",
+        help=f"Time to compute (or fetch) every suggestion on this page after the last change; NNFB's took "
+        f"{nnfb_ms:.0f} ms.",
+    )
     frame = comparison_frame(ctx, [nnfb_result, *baseline_results])
     before = {kind: float(other_model_probability(bundle, values, kind)[0]) for kind in bundle.models}
     st.caption(

@@ -51,7 +51,7 @@ DEFAULT_SESSION = "novice13_session1.csv"
 # Cold start must stay under 20 s on a busy 2-core machine: by default the models learn from a seeded random
 # subset of a large training table (the sidebar offers "all strokes"). NNFB_APP_TRAIN_ROWS overrides the size
 # (tests use a small one; "all" or 0 means every stroke).
-DEFAULT_TRAIN_ROWS = 12_000
+DEFAULT_TRAIN_ROWS = 10_000
 LAMBDA_CHOICES = (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 EPS_CHOICES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 DEFAULT_LAMBDA = 0.05

@@ -78,6 +78,7 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult]) -> pd.D
                 else other_model_probability(ctx.bundle, np.asarray(result.target), kind)[0]
             )
             row[f"{SHORT_MODEL.get(kind, kind)} after"] = float(after)
+        row["proven optimal"] = {True: "yes", False: "no (time limit)", None: ""}[result.optimal]
         row["time (ms)"] = result.seconds * 1000.0
         rows.append(row)
     return pd.DataFrame(rows)
