@@ -136,14 +136,16 @@ class ILP(FeedbackMethod):
         incumbent_value: float,
     ) -> ILPSolution:
         """Solve the MILP; ``incumbent`` (the exact best of ≤ 2 changes) is returned when the program does no better."""
-        program = _build_program(model, g, features, max_changes, kept)
         started = time.perf_counter()
+        program = _build_program(model, g, features, max_changes, kept)
+        # The limit covers building the program too: it is the user's budget for this stroke.
+        budget = max(float(self.time_limit) - (time.perf_counter() - started), 1e-3)
         result = milp(
             program.c,
             constraints=LinearConstraint(program.A, program.lb, program.ub),
             integrality=program.integrality,
             bounds=Bounds(program.var_lb, program.var_ub),
-            options={"time_limit": float(self.time_limit), "mip_rel_gap": float(self.mip_rel_gap), "presolve": True},
+            options={"time_limit": budget, "mip_rel_gap": float(self.mip_rel_gap), "presolve": True},
         )
         elapsed = time.perf_counter() - started
         if result.x is None:

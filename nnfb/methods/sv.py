@@ -23,7 +23,7 @@ import numpy as np
 
 from nnfb.constraints import FeedbackProblem
 from nnfb.methods.base import FeedbackMethod, SearchOutput
-from nnfb.models.forest import RandomForestModel, StrokeGeometry, cell_of
+from nnfb.models.forest import RandomForestModel, StrokeGeometry
 
 
 class SplitVoting(FeedbackMethod):
@@ -64,36 +64,46 @@ def split_vote(model: RandomForestModel, g: StrokeGeometry, mutable: np.ndarray)
     if not one.size:
         return g.x.copy()
     up = model.leaf_lower_[one, feats] >= g.x32[feats]
-    values = np.array([_near_value(model, g, int(leaf), int(f), bool(u)) for leaf, f, u in zip(one, feats, up, strict=True)])
+    values = _near_values(model, g, one, feats, up)
     trees = model.leaf_tree_[one]
     group = feats * 2 + up  # (feature, direction) as one integer
-    candidates = np.repeat(g.x[None, :], len(one) + 1, axis=0)
-    candidates[np.arange(1, len(one) + 1), feats] = values
-    scores = model.expert_probability(candidates)
-    base, scores = scores[0], scores[1:]
-    # Votes: distinct (tree, group) pairs per group.
+    # Votes: each tree counts once per (feature, direction).
     pairs = np.unique(np.stack([trees, group], axis=1), axis=0)
     groups, votes = np.unique(pairs[:, 1], return_counts=True)
-    best_in_group = np.array([scores[group == gid].max() for gid in groups])
-    winner = groups[np.lexsort((-best_in_group, -votes))[0]]
-    members = np.flatnonzero(group == winner)
+    contenders = groups[votes == votes.max()]
+    # Only the most-voted groups' proposals are rated (each distinct value once).
+    keys = np.unique(np.stack([feats, values], axis=1)[np.isin(group, contenders)], axis=0)
+    candidates = np.repeat(g.x[None, :], len(keys) + 1, axis=0)
+    candidates[np.arange(1, len(keys) + 1), keys[:, 0].astype(int)] = keys[:, 1]
+    scores = model.expert_probability(candidates)
+    base, scores = scores[0], scores[1:]
+    key_group = keys[:, 0].astype(int) * 2 + (keys[:, 1] >= g.x32[keys[:, 0].astype(int)])
+    best_in_group = np.array([scores[key_group == gid].max() for gid in contenders])
+    winner = contenders[np.argmax(best_in_group)]
+    members = np.flatnonzero(key_group == winner)
     top = scores[members].max()
     if top <= base:
         return g.x.copy()
     ties = members[scores[members] == top]
-    pick = ties[np.argmin(np.abs(values[ties] - g.x[feats[ties]]))]
+    pick = ties[np.argmin(np.abs(keys[ties, 1] - g.x[keys[ties, 0].astype(int)]))]
     return candidates[pick + 1]
 
 
-def _near_value(model: RandomForestModel, g: StrokeGeometry, leaf: int, f: int, up: bool) -> float:
-    """Midpoint of the forest's threshold cell at the edge of the leaf's box (on f, within [a, b]) nearest x."""
-    first = max(np.nextafter(model.leaf_lower_[leaf, f], np.float32(np.inf)), g.low[f])
-    last = min(model.leaf_upper_[leaf, f], g.high[f])
-    t = model.feature_thresholds_[f]
-    if up:
-        k = cell_of(t, first)
-        last = min(last, t[k]) if k < len(t) else last
-    else:
-        k = cell_of(t, last)
-        first = max(first, np.nextafter(t[k - 1], np.float32(np.inf))) if k > 0 else first
-    return float(np.float32((float(first) + float(last)) / 2))
+def _near_values(model: RandomForestModel, g: StrokeGeometry, leaves: np.ndarray, feats: np.ndarray,
+                 up: np.ndarray) -> np.ndarray:
+    """Per proposal: the midpoint of the forest's threshold cell at the edge of the leaf's box nearest x (on its
+    feature, within [a, b])."""
+    first = np.maximum(model.leaf_lower_next_[leaves, feats], g.low[feats])
+    last = np.minimum(model.leaf_upper_[leaves, feats], g.high[feats])
+    for f in np.unique(feats).tolist():
+        on_f = feats == f
+        t = model.feature_thresholds_[f]
+        going_up, going_down = on_f & up, on_f & ~up
+        # Up: the cell holding the box's lowest feasible value; down: the cell holding its highest.
+        k = np.searchsorted(t, first[going_up], side="left")
+        capped = np.minimum(last[going_up], t[np.minimum(k, len(t) - 1)]) if len(t) else last[going_up]
+        last[going_up] = np.where(k < len(t), capped, last[going_up])
+        k = np.searchsorted(t, last[going_down], side="left")
+        below = np.nextafter(t[np.maximum(k - 1, 0)], np.float32(np.inf)) if len(t) else first[going_down]
+        first[going_down] = np.where(k > 0, np.maximum(first[going_down], below), first[going_down])
+    return ((first.astype(np.float64) + last.astype(np.float64)) / 2).astype(np.float32).astype(np.float64)

@@ -324,12 +324,15 @@ class RandomForestModel:
         """The smallest float32 inside each leaf box (the float32 just above ``leaf_lower_``)."""
         return np.nextafter(self.leaf_lower_, np.float32(np.inf))
 
-    def reachable(self, x32: np.ndarray, low: np.ndarray, high: np.ndarray) -> np.ndarray:
+    def reachable(
+        self, x32: np.ndarray, low: np.ndarray, high: np.ndarray, disagree: np.ndarray | None = None
+    ) -> np.ndarray:
         """(L, m) bool: leaf l's box on feature f holds a feasible value (x's own, or a float32 in [low, high])."""
-        own = (self.leaf_lower_ < x32) & (x32 <= self.leaf_upper_)
-        first = np.maximum(self.leaf_lower_next_, low)
-        last = np.minimum(self.leaf_upper_, high)
-        return own | (first <= last)
+        if disagree is None:
+            disagree = self.disagreement(x32)
+        # A box (lo, hi] meets [low, high] iff next32(lo) <= high and hi >= low (boxes are never empty).
+        meets = (self.leaf_lower_next_ <= high) & (self.leaf_upper_ >= low) & (low <= high)
+        return ~disagree | meets
 
     def nodes_with_leaves(self, leaf_mask: np.ndarray) -> np.ndarray:
         """(N,) bool: the node's subtree holds at least one leaf of ``leaf_mask`` (it lies on such a leaf's path)."""
@@ -362,8 +365,8 @@ class StrokeGeometry:
         x32 = np.asarray(x, dtype=np.float64).astype(np.float32)
         low, high = feasible_range(lower, upper)
         disagree = model.disagreement(x32)
-        return cls(np.asarray(x, dtype=np.float64), x32, low, high, disagree, model.reachable(x32, low, high),
-                   disagree.sum(axis=1))
+        return cls(np.asarray(x, dtype=np.float64), x32, low, high, disagree,
+                   model.reachable(x32, low, high, disagree), disagree.sum(axis=1))
 
     def hull(self, f: int) -> tuple[np.float32, np.float32]:
         """Smallest and largest feasible float32 value of feature f (x's own value counts)."""
