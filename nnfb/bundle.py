@@ -25,7 +25,7 @@ from typing import Any, Protocol
 import numpy as np
 import torch
 
-from nnfb.constraints import FeedbackSettings, resolve_constraints, Constraints
+from nnfb.constraints import Constraints, FeedbackSettings, resolve_constraints
 from nnfb.data import StrokeTable, check_training_table
 from nnfb.errors import BundleError, InputError
 from nnfb.models import forest

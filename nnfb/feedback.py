@@ -104,7 +104,7 @@ def _results(bundle, table, positions, name, method, X_all, X_f, p_before, p_aft
     changed = changed_mask(X_all, X_f)
     target_orig = np.where(changed, target_orig, X_orig)
     specs = {f.name: f for f in bundle.schema.features}
-    spans = dict(zip(bundle.feature_names, bundle.scaler.span.tolist()))
+    spans = dict(zip(bundle.feature_names, bundle.scaler.span.tolist(), strict=True))
     stroke_ids = table.stroke_ids()
     participants = table.column_or_none("participant")
     sessions = table.column_or_none("session")

@@ -27,4 +27,6 @@ def format_value(value: float, span: float) -> str:
     if not math.isfinite(value):
         return str(value)
     decimals = 2 if span <= 0 or not math.isfinite(span) else max(0, 2 - math.floor(math.log10(span)))
-    return f"{value:.{min(decimals, 6)}f}"
+    text = f"{value:.{min(decimals, 6)}f}"
+    # A value a hair below zero rounds to "-0.00"; nobody should be told to reach minus zero.
+    return text[1:] if text.startswith("-") and float(text) == 0 else text

@@ -8,7 +8,7 @@ from pathlib import Path
 
 from nnfb.bundle import ModelBundle, train_bundle
 from nnfb.constraints import FeedbackSettings
-from nnfb.data import load_strokes, StrokeTable
+from nnfb.data import StrokeTable, load_strokes
 from nnfb.errors import InputError
 from nnfb.methods import METHODS
 from nnfb.text import quote

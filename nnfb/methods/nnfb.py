@@ -7,7 +7,8 @@ A stroke stops when its objective changes by less than ``tol`` or at ``max_iter`
 
 Post-selection (the paper's "tests all feature changes"): every subset of at most C features, with its values
 taken from one point of the search path, is applied to the original stroke; the subset and point with the
-highest H win, and the original stroke itself is a candidate, so H(x_f) ≥ H(x) always. Taking values from
+lowest regularised loss J' win (see :meth:`NNFB.post_select`), and only candidates that raise H count, so
+H(x_f) ≥ H(x) always. Taking values from
 ``n_checkpoints`` points along the path rather than only its end is our addition: the end of an unconstrained
 search usually changes several features at once, and the best *single* change often lies part-way.
 """
@@ -17,6 +18,7 @@ from __future__ import annotations
 import time
 
 import numpy as np
+
 from nnfb.constraints import FeedbackProblem
 from nnfb.errors import InputError
 from nnfb.methods.base import FeedbackMethod, SearchOutput, subset_masks
@@ -41,6 +43,7 @@ class NNFB(FeedbackMethod):
         tol: float = 1e-5,
         n_checkpoints: int = 16,
         min_change: float = 0.01,
+        selection: str = "objective",
     ) -> None:
         self.lam = lam
         self.eps = eps
@@ -48,12 +51,15 @@ class NNFB(FeedbackMethod):
         self.tol = tol
         self.n_checkpoints = n_checkpoints
         self.min_change = min_change
+        self.selection = selection
 
     def _check_params(self) -> None:
         if not 0 < self.eps < 1:
             raise InputError(f"eps must be in (0, 1), got {self.eps}.")
         if self.lam < 0:
             raise InputError(f"lambda must be ≥ 0, got {self.lam}.")
+        if self.selection not in ("objective", "confidence"):
+            raise InputError(f"selection must be 'objective' or 'confidence', got {self.selection!r}.")
         if self.max_iter < 1 or self.n_checkpoints < 1:
             raise InputError("max_iter and n_checkpoints must be at least 1.")
 
@@ -109,7 +115,13 @@ class NNFB(FeedbackMethod):
         return x0[None] + steps
 
     def post_select(self, model, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
-        """Best subset of ≤ C changed features, values from one checkpoint of the path; never worse than x."""
+        """The best subset of ≤ C moved features, its values from one point of the path; never worse than x.
+
+        "Best" is the search's own objective J' = CE + λ‖x_f − x0‖₁ (``selection="objective"``): λ then controls
+        how far a suggestion goes as well as how many features the search moves, so a saturating network cannot
+        talk every stroke into an extreme value. ``selection="confidence"`` takes the highest H instead (Problem 1
+        read literally). Either way a candidate must raise H above the stroke's own, or the stroke is returned.
+        """
         x0 = problem.X
         n, m = x0.shape
         steps = path.shape[0] - 1
@@ -123,14 +135,20 @@ class NNFB(FeedbackMethod):
         moved = np.abs(checkpoints - x0[None]) >= self.min_change  # (K, n, m)
         # A subset is a candidate at a checkpoint only if every feature in it really moved there.
         valid = ~(masks[None, None, :, :] & ~moved[:, :, None, :]).any(axis=3)  # (K, n, S)
-        candidates = np.where(masks[None, None], checkpoints[:, :, None, :], x0[None, :, None, :])
-        scores = model.expert_probability(candidates.reshape(-1, m)).reshape(valid.shape)
-        scores = np.where(valid, scores - 1e-7 * masks.sum(axis=1)[None, None, :], -np.inf)
-        flat = scores.transpose(1, 0, 2).reshape(n, -1)  # (n, K*S)
+        candidates = np.where(masks[None, None, :, :], checkpoints[:, :, None, :], x0[None, :, None, :])
+        margin = model.decision_margin(candidates.reshape(-1, m)).reshape(valid.shape)
+        base_margin = model.decision_margin(x0)
+        valid &= margin > base_margin[None, :, None] + 1e-9
+        if self.selection == "objective":
+            distance = np.abs(candidates - x0[None, :, None, :]).sum(axis=3)
+            score = -(np.logaddexp(0.0, -margin) + self.lam * distance)
+        else:
+            score = margin
+        # Ties (common once H saturates) go to the subset with fewer changes.
+        score = np.where(valid, score - 1e-9 * masks.sum(axis=1)[None, None, :], -np.inf)
+        flat = score.transpose(1, 0, 2).reshape(n, -1)  # (n, K*S)
         best = flat.argmax(axis=1)
-        best_score = flat[np.arange(n), best]
-        base = model.expert_probability(x0)
+        found = np.isfinite(flat[np.arange(n), best])
         k_best, s_best = np.unravel_index(best, (len(checkpoints), len(masks)))
         chosen = candidates[k_best, np.arange(n), s_best]
-        improve = best_score > base + 1e-9
-        return np.where(improve[:, None], chosen, x0)
+        return np.where(found[:, None], chosen, x0)

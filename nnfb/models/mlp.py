@@ -6,6 +6,7 @@ and returns ``self``. Training is reproducible for a given ``random_state`` with
 
 from __future__ import annotations
 
+import contextlib
 import copy
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -78,6 +79,10 @@ class MLPClassifier:
             raise InputError(f"fit needs X of shape (n, m) and y of length n, got {X.shape} and {y.shape}.")
         if set(np.unique(y)) != {0, 1}:
             raise InputError(f"fit needs both classes 0 (novice) and 1 (expert), got {sorted(set(y.tolist()))}.")
+        with _torch_threads(1):
+            return self._fit(X, y)
+
+    def _fit(self, X: np.ndarray, y: np.ndarray) -> MLPClassifier:
         rng = np.random.default_rng(self.random_state)
         order = rng.permutation(len(X))
         n_val = int(round(len(X) * self.validation_fraction)) if len(X) >= 50 else 0
@@ -199,6 +204,21 @@ class MLPClassifier:
         model.module_ = module
         model.n_features_in_ = n_features
         return model
+
+
+@contextlib.contextmanager
+def _torch_threads(n: int):
+    """Run a block with ``n`` torch threads, then restore the caller's setting.
+
+    Mini-batches of a few hundred strokes through a net this small are too little work to split: with several
+    threads, synchronisation costs more than it saves, and on a busy 2-core machine training became ~8× slower.
+    """
+    previous = torch.get_num_threads()
+    torch.set_num_threads(n)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(previous)
 
 
 def _build(n_features: int, hidden_size: int, generator: torch.Generator) -> nn.Sequential:
