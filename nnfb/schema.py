@@ -158,6 +158,11 @@ class Schema:
                 f"Schema file {quote(str(path))} is not valid JSON (line {err.lineno}, column {err.colno}: "
                 f"{err.msg}); fix the syntax."
             ) from err
+        except (RecursionError, ValueError) as err:  # nested thousands deep, or an integer of thousands of digits
+            raise InputError(
+                f"Schema file {quote(str(path))} is not a usable schema (nested too deeply or a number too long); "
+                'write it like {"version": 1, "features": {"drill_force": {"unit": "N"}}}.'
+            ) from err
         return cls.from_dict(data, source=f"schema {quote(path.name)}")
 
     def save(self, path: str | Path) -> None:
@@ -176,6 +181,10 @@ def find_schema_file(csv_path: str | Path) -> Path | None:
 def _optional_number(value: Any, where: str) -> float | None:
     if value is None:
         return None
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+    try:
+        number = float(value) if isinstance(value, (int, float)) and not isinstance(value, bool) else math.nan
+    except OverflowError:  # an integer beyond the float range
+        number = math.inf
+    if not math.isfinite(number):
         raise InputError(f"{where} must be a finite number or null, got {quote(value)}.")
-    return float(value)
+    return number

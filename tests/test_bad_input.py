@@ -27,12 +27,14 @@ from nnfb.constraints import FeedbackSettings
 from nnfb.data import DEFAULT_MAX_BYTES, load_strokes, validate_frame
 from nnfb.errors import BundleError, InputError
 from nnfb.feedback import generate_feedback
+from nnfb.schema import Schema
 from tests.bad_inputs import (
     BUNDLES,
     BY_ID,
     CATALOGUE,
     FEATURES,
     PICKLE_MARKER,
+    SCHEMAS,
     hostile_pickle,
     make_bundle_variant,
     session_frame,
@@ -459,3 +461,24 @@ def test_cli_stream_header(case_id, pattern, bundle_dir, capsys, monkeypatch):
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(BY_ID[case_id].make()), encoding="utf-8"))
     code, _, err = cli(capsys, "stream", "--model", bundle_dir)
     assert_cli_error(code, err, pattern)
+
+
+# -- schema files ----------------------------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("case", SCHEMAS, ids=lambda c: c.id)
+def test_library_schema(case, tmp_path):
+    path = tmp_path / f"{case.id}.json"
+    path.write_bytes(case.text)
+    with pytest.raises(InputError, match=case.error) as info:
+        Schema.load(path)
+    assert "\n" not in str(info.value)
+
+
+@pytest.mark.parametrize("case", SCHEMAS, ids=lambda c: c.id)
+def test_cli_train_schema(case, tmp_path, capsys):
+    schema = tmp_path / f"{case.id}.json"
+    schema.write_bytes(case.text)
+    data = write_case(tmp_path, BY_ID["train_numeric_labels"])
+    code, _, err = cli(capsys, "train", "--data", data, "--schema", schema, "--out", tmp_path / "model")
+    assert_cli_error(code, err, case.error)

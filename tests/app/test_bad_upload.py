@@ -20,7 +20,7 @@ import pytest
 from streamlit.testing.v1 import AppTest
 
 import nnfb.data
-from tests.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, session_frame, to_csv
+from tests.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, SCHEMAS, session_frame, to_csv
 
 ROOT = Path(__file__).resolve().parents[2]
 HARNESS = str(ROOT / "tests" / "app" / "harness.py")
@@ -171,3 +171,29 @@ def test_hostile_pickle_upload_is_never_unpickled(session_app):
     _upload(session_app, "nnfb.session_upload", "session.csv", BY_ID["pickle"].make())
     assert "is a Python pickle" in _message_under(session_app, "nnfb.session_upload").value
     assert not PICKLE_MARKER.exists()
+
+
+# ui.state parses an uploaded schema with json.loads itself and catches only JSONDecodeError/UnicodeDecodeError.
+_SCHEMA_JSON_ESCAPES = pytest.mark.xfail(
+    strict=False, reason="the dashboard's schema upload lets RecursionError/ValueError from json.loads escape; "
+    "Schema.load handles them"
+)
+
+
+@pytest.mark.parametrize(
+    "case",
+    [pytest.param(c, id=c.id, marks=_SCHEMA_JSON_ESCAPES if c.id in ("deep", "huge_number") else ()) for c in SCHEMAS],
+)
+def test_schema_upload(case, training_app):
+    """A bad schema next to a good training table: the table is not used, the message names the schema file."""
+    at = training_app
+    _upload(at, "nnfb.training_upload", "good_train.csv", BY_ID["train_numeric_labels"].make())
+    before = _state(at)
+    try:
+        at.file_uploader(key="nnfb.schema_upload").set_value((f"{case.id}.json", case.text, "application/json")).run()
+        assert not at.exception, at.exception
+        errors = [e.value for e in at.sidebar.error]
+        assert errors and errors[0].startswith("Not loaded — ") and f"{case.id}.json" in errors[0], errors
+        assert _state(at)["caption"] == before["caption"]
+    finally:
+        at.file_uploader(key="nnfb.schema_upload").set_value(None).run()

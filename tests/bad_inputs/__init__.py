@@ -420,3 +420,37 @@ def make_bundle_variant(saved: Path, case: BadBundle, target: Path) -> Path:
     shutil.copytree(saved, target)
     case.damage(target)
     return target
+
+
+# -- schema files (uploaded next to a training table, or given with --schema) ---------------------------------------
+
+
+@dataclass(frozen=True)
+class BadSchema:
+    id: str
+    what: str
+    text: bytes
+    error: str
+
+
+SCHEMAS: tuple[BadSchema, ...] = (
+    BadSchema("not_json", "not JSON", b"units: N", r"is not valid JSON \(line 1, column 1"),
+    BadSchema("binary", "an image", _png(), r"(cannot be read as UTF-8 text|is not valid JSON)"),
+    BadSchema("deep", "JSON nested 100,000 deep", b"[" * 100_000 + b"]" * 100_000,
+              r"(nested too deeply|is not valid JSON)"),
+    BadSchema("huge_number", "a 5,000-digit bound", b'{"features": {"drill_force": {"lower": ' + b"9" * 5000 + b"}}}",
+              r"(number too long|must be a finite number|is not valid JSON)"),
+    BadSchema("not_object", "a list", b"[1, 2]", r"expected a JSON object with a 'features' object"),
+    BadSchema("other_version", "version 2", b'{"version": 2, "features": {"drill_force": {}}}',
+              r"schema version '2' is not supported; use version 1"),
+    BadSchema("unknown_key", "a misspelt key", b'{"features": {"drill_force": {"min": 0}}}',
+              r"feature 'drill_force': unknown key\(s\) \['min'\]; allowed: "),
+    BadSchema("text_bound", "a bound written as text", b'{"features": {"drill_force": {"lower": "0"}}}',
+              r"feature 'drill_force', 'lower' must be a finite number or null, got '0'"),
+    BadSchema("infinite_bound", "an infinite bound", b'{"features": {"drill_force": {"upper": 1e999}}}',
+              r"'upper' must be a finite number or null, got 'inf'"),
+    BadSchema("swapped_bounds", "lower above upper", b'{"features": {"drill_force": {"lower": 2, "upper": 1}}}',
+              r"lower bound 2\.0 is above upper bound 1\.0; swap them"),
+    BadSchema("mutable_text", "mutable: \"yes\"", b'{"features": {"drill_force": {"mutable": "yes"}}}',
+              r"'mutable' must be true or false, got 'yes'"),
+)
