@@ -21,7 +21,7 @@ from ui.state import (
     selected_stroke,
     set_bounds,
 )
-from ui.widgets import column_title, comparison_frame
+from ui.widgets import column_title, comparison_columns, comparison_frame
 
 # λ values of the curve: the paper's range, plus the sidebar's current λ so the curve shows where you are.
 CURVE_LAMBDAS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
@@ -126,12 +126,8 @@ if ctx.settings.frozen or ctx.settings.bounds:
 st.subheader(f"Effect on stroke {session.stroke_ids()[row]}")
 methods = ("nnfb", *ctx.methods)
 results = feedback_for(ctx, methods, rows=[row]).results
-st.dataframe(
-    comparison_frame(ctx, results),
-    hide_index=True,
-    key="tuning.stroke",
-    column_config={"suggestion": st.column_config.TextColumn(width="large")},
-)
+frame = comparison_frame(ctx, results)
+st.dataframe(frame, hide_index=True, key="tuning.stroke", column_config=comparison_columns(frame))
 if st.button("Open this stroke", key="tuning.open"):
     go_to("pages/stroke.py")
 

@@ -68,6 +68,11 @@ METHOD_LABELS = {
 MODEL_LABELS = {"nn": "neural network", "forest": "random forest"}
 
 
+# Sidebar widgets live in app.py but Streamlit scopes a widget's value to the page by default: "session" keeps the
+# settings when the user moves to another page.
+SESSION_SCOPE = "session"
+
+
 class Keys:
     """Stable ``st.session_state`` keys (widgets use them as ``key=``)."""
 
@@ -523,6 +528,7 @@ def render_sidebar() -> AppContext:
         [*SAMPLE_TRAINING, UPLOAD],
         format_func=lambda c: SAMPLE_TRAINING.get(c, "Upload my own labelled table (CSV)…"),
         key=Keys.TRAINING,
+        persist_state=SESSION_SCOPE,
         help="Each row is one stroke with a 'label' column (expert or novice). Changing it retrains the models.",
     )
     if st.session_state[Keys.TRAINING] == UPLOAD:
@@ -538,6 +544,7 @@ def render_sidebar() -> AppContext:
         session_options,
         format_func=_session_option_label,
         key=Keys.SESSION,
+        persist_state=SESSION_SCOPE,
         help="A session needs the same metric columns as the training data; a 'label' column is optional.",
     )
     session_error = None
@@ -559,12 +566,14 @@ def render_sidebar() -> AppContext:
         max_value=6,
         step=1,
         key=Keys.MAX_CHANGES,
+        persist_state=SESSION_SCOPE,
         help="The paper uses 1: one clear instruction per stroke is easiest to act on.",
     )
     bar.select_slider(
         "λ — preference for small changes",
         LAMBDA_CHOICES,
         key=Keys.LAM,
+        persist_state=SESSION_SCOPE,
         help="NNFB's L1 weight: higher λ keeps suggestions closer to what the trainee did (fewer, smaller changes); "
         "0 lets NNFB move freely. The Tuning page shows the trade-off.",
     )
@@ -573,6 +582,7 @@ def render_sidebar() -> AppContext:
         baseline_choices(),
         format_func=method_label,
         key=Keys.METHODS,
+        persist_state=SESSION_SCOPE,
         help="Other ways to generate a suggestion (Ma et al. 2017, section 4); they work on the random forest.",
     )
     with bar.expander("Advanced: step size, seed, model"):
@@ -580,6 +590,7 @@ def render_sidebar() -> AppContext:
             "ε — NNFB's step size (share of the distance to the bound)",
             EPS_CHOICES,
             key=Keys.EPS,
+            persist_state=SESSION_SCOPE,
             help="Each NNFB step moves a metric this fraction of the way towards its bound.",
         )
         st.number_input(
@@ -587,6 +598,7 @@ def render_sidebar() -> AppContext:
             min_value=0,
             step=1,
             key=Keys.SEED,
+            persist_state=SESSION_SCOPE,
             help="Seeds the random baselines now, and the model when you press Retrain.",
         )
         limit = train_rows_limit()
@@ -599,6 +611,7 @@ def render_sidebar() -> AppContext:
                 else "All strokes (slower, a bit more accurate)"
             ),
             key=Keys.TRAIN_SIZE,
+            persist_state=SESSION_SCOPE,
             help="Large tables train on a random subset by default so the dashboard starts quickly.",
         )
         wanted = (str(st.session_state[Keys.TRAIN_SIZE]), int(st.session_state[Keys.SEED]))
@@ -654,8 +667,10 @@ def _training_uploader(bar: Any) -> None:
             if schema_file is not None:
                 try:
                     document = json.loads(schema_file.getvalue().decode("utf-8-sig"))
-                except (UnicodeDecodeError, json.JSONDecodeError) as err:
-                    raise InputError(f"{schema_file.name!r} is not valid JSON ({err}); fix the syntax.") from err
+                except (UnicodeDecodeError, ValueError, RecursionError) as err:  # ValueError: JSON syntax, huge ints
+                    raise InputError(
+                        f"{schema_file.name!r} cannot be read as JSON ({str(err)[:120]}); fix the file's syntax."
+                    ) from err
                 schema = Schema.from_dict(document, source=f"schema {schema_file.name!r}")
             table = load_strokes(upload.getvalue(), name=upload.name, schema=schema, require_labels=True)
             check_training_table(table)

@@ -82,3 +82,17 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult]) -> pd.D
         row["time (ms)"] = result.seconds * 1000.0
         rows.append(row)
     return pd.DataFrame(rows)
+
+
+def comparison_columns(frame: pd.DataFrame) -> dict:
+    """Column formats for :func:`comparison_frame` in ``st.dataframe``: probability bars, wide sentences, ms."""
+    import streamlit as st
+
+    config = {
+        c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="%.2f")
+        for c in frame.columns
+        if c.endswith(" after")
+    }
+    config["suggestion"] = st.column_config.TextColumn(width="large")
+    config["time (ms)"] = st.column_config.NumberColumn(format="%.1f")
+    return config

@@ -201,6 +201,21 @@ def test_uploading_a_session_and_a_bad_file():
     errors = [e.value for e in at.sidebar.error]
     assert errors and errors[0].startswith("Not loaded — ") and "broken.csv" in errors[0]
     assert at.metric[0].value == "300 of 300"  # the previous session stays under review
+    # The uploaded session stays under review on the next page.
+    at.button(key="session.open").click().run()
+    assert not at.exception
+    assert "session Uploaded: mine.csv" in at.caption[0].value
+
+
+def test_sidebar_settings_survive_a_page_switch():
+    at = open_page("pages/overview.py")
+    at.select_slider(key="nnfb.lam").set_value(0.2).run()
+    at.number_input(key="nnfb.max_changes").set_value(2).run()
+    at.button(key="overview.open_session").click().run()
+    assert not at.exception and at.title[0].value == "Session"
+    at.button(key="session.open").click().run()
+    assert not at.exception
+    assert any(c.value.startswith("NNFB ran with λ = 0.2, ε = 0.1 and at most C = 2") for c in at.caption)
 
 
 def test_uploading_a_bad_training_table_keeps_the_model():
