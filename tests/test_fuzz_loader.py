@@ -11,10 +11,11 @@ import csv
 import io
 
 import numpy as np
+import pandas as pd
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from nnfb.data import ID_COLUMNS, LABEL_COLUMN, StrokeTable, load_strokes
+from nnfb.data import ID_COLUMNS, LABEL_COLUMN, StrokeTable, load_strokes, validate_frame
 from nnfb.errors import InputError
 from nnfb.schema import FeatureSpec, Schema
 
@@ -150,3 +151,32 @@ def test_random_tables_load_or_raise_input_error(case: tuple[bytes, dict]) -> No
     check_loaded(table, options["require_labels"])
     if options["features"] is not None:
         assert table.feature_names == tuple(f.strip() for f in options["features"])  # names are stripped
+
+
+@st.composite
+def frames(draw):
+    """A DataFrame as a Python caller might build one: mixed object cells, None, NaN, bools, non-string names."""
+    n_cols = draw(st.integers(1, 5))
+    names = draw(st.lists(st.one_of(st.sampled_from(HOSTILE_NAMES), st.integers(-3, 3), st.text(max_size=6)),
+                          min_size=n_cols, max_size=n_cols))
+    n_rows = draw(st.integers(0, 6))
+    cell = st.one_of(cells(), st.none(), st.booleans(), st.floats(), st.integers(-(10**400), 10**400))
+    columns = {}
+    for i, _ in enumerate(names):
+        columns[i] = draw(st.lists(cell, min_size=n_rows, max_size=n_rows))
+    frame = pd.DataFrame(columns, dtype=object) if n_rows else pd.DataFrame({i: [] for i in columns})
+    frame.columns = names
+    if draw(st.booleans()):
+        frame = frame.infer_objects()
+    return frame
+
+
+@settings(FUZZ, max_examples=300)
+@given(frames(), st.booleans())
+def test_random_frames_validate_or_raise_input_error(frame, require_labels: bool) -> None:
+    try:
+        table = validate_frame(frame, name="frame", require_labels=require_labels)
+    except InputError as err:
+        check_error(err)
+        return
+    check_loaded(table, require_labels)
