@@ -1,16 +1,17 @@
 """ILP (Cui et al. 2015, optimal action extraction): the change of at most C features that maximises the forest.
 
 Problem: maximise H(x_f) = (1/T) Σ_t value(leaf_t(x_f)) subject to ≤ C changed features, each within [a, b],
-frozen features unchanged. Solved exactly in two ways:
+frozen features unchanged. Solved exactly in three ways:
 
 * **C = 1, exact decomposition.** Changing one feature f can only reach leaves that agree with x on every other
-  feature; the splits on their paths cut f's range into cells on which H is constant. One batched forest
-  evaluation of a value inside every such cell of every mutable feature (plus x) is the exact optimum.
+  feature; the splits on their paths cut f's range into cells on which H is constant. Each tree's leaf values are
+  painted onto those cells (a difference array per feature), and the near-best cells are re-rated with the
+  evaluator: the exact optimum over every mutable feature, without walking the trees per cell.
 * **C = 2, exact pair decomposition** (``solver="auto"``): for every pair of features, the leaves that agree
   with x elsewhere tile the pair's plane; painting their values onto the grid of cells (2-D difference arrays)
   rates every cell at once, and the best cells are re-rated with the evaluator. Exact, and milliseconds.
-* **C ≥ 3 (or ``solver="milp"`` for C ≥ 2), a mixed-integer program** in the split-threshold encoding of Mišić (Operations Research 2020), solved
-  by HiGHS through ``scipy.optimize.milp``:
+* **C ≥ 3 (or ``solver="milp"`` for C ≥ 2), a mixed-integer program** in the split-threshold encoding of
+  Mišić (Operations Research 2020), solved by HiGHS through ``scipy.optimize.milp``:
 
   - binaries ``z[f, j] = 1`` iff x_f ≤ t[f, j], with ``z[f, j] ≤ z[f, j+1]`` (thresholds sorted);
   - leaf weights ``y[t, l] ≥ 0`` with ``Σ_l y[t, l] = 1`` per tree; for every split s on threshold j of f:
@@ -26,8 +27,9 @@ frozen features unchanged. Solved exactly in two ways:
 
 Every decoded answer is re-evaluated with the forest: the leaves the solver chose must be the leaves the
 evaluator reaches, or :class:`~nnfb.errors.SolverError` is raised (an encoding bug, never silently returned).
-The answer is never worse than x nor than the exact best of at most two changes. ``optimal`` is True when proven optimal; when HiGHS
-stops at ``time_limit`` the best feasible answer found is returned with ``optimal`` False.
+The answer is never worse than x nor than the exact best of at most two changes. ``optimal`` is True when
+proven optimal; when HiGHS stops at ``time_limit`` (which also covers building the program) the better of its
+best feasible answer and the exact pair optimum is returned with ``optimal`` False.
 """
 
 from __future__ import annotations
