@@ -198,22 +198,32 @@ class StrokeParser:
         warnings: tuple[str, ...] = ()
         if ((x < self._lower) | (x > self._upper)).any():  # the loader's out-of-range warning, only when it applies
             warnings = tuple(_bounds_warnings(frame, self._schema, np.asarray([line_no])))
-        return _ParsedStroke(frame, self.features, labels, self.name, "", warnings, self._schema, values=x)
+        ids = {c: values[c] for c in self._id_at}
+        return _ParsedStroke(frame, self.features, labels, self.name, "", warnings, self._schema, values=x, cells=ids)
 
 
 @dataclass(frozen=True, eq=False)
 class _ParsedStroke(StrokeTable):
-    """A one-row table that keeps the feature values it was parsed from.
+    """A one-row table that keeps the values it was parsed from.
 
-    ``X`` equals ``frame[features]`` as float64; keeping the array spares pandas' label indexing, which costs
-    milliseconds per call for a single row and is called several times per feedback.
+    ``X``, ``stroke_ids()`` and ``column_or_none()`` answer from those values, exactly as they would from
+    ``frame``: pandas' indexing costs a millisecond or more per call for a single row, and feedback makes several.
     """
 
     values: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    cells: dict[str, Any] = field(default_factory=dict)  # id columns as stored in the frame
 
     @property
     def X(self) -> np.ndarray:
         return self.values.reshape(1, -1).copy()
+
+    def stroke_ids(self) -> list[str]:
+        return [str(self.cells["stroke"])] if "stroke" in self.cells else ["1"]
+
+    def column_or_none(self, name: str) -> list[str | None]:
+        if name in self.cells:
+            return [str(self.cells[name])]
+        return super().column_or_none(name)
 
 
 class FeedbackStream:
