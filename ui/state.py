@@ -30,7 +30,7 @@ import numpy as np
 import pandas as pd
 import streamlit as st
 
-from nnfb import FeedbackRun, FeedbackSettings, InputError, ModelBundle, Schema, StrokeTable, load_strokes
+from nnfb import BundleError, FeedbackRun, FeedbackSettings, InputError, ModelBundle, Schema, StrokeTable, load_strokes
 from nnfb.bundle import MODEL_KINDS, train_bundle
 from nnfb.data import check_training_table
 from nnfb.feedback import NOVICE_THRESHOLD, generate_feedback
@@ -250,18 +250,57 @@ def _training_subset(table: StrokeTable, limit: int | None, seed: int) -> Stroke
     return table.subset(rows, name=f"{table.name} ({limit:,} of {len(table):,} strokes)")
 
 
+def model_cache_dir() -> Path | None:
+    """Where models trained on the *sample* data are kept between server starts (``NNFB_MODEL_CACHE``; "off" = no).
+
+    Only sample-data models are written: an uploaded training table (trainee data) never leaves memory.
+    """
+    text = os.environ.get("NNFB_MODEL_CACHE", "").strip()
+    if text.lower() in ("off", "0", "no", "false"):
+        return None
+    return Path(text).expanduser() if text else Path.home() / ".cache" / "nnfb" / "models"
+
+
+def _code_fingerprint() -> str:
+    # A saved model is reused only by the code that trained it: any change to the model, scaling or bundle code
+    # (new defaults, another format) gives a new cache entry.
+    digest = hashlib.sha256()
+    for path in sorted((ROOT / "nnfb").glob("models/*.py")) + [
+        ROOT / "nnfb" / "bundle.py",
+        ROOT / "nnfb" / "scaling.py",
+    ]:
+        if path.is_file():
+            digest.update(path.read_bytes())
+    return digest.hexdigest()[:12]
+
+
 @st.cache_resource(show_spinner=False, max_entries=4)
-def _trained(key: str, _table: StrokeTable, limit: int | None, seed: int, kinds: tuple[str, ...]) -> ModelBundle:
-    return train_bundle(_training_subset(_table, limit, seed), kinds=kinds, random_state=seed)
+def _trained(
+    key: str, _table: StrokeTable, limit: int | None, seed: int, kinds: tuple[str, ...], persist: bool
+) -> ModelBundle:
+    folder = model_cache_dir()
+    if persist and folder is not None:
+        path = folder / hashlib.sha256(f"{key}:{_code_fingerprint()}".encode()).hexdigest()[:20]
+        try:
+            return ModelBundle.load(path)
+        except BundleError:
+            pass  # not saved yet (or damaged, or from other code): train and save it afresh
+    bundle = train_bundle(_training_subset(_table, limit, seed), kinds=kinds, random_state=seed)
+    if persist and folder is not None:
+        try:
+            bundle.save(path)
+        except OSError:
+            pass  # a read-only home directory only costs the next start its training time
+    return bundle
 
 
-def _bundle(training: StrokeTable, limit: int | None, seed: int) -> ModelBundle:
+def _bundle(training: StrokeTable, limit: int | None, seed: int, persist: bool) -> ModelBundle:
     kinds = model_kinds()
     key = f"{table_key(training)}:{limit}:{seed}:{','.join(kinds)}"
     n = len(training) if limit is None else min(limit, len(training))
     names = " and the ".join(MODEL_LABELS.get(k, k) for k in kinds)
     with st.spinner(f"Training the {names} on {n:,} strokes (only when the training data changes)…", show_time=True):
-        return _trained(key, training, limit, seed, kinds)
+        return _trained(key, training, limit, seed, kinds, persist)
 
 
 # -- the context --------------------------------------------------------------------------------------------------
@@ -349,7 +388,7 @@ def get_context() -> AppContext:
     training, source_label = _effective_training()
     size, model_seed = applied_model_options()
     limit = train_rows_limit() if size == "subset" else None
-    bundle = _bundle(training, limit, model_seed)
+    bundle = _bundle(training, limit, model_seed, persist=training is not st.session_state.get(Keys.UPLOADED_TRAINING))
     session, session_label = _effective_session(bundle, training)
     settings = _settings(bundle)
     params = {

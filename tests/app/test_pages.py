@@ -20,14 +20,16 @@ TIMEOUT = 180  # the first run trains the models
 
 
 @pytest.fixture(scope="module", autouse=True)
-def small_training(tmp_path_factory):
-    old = os.environ.get("NNFB_APP_TRAIN_ROWS")
+def small_training():
+    saved = {k: os.environ.get(k) for k in ("NNFB_APP_TRAIN_ROWS", "NNFB_MODEL_CACHE")}
     os.environ["NNFB_APP_TRAIN_ROWS"] = "2500"
+    os.environ["NNFB_MODEL_CACHE"] = "off"  # no files in the home directory (the cache has its own test)
     yield
-    if old is None:
-        os.environ.pop("NNFB_APP_TRAIN_ROWS", None)
-    else:
-        os.environ["NNFB_APP_TRAIN_ROWS"] = old
+    for key, value in saved.items():
+        if value is None:
+            os.environ.pop(key, None)
+        else:
+            os.environ[key] = value
 
 
 def open_page(page: str, **state) -> AppTest:
@@ -240,3 +242,19 @@ def test_benchmark_page_runs_a_small_protocol():
     assert [s.value for s in at.subheader][:2] == ["Table 1 · Effectiveness", "Table 2 · Seconds per suggestion"]
     table = method_table(at, "benchmark.table1")
     assert list(table.index.get_level_values("method")) == ["nnfb", "rr"]
+
+
+def test_sample_models_are_saved_and_reused_across_server_starts(tmp_path, monkeypatch):
+    from ui import state
+
+    monkeypatch.setenv("NNFB_MODEL_CACHE", str(tmp_path))
+    monkeypatch.setenv("NNFB_APP_TRAIN_ROWS", "1500")  # a model no other test trains
+    at = open_page("pages/stroke.py")
+    saved = list(tmp_path.iterdir())
+    assert len(saved) == 1 and (saved[0] / "metadata.json").is_file()
+    suggestion = nnfb_sentence(at)
+    state._trained.clear()  # as after a restart: only the saved files are left
+    stamp = (saved[0] / "nn.pt").stat().st_mtime_ns
+    at = open_page("pages/stroke.py")
+    assert nnfb_sentence(at) == suggestion
+    assert (saved[0] / "nn.pt").stat().st_mtime_ns == stamp  # loaded, not retrained and saved again

@@ -52,7 +52,12 @@ def free_port() -> int:
 def server(tmp_path_factory):
     port = free_port()
     log = (tmp_path_factory.mktemp("streamlit") / "server.log").open("w")
-    env = {**os.environ, "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"), "PYTHONPATH": str(ROOT)}
+    env = {
+        **os.environ,
+        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
+        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),  # trains afresh, leaves no files behind
+        "PYTHONPATH": str(ROOT),
+    }
     process = subprocess.Popen(
         [
             sys.executable,
