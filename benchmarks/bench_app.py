@@ -6,8 +6,9 @@ Usage (from the repository root)::
     .venv/bin/python benchmarks/bench_app.py --skip-browser
 
 1. Cold start: ``streamlit run app.py`` on a free port with the default settings (sample data, default training
-   subset), Chromium opens the Stroke page, and the clock stops when NNFB's suggestion is on screen. The model
-   training time is read from the sidebar.
+   subset), Chromium opens the Stroke page, and the clock stops when NNFB's suggestion is on screen. Twice: the
+   very first start (empty model cache: the models train; the training time is read from the sidebar), then a
+   restart (the models trained on the sample data are loaded from the cache).
 2. Interaction: AppTest on the Stroke page, models warm; for each change (λ, C, a bound) the median over
    ``--repeats`` changes of (a) the whole page rerun on the server and (b) the time to compute every suggestion
    on the page (NNFB and the chosen baselines on that stroke; the page's own "Server time" metric).
@@ -39,7 +40,7 @@ CHROMIUM_ARGS = [
 ]
 
 
-def cold_start() -> dict[str, float]:
+def cold_start(model_cache: Path) -> dict[str, float]:
     from playwright.sync_api import sync_playwright
 
     with socket.socket() as sock:
@@ -47,6 +48,7 @@ def cold_start() -> dict[str, float]:
         port = sock.getsockname()[1]
     env = {k: v for k, v in os.environ.items() if k != "NNFB_APP_TRAIN_ROWS"}
     env["PYTHONPATH"] = str(ROOT)
+    env["NNFB_MODEL_CACHE"] = str(model_cache)
     started = time.perf_counter()
     server = subprocess.Popen(
         [
@@ -158,12 +160,16 @@ def main() -> int:
     load = os.getloadavg()
     print(f"load average before: {load[0]:.1f} (1 min) on {os.cpu_count()} cores")
     if not args.skip_browser:
-        cold = cold_start()
-        print(
-            f"cold start: server healthy after {cold['server_healthy_s']:.1f} s; NNFB's suggestion on screen after "
-            f"{cold['suggestion_shown_s']:.1f} s (models trained on {cold['training_strokes']:,.0f} strokes in "
-            f"{cold['training_s']:.0f} s)"
-        )
+        import tempfile
+
+        with tempfile.TemporaryDirectory() as cache:
+            for label in ("first start (models train)", "restart (models from the cache)"):
+                cold = cold_start(Path(cache))
+                print(
+                    f"cold start, {label}: server healthy after {cold['server_healthy_s']:.1f} s; NNFB's suggestion "
+                    f"on screen after {cold['suggestion_shown_s']:.1f} s (models trained on "
+                    f"{cold['training_strokes']:,.0f} strokes in {cold['training_s']:.0f} s)"
+                )
     os.environ.setdefault("NNFB_APP_TRAIN_ROWS", "10000")  # the default model size
     print(
         "| change | NNFB's new suggestion (median) | all suggestions on the page: NNFB + RR, RI, SV, ILP "
