@@ -106,8 +106,11 @@ def test_session_upload(case, session_app):
     _upload(at, "nnfb.session_upload", name, case.make())
     after = _state(at)
     shown = _message_under(at, "nnfb.session_upload")
-    assert (after["lam"], after["max_changes"], after["bounds"]) == (before["lam"], before["max_changes"],
-                                                                      before["bounds"])
+    assert (after["lam"], after["max_changes"], after["bounds"]) == (
+        before["lam"],
+        before["max_changes"],
+        before["bounds"],
+    )
     model_before, model_after = (s["caption"][0].split("**Reviewing:**")[0] for s in (before, after))
     assert model_after == model_before  # a session upload never touches the model
     if not case.loads:
@@ -161,7 +164,10 @@ def test_streamlit_upload_limit_is_configured_and_read():
     assert isinstance(limit_mb, int) and 1 <= limit_mb <= nnfb.data.DEFAULT_MAX_BYTES // 2**20
     read = subprocess.run(
         [sys.executable, "-c", "import streamlit.config as c; print(c.get_option('server.maxUploadSize'))"],
-        cwd=ROOT, capture_output=True, text=True, timeout=60,
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=60,
     )
     assert read.stdout.strip() == str(limit_mb), read.stderr
 
@@ -175,8 +181,9 @@ def test_hostile_pickle_upload_is_never_unpickled(session_app):
 
 # ui.state parses an uploaded schema with json.loads itself and catches only JSONDecodeError/UnicodeDecodeError.
 _SCHEMA_JSON_ESCAPES = pytest.mark.xfail(
-    strict=False, reason="the dashboard's schema upload lets RecursionError/ValueError from json.loads escape; "
-    "Schema.load handles them"
+    strict=False,
+    reason="the dashboard's schema upload lets RecursionError/ValueError from json.loads escape; "
+    "Schema.load handles them",
 )
 
 
