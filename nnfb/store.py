@@ -355,37 +355,43 @@ class SessionStore:
                              f"{BUSY_TIMEOUT_MS // 1000} s ({err}); try again.") from err
 
     def _migrate(self, conn: sqlite3.Connection) -> None:
-        where = quote(str(self.path))
         while True:
-            version = conn.execute("PRAGMA user_version").fetchone()[0]
-            app_id = conn.execute("PRAGMA application_id").fetchone()[0]
-            if app_id not in (0, APPLICATION_ID):
-                raise InputError(f"{where} is an SQLite database of another program (application id {app_id}); "
-                                 "give an nnfb session library or a new file name.")
-            if version > SCHEMA_VERSION:
-                raise InputError(f"{where} has session-library schema version {version}, newer than this nnfb "
-                                 f"reads ({SCHEMA_VERSION}); upgrade nnfb.")
-            if version == SCHEMA_VERSION:
+            if self._check_version(conn) == SCHEMA_VERSION:
                 return
-            if version == 0 and app_id == 0:
-                tables = conn.execute("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table'").fetchone()[0]
-                if tables:
-                    raise InputError(f"{where} is an SQLite database with tables of its own, not an nnfb session "
-                                     "library; give a new file name to create one.")
-            # One step per transaction, re-reading the version inside it: another process may have migrated
-            # between our read and our lock.
+            # One step per transaction, every check repeated inside it: another thread or process may have created
+            # or migrated the file between the look above and our lock.
             self._begin(conn)
             try:
-                current = conn.execute("PRAGMA user_version").fetchone()[0]
-                step = next(((v, f) for v, f in MIGRATIONS if v == current + 1), None)
-                if step is not None and current < SCHEMA_VERSION:
-                    step[1](conn)
-                    conn.execute(f"PRAGMA user_version = {step[0]}")
+                version = self._check_version(conn)
+                step = next((f for v, f in MIGRATIONS if v == version + 1), None)
+                if step is not None:
+                    step(conn)
+                    conn.execute(f"PRAGMA user_version = {version + 1}")
                     conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
             except BaseException:
                 conn.execute("ROLLBACK")
                 raise
             conn.execute("COMMIT")
+
+    def _check_version(self, conn: sqlite3.Connection) -> int:
+        """The file's schema version; :class:`InputError` for another program's database or a newer version."""
+        where = quote(str(self.path))
+        version = conn.execute("PRAGMA user_version").fetchone()[0]
+        app_id = conn.execute("PRAGMA application_id").fetchone()[0]
+        if app_id not in (0, APPLICATION_ID):
+            raise InputError(f"{where} is an SQLite database of another program (application id {app_id}); "
+                             "give an nnfb session library or a new file name.")
+        if version > SCHEMA_VERSION:
+            raise InputError(f"{where} has session-library schema version {version}, newer than this nnfb "
+                             f"reads ({SCHEMA_VERSION}); upgrade nnfb.")
+        if version == 0 and app_id == 0 and conn.in_transaction:
+            # Only trusted inside the write transaction: outside it, a concurrent creator could commit between
+            # reading the version and counting the tables.
+            tables = conn.execute("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table'").fetchone()[0]
+            if tables:
+                raise InputError(f"{where} is an SQLite database with tables of its own, not an nnfb session "
+                                 "library; give a new file name to create one.")
+        return int(version)
 
     def schema_version(self) -> int:
         with self._connect() as conn:

@@ -43,13 +43,17 @@ uploads = right.file_uploader("Add session files (CSV) to the library", type=["c
                               accept_multiple_files=True, key="sessions.upload",
                               help="One file may hold several trainees and sessions: each (participant, session) "
                                    "pair is stored as its own session.")
+# What each upload gave, by file id: reruns show the first answer ("Stored as session 7") instead of importing the
+# same bytes again and saying "already stored".
+outcomes: dict[str, tuple[bool, str]] = st.session_state.setdefault("sessions.upload_outcomes", {})
 for upload in uploads or []:
-    try:
-        result = store.import_bytes(upload.getvalue(), upload.name)
-    except InputError as err:
-        right.error(f"Not stored — {err}")
-    else:
-        right.caption(result.message)
+    if upload.file_id not in outcomes:
+        try:
+            outcomes[upload.file_id] = (True, store.import_bytes(upload.getvalue(), upload.name).message)
+        except InputError as err:
+            outcomes[upload.file_id] = (False, f"Not stored — {err}")
+    ok, message = outcomes[upload.file_id]
+    (right.caption if ok else right.error)(message)
 
 # -- the list -------------------------------------------------------------------------------------------------
 try:

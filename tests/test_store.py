@@ -323,14 +323,17 @@ def test_concurrent_processes_lose_nothing(db, tmp_path):
         batch.insert(2, str(shared))
         procs.append(subprocess.Popen([sys.executable, "-c", WRITER, str(ROOT), str(db), str(gate), *batch],
                                       stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
-    for p in procs:
-        assert p.stdout.readline().strip() == "ready", p.stderr.read()
-    gate.touch()
-    outputs = [p.communicate(timeout=120) for p in procs]
+    try:
+        for p in procs:
+            first = p.stdout.readline().strip()
+            assert first == "ready", (first, p.stderr.read() if p.poll() is not None else "")
+    finally:
+        gate.touch()  # always: a writer must never be left waiting
+        outputs = [p.communicate(timeout=120) for p in procs]
     assert [p.returncode for p in procs] == [0, 0, 0, 0], outputs
-    assert counts(db)[:3] == (5, 21, 21 * 12)
+    assert counts(db)[:3] == (5, 21, 21 * 12), outputs
     lines = [line for out, _ in outputs for line in out.splitlines()]
-    assert lines.count("created shared.csv") == 1 and lines.count("found shared.csv") == 3
+    assert lines.count("created shared.csv") == 1 and lines.count("found shared.csv") == 3, outputs
 
 
 # -- feedback runs ------------------------------------------------------------------------------------------------
