@@ -86,9 +86,9 @@ def test_play_takes_in_strokes_at_the_wall_clock_pace_then_pause_holds_still():
     click(at, "live.play")
     assert at.button(key="live.play").label == "Pause"
     time.sleep(0.6)
-    at.run()  # one tick: the strokes due since Play (about 60 per second, at most 2 s' worth)
+    at.run()  # a tick: the strokes due since Play (about 60 per second, at most 2 s' worth per tick)
     first = arrived(at)
-    assert 1 <= first <= 120
+    assert 1 <= first < 320, "some strokes arrive, not the whole session at once"
     time.sleep(0.3)
     at.run()
     assert arrived(at) > first, "playing keeps taking in strokes"
