@@ -179,18 +179,7 @@ def test_hostile_pickle_upload_is_never_unpickled(session_app):
     assert not PICKLE_MARKER.exists()
 
 
-# ui.state parses an uploaded schema with json.loads itself and catches only JSONDecodeError/UnicodeDecodeError.
-_SCHEMA_JSON_ESCAPES = pytest.mark.xfail(
-    strict=False,
-    reason="the dashboard's schema upload lets RecursionError/ValueError from json.loads escape; "
-    "Schema.load handles them",
-)
-
-
-@pytest.mark.parametrize(
-    "case",
-    [pytest.param(c, id=c.id, marks=_SCHEMA_JSON_ESCAPES if c.id in ("deep", "huge_number") else ()) for c in SCHEMAS],
-)
+@pytest.mark.parametrize("case", SCHEMAS, ids=lambda c: c.id)
 def test_schema_upload(case, training_app):
     """A bad schema next to a good training table: the table is not used, the message names the schema file."""
     at = training_app
