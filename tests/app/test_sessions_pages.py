@@ -142,8 +142,15 @@ def test_search_needs_every_word():
 
     from ui.library import filter_frame
 
-    frame = pd.DataFrame({"id": [1, 2, 3], "trainee": ["N13", "N13", "E03"], "session": ["S1", "S2", "S1"],
-                          "date": ["", "2024-03-01", ""], "source file": ["a.csv", "b.csv", "c.csv"]})
+    frame = pd.DataFrame(
+        {
+            "id": [1, 2, 3],
+            "trainee": ["N13", "N13", "E03"],
+            "session": ["S1", "S2", "S1"],
+            "date": ["", "2024-03-01", ""],
+            "source file": ["a.csv", "b.csv", "c.csv"],
+        }
+    )
     assert list(filter_frame(frame, "n13 s1")["id"]) == [1]
     assert list(filter_frame(frame, "2024")["id"]) == [2]
     assert list(filter_frame(frame, "  ")["id"]) == [1, 2, 3]
