@@ -208,8 +208,8 @@ class ModelBundle:
             # One short line: torch's messages can run over many.
             detail = (str(err).strip().splitlines() or [""])[0][:160]
             raise BundleError(f"{where} is corrupt ({type(err).__name__}: {detail}); retrain the model.") from err
-        if "nn" not in models:
-            raise BundleError(f"{where} has no neural network; retrain the model.")
+        if not models:
+            raise BundleError(f"{where} holds no trained model; retrain it with 'python -m nnfb train'.")
         return cls(
             schema=schema,
             scaler=scaler,

@@ -43,3 +43,12 @@ def test_network_learns_the_classes(small_bundle, small_table):
     p = small_bundle.expert_probability(small_table.X)
     accuracy = ((p >= 0.5) == (small_table.labels == 1)).mean()
     assert accuracy > 0.8
+
+
+def test_a_forest_only_bundle_loads_back(small_table, tmp_path):
+    bundle = train_bundle(small_table, kinds=("forest",), params={"forest": {"n_estimators": 5}})
+    loaded = ModelBundle.load(bundle.save(tmp_path / "forest_only"))
+    assert set(loaded.models) == {"forest"}
+    X = bundle.scale(small_table.X[:20])
+    np.testing.assert_array_equal(loaded.model("forest").expert_probability(X),
+                                  bundle.model("forest").expert_probability(X))
