@@ -3,6 +3,7 @@ survived with the loader's wording, records equal to batch feedback, a clean end
 
 from __future__ import annotations
 
+import io
 import json
 import os
 import select
@@ -320,3 +321,19 @@ def read_line(fd: int, timeout: float) -> bytes:
         assert chunk, "the command ended before answering"
         data += chunk
     return data
+
+
+def test_command_applies_constraint_options_and_rejects_bad_ones_before_reading(saved_bundle, session, capsys,
+                                                                                monkeypatch):
+    from nnfb.cli import main
+
+    text = "".join(session_lines(session, 30)).encode()
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
+    assert main(["stream", "--model", str(saved_bundle), "--freeze", "acceleration,drill_speed"]) == 0
+    out = [json.loads(line) for line in capsys.readouterr().out.splitlines()]
+    assert len(out) == 30 and any(r["changes"] for r in out)
+    assert all(c["feature"] not in ("acceleration", "drill_speed") for r in out for c in r["changes"])
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
+    assert main(["stream", "--model", str(saved_bundle), "--bound", "drill_force=0.9:0.1"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and len(captured.err.strip().splitlines()) == 1
