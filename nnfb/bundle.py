@@ -210,6 +210,11 @@ class ModelBundle:
             raise BundleError(f"{where} is corrupt ({type(err).__name__}: {detail}); retrain the model.") from err
         if not models:
             raise BundleError(f"{where} holds no trained model; retrain it with 'python -m nnfb train'.")
+        # Weights that are well-formed but not numbers (NaN/inf) would only surface later, as garbage feedback.
+        probe = np.full((1, len(schema)), 0.5)
+        for kind, model in models.items():
+            if not np.isfinite(model.expert_probability(probe)).all():
+                raise BundleError(f"{where}: its {kind} model rates strokes as NaN (corrupt weights); retrain the model.")
         return cls(
             schema=schema,
             scaler=scaler,

@@ -328,6 +328,14 @@ def _torch_pickle_weights(directory: Path) -> None:
     _rehash(directory)
 
 
+def _nan_weights(directory: Path) -> None:
+    import torch
+
+    state = torch.load(directory / "nn.pt", weights_only=True)
+    torch.save({k: torch.full_like(v, float("nan")) for k, v in state.items()}, directory / "nn.pt")
+    _rehash(directory)
+
+
 def _flip_byte(directory: Path) -> None:
     data = bytearray((directory / "nn.pt").read_bytes())
     data[len(data) // 2] ^= 0xFF
@@ -408,6 +416,8 @@ BUNDLES: tuple[BadBundle, ...] = (
     BadBundle("forest_tampered", "forest.npz modified after saving",
               lambda d: (d / "forest.npz").write_bytes((d / "forest.npz").read_bytes() + b"x"),
               r"forest\.npz does not match the hash recorded when it was saved"),
+    BadBundle("weights_nan", "well-formed weights that are NaN (hash forged)", _nan_weights,
+              r"its nn model rates strokes as NaN \(corrupt weights\); retrain the model"),
     BadBundle("models_not_object", "metadata 'models' is not an object", _models_not_object, r"is corrupt"),
     BadBundle("scaler_mismatch", "scaler and schema disagree", _scaler_mismatch, r"is corrupt .*scaler"),
     BadBundle("training_not_object", "metadata 'training' is not an object", _training_not_object, r"is corrupt"),
