@@ -246,7 +246,7 @@ def train_bundle(
     scaler = MinMaxScaler.fit(X, table.feature_names)
     schema = schema.with_data_bounds(scaler.minimum, scaler.maximum)
     warnings = list(table.warnings)
-    for name in np.asarray(table.feature_names)[scaler.constant]:
+    for name in (n for n, constant in zip(table.feature_names, scaler.constant, strict=True) if constant):
         warnings.append(
             f"Feature {quote(name)} has the same value in every training stroke; it cannot be scaled or learned, "
             "so it is frozen."

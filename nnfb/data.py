@@ -18,6 +18,7 @@ import io
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from functools import cached_property
 from pathlib import Path
 from typing import IO
 
@@ -74,10 +75,12 @@ class StrokeTable:
     warnings: tuple[str, ...] = field(default_factory=tuple)
     schema: Schema | None = None
 
-    @property
+    @cached_property
     def X(self) -> np.ndarray:
-        """Feature values, shape (n_strokes, n_features), float64, original units."""
-        return self.frame.loc[:, list(self.feature_names)].to_numpy(dtype=np.float64)
+        """Feature values, shape (n_strokes, n_features), float64, original units (read-only, computed once)."""
+        values = self.frame.loc[:, list(self.feature_names)].to_numpy(dtype=np.float64, copy=True)
+        values.flags.writeable = False  # shared by every caller: a stray in-place edit must fail loudly
+        return values
 
     @property
     def has_labels(self) -> bool:

@@ -59,7 +59,8 @@ def generate_feedback(
     positions = np.arange(len(table)) if rows is None else np.asarray(rows, dtype=int)
     if positions.size and (positions.min() < 0 or positions.max() >= len(table)):
         raise InputError(f"Row numbers must be between 0 and {len(table) - 1}.")
-    X_all = bundle.scale(table.X[positions])
+    X_orig = table.X[positions]
+    X_all = bundle.scale(X_orig)
     results: list[FeedbackResult] = []
     instances: dict[str, FeedbackMethod] = {}
     for name in names:
@@ -82,7 +83,7 @@ def generate_feedback(
                 optimal[todo] = output.optimal
         p_after = model.expert_probability(X_f)
         results.extend(
-            _results(bundle, table, positions, name, method, X_all, X_f, p_before, p_after, seconds, optimal,
+            _results(bundle, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal,
                      set(todo.tolist()), constraints.mutable.any())
         )
     record = {
@@ -96,9 +97,8 @@ def generate_feedback(
     return FeedbackRun(tuple(results), record, tuple(bundle.warnings) + tuple(table.warnings))
 
 
-def _results(bundle, table, positions, name, method, X_all, X_f, p_before, p_after, seconds, optimal, searched,
+def _results(bundle, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched,
              any_mutable) -> list[FeedbackResult]:
-    X_orig = table.X[positions]
     target_orig = bundle.scaler.inverse_transform(X_f)
     # Unchanged values are copied exactly, so the records show the stroke's own numbers, not a round trip.
     changed = changed_mask(X_all, X_f)

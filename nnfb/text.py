@@ -10,7 +10,7 @@ _MAX_ECHO = 40
 
 def quote(value: Any) -> str:
     """Echo a user-supplied value safely in a message: repr-quoted, control characters escaped, truncated."""
-    text = value if isinstance(value, str) else str(value)
+    text = str(value)  # str() also turns numpy's np.str_ into plain text, so repr shows 'x', not np.str_('x')
     if len(text) > _MAX_ECHO:
         text = text[: _MAX_ECHO - 1] + "…"
     return repr(text)
