@@ -619,10 +619,11 @@ def render_sidebar() -> AppContext:
     bar.multiselect(
         "Baselines to compare with NNFB",
         baseline_choices(),
-        format_func=method_label,
+        format_func=method_name,
         key=Keys.METHODS,
         persist_state=SESSION_SCOPE,
-        help="Other ways to generate a suggestion (Ma et al. 2017, section 4); they work on the random forest.",
+        help="Other ways to find a suggestion (Ma et al. 2017, section 4):\n\n"
+        + "\n".join(f"- {method_label(m)}" for m in baseline_choices()),
     )
     with bar.expander("Advanced: step size, seed, model"):
         st.select_slider(

@@ -137,6 +137,7 @@ def check_clean(page, name: str) -> None:
     assert page.locator('[data-testid="stException"]').count() == 0, f"{name}: the page shows an exception"
     assert not page.console_errors, f"{name}: browser console errors: {page.console_errors}"
     SHOTS.mkdir(parents=True, exist_ok=True)
+    page.wait_for_timeout(1500)  # tables and charts draw on a canvas a moment after the run ends
     page.screenshot(path=str(SHOTS / f"{name}.png"))
 
 
@@ -180,7 +181,8 @@ def test_upload_open_a_novice_stroke_and_move_lambda(page):
     page.keyboard.press("ArrowRight")
     settle(page)
     expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.1,"))).to_be_visible(timeout=30_000)
-    suggestion = page.locator('[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentInfo"]').first
+    main = page.locator('[data-testid="stMain"]')
+    suggestion = main.locator('[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentInfo"]').first
     expect(suggestion).to_contain_text(re.compile(r"(Increase|Decrease) .+ from .+ to |no change|No change"))
     check_clean(page, "stroke")
 
@@ -192,6 +194,12 @@ def test_upload_open_a_novice_stroke_and_move_lambda(page):
         open_page(page, "Report")
         check_clean(page, "report")
 
+    # A tiny run of the evaluation protocol, so the screenshot shows Tables 1-2 and Figure 4.
     open_page(page, "Benchmark")
-    expect(page.get_by_role("button", name="Run the evaluation")).to_be_visible()
+    page.get_by_role("spinbutton", name="Training strokes per data set").fill("2500")
+    page.get_by_role("spinbutton", name="Strokes scored per held-out novice").fill("10")
+    page.get_by_role("button", name="Run the evaluation").click()
+    expect(page.get_by_role("heading", name="Table 1 · Effectiveness")).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)
+    settle(page)
+    expect(page.get_by_role("heading", name="Figure 4 · Effectiveness against time per suggestion")).to_be_visible()
     check_clean(page, "benchmark")
