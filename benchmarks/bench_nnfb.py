@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import itertools
 import json
+import os
 import platform
 import statistics
 import sys
@@ -34,9 +35,9 @@ from nnfb.constraints import FeedbackProblem  # noqa: E402
 from nnfb.methods import get_method  # noqa: E402
 from nnfb.methods.nnfb import NNFB  # noqa: E402
 
-LAMS = (0.0, 0.05, 0.2, 0.5, 1.0, 2.0)
+LAMS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.5)
 EPSS = (0.05, 0.1, 0.2)
-ITERS = (20, 40, 80)
+ITERS = (10, 20, 40)
 
 
 def novices(table) -> list[str]:
@@ -143,30 +144,36 @@ def main() -> None:
     report["quality"] = quality
 
     rows = np.flatnonzero(flagged)[:300]
-    single_call, single_search = [], []
+    single_call, single_search, single_cpu = [], [], []
     for row in rows:
         one = test.subset([row])
         started = time.perf_counter()
         generate_feedback(bundle, one, methods="nnfb", method_params={"nnfb": params})
         single_call.append(time.perf_counter() - started)
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         nnfb.search(model, FeedbackProblem(bundle.scale(one.X), problem.constraints), np.random.default_rng(0))
         single_search.append(time.perf_counter() - started)
+        single_cpu.append(time.process_time() - started_cpu)
     report["single_stroke_ms"] = {
         "generate_feedback_median": 1e3 * statistics.median(single_call),
         "generate_feedback_p90": 1e3 * float(np.percentile(single_call, 90)),
         "search_median": 1e3 * statistics.median(single_search),
         "search_p90": 1e3 * float(np.percentile(single_search, 90)),
+        "search_cpu_median": 1e3 * statistics.median(single_cpu),
     }
     reps = int(np.ceil(5000 / max(problem.n_strokes, 1)))
     batch = FeedbackProblem(np.tile(problem.X, (reps, 1)), problem.constraints)
-    timings = []
+    timings, cpu = [], []
     for _ in range(3):
-        started = time.perf_counter()
+        started, started_cpu = time.perf_counter(), time.process_time()
         nnfb.search(model, batch, np.random.default_rng(0))
         timings.append(time.perf_counter() - started)
+        cpu.append(time.process_time() - started_cpu)
     report["batch"] = {"strokes": batch.n_strokes, "median_seconds": statistics.median(timings),
-                       "strokes_per_second": batch.n_strokes / statistics.median(timings)}
+                       "strokes_per_second": batch.n_strokes / statistics.median(timings),
+                       "median_cpu_seconds": statistics.median(cpu),
+                       "strokes_per_cpu_second": batch.n_strokes / statistics.median(cpu)}
+    report["load_average"] = os.getloadavg()
     Path(args.out).parent.mkdir(parents=True, exist_ok=True)
     Path(args.out).write_text(json.dumps(report, indent=2))
     print(markdown(report))
@@ -180,7 +187,7 @@ def markdown(r: dict) -> str:
         f"Data: `{r['data']}`, test novice {r['test_novice']} ({r['n_test_strokes']} strokes, "
         f"{r['n_flagged_novice']} called novice by the network); defaults tuned on validation novice "
         f"{r['validation_novice']} ({r['tuning']['n_validation_strokes']} strokes) within the training data. "
-        f"Machine: {r['machine']}.",
+        f"Machine: {r['machine']}; load average during the run {', '.join(f'{v:.1f}' for v in r['load_average'])}.",
         "",
         f"Chosen defaults: λ = {c['lam']}, ε = {c['eps']}, max_iter = {c['max_iter']} "
         f"(validation: share turned expert {c['share_expert']:.3f}, plausibility {c['plausibility']:.3f}, "
@@ -196,9 +203,10 @@ def markdown(r: dict) -> str:
         "|---|---|---|",
         f"| single stroke, whole `generate_feedback` call (median / p90) | {s['generate_feedback_median']:.2f} / "
         f"{s['generate_feedback_p90']:.2f} ms | ≤ 10 ms; paper 142 ms; limit 1 s |",
-        f"| single stroke, search alone (median / p90) | {s['search_median']:.2f} / {s['search_p90']:.2f} ms | |",
-        f"| batch of {b['strokes']} strokes | {b['strokes_per_second']:,.0f} strokes/s ({b['median_seconds']:.2f} s) "
-        "| ≥ 5,000 strokes/s |",
+        f"| single stroke, search alone (median / p90; CPU median) | {s['search_median']:.2f} / {s['search_p90']:.2f} ms; "
+        f"{s['search_cpu_median']:.2f} ms CPU | |",
+        f"| batch of {b['strokes']} strokes (wall; per CPU-second) | {b['strokes_per_second']:,.0f} strokes/s "
+        f"({b['median_seconds']:.2f} s); {b['strokes_per_cpu_second']:,.0f} strokes/CPU-s | ≥ 5,000 strokes/s |",
         f"| C = 1: share turned expert, NNFB vs exhaustive ({q1['strokes']} strokes) | {q1['nnfb_share_expert']:.3f} vs "
         f"{q1['exhaustive_share_expert']:.3f} (ratio {q1['ratio']:.3f}) | ratio ≥ 0.95 |",
         f"| C = 1: mean H(x_f), NNFB vs exhaustive | {q1['nnfb_mean_p_after']:.3f} vs {q1['exhaustive_mean_p_after']:.3f} | |",

@@ -139,13 +139,14 @@ class NNFB(FeedbackMethod):
         margin = model.decision_margin(candidates.reshape(-1, m)).reshape(valid.shape)
         base_margin = model.decision_margin(x0)
         valid &= margin > base_margin[None, :, None] + 1e-9
+        distance = np.abs(candidates - x0[None, :, None, :]).sum(axis=3)
         if self.selection == "objective":
-            distance = np.abs(candidates - x0[None, :, None, :]).sum(axis=3)
             score = -(np.logaddexp(0.0, -margin) + self.lam * distance)
         else:
             score = margin
-        # Ties (common once H saturates) go to the subset with fewer changes.
-        score = np.where(valid, score - 1e-9 * masks.sum(axis=1)[None, None, :], -np.inf)
+        # Ties (common once H saturates) go to fewer changes, then to the smaller change.
+        tie_break = 1e-9 * (masks.sum(axis=1)[None, None, :] + distance)
+        score = np.where(valid, score - tie_break, -np.inf)
         flat = score.transpose(1, 0, 2).reshape(n, -1)  # (n, K*S)
         best = flat.argmax(axis=1)
         found = np.isfinite(flat[np.arange(n), best])
