@@ -46,14 +46,6 @@ ROOT = Path(__file__).resolve().parents[1]
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
 TRAINING = [c for c in CATALOGUE if c.role == "training"]
 SMALL_NN = {"nn": {"hidden_size": 8, "max_epochs": 15}}
-# train_bundle builds this warning with quote(np.str_(...)), which numpy 2 reprs as "np.str_('straightness')".
-_NP_STR_BUG = pytest.mark.xfail(
-    strict=False, reason="train_bundle/quote echo a numpy string as np.str_('...') in the constant-feature warning"
-)
-
-
-def _params(cases):
-    return [pytest.param(c, id=c.id, marks=_NP_STR_BUG if c.id == "train_constant_feature" else ()) for c in cases]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -178,7 +170,7 @@ def test_hostile_ids_are_kept_as_text(bundle):
 # -- the library: training tables ------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize("case", _params(TRAINING))
+@pytest.mark.parametrize("case", TRAINING, ids=lambda c: c.id)
 def test_library_training(case):
     name = f"{case.id}.csv"
     if case.error and case.stage == "load":
@@ -327,7 +319,7 @@ def test_cli_csv_output_neutralises_formulas(bundle_dir, tmp_path, capsys):
         assert not re.match(r"-[^\d.]", cell), cell
 
 
-@pytest.mark.parametrize("case", _params(TRAINING))
+@pytest.mark.parametrize("case", TRAINING, ids=lambda c: c.id)
 def test_cli_train(case, tmp_path, capsys):
     path = write_case(tmp_path, case)
     out_dir = tmp_path / "model"

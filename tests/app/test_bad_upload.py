@@ -27,14 +27,6 @@ HARNESS = str(ROOT / "tests" / "app" / "harness.py")
 TIMEOUT = 240  # the first run trains the sample models (cached for the process afterwards)
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
 TRAINING = [c for c in CATALOGUE if c.role == "training"]
-_NP_STR_BUG = pytest.mark.xfail(
-    strict=False, reason="train_bundle/quote echo a numpy string as np.str_('...') in the constant-feature warning"
-)
-
-
-def _params(cases):
-    marks = {"train_constant_feature": _NP_STR_BUG}
-    return [pytest.param(c, id=c.id, marks=marks.get(c.id, ())) for c in cases]
 
 
 @pytest.fixture(scope="module", autouse=True)
@@ -98,7 +90,7 @@ def training_app() -> AppTest:
     return at
 
 
-@pytest.mark.parametrize("case", _params(SESSIONS))
+@pytest.mark.parametrize("case", SESSIONS, ids=lambda c: c.id)
 def test_session_upload(case, session_app):
     at = session_app
     before = _state(at)
@@ -126,7 +118,7 @@ def test_session_upload(case, session_app):
         assert type(notes).__name__ == "Warning" and re.search(case.warning, notes.value), notes
 
 
-@pytest.mark.parametrize("case", _params(TRAINING))
+@pytest.mark.parametrize("case", TRAINING, ids=lambda c: c.id)
 def test_training_upload(case, training_app):
     at = training_app
     before = _state(at)
