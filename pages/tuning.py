@@ -160,7 +160,8 @@ def _sweep(model_key: str, session_key: str, settings_key: str, params_key: str,
 st.subheader("λ against the number of changed metrics and the confidence (Figure 3 of the paper)")
 st.caption(
     "NNFB on this session's novice strokes with every metric allowed to change (C = all), so that λ alone decides "
-    "how many change. Higher λ: fewer, smaller changes, lower confidence. "
+    "how many change. A higher λ asks for fewer, smaller changes at some cost in confidence; the curve shows how "
+    "much it gives on this session. "
     f"The sidebar's λ is {ctx.method_params['nnfb']['lam']:g}."
 )
 if novices.size:

@@ -220,13 +220,9 @@ def table_key(table: StrokeTable) -> str:
 
 
 @st.cache_resource(show_spinner=False, max_entries=8)
-def _sample_table(filename: str, folder: str) -> StrokeTable:
-    return load_strokes(Path(folder) / filename, require_labels=folder == str(SAMPLE_DIR))
-
-
 def sample_table(filename: str) -> StrokeTable:
-    """A sample training table of ``sample_data/`` (loaded once per server)."""
-    return _sample_table(filename, str(SAMPLE_DIR))
+    """A labelled sample table of ``sample_data/`` with its schema (loaded once per server, shared, never mutated)."""
+    return load_strokes(SAMPLE_DIR / filename, require_labels=True)
 
 
 @st.cache_resource(show_spinner=False, max_entries=32)
@@ -316,7 +312,7 @@ def _effective_training() -> tuple[StrokeTable, str]:
     if choice not in SAMPLE_TRAINING or not (SAMPLE_DIR / choice).is_file():
         choice = DEFAULT_TRAINING
     st.session_state[Keys.LAST_TRAINING] = choice
-    return _sample_table(choice, str(SAMPLE_DIR)), SAMPLE_TRAINING[choice]
+    return sample_table(choice), SAMPLE_TRAINING[choice]
 
 
 def _effective_session(bundle: ModelBundle, training: StrokeTable) -> tuple[StrokeTable, str]:
