@@ -25,13 +25,15 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from nnfb.bundle import train_bundle  # noqa: E402
-from nnfb.constraints import FeedbackProblem  # noqa: E402
+from nnfb.constraints import FeedbackProblem, FeedbackSettings  # noqa: E402
 from nnfb.data import load_strokes  # noqa: E402
 from nnfb.evaluation import (  # noqa: E402
+    CLASSIFIERS,
     ProtocolResult,
     choose_test_novices,
     effectiveness_summary,
     lambda_sweep,
+    load_results,
     participants_of,
     results_to_json,
     run_protocol,
@@ -94,6 +96,41 @@ class TargetConfidenceNNFB(NNFB):
         return np.where(improve[:, None], chosen, x0)
 
 
+# The paper's Tables 1 and 2 (Ma et al. 2017), for the side-by-side comparison in BENCHMARKS.md.
+PAPER_TABLE1 = {
+    "D1": {"rr": (0.19, 0.23, 0.35, 0.27, 0.32, 0.30), "ri": (0.44, 0.39, 0.50, 0.46, 0.42, 0.40),
+           "sv": (0.63, 0.59, 0.60, 0.62, 0.50, 0.53), "ilp": (0.72, 0.87, 0.71, 0.76, 0.70, 0.76),
+           "nnfb": (0.86, 0.82, 0.78, 0.82, 0.68, 0.73)},
+    "D2": {"rr": (0.21, 0.22, 0.29, 0.37, 0.32, 0.32), "ri": (0.48, 0.49, 0.47, 0.52, 0.47, 0.43),
+           "sv": (0.61, 0.69, 0.62, 0.61, 0.56, 0.59), "ilp": (0.88, 0.90, 0.79, 0.77, 0.78, 0.84),
+           "nnfb": (0.92, 0.82, 0.81, 0.72, 0.79, 0.81)},
+}
+PAPER_TABLE2 = {"D1": {"rr": 0.013, "ri": 0.504, "sv": 0.023, "ilp": 31.738, "nnfb": 0.142},
+                "D2": {"rr": 0.014, "ri": 0.401, "sv": 0.017, "ilp": 27.760, "nnfb": 0.121}}
+
+
+def paper_comparison(results: list[ProtocolResult]) -> str:
+    """Per data set (D1, D2, ... in order): each classifier's effectiveness and the time, ours next to the paper's."""
+    lines = []
+    for label, result in zip(("D1", "D2"), results, strict=False):
+        lines += [f"{label} = `{result.dataset}` — ours / paper", "",
+                  "| method | " + " | ".join(CLASSIFIERS) + " | mean | s per feedback | s alone |",
+                  "|---" * (len(CLASSIFIERS) + 4) + "|"]
+        for method in result.methods:
+            folds = [f.method(method) for f in result.folds]
+            ours = [np.mean([s.effectiveness[c] for s in folds]) for c in CLASSIFIERS]
+            paper = PAPER_TABLE1[label].get(method)
+            cells = [f"{o:.2f} / {p:.2f}" if paper else f"{o:.2f}" for o, p in zip(ours, paper or ours, strict=True)]
+            mean = f"{np.mean(ours):.2f}" + (f" / {np.mean(paper):.2f}" if paper else "")
+            seconds = np.average([s.seconds_mean for s in folds], weights=[s.n_strokes for s in folds])
+            alone = np.mean([s.latency_mean for s in folds])
+            t_paper = PAPER_TABLE2[label].get(method)
+            time_cell = f"{seconds:.3f}" + (f" / {t_paper:g}" if t_paper else "")
+            lines.append(f"| {method} | " + " | ".join(cells) + f" | {mean} | {time_cell} | {alone:.3f} |")
+        lines.append("")
+    return "\n".join(lines)
+
+
 def progress_bar(name: str):
     from tqdm import tqdm
 
@@ -105,6 +142,15 @@ def progress_bar(name: str):
         bar.update(done - bar.n)
 
     return bar, update
+
+
+def expert_bounds(table, q: float) -> FeedbackSettings:
+    """Bounds = the [q, 1 - q] quantiles of the expert strokes. Every expert stroke is in every fold's training
+    set (the held-out participant is a novice), so these bounds use training data only."""
+    experts = table.X[table.labels == 1]
+    low, high = np.quantile(experts, q, axis=0), np.quantile(experts, 1 - q, axis=0)
+    return FeedbackSettings.create(bounds={f: (float(lo), float(hi)) for f, lo, hi in
+                                           zip(table.feature_names, low, high, strict=True)})
 
 
 def figure3(path: Path, out_dir: Path, seed: int) -> None:
@@ -138,24 +184,41 @@ def main() -> int:
     parser.add_argument("--targets", type=float, nargs="*", default=[0.5, 0.7, 0.9],
                         help="target confidences of the NNFB variants (none: paper methods only)")
     parser.add_argument("--lambda-curve", action="store_true", help="also compute Figure 3 for each data set")
+    parser.add_argument("--methods", nargs="*", default=list(PAPER_METHODS), help="registered methods to run")
+    parser.add_argument("--expert-bounds", type=float, default=None, metavar="Q",
+                        help="bound every feature to the [Q, 1-Q] quantiles of the expert strokes (all methods)")
     parser.add_argument("--out-dir", default=str(ROOT / "benchmarks" / "results"))
+    parser.add_argument("--tables-from", nargs="+", metavar="RESULTS.json",
+                        help="no run: rebuild tables.md and figure4.html from saved results (in this order)")
     args = parser.parse_args()
     out_dir = Path(args.out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
-    methods = [*PAPER_METHODS, *(TargetConfidenceNNFB(target=t) for t in args.targets)]
+    if args.tables_from:
+        saved = [r for path in args.tables_from for r in load_results(path)]
+        (out_dir / "tables.md").write_text(tables_markdown(saved), encoding="utf-8")
+        (out_dir / "paper_comparison.md").write_text(paper_comparison(saved), encoding="utf-8")
+        print(paper_comparison(saved))
+        effectiveness_vs_time(effectiveness_summary(saved)).write_html(out_dir / "figure4.html", include_plotlyjs="cdn")
+        print(tables_markdown(saved))
+        return 0
+    methods = [*args.methods, *(TargetConfidenceNNFB(target=t) for t in args.targets)]
+    suffix = "" if args.expert_bounds is None else f"_expertbounds{args.expert_bounds:g}"
     results: list[ProtocolResult] = []
     for path in map(Path, args.data):
         table = load_strokes(path, require_labels=True)
         bar, update = progress_bar(path.stem)
+        settings = None if args.expert_bounds is None else expert_bounds(table, args.expert_bounds)
         result = run_protocol(table, test_novices=args.test_novices, methods=methods, random_state=args.seed,
-                              max_test_strokes=args.max_test_strokes, n_jobs=args.jobs, progress=update)
+                              settings=settings, max_test_strokes=args.max_test_strokes, n_jobs=args.jobs,
+                              progress=update)
         bar.close()
-        (out_dir / f"protocol_{path.stem}.json").write_text(results_to_json([result]), encoding="utf-8")
+        (out_dir / f"protocol_{path.stem}{suffix}.json").write_text(results_to_json([result]), encoding="utf-8")
         print(f"{path.stem}: {len(table)} strokes, folds {', '.join(result.config['test_novices'])}, "
               f"{result.seconds:.0f} s with {args.jobs} jobs", file=sys.stderr)
         results.append(result)
-    (out_dir / "tables.md").write_text(tables_markdown(results), encoding="utf-8")
-    effectiveness_vs_time(effectiveness_summary(results)).write_html(out_dir / "figure4.html", include_plotlyjs="cdn")
+    (out_dir / f"tables{suffix}.md").write_text(tables_markdown(results), encoding="utf-8")
+    effectiveness_vs_time(effectiveness_summary(results)).write_html(out_dir / f"figure4{suffix}.html",
+                                                                     include_plotlyjs="cdn")
     if args.lambda_curve:
         for path in map(Path, args.data):
             figure3(path, out_dir, args.seed)
