@@ -136,16 +136,15 @@ class MLPClassifier:
         """Differentiable torch logits (for callers that want autograd; inference uses numpy below)."""
         return self._module()(X)
 
-    def _weights(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        # Inference and input gradients run in numpy float64: for a net this small, torch's per-call overhead
-        # dominates single-stroke latency, and float64 keeps post-selection comparisons stable.
-        cached = getattr(self, "_weights_np", None)
-        if cached is None:
+    def _weights(self, dtype: type = np.float64) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        # Inference and input gradients run in numpy: for a net this small, torch's per-call overhead dominates
+        # single-stroke latency. float64 by default keeps comparisons stable; float32 is for bulk screening.
+        cache = self.__dict__.setdefault("_weights_np", {})
+        if dtype not in cache:
             module = self._module()
-            cached = tuple(t.detach().numpy().astype(np.float64)
-                           for t in (module[0].weight, module[0].bias, module[2].weight, module[2].bias))
-            self._weights_np = cached
-        return cached
+            cache[dtype] = tuple(t.detach().numpy().astype(dtype)
+                                 for t in (module[0].weight, module[0].bias, module[2].weight, module[2].bias))
+        return cache[dtype]
 
     def _check_X(self, X: np.ndarray) -> np.ndarray:
         X = np.asarray(X, dtype=np.float64)
@@ -155,12 +154,15 @@ class MLPClassifier:
             raise InputError(f"X has {X.shape[-1]} features, but the model expects {self.n_features_in_}.")
         return X
 
-    def decision_margin(self, X: np.ndarray) -> np.ndarray:
-        """logit(expert) − logit(novice), shape (n,)."""
-        W1, b1, W2, b2 = self._weights()
-        hidden = np.maximum(self._check_X(X) @ W1.T + b1, 0.0)
-        logits = hidden @ W2.T + b2
-        return logits[:, EXPERT_CLASS] - logits[:, 1 - EXPERT_CLASS]
+    def decision_margin(self, X: np.ndarray, dtype: type = np.float64) -> np.ndarray:
+        """logit(expert) − logit(novice), shape (n,); ``dtype=np.float32`` halves the cost of big batches."""
+        W1, b1, W2, b2 = self._weights(dtype)
+        hidden = self._check_X(X).astype(dtype, copy=False) @ W1.T
+        hidden += b1
+        np.maximum(hidden, 0.0, out=hidden)
+        # Only the difference of the two logits matters: one matrix-vector product instead of two columns.
+        w = W2[EXPERT_CLASS] - W2[1 - EXPERT_CLASS]
+        return (hidden @ w + (b2[EXPERT_CLASS] - b2[1 - EXPERT_CLASS])).astype(np.float64)
 
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         p_expert = self.expert_probability(X)
@@ -173,21 +175,19 @@ class MLPClassifier:
         margin = self.decision_margin(X)
         return 0.5 * (1.0 + np.tanh(0.5 * margin))  # the logistic function, overflow-free
 
-    def expert_loss_and_gradient(self, X: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def expert_loss_and_gradient(self, X: np.ndarray, dtype: type = np.float64) -> tuple[np.ndarray, np.ndarray]:
         """Cross-entropy towards the expert class per stroke (n,) and its gradient with respect to X (n, m)."""
-        W1, b1, W2, b2 = self._weights()
-        X = self._check_X(X)
-        pre = X @ W1.T + b1
-        hidden = np.maximum(pre, 0.0)
-        logits = hidden @ W2.T + b2
-        margin = logits[:, EXPERT_CLASS] - logits[:, 1 - EXPERT_CLASS]
+        W1, b1, W2, b2 = self._weights(dtype)
+        X = self._check_X(X).astype(dtype, copy=False)
+        pre = X @ W1.T
+        pre += b1
+        w = W2[EXPERT_CLASS] - W2[1 - EXPERT_CLASS]
+        margin = np.maximum(pre, 0.0) @ w + (b2[EXPERT_CLASS] - b2[1 - EXPERT_CLASS])
         loss = np.logaddexp(0.0, -margin)  # −log σ(margin)
-        p_expert = 0.5 * (1.0 + np.tanh(0.5 * margin))
-        d_logits = np.empty_like(logits)
-        d_logits[:, EXPERT_CLASS] = p_expert - 1.0
-        d_logits[:, 1 - EXPERT_CLASS] = 1.0 - p_expert
-        d_hidden = (d_logits @ W2) * (pre > 0)
-        return loss, d_hidden @ W1
+        # d loss / d margin = σ(margin) − 1; back through the margin's weights and the ReLU.
+        d_margin = 0.5 * (1.0 + np.tanh(0.5 * margin)) - 1.0
+        d_hidden = (pre > 0) * (d_margin[:, None] * w[None, :])
+        return loss.astype(np.float64), (d_hidden @ W1).astype(np.float64)
 
     # -- persistence (tensors only; loaded with weights_only=True) -------------------------------------------
     def state(self) -> dict[str, torch.Tensor]:
