@@ -35,7 +35,7 @@ from nnfb.constraints import FeedbackProblem  # noqa: E402
 from nnfb.methods import get_method  # noqa: E402
 from nnfb.methods.nnfb import NNFB  # noqa: E402
 
-LAMS = (0.0, 0.001, 0.003, 0.01, 0.03, 0.1, 0.5)
+LAMS = (0.0, 0.003, 0.01, 0.03, 0.1, 0.3, 1.0)
 EPSS = (0.05, 0.1, 0.2)
 ITERS = (10, 20, 40)
 

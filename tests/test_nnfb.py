@@ -167,3 +167,24 @@ def test_strokes_beyond_the_training_range_still_get_valid_feedback(small_bundle
     problem = FeedbackProblem(0.5 + offsets, small_bundle.constraints(FeedbackSettings(max_changes=max_changes)))
     X_f = NNFB().search(small_bundle.model("nn"), problem, np.random.default_rng(0)).X_f
     assert check_targets(problem, X_f) == [None] * 20
+
+
+def test_larger_lambda_moves_fewer_features(small_bundle, small_table):
+    """The paper's Figure 3: with every feature free, a larger λ changes fewer features."""
+    problem = _problem(small_bundle, small_table, FeedbackSettings(max_changes=6), slice(0, 400))
+    model = small_bundle.model("nn")
+    novice = FeedbackProblem(problem.X[model.expert_probability(problem.X) < 0.5], problem.constraints)
+    counts = []
+    for lam in (0.0, 0.3, 3.0):
+        X_f = NNFB(lam=lam).search(model, novice, np.random.default_rng(0)).X_f
+        counts.append(changed_mask(novice.X, X_f).sum(axis=1).mean())
+    assert counts[0] > counts[1] > counts[2]
+
+
+def test_l1_subgradient_keeps_weak_features_at_their_start():
+    from nnfb.methods.nnfb import l1_subgradient_step
+
+    gradient = np.array([[0.5, -2.0, 0.5, -0.2]])
+    offset = np.array([[0.0, 0.0, 0.1, -0.1]])
+    step = l1_subgradient_step(gradient, offset, lam=1.0)
+    np.testing.assert_allclose(step, [[0.0, -2.0, 1.5, -1.2]])

@@ -29,6 +29,18 @@ def bounded_sign_update(x: np.ndarray, sign: np.ndarray, lower: np.ndarray, uppe
     return x - eps * sign * (x * sign - lower / 2 * (1 + sign) + upper / 2 * (1 - sign))
 
 
+def l1_subgradient_step(gradient: np.ndarray, offset: np.ndarray, lam: float) -> np.ndarray:
+    """The descent direction of J' = J + λ‖x − x0‖₁ with the L1 term's subgradient handled exactly.
+
+    Away from the start (offset ≠ 0) it is ∇J + λ·sign(offset). At the start, 0 is a subgradient whenever
+    |∂J/∂x_i| ≤ λ, so the feature stays; otherwise it moves with ∂J/∂x_i. This is what makes λ control how many
+    features change (the paper's Figure 3).
+    """
+    moved = offset != 0
+    at_start = np.where(np.abs(gradient) > lam, gradient, 0.0)
+    return np.where(moved, gradient + lam * np.sign(offset), at_start)
+
+
 class NNFB(FeedbackMethod):
     chunk_size = 2048
     name = "nnfb"
@@ -86,11 +98,13 @@ class NNFB(FeedbackMethod):
         for _ in range(self.max_iter):
             # Only the gradient's sign is used, so float32 arithmetic is ample (and about twice as fast).
             loss, gradient = model.expert_loss_and_gradient(x, dtype=np.float32)
-            # J' = J + λ‖x − x0‖₁; the subgradient of |·| at 0 is taken as 0, as autograd does.
             objective = loss + self.lam * np.abs(x - x0).sum(axis=1)
-            gradient = gradient + self.lam * np.sign(x - x0)
-            sign = np.sign(gradient) * mutable * active[:, None]
-            x = bounded_sign_update(x, sign, lower, upper, self.eps)
+            sign = np.sign(l1_subgradient_step(gradient, x - x0, self.lam)) * mutable * active[:, None]
+            x_next = bounded_sign_update(x, sign, lower, upper, self.eps)
+            # A step that would carry a feature back across its start stops on the start: the L1 kink is a
+            # resting point, as in proximal methods; without this, features oscillate around x0 by ε·(b − a).
+            crossed = np.sign(x_next - x0) * np.sign(x - x0) < 0
+            x = np.where(crossed, x0, x_next)
             active &= np.abs(previous - objective) >= self.tol
             previous = objective
             path.append(x)
