@@ -133,7 +133,7 @@ if submitted:
 
 results = st.session_state.get(RESULTS)
 if not results:
-    st.info("Set the options above and press **Run the evaluation**; a small run takes about a minute.")
+    st.info("Set the options above and press **Run the evaluation**; with these defaults a run takes 10–20 s.")
     st.stop()
 
 st.subheader("Table 1 · Effectiveness")
