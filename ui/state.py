@@ -35,6 +35,7 @@ from nnfb.bundle import MODEL_KINDS, train_bundle
 from nnfb.data import check_training_table
 from nnfb.feedback import NOVICE_THRESHOLD, generate_feedback
 from nnfb.methods import METHODS, PAPER_METHODS
+from ui.library import store_upload
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLE_DIR = ROOT / "sample_data"
@@ -609,8 +610,8 @@ def render_sidebar() -> AppContext:
         LAMBDA_CHOICES,
         key=Keys.LAM,
         persist_state=SESSION_SCOPE,
-        help="NNFB's L1 weight: higher λ keeps suggestions closer to what the trainee did (fewer, smaller changes); "
-        "0 lets NNFB move freely. The Tuning page shows the trade-off.",
+        help="NNFB's L1 weight: a higher λ asks for suggestions closer to what the trainee did (fewer, smaller "
+        "changes); 0 lets NNFB move freely. The Tuning page shows how much it changes on this session.",
     )
     bar.multiselect(
         "Baselines to compare with NNFB",
@@ -739,6 +740,7 @@ def _accept_session(upload: Any, bundle: ModelBundle, message: Any, notes: Any) 
             st.session_state[Keys.SESSION_ERROR] = ("error", f"Not loaded — {err}", ())
         else:
             st.session_state[Keys.SESSION_BYTES] = (upload.name, raw)
+            store_upload(upload.name, raw)  # keep the accepted upload in the session library
             st.session_state[Keys.SESSION_ERROR] = (
                 "success",
                 f"Loaded {len(table):,} strokes from {upload.name}.",
