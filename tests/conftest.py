@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,18 @@ def make_table(n: int = 1200, seed: int = 0, n_participants: int = 8) -> StrokeT
         }
     )
     return validate_frame(frame, name="synthetic.csv", content_hash=f"synthetic-{n}-{seed}")
+
+
+@pytest.fixture(scope="session", autouse=True)
+def _isolated_session_library(tmp_path_factory):
+    """The dashboard stores uploads in the session library: keep tests out of the user's real database."""
+    previous = os.environ.get("NNFB_DB")
+    os.environ["NNFB_DB"] = str(tmp_path_factory.mktemp("library") / "sessions.db")
+    yield
+    if previous is None:
+        os.environ.pop("NNFB_DB", None)
+    else:
+        os.environ["NNFB_DB"] = previous
 
 
 @pytest.fixture(scope="session")
