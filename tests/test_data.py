@@ -5,10 +5,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from tests.conftest import SAMPLE
 from nnfb.data import check_training_table, load_strokes
 from nnfb.errors import InputError
 from nnfb.schema import Schema
+from tests.conftest import SAMPLE
 
 
 def test_sample_training_table_loads_with_its_schema():
@@ -42,7 +42,7 @@ def test_session_without_labels_and_with_extra_columns(small_bundle):
 
 
 def test_semicolon_file_with_decimal_commas_loads():
-    table = load_strokes("label;force\nexpert;0,25\nnovice;1,5\n".encode())
+    table = load_strokes(b"label;force\nexpert;0,25\nnovice;1,5\n")
     np.testing.assert_allclose(table.X.ravel(), [0.25, 1.5])
 
 
