@@ -41,7 +41,7 @@ case "${1:-}" in
     setup_python
     setup_browser
     shift
-    "$VENV/bin/ruff" check nnfb tests app.py pages sample_data
+    "$VENV/bin/ruff" check nnfb ui tests app.py pages sample_data benchmarks
     exec "$PY" -m pytest "$@"
     ;;
   *)
