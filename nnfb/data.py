@@ -106,13 +106,15 @@ class StrokeTable:
 
     def subset(self, rows: np.ndarray | Sequence[int], name: str | None = None) -> StrokeTable:
         """The same table restricted to ``rows`` (positions), e.g. one participant's strokes."""
-        rows = np.asarray(rows)
+        rows = np.asarray(rows, dtype=np.int64)
+        # A subset is different data: give it its own hash, so caches and model ids never confuse the two.
+        digest = hashlib.sha256(self.content_hash.encode() + rows.tobytes()).hexdigest()
         return StrokeTable(
             frame=self.frame.iloc[rows].reset_index(drop=True),
             feature_names=self.feature_names,
             labels=None if self.labels is None else self.labels[rows],
             name=name or self.name,
-            content_hash=self.content_hash,
+            content_hash=digest,
             warnings=self.warnings,
             schema=self.schema,
         )
