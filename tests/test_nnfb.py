@@ -188,3 +188,15 @@ def test_l1_subgradient_keeps_weak_features_at_their_start():
     offset = np.array([[0.0, 0.0, 0.1, -0.1]])
     step = l1_subgradient_step(gradient, offset, lam=1.0)
     np.testing.assert_allclose(step, [[0.0, -2.0, 1.5, -1.2]])
+
+
+def test_single_change_margins_match_full_evaluation(small_bundle, small_table):
+    model = small_bundle.model("nn")
+    x0 = small_bundle.scale(small_table.X[:40])
+    values = np.random.default_rng(0).random((3, 40, 6))
+    fast = model.single_change_margins(x0, values)
+    for k in range(3):
+        for j in range(6):
+            changed = x0.copy()
+            changed[:, j] = values[k, :, j]
+            np.testing.assert_allclose(fast[k, :, j], model.decision_margin(changed), rtol=1e-4, atol=1e-4)

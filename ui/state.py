@@ -35,6 +35,7 @@ from nnfb.bundle import MODEL_KINDS, train_bundle
 from nnfb.data import check_training_table
 from nnfb.feedback import NOVICE_THRESHOLD, generate_feedback
 from nnfb.methods import METHODS, PAPER_METHODS
+from nnfb.methods.nnfb import NNFB
 from ui.library import store_upload
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -55,8 +56,9 @@ DEFAULT_SESSION = "novice13_session1.csv"
 DEFAULT_TRAIN_ROWS = 10_000
 LAMBDA_CHOICES = (0.0, 0.001, 0.002, 0.005, 0.01, 0.02, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0)
 EPS_CHOICES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
-DEFAULT_LAMBDA = 0.05
-DEFAULT_EPS = 0.1
+# The library's defaults, chosen by measurement on training data (BENCHMARKS.md, issue 2).
+DEFAULT_LAMBDA = float(NNFB().lam)
+DEFAULT_EPS = float(NNFB().eps)
 METHOD_NAMES = {"nnfb": "NNFB", "rr": "RR", "ri": "RI", "sv": "SV", "ilp": "ILP", "exhaustive": "Exhaustive"}
 METHOD_LABELS = {
     "nnfb": "NNFB (neural network, the paper's method)",

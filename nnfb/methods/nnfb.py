@@ -49,9 +49,9 @@ class NNFB(FeedbackMethod):
 
     def __init__(
         self,
-        lam: float = 0.05,
-        eps: float = 0.1,
-        max_iter: int = 60,
+        lam: float = 0.0,
+        eps: float = 0.2,
+        max_iter: int = 10,
         tol: float = 1e-5,
         n_checkpoints: int = 8,
         min_change: float = 0.01,
@@ -152,7 +152,11 @@ class NNFB(FeedbackMethod):
         valid = ~(masks[None, None, :, :] & ~moved[:, :, None, :]).any(axis=3)  # (K, n, S)
         candidates = np.where(masks[None, None, :, :], checkpoints[:, :, None, :], x0[None, :, None, :])
         # float32 screening is plenty to rank candidates; the chosen target is re-rated in float64 by the caller.
-        margin = model.decision_margin(candidates.reshape(-1, m), dtype=np.float32).reshape(valid.shape)
+        if problem.max_changes == 1 and hasattr(model, "single_change_margins"):
+            features = masks.argmax(axis=1)  # each mask holds exactly one feature
+            margin = model.single_change_margins(x0, checkpoints)[:, :, features]
+        else:
+            margin = model.decision_margin(candidates.reshape(-1, m), dtype=np.float32).reshape(valid.shape)
         base_margin = model.decision_margin(x0, dtype=np.float32)
         valid &= margin > base_margin[None, :, None] + 1e-9
         distance = np.abs(candidates - x0[None, :, None, :]).sum(axis=3)

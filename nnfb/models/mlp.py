@@ -164,6 +164,27 @@ class MLPClassifier:
         w = W2[EXPERT_CLASS] - W2[1 - EXPERT_CLASS]
         return (hidden @ w + (b2[EXPERT_CLASS] - b2[1 - EXPERT_CLASS])).astype(np.float64)
 
+    def single_change_margins(self, x0: np.ndarray, values: np.ndarray, chunk: int = 256) -> np.ndarray:
+        """Margins of ``x0`` with feature j alone set to ``values[k, i, j]``: shape (K, n, m), float32 arithmetic.
+
+        A one-feature change moves the hidden pre-activation along one column of W1, so each candidate costs H
+        multiply-adds instead of m·H: the bulk of NNFB's post-selection for C = 1.
+        """
+        W1, b1, W2, b2 = self._weights(np.float32)
+        w = W2[EXPERT_CLASS] - W2[1 - EXPERT_CLASS]
+        bias = b2[EXPERT_CLASS] - b2[1 - EXPERT_CLASS]
+        x0 = self._check_X(x0).astype(np.float32)
+        values = np.asarray(values, dtype=np.float32)
+        out = np.empty(values.shape, dtype=np.float32)
+        for start in range(0, len(x0), chunk):
+            rows = slice(start, start + chunk)
+            base = x0[rows] @ W1.T + b1  # (r, H)
+            delta = values[:, rows, :] - x0[None, rows, :]  # (K, r, m)
+            pre = base[None, :, None, :] + delta[..., None] * W1.T[None, None, :, :]  # (K, r, m, H)
+            np.maximum(pre, 0.0, out=pre)
+            out[:, rows, :] = pre @ w + bias
+        return out.astype(np.float64)
+
     def predict_proba(self, X: np.ndarray) -> np.ndarray:
         p_expert = self.expert_probability(X)
         out = np.empty((len(p_expert), 2))

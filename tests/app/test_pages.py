@@ -13,6 +13,8 @@ from pathlib import Path
 import pytest
 from streamlit.testing.v1 import AppTest
 
+from nnfb.methods.nnfb import NNFB
+
 ROOT = Path(__file__).resolve().parents[2]
 HARNESS = str(ROOT / "tests" / "app" / "harness.py")
 SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session2.csv"
@@ -69,7 +71,8 @@ def test_entry_point_opens_on_the_sample_data_with_a_trained_model():
     assert at.selectbox(key="nnfb.session_choice").value == "novice13_session1.csv"
     assert at.number_input(key="nnfb.max_changes").value == 1
     assert set(at.multiselect(key="nnfb.methods").value) == {"rr", "ri", "sv", "ilp"}
-    assert at.select_slider(key="nnfb.lam").value == 0.05
+    assert at.select_slider(key="nnfb.lam").value == NNFB().lam
+    assert at.select_slider(key="nnfb.eps").value == NNFB().eps
     summary = " ".join(c.value for c in at.caption)
     assert "trained on 2,500 strokes" in summary and "novice13_session1" in summary
 
@@ -119,11 +122,11 @@ def test_stroke_page_suggestion_reacts_to_lambda_and_c():
     assert len(table) == 1 + len(at.multiselect(key="nnfb.methods").value)
     assert (table["changes"] <= 1).all()
 
-    assert any(c.value.startswith("NNFB ran with λ = 0, ε = 0.1 and at most C = 1") for c in at.caption)
+    assert any(c.value.startswith(f"NNFB ran with λ = 0, ε = {NNFB().eps:g} and at most C = 1") for c in at.caption)
     at.select_slider(key="nnfb.lam").set_value(1.0).run()
     assert not at.exception
     # The caption is read back from the result's recorded parameters, so this proves the search reran with λ = 1.
-    assert any(c.value.startswith("NNFB ran with λ = 1, ε = 0.1") for c in at.caption)
+    assert any(c.value.startswith(f"NNFB ran with λ = 1, ε = {NNFB().eps:g}") for c in at.caption)
 
     at.select_slider(key="nnfb.lam").set_value(0.0).run()
     at.number_input(key="nnfb.max_changes").set_value(3).run()
@@ -217,7 +220,7 @@ def test_sidebar_settings_survive_a_page_switch():
     assert not at.exception and at.title[0].value == "Session"
     at.button(key="session.open").click().run()
     assert not at.exception
-    assert any(c.value.startswith("NNFB ran with λ = 0.2, ε = 0.1 and at most C = 2") for c in at.caption)
+    assert any(c.value.startswith(f"NNFB ran with λ = 0.2, ε = {NNFB().eps:g} and at most C = 2") for c in at.caption)
 
 
 def test_uploading_a_bad_training_table_keeps_the_model():
