@@ -180,7 +180,8 @@ class MLPClassifier:
             rows = slice(start, start + chunk)
             base = x0[rows] @ W1.T + b1  # (r, H)
             delta = values[:, rows, :] - x0[None, rows, :]  # (K, r, m)
-            pre = base[None, :, None, :] + delta[..., None] * W1.T[None, None, :, :]  # (K, r, m, H)
+            pre = delta[..., None] * W1.T[None, None, :, :]  # (K, r, m, H), one temporary only
+            pre += base[None, :, None, :]
             np.maximum(pre, 0.0, out=pre)
             out[:, rows, :] = pre @ w + bias
         return out.astype(np.float64)
