@@ -38,6 +38,7 @@ from nnfb.version import BUNDLE_FORMAT_VERSION, __version__
 FORMAT_TAG = "nnfb-model-bundle"
 METADATA_FILE = "metadata.json"
 NN_FILE = "nn.pt"
+EXPERT_RANGE_QUANTILE = 0.01
 
 
 class ExpertModel(Protocol):
@@ -110,8 +111,16 @@ class ModelBundle:
     def scale(self, X: np.ndarray) -> np.ndarray:
         return self.scaler.transform(X)
 
+    @property
+    def expert_range(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """Per-feature 1st/99th percentile of the expert training strokes (original units), if recorded."""
+        recorded = self.training.get("expert_range")
+        if not recorded:
+            return None
+        return np.asarray(recorded["lower"], dtype=np.float64), np.asarray(recorded["upper"], dtype=np.float64)
+
     def constraints(self, settings: FeedbackSettings) -> Constraints:
-        return resolve_constraints(self.schema, self.scaler, settings)
+        return resolve_constraints(self.schema, self.scaler, settings, self.expert_range)
 
     def expert_probability(self, X_original: np.ndarray, kind: str = "nn") -> np.ndarray:
         return self.model(kind).expert_probability(self.scale(X_original))
@@ -272,6 +281,11 @@ def train_bundle(
         "random_state": random_state,
         "seconds": round(time.perf_counter() - started, 3),
         "model_id": hashlib.sha256(identity.encode()).hexdigest()[:12],
+        "expert_range": {
+            "quantile": EXPERT_RANGE_QUANTILE,
+            "lower": np.quantile(X[table.labels == 1], EXPERT_RANGE_QUANTILE, axis=0).tolist(),
+            "upper": np.quantile(X[table.labels == 1], 1 - EXPERT_RANGE_QUANTILE, axis=0).tolist(),
+        },
     }
     return ModelBundle(schema, scaler, models, training, tuple(warnings))
 

@@ -32,6 +32,9 @@ class FeedbackSettings:
     max_changes: int = 1
     bounds: tuple[tuple[str, float | None, float | None], ...] = ()
     frozen: frozenset[str] = field(default_factory=frozenset)
+    # Narrow every bound the user did not set to the range expert strokes were seen in (1st–99th percentile of
+    # the training experts), so no suggestion asks for something no expert does.
+    expert_range: bool = False
 
     @classmethod
     def create(
@@ -39,9 +42,10 @@ class FeedbackSettings:
         max_changes: int = 1,
         bounds: Mapping[str, tuple[float | None, float | None]] | None = None,
         frozen: Iterable[str] = (),
+        expert_range: bool = False,
     ) -> FeedbackSettings:
         items = tuple(sorted((name, lo, hi) for name, (lo, hi) in (bounds or {}).items()))
-        return cls(int(max_changes), items, frozenset(frozen))
+        return cls(int(max_changes), items, frozenset(frozen), bool(expert_range))
 
     @property
     def bounds_dict(self) -> dict[str, tuple[float | None, float | None]]:
@@ -52,6 +56,7 @@ class FeedbackSettings:
             "max_changes": self.max_changes,
             "bounds": {name: [lo, hi] for name, lo, hi in self.bounds},
             "frozen": sorted(self.frozen),
+            "expert_range": self.expert_range,
         }
 
 
@@ -66,8 +71,19 @@ class Constraints:
     feature_names: tuple[str, ...]
 
 
-def resolve_constraints(schema: Schema, scaler: MinMaxScaler, settings: FeedbackSettings) -> Constraints:
-    """Turn the schema and the user's settings into scaled constraints, checking every name and range."""
+def resolve_constraints(
+    schema: Schema,
+    scaler: MinMaxScaler,
+    settings: FeedbackSettings,
+    expert_range: tuple[np.ndarray, np.ndarray] | None = None,
+) -> Constraints:
+    """Turn the schema and the user's settings into scaled constraints, checking every name and range.
+
+    ``expert_range`` (original units, per feature) narrows the bounds the user did not set when
+    ``settings.expert_range`` is on.
+    """
+    if settings.expert_range and expert_range is None:
+        raise InputError("This model records no expert range; retrain it with this version of nnfb.")
     names = schema.names
     if settings.max_changes < 1:
         raise InputError(f"max_changes must be at least 1, got {settings.max_changes}.")
@@ -81,6 +97,9 @@ def resolve_constraints(schema: Schema, scaler: MinMaxScaler, settings: Feedback
     for i, spec in enumerate(schema.features):
         lo = spec.lower if spec.lower is not None else scaler.minimum[i]
         hi = spec.upper if spec.upper is not None else scaler.maximum[i]
+        if settings.expert_range and expert_range is not None and spec.name not in overrides:
+            lo = max(lo, float(expert_range[0][i]))
+            hi = min(hi, float(expert_range[1][i]))
         if spec.name in overrides:
             user_lo, user_hi = overrides[spec.name]
             lo = lo if user_lo is None else float(user_lo)

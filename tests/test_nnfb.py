@@ -200,3 +200,17 @@ def test_single_change_margins_match_full_evaluation(small_bundle, small_table):
             changed = x0.copy()
             changed[:, j] = values[k, :, j]
             np.testing.assert_allclose(fast[k, :, j], model.decision_margin(changed), rtol=1e-4, atol=1e-4)
+
+
+def test_expert_range_keeps_every_suggestion_where_experts_were_seen(small_bundle, small_table):
+    lower, upper = small_bundle.expert_range
+    fs = FeedbackSettings.create(max_changes=2, expert_range=True, bounds={"drill_speed": (None, 60.0)})
+    run = generate_feedback(small_bundle, small_table.subset(range(400)), methods="nnfb,exhaustive", settings=fs)
+    moved = [c for r in run for c in r.changes]
+    assert moved
+    for change in moved:
+        j = small_bundle.feature_names.index(change.feature)
+        if change.feature == "drill_speed":  # the user's own bound wins over the expert range
+            assert change.to_value <= 60.0 + 1e-9
+        else:
+            assert lower[j] - 1e-9 <= change.to_value <= upper[j] + 1e-9

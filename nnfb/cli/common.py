@@ -28,6 +28,10 @@ def add_constraint_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--max-changes", type=int, default=1, metavar="C", help="most features a feedback changes")
     parser.add_argument("--freeze", default="", metavar="F1,F2", help="features that must not change")
     parser.add_argument(
+        "--expert-range", action="store_true",
+        help="keep suggestions within the range expert strokes were seen in (1st-99th percentile)",
+    )
+    parser.add_argument(
         "--bound", action="append", default=[], metavar="FEATURE=LO:HI",
         help="allowed range in original units (repeatable; LO or HI may be empty)",
     )
@@ -67,7 +71,9 @@ def parse_settings(args: argparse.Namespace) -> FeedbackSettings:
         except ValueError:
             raise InputError(f"--bound {quote(text)}: LO and HI must be numbers, e.g. drill_force=0.2:0.9.") from None
         bounds[name.strip()] = (lo, hi)
-    return FeedbackSettings.create(max_changes=args.max_changes, bounds=bounds, frozen=frozen)
+    return FeedbackSettings.create(
+        max_changes=args.max_changes, bounds=bounds, frozen=frozen, expert_range=getattr(args, "expert_range", False)
+    )
 
 
 def nnfb_params(args: argparse.Namespace) -> dict[str, dict[str, float]]:
