@@ -14,15 +14,17 @@ like real simulator data rather than like a textbook two-Gaussian toy problem:
 * every participant has a personal style (random effects on every metric and on their variability);
 * novices come in several behaviour types (hesitant, aggressive, inconsistent, near-expert), and every
   novice also makes expert-like strokes -- increasingly so over their successive sessions (learning);
-* experts are not perfect either: a share of their strokes are short, careful, novice-like ones;
+* experts are not perfect either: a share of their strokes are novice-like -- slow, careful ones near
+  vital structures and fast, hurried ones during bulk removal;
 * stroke type switches in runs (a 2-state Markov chain), and speed/force drift slowly within a session
   (fatigue, changing anatomy), so consecutive strokes are correlated as they are in a real recording;
 * the metrics are physically coupled: length = mean speed x duration, mean |acceleration| follows from
   speed / duration times a jerkiness factor, straightness falls with speed and jerk (for novices much more
   than for experts) and for very short strokes (hand tremor), force rises with speed;
 * lengths, durations, speeds, forces and accelerations are log-normal (right-skewed, strictly positive);
-* values are clipped into the physical ranges written to ``schema.json`` and rounded to the precision a
-  simulator would log.
+* strokes outside the physical ranges written to ``schema.json`` are redrawn (a truncated distribution,
+  as a stroke segmenter produces), values are rounded to the precision a simulator would log and finally
+  clipped into the ranges as a safety net.
 
 The class distributions overlap by construction: a leave-one-novice-out MLP recognises roughly 70-90 % of a
 held-out novice's strokes as novice (``check_difficulty.py`` measures it; figures in README.md).
@@ -91,6 +93,11 @@ SCHEMA = {
 # strokes are never that smooth, so this is multiplied by a jerkiness factor J >= ~1.
 MIN_JERK_CONSTANT = 3.75
 
+# The simulator splits the drill path into strokes wherever the direction changes abruptly, so a single
+# stroke cannot curl up on itself: its straightness has a floor.  Straightness is modelled as
+# FLOOR + (1 - FLOOR) * logit-normal, and a mode's ``straight`` is the median of the final value.
+STRAIGHTNESS_FLOOR = 0.3
+
 
 # ----------------------------------------------------------------------------------------------------------
 # Stroke "modes": the distribution of one kind of stroke
@@ -112,8 +119,8 @@ class Mode:
     force: float             # median force, N
     jerk: float              # median jerkiness factor (>= 1; 1 = minimum-jerk movement)
     straight: float          # median straightness
-    sd_duration: float = 0.45
-    sd_speed: float = 0.40
+    sd_duration: float = 0.36
+    sd_speed: float = 0.32
     sd_force: float = 0.25
     sd_jerk: float = 0.30
     sd_straight: float = 0.55
@@ -123,7 +130,7 @@ class Mode:
     straight_on_jerk: float = 0.60    # ... and per unit log-jerk above the median
     jerk_on_speed: float = 0.15       # fast strokes are a bit jerkier
 
-    def shifted(self, offsets: dict[str, float], sd_scale: float = 1.0) -> "Mode":
+    def shifted(self, offsets: dict[str, float], sd_scale: float = 1.0) -> Mode:
         """This mode with multiplicative offsets on the medians (additive on the logit of straightness)
         and all spreads scaled by ``sd_scale`` -- used for participant styles and learning."""
         s = self.straight
@@ -180,9 +187,12 @@ class Procedure:
     sessions_expert: tuple[int, int]    # inclusive range of sessions per expert
     sessions_novice: tuple[int, int]
     expert: Mode                        # a typical expert's typical stroke
-    careful: Mode                       # an expert's short, careful stroke near a vital structure
     novice_types: dict[str, Mode]       # the "bad" stroke of each novice behaviour type
     gap: float                          # median pause between strokes (s)
+    careful_scale: float = 1.0          # multiplies each expert's share of novice-like ("off") strokes
+    hurried_share: float = 0.5          # share of an expert's off strokes that are hurried, not careful
+    off_blend: float = 0.75             # how far an expert's off stroke moves towards a novice's stroke
+    good_scale: float = 1.0             # multiplies each novice's share of expert-like strokes
     style_sd: dict[str, float] = field(default_factory=dict)  # between-participant spread of medians
 
 
@@ -197,10 +207,6 @@ MASTOIDECTOMY = Procedure(
     sessions_expert=(4, 6),
     sessions_novice=(4, 6),
     expert=MASTOID_EXPERT,
-    # Experts slow down and lighten up near the sigmoid sinus, the dura and the facial ridge: short, slow
-    # but still straight and smooth strokes -- the expert strokes that look novice-like.
-    careful=Mode(duration=0.38, speed=7.0, force=0.30, jerk=1.35, straight=0.91,
-                 sd_speed=0.35, straight_on_speed=0.15, straight_on_jerk=0.35),
     novice_types={
         # Afraid of the drill: short, slow, light strokes, many small corrections (jerkier than their
         # speed warrants), and long pauses between strokes.
@@ -208,15 +214,15 @@ MASTOIDECTOMY = Procedure(
                          sd_duration=0.50, sd_speed=0.45, sd_force=0.30, straight_on_speed=0.45),
         # Pushes through the bone: fast, forceful, jerky strokes that wander (straightness drops fast with
         # speed -- the defining novice coupling).
-        "aggressive": Mode(duration=0.36, speed=28.0, force=0.85, jerk=2.8, straight=0.78,
-                           sd_speed=0.45, sd_force=0.28, sd_jerk=0.40, straight_on_speed=0.85,
+        "aggressive": Mode(duration=0.36, speed=28.0, force=0.85, jerk=2.6, straight=0.78,
+                           sd_speed=0.40, sd_force=0.28, sd_jerk=0.32, straight_on_speed=0.85,
                            straight_on_jerk=0.80, jerk_on_speed=0.35),
         # No settled technique: roughly expert medians but much wider spread in everything.
-        "inconsistent": Mode(duration=0.40, speed=10.0, force=0.36, jerk=2.0, straight=0.84,
-                             sd_duration=0.75, sd_speed=0.70, sd_force=0.45, sd_jerk=0.50,
+        "inconsistent": Mode(duration=0.40, speed=10.0, force=0.32, jerk=2.2, straight=0.80,
+                             sd_duration=0.60, sd_speed=0.60, sd_force=0.45, sd_jerk=0.45,
                              sd_straight=0.85, straight_on_speed=0.60),
         # A senior resident: close to expert, but lighter on the drill and a little less smooth.
-        "near_expert": Mode(duration=0.40, speed=10.0, force=0.32, jerk=1.9, straight=0.86,
+        "near_expert": Mode(duration=0.40, speed=10.0, force=0.30, jerk=2.0, straight=0.85,
                             sd_speed=0.45, sd_force=0.30, straight_on_speed=0.40),
     },
     gap=0.18,
@@ -238,22 +244,26 @@ TYMPANOTOMY = Procedure(
     sessions_expert=(2, 3),
     sessions_novice=(2, 3),
     expert=TYMPAN_EXPERT,
-    careful=Mode(duration=0.50, speed=2.6, force=0.18, jerk=1.3, straight=0.92,
-                 sd_duration=0.40, sd_speed=0.35, sd_force=0.22,
-                 straight_on_speed=0.10, straight_on_jerk=0.30),
     novice_types={
-        "hesitant": Mode(duration=0.42, speed=2.2, force=0.12, jerk=2.1, straight=0.81,
+        "hesitant": Mode(duration=0.42, speed=2.0, force=0.08, jerk=2.6, straight=0.76,
                          sd_duration=0.50, sd_speed=0.45, sd_force=0.30, straight_on_speed=0.45),
-        "aggressive": Mode(duration=0.42, speed=11.0, force=0.50, jerk=2.6, straight=0.80,
-                           sd_speed=0.45, sd_force=0.28, sd_jerk=0.40, straight_on_speed=0.85,
+        "aggressive": Mode(duration=0.42, speed=13.0, force=0.60, jerk=2.6, straight=0.77,
+                           sd_speed=0.40, sd_force=0.28, sd_jerk=0.32, straight_on_speed=0.85,
                            straight_on_jerk=0.80, jerk_on_speed=0.35),
-        "inconsistent": Mode(duration=0.50, speed=3.8, force=0.19, jerk=2.0, straight=0.85,
-                             sd_duration=0.75, sd_speed=0.70, sd_force=0.45, sd_jerk=0.50,
+        "inconsistent": Mode(duration=0.50, speed=3.4, force=0.13, jerk=2.7, straight=0.76,
+                             sd_duration=0.60, sd_speed=0.60, sd_force=0.45, sd_jerk=0.45,
                              sd_straight=0.85, straight_on_speed=0.60),
-        "near_expert": Mode(duration=0.52, speed=3.8, force=0.18, jerk=1.9, straight=0.87,
+        "near_expert": Mode(duration=0.52, speed=3.4, force=0.11, jerk=2.8, straight=0.76,
                             sd_speed=0.40, sd_force=0.28, straight_on_speed=0.40),
     },
     gap=0.30,
+    # Next to the facial nerve even experts spend more of their time in careful, slow strokes, and a
+    # novice manages fewer expert-level strokes than in the (easier) mastoidectomy.
+    careful_scale=1.8,
+    # ... but they rarely hurry there: fast, rough strokes next to the facial nerve are a novice's error.
+    hurried_share=0.2,
+    off_blend=0.70,
+    good_scale=0.25,
     style_sd=dict(duration=0.12, speed=0.12, force=0.12, jerk=0.15, straight=0.20),
 )
 
@@ -280,7 +290,7 @@ class Participant:
     sd_scale: dict[str, float]              # per procedure: personal consistency
     p_good: float              # novices: share of expert-like strokes in the first session
     learn: float               # novices: how fast they improve per session (0..1 scale)
-    p_careful: float           # experts: share of careful, novice-like strokes
+    p_off: float               # experts: share of novice-like (careful or hurried) strokes
     weight: float              # relative amount of data (some people simply drilled more)
 
 
@@ -293,7 +303,7 @@ def make_cohort(rng: np.random.Generator) -> list[Participant]:
         pid = f"E{i + 1:02d}" if expert else f"N{i - N_EXPERTS + 1:02d}"
         # Personal style: a person-level effect common to both procedures plus a procedure-level one.
         # Novices differ more from each other than experts do (experts converge on a technique).
-        scale = 1.0 if expert else 1.6
+        scale = 1.0 if expert else 1.3
         common = {k: rng.normal(0, 0.7 * s * scale) for k, s in MASTOIDECTOMY.style_sd.items()}
         offsets = {}
         for proc in PROCEDURES.values():
@@ -308,10 +318,10 @@ def make_cohort(rng: np.random.Generator) -> list[Participant]:
             sd_scale={p: float(np.exp(rng.normal(0, 0.10))) for p in PROCEDURES},
             # Novices start with 10-35 % expert-like strokes (beta-distributed: most are low, a few are
             # already fairly good) and improve over sessions at individual rates.
-            p_good=float(rng.beta(2.0, 9.0)) if not expert else 1.0,
+            p_good=float(rng.beta(1.5, 10.0)) if not expert else 1.0,
             learn=float(rng.uniform(0.015, 0.05)) if not expert else 0.0,
-            # Experts: 8-20 % careful, novice-looking strokes.
-            p_careful=float(rng.uniform(0.05, 0.15)) if expert else 0.0,
+            # Experts: 8-18 % novice-looking strokes (more in the tympanotomy, see careful_scale).
+            p_off=float(rng.uniform(0.08, 0.18)) if expert else 0.0,
             weight=float(rng.lognormal(0, 0.25)),
         ))
     return people
@@ -378,10 +388,10 @@ def sample_strokes(rng: np.random.Generator, modes: list[Mode], which: np.ndarra
     dev_j = np.log(jerk - 1.0) - np.log(per("jerk") - 1.0)
     # Straightness (logit-normal) drops with speed and jerk -- strongly for novices, mildly for experts --
     # and for very short strokes, where hand tremor (~0.1 mm) is large relative to the chord.
-    s0 = per("straight")
+    s0 = (per("straight") - STRAIGHTNESS_FLOOR) / (1 - STRAIGHTNESS_FLOOR)
     logit_s = (np.log(s0 / (1 - s0)) - per("straight_on_speed") * dev_v - per("straight_on_jerk") * dev_j
                - 0.35 * np.clip(np.log(1.5 / length), 0, None) + per("sd_straight") * z[4])
-    straightness = 1 / (1 + np.exp(-logit_s))
+    straightness = STRAIGHTNESS_FLOOR + (1 - STRAIGHTNESS_FLOOR) / (1 + np.exp(-logit_s))
     # Mean |acceleration| of a stroke follows from its kinematics: minimum-jerk value 3.75 v / T, times the
     # jerkiness, plus the centripetal part of a wandering (non-straight) path.
     acceleration = MIN_JERK_CONSTANT * speed / duration * jerk * (1 + 1.5 * (1 - straightness))
@@ -392,7 +402,8 @@ def sample_strokes(rng: np.random.Generator, modes: list[Mode], which: np.ndarra
 
 
 def session_modes(proc: Procedure, person: Participant, progress: float) -> tuple[list[Mode], float]:
-    """The (good, bad) stroke modes of ``person`` in a session and the share of bad strokes.
+    """The stroke modes of ``person`` in a session -- [good, bad] for a novice, [good, careful, hurried]
+    for an expert -- and the share of strokes that are not "good".
 
     ``progress`` is how far a novice has come (0 at the first session).  Learning shows up twice: more
     expert-like strokes, and bad strokes that are less bad.  The participant's style offsets apply to
@@ -401,10 +412,16 @@ def session_modes(proc: Procedure, person: Participant, progress: float) -> tupl
     sd = person.sd_scale[proc.name]
     good = proc.expert.shifted(off, sd)
     if person.label == "expert":
-        return [good, proc.careful.shifted(off, sd)], person.p_careful
+        # An expert's off strokes are part-way between their own stroke and a novice's: slow and light
+        # near the sinus, dura or facial nerve ("careful", towards hesitant), or fast and rough during
+        # bulk removal or a repositioning sweep ("hurried", towards aggressive).  Part-way, because an
+        # expert slowing down still keeps more force and control than a novice.
+        careful = blend(good, proc.novice_types["hesitant"].shifted(off, sd), proc.off_blend)
+        hurried = blend(good, proc.novice_types["aggressive"].shifted(off, sd), proc.off_blend)
+        return [good, careful, hurried], person.p_off * proc.careful_scale
     bad_type = proc.novice_types[person.kind].shifted(off, sd)
     bad = blend(bad_type, good, min(0.6, 0.5 * progress))
-    p_good = min(0.85, person.p_good + progress)
+    p_good = min(0.85, person.p_good * proc.good_scale + progress)
     return [good, bad], 1.0 - p_good
 
 
@@ -412,14 +429,35 @@ def simulate_session(rng: np.random.Generator, proc: Procedure, person: Particip
                      n_strokes: int, progress: float, sid: str | None = None) -> pd.DataFrame:
     modes, p_bad = session_modes(proc, person, progress)
     bad = markov_states(rng, n_strokes, p_bad)
-    strokes = sample_strokes(rng, modes, bad.astype(int))
+    which = bad.astype(int)
+    if len(modes) == 3:
+        # An expert's off stroke is careful or hurried; which one depends on the moment, not on a run.
+        which[bad & (rng.random(n_strokes) < proc.hurried_share)] = 2
     # Slow drift of speed and force within the session, shared by good and bad strokes.
     drift_v = ar1(rng, n_strokes, 0.08)
     drift_f = ar1(rng, n_strokes, 0.06)
-    strokes["drill_speed"] *= np.exp(drift_v)
-    strokes["stroke_length"] *= np.exp(drift_v)          # keeps length = speed x duration
-    strokes["acceleration"] *= np.exp(drift_v)
-    strokes["drill_force"] *= np.exp(drift_f)
+
+    def draw(idx: np.ndarray) -> pd.DataFrame:
+        out = sample_strokes(rng, modes, which[idx])
+        out["drill_speed"] *= np.exp(drift_v[idx])
+        out["stroke_length"] *= np.exp(drift_v[idx])      # keeps length = speed x duration
+        out["acceleration"] *= np.exp(drift_v[idx])
+        out["drill_force"] *= np.exp(drift_f[idx])
+        return out.set_index(idx)
+
+    strokes = draw(np.arange(n_strokes))
+    # Strokes outside the physical ranges are redrawn, not clipped: the simulator's segmenter splits an
+    # over-long motion and drops a too-short one, so the recorded metrics are a *truncated* distribution.
+    # Redrawing the whole stroke keeps its metrics consistent with each other (clipping only the length
+    # would break length = speed x duration) and avoids piles of values at the bounds.
+    for _ in range(50):
+        out = np.zeros(n_strokes, dtype=bool)
+        for name, spec in SCHEMA.items():
+            out |= (strokes[name] < spec["lower"]).to_numpy() | (strokes[name] > spec["upper"]).to_numpy()
+        if not out.any():
+            break
+        strokes.loc[out] = draw(np.flatnonzero(out))
+    strokes = strokes.reset_index(drop=True)
     # Timing: strokes follow each other with a short log-normal gap; hesitant novices pause longer, and
     # everyone occasionally stops for several seconds (repositioning, irrigating, looking at the view).
     # (We do not emit a stroke per 15 Hz frame: strokes are segmented motions, so a stroke starts after
@@ -441,7 +479,8 @@ def simulate_session(rng: np.random.Generator, proc: Procedure, person: Particip
 
 
 def finalize(df: pd.DataFrame) -> pd.DataFrame:
-    """Clip into the schema's physical ranges and round to logged precision; check no NaNs slipped in."""
+    """Round to logged precision, clip into the schema's ranges (a safety net: out-of-range strokes were
+    already redrawn) and check that no NaNs slipped in."""
     df = df.copy()
     for name, spec in SCHEMA.items():
         df[name] = df[name].clip(spec["lower"], spec["upper"]).round(spec["decimals"])
@@ -466,7 +505,7 @@ def simulate_procedure(rng: np.random.Generator, proc: Procedure, cohort: list[P
                                  ("novice", proc.n_novice, proc.sessions_novice)):
         group = [p for p in cohort if p.label == label]
         per_person = split_counts(rng, total, np.array([p.weight for p in group]))
-        for person, n_person in zip(group, per_person):
+        for person, n_person in zip(group, per_person, strict=False):
             n_sessions = int(rng.integers(srange[0], srange[1] + 1))
             # Sessions differ in length (some runs are cut short).
             per_session = split_counts(rng, n_person, rng.uniform(0.6, 1.4, n_sessions))
@@ -487,13 +526,14 @@ def make_sessions(rng: np.random.Generator, cohort: list[Participant]) -> dict[s
 
     They are kept out of the training CSVs so that a model trained on ``mastoidectomy.csv`` sees them as
     genuinely new data -- the paper's "unknown novice" scenario."""
-    # The new trainee is an aggressive beginner who learns quickly: a good progress-view example.
+    # The new trainee is a typical aggressive beginner (no personal offsets, so the demo tells a clear
+    # story) who learns steadily over four weekly sessions.
     n13 = Participant(
         pid="N13", label="novice", kind="aggressive",
-        offsets={p: {k: rng.normal(0, 0.7 * s) for k, s in PROCEDURES[p].style_sd.items()} for p in PROCEDURES},
-        sd_scale={p: 1.0 for p in PROCEDURES}, p_good=0.12, learn=0.0, p_careful=0.0, weight=1.0)
+        offsets={p: {k: 0.0 for k in PROCEDURES[p].style_sd} for p in PROCEDURES},
+        sd_scale={p: 1.0 for p in PROCEDURES}, p_good=0.08, learn=0.0, p_off=0.0, weight=1.0)
     out = {}
-    for s, (n, progress) in enumerate([(320, 0.0), (300, 0.20), (280, 0.40), (260, 0.60)], start=1):
+    for s, (n, progress) in enumerate([(320, 0.0), (300, 0.15), (280, 0.30), (260, 0.45)], start=1):
         out[f"novice13_session{s}.csv"] = simulate_session(rng, MASTOIDECTOMY, n13, s, n, progress)
     # The latest session has not been labelled yet: the simulator exports it without a label column.
     out["novice13_session4.csv"] = out["novice13_session4.csv"].drop(columns="label")
