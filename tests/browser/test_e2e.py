@@ -173,14 +173,14 @@ def test_upload_open_a_novice_stroke_and_move_lambda(page):
     settle(page)
     expect(page.get_by_role("heading", name="NNFB's suggestion")).to_be_visible(timeout=60_000)
     expect(page.get_by_text(re.compile(r"rated expert-like|novice stroke 1 of"))).to_be_visible()
-    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.05,"))).to_be_visible()
+    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0,"))).to_be_visible()  # the library's default
 
     # Move λ one step with the keyboard and see the suggestion recomputed with the new value.
     lam = sidebar.locator('[data-testid="stSlider"]').filter(has_text="λ — preference for small changes")
     lam.get_by_role("slider").focus()
     page.keyboard.press("ArrowRight")
     settle(page)
-    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.1,"))).to_be_visible(timeout=30_000)
+    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.001,"))).to_be_visible(timeout=30_000)
     main = page.locator('[data-testid="stMain"]')
     suggestion = main.locator('[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentInfo"]').first
     expect(suggestion).to_contain_text(re.compile(r"(Increase|Decrease) .+ from .+ to |no change|No change"))
