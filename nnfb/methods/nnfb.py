@@ -51,7 +51,7 @@ class NNFB(FeedbackMethod):
         self,
         lam: float = 0.0,
         eps: float = 0.2,
-        max_iter: int = 10,
+        max_iter: int = 20,
         tol: float = 1e-5,
         n_checkpoints: int = 8,
         min_change: float = 0.01,
