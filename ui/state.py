@@ -87,6 +87,7 @@ class Keys:
     SESSION_UPLOAD = "nnfb.session_upload"
     MAX_CHANGES = "nnfb.max_changes"
     LAM = "nnfb.lam"
+    EXPERT_RANGE = "nnfb.expert_range"
     EPS = "nnfb.eps"
     METHODS = "nnfb.methods"
     SEED = "nnfb.seed"
@@ -187,6 +188,7 @@ def _defaults() -> dict[str, Any]:
         Keys.TRAIN_SIZE: "subset",
         Keys.MAX_CHANGES: 1,
         Keys.LAM: DEFAULT_LAMBDA,
+        Keys.EXPERT_RANGE: False,
         Keys.EPS: DEFAULT_EPS,
         Keys.METHODS: [m for m in baseline_choices() if m in PAPER_METHODS],
         Keys.SEED: 0,
@@ -360,12 +362,16 @@ def _settings(bundle: ModelBundle) -> FeedbackSettings:
     frozen = [f for f in st.session_state.get(Keys.FROZEN, []) if f in names]
     c = int(st.session_state.get(Keys.MAX_CHANGES, 1))
     c = min(max(c, 1), len(bundle.feature_names))
-    settings = FeedbackSettings.create(max_changes=c, bounds=bounds, frozen=frozen)
+    expert_range = bool(st.session_state.get(Keys.EXPERT_RANGE, False))
+    if expert_range and bundle.expert_range is None:
+        st.warning("This model records no expert range (it was trained by an older nnfb); retrain it to use it.")
+        expert_range = False
+    settings = FeedbackSettings.create(max_changes=c, bounds=bounds, frozen=frozen, expert_range=expert_range)
     try:
         bundle.constraints(settings)
     except InputError as err:
         st.warning(f"Ignoring the custom bounds: {err}")
-        settings = FeedbackSettings.create(max_changes=c, frozen=frozen)
+        settings = FeedbackSettings.create(max_changes=c, frozen=frozen, expert_range=expert_range)
     return settings
 
 
@@ -614,6 +620,13 @@ def render_sidebar() -> AppContext:
         persist_state=SESSION_SCOPE,
         help="NNFB's L1 weight: a higher λ asks for suggestions closer to what the trainee did (fewer, smaller "
         "changes); 0 lets NNFB move freely. The Tuning page shows how much it changes on this session.",
+    )
+    bar.toggle(
+        "Keep suggestions within the experts' range",
+        key=Keys.EXPERT_RANGE,
+        persist_state=SESSION_SCOPE,
+        help="Never suggest a value no expert was seen to use: every metric's allowed range is narrowed to the "
+        "1st–99th percentile of the expert strokes in the training data (bounds set on the Tuning page win).",
     )
     bar.multiselect(
         "Baselines to compare with NNFB",

@@ -261,3 +261,12 @@ def test_sample_models_are_saved_and_reused_across_server_starts(tmp_path, monke
     at = open_page("pages/stroke.py")
     assert nnfb_sentence(at) == suggestion
     assert (saved[0] / "nn.pt").stat().st_mtime_ns == stamp  # loaded, not retrained and saved again
+
+
+def test_expert_range_switch_narrows_the_search_and_says_so():
+    at = open_page("pages/stroke.py")
+    assert not any("experts' range" in c.value for c in at.caption)
+    at.toggle(key="nnfb.expert_range").set_value(True).run()
+    assert not at.exception, at.exception
+    assert any(c.value.startswith("NNFB ran with") and "narrowed to the experts' range" in c.value for c in at.caption)
+    assert nnfb_sentence(at)  # a suggestion, or a plain-words reason why there is none
