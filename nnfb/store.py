@@ -34,6 +34,7 @@ import json
 import os
 import re
 import sqlite3
+import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from dataclasses import dataclass, field
@@ -315,8 +316,7 @@ class SessionStore:
         try:
             conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
             conn.execute("PRAGMA foreign_keys = ON")
-            if conn.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
-                conn.execute("PRAGMA journal_mode = WAL")
+            _enable_wal(conn)
             conn.execute("PRAGMA synchronous = NORMAL")  # safe with WAL: a power cut loses at most the last commit
         except sqlite3.DatabaseError as err:
             conn.close()
@@ -824,3 +824,22 @@ __all__ = [
     "default_db_path",
     "resolve_db_path",
 ]
+
+
+def _enable_wal(conn: sqlite3.Connection) -> None:
+    """Switch the file to write-ahead logging, waiting out other connections that hold it.
+
+    SQLite answers a journal-mode change on a file another process is creating or writing with "database is
+    locked" at once, without calling the busy handler, so ``busy_timeout`` alone does not cover it.
+    """
+    deadline = time.monotonic() + BUSY_TIMEOUT_MS / 1000
+    while True:
+        try:
+            if conn.execute("PRAGMA journal_mode").fetchone()[0].lower() != "wal":
+                conn.execute("PRAGMA journal_mode = WAL")
+            return
+        except sqlite3.OperationalError as err:
+            busy = "locked" in str(err) or "busy" in str(err)
+            if not busy or time.monotonic() > deadline:
+                raise
+            time.sleep(0.02)
