@@ -64,19 +64,20 @@ def main(argv: list[str] | None = None) -> None:
     for proc in args.procedures.split(","):
         df = pd.read_csv(args.data_dir / f"{proc}.csv")
         pids = sorted(df["participant"].unique())
-        results = Parallel(n_jobs=args.jobs)(
-            delayed(hold_out)(df, pid, args.max_train, args.max_iter) for pid in pids)
-        print(f"\n== {proc}: {len(df)} strokes; MLP(120), train <= {args.max_train} rows, "
-              f"max_iter={args.max_iter}")
-        for group, what in (("novice", "recall (held-out novice's strokes predicted novice)"),
-                            ("expert", "accuracy (held-out expert's strokes predicted expert)")):
+        results = Parallel(n_jobs=args.jobs)(delayed(hold_out)(df, pid, args.max_train, args.max_iter) for pid in pids)
+        print(f"\n== {proc}: {len(df)} strokes; MLP(120), train <= {args.max_train} rows, max_iter={args.max_iter}")
+        for group, what in (
+            ("novice", "recall (held-out novice's strokes predicted novice)"),
+            ("expert", "accuracy (held-out expert's strokes predicted expert)"),
+        ):
             rows = [r for r in results if r[1] == group]
             print(f"  leave-one-{group}-out {what}:")
             for pid, _, n, score in rows:
                 print(f"    {pid}  n={n:5d}  {score:6.1%}")
             scores = np.array([r[3] for r in rows])
-            print(f"    mean {scores.mean():.1%}  std {scores.std():.1%}  "
-                  f"min {scores.min():.1%}  max {scores.max():.1%}")
+            print(
+                f"    mean {scores.mean():.1%}  std {scores.std():.1%}  min {scores.min():.1%}  max {scores.max():.1%}"
+            )
 
 
 if __name__ == "__main__":

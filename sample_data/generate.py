@@ -63,29 +63,53 @@ SCHEMA = {
         unit="mm",
         description="Length of the drill-tip path over one stroke (a continuous motion with no abrupt "
         "change of direction).",
-        lower=0.1, upper=30.0, mutable=True, decimals=2),
+        lower=0.1,
+        upper=30.0,
+        mutable=True,
+        decimals=2,
+    ),
     "drill_speed": dict(
         unit="mm/s",
         description="Mean speed of the drill tip over the stroke (path length / duration).",
-        lower=0.0, upper=100.0, mutable=True, decimals=2),
+        lower=0.0,
+        upper=100.0,
+        mutable=True,
+        decimals=2,
+    ),
     "acceleration": dict(
         unit="mm/s²",
         description="Mean magnitude of the drill-tip acceleration over the stroke; high values mean a "
         "jerky, poorly controlled stroke.",
-        lower=0.0, upper=3000.0, mutable=True, decimals=1),
+        lower=0.0,
+        upper=3000.0,
+        mutable=True,
+        decimals=1,
+    ),
     "duration": dict(
         unit="s",
         description="Time elapsed from the start to the end of the stroke.",
-        lower=0.05, upper=5.0, mutable=True, decimals=3),
+        lower=0.05,
+        upper=5.0,
+        mutable=True,
+        decimals=3,
+    ),
     "straightness": dict(
         unit="",
         description="Ratio of the straight-line distance between the stroke's end points to its path "
         "length (1 = perfectly straight).",
-        lower=0.0, upper=1.0, mutable=True, decimals=3),
+        lower=0.0,
+        upper=1.0,
+        mutable=True,
+        decimals=3,
+    ),
     "drill_force": dict(
         unit="N",
         description="Mean force applied by the drill tip on the bone during the stroke.",
-        lower=0.0, upper=1.5, mutable=True, decimals=3),
+        lower=0.0,
+        upper=1.5,
+        mutable=True,
+        decimals=3,
+    ),
 }
 
 # For an ideal minimum-jerk point-to-point movement over time T and distance L the mean |acceleration| is
@@ -114,21 +138,21 @@ class Mode:
     other the way a real hand movement does.
     """
 
-    duration: float          # median duration, s
-    speed: float             # median mean speed, mm/s
-    force: float             # median force, N
-    jerk: float              # median jerkiness factor (>= 1; 1 = minimum-jerk movement)
-    straight: float          # median straightness
+    duration: float  # median duration, s
+    speed: float  # median mean speed, mm/s
+    force: float  # median force, N
+    jerk: float  # median jerkiness factor (>= 1; 1 = minimum-jerk movement)
+    straight: float  # median straightness
     sd_duration: float = 0.36
     sd_speed: float = 0.32
     sd_force: float = 0.25
     sd_jerk: float = 0.30
     sd_straight: float = 0.55
-    speed_on_duration: float = 0.30   # longer strokes reach higher mean speed (more time to accelerate)
-    force_on_speed: float = 0.25      # pushing harder goes with moving faster (bone removal rate)
-    straight_on_speed: float = 0.30   # logit-straightness lost per unit log-speed above the median
-    straight_on_jerk: float = 0.60    # ... and per unit log-jerk above the median
-    jerk_on_speed: float = 0.15       # fast strokes are a bit jerkier
+    speed_on_duration: float = 0.30  # longer strokes reach higher mean speed (more time to accelerate)
+    force_on_speed: float = 0.25  # pushing harder goes with moving faster (bone removal rate)
+    straight_on_speed: float = 0.30  # logit-straightness lost per unit log-speed above the median
+    straight_on_jerk: float = 0.60  # ... and per unit log-jerk above the median
+    jerk_on_speed: float = 0.15  # fast strokes are a bit jerkier
 
     def shifted(self, offsets: dict[str, float], sd_scale: float = 1.0) -> Mode:
         """This mode with multiplicative offsets on the medians (additive on the logit of straightness)
@@ -153,6 +177,7 @@ class Mode:
 def blend(a: Mode, b: Mode, w: float) -> Mode:
     """Geometric interpolation from mode ``a`` (w=0) to ``b`` (w=1): how a novice's bad strokes move
     towards expert strokes as they learn."""
+
     def g(x, y):
         return float(np.exp((1 - w) * np.log(x) + w * np.log(y)))
 
@@ -182,19 +207,22 @@ def blend(a: Mode, b: Mode, w: float) -> Mode:
 @dataclass(frozen=True)
 class Procedure:
     name: str
-    n_expert: int                       # total expert strokes (paper's size)
-    n_novice: int                       # total novice strokes
-    sessions_expert: tuple[int, int]    # inclusive range of sessions per expert
+    n_expert: int  # total expert strokes (paper's size)
+    n_novice: int  # total novice strokes
+    sessions_expert: tuple[int, int]  # inclusive range of sessions per expert
     sessions_novice: tuple[int, int]
-    expert: Mode                        # a typical expert's typical stroke
-    novice_types: dict[str, Mode]       # the "bad" stroke of each novice behaviour type
-    gap: float                          # median pause between strokes (s)
-    careful_scale: float = 1.0          # multiplies each expert's share of novice-like ("off") strokes
-    hurried_share: float = 0.5          # share of an expert's off strokes that are hurried, not careful
-    off_blend: float = 0.75             # how far an expert's off stroke moves towards a novice's stroke
-    good_scale: float = 1.0             # multiplies each novice's share of expert-like strokes
+    expert: Mode  # a typical expert's typical stroke
+    novice_types: dict[str, Mode]  # the "bad" stroke of each novice behaviour type
+    gap: float  # median pause between strokes (s)
+    careful_scale: float = 1.0  # multiplies each expert's share of novice-like ("off") strokes
+    hurried_share: float = 0.5  # share of an expert's off strokes that are hurried, not careful
+    off_blend: float = 0.75  # how far an expert's off stroke moves towards a novice's stroke
+    good_scale: float = 1.0  # multiplies each novice's share of expert-like strokes
     style_sd: dict[str, float] = field(default_factory=dict)  # between-participant spread of medians
 
+
+# fmt: off
+# (The parameter tables below are kept in a compact, aligned layout.)
 
 # D1, cortical mastoidectomy: removing the cortex and mastoid air cells with a large cutting burr.  Experts
 # make long, fast, sweeping, firm and straight strokes ("paint-brush" strokes parallel to the structures).
@@ -244,6 +272,9 @@ TYMPANOTOMY = Procedure(
     sessions_expert=(2, 3),
     sessions_novice=(2, 3),
     expert=TYMPAN_EXPERT,
+    # The same four behaviour types, scaled to the finer task.  Small errors in force and smoothness
+    # matter more here, so every novice type is clearly lighter (or, if aggressive, heavier) and less
+    # smooth and straight than an expert -- even the near-expert resident.
     novice_types={
         "hesitant": Mode(duration=0.42, speed=2.0, force=0.08, jerk=2.6, straight=0.76,
                          sd_duration=0.50, sd_speed=0.45, sd_force=0.30, straight_on_speed=0.45),
@@ -257,15 +288,20 @@ TYMPANOTOMY = Procedure(
                             sd_speed=0.40, sd_force=0.28, straight_on_speed=0.40),
     },
     gap=0.30,
-    # Next to the facial nerve even experts spend more of their time in careful, slow strokes, and a
-    # novice manages fewer expert-level strokes than in the (easier) mastoidectomy.
+    # Next to the facial nerve even experts spend more of their time in careful, slow strokes (1.8 x the
+    # share they have in the mastoidectomy) ...
     careful_scale=1.8,
     # ... but they rarely hurry there: fast, rough strokes next to the facial nerve are a novice's error.
     hurried_share=0.2,
+    # An expert's careful stroke here is still clearly better than a novice's (70 % of the way, not 75 %).
     off_blend=0.70,
+    # A novice manages far fewer expert-level strokes than in the (easier) mastoidectomy, where they have
+    # also had more practice: 0.25 x their mastoidectomy share at the start, plus what they learn.
     good_scale=0.25,
     style_sd=dict(duration=0.12, speed=0.12, force=0.12, jerk=0.15, straight=0.20),
 )
+
+# fmt: on
 
 PROCEDURES = {p.name: p for p in (MASTOIDECTOMY, TYMPANOTOMY)}
 
@@ -276,22 +312,24 @@ PROCEDURES = {p.name: p for p in (MASTOIDECTOMY, TYMPANOTOMY)}
 N_EXPERTS = 7
 # Types are assigned, not drawn, so every seed has a mix of behaviours (and some novices that are easy to
 # recognise and some that are not).
+# fmt: off
 NOVICE_TYPES = ["hesitant", "aggressive", "inconsistent", "near_expert",
                 "hesitant", "aggressive", "inconsistent", "hesitant",
                 "aggressive", "near_expert", "inconsistent", "hesitant"]
+# fmt: on
 
 
 @dataclass
 class Participant:
     pid: str
-    label: str                 # "expert" / "novice"
-    kind: str                  # "expert" or a novice type
-    offsets: dict[str, dict[str, float]]   # per procedure: random effects on the medians
-    sd_scale: dict[str, float]              # per procedure: personal consistency
-    p_good: float              # novices: share of expert-like strokes in the first session
-    learn: float               # novices: how fast they improve per session (0..1 scale)
-    p_off: float               # experts: share of novice-like (careful or hurried) strokes
-    weight: float              # relative amount of data (some people simply drilled more)
+    label: str  # "expert" / "novice"
+    kind: str  # "expert" or a novice type
+    offsets: dict[str, dict[str, float]]  # per procedure: random effects on the medians
+    sd_scale: dict[str, float]  # per procedure: personal consistency
+    p_good: float  # novices: share of expert-like strokes in the first session
+    learn: float  # novices: how fast they improve per session (0..1 scale)
+    p_off: float  # experts: share of novice-like (careful or hurried) strokes
+    weight: float  # relative amount of data (some people simply drilled more)
 
 
 def make_cohort(rng: np.random.Generator) -> list[Participant]:
@@ -307,23 +345,25 @@ def make_cohort(rng: np.random.Generator) -> list[Participant]:
         common = {k: rng.normal(0, 0.7 * s * scale) for k, s in MASTOIDECTOMY.style_sd.items()}
         offsets = {}
         for proc in PROCEDURES.values():
-            offsets[proc.name] = {k: common[k] + rng.normal(0, 0.7 * s * scale)
-                                  for k, s in proc.style_sd.items()}
-        people.append(Participant(
-            pid=pid,
-            label="expert" if expert else "novice",
-            kind="expert" if expert else NOVICE_TYPES[i - N_EXPERTS],
-            offsets=offsets,
-            # Some people are simply more consistent than others.
-            sd_scale={p: float(np.exp(rng.normal(0, 0.10))) for p in PROCEDURES},
-            # Novices start with 10-35 % expert-like strokes (beta-distributed: most are low, a few are
-            # already fairly good) and improve over sessions at individual rates.
-            p_good=float(rng.beta(1.5, 10.0)) if not expert else 1.0,
-            learn=float(rng.uniform(0.015, 0.05)) if not expert else 0.0,
-            # Experts: 8-18 % novice-looking strokes (more in the tympanotomy, see careful_scale).
-            p_off=float(rng.uniform(0.08, 0.18)) if expert else 0.0,
-            weight=float(rng.lognormal(0, 0.25)),
-        ))
+            offsets[proc.name] = {k: common[k] + rng.normal(0, 0.7 * s * scale) for k, s in proc.style_sd.items()}
+        people.append(
+            Participant(
+                pid=pid,
+                label="expert" if expert else "novice",
+                kind="expert" if expert else NOVICE_TYPES[i - N_EXPERTS],
+                offsets=offsets,
+                # Some people are simply more consistent than others.
+                sd_scale={p: float(np.exp(rng.normal(0, 0.10))) for p in PROCEDURES},
+                # Novices start with a few to ~30 % expert-like strokes (beta(1.5, 10), mean 13 %: most are
+                # low, a few are already fairly good) and improve over sessions at individual rates (+1.5 to
+                # +5 points per session).
+                p_good=float(rng.beta(1.5, 10.0)) if not expert else 1.0,
+                learn=float(rng.uniform(0.015, 0.05)) if not expert else 0.0,
+                # Experts: 8-18 % novice-looking strokes (more in the tympanotomy, see careful_scale).
+                p_off=float(rng.uniform(0.08, 0.18)) if expert else 0.0,
+                weight=float(rng.lognormal(0, 0.25)),
+            )
+        )
     return people
 
 
@@ -353,7 +393,7 @@ def markov_states(rng: np.random.Generator, n: int, p_bad: float, mean_run: floa
 def ar1(rng: np.random.Generator, n: int, sd: float, phi: float = 0.985) -> np.ndarray:
     """Slow within-session drift (fatigue, warming up, moving to a harder region): an AR(1) process with
     stationary standard deviation ``sd``."""
-    eps = rng.normal(0, sd * np.sqrt(1 - phi ** 2), n)
+    eps = rng.normal(0, sd * np.sqrt(1 - phi**2), n)
     out = np.empty(n)
     x = rng.normal(0, sd)
     for i in range(n):
@@ -373,8 +413,7 @@ def sample_strokes(rng: np.random.Generator, modes: list[Mode], which: np.ndarra
     # Duration first (log-normal); then speed, which rises with duration: a longer stroke has more time
     # at cruising speed, so its mean speed is higher.
     log_t = np.log(per("duration")) + per("sd_duration") * z[0]
-    log_v = (np.log(per("speed")) + per("speed_on_duration") * (log_t - np.log(per("duration")))
-             + per("sd_speed") * z[1])
+    log_v = np.log(per("speed")) + per("speed_on_duration") * (log_t - np.log(per("duration"))) + per("sd_speed") * z[1]
     dev_v = log_v - np.log(per("speed"))
     # Length is not an independent metric: path length = mean speed x duration.  The small multiplicative
     # noise stands for segmentation and sampling error of the simulator (speed is averaged per frame).
@@ -389,16 +428,27 @@ def sample_strokes(rng: np.random.Generator, modes: list[Mode], which: np.ndarra
     # Straightness (logit-normal) drops with speed and jerk -- strongly for novices, mildly for experts --
     # and for very short strokes, where hand tremor (~0.1 mm) is large relative to the chord.
     s0 = (per("straight") - STRAIGHTNESS_FLOOR) / (1 - STRAIGHTNESS_FLOOR)
-    logit_s = (np.log(s0 / (1 - s0)) - per("straight_on_speed") * dev_v - per("straight_on_jerk") * dev_j
-               - 0.35 * np.clip(np.log(1.5 / length), 0, None) + per("sd_straight") * z[4])
+    logit_s = (
+        np.log(s0 / (1 - s0))
+        - per("straight_on_speed") * dev_v
+        - per("straight_on_jerk") * dev_j
+        - 0.35 * np.clip(np.log(1.5 / length), 0, None)
+        + per("sd_straight") * z[4]
+    )
     straightness = STRAIGHTNESS_FLOOR + (1 - STRAIGHTNESS_FLOOR) / (1 + np.exp(-logit_s))
     # Mean |acceleration| of a stroke follows from its kinematics: minimum-jerk value 3.75 v / T, times the
     # jerkiness, plus the centripetal part of a wandering (non-straight) path.
     acceleration = MIN_JERK_CONSTANT * speed / duration * jerk * (1 + 1.5 * (1 - straightness))
-    return pd.DataFrame({
-        "stroke_length": length, "drill_speed": speed, "acceleration": acceleration,
-        "duration": duration, "straightness": straightness, "drill_force": force,
-    })
+    return pd.DataFrame(
+        {
+            "stroke_length": length,
+            "drill_speed": speed,
+            "acceleration": acceleration,
+            "duration": duration,
+            "straightness": straightness,
+            "drill_force": force,
+        }
+    )
 
 
 def session_modes(proc: Procedure, person: Participant, progress: float) -> tuple[list[Mode], float]:
@@ -425,8 +475,15 @@ def session_modes(proc: Procedure, person: Participant, progress: float) -> tupl
     return [good, bad], 1.0 - p_good
 
 
-def simulate_session(rng: np.random.Generator, proc: Procedure, person: Participant, session_no: int,
-                     n_strokes: int, progress: float, sid: str | None = None) -> pd.DataFrame:
+def simulate_session(
+    rng: np.random.Generator,
+    proc: Procedure,
+    person: Participant,
+    session_no: int,
+    n_strokes: int,
+    progress: float,
+    sid: str | None = None,
+) -> pd.DataFrame:
     modes, p_bad = session_modes(proc, person, progress)
     bad = markov_states(rng, n_strokes, p_bad)
     which = bad.astype(int)
@@ -440,7 +497,7 @@ def simulate_session(rng: np.random.Generator, proc: Procedure, person: Particip
     def draw(idx: np.ndarray) -> pd.DataFrame:
         out = sample_strokes(rng, modes, which[idx])
         out["drill_speed"] *= np.exp(drift_v[idx])
-        out["stroke_length"] *= np.exp(drift_v[idx])      # keeps length = speed x duration
+        out["stroke_length"] *= np.exp(drift_v[idx])  # keeps length = speed x duration
         out["acceleration"] *= np.exp(drift_v[idx])
         out["drill_force"] *= np.exp(drift_f[idx])
         return out.set_index(idx)
@@ -466,15 +523,17 @@ def simulate_session(rng: np.random.Generator, proc: Procedure, person: Particip
     gaps = rng.lognormal(np.log(gap_median), 0.6, n_strokes)
     pauses = rng.random(n_strokes) < 0.02
     gaps[pauses] += rng.uniform(2.0, 15.0, pauses.sum())
-    start = rng.uniform(2.0, 10.0)           # setting up before the first stroke
+    start = rng.uniform(2.0, 10.0)  # setting up before the first stroke
     times = start + np.concatenate([[0.0], np.cumsum(strokes["duration"].to_numpy() + gaps)[:-1]])
-    head = pd.DataFrame({
-        "participant": person.pid,
-        "session": sid or f"{person.pid}-S{session_no}",
-        "stroke": np.arange(1, n_strokes + 1),
-        "time": times,
-        "label": person.label,
-    })
+    head = pd.DataFrame(
+        {
+            "participant": person.pid,
+            "session": sid or f"{person.pid}-S{session_no}",
+            "stroke": np.arange(1, n_strokes + 1),
+            "time": times,
+            "label": person.label,
+        }
+    )
     return pd.concat([head, strokes], axis=1)
 
 
@@ -501,8 +560,10 @@ def split_counts(rng: np.random.Generator, total: int, weights: np.ndarray) -> n
 
 def simulate_procedure(rng: np.random.Generator, proc: Procedure, cohort: list[Participant]) -> pd.DataFrame:
     frames = []
-    for label, total, srange in (("expert", proc.n_expert, proc.sessions_expert),
-                                 ("novice", proc.n_novice, proc.sessions_novice)):
+    for label, total, srange in (
+        ("expert", proc.n_expert, proc.sessions_expert),
+        ("novice", proc.n_novice, proc.sessions_novice),
+    ):
         group = [p for p in cohort if p.label == label]
         per_person = split_counts(rng, total, np.array([p.weight for p in group]))
         for person, n_person in zip(group, per_person, strict=False):
@@ -529,9 +590,16 @@ def make_sessions(rng: np.random.Generator, cohort: list[Participant]) -> dict[s
     # The new trainee is a typical aggressive beginner (no personal offsets, so the demo tells a clear
     # story) who learns steadily over four weekly sessions.
     n13 = Participant(
-        pid="N13", label="novice", kind="aggressive",
+        pid="N13",
+        label="novice",
+        kind="aggressive",
         offsets={p: {k: 0.0 for k in PROCEDURES[p].style_sd} for p in PROCEDURES},
-        sd_scale={p: 1.0 for p in PROCEDURES}, p_good=0.08, learn=0.0, p_off=0.0, weight=1.0)
+        sd_scale={p: 1.0 for p in PROCEDURES},
+        p_good=0.08,
+        learn=0.0,
+        p_off=0.0,
+        weight=1.0,
+    )
     out = {}
     for s, (n, progress) in enumerate([(320, 0.0), (300, 0.15), (280, 0.30), (260, 0.45)], start=1):
         out[f"novice13_session{s}.csv"] = simulate_session(rng, MASTOIDECTOMY, n13, s, n, progress)
@@ -558,31 +626,41 @@ def finalize_session(df: pd.DataFrame) -> pd.DataFrame:
 
 
 def write_schema(path: Path) -> None:
-    features = {name: {k: spec[k] for k in ("unit", "description", "lower", "upper", "mutable")}
-                for name, spec in SCHEMA.items()}
-    path.write_text(json.dumps({"version": 1, "features": features}, indent=2, ensure_ascii=False) + "\n",
-                    encoding="utf-8")
+    features = {
+        name: {k: spec[k] for k in ("unit", "description", "lower", "upper", "mutable")}
+        for name, spec in SCHEMA.items()
+    }
+    path.write_text(
+        json.dumps({"version": 1, "features": features}, indent=2, ensure_ascii=False) + "\n", encoding="utf-8"
+    )
 
 
 def main(argv: list[str] | None = None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--seed", type=int, default=2017, help="random seed (default 2017)")
-    ap.add_argument("--out", type=Path, default=Path(__file__).resolve().parent,
-                    help="output directory (default: the directory of this script)")
+    ap.add_argument(
+        "--out",
+        type=Path,
+        default=Path(__file__).resolve().parent,
+        help="output directory (default: the directory of this script)",
+    )
     args = ap.parse_args(argv)
 
     out = args.out
     (out / "sessions").mkdir(parents=True, exist_ok=True)
     # One independent stream per output so that changing one part does not reshuffle the others.
-    cohort_rng, d1_rng, d2_rng, sess_rng = (np.random.default_rng(s)
-                                            for s in np.random.SeedSequence(args.seed).spawn(4))
+    cohort_rng, d1_rng, d2_rng, sess_rng = (
+        np.random.default_rng(s) for s in np.random.SeedSequence(args.seed).spawn(4)
+    )
     cohort = make_cohort(cohort_rng)
     for proc, rng in ((MASTOIDECTOMY, d1_rng), (TYMPANOTOMY, d2_rng)):
         df = simulate_procedure(rng, proc, cohort)
         df.to_csv(out / f"{proc.name}.csv", index=False)
         counts = df["label"].value_counts()
-        print(f"{proc.name}.csv: {len(df)} strokes ({counts.get('expert', 0)} expert, "
-              f"{counts.get('novice', 0)} novice), {df['session'].nunique()} sessions")
+        print(
+            f"{proc.name}.csv: {len(df)} strokes ({counts.get('expert', 0)} expert, "
+            f"{counts.get('novice', 0)} novice), {df['session'].nunique()} sessions"
+        )
     write_schema(out / "schema.json")
     for name, df in make_sessions(sess_rng, cohort).items():
         df.to_csv(out / "sessions" / name, index=False)
