@@ -447,16 +447,12 @@ def _limited_threads(n: int | None) -> Iterator[None]:
     if n is None:
         yield
         return
-    import torch
     from threadpoolctl import threadpool_limits
 
-    previous = torch.get_num_threads()
-    torch.set_num_threads(n)
-    try:
-        with threadpool_limits(limits=n):
-            yield
-    finally:
-        torch.set_num_threads(previous)
+    from nnfb.models.mlp import torch_threads
+
+    with torch_threads(n), threadpool_limits(limits=n):
+        yield
 
 
 # -- the whole protocol ----------------------------------------------------------------------------------------

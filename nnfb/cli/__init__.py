@@ -43,9 +43,10 @@ def build_parser() -> argparse.ArgumentParser:
 def main(argv: Sequence[str] | None = None) -> int:
     # The command line is an application, so it may set process-wide knobs the library must not: per stroke
     # the work is tiny, and on a shared 2-core machine a second torch thread only adds synchronisation.
+    # NNFB_TORCH_THREADS overrides, as for the dashboard.
     import torch
 
-    torch.set_num_threads(1)
+    torch.set_num_threads(int(os.environ.get("NNFB_TORCH_THREADS", "1")))
     try:
         parser = build_parser()
         args = parser.parse_args(argv)

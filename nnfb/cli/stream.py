@@ -45,7 +45,6 @@ def add_parser(subparsers) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    _one_thread()
     methods = expand_method_names(args.method)
     settings = parse_settings(args)
     bundle = get_bundle(args, model_kinds_for(methods))
@@ -92,11 +91,3 @@ def _hang_up() -> None:
     os.dup2(devnull, sys.stdout.fileno())
 
 
-def _one_thread() -> None:
-    # One stroke at a time is a tiny matrix: extra math threads only add hand-over cost, and on a busy machine
-    # they fight for the cores. NNFB_TORCH_THREADS overrides, as for the dashboard.
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(int(os.environ.get("NNFB_TORCH_THREADS", "1")))

@@ -79,7 +79,7 @@ class MLPClassifier:
             raise InputError(f"fit needs X of shape (n, m) and y of length n, got {X.shape} and {y.shape}.")
         if set(np.unique(y)) != {0, 1}:
             raise InputError(f"fit needs both classes 0 (novice) and 1 (expert), got {sorted(set(y.tolist()))}.")
-        with _torch_threads(1):
+        with torch_threads(1):
             return self._fit(X, y)
 
     def _fit(self, X: np.ndarray, y: np.ndarray) -> MLPClassifier:
@@ -229,7 +229,7 @@ class MLPClassifier:
 
 
 @contextlib.contextmanager
-def _torch_threads(n: int):
+def torch_threads(n: int):
     """Run a block with ``n`` torch threads, then restore the caller's setting.
 
     Mini-batches of a few hundred strokes through a net this small are too little work to split: with several
