@@ -52,14 +52,20 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", nargs="+", default=["sample_data/mastoidectomy.csv", "sample_data/tympanotomy.csv"])
     ap.add_argument("--novices", default="N02,N05,N11", help="tuning novices (never the protocol's test novices)")
+    ap.add_argument("--weight-decays", default=",".join(f"{w:g}" for w in WEIGHT_DECAYS))
+    ap.add_argument("--betas", default=",".join(f"{b:g}" for b in BETAS))
+    ap.add_argument("--lambdas", default=",".join(f"{v:g}" for v in LAMBDAS))
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
+    weight_decays = tuple(float(v) for v in args.weight_decays.split(","))
+    betas = tuple(float(v) for v in args.betas.split(","))
+    lambdas = tuple(float(v) for v in args.lambdas.split(","))
     rows = []
     started = time.perf_counter()
     for path in args.data:
         table = load_strokes(ROOT / path, require_labels=True)
-        for wd in WEIGHT_DECAYS:
-            methods = [variant(b, lam) for b in BETAS for lam in (LAMBDAS if wd == 1e-3 else (0.0,))]
+        for wd in weight_decays:
+            methods = [variant(b, lam) for b in betas for lam in (lambdas if wd == weight_decays[0] else (0.0,))]
             options = FoldOptions(settings=FeedbackSettings(max_changes=1), model_params={"nn": {"weight_decay": wd}},
                                   latency_strokes=0)
             for novice in args.novices.split(","):
@@ -73,27 +79,27 @@ def main() -> None:
                     }
                     rows.append(row)
                     print(json.dumps(row), flush=True)
-    choice = choose(rows)
+    choice = choose(rows, weight_decays, betas, lambdas)
     print("chosen:", json.dumps(choice), f"({time.perf_counter() - started:.0f} s)")
     if args.out:
         Path(args.out).write_text(json.dumps({"rows": rows, "chosen": choice}, indent=1), encoding="utf-8")
 
 
-def choose(rows: list[dict]) -> dict:
+def choose(rows: list[dict], weight_decays=WEIGHT_DECAYS, betas=BETAS, lambdas=LAMBDAS) -> dict:
     def mean(select) -> float:
         return float(np.mean([r["mean"] for r in rows if select(r)]))
 
-    wd = max(WEIGHT_DECAYS, key=lambda w: mean(lambda r: r["weight_decay"] == w and r["lam"] == 0))
+    wd = max(weight_decays, key=lambda w: mean(lambda r: r["weight_decay"] == w and r["lam"] == 0))
     at = [r for r in rows if r["weight_decay"] == wd]
-    best = max(mean(lambda r, b=b: r["beta"] == b and r["lam"] == 0) for b in BETAS)
+    best = max(mean(lambda r, b=b: r["beta"] == b and r["lam"] == 0) for b in betas)
     beta = next(
-        (b for b in BETAS
+        (b for b in betas
          if mean(lambda r, b=b: r["beta"] == b and r["lam"] == 0) >= best - 0.01
          and max(r["edge"] for r in at if r["beta"] == b and r["lam"] == 0) <= 0.05),
-        BETAS[-1],
+        betas[-1],
     )
     base = mean(lambda r: r["weight_decay"] == wd and r["beta"] == beta and r["lam"] == 0)
-    lam = max((lam for lam in LAMBDAS
+    lam = max((lam for lam in lambdas
                if mean(lambda r, lam=lam: r["weight_decay"] == wd and r["beta"] == beta and r["lam"] == lam)
                >= base - 0.005), default=0.0)
     return {"weight_decay": wd, "plausibility": beta, "lam": lam}
