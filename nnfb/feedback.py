@@ -157,6 +157,7 @@ class _Writer:
         self.constraints = constraints
         self.model = model
         self.names = bundle.feature_names
+        self.span = bundle.scaler.span  # computed once: the records unscale thousands of targets
         self.specs = {f.name: f for f in bundle.schema.features}
         ranges = constraints.ranges
         if ranges is not None:
@@ -174,7 +175,8 @@ class _Writer:
 
     # -- changes and sentences -----------------------------------------------------------------------------
     def _unscale(self, x_scaled: np.ndarray, x_orig: np.ndarray, x_base_scaled: np.ndarray) -> np.ndarray:
-        target = self.bundle.scaler.inverse_transform(x_scaled[None])[0]
+        """Targets in original units, one row or many (rows of ``x_scaled`` against the same-shaped bases)."""
+        target = np.asarray(x_scaled, dtype=np.float64) * self.span + self.bundle.scaler.minimum
         # Unchanged values are copied exactly, so the records show the stroke's own numbers, not a round trip.
         return np.where(changed_mask(x_base_scaled, x_scaled), target, x_orig)
 
@@ -243,14 +245,18 @@ class _Writer:
         params = tuple(sorted(method.get_params().items()))
         drivers = self.drivers(X_all, X_orig)
         any_mutable = bool(self.constraints.mutable.any())
+        # One vectorised pass over every stroke (and every alternative) instead of one small array call each:
+        # the records, not the search, were most of a batch's time.
+        targets = self._unscale(X_f, X_orig, X_all)
+        alternatives_of = self._alternative_targets(details, X_orig, X_all)
         out = []
         for i, row in enumerate(positions.tolist()):
-            target = self._unscale(X_f[i], X_orig[i], X_all[i])
+            target = targets[i]
             changes, consequences = self._changes(X_orig[i], target, X_all[i], X_f[i])
             novice = p_before[i] < NOVICE_THRESHOLD
             outcome, message, alternatives = self._outcome(
                 i, i in searched, changes, consequences, float(p_before[i]), float(p_after[i]), details,
-                X_orig[i], X_all[i], any_mutable,
+                X_orig[i], X_all[i], any_mutable, alternatives_of,
             )
             out.append(
                 FeedbackResult(
@@ -278,11 +284,11 @@ class _Writer:
         return out
 
     def _outcome(self, i, searched, changes, consequences, p_before, p_after, details, x_orig, x_scaled,
-                 any_mutable) -> tuple[str, str, tuple[Alternative, ...]]:
+                 any_mutable, alternatives_of) -> tuple[str, str, tuple[Alternative, ...]]:
         """The record's outcome, its sentence and its alternatives."""
         if not searched:
             return "expert", expert_message(p_before), ()
-        alternatives = self._alternatives(details, i, x_orig, x_scaled)
+        alternatives = self._alternatives(alternatives_of.get(i, ()), x_orig, x_scaled)
         if not changes:
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
             return "no_change", message, alternatives
@@ -307,13 +313,30 @@ class _Writer:
         changes, consequences = self._changes(x_orig, target, x_scaled, t_scaled)
         return self._phrase(changes, consequences, with_from=with_from)
 
-    def _alternatives(self, details, i, x_orig, x_scaled) -> tuple[Alternative, ...]:
+    def _alternative_targets(self, details, X_orig, X_scaled) -> dict[int, list[tuple[np.ndarray, np.ndarray, float]]]:
+        """Per stroke, its alternatives as (scaled target, target in original units, margin), unscaled at once."""
         if not details or "alternatives" not in details:
-            return ()
+            return {}
+        owners, scaled, margins = [], [], []
+        for i, alternatives in enumerate(details["alternatives"]):
+            for t_scaled, margin in alternatives:
+                owners.append(i)
+                scaled.append(t_scaled)
+                margins.append(margin)
+        if not owners:
+            return {}
+        owner = np.asarray(owners)
+        scaled_all = np.asarray(scaled, dtype=np.float64).reshape(len(owners), -1)
+        original = self._unscale(scaled_all, X_orig[owner], X_scaled[owner])
+        out: dict[int, list[tuple[np.ndarray, np.ndarray, float]]] = {}
+        for k, i in enumerate(owners):
+            out.setdefault(i, []).append((scaled_all[k], original[k], margins[k]))
+        return out
+
+    def _alternatives(self, alternatives, x_orig, x_scaled) -> tuple[Alternative, ...]:
         out = []
-        for t_scaled, margin in details["alternatives"][i]:
-            target = self._unscale(np.asarray(t_scaled), x_orig, x_scaled)
-            changes, consequences = self._changes(x_orig, target, x_scaled, np.asarray(t_scaled))
+        for t_scaled, target, margin in alternatives:
+            changes, consequences = self._changes(x_orig, target, x_scaled, t_scaled)
             if not changes:
                 continue
             # The selection's own calibrated margin: one more rating per alternative would double the cost.
