@@ -170,7 +170,11 @@ def add_session_source(parser: argparse.ArgumentParser, session_help: str) -> No
 
 def add_method_options(parser: argparse.ArgumentParser) -> None:
     """``--method`` and the constraint options (λ, ε, C, frozen features, bounds)."""
-    parser.add_argument("--method", default="nnfb", help="nnfb, exhaustive, rr, ri, sv, ilp, a comma list, or all")
+    parser.add_argument(
+        "--method", default="nnfb",
+        help="nnfb (default), nnfb-paper (the paper's NNFB over the whole valid range), exhaustive, rr, ri, sv, ilp, "
+             "a comma list, or all",
+    )
     add_constraint_options(parser)
 
 
