@@ -21,6 +21,7 @@ from nnfb.cli.common import (
     save_bundle,
     shown_path,
     table_inputs,
+    terminal_text,
     write_stdout,
 )
 from nnfb.limits import MAX_HIDDEN_SIZE
@@ -60,4 +61,12 @@ def run(args: argparse.Namespace) -> int:
         f"Trained model {bundle.model_id} ({', '.join(bundle.models)}) on {t['n_strokes']} strokes "
         f"({t['n_expert']} expert, {t['n_novice']} novice) in {t['seconds']:.1f} s; saved to {shown_path(args.out)}\n"
     )
+    validation = t.get("validation") or {}
+    if validation.get("accuracy") is not None:
+        # Participants the network never saw: the accuracy an educator can expect on a new trainee.
+        who = ", ".join(terminal_text(str(p)) for p in validation.get("participants", []))
+        write_stdout(
+            f"Held-out accuracy {validation['accuracy']:.2f} on {validation['n_strokes']} strokes of participants "
+            f"not trained on ({who}); confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})\n"
+        )
     return 0

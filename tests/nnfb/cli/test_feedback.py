@@ -39,6 +39,16 @@ def test_train_writes_a_bundle_and_says_so(model_dir, capsys):
     assert {p.name for p in model_dir.iterdir()} == {"manifest.json", "metadata.json", "nn.npz", "forest.npz"}
 
 
+def test_train_prints_the_accuracy_on_participants_it_did_not_train_on(files, tmp_path, capsys):
+    _, train, _ = files
+    code, out, err = run(capsys, "train", "--data", str(train), "--out", str(tmp_path / "m"), "--hidden-size", "8")
+    assert code == 0, err
+    saved = json.loads((tmp_path / "m" / "metadata.json").read_text(encoding="utf-8"))["training"]["validation"]
+    line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
+    assert f"{saved['accuracy']:.2f}" in line and f"{saved['n_strokes']} strokes" in line
+    assert all(p in line for p in saved["participants"])
+
+
 def test_feedback_json_matches_the_contract(model_dir, files, capsys):
     _, _, session = files
     code, out, err = run(capsys, "feedback", "--model", str(model_dir), "--session", str(session))
