@@ -6,6 +6,8 @@
 * :data:`MAX_VALUE` — the largest magnitude of a number in a table: the largest 32-bit float. The networks compute
   in 32-bit floats, where a larger value becomes infinite and turns every probability into nonsense.
 * :data:`MAX_HIDDEN_SIZE` — the widest hidden layer nnfb trains (the paper used 250 and 120 units).
+* :data:`DEFAULT_MAX_BYTES` — the largest stroke table :func:`nnfb.data.load_strokes` reads unless told otherwise
+  (read at call time, so a test or a deployment may lower it here).
 """
 
 from __future__ import annotations
@@ -13,5 +15,6 @@ from __future__ import annotations
 MAX_COLUMNS = 10_000
 MAX_VALUE = 3.4028234663852886e38  # float(numpy.finfo(numpy.float32).max), without importing numpy
 MAX_HIDDEN_SIZE = 4096
+DEFAULT_MAX_BYTES = 200 * 1024 * 1024
 
-__all__ = ["MAX_COLUMNS", "MAX_HIDDEN_SIZE", "MAX_VALUE"]
+__all__ = ["DEFAULT_MAX_BYTES", "MAX_COLUMNS", "MAX_HIDDEN_SIZE", "MAX_VALUE"]

@@ -17,7 +17,7 @@ import tomllib
 import pytest
 from streamlit.testing.v1 import AppTest
 
-import nnfb.data
+import nnfb.limits
 from tests.app.apptest import ROOT, open_app
 from tests.nnfb.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, SCHEMAS, session_frame, to_csv
 
@@ -130,7 +130,7 @@ def test_loader_limit_behind_the_upload(session_app, monkeypatch):
     """An upload over the loader's limit is refused with the size in the message, and nothing is replaced."""
     at = session_app
     before = _state(at)
-    monkeypatch.setattr(nnfb.data, "DEFAULT_MAX_BYTES", 500)
+    monkeypatch.setattr(nnfb.limits, "DEFAULT_MAX_BYTES", 500)
     data = to_csv(session_frame())
     _upload(at, "nnfb.session_upload", "large.csv", data)
     shown = _message_under(at, "nnfb.session_upload")
@@ -142,7 +142,7 @@ def test_loader_limit_behind_the_upload(session_app, monkeypatch):
 def test_streamlit_upload_limit_is_configured_and_read():
     config = tomllib.loads((ROOT / ".streamlit" / "config.toml").read_text(encoding="utf-8"))
     limit_mb = config["server"]["maxUploadSize"]
-    assert isinstance(limit_mb, int) and 1 <= limit_mb <= nnfb.data.DEFAULT_MAX_BYTES // 2**20
+    assert isinstance(limit_mb, int) and 1 <= limit_mb <= nnfb.limits.DEFAULT_MAX_BYTES // 2**20
     read = subprocess.run(
         [sys.executable, "-c", "import streamlit.config as c; print(c.get_option('server.maxUploadSize'))"],
         cwd=ROOT,

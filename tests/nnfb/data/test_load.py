@@ -1,5 +1,5 @@
 """Loading stroke tables: the happy paths, the limits, and the streamed reading (the catalogue of bad input is in
-test_bad_input.py)."""
+tests/nnfb/test_bad_input.py)."""
 
 from __future__ import annotations
 
@@ -13,7 +13,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-import nnfb.data
+import nnfb.data.load
+import nnfb.data.parse
+import nnfb.data.source
 from nnfb.data import check_training_table, load_strokes, validate_frame
 from nnfb.errors import InputError
 from nnfb.limits import MAX_COLUMNS, MAX_VALUE
@@ -138,13 +140,13 @@ def test_block_and_chunk_boundaries_change_nothing(data, block, cells):
     every message (line numbers, counts) are those of one block and one chunk."""
     whole = loaded_or_error(data)
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(nnfb.data, "_BLOCK", block)
-        patch.setattr(nnfb.data, "_CHUNK_CELLS", cells)
+        patch.setattr(nnfb.data.source, "_BLOCK", block)
+        patch.setattr(nnfb.data.parse, "_CHUNK_CELLS", cells)
         same(loaded_or_error(data), whole)
 
 
 def test_problems_are_counted_over_every_chunk_and_the_first_is_named(monkeypatch):
-    monkeypatch.setattr(nnfb.data, "_CHUNK_CELLS", 4)
+    monkeypatch.setattr(nnfb.data.parse, "_CHUNK_CELLS", 4)
     rows = [f"{'expert' if i % 2 else 'novice'},{i}" for i in range(40)]
     rows[17], rows[30] = "novice,fast", "expert,slow"
     with pytest.raises(InputError, match=r"column 'f' has text 'fast' on line 19 where a number is expected "
@@ -172,7 +174,7 @@ def test_a_pipe_is_read_once(tmp_path, small_table):
 def test_a_file_that_changes_while_it_is_read_is_refused(tmp_path, monkeypatch, small_table):
     path = tmp_path / "growing.csv"
     small_table.frame.iloc[:30].to_csv(path, index=False)
-    checked = nnfb.data._inspect
+    checked = nnfb.data.load._inspect
 
     def inspect_then_append(source):
         result = checked(source)
@@ -180,7 +182,7 @@ def test_a_file_that_changes_while_it_is_read_is_refused(tmp_path, monkeypatch, 
             handle.write(small_table.frame.iloc[30:31].to_csv(index=False, header=False))
         return result
 
-    monkeypatch.setattr(nnfb.data, "_inspect", inspect_then_append)
+    monkeypatch.setattr(nnfb.data.load, "_inspect", inspect_then_append)
     with pytest.raises(InputError, match=r"'growing\.csv' changed while it was read; load it again"):
         load_strokes(path)
 
