@@ -1,12 +1,14 @@
 #!/usr/bin/env bash
 # One entry point for people and CI:
 #   ./dev.sh app    set up (first time only) and start the dashboard on the sample data
-#   ./dev.sh test   set up (first time only) and run the whole test suite (lint + unit + app + browser)
+#   ./dev.sh test   set up (first time only) and run every check: lint, format, types, then the whole test suite
+#                   (unit + app + browser) in parallel; pytest arguments pass through (./dev.sh test -n 0 -x)
 #   ./dev.sh screenshots   run the browser test, saving its page screenshots in docs/screenshots/ (the README's)
 set -euo pipefail
 cd "$(dirname "$0")"
 VENV=.venv
 PY="$VENV/bin/python"
+CODE="nnfb ui tests app.py pages sample_data benchmarks"  # what lint and the format check cover
 
 setup_python() {
   if [ ! -x "$PY" ]; then
@@ -42,8 +44,11 @@ case "${1:-}" in
     setup_python
     setup_browser
     shift
-    "$VENV/bin/ruff" check nnfb ui tests app.py pages sample_data benchmarks
-    exec "$PY" -m pytest "$@"
+    # Lint, format, types, then the tests in parallel (-n auto: one worker per core; pass -n 0 to run serially).
+    "$VENV/bin/ruff" check $CODE
+    "$VENV/bin/ruff" format --check $CODE
+    "$VENV/bin/mypy"  # the library, nnfb/ (configuration: [tool.mypy] in pyproject.toml)
+    exec "$PY" -m pytest -n auto "$@"
     ;;
   screenshots)
     setup_python

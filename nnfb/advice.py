@@ -253,7 +253,7 @@ def select(
         coarse = evaluate(block, [int(j)])
         blocks.append(coarse)
         if settings.refine > 0 and settings.grid_size > 1:
-            blocks.append(evaluate(_refined(coarse, values[: settings.grid_size], j, settings.refine, x0), [int(j)]))
+            blocks.append(evaluate(_refined(coarse, values[: settings.grid_size], int(j), settings.refine, x0), [int(j)]))
     if not blocks:
         blocks.append(evaluate(x0[None].copy(), []))
     # Multi-metric candidates: extend the best `beam` candidates by one more metric's grid, C − 1 times.
@@ -325,7 +325,7 @@ def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0
     score = np.where(improves, pool.quality - settings.lam * pool.size - 1e-9 * pool.size, -np.inf)
     best = score.argmax(axis=0)
     reach_best = np.where(reaches, score, -np.inf).argmax(axis=0)
-    any_improves = improves.any(axis=0)
+    any_improves = np.asarray(improves.any(axis=0))  # an array (numpy's stubs allow a scalar)
     any_reaches = reaches.any(axis=0)
     # The preference for small changes (λ > 0) may pick a change that does not reach expert, but only if it
     # really is smaller than the best one that does. So the size chosen is min(size(best), size(reach_best)),

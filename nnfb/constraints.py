@@ -113,7 +113,7 @@ class Constraints:
 
     @property
     def derived(self) -> np.ndarray:
-        return self.dependants.any(axis=0)
+        return np.asarray(self.dependants.any(axis=0))
 
     def with_consequences(self, X: np.ndarray, X_f: np.ndarray) -> np.ndarray:
         """``X_f`` (scaled, any leading shape) with every derived metric recomputed from its inputs' change."""

@@ -114,6 +114,8 @@ def generate_feedback(
                            set(todo.tolist()), details)
         )
     default = constraint_sets.get(None) or bundle.constraints(settings)
+    method_ranges = {n: constraint_sets[getattr(m, "advice_range", None)].ranges for n, m in instances.items()
+                     if getattr(m, "advice_range", None) is not None}
     record = {
         "methods": list(names),
         "method_params": {n: m.get_params() for n, m in instances.items()},
@@ -122,11 +124,7 @@ def generate_feedback(
         "nnfb_version": bundle.version,
         **settings.to_dict(),
         "advice_ranges": default.ranges.to_dict() if default.ranges else None,
-        "method_advice_ranges": {
-            n: constraint_sets[getattr(m, "advice_range", None)].ranges.to_dict()
-            for n, m in instances.items()
-            if getattr(m, "advice_range", None) is not None and constraint_sets[m.advice_range].ranges
-        },
+        "method_advice_ranges": {n: ranges.to_dict() for n, ranges in method_ranges.items() if ranges},
     }
     range_notes = tuple(dict.fromkeys(w for c in constraint_sets.values() if c.ranges for w in c.ranges.warnings))
     return FeedbackRun(tuple(results), record, tuple(bundle.warnings) + tuple(table.warnings) + range_notes)
@@ -181,7 +179,8 @@ class _Writer:
     def _changes(self, x_orig: np.ndarray, target: np.ndarray, x_scaled: np.ndarray, t_scaled: np.ndarray
                  ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
         moved = changed_mask(x_scaled, t_scaled)
-        direct, derived = [], []
+        direct: list[Change] = []
+        derived: list[Change] = []
         for j, name in enumerate(self.names):
             if moved[j]:
                 change = Change(name, float(x_orig[j]), float(target[j]), self.specs[name].unit)

@@ -194,6 +194,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         )
     X_scaled = scaler.transform(trained_on.X)
     y = trained_on.labels
+    assert y is not None  # read with require_labels: a training table
     models: dict[str, Any] = {}
     conversion: dict[str, Any] = {
         "from_format": 1,
@@ -225,8 +226,8 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         "data_sha256": training["data_sha256"],
         "data_fingerprint": trained_on.fingerprint,
         "n_strokes": len(trained_on),
-        "n_expert": int((y == EXPERT).sum()),
-        "n_novice": int((y != EXPERT).sum()),
+        "n_expert": int(np.count_nonzero(y == EXPERT)),
+        "n_novice": int(np.count_nonzero(y != EXPERT)),
         "participants": sorted({str(p) for p in trained_on.column_or_none("participant") if p is not None}),
         "random_state": check.integer(training["random_state"], "training.random_state", 0, 2**63 - 1),
         "subset": subset,
@@ -268,7 +269,8 @@ def _convert_network(
         check.integer(n_epochs, "models.nn.n_epochs", 1, params["max_epochs"])
     assert old.weights is not None
     try:
-        untempered = TrainedNetwork(**old.weights, params=params, n_epochs=n_epochs)
+        w = old.weights
+        untempered = TrainedNetwork(w["W1"], w["b1"], w["W2"], w["b2"], params=params, n_epochs=n_epochs)
     except InputError as err:
         raise BundleError(f"{old.where}: nn.pt is corrupt ({err}); {FIX}.") from None
     if untempered.hidden_size != params["hidden_size"] or untempered.n_features_in_ != X_scaled.shape[1]:

@@ -249,9 +249,9 @@ def _inspect(source: _Input) -> tuple[str, str]:
     if utf8_error is not None:
         raise InputError(utf8_error)
     encoding = "utf-16" if utf16 else "utf-8-sig"
-    kind = _document_kind(head, lambda: source.all_text(encoding), size)
-    if kind:
-        raise InputError(f"{where} is {kind}, not CSV text; export the table as a .csv file.")
+    document = _document_kind(head, lambda: source.all_text(encoding), size)
+    if document:
+        raise InputError(f"{where} is {document}, not CSV text; export the table as a .csv file.")
     return encoding, digest.hexdigest()
 
 

@@ -134,16 +134,15 @@ class NNFB(
         lower, upper = problem.advice_bounds()
         # No gradient path here: the line search along every metric covers what the paper's sign update proposes
         # (on the tuning folds its proposals changed no target's quality at C = 1 or 2, and cost half the time).
-        kwargs = dict(consequences=c.with_consequences if c.relations is not None else None,
-                      dependants=c.dependants, frozen_derived=c.frozen_derived)
+        consequences = c.with_consequences if c.relations is not None else None
         choice = select(network, problem.X, lower, upper, problem.mutable, problem.max_changes, profile, settings,
-                        **kwargs)
+                        consequences=consequences, dependants=c.dependants, frozen_derived=c.frozen_derived)
         one_more = np.full_like(problem.X, np.nan)
         stuck = np.flatnonzero(choice.outcome == "not_reached")
         if stuck.size and problem.max_changes < int(problem.mutable.sum()):
             extra = select(network, problem.X[stuck], lower[stuck], upper[stuck], problem.mutable,
                            problem.max_changes + 1, profile, settings,
-                           **kwargs)
+                           consequences=consequences, dependants=c.dependants, frozen_derived=c.frozen_derived)
             reached = extra.outcome == "reached"
             one_more[stuck[reached]] = extra.target[reached]
         info = {

@@ -86,14 +86,17 @@ class ExpertNetwork(NetworkParams):
         for parameter in module.parameters():
             parameter.requires_grad_(False)
         first, second = _layers(module)
-        weights = [
+        W1, b1, W2, b2 = (
             t.detach().numpy().astype(np.float64) for t in (first.weight, first.bias, second.weight, second.bias)
-        ]
+        )
         # The held-out margins are those of the numpy network on the float32 strokes training saw.
-        untempered = TrainedNetwork(*weights, params=self.get_params(), n_epochs=self.n_epochs_)
+        untempered = TrainedNetwork(W1, b1, W2, b2, params=self.get_params(), n_epochs=self.n_epochs_)
         summary = held_out_summary(untempered.decision_margin(X[val_idx]), y[val_idx], held)
         self.network_ = TrainedNetwork(
-            *weights,
+            W1,
+            b1,
+            W2,
+            b2,
             temperature=summary["temperature"],
             params=self.get_params(),
             n_epochs=self.n_epochs_,

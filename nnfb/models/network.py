@@ -55,7 +55,7 @@ class NetworkParams(HasParams):
 
     def validate_params(self) -> None:
         super().validate_params()
-        p = self.params
+        p: Mapping[str, Any] = self.params  # typed per field by HasParams; the checks below read them as such
         check_param(
             1 <= p["hidden_size"] <= MAX_HIDDEN_SIZE,
             "hidden_size",
@@ -231,7 +231,7 @@ class TrainedNetwork:
         for name, array in arrays.items():
             if array.dtype != np.float64:
                 raise ArrayFileError(f"array {name!r} has dtype {array.dtype}, not float64")
-        return cls(**arrays, **fields)
+        return cls(arrays["W1"], arrays["b1"], arrays["W2"], arrays["b2"], **fields)
 
 
 # -- training helpers shared by the trainer and convert-model (numpy only) ---------------------------------------

@@ -416,7 +416,7 @@ def _message(result: FeedbackResult | None) -> str:
 def _drivers(result: FeedbackResult, specs: Mapping[str, FeatureSpec], derived: frozenset[str]) -> str:
     """``drill force +0.31, duration (frozen) +0.12``: the metrics that hold the stroke back most. A derived metric
     (moved only through its inputs) is marked as such, not as frozen."""
-    parts = []
+    parts: list[str] = []
     for d in result.drivers:
         if len(parts) == N_DRIVERS or not d.effect >= MIN_DRIVER_EFFECT:
             break

@@ -36,6 +36,9 @@ _COLUMNS = "d.id, d.session_id, d.position, st.stroke, d.method, d.action, d.cha
 def _change(value: Any, session: StoredSession) -> EditedChange:
     """One edited change from an :class:`EditedChange`, a ``Change`` (nnfb.results), a dict with feature/from/to,
     or a (feature, from, to) tuple; checked against the session's features."""
+    feature: Any
+    old: Any
+    new: Any
     if isinstance(value, EditedChange):
         feature, old, new = value.feature, value.from_value, value.to_value
     elif hasattr(value, "feature") and hasattr(value, "from_value") and hasattr(value, "to_value"):
@@ -51,7 +54,7 @@ def _change(value: Any, session: StoredSession) -> EditedChange:
         raise InputError(f"Feature {quote(feature)} is not one of the session's features "
                          f"{list(session.feature_names)}; give one of them.")
     try:
-        numbers = float(old), float(new)  # type: ignore[arg-type]
+        numbers = float(old), float(new)
     except (TypeError, ValueError):
         raise InputError(f"The change of {quote(feature)} needs numbers for from and to; got "
                          f"{quote(old)} and {quote(new)}.") from None

@@ -76,7 +76,7 @@ class LifecyclePart(StoreBase):
         with self._write() as conn:
             info = self._session(conn, session_id, actor, deleted=True)
             if (info.deleted_at or "") < self._expired_before():
-                raise InputError(f"Session {info.id} was deleted on {info.deleted_at[:10]}, more than "
+                raise InputError(f"Session {info.id} was deleted on {(info.deleted_at or '')[:10]}, more than "
                                  f"{self.retention.days} days ago; it is past the retention period and can no "
                                  "longer be restored.")
             twin = conn.execute("SELECT id FROM sessions WHERE owner IS ? AND fingerprint = ? AND deleted_at IS NULL",

@@ -134,7 +134,7 @@ class ModelsPart(TablesPart, StoreBase):
         from nnfb.bundle import ModelBundle  # torch: imported only when a model is actually stored or loaded
 
         files = read_bundle_files(directory)
-        bundle = ModelBundle.load(directory)  # BundleError (corrupt, tampered, other version): nothing stored
+        bundle = ModelBundle.load(Path(directory))  # BundleError (corrupt, tampered, other version): nothing stored
         if read_bundle_files(directory) != files:
             raise BundleError(f"{quote(str(directory))} changed while it was being stored; store it again.")
         try:
