@@ -44,28 +44,27 @@ def make_table(n: int = 1200, seed: int = 0, n_participants: int = 8) -> StrokeT
     return validate_frame(frame, name="synthetic.csv", content_hash=f"synthetic-{n}-{seed}")
 
 
+def _environment(name: str, value: str):
+    """Set an environment variable for the whole run (workers included), then put back what was there."""
+    previous = os.environ.get(name)
+    os.environ[name] = value
+    yield
+    if previous is None:
+        os.environ.pop(name, None)
+    else:
+        os.environ[name] = previous
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _isolated_session_library(tmp_path_factory):
     """The dashboard stores uploads in the session library: keep tests out of the user's real database."""
-    previous = os.environ.get("NNFB_DB")
-    os.environ["NNFB_DB"] = str(tmp_path_factory.mktemp("library") / "sessions.db")
-    yield
-    if previous is None:
-        os.environ.pop("NNFB_DB", None)
-    else:
-        os.environ["NNFB_DB"] = previous
+    yield from _environment("NNFB_DB", str(tmp_path_factory.mktemp("library") / "sessions.db"))
 
 
 @pytest.fixture(scope="session", autouse=True)
 def _isolated_signing_key(tmp_path_factory):
     """Bundles saved by tests are signed with a key of their own, never the user's (~/.config/nnfb/secret.key)."""
-    previous = os.environ.get("NNFB_SECRET_FILE")
-    os.environ["NNFB_SECRET_FILE"] = str(tmp_path_factory.mktemp("signing") / "secret.key")
-    yield
-    if previous is None:
-        os.environ.pop("NNFB_SECRET_FILE", None)
-    else:
-        os.environ["NNFB_SECRET_FILE"] = previous
+    yield from _environment("NNFB_SECRET_FILE", str(tmp_path_factory.mktemp("signing") / "secret.key"))
 
 
 @pytest.fixture(scope="session")

@@ -15,6 +15,7 @@ import pandas as pd
 import plotly.graph_objects as go
 
 from nnfb.errors import InputError
+from nnfb.results import NOVICE_THRESHOLD
 
 # One colour per method (stable across figures and pages); unknown methods cycle through the rest.
 METHOD_COLOURS = {
@@ -57,34 +58,18 @@ def lambda_curve(sweep_frame: pd.DataFrame) -> go.Figure:
     labels = [f"λ = {v:g}" for v in lam]
     share = frame["share_expert"].to_numpy(dtype=float) if "share_expert" in frame else np.full(len(frame), np.nan)
     hover = [
-        f"{label}<br>changed features: {c:.2f}<br>mean H(x_f): {p:.3f}<br>H(x_f) ≥ 0.5: {s:.0%}"
+        f"{label}<br>changed features: {c:.2f}<br>mean H(x_f): {p:.3f}<br>H(x_f) ≥ {NOVICE_THRESHOLD:g}: {s:.0%}"
         for label, c, p, s in zip(labels, frame["mean_changes"], frame["mean_p_after"], share, strict=True)
     ]
     figure = go.Figure()
-    figure.add_trace(
-        go.Scatter(
-            x=x,
-            y=frame["mean_changes"],
-            name="changed features",
-            mode="lines+markers",
-            yaxis="y",
-            line={"color": "#3f51b5"},
-            hovertext=hover,
-            hoverinfo="text",
+    for column, name, axis, line in (
+        ("mean_changes", "changed features", "y", {"color": "#3f51b5"}),
+        ("mean_p_after", "mean H(x_f)", "y2", {"color": "#e91e63", "dash": "dash"}),
+    ):
+        figure.add_trace(
+            go.Scatter(x=x, y=frame[column], name=name, mode="lines+markers", yaxis=axis, line=line,
+                       hovertext=hover, hoverinfo="text")
         )
-    )
-    figure.add_trace(
-        go.Scatter(
-            x=x,
-            y=frame["mean_p_after"],
-            name="mean H(x_f)",
-            mode="lines+markers",
-            yaxis="y2",
-            line={"color": "#e91e63", "dash": "dash"},
-            hovertext=hover,
-            hoverinfo="text",
-        )
-    )
     figure.update_layout(
         title="NNFB: λ against sparsity and confidence (C = all features)",
         xaxis={"title": "λ (L1 weight)", "type": "log"},
