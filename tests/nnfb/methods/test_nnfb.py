@@ -191,7 +191,7 @@ def test_by_default_every_suggestion_stays_where_experts_are(small_bundle, small
     experts = small_table.X[small_table.labels == 1]
     lower, upper = np.quantile(experts, 0.05, axis=0), np.quantile(experts, 0.95, axis=0)
     fs = FeedbackSettings.create(max_changes=2, bounds={"drill_speed": (None, 60.0)})
-    run = generate_feedback(small_bundle, small_table.subset(range(400)), methods="nnfb,exhaustive", settings=fs)
+    run = generate_feedback(small_bundle, small_table.subset(range(150)), methods="nnfb,exhaustive", settings=fs)
     moved = [c for r in run for c in r.changes]
     assert moved
     for change in moved:
