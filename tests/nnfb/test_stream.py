@@ -6,7 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pandas as pd
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnfb.bundle import ModelBundle, train_bundle
@@ -208,13 +208,22 @@ _NUMBER_SPELLINGS = st.one_of(
 _LABELS = st.sampled_from(["expert", "novice", " Expert ", "NOVICE", "1", "0", "1.0", "0.0", "", "x", "2"])
 
 
-@settings(max_examples=150, derandomize=True, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+_LABELLED_HEADER = "participant,session,stroke,time,label,stroke_length,drill_speed,acceleration,duration," \
+                   "straightness,drill_force"
+
+
+@pytest.fixture(scope="module")
+def labelled_parser(small_bundle: ModelBundle) -> StrokeParser:
+    """One parser for every line, as the stream has (parsing a line changes nothing in it)."""
+    return StrokeParser(_LABELLED_HEADER, small_bundle)
+
+
+@settings(max_examples=150, derandomize=True, deadline=None)
 @given(cells=st.lists(_NUMBER_SPELLINGS, min_size=7, max_size=7), label=_LABELS,
        ids=st.lists(st.sampled_from(["N01", " S2 ", "", "7", "a b"]), min_size=3, max_size=3))
-def test_a_parsed_line_equals_the_loaders_one_row_table(small_bundle, cells, label, ids):
-    header = "participant,session,stroke,time,label,stroke_length,drill_speed,acceleration,duration,straightness," \
-             "drill_force"
-    parser = StrokeParser(header, small_bundle)
+def test_a_parsed_line_equals_the_loaders_one_row_table(small_bundle, labelled_parser, cells, label, ids):
+    header = _LABELLED_HEADER
+    parser = labelled_parser
     row = [*ids, cells[0], label, *cells[1:]]
     line = ",".join(f'"{c}"' if "," in c else c for c in row) + "\n"
     frame = pd.DataFrame([row], columns=header.split(","), dtype=object)
