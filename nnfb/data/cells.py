@@ -1,0 +1,220 @@
+"""Cells into numbers and label codes, and what is wrong with them: text where a number is expected, empty cells,
+values beyond the 32-bit float range, unreadable labels (each counted over every chunk, the first one named);
+values outside the schema's bounds and strokes with equal values but both labels (kept, with a warning)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from nnfb.errors import InputError
+from nnfb.limits import MAX_VALUE
+from nnfb.schema import Schema
+from nnfb.text import quote
+
+_MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+@dataclass
+class _NumberProblems:
+    """What is wrong with one numeric column so far, chunk after chunk: the first of each kind and how many."""
+
+    boolean: bool = False
+    text_count: int = 0
+    text_line: int = 0
+    text_value: str = ""
+    missing_count: int = 0
+    missing_line: int = 0
+    large_count: int = 0
+    large_line: int = 0
+
+    def note(self, missing: np.ndarray, large: np.ndarray, lines: np.ndarray) -> None:
+        if missing.any():
+            if not self.missing_count:
+                self.missing_line = int(lines[np.flatnonzero(missing)[0]])
+            self.missing_count += int(missing.sum())
+        if large.any():
+            if not self.large_count:
+                self.large_line = int(lines[np.flatnonzero(large)[0]])
+            self.large_count += int(large.sum())
+
+    def check(self, name: str, where: str) -> None:
+        """Raise the column's first problem, in the order: true/false values, text, missing, too large."""
+        if self.boolean:
+            raise InputError(f"{where}: column {quote(name)} holds true/false values; it must hold numbers.")
+        if self.text_count:
+            raise InputError(
+                f"{where}: column {quote(name)} has text {quote(self.text_value)} on line {self.text_line} where a "
+                f"number is expected ({self.text_count} such cell(s)); fix or remove those rows."
+            )
+        if self.missing_count:
+            raise InputError(
+                f"{where}: column {quote(name)} has {self.missing_count} empty or NaN value(s), first on line "
+                f"{self.missing_line}; fill them in or remove those rows."
+            )
+        if self.large_count:
+            raise InputError(
+                f"{where}: column {quote(name)} has {self.large_count} infinite or too large value(s), first on line "
+                f"{self.large_line}; replace them with finite numbers within ±{MAX_VALUE:.2g}."
+            )
+
+
+@dataclass
+class _LabelProblems:
+    """Unreadable labels so far: the first one, how many, and the five smallest distinct spellings seen."""
+
+    count: int = 0
+    line: int = 0
+    value: str = ""
+    seen: set[str] = field(default_factory=set)
+
+    def check(self, where: str) -> None:
+        if not self.count:
+            return
+        if self.value == "":
+            raise InputError(
+                f"{where}: column 'label' is empty on line {self.line} ({self.count} unlabelled or "
+                "unreadable cell(s)); label every stroke expert or novice (or 1/0), or remove those rows."
+            )
+        raise InputError(
+            f"{where}: column 'label' has unexpected value {quote(self.value)} on line {self.line} "
+            f"({self.count} such cell(s); values seen: {[quote(v) for v in sorted(self.seen)]}); use expert/novice "
+            "or 1/0."
+        )
+
+
+def _column_numbers(
+    column: pd.Series | np.ndarray, shown: np.ndarray | None, lines: np.ndarray, problems: _NumberProblems
+) -> np.ndarray:
+    """One column (or one chunk of it) as float64, with what is wrong noted in ``problems``; ``shown`` is the
+    text to quote for a bad cell when ``column`` was rewritten (decimal commas)."""
+    if isinstance(column, pd.Series) and pd.api.types.is_bool_dtype(column):
+        problems.boolean = True
+        return np.zeros(len(column))
+    if isinstance(column, pd.Series) and pd.api.types.is_numeric_dtype(column):
+        values: Any = column.to_numpy(dtype=np.float64, na_value=np.nan)
+    elif (values := _all_numbers(np.asarray(column, dtype=object))) is not None:
+        pass
+    else:
+        text = pd.Series(np.asarray(column, dtype=object)).map(
+            lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)
+        ).astype(object).str.strip()
+        values = pd.to_numeric(text, errors="coerce")
+        bad = values.isna().to_numpy() & ~text.str.lower().isin(_MISSING_TEXT).to_numpy()
+        if bad.any():
+            row = int(np.flatnonzero(bad)[0])
+            if not problems.text_count:
+                problems.text_line = int(lines[row])
+                problems.text_value = text.iloc[row] if shown is None else str(shown[row]).strip()
+            problems.text_count += int(bad.sum())
+    array = _as_floats(values)
+    missing = np.isnan(array)
+    problems.note(missing, ~(np.abs(array) <= MAX_VALUE) & ~missing, lines)
+    return array
+
+
+def _as_floats(values: Any) -> np.ndarray:
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            return np.asarray(values, dtype=np.float64)
+    except (OverflowError, ValueError, TypeError):  # e.g. a 400-digit integer, which pandas keeps as a Python int
+        return np.array([_to_float(v) for v in np.asarray(values, dtype=object)], dtype=np.float64)
+
+
+def _to_float(value: object) -> float:
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except OverflowError:
+        return float("inf") if value > 0 else float("-inf")  # type: ignore[operator]
+    except (TypeError, ValueError):
+        return float("nan")
+
+
+def _all_numbers(cells: np.ndarray) -> Any:
+    """The cells as numbers if every one parses (the common case, fast), else None to explain what failed."""
+    try:
+        return pd.to_numeric(cells)
+    except (ValueError, TypeError, OverflowError):
+        return None
+
+
+def _contradiction_warnings(X: np.ndarray, labels: np.ndarray, lines: np.ndarray) -> list[str]:
+    """One warning when strokes with exactly the same feature values carry both labels (no model can separate
+    them), saying how many strokes and where the first pair is."""
+    n = len(X)
+    if n < 2:
+        return []
+    # Rows hashed (equal rows, equal keys) and sorted by key: equal rows are neighbours, and a run of equal keys
+    # with both labels holds the candidate rows.
+    keys = _row_keys(X)
+    order = np.argsort(keys, kind="stable")
+    keys = keys[order]
+    starts = np.flatnonzero(np.r_[True, keys[1:] != keys[:-1]])
+    del keys
+    sorted_labels = labels[order]
+    both = np.minimum.reduceat(sorted_labels, starts) != np.maximum.reduceat(sorted_labels, starts)
+    if not both.any():
+        return []
+    candidates = np.sort(order[np.repeat(both, np.diff(np.r_[starts, n]))])
+    # A hash may collide, values cannot: group the candidates by their exact values.
+    rows = np.ascontiguousarray(X[candidates] + 0.0)
+    _, group = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel(),
+                         return_inverse=True)
+    group = group.ravel()
+    mixed = pd.Series(labels[candidates]).groupby(group).transform("nunique").to_numpy() > 1
+    if not mixed.any():
+        return []
+    involved = candidates[mixed]
+    pair = candidates[group == group[mixed][0]]
+    n_groups = len(np.unique(group[mixed]))
+    return [
+        f"{involved.size} strokes ({n_groups} group(s) of equal feature values) are labelled both expert and novice, "
+        f"first on lines {int(lines[pair[0]])} and {int(lines[pair[1]])}; no model can tell them apart, so check "
+        "those labels (the model is trained on them as they are)."
+    ]
+
+
+def _row_keys(X: np.ndarray, block: int = 64) -> np.ndarray:
+    """A 64-bit key per row, equal for rows of equal values (0.0 and -0.0 alike): each value mixed with its column
+    (splitmix64), the row's mixed values combined by XOR. Vectorised over tiles of at most 64 columns and 2**20
+    values, so a wide table costs a few array operations per 64 columns (not a call per column) and a long one a
+    few megabytes of temporaries (not copies of the whole table)."""
+    n, m = X.shape
+    keys = np.zeros(n, dtype=np.uint64)
+    rows = max(1, (1 << 20) // block)
+    with np.errstate(over="ignore"):
+        for start in range(0, m, block):
+            columns = slice(start, min(m, start + block))
+            salt = _GOLDEN * np.arange(columns.start + 1, columns.stop + 1, dtype=np.uint64)
+            for first in range(0, n, rows):
+                values = np.ascontiguousarray(X[first:first + rows, columns]) + 0.0
+                z = values.view(np.uint64) + salt
+                z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+                z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+                keys[first:first + rows] ^= np.bitwise_xor.reduce(z ^ (z >> np.uint64(31)), axis=1)
+    return keys
+
+
+def _bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
+    """One warning per feature with values outside the schema's range (kept: a trainee may exceed it)."""
+    warnings = []
+    for spec in schema.features:
+        values = frame[spec.name].to_numpy(dtype=np.float64)
+        outside = np.zeros(len(values), dtype=bool)
+        if spec.lower is not None:
+            outside |= values < spec.lower
+        if spec.upper is not None:
+            outside |= values > spec.upper
+        if outside.any():
+            lo = "-inf" if spec.lower is None else f"{spec.lower:g}"
+            hi = "inf" if spec.upper is None else f"{spec.upper:g}"
+            warnings.append(
+                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}], "
+                f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
+                "searches from the value moved into the range."
+            )
+    return warnings
