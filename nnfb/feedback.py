@@ -238,9 +238,10 @@ class _Writer:
     # -- records -----------------------------------------------------------------------------------------------
     def results(self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal,
                 searched, details) -> list[FeedbackResult]:
-        stroke_ids = table.stroke_ids()
-        participants = table.column_or_none("participant")
-        sessions = table.column_or_none("session")
+        rows = positions.tolist()
+        stroke_ids = table.stroke_ids(rows)
+        participants = table.column_or_none("participant", rows)
+        sessions = table.column_or_none("session", rows)
         params = tuple(sorted(method.get_params().items()))
         drivers = self.drivers(X_all, X_orig)
         any_mutable = bool(self.constraints.mutable.any())
@@ -249,7 +250,7 @@ class _Writer:
         targets = self._unscale(X_f, X_orig, X_all)
         alternatives_of = self._alternative_targets(details, X_orig, X_all)
         out = []
-        for i, row in enumerate(positions.tolist()):
+        for i, row in enumerate(rows):
             target = targets[i]
             changes, consequences = self._changes(X_orig[i], target, X_all[i], X_f[i])
             novice = p_before[i] < NOVICE_THRESHOLD
@@ -260,10 +261,10 @@ class _Writer:
             out.append(
                 FeedbackResult(
                     method=name,
-                    stroke=stroke_ids[row],
+                    stroke=stroke_ids[i],
                     row=row,
-                    participant=participants[row],
-                    session=sessions[row],
+                    participant=participants[i],
+                    session=sessions[i],
                     predicted_novice=bool(novice),
                     p_expert_before=float(p_before[i]),
                     p_expert_after=float(p_after[i]),

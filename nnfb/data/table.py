@@ -67,16 +67,24 @@ class StrokeTable:
     def __len__(self) -> int:
         return len(self.frame)
 
-    def stroke_ids(self) -> list[str]:
-        """A readable id per stroke: the ``stroke`` column if present, else the 1-based row number."""
+    def stroke_ids(self, rows: Sequence[int] | None = None) -> list[str]:
+        """A readable id per stroke (of ``rows``, positions, when given): the ``stroke`` column if present, else the
+        1-based row number."""
+        positions = range(len(self.frame)) if rows is None else [int(r) for r in rows]
         if "stroke" in self.frame.columns:
-            return [str(v) for v in self.frame["stroke"].tolist()]
-        return [str(i + 1) for i in range(len(self.frame))]
+            return [str(v) for v in self._values("stroke", rows)]
+        return [str(i + 1) for i in positions]
 
-    def column_or_none(self, name: str) -> list[str | None]:
+    def column_or_none(self, name: str, rows: Sequence[int] | None = None) -> list[str | None]:
+        """Column ``name`` as text (of ``rows``, positions, when given), ``None`` where it is empty or absent."""
         if name in self.frame.columns:
-            return [None if pd.isna(v) else str(v) for v in self.frame[name].tolist()]
-        return [None] * len(self.frame)
+            return [None if pd.isna(v) else str(v) for v in self._values(name, rows)]
+        return [None] * (len(self.frame) if rows is None else len(rows))
+
+    def _values(self, name: str, rows: Sequence[int] | None) -> list:
+        # Only the rows asked for: feedback on one stroke of a long session must not convert the whole column.
+        column = self.frame[name]
+        return column.tolist() if rows is None else column.iloc[np.asarray(rows, dtype=np.int64)].tolist()
 
     def subset(self, rows: np.ndarray | Sequence[int], name: str | None = None) -> StrokeTable:
         """The same table restricted to ``rows`` (positions), e.g. one participant's strokes."""
