@@ -18,6 +18,7 @@ import re
 import sys
 import warnings
 from collections.abc import Sequence
+from typing import NoReturn
 
 from nnfb.cli.common import StoreOnce, silence_stdout, terminal_text
 from nnfb.errors import InputError, NNFBError
@@ -52,7 +53,7 @@ class _Parser(argparse.ArgumentParser):
         self.register("action", None, StoreOnce)
         self.register("action", "store", StoreOnce)
 
-    def error(self, message: str) -> None:  # one line, exit 2, like every other bad input
+    def error(self, message: str) -> NoReturn:  # one line, exit 2, like every other bad input
         # "argument --seed: must be at least 0, got '-5'" reads better as "--seed must be at least 0, got '-5'".
         message = re.sub(r"^argument (--?[\w-]+): (must|needs|is) ", r"\1 \2 ", message)
         raise UsageError(f"{self.prog}: {message} (see '{self.prog} --help')")
