@@ -19,23 +19,25 @@ one. :func:`render_report` writes it; none of the outputs fetches or executes an
   "settings", "expert_ranges", "strokes", "records", "decisions", "warnings"}`` where ``records`` are exactly the
   records of ``python -m nnfb feedback --format json`` (see :data:`JSON_LAYOUT`).
 
-Layout: ``model`` (the frozen report records and the caller's inputs), ``sessions`` (the sessions of a table),
-``build`` (building a report, chunked feedback, the command), ``tabular`` (JSON and CSV), ``page`` (the HTML
-pages' texts) and ``render`` (the templates and :func:`render_report`).
+Layout: ``inputs`` (what the caller gives: decisions, earlier sessions, the source), ``model`` (the frozen report
+records), ``sessions`` (the sessions of a table), ``build`` (building a report, chunked feedback) with ``checks``
+(its input checks), ``parts`` (summary, settings, ranges, debrief) and ``command`` (the command that makes it
+again), ``tabular`` (JSON and CSV), ``page_views`` / ``page_words`` / ``page`` / ``page_debrief`` (the HTML
+pages' records, shared wording, report page and debrief) and ``render`` (the templates and :func:`render_report`).
 """
 
-from nnfb.report.build import (
-    DEFAULT_CHUNK_SIZE,
-    build_report,
-    feedback_in_chunks,
-    outcome_counts,
-    reproduce_command,
-)
-from nnfb.report.model import (
+from nnfb.report.build import DEFAULT_CHUNK_SIZE, build_report, feedback_in_chunks
+from nnfb.report.command import reproduce_command
+from nnfb.report.inputs import (
     DECISION_ACTIONS,
     MAX_NOTE,
-    OUTCOME_WORDS,
     PRIMARY_METHOD,
+    ReportSource,
+    SessionPoint,
+    StrokeDecision,
+)
+from nnfb.report.model import (
+    OUTCOME_WORDS,
     REPORT_FORMAT,
     REPORT_FORMAT_VERSION,
     Advice,
@@ -44,13 +46,11 @@ from nnfb.report.model import (
     ExpertRange,
     OutcomeCounts,
     Report,
-    ReportSource,
     ReportSummary,
     SessionInfo,
-    SessionPoint,
-    StrokeDecision,
 )
 from nnfb.report.page import stroke_table
+from nnfb.report.parts import outcome_counts
 from nnfb.report.render import (
     FORMATS,
     format_for_path,

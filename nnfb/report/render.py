@@ -26,7 +26,9 @@ from nnfb.data import NOVICE
 from nnfb.errors import InputError
 from nnfb.plots.session import feature_ranges, probability_timeline
 from nnfb.report.model import Report
-from nnfb.report.page import band_label, debrief_view, page_view
+from nnfb.report.page import page_view
+from nnfb.report.page_debrief import debrief_view
+from nnfb.report.page_words import band_label
 from nnfb.report.tabular import report_to_csv, report_to_json
 from nnfb.results import NOVICE_THRESHOLD
 from nnfb.text import quote

@@ -12,7 +12,8 @@ import numpy as np
 import pandas as pd
 
 from nnfb.export import frame_to_csv, restore_cell, to_json
-from nnfb.report.model import Report, StrokeDecision
+from nnfb.report.inputs import StrokeDecision
+from nnfb.report.model import Report
 from nnfb.results import Change
 
 JSON_LAYOUT = """\
