@@ -1,26 +1,11 @@
-"""A trained model bundle: schema, scaling, the network (and the forest), saved as plain data and signed.
-
-Layout of a bundle directory (bundle format 2, as agreed for issues 13–16)::
-
-    manifest.json   sha256 of every other file, signed (HMAC-SHA256) with this installation's key (nnfb.integrity)
-    metadata.json   format, nnfb version, schema, scaler, per-kind records, training summary, expert quantiles, advice
-    nn.npz          the network: float64 arrays W1 (H, m), b1 (H,), W2 (2, H), b2 (2,)
-    forest.npz      the random forest's node arrays, if trained
-
-Loading (:meth:`ModelBundle.load`) refuses symbolic links and anything but plain files, then checks the manifest's
-signature, refuses missing or extra files, checks every file's hash, and then every metadata value for consistency
-(:mod:`nnfb.bundle.checks`). Nothing is unpickled and torch is never imported: the network is numpy
-(:class:`~nnfb.models.network.TrainedNetwork`). A bundle signed by another installation is refused until the user
-vouches for it (``python -m nnfb trust-model DIR``); one of format 1 names ``python -m nnfb convert-model``.
-:meth:`ModelBundle.files` and :meth:`ModelBundle.from_files` carry a bundle as ``{name: bytes}`` for the session
-library, which keeps the hashes itself and so is the trust root for bundles it stores.
+"""The :class:`ModelBundle`: a trained model's schema, scaling and models, with its files — encoded for saving,
+and checked and decoded when loaded (:meth:`ModelBundle.load` from a signed folder, :meth:`ModelBundle.from_files`
+from the session library). Every way in ends in :func:`_build`, which checks every value before a bundle exists.
 """
 
 from __future__ import annotations
 
-import hashlib
 import json
-import time
 import uuid
 from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
@@ -30,25 +15,24 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from nnfb.bundle.checks import FORMAT_TAG, MANIFEST_FILE, METADATA_FILE, check_metadata, parse_json, parse_manifest
-from nnfb.bundle.checks import Checker as _Checker
-from nnfb.bundle.kinds import MODEL_KINDS, NN_FILE, Deferred, ModelKind
+from nnfb.bundle.checks import check_metadata, parse_manifest
+from nnfb.bundle.kinds import MODEL_KINDS, Deferred
 from nnfb.bundle.storage import (
     check_destination,
     check_folder,
-    list_plain_files,
-    read_plain_file,
-    refuse_unsigned,
+    check_listed_files,
+    read_listed_files,
+    read_manifest,
     refuse_unsigned_metadata,
     write_folder,
 )
 from nnfb.bundle.storage import where_label as _where
+from nnfb.bundle.strict import FORMAT_TAG, MANIFEST_FILE, METADATA_FILE, parse_json
+from nnfb.bundle.strict import Checker as _Checker
 from nnfb.constraints import Constraints, FeedbackSettings, resolve_constraints
-from nnfb.data import EXPERT, StrokeTable, check_training_table
 from nnfb.errors import BundleError, InputError
-from nnfb.integrity import build_manifest, installation_key, sha256_hex, signature_status
-from nnfb.models.network import MAX_SEED
-from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY, QUANTILE_LEVELS, expert_quantile_table
+from nnfb.integrity import build_manifest, installation_key, signature_status
+from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY, QUANTILE_LEVELS
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
 from nnfb.text import quote
@@ -264,99 +248,10 @@ class ModelBundle:
         return _build(files, where, manifest)
 
 
-@dataclass(frozen=True)
-class TrustResult:
-    """What :func:`trust_bundle` did: the bundle it checked, the key that had signed it, whether it re-signed."""
-
-    bundle: ModelBundle
-    previous_key_id: str
-    key_id: str
-    signed: bool
-
-
-def trust_bundle(directory: str | Path) -> TrustResult:
-    """Vouch for the bundle in ``directory`` as this installation: check it as :meth:`ModelBundle.load` does except
-    for the signature (its files must match its manifest, every value must be consistent), then sign its manifest
-    with this installation's key (``manifest.json`` replaced atomically; no other file is touched).
-
-    Refused: a bundle whose files do not match its own manifest, and one this installation signed whose manifest
-    was changed since (that is tampering, not another installation). A bundle already signed here is left as is.
-    """
-    from nnfb.files import write_bytes_atomic
-    from nnfb.integrity import key_id
-
-    directory = Path(directory)
-    where = _where(directory)
-    check_folder(directory, where)
-    names, manifest = read_manifest(directory, where)
-    previous = str(manifest["signature"]["key_id"])
-    status = signature_status(manifest, installation_key())
-    if status == "invalid":
-        raise BundleError(
-            f"{where} was signed by this installation and changed since ({MANIFEST_FILE} does not match its "
-            "signature); nnfb will not sign it again. Restore the original copy or retrain the model."
-        )
-    files = read_listed_files(directory, names, manifest, where)
-    check_listed_files(files, manifest, where)
-    bundle = _build(files, where, manifest)
-    if status == "valid":
-        return TrustResult(bundle, previous, previous, signed=False)
-    key = installation_key(create=True)
-    assert key is not None
-    try:
-        write_bytes_atomic(directory / MANIFEST_FILE, build_manifest(files, key))
-    except OSError as err:
-        raise BundleError(f"Cannot sign {where} ({err.strerror or err}); make its folder writable.") from err
-    return TrustResult(bundle, previous, key_id(key), signed=True)
-
-
 def check_bundle_destination(directory: str | Path) -> Path:
     """Refuse, before any work, a destination :meth:`ModelBundle.save` would refuse (a file, ``/dev/null``, a
     link, a folder with other files); returns it as a :class:`~pathlib.Path`."""
     return check_destination(directory)
-
-
-def read_manifest(directory: Path, where: str) -> tuple[list[str], dict[str, Any]]:
-    """The names in a bundle folder (plain files only) and its manifest, checked for shape, not signature."""
-    names = list_plain_files(directory, where)
-    if MANIFEST_FILE not in names:
-        refuse_unsigned(directory, names, where)
-    allowed = [k.filename for k in MODEL_KINDS.values()] + [METADATA_FILE]
-    return names, parse_manifest(read_plain_file(directory / MANIFEST_FILE, where), where, allowed)
-
-
-def read_listed_files(directory: Path, names: list[str], manifest: Mapping[str, Any], where: str) -> dict[str, bytes]:
-    """The files the manifest lists (none missing, no other file in the folder), each read once."""
-    listed = set(manifest["files"])
-    extra = sorted(set(names) - listed - {MANIFEST_FILE})
-    if extra:
-        raise BundleError(
-            f"{where} holds {quote(extra[0])}, which is not one of its files ({MANIFEST_FILE} lists "
-            f"{sorted(listed)}); remove it, or retrain the model."
-        )
-    missing = sorted(listed - set(names))
-    if missing:
-        raise BundleError(
-            f"{where}: {missing[0]} is missing ({MANIFEST_FILE} lists it); restore it or retrain the model."
-        )
-    return {name: read_plain_file(directory / name, where) for name in sorted(listed)}
-
-
-def check_listed_files(files: Mapping[str, bytes], manifest: Mapping[str, Any], where: str) -> None:
-    """Exactly the files the manifest lists, each with the hash it lists."""
-    listed = manifest["files"]
-    for name in sorted(set(files) | set(listed)):
-        if name not in files:
-            raise BundleError(
-                f"{where}: {name} is missing ({MANIFEST_FILE} lists it); restore it or retrain the model."
-            )
-        if name not in listed:
-            raise BundleError(f"{where} holds {quote(name)}, which {MANIFEST_FILE} does not list; retrain the model.")
-        if sha256_hex(files[name]) != listed[name]:
-            raise BundleError(
-                f"{where}: {name} does not match its hash in {MANIFEST_FILE} (corrupt or modified after it was "
-                "saved); restore the original copy or retrain the model."
-            )
 
 
 def _build(files: Mapping[str, bytes], where: str, manifest: Mapping[str, Any] | None) -> ModelBundle:
@@ -420,139 +315,3 @@ def _shell(directory: Path) -> str:
     import shlex
 
     return shlex.quote(str(directory))
-
-
-# -- training -----------------------------------------------------------------------------------------------------
-
-
-def participant_groups(table: StrokeTable) -> np.ndarray | None:
-    """The participant id of every stroke (what the network's validation split holds out), or None without ids."""
-    participants = table.column_or_none("participant")
-    return np.asarray(participants, dtype=object) if any(p is not None for p in participants) else None
-
-
-def valid_bounds_from_data(schema: Schema) -> list[list[bool]]:
-    """Per feature, [lower, upper]: True where the schema leaves the valid bound open and the data fills it."""
-    return [[spec.lower is None, spec.upper is None] for spec in schema.features]
-
-
-def network_records(network: Any) -> dict[str, Any]:
-    """The ``training`` blocks of a trained network: its held-out validation summary and its calibration."""
-    validation = dict(
-        network.validation or {"accuracy": None, "n_strokes": 0, "participants": [], "temperature": network.temperature}
-    )
-    calibration = {
-        "method": "temperature",
-        "fitted_on": "validation" if validation["n_strokes"] else "none",
-        "temperature": validation["temperature"],
-    }
-    return {"validation": validation, "calibration": calibration}
-
-
-def check_seed(random_state: Any) -> int:
-    """``random_state`` as a seed every model accepts: a whole number from 0 to 2**63 − 1."""
-    if (
-        isinstance(random_state, (bool, np.bool_))
-        or not isinstance(random_state, (int, np.integer))
-        or not (0 <= random_state <= MAX_SEED)
-    ):
-        raise InputError(f"The random seed must be a whole number from 0 to 2**63 - 1, got {quote(random_state)}.")
-    return int(random_state)
-
-
-def train_bundle(
-    table: StrokeTable,
-    *,
-    schema: Schema | None = None,
-    kinds: tuple[str, ...] = ("nn",),
-    params: dict[str, dict[str, Any]] | None = None,
-    random_state: int = 0,
-    subset: Mapping[str, int] | None = None,
-) -> ModelBundle:
-    """Fit the scaler on ``table`` and train each model kind on the scaled strokes.
-
-    A constant feature cannot be scaled or changed: it is frozen, with a warning in ``bundle.warnings``.
-    ``subset`` ({"rows": N, "seed": S}) records that ``table`` is a seeded subset of a larger one.
-    """
-    random_state = check_seed(random_state)
-    check_training_table(table)
-    unknown = [k for k in kinds if k not in MODEL_KINDS]
-    if unknown:
-        raise InputError(f"Unknown model kind {quote(unknown[0])}; available: {sorted(MODEL_KINDS)}.")
-    schema = (schema or table.schema or Schema.infer(table.feature_names)).restricted_to(table.feature_names)
-    X = table.X
-    scaler = RangeScaler.fit(X, table.feature_names)
-    # Which valid bounds the schema leaves open and the training data fills (see nnfb.ranges).
-    valid_from_data = valid_bounds_from_data(schema)
-    schema = schema.with_data_bounds(scaler.minimum, scaler.maximum)
-    warnings = list(table.warnings)
-    for name in (n for n, constant in zip(table.feature_names, scaler.constant, strict=True) if constant):
-        warnings.append(
-            f"Feature {quote(name)} has the same value in every training stroke; it cannot be scaled or learned, "
-            "so it is frozen."
-        )
-    if scaler.constant.all():
-        raise InputError(f"{quote(table.name)}: every feature is constant; no model can be learned from it.")
-    X_scaled = scaler.transform(X)
-    params = params or {}
-    models = {}
-    started = time.perf_counter()
-    groups = participant_groups(table)
-    for kind in kinds:
-        models[kind] = MODEL_KINDS[kind].train(
-            X_scaled, table.labels, dict(params.get(kind, {})), random_state, groups=groups
-        )
-    # The effective hyper-parameters (defaults included), so that a library release with other defaults never
-    # shares a model id with this one.
-    effective = {kind: _params_of(model) for kind, model in models.items()}
-    identity = json.dumps(
-        {"data": table.content_hash, "params": params, "effective": effective, "kinds": kinds, "seed": random_state},
-        sort_keys=True, default=str,
-    )
-    training: dict[str, Any] = {
-        "source": table.name,
-        "data_sha256": table.content_hash,
-        "data_fingerprint": table.fingerprint,
-        "n_strokes": len(table),
-        "n_expert": int((table.labels == EXPERT).sum()),
-        "n_novice": int((table.labels != EXPERT).sum()),
-        "participants": sorted({str(p) for p in table.column_or_none("participant") if p is not None}),
-        "random_state": random_state,
-        "subset": None if subset is None else {"rows": int(subset["rows"]), "seed": int(subset["seed"])},
-        "seconds": round(time.perf_counter() - started, 3),
-        "model_id": hashlib.sha256(identity.encode()).hexdigest()[:12],
-        "valid_from_data": valid_from_data,
-    }
-    if "nn" in models:
-        training.update(network_records(models["nn"]))
-    return ModelBundle(
-        schema,
-        scaler,
-        models,
-        training,
-        tuple(warnings),
-        expert_quantiles=expert_quantile_table(X[table.labels == EXPERT]),
-        advice=_default_advice(),
-    )
-
-
-__all__ = [
-    "FORMAT_TAG",
-    "MANIFEST_FILE",
-    "METADATA_FILE",
-    "MODEL_KINDS",
-    "NN_FILE",
-    "ExpertModel",
-    "ModelBundle",
-    "ModelKind",
-    "TrustResult",
-    "check_bundle_destination",
-    "check_seed",
-    "train_bundle",
-    "trust_bundle",
-]
-
-
-def _params_of(model: Any) -> dict[str, Any]:
-    get = getattr(model, "get_params", None)
-    return dict(get()) if callable(get) else {}

@@ -30,10 +30,11 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.bundle import ModelBundle, _default_advice, network_records, participant_groups, valid_bounds_from_data
-from nnfb.bundle.checks import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
+from nnfb.bundle.core import ModelBundle, _default_advice
 from nnfb.bundle.kinds import _checked_params
 from nnfb.bundle.storage import check_folder, list_plain_files, read_plain_file, where_label
+from nnfb.bundle.strict import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
+from nnfb.bundle.training import network_records, participant_groups, valid_bounds_from_data
 from nnfb.data import EXPERT, StrokeTable
 from nnfb.errors import BundleError, InputError
 from nnfb.integrity import sha256_hex

@@ -14,7 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.bundle.checks import Checker
+from nnfb.bundle.strict import Checker
 from nnfb.errors import BundleError, InputError
 from nnfb.models import forest
 from nnfb.models.network import MAX_HIDDEN_SIZE, NetworkParams, TrainedNetwork

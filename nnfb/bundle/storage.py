@@ -1,4 +1,5 @@
-"""A bundle on disk: reading its folder (plain files only, each read once) and writing one atomically.
+"""A bundle on disk: reading its folder (plain files only, each read once, exactly those its manifest lists, each
+matching its hash) and writing one atomically.
 
 Reading refuses anything but regular files inside the folder — a symbolic link (``nn.npz -> /etc/passwd``), a
 sub-folder, a device — before reading a byte, and opens every file with ``O_NOFOLLOW`` so a link swapped in
@@ -17,9 +18,13 @@ import shutil
 import stat
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
-from nnfb.bundle.checks import MANIFEST_FILE, METADATA_FILE, RETRAIN, parse_json
+from nnfb.bundle.checks import parse_manifest
+from nnfb.bundle.kinds import MODEL_KINDS
+from nnfb.bundle.strict import FORMAT_TAG, MANIFEST_FILE, METADATA_FILE, RETRAIN, parse_json
 from nnfb.errors import BundleError
+from nnfb.integrity import sha256_hex
 from nnfb.text import quote
 
 MAX_FILE_BYTES = 512 * 2**20
@@ -99,7 +104,6 @@ def refuse_unsigned(directory: Path, names: list[str], where: str) -> None:
 def refuse_unsigned_metadata(metadata_bytes: bytes, where: str, directory: str = "DIR") -> None:
     """Files without a manifest but with this ``metadata.json``: one line saying what they are and what to do
     (``directory``: how the convert command names the bundle's folder)."""
-    from nnfb.bundle.checks import FORMAT_TAG
     from nnfb.version import BUNDLE_FORMAT_VERSION
 
     metadata = parse_json(metadata_bytes, METADATA_FILE, where)
@@ -118,6 +122,52 @@ def refuse_unsigned_metadata(metadata_bytes: bytes, where: str, directory: str =
         f"{where} was saved in bundle format {quote(version)} by nnfb {quote(metadata.get('nnfb_version'))}; this "
         f"nnfb reads format {BUNDLE_FORMAT_VERSION}. Use the nnfb that saved it, or {RETRAIN}."
     )
+
+
+# -- the files a manifest lists -------------------------------------------------------------------------------
+
+
+def read_manifest(directory: Path, where: str) -> tuple[list[str], dict[str, Any]]:
+    """The names in a bundle folder (plain files only) and its manifest, checked for shape, not signature."""
+    names = list_plain_files(directory, where)
+    if MANIFEST_FILE not in names:
+        refuse_unsigned(directory, names, where)
+    allowed = [k.filename for k in MODEL_KINDS.values()] + [METADATA_FILE]
+    return names, parse_manifest(read_plain_file(directory / MANIFEST_FILE, where), where, allowed)
+
+
+def read_listed_files(directory: Path, names: list[str], manifest: Mapping[str, Any], where: str) -> dict[str, bytes]:
+    """The files the manifest lists (none missing, no other file in the folder), each read once."""
+    listed = set(manifest["files"])
+    extra = sorted(set(names) - listed - {MANIFEST_FILE})
+    if extra:
+        raise BundleError(
+            f"{where} holds {quote(extra[0])}, which is not one of its files ({MANIFEST_FILE} lists "
+            f"{sorted(listed)}); remove it, or retrain the model."
+        )
+    missing = sorted(listed - set(names))
+    if missing:
+        raise BundleError(
+            f"{where}: {missing[0]} is missing ({MANIFEST_FILE} lists it); restore it or retrain the model."
+        )
+    return {name: read_plain_file(directory / name, where) for name in sorted(listed)}
+
+
+def check_listed_files(files: Mapping[str, bytes], manifest: Mapping[str, Any], where: str) -> None:
+    """Exactly the files the manifest lists, each with the hash it lists."""
+    listed = manifest["files"]
+    for name in sorted(set(files) | set(listed)):
+        if name not in files:
+            raise BundleError(
+                f"{where}: {name} is missing ({MANIFEST_FILE} lists it); restore it or retrain the model."
+            )
+        if name not in listed:
+            raise BundleError(f"{where} holds {quote(name)}, which {MANIFEST_FILE} does not list; retrain the model.")
+        if sha256_hex(files[name]) != listed[name]:
+            raise BundleError(
+                f"{where}: {name} does not match its hash in {MANIFEST_FILE} (corrupt or modified after it was "
+                "saved); restore the original copy or retrain the model."
+            )
 
 
 # -- writing ------------------------------------------------------------------------------------------------------
@@ -205,7 +255,10 @@ __all__ = [
     "BUNDLE_NAMES",
     "check_destination",
     "check_folder",
+    "check_listed_files",
     "list_plain_files",
+    "read_listed_files",
+    "read_manifest",
     "read_plain_file",
     "refuse_unsigned",
     "refuse_unsigned_metadata",
