@@ -13,13 +13,19 @@ How a stroke is drawn (every choice, and why):
   and stops the same way: a drilling stroke is a deliberate sweep, not a slow bell-shaped reach. The true start
   and end of a stroke are the middles of its ramps (where the motion, seen as straight pieces, leaves and
   reaches rest). On the cruise the speed wobbles, ``1 + alpha sin(2 pi n t / T)``, tapered to zero near the ends
-  (corrections happen mid-stroke); jerkier strokes wobble more and faster (3-12 Hz).
+  (corrections happen mid-stroke); jerkier strokes wobble more and faster (3-12 Hz, but at most a quarter of the
+  log's rate: a 15 Hz log cannot carry a 12 Hz correction, so the stroke tables' acceleration, which such logs
+  report, must come from motion they can follow).
 * **Path.** The heading turns steadily along the path by the angle that gives the stroke its straightness
   (a circular arc: chord / arc = sin(phi / 2) / (phi / 2)), plus a slow sideways weave for jerky strokes. The
   stroke lies in the session's drilling plane, tilted out of it by a few degrees.
 * **Acceleration.** The wobble and weave amplitude is solved per stroke so that the mean |acceleration| of the
-  noise-free path (at 1 kHz) matches the stroke's value; where even the largest wobble falls short (the jerkiest
-  novice strokes) the stroke keeps the largest.
+  noise-free path *as the log records it* (sampled at the log's rate on its own time grid, averaged as
+  ``nnfb.trajectory.metrics`` averages at that rate) matches the stroke's value; where even the largest wobble
+  falls short (the jerkiest novice strokes) the stroke keeps the largest. (Matching the 1 kHz path instead, as
+  an earlier version did, put most of the acceleration into motion the log cannot show: the metric then read
+  0.34 / 0.57 / 0.75 of the drawn value at 15 / 30 / 100 Hz, and a model trained on the tables rated most
+  novice strokes expert-like.) The truth file's ``path_acceleration`` is that recorded value.
 * **Between strokes.** The gap before the next stroke comes from the stroke table. A gap under ``min_pause``
   (0.15 s) is not a visible pause at 15-30 Hz, so it becomes a *reversal*: the drill stops for an instant and goes
   on in a direction at least ``min_corner`` (90 degrees) away. A share ``p_turn`` of boundaries are *turns*: the
@@ -52,13 +58,16 @@ import numpy as np
 import pandas as pd
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+sys.path.insert(1, str(Path(__file__).resolve().parents[1]))
 import generate as G  # noqa: E402  (the stroke-table generator next to this file)
+
+from nnfb.trajectory import SegmentationParams, smoothing_samples  # noqa: E402  (the metrics' averaging)
 
 DENSE_HZ = 1000.0  # the noise-free path is built at 1 kHz and sampled from there
 J_GRID = np.linspace(0.0, 1.0, 9)  # jerkiness amplitude grid (0: smooth, 1: largest wobble)
 PHI_GRID = np.linspace(0.0, 1.95 * np.pi, 64)  # total heading change of the arc
 ALPHA_MAX, BETA_MAX = 0.6, 0.3  # largest speed wobble (relative) and sideways weave (rad)
-WOBBLE_HZ = (3.0, 12.0)  # wobble frequency from smooth to jerky
+WOBBLE_HZ = 12.0  # highest wobble frequency (the log's rate may bound it lower)
 CORNER_WINDOW = 0.06  # s of path on each side over which a boundary's change of direction is measured
 FEATURES = list(G.FEATURES)
 
@@ -99,15 +108,16 @@ def _taper(tau: np.ndarray, frac: float = 0.2) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(np.pi * u)
 
 
-def _heading(u: np.ndarray, phi: np.ndarray | float, beta: np.ndarray | float, phase: float) -> np.ndarray:
+def _heading(u: np.ndarray, phi: np.ndarray | float, beta: np.ndarray | float, phase: float,
+             cycles: int = 1) -> np.ndarray:
     """Heading (rad) along the normalised path length u: an arc of total turn phi plus a weave of size beta."""
-    return phi * (u - 0.5) + beta * (np.sin(2 * np.pi * u + phase) - np.sin(phase))
+    return phi * (u - 0.5) + beta * (np.sin(2 * np.pi * cycles * u + phase) - np.sin(phase))
 
 
-def _arc_turn(S: float, beta: np.ndarray, phase: float) -> tuple[np.ndarray, np.ndarray]:
+def _arc_turn(S: float, beta: np.ndarray, phase: float, cycles: int = 1) -> tuple[np.ndarray, np.ndarray]:
     """For each weave size, the arc turn giving straightness S (and whether S is reachable at all)."""
     u = np.linspace(0.0, 1.0, 129)
-    psi = _heading(u[None, None, :], PHI_GRID[None, :, None], beta[:, None, None], phase)
+    psi = _heading(u[None, None, :], PHI_GRID[None, :, None], beta[:, None, None], phase, cycles)
     chord = np.abs(np.trapezoid(np.exp(1j * psi), u, axis=-1))  # (J, PHI): chord / path length
     phi = np.zeros(len(beta))
     ok = chord[:, 0] >= S
@@ -123,16 +133,15 @@ def _arc_turn(S: float, beta: np.ndarray, phase: float) -> tuple[np.ndarray, np.
 
 
 def _paths(T: float, L: float, jerk: np.ndarray | float, phi: np.ndarray | float, env: np.ndarray, tau: np.ndarray,
-           phases: np.ndarray) -> np.ndarray:
+           phases: np.ndarray, cycles: int = 1) -> np.ndarray:
     """Noise-free planar paths (one per jerk value) at DENSE_HZ: positions (J, m, 2)."""
     jerk = np.atleast_1d(jerk)
     phi = np.atleast_1d(phi)
-    n_wobble = np.maximum(1, np.round(T * (WOBBLE_HZ[0] + (WOBBLE_HZ[1] - WOBBLE_HZ[0]) * jerk)))
-    wobble = ALPHA_MAX * jerk[:, None] * _taper(tau)[None, :] * np.sin(2 * np.pi * n_wobble[:, None] * tau + phases[0])
+    wobble = ALPHA_MAX * jerk[:, None] * _taper(tau)[None, :] * np.sin(2 * np.pi * cycles * tau + phases[0])
     speed = env[None, :] * (1 + wobble)
     s = np.concatenate([np.zeros((len(jerk), 1)), np.cumsum(0.5 * (speed[:, 1:] + speed[:, :-1]), axis=1)], axis=1)
     u = s / s[:, -1:]
-    psi = _heading(u, phi[:, None], BETA_MAX * jerk[:, None], phases[1])
+    psi = _heading(u, phi[:, None], BETA_MAX * jerk[:, None], phases[1], 1)
     ds = np.diff(u, axis=1) * L
     step = 0.5 * (np.exp(1j * psi[:, 1:]) + np.exp(1j * psi[:, :-1])) * ds
     z = np.concatenate([np.zeros((len(jerk), 1)), np.cumsum(step, axis=1)], axis=1)
@@ -145,26 +154,66 @@ def _mean_abs_acceleration(xy: np.ndarray, dt: float) -> np.ndarray:
 
 
 def stroke_shape(rng: np.random.Generator, T: float, L: float, S: float, A: float, r0: float, r1: float,
-                 ramp: float) -> tuple[np.ndarray, np.ndarray, float]:
-    """The noise-free path of one stroke: times (s, from 0), planar positions (mm, from the origin), mean |a|."""
+                 ramp: float, observe=None, max_hz: float = np.inf) -> tuple[np.ndarray, np.ndarray, float]:
+    """The noise-free path of one stroke: times (s, from 0), planar positions (mm, from the origin), mean |a|.
+
+    ``observe(times, paths)`` gives the mean |acceleration| each of the planar ``paths`` (J, m, 2) shows *as the
+    log will record it* (sampled at the log's rate, averaged as the metrics average); without it, the dense path's
+    own. The wobble is sized so that this observed value is ``A``; ``max_hz`` bounds the wobble's frequency.
+    """
     ramp = min(ramp, T / 4)
     phases = rng.uniform(0, 2 * np.pi, 2)
     m = max(40, int(np.ceil(T * DENSE_HZ)) + 1)
     tau = np.linspace(0.0, 1.0, m)
     env = _envelope(tau, T, ramp, r0, r1)
     dt = T / (m - 1)
-    phi, ok = _arc_turn(S, BETA_MAX * J_GRID, phases[1])
+
+    def measure(paths: np.ndarray) -> np.ndarray:
+        if observe is not None:
+            seen = observe(tau * T, paths)
+            if seen is not None:
+                return seen
+        return _mean_abs_acceleration(paths, dt)
+
+    cycles = max(1, int(round(T * min(WOBBLE_HZ, max_hz))))
+    phi, ok = _arc_turn(S, BETA_MAX * J_GRID, phases[1], 1)
     acc = np.full(len(J_GRID), np.inf)
-    acc[ok] = _mean_abs_acceleration(_paths(T, L, J_GRID[ok], phi[ok], env, tau, phases), dt)
+    acc[ok] = measure(_paths(T, L, J_GRID[ok], phi[ok], env, tau, phases, cycles))
     if A <= acc[0]:
         jerk = 0.0
     else:
         valid = np.flatnonzero(np.isfinite(acc))
-        rising = valid[np.concatenate([[True], np.diff(acc[valid]) > 0])]
+        rising = valid[acc[valid] >= np.maximum.accumulate(acc[valid])]  # a monotone subsequence for interp
+        rising = rising[np.concatenate([[True], np.diff(acc[rising]) > 0])]
         jerk = float(np.interp(A, acc[rising], J_GRID[rising]))
-    phi1, ok1 = _arc_turn(S, np.array([BETA_MAX * jerk]), phases[1])
-    xy = _paths(T, L, jerk, phi1 if ok1[0] else np.zeros(1), env, tau, phases)[0]
-    return tau * T, xy, float(_mean_abs_acceleration(xy[None], dt)[0])
+    phi1, ok1 = _arc_turn(S, np.array([BETA_MAX * jerk]), phases[1], 1)
+    xy = _paths(T, L, jerk, phi1 if ok1[0] else np.zeros(1), env, tau, phases, cycles)[0]
+    return tau * T, xy, float(measure(xy[None])[0])
+
+
+def observer(rate: float, t0: float, stroke_start: float, stroke_end: float, smoothing: int):
+    """``observe`` for :func:`stroke_shape`: the mean |a| of a shape starting at ``t0`` (s, log time) as a log
+    sampled at ``rate`` from time 0 records it between the stroke's true start and end, with the metrics'
+    moving average of half-width ``smoothing`` samples (None when fewer than three samples fall in the stroke)."""
+    from nnfb.trajectory.metrics import stroke_metrics
+
+    def observe(times: np.ndarray, paths: np.ndarray) -> np.ndarray | None:
+        k0 = int(np.ceil((t0 + times[0]) * rate - 1e-9))
+        k1 = int(np.floor((t0 + times[-1]) * rate + 1e-9))
+        s = min(max(int(np.rint(stroke_start * rate)), k0), k1) - k0
+        e = min(max(int(np.rint(stroke_end * rate)), k0), k1) - k0
+        if e - s < 2:
+            return None
+        grid = np.arange(k0, k1 + 1) / rate
+        local = grid - t0
+        out = np.empty(len(paths))
+        for j, xy in enumerate(paths):
+            q = np.column_stack([np.interp(local, times, xy[:, 0]), np.interp(local, times, xy[:, 1]),
+                                 np.zeros(len(grid))])
+            out[j] = stroke_metrics(grid, q, None, s, e, smoothing=smoothing)["acceleration"]
+        return out
+
+    return observe
 
 
 # ----------------------------------------------------------------------------------------------------------
@@ -205,6 +254,10 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
     kind[-1] = "end"
     gaps[(kind == "turn") | (kind == "reversal")] = 0.0
     min_corner = np.deg2rad(cfg.min_corner_deg)
+    # The log resolves motion up to a few samples per cycle, and the metrics average ``smoothing`` samples each
+    # side: the wobble that makes a stroke's acceleration stays below both, so the log shows it.
+    smoothing = smoothing_samples(SegmentationParams(), cfg.rate)
+    max_hz = cfg.rate / 4.0
     # The session's drilling plane and origin in the simulator's frame.
     basis, _ = np.linalg.qr(rng.normal(size=(3, 3)))
     origin = rng.uniform(-40, 40, 3)
@@ -234,7 +287,8 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
         pre = ramp / 2 if before in ("pause", "start") else 0.0  # the true start is the middle of the ramp
         post = ramp / 2 if after in ("pause", "end") else 0.0
         tm = T + pre + post
-        st, xy, acc = stroke_shape(rng, tm, L, S, A, rho_in, r1, ramp)
+        observe = observer(cfg.rate, t_cur - pre - t_log0, t_cur - t_log0, t_cur + T - t_log0, smoothing)
+        st, xy, acc = stroke_shape(rng, tm, L, S, A, rho_in, r1, ramp, observe, max_hz)
         if rng.random() < 0.5:
             xy[:, 1] *= -1
         chord_ang = float(np.arctan2(xy[-1, 1], xy[-1, 0]))
