@@ -46,6 +46,8 @@ _EXPORTS: dict[str, str] = {
     "get_method": "nnfb.methods",
     "LAMBDA_GRID": "nnfb.methods.nnfb",
     "generate_feedback": "nnfb.feedback",
+    "session_from_log": "nnfb.trajectory.convert",
+    "StrokeExtraction": "nnfb.trajectory.convert",
     "NOVICE_THRESHOLD": "nnfb.results",
     "is_novice": "nnfb.results",
     "Change": "nnfb.results",

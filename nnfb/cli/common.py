@@ -165,7 +165,10 @@ def add_model_source(parser: argparse.ArgumentParser) -> None:
 def add_session_source(parser: argparse.ArgumentParser, session_help: str) -> None:
     """Where the model (``--model`` or ``--train``, with ``--schema`` and ``--seed``) and the strokes come from."""
     add_model_source(parser)
-    parser.add_argument("--session", required=True, type=INPUT_FILE, metavar="SESSION.csv", help=session_help)
+    source = parser.add_mutually_exclusive_group(required=True)
+    source.add_argument("--session", type=INPUT_FILE, metavar="SESSION.csv", help=session_help)
+    source.add_argument("--log", type=INPUT_FILE, metavar="RAW.csv",
+                        help="instead of --session: a raw simulator log (time, x, y, z, ...), cut into strokes")
 
 
 def add_method_options(parser: argparse.ArgumentParser) -> None:
@@ -259,7 +262,16 @@ def load_bundle(args: argparse.Namespace) -> ModelBundle:
     return ModelBundle.load(args.model)
 
 
-def load_session(path: str, bundle: ModelBundle) -> StrokeTable:
+def load_session(path: str, bundle: ModelBundle, *, raw: bool = False) -> StrokeTable:
+    """The session's strokes: a stroke table, or (``raw``) the strokes cut from a raw simulator log."""
+    if raw:
+        from nnfb.cli import warn
+        from nnfb.trajectory.convert import session_from_log
+
+        extraction = session_from_log(path, features=bundle.feature_names, schema=bundle.schema)
+        for message in extraction.warnings:
+            warn(message)
+        return extraction.table
     from nnfb.data import load_strokes
 
     return load_strokes(path, features=bundle.feature_names, schema=bundle.schema)
@@ -344,7 +356,7 @@ def read_feedback_inputs(args: argparse.Namespace, outputs: Mapping[str, str | N
     bundle = load_bundle(args) if args.model else None  # quick, and first on the command line
     check_inputs(args)
     bundle = bundle or get_bundle(args, model_kinds_for(methods))
-    session = load_session(args.session, bundle)
+    session = load_session(args.session or args.log, bundle, raw=not args.session)
     return FeedbackInputs(methods, settings, bundle, session, nnfb_params(args), args.seed)
 
 
@@ -357,7 +369,7 @@ def table_inputs(args: argparse.Namespace, *, implicit: bool = True) -> dict[str
     from nnfb.schema import find_schema_file
 
     found: dict[str, str] = {}
-    for dest in ("data", "train", "session", "reference", "previous", "decisions", "schema"):
+    for dest in ("data", "train", "session", "log", "reference", "previous", "decisions", "schema"):
         value = getattr(args, dest, None)
         for i, path in enumerate(value if isinstance(value, list) else [value]):
             if path:

@@ -93,7 +93,7 @@ def run(args: argparse.Namespace) -> int:
     groups = table_sessions(inputs.session)
     if len(groups) > 1 and args.participant is None and args.session_id is None and not args.all_sessions:
         raise InputError(
-            f"{quote(args.session)} holds {describe(groups)}; a report is about one session: pick one with "
+            f"{quote(args.session or args.log)} holds {describe(groups)}; a report is about one session: pick one with "
             "--participant/--session-id, or report every session of one trainee with --all-sessions."
         )
     session = select_sessions(inputs.session, participant=args.participant, session=args.session_id,
@@ -115,7 +115,7 @@ def run(args: argparse.Namespace) -> int:
         )
     source = ReportSource(
         model_dir=args.model, training=args.train, train_rows=args.train_rows, model_seed=args.seed,
-        schema=args.schema, session=args.session, picked=args.participant is not None or args.session_id is not None,
+        schema=args.schema, session=args.session or args.log, picked=args.participant is not None or args.session_id is not None,
         reference=args.reference,
     )
     report = build_report(bundle, session, run_, reference, title=args.title, all_sessions=args.all_sessions,

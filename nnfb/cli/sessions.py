@@ -30,6 +30,7 @@ import re
 import unicodedata
 from typing import Any
 
+from nnfb.cli.common import INPUT_FILE
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv, to_json
 from nnfb.store import DB_ENV, Actor, SessionStore, StoredSession, decisions_csv, default_db_path
@@ -86,7 +87,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         return actions.add_parser(name, parents=[common], help=text)
 
     imp = action("import", "store stroke tables (CSV)")
-    imp.add_argument("files", nargs="+", metavar="FILE", help="stroke tables to store")
+    imp.add_argument("files", nargs="*", metavar="FILE", help="stroke tables to store")
+    imp.add_argument("--log", action="append", default=[], metavar="RAW.csv", type=INPUT_FILE,
+                     help="instead of FILE: a raw simulator log (time, x, y, z, ...) to store as its strokes")
     imp.add_argument("--trainee", help="trainee of files without a participant column")
     imp.add_argument("--date", metavar="YYYY-MM-DD", help="session date (default: a date in the file name)")
     imp.add_argument("--schema", metavar="SCHEMA.json", help="feature schema (default: next to each file)")
@@ -186,10 +189,31 @@ def _share(value: float | None) -> str:
 def _import(args: argparse.Namespace) -> int:
     store = _store(args)
     actor = acting(store, args.educator)
+    if bool(args.files) == bool(args.log):
+        raise InputError("sessions import: give stroke tables (FILE ...) or raw logs (--log RAW.csv), not "
+                         f"{'both' if args.files else 'neither'} (see 'nnfb sessions import --help').")
     for path in args.files:
         result = store.import_file(path, schema=args.schema, trainee=args.trainee, date=args.date, actor=actor)
         say(result.message)
+    for path in args.log:
+        from pathlib import Path
+
+        from nnfb.cli import warn
+        from nnfb.trajectory.convert import session_from_log
+
+        extraction = session_from_log(path, schema=args.schema and _schema(args.schema))
+        for message in extraction.warnings:
+            warn(message)
+        result = store.import_table(extraction.table, Path(path).name, content_sha256=extraction.table.content_hash,
+                                    trainee=args.trainee, date=args.date, actor=actor)
+        say(result.message)
     return 0
+
+
+def _schema(path: str):
+    from nnfb.schema import Schema
+
+    return Schema.load(path)
 
 
 def _list(args: argparse.Namespace) -> int:

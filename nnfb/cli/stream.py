@@ -6,6 +6,11 @@ record of ``feedback --format json`` plus ``latency_ms`` (from reading the line 
 malformed line gets ``{"error": ..., "line": N}`` and the stream goes on. A bad header exits with status 2 and one
 line on stderr; the end of input exits 0, and so does a reader that hangs up (a closed pipe), quietly. A standard
 output that is closed before the start is one line and exit status 2.
+
+With ``--raw --rate HZ`` the lines are raw samples instead (the raw log's header first: time, x, y, z and optionally
+force, drill, participant, session); the samples are cut into strokes as they arrive and each stroke is answered
+when a sample decides that it has ended, with ``start_time``, ``end_time`` and ``samples`` added to the record and
+``latency_ms`` counted from reading that sample (:mod:`nnfb.trajectory.live`).
 """
 
 from __future__ import annotations
@@ -18,6 +23,7 @@ from typing import BinaryIO
 
 from nnfb.cli import COMMANDS, warn
 from nnfb.cli.common import (
+    Real,
     add_constraint_options,
     add_model_source,
     check_inputs,
@@ -33,6 +39,7 @@ from nnfb.errors import InputError
 
 # The stream's longest line (nnfb.stream.MAX_LINE_LENGTH; repeated here so that '--help' does not import it).
 _READ_SIZE = 64 * 1024
+RATE = Real(0.0, 100_000.0, open_minimum=True)  # Hz
 
 
 def add_parser(subparsers) -> None:  # noqa: ANN001
@@ -47,6 +54,11 @@ def add_parser(subparsers) -> None:  # noqa: ANN001
     add_constraint_options(parser)
     parser.add_argument("--all-strokes", action="store_true",
                         help="search on strokes the model already rates expert too")
+    raw = parser.add_argument_group("raw samples instead of strokes")
+    raw.add_argument("--raw", action="store_true",
+                     help="read raw samples (time, x, y, z, [force], [drill], ...) and answer each stroke as it ends")
+    raw.add_argument("--rate", type=RATE, default=None, metavar="HZ",
+                     help="with --raw: the simulator's sampling rate (required; it sets the segmentation windows)")
     parser.set_defaults(run=run)
 
 
@@ -54,6 +66,10 @@ def run(args: argparse.Namespace) -> int:
     from nnfb.methods import expand_method_names
     from nnfb.stream import FeedbackStream
 
+    if args.raw and args.rate is None:
+        raise InputError("--rate is missing: with --raw give the simulator's sampling rate in Hz, e.g. --rate 30.")
+    if args.rate is not None and not args.raw:
+        raise InputError("--rate applies to raw samples only; add --raw, or leave --rate out for stroke lines.")
     methods = expand_method_names(args.method)
     settings = parse_settings(args)
     out = _stdout()
@@ -62,10 +78,14 @@ def run(args: argparse.Namespace) -> int:
     bundle = bundle or get_bundle(args, model_kinds_for(methods))
     for message in bundle.warnings:
         warn(message)
-    stream = FeedbackStream(
-        bundle, methods=methods, settings=settings, method_params=nnfb_params(args), random_state=args.seed,
-        only_novice=not args.all_strokes,
-    )
+    options = {"methods": methods, "settings": settings, "method_params": nnfb_params(args),
+               "random_state": args.seed, "only_novice": not args.all_strokes}
+    if args.raw:
+        from nnfb.trajectory.live import RawFeedbackStream
+
+        stream = RawFeedbackStream(bundle, sample_rate=args.rate, **options)
+    else:
+        stream = FeedbackStream(bundle, **options)
     stream.warm_up()  # before the first stroke arrives, so it is not the slow one
     escape = out.isatty()
     try:

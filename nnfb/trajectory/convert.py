@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import pandas as pd
 
@@ -29,6 +29,7 @@ class StrokeExtraction:
     params: SegmentationParams
     sample_rate: float
     warnings: tuple[str, ...]
+    log: RawLog | None = None  # the log the strokes were cut from (for drawing the trajectory)
 
     def to_csv(self) -> str:
         """The table as CSV text, text cells made safe for spreadsheets; :func:`nnfb.load_strokes` reads it back."""
@@ -65,7 +66,7 @@ def log_to_strokes(log: RawLog, params: SegmentationParams | None = None, *,
                         "(besides its ids and label, a stroke table holds numbers).")
     warnings.extend(_context_warnings(strokes, log, [c for c in log.context_columns if c not in dropped]))
     table = validate_frame(frame, name=f"strokes of {log.name}", content_hash=log.content_hash)
-    return StrokeExtraction(table, tuple(strokes), params, float(rate), tuple(warnings))
+    return StrokeExtraction(table, tuple(strokes), params, float(rate), tuple(warnings), log)
 
 
 def strokes_frame(strokes: Sequence[SegmentedStroke], log: RawLog) -> pd.DataFrame:
@@ -100,3 +101,28 @@ def _context_warnings(strokes: Sequence[SegmentedStroke], log: RawLog, names: Se
             out.append(f"Context column {quote(name)} changes within {varying} stroke(s); each stroke carries its "
                        "value at the stroke's first sample.")
     return out
+
+
+def session_from_log(
+    source,
+    *,
+    features: Sequence[str] | None = None,
+    schema=None,
+    name: str | None = None,
+    params: SegmentationParams | None = None,
+    sample_rate: float | None = None,
+) -> StrokeExtraction:
+    """A raw log (a path, bytes or an open file) as the session a model rates: its strokes, checked against the
+    model's ``features`` and ``schema`` with the wording of :func:`nnfb.load_strokes` (e.g. a model that uses
+    ``drill_force`` and a log without force). Raises :class:`InputError` and nothing else.
+
+    The returned extraction's ``table`` is that checked table; its ``strokes`` say where each row is in the log.
+    """
+    from nnfb.trajectory.log import load_raw_log
+
+    extraction = log_to_strokes(load_raw_log(source, name=name), params, sample_rate=sample_rate)
+    if features is None and schema is None:
+        return extraction
+    table = validate_frame(extraction.table.frame, name=extraction.table.name, schema=schema, features=features,
+                           content_hash=extraction.table.content_hash)
+    return replace(extraction, table=table)
