@@ -13,6 +13,7 @@ PAGES = (
     ("pages/overview.py", "Overview", ":material/home:", "Review"),
     ("pages/session.py", "Session", ":material/timeline:", "Review"),
     ("pages/stroke.py", "Stroke", ":material/target:", "Review"),
+    ("pages/raw.py", "Raw log", ":material/route:", "Review"),
     ("pages/report.py", "Report", ":material/description:", "Review"),
     ("pages/tuning.py", "Tuning", ":material/tune:", "Adjust"),
     ("pages/benchmark.py", "Benchmark", ":material/leaderboard:", "Adjust"),

@@ -1,0 +1,94 @@
+"""Raw log: upload a simulator's raw log (time, x, y, z, force, drill, ...), see its drill path with every stroke
+coloured by how expert-like the model finds it, and each stroke's feedback."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import streamlit as st
+
+from nnfb import NOVICE_THRESHOLD
+from ui.frame import page_context
+from ui.raw import (
+    SAMPLE_KEY,
+    SESSION_KEY,
+    UPLOAD_KEY,
+    InputError,
+    chosen_log,
+    feedback_frame,
+    figure,
+    rate,
+    read_log,
+    sample_logs,
+    session_groups,
+    show_text,
+)
+from ui.widgets import plain_caption
+
+ctx = page_context()
+st.title("Raw log")
+st.caption(
+    "A raw simulator log has one row per sample of the drill tip: time (s), x, y, z (mm) and optionally force (N), "
+    "drill (on/off), participant and session. It is cut into strokes at pauses, drill on/off and abrupt changes of "
+    "direction; each stroke's six metrics are rated by the model and novice strokes get NNFB's suggestion."
+)
+upload_col, sample_col = st.columns([3, 2], vertical_alignment="bottom")
+upload = upload_col.file_uploader("Raw log (CSV)", type=["csv", "txt"], key=UPLOAD_KEY,
+                                  help="Columns: time, x, y, z, and optionally force (or force_x, force_y, force_z), "
+                                  "drill, participant, session and context columns such as magnification.")
+samples = sample_logs()
+sample = sample_col.selectbox("…or a sample log", samples, index=None, key=SAMPLE_KEY,
+                              placeholder="Choose a sample log", disabled=upload is not None)
+chosen = chosen_log(upload, sample)
+if chosen is None:
+    st.info("Upload a raw log, or choose one of the sample logs, to see its strokes.")
+    st.stop()
+raw, name = chosen
+try:
+    with st.spinner("Cutting the log into strokes…"):
+        extraction = read_log(raw, name, ctx.bundle)
+except InputError as err:
+    show_text("error", str(err))
+    st.stop()
+for warning in extraction.warnings:
+    show_text("warning", warning)
+
+groups = session_groups(extraction)
+if len(groups) > 1:
+    labels = [label for label, _ in groups]
+    picked = st.selectbox("Session of the log", labels, key=SESSION_KEY)
+    rows = dict(groups)[picked]
+else:
+    picked, rows = groups[0]
+with st.spinner("Rating the strokes and finding suggestions…"):
+    p, run = rate(ctx, extraction)
+novice = p[rows] < NOVICE_THRESHOLD
+log = extraction.log
+plain_caption(f"{name} · {picked} · {len(log):,} samples at {extraction.sample_rate:.3g} Hz · model: "
+              f"{ctx.source_label}", [name, picked, ctx.source_label])
+a, b, c = st.columns(3)
+a.metric("Strokes found", f"{len(rows):,}")
+b.metric("Rated novice", f"{int(novice.sum()):,}")
+c.metric("Mean expert probability", f"{p[rows].mean():.2f}")
+
+st.plotly_chart(figure(extraction, p, rows), key="raw.trajectory")
+st.caption("Red strokes are the ones the model rates novice, green expert-like; grey is the path between strokes. "
+           "Hover over a stroke for its id and expert probability.")
+
+st.subheader("Strokes and feedback")
+table = feedback_frame(extraction, ctx.bundle, p, run, rows)
+st.dataframe(
+    table,
+    hide_index=True,
+    key="raw.table",
+    column_config={
+        "expert probability": st.column_config.ProgressColumn(
+            "expert probability", min_value=0.0, max_value=1.0, format="%.2f",
+            help=f"How expert-like the neural network finds the stroke (0–1); below {NOVICE_THRESHOLD:g} counts as "
+            "novice.",
+        ),
+        "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
+    },
+)
+st.download_button("Download the strokes (CSV)", extraction.to_csv(), file_name=f"{Path(name).stem}_strokes.csv",
+                   mime="text/csv", key="raw.download")

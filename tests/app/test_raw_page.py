@@ -1,0 +1,102 @@
+"""AppTest of the Raw log page: a sample or uploaded raw log is cut into strokes, its trajectory drawn with the
+strokes coloured by expert probability, each stroke's feedback listed; bad logs give one message and no exception;
+user strings (file names, ids) are shown as text."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from streamlit.testing.v1 import AppTest
+
+from nnfb.trajectory import load_raw_log, log_to_strokes
+from tests.app.apptest import ROOT, open_app
+
+RAW = ROOT / "sample_data" / "raw"
+
+
+@pytest.fixture(scope="module")
+def page() -> AppTest:
+    return open_app("pages/raw.py")
+
+
+def figure(at: AppTest) -> dict:
+    charts = [e for e in at.main if type(e).__name__ == "UnknownElement" and e.type == "plotly_chart"]
+    assert len(charts) == 1
+    return json.loads(charts[0].proto.spec)
+
+
+def test_without_a_log_the_page_says_what_to_do(page):
+    assert page.title[0].value == "Raw log"
+    assert any("Upload a raw log" in i.value for i in page.info)
+    assert not page.dataframe
+
+
+def test_a_sample_log_shows_its_strokes_trajectory_and_feedback(page):
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    assert not page.exception, page.exception
+    expected = log_to_strokes(load_raw_log(RAW / "novice_N02_30hz.csv"))
+    metrics = {m.label: m.value for m in page.metric}
+    assert metrics["Strokes found"] == str(len(expected.strokes))
+    table = page.dataframe[0].value
+    assert len(table) == len(expected.strokes)
+    assert list(table["start (s)"]) == [round(s.start_time, 3) for s in expected.strokes]
+    novice = table["rated"] == "novice"
+    assert int(metrics["Rated novice"]) == int(novice.sum()) > 0
+    assert (table.loc[novice, "NNFB suggestion"].str.len() > 0).all()
+    assert (table.loc[~novice, "NNFB suggestion"] == "").all()
+    spec = figure(page)
+    strokes = [t for t in spec["data"] if t.get("name", "").startswith("stroke ") and t["mode"] == "lines"]
+    assert len(strokes) == len(expected.strokes)
+    # red for a novice stroke, green for an expert-like one (the colour follows the expert probability)
+    p = table["expert probability"].to_numpy()
+    lo, hi = int(np.argmin(p)), int(np.argmax(p))
+    assert _rgb(strokes[lo]["line"]["color"])[0] > _rgb(strokes[lo]["line"]["color"])[1]
+    assert _rgb(strokes[hi]["line"]["color"])[1] > _rgb(strokes[hi]["line"]["color"])[0]
+
+
+def _rgb(colour: str) -> tuple[float, ...]:
+    if colour.startswith("#"):
+        return tuple(int(colour[i:i + 2], 16) for i in (1, 3, 5))
+    return tuple(float(v) for v in colour[colour.index("(") + 1:-1].split(","))
+
+
+def test_an_uploaded_log_with_two_sessions_picks_one(page):
+    a = (RAW / "expert_E03_30hz.csv").read_text().splitlines()
+    b = (RAW / "novice_N02_30hz.csv").read_text().splitlines()
+    page.file_uploader(key="raw.upload").set_value(("two.csv", ("\n".join(a + b[1:]) + "\n").encode(), "text/csv")).run()
+    assert not page.exception, page.exception
+    choice = page.selectbox(key="raw.session")
+    assert choice.options == ["E03 / E03-R1", "N02 / N02-R1"]
+    choice.set_value("N02 / N02-R1").run()
+    assert not page.exception, page.exception
+    assert set(page.dataframe[0].value["participant"]) == {"N02"}
+    assert page.dataframe[0].value["participant"].iloc[0] == "N02"
+
+
+@pytest.mark.parametrize(
+    ("content", "match"),
+    [
+        ("time,x,y\n0,1,2\n", "column 'z' is missing"),
+        ("time,x,y,z\n0,0,0,0\n0,0,0,0\n", "repeats line 2"),
+        ("time,x,y,z,force\n" + "".join(f"{i / 30},1,1,1,0.3\n" for i in range(90)), "no strokes found"),
+        ("time,x,y,z\n" + "".join(f"{i / 30},{i * 0.3},1,1\n" for i in range(90)), "drill_force"),
+    ],
+)
+def test_a_bad_log_gives_one_message_and_no_exception(page, content, match):
+    page.file_uploader(key="raw.upload").set_value(("bad <b>log</b>.csv", content.encode(), "text/csv")).run()
+    assert not page.exception, page.exception
+    shown = [e.value for e in page.error] + [t.value for t in page.text]
+    assert any(match in s for s in shown), shown
+    assert not page.dataframe
+    # the file name is a user string: never HTML/Markdown (it is in a text element, or escaped in a box)
+    assert all("<b>" not in e.value for e in page.error if "\\<" not in e.value)
+
+
+def test_ids_from_the_log_are_shown_as_text(page):
+    text = (RAW / "novice_N02_30hz.csv").read_text().replace("N02-R1", "**bold** [x](http://e.x)")
+    page.file_uploader(key="raw.upload").set_value(("N02.csv", text.encode(), "text/csv")).run()
+    assert not page.exception, page.exception
+    assert any("**bold** [x](http://e.x)" in t.value for t in page.text)
+    assert page.dataframe[0].value["session"].iloc[0] == "**bold** [x](http://e.x)"
