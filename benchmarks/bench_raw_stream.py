@@ -99,6 +99,31 @@ def measure(model: Path, text: str, rate: float, method: str) -> dict:
             "end_to_end_ms": summary(end_to_end), "decision_delay_s": summary(delays), "stderr": stderr}
 
 
+def in_process(model: Path, text: str, rate: float, method: str) -> dict:
+    """The engine in this process: wall and CPU time (``time.thread_time``) from taking a sample line to having the
+    feedback of the stroke it ended, for the samples that end one; and the cost of the samples that end none.
+
+    On a shared machine wall minus CPU is time spent waiting for a core, not work."""
+    from nnfb.bundle import ModelBundle
+    from nnfb.trajectory.live import RawFeedbackStream
+
+    lines = text.splitlines(keepends=True)
+    stream = RawFeedbackStream(ModelBundle.load(model), sample_rate=rate, methods=[method], only_novice=False)
+    stream.warm_up()
+    stream.start(lines[0])
+    wall, cpu, quiet = [], [], []
+    for i, line in enumerate(lines[1:]):
+        started, started_cpu = time.perf_counter(), time.thread_time()
+        answers = list(stream.answer(line, i + 2))
+        spent_cpu = (time.thread_time() - started_cpu) * 1000.0
+        if answers:
+            wall.append((time.perf_counter() - started) * 1000.0)
+            cpu.append(spent_cpu)
+        else:
+            quiet.append(spent_cpu)
+    return {"wall_ms": summary(wall), "cpu_ms": summary(cpu), "cpu_ms_other_samples": summary(quiet)}
+
+
 def summary(values: list[float]) -> dict[str, float]:
     array = np.asarray(values, dtype=float)
     return {"n": int(array.size), "median": float(np.median(array)), "p99": float(np.percentile(array, 99)),
@@ -122,8 +147,9 @@ def main() -> None:
     before = load_average()
     results = {}
     for i, participant in enumerate(p for p in args.participants.split(",") if p):
-        results[participant] = measure(args.model, make_log(participant, args.rate, args.strokes, 500 + i), args.rate,
-                                       args.method)
+        text = make_log(participant, args.rate, args.strokes, 500 + i)
+        results[participant] = measure(args.model, text, args.rate, args.method)
+        results[participant]["in_process"] = in_process(args.model, text, args.rate, args.method)
     after = load_average()
     print(f"{args.rate:g} Hz raw samples, method {args.method}, load average before {before}, after {after} "
           f"({os.cpu_count()} cores); decision delay bound {bound:.2f} s\n")
@@ -135,6 +161,14 @@ def main() -> None:
         print(f"| {participant} | {r['samples']} | {r['strokes']} | {lat['median']:.1f} | {lat['p99']:.1f} | "
               f"{lat['max']:.1f} | {e2e['median']:.1f} | {e2e['p99']:.1f} | {e2e['max']:.1f} | "
               f"{d['median']:.2f} s | {d['p99']:.2f} s | {d['max']:.2f} s |")
+    print("\nIn process (CPU time per sample that ends a stroke, i.e. segmentation + metrics + feedback; and per "
+          "other sample):\n")
+    print("| participant | wall median | p99 | CPU median | p99 | max | other samples: CPU median | p99 |")
+    print("|---|---|---|---|---|---|---|---|")
+    for participant, r in results.items():
+        w, c, q = (r["in_process"][k] for k in ("wall_ms", "cpu_ms", "cpu_ms_other_samples"))
+        print(f"| {participant} | {w['median']:.1f} ms | {w['p99']:.1f} ms | {c['median']:.1f} ms | {c['p99']:.1f} ms | "
+              f"{c['max']:.1f} ms | {q['median'] * 1000:.0f} µs | {q['p99'] * 1000:.0f} µs |")
     pooled = np.concatenate([[r["latency_ms"]["p99"]] for r in results.values()])
     verdict = "meets" if pooled.max() <= TARGET_P99_MS else "misses"
     print(f"\nWorst per-session p99 latency {pooled.max():.1f} ms: {verdict} the {TARGET_P99_MS:.0f} ms target.")
