@@ -6,6 +6,8 @@
 * :mod:`nnfb.trajectory.metrics` — the six skill metrics of a stroke (:func:`stroke_metrics`);
 * :mod:`nnfb.trajectory.convert` — a log's strokes as a stroke table (:func:`log_to_strokes`);
 * :mod:`nnfb.trajectory.scoring` — F1 of recovered boundaries against known ones (:func:`boundary_scores`).
+* :mod:`nnfb.trajectory.live` — feedback on raw samples as each stroke ends (:class:`RawFeedbackStream`, behind
+  ``python -m nnfb stream --raw``; imported on its own, as it loads the models' code).
 
 Typical use::
 
