@@ -83,7 +83,7 @@ def run(args: argparse.Namespace) -> int:
     if args.raw:
         from nnfb.trajectory.live import RawFeedbackStream
 
-        stream = RawFeedbackStream(bundle, sample_rate=args.rate, **options)
+        stream: FeedbackStream | RawFeedbackStream = RawFeedbackStream(bundle, sample_rate=args.rate, **options)
     else:
         stream = FeedbackStream(bundle, **options)
     stream.warm_up()  # before the first stroke arrives, so it is not the slow one

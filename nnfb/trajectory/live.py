@@ -256,6 +256,7 @@ class RawFeedbackStream:
         return (self.clock() - answer.read_at) * 1000.0
 
     def _answers(self, stroke: SegmentedStroke, line_no: int, read_at: float) -> Iterator[StreamAnswer]:
+        assert self.parser is not None  # a stroke is only segmented after the header set the parser
         ids = [stroke.participant if c == "participant" else stroke.session for c in self.parser.id_columns]
         values = [_cell(v) for v in ids] + [str(stroke.number), repr(float(stroke.start_time))]
         values += [repr(float(stroke.metrics[f])) for f in self._features]

@@ -239,7 +239,8 @@ def _sessions(frame: pd.DataFrame, where: str, lines: np.ndarray) -> tuple[Sessi
     change = np.flatnonzero([keys[i] != keys[i - 1] for i in range(1, n)]) + 1 if n > 1 else np.array([], int)
     starts = np.concatenate([[0], change]).astype(int)
     stops = np.concatenate([change, [n]]).astype(int)
-    spans, seen = [], {}
+    spans: list = []
+    seen: dict[tuple, int] = {}
     for start, stop in zip(starts, stops, strict=True):
         key = keys[start]
         if key in seen:
@@ -306,7 +307,7 @@ def _unit_warnings(where: str, time: np.ndarray, position: np.ndarray, force: np
                 f"{where}: the log is sampled at about {1.0 / interval:.3g} Hz; segmentation is designed and "
                 "measured for 15-100 Hz, so strokes may be missed or split."
             )
-        gaps = []
+        gaps: list = []
         for span in sessions:
             step = np.diff(time[span.start:span.stop])
             gaps.extend(span.start + int(i) for i in np.flatnonzero(step > GAP_FACTOR * interval))
