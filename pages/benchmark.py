@@ -19,7 +19,7 @@ from nnfb import (
 from nnfb.plots.evaluation import effectiveness_vs_time
 from ui.cache import sample_table
 from ui.config import SAMPLE_DIR, SAMPLE_TRAINING, method_label
-from ui.figures import ms_table, readable_figure4
+from ui.figures import ms_table, readable_figure4, show_figure
 from ui.frame import page_context
 from ui.widgets import show_table
 
@@ -142,7 +142,7 @@ with st.expander("Latency of one stroke searched alone, and quality beyond the p
     )
     show_table(quality_table(results), key="benchmark.quality", hide_index=False)
 st.subheader("Figure 4 · Effectiveness against time per suggestion")
-st.plotly_chart(readable_figure4(effectiveness_vs_time(effectiveness_summary(results))), key="benchmark.figure4")
+show_figure(readable_figure4(effectiveness_vs_time(effectiveness_summary(results))), key="benchmark.figure4")
 st.download_button(
     "Download the results (JSON)",
     results_to_json(results),

@@ -11,7 +11,7 @@ from nnfb import InputError, is_novice
 from nnfb.plots.progress import advice_counts, advice_figure, progress_figure, top_advice
 from ui import library
 from ui.config import MODEL_LABELS
-from ui.figures import readable_progress
+from ui.figures import readable_progress, show_figure
 from ui.frame import page_context
 from ui.keys import Keys
 from ui.progress import SessionView, cohort_frame, experts_ranges, metrics_side_by_side, recurring_advice
@@ -90,7 +90,7 @@ c.metric(
     **metric_delta(last[1] - first[1], f"{last[1] - first[1]:+.2f} since the first", unchanged="same as the first"),
     help="Mean confidence that a stroke is expert-like (0–1).",
 )
-st.plotly_chart(
+show_figure(
     readable_progress(progress_figure(
         labels,
         [ratings[s.id][0] for s in usable],
@@ -124,7 +124,7 @@ progress.empty()
 counts = [advice_counts(run.results) if run else {} for _, run in per_session]
 novices = [sum(r.predicted_novice for r in run.results) if run else 0 for _, run in per_session]
 feature_labels = {f.name: f.label for f in ctx.bundle.schema.features}
-st.plotly_chart(
+show_figure(
     advice_figure(
         labels,
         counts,

@@ -30,6 +30,7 @@ from ui import library
 from ui.cache import feedback_for
 from ui.config import OPENED, plain_method
 from ui.decisions import report_decisions
+from ui.figures import show_figure
 from ui.frame import review_context
 from ui.keys import Keys
 from ui.widgets import session_picker, show_table
@@ -240,8 +241,8 @@ show_table(
 )
 
 figures = report_figures(report)
-st.plotly_chart(figures["timeline"], key="report.timeline")
-st.plotly_chart(figures["ranges"], key="report.ranges")
+show_figure(figures["timeline"], key="report.timeline")
+show_figure(figures["ranges"], key="report.ranges")
 
 st.subheader("Every stroke (as in the HTML report)")
 show_table(stroke_table(report), key="report.table")

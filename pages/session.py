@@ -11,6 +11,7 @@ from nnfb import NOVICE_THRESHOLD
 from nnfb.plots.session import feature_ranges, probability_timeline
 from ui.advice import REACH_FILTERS, REACHES, advice_band, keep_by_reach, reach_label
 from ui.cache import feedback_for, session_probabilities
+from ui.figures import show_figure
 from ui.frame import review_context
 from ui.nav import go_to
 from ui.state import select_stroke, selected_stroke
@@ -80,7 +81,7 @@ if not len(rows):
 
 # -- timeline -------------------------------------------------------------------------------------------------
 ids = session.stroke_ids()
-st.plotly_chart(
+show_figure(
     probability_timeline(
         p[rows],
         stroke_ids=[ids[r] for r in rows],
@@ -143,7 +144,7 @@ if button_col.button("Open stroke", type="primary", key="session.open", use_cont
 
 band, band_labels = advice_band(run.settings.get("advice_ranges"), ctx.bundle.feature_names)
 with st.expander("This session's metrics against the range suggestions are kept in"):
-    st.plotly_chart(
+    show_figure(
         feature_ranges(
             session.X[rows], ctx.training.X, ctx.training.labels, ctx.bundle.schema, stroke_ids=[ids[r] for r in rows],
             band=band, band_label=band_labels,

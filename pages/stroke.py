@@ -25,6 +25,7 @@ from ui.advice import (
 from ui.cache import feedback_for, novice_rows, session_probabilities
 from ui.config import MODEL_LABELS, plain_method
 from ui.decisions import decision_panel
+from ui.figures import show_figure
 from ui.frame import review_context
 from ui.state import research_view, select_stroke, selected_stroke
 from ui.whatif import render_what_if
@@ -208,7 +209,7 @@ st.subheader("This stroke against experts and novices")
 target = nnfb_result.target if nnfb_result.changes else None
 band, band_labels = advice_band(nnfb_run.settings.get("advice_ranges"), bundle.feature_names)
 st.caption("The shaded band is the range a suggestion is kept in (the Tuning page lists it).")
-st.plotly_chart(
+show_figure(
     stroke_profile(values, ctx.training.X, ctx.training.labels, bundle.schema, target=target, band=band,
                    band_label=band_labels),
     key="stroke.profile",

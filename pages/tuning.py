@@ -13,7 +13,7 @@ from ui.bounds import bounds_editor, fill_range_cells, reset_bounds
 from ui.cache import advice_curve_data, feedback_for, lambda_curve_data, novice_rows
 from ui.config import plain_method
 from ui.context import refreshed
-from ui.figures import readable_lambda_curve
+from ui.figures import readable_lambda_curve, show_figure
 from ui.frame import review_context
 from ui.nav import go_to
 from ui.state import research_view, selected_stroke
@@ -107,7 +107,7 @@ st.caption(
 if novices.size:
     with st.spinner("NNFB's suggestions at each λ…"):
         curve = advice_curve_data(ctx)
-    st.plotly_chart(advice_curve_figure(curve, current=lam), key="tuning.advice_curve")
+    show_figure(advice_curve_figure(curve, current=lam), key="tuning.advice_curve")
     with st.expander("The numbers behind the curve"):
         columns = {
             "lam": "λ",
@@ -127,7 +127,7 @@ if novices.size:
             # Computed only when asked for: it reruns NNFB's search at every λ of the paper's grid after each change.
             if st.toggle("Show Figure 3 for this session", key="tuning.figure3"):
                 sweep = lambda_curve_data(ctx, novices.tolist())
-                st.plotly_chart(readable_lambda_curve(lambda_curve(sweep), sweep), key="tuning.lambda_curve")
+                show_figure(readable_lambda_curve(lambda_curve(sweep), sweep), key="tuning.lambda_curve")
                 figure3 = {
                     "lam": "λ",
                     "mean_changes": "mean metrics changed",

@@ -5,6 +5,7 @@ milliseconds with two significant digits."""
 from __future__ import annotations
 
 import re
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -64,3 +65,51 @@ def readable_progress(figure: go.Figure) -> go.Figure:
             trace.hovertemplate = (trace.hovertemplate or "").replace("mean expert probability", "mean confidence")
     figure.update_layout(yaxis={"title": "share / confidence"})
     return figure
+
+
+# The library's figure words an educator does not need, and the dashboard's for them.
+PLAIN_WORDS = (
+    ("mean expert probability", "mean confidence"),
+    ("expert probability", "confidence"),
+    ("Expert probability", "Confidence"),
+    ("mean H(x_f)", "mean confidence after"),
+    ("H(x_f) ≥ 0.5", "made expert-like"),
+    ("H(x_f)", "confidence after"),
+    ("λ (L1 weight)", "λ — preference for small changes"),
+)
+
+
+def _plain(text: object) -> object:
+    if not isinstance(text, str):
+        return text
+    for old, new in PLAIN_WORDS:
+        text = text.replace(old, new)
+    return text
+
+
+def plain_figure(figure: go.Figure) -> go.Figure:
+    """``figure`` with the library's research words (expert probability, H(x_f), L1 weight) replaced by the
+    dashboard's (confidence, preference for small changes) in titles, axis titles, legends, hovers and notes."""
+    def trace(t: Any) -> None:
+        for attribute in ("name", "hovertemplate", "hovertext", "text"):
+            value = getattr(t, attribute, None)
+            if isinstance(value, str):
+                setattr(t, attribute, _plain(value))
+            elif isinstance(value, (list, tuple)) and value and isinstance(value[0], str):
+                setattr(t, attribute, [_plain(v) for v in value])
+
+    figure.for_each_trace(trace)
+    figure.for_each_xaxis(lambda axis: axis.update(title_text=_plain(axis.title.text)) if axis.title.text else None)
+    figure.for_each_yaxis(lambda axis: axis.update(title_text=_plain(axis.title.text)) if axis.title.text else None)
+    if figure.layout.title.text:
+        figure.update_layout(title_text=_plain(figure.layout.title.text))
+    for annotation in figure.layout.annotations or ():
+        annotation.text = _plain(annotation.text)
+    return figure
+
+
+def show_figure(figure: go.Figure, key: str, container: Any = None, **kwargs: Any) -> None:
+    """``st.plotly_chart`` of a library figure in the dashboard's words (:func:`plain_figure`)."""
+    import streamlit as st
+
+    (container or st).plotly_chart(plain_figure(figure), key=key, **kwargs)

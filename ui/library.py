@@ -352,14 +352,15 @@ class Rated:
 def sessions_frame(sessions: Sequence[StoredSession], ratings: dict[int, tuple[float, float]],
                    reasons: dict[int, str] | None = None) -> pd.DataFrame:
     """The Sessions page's table: one row per stored session. "novice share" comes from the labels when the
-    session has them, else from the model; the model's own rating is shown beside it, or why it cannot rate it
-    (``reasons``: session id → words). Missing numbers are blank cells (the table's placeholder), never "None"."""
+    session has them, else from the model; the model's own rating is shown beside it, and in "current model" why
+    it cannot rate a session (``reasons``: session id → words). Missing numbers are blank cells (the table's
+    placeholder), never "None"."""
     reasons = reasons or {}
     rows = []
     for s in sessions:
         rated = ratings.get(s.id)
         share = s.novice_share if s.novice_share is not None else (rated[0] if rated else np.nan)
-        source = "labels" if s.novice_share is not None else ("model" if rated else reasons.get(s.id, "not rated"))
+        source = "labels" if s.novice_share is not None else ("model" if rated else "")
         rows.append(
             {
                 "id": s.id,
@@ -374,6 +375,7 @@ def sessions_frame(sessions: Sequence[StoredSession], ratings: dict[int, tuple[f
                 "runs": s.n_runs,
                 "source file": s.source_name,
                 "imported (UTC)": s.imported_at[:19].replace("T", " "),
+                "current model": "" if rated else reasons.get(s.id, "cannot rate it"),
             }
         )
     columns = [
@@ -389,6 +391,7 @@ def sessions_frame(sessions: Sequence[StoredSession], ratings: dict[int, tuple[f
         "runs",
         "source file",
         "imported (UTC)",
+        "current model",
     ]
     return pd.DataFrame(rows, columns=columns)
 

@@ -8,6 +8,7 @@ import streamlit as st
 
 from nnfb import Arrival, StrokeTable, is_novice
 from nnfb.plots.session import probability_timeline
+from ui.figures import show_figure
 from ui.widgets import metric_delta, ms_text, plain_caption
 
 REAL_TIME_LIMIT_MS = 1000.0  # the paper's limit: feedback within 1 s, before the next move
@@ -35,7 +36,7 @@ def timeline(strokes: Sequence[Arrival], session: StrokeTable) -> None:
     else:
         figure.update_xaxes(range=[0.5, len(session) + 0.5])
     figure.update_layout(height=300, uirevision="live")
-    st.plotly_chart(figure, key="live.timeline", config={"displayModeBar": False})
+    show_figure(figure, key="live.timeline", config={"displayModeBar": False})
 
 
 def card(item: Arrival, big: bool) -> None:

@@ -177,8 +177,8 @@ def _feedback_settings(bar: Any) -> None:
         key=Keys.RESEARCH,
         persist_state=SESSION_SCOPE,
         help="Shows what the paper's evaluation needs and an educator does not: the Benchmark page, NNFB's step "
-        "size (ε), the random seed, the methods' internal columns (which model each searched, proven optimal, "
-        "time), the paper's own NNFB and its Figure 3.",
+        "size, the random seed, the methods' internal columns (which model each works on, whether its answer is "
+        "proven optimal, its time), the paper's own NNFB and its Figure 3.",
     )
 
 

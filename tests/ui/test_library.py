@@ -65,5 +65,5 @@ def test_a_session_the_model_cannot_rate_says_why(tmp_path):
     (session,) = store.import_table(validate_frame(frame, name="x.csv", content_hash="x"), "x.csv").sessions
     table = sessions_frame([session], {}, {session.id: "other metrics (missing: magnification)"})
     row = table.iloc[0]
-    assert row["from"] == "other metrics (missing: magnification)"
+    assert row["current model"] == "other metrics (missing: magnification)" and row["from"] == ""
     assert pd.isna(row["novice share"]) and pd.isna(row["rated novice (model)"])

@@ -1,0 +1,371 @@
+"""The educator's workflow (issue 14), each bug of the walk with the test that showed it, and what was built on top:
+one session of a file at a time, uploads kept in the library only when the educator says so, the models and
+training tables a review used kept in the library (so "Open for review" works after a restart), decisions on the
+Stroke page in the library and the report, plain words with a research view, and the Progress page's comparison.
+
+The "held-out" data here is like the walk's: other metrics than the sample model's (``tip_force`` instead of
+``drill_force``, and ``magnification``), a training table of 3,000 strokes and a file with three sessions of one
+trainee (P11).
+"""
+
+from __future__ import annotations
+
+import json
+import re
+import shlex
+
+import numpy as np
+import pandas as pd
+import pytest
+import streamlit as st
+from streamlit.testing.v1 import AppTest
+
+from nnfb import SessionStore
+from tests.app.apptest import ROOT, open_app, unescaped
+
+FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
+SESSIONS = ROOT / "sample_data" / "sessions"
+
+
+def heldout_training() -> bytes:
+    frame = pd.read_csv(ROOT / "sample_data" / "mastoidectomy.csv").sample(3000, random_state=0).sort_index()
+    frame["magnification"] = np.random.default_rng(0).choice([6.0, 8.0, 10.0], len(frame))
+    return frame.rename(columns={"drill_force": "tip_force"}).to_csv(index=False).encode()
+
+
+def three_sessions(with_magnification: bool = True) -> bytes:
+    parts = []
+    for i in (1, 2, 3):
+        part = pd.read_csv(SESSIONS / f"novice13_session{i}.csv")
+        part["participant"], part["session"] = "P11", f"P11-S{i}"
+        parts.append(part)
+    frame = pd.concat(parts, ignore_index=True)
+    if with_magnification:
+        frame["magnification"] = 8.0
+        frame = frame.rename(columns={"drill_force": "tip_force"})
+    return frame.to_csv(index=False).encode()
+
+
+@pytest.fixture
+def library(tmp_path, monkeypatch) -> SessionStore:
+    """An empty library of this test's own, and a fresh server (no model or table of another test in memory)."""
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "sessions.db"))
+    restart()
+    return SessionStore(tmp_path / "sessions.db")
+
+
+def restart() -> None:
+    """What a server restart forgets: every cached model, table and result (the library file stays)."""
+    st.cache_resource.clear()
+    st.cache_data.clear()
+
+
+def upload_training(at: AppTest, data: bytes, name: str = "train.csv") -> None:
+    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
+    at.file_uploader(key="nnfb.training_upload").set_value((name, data, "text/csv")).run()
+    assert not at.exception, at.exception
+
+
+def upload_session(at: AppTest, data: bytes, name: str) -> None:
+    at.selectbox(key="nnfb.session_choice").set_value("upload").run()
+    at.file_uploader(key="nnfb.session_upload").set_value((name, data, "text/csv")).run()
+    assert not at.exception, at.exception
+
+
+def model_caption(at: AppTest) -> str:
+    return next(c.value for c in at.sidebar.caption if c.value.startswith("**Model:**"))
+
+
+def table_with(at: AppTest, column: str) -> pd.DataFrame:
+    return next(df.value for df in at.dataframe if column in df.value.columns)
+
+
+# -- bug 1: the what-if editor after leaving the Stroke page -------------------------------------------------------
+
+
+def test_what_if_keeps_the_stroke_values_after_leaving_the_stroke_page():
+    at = open_app("pages/stroke.py")
+    values = {f: at.number_input(key=f"whatif.{f}").value for f in FEATURES}
+    assert all(v > 0 for v in values.values()), values
+    at.switch_page("pages/session.py").run()
+    at.switch_page("pages/stroke.py").run()
+    assert not at.exception, at.exception
+    assert {f: at.number_input(key=f"whatif.{f}").value for f in FEATURES} == values  # not 0 for every metric
+    assert not any("Outside the range" in w.value for w in at.warning)
+    # An edit survives the round trip too; opening another stroke fills the inputs from that stroke.
+    at.number_input(key="whatif.drill_force").set_value(values["drill_force"] + 0.1).run()
+    at.switch_page("pages/tuning.py").run()
+    at.switch_page("pages/stroke.py").run()
+    assert at.number_input(key="whatif.drill_force").value == pytest.approx(values["drill_force"] + 0.1)
+    at.button(key="stroke.next").click().run()
+    assert at.number_input(key="whatif.drill_force").value != pytest.approx(values["drill_force"] + 0.1)
+
+
+# -- bug 2: the report reproduces itself ---------------------------------------------------------------------------
+
+
+def test_the_report_page_command_reproduces_its_records_with_the_narrowed_ranges(tmp_path, monkeypatch):
+    at = open_app("pages/report.py", **{"nnfb.methods": ["rr"], "nnfb.lam": 0.03})
+    shown = json.loads(next(j.value for j in at.json))
+    bounds = shown["effective_bounds"]
+    for name, entry in bounds.items():  # the experts' range, inside the valid range, is what was applied
+        assert entry["source"] == "experts", (name, entry)
+        assert entry["valid"][0] <= entry["lower"] < entry["upper"] <= entry["valid"][1]
+    assert any(entry["upper"] < entry["valid"][1] for entry in bounds.values())  # narrowed, not the valid range
+    code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
+    assert "--train-rows 2500" in code and "--expert-range 0.05" in code and "--lambda 0.03" in code
+    out = tmp_path / "again.json"
+    argv = shlex.split(code)[3:]
+    argv[argv.index("--out") + 1] = str(out)
+    from nnfb.cli import main
+
+    monkeypatch.chdir(ROOT)
+    assert main(argv) == 0
+    again = json.loads(out.read_text(encoding="utf-8"))
+    assert again["settings"]["model_id"] == shown["model_id"]  # the same model: same subset, same seed
+    assert again["settings"]["effective_bounds"] == bounds
+    messages = {(r["stroke"], r["method"]): r["message"] for r in again["records"]}
+    strokes = table_with(at, "NNFB suggestion")
+    page = {str(s): m for s, m in zip(strokes["stroke"], strokes["NNFB suggestion"], strict=True)
+            if re.match(r"(Increase|Decrease|No )", m)}
+    assert page and all(messages[(stroke, "nnfb")] == message for stroke, message in page.items())
+
+
+# -- bug 3: a dead end after a server restart ----------------------------------------------------------------------
+
+
+def test_after_a_restart_a_stored_session_opens_with_the_model_it_was_reviewed_with(library, monkeypatch):
+    at = open_app("pages/overview.py")
+    upload_training(at, heldout_training())
+    upload_session(at, three_sessions(), "p11.csv")
+    assert any("Stored in the session library as sessions" in s.value for s in at.sidebar.success)
+    stored = library.list_sessions(trainee="P11")
+    assert [s.session for s in stored] == ["P11-S1", "P11-S2", "P11-S3"]
+    assert {library.session_model(s.id).status for s in stored} == {"stored"}
+    assert len(library.training_tables()) == 1 and library.training_tables()[0].name == "train.csv"
+
+    restart()  # the uploaded table and its model are gone from memory; the library keeps them
+    import ui.cache
+
+    trained, real = [], ui.cache.load_or_train
+
+    def load_or_train(table, *args, **kwargs):
+        trained.append(table.name)
+        return real(table, *args, **kwargs)
+
+    monkeypatch.setattr(ui.cache, "load_or_train", load_or_train)
+    at = open_app("pages/sessions.py")
+    at.selectbox(key="sessions.chosen").set_value(stored[1].id).run()
+    at.button(key="sessions.open").click().run()
+    assert not at.exception, at.exception
+    assert not at.error, [e.value for e in at.error]
+    assert at.title[0].value == "Session" and "train.csv" not in trained  # the stored model, not retrained
+    assert "Library #" in model_caption(at) or "kept in the session library" in model_caption(at)
+    assert "magnification" in table_with(at, "NNFB suggestion").columns  # the session's own metrics
+    assert at.selectbox(key="nnfb.training_choice").value == "stored-model"
+
+
+def test_when_the_model_is_really_gone_the_message_says_so_and_what_to_do(library):
+    at = open_app("pages/overview.py")
+    upload_training(at, heldout_training())
+    upload_session(at, three_sessions(), "p11.csv")
+    (first, *_) = library.list_sessions(trainee="P11")
+    library.erase_trainee("E01")  # a trainee of the training table: the models trained on it go with it
+    assert library.session_model(first.id).status == "gone"
+    restart()
+    at = open_app("pages/sessions.py")
+    at.selectbox(key="sessions.chosen").set_value(first.id).run()
+    at.button(key="sessions.open").click().run()
+    assert not at.exception, at.exception
+    said = " ".join(t.value for t in at.main.text)
+    assert "is no longer stored" in said and "retrain" in said, said
+    assert "Rename or add the column" not in said
+    # The sample model lacks the session's seventh metric: no "open with the current model" offer, and the
+    # Sessions table and Progress say why it cannot rate them, instead of a bare "Left out" or "None".
+    assert not any(b.key == "sessions.open_current" for b in at.button)
+    frame = table_with(at, "source file")
+    assert (frame.loc[frame["trainee"] == "P11", "current model"] == "other metrics (missing: drill_force)").all()
+    assert not frame.astype(str).isin(["None", "nan"]).any().any() or frame["rated novice (model)"].isna().any()
+    assert all(df.proto.placeholder == "" and df.proto.HasField("placeholder") for df in at.dataframe)
+    at.switch_page("pages/progress.py").run()
+    at.selectbox(key="progress.trainee").set_value("P11").run()
+    assert not at.exception, at.exception
+    assert not any(w.value.startswith("Left out") for w in at.warning)
+    assert any("P11-S1" in t.value and "missing drill_force" in t.value for t in at.main.text)
+
+
+# -- bug 4: a training upload does not review its own participants ------------------------------------------------
+
+
+def test_a_training_upload_reviews_none_of_its_participants_and_says_once_what_to_upload(library):
+    at = open_app("pages/session.py")
+    upload_training(at, heldout_training())
+    caption = model_caption(at)
+    assert "participant" not in caption.split("**Reviewing:**")[1] and "no session yet" in caption, caption
+    notes = [n.value for n in [*at.warning, *at.info] if "sample session" in n.value.lower()]
+    assert len(notes) == 1 and "upload a session recorded with them" in notes[0], notes
+    assert not any("does not fit" in w.value for w in at.warning)
+    upload_session(at, three_sessions(), "p11.csv")
+    assert not any("sample session" in n.value.lower() for n in [*at.warning, *at.info])
+    assert at.title[0].value == "Session"
+
+
+# -- bug 5: one session of a file at a time ------------------------------------------------------------------------
+
+
+def test_a_file_with_several_sessions_is_reviewed_one_session_at_a_time(library):
+    at = open_app("pages/session.py")
+    upload_session(at, three_sessions(with_magnification=False), "p11.csv")
+    assert any("It holds 3 sessions" in s.value for s in at.sidebar.success)
+    picker = at.selectbox(key="nnfb.pick")
+    assert picker.options == ["P11 · P11-S1 (320 strokes)", "P11 · P11-S2 (300 strokes)", "P11 · P11-S3 (280 strokes)"]
+    assert len(table_with(at, "NNFB suggestion")) == 320
+    picker.select_index(2).run()
+    assert len(table_with(at, "NNFB suggestion")) == 280
+    for page in ("pages/stroke.py", "pages/live.py", "pages/report.py"):  # the same session on every page
+        at.switch_page(page).run()
+        assert not at.exception, (page, at.exception)
+        assert at.selectbox(key="nnfb.pick").value == 2, page
+    assert "Feedback report: P11, session P11-S3" in [t.value for t in at.text]
+
+
+# -- bug 6: uploads are stored only when the educator says so, and it says so --------------------------------------
+
+
+def test_uploads_are_stored_only_with_the_switch_on_and_the_switch_is_remembered(library):
+    at = open_app("pages/session.py")
+    at.selectbox(key="nnfb.session_choice").set_value("upload").run()
+    assert at.toggle(key="nnfb.store_uploads").value is True
+    at.toggle(key="nnfb.store_uploads").set_value(False).run()
+    upload_session(at, (SESSIONS / "novice13_session2.csv").read_bytes(), "mine.csv")
+    message = next(s.value for s in at.sidebar.success if "mine.csv" in s.value)
+    assert "Not stored in the session library" in message
+    assert library.list_sessions() == []
+    at.switch_page("pages/tuning.py").run()
+    at.switch_page("pages/session.py").run()
+    assert at.toggle(key="nnfb.store_uploads").value is False  # remembered across pages
+    at.toggle(key="nnfb.store_uploads").set_value(True).run()
+    upload_session(at, (SESSIONS / "novice13_session3.csv").read_bytes(), "again.csv")
+    message = next(s.value for s in at.sidebar.success if "again.csv" in s.value)
+    (stored,) = library.list_sessions()
+    assert f"Stored in the session library as session {stored.id}." in message
+
+
+# -- educator decisions --------------------------------------------------------------------------------------------
+
+
+def test_a_decision_is_stored_with_who_and_when_shown_and_put_in_the_report(library):
+    at = open_app("pages/stroke.py", **{"nnfb.methods": ["rr"]})
+    assert any(b.key == "decision.store" for b in at.button)  # the sample session is not in the library yet
+    at.button(key="decision.store").click().run()
+    assert not at.exception, at.exception
+    (session,) = library.list_sessions()
+    at.text_area(key="decision.note").input("Pressure first, then speed.").run()
+    at.button(key="decision.save").click().run()
+    assert not at.exception, at.exception
+    (decision,) = library.decisions(session.id)
+    assert decision.action == "accept" and decision.method == "nnfb" and decision.note == "Pressure first, then speed."
+    assert decision.educator is None and decision.created_at  # local install: shown as "local"
+    shown = " ".join(t.value for t in at.main.text)
+    assert "Accepted: NNFB" in shown and "— local, " in shown and "Pressure first, then speed." in shown
+    assert {b.key for b in at.get("download_button")} >= {"decision.csv", "decision.json"}
+    # An edit is the educator's own change, marked as theirs.
+    at.radio(key="decision.action").set_value("edit").run()
+    at.selectbox(key="decision.metric").set_value("drill_force").run()
+    at.number_input(key="decision.value").set_value(0.5).run()
+    at.button(key="decision.save").click().run()
+    assert not at.exception, at.exception
+    (edited,) = library.decisions(session.id)
+    assert edited.action == "edit" and edited.suggested_by == "educator" and edited.changes[0].to_value == 0.5
+    assert len(library.decisions(session.id, history=True)) == 2  # history kept
+    assert "the educator's advice, not a method's" in " ".join(t.value for t in at.main.text)
+    at.switch_page("pages/report.py").run()
+    assert not at.exception, at.exception
+    assert any("1 educator decision(s)" in c.value for c in at.caption)
+    strokes = table_with(at, "NNFB suggestion")
+    assert strokes["decision"].str.len().gt(0).sum() == 1 if "decision" in strokes.columns else True
+
+
+# -- plain words and the research view -----------------------------------------------------------------------------
+
+RESEARCH_WORDS = re.compile(r"H\(x|x_f|L1 weight|ε|searched on|expert probability|effectiveness \(share", re.I)
+
+
+def _texts(at: AppTest) -> list[str]:
+    from google.protobuf.json_format import MessageToDict
+
+    out = []
+    for element in [*at.main, *at.sidebar]:
+        proto = getattr(element, "proto", None)
+        if proto is not None:
+            out.append(json.dumps(MessageToDict(proto), ensure_ascii=False))
+    for df in at.dataframe:
+        out.extend(map(str, df.value.columns))
+    return out
+
+
+@pytest.mark.parametrize("page", ["overview", "session", "stroke", "tuning", "report", "live", "progress"])
+def test_the_educator_s_path_has_no_research_words(page):
+    at = open_app(f"pages/{page}.py")
+    found = [m.group(0) for text in _texts(at) for m in [RESEARCH_WORDS.search(text)] if m]
+    assert not found, found
+
+
+def test_the_research_view_is_one_remembered_switch():
+    from ui.nav import available_pages
+
+    assert "pages/benchmark.py" not in available_pages(research=False)
+    assert "pages/benchmark.py" in available_pages(research=True)
+    at = open_app("pages/stroke.py", **{"nnfb.methods": ["ilp"]})
+    assert "searched on" not in table_with(at, "suggestion").columns
+    assert not any(s.key == "nnfb.eps" for s in at.select_slider)
+    at.toggle(key="nnfb.research").set_value(True).run()
+    assert {"searched on", "proven optimal", "time", "paper's name"} <= set(table_with(at, "suggestion").columns)
+    assert any(s.key == "nnfb.eps" for s in at.select_slider)
+    at.switch_page("pages/tuning.py").run()
+    assert at.toggle(key="nnfb.research").value is True  # remembered across pages
+    assert any(t.key == "tuning.figure3" for t in at.toggle)
+    method = table_with(at, "suggestion")["method"].tolist()
+    assert "random forest: best single split" in method  # ILP by what it does
+
+
+# -- Progress: one stated model, two sessions side by side, the cohort ---------------------------------------------
+
+
+def test_progress_compares_two_sessions_and_shows_the_cohort(library):
+    for path in sorted(SESSIONS.glob("*.csv")):
+        library.import_file(path)
+    at = open_app("pages/progress.py")
+    assert not at.exception, at.exception
+    assert any("Every session is rated by one model" in unescaped(c.value) for c in at.caption)
+    metrics = table_with(at, "experts' range")
+    assert len(metrics) == len(FEATURES)
+    a_label, b_label = at.selectbox(key="progress.compare_a").value, at.selectbox(key="progress.compare_b").value
+    assert a_label != b_label
+    inside = [c for c in metrics.columns if c.endswith("in experts' range")]
+    assert len(inside) == 2 and metrics[inside].apply(lambda c: c.between(0, 1)).all().all()
+    advice = table_with(at, "recurs")
+    assert len(advice) >= 1 and advice["advice"].str.match(r"^(Increase|Decrease) ").all()
+    cohort = table_with(at, "novice share, latest")
+    assert set(cohort["trainee"]) == {"N13", "E03"}
+    assert not cohort["change"].str.contains("-0|−0", regex=True).any()
+    deltas = [m.proto.delta for m in at.metric]
+    assert not any(re.fullmatch(r"[-−]0(\.0+)?( .*)?", d) for d in deltas), deltas
+
+
+def test_metric_deltas_that_round_to_zero_are_grey_and_never_minus_zero():
+    from ui.widgets import metric_delta
+
+    assert metric_delta(-0.001, "-0.00 since the first") == {"delta": "no change", "delta_color": "off",
+                                                            "delta_arrow": "off"}
+    assert metric_delta(-0.2, "-0.20 since the first")["delta_color"] == "normal"
+    assert metric_delta(0.05, "+5 points", inverse=True)["delta_color"] == "inverse"
+
+
+def test_times_are_milliseconds_with_two_significant_digits():
+    from ui.figures import ms_table
+    from ui.widgets import ms_text
+
+    assert ms_text(0.000123) == "0.12 ms" and ms_text(0.0456) == "46 ms" and ms_text(1.234) == "1,200 ms"
+    table = pd.DataFrame({"D1": ["0.000123456789 ± 0.000045678", "–"]}, index=["nnfb", "ilp"])
+    assert ms_table(table)["D1"].tolist() == ["0.12 ± 0.046 ms", "–"]
