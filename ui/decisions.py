@@ -68,7 +68,8 @@ def report_decisions(ctx: AppContext, together: Sequence[SessionGroup] | None, m
 
 
 def describe(decision: Decision, ctx: AppContext) -> str:
-    """``Accepted NNFB's suggestion — local, 2026-12-15 12:30 UTC. Note: …`` (plain text: it holds the note)."""
+    """``Accepted the suggestion (NNFB: …) — local, 2026-12-15 12:30 UTC. Note: …`` (plain text: it holds the
+    note)."""
     when = decision.created_at[:16].replace("T", " ") + " UTC"
     who = library.educator_name(decision.educator)
     if decision.action == "edit":
@@ -79,7 +80,7 @@ def describe(decision: Decision, ctx: AppContext) -> str:
         )
         what = f"{DONE['edit']} (the educator's advice, not a method's): {changes}"
     else:
-        what = f"{DONE[decision.action]}: {plain_method(decision.method or '')}'s suggestion"
+        what = f"{DONE[decision.action]} the suggestion ({plain_method(decision.method or '')})"
     note = f"\nNote: {decision.note}" if decision.note else ""
     return f"{what} — {who}, {when}.{note}"
 

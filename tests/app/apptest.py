@@ -9,11 +9,14 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import numpy as np
+import pandas as pd
 from streamlit.testing.v1 import AppTest
 
 ROOT = Path(__file__).resolve().parents[2]
 APP = str(ROOT / "app.py")
 TIMEOUT = 240  # the first run trains the models
+SESSIONS = ROOT / "sample_data" / "sessions"
 
 
 BOXES = ("Success", "Warning", "Info", "Error")
@@ -43,3 +46,27 @@ def open_app(page: str = "pages/overview.py", timeout: float = TIMEOUT, **state)
     at.run()
     assert not at.exception, at.exception
     return at
+
+
+# -- the "held-out" data of the walk (issue 14): other metrics than the sample model's -----------------------------
+
+
+def heldout_training() -> bytes:
+    """A training table of 3,000 strokes with ``tip_force`` instead of ``drill_force`` and a ``magnification``."""
+    frame = pd.read_csv(ROOT / "sample_data" / "mastoidectomy.csv").sample(3000, random_state=0).sort_index()
+    frame["magnification"] = np.random.default_rng(0).choice([6.0, 8.0, 10.0], len(frame))
+    return frame.rename(columns={"drill_force": "tip_force"}).to_csv(index=False).encode()
+
+
+def three_sessions(with_magnification: bool = True) -> bytes:
+    """Three sessions of one trainee (P11-S1, S2, S3: 320, 300 and 280 strokes) in one file."""
+    parts = []
+    for i in (1, 2, 3):
+        part = pd.read_csv(SESSIONS / f"novice13_session{i}.csv")
+        part["participant"], part["session"] = "P11", f"P11-S{i}"
+        parts.append(part)
+    frame = pd.concat(parts, ignore_index=True)
+    if with_magnification:
+        frame["magnification"] = 8.0
+        frame = frame.rename(columns={"drill_force": "tip_force"})
+    return frame.to_csv(index=False).encode()

@@ -14,36 +14,15 @@ import json
 import re
 import shlex
 
-import numpy as np
 import pandas as pd
 import pytest
 import streamlit as st
 from streamlit.testing.v1 import AppTest
 
 from nnfb import SessionStore
-from tests.app.apptest import ROOT, open_app, unescaped
+from tests.app.apptest import ROOT, SESSIONS, heldout_training, open_app, three_sessions, unescaped
 
 FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
-SESSIONS = ROOT / "sample_data" / "sessions"
-
-
-def heldout_training() -> bytes:
-    frame = pd.read_csv(ROOT / "sample_data" / "mastoidectomy.csv").sample(3000, random_state=0).sort_index()
-    frame["magnification"] = np.random.default_rng(0).choice([6.0, 8.0, 10.0], len(frame))
-    return frame.rename(columns={"drill_force": "tip_force"}).to_csv(index=False).encode()
-
-
-def three_sessions(with_magnification: bool = True) -> bytes:
-    parts = []
-    for i in (1, 2, 3):
-        part = pd.read_csv(SESSIONS / f"novice13_session{i}.csv")
-        part["participant"], part["session"] = "P11", f"P11-S{i}"
-        parts.append(part)
-    frame = pd.concat(parts, ignore_index=True)
-    if with_magnification:
-        frame["magnification"] = 8.0
-        frame = frame.rename(columns={"drill_force": "tip_force"})
-    return frame.to_csv(index=False).encode()
 
 
 @pytest.fixture
@@ -267,7 +246,8 @@ def test_a_decision_is_stored_with_who_and_when_shown_and_put_in_the_report(libr
     assert decision.action == "accept" and decision.method == "nnfb" and decision.note == "Pressure first, then speed."
     assert decision.educator is None and decision.created_at  # local install: shown as "local"
     shown = " ".join(t.value for t in at.main.text)
-    assert "Accepted: NNFB" in shown and "— local, " in shown and "Pressure first, then speed." in shown
+    assert "Accepted the suggestion (NNFB: neural network, a value experts use) — local, " in shown, shown
+    assert "— local, " in shown and "Pressure first, then speed." in shown
     assert {b.key for b in at.get("download_button")} >= {"decision.csv", "decision.json"}
     # An edit is the educator's own change, marked as theirs.
     at.radio(key="decision.action").set_value("edit").run()

@@ -1,31 +1,43 @@
-"""End to end in a real browser: ``streamlit run app.py``, a deep link first, the sample session's advice (varied;
-a stroke whose suggestion is not enough, with its warning, drivers and alternatives), upload a session, open a
-novice stroke, move λ.
+"""End to end in a real browser, at 1280×800 (a laptop screen).
+
+1. ``streamlit run app.py``, a deep link first, the sample session's advice (varied; a stroke whose suggestion is not
+   enough, with its warning, drivers and alternatives), upload a session, open a novice stroke, move λ, the Tuning,
+   Report and (in the research view) Benchmark pages.
+2. The educator's whole workflow (issue 14): upload a training table and a file with three sessions, pick one, open
+   its strokes, move λ, accept a suggestion with a note, restart the server, reopen the session from the library
+   (with the model it was reviewed with), see the decision again, compare sessions on Progress and download the
+   debrief.
 
 What AppTest cannot see: that the pages really render in Chromium, that a deep link (``/stroke``) as the very
-first visit of a fresh server opens the page with its sidebar, that the upload widget works, and that the browser
-console stays free of errors. Saves a screenshot of every page in a temporary folder, or in ``$NNFB_SCREENSHOTS_DIR``
-(``./dev.sh screenshots`` makes the README's, in ``docs/screenshots/``).
+first visit of a fresh server opens the page with its sidebar, that the upload widget works, that nothing is cut at
+1280 px, that a download arrives, and that the browser console stays free of errors. Saves a screenshot of every
+page in a temporary folder, or in ``$NNFB_SCREENSHOTS_DIR`` (``./dev.sh screenshots`` makes the README's, in
+``docs/screenshots/``).
 Runs wherever Debian's Chromium is at /usr/bin/chromium (CI installs it); skipped, with the reason, elsewhere.
 """
 
 from __future__ import annotations
 
+import contextlib
 import os
 import re
+from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import pytest
 
+from tests.app.apptest import heldout_training, three_sessions
 from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboard, stop, wait_healthy
 
 SHOTS_ENV = "NNFB_SCREENSHOTS_DIR"
 SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session2.csv"
+VIEWPORT = {"width": 1280, "height": 800}
 # Streamlit's frontend, opened on a page's URL, first probes that page's path for its server endpoints and then the
 # root (streamlit/streamlit#7074, open): two 404s in the console that say nothing about the app.
 DEEP_LINK_PROBE = re.compile(r"status of 404 \(Not Found\) \(http://[^/]+/[\w-]+/_stcore/(health|host-config)\)$")
 STARTUP_TIMEOUT = 60  # seconds until the server answers its health check
 FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page trains the models
+NOTE = "Lighter pressure first, then speed <b>ok</b>"  # a note as an educator types it, markup included
 
 pytestmark = pytest.mark.browser
 
@@ -36,23 +48,28 @@ if not CHROMIUM.exists():
 sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
 
 
+@contextlib.contextmanager
+def dashboard(env: Mapping[str, str], log_path: Path) -> Iterator[str]:
+    """A running ``streamlit run app.py`` with ``env`` added to this process's environment; yields its URL."""
+    with log_path.open("a") as log:
+        process, url = start_dashboard({**os.environ, "PYTHONPATH": str(ROOT), **env}, log)
+        try:
+            if not wait_healthy(process, url, STARTUP_TIMEOUT):
+                pytest.fail(f"streamlit did not start; see {log_path}")
+            yield url
+        finally:
+            stop(process)
+
+
 @pytest.fixture(scope="module")
 def server(tmp_path_factory):
-    log = (tmp_path_factory.mktemp("streamlit") / "server.log").open("w")
     env = {
-        **os.environ,
         "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
         "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),  # trains afresh, leaves no files behind
-        "PYTHONPATH": str(ROOT),
+        "NNFB_DB": str(tmp_path_factory.mktemp("library") / "sessions.db"),  # a library of its own
     }
-    process, url = start_dashboard(env, log)
-    if not wait_healthy(process, url, STARTUP_TIMEOUT):
-        process.kill()
-        log.close()
-        pytest.fail(f"streamlit did not start; see {log.name}")
-    yield url
-    stop(process)
-    log.close()
+    with dashboard(env, tmp_path_factory.mktemp("streamlit") / "server.log") as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
@@ -65,23 +82,35 @@ def shots(tmp_path_factory) -> Path:
 
 
 @pytest.fixture(scope="module")
-def page(server, shots):
+def browser():
     with sync_api.sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        context = browser.new_context(viewport={"width": 1500, "height": 1100})
-        tab = context.new_page()
-        tab.console_errors = []
-        tab.on(
-            "console",
-            lambda message: (
-                message.type == "error"
-                and tab.console_errors.append(f"{message.text} ({message.location.get('url', '')})")
-            ),
-        )
-        tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
-        tab.server, tab.shots = server, shots
-        yield tab
-        browser.close()
+        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield chromium
+        chromium.close()
+
+
+def new_tab(browser, url: str, shots: Path):
+    """A new browser session (its own cookies and Streamlit session) at 1280×800, collecting console errors."""
+    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
+    tab = context.new_page()
+    tab.console_errors = []
+    tab.on(
+        "console",
+        lambda message: (
+            message.type == "error"
+            and tab.console_errors.append(f"{message.text} ({message.location.get('url', '')})")
+        ),
+    )
+    tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
+    tab.server, tab.shots = url, shots
+    return tab
+
+
+@pytest.fixture(scope="module")
+def page(browser, server, shots):
+    tab = new_tab(browser, server, shots)
+    yield tab
+    tab.context.close()
 
 
 def settle(page) -> None:
@@ -97,10 +126,29 @@ def settle(page) -> None:
     page.wait_for_timeout(300)
 
 
-def check_clean(page, name: str, screenshot: bool = True) -> None:
+# Elements whose text is cut when it does not fit: buttons, tabs, metric values and labels, select boxes; with
+# ``tables``, a table that scrolls sideways (a session's table of every metric may; the Stroke page's may not).
+CUT = """(tables) => {
+  const cut = [];
+  const selectors = '[data-testid="stButton"] button p, [data-testid="stDownloadButton"] button p, '
+    + '[data-testid="stMetricValue"] div, [data-testid="stMetricLabel"] p, [data-testid="stSelectbox"] div[value], '
+    + 'button[role="tab"] p, [data-testid="stSidebarNav"] span';
+  for (const el of document.querySelectorAll(selectors)) {
+    if (el.offsetParent !== null && el.scrollWidth > el.clientWidth + 1) cut.push(el.innerText.trim());
+  }
+  for (const grid of tables ? document.querySelectorAll('[data-testid="stDataFrame"] .dvn-scroller') : []) {
+    if (grid.scrollWidth > grid.clientWidth + 1) cut.push('a table wider than its frame');
+  }
+  return cut;
+}"""
+
+
+def check_clean(page, name: str, screenshot: bool = True, tables: bool = False) -> None:
     assert page.locator('[data-testid="stException"]').count() == 0, f"{name}: the page shows an exception"
     errors = [e for e in page.console_errors if not DEEP_LINK_PROBE.search(e)]
     assert not errors, f"{name}: browser console errors: {errors}"
+    cut = page.evaluate(CUT, tables)
+    assert not cut, f"{name}: cut at {VIEWPORT['width']} px: {cut}"
     if screenshot:
         page.wait_for_timeout(1500)  # tables and charts draw on a canvas a moment after the run ends
         page.screenshot(path=str(page.shots / f"{name}.png"))
@@ -115,6 +163,38 @@ def visible_cells(page, pattern: str) -> list[str]:
 
 def open_page(page, title: str) -> None:
     page.locator('[data-testid="stSidebarNav"]').get_by_text(title, exact=True).click()
+    settle(page)
+
+
+def choose(page, container, label: str, option: str) -> None:
+    """Pick ``option`` of the select box labelled ``label`` in ``container``."""
+    box = container.locator('[data-testid="stSelectbox"]').filter(has_text=label).get_by_role("combobox")
+    listed = page.get_by_role("option", name=option, exact=True)
+    try:
+        for _ in range(3):  # a click that lands while the box scrolls into view only focuses it
+            box.click()
+            with contextlib.suppress(sync_api.TimeoutError):
+                page.get_by_role("listbox").wait_for(timeout=3000)
+                break
+        listed.click()
+    except sync_api.TimeoutError as err:  # say what was offered instead
+        page.screenshot(path=str(page.shots / "failed-choice.png"))
+        raise AssertionError(f"{label!r} offers {page.get_by_role('option').all_inner_texts()}, not {option!r}") from err
+    settle(page)
+
+
+def upload(page, label: str, name: str, data: bytes) -> None:
+    sidebar = page.locator('[data-testid="stSidebar"]')
+    field = sidebar.locator('[data-testid="stFileUploader"]').filter(has_text=label)
+    field.locator('input[type="file"]').set_input_files({"name": name, "mimeType": "text/csv", "buffer": data})
+
+
+def lambda_right(page) -> None:
+    """Move λ one step up with the keyboard."""
+    lam = page.locator('[data-testid="stSidebar"] [data-testid="stSlider"]').filter(
+        has_text="λ — preference for small changes")
+    lam.get_by_role("slider").focus()
+    page.keyboard.press("ArrowRight")
     settle(page)
 
 
@@ -133,7 +213,7 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     expect(page.get_by_text("Page not found")).to_have_count(0)
     assert page.url.rstrip("/").endswith("/stroke"), page.url
     check_clean(page, "deep link to /stroke", screenshot=False)
-    page.get_by_role("button", name="Next novice stroke →").click()  # the first click after a deep link counts
+    page.get_by_role("button", name="Next novice →").click()  # the first click after a deep link counts
     settle(page)
     expect(page.get_by_text(re.compile(r"novice stroke 2 of"))).to_be_visible()
     check_clean(page, "deep link, next stroke", screenshot=False)
@@ -189,14 +269,11 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     settle(page)
     expect(page.get_by_role("heading", name="NNFB's suggestion")).to_be_visible(timeout=60_000)
     expect(page.get_by_text(re.compile(r"rated expert-like|novice stroke 1 of"))).to_be_visible()
-    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0,"))).to_be_visible()  # the library's default
+    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0 "))).to_be_visible()  # the library's default
 
     # Move λ one step with the keyboard and see the suggestion recomputed with the new value.
-    lam = sidebar.locator('[data-testid="stSlider"]').filter(has_text="λ — preference for small changes")
-    lam.get_by_role("slider").focus()
-    page.keyboard.press("ArrowRight")
-    settle(page)
-    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.01,"))).to_be_visible(timeout=30_000)
+    lambda_right(page)
+    expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.01 "))).to_be_visible(timeout=30_000)
     box = main.locator('[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentWarning"], '
                        '[data-testid="stAlertContentInfo"]').first
     expect(box).to_contain_text(re.compile(r"expert-like|No change possible"))
@@ -213,7 +290,10 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
         open_page(page, "Report")
         check_clean(page, "report")
 
-    # A tiny run of the evaluation protocol, so the screenshot shows Tables 1-2 and Figure 4.
+    # A tiny run of the evaluation protocol, so the screenshot shows Tables 1-2 and Figure 4: research view only.
+    expect(page.locator('[data-testid="stSidebarNav"]').get_by_text("Benchmark", exact=True)).to_have_count(0)
+    sidebar.get_by_text("Research view").click()
+    settle(page)
     open_page(page, "Benchmark")
     page.get_by_role("spinbutton", name="Training strokes per data set").fill("2500")
     page.get_by_role("spinbutton", name="Strokes scored per held-out novice").fill("10")
@@ -222,3 +302,94 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     settle(page)
     expect(page.get_by_role("heading", name="Figure 4 · Effectiveness against time per suggestion")).to_be_visible()
     check_clean(page, "benchmark")
+
+
+def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_path):
+    """Upload a training table and a three-session file, pick a session, open strokes, move λ, accept with a note;
+    restart the server; reopen the session from the library; the decision is still there; export the debrief."""
+    expect = sync_api.expect
+    expect.set_options(timeout=60_000)
+    env = {"NNFB_APP_TRAIN_ROWS": "4000", "NNFB_DB": str(tmp_path / "sessions.db"),
+           "NNFB_MODEL_CACHE": str(tmp_path / "models-1")}
+    log = tmp_path / "server.log"
+    with dashboard(env, log) as url:
+        page = new_tab(browser, url, shots)
+        page.goto(url)
+        expect(page.get_by_role("heading", name="Feedback for simulator strokes")).to_be_visible(
+            timeout=FIRST_PAGE_TIMEOUT)
+        settle(page)
+        sidebar, main = page.locator('[data-testid="stSidebar"]'), page.locator('[data-testid="stMain"]')
+        expect(main.get_by_role("heading", name="Glossary")).to_be_visible()
+
+        choose(page, sidebar, "Labelled strokes the models learn from", "Upload my own labelled table (CSV)…")
+        expect(sidebar.get_by_text("Keep my uploads in the session library")).to_be_visible()
+        upload(page, "Training table CSV", "train.csv", heldout_training())
+        expect(sidebar.get_by_text("Loaded 3,000 strokes from train.csv")).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)
+        settle(page)
+        choose(page, sidebar, "Trainee session", "Upload a session (CSV)…")
+        upload(page, "Session CSV", "p11.csv", three_sessions())
+        expect(sidebar.get_by_text(re.compile(r"It holds 3 sessions.*Stored in the session library as sessions"))
+               ).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)
+        settle(page)
+
+        open_page(page, "Session")
+        choose(page, main, "This file holds 3 sessions", "P11 · P11-S2 (300 strokes)")
+        expect(page.get_by_text("300 of 300")).to_be_visible()
+        check_clean(page, "session")
+        page.get_by_role("button", name="Open stroke").click()
+        settle(page)
+        expect(page.get_by_role("heading", name="NNFB's suggestion")).to_be_visible()
+        page.get_by_role("button", name="Next novice →").click()
+        settle(page)
+        expect(page.get_by_text(re.compile(r"novice stroke 2 of"))).to_be_visible()
+        lambda_right(page)
+        expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.01 "))).to_be_visible()
+
+        page.get_by_role("heading", name="Your decision").scroll_into_view_if_needed()
+        main.get_by_label("Note (optional, plain text)").fill(NOTE)
+        page.keyboard.press("Control+Enter")  # the text area's value reaches the server before the button's click
+        settle(page)
+        page.get_by_role("button", name="Save the decision").click()
+        settle(page)
+        decided = main.locator('[data-testid="stText"]').filter(has_text="Accepted the suggestion (NNFB")
+        expect(decided).to_contain_text(NOTE)  # the note as typed: text, never markup
+        check_clean(page, "stroke", tables=True)
+        page.context.close()
+
+    # A restart: a new server, an empty model cache, the same library. The session opens with its stored model.
+    env["NNFB_MODEL_CACHE"] = str(tmp_path / "models-2")
+    with dashboard(env, log) as url:
+        page = new_tab(browser, url, shots)
+        page.goto(f"{url}/sessions")
+        expect(page.get_by_role("heading", name="Sessions", exact=True)).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)
+        settle(page)
+        sidebar, main = page.locator('[data-testid="stSidebar"]'), page.locator('[data-testid="stMain"]')
+        check_clean(page, "sessions")
+        choose(page, main, "Session", re.compile(r"#\d+ · P11 · P11-S2 · 300 strokes"))
+        page.get_by_role("button", name="Open for review").click()
+        settle(page)
+        expect(page.get_by_role("heading", name="Session", exact=True)).to_be_visible()
+        expect(main.locator('[data-testid="stAlertContentError"]')).to_have_count(0)
+        expect(sidebar.get_by_text("kept in the session library")).to_be_visible()
+        expect(page.get_by_text("300 of 300")).to_be_visible()
+
+        open_page(page, "Stroke")
+        page.get_by_role("button", name="Next novice →").click()
+        settle(page)
+        decided = main.locator('[data-testid="stText"]').filter(has_text="Accepted the suggestion (NNFB")
+        expect(decided).to_contain_text(NOTE)
+
+        open_page(page, "Report")
+        expect(main.get_by_text(re.compile(r"1 educator decision\(s\)"))).to_be_visible()
+        check_clean(page, "report")
+        with page.expect_download() as download:
+            page.get_by_role("button", name="Debrief (one page)").click()
+        debrief = Path(download.value.path()).read_text(encoding="utf-8")
+        assert download.value.suggested_filename.endswith("_debrief.html")
+        assert "P11-S2" in debrief and "<script" not in debrief
+        assert "Lighter pressure first, then speed &lt;b&gt;ok&lt;/b&gt;" in debrief  # the note, escaped
+
+        open_page(page, "Progress")
+        expect(main.get_by_text(re.compile(r"Every session is rated by one model"))).to_be_visible()
+        check_clean(page, "progress")
+        page.context.close()
