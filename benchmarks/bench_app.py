@@ -1,17 +1,21 @@
-"""Dashboard latency: cold start in a real browser, and the server time of a λ / C / bound change.
+"""Dashboard latency in a real browser: cold and warm start to the first suggestion, and a λ change.
 
 Usage (from the repository root)::
 
-    .venv/bin/python benchmarks/bench_app.py            # both measurements
-    .venv/bin/python benchmarks/bench_app.py --skip-browser
+    .venv/bin/python benchmarks/bench_app.py            # the browser measurements and the server-side ones
+    .venv/bin/python benchmarks/bench_app.py --skip-browser   # or --skip-server: the browser ones only
 
-1. Cold start: ``streamlit run app.py`` on a free port with the default settings (sample data, default training
-   subset), Chromium opens the Stroke page, and the clock stops when NNFB's suggestion is on screen. Twice: the
-   very first start (empty model cache: the models train; the training time is read from the sidebar), then a
-   restart (the models trained on the sample data are loaded from the cache).
-2. Interaction: AppTest on the Stroke page, models warm; for each change (λ, C, a bound) the median over
+1. Start: ``streamlit run app.py`` on a free port with the default settings (sample data, default training
+   subset, an empty session library of its own), Chromium opens the Stroke page, and the clock stops when NNFB's
+   suggestion is on screen; from the server's launch. Twice: cold (an empty model cache: the models train; the
+   training time is read from the sidebar), then warm (a restart: the models trained on the sample data are
+   loaded from the cache).
+2. λ in the browser (on the warm server): λ moved one step with the keyboard, the clock stops when the page says
+   "NNFB ran with λ = <new value>" and the run has finished; every step of the grid up (values never computed
+   before on this server), then back down (values computed before: cached).
+3. Server side: AppTest on the Stroke page, models warm; for each change (λ, C, a bound) the median over
    ``--repeats`` changes of (a) the whole page rerun on the server and (b) the time to compute every suggestion
-   on the page (NNFB and the chosen baselines on that stroke; the page's own "Server time" metric).
+   on the page (NNFB and the chosen baselines on that stroke; the page's own "Time for the suggestions" metric).
 Prints a Markdown summary for BENCHMARKS.md.
 """
 
@@ -24,47 +28,72 @@ import statistics
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, start_dashboard, stop, wait_healthy  # noqa: E402
 
+SUGGESTION_SHOWN = (
+    '[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentWarning"], [data-testid="stAlertContentInfo"]'
+)
+RUN_DONE = (
+    "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
+    "&& !document.querySelector('[data-testid=\"stSpinner\"]')"
+)
 
-def cold_start(model_cache: Path) -> dict[str, float]:
+
+def start_to_suggestion(model_cache: Path, library: Path, lambda_steps: bool = False) -> dict[str, Any]:
+    """Launch the server, open the Stroke page, time until NNFB's suggestion shows; with ``lambda_steps`` also time
+    each λ step (up the grid, then down)."""
     from playwright.sync_api import sync_playwright
 
+    from nnfb.methods.nnfb import LAMBDA_GRID
+
     env = {k: v for k, v in os.environ.items() if k != "NNFB_APP_TRAIN_ROWS"}
-    env["PYTHONPATH"] = str(ROOT)
-    env["NNFB_MODEL_CACHE"] = str(model_cache)
+    env.update(PYTHONPATH=str(ROOT), NNFB_MODEL_CACHE=str(model_cache), NNFB_DB=str(library))
     started = time.perf_counter()
     server, url = start_dashboard(env)
+    out: dict[str, Any] = {}
     try:
         if not wait_healthy(server, url, timeout=120):
             raise RuntimeError("streamlit did not start")
-        healthy = time.perf_counter() - started
+        out["server_healthy_s"] = time.perf_counter() - started
         with sync_playwright() as playwright:
             browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-            page = browser.new_page(viewport={"width": 1500, "height": 1100})
+            page = browser.new_page(viewport={"width": 1280, "height": 800})
             page.goto(f"{url}/stroke")
-            # NNFB's suggestion is on screen with its outcome box: success, warning (not enough) or info.
-            page.locator(
-                '[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentWarning"], '
-                '[data-testid="stAlertContentInfo"]'
-            ).first.wait_for(timeout=180_000)
-            shown = time.perf_counter() - started
+            page.locator(SUGGESTION_SHOWN).first.wait_for(timeout=300_000)
+            out["suggestion_shown_s"] = time.perf_counter() - started
             caption = page.locator('[data-testid="stSidebar"]').get_by_text(re.compile(r"trained on")).inner_text()
+            if lambda_steps:
+                page.wait_for_function(RUN_DONE, timeout=120_000)
+                page.wait_for_timeout(2000)
+                slider = page.locator('[data-testid="stSidebar"] [data-testid="stSlider"]').filter(
+                    has_text="λ — preference for small changes").get_by_role("slider")
+                grid = list(LAMBDA_GRID)
+                for key, values, name in (("ArrowRight", grid[1:], "new"), ("ArrowLeft", grid[-2::-1], "cached")):
+                    times = []
+                    for lam in values:
+                        slider.focus()
+                        began = time.perf_counter()
+                        page.keyboard.press(key)
+                        page.get_by_text(re.compile(rf"NNFB ran with λ = {re.escape(f'{lam:g}')} ")).wait_for(
+                            timeout=120_000)
+                        page.locator(SUGGESTION_SHOWN).first.wait_for(timeout=120_000)
+                        times.append((time.perf_counter() - began) * 1000.0)
+                        page.wait_for_function(RUN_DONE, timeout=120_000)  # the rest of the page, before the next
+                        page.wait_for_timeout(500)
+                    out[f"lambda_{name}_ms"] = times
             browser.close()
     finally:
         stop(server)
     trained = re.search(r"in (\d+) s", caption)
     strokes = re.search(r"trained on ([\d,]+) strokes", caption)
-    return {
-        "server_healthy_s": healthy,
-        "suggestion_shown_s": shown,
-        "training_s": float(trained.group(1)) if trained else float("nan"),
-        "training_strokes": float(strokes.group(1).replace(",", "")) if strokes else float("nan"),
-    }
+    out["training_s"] = float(trained.group(1)) if trained else float("nan")
+    out["training_strokes"] = float(strokes.group(1).replace(",", "")) if strokes else float("nan")
+    return out
 
 
 def interaction(repeats: int) -> dict[str, dict[str, float]]:
@@ -123,21 +152,34 @@ def interaction(repeats: int) -> dict[str, dict[str, float]]:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=9)
-    parser.add_argument("--skip-browser", action="store_true")
+    parser.add_argument("--skip-browser", action="store_true", help="only the server-side measurements")
+    parser.add_argument("--skip-server", action="store_true", help="only the browser measurements")
     args = parser.parse_args()
     load = os.getloadavg()
     print(f"load average before: {load[0]:.1f} (1 min) on {os.cpu_count()} cores")
     if not args.skip_browser:
         import tempfile
 
-        with tempfile.TemporaryDirectory() as cache:
-            for label in ("first start (models train)", "restart (models from the cache)"):
-                cold = cold_start(Path(cache))
+        with tempfile.TemporaryDirectory() as folder:
+            cache, library = Path(folder) / "models", Path(folder) / "sessions.db"
+            for label, steps in (("cold start (empty model cache: the models train)", False),
+                                 ("warm start (a restart: models from the cache)", True)):
+                run = start_to_suggestion(cache, library, lambda_steps=steps)
                 print(
-                    f"cold start, {label}: server healthy after {cold['server_healthy_s']:.1f} s; NNFB's suggestion "
-                    f"on screen after {cold['suggestion_shown_s']:.1f} s (models trained on "
-                    f"{cold['training_strokes']:,.0f} strokes in {cold['training_s']:.0f} s)"
+                    f"{label}: server healthy after {run['server_healthy_s']:.1f} s; NNFB's suggestion on screen "
+                    f"after {run['suggestion_shown_s']:.1f} s (models trained on {run['training_strokes']:,.0f} "
+                    f"strokes in {run['training_s']:.0f} s)"
                 )
+                for name in ("new", "cached"):
+                    values = run.get(f"lambda_{name}_ms")
+                    if values:
+                        print(
+                            f"λ one step ({name} values, {len(values)} steps) → new suggestion in the browser: median "
+                            f"{statistics.median(values):.0f} ms (min {min(values):.0f}, max {max(values):.0f})"
+                        )
+        print(f"load average: {os.getloadavg()[0]:.1f} (1 min)")
+    if args.skip_server:
+        return 0
     os.environ.setdefault("NNFB_APP_TRAIN_ROWS", "10000")  # the default model size
     print(
         "| change | NNFB's new suggestion (median) | all suggestions on the page: NNFB + RR, RI, SV, ILP "

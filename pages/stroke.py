@@ -14,7 +14,6 @@ from nnfb.plots.session import stroke_profile
 from ui.advice import (
     DRIVERS_SHOWN,
     advice_band,
-    alternatives_columns,
     alternatives_frame,
     consequence_lines,
     drivers_columns,
@@ -30,7 +29,6 @@ from ui.frame import review_context
 from ui.state import research_view, select_stroke, selected_stroke
 from ui.whatif import render_what_if
 from ui.widgets import (
-    comparison_columns,
     comparison_frame,
     markdown_safe,
     metric_delta,
@@ -40,6 +38,7 @@ from ui.widgets import (
     session_picker,
     show_table,
     stroke_name,
+    wrapped_table,
 )
 
 ctx = review_context()
@@ -166,7 +165,7 @@ if nnfb_result.predicted_novice and nnfb_result.drivers:
             "NNFB's best change of each other metric" + (" set" if ctx.settings.max_changes > 1 else "")
             + ", best first, with the confidence it would give: pick the one that suits the trainee."
         )
-        show_table(alternatives, key="stroke.alternatives", column_config=alternatives_columns())
+        wrapped_table(alternatives)
     else:
         st.caption("No change of another metric makes this stroke more expert-like within the allowed ranges.")
 
@@ -194,10 +193,11 @@ if ctx.methods:
     st.caption(
         "Confidence that the stroke as performed is expert-like: "
         + ", ".join(f"{MODEL_LABELS.get(k, k)} {v:.2f}" for k, v in before.items())
-        + ". Each row is one method's suggestion; the bars rate the suggested stroke by the neural network and, as "
-        "a second opinion, by the random forest. Hover over *method* for the paper's names."
+        + ". Each row is one method's suggestion; the last two columns rate the suggested stroke (0–1) by the neural "
+        "network and, as a second opinion, by the random forest. The sidebar's *Other methods* help gives the "
+        "paper's names."
     )
-    show_table(frame, key="stroke.methods", column_config=comparison_columns(frame))
+    wrapped_table(frame)  # wrapped: the methods' names and sentences are long for a laptop screen
 else:
     st.caption("Choose other methods in the sidebar (*Other methods shown next to NNFB*) to see them here.")
 

@@ -17,7 +17,7 @@ from ui.figures import readable_lambda_curve, show_figure
 from ui.frame import review_context
 from ui.nav import go_to
 from ui.state import research_view, selected_stroke
-from ui.widgets import comparison_columns, comparison_frame, plain_caption, show_table, show_warnings, stroke_name
+from ui.widgets import comparison_frame, plain_caption, show_table, show_warnings, stroke_name, wrapped_table
 
 ctx = review_context()
 research = research_view()
@@ -71,7 +71,7 @@ if advice_ranges is not None:
 st.subheader(f"Effect on stroke {stroke_name(session.stroke_ids(), row)}")
 st.caption("The stroke open on the Stroke page.")
 frame = comparison_frame(ctx, results.results, research=research)
-show_table(frame, key="tuning.stroke", column_config=comparison_columns(frame))
+wrapped_table(frame)
 if st.button("Open this stroke", key="tuning.open"):
     go_to("pages/stroke.py")
 

@@ -193,17 +193,6 @@ def alternatives_frame(result: FeedbackResult) -> pd.DataFrame:
     return pd.DataFrame(rows, columns=["other change", "confidence after", "makes it expert-like"])
 
 
-def alternatives_columns() -> dict:
-    return {
-        "other change": st.column_config.TextColumn(width="large"),
-        "makes it expert-like": st.column_config.TextColumn(width="small"),
-        "confidence after": st.column_config.ProgressColumn(
-            "confidence after", min_value=0.0, max_value=1.0, format="%.2f", width="small",
-            help="Confidence that the stroke is expert-like with this change instead (neural network).",
-        ),
-    }
-
-
 def reach_label(result: FeedbackResult | None) -> str:
     """The Session page's "makes it expert-like" cell for a stroke (empty for a stroke that needs nothing)."""
     if result is None or not result.predicted_novice:

@@ -167,6 +167,15 @@ def show_table(data: pd.DataFrame, **kwargs) -> object:
     return container.dataframe(data, **kwargs)
 
 
+def wrapped_table(data: pd.DataFrame, *, container=st) -> object:
+    """A small table of sentences whose cells wrap, so nothing is cut on a laptop screen (``st.dataframe`` cuts a
+    cell at its column's width): ``st.table``, no index, numbers with two decimals, an empty cell for a missing
+    value. Cells are text (never Markdown)."""
+    numbers = [c for c in data.columns if pd.api.types.is_float_dtype(data[c])]
+    styled = data.style.hide(axis="index").format("{:.2f}", subset=numbers, na_rep=PLACEHOLDER)
+    return container.table(styled)
+
+
 def show_warnings(warnings: Iterable[str]) -> None:
     """Each warning once, as a warning box (e.g. the context's, above the page)."""
     for warning in dict.fromkeys(warnings):

@@ -27,11 +27,11 @@ SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session1.csv"
 
 def frame_with(at: AppTest, column: str) -> pd.DataFrame:
     """The first dataframe on the page with ``column`` (AppTest reports no key for display-only dataframes)."""
-    return next(df.value for df in at.dataframe if column in df.value.columns)
+    return next(df.value for df in [*at.dataframe, *at.table] if column in df.value.columns)
 
 
 def frames_with(at: AppTest, column: str) -> list[pd.DataFrame]:
-    return [df.value for df in at.dataframe if column in df.value.columns]
+    return [df.value for df in [*at.dataframe, *at.table] if column in df.value.columns]
 
 
 def charts(at: AppTest) -> list[dict]:

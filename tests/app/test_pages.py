@@ -31,7 +31,7 @@ TABLE_COLUMNS = {  # AppTest reports no key for display-only dataframes: find ea
 
 
 def method_table(at: AppTest, key: str):
-    return next(df.value for df in at.dataframe if df.key == key or TABLE_COLUMNS[key] in df.value.columns)
+    return next(df.value for df in [*at.dataframe, *at.table] if df.key == key or TABLE_COLUMNS[key] in df.value.columns)
 
 
 def test_entry_point_opens_on_the_sample_data_with_a_trained_model():

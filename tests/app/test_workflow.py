@@ -56,7 +56,7 @@ def model_caption(at: AppTest) -> str:
 
 
 def table_with(at: AppTest, column: str) -> pd.DataFrame:
-    return next(df.value for df in at.dataframe if column in df.value.columns)
+    return next(df.value for df in [*at.dataframe, *at.table] if column in df.value.columns)
 
 
 # -- bug 1: the what-if editor after leaving the Stroke page -------------------------------------------------------

@@ -155,9 +155,9 @@ def check_clean(page, name: str, screenshot: bool = True, tables: bool = False) 
 
 
 def visible_cells(page, pattern: str) -> list[str]:
-    """The texts of the table cells on screen that match ``pattern`` (the grid draws on a canvas; its accessible
-    table holds the rows in view)."""
-    cells = page.locator('[data-testid="stDataFrame"] td').all_inner_texts()
+    """The texts of the table cells on screen that match ``pattern`` (a dataframe's grid draws on a canvas; its
+    accessible table holds the rows in view; a static table's cells are HTML)."""
+    cells = page.locator('[data-testid="stDataFrame"] td, [data-testid="stTable"] td').all_inner_texts()
     return [c for c in cells if re.search(pattern, c)]
 
 
@@ -231,9 +231,7 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     sentences = visible_cells(page, r"^(Increase|Decrease) .+ from .+ to ")
     targets = {re.sub(r" \(experts: .*", "", s.split(" to ", 1)[1]) for s in sentences}
     assert len(sentences) >= 5 and len(targets) >= 2, sentences  # not one sentence for every stroke
-    main.locator('[data-testid="stSelectbox"]').filter(has_text="NNFB's suggestion").click()
-    page.get_by_role("option", name="Suggestion is not enough").click()
-    settle(page)
+    choose(page, main, "NNFB's suggestion", "Suggestion is not enough")
     page.get_by_role("button", name="Open stroke").click()
     settle(page)
     expect(page.get_by_role("heading", name="NNFB's suggestion")).to_be_visible(timeout=60_000)
@@ -251,10 +249,8 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     check_clean(page, "stroke, not enough", screenshot=False)
 
     # Upload a session through the sidebar.
-    sidebar.locator('[data-testid="stSelectbox"]').filter(has_text="Trainee session").click()
-    page.get_by_role("option", name="Upload a session (CSV)…").click()
-    settle(page)
-    sidebar.locator('input[type="file"]').set_input_files(str(SESSION_CSV))
+    choose(page, sidebar, "Trainee session", "Upload a session (CSV)…")
+    upload(page, "Session CSV", SESSION_CSV.name, SESSION_CSV.read_bytes())
     expect(sidebar.get_by_text("Loaded 300 strokes from novice13_session2.csv")).to_be_visible(timeout=60_000)
     settle(page)
 
@@ -280,7 +276,7 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     sentence = main.locator('[data-testid="stText"]').filter(
         has_text=re.compile(r"^((Increase|Decrease) .+ from .+ to |No |Expert-like|Every metric)"))
     expect(sentence.first).to_be_visible()
-    check_clean(page, "stroke")
+    check_clean(page, "stroke", tables=True)
 
     open_page(page, "Tuning")
     expect(page.get_by_role("heading", name="Allowed ranges (original units)")).to_be_visible()
@@ -335,7 +331,7 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
         open_page(page, "Session")
         choose(page, main, "This file holds 3 sessions", "P11 · P11-S2 (300 strokes)")
         expect(page.get_by_text("300 of 300")).to_be_visible()
-        check_clean(page, "session")
+        check_clean(page, "session-picker")
         page.get_by_role("button", name="Open stroke").click()
         settle(page)
         expect(page.get_by_role("heading", name="NNFB's suggestion")).to_be_visible()
@@ -353,7 +349,7 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
         settle(page)
         decided = main.locator('[data-testid="stText"]').filter(has_text="Accepted the suggestion (NNFB")
         expect(decided).to_contain_text(NOTE)  # the note as typed: text, never markup
-        check_clean(page, "stroke", tables=True)
+        check_clean(page, "stroke-decision", tables=True)
         page.context.close()
 
     # A restart: a new server, an empty model cache, the same library. The session opens with its stored model.
@@ -381,7 +377,7 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
 
         open_page(page, "Report")
         expect(main.get_by_text(re.compile(r"1 educator decision\(s\)"))).to_be_visible()
-        check_clean(page, "report")
+        check_clean(page, "report-reopened")
         with page.expect_download() as download:
             page.get_by_role("button", name="Debrief (one page)").click()
         debrief = Path(download.value.path()).read_text(encoding="utf-8")
