@@ -39,7 +39,7 @@ PLAIN_METHODS = {
     "nnfb": "NNFB: neural network, a value experts use",
     "nnfb-paper": "NNFB as published: network's highest confidence",
     "rr": "random change (for comparison)",
-    "ri": "random forest: best split of a random metric",
+    "ri": "random forest: one random metric",
     "sv": "random forest: the trees' vote",
     "ilp": "random forest: best single split",
     "exhaustive": "neural network: every value tried",

@@ -161,9 +161,10 @@ def _feedback_settings(bar: Any) -> None:
     chosen = st.session_state.get(Keys.METHODS, [])
     if any(m not in choices for m in chosen):  # research-only methods leave the list with the research view
         st.session_state[Keys.METHODS] = [m for m in chosen if m in choices]
-    bar.multiselect(
+    bar.pills(  # pills, not a multiselect: a multiselect's chips cut these names in the sidebar
         "Other methods shown next to NNFB",
         choices,
+        selection_mode="multi",
         format_func=plain_method,
         key=Keys.METHODS,
         persist_state=SESSION_SCOPE,

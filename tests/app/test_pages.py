@@ -43,7 +43,7 @@ def test_entry_point_opens_on_the_sample_data_with_a_trained_model():
     assert at.selectbox(key="nnfb.training_choice").value == "mastoidectomy.csv"
     assert at.selectbox(key="nnfb.session_choice").value == "novice13_session1.csv"
     assert at.number_input(key="nnfb.max_changes").value == 1
-    assert set(at.multiselect(key="nnfb.methods").value) == {"rr", "ri", "sv", "ilp"}
+    assert set(at.pills(key="nnfb.methods").value) == {"rr", "ri", "sv", "ilp"}
     assert at.select_slider(key="nnfb.lam").value == NNFB.lam
     assert at.session_state["nnfb.eps"] == NNFB.eps  # the step size's slider is in the research view only
     assert not any(s.key == "nnfb.eps" for s in at.select_slider)
@@ -95,7 +95,7 @@ def test_stroke_page_suggestion_reacts_to_lambda_and_c():
     assert {"method", "suggestion", "confidence after (network)", "second opinion (forest)", "time"} <= set(
         table.columns)
     assert table["time"].str.fullmatch(r"[\d,.]+ ms").all()
-    assert len(table) == 1 + len(at.multiselect(key="nnfb.methods").value)
+    assert len(table) == 1 + len(at.pills(key="nnfb.methods").value)
     assert (table["changes"] <= 1).all()
 
     assert any(c.value.startswith(f"NNFB ran with λ = 0 (preference for small changes), ε = {NNFB.eps:g} (step "
