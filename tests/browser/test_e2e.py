@@ -384,6 +384,11 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
         assert download.value.suggested_filename.endswith("_debrief.html")
         assert "P11-S2" in debrief and "<script" not in debrief
         assert "Lighter pressure first, then speed &lt;b&gt;ok&lt;/b&gt;" in debrief  # the note, escaped
+        for label in ("CSV", "JSON"):  # the decision, with its note, in the exports
+            with page.expect_download() as download:
+                page.get_by_role("button", name=label, exact=True).click()
+            exported = Path(download.value.path()).read_text(encoding="utf-8")
+            assert NOTE in exported and "accept" in exported, label
 
         open_page(page, "Progress")
         expect(main.get_by_text(re.compile(r"Every session is rated by one model"))).to_be_visible()
