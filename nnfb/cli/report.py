@@ -12,41 +12,35 @@ import argparse
 import json
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from tqdm import tqdm
-
-from nnfb.bundle import ModelBundle
-from nnfb.cli import warn
-from nnfb.cli.common import add_method_options, add_session_source, read_feedback_inputs, write_output
-from nnfb.data import load_strokes
-from nnfb.errors import InputError
-from nnfb.report import (
-    DEFAULT_CHUNK_SIZE,
-    MAX_NOTE,
-    ReportSource,
-    SessionPoint,
-    StrokeDecision,
-    build_report,
-    feedback_in_chunks,
-    format_for_path,
-    render_report,
-    select_sessions,
-    table_sessions,
+from nnfb.cli import COMMANDS, warn
+from nnfb.cli.common import (
+    INPUT_FILE,
+    OUTPUT_FILE,
+    Whole,
+    add_method_options,
+    add_session_source,
+    check_small_file,
+    read_feedback_inputs,
+    write_output,
 )
-from nnfb.report.sessions import describe
-from nnfb.results import NOVICE_THRESHOLD
-from nnfb.store import date_from_name
+from nnfb.errors import InputError
 from nnfb.text import quote
+
+if TYPE_CHECKING:
+    from nnfb.bundle import ModelBundle
+    from nnfb.report import SessionPoint, StrokeDecision
+
+CHUNK_SIZE = Whole(1, 1_000_000)
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
-        "report", help="write a session feedback report (HTML, CSV or JSON, from the --out extension)"
-    )
+    parser = subparsers.add_parser("report", help=COMMANDS["report"])
     add_session_source(parser, "the session to report on")
-    parser.add_argument("--out", required=True, metavar="REPORT.html",
+    parser.add_argument("--out", required=True, type=OUTPUT_FILE, metavar="REPORT.html",
                         help="where to write the report; .html, .csv or .json decides the format")
-    parser.add_argument("--debrief", metavar="DEBRIEF.html",
+    parser.add_argument("--debrief", type=OUTPUT_FILE, metavar="DEBRIEF.html",
                         help="also write the one-page debrief (an HTML page that prints on one A4/Letter page)")
     pick = parser.add_argument_group("which session of the file")
     pick.add_argument("--participant", metavar="P", help="the trainee, when the file holds several")
@@ -54,35 +48,47 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     pick.add_argument("--all-sessions", action="store_true",
                       help="report on every session of the file's (or --participant's) trainee together")
     add_method_options(parser)
-    parser.add_argument("--reference", metavar="TRAIN.csv",
+    parser.add_argument("--reference", type=INPUT_FILE, metavar="TRAIN.csv",
                         help="labelled table for the experts' median in the charts (default: the --train table)")
     parser.add_argument("--title", help="report title (default: participant and session)")
     parser.add_argument("--note", default="", metavar="TEXT",
-                        help=f"the educator's note on the debrief (plain text, up to {MAX_NOTE} characters)")
+                        help="the educator's note on the debrief (plain text, as long as fits its box on the page)")
     parser.add_argument("--date", metavar="YYYY-MM-DD", help="the session's date, shown on the debrief")
-    parser.add_argument("--previous", action="append", default=[], metavar="SESSION.csv",
+    parser.add_argument("--previous", action="append", default=[], type=INPUT_FILE, metavar="SESSION.csv",
                         help="an earlier session of the trainee (repeatable, oldest first): the debrief shows the "
                         "novice share's trend, each rated by the same model")
-    parser.add_argument("--decisions", metavar="DECISIONS.json",
+    parser.add_argument("--decisions", type=INPUT_FILE, metavar="DECISIONS.json",
                         help="the educator's decisions: a JSON list of {row, action (accept|reject|edit), method, "
                         "changes, note, educator, decided_at}, e.g. a report's own \"decisions\"")
-    parser.add_argument("--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, metavar="N",
-                        help=f"strokes per progress step (default {DEFAULT_CHUNK_SIZE})")
+    parser.add_argument("--chunk-size", type=CHUNK_SIZE, default=None, metavar="N",
+                        help=f"strokes per progress step, 1 to {CHUNK_SIZE.maximum:,} (default: the report's)")
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from nnfb.report import (
+        DEFAULT_CHUNK_SIZE,
+        MAX_NOTE,
+        ReportSource,
+        build_report,
+        feedback_in_chunks,
+        format_for_path,
+        render_report,
+        select_sessions,
+        table_sessions,
+    )
+    from nnfb.report.sessions import describe
+
     # Before any work: a wrong extension or option should fail at once.
     fmt = format_for_path(args.out)
     if args.debrief is not None and format_for_path(args.debrief) != "html":
         raise InputError(f"--debrief {quote(args.debrief)}: the debrief is an HTML page; end the name with .html.")
-    if args.chunk_size < 1:
-        raise InputError(f"--chunk-size must be at least 1, got {args.chunk_size}.")
+    chunk_size = DEFAULT_CHUNK_SIZE if args.chunk_size is None else args.chunk_size
     if len(args.note) > MAX_NOTE:
         raise InputError(f"--note has {len(args.note):,} characters; keep it to {MAX_NOTE:,} (it must fit the page).")
     decisions = _read_decisions(args.decisions) if args.decisions else ()
-    inputs = read_feedback_inputs(args)
+    inputs = read_feedback_inputs(args, outputs={"--out": args.out, "--debrief": args.debrief})
     bundle, n_methods = inputs.bundle, len(inputs.methods)
     groups = table_sessions(inputs.session)
     if len(groups) > 1 and args.participant is None and args.session_id is None and not args.all_sessions:
@@ -95,12 +101,16 @@ def run(args: argparse.Namespace) -> int:
     history = [point for path in args.previous for point in _previous(path, bundle)]
     reference = None
     if args.reference or args.train:
+        from nnfb.data import load_strokes
+
         reference = load_strokes(args.reference or args.train, schema=args.schema or None,
                                  features=bundle.feature_names, require_labels=True)
+    from tqdm import tqdm
+
     with tqdm(total=len(session) * n_methods, desc="feedback", unit="stroke", file=sys.stderr,
               disable=args.quiet or None, leave=False) as bar:
         run_ = feedback_in_chunks(
-            bundle, session, **inputs.feedback_kwargs(), chunk_size=args.chunk_size,
+            bundle, session, **inputs.feedback_kwargs(), chunk_size=chunk_size,
             on_progress=lambda n: bar.update(n * n_methods),
         )
     source = ReportSource(
@@ -120,6 +130,9 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _read_decisions(path: str) -> tuple[StrokeDecision, ...]:
+    from nnfb.report import StrokeDecision
+
+    check_small_file(path, "--decisions", "the decisions' JSON file")
     try:
         records = json.loads(Path(path).read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -140,6 +153,11 @@ def _read_decisions(path: str) -> tuple[StrokeDecision, ...]:
 
 def _previous(path: str, bundle: ModelBundle) -> list[SessionPoint]:
     """One point per session of an earlier file: its share of strokes the model rates novice."""
+    from nnfb.data import load_strokes
+    from nnfb.report import SessionPoint, table_sessions
+    from nnfb.results import NOVICE_THRESHOLD
+    from nnfb.store import date_from_name
+
     table = load_strokes(path, features=bundle.feature_names, schema=bundle.schema)
     date = date_from_name(Path(path).name)
     novice = bundle.expert_probability(table.X) < NOVICE_THRESHOLD if len(table) else None

@@ -1,4 +1,4 @@
-"""Bad and hostile uploads in the dashboard (catalogue: tests/bad_inputs), through AppTest's file uploader.
+"""Bad and hostile uploads in the dashboard (catalogue: tests/nnfb/bad_inputs), through AppTest's file uploader.
 
 For every catalogued file uploaded as a session or as a training table: no exception; a rejected file's message
 (the library's, after "Not loaded — ") is shown in the sidebar right under its uploader; the data under review,
@@ -19,7 +19,7 @@ from streamlit.testing.v1 import AppTest
 
 import nnfb.data
 from tests.app.apptest import ROOT, open_app
-from tests.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, SCHEMAS, session_frame, to_csv
+from tests.nnfb.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, SCHEMAS, session_frame, to_csv
 
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
 TRAINING = [c for c in CATALOGUE if c.role == "training"]
