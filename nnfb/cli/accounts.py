@@ -31,7 +31,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
     parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
-    common = argparse.ArgumentParser(add_help=False)
+    common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
     common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
 
     add = actions.add_parser("add", parents=[common], help="add an account (the password is asked for)")

@@ -30,6 +30,7 @@ import re
 import unicodedata
 from typing import Any
 
+from nnfb.cli.common import INPUT_FILE
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv, to_json
 from nnfb.store import DB_ENV, Actor, SessionStore, StoredSession, decisions_csv, default_db_path
@@ -77,7 +78,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
     parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
     # Also accepted after the action; SUPPRESS keeps a --db given before the action when none follows it.
-    common = argparse.ArgumentParser(add_help=False)
+    common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
     common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
     common.add_argument("--educator", metavar="NAME", default=None,
                         help="act as this educator (an account: see 'accounts list'); default: the local install")
@@ -86,7 +87,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         return actions.add_parser(name, parents=[common], help=text)
 
     imp = action("import", "store stroke tables (CSV)")
-    imp.add_argument("files", nargs="+", metavar="FILE", help="stroke tables to store")
+    imp.add_argument("files", nargs="+", type=INPUT_FILE, metavar="FILE", help="stroke tables to store")
     imp.add_argument("--trainee", help="trainee of files without a participant column")
     imp.add_argument("--date", metavar="YYYY-MM-DD", help="session date (default: a date in the file name)")
     imp.add_argument("--schema", metavar="SCHEMA.json", help="feature schema (default: next to each file)")
@@ -185,6 +186,8 @@ def _share(value: float | None) -> str:
 
 def _import(args: argparse.Namespace) -> int:
     store = _store(args)
+    if args.date is not None and not args.date.strip():
+        raise InputError("--date needs a date (YYYY-MM-DD), got an empty one; give one, or leave --date out.")
     actor = acting(store, args.educator)
     for path in args.files:
         result = store.import_file(path, schema=args.schema, trainee=args.trainee, date=args.date, actor=actor)

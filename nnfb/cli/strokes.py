@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 from nnfb.cli import warn
+from nnfb.cli.common import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
 
@@ -37,6 +38,7 @@ def run(args: argparse.Namespace) -> int:
     out = Path(args.out)
     if _same_file(out, Path(args.log)):
         raise InputError(f"--out {quote(args.out)} is the raw log itself; write the strokes to another file.")
+    check_outputs({"--out": args.out}, inputs={"--log": args.log})  # nor onto a library, a folder or into a bundle
     if args.rate is not None and not args.rate > 0:
         raise InputError(f"--rate {args.rate:g} must be a positive number of samples per second.")
     log = load_raw_log(args.log)

@@ -81,16 +81,10 @@ UNTYPED_PATHS: dict[tuple[str, str], str] = {
     ("convert-model", "--out"): "bundle_out",
     ("trust-model", "directory"): "bundle",
 }
-# Known gaps in commands other helpers own, until they adopt nnfb.cli.common (Whole for ids, PathOption and
-# check_outputs/write_output for outputs, StoreOnce): each case is expected to fail, strictly, so that the day it
-# passes this list is shortened.
-SESSIONS_REASON = "nnfb/cli/sessions.py does not use nnfb.cli.common yet (the session library's helper adopts it)"
-GAPS = {
-    ("sessions import", "files", ""): SESSIONS_REASON,
-    ("sessions import", "--date", ""): SESSIONS_REASON,
-    ("strokes", "--out", "{db}"): "nnfb/cli/strokes.py writes with its own writer: an SQLite file is replaced "
-    "(the raw-log helper adopts nnfb.cli.common.check_outputs/write_output)",
-}
+# Known gaps in commands other helpers own: each case is expected to fail, strictly, so that the day it passes this
+# list is shortened. None is left (issue 15 closed the last: sessions import '' and --date '', strokes --out onto a
+# library).
+GAPS: dict[tuple[str, str, str], str] = {}
 
 
 def commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -> list[tuple[str, argparse.ArgumentParser]]:
@@ -316,15 +310,12 @@ def valid_value(action: argparse.Action) -> str:
 
 @pytest.mark.parametrize(
     ("command", "option"),
-    [pytest.param(c, name_of(a), id=f"{c}:{name_of(a)}",
-                  marks=[pytest.mark.xfail(strict=True, reason="sessions' and accounts' --db and --educator come "
-                                           "from a plain parent parser, not nnfb.cli's (their helper adopts StoreOnce)")]
-                  if not isinstance(a, StoreOnce) else [])
-     for c, a in SINGLE],
+    [pytest.param(c, name_of(a), id=f"{c}:{name_of(a)}") for c, a in SINGLE],
 )
 def test_an_option_given_twice_is_refused(command, option, capsys, nothing_runs, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # a command that wrongly ran writes its relative paths ("x") here, not in the checkout
     action = next(a for c, a in SINGLE if c == command and name_of(a) == option)
+    assert isinstance(action, StoreOnce), "made by a plain argparse parser: use the CLI's parser class"
     value = valid_value(action)
     capsys.readouterr()
     code = main([*command.split(), option, value, option, value])
