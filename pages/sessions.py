@@ -45,6 +45,32 @@ if left.button(
         st.success(f"Imported {added} new session(s); {again} file(s) were stored already.")
 library_uploader(right, ctx.bundle)
 
+
+def _recently_deleted() -> None:
+    """The bin: sessions deleted within the retention period, and the control that restores one (shown also when
+    every session of the library is in it)."""
+    binned = library.deleted_sessions()
+    if binned:
+        with st.expander(f"Recently deleted ({len(binned)})"):
+            pick = st.selectbox(
+                "Deleted session",
+                [s.id for s in binned],
+                format_func=lambda i: next(f"#{s.id} · {s.trainee or '–'} · {s.session} · deleted "
+                                           f"{(s.deleted_at or '')[:16].replace('T', ' ')} UTC" for s in binned
+                                           if s.id == i),
+                key="sessions.binned",
+            )
+            if st.button("Restore it", key="sessions.restore", icon=":material/restore_from_trash:"):
+                try:
+                    library.restore_session(pick)
+                except InputError as err:
+                    st.error("Not restored:", icon=":material/error:")
+                    st.text(str(err))
+                else:
+                    st.toast(f"Restored session #{pick}.")
+                    st.rerun()
+
+
 # -- the list -------------------------------------------------------------------------------------------------
 try:
     sessions = library.list_sessions()
@@ -56,6 +82,7 @@ if not sessions:
         "The library is empty: import the sample sessions above, upload session files, or run "
         "`python -m nnfb sessions import FILE.csv`."
     )
+    _recently_deleted()
     st.stop()
 
 with st.spinner("Rating the stored sessions with the current model…"):
@@ -197,23 +224,4 @@ if st.session_state.get(CONFIRM):
 
 library.session_details(chosen)
 
-binned = library.deleted_sessions()
-if binned:
-    with st.expander(f"Recently deleted ({len(binned)})"):
-        pick = st.selectbox(
-            "Deleted session",
-            [s.id for s in binned],
-            format_func=lambda i: next(f"#{s.id} · {s.trainee or '–'} · {s.session} · deleted "
-                                       f"{(s.deleted_at or '')[:16].replace('T', ' ')} UTC" for s in binned
-                                       if s.id == i),
-            key="sessions.binned",
-        )
-        if st.button("Restore it", key="sessions.restore", icon=":material/restore_from_trash:"):
-            try:
-                library.restore_session(pick)
-            except InputError as err:
-                st.error("Not restored:", icon=":material/error:")
-                st.text(str(err))
-            else:
-                st.toast(f"Restored session #{pick}.")
-                st.rerun()
+_recently_deleted()

@@ -24,6 +24,7 @@ from contextvars import ContextVar
 import streamlit as st
 from streamlit.navigation.page import StreamlitPage
 
+from ui.auth import require_login
 from ui.context import AppContext
 from ui.nav import build_navigation
 from ui.sidebar import render_sidebar
@@ -40,6 +41,7 @@ def draw_frame() -> tuple[StreamlitPage, AppContext]:
     # An emoji favicon is drawn locally; a Material one (or a page's icon) is fetched from fonts.gstatic.com, which
     # offline machines cannot reach.
     st.set_page_config(page_title="nnfb — stroke feedback", page_icon="🩺", layout="wide")
+    require_login()  # here, not in app.py: a deep link runs this frame without app.py (see the module's text)
     page = build_navigation(research=research_view())
     ctx = render_sidebar()
     show_warnings(ctx.warnings)

@@ -2,8 +2,9 @@
 the store, and the per-session numbers the Sessions and Progress pages show. Uploads reach the library through
 :mod:`ui.uploads`, which calls the functions here.
 
-Every call passes ``actor=`` :func:`current_actor` — ``None`` (the single-user install) until the dashboard has a
-login; then it is the logged-in educator, and every call here sees and changes only what that educator may.
+Every call passes ``actor=`` :func:`current_actor` (:mod:`ui.auth`) — ``None`` for the single-user install on this
+machine, else the signed-in educator: every call here then sees and changes only what that educator may (their own
+sessions; an administrator all), and the library's audit records who imported, deleted, restored or decided.
 
 What the library keeps for a review (issue 14): the sessions, the training tables and models they were reviewed
 with (stored by content when a session is linked to a model: :func:`link_sessions`), the educators' decisions
@@ -29,7 +30,6 @@ import streamlit as st
 
 from nnfb import (
     DB_ENV,
-    Actor,
     Decision,
     FeedbackRun,
     FeedbackSettings,
@@ -50,16 +50,12 @@ from nnfb import (
     validate_frame,
 )
 from nnfb.errors import BundleError
+from ui.auth import current_actor
 from ui.cache import session_ratings
 from ui.config import SESSIONS_DIR
 
 SECRET_KEY = "nnfb_db"
 LOCAL = "local"  # how the single-user install (no login) is named as the educator of a decision
-
-
-def current_actor() -> Actor | None:
-    """Who acts on the library in this run: ``None`` (the single-user install) until the dashboard has a login."""
-    return None
 
 
 def educator_name(name: str | None) -> str:
