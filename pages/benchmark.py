@@ -21,7 +21,7 @@ from ui.cache import sample_table
 from ui.config import SAMPLE_DIR, SAMPLE_TRAINING, method_label
 from ui.figures import ms_table, readable_figure4
 from ui.frame import page_context
-from ui.widgets import show_table
+from ui.widgets import inline_text, show_table
 
 RESULTS = "benchmark.results"  # list of ProtocolResult, kept for the whole browser session
 
@@ -115,7 +115,7 @@ if submitted:
                 )
         except InputError as err:
             bar.empty()
-            st.error(f"Not run — {err}")
+            st.error(f"Not run — {inline_text(err)}")
         else:
             bar.progress(1.0, text=f"Done in {sum(r.seconds for r in results):.0f} s.")
             st.session_state[RESULTS] = results

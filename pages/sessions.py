@@ -13,7 +13,7 @@ from ui.keys import Keys
 from ui.nav import go_to
 from ui.state import pin_model, set_session
 from ui.uploads import library_uploader
-from ui.widgets import show_table
+from ui.widgets import inline_text, show_table
 
 CHOSEN = "sessions.chosen"
 CONFIRM = "sessions.confirm_delete"
@@ -38,7 +38,7 @@ if left.button(
     try:
         results = library.import_samples()
     except InputError as err:
-        st.error(f"Not imported — {err}")
+        st.error(f"Not imported — {inline_text(err)}")
     else:
         added = sum(len(r.created_ids) for r in results)
         again = sum(not r.created for r in results)
@@ -186,7 +186,7 @@ if one.button(
         go_to("pages/session.py")
     st.session_state[PROBLEM] = (chosen.id, problem)
 if chosen.trainee and two.button(
-    f"Progress of {chosen.trainee}", key="sessions.progress", icon=":material/trending_up:"
+    f"Progress of {inline_text(chosen.trainee)}", key="sessions.progress", icon=":material/trending_up:"
 ):
     st.session_state[Keys.PROGRESS_TRAINEE] = chosen.trainee
     go_to("pages/progress.py")
@@ -207,7 +207,7 @@ if problem is not None and problem[0] == chosen.id:
 
 if st.session_state.get(CONFIRM):
     st.warning(
-        f"Delete session #{chosen.id} ({chosen.session} of {chosen.trainee or 'no trainee'}, "
+        f"Delete session #{chosen.id} ({inline_text(chosen.session)} of {inline_text(chosen.trainee or 'no trainee')}, "
         f"{chosen.n_strokes:,} strokes) with its {chosen.n_runs} feedback run(s) and decisions? It moves to the "
         f"bin, where it can be restored for {library.retention_days()} days."
     )

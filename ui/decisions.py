@@ -21,7 +21,7 @@ from ui import library
 from ui.config import plain_method
 from ui.context import AppContext
 from ui.keys import Keys
-from ui.widgets import column_title, format_feature
+from ui.widgets import column_title, format_feature, inline_text
 
 ACTIONS = {"accept": "Accept the suggestion", "reject": "Reject it", "edit": "Write my own change"}
 DONE = {"accept": "Accepted", "reject": "Rejected", "edit": "Replaced by the educator's own change"}
@@ -97,7 +97,7 @@ def _store_session(ctx: AppContext) -> None:
     try:
         result = library.import_table(ctx.session, ctx.session.name)
     except InputError as err:
-        st.error(f"Not stored — {err}")
+        st.error(f"Not stored — {inline_text(err)}")
         return
     library.link_sessions(result.session_ids, ctx.bundle, ctx.training)
     st.rerun()

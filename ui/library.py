@@ -262,7 +262,9 @@ def link_sessions(session_ids: Iterable[int], bundle: ModelBundle, training: Str
         for session_id in ids:
             store.set_session_model(session_id, digest, actor=actor)
     except (InputError, BundleError) as err:
-        st.toast(f"The model was not stored in the session library: {err}", icon=":material/warning:")
+        from ui.widgets import inline_text
+
+        st.toast(f"The model was not stored in the session library: {inline_text(err)}", icon=":material/warning:")
         return None
     return digest
 

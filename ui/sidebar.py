@@ -30,6 +30,7 @@ from ui.context import AppContext, build_context, resolve_model
 from ui.keys import Keys
 from ui.state import applied_model_options, init_state, research_view, retrain
 from ui.uploads import accept_session, session_uploader, training_uploader
+from ui.widgets import inline_text
 
 # Sidebar widgets live in app.py but Streamlit scopes a widget's value to the page by default: "session" keeps the
 # settings when the user moves to another page.
@@ -228,10 +229,10 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
     info = ctx.bundle.training
     kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)
     stored = " (kept in the session library)" if ctx.model_source.stored else ""
-    reviewing = (f"{ctx.session_label} — {len(ctx.session):,} strokes" if ctx.session is not None
+    reviewing = (f"{inline_text(ctx.session_label)} — {len(ctx.session):,} strokes" if ctx.session is not None
                  else "no session yet")
     bar.caption(
-        f"**Model:** {kinds}, trained on {info.get('n_strokes', 0):,} strokes of {ctx.source_label} "
+        f"**Model:** {kinds}, trained on {info.get('n_strokes', 0):,} strokes of {inline_text(ctx.source_label)} "
         f"({info.get('n_expert', 0):,} expert, {info.get('n_novice', 0):,} novice) in {info.get('seconds', 0):.0f} s"
         f"{stored}. **Reviewing:** {reviewing}."
     )
@@ -243,4 +244,4 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
             "the network never saw in training")
         bar.caption(f"**Held-out accuracy:** {float(validation['accuracy']):.0%} right on {strokes:,} strokes {whose}.")
     for warning in ctx.bundle.warnings:
-        bar.warning(warning)
+        bar.warning(inline_text(warning))

@@ -27,6 +27,7 @@ from nnfb import (
 from ui import library
 from ui.keys import Keys
 from ui.state import storing_uploads
+from ui.widgets import inline_text
 
 if TYPE_CHECKING:
     from ui.context import ResolvedModel
@@ -46,7 +47,7 @@ def keep_in_library(table: StrokeTable, name: str) -> ImportResult | None:
     try:
         return library.import_table(table, name)
     except InputError as err:
-        st.toast(f"Not stored in the session library: {err}", icon=":material/warning:")
+        st.toast(f"Not stored in the session library: {inline_text(err)}", icon=":material/warning:")
         return None
 
 

@@ -170,7 +170,7 @@ def show_table(data: pd.DataFrame, **kwargs) -> object:
 def show_warnings(warnings: Iterable[str]) -> None:
     """Each warning once, as a warning box (e.g. the context's, above the page)."""
     for warning in dict.fromkeys(warnings):
-        st.warning(warning)
+        st.warning(inline_text(warning))  # a warning may quote ids and column names from the data
 
 
 def literal(text: str) -> str:
@@ -196,6 +196,23 @@ def markdown_or_none(text: str | None) -> str | None:
     """``text`` escaped for a Markdown label, tooltip or heading when Markdown cannot change it, else ``None``
     (the caller then shows it as plain text, or leaves it out)."""
     return literal(text) if text and markdown_safe(text) else None
+
+
+_CONTROL = re.compile(r"[\x00-\x08\x0b-\x1f\x7f-\x9f\u061c\u200b-\u200f\u202a-\u202e\u2066-\u2069\ufeff]")
+_JOIN = "\u2060"  # WORD JOINER: invisible, and breaks what Markdown would turn into a link or an icon
+
+
+def inline_text(text: object) -> str:
+    """``text`` (our words, a user string, or both) for any Markdown place — a label, a caption, an alert, a
+    toast — shown exactly as written: Markdown characters escaped (:func:`literal`); when it is not
+    :func:`markdown_safe`, also an invisible word joiner after every ``:`` and before every ``@`` and ``.`` of
+    ``www.`` (what Streamlit's Markdown would still make a link, an e-mail link or an icon of); control and
+    direction characters shown as escapes (``\\x1b``)."""
+    value = _CONTROL.sub(lambda m: ascii(m[0])[1:-1], str(text))
+    if markdown_safe(value):
+        return literal(value)
+    broken = re.sub(r"(?i)(w)(ww\.)", lambda m: f"{m[1]}{_JOIN}{m[2]}", value.replace(":", ":" + _JOIN))
+    return literal(broken.replace("@", _JOIN + "@"))
 
 
 def stroke_name(stroke_ids: Sequence[str], row: int) -> str:

@@ -2,7 +2,10 @@
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
+import pytest
 
 from nnfb import NOVICE_THRESHOLD
 from ui.widgets import column_title, format_feature, literal, strokes_frame
@@ -31,3 +34,24 @@ def test_format_feature_uses_the_model_span(small_bundle):
 
 def test_literal_escapes_markdown():
     assert literal("**bold** _x_ [link](u) <b>") == r"\*\*bold\*\* \_x\_ \[link\]\(u\) \<b\>"
+
+
+@pytest.mark.parametrize("hostile", ["![p](http://127.0.0.1:9/t.png)", "<img src=x onerror=alert(1)>",
+                                     "[link](http://evil.example)", "a@evil.example", "www.evil.example",
+                                     ":material/home: :smile:", "x\x1b[31m\u202ey"])
+def test_inline_text_leaves_markdown_nothing_to_interpret(hostile):
+    from ui.widgets import inline_text
+
+    shown = inline_text(hostile)
+    plain = re.sub(r"\\(.)", r"\1", shown).replace("\u2060", "")  # what the reader sees
+    assert "\x1b" not in shown and "\u202e" not in shown
+    assert plain == hostile.replace("\x1b", "\\x1b").replace("\u202e", "\\u202e")
+    assert not re.search(r"(?<!\\)[\[\]()<>!]", shown)  # every bracket escaped: no link, image or tag
+    assert "://" not in shown and "www." not in shown.lower() and not re.search(r"[\w.]@", shown)
+    assert not re.search(r":[a-z]", shown)  # no icon or emoji short code
+
+
+def test_inline_text_keeps_plain_words_as_they_are():
+    from ui.widgets import inline_text
+
+    assert inline_text("Sample: mastoidectomy") == "Sample\\: mastoidectomy"
