@@ -1,0 +1,174 @@
+"""Two educators in two real browser contexts on one dashboard with local accounts (``NNFB_LOGIN=accounts``):
+nothing shows before signing in; A imports sessions, B (signed in separately) cannot see, open or delete them and
+is not told that they exist; the administrator sees both; a delete is recorded with who did it.
+
+Runs wherever Debian's Chromium is at /usr/bin/chromium; skipped, with the reason, elsewhere.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+
+import pytest
+
+from nnfb import Actor, InputError, SessionStore
+from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboard, stop, wait_healthy
+
+PASSWORD = "correct horse battery"
+SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
+STARTUP_TIMEOUT = 60  # s
+FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page after signing in trains the models
+
+pytestmark = pytest.mark.browser
+
+if not CHROMIUM.exists():
+    pytest.skip("Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)",
+                allow_module_level=True)
+sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
+
+
+@pytest.fixture(scope="module")
+def server(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("access")
+    store = SessionStore(folder / "sessions.db")
+    for name, role in (("alice", "educator"), ("bob", "educator"), ("root", "admin")):
+        store.create_account(name, PASSWORD, role=role)
+    log = (folder / "server.log").open("w")
+    env = {**os.environ, "NNFB_DB": str(store.path), "NNFB_LOGIN": "accounts",
+           "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
+           "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")), "PYTHONPATH": str(ROOT)}
+    process, url = start_dashboard(env, log)
+    if not wait_healthy(process, url, STARTUP_TIMEOUT):
+        process.kill()
+        log.close()
+        pytest.fail(f"streamlit did not start; see {log.name}")
+    yield url, store
+    stop(process)
+    log.close()
+
+
+@pytest.fixture(scope="module")
+def browser():
+    with sync_api.sync_playwright() as playwright:
+        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield chromium
+        chromium.close()
+
+
+def settle(page) -> None:
+    """Wait until Streamlit has finished the current run (see tests/browser/test_e2e.py)."""
+    for pause in (300, 800):
+        page.wait_for_timeout(pause)
+        page.wait_for_function(
+            "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
+            "&& !document.querySelector('[data-testid=\"stSpinner\"]')",
+            timeout=FIRST_PAGE_TIMEOUT,
+        )
+    page.wait_for_timeout(300)
+
+
+def signed_in(browser, url: str, username: str):
+    """A new browser context (its own cookies and Streamlit session) signed in as ``username``."""
+    expect = sync_api.expect
+    page = browser.new_context(viewport={"width": 1400, "height": 1000}).new_page()
+    page.goto(url)
+    expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)
+    page.get_by_role("textbox", name="Username").fill(username)
+    page.get_by_role("textbox", name="Password").fill(PASSWORD)
+    page.get_by_role("button", name="Sign in").click()
+    expect(page.locator('[data-testid="stSidebar"]').get_by_text(f"Signed in: {username}")).to_be_visible(
+        timeout=FIRST_PAGE_TIMEOUT)
+    settle(page)
+    return page
+
+
+def sessions_page(page) -> None:
+    page.locator('[data-testid="stSidebarNav"]').get_by_text("Sessions", exact=True).click()
+    settle(page)
+    sync_api.expect(page.get_by_role("heading", name="Sessions", exact=True)).to_be_visible(timeout=60_000)
+
+
+def stored_count(page) -> str:
+    return page.locator('[data-testid="stMetric"]').filter(has_text="Stored sessions").locator(
+        '[data-testid="stMetricValue"]').inner_text()
+
+
+def test_nothing_shows_before_signing_in(server, browser):
+    url, _ = server
+    page = browser.new_context().new_page()
+    for path in ("", "/sessions", "/progress", "/stroke"):
+        page.goto(f"{url}{path}")
+        sync_api.expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)
+        settle(page)
+        assert page.locator('[data-testid="stDataFrame"], [data-testid="stMetric"]').count() == 0, path
+        assert page.get_by_text("Stored sessions").count() == 0, path
+    page.get_by_role("textbox", name="Username").fill("alice")
+    page.get_by_role("textbox", name="Password").fill("not the password")
+    page.get_by_role("button", name="Sign in").click()
+    sync_api.expect(page.get_by_text("Wrong username or password.")).to_be_visible(timeout=30_000)
+    page.context.close()
+
+
+def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_both(server, browser):
+    url, store = server
+    expect = sync_api.expect
+    expect.set_options(timeout=60_000)
+
+    a = signed_in(browser, url, "alice")
+    sessions_page(a)
+    expect(a.get_by_text("The library is empty")).to_be_visible()
+    a.get_by_role("button", name="Import the sample sessions").click()
+    settle(a)
+    expect(a.get_by_text(f"Imported {len(SAMPLES)} new session(s)")).to_be_visible()
+    assert stored_count(a) == str(len(SAMPLES))
+    alice = [s.id for s in store.list_sessions(actor=Actor("alice"))]
+    assert len(alice) == len(SAMPLES)
+
+    b = signed_in(browser, url, "bob")  # a second browser, signed in separately, while A's is still open
+    sessions_page(b)
+    expect(b.get_by_text("The library is empty")).to_be_visible()  # B cannot see A's sessions...
+    assert b.get_by_role("button", name="Open for review").count() == 0  # ...so cannot open them
+    assert b.get_by_role("button", name="Delete…").count() == 0  # ...nor delete them
+    b.get_by_role("button", name="Import the sample sessions").click()  # the same files: B is not told A has them
+    settle(b)
+    expect(b.get_by_text(f"Imported {len(SAMPLES)} new session(s); 0 file(s) were stored already.")).to_be_visible()
+    bob = [s.id for s in store.list_sessions(actor=Actor("bob"))]
+    assert len(bob) == len(SAMPLES) and not set(bob) & set(alice)
+    for session_id in alice:  # nor through the library on B's behalf
+        with pytest.raises(InputError):
+            store.delete_session(session_id, actor=Actor("bob"))
+
+    a.locator('[data-testid="stSidebarNav"]').get_by_text("Overview", exact=True).click()  # a new run of A's
+    settle(a)
+    sessions_page(a)
+    assert stored_count(a) == str(len(SAMPLES))  # A still sees only A's
+
+    root = signed_in(browser, url, "root")
+    expect(root.locator('[data-testid="stSidebar"]').get_by_text("Signed in: root (administrator)")).to_be_visible()
+    sessions_page(root)
+    assert stored_count(root) == str(2 * len(SAMPLES))
+
+    # A deletes one of A's sessions: gone for A, recorded with who, restorable.
+    a.get_by_role("button", name="Delete…").click()
+    settle(a)
+    a.get_by_role("button", name="Yes, delete it").click()
+    settle(a)
+    assert stored_count(a) == str(len(SAMPLES) - 1)
+    (deleted,) = store.deleted_sessions()
+    assert deleted.deleted_by == "alice" and deleted.id in alice
+    entry = store.audit_log(action="delete")[0]
+    assert entry.educator == "alice" and entry.object == f"session:{deleted.id}"
+    a.get_by_text(re.compile(r"Recently deleted \(1\)")).click()
+    a.get_by_role("button", name="Restore it").click()
+    settle(a)
+    assert stored_count(a) == str(len(SAMPLES))
+    assert store.audit_log(action="restore")[0].educator == "alice"
+
+    # Signing out leaves nothing of A's on screen: the next visitor of that browser sees the sign-in screen.
+    a.locator('[data-testid="stSidebar"]').get_by_role("button", name="Sign out").click()
+    settle(a)
+    expect(a.get_by_role("heading", name="Sign in")).to_be_visible()
+    expect(a.get_by_text("Stored sessions")).to_have_count(0)
+    for page in (a, b, root):
+        page.context.close()
