@@ -9,7 +9,7 @@ from ui.cache import novice_rows, session_probabilities
 from ui.config import baseline_choices, method_name, plain_method
 from ui.frame import page_context
 from ui.nav import go_to
-from ui.widgets import plain_caption
+from ui.widgets import inline_text, plain_caption
 
 ctx = page_context()
 st.title("Feedback for simulator strokes")
@@ -32,7 +32,7 @@ if ctx.session is not None:
              help="Mean confidence that a stroke is expert-like (0–1).")
     plain_caption(f"Session: {ctx.session_label}. Model: {ctx.source_label}.", [ctx.session_label, ctx.source_label])
 else:
-    st.info(ctx.no_session, icon=":material/info:")
+    st.info(inline_text(ctx.no_session), icon=":material/info:")  # names metrics and files from the data
 
 st.subheader("Quick start")
 st.markdown(

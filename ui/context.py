@@ -101,7 +101,7 @@ class AppContext:
     groups: tuple[SessionGroup, ...] = ()  # the file's (participant, session) pairs
     pick: int = 0  # which of the groups is under review
     library_id: int | None = None  # the session's id in the library, when known without a look-up
-    no_session: str = ""  # why there is no session to review (our words)
+    no_session: str = ""  # why there is no session to review (names metrics and files: show it with inline_text)
     warnings: tuple[str, ...] = ()  # shown once, above the page
 
     @property

@@ -29,7 +29,7 @@ from ui.context import AppContext
 from ui.nav import build_navigation
 from ui.sidebar import render_sidebar
 from ui.state import research_view
-from ui.widgets import show_warnings
+from ui.widgets import inline_text, show_warnings
 
 _ACTIVE: ContextVar[AppContext | None] = ContextVar("nnfb_app_context", default=None)
 
@@ -78,6 +78,6 @@ def review_context() -> AppContext:
     is no session that fits the model, it says why and what to do, and the page stops there."""
     ctx = page_context()
     if ctx.session is None:
-        st.info(ctx.no_session or "Choose a session to review in the sidebar.", icon=":material/info:")
+        st.info(inline_text(ctx.no_session or "Choose a session to review in the sidebar."), icon=":material/info:")
         st.stop()
     return ctx
