@@ -117,7 +117,7 @@ def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server):
         browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         page = browser.new_context(viewport={"width": 1400, "height": 1000}).new_page()
         requests: list[str] = []
-        where = ["start"]
+        where = ["the first page and the training choice"]
         page.on("request", lambda request: requests.append(f"{request.url} (on {where[0]})"))
         page.goto(url)
         expect(page.get_by_role("heading", name="Feedback for simulator strokes")).to_be_visible(timeout=RUN_TIMEOUT)
@@ -129,7 +129,7 @@ def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server):
         settle(page)
         expect(sidebar.get_by_text("trained on", exact=False)).to_be_visible(timeout=RUN_TIMEOUT)
         nav = page.locator('[data-testid="stSidebarNav"]')
-        where[0] = "the training choice"
+        where[0] = "the Sessions page"
         nav.get_by_text("Sessions", exact=True).click()
         settle(page)
         where[0] = "opening the session"
