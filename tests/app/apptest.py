@@ -31,7 +31,7 @@ def suggestion(at: AppTest) -> tuple[str, str, str]:
 
 def unescaped(markdown: str) -> str:
     """What a Markdown string escaped by ``ui.widgets.literal`` shows."""
-    return re.sub(r"\\(.)", r"\1", markdown)
+    return re.sub(r"\\(.)", r"\1", markdown).replace("\u2060", "")  # ui.widgets.inline_text's joiner is invisible
 
 
 def open_app(page: str = "pages/overview.py", timeout: float = TIMEOUT, **state) -> AppTest:

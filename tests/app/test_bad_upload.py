@@ -18,7 +18,7 @@ import pytest
 from streamlit.testing.v1 import AppTest
 
 import nnfb.data
-from tests.app.apptest import ROOT, open_app
+from tests.app.apptest import ROOT, open_app, unescaped
 from tests.nnfb.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, SCHEMAS, session_frame, to_csv
 
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
@@ -42,7 +42,8 @@ def _app() -> AppTest:
 
 def _state(at: AppTest) -> dict:
     return {
-        "caption": [c.value for c in at.sidebar.caption],  # model summary and the session under review
+        # model summary and the session under review, as the reader sees them (user strings are escaped)
+        "caption": [unescaped(c.value) for c in at.sidebar.caption],
         "lam": at.session_state["nnfb.lam"],
         "max_changes": at.session_state["nnfb.max_changes"],
         "bounds": at.session_state["nnfb.bounds"],
