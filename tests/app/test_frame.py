@@ -66,7 +66,7 @@ def test_an_opened_session_without_the_model_s_metrics_says_why_once_and_reviews
         "pages/session.py",
         **{"_nnfb.opened_session": (other, "Library #9: other", 9, "other.csv"), "nnfb.session_choice": "opened"},
     )
-    notes = [n.value for n in [*at.warning, *at.info] if "Library #9: other" in n.value]
+    notes = [unescaped(n.value) for n in [*at.warning, *at.info] if "Library #9: other" in unescaped(n.value)]
     assert notes == [
         "The opened session Library #9: other has other metrics than this model (it needs drill_force); open it "
         "again on the Sessions page, which chooses the model it was reviewed with."
