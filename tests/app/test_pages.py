@@ -47,7 +47,7 @@ def test_entry_point_opens_on_the_sample_data_with_a_trained_model():
     assert at.select_slider(key="nnfb.lam").value == NNFB.lam
     assert at.session_state["nnfb.eps"] == NNFB.eps  # the step size's slider is in the research view only
     assert not any(s.key == "nnfb.eps" for s in at.select_slider)
-    summary = " ".join(c.value for c in at.caption)
+    summary = " ".join(unescaped(c.value) for c in at.caption)
     assert "trained on 2,500 strokes" in summary and "novice13_session1" in summary
 
 

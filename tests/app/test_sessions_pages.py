@@ -8,7 +8,7 @@ import pytest
 from streamlit.testing.v1 import AppTest
 
 from nnfb import SessionStore
-from tests.app.apptest import ROOT, open_app
+from tests.app.apptest import ROOT, open_app, unescaped
 
 SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
 
@@ -70,7 +70,7 @@ def test_opening_a_session_reviews_it_on_the_session_page(library):
     # The session now remembers the model it is reviewed with (kept in the library).
     assert library.session_model(target.id).status == "stored"
     assert at.title[0].value == "Session"  # switched to the Session page, reviewing the stored session
-    assert any(label in c.value for c in at.caption)
+    assert any(label in unescaped(c.value) for c in at.caption)
 
 
 def test_deleting_asks_for_confirmation(library):
