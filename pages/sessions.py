@@ -13,7 +13,7 @@ from ui.keys import Keys
 from ui.nav import go_to
 from ui.state import pin_model, set_session
 from ui.uploads import library_uploader
-from ui.widgets import show_table
+from ui.widgets import inline_text, show_table
 
 CHOSEN = "sessions.chosen"
 CONFIRM = "sessions.confirm_delete"
@@ -38,12 +38,38 @@ if left.button(
     try:
         results = library.import_samples()
     except InputError as err:
-        st.error(f"Not imported — {err}")
+        st.error(f"Not imported — {inline_text(err)}")
     else:
         added = sum(len(r.created_ids) for r in results)
         again = sum(not r.created for r in results)
         st.success(f"Imported {added} new session(s); {again} file(s) were stored already.")
 library_uploader(right, ctx.bundle)
+
+
+def _recently_deleted() -> None:
+    """The bin: sessions deleted within the retention period, and the control that restores one (shown also when
+    every session of the library is in it)."""
+    binned = library.deleted_sessions()
+    if binned:
+        with st.expander(f"Recently deleted ({len(binned)})"):
+            pick = st.selectbox(
+                "Deleted session",
+                [s.id for s in binned],
+                format_func=lambda i: next(f"#{s.id} · {s.trainee or '–'} · {s.session} · deleted "
+                                           f"{(s.deleted_at or '')[:16].replace('T', ' ')} UTC" for s in binned
+                                           if s.id == i),
+                key="sessions.binned",
+            )
+            if st.button("Restore it", key="sessions.restore", icon=":material/restore_from_trash:"):
+                try:
+                    library.restore_session(pick)
+                except InputError as err:
+                    st.error("Not restored:", icon=":material/error:")
+                    st.text(str(err))
+                else:
+                    st.toast(f"Restored session #{pick}.")
+                    st.rerun()
+
 
 # -- the list -------------------------------------------------------------------------------------------------
 try:
@@ -56,6 +82,7 @@ if not sessions:
         "The library is empty: import the sample sessions above, upload session files, or run "
         "`python -m nnfb sessions import FILE.csv`."
     )
+    _recently_deleted()
     st.stop()
 
 with st.spinner("Rating the stored sessions with the current model…"):
@@ -159,7 +186,7 @@ if one.button(
         go_to("pages/session.py")
     st.session_state[PROBLEM] = (chosen.id, problem)
 if chosen.trainee and two.button(
-    f"Progress of {chosen.trainee}", key="sessions.progress", icon=":material/trending_up:"
+    f"Progress of {inline_text(chosen.trainee)}", key="sessions.progress", icon=":material/trending_up:"
 ):
     st.session_state[Keys.PROGRESS_TRAINEE] = chosen.trainee
     go_to("pages/progress.py")
@@ -180,7 +207,7 @@ if problem is not None and problem[0] == chosen.id:
 
 if st.session_state.get(CONFIRM):
     st.warning(
-        f"Delete session #{chosen.id} ({chosen.session} of {chosen.trainee or 'no trainee'}, "
+        f"Delete session #{chosen.id} ({inline_text(chosen.session)} of {inline_text(chosen.trainee or 'no trainee')}, "
         f"{chosen.n_strokes:,} strokes) with its {chosen.n_runs} feedback run(s) and decisions? It moves to the "
         f"bin, where it can be restored for {library.retention_days()} days."
     )
@@ -197,23 +224,4 @@ if st.session_state.get(CONFIRM):
 
 library.session_details(chosen)
 
-binned = library.deleted_sessions()
-if binned:
-    with st.expander(f"Recently deleted ({len(binned)})"):
-        pick = st.selectbox(
-            "Deleted session",
-            [s.id for s in binned],
-            format_func=lambda i: next(f"#{s.id} · {s.trainee or '–'} · {s.session} · deleted "
-                                       f"{(s.deleted_at or '')[:16].replace('T', ' ')} UTC" for s in binned
-                                       if s.id == i),
-            key="sessions.binned",
-        )
-        if st.button("Restore it", key="sessions.restore", icon=":material/restore_from_trash:"):
-            try:
-                library.restore_session(pick)
-            except InputError as err:
-                st.error("Not restored:", icon=":material/error:")
-                st.text(str(err))
-            else:
-                st.toast(f"Restored session #{pick}.")
-                st.rerun()
+_recently_deleted()

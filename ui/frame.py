@@ -24,11 +24,12 @@ from contextvars import ContextVar
 import streamlit as st
 from streamlit.navigation.page import StreamlitPage
 
+from ui.auth import require_login
 from ui.context import AppContext
 from ui.nav import build_navigation
 from ui.sidebar import render_sidebar
 from ui.state import research_view
-from ui.widgets import show_warnings
+from ui.widgets import inline_text, show_warnings
 
 _ACTIVE: ContextVar[AppContext | None] = ContextVar("nnfb_app_context", default=None)
 
@@ -40,6 +41,7 @@ def draw_frame() -> tuple[StreamlitPage, AppContext]:
     # An emoji favicon is drawn locally; a Material one (or a page's icon) is fetched from fonts.gstatic.com, which
     # offline machines cannot reach.
     st.set_page_config(page_title="nnfb — stroke feedback", page_icon="🩺", layout="wide")
+    require_login()  # here, not in app.py: a deep link runs this frame without app.py (see the module's text)
     page = build_navigation(research=research_view())
     ctx = render_sidebar()
     show_warnings(ctx.warnings)
@@ -76,6 +78,6 @@ def review_context() -> AppContext:
     is no session that fits the model, it says why and what to do, and the page stops there."""
     ctx = page_context()
     if ctx.session is None:
-        st.info(ctx.no_session or "Choose a session to review in the sidebar.", icon=":material/info:")
+        st.info(inline_text(ctx.no_session or "Choose a session to review in the sidebar."), icon=":material/info:")
         st.stop()
     return ctx
