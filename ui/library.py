@@ -74,9 +74,20 @@ def db_path() -> Path:
     return resolve_db_path(str(secret) if secret else None)
 
 
+_PURGED: set[Path] = set()  # libraries whose bin this server process has emptied of expired sessions
+
+
 def get_store() -> SessionStore:
-    """The session library of this run (a new light object each time: the path may change between runs)."""
-    return SessionStore(db_path())
+    """The session library of this run (a new light object each time: the path may change between runs).
+
+    The first time a server process opens a library, the sessions deleted longer ago than the retention period
+    are removed for good (``purge_expired``, audited): the bin's promise holds without a daily job."""
+    path = db_path()
+    store = SessionStore(path)
+    if path not in _PURGED:
+        store.purge_expired()
+        _PURGED.add(path)
+    return store
 
 
 # -- sessions -----------------------------------------------------------------------------------------------------
