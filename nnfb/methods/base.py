@@ -47,6 +47,10 @@ class FeedbackMethod(HasParams, ABC):
     short_name: ClassVar[str] = ""
     label: ClassVar[str] = ""
     model_kind: ClassVar[str]
+    # A stroke's target depends only on the strokes of its block of this many, counted from the first stroke of
+    # the problem: 1 = on the stroke alone, None = on the whole problem. Splitting a problem at multiples of it
+    # changes no target (the evaluation protocol splits a method's strokes into tasks only there).
+    batch_block: ClassVar[int | None] = None
 
     def __init_subclass__(
         cls,
@@ -68,7 +72,38 @@ class FeedbackMethod(HasParams, ABC):
 
     @abstractmethod
     def search(self, model: Any, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
-        """Targets for every stroke of ``problem``; ``rng`` is the only source of randomness allowed."""
+        """Targets for every stroke of ``problem``; ``rng`` is the only source of randomness allowed (a method
+        that draws per stroke uses :func:`stroke_uniforms`, so that a stroke's draws do not depend on the others)."""
+
+
+_GOLDEN = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _mix64(z: np.ndarray) -> np.ndarray:
+    """SplitMix64's finaliser: a bijection of 64-bit words whose every output bit depends on every input bit."""
+    z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
+    z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
+    return z ^ (z >> np.uint64(31))
+
+
+def stroke_uniforms(rng: np.random.Generator, X: np.ndarray, draws: int) -> np.ndarray:
+    """``draws`` uniform numbers in [0, 1) per stroke, shape (n, draws), from one draw of ``rng`` and each
+    stroke's own values only.
+
+    A stroke gets the same numbers whatever strokes it is searched with — alone, in any batch, in any chunk of a
+    larger run — so a random method gives a stroke the same target in the protocol's chunked tasks, in chunked
+    feedback and in a stream as in one call; two identical strokes get identical numbers. Counter-based
+    (SplitMix64 over the stroke's bits and the draw's number), vectorised, O(n · (m + draws)).
+    """
+    X = np.ascontiguousarray(X, dtype=np.float64) + 0.0  # + 0.0 turns -0.0 into 0.0: equal values, equal bits
+    key = rng.integers(0, np.iinfo(np.uint64).max, dtype=np.uint64, endpoint=True)
+    with np.errstate(over="ignore"):  # 64-bit wrap-around is the arithmetic of the mixer
+        h = np.full(X.shape[0], key, dtype=np.uint64)
+        for column in X.view(np.uint64).T:
+            h = _mix64((h ^ column) + _GOLDEN)
+        counters = h[:, None] + _GOLDEN * np.arange(1, draws + 1, dtype=np.uint64)[None, :]
+        bits = _mix64(counters)
+    return (bits >> np.uint64(11)).astype(np.float64) * 2.0**-53
 
 
 StrokeSearch = Callable[[int, np.ndarray, np.ndarray, np.ndarray], np.ndarray]

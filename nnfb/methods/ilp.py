@@ -37,6 +37,7 @@ from __future__ import annotations
 import time
 from dataclasses import dataclass
 from itertools import combinations
+from typing import ClassVar
 
 import numpy as np
 from scipy import sparse
@@ -74,6 +75,8 @@ class ILPSolution:
 @dataclass(kw_only=True, eq=False)
 class ILP(FeedbackMethod, name="ilp", short_name="ILP", model_kind="forest", label="ILP — exact optimum on the forest"):
     """Exact optimum on the forest: per-feature decomposition for C ≤ 2, a MILP (HiGHS) beyond."""
+
+    batch_block: ClassVar[int | None] = 1  # stroke by stroke (search_each)
 
     time_limit: float = 5.0
     mip_rel_gap: float = 1e-9

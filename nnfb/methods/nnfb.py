@@ -74,6 +74,9 @@ class NNFB(
     """Neural-network feedback: the bounded, L1-regularised adversarial update, then post-selection (the paper's method)."""
 
     chunk_size: ClassVar[int] = 2048
+    # The strokes of a chunk share the update's iteration count (it stops when all of them have converged), and
+    # the checkpoints post-selection picks depend on it: a target depends on the other strokes of its chunk.
+    batch_block: ClassVar[int | None] = chunk_size
 
     # The advice range the method searches where neither the educator nor the schema sets one (None: the run's).
     advice_range: ClassVar[str | None] = None

@@ -1,6 +1,7 @@
 """RI, random iterative (Cui et al. 2015, as the paper runs it): a random feature, its best value partition.
 
-For each stroke a mutable feature is drawn uniformly (from ``rng``); every cell of that feature's range cut by
+For each stroke a mutable feature is drawn uniformly (from ``rng``, per stroke:
+:func:`~nnfb.methods.base.stroke_uniforms`, so the draw does not depend on the strokes searched with it); every cell of that feature's range cut by
 the forest's split thresholds is tried (one value strictly inside each cell, within [a, b]) and the one with the
 highest forest expert probability is kept — the stroke itself if no cell beats it, so H(x_f) ≥ H(x). Only the
 cells that a single change can tell apart are evaluated (splits on the paths of leaves that agree with the stroke
@@ -11,11 +12,12 @@ one feature whatever C is.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
 from nnfb.constraints import FeedbackProblem
-from nnfb.methods.base import FeedbackMethod, SearchOutput, search_each
+from nnfb.methods.base import FeedbackMethod, SearchOutput, search_each, stroke_uniforms
 from nnfb.methods.forest_search import StrokeGeometry, best_single_change
 from nnfb.models.forest import RandomForestModel
 
@@ -26,11 +28,14 @@ class RandomIterative(
 ):
     """Random iterative: a random feature set to its best value partition on the forest."""
 
+    batch_block: ClassVar[int | None] = 1
+
     def search(self, model: RandomForestModel, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         mutable = np.flatnonzero(problem.mutable)
         if not mutable.size:
             return SearchOutput(problem.X.copy(), np.zeros(problem.n_strokes))
-        picks = mutable[rng.integers(0, mutable.size, problem.n_strokes)]
+        u = stroke_uniforms(rng, problem.X, 1)[:, 0]
+        picks = mutable[np.minimum((u * mutable.size).astype(np.intp), mutable.size - 1)]
 
         def target(i: int, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
             return best_single_change(model, StrokeGeometry.of(model, x, lower, upper), picks[i : i + 1])[0]

@@ -3,19 +3,21 @@
 For each stroke, a mutable feature is drawn uniformly, and its new value uniformly from that stroke's [a, b].
 It needs no model to search, but it is rated (and listed) with the forest like the other baselines, so
 ``model_kind`` is "forest". It changes exactly one feature whatever C is (C only caps changes), may lower the
-expert probability, and reproduces exactly for the same ``rng``. Vectorised over all strokes.
+expert probability, and reproduces exactly for the same ``rng``. Its draws are per stroke
+(:func:`~nnfb.methods.base.stroke_uniforms`): a stroke's feature and value do not depend on the strokes searched
+with it. Vectorised over all strokes.
 """
 
 from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 
 from nnfb.constraints import FeedbackProblem
-from nnfb.methods.base import FeedbackMethod, SearchOutput
+from nnfb.methods.base import FeedbackMethod, SearchOutput, stroke_uniforms
 
 
 @dataclass(kw_only=True, eq=False)
@@ -23,6 +25,8 @@ class RandomRandom(
     FeedbackMethod, name="rr", short_name="RR", model_kind="forest", label="RR — random feature, random value"
 ):
     """Random random: a random mutable feature set to a random value within its bounds."""
+
+    batch_block: ClassVar[int | None] = 1
 
     def search(self, model: Any, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         started = time.perf_counter()
@@ -32,7 +36,9 @@ class RandomRandom(
         if n and mutable.size:
             lower, upper = problem.stroke_bounds()
             rows = np.arange(n)
-            cols = mutable[rng.integers(0, mutable.size, n)]
-            X_f[rows, cols] = rng.uniform(lower[rows, cols], upper[rows, cols])
+            u = stroke_uniforms(rng, problem.X, 2)
+            cols = mutable[np.minimum((u[:, 0] * mutable.size).astype(np.intp), mutable.size - 1)]
+            low, high = lower[rows, cols], upper[rows, cols]
+            X_f[rows, cols] = low + u[:, 1] * (high - low)
         seconds = (time.perf_counter() - started) / max(n, 1)
         return SearchOutput(X_f, np.full(n, seconds))

@@ -18,6 +18,7 @@ The reading implemented here (the original text is not available; DESIGN §3):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -32,6 +33,8 @@ class SplitVoting(
     FeedbackMethod, name="sv", short_name="SV", model_kind="forest", label="SV — split voting of the forest's trees"
 ):
     """Split voting: novice-voting trees propose one-split changes; the most voted change wins."""
+
+    batch_block: ClassVar[int | None] = 1  # stroke by stroke (search_each)
 
     def search(self, model: RandomForestModel, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         if not problem.mutable.any():
