@@ -3,19 +3,30 @@
 Runs the paper's protocol (:func:`nnfb.evaluation.run_protocol`) on each data set in turn, shows a progress bar
 on stderr, writes every result as JSON (``--out``) and prints Tables 1 and 2 as Markdown (or writes them to
 ``--markdown``). Several ``--data`` files make one column (Table 2) or one block of rows (Table 1) each, like the
-paper's D1 and D2.
+paper's D1 and D2. ``--scheduler tcp://HOST:PORT`` runs the folds on a Dask cluster's workers, ``--cluster
+local[:N]`` on N worker processes started for the run (:mod:`nnfb.evaluation.cluster`); the tables are the same.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli.common import write_output
 from nnfb.data import load_strokes
 from nnfb.errors import InputError
-from nnfb.evaluation import FoldOptions, ProtocolResult, results_to_json, run_protocol, tables_markdown
+from nnfb.evaluation import (
+    DEFAULT_CHUNK_STROKES,
+    FoldOptions,
+    ProtocolResult,
+    dask_client,
+    results_to_json,
+    run_protocol,
+    tables_markdown,
+)
+from nnfb.evaluation.cluster import parse_cluster
 from nnfb.methods import expand_method_names
 
 if TYPE_CHECKING:
@@ -60,6 +71,13 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     parser.add_argument("--lambda", dest="lam", type=float, default=None, help="NNFB's L1 weight λ")
     parser.add_argument("--max-changes", type=int, default=1, metavar="C", help="most features a feedback changes")
     parser.add_argument("--jobs", type=int, default=1, metavar="J", help="folds run at once (-1: one per core)")
+    cluster = parser.add_mutually_exclusive_group()
+    cluster.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                         help="run the folds on this Dask scheduler's workers (see 'dask scheduler', 'dask worker')")
+    cluster.add_argument("--cluster", metavar="local[:N]",
+                         help="run the folds on a Dask cluster of N worker processes started for the run")
+    parser.add_argument("--chunk-strokes", type=int, default=DEFAULT_CHUNK_STROKES, metavar="K",
+                        help=f"on a cluster: test strokes per search task (default {DEFAULT_CHUNK_STROKES})")
     parser.add_argument("--out", metavar="RESULTS.json", help="write every fold's results here as JSON")
     parser.add_argument("--markdown", metavar="TABLES.md", help="write the tables here instead of standard output")
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -76,25 +94,35 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--jobs must not be 0; use 1 for one fold at a time or -1 for one per core.")
     settings = FeedbackSettings(max_changes=args.max_changes)
     method_params = {"nnfb": {"lam": args.lam}} if args.lam is not None and "nnfb" in methods else {}
+    on_cluster = args.scheduler is not None or args.cluster is not None
+    if on_cluster and args.jobs != 1:
+        raise InputError("--jobs is for a run on this machine; on a cluster its workers run the folds (drop --jobs).")
+    if args.chunk_strokes < 1:
+        raise InputError(f"--chunk-strokes must be at least 1, got {args.chunk_strokes}.")
+    if args.cluster is not None:
+        parse_cluster(args.cluster)  # a typo fails before the files are read
     # Every file is read and checked before the first (long) run starts, so a typo fails in a second.
     tables = [load_strokes(path, schema=args.schema, require_labels=True) for path in args.data]
     results: list[ProtocolResult] = []
-    for table in tables:
-        with _progress_bar(table.name, disabled=args.no_progress) as progress:
-            results.append(
-                run_protocol(
-                    table,
-                    test_novices=args.test_novices,
-                    methods=methods,
-                    settings=settings,
-                    method_params=method_params,
-                    max_test_strokes=args.max_test_strokes,
-                    svm_train_size=args.svm_train_size,
-                    random_state=args.seed,
-                    n_jobs=args.jobs,
-                    progress=progress,
+    with dask_client(args.scheduler, args.cluster) if on_cluster else contextlib.nullcontext() as client:
+        for table in tables:
+            with _progress_bar(table.name, disabled=args.no_progress) as progress:
+                results.append(
+                    run_protocol(
+                        table,
+                        test_novices=args.test_novices,
+                        methods=methods,
+                        settings=settings,
+                        method_params=method_params,
+                        max_test_strokes=args.max_test_strokes,
+                        svm_train_size=args.svm_train_size,
+                        random_state=args.seed,
+                        n_jobs=args.jobs,
+                        progress=progress,
+                        client=client,
+                        chunk_strokes=args.chunk_strokes,
+                    )
                 )
-            )
     if args.out:
         write_output(results_to_json(results), args.out)
     write_output(tables_markdown(results), args.markdown)

@@ -2,7 +2,8 @@
 
 - :mod:`~nnfb.evaluation.protocol` — :func:`run_protocol` and one fold (:func:`evaluate_fold`); the protocol
   itself is described there. :mod:`~nnfb.evaluation.folds` chooses the test novices and each fold's seed;
-  :mod:`~nnfb.evaluation.parallel` runs folds at once through joblib.
+  :mod:`~nnfb.evaluation.parallel` runs folds at once through joblib, :mod:`~nnfb.evaluation.cluster` on a Dask
+  cluster (:func:`dask_client`; ``run_protocol(..., client=client)``).
 - :mod:`~nnfb.evaluation.classifiers` — the six evaluation classifiers.
 - :mod:`~nnfb.evaluation.results` — :class:`MethodScores`, :class:`FoldResult`, :class:`ProtocolResult` and their
   JSON file (:func:`results_to_json`, :func:`load_results`).
@@ -13,9 +14,11 @@
 from __future__ import annotations
 
 from nnfb.evaluation.classifiers import CLASSIFIERS, KNN_NEIGHBOURS, describe_classifiers, train_classifiers
+from nnfb.evaluation.cluster import dask_client
 from nnfb.evaluation.folds import choose_test_novices, fold_seed, novice_participants, participants_of
 from nnfb.evaluation.parallel import Progress
 from nnfb.evaluation.protocol import (
+    DEFAULT_CHUNK_STROKES,
     PLAUSIBILITY_NEIGHBOURS,
     FoldOptions,
     evaluate_fold,
@@ -45,6 +48,7 @@ from nnfb.evaluation.tables import (
 
 __all__ = [
     "CLASSIFIERS",
+    "DEFAULT_CHUNK_STROKES",
     "DEFAULT_LAMBDAS",
     "advice_curve",
     "KNN_NEIGHBOURS",
@@ -57,6 +61,7 @@ __all__ = [
     "Progress",
     "ProtocolResult",
     "choose_test_novices",
+    "dask_client",
     "describe_classifiers",
     "effectiveness_summary",
     "evaluate_fold",

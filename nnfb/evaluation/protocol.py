@@ -17,9 +17,15 @@ Protocol, per fold (one randomly chosen test novice, seeded):
    mean L1 distance (scaled units), violations, plausibility (share of x_f whose 10 nearest training strokes are
    mostly — more than half — expert) and the method's own model's verdict on x_f.
 
-Folds are independent and run in parallel through joblib (``n_jobs``, :mod:`nnfb.evaluation.parallel`); a fold's numbers depend only on the data,
-the test novice, the seed and the parameters — not on ``n_jobs`` or on the other folds. Timings do depend on how
-busy the machine is.
+A fold is made of steps that are functions of the data, the novice, the seed and the parameters only, so a fold's
+numbers do not depend on where or how they run: :func:`train_fold_models` (the bundle and the problems its
+methods search), :func:`train_fold_classifiers` (the six classifiers, on the same scaling), :func:`search_part`
+(one method on a contiguous part of the test strokes) and :func:`score_targets` (one method's targets, all parts
+joined, scored). :func:`evaluate_fold` runs them in turn with one part per method; folds run at once through
+joblib (``n_jobs``, :mod:`nnfb.evaluation.parallel`), or on a Dask cluster (``client``,
+:mod:`nnfb.evaluation.cluster`), which also splits each method's strokes into parts of about ``chunk_strokes``
+— only at multiples of the method's :attr:`~nnfb.methods.base.FeedbackMethod.batch_block`, so that every target,
+and with it every table, is the one a local run computes. Timings do depend on how busy the machines are.
 """
 
 from __future__ import annotations
@@ -44,9 +50,11 @@ from nnfb.feedback import method_rng
 from nnfb.methods import METHODS, PROTOCOL_METHODS, FeedbackMethod, expand_method_names, get_method
 from nnfb.params import check_param
 from nnfb.results import NOVICE_THRESHOLD
+from nnfb.scaling import RangeScaler
 from nnfb.text import quote
 
 PLAUSIBILITY_NEIGHBOURS = 10  # x_f is plausible when most of its 10 nearest training strokes are expert
+DEFAULT_CHUNK_STROKES = 500  # test strokes per search task on a cluster (a few seconds of RI/SV/ILP each)
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -95,60 +103,221 @@ def evaluate_fold(
     ``report(message)`` is called after each step (models trained, classifiers trained, each method done).
     """
     report = report or (lambda message: None)
+    instances = resolve_methods(methods, method_params)
+    with limited_threads(options.torch_threads):
+        models = train_fold_models(table, novice, instances, options)
+        report(f"{novice}: trained {', '.join(models.kinds)}")
+        classifiers = train_fold_classifiers(table, novice, options)
+        report(f"{novice}: trained the six evaluation classifiers")
+        scores: list[MethodScores] = []
+        for method in instances:
+            part = search_part(models, method, 0, models.n_evaluated)
+            scores.append(score_targets(models, classifiers, method, [part], options))
+            report(f"{novice}: {method.name} done")
+    return assemble_fold(models.facts, classifiers.facts, scores)
+
+
+@dataclass(frozen=True, kw_only=True)
+class FoldFacts:
+    """What a fold's training step records (small: it travels from a cluster's worker to the caller)."""
+
+    novice: str
+    seed: int
+    n_train: int
+    n_test: int
+    n_evaluated: int
+    train_participants: tuple[str, ...]
+    seconds: float
+    scaler: RangeScaler  # the scaling the step used: both training steps of a fold must agree on it
+    baseline: Mapping[str, float] | None = None  # classifiers only: share of unchanged strokes labelled expert
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class FoldModels:
+    """A fold's bundle and the problems its methods search, by advice-range policy (see :func:`problem_for`)."""
+
+    facts: FoldFacts
+    kinds: tuple[str, ...]
+    bundle: ModelBundle
+    problems: Mapping[str | None, FeedbackProblem]
+
+    @property
+    def n_evaluated(self) -> int:
+        return self.facts.n_evaluated
+
+    def problem_for(self, method: FeedbackMethod) -> FeedbackProblem:
+        # The paper's NNFB searches the data's range; every other method the run's advice range.
+        return self.problems[getattr(method, "advice_range", None)]
+
+
+@dataclass(frozen=True, eq=False, kw_only=True)
+class FoldClassifiers:
+    """A fold's six fitted evaluation classifiers and the training labels (for plausibility)."""
+
+    facts: FoldFacts
+    classifiers: Mapping[str, Any]
+    y_train: np.ndarray
+
+
+@dataclass(frozen=True, eq=False)
+class SearchPart:
+    """One method's targets for the test strokes ``start:stop`` (scaled, as the method returned them) and its
+    seconds per stroke."""
+
+    start: int
+    stop: int
+    X_f: np.ndarray
+    seconds: np.ndarray
+
+
+def fold_rows(table: StrokeTable, novice: str, options: FoldOptions) -> tuple[int, np.ndarray, np.ndarray, np.ndarray]:
+    """``(seed, train_rows, test_rows, evaluated_rows)`` of the fold holding out ``novice`` (seeded subsample)."""
     seed = fold_seed(options.random_state, novice)
     participants = participants_of(table)
     test_rows = np.flatnonzero(participants == novice)
     train_rows = np.flatnonzero(participants != novice)
     if test_rows.size == 0:
         raise InputError(f"{quote(table.name)} has no strokes of participant {quote(novice)}.")
-    train_table = table.subset(train_rows, name=f"{table.name} without {novice}")
-    instances = resolve_methods(methods, method_params)
-    with limited_threads(options.torch_threads):
-        started = time.perf_counter()
-        kinds = tuple(dict.fromkeys(method.model_kind for method in instances)) or ("nn",)
-        bundle = train_bundle(
-            train_table,
-            kinds=kinds,
-            params={k: dict(v) for k, v in options.model_params.items()},
-            random_state=seed,
-        )
-        report(f"{novice}: trained {', '.join(kinds)}")
-        X_train = bundle.scale(train_table.X)
-        y_train = np.asarray(train_table.labels)
-        classifiers = train_classifiers(X_train, y_train, random_state=seed, svm_train_size=options.svm_train_size)
-        train_seconds = time.perf_counter() - started
-        report(f"{novice}: trained the six evaluation classifiers")
+    evaluated = test_rows
+    if options.max_test_strokes is not None and test_rows.size > options.max_test_strokes:
+        sample = np.random.default_rng([seed, 1]).choice(test_rows.size, size=options.max_test_strokes, replace=False)
+        evaluated = test_rows[np.sort(sample)]
+    return seed, train_rows, test_rows, evaluated
 
-        evaluated = test_rows
-        if options.max_test_strokes is not None and test_rows.size > options.max_test_strokes:
-            sample = np.random.default_rng([seed, 1]).choice(
-                test_rows.size, size=options.max_test_strokes, replace=False
-            )
-            evaluated = test_rows[np.sort(sample)]
-        X_test = bundle.scale(table.X[evaluated])
-        problems: dict[str | None, FeedbackProblem] = {}
-        baseline = {name: float(np.mean(c.predict(X_test) == EXPERT)) for name, c in classifiers.items()}
-        scores: list[MethodScores] = []
-        for method in instances:
-            policy = getattr(method, "advice_range", None)  # the paper's NNFB searches the data's range
-            if policy not in problems:
-                problems[policy] = FeedbackProblem(X_test, bundle.constraints(options.settings, advice_range=policy))
-            scores.append(
-                score_method(
-                    method, bundle, problems[policy], classifiers, y_train, seed=seed,
-                    latency_strokes=options.latency_strokes,
-                )
-            )
-            report(f"{novice}: {method.name} done")
-    return FoldResult(
+
+def fold_kinds(methods: Sequence[FeedbackMethod]) -> tuple[str, ...]:
+    """The model kinds a fold's bundle trains: those ``methods`` search on (the network if none)."""
+    return tuple(dict.fromkeys(method.model_kind for method in methods)) or ("nn",)
+
+
+def train_fold_models(
+    table: StrokeTable, novice: str, methods: Sequence[FeedbackMethod], options: FoldOptions
+) -> FoldModels:
+    """Step 1 of a fold: the bundle (every model kind ``methods`` search on) trained without ``novice``'s strokes,
+    and the problems (scaled test strokes and constraints) the methods search."""
+    seed, train_rows, test_rows, evaluated = fold_rows(table, novice, options)
+    started = time.perf_counter()
+    train_table = table.subset(train_rows, name=f"{table.name} without {novice}")
+    kinds = fold_kinds(methods)
+    bundle = train_bundle(
+        train_table, kinds=kinds, params={k: dict(v) for k, v in options.model_params.items()}, random_state=seed
+    )
+    X_test = bundle.scale(table.X[evaluated])
+    problems: dict[str | None, FeedbackProblem] = {}
+    for method in methods:
+        policy = getattr(method, "advice_range", None)
+        if policy not in problems:
+            problems[policy] = FeedbackProblem(X_test, bundle.constraints(options.settings, advice_range=policy))
+    participants = participants_of(table)
+    facts = FoldFacts(
         novice=novice,
         seed=seed,
         n_train=int(train_rows.size),
         n_test=int(test_rows.size),
         n_evaluated=int(evaluated.size),
         train_participants=tuple(sorted(set(participants[train_rows].tolist()))),
+        seconds=time.perf_counter() - started,
+        scaler=bundle.scaler,
+    )
+    return FoldModels(facts=facts, kinds=kinds, bundle=bundle, problems=problems)
+
+
+def train_fold_classifiers(table: StrokeTable, novice: str, options: FoldOptions) -> FoldClassifiers:
+    """Step 2 of a fold (independent of step 1): the six evaluation classifiers on the scaled training strokes.
+
+    The scaling is fitted here as :func:`~nnfb.bundle.train_bundle` fits it (min–max of the training strokes), so
+    that both steps can run at once; :func:`assemble_fold` checks that they agree.
+    """
+    seed, train_rows, test_rows, evaluated = fold_rows(table, novice, options)
+    started = time.perf_counter()
+    X = table.X
+    scaler = RangeScaler.fit(X[train_rows], table.feature_names)
+    y_train = np.asarray(table.labels)[train_rows]
+    classifiers = train_classifiers(
+        scaler.transform(X[train_rows]), y_train, random_state=seed, svm_train_size=options.svm_train_size
+    )
+    X_test = scaler.transform(X[evaluated])
+    baseline = {name: float(np.mean(c.predict(X_test) == EXPERT)) for name, c in classifiers.items()}
+    facts = FoldFacts(
+        novice=novice,
+        seed=seed,
+        n_train=int(train_rows.size),
+        n_test=int(test_rows.size),
+        n_evaluated=int(evaluated.size),
+        train_participants=(),
+        seconds=time.perf_counter() - started,
+        scaler=scaler,
         baseline=baseline,
-        train_seconds=round(train_seconds, 3),
+    )
+    return FoldClassifiers(facts=facts, classifiers=classifiers, y_train=y_train)
+
+
+def method_parts(method: FeedbackMethod, n_strokes: int, chunk_strokes: int | None) -> list[tuple[int, int]]:
+    """``(start, stop)`` of the parts a method's ``n_strokes`` test strokes are searched in: about
+    ``chunk_strokes`` each (None: one part), cut only at multiples of the method's ``batch_block``, so that every
+    target is the one a search of all strokes at once finds."""
+    block = getattr(method, "batch_block", None)
+    if chunk_strokes is None or block is None or n_strokes <= chunk_strokes:
+        return [(0, n_strokes)]
+    size = max(block, -(-chunk_strokes // block) * block)  # a multiple of the block, at least chunk_strokes
+    return [(start, min(start + size, n_strokes)) for start in range(0, n_strokes, size)]
+
+
+def search_part(models: FoldModels, method: FeedbackMethod, start: int, stop: int) -> SearchPart:
+    """Step 3: ``method``'s targets for test strokes ``start:stop`` of the fold (its own model, its seed)."""
+    problem = models.problem_for(method).take(slice(start, stop))
+    output = method.search(models.bundle.model(method.model_kind), problem, method_rng(models.facts.seed, method.name))
+    return SearchPart(
+        start, stop, np.asarray(output.X_f, dtype=np.float64), np.asarray(output.seconds, dtype=np.float64)
+    )
+
+
+def score_targets(
+    models: FoldModels,
+    classifiers: FoldClassifiers,
+    method: FeedbackMethod,
+    parts: Sequence[SearchPart],
+    options: FoldOptions,
+) -> MethodScores:
+    """Step 4: ``method``'s parts joined in stroke order (together they cover every test stroke) and scored."""
+    parts = sorted(parts, key=lambda part: part.start)
+    edges = [0, *(part.stop for part in parts)]
+    if [part.start for part in parts] != edges[:-1] or edges[-1] != models.n_evaluated:
+        raise ValueError(f"The parts of {method.name!r} do not cover the fold's {models.n_evaluated} test strokes.")
+    problem = models.problem_for(method)
+    wrong = [part.X_f for part in parts if part.X_f.shape != (part.stop - part.start, problem.X.shape[1])]
+    # A target of the wrong shape is counted as a violation of every stroke, as for a search of all strokes.
+    X_f = wrong[0] if wrong else np.concatenate([part.X_f for part in parts])
+    seconds = np.concatenate([part.seconds.ravel() for part in parts])
+    return _scores(
+        method,
+        models.bundle.model(method.model_kind),
+        problem,
+        X_f,
+        seconds,
+        classifiers.classifiers,
+        classifiers.y_train,
+        seed=models.facts.seed,
+        latency_strokes=options.latency_strokes,
+    )
+
+
+def assemble_fold(models: FoldFacts, classifiers: FoldFacts, scores: Sequence[MethodScores]) -> FoldResult:
+    """The fold's record from what its steps returned."""
+    same = np.array_equal(models.scaler.minimum, classifiers.scaler.minimum) and np.array_equal(
+        models.scaler.maximum, classifiers.scaler.maximum
+    )
+    if not same or models.n_evaluated != classifiers.n_evaluated:
+        raise RuntimeError(f"Fold {models.novice}: the classifiers were not trained on the bundle's scaling.")
+    return FoldResult(
+        novice=models.novice,
+        seed=models.seed,
+        n_train=models.n_train,
+        n_test=models.n_test,
+        n_evaluated=models.n_evaluated,
+        train_participants=models.train_participants,
+        baseline=dict(classifiers.baseline or {}),
+        train_seconds=round(models.seconds + classifiers.seconds, 3),
         methods=tuple(scores),
     )
 
@@ -166,7 +335,26 @@ def score_method(
     """Run ``method`` on every stroke of ``problem`` and score its targets (violations counted, not raised)."""
     model = bundle.model(method.model_kind)
     output = method.search(model, problem, method_rng(seed, method.name))
-    X_f = problem.finalise(np.asarray(output.X_f, dtype=np.float64))
+    return _scores(
+        method, model, problem, np.asarray(output.X_f, dtype=np.float64), np.asarray(output.seconds, dtype=np.float64),
+        classifiers, y_train, seed=seed, latency_strokes=latency_strokes,
+    )
+
+
+def _scores(
+    method: FeedbackMethod,
+    model: Any,
+    problem: FeedbackProblem,
+    X_found: np.ndarray,
+    seconds: np.ndarray,
+    classifiers: Mapping[str, Any],
+    y_train: np.ndarray,
+    *,
+    seed: int,
+    latency_strokes: int,
+) -> MethodScores:
+    """Score a method's raw targets ``X_found`` for every stroke of ``problem`` (violations counted, not raised)."""
+    X_f = problem.finalise(X_found)
     reasons = check_targets(problem, X_f)
     valid = np.array([r is None for r in reasons], dtype=bool)
     # A broken target is neither expert nor plausible; its values may be non-finite, so classify a safe stand-in.
@@ -183,7 +371,6 @@ def score_method(
         changes = l1 = np.full(problem.n_strokes, np.nan)
     p_after = model.expert_probability(X_safe)
     advice = advice_quality(problem, X_safe, valid)
-    seconds = np.asarray(output.seconds, dtype=np.float64)
     latency = _single_stroke_latency(method, model, problem, seed, latency_strokes)
     return MethodScores(
         method=method.name,
@@ -268,6 +455,8 @@ def run_protocol(
     n_jobs: int = 1,
     torch_threads: int | None = FoldOptions.torch_threads,
     progress: Progress | None = None,
+    client: Any = None,
+    chunk_strokes: int = DEFAULT_CHUNK_STROKES,
 ) -> ProtocolResult:
     """Leave-one-novice-out over ``test_novices`` seeded novices; every method scored on every fold.
 
@@ -276,8 +465,11 @@ def run_protocol(
     :class:`FeedbackMethod` instances (e.g. a variant under study), each with a distinct ``name``. The fold options
     (``settings``, ``model_params``, ``max_test_strokes``, ``svm_train_size``, ``latency_strokes``,
     ``random_state``, ``torch_threads``) are :class:`FoldOptions`'. ``n_jobs`` folds run at once through joblib
-    (any joblib backend; -1 = one per core). ``progress(done, total, message)`` is called on the caller's thread.
-    Raises :class:`InputError` for a table the protocol cannot use (no participants, too few novices, ...).
+    (any joblib backend; -1 = one per core). With a ``client`` (a :class:`distributed.Client`) the folds run on
+    its cluster's workers instead, each method's test strokes in parts of about ``chunk_strokes``
+    (:mod:`nnfb.evaluation.cluster`); the numbers are the same as a local run's. ``progress(done, total,
+    message)`` is called on the caller's thread. Raises :class:`InputError` for a table the protocol cannot use
+    (no participants, too few novices, ...).
     """
     options = FoldOptions(
         settings=settings or FoldOptions.settings,
@@ -293,13 +485,20 @@ def run_protocol(
     options.validate()
     if n_jobs == 0:
         raise InputError("n_jobs must not be 0; use 1 for one fold at a time or -1 for one per core.")
+    check_param(chunk_strokes >= 1, "chunk_strokes", "at least 1", chunk_strokes)
     novices = choose_test_novices(table, test_novices, random_state)
     steps_per_fold = 2 + len(instances)
     total = steps_per_fold * len(novices)
     progress = progress or (lambda done, total, message: None)
-    progress(0, total, f"{len(novices)} fold(s): {', '.join(novices)}")
     started = time.perf_counter()
-    if n_jobs == 1:
+    execution: dict[str, Any] = {"executor": "local", "n_jobs": n_jobs}
+    if client is not None:
+        from nnfb.evaluation.cluster import cluster_folds, worker_count
+
+        execution = {"executor": "dask", "workers": worker_count(client), "chunk_strokes": chunk_strokes}
+        folds = cluster_folds(client, table, novices, instances, options, chunk_strokes=chunk_strokes, progress=progress)
+    elif n_jobs == 1:
+        progress(0, total, f"{len(novices)} fold(s): {', '.join(novices)}")
         done = [0]
 
         def report(message: str) -> None:
@@ -308,6 +507,7 @@ def run_protocol(
 
         folds = [evaluate_fold(table, novice, instances, options, report=report) for novice in novices]
     else:
+        progress(0, total, f"{len(novices)} fold(s): {', '.join(novices)}")
         folds = parallel_folds(
             evaluate_fold,
             table,
@@ -331,7 +531,7 @@ def run_protocol(
         "svm_train_size": svm_train_size,
         "latency_strokes": latency_strokes,
         "random_state": random_state,
-        "n_jobs": n_jobs,
+        **execution,
         "evaluation_classifiers": describe_classifiers(svm_train_size),
     }
     return ProtocolResult(
@@ -365,4 +565,24 @@ def resolve_methods(
     return tuple(out)
 
 
-__all__ = ["PLAUSIBILITY_NEIGHBOURS", "FoldOptions", "evaluate_fold", "resolve_methods", "run_protocol", "score_method"]
+__all__ = [
+    "DEFAULT_CHUNK_STROKES",
+    "PLAUSIBILITY_NEIGHBOURS",
+    "FoldClassifiers",
+    "FoldFacts",
+    "FoldModels",
+    "FoldOptions",
+    "SearchPart",
+    "assemble_fold",
+    "evaluate_fold",
+    "fold_kinds",
+    "fold_rows",
+    "method_parts",
+    "resolve_methods",
+    "run_protocol",
+    "score_method",
+    "score_targets",
+    "search_part",
+    "train_fold_classifiers",
+    "train_fold_models",
+]

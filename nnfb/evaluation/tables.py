@@ -4,6 +4,7 @@ quality table beyond the paper, their Markdown, and the frames Figure 4 is drawn
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -154,9 +155,16 @@ def tables_markdown(results: Sequence[ProtocolResult]) -> str:
         parts.append(
             f"`{result.dataset}`: test novices {', '.join(c['test_novices'])} (strokes evaluated/held out: {sizes}); "
             f"seed {c['random_state']}; C = {c['settings']['max_changes']}; SVM trained on "
-            f"{c['svm_train_size']} strokes; {result.seconds:.0f} s with {c['n_jobs']} job(s)."
+            f"{c['svm_train_size']} strokes; {result.seconds:.0f} s {_where(c)}."
         )
     return "\n".join(parts) + "\n"
+
+
+def _where(config: dict[str, Any]) -> str:
+    """How a run was executed, as recorded in its configuration (files before Dask say only ``n_jobs``)."""
+    if config.get("executor") == "dask":
+        return f"on a Dask cluster of {config.get('workers', '?')} worker(s)"
+    return f"with {config.get('n_jobs', 1)} job(s)"
 
 
 def frame_to_markdown(frame: pd.DataFrame) -> str:

@@ -1,0 +1,219 @@
+"""The protocol on a Dask cluster (``distributed``): connecting to one, checking its workers, and the task graph.
+
+How the work divides, per fold: two training tasks that run at once — the bundle (network and forest) and the six
+evaluation classifiers; per method, search tasks over parts of the test strokes (about ``chunk_strokes`` each,
+cut only at multiples of the method's ``batch_block``), which start as soon as the bundle is trained; and one
+scoring task per method, which joins its parts in stroke order. Every task is a step of
+:mod:`nnfb.evaluation.protocol`, so the numbers are the ones :func:`~nnfb.evaluation.protocol.evaluate_fold`
+computes locally with the same seed; only the timings differ. With 3 folds and 6 methods there are some
+3 × (2 + 6 × (parts + 1)) tasks, so more workers than folds still help.
+
+The table travels with the tasks (sent to the cluster once); a worker needs the same nnfb version as the caller
+(checked before any work) and its dependencies, but no copy of the data file. Each task caps torch's and BLAS's
+threads at the fold options' ``torch_threads``, and a worker process runs one protocol task at a time whatever
+its number of threads, because torch's thread setting belongs to the process (start workers with
+``--nthreads 1`` and one process per core).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import threading
+import uuid
+from collections.abc import Callable, Iterator, Sequence
+from typing import TYPE_CHECKING, Any
+
+from nnfb.data import StrokeTable
+from nnfb.errors import InputError
+from nnfb.evaluation.parallel import Progress, limited_threads
+from nnfb.evaluation.protocol import (
+    FoldOptions,
+    assemble_fold,
+    fold_kinds,
+    fold_rows,
+    method_parts,
+    score_targets,
+    search_part,
+    train_fold_classifiers,
+    train_fold_models,
+)
+from nnfb.evaluation.results import FoldResult
+from nnfb.text import quote
+from nnfb.version import __version__
+
+if TYPE_CHECKING:
+    from distributed import Client
+
+    from nnfb.methods import FeedbackMethod
+
+CONNECT_TIMEOUT = 30.0  # seconds to reach a scheduler
+WORKER_TIMEOUT = 120.0  # seconds to wait for a first worker (a local cluster's workers import torch first)
+
+_TASK_LOCK = threading.Lock()
+
+
+def parse_cluster(spec: str) -> int | None:
+    """``"local"`` → None (one worker per core), ``"local:N"`` → N workers; :class:`InputError` otherwise."""
+    kind, _, count = spec.partition(":")
+    if kind != "local" or (count and not (count.isdigit() and int(count) >= 1)):
+        raise InputError(f"--cluster {quote(spec)} is not understood; use 'local' or 'local:N' with N ≥ 1 workers.")
+    return int(count) if count else None
+
+
+@contextlib.contextmanager
+def dask_client(scheduler: str | None = None, cluster: str | None = None) -> Iterator[Client]:
+    """A :class:`distributed.Client` for one run, closed afterwards — give exactly one of the two.
+
+    ``scheduler`` (``tcp://HOST:PORT``) connects to a running cluster; ``cluster`` (``"local"`` or
+    ``"local:N"``) starts a :class:`distributed.LocalCluster` of N single-threaded worker processes (default: one
+    per core) and shuts it down after the run. Waits for a first worker and checks that every worker runs this
+    nnfb version; :class:`InputError` (saying what to do) when the scheduler cannot be reached or no worker comes.
+    """
+    if (scheduler is None) == (cluster is None):
+        raise InputError("Give either a scheduler address or a local cluster (--scheduler or --cluster), not both.")
+    workers = parse_cluster(cluster) if cluster is not None else None
+    try:
+        from distributed import Client, LocalCluster
+    except ImportError as err:
+        raise InputError(
+            "Running on a cluster needs the 'dask' and 'distributed' packages; install the versions in "
+            "requirements.txt with pip."
+        ) from err
+    with contextlib.ExitStack() as stack:
+        if cluster is not None:
+            # ERROR: a worker killed when the run is over (it took > 4 s to stop) is not worth a warning.
+            local = LocalCluster(
+                n_workers=workers or os.cpu_count() or 1,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.ERROR,
+            )
+            address = stack.enter_context(local).scheduler_address
+        else:
+            address = str(scheduler)
+        try:
+            client = stack.enter_context(Client(address, timeout=CONNECT_TIMEOUT, set_as_default=False))
+        except (OSError, TimeoutError, ValueError) as err:
+            raise InputError(
+                f"Cannot reach a Dask scheduler at {quote(address)} ({err}); start one with 'dask scheduler' "
+                "and give the address it prints (tcp://HOST:PORT)."
+            ) from None
+        check_workers(client)
+        yield client
+
+
+def check_workers(client: Client, timeout: float = WORKER_TIMEOUT) -> int:
+    """Wait for a first worker and check that every worker runs this nnfb version; the number of workers."""
+    try:
+        client.wait_for_workers(1, timeout=timeout)
+    except TimeoutError:
+        raise InputError(
+            f"No Dask worker joined the scheduler at {quote(client.scheduler.address)} within {timeout:.0f} s; "
+            f"start 'dask worker {client.scheduler.address} --nthreads 1' on each machine."
+        ) from None
+    try:
+        versions = client.run(_nnfb_version)
+    except Exception as err:  # a worker that cannot import nnfb fails to unpickle the probe
+        raise InputError(
+            f"A Dask worker cannot run nnfb ({type(err).__name__}: {err}); install nnfb {__version__} and its "
+            "requirements on every worker."
+        ) from None
+    wrong = {worker: version for worker, version in versions.items() if version != __version__}
+    if wrong:
+        worker, version = sorted(wrong.items())[0]
+        raise InputError(
+            f"Dask worker {quote(worker)} runs nnfb {version}, this machine {__version__}; install the same "
+            "version on every worker."
+        )
+    return len(versions)
+
+
+def worker_count(client: Client) -> int:
+    """How many workers the client's cluster has now."""
+    return len(client.scheduler_info(n_workers=-1).get("workers", {}))
+
+
+def _nnfb_version() -> str:
+    from nnfb.version import __version__ as version
+
+    return version
+
+
+def _on_worker(step: Callable[..., Any], torch_threads: int | None, *args: Any) -> Any:
+    """Run one protocol step on a worker: one at a time per process, torch/BLAS threads capped."""
+    with _TASK_LOCK, limited_threads(torch_threads):
+        return step(*args)
+
+
+def _facts(step_result: Any) -> Any:
+    return step_result.facts
+
+
+def cluster_folds(
+    client: Client,
+    table: StrokeTable,
+    novices: Sequence[str],
+    methods: Sequence[FeedbackMethod],
+    options: FoldOptions,
+    *,
+    chunk_strokes: int,
+    progress: Progress,
+) -> list[FoldResult]:
+    """Every fold of ``novices`` on ``client``'s workers (see the module); folds in ``novices`` order.
+
+    ``progress(done, total, message)`` is called on the caller's thread each time a task finishes.
+    """
+    from distributed import as_completed
+
+    futures: list[Any] = []  # everything submitted, cancelled if the run fails
+    messages: dict[str, str] = {}
+    folds: list[tuple[Any, Any, list[Any]]] = []
+
+    def submit(message: str | None, step: Callable[..., Any], *args: Any) -> Any:
+        key = f"nnfb-{step.__name__.strip('_')}-{uuid.uuid4().hex}"  # what the Dask dashboard shows
+        future = client.submit(_on_worker, step, options.torch_threads, *args, key=key)
+        futures.append(future)
+        if message is not None:
+            messages[future.key] = message
+        return future
+
+    try:
+        shared = client.scatter(table, hash=False)
+        futures.append(shared)
+        for novice in novices:
+            # The number of test strokes is known before training: the same seeded choice as the fold's own.
+            n_evaluated = len(fold_rows(table, novice, options)[3])
+            kinds = ", ".join(fold_kinds(methods))
+            models = submit(f"{novice}: trained {kinds}", train_fold_models, shared, novice, methods, options)
+            classifiers = submit(f"{novice}: trained the six evaluation classifiers", train_fold_classifiers,
+                                 shared, novice, options)
+            scores = []
+            for method in methods:
+                parts = [
+                    submit(f"{novice}: {method.name} strokes {start + 1}–{stop}", search_part, models, method, start,
+                           stop)
+                    for start, stop in method_parts(method, n_evaluated, chunk_strokes)
+                ]
+                scores.append(submit(f"{novice}: {method.name} done", score_targets, models, classifiers, method,
+                                     parts, options))
+            folds.append((submit(None, _facts, models), submit(None, _facts, classifiers), scores))
+        counted = [f for f in futures if f.key in messages]
+        total = len(counted)
+        progress(0, total, f"{len(novices)} fold(s) in {total} tasks: {', '.join(novices)}")
+        for done, future in enumerate(as_completed(counted, loop=client.loop), start=1):
+            if future.status == "error":
+                future.result()  # raises the task's own exception (an InputError stays one)
+            progress(done, total, messages[future.key])
+        results = []
+        for models_facts, classifier_facts, scores in folds:
+            results.append(assemble_fold(models_facts.result(), classifier_facts.result(), client.gather(scores)))
+        return results
+    finally:
+        client.cancel(futures)
+
+
+__all__ = ["CONNECT_TIMEOUT", "WORKER_TIMEOUT", "check_workers", "cluster_folds", "dask_client", "parse_cluster",
+           "worker_count"]
