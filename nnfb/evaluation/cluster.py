@@ -9,7 +9,7 @@ computes locally with the same seed; only the timings differ. With 3 folds and 6
 3 × (2 + 6 × (parts + 1)) tasks, so more workers than folds still help.
 
 The table travels with the tasks (sent to the cluster once); a worker needs the same nnfb version as the caller
-(checked before any work) and its dependencies, but no copy of the data file. Each task caps torch's and BLAS's
+and source files (checked before any work) and its dependencies, but no copy of the data file. Each task caps torch's and BLAS's
 threads at the fold options' ``torch_threads``, and a worker process runs one protocol task at a time whatever
 its number of threads, because torch's thread setting belongs to the process (start workers with
 ``--nthreads 1`` and one process per core).
@@ -18,6 +18,7 @@ its number of threads, because torch's thread setting belongs to the process (st
 from __future__ import annotations
 
 import contextlib
+import hashlib
 import logging
 import os
 import threading
@@ -115,20 +116,25 @@ def check_workers(client: Client, timeout: float = WORKER_TIMEOUT) -> int:
             f"start 'dask worker {client.scheduler.address} --nthreads 1' on each machine."
         ) from None
     try:
-        versions = client.run(_nnfb_version)
+        found = client.run(_nnfb_identity)
     except Exception as err:  # a worker that cannot import nnfb fails to unpickle the probe
         raise InputError(
             f"A Dask worker cannot run nnfb ({type(err).__name__}: {err}); install nnfb {__version__} and its "
-            "requirements on every worker."
+            "requirements on every worker (or put this checkout on the worker's PYTHONPATH)."
         ) from None
-    wrong = {worker: version for worker, version in versions.items() if version != __version__}
+    check_identities(found, _nnfb_identity())
+    return len(found)
+
+
+def check_identities(found: dict[str, tuple[str, str]], mine: tuple[str, str]) -> None:
+    """:class:`InputError` naming the first worker whose ``(version, code digest)`` differs from ``mine``."""
+    wrong = {worker: tuple(identity) for worker, identity in found.items() if tuple(identity) != tuple(mine)}
     if wrong:
-        worker, version = sorted(wrong.items())[0]
+        worker, (version, code) = sorted(wrong.items())[0]
         raise InputError(
-            f"Dask worker {quote(worker)} runs nnfb {version}, this machine {__version__}; install the same "
-            "version on every worker."
+            f"Dask worker {quote(worker)} runs other nnfb code (version {version}, code {code[:12]}) than this "
+            f"machine (version {mine[0]}, code {mine[1][:12]}); install the same nnfb on every worker."
         )
-    return len(versions)
 
 
 def worker_count(client: Client) -> int:
@@ -136,10 +142,19 @@ def worker_count(client: Client) -> int:
     return len(client.scheduler_info(n_workers=-1).get("workers", {}))
 
 
-def _nnfb_version() -> str:
+def _nnfb_identity() -> tuple[str, str]:
+    """This process's nnfb: its version and a SHA-256 of its source files (the same version string can hide
+    edited code, and a worker with other code would compute other numbers)."""
+    from pathlib import Path
+
+    import nnfb
     from nnfb.version import __version__ as version
 
-    return version
+    root = Path(nnfb.__file__).parent
+    digest = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        digest.update(path.relative_to(root).as_posix().encode() + b"\0" + path.read_bytes() + b"\0")
+    return version, digest.hexdigest()
 
 
 def _on_worker(step: Callable[..., Any], torch_threads: int | None, *args: Any) -> Any:
@@ -215,5 +230,5 @@ def cluster_folds(
         client.cancel(futures)
 
 
-__all__ = ["CONNECT_TIMEOUT", "WORKER_TIMEOUT", "check_workers", "cluster_folds", "dask_client", "parse_cluster",
+__all__ = ["CONNECT_TIMEOUT", "WORKER_TIMEOUT", "check_identities", "check_workers", "cluster_folds", "dask_client", "parse_cluster",
            "worker_count"]

@@ -155,3 +155,14 @@ def test_bad_cluster_options_exit_2_with_one_line(csv_path, capsys, monkeypatch,
     code = main(["benchmark", "--data", str(csv_path), "--no-progress", *extra])
     err = capsys.readouterr().err
     assert code == 2 and expected in err and err.count("\n") == 1
+
+
+def test_a_worker_with_other_nnfb_code_is_refused():
+    from nnfb.errors import InputError
+    from nnfb.evaluation.cluster import _nnfb_identity, check_identities
+
+    mine = _nnfb_identity()
+    assert len(mine[1]) == 64
+    check_identities({"tcp://a:1": mine, "tcp://b:2": mine}, mine)
+    with pytest.raises(InputError, match=r"Dask worker 'tcp://b:2' runs other nnfb code .* same nnfb on every"):
+        check_identities({"tcp://a:1": mine, "tcp://b:2": (mine[0], "0" * 64)}, mine)
