@@ -249,8 +249,11 @@ def curve_markdown(results: dict[str, Any]) -> str:
     for r in rows:
         cells = [f"{r['strokes']:,}", f"{r['csv_mb']:.1f}"]
         load, train, feedback, fold = (r.get(k) for k in ("load", "train", "feedback", "fold"))
-        cells += [f"{load['wall']:.1f} ({load['cpu']:.1f})", f"{load['step_peak_mb']:.0f} ({load['peak_over_csv']:.1f}×)"]\
-            if load else ["", ""]
+        if load:
+            cells += [f"{load['wall']:.1f} ({load['cpu']:.1f})",
+                      f"{load['step_peak_mb']:.0f} ({load['peak_over_csv']:.1f}×)"]
+        else:
+            cells += ["", ""]
         if train:
             cells += [f"{train[k]['wall']:.1f} ({train[k]['cpu']:.1f})" for k in ("nn", "forest")]
             cells.append(f"{train['nn']['step_peak_mb']:.0f} / {train['forest']['step_peak_mb']:.0f}")
@@ -273,10 +276,11 @@ def curve_markdown(results: dict[str, Any]) -> str:
 # -- the protocol on a cluster ------------------------------------------------------------------------------------
 
 
-def _start(cmd: list[str]) -> subprocess.Popen[str]:
+def _start(cmd: list[str], profiler: bool = False) -> subprocess.Popen[str]:
     # A worker imports nnfb from this checkout, as the README says: PYTHONPATH (the 'dask' script's sys.path
-    # starts in the virtualenv's bin folder, not in the working directory).
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")]))}
+    # starts in the virtualenv's bin folder, not in the working directory); and runs without Dask's profiler.
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+           "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": str(profiler)}
     return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True,
                             start_new_session=True, env=env)
 
@@ -314,20 +318,23 @@ def cluster(args: argparse.Namespace) -> dict[str, Any]:
     port = args.port
     address = f"tcp://127.0.0.1:{port}"
     dask = str(Path(PYTHON).with_name("dask"))
-    scheduler = _start([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"])
-    workers = _start([dask, "worker", address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard"])
-    try:
-        _wait_for_workers(address, 2)
-        cpu_before = _worker_cpu(address)
-        md = work / "dask.md"
-        print("dask, 2 workers", file=sys.stderr, flush=True)
-        measured = run([*base, "--scheduler", address, "--markdown", str(md), "--out", str(md.with_suffix(".json"))])
-        measured["worker_cpu"] = _worker_cpu(address) - cpu_before
-        measured["markdown"] = md
-        runs["dask 2 workers"] = measured
-    finally:
-        _stop(workers)
-        _stop(scheduler)
+    for profiler in (False, True) if args.with_profiler else (False,):
+        label = "dask 2 workers" + (", Dask's profiler on" if profiler else "")
+        scheduler = _start([dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"])
+        workers = _start([dask, "worker", address, "--nworkers", "2", "--nthreads", "1", "--no-dashboard"], profiler)
+        try:
+            _wait_for_workers(address, 2)
+            cpu_before = _worker_cpu(address)
+            md = work / f"dask{'-profiler' if profiler else ''}.md"
+            print(label, file=sys.stderr, flush=True)
+            measured = run([*base, "--scheduler", address, "--markdown", str(md), "--out",
+                            str(md.with_suffix(".json"))])
+            measured["worker_cpu"] = _worker_cpu(address) - cpu_before
+            measured["markdown"] = md
+            runs[label] = measured
+        finally:
+            _stop(workers)
+            _stop(scheduler)
     reference = _effectiveness(runs["jobs 1"]["markdown"])
     for measured in runs.values():
         measured["identical_tables"] = _effectiveness(measured["markdown"]) == reference
@@ -399,6 +406,7 @@ def main(argv: list[str] | None = None) -> None:
     k.add_argument("--test-novices", type=int, default=3)
     k.add_argument("--max-test-strokes", type=int, default=None)
     k.add_argument("--port", type=int, default=8786 + 17)
+    k.add_argument("--with-profiler", action="store_true", help="also run with Dask's profiler on (its default)")
     k.add_argument("--out", metavar="JSON")
     args = parser.parse_args(argv)
     if args.command == "curve":

@@ -8,11 +8,11 @@ scoring task per method, which joins its parts in stroke order. Every task is a 
 computes locally with the same seed; only the timings differ. With 3 folds and 6 methods there are some
 3 × (2 + 6 × (parts + 1)) tasks, so more workers than folds still help.
 
-The table travels with the tasks (sent to the cluster once); a worker needs the same nnfb version as the caller
-and source files (checked before any work) and its dependencies, but no copy of the data file. Each task caps torch's and BLAS's
-threads at the fold options' ``torch_threads``, and a worker process runs one protocol task at a time whatever
-its number of threads, because torch's thread setting belongs to the process (start workers with
-``--nthreads 1`` and one process per core).
+The table travels with the tasks (sent to the cluster once); a worker needs the same nnfb code as the caller
+(version and source files, checked before any work) and its dependencies, but no copy of the data file. Each task
+caps torch's and BLAS's threads at the fold options' ``torch_threads``, and a worker process runs one protocol task
+at a time whatever its number of threads, because torch's thread setting belongs to the process (start workers
+with ``--nthreads 1`` and one process per core, and without Dask's profiler: :data:`LOCAL_WORKER_CONFIG`).
 """
 
 from __future__ import annotations
@@ -52,6 +52,11 @@ if TYPE_CHECKING:
 CONNECT_TIMEOUT = 30.0  # seconds to reach a scheduler
 WORKER_TIMEOUT = 120.0  # seconds to wait for a first worker (a local cluster's workers import torch first)
 
+# Dask's statistical profiler walks the worker's stacks every 10 ms; the searches of RI, SV and ILP are tight Python
+# loops over strokes, and on a busy machine it made them 2-3 times slower (measured: one worker, RI on 400 strokes,
+# 5.2 s with it, 2.2 s without, 1.5 s outside Dask). Local clusters run without it; see the README for others.
+LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
+
 _TASK_LOCK = threading.Lock()
 
 
@@ -76,6 +81,7 @@ def dask_client(scheduler: str | None = None, cluster: str | None = None) -> Ite
         raise InputError("Give either a scheduler address or a local cluster (--scheduler or --cluster), not both.")
     workers = parse_cluster(cluster) if cluster is not None else None
     try:
+        import dask
         from distributed import Client, LocalCluster
     except ImportError as err:
         raise InputError(
@@ -84,12 +90,15 @@ def dask_client(scheduler: str | None = None, cluster: str | None = None) -> Ite
         ) from err
     with contextlib.ExitStack() as stack:
         if cluster is not None:
+            stack.enter_context(dask.config.set(LOCAL_WORKER_CONFIG))  # the worker processes inherit it
             # ERROR: a worker killed when the run is over (it took > 4 s to stop) is not worth a warning.
             local = LocalCluster(
                 n_workers=workers or os.cpu_count() or 1,
                 threads_per_worker=1,
                 processes=True,
                 dashboard_address=None,
+                # No dashboard, and its HTTP server (health, metrics) on a free port: the default, 8787, may be taken.
+                scheduler_kwargs={"dashboard_address": ":0"},
                 silence_logs=logging.ERROR,
             )
             address = stack.enter_context(local).scheduler_address
@@ -230,5 +239,14 @@ def cluster_folds(
         client.cancel(futures)
 
 
-__all__ = ["CONNECT_TIMEOUT", "WORKER_TIMEOUT", "check_identities", "check_workers", "cluster_folds", "dask_client", "parse_cluster",
-           "worker_count"]
+__all__ = [
+    "CONNECT_TIMEOUT",
+    "LOCAL_WORKER_CONFIG",
+    "WORKER_TIMEOUT",
+    "check_identities",
+    "check_workers",
+    "cluster_folds",
+    "dask_client",
+    "parse_cluster",
+    "worker_count",
+]

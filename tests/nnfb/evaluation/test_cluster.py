@@ -30,9 +30,19 @@ def comparable(result: dict) -> dict:
 
 @pytest.fixture(scope="module")
 def client():
-    cluster = distributed.LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None, silence_logs=40
-    )
+    import dask
+
+    from nnfb.evaluation.cluster import LOCAL_WORKER_CONFIG
+
+    with dask.config.set(LOCAL_WORKER_CONFIG):
+        cluster = distributed.LocalCluster(
+            n_workers=2,
+            threads_per_worker=1,
+            processes=True,
+            dashboard_address=None,
+            scheduler_kwargs={"dashboard_address": ":0"},
+            silence_logs=40,
+        )
     try:
         with distributed.Client(cluster.scheduler_address, set_as_default=False, timeout=60) as client:
             client.wait_for_workers(2, timeout=180)
@@ -166,3 +176,15 @@ def test_a_worker_with_other_nnfb_code_is_refused():
     check_identities({"tcp://a:1": mine, "tcp://b:2": mine}, mine)
     with pytest.raises(InputError, match=r"Dask worker 'tcp://b:2' runs other nnfb code .* same nnfb on every"):
         check_identities({"tcp://a:1": mine, "tcp://b:2": (mine[0], "0" * 64)}, mine)
+
+
+def test_a_local_cluster_runs_its_workers_without_the_profiler():
+    import nnfb.evaluation.cluster as cluster
+
+    with cluster.dask_client(cluster="local:1") as client:
+        enabled = client.run(_profiler_enabled)
+        assert list(enabled.values()) == [False]
+
+
+def _profiler_enabled(dask_worker) -> bool:
+    return "profile" in dask_worker.periodic_callbacks
