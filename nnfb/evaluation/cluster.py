@@ -21,6 +21,7 @@ import contextlib
 import hashlib
 import logging
 import os
+import re
 import threading
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -58,6 +59,8 @@ WORKER_TIMEOUT = 120.0  # seconds to wait for a first worker (a local cluster's 
 LOCAL_WORKER_CONFIG = {"distributed.worker.profile.enabled": False}
 
 _TASK_LOCK = threading.Lock()
+# What 'dask scheduler' prints: [PROTOCOL://]HOST:PORT, HOST a name, an IPv4 or a bracketed IPv6 address.
+_ADDRESS = re.compile(r"(?:(?:tcp|tls|ws|wss|ucx)://)?(?:\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9_.-]+):([0-9]{1,5})")
 
 
 def parse_cluster(spec: str) -> int | None:
@@ -66,6 +69,17 @@ def parse_cluster(spec: str) -> int | None:
     if kind != "local" or (count and not (count.isdigit() and int(count) >= 1)):
         raise InputError(f"--cluster {quote(spec)} is not understood; use 'local' or 'local:N' with N ≥ 1 workers.")
     return int(count) if count else None
+
+
+def parse_scheduler(address: str) -> str:
+    """``address`` if it reads as a scheduler's address (``tcp://HOST:PORT``); :class:`InputError` otherwise."""
+    match = _ADDRESS.fullmatch(address)
+    if match is None or not 1 <= int(match.group(1)) <= 65535:
+        raise InputError(
+            f"--scheduler {quote(address)} is not a Dask scheduler address; give the one 'dask scheduler' prints, "
+            "tcp://HOST:PORT (PORT from 1 to 65535)."
+        )
+    return address
 
 
 @contextlib.contextmanager
@@ -80,6 +94,8 @@ def dask_client(scheduler: str | None = None, cluster: str | None = None) -> Ite
     if (scheduler is None) == (cluster is None):
         raise InputError("Give either a scheduler address or a local cluster (--scheduler or --cluster), not both.")
     workers = parse_cluster(cluster) if cluster is not None else None
+    if scheduler is not None:
+        parse_scheduler(scheduler)
     try:
         import dask
         from distributed import Client, LocalCluster
@@ -248,5 +264,6 @@ __all__ = [
     "cluster_folds",
     "dask_client",
     "parse_cluster",
+    "parse_scheduler",
     "worker_count",
 ]

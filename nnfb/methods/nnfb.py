@@ -37,7 +37,7 @@ from nnfb.methods.base import FeedbackMethod, SearchOutput, subset_masks
 from nnfb.params import check_param
 
 if TYPE_CHECKING:
-    from nnfb.models.mlp import ExpertNetwork
+    from nnfb.models.network import TrainedNetwork
 
 # λ, the preference for small changes: the values the dashboard's slider offers and the Tuning page's curve is
 # drawn at. The size of a change is in experts' IQRs and the confidence in nats, so λ = 1 trades one IQR for
@@ -88,8 +88,9 @@ class NNFB(
     n_checkpoints: int = 8
     min_change: float = 0.01
     selection: str = "advice"
-    plausibility: float = 0.2
-    grid_size: int = 32
+    plausibility: float = 0.1
+    grid_size: int = 12
+    refine: int = 8
 
     def validate_params(self) -> None:
         super().validate_params()
@@ -100,8 +101,9 @@ class NNFB(
         check_param(self.n_checkpoints >= 1, "n_checkpoints", "at least 1", self.n_checkpoints)
         check_param(0 <= self.plausibility < float("inf"), "plausibility", "a finite number ≥ 0", self.plausibility)
         check_param(2 <= self.grid_size <= 1000, "grid_size", "between 2 and 1000", self.grid_size)
+        check_param(0 <= self.refine <= 1000, "refine", "between 0 and 1000", self.refine)
 
-    def search(self, model: ExpertNetwork, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
+    def search(self, model: TrainedNetwork, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         self.validate_params()
         started = time.perf_counter()
         X_f = np.empty_like(problem.X)
@@ -118,7 +120,7 @@ class NNFB(
         seconds = (time.perf_counter() - started) / max(problem.n_strokes, 1)
         return SearchOutput(X_f, np.full(problem.n_strokes, seconds), details=_join_details(details))
 
-    def advise(self, model: ExpertNetwork, problem: FeedbackProblem) -> tuple[np.ndarray, dict]:
+    def advise(self, model: TrainedNetwork, problem: FeedbackProblem) -> tuple[np.ndarray, dict]:
         """The shipped selection on one chunk: targets and what the records say of them (see the module)."""
         from nnfb.advice import AdviceSettings, ExpertProfile, select
 
@@ -130,15 +132,13 @@ class NNFB(
             )
         network = model.advice_network()
         profile = ExpertProfile.from_table(c.expert_quantiles)
-        settings = AdviceSettings(lam=self.lam, plausibility=self.plausibility, grid_size=self.grid_size)
-        lower, upper = problem.stroke_bounds()
-        # The update proposes values along each metric; it runs without λ so that the candidates, and with them
-        # the effect of raising λ, do not depend on λ.
-        path = self.search_path(model, problem, lam=0.0)
-        proposals = np.concatenate([path[self.path_picks(path)], self._continuation(problem, path)]) \
-            if path.shape[0] > 1 else None
+        settings = AdviceSettings(lam=self.lam, plausibility=self.plausibility, grid_size=self.grid_size,
+                                  refine=self.refine)
+        lower, upper = problem.advice_bounds()
+        # No gradient path here: the line search along every metric covers what the paper's sign update proposes
+        # (on the tuning folds its proposals changed no target's quality at C = 1 or 2, and cost half the time).
         kwargs = dict(consequences=c.with_consequences if c.relations is not None else None,
-                      dependants=c.dependants, frozen_derived=c.frozen_derived, extra_values=proposals)
+                      dependants=c.dependants, frozen_derived=c.frozen_derived)
         choice = select(network, problem.X, lower, upper, problem.mutable, problem.max_changes, profile, settings,
                         **kwargs)
         one_more = np.full_like(problem.X, np.nan)
@@ -146,18 +146,19 @@ class NNFB(
         if stuck.size and problem.max_changes < int(problem.mutable.sum()):
             extra = select(network, problem.X[stuck], lower[stuck], upper[stuck], problem.mutable,
                            problem.max_changes + 1, profile, settings,
-                           **{**kwargs, "extra_values": None if proposals is None else proposals[:, stuck]})
+                           **kwargs)
             reached = extra.outcome == "reached"
             one_more[stuck[reached]] = extra.target[reached]
         info = {
             "outcome": choice.outcome,
             "reaching": choice.reaching,
+            "reaching_margin": choice.reaching_margin,
             "one_more": one_more,
             "alternatives": choice.alternatives,
         }
         return choice.target, info
 
-    def search_path(self, model: ExpertNetwork, problem: FeedbackProblem, lam: float | None = None) -> np.ndarray:
+    def search_path(self, model: TrainedNetwork, problem: FeedbackProblem, lam: float | None = None) -> np.ndarray:
         """The update's iterates, shape (n_iterations + 1, n, m), starting with the clipped stroke."""
         lam = self.lam if lam is None else lam
         lower, upper = problem.stroke_bounds()
@@ -224,7 +225,7 @@ class NNFB(
         candidates = np.where(masks[None, None, :, :], checkpoints[:, :, None, :], x0[None, :, None, :])
         return masks, valid, candidates
 
-    def post_select(self, model: ExpertNetwork, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
+    def post_select(self, model: TrainedNetwork, problem: FeedbackProblem, path: np.ndarray) -> np.ndarray:
         """The paper's post-selection: the subset of ≤ C moved features, its values from one point of the path,
         with the highest H (Problem 1 read literally); a candidate must raise H above the stroke's own, or the
         stroke is returned. λ acts in the update (how many features move), as in the paper."""

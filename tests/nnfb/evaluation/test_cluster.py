@@ -154,14 +154,15 @@ def test_an_unreachable_scheduler_exits_2_with_one_line(csv_path, capsys, monkey
         (["--cluster", "remote"], "'local' or 'local:N'"),
         (["--cluster", "local:0"], "'local' or 'local:N'"),
         (["--cluster", "local", "--jobs", "2"], "--jobs is for a run on this machine"),
-        (["--cluster", "local", "--chunk-strokes", "0"], "--chunk-strokes must be at least 1"),
+        (["--cluster", "local", "--chunk-strokes", "0"], "--chunk-strokes must be at least 1, got '0'"),
+        (["--scheduler", "127.0.0.1"], "give the one 'dask scheduler' prints, tcp://HOST:PORT"),
     ],
 )
 def test_bad_cluster_options_exit_2_with_one_line(csv_path, capsys, monkeypatch, extra, expected):
-    import nnfb.cli.benchmark as benchmark
+    import nnfb.evaluation
 
     # No cluster may start for a bad option: fail loudly if one would.
-    monkeypatch.setattr(benchmark, "dask_client", None)
+    monkeypatch.setattr(nnfb.evaluation, "dask_client", None)
     code = main(["benchmark", "--data", str(csv_path), "--no-progress", *extra])
     err = capsys.readouterr().err
     assert code == 2 and expected in err and err.count("\n") == 1
@@ -188,3 +189,21 @@ def test_a_local_cluster_runs_its_workers_without_the_profiler():
 
 def _profiler_enabled(dask_worker) -> bool:
     return "profile" in dask_worker.periodic_callbacks
+
+
+@pytest.mark.parametrize(
+    "address", ["tcp://127.0.0.1:8786", "127.0.0.1:8786", "tls://sched.example.org:443", "tcp://[::1]:8786"]
+)
+def test_scheduler_addresses_as_dask_scheduler_prints_them_are_accepted(address):
+    from nnfb.evaluation.cluster import parse_scheduler
+
+    assert parse_scheduler(address) == address
+
+
+def test_the_chunk_help_states_the_protocols_default():
+    from nnfb.cli import build_parser
+    from nnfb.evaluation import DEFAULT_CHUNK_STROKES
+
+    benchmark = build_parser()._subparsers._group_actions[0].choices["benchmark"]
+    chunk = next(a for a in benchmark._actions if "--chunk-strokes" in a.option_strings)
+    assert chunk.default is None and f"the protocol's, {DEFAULT_CHUNK_STROKES})" in chunk.help
