@@ -1,11 +1,31 @@
-"""``python -m nnfb feedback (--model DIR | --train CSV) --session CSV [--method ...] ...``"""
+"""``python -m nnfb feedback (--model DIR | --train CSV) --session CSV [--method ...] ...``
+
+A long session is given feedback in chunks of about :data:`CHUNK_STROKES` strokes (one library call each, its
+records turned into output text before the next), with a progress bar on stderr when it is a terminal. The
+output is the one a single call would give (the same targets and changes; probabilities may differ in their
+last bits, as BLAS rounds a product of another number of rows differently): chunks are cut per method, only where
+its targets cannot depend on the cut (at multiples of the method's ``batch_block`` of searched strokes; a method
+without one is not cut).
+"""
 
 from __future__ import annotations
 
 import argparse
+import sys
+from typing import TYPE_CHECKING, Any
 
 from nnfb.cli import COMMANDS, warn
 from nnfb.cli.common import OUTPUT_FILE, add_method_options, add_session_source, read_feedback_inputs, write_output
+
+if TYPE_CHECKING:
+    import numpy as np
+
+    from nnfb.bundle import ModelBundle
+    from nnfb.data import StrokeTable
+    from nnfb.methods import FeedbackMethod
+
+# Strokes per library call: a call holds its records at once (some 7 KB a stroke with drivers and alternatives).
+CHUNK_STROKES = 20_000
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -23,10 +43,87 @@ def run(args: argparse.Namespace) -> int:
     inputs = read_feedback_inputs(args, outputs={"--out": args.out})
     from nnfb.export import frame_to_csv, to_json
     from nnfb.feedback import generate_feedback
+    from nnfb.methods import get_method
 
-    run_ = generate_feedback(inputs.bundle, inputs.session, **inputs.feedback_kwargs(), only_novice=not args.all_strokes)
-    for message in run_.warnings:
+    kwargs = inputs.feedback_kwargs()
+    names, params = kwargs.pop("methods"), kwargs.pop("method_params")
+    only_novice = not args.all_strokes
+    parts: list[str] = []
+    warnings: dict[str, None] = {}
+    n = len(inputs.session)
+    with _progress_bar(n * len(names)) as bar:
+        for name in names:
+            method = get_method(name, **params.get(name, {}))
+            for rows in chunk_rows(inputs.bundle, inputs.session, method, only_novice, CHUNK_STROKES):
+                run_ = generate_feedback(inputs.bundle, inputs.session, methods=(name,), method_params=params,
+                                         rows=rows, only_novice=only_novice, **kwargs)
+                warnings.update(dict.fromkeys(run_.warnings))
+                if len(run_):
+                    if args.format == "json":
+                        parts.append(to_json(run_.to_records())[2:-2])  # the records inside "[\n" ... "\n]"
+                    else:
+                        text = frame_to_csv(run_.to_frame())
+                        parts.append(text if not parts else text.split("\n", 1)[1])
+                bar.update(len(rows))
+    for message in warnings:
         warn(message)
-    text = to_json(run_.to_records()) if args.format == "json" else frame_to_csv(run_.to_frame())
+    if args.format == "json":
+        text = "[\n" + ",\n".join(parts) + "\n]" if parts else "[]"
+    else:
+        text = "".join(parts) if parts else frame_to_csv(_empty_frame())
     write_output(text, args.out)
     return 0
+
+
+def chunk_rows(bundle: ModelBundle, session: StrokeTable, method: FeedbackMethod, only_novice: bool,
+               size: int) -> list[np.ndarray]:
+    """The session's rows in consecutive chunks of about ``size`` strokes, cut only where ``method``'s targets
+    cannot depend on the cut: after a multiple of its ``batch_block`` of the strokes it searches (those its model
+    rates novice, with ``only_novice``); one chunk for a method without a block or a short session."""
+    import numpy as np
+
+    from nnfb.results import NOVICE_THRESHOLD
+
+    n = len(session)
+    block = method.batch_block
+    if block is None or n <= size:
+        return [np.arange(n)]
+    if block == 1:
+        return [np.arange(start, min(start + size, n)) for start in range(0, n, size)]
+    if only_novice:
+        model = bundle.model(method.model_kind)
+        searched = np.concatenate([
+            model.expert_probability(bundle.scale(session.X[start:start + size])) < NOVICE_THRESHOLD
+            for start in range(0, n, size)
+        ])
+    else:
+        searched = np.ones(n, dtype=bool)
+    per_chunk = max(block, size // block * block)
+    cuts = np.flatnonzero(searched)[per_chunk - 1 :: per_chunk] + 1
+    return [chunk for chunk in np.split(np.arange(n), cuts[cuts < n]) if chunk.size]
+
+
+class _NoBar:
+    def __enter__(self) -> _NoBar:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        return None
+
+    def update(self, n: int) -> None:
+        return None
+
+
+def _progress_bar(total: int) -> Any:
+    """A tqdm bar on stderr when it is a terminal (tqdm is not even imported otherwise: pipes, logs and tests)."""
+    if not sys.stderr.isatty():
+        return _NoBar()
+    from tqdm import tqdm
+
+    return tqdm(total=total, desc="feedback", unit="stroke", file=sys.stderr)
+
+
+def _empty_frame() -> Any:
+    from nnfb.results import FeedbackRun
+
+    return FeedbackRun(()).to_frame()

@@ -1,0 +1,96 @@
+"""``feedback`` in chunks (nnfb/cli/feedback.py): a long session's output equals one library call's."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+import nnfb.cli.feedback as feedback_cli
+from nnfb.bundle import ModelBundle
+from nnfb.cli import main
+from nnfb.data import load_strokes
+from nnfb.methods import get_method
+from nnfb.methods.nnfb import NNFB
+from nnfb.results import NOVICE_THRESHOLD
+from tests.conftest import make_table
+
+BLOCK = 16  # NNFB's chunk, made small so that a 300-stroke session is cut several times
+
+
+@pytest.fixture
+def small_blocks(monkeypatch):
+    monkeypatch.setattr(NNFB, "chunk_size", BLOCK)
+    monkeypatch.setattr(NNFB, "batch_block", BLOCK)
+
+
+@pytest.fixture(scope="module")
+def session_csv(tmp_path_factory):
+    path = tmp_path_factory.mktemp("chunks") / "session.csv"
+    make_table(n=300, seed=9).frame.drop(columns=["label"]).to_csv(path, index=False)
+    return path
+
+
+def _feedback(saved_bundle, session_csv, out, *extra):
+    assert main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out),
+                 *extra]) == 0
+    return out.read_text(encoding="utf-8")
+
+
+def _without_seconds(records: list[dict]) -> list[dict]:
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in records]
+
+
+def _rounded(value):
+    """Numbers to 10 significant digits: the network's matrix products round the last bits of a stroke's
+    probability differently for another number of rows (BLAS blocking); every target and change is the same."""
+    if isinstance(value, float):
+        return float(f"{value:.10g}")
+    if isinstance(value, dict):
+        return {k: _rounded(v) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_rounded(v) for v in value]
+    return value
+
+
+@pytest.mark.parametrize("extra", [(), ("--all-strokes",)])
+def test_chunked_json_equals_one_call(saved_bundle, session_csv, tmp_path, monkeypatch, small_blocks, extra):
+    whole = _feedback(saved_bundle, session_csv, tmp_path / "whole.json", *extra)
+    monkeypatch.setattr(feedback_cli, "CHUNK_STROKES", 40)
+    chunked = _feedback(saved_bundle, session_csv, tmp_path / "chunked.json", *extra)
+    assert _rounded(_without_seconds(json.loads(chunked))) == _rounded(_without_seconds(json.loads(whole)))
+    assert len(json.loads(whole)) == 300
+
+
+def test_chunked_csv_has_one_header_and_the_rows_of_one_call(saved_bundle, session_csv, tmp_path, monkeypatch,
+                                                            small_blocks):
+    import pandas as pd
+
+    _feedback(saved_bundle, session_csv, tmp_path / "w.csv", "--format", "csv")
+    whole = pd.read_csv(tmp_path / "w.csv")
+    monkeypatch.setattr(feedback_cli, "CHUNK_STROKES", 40)
+    _feedback(saved_bundle, session_csv, tmp_path / "c.csv", "--format", "csv")
+    chunked = pd.read_csv(tmp_path / "c.csv")
+    assert list(chunked["row"]) == list(range(300))
+    pd.testing.assert_frame_equal(chunked.drop(columns="seconds"), whole.drop(columns="seconds"), rtol=1e-10)
+
+
+def test_cuts_fall_after_whole_blocks_of_searched_strokes(saved_bundle, session_csv, small_blocks):
+    bundle = ModelBundle.load(saved_bundle)
+    session = load_strokes(session_csv, features=bundle.feature_names, schema=bundle.schema)
+    chunks = feedback_cli.chunk_rows(bundle, session, get_method("nnfb"), True, 40)
+    assert len(chunks) > 2
+    assert np.array_equal(np.concatenate(chunks), np.arange(len(session)))
+    searched = bundle.model("nn").expert_probability(bundle.scale(session.X)) < NOVICE_THRESHOLD
+    counts = [int(searched[c].sum()) for c in chunks]
+    assert all(count == 32 for count in counts[:-1]) and 0 < counts[-1] <= 32  # 40 // 16 * 16
+
+
+def test_methods_cut_anywhere_and_uncut_methods(saved_bundle, session_csv, monkeypatch):
+    bundle = ModelBundle.load(saved_bundle)
+    session = load_strokes(session_csv, features=bundle.feature_names, schema=bundle.schema)
+    rr = get_method("rr")  # batch_block 1: plain chunks of the size
+    assert [len(c) for c in feedback_cli.chunk_rows(bundle, session, rr, True, 128)] == [128, 128, 44]
+    monkeypatch.setattr(type(rr), "batch_block", None)  # a method whose targets depend on the whole batch
+    assert [len(c) for c in feedback_cli.chunk_rows(bundle, session, rr, True, 128)] == [300]
