@@ -205,7 +205,8 @@ def curve(args: argparse.Namespace) -> dict[str, Any]:
         if "load" in args.parts:
             row["load"] = measure_load(path, args.repeat)
             print(f"  load {row['load']['wall']:.1f} s", file=sys.stderr, flush=True)
-        if "train" in args.parts:
+        trains = args.max_train_strokes is None or n <= args.max_train_strokes
+        if "train" in args.parts and trains:
             row["train"] = {kind: measure_train(path, kind, args.repeat) for kind in ("nn", "forest")}
             print(f"  train {row['train']['nn']['wall']:.1f} / {row['train']['forest']['wall']:.1f} s",
                   file=sys.stderr, flush=True)
@@ -217,7 +218,7 @@ def curve(args: argparse.Namespace) -> dict[str, Any]:
             session.unlink()
             print(f"  feedback {row['feedback']['chunked']['strokes_per_s']:.0f} strokes/s", file=sys.stderr,
                   flush=True)
-        if "fold" in args.parts:
+        if "fold" in args.parts and trains:
             row["fold"] = measure_fold(path, args.max_test_strokes, args.fold_repeat)
             print(f"  fold {row['fold']['wall']:.0f} s", file=sys.stderr, flush=True)
         results["tables"][path.name] = row
@@ -400,6 +401,8 @@ def main(argv: list[str] | None = None) -> None:
     c.add_argument("--feedback-chunk", type=int, default=10_000, metavar="N", help="strokes per feedback chunk")
     c.add_argument("--max-whole-feedback", type=int, default=200_000, metavar="N",
                    help="largest table also given feedback in one call (which holds every record: ~7 KB a stroke)")
+    c.add_argument("--max-train-strokes", type=int, default=None, metavar="N",
+                   help="train and run a fold only on tables of at most N strokes (larger: load and feedback)")
     c.add_argument("--out", metavar="JSON")
     k = sub.add_parser("cluster", help="the protocol with 1 and 2 processes and on a two-worker Dask cluster")
     k.add_argument("--data", type=Path, default=ROOT / "sample_data" / "mastoidectomy.csv")

@@ -37,7 +37,7 @@ ROOT = Path(__file__).resolve().parents[1]
 PYTHON = sys.executable
 TIME = "/usr/bin/time"
 SESSION_STROKES = 600
-TARGETS = {"help": "≤ 0.3 s", "feedback": "≤ 1.0 s, ≤ 150 MB", "stream": "≤ 0.5 s"}
+TARGETS = {"help": "≤ 0.3 s", "feedback": "≤ 1.0 s wall, ≤ 150 MB", "stream": "≤ 0.5 s"}
 
 
 def parse_time_v(report: str) -> dict[str, float]:
@@ -155,15 +155,18 @@ def markdown(results: dict[str, Any]) -> str:
 
     rows = [
         ("`--help`: wall", "help", "wall", "s", 2),
+        ("`--help`: CPU (user + system)", "help", "cpu", "s", 2),
         ("`--help`: peak memory", "help", "peak_mb", "MB", 0),
         (f"`feedback --method nnfb`, {results['session_strokes']} strokes: wall", "feedback", "wall", "s", 2),
+        ("`feedback --method nnfb`: CPU", "feedback", "cpu", "s", 2),
         ("`feedback --method nnfb`: peak memory", "feedback", "peak_mb", "MB", 0),
         ("`stream`: ready for its first line", "stream", "ready", "s", 2),
         ("`stream`: first answer", "stream", "first_answer", "s", 2),
+        ("`stream`: CPU (start, one stroke, end of input)", "stream", "cpu", "s", 2),
         ("`stream`: peak memory", "stream", "peak_mb", "MB", 0),
     ]
     for label, command, key, unit, digits in rows:
-        target = TARGETS[command] if key in ("wall", "ready") or (command == "feedback" and key == "peak_mb") else ""
+        target = TARGETS[command] if key in ("wall", "ready") else ""
         load = statistics.median([*(r["load"] for r in results["runs"]["before"][command]),
                                   *(r["load"] for r in results["runs"]["after"][command])])
         lines.append(f"| {label} | {cell(s['before'][command], key, unit, digits)} | "
@@ -176,14 +179,18 @@ def markdown(results: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--before", required=True, metavar="CHECKOUT", help="a checkout of the version to compare")
+    parser.add_argument("--before", metavar="CHECKOUT", help="a checkout of the version to compare")
     parser.add_argument("--train", default=str(ROOT / "sample_data" / "mastoidectomy.csv"), metavar="CSV",
                         help="table both models are trained on (default: D1)")
     parser.add_argument("--data", default=str(ROOT / "sample_data" / "mastoidectomy.csv"), metavar="CSV",
                         help="table the 600-stroke session is cut from (its first novice strokes)")
     parser.add_argument("--repeat", type=int, default=5, help="runs per command and version (median; at least 5)")
     parser.add_argument("--out", metavar="JSON")
+    parser.add_argument("--from-json", metavar="JSON", help="print the tables of an earlier run's --out")
     args = parser.parse_args(argv)
+    if args.from_json:
+        print(markdown(json.loads(Path(args.from_json).read_text(encoding="utf-8"))))
+        return
     results = measure(args)
     print(markdown(results))
     if args.out:
