@@ -156,10 +156,27 @@ def measure_feedback(model: Path, session: Path, repeat: int, whole: bool, chunk
     library["strokes_per_s"] = library["records"] / library["wall"]
     out_file = Path(tempfile.gettempdir()) / f"nnfb-scale-feedback-{os.getpid()}.csv"
     try:
-        cli = median_of(repeat, lambda: run([
-            PYTHON, "-m", "nnfb", "feedback", "--model", str(model), "--session", str(session), "--method", "nnfb",
-            "--format", "csv", "--out", str(out_file),
-        ]))
+        cli = median_of(
+            repeat,
+            lambda: run(
+                [
+                    PYTHON,
+                    "-m",
+                    "nnfb",
+                    "feedback",
+                    "--model",
+                    str(model),
+                    "--session",
+                    str(session),
+                    "--method",
+                    "nnfb",
+                    "--format",
+                    "csv",
+                    "--out",
+                    str(out_file),
+                ]
+            ),
+        )
         cli["output_mb"] = out_file.stat().st_size / 2**20
     finally:
         out_file.unlink(missing_ok=True)
@@ -171,10 +188,27 @@ def measure_fold(path: Path, max_test_strokes: int, repeat: int) -> dict[str, An
     folds: list[dict[str, Any]] = []
 
     def once() -> dict[str, Any]:
-        measured = run([
-            PYTHON, "-m", "nnfb", "benchmark", "--data", str(path), "--test-novices", "1", "--methods", METHODS,
-            "--max-test-strokes", str(max_test_strokes), "--seed", "0", "--no-progress", "--out", str(out_file),
-        ])
+        measured = run(
+            [
+                PYTHON,
+                "-m",
+                "nnfb",
+                "benchmark",
+                "--data",
+                str(path),
+                "--test-novices",
+                "1",
+                "--methods",
+                METHODS,
+                "--max-test-strokes",
+                str(max_test_strokes),
+                "--seed",
+                "0",
+                "--no-progress",
+                "--out",
+                str(out_file),
+            ]
+        )
         fold = json.loads(out_file.read_text(encoding="utf-8"))["results"][0]["folds"][0]
         folds.append(fold)
         measured["train_seconds"] = fold["train_seconds"]
@@ -208,16 +242,20 @@ def curve(args: argparse.Namespace) -> dict[str, Any]:
         trains = args.max_train_strokes is None or n <= args.max_train_strokes
         if "train" in args.parts and trains:
             row["train"] = {kind: measure_train(path, kind, args.repeat) for kind in ("nn", "forest")}
-            print(f"  train {row['train']['nn']['wall']:.1f} / {row['train']['forest']['wall']:.1f} s",
-                  file=sys.stderr, flush=True)
+            print(
+                f"  train {row['train']['nn']['wall']:.1f} / {row['train']['forest']['wall']:.1f} s",
+                file=sys.stderr,
+                flush=True,
+            )
         if "feedback" in args.parts:
             session = session_dir / f"{path.stem}_session.csv"
             _without_label(path, session)
             whole = n <= args.max_whole_feedback
             row["feedback"] = measure_feedback(model_dir / "model", session, args.repeat, whole, args.feedback_chunk)
             session.unlink()
-            print(f"  feedback {row['feedback']['chunked']['strokes_per_s']:.0f} strokes/s", file=sys.stderr,
-                  flush=True)
+            print(
+                f"  feedback {row['feedback']['chunked']['strokes_per_s']:.0f} strokes/s", file=sys.stderr, flush=True
+            )
         if "fold" in args.parts and trains:
             row["fold"] = measure_fold(path, args.max_test_strokes, args.fold_repeat)
             print(f"  fold {row['fold']['wall']:.0f} s", file=sys.stderr, flush=True)
@@ -251,8 +289,10 @@ def curve_markdown(results: dict[str, Any]) -> str:
         cells = [f"{r['strokes']:,}", f"{r['csv_mb']:.1f}"]
         load, train, feedback, fold = (r.get(k) for k in ("load", "train", "feedback", "fold"))
         if load:
-            cells += [f"{load['wall']:.1f} ({load['cpu']:.1f})",
-                      f"{load['step_peak_mb']:.0f} ({load['peak_over_csv']:.1f}×)"]
+            cells += [
+                f"{load['wall']:.1f} ({load['cpu']:.1f})",
+                f"{load['step_peak_mb']:.0f} ({load['peak_over_csv']:.1f}×)",
+            ]
         else:
             cells += ["", ""]
         if train:
@@ -280,10 +320,14 @@ def curve_markdown(results: dict[str, Any]) -> str:
 def _start(cmd: list[str], profiler: bool = False) -> subprocess.Popen[str]:
     # A worker imports nnfb from this checkout, as the README says: PYTHONPATH (the 'dask' script's sys.path
     # starts in the virtualenv's bin folder, not in the working directory); and runs without Dask's profiler.
-    env = {**os.environ, "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
-           "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": str(profiler)}
-    return subprocess.Popen(cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True,
-                            start_new_session=True, env=env)
+    env = {
+        **os.environ,
+        "PYTHONPATH": os.pathsep.join(filter(None, [str(ROOT), os.environ.get("PYTHONPATH")])),
+        "DASK_DISTRIBUTED__WORKER__PROFILE__ENABLED": str(profiler),
+    }
+    return subprocess.Popen(
+        cmd, cwd=ROOT, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, text=True, start_new_session=True, env=env
+    )
 
 
 def _stop(proc: subprocess.Popen[str]) -> None:
@@ -306,8 +350,19 @@ def _worker_cpu(address: str) -> float:
 
 def cluster(args: argparse.Namespace) -> dict[str, Any]:
     work = Path(tempfile.mkdtemp(prefix="nnfb-scale-cluster-"))
-    base = [PYTHON, "-m", "nnfb", "benchmark", "--data", str(args.data), "--test-novices", str(args.test_novices),
-            "--seed", "0", "--no-progress"]
+    base = [
+        PYTHON,
+        "-m",
+        "nnfb",
+        "benchmark",
+        "--data",
+        str(args.data),
+        "--test-novices",
+        str(args.test_novices),
+        "--seed",
+        "0",
+        "--no-progress",
+    ]
     if args.max_test_strokes:
         base += ["--max-test-strokes", str(args.max_test_strokes)]
     runs: dict[str, Any] = {}
@@ -328,8 +383,9 @@ def cluster(args: argparse.Namespace) -> dict[str, Any]:
             cpu_before = _worker_cpu(address)
             md = work / f"dask{'-profiler' if profiler else ''}.md"
             print(label, file=sys.stderr, flush=True)
-            measured = run([*base, "--scheduler", address, "--markdown", str(md), "--out",
-                            str(md.with_suffix(".json"))])
+            measured = run(
+                [*base, "--scheduler", address, "--markdown", str(md), "--out", str(md.with_suffix(".json"))]
+            )
             measured["worker_cpu"] = _worker_cpu(address) - cpu_before
             measured["markdown"] = md
             runs[label] = measured
@@ -340,7 +396,8 @@ def cluster(args: argparse.Namespace) -> dict[str, Any]:
     for measured in runs.values():
         measured["identical_tables"] = _effectiveness(measured["markdown"]) == reference
         measured["seconds_protocol"] = json.loads(measured["markdown"].with_suffix(".json").read_text())["results"][0][
-            "seconds"]
+            "seconds"
+        ]
         measured["markdown"] = str(measured["markdown"])
     return {"data": str(args.data), "test_novices": args.test_novices, "runs": runs, "tables": reference}
 
@@ -393,16 +450,30 @@ def main(argv: list[str] | None = None) -> None:
     sub = parser.add_subparsers(dest="command", required=True)
     c = sub.add_parser("curve", help="load, train, feedback and one protocol fold against table size")
     c.add_argument("--tables", nargs="+", required=True, metavar="CSV")
-    c.add_argument("--parts", nargs="+", default=["load", "train", "feedback", "fold"],
-                   choices=["load", "train", "feedback", "fold"])
+    c.add_argument(
+        "--parts",
+        nargs="+",
+        default=["load", "train", "feedback", "fold"],
+        choices=["load", "train", "feedback", "fold"],
+    )
     c.add_argument("--repeat", type=int, default=3, help="measurements per step (median)")
     c.add_argument("--fold-repeat", type=int, default=1, help="protocol folds per table (median)")
     c.add_argument("--max-test-strokes", type=int, default=300, metavar="K", help="test strokes of the fold")
     c.add_argument("--feedback-chunk", type=int, default=10_000, metavar="N", help="strokes per feedback chunk")
-    c.add_argument("--max-whole-feedback", type=int, default=200_000, metavar="N",
-                   help="largest table also given feedback in one call (which holds every record: ~7 KB a stroke)")
-    c.add_argument("--max-train-strokes", type=int, default=None, metavar="N",
-                   help="train and run a fold only on tables of at most N strokes (larger: load and feedback)")
+    c.add_argument(
+        "--max-whole-feedback",
+        type=int,
+        default=200_000,
+        metavar="N",
+        help="largest table also given feedback in one call (which holds every record: ~7 KB a stroke)",
+    )
+    c.add_argument(
+        "--max-train-strokes",
+        type=int,
+        default=None,
+        metavar="N",
+        help="train and run a fold only on tables of at most N strokes (larger: load and feedback)",
+    )
     c.add_argument("--out", metavar="JSON")
     k = sub.add_parser("cluster", help="the protocol with 1 and 2 processes and on a two-worker Dask cluster")
     k.add_argument("--data", type=Path, default=ROOT / "sample_data" / "mastoidectomy.csv")

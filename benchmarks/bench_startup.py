@@ -56,8 +56,9 @@ def parse_time_v(report: str) -> dict[str, float]:
 def timed(cmd: list[str], cwd: Path, report: Path) -> dict[str, float]:
     """Run ``cmd`` under ``/usr/bin/time -v`` to the end; its measurements."""
     load = os.getloadavg()[0]
-    result = subprocess.run([TIME, "-v", "-o", str(report), *cmd], cwd=cwd, stdout=subprocess.DEVNULL,
-                            stderr=subprocess.PIPE, text=True)
+    result = subprocess.run(
+        [TIME, "-v", "-o", str(report), *cmd], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True
+    )
     if result.returncode != 0:
         raise RuntimeError(f"{' '.join(cmd)} failed in {cwd} ({result.returncode}):\n{result.stderr[-2000:]}")
     return {**parse_time_v(report.read_text()), "load": load}
@@ -68,8 +69,9 @@ def timed_stream(model: Path, first_lines: str, cwd: Path, report: Path) -> dict
     load = os.getloadavg()[0]
     cmd = [TIME, "-v", "-o", str(report), PYTHON, "-m", "nnfb", "stream", "--model", str(model), "--method", "nnfb"]
     started = time.perf_counter()
-    proc = subprocess.Popen(cmd, cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+    proc = subprocess.Popen(
+        cmd, cwd=cwd, stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True
+    )
     assert proc.stdin is not None and proc.stdout is not None
     proc.stdin.write(first_lines)
     proc.stdin.flush()
@@ -84,8 +86,13 @@ def timed_stream(model: Path, first_lines: str, cwd: Path, report: Path) -> dict
     if "error" in record:
         raise RuntimeError(f"stream answered an error in {cwd}: {record}")
     latency = record["latency_ms"] / 1000
-    return {**parse_time_v(report.read_text()), "first_answer": answered, "ready": answered - latency,
-            "answer_latency": latency, "load": load}
+    return {
+        **parse_time_v(report.read_text()),
+        "first_answer": answered,
+        "ready": answered - latency,
+        "answer_latency": latency,
+        "load": load,
+    }
 
 
 def make_session(source: Path, out: Path, strokes: int) -> None:
@@ -118,21 +125,56 @@ def measure(args: argparse.Namespace) -> dict[str, Any]:
     for name, checkout in checkouts.items():
         models[name] = work / f"model-{name}"
         print(f"training the {name} model", file=sys.stderr, flush=True)
-        subprocess.run([PYTHON, "-m", "nnfb", "train", "--data", str(Path(args.train).resolve()), "--seed", "0",
-                        "--out", str(models[name])], cwd=checkout, check=True, stdout=subprocess.DEVNULL)
-    runs: dict[str, dict[str, list[dict[str, float]]]] = {n: {"help": [], "feedback": [], "stream": []}
-                                                           for n in checkouts}
+        subprocess.run(
+            [
+                PYTHON,
+                "-m",
+                "nnfb",
+                "train",
+                "--data",
+                str(Path(args.train).resolve()),
+                "--seed",
+                "0",
+                "--out",
+                str(models[name]),
+            ],
+            cwd=checkout,
+            check=True,
+            stdout=subprocess.DEVNULL,
+        )
+    runs: dict[str, dict[str, list[dict[str, float]]]] = {
+        n: {"help": [], "feedback": [], "stream": []} for n in checkouts
+    }
     report = work / "time.txt"
     for i in range(args.repeat):
         print(f"repeat {i + 1}/{args.repeat}", file=sys.stderr, flush=True)
         for name, checkout in checkouts.items():
             runs[name]["help"].append(timed([PYTHON, "-m", "nnfb", "--help"], checkout, report))
-            runs[name]["feedback"].append(timed(
-                [PYTHON, "-m", "nnfb", "feedback", "--model", str(models[name]), "--session", str(session),
-                 "--method", "nnfb", "--out", str(work / f"feedback-{name}.json")], checkout, report))
+            runs[name]["feedback"].append(
+                timed(
+                    [
+                        PYTHON,
+                        "-m",
+                        "nnfb",
+                        "feedback",
+                        "--model",
+                        str(models[name]),
+                        "--session",
+                        str(session),
+                        "--method",
+                        "nnfb",
+                        "--out",
+                        str(work / f"feedback-{name}.json"),
+                    ],
+                    checkout,
+                    report,
+                )
+            )
             runs[name]["stream"].append(timed_stream(models[name], f"{header}\n{first}\n", checkout, report))
-    commits = {n: subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=c, capture_output=True, text=True)
-               .stdout.strip() for n, c in checkouts.items()}
+    commits = {
+        n: subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=c, capture_output=True, text=True).stdout.strip()
+        for n, c in checkouts.items()
+    }
     return {
         "commits": commits,
         "session_strokes": SESSION_STROKES,
@@ -167,10 +209,16 @@ def markdown(results: dict[str, Any]) -> str:
     ]
     for label, command, key, unit, digits in rows:
         target = TARGETS[command] if key in ("wall", "ready") else ""
-        load = statistics.median([*(r["load"] for r in results["runs"]["before"][command]),
-                                  *(r["load"] for r in results["runs"]["after"][command])])
-        lines.append(f"| {label} | {cell(s['before'][command], key, unit, digits)} | "
-                     f"{cell(s['after'][command], key, unit, digits)} | {target} | {load:.1f} |")
+        load = statistics.median(
+            [
+                *(r["load"] for r in results["runs"]["before"][command]),
+                *(r["load"] for r in results["runs"]["after"][command]),
+            ]
+        )
+        lines.append(
+            f"| {label} | {cell(s['before'][command], key, unit, digits)} | "
+            f"{cell(s['after'][command], key, unit, digits)} | {target} | {load:.1f} |"
+        )
     n = s["after"]["help"]["runs"]
     lines.append("")
     lines.append(f"Median (min–max) of {n} runs each, before and after alternating; `{results['uptime']}`.")
@@ -180,10 +228,18 @@ def markdown(results: dict[str, Any]) -> str:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--before", metavar="CHECKOUT", help="a checkout of the version to compare")
-    parser.add_argument("--train", default=str(ROOT / "sample_data" / "mastoidectomy.csv"), metavar="CSV",
-                        help="table both models are trained on (default: D1)")
-    parser.add_argument("--data", default=str(ROOT / "sample_data" / "mastoidectomy.csv"), metavar="CSV",
-                        help="table the 600-stroke session is cut from (its first novice strokes)")
+    parser.add_argument(
+        "--train",
+        default=str(ROOT / "sample_data" / "mastoidectomy.csv"),
+        metavar="CSV",
+        help="table both models are trained on (default: D1)",
+    )
+    parser.add_argument(
+        "--data",
+        default=str(ROOT / "sample_data" / "mastoidectomy.csv"),
+        metavar="CSV",
+        help="table the 600-stroke session is cut from (its first novice strokes)",
+    )
     parser.add_argument("--repeat", type=int, default=5, help="runs per command and version (median; at least 5)")
     parser.add_argument("--out", metavar="JSON")
     parser.add_argument("--from-json", metavar="JSON", help="print the tables of an earlier run's --out")

@@ -52,9 +52,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="DATA.csv",
         help="labelled strokes with a participant column (one or more data sets)",
     )
-    parser.add_argument("--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to each CSV)")
-    parser.add_argument("--test-novices", type=TEST_NOVICES, default=3, metavar="N",
-                        help="novices held out, one per fold")
+    parser.add_argument(
+        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to each CSV)"
+    )
+    parser.add_argument(
+        "--test-novices", type=TEST_NOVICES, default=3, metavar="N", help="novices held out, one per fold"
+    )
     parser.add_argument(
         "--methods",
         nargs="+",
@@ -77,21 +80,37 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="K",
         help="strokes the SVM evaluation classifier trains on (stratified subsample; default: the protocol's)",
     )
-    parser.add_argument("--lambda", dest="lam", type=LAMBDA, default=None,
-                        help=f"NNFB's L1 weight λ, {LAMBDA.describe()}")
-    parser.add_argument("--max-changes", type=MAX_CHANGES, default=1, metavar="C",
-                        help="most features a feedback changes")
+    parser.add_argument(
+        "--lambda", dest="lam", type=LAMBDA, default=None, help=f"NNFB's L1 weight λ, {LAMBDA.describe()}"
+    )
+    parser.add_argument(
+        "--max-changes", type=MAX_CHANGES, default=1, metavar="C", help="most features a feedback changes"
+    )
     parser.add_argument("--jobs", type=JOBS, default=1, metavar="J", help="folds run at once (-1: one per core)")
     cluster = parser.add_mutually_exclusive_group()
-    cluster.add_argument("--scheduler", metavar="tcp://HOST:PORT",
-                         help="run the folds on this Dask scheduler's workers (see 'dask scheduler', 'dask worker')")
-    cluster.add_argument("--cluster", metavar="local[:N]",
-                         help="run the folds on a Dask cluster of N worker processes started for the run")
-    parser.add_argument("--chunk-strokes", type=CHUNK_STROKES, default=None, metavar="K",
-                        help="on a cluster: test strokes per search task (default: the protocol's, 500)")
-    parser.add_argument("--out", type=OUTPUT_FILE, metavar="RESULTS.json", help="write every fold's results here as JSON")
-    parser.add_argument("--markdown", type=OUTPUT_FILE, metavar="TABLES.md",
-                        help="write the tables here instead of standard output")
+    cluster.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run the folds on this Dask scheduler's workers (see 'dask scheduler', 'dask worker')",
+    )
+    cluster.add_argument(
+        "--cluster",
+        metavar="local[:N]",
+        help="run the folds on a Dask cluster of N worker processes started for the run",
+    )
+    parser.add_argument(
+        "--chunk-strokes",
+        type=CHUNK_STROKES,
+        default=None,
+        metavar="K",
+        help="on a cluster: test strokes per search task (default: the protocol's, 500)",
+    )
+    parser.add_argument(
+        "--out", type=OUTPUT_FILE, metavar="RESULTS.json", help="write every fold's results here as JSON"
+    )
+    parser.add_argument(
+        "--markdown", type=OUTPUT_FILE, metavar="TABLES.md", help="write the tables here instead of standard output"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(run=run)
 
@@ -124,8 +143,9 @@ def run(args: argparse.Namespace) -> int:
     if args.scheduler is not None:
         parse_scheduler(args.scheduler)
     check_inputs(args)
-    check_outputs({"--out": args.out, "--markdown": args.markdown}, inputs=table_inputs(args),
-                  databases=library_paths())
+    check_outputs(
+        {"--out": args.out, "--markdown": args.markdown}, inputs=table_inputs(args), databases=library_paths()
+    )
     # Every file is read and checked before the first (long) run starts, so a typo fails in a second.
     tables = [load_strokes(path, schema=args.schema, require_labels=True) for path in args.data]
     limit_torch_threads()

@@ -56,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
             method = get_method(name, **params.get(name, {}))
             for rows in chunk_rows(inputs.bundle, inputs.session, method, only_novice, CHUNK_STROKES):
                 run_ = generate_feedback(inputs.bundle, inputs.session, methods=(name,), method_params=params,
-                                         rows=rows, only_novice=only_novice, **kwargs)
+                                         rows=rows.tolist(), only_novice=only_novice, **kwargs)
                 warnings.update(dict.fromkeys(run_.warnings))
                 if len(run_):
                     if args.format == "json":

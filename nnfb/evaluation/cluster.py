@@ -136,9 +136,10 @@ def check_workers(client: Client, timeout: float = WORKER_TIMEOUT) -> int:
     try:
         client.wait_for_workers(1, timeout=timeout)
     except TimeoutError:
+        address = str(getattr(client.scheduler, "address", "the scheduler's address"))
         raise InputError(
-            f"No Dask worker joined the scheduler at {quote(client.scheduler.address)} within {timeout:.0f} s; "
-            f"start 'dask worker {client.scheduler.address} --nthreads 1' on each machine."
+            f"No Dask worker joined the scheduler at {quote(address)} within {timeout:.0f} s; "
+            f"start 'dask worker {address} --nthreads 1' on each machine."
         ) from None
     try:
         found = client.run(_nnfb_identity)
@@ -209,7 +210,7 @@ def cluster_folds(
     from distributed import as_completed
 
     futures: list[Any] = []  # everything submitted, cancelled if the run fails
-    messages: dict[str, str] = {}
+    messages: dict[Any, str] = {}  # by task key
     folds: list[tuple[Any, Any, list[Any]]] = []
 
     def submit(message: str | None, step: Callable[..., Any], *args: Any) -> Any:
@@ -228,17 +229,20 @@ def cluster_folds(
             n_evaluated = len(fold_rows(table, novice, options)[3])
             kinds = ", ".join(fold_kinds(methods))
             models = submit(f"{novice}: trained {kinds}", train_fold_models, shared, novice, methods, options)
-            classifiers = submit(f"{novice}: trained the six evaluation classifiers", train_fold_classifiers,
-                                 shared, novice, options)
+            classifiers = submit(
+                f"{novice}: trained the six evaluation classifiers", train_fold_classifiers, shared, novice, options
+            )
             scores = []
             for method in methods:
                 parts = [
-                    submit(f"{novice}: {method.name} strokes {start + 1}–{stop}", search_part, models, method, start,
-                           stop)
+                    submit(
+                        f"{novice}: {method.name} strokes {start + 1}–{stop}", search_part, models, method, start, stop
+                    )
                     for start, stop in method_parts(method, n_evaluated, chunk_strokes)
                 ]
-                scores.append(submit(f"{novice}: {method.name} done", score_targets, models, classifiers, method,
-                                     parts, options))
+                scores.append(
+                    submit(f"{novice}: {method.name} done", score_targets, models, classifiers, method, parts, options)
+                )
             folds.append((submit(None, _facts, models), submit(None, _facts, classifiers), scores))
         counted = [f for f in futures if f.key in messages]
         total = len(counted)

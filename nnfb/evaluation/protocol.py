@@ -336,8 +336,15 @@ def score_method(
     model = bundle.model(method.model_kind)
     output = method.search(model, problem, method_rng(seed, method.name))
     return _scores(
-        method, model, problem, np.asarray(output.X_f, dtype=np.float64), np.asarray(output.seconds, dtype=np.float64),
-        classifiers, y_train, seed=seed, latency_strokes=latency_strokes,
+        method,
+        model,
+        problem,
+        np.asarray(output.X_f, dtype=np.float64),
+        np.asarray(output.seconds, dtype=np.float64),
+        classifiers,
+        y_train,
+        seed=seed,
+        latency_strokes=latency_strokes,
     )
 
 
@@ -496,7 +503,9 @@ def run_protocol(
         from nnfb.evaluation.cluster import cluster_folds, worker_count
 
         execution = {"executor": "dask", "workers": worker_count(client), "chunk_strokes": chunk_strokes}
-        folds = cluster_folds(client, table, novices, instances, options, chunk_strokes=chunk_strokes, progress=progress)
+        folds = cluster_folds(
+            client, table, novices, instances, options, chunk_strokes=chunk_strokes, progress=progress
+        )
     elif n_jobs == 1:
         progress(0, total, f"{len(novices)} fold(s): {', '.join(novices)}")
         done = [0]

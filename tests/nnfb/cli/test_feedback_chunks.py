@@ -33,8 +33,9 @@ def session_csv(tmp_path_factory):
 
 
 def _feedback(saved_bundle, session_csv, out, *extra):
-    assert main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out),
-                 *extra]) == 0
+    assert (
+        main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out), *extra]) == 0
+    )
     return out.read_text(encoding="utf-8")
 
 
@@ -63,8 +64,9 @@ def test_chunked_json_equals_one_call(saved_bundle, session_csv, tmp_path, monke
     assert len(json.loads(whole)) == 300
 
 
-def test_chunked_csv_has_one_header_and_the_rows_of_one_call(saved_bundle, session_csv, tmp_path, monkeypatch,
-                                                            small_blocks):
+def test_chunked_csv_has_one_header_and_the_rows_of_one_call(
+    saved_bundle, session_csv, tmp_path, monkeypatch, small_blocks
+):
     import pandas as pd
 
     _feedback(saved_bundle, session_csv, tmp_path / "w.csv", "--format", "csv")

@@ -68,9 +68,25 @@ def _benchmark(csv_path, out_dir, *extra):
     json_path, md_path = out_dir / "results.json", out_dir / "tables.md"
     code = main(
         [
-            "benchmark", "--data", str(csv_path), "--test-novices", "2", "--methods", "rr,ri,sv", "--seed", "4",
-            "--max-test-strokes", "40", "--svm-train-size", "200", "--out", str(json_path), "--markdown",
-            str(md_path), "--no-progress", *extra,
+            "benchmark",
+            "--data",
+            str(csv_path),
+            "--test-novices",
+            "2",
+            "--methods",
+            "rr,ri,sv",
+            "--seed",
+            "4",
+            "--max-test-strokes",
+            "40",
+            "--svm-train-size",
+            "200",
+            "--out",
+            str(json_path),
+            "--markdown",
+            str(md_path),
+            "--no-progress",
+            *extra,
         ]
     )
     assert code == 0
