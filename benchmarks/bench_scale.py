@@ -231,7 +231,8 @@ def curve(args: argparse.Namespace) -> dict[str, Any]:
     model_dir = Path(tempfile.mkdtemp(prefix="nnfb-scale-model-"))
     session_dir = Path(tempfile.mkdtemp(prefix="nnfb-scale-sessions-"))
     # The network behind every feedback row is trained once, on the smallest table.
-    run([PYTHON, "-m", "nnfb", "train", "--data", str(tables[0]), "--out", str(model_dir / "model")])
+    if "feedback" in args.parts:
+        run([PYTHON, "-m", "nnfb", "train", "--data", str(tables[0]), "--out", str(model_dir / "model")])
     for path in tables:
         n = _count_rows(path)
         print(f"{path.name}: {n} strokes", file=sys.stderr, flush=True)
