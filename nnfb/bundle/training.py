@@ -1,0 +1,139 @@
+"""Training a bundle: :func:`train_bundle` fits the scaler on a training table and trains each model kind on the
+scaled strokes, and records how (data hash, effective hyper-parameters, seed, validation) under a stable model id.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+
+from nnfb.bundle.core import ModelBundle, _default_advice
+from nnfb.bundle.kinds import MODEL_KINDS
+from nnfb.data import EXPERT, StrokeTable, check_training_table
+from nnfb.errors import InputError
+from nnfb.models.network import MAX_SEED
+from nnfb.ranges import expert_quantile_table
+from nnfb.scaling import RangeScaler
+from nnfb.schema import Schema
+from nnfb.text import quote
+
+
+def participant_groups(table: StrokeTable) -> np.ndarray | None:
+    """The participant id of every stroke (what the network's validation split holds out), or None without ids."""
+    participants = table.column_or_none("participant")
+    return np.asarray(participants, dtype=object) if any(p is not None for p in participants) else None
+
+
+def valid_bounds_from_data(schema: Schema) -> list[list[bool]]:
+    """Per feature, [lower, upper]: True where the schema leaves the valid bound open and the data fills it."""
+    return [[spec.lower is None, spec.upper is None] for spec in schema.features]
+
+
+def network_records(network: Any) -> dict[str, Any]:
+    """The ``training`` blocks of a trained network: its held-out validation summary and its calibration."""
+    validation = dict(
+        network.validation or {"accuracy": None, "n_strokes": 0, "participants": [], "temperature": network.temperature}
+    )
+    calibration = {
+        "method": "temperature",
+        "fitted_on": "validation" if validation["n_strokes"] else "none",
+        "temperature": validation["temperature"],
+    }
+    return {"validation": validation, "calibration": calibration}
+
+
+def check_seed(random_state: Any) -> int:
+    """``random_state`` as a seed every model accepts: a whole number from 0 to 2**63 − 1."""
+    if (
+        isinstance(random_state, (bool, np.bool_))
+        or not isinstance(random_state, (int, np.integer))
+        or not (0 <= random_state <= MAX_SEED)
+    ):
+        raise InputError(f"The random seed must be a whole number from 0 to 2**63 - 1, got {quote(random_state)}.")
+    return int(random_state)
+
+
+def train_bundle(
+    table: StrokeTable,
+    *,
+    schema: Schema | None = None,
+    kinds: tuple[str, ...] = ("nn",),
+    params: dict[str, dict[str, Any]] | None = None,
+    random_state: int = 0,
+    subset: Mapping[str, int] | None = None,
+) -> ModelBundle:
+    """Fit the scaler on ``table`` and train each model kind on the scaled strokes.
+
+    A constant feature cannot be scaled or changed: it is frozen, with a warning in ``bundle.warnings``.
+    ``subset`` ({"rows": N, "seed": S}) records that ``table`` is a seeded subset of a larger one.
+    """
+    random_state = check_seed(random_state)
+    check_training_table(table)
+    unknown = [k for k in kinds if k not in MODEL_KINDS]
+    if unknown:
+        raise InputError(f"Unknown model kind {quote(unknown[0])}; available: {sorted(MODEL_KINDS)}.")
+    schema = (schema or table.schema or Schema.infer(table.feature_names)).restricted_to(table.feature_names)
+    X = table.X
+    scaler = RangeScaler.fit(X, table.feature_names)
+    # Which valid bounds the schema leaves open and the training data fills (see nnfb.ranges).
+    valid_from_data = valid_bounds_from_data(schema)
+    schema = schema.with_data_bounds(scaler.minimum, scaler.maximum)
+    warnings = list(table.warnings)
+    for name in (n for n, constant in zip(table.feature_names, scaler.constant, strict=True) if constant):
+        warnings.append(
+            f"Feature {quote(name)} has the same value in every training stroke; it cannot be scaled or learned, "
+            "so it is frozen."
+        )
+    if scaler.constant.all():
+        raise InputError(f"{quote(table.name)}: every feature is constant; no model can be learned from it.")
+    X_scaled = scaler.transform(X)
+    params = params or {}
+    models = {}
+    started = time.perf_counter()
+    groups = participant_groups(table)
+    for kind in kinds:
+        models[kind] = MODEL_KINDS[kind].train(
+            X_scaled, table.labels, dict(params.get(kind, {})), random_state, groups=groups
+        )
+    # The effective hyper-parameters (defaults included), so that a library release with other defaults never
+    # shares a model id with this one.
+    effective = {kind: _params_of(model) for kind, model in models.items()}
+    identity = json.dumps(
+        {"data": table.content_hash, "params": params, "effective": effective, "kinds": kinds, "seed": random_state},
+        sort_keys=True, default=str,
+    )
+    training: dict[str, Any] = {
+        "source": table.name,
+        "data_sha256": table.content_hash,
+        "data_fingerprint": table.fingerprint,
+        "n_strokes": len(table),
+        "n_expert": int(np.count_nonzero(table.labels == EXPERT)),
+        "n_novice": int(np.count_nonzero(table.labels != EXPERT)),
+        "participants": sorted({str(p) for p in table.column_or_none("participant") if p is not None}),
+        "random_state": random_state,
+        "subset": None if subset is None else {"rows": int(subset["rows"]), "seed": int(subset["seed"])},
+        "seconds": round(time.perf_counter() - started, 3),
+        "model_id": hashlib.sha256(identity.encode()).hexdigest()[:12],
+        "valid_from_data": valid_from_data,
+    }
+    if "nn" in models:
+        training.update(network_records(models["nn"]))
+    return ModelBundle(
+        schema,
+        scaler,
+        models,
+        training,
+        tuple(warnings),
+        expert_quantiles=expert_quantile_table(X[table.labels == EXPERT]),
+        advice=_default_advice(),
+    )
+
+
+def _params_of(model: Any) -> dict[str, Any]:
+    get = getattr(model, "get_params", None)
+    return dict(get()) if callable(get) else {}
