@@ -3,12 +3,14 @@
 Runs the paper's protocol (:func:`nnfb.evaluation.run_protocol`) on each data set in turn, shows a progress bar
 on stderr, writes every result as JSON (``--out``) and prints Tables 1 and 2 as Markdown (or writes them to
 ``--markdown``). Several ``--data`` files make one column (Table 2) or one block of rows (Table 1) each, like the
-paper's D1 and D2.
+paper's D1 and D2. ``--scheduler tcp://HOST:PORT`` runs the folds on a Dask cluster's workers, ``--cluster
+local[:N]`` on N worker processes started for the run (:mod:`nnfb.evaluation.cluster`); the tables are the same.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import sys
 from typing import TYPE_CHECKING, Any
 
@@ -37,6 +39,7 @@ TEST_NOVICES = Whole(1, 1000)
 MAX_TEST_STROKES = Whole(1, 10_000_000)
 SVM_TRAIN_SIZE = Whole(10, 1_000_000)
 JOBS = Whole(1, 256, special=((-1, "one per core"),))
+CHUNK_STROKES = Whole(1, 10_000_000)
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
@@ -49,9 +52,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="DATA.csv",
         help="labelled strokes with a participant column (one or more data sets)",
     )
-    parser.add_argument("--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to each CSV)")
-    parser.add_argument("--test-novices", type=TEST_NOVICES, default=3, metavar="N",
-                        help="novices held out, one per fold")
+    parser.add_argument(
+        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to each CSV)"
+    )
+    parser.add_argument(
+        "--test-novices", type=TEST_NOVICES, default=3, metavar="N", help="novices held out, one per fold"
+    )
     parser.add_argument(
         "--methods",
         nargs="+",
@@ -74,14 +80,37 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="K",
         help="strokes the SVM evaluation classifier trains on (stratified subsample; default: the protocol's)",
     )
-    parser.add_argument("--lambda", dest="lam", type=LAMBDA, default=None,
-                        help=f"NNFB's L1 weight λ, {LAMBDA.describe()}")
-    parser.add_argument("--max-changes", type=MAX_CHANGES, default=1, metavar="C",
-                        help="most features a feedback changes")
+    parser.add_argument(
+        "--lambda", dest="lam", type=LAMBDA, default=None, help=f"NNFB's L1 weight λ, {LAMBDA.describe()}"
+    )
+    parser.add_argument(
+        "--max-changes", type=MAX_CHANGES, default=1, metavar="C", help="most features a feedback changes"
+    )
     parser.add_argument("--jobs", type=JOBS, default=1, metavar="J", help="folds run at once (-1: one per core)")
-    parser.add_argument("--out", type=OUTPUT_FILE, metavar="RESULTS.json", help="write every fold's results here as JSON")
-    parser.add_argument("--markdown", type=OUTPUT_FILE, metavar="TABLES.md",
-                        help="write the tables here instead of standard output")
+    cluster = parser.add_mutually_exclusive_group()
+    cluster.add_argument(
+        "--scheduler",
+        metavar="tcp://HOST:PORT",
+        help="run the folds on this Dask scheduler's workers (see 'dask scheduler', 'dask worker')",
+    )
+    cluster.add_argument(
+        "--cluster",
+        metavar="local[:N]",
+        help="run the folds on a Dask cluster of N worker processes started for the run",
+    )
+    parser.add_argument(
+        "--chunk-strokes",
+        type=CHUNK_STROKES,
+        default=None,
+        metavar="K",
+        help="on a cluster: test strokes per search task (default: the protocol's, 500)",
+    )
+    parser.add_argument(
+        "--out", type=OUTPUT_FILE, metavar="RESULTS.json", help="write every fold's results here as JSON"
+    )
+    parser.add_argument(
+        "--markdown", type=OUTPUT_FILE, metavar="TABLES.md", help="write the tables here instead of standard output"
+    )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     parser.set_defaults(run=run)
 
@@ -89,36 +118,57 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 def run(args: argparse.Namespace) -> int:
     from nnfb.constraints import FeedbackSettings
     from nnfb.data import load_strokes
-    from nnfb.evaluation import FoldOptions, results_to_json, run_protocol, tables_markdown
+    from nnfb.errors import InputError
+    from nnfb.evaluation import (
+        DEFAULT_CHUNK_STROKES,
+        FoldOptions,
+        dask_client,
+        results_to_json,
+        run_protocol,
+        tables_markdown,
+    )
+    from nnfb.evaluation.cluster import parse_cluster, parse_scheduler
     from nnfb.methods import expand_method_names
 
     methods = expand_method_names(",".join(args.methods))
     settings = FeedbackSettings(max_changes=args.max_changes)
     method_params = {"nnfb": {"lam": args.lam}} if args.lam is not None and "nnfb" in methods else {}
     svm_train_size = FoldOptions.svm_train_size if args.svm_train_size is None else args.svm_train_size
+    chunk_strokes = DEFAULT_CHUNK_STROKES if args.chunk_strokes is None else args.chunk_strokes
+    on_cluster = args.scheduler is not None or args.cluster is not None
+    if on_cluster and args.jobs != 1:
+        raise InputError("--jobs is for a run on this machine; on a cluster its workers run the folds (drop --jobs).")
+    if args.cluster is not None:
+        parse_cluster(args.cluster)  # a typo fails before the files are read
+    if args.scheduler is not None:
+        parse_scheduler(args.scheduler)
     check_inputs(args)
-    check_outputs({"--out": args.out, "--markdown": args.markdown}, inputs=table_inputs(args),
-                  databases=library_paths())
+    check_outputs(
+        {"--out": args.out, "--markdown": args.markdown}, inputs=table_inputs(args), databases=library_paths()
+    )
     # Every file is read and checked before the first (long) run starts, so a typo fails in a second.
     tables = [load_strokes(path, schema=args.schema, require_labels=True) for path in args.data]
     limit_torch_threads()
     results: list[ProtocolResult] = []
-    for table in tables:
-        with _progress_bar(table.name, disabled=args.no_progress) as progress:
-            results.append(
-                run_protocol(
-                    table,
-                    test_novices=args.test_novices,
-                    methods=methods,
-                    settings=settings,
-                    method_params=method_params,
-                    max_test_strokes=args.max_test_strokes,
-                    svm_train_size=svm_train_size,
-                    random_state=args.seed,
-                    n_jobs=args.jobs,
-                    progress=progress,
+    with dask_client(args.scheduler, args.cluster) if on_cluster else contextlib.nullcontext() as client:
+        for table in tables:
+            with _progress_bar(table.name, disabled=args.no_progress) as progress:
+                results.append(
+                    run_protocol(
+                        table,
+                        test_novices=args.test_novices,
+                        methods=methods,
+                        settings=settings,
+                        method_params=method_params,
+                        max_test_strokes=args.max_test_strokes,
+                        svm_train_size=svm_train_size,
+                        random_state=args.seed,
+                        n_jobs=args.jobs,
+                        progress=progress,
+                        client=client,
+                        chunk_strokes=chunk_strokes,
+                    )
                 )
-            )
     if args.out:
         write_output(results_to_json(results), args.out)
     write_output(tables_markdown(results), args.markdown)

@@ -38,6 +38,8 @@ TEXT: dict[tuple[str, str], tuple[str, ...]] = {
     ("report", "--method"): ("nope", ""),
     ("stream", "--method"): ("nope", ""),
     ("benchmark", "--methods"): ("nope",),
+    ("benchmark", "--scheduler"): ("", "localhost", "tcp://127.0.0.1:http", "tcp://127.0.0.1:70000", "tcp://a b:1"),
+    ("benchmark", "--cluster"): ("", "remote", "local:0", "local:x"),
     ("feedback", "--freeze"): ("nose", "drill_force,nose"),
     ("report", "--freeze"): ("nose",),
     ("stream", "--freeze"): ("nose",),
