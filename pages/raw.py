@@ -8,6 +8,7 @@ from pathlib import Path
 import streamlit as st
 
 from nnfb import NOVICE_THRESHOLD
+from ui.figures import show_figure
 from ui.frame import page_context
 from ui.raw import (
     SAMPLE_KEY,
@@ -23,7 +24,7 @@ from ui.raw import (
     session_groups,
     show_text,
 )
-from ui.widgets import plain_caption
+from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, plain_caption
 
 ctx = page_context()
 st.title("Raw log")
@@ -69,11 +70,11 @@ plain_caption(f"{name} · {picked} · {len(log):,} samples at {extraction.sample
 a, b, c = st.columns(3)
 a.metric("Strokes found", f"{len(rows):,}")
 b.metric("Rated novice", f"{int(novice.sum()):,}")
-c.metric("Mean expert probability", f"{p[rows].mean():.2f}")
+c.metric("Mean confidence", f"{p[rows].mean():.2f}", help=CONFIDENCE_HELP)
 
-st.plotly_chart(figure(extraction, p, rows), key="raw.trajectory")
+show_figure(figure(extraction, p, rows), key="raw.trajectory")
 st.caption("Red strokes are the ones the model rates novice, green expert-like; grey is the path between strokes. "
-           "Hover over a stroke for its id and expert probability.")
+           "Hover over a stroke for its id and confidence.")
 
 st.subheader("Strokes and feedback")
 table = feedback_frame(extraction, ctx.bundle, p, run, rows)
@@ -82,11 +83,8 @@ st.dataframe(
     hide_index=True,
     key="raw.table",
     column_config={
-        "expert probability": st.column_config.ProgressColumn(
-            "expert probability", min_value=0.0, max_value=1.0, format="%.2f",
-            help=f"How expert-like the neural network finds the stroke (0–1); below {NOVICE_THRESHOLD:g} counts as "
-            "novice.",
-        ),
+        CONFIDENCE: st.column_config.ProgressColumn(CONFIDENCE, min_value=0.0, max_value=1.0, format="%.2f",
+                                                    help=CONFIDENCE_HELP),
         "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
     },
 )

@@ -97,7 +97,7 @@ def strokes_frame(
     rows = np.asarray(rows, dtype=int)
     frame = session.frame.iloc[rows]
     out = pd.DataFrame(index=pd.RangeIndex(len(rows)))
-    out["stroke"] = [session.stroke_ids()[r] for r in rows]
+    out["stroke"] = session.stroke_ids(rows)
     for column in ("participant", "session"):
         if column in frame.columns:
             out[column] = frame[column].to_numpy()

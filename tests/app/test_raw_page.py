@@ -12,6 +12,7 @@ from streamlit.testing.v1 import AppTest
 
 from nnfb.trajectory import load_raw_log, log_to_strokes
 from tests.app.apptest import ROOT, open_app
+from ui.widgets import CONFIDENCE
 
 RAW = ROOT / "sample_data" / "raw"
 
@@ -49,8 +50,8 @@ def test_a_sample_log_shows_its_strokes_trajectory_and_feedback(page):
     spec = figure(page)
     strokes = [t for t in spec["data"] if t.get("name", "").startswith("stroke ") and t["mode"] == "lines"]
     assert len(strokes) == len(expected.strokes)
-    # red for a novice stroke, green for an expert-like one (the colour follows the expert probability)
-    p = table["expert probability"].to_numpy()
+    # red for a novice stroke, green for an expert-like one (the colour follows the confidence)
+    p = table[CONFIDENCE].to_numpy()
     lo, hi = int(np.argmin(p)), int(np.argmax(p))
     assert _rgb(strokes[lo]["line"]["color"])[0] > _rgb(strokes[lo]["line"]["color"])[1]
     assert _rgb(strokes[hi]["line"]["color"])[1] > _rgb(strokes[hi]["line"]["color"])[0]

@@ -67,6 +67,8 @@ def page(server):
             f"{m.text} ({m.location.get('url', '')})"))
         tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
         tab.goto(f"{server}/raw", timeout=FIRST_PAGE_TIMEOUT)
+        # The first run trains the sample model before the page draws (no status widget shows meanwhile).
+        tab.get_by_role("heading", name="Raw log").wait_for(timeout=FIRST_PAGE_TIMEOUT)
         settle(tab)
         yield tab
         browser.close()
