@@ -172,6 +172,15 @@ def wrapped_table(data: pd.DataFrame, *, container=st) -> object:
     cell at its column's width): ``st.table``, no index, numbers with two decimals, an empty cell for a missing
     value. Cells are text (never Markdown)."""
     numbers = [c for c in data.columns if pd.api.types.is_float_dtype(data[c])]
+    # st.table renders its cells (and headers) as Markdown: every text cell goes through inline_text, so an id
+    # such as "![p](http://…)" in a sentence is shown as written, never fetched or linked.
+    data = data.rename(columns=lambda c: inline_text(c))
+    numbers = [inline_text(c) for c in numbers]
+    text = [c for c in data.columns if not pd.api.types.is_numeric_dtype(data[c])]  # ints and bools stay numbers
+    data = data.copy()
+    for column in text:
+        data[column] = [PLACEHOLDER if v is None or (isinstance(v, float) and np.isnan(v)) else inline_text(v)
+                        for v in data[column]]
     styled = data.style.hide(axis="index").format("{:.2f}", subset=numbers, na_rep=PLACEHOLDER)
     return container.table(styled)
 

@@ -7,6 +7,7 @@ would; the sidebar and the page are both in the result (``at.sidebar``, ``at.tit
 from __future__ import annotations
 
 import re
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -35,6 +36,27 @@ def suggestion(at: AppTest) -> tuple[str, str, str]:
 def unescaped(markdown: str) -> str:
     """What a Markdown string escaped by ``ui.widgets.literal`` shows."""
     return re.sub(r"\\(.)", r"\1", markdown).replace("\u2060", "")  # ui.widgets.inline_text's joiner is invisible
+
+
+@dataclass(frozen=True)
+class ShownTable:
+    """A table as the reader sees it: ``value`` with st.table's Markdown escapes removed; ``key`` the element's."""
+
+    key: str | None
+    value: pd.DataFrame
+
+
+def shown_tables(at: AppTest) -> list[ShownTable]:
+    """Every ``st.dataframe`` and ``st.table`` on the page; the tables' text cells and headers unescaped
+    (``ui.widgets.wrapped_table`` escapes them, since st.table renders Markdown)."""
+    out = [ShownTable(df.key, df.value) for df in at.dataframe]
+    for table in at.table:
+        value = table.value.rename(columns=lambda c: unescaped(str(c)))
+        for column in value.columns:
+            if value[column].dtype == object or pd.api.types.is_string_dtype(value[column]):
+                value[column] = [unescaped(v) if isinstance(v, str) else v for v in value[column]]
+        out.append(ShownTable(getattr(table, "key", None), value))
+    return out
 
 
 def open_app(page: str = "pages/overview.py", timeout: float = TIMEOUT, **state) -> AppTest:

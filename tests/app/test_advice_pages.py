@@ -18,7 +18,7 @@ from streamlit.testing.v1 import AppTest
 
 from nnfb import LAMBDA_GRID, FeatureSpec, FeedbackSettings, generate_feedback, load_strokes
 from nnfb.evaluation import DEFAULT_LAMBDAS
-from tests.app.apptest import ROOT, open_app, suggestion, unescaped
+from tests.app.apptest import ROOT, open_app, shown_tables, suggestion, unescaped
 from ui.config import model_kinds
 
 FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
@@ -27,11 +27,11 @@ SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session1.csv"
 
 def frame_with(at: AppTest, column: str) -> pd.DataFrame:
     """The first dataframe on the page with ``column`` (AppTest reports no key for display-only dataframes)."""
-    return next(df.value for df in [*at.dataframe, *at.table] if column in df.value.columns)
+    return next(df.value for df in shown_tables(at) if column in df.value.columns)
 
 
 def frames_with(at: AppTest, column: str) -> list[pd.DataFrame]:
-    return [df.value for df in [*at.dataframe, *at.table] if column in df.value.columns]
+    return [df.value for df in shown_tables(at) if column in df.value.columns]
 
 
 def charts(at: AppTest) -> list[dict]:

@@ -11,7 +11,7 @@ import re
 from streamlit.testing.v1 import AppTest
 
 from nnfb import NOVICE_THRESHOLD, get_method
-from tests.app.apptest import APP, ROOT, TIMEOUT, suggestion, unescaped
+from tests.app.apptest import APP, ROOT, TIMEOUT, shown_tables, suggestion, unescaped
 from tests.app.apptest import open_app as open_page
 
 NNFB = get_method("nnfb")
@@ -31,7 +31,7 @@ TABLE_COLUMNS = {  # AppTest reports no key for display-only dataframes: find ea
 
 
 def method_table(at: AppTest, key: str):
-    return next(df.value for df in [*at.dataframe, *at.table] if df.key == key or TABLE_COLUMNS[key] in df.value.columns)
+    return next(df.value for df in shown_tables(at) if df.key == key or TABLE_COLUMNS[key] in df.value.columns)
 
 
 def test_entry_point_opens_on_the_sample_data_with_a_trained_model():

@@ -20,7 +20,7 @@ import streamlit as st
 from streamlit.testing.v1 import AppTest
 
 from nnfb import SessionStore
-from tests.app.apptest import ROOT, SESSIONS, heldout_training, open_app, three_sessions, unescaped
+from tests.app.apptest import ROOT, SESSIONS, heldout_training, open_app, shown_tables, three_sessions, unescaped
 
 FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
 
@@ -56,7 +56,7 @@ def model_caption(at: AppTest) -> str:
 
 
 def table_with(at: AppTest, column: str) -> pd.DataFrame:
-    return next(df.value for df in [*at.dataframe, *at.table] if column in df.value.columns)
+    return next(df.value for df in shown_tables(at) if column in df.value.columns)
 
 
 # -- bug 1: the what-if editor after leaving the Stroke page -------------------------------------------------------
