@@ -32,19 +32,21 @@ def rows(result) -> list[dict]:
     for name in result.folds[0].methods and [m.method for m in result.folds[0].methods]:
         folds = [f.method(name) for f in result.folds]
         columns = {c: float(np.mean([s.effectiveness[c] for s in folds])) for c in CLASSIFIERS}
-        out.append({
-            "method": name,
-            "mean": float(np.mean([s.mean_effectiveness for s in folds])),
-            "worst": min(columns.values()),
-            "worst_column": min(columns, key=columns.get),
-            **columns,
-            "inside": float(np.nanmean([s.share_inside_experts for s in folds])),
-            "edge": float(np.nanmean([s.share_on_edge for s in folds])),
-            "size": float(np.nanmean([s.median_change_iqr for s in folds])),
-            "plausibility": float(np.mean([s.plausibility for s in folds])),
-            "reached": float(np.mean([s.own_share_expert for s in folds])),
-            "violations": int(sum(s.violations for s in folds)),
-        })
+        out.append(
+            {
+                "method": name,
+                "mean": float(np.mean([s.mean_effectiveness for s in folds])),
+                "worst": min(columns.values()),
+                "worst_column": min(columns, key=columns.get),
+                **columns,
+                "inside": float(np.nanmean([s.share_inside_experts for s in folds])),
+                "edge": float(np.nanmean([s.share_on_edge for s in folds])),
+                "size": float(np.nanmean([s.median_change_iqr for s in folds])),
+                "plausibility": float(np.mean([s.plausibility for s in folds])),
+                "reached": float(np.mean([s.own_share_expert for s in folds])),
+                "violations": int(sum(s.violations for s in folds)),
+            }
+        )
     return out
 
 
@@ -69,20 +71,28 @@ def main() -> None:
         for result in load_results(path):
             novices = ", ".join(f.novice for f in result.folds)
             print(f"\n**{result.dataset}** — test novices {novices} (seed {result.config.get('random_state')})\n")
-            print("| method | mean of 6 | worst column | inside experts' 5–95 % | on an edge | median change (IQR) "
-                  "| plausibility | own model: expert | violations |")
+            print(
+                "| method | mean of 6 | worst column | inside experts' 5–95 % | on an edge | median change (IQR) "
+                "| plausibility | own model: expert | violations |"
+            )
             print("|---|---|---|---|---|---|---|---|---|")
             for r in rows(result):
-                print(f"| {r['method']} | {r['mean']:.2f} | {r['worst']:.2f} ({r['worst_column']}) | {r['inside']:.2f} "
-                      f"| {r['edge']:.2f} | {r['size']:.2f} | {r['plausibility']:.2f} | {r['reached']:.2f} "
-                      f"| {r['violations']} |")
+                print(
+                    f"| {r['method']} | {r['mean']:.2f} | {r['worst']:.2f} ({r['worst_column']}) | {r['inside']:.2f} "
+                    f"| {r['edge']:.2f} | {r['size']:.2f} | {r['plausibility']:.2f} | {r['reached']:.2f} "
+                    f"| {r['violations']} |"
+                )
             d = paired(result, args.method, args.against)
-            print(f"\nPaired per-fold differences, {args.method} − {args.against} (mean; min … max over "
-                  f"{len(result.folds)} folds):\n")
+            print(
+                f"\nPaired per-fold differences, {args.method} − {args.against} (mean; min … max over "
+                f"{len(result.folds)} folds):\n"
+            )
             print("| | mean of 6 | " + " | ".join(CLASSIFIERS) + " | median change (IQR) |")
             print("|---|" + "---|" * (len(CLASSIFIERS) + 2))
-            cells = [f"{m:+.2f} ({lo:+.2f} … {hi:+.2f})" for m, lo, hi in
-                     [d["mean"], *[d[c] for c in CLASSIFIERS], d["size"]]]
+            cells = [
+                f"{m:+.2f} ({lo:+.2f} … {hi:+.2f})"
+                for m, lo, hi in [d["mean"], *[d[c] for c in CLASSIFIERS], d["size"]]
+            ]
             print(f"| {args.method} − {args.against} | " + " | ".join(cells) + " |")
 
 

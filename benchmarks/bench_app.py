@@ -70,8 +70,11 @@ def start_to_suggestion(model_cache: Path, library: Path, lambda_steps: bool = F
             if lambda_steps:
                 page.wait_for_function(RUN_DONE, timeout=120_000)
                 page.wait_for_timeout(2000)
-                slider = page.locator('[data-testid="stSidebar"] [data-testid="stSlider"]').filter(
-                    has_text="λ — preference for small changes").get_by_role("slider")
+                slider = (
+                    page.locator('[data-testid="stSidebar"] [data-testid="stSlider"]')
+                    .filter(has_text="λ — preference for small changes")
+                    .get_by_role("slider")
+                )
                 grid = list(LAMBDA_GRID)
                 for key, values, name in (("ArrowRight", grid[1:], "new"), ("ArrowLeft", grid[-2::-1], "cached")):
                     times = []
@@ -80,7 +83,8 @@ def start_to_suggestion(model_cache: Path, library: Path, lambda_steps: bool = F
                         began = time.perf_counter()
                         page.keyboard.press(key)
                         page.get_by_text(re.compile(rf"NNFB ran with λ = {re.escape(f'{lam:g}')} ")).wait_for(
-                            timeout=120_000)
+                            timeout=120_000
+                        )
                         page.locator(SUGGESTION_SHOWN).first.wait_for(timeout=120_000)
                         times.append((time.perf_counter() - began) * 1000.0)
                         page.wait_for_function(RUN_DONE, timeout=120_000)  # the rest of the page, before the next
@@ -162,8 +166,10 @@ def main() -> int:
 
         with tempfile.TemporaryDirectory() as folder:
             cache, library = Path(folder) / "models", Path(folder) / "sessions.db"
-            for label, steps in (("cold start (empty model cache: the models train)", False),
-                                 ("warm start (a restart: models from the cache)", True)):
+            for label, steps in (
+                ("cold start (empty model cache: the models train)", False),
+                ("warm start (a restart: models from the cache)", True),
+            ):
                 run = start_to_suggestion(cache, library, lambda_steps=steps)
                 print(
                     f"{label}: server healthy after {run['server_healthy_s']:.1f} s; NNFB's suggestion on screen "

@@ -80,15 +80,21 @@ def main() -> None:
             raw = scores(0.5 * (1 + np.tanh(0.5 * margin)), y)
             cal = scores(net.expert_probability(X), y)
             summary.append((raw, cal, net.temperature))
-            print(f"| {Path(path).stem} | {split}: {', '.join(held)} | {net.temperature:.2f} | {cal['accuracy']:.3f} "
-                  f"| {raw['ece']:.3f} → {cal['ece']:.3f} | {raw['brier']:.3f} → {cal['brier']:.3f} "
-                  f"| {raw['log_loss']:.3f} → {cal['log_loss']:.3f} |  ({time.perf_counter() - started:.0f} s)",
-                  flush=True)
-        mean = {k: (np.mean([r[k] for r, _, _ in summary]), np.mean([c[k] for _, c, _ in summary]))
-                for k in ("ece", "brier", "log_loss", "accuracy")}
-        print(f"| **{Path(path).stem}, mean** | | {np.mean([t for _, _, t in summary]):.2f} | {mean['accuracy'][1]:.3f} "
-              f"| {mean['ece'][0]:.3f} → {mean['ece'][1]:.3f} | {mean['brier'][0]:.3f} → {mean['brier'][1]:.3f} "
-              f"| {mean['log_loss'][0]:.3f} → {mean['log_loss'][1]:.3f} |")
+            print(
+                f"| {Path(path).stem} | {split}: {', '.join(held)} | {net.temperature:.2f} | {cal['accuracy']:.3f} "
+                f"| {raw['ece']:.3f} → {cal['ece']:.3f} | {raw['brier']:.3f} → {cal['brier']:.3f} "
+                f"| {raw['log_loss']:.3f} → {cal['log_loss']:.3f} |  ({time.perf_counter() - started:.0f} s)",
+                flush=True,
+            )
+        mean = {
+            k: (np.mean([r[k] for r, _, _ in summary]), np.mean([c[k] for _, c, _ in summary]))
+            for k in ("ece", "brier", "log_loss", "accuracy")
+        }
+        print(
+            f"| **{Path(path).stem}, mean** | | {np.mean([t for _, _, t in summary]):.2f} | {mean['accuracy'][1]:.3f} "
+            f"| {mean['ece'][0]:.3f} → {mean['ece'][1]:.3f} | {mean['brier'][0]:.3f} → {mean['brier'][1]:.3f} "
+            f"| {mean['log_loss'][0]:.3f} → {mean['log_loss'][1]:.3f} |"
+        )
 
 
 if __name__ == "__main__":

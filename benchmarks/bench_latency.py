@@ -51,10 +51,14 @@ def main() -> None:
     test = table.subset(np.flatnonzero(parts == args.novice))
     net = bundle.model("nn")
     novice_rows = np.flatnonzero(net.expert_probability(bundle.scale(test.X)) < 0.5)
-    print(f"{args.data}: {len(novice_rows)} of {len(test)} strokes of {args.novice} rated novice; "
-          f"load average {os.getloadavg()[0]:.1f}")
-    print("| method | C | one stroke, whole call: median / p90 ms | search alone: median / p90 ms "
-          "| batch: strokes/s whole call (CPU) | search alone (CPU) |")
+    print(
+        f"{args.data}: {len(novice_rows)} of {len(test)} strokes of {args.novice} rated novice; "
+        f"load average {os.getloadavg()[0]:.1f}"
+    )
+    print(
+        "| method | C | one stroke, whole call: median / p90 ms | search alone: median / p90 ms "
+        "| batch: strokes/s whole call (CPU) | search alone (CPU) |"
+    )
     print("|---|---|---|---|---|---|")
     for name in ("nnfb", "nnfb-paper"):
         for c in (1, 2):
@@ -64,8 +68,9 @@ def main() -> None:
             generate_feedback(bundle, test, methods=name, settings=settings, rows=novice_rows[:5])  # warm-up
             whole, alone = [], []
             for row in novice_rows[: args.single]:
-                whole.append(timed(generate_feedback, bundle, test, methods=name, settings=settings,
-                                   rows=[int(row)])[0])
+                whole.append(
+                    timed(generate_feedback, bundle, test, methods=name, settings=settings, rows=[int(row)])[0]
+                )
                 problem = FeedbackProblem(bundle.scale(test.X[row : row + 1]), constraints)
                 alone.append(timed(method.search, net, problem, method_rng(0, name))[0])
             rows = np.resize(novice_rows, args.batch)
@@ -76,10 +81,13 @@ def main() -> None:
             def q(values: list[float], p: float) -> float:
                 return 1000 * float(np.quantile(values, p))
 
-            print(f"| {name} | {c} | {1000 * statistics.median(whole):.2f} / {q(whole, 0.9):.2f} "
-                  f"| {1000 * statistics.median(alone):.2f} / {q(alone, 0.9):.2f} "
-                  f"| {len(rows) / wall:,.0f} ({len(rows) / cpu:,.0f}) | {len(rows) / s_wall:,.0f} "
-                  f"({len(rows) / s_cpu:,.0f}) |", flush=True)
+            print(
+                f"| {name} | {c} | {1000 * statistics.median(whole):.2f} / {q(whole, 0.9):.2f} "
+                f"| {1000 * statistics.median(alone):.2f} / {q(alone, 0.9):.2f} "
+                f"| {len(rows) / wall:,.0f} ({len(rows) / cpu:,.0f}) | {len(rows) / s_wall:,.0f} "
+                f"({len(rows) / s_cpu:,.0f}) |",
+                flush=True,
+            )
     print(f"load average after: {os.getloadavg()[0]:.1f}")
 
 

@@ -63,8 +63,14 @@ print(json.dumps({"rows": len(table), "seconds": seconds, "before_mib": before /
 
 def child(checkout: Path, code: str, *args: str, timeout: float = 1800) -> dict:
     # cwd is the checkout too: "python -c" and "-m" put the working directory first on sys.path.
-    done = subprocess.run([sys.executable, "-c", code, *args], capture_output=True, text=True, timeout=timeout,
-                          cwd=checkout, env={**os.environ, "PYTHONPATH": str(checkout), "PYTHONDONTWRITEBYTECODE": "1"})
+    done = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        cwd=checkout,
+        env={**os.environ, "PYTHONPATH": str(checkout), "PYTHONDONTWRITEBYTECODE": "1"},
+    )
     if done.returncode != 0:
         raise RuntimeError(done.stderr.strip().splitlines()[-1] if done.stderr.strip() else "failed")
     return json.loads(done.stdout.strip().splitlines()[-1])
@@ -89,8 +95,13 @@ def median_help_seconds(checkout: Path, repeats: int) -> float:
     times = []
     for _ in range(repeats):
         started = time.perf_counter()
-        subprocess.run([sys.executable, "-m", "nnfb", "--help"], capture_output=True, check=True, cwd=checkout,
-                       env={**os.environ, "PYTHONPATH": str(checkout), "PYTHONDONTWRITEBYTECODE": "1"})
+        subprocess.run(
+            [sys.executable, "-m", "nnfb", "--help"],
+            capture_output=True,
+            check=True,
+            cwd=checkout,
+            env={**os.environ, "PYTHONPATH": str(checkout), "PYTHONDONTWRITEBYTECODE": "1"},
+        )
         times.append(time.perf_counter() - started)
     return statistics.median(times)
 
@@ -130,9 +141,11 @@ def main(argv: list[str] | None = None) -> None:
                 for name, checkout in checkouts.items():
                     r = child(checkout, MEMORY, str(path))
                     delta = r["peak_mib"] - r["before_mib"]
-                    print(f"| {label} | {size:.0f} MiB | {name} | {r['rows']:,} | {r['seconds']:.1f} s | "
-                          f"{r['before_mib']:.0f} MiB | {r['peak_mib']:.0f} MiB | {delta:.0f} MiB | "
-                          f"{delta / size:.1f}× |")
+                    print(
+                        f"| {label} | {size:.0f} MiB | {name} | {r['rows']:,} | {r['seconds']:.1f} s | "
+                        f"{r['before_mib']:.0f} MiB | {r['peak_mib']:.0f} MiB | {delta:.0f} MiB | "
+                        f"{delta / size:.1f}× |"
+                    )
 
     print("\n| `python -m nnfb --help` | median of", args.repeats, "|\n|---|---|")
     for name, checkout in checkouts.items():

@@ -57,9 +57,26 @@ def measure(model: Path, text: str, rate: float, method: str) -> dict:
     times = [float(line.split(",")[2]) for line in samples]  # participant, session, time, ...
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NNFB_TORCH_THREADS": "1"}
     process = subprocess.Popen(
-        [sys.executable, "-m", "nnfb", "stream", "--model", str(model), "--raw", "--rate", f"{rate:g}",
-         "--method", method, "--all-strokes"],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, env=env, bufsize=0,
+        [
+            sys.executable,
+            "-m",
+            "nnfb",
+            "stream",
+            "--model",
+            str(model),
+            "--raw",
+            "--rate",
+            f"{rate:g}",
+            "--method",
+            method,
+            "--all-strokes",
+        ],
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env=env,
+        bufsize=0,
     )
     process.stdin.write(header.encode())
     sent: dict[int, float] = {}
@@ -95,8 +112,15 @@ def measure(model: Path, text: str, rate: float, method: str) -> dict:
     stderr = process.stderr.read().decode().strip()
     if code != 0:
         raise SystemExit(f"stream --raw exited with {code}: {stderr}")
-    return {"strokes": strokes, "errors": errors, "samples": len(samples), "latency_ms": summary(latency),
-            "end_to_end_ms": summary(end_to_end), "decision_delay_s": summary(delays), "stderr": stderr}
+    return {
+        "strokes": strokes,
+        "errors": errors,
+        "samples": len(samples),
+        "latency_ms": summary(latency),
+        "end_to_end_ms": summary(end_to_end),
+        "decision_delay_s": summary(delays),
+        "stderr": stderr,
+    }
 
 
 def in_process(model: Path, text: str, rate: float, method: str) -> dict:
@@ -126,8 +150,12 @@ def in_process(model: Path, text: str, rate: float, method: str) -> dict:
 
 def summary(values: list[float]) -> dict[str, float]:
     array = np.asarray(values, dtype=float)
-    return {"n": int(array.size), "median": float(np.median(array)), "p99": float(np.percentile(array, 99)),
-            "max": float(array.max())}
+    return {
+        "n": int(array.size),
+        "median": float(np.median(array)),
+        "p99": float(np.percentile(array, 99)),
+        "max": float(array.max()),
+    }
 
 
 def load_average() -> str:
@@ -151,32 +179,54 @@ def main() -> None:
         results[participant] = measure(args.model, text, args.rate, args.method)
         results[participant]["in_process"] = in_process(args.model, text, args.rate, args.method)
     after = load_average()
-    print(f"{args.rate:g} Hz raw samples, method {args.method}, load average before {before}, after {after} "
-          f"({os.cpu_count()} cores); decision delay bound {bound:.2f} s\n")
-    print("| participant | samples | strokes | latency_ms median | p99 | max | end to end median | p99 | max | "
-          "decision delay median | p99 | max |")
+    print(
+        f"{args.rate:g} Hz raw samples, method {args.method}, load average before {before}, after {after} "
+        f"({os.cpu_count()} cores); decision delay bound {bound:.2f} s\n"
+    )
+    print(
+        "| participant | samples | strokes | latency_ms median | p99 | max | end to end median | p99 | max | "
+        "decision delay median | p99 | max |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|---|")
     for participant, r in results.items():
         lat, e2e, d = r["latency_ms"], r["end_to_end_ms"], r["decision_delay_s"]
-        print(f"| {participant} | {r['samples']} | {r['strokes']} | {lat['median']:.1f} | {lat['p99']:.1f} | "
-              f"{lat['max']:.1f} | {e2e['median']:.1f} | {e2e['p99']:.1f} | {e2e['max']:.1f} | "
-              f"{d['median']:.2f} s | {d['p99']:.2f} s | {d['max']:.2f} s |")
-    print("\nIn process (CPU time per sample that ends a stroke, i.e. segmentation + metrics + feedback; and per "
-          "other sample):\n")
+        print(
+            f"| {participant} | {r['samples']} | {r['strokes']} | {lat['median']:.1f} | {lat['p99']:.1f} | "
+            f"{lat['max']:.1f} | {e2e['median']:.1f} | {e2e['p99']:.1f} | {e2e['max']:.1f} | "
+            f"{d['median']:.2f} s | {d['p99']:.2f} s | {d['max']:.2f} s |"
+        )
+    print(
+        "\nIn process (CPU time per sample that ends a stroke, i.e. segmentation + metrics + feedback; and per "
+        "other sample):\n"
+    )
     print("| participant | wall median | p99 | CPU median | p99 | max | other samples: CPU median | p99 |")
     print("|---|---|---|---|---|---|---|---|")
     for participant, r in results.items():
         w, c, q = (r["in_process"][k] for k in ("wall_ms", "cpu_ms", "cpu_ms_other_samples"))
-        print(f"| {participant} | {w['median']:.1f} ms | {w['p99']:.1f} ms | {c['median']:.1f} ms | {c['p99']:.1f} ms | "
-              f"{c['max']:.1f} ms | {q['median'] * 1000:.0f} µs | {q['p99'] * 1000:.0f} µs |")
+        print(
+            f"| {participant} | {w['median']:.1f} ms | {w['p99']:.1f} ms | {c['median']:.1f} ms | {c['p99']:.1f} ms | "
+            f"{c['max']:.1f} ms | {q['median'] * 1000:.0f} µs | {q['p99'] * 1000:.0f} µs |"
+        )
     pooled = np.concatenate([[r["latency_ms"]["p99"]] for r in results.values()])
     verdict = "meets" if pooled.max() <= TARGET_P99_MS else "misses"
     print(f"\nWorst per-session p99 latency {pooled.max():.1f} ms: {verdict} the {TARGET_P99_MS:.0f} ms target.")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({"rate": args.rate, "method": args.method, "load_before": before,
-                                    "load_after": after, "machine": platform.platform(), "cpus": os.cpu_count(),
-                                    "decision_delay_bound_s": bound, "results": results}, indent=2),
-                        encoding="utf-8")
+    args.out.write_text(
+        json.dumps(
+            {
+                "rate": args.rate,
+                "method": args.method,
+                "load_before": before,
+                "load_after": after,
+                "machine": platform.platform(),
+                "cpus": os.cpu_count(),
+                "decision_delay_bound_s": bound,
+                "results": results,
+            },
+            indent=2,
+        ),
+        encoding="utf-8",
+    )
 
 
 if __name__ == "__main__":

@@ -100,17 +100,29 @@ def main() -> None:
         share = float((bundle.expert_probability(earlier.X) < NOVICE_THRESHOLD).mean())
         history.append(SessionPoint(Path(path).stem, None, share))
     novice = [r for r in run.results if r.method == "nnfb" and r.predicted_novice][:3]
-    decisions = [StrokeDecision(r.row, action, note="benchmark") for r, action in zip(novice, ("accept", "reject",
-                                                                                              "accept"), strict=False)]
+    decisions = [
+        StrokeDecision(r.row, action, note="benchmark")
+        for r, action in zip(novice, ("accept", "reject", "accept"), strict=False)
+    ]
 
     def build() -> Report:
-        return build_report(bundle, session, run, reference, history=history, decisions=decisions,
-                            note="Steadier force near the facial nerve.")
+        return build_report(
+            bundle,
+            session,
+            run,
+            reference,
+            history=history,
+            decisions=decisions,
+            note="Steadier force near the facial nerve.",
+        )
 
     report, figures["build_report_s"] = _timed(build, args.repeats)
     writers: tuple[tuple[str, Callable[[Report], str]], ...] = (
-        ("html", report_to_html), ("debrief", report_to_debrief_html), ("csv", report_to_csv),
-        ("json", report_to_json))
+        ("html", report_to_html),
+        ("debrief", report_to_debrief_html),
+        ("csv", report_to_csv),
+        ("json", report_to_json),
+    )
     for name, writer in writers:
         text, seconds = _timed(functools.partial(writer, report), args.repeats)
         figures[f"{name}_s"] = seconds

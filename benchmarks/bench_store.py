@@ -60,14 +60,16 @@ def timed(fn: Callable[[], object]) -> float:
 def many_sessions_csv(n_sessions: int, strokes: int, seed: int) -> bytes:
     rng = np.random.default_rng(seed)
     n = n_sessions * strokes
-    frame = pd.DataFrame({
-        "participant": np.repeat([f"T{i // 10:03d}" for i in range(n_sessions)], strokes),
-        "session": np.repeat([f"S{i % 10 + 1}" for i in range(n_sessions)], strokes),
-        "stroke": np.tile(np.arange(1, strokes + 1), n_sessions),
-        "time": np.round(np.tile(np.arange(strokes) * 0.7, n_sessions), 3),
-        "label": np.where(rng.random(n) < 0.5, "expert", "novice"),
-        **{f: np.round(rng.uniform(0.1, 5.0, n), 3) for f in FEATURES},
-    })
+    frame = pd.DataFrame(
+        {
+            "participant": np.repeat([f"T{i // 10:03d}" for i in range(n_sessions)], strokes),
+            "session": np.repeat([f"S{i % 10 + 1}" for i in range(n_sessions)], strokes),
+            "stroke": np.tile(np.arange(1, strokes + 1), n_sessions),
+            "time": np.round(np.tile(np.arange(strokes) * 0.7, n_sessions), 3),
+            "label": np.where(rng.random(n) < 0.5, "expert", "novice"),
+            **{f: np.round(rng.uniform(0.1, 5.0, n), 3) for f in FEATURES},
+        }
+    )
     return frame.to_csv(index=False).encode()
 
 
@@ -108,8 +110,7 @@ def main_() -> None:
     for name in ("alice", "bob"):
         store.create_account(name, "benchmark password")
     alice, admin = Actor("alice"), Actor("root", "admin")
-    fill_seconds = timed(lambda: store.import_bytes(many_sessions_csv(args.sessions, 20, 0), "many.csv",
-                                                    actor=alice))
+    fill_seconds = timed(lambda: store.import_bytes(many_sessions_csv(args.sessions, 20, 0), "many.csv", actor=alice))
     store.import_bytes(many_sessions_csv(args.sessions, 20, 1), "many.csv", actor=Actor("bob"))
     assert len(store.list_sessions(actor=alice)) == args.sessions
     assert len(store.list_sessions(actor=admin)) == 2 * args.sessions
@@ -144,18 +145,41 @@ def main_() -> None:
     table_mb = os.path.getsize(store.path) / 1e6
 
     result = {
-        "machine": {"platform": platform.platform(), "python": platform.python_version(), "cpus": os.cpu_count(),
-                    "load_average": list(os.getloadavg())},
-        "largest_sample_session": {"file": largest.name, "strokes": n_largest, "import_seconds": imports,
-                                   "reimport_crlf_seconds": reimports},
-        "procedure_import": {"file": big.name, "strokes": procedure_strokes, "sessions": len(procedure.sessions),
-                             "seconds": procedure_seconds, "database_mb": procedure_mb,
-                             "first_open_seconds": first_open},
-        "list": {"sessions_per_educator": args.sessions, "fill_seconds": fill_seconds, "list_own_seconds": lists,
-                 "list_admin_all_seconds": admin_lists, "cli_list_json_seconds": cli_lists, "database_mb": db_mb},
+        "machine": {
+            "platform": platform.platform(),
+            "python": platform.python_version(),
+            "cpus": os.cpu_count(),
+            "load_average": list(os.getloadavg()),
+        },
+        "largest_sample_session": {
+            "file": largest.name,
+            "strokes": n_largest,
+            "import_seconds": imports,
+            "reimport_crlf_seconds": reimports,
+        },
+        "procedure_import": {
+            "file": big.name,
+            "strokes": procedure_strokes,
+            "sessions": len(procedure.sessions),
+            "seconds": procedure_seconds,
+            "database_mb": procedure_mb,
+            "first_open_seconds": first_open,
+        },
+        "list": {
+            "sessions_per_educator": args.sessions,
+            "fill_seconds": fill_seconds,
+            "list_own_seconds": lists,
+            "list_admin_all_seconds": admin_lists,
+            "cli_list_json_seconds": cli_lists,
+            "database_mb": db_mb,
+        },
         "model": {"bundle_bytes": bundle_bytes, "store_seconds": store_models, "load_seconds": load_models},
-        "training_table": {"strokes": len(table), "store_seconds": store_tables, "load_seconds": load_tables,
-                           "database_mb": table_mb},
+        "training_table": {
+            "strokes": len(table),
+            "store_seconds": store_tables,
+            "load_seconds": load_tables,
+            "database_mb": table_mb,
+        },
     }
     out = ROOT / "benchmarks" / "results" / "bench_store.json"
     out.parent.mkdir(exist_ok=True)
@@ -164,25 +188,36 @@ def main_() -> None:
     print(f"Load average while measuring: {', '.join(f'{v:.1f}' for v in os.getloadavg())} on {os.cpu_count()} cores\n")
     print("| measurement | median (s) | runs |")
     print("|---|---|---|")
-    print(f"| import `{largest.name}` ({n_largest} strokes) into an empty library | {med(imports):.3f} | "
-          f"{args.repeats} |")
-    print(f"| re-import of the same strokes with CRLF endings (parsed, recognised by fingerprint) | "
-          f"{med(reimports):.4f} | {args.repeats} |")
-    print(f"| import `{big.name}` ({procedure_strokes:,} strokes → {len(procedure.sessions)} sessions) | "
-          f"{procedure_seconds:.2f} | 1 |")
+    print(
+        f"| import `{largest.name}` ({n_largest} strokes) into an empty library | {med(imports):.3f} | {args.repeats} |"
+    )
+    print(
+        f"| re-import of the same strokes with CRLF endings (parsed, recognised by fingerprint) | "
+        f"{med(reimports):.4f} | {args.repeats} |"
+    )
+    print(
+        f"| import `{big.name}` ({procedure_strokes:,} strokes → {len(procedure.sessions)} sessions) | "
+        f"{procedure_seconds:.2f} | 1 |"
+    )
     print(f"| first open of that library ({procedure_mb:.1f} MB) by a new store (quick_check) | {first_open:.3f} | 1 |")
     print(f"| fill: one file of {args.sessions:,} sessions × 20 strokes | {fill_seconds:.2f} | 1 |")
-    print(f"| `list_sessions(actor=A)`: {args.sessions:,} own of {2 * args.sessions:,} stored | {med(lists):.4f} | "
-          f"{args.repeats} |")
+    print(
+        f"| `list_sessions(actor=A)`: {args.sessions:,} own of {2 * args.sessions:,} stored | {med(lists):.4f} | "
+        f"{args.repeats} |"
+    )
     print(f"| `list_sessions(actor=admin)`: all {2 * args.sessions:,} | {med(admin_lists):.4f} | {args.repeats} |")
     print(f"| `sessions list --educator A --format json` (in process) | {med(cli_lists):.4f} | {args.repeats} |")
-    print(f"| `store_model` ({bundle_bytes / 1e3:.0f} kB bundle, validated by its loader) | {med(store_models):.4f} | "
-          f"{args.repeats} |")
+    print(
+        f"| `store_model` ({bundle_bytes / 1e3:.0f} kB bundle, validated by its loader) | {med(store_models):.4f} | "
+        f"{args.repeats} |"
+    )
     print(f"| `load_model` (every file checked, then loaded) | {med(load_models):.4f} | {args.repeats} |")
     print(f"| `store_training_table` ({len(table):,} strokes) | {med(store_tables):.3f} | {args.repeats} |")
     print(f"| `training_table` (decompress, parse, fingerprint checked) | {med(load_tables):.3f} | {args.repeats} |")
-    print(f"\nDatabase with {2 * args.sessions:,} sessions: {db_mb:.1f} MB; with the model and the training table: "
-          f"{table_mb:.1f} MB. JSON: {out.relative_to(ROOT)}")
+    print(
+        f"\nDatabase with {2 * args.sessions:,} sessions: {db_mb:.1f} MB; with the model and the training table: "
+        f"{table_mb:.1f} MB. JSON: {out.relative_to(ROOT)}"
+    )
 
 
 if __name__ == "__main__":

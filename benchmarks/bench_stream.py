@@ -51,7 +51,12 @@ def measure(model: Path, session: Path, method: str, rate: float) -> dict:
     started = time.perf_counter()
     process = subprocess.Popen(
         [sys.executable, "-m", "nnfb", "stream", "--model", str(model), "--method", method],
-        stdin=subprocess.PIPE, stdout=subprocess.PIPE, stderr=subprocess.PIPE, cwd=ROOT, env=env, bufsize=0,
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env=env,
+        bufsize=0,
     )
     # Warm: the header and the first stroke (a probe, not counted); its answer means the model is loaded and warm.
     process.stdin.write((header + strokes[0]).encode())
@@ -136,8 +141,12 @@ def summary(values: list[float]) -> dict[str, float]:
 
 def train_model(out: Path) -> Path:
     data = ROOT / "sample_data" / "mastoidectomy.csv"
-    subprocess.run([sys.executable, "-m", "nnfb", "train", "--data", str(data), "--out", str(out)], check=True,
-                   cwd=ROOT, env={**os.environ, "PYTHONPATH": str(ROOT)})
+    subprocess.run(
+        [sys.executable, "-m", "nnfb", "train", "--data", str(data), "--out", str(out)],
+        check=True,
+        cwd=ROOT,
+        env={**os.environ, "PYTHONPATH": str(ROOT)},
+    )
     return out
 
 
@@ -169,30 +178,50 @@ def main() -> None:
             for result in results:
                 result["in_process"] = in_process(model, args.session, result["method"], args.rate)
         load_after = load_average()
-    print(f"Session {args.session.name}, {args.rate:g} strokes/s, load average before {load_before}, "
-          f"after {load_after} ({os.cpu_count()} cores)\n")
-    print("| method | strokes | latency_ms median | p99 | max | end to end median | p99 | max | over 1 s "
-          "| CPU per stroke median | p99 |")
+    print(
+        f"Session {args.session.name}, {args.rate:g} strokes/s, load average before {load_before}, "
+        f"after {load_after} ({os.cpu_count()} cores)\n"
+    )
+    print(
+        "| method | strokes | latency_ms median | p99 | max | end to end median | p99 | max | over 1 s "
+        "| CPU per stroke median | p99 |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|---|")
     for r in results:
         lat, e2e = r["latency_ms"], r["end_to_end_ms"]
         cpu = r.get("in_process", {}).get("cpu_ms")
         cpu_text = f"{cpu['median']:.1f} | {cpu['p99']:.1f}" if cpu else "– | –"
-        print(f"| {r['method']} | {r['strokes']} | {lat['median']:.1f} | {lat['p99']:.1f} | {lat['max']:.1f} | "
-              f"{e2e['median']:.1f} | {e2e['p99']:.1f} | {e2e['max']:.1f} | {r['over_limit']} | {cpu_text} |")
+        print(
+            f"| {r['method']} | {r['strokes']} | {lat['median']:.1f} | {lat['p99']:.1f} | {lat['max']:.1f} | "
+            f"{e2e['median']:.1f} | {e2e['p99']:.1f} | {e2e['max']:.1f} | {r['over_limit']} | {cpu_text} |"
+        )
     nnfb = next((r for r in results if r["method"] == "nnfb"), None)
     if nnfb is not None:
         p99 = nnfb["latency_ms"]["p99"]
         verdict = "meets" if p99 <= TARGET_NNFB_P99_MS else "misses"
-        print(f"\nNNFB p99 {p99:.1f} ms {verdict} the {TARGET_NNFB_P99_MS:.0f} ms target; the paper's limit is "
-              f"{LIMIT_MS:.0f} ms.")
+        print(
+            f"\nNNFB p99 {p99:.1f} ms {verdict} the {TARGET_NNFB_P99_MS:.0f} ms target; the paper's limit is "
+            f"{LIMIT_MS:.0f} ms."
+        )
     for r in results:
         print(f"{r['method']}: ready (start-up, model load, warm-up, probe) after {r['ready_s']:.1f} s")
     args.out.parent.mkdir(parents=True, exist_ok=True)
-    args.out.write_text(json.dumps({
-        "session": args.session.name, "rate": args.rate, "model": str(args.model), "load_before": load_before,
-        "load_after": load_after, "machine": platform.platform(), "cpus": os.cpu_count(), "results": results,
-    }, indent=2), encoding="utf-8")
+    args.out.write_text(
+        json.dumps(
+            {
+                "session": args.session.name,
+                "rate": args.rate,
+                "model": str(args.model),
+                "load_before": load_before,
+                "load_after": load_after,
+                "machine": platform.platform(),
+                "cpus": os.cpu_count(),
+                "results": results,
+            },
+            indent=2,
+        ),
+        encoding="utf-8",
+    )
 
 
 if __name__ == "__main__":

@@ -66,8 +66,14 @@ def f1_row(logs, params: SegmentationParams) -> dict:
         short += int((rows < 3).sum())
         missed_short += int(((rows < 3) & ~scores.stroke_found).sum())
     precision, recall = found / max(detected, 1), found / max(true, 1)
-    return {"f1": 2 * precision * recall / max(precision + recall, 1e-12), "precision": precision, "recall": recall,
-            "boundaries": true, "short_strokes": short, "short_missed": missed_short}
+    return {
+        "f1": 2 * precision * recall / max(precision + recall, 1e-12),
+        "precision": precision,
+        "recall": recall,
+        "boundaries": true,
+        "short_strokes": short,
+        "short_missed": missed_short,
+    }
 
 
 def cmd_f1(args) -> dict:
@@ -77,12 +83,15 @@ def cmd_f1(args) -> dict:
     print("|---|---|---|---|---|---|---|")
     for rate in RATES:
         for drill in (True, False):
-            logs = [make_log(TEST_SEED, p, rate, drill, args.strokes, stream=100 + i)
-                    for i, p in enumerate(PARTICIPANTS)]
+            logs = [
+                make_log(TEST_SEED, p, rate, drill, args.strokes, stream=100 + i) for i, p in enumerate(PARTICIPANTS)
+            ]
             row = f1_row(logs, params)
             out[f"{rate:g}Hz_{'drill' if drill else 'nodrill'}"] = row
-            print(f"| {rate:g} Hz | {'yes' if drill else 'no'} | {row['f1']:.3f} | {row['precision']:.3f} | "
-                  f"{row['recall']:.3f} | {row['boundaries']} | {row['short_strokes']} ({row['short_missed']}) |")
+            print(
+                f"| {rate:g} Hz | {'yes' if drill else 'no'} | {row['f1']:.3f} | {row['precision']:.3f} | "
+                f"{row['recall']:.3f} | {row['boundaries']} | {row['short_strokes']} ({row['short_missed']}) |"
+            )
         by_kind = {}
         for p in PARTICIPANTS:
             logs = [make_log(TEST_SEED, p, rate, True, args.strokes, stream=100 + PARTICIPANTS.index(p))]
@@ -95,8 +104,10 @@ def cmd_f1(args) -> dict:
 def cmd_speed(args) -> dict:
     params = SegmentationParams()
     out = {}
-    print("| rate | samples | batch samples/s wall (CPU) | × real time (CPU) | stream µs/sample median | p99 | "
-          "CPU median | decision delay: bound | measured median | max |")
+    print(
+        "| rate | samples | batch samples/s wall (CPU) | × real time (CPU) | stream µs/sample median | p99 | "
+        "CPU median | decision delay: bound | measured median | max |"
+    )
     print("|---|---|---|---|---|---|---|---|---|---|")
     for rate in RATES:
         raw, _ = make_log(TEST_SEED, "E04", rate, True, args.strokes, stream=200)
@@ -118,16 +129,25 @@ def cmd_speed(args) -> dict:
             delay += [float(raw.time[i]) - s.end_time for s in done]
         seg.close()
         bound = decision_delay(params, raw.sample_rate)
-        row = {"samples": len(raw), "strokes": len(strokes), "batch_samples_per_s": per_second,
-               "batch_samples_per_cpu_s": per_cpu_second,
-               "stream_us_median": float(np.median(cost) * 1e6), "stream_us_p99": float(np.percentile(cost, 99) * 1e6),
-               "stream_cpu_us_median": float(np.median(cpu) * 1e6),
-               "delay_bound_s": bound, "delay_median_s": float(np.median(delay)), "delay_max_s": float(np.max(delay))}
+        row = {
+            "samples": len(raw),
+            "strokes": len(strokes),
+            "batch_samples_per_s": per_second,
+            "batch_samples_per_cpu_s": per_cpu_second,
+            "stream_us_median": float(np.median(cost) * 1e6),
+            "stream_us_p99": float(np.percentile(cost, 99) * 1e6),
+            "stream_cpu_us_median": float(np.median(cpu) * 1e6),
+            "delay_bound_s": bound,
+            "delay_median_s": float(np.median(delay)),
+            "delay_max_s": float(np.max(delay)),
+        }
         out[f"{rate:g}Hz"] = row
-        print(f"| {rate:g} Hz | {len(raw)} | {per_second:,.0f} ({per_cpu_second:,.0f}) | {per_second / rate:,.0f} "
-              f"({per_cpu_second / rate:,.0f}) | {row['stream_us_median']:.0f} | {row['stream_us_p99']:.0f} | "
-              f"{row['stream_cpu_us_median']:.0f} | {bound:.2f} s | {row['delay_median_s']:.2f} s | "
-              f"{row['delay_max_s']:.2f} s |")
+        print(
+            f"| {rate:g} Hz | {len(raw)} | {per_second:,.0f} ({per_cpu_second:,.0f}) | {per_second / rate:,.0f} "
+            f"({per_cpu_second / rate:,.0f}) | {row['stream_us_median']:.0f} | {row['stream_us_p99']:.0f} | "
+            f"{row['stream_cpu_us_median']:.0f} | {bound:.2f} s | {row['delay_median_s']:.2f} s | "
+            f"{row['delay_max_s']:.2f} s |"
+        )
     return out
 
 
@@ -147,8 +167,15 @@ def cmd_metrics(args) -> dict:
             for row in truth.itertuples():
                 if row.end_row - row.start_row < 2:
                     continue
-                got = stroke_metrics(raw.time, raw.position, raw.force, row.start_row, row.end_row, smoothing=m,
-                                     noise=params.sensor_noise)
+                got = stroke_metrics(
+                    raw.time,
+                    raw.position,
+                    raw.force,
+                    row.start_row,
+                    row.end_row,
+                    smoothing=m,
+                    noise=params.sensor_noise,
+                )
                 for f in R.FEATURES:
                     ratios[f].append(got[f] / getattr(row, f))
         cells = []
@@ -179,8 +206,10 @@ def cmd_rating(args) -> dict:
     print("|---|---|---|---|---|---|---|")
     for rate in RATES:
         scores, pairs = {}, {"derived": [], "drawn": [], "expert": []}
-        for group, people in (("experts", [p for p in PARTICIPANTS if p[0] == "E"]),
-                              ("novices", [p for p in PARTICIPANTS if p[0] == "N"])):
+        for group, people in (
+            ("experts", [p for p in PARTICIPANTS if p[0] == "E"]),
+            ("novices", [p for p in PARTICIPANTS if p[0] == "N"]),
+        ):
             derived, drawn = [], []
             for i, p in enumerate(people):
                 raw, truth = make_log(TEST_SEED, p, rate, True, args.strokes, stream=400 + i)
@@ -188,8 +217,10 @@ def cmd_rating(args) -> dict:
                 derived.append(bundle.expert_probability(np.array([[s.metrics[f] for f in names] for s in strokes])))
                 drawn.append(bundle.expert_probability(truth[names].to_numpy(float)))
                 for row in truth.itertuples():
-                    match = next((s for s in strokes if abs(s.start - row.start_row) <= 1
-                                  and abs(s.end - row.end_row) <= 1), None)
+                    match = next(
+                        (s for s in strokes if abs(s.start - row.start_row) <= 1 and abs(s.end - row.end_row) <= 1),
+                        None,
+                    )
                     if match is not None:
                         pairs["derived"].append([match.metrics[f] for f in names])
                         pairs["drawn"].append([getattr(row, f) for f in names])
@@ -197,28 +228,42 @@ def cmd_rating(args) -> dict:
             d, t = np.concatenate(derived), np.concatenate(drawn)
             scores[group] = d
             q = np.percentile(d, [25, 50, 75])
-            row = {"strokes": len(d), "median": float(q[1]), "iqr": [float(q[0]), float(q[2])],
-                   "share_expert": float((d >= 0.5).mean()), "drawn_median": float(np.median(t)),
-                   "drawn_share_expert": float((t >= 0.5).mean())}
+            row = {
+                "strokes": len(d),
+                "median": float(q[1]),
+                "iqr": [float(q[0]), float(q[2])],
+                "share_expert": float((d >= 0.5).mean()),
+                "drawn_median": float(np.median(t)),
+                "drawn_share_expert": float((t >= 0.5).mean()),
+            }
             out[f"{rate:g}Hz_{group}"] = row
-            print(f"| {rate:g} Hz | {group} | {len(d)} | {q[1]:.2f} ({q[0]:.2f}-{q[2]:.2f}) | "
-                  f"{row['share_expert']:.0%} | {row['drawn_median']:.2f} | {row['drawn_share_expert']:.0%} |")
+            print(
+                f"| {rate:g} Hz | {group} | {len(d)} | {q[1]:.2f} ({q[0]:.2f}-{q[2]:.2f}) | "
+                f"{row['share_expert']:.0%} | {row['drawn_median']:.2f} | {row['drawn_share_expert']:.0%} |"
+            )
         derived, drawn = np.array(pairs["derived"]), np.array(pairs["drawn"])
         expert = np.array(pairs["expert"])
         mixed = derived.copy()
         j = names.index("acceleration")
         mixed[:, j] = drawn[:, j]
         aucs = {}
-        for label, X in (("raw-log strokes", None), ("matched, derived", derived), ("matched, drawn", drawn),
-                         ("matched, derived but drawn acceleration", mixed)):
+        for label, X in (
+            ("raw-log strokes", None),
+            ("matched, derived", derived),
+            ("matched, drawn", drawn),
+            ("matched, derived but drawn acceleration", mixed),
+        ):
             if X is None:
                 aucs[label] = _auc(scores["experts"], scores["novices"])
             else:
                 p = bundle.expert_probability(X)
                 aucs[label] = _auc(p[expert], p[~expert])
         out[f"{rate:g}Hz_auc"] = aucs
-        print(f"| {rate:g} Hz | expert-vs-novice AUC | | " + "; ".join(f"{k} {v:.3f}" for k, v in aucs.items())
-              + " | | | |")
+        print(
+            f"| {rate:g} Hz | expert-vs-novice AUC | | "
+            + "; ".join(f"{k} {v:.3f}" for k, v in aucs.items())
+            + " | | | |"
+        )
     return out
 
 
@@ -231,8 +276,14 @@ def _auc(pos: np.ndarray, neg: np.ndarray) -> float:
 
 def cmd_tune(args) -> dict:
     """Coordinate search over the parameters on the tuning seeds' logs (30 and 100 Hz, drill column)."""
-    logs = {rate: [make_log(seed, p, rate, True, args.strokes, stream=1) for seed in TUNING_SEEDS
-                   for p in ("E02", "E05", "N01", "N02", "N03", "N04")] for rate in (30.0, 100.0)}
+    logs = {
+        rate: [
+            make_log(seed, p, rate, True, args.strokes, stream=1)
+            for seed in TUNING_SEEDS
+            for p in ("E02", "E05", "N01", "N02", "N03", "N04")
+        ]
+        for rate in (30.0, 100.0)
+    }
     grid = {
         "rest_speed": [1.5, 2.0, 2.5, 3.0],
         "rest_window": [0.1, 0.13, 0.16],
@@ -260,7 +311,9 @@ def cmd_tune(args) -> dict:
                 s, r = score(params)
                 results.append((s, value, r))
                 history.append({"param": name, "value": value, "score": s, "rows": {f"{k:g}": v for k, v in r.items()}})
-            s, value, r = max(results, key=lambda x: (x[0], -abs(values.index(x[1]) - values.index(getattr(best, name)))))
+            s, value, r = max(
+                results, key=lambda x: (x[0], -abs(values.index(x[1]) - values.index(getattr(best, name))))
+            )
             print(f"sweep {sweep + 1} {name}: " + ", ".join(f"{v}:{x:.4f}" for x, v, _ in results), flush=True)
             if s > current + 1e-9 and value != getattr(best, name):
                 best, current, changed = best.replace(**{name: value}), s, True
@@ -280,8 +333,13 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     load = os.getloadavg()
     print(f"load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f}; {platform.processor() or platform.machine()}")
-    result = {"cmd_f1": cmd_f1, "cmd_speed": cmd_speed, "cmd_metrics": cmd_metrics, "cmd_rating": cmd_rating,
-              "cmd_tune": cmd_tune}[f"cmd_{args.command}"](args)
+    result = {
+        "cmd_f1": cmd_f1,
+        "cmd_speed": cmd_speed,
+        "cmd_metrics": cmd_metrics,
+        "cmd_rating": cmd_rating,
+        "cmd_tune": cmd_tune,
+    }[f"cmd_{args.command}"](args)
     if args.out:
         args.out.parent.mkdir(parents=True, exist_ok=True)
         tmp = args.out.with_name(args.out.name + ".tmp")

@@ -66,16 +66,22 @@ def main() -> None:
         table = load_strokes(ROOT / path, require_labels=True)
         for wd in weight_decays:
             methods = [variant(b, lam) for b in betas for lam in (lambdas if wd == weight_decays[0] else (0.0,))]
-            options = FoldOptions(settings=FeedbackSettings(max_changes=1), model_params={"nn": {"weight_decay": wd}},
-                                  latency_strokes=0)
+            options = FoldOptions(
+                settings=FeedbackSettings(max_changes=1), model_params={"nn": {"weight_decay": wd}}, latency_strokes=0
+            )
             for novice in args.novices.split(","):
                 fold = evaluate_fold(table, novice, methods, options)
                 for scores in fold.methods:
                     row = {
-                        "data": Path(path).stem, "novice": novice, "weight_decay": wd,
-                        "beta": scores.params["plausibility"], "lam": scores.params["lam"],
-                        "mean": scores.mean_effectiveness, **scores.effectiveness,
-                        "edge": scores.share_on_edge, "size": scores.median_change_iqr,
+                        "data": Path(path).stem,
+                        "novice": novice,
+                        "weight_decay": wd,
+                        "beta": scores.params["plausibility"],
+                        "lam": scores.params["lam"],
+                        "mean": scores.mean_effectiveness,
+                        **scores.effectiveness,
+                        "edge": scores.share_on_edge,
+                        "size": scores.median_change_iqr,
                     }
                     rows.append(row)
                     print(json.dumps(row), flush=True)
@@ -93,15 +99,24 @@ def choose(rows: list[dict], weight_decays=WEIGHT_DECAYS, betas=BETAS, lambdas=L
     at = [r for r in rows if r["weight_decay"] == wd]
     best = max(mean(lambda r, b=b: r["beta"] == b and r["lam"] == 0) for b in betas)
     beta = next(
-        (b for b in betas
-         if mean(lambda r, b=b: r["beta"] == b and r["lam"] == 0) >= best - 0.01
-         and max(r["edge"] for r in at if r["beta"] == b and r["lam"] == 0) <= 0.05),
+        (
+            b
+            for b in betas
+            if mean(lambda r, b=b: r["beta"] == b and r["lam"] == 0) >= best - 0.01
+            and max(r["edge"] for r in at if r["beta"] == b and r["lam"] == 0) <= 0.05
+        ),
         betas[-1],
     )
     base = mean(lambda r: r["weight_decay"] == wd and r["beta"] == beta and r["lam"] == 0)
-    lam = max((lam for lam in lambdas
-               if mean(lambda r, lam=lam: r["weight_decay"] == wd and r["beta"] == beta and r["lam"] == lam)
-               >= base - 0.005), default=0.0)
+    lam = max(
+        (
+            lam
+            for lam in lambdas
+            if mean(lambda r, lam=lam: r["weight_decay"] == wd and r["beta"] == beta and r["lam"] == lam)
+            >= base - 0.005
+        ),
+        default=0.0,
+    )
     return {"weight_decay": wd, "plausibility": beta, "lam": lam}
 
 

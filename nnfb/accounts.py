@@ -55,8 +55,10 @@ def check_username(name: object) -> str:
     """The username in its stored form (stripped, lower case); :class:`InputError` if it is not a valid one."""
     text = str(name).strip().lower() if name is not None else ""
     if not _USERNAME.fullmatch(text):
-        raise InputError(f"Username {quote(name)} is not valid; use 1-128 letters, digits or . _ @ + - "
-                         "(e.g. 'j.smith' or an e-mail address).")
+        raise InputError(
+            f"Username {quote(name)} is not valid; use 1-128 letters, digits or . _ @ + - "
+            "(e.g. 'j.smith' or an e-mail address)."
+        )
     return text
 
 
@@ -68,16 +70,19 @@ def check_role(role: object) -> str:
 
 def check_password(password: object) -> str:
     if not isinstance(password, str) or not MIN_PASSWORD <= len(password) <= MAX_PASSWORD:
-        raise InputError(f"A password must be text of {MIN_PASSWORD} to {MAX_PASSWORD} characters; choose a "
-                         "longer one (a few words make a good password).")
+        raise InputError(
+            f"A password must be text of {MIN_PASSWORD} to {MAX_PASSWORD} characters; choose a "
+            "longer one (a few words make a good password)."
+        )
     if "\x00" in password:
         raise InputError("A password cannot contain a NUL character; choose another one.")
     return password
 
 
 def _derive(password: str, salt: bytes, cost: ScryptCost) -> bytes:
-    return hashlib.scrypt(password.encode("utf-8"), salt=salt, n=cost.n, r=cost.r, p=cost.p,
-                          maxmem=cost.memory + 2**20, dklen=_KEY_BYTES)
+    return hashlib.scrypt(
+        password.encode("utf-8"), salt=salt, n=cost.n, r=cost.r, p=cost.p, maxmem=cost.memory + 2**20, dklen=_KEY_BYTES
+    )
 
 
 def hash_password(password: str, *, cost: ScryptCost | None = None) -> str:
@@ -97,8 +102,14 @@ def _parse(stored: str) -> tuple[ScryptCost, bytes, bytes] | None:
         salt_bytes, key_bytes = base64.b64decode(salt, validate=True), base64.b64decode(key, validate=True)
     except (ValueError, KeyError, AttributeError):
         return None
-    sane = (scheme == "scrypt" and 2 <= cost.n <= _MAX_COST.n and cost.n & (cost.n - 1) == 0
-            and 1 <= cost.r <= _MAX_COST.r and 1 <= cost.p <= _MAX_COST.p and len(key_bytes) == _KEY_BYTES)
+    sane = (
+        scheme == "scrypt"
+        and 2 <= cost.n <= _MAX_COST.n
+        and cost.n & (cost.n - 1) == 0
+        and 1 <= cost.r <= _MAX_COST.r
+        and 1 <= cost.p <= _MAX_COST.p
+        and len(key_bytes) == _KEY_BYTES
+    )
     return (cost, salt_bytes, key_bytes) if sane else None
 
 

@@ -44,25 +44,47 @@ def ndtri(p: np.ndarray) -> np.ndarray:
     """The standard normal quantile function (Acklam's rational approximation, relative error < 1.2e-9): numpy
     only, so that rating a stroke never imports scipy."""
     p = np.asarray(p, dtype=np.float64)
-    a = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
-         -3.066479806614716e01, 2.506628277459239e00)
-    b = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
-         -1.328068155288572e01)
-    c = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
-         4.374664141464968e00, 2.938163982698783e00)
+    a = (
+        -3.969683028665376e01,
+        2.209460984245205e02,
+        -2.759285104469687e02,
+        1.383577518672690e02,
+        -3.066479806614716e01,
+        2.506628277459239e00,
+    )
+    b = (
+        -5.447609879822406e01,
+        1.615858368580409e02,
+        -1.556989798598866e02,
+        6.680131188771972e01,
+        -1.328068155288572e01,
+    )
+    c = (
+        -7.784894002430293e-03,
+        -3.223964580411365e-01,
+        -2.400758277161838e00,
+        -2.549732539343734e00,
+        4.374664141464968e00,
+        2.938163982698783e00,
+    )
     d = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
     low, high = 0.02425, 1 - 0.02425
     out = np.empty_like(p)
     q = np.sqrt(-2 * np.log(np.where(p < low, p, 0.5)))
     tail_low = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / (
-        (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
+        (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1
+    )
     q = np.sqrt(-2 * np.log(np.where(p > high, 1 - p, 0.5)))
     tail_high = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / (
-        (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1)
+        (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1
+    )
     q = p - 0.5
     r = q * q
-    central = (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5]) * q / (
-        ((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
+    central = (
+        (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5])
+        * q
+        / (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
+    )
     out = np.where(p < low, tail_low, np.where(p > high, tail_high, central))
     return out
 
@@ -137,8 +159,9 @@ class Network:
         self.c = float(c)
         self.temperature = float(temperature)
 
-    def margins(self, x0: np.ndarray, candidates: np.ndarray, cols: Sequence[int] | None = None,
-                chunk: int = 512) -> np.ndarray:
+    def margins(
+        self, x0: np.ndarray, candidates: np.ndarray, cols: Sequence[int] | None = None, chunk: int = 512
+    ) -> np.ndarray:
         """Calibrated margins of ``candidates`` (K, n, m) of strokes ``x0`` (n, m): shape (K, n).
 
         ``cols`` lists the only columns in which candidates may differ from ``x0``: a change of c columns moves
@@ -246,14 +269,18 @@ def select(
     for j in np.flatnonzero(changeable):
         values = lower[None, :, j] + fractions[:, None] * (upper[:, j] - lower[:, j])[None]  # (G, n)
         if extra_values is not None and len(extra_values):
-            proposed = np.clip(np.asarray(extra_values, dtype=np.float64)[:, :, j], lower[None, :, j], upper[None, :, j])
+            proposed = np.clip(
+                np.asarray(extra_values, dtype=np.float64)[:, :, j], lower[None, :, j], upper[None, :, j]
+            )
             values = np.concatenate([values, proposed])
         block = np.repeat(x0[None], len(values), axis=0)
         block[:, :, j] = values
         coarse = evaluate(block, [int(j)])
         blocks.append(coarse)
         if settings.refine > 0 and settings.grid_size > 1:
-            blocks.append(evaluate(_refined(coarse, values[: settings.grid_size], int(j), settings.refine, x0), [int(j)]))
+            blocks.append(
+                evaluate(_refined(coarse, values[: settings.grid_size], int(j), settings.refine, x0), [int(j)])
+            )
     if not blocks:
         blocks.append(evaluate(x0[None].copy(), []))
     # Multi-metric candidates: extend the best `beam` candidates by one more metric's grid, C − 1 times.
@@ -291,8 +318,15 @@ def _join(blocks: list[_Scored]) -> _Scored:
     return _Scored(*(np.concatenate([getattr(b, f) for b in blocks]) for f in fields))
 
 
-def _extend(frontier: _Scored, settings: AdviceSettings, changeable: np.ndarray, lower: np.ndarray,
-            upper: np.ndarray, fractions: np.ndarray, x0: np.ndarray) -> np.ndarray | None:
+def _extend(
+    frontier: _Scored,
+    settings: AdviceSettings,
+    changeable: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    fractions: np.ndarray,
+    x0: np.ndarray,
+) -> np.ndarray | None:
     """The best ``beam`` allowed candidates of ``frontier`` per stroke, each with one more metric on its grid."""
     K, n, m = frontier.cands.shape
     if K == 0:
@@ -339,7 +373,8 @@ def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0
     target = np.where(any_improves[:, None], pool.cands[pick, rows], x0)
     target_margin = np.where(any_improves, pool.margin[pick, rows], base_margin)
     outcome = np.where(
-        ~any_improves, "no_change",
+        ~any_improves,
+        "no_change",
         np.where(reaches[pick, rows], "reached", np.where(any_reaches, "smaller_preferred", "not_reached")),
     )
     reaching = np.full((n, m), np.nan)
@@ -351,8 +386,9 @@ def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0
     return Choice(target, target_margin, outcome, reaching, reaching_margin, alternatives)
 
 
-def _alternatives(pool: _Scored, score: np.ndarray, improves: np.ndarray, pick: np.ndarray,
-                  any_improves: np.ndarray, limit: int = 3) -> list[list[tuple[np.ndarray, float]]]:
+def _alternatives(
+    pool: _Scored, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
+) -> list[list[tuple[np.ndarray, float]]]:
     """Per stroke, the best candidate of each other set of changed metrics (up to ``limit``), best first."""
     K, n, m = pool.cands.shape
     rows = np.arange(n)
@@ -388,5 +424,4 @@ def drivers(network: Network, x: np.ndarray, profile: ExpertProfile) -> np.ndarr
     return (p - p0[None]).T
 
 
-__all__ = ["AdviceSettings", "Choice", "ExpertProfile", "Network", "confidence", "drivers", "log_confidence",
-           "select"]
+__all__ = ["AdviceSettings", "Choice", "ExpertProfile", "Network", "confidence", "drivers", "log_confidence", "select"]

@@ -150,8 +150,13 @@ def resolve_constraints(
     if unknown:
         raise InputError(f"Unknown feature {quote(unknown[0])} in bounds/freeze; known features: {list(names)}.")
     ranges = resolve_ranges(
-        schema, scaler.minimum, scaler.maximum, expert_table, bounds=settings.bounds_dict,
-        policy=advice_range or settings.advice_range, quantile=settings.expert_quantile,
+        schema,
+        scaler.minimum,
+        scaler.maximum,
+        expert_table,
+        bounds=settings.bounds_dict,
+        policy=advice_range or settings.advice_range,
+        quantile=settings.expert_quantile,
         valid_from_data=valid_from_data,
     )
     lower = np.array([scaler.transform_value(i, v) for i, v in enumerate(ranges.lower)])
@@ -164,8 +169,16 @@ def resolve_constraints(
     if expert_table is not None:
         quantiles = scaler.transform(np.asarray(expert_table, dtype=np.float64))
     return Constraints(
-        lower, upper, mutable, settings.max_changes, names, ranges, scaler, relations if relations else None,
-        derived & frozen, quantiles,
+        lower,
+        upper,
+        mutable,
+        settings.max_changes,
+        names,
+        ranges,
+        scaler,
+        relations if relations else None,
+        derived & frozen,
+        quantiles,
     )
 
 

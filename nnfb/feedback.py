@@ -110,12 +110,28 @@ def generate_feedback(
         p_after = model.expert_probability(X_f)
         writer = _Writer(bundle, constraints, model)
         results.extend(
-            writer.results(table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal,
-                           set(todo.tolist()), details)
+            writer.results(
+                table,
+                positions,
+                name,
+                method,
+                X_orig,
+                X_all,
+                X_f,
+                p_before,
+                p_after,
+                seconds,
+                optimal,
+                set(todo.tolist()),
+                details,
+            )
         )
     default = constraint_sets.get(None) or bundle.constraints(settings)
-    method_ranges = {n: constraint_sets[getattr(m, "advice_range", None)].ranges for n, m in instances.items()
-                     if getattr(m, "advice_range", None) is not None}
+    method_ranges = {
+        n: constraint_sets[getattr(m, "advice_range", None)].ranges
+        for n, m in instances.items()
+        if getattr(m, "advice_range", None) is not None
+    }
     record = {
         "methods": list(names),
         "method_params": {n: m.get_params() for n, m in instances.items()},
@@ -160,8 +176,10 @@ class _Writer:
         ranges = constraints.ranges
         if ranges is not None:
             spreads = dict(zip(self.names, (ranges.expert_upper - ranges.expert_lower).tolist(), strict=True))
-            self.experts = {n: (float(lo), float(hi)) for n, lo, hi in
-                            zip(self.names, ranges.expert_lower, ranges.expert_upper, strict=True)}
+            self.experts = {
+                n: (float(lo), float(hi))
+                for n, lo, hi in zip(self.names, ranges.expert_lower, ranges.expert_upper, strict=True)
+            }
             self.custom = any(s in ("educator", "schema", "data") for s in (*ranges.source_lower, *ranges.source_upper))
         else:
             spreads = dict(zip(self.names, bundle.scaler.span.tolist(), strict=True))
@@ -178,8 +196,9 @@ class _Writer:
         # Unchanged values are copied exactly, so the records show the stroke's own numbers, not a round trip.
         return np.where(changed_mask(x_base_scaled, x_scaled), target, x_orig)
 
-    def _changes(self, x_orig: np.ndarray, target: np.ndarray, x_scaled: np.ndarray, t_scaled: np.ndarray
-                 ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
+    def _changes(
+        self, x_orig: np.ndarray, target: np.ndarray, x_scaled: np.ndarray, t_scaled: np.ndarray
+    ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
         moved = changed_mask(x_scaled, t_scaled)
         direct: list[Change] = []
         derived: list[Change] = []
@@ -228,16 +247,25 @@ class _Writer:
         out = []
         for i in range(n):
             order = np.argsort(-effect[:, i], kind="stable")
-            out.append(tuple(
-                Driver(self.names[j], float(effect[j, i]), float(X_orig[i, j]), float(median_orig[j]),
-                       bool(frozen[j]), bool(derived[j]))
-                for j in order
-            ))
+            out.append(
+                tuple(
+                    Driver(
+                        self.names[j],
+                        float(effect[j, i]),
+                        float(X_orig[i, j]),
+                        float(median_orig[j]),
+                        bool(frozen[j]),
+                        bool(derived[j]),
+                    )
+                    for j in order
+                )
+            )
         return out
 
     # -- records -----------------------------------------------------------------------------------------------
-    def results(self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal,
-                searched, details) -> list[FeedbackResult]:
+    def results(
+        self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched, details
+    ) -> list[FeedbackResult]:
         rows = positions.tolist()
         stroke_ids = table.stroke_ids(rows)
         participants = table.column_or_none("participant", rows)
@@ -255,8 +283,17 @@ class _Writer:
             changes, consequences = self._changes(X_orig[i], target, X_all[i], X_f[i])
             novice = p_before[i] < NOVICE_THRESHOLD
             outcome, message, alternatives = self._outcome(
-                i, i in searched, changes, consequences, float(p_before[i]), float(p_after[i]), details,
-                X_orig[i], X_all[i], any_mutable, alternatives_of,
+                i,
+                i in searched,
+                changes,
+                consequences,
+                float(p_before[i]),
+                float(p_after[i]),
+                details,
+                X_orig[i],
+                X_all[i],
+                any_mutable,
+                alternatives_of,
             )
             out.append(
                 FeedbackResult(
@@ -283,8 +320,20 @@ class _Writer:
             )
         return out
 
-    def _outcome(self, i, searched, changes, consequences, p_before, p_after, details, x_orig, x_scaled,
-                 any_mutable, alternatives_of) -> tuple[str, str, tuple[Alternative, ...]]:
+    def _outcome(
+        self,
+        i,
+        searched,
+        changes,
+        consequences,
+        p_before,
+        p_after,
+        details,
+        x_orig,
+        x_scaled,
+        any_mutable,
+        alternatives_of,
+    ) -> tuple[str, str, tuple[Alternative, ...]]:
         """The record's outcome, its sentence and its alternatives."""
         if not searched:
             return "expert", expert_message(p_before), ()
@@ -293,8 +342,11 @@ class _Writer:
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
             return "no_change", message, alternatives
         advice = self._phrase(changes, consequences)
-        outcome = details["outcome"][i] if details and "outcome" in details else (
-            "reached" if reaches_expert(p_after) else "not_reached")
+        outcome = (
+            details["outcome"][i]
+            if details and "outcome" in details
+            else ("reached" if reaches_expert(p_after) else "not_reached")
+        )
         if outcome == "reached" or (outcome != "smaller_preferred" and reaches_expert(p_after)):
             return "reached", sentence(advice), alternatives
         if outcome == "smaller_preferred" and details is not None:

@@ -50,8 +50,11 @@ def code_fingerprint() -> str:
     """A short hash of the code that trains, scales and saves models (``nnfb/models``, ``nnfb/bundle``, scaling and
     integrity)."""
     digest = hashlib.sha256()
-    paths = (sorted((_PACKAGE / "models").rglob("*.py")) + sorted((_PACKAGE / "bundle").rglob("*.py"))
-             + [_PACKAGE / "scaling.py", _PACKAGE / "integrity.py"])
+    paths = (
+        sorted((_PACKAGE / "models").rglob("*.py"))
+        + sorted((_PACKAGE / "bundle").rglob("*.py"))
+        + [_PACKAGE / "scaling.py", _PACKAGE / "integrity.py"]
+    )
     for path in paths:
         if path.is_file():
             digest.update(path.relative_to(_PACKAGE).as_posix().encode())
@@ -98,8 +101,9 @@ def load_or_train(
         except BundleError:
             pass  # not saved yet, damaged, or from other code: train and save it afresh
     subset = None if limit is None or len(table) <= limit else {"rows": limit, "seed": random_state}
-    bundle = train_bundle(training_subset(table, limit, random_state), kinds=kinds, random_state=random_state,
-                          subset=subset)
+    bundle = train_bundle(
+        training_subset(table, limit, random_state), kinds=kinds, random_state=random_state, subset=subset
+    )
     if path is not None:
         _save(bundle, path)
     return bundle

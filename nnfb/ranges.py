@@ -119,10 +119,12 @@ def resolve_ranges(
     if unknown:
         raise InputError(f"Unknown feature {quote(unknown[0])} in bounds; known features: {list(names)}.")
     m = len(names)
-    valid_lower = np.array([s.lower if s.lower is not None else data_minimum[j] for j, s in enumerate(schema.features)],
-                           dtype=np.float64)
-    valid_upper = np.array([s.upper if s.upper is not None else data_maximum[j] for j, s in enumerate(schema.features)],
-                           dtype=np.float64)
+    valid_lower = np.array(
+        [s.lower if s.lower is not None else data_minimum[j] for j, s in enumerate(schema.features)], dtype=np.float64
+    )
+    valid_upper = np.array(
+        [s.upper if s.upper is not None else data_maximum[j] for j, s in enumerate(schema.features)], dtype=np.float64
+    )
     if expert_table is not None:
         expert_lower = np.clip(quantile_from_table(expert_table, quantile), valid_lower, valid_upper)
         expert_upper = np.clip(quantile_from_table(expert_table, 1.0 - quantile), valid_lower, valid_upper)
@@ -178,6 +180,16 @@ def resolve_ranges(
     valid_lower = np.minimum(valid_lower, lower)
     valid_upper = np.maximum(valid_upper, upper)
     return AdviceRanges(
-        names, valid_lower, valid_upper, expert_lower, expert_upper, lower, upper,
-        tuple(source_lower), tuple(source_upper), policy, quantile, tuple(notes),
+        names,
+        valid_lower,
+        valid_upper,
+        expert_lower,
+        expert_upper,
+        lower,
+        upper,
+        tuple(source_lower),
+        tuple(source_upper),
+        policy,
+        quantile,
+        tuple(notes),
     )

@@ -86,14 +86,25 @@ class Driver:
     derived: bool = False  # a relation computes it from other metrics: it changes only through them
 
     def to_dict(self) -> dict[str, Any]:
-        return {"feature": self.feature, "effect": self.effect, "value": self.value,
-                "expert_median": self.expert_median, "frozen": self.frozen, "derived": self.derived}
+        return {
+            "feature": self.feature,
+            "effect": self.effect,
+            "value": self.value,
+            "expert_median": self.expert_median,
+            "frozen": self.frozen,
+            "derived": self.derived,
+        }
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> Driver:
-        return cls(str(record["feature"]), float(record["effect"]), float(record.get("value", float("nan"))),
-                   float(record.get("expert_median", float("nan"))), bool(record.get("frozen", False)),
-                   bool(record.get("derived", False)))
+        return cls(
+            str(record["feature"]),
+            float(record["effect"]),
+            float(record.get("value", float("nan"))),
+            float(record.get("expert_median", float("nan"))),
+            bool(record.get("frozen", False)),
+            bool(record.get("derived", False)),
+        )
 
 
 @dataclass(frozen=True)
@@ -110,14 +121,22 @@ class Alternative:
         return reaches_expert(self.p_expert_after)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"changes": [c.to_dict() for c in self.changes], "p_expert_after": self.p_expert_after,
-                "reached_expert": self.reached_expert, "message": self.message,
-                "consequences": [c.to_dict() for c in self.consequences]}
+        return {
+            "changes": [c.to_dict() for c in self.changes],
+            "p_expert_after": self.p_expert_after,
+            "reached_expert": self.reached_expert,
+            "message": self.message,
+            "consequences": [c.to_dict() for c in self.consequences],
+        }
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> Alternative:
-        return cls(tuple(Change.from_dict(c) for c in record.get("changes", [])), float(record["p_expert_after"]),
-                   str(record.get("message", "")), tuple(Change.from_dict(c) for c in record.get("consequences", [])))
+        return cls(
+            tuple(Change.from_dict(c) for c in record.get("changes", [])),
+            float(record["p_expert_after"]),
+            str(record.get("message", "")),
+            tuple(Change.from_dict(c) for c in record.get("consequences", [])),
+        )
 
 
 @dataclass(frozen=True)

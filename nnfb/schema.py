@@ -42,10 +42,28 @@ _SPEC_KEYS = {"unit", "description", "lower", "upper", "advice_lower", "advice_u
 # the rest are divided by, and a trailing digit is an exponent. Only these are read as units, so that
 # ``drill_speed`` stays "drill speed" and never becomes "drill (speed)".
 _UNIT_WORDS = {
-    "s": "s", "ms": "ms", "min": "min", "h": "h",
-    "mm": "mm", "cm": "cm", "m": "m", "um": "µm", "µm": "µm",
-    "n": "N", "mn": "mN", "kn": "kN", "g": "g", "kg": "kg",
-    "deg": "°", "rad": "rad", "hz": "Hz", "pct": "%", "percent": "%", "rpm": "rpm", "v": "V", "w": "W",
+    "s": "s",
+    "ms": "ms",
+    "min": "min",
+    "h": "h",
+    "mm": "mm",
+    "cm": "cm",
+    "m": "m",
+    "um": "µm",
+    "µm": "µm",
+    "n": "N",
+    "mn": "mN",
+    "kn": "kN",
+    "g": "g",
+    "kg": "kg",
+    "deg": "°",
+    "rad": "rad",
+    "hz": "Hz",
+    "pct": "%",
+    "percent": "%",
+    "rpm": "rpm",
+    "v": "V",
+    "w": "W",
 }
 _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
@@ -237,7 +255,14 @@ class Schema:
                 raise InputError(f"{where}: 'derived' must be an expression such as \"stroke_length / duration\".")
             specs.append(
                 FeatureSpec(
-                    str(name), unit, description, lower, upper, mutable, advice_lower, advice_upper,
+                    str(name),
+                    unit,
+                    description,
+                    lower,
+                    upper,
+                    mutable,
+                    advice_lower,
+                    advice_upper,
                     derived.strip() if derived else None,
                 )
             )
@@ -313,7 +338,9 @@ def _check_relations(schema: Schema, source: str) -> None:
             if name == spec.name:
                 raise InputError(f"{where}: a metric cannot be derived from itself.")
             if name not in schema.names:
-                raise InputError(f"{where}: {quote(name)} is not a feature of this schema; known: {list(schema.names)}.")
+                raise InputError(
+                    f"{where}: {quote(name)} is not a feature of this schema; known: {list(schema.names)}."
+                )
             if name in derived:
                 raise InputError(f"{where}: {quote(name)} is itself derived; derive from measured metrics only.")
 

@@ -113,15 +113,20 @@ class StrokeParser:
         # probe row of zeros so the header obeys exactly its rules and wording (missing feature, reserved name).
         probe = validate_frame(
             pd.DataFrame([["0"] * len(self.header)], columns=self.header, dtype=object),
-            name=name, features=self.features, line_numbers=[header_line],
+            name=name,
+            features=self.features,
+            line_numbers=[header_line],
         )
         self.warnings: tuple[str, ...] = probe.warnings
         self._feature_at = [position[f] for f in self.features]
         self._id_at = {c: position[c] for c in ID_COLUMNS if c in position}
         self._label_at = position.get(LABEL_COLUMN)
         self._numeric_at = self._feature_at + ([self._id_at["time"]] if "time" in self._id_at else [])
-        self._columns = [c for c in ID_COLUMNS if c in self._id_at] + ([LABEL_COLUMN] if self._label_at is not None
-                                                                        else []) + list(self.features)
+        self._columns = (
+            [c for c in ID_COLUMNS if c in self._id_at]
+            + ([LABEL_COLUMN] if self._label_at is not None else [])
+            + list(self.features)
+        )
         self._schema = self.schema.restricted_to(self.features)
         self._lower = np.asarray([-np.inf if f.lower is None else f.lower for f in self._schema.features])
         self._upper = np.asarray([np.inf if f.upper is None else f.upper for f in self._schema.features])
@@ -135,7 +140,10 @@ class StrokeParser:
         # Anything the fast path does not accept as plainly valid is judged by the loader itself.
         return validate_frame(
             pd.DataFrame([cells], columns=self.header, dtype=object),
-            name=self.name, schema=self.schema, features=self.features, line_numbers=[line_no],
+            name=self.name,
+            schema=self.schema,
+            features=self.features,
+            line_numbers=[line_no],
         )
 
     def _cells(self, line: str, line_no: int) -> list[str]:
@@ -151,7 +159,7 @@ class StrokeParser:
                 rows = list(csv.reader([text], delimiter=self.delimiter))
             else:
                 raise InputError(
-                    f"{where}: a quoted field opened on line {line_no} is not closed; close the quote (\") — a "
+                    f'{where}: a quoted field opened on line {line_no} is not closed; close the quote (") — a '
                     "stroke must fit on one line."
                 ) from None
         cells = rows[0] if rows else []
@@ -190,8 +198,10 @@ class StrokeParser:
         # One typed column per array (strings as object, as validate_frame leaves them after .str.strip()); pandas
         # infers nothing, which keeps building the frame well under a millisecond.
         frame = pd.DataFrame(
-            {c: np.asarray([values[c]], dtype=object if isinstance(values[c], str) else np.float64)
-             for c in self._columns},
+            {
+                c: np.asarray([values[c]], dtype=object if isinstance(values[c], str) else np.float64)
+                for c in self._columns
+            },
             copy=False,
         )
         x = np.asarray(numbers[: len(self.features)], dtype=np.float64)
@@ -272,8 +282,13 @@ class FeedbackStream:
         table = validate_frame(pd.DataFrame(middle, columns=list(names)), name="warm-up", features=names)
         for method in self.methods:
             generate_feedback(
-                self.bundle, table, methods=[method], settings=self.settings, method_params=self.method_params,
-                random_state=self.random_state, only_novice=False,
+                self.bundle,
+                table,
+                methods=[method],
+                settings=self.settings,
+                method_params=self.method_params,
+                random_state=self.random_state,
+                only_novice=False,
             )
 
     def start(self, header: str, line_no: int = 1) -> tuple[str, ...]:
@@ -302,8 +317,13 @@ class FeedbackStream:
         warnings = table.warnings
         for method in self.methods:
             run = generate_feedback(
-                self.bundle, table, methods=[method], settings=self.settings, method_params=self.method_params,
-                random_state=seed, only_novice=self.only_novice,
+                self.bundle,
+                table,
+                methods=[method],
+                settings=self.settings,
+                method_params=self.method_params,
+                random_state=seed,
+                only_novice=self.only_novice,
             )
             result = run.results[0]
             stroke = result.stroke if "stroke" in table.frame.columns else str(row + 1)

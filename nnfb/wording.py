@@ -45,7 +45,11 @@ class Rounding:
         return text[1:] if text.startswith("-") and float(text) == 0 else text
 
     def quantity(self, value: float) -> str:
-        return f"{self.number(value)} {self.unit}".rstrip() if self.unit not in ("%", "°") else f"{self.number(value)}{self.unit}"
+        return (
+            f"{self.number(value)} {self.unit}".rstrip()
+            if self.unit not in ("%", "°")
+            else f"{self.number(value)}{self.unit}"
+        )
 
     def span(self, low: float, high: float) -> str:
         """``0.23–0.53 s``."""
@@ -74,8 +78,9 @@ class Wording:
 
     def __init__(self, specs: Mapping[str, FeatureSpec], spreads: Mapping[str, float]) -> None:
         self.specs = dict(specs)
-        self.rounding = {name: Rounding.for_spread(spreads.get(name, math.nan), spec.unit)
-                         for name, spec in self.specs.items()}
+        self.rounding = {
+            name: Rounding.for_spread(spreads.get(name, math.nan), spec.unit) for name, spec in self.specs.items()
+        }
 
     def _spec(self, name: str) -> FeatureSpec:
         return self.specs.get(name, FeatureSpec(name))
@@ -111,8 +116,14 @@ class Wording:
             text += f" (experts: {rounding.span(*phrase.experts)})"
         return text
 
-    def changes(self, phrases: Sequence[Phrase], consequences: Sequence[Phrase] = (),
-                held: Sequence[str] = (), *, with_from: bool = True) -> str:
+    def changes(
+        self,
+        phrases: Sequence[Phrase],
+        consequences: Sequence[Phrase] = (),
+        held: Sequence[str] = (),
+        *,
+        with_from: bool = True,
+    ) -> str:
         """The whole advice: changes joined by "and", then what a relation moves as a consequence."""
         if not phrases:
             return ""
@@ -120,8 +131,7 @@ class Wording:
         if consequences:
             held_text = " and ".join(self._label(h) for h in held)
             moved = " and ".join(
-                f"{self._label(c.feature)} then becomes {self._round(c.feature).quantity(c.new)}"
-                for c in consequences
+                f"{self._label(c.feature)} then becomes {self._round(c.feature).quantity(c.new)}" for c in consequences
             )
             text += f"; at the same {held_text}, {moved}" if held_text else f"; {moved}"
         return text
@@ -154,8 +164,9 @@ def no_improvement_message(p_expert: float) -> str:
     )
 
 
-def not_reached_message(closest: str, p_before: float, p_after: float, max_changes: int,
-                        one_more: str | None, custom_range: bool) -> str:
+def not_reached_message(
+    closest: str, p_before: float, p_after: float, max_changes: int, one_more: str | None, custom_range: bool
+) -> str:
     """No allowed change reaches expert: say so, give the closest, and what one more change would do."""
     count = "single change" if max_changes == 1 else f"change of up to {max_changes} metrics"
     where = "the allowed ranges" if custom_range else "the experts' range"

@@ -131,8 +131,10 @@ st.caption(
 )
 show_table(table1(results), key="benchmark.table1", hide_index=False)
 st.subheader("Table 2 · Time per suggestion")
-st.caption("Milliseconds, mean ± std over every scored stroke (two significant digits); batched methods report the "
-           "batch time divided by its strokes.")
+st.caption(
+    "Milliseconds, mean ± std over every scored stroke (two significant digits); batched methods report the "
+    "batch time divided by its strokes."
+)
 show_table(ms_table(table2(results, digits=12)), key="benchmark.table2", hide_index=False)
 with st.expander("Latency of one stroke searched alone, and quality beyond the paper"):
     show_table(ms_table(table2(results, digits=12, latency=True)), key="benchmark.latency", hide_index=False)

@@ -124,8 +124,9 @@ def live_view() -> None:
     else:
         latest = novices[-1]
         # The card names the stroke as text; the heading only when Markdown cannot change its id.
-        st.subheader(f"Latest feedback — stroke {literal(latest.stroke)}" if markdown_safe(latest.stroke)
-                     else "Latest feedback")
+        st.subheader(
+            f"Latest feedback — stroke {literal(latest.stroke)}" if markdown_safe(latest.stroke) else "Latest feedback"
+        )
         card(latest, big=True)
         earlier = novices[-RECENT_CARDS - 1 : -1][::-1]
         if earlier:

@@ -26,10 +26,16 @@ if ctx.session is not None:
     p = session_probabilities(ctx)
     novices = novice_rows(ctx)
     a.metric("Strokes in this session", f"{len(ctx.session):,}")
-    b.metric("Rated novice", f"{len(novices):,}",
-             help=f"Strokes whose confidence of being expert-like is below {NOVICE_THRESHOLD:g}.")
-    c.metric("Mean confidence", f"{p.mean():.2f}" if len(p) else "–",
-             help="Mean confidence that a stroke is expert-like (0–1).")
+    b.metric(
+        "Rated novice",
+        f"{len(novices):,}",
+        help=f"Strokes whose confidence of being expert-like is below {NOVICE_THRESHOLD:g}.",
+    )
+    c.metric(
+        "Mean confidence",
+        f"{p.mean():.2f}" if len(p) else "–",
+        help="Mean confidence that a stroke is expert-like (0–1).",
+    )
     plain_caption(f"Session: {ctx.session_label}. Model: {ctx.source_label}.", [ctx.session_label, ctx.source_label])
 else:
     st.info(inline_text(ctx.no_session), icon=":material/info:")  # names metrics and files from the data

@@ -55,15 +55,17 @@ if skipped:
         "the training data they were recorded for in the sidebar.",
         icon=":material/info:",
     )
-    st.text("\n".join(
-        f"{s.session} (#{s.id}): missing {', '.join(library.missing_features(s, ctx.bundle)) or 'nothing'}"
-        for s in skipped
-    ))
+    st.text(
+        "\n".join(
+            f"{s.session} (#{s.id}): missing {', '.join(library.missing_features(s, ctx.bundle)) or 'nothing'}"
+            for s in skipped
+        )
+    )
     model = library.session_model(skipped[0].id)
     if model.status == "stored" and st.button(
-        f"Rate with the model {skipped[0].session} was reviewed with", key="progress.use_model",
-        help="Makes that stored model the current one (every page uses it) and rates this trainee's sessions "
-        "with it.",
+        f"Rate with the model {skipped[0].session} was reviewed with",
+        key="progress.use_model",
+        help="Makes that stored model the current one (every page uses it) and rates this trainee's sessions with it.",
     ):
         pin_model(model.model_hash, f"{library.session_label(skipped[0])} ({model.model_id or model.model_hash[:12]})")
         st.rerun()
@@ -81,8 +83,13 @@ a.metric("Sessions", len(usable))
 b.metric(
     "Rated novice, latest session",
     f"{last[0]:.0%}",
-    **metric_delta(last[0] - first[0], f"{(last[0] - first[0]) * 100:+.0f} points since the first", digits=2,
-                   inverse=True, unchanged="same as the first"),
+    **metric_delta(
+        last[0] - first[0],
+        f"{(last[0] - first[0]) * 100:+.0f} points since the first",
+        digits=2,
+        inverse=True,
+        unchanged="same as the first",
+    ),
 )
 c.metric(
     "Mean confidence, latest",
@@ -91,13 +98,15 @@ c.metric(
     help="Mean confidence that a stroke is expert-like (0–1).",
 )
 show_figure(
-    readable_progress(progress_figure(
-        labels,
-        [ratings[s.id][0] for s in usable],
-        [ratings[s.id][1] for s in usable],
-        strokes=[s.n_strokes for s in usable],
-        title=f"{trainee}: share of strokes rated novice and mean confidence per session",
-    )),
+    readable_progress(
+        progress_figure(
+            labels,
+            [ratings[s.id][0] for s in usable],
+            [ratings[s.id][1] for s in usable],
+            strokes=[s.n_strokes for s in usable],
+            title=f"{trainee}: share of strokes rated novice and mean confidence per session",
+        )
+    ),
     key="progress.figure",
 )
 
@@ -163,8 +172,9 @@ else:
     positions = list(range(len(usable)))
     left, right = st.columns(2)
     one = left.selectbox("Session A", positions, index=0, format_func=labels.__getitem__, key="progress.compare_a")
-    two = right.selectbox("Session B", positions, index=len(usable) - 1, format_func=labels.__getitem__,
-                          key="progress.compare_b")
+    two = right.selectbox(
+        "Session B", positions, index=len(usable) - 1, format_func=labels.__getitem__, key="progress.compare_b"
+    )
     views = []
     ranges: dict[str, tuple[float, float]] = {}
     for column, index in ((left, one), (right, two)):
@@ -183,24 +193,45 @@ else:
         if views[0].label == views[1].label:
             st.caption("Choose two different sessions to compare them.")
         else:
-            st.markdown("**Every metric against the experts' range** (the median stroke and the share of strokes "
-                        "inside the range)")
+            st.markdown(
+                "**Every metric against the experts' range** (the median stroke and the share of strokes "
+                "inside the range)"
+            )
             frame = metrics_side_by_side(ctx.bundle, ranges, views)
-            show_table(frame, key="progress.compare_metrics", column_config={
-                c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="percent")
-                for c in frame.columns if c.endswith("in experts' range")})
+            show_table(
+                frame,
+                key="progress.compare_metrics",
+                column_config={
+                    c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="percent")
+                    for c in frame.columns
+                    if c.endswith("in experts' range")
+                },
+            )
             st.markdown("**The advice NNFB gives most often** (share of each session's novice strokes)")
             advice = recurring_advice(ctx.bundle, views)
-            show_table(advice, key="progress.compare_advice", column_config={
-                c: st.column_config.NumberColumn(c, format="percent") for c in advice.columns
-                if c.endswith("of novice strokes")})
+            show_table(
+                advice,
+                key="progress.compare_advice",
+                column_config={
+                    c: st.column_config.NumberColumn(c, format="percent")
+                    for c in advice.columns
+                    if c.endswith("of novice strokes")
+                },
+            )
 
 # -- the cohort -----------------------------------------------------------------------------------------------
 st.subheader("All trainees")
 everyone = library.list_sessions()
 cohort = cohort_frame(everyone, library.model_ratings(everyone, ctx.bundle))
-st.caption("Every trainee in the library, rated by the same model: the novice share of the first and the latest "
-           "session it can rate, and the change in percentage points (fewer novice strokes is progress).")
-show_table(cohort, key="progress.cohort", column_config={
-    c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="percent")
-    for c in ("novice share, first", "novice share, latest")})
+st.caption(
+    "Every trainee in the library, rated by the same model: the novice share of the first and the latest "
+    "session it can rate, and the change in percentage points (fewer novice strokes is progress)."
+)
+show_table(
+    cohort,
+    key="progress.cohort",
+    column_config={
+        c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="percent")
+        for c in ("novice share, first", "novice share, latest")
+    },
+)

@@ -34,12 +34,22 @@ st.caption(
     "direction; each stroke's six metrics are rated by the model and novice strokes get NNFB's suggestion."
 )
 upload_col, sample_col = st.columns([3, 2], vertical_alignment="bottom")
-upload = upload_col.file_uploader("Raw log (CSV)", type=["csv", "txt"], key=UPLOAD_KEY,
-                                  help="Columns: time, x, y, z, and optionally force (or force_x, force_y, force_z), "
-                                  "drill, participant, session and context columns such as magnification.")
+upload = upload_col.file_uploader(
+    "Raw log (CSV)",
+    type=["csv", "txt"],
+    key=UPLOAD_KEY,
+    help="Columns: time, x, y, z, and optionally force (or force_x, force_y, force_z), "
+    "drill, participant, session and context columns such as magnification.",
+)
 samples = sample_logs()
-sample = sample_col.selectbox("…or a sample log", samples, index=None, key=SAMPLE_KEY,
-                              placeholder="Choose a sample log", disabled=upload is not None)
+sample = sample_col.selectbox(
+    "…or a sample log",
+    samples,
+    index=None,
+    key=SAMPLE_KEY,
+    placeholder="Choose a sample log",
+    disabled=upload is not None,
+)
 chosen = chosen_log(upload, sample)
 if chosen is None:
     st.info("Upload a raw log, or choose one of the sample logs, to see its strokes.")
@@ -65,16 +75,20 @@ with st.spinner("Rating the strokes and finding suggestions…"):
     p, run = rate(ctx, extraction)
 novice = p[rows] < NOVICE_THRESHOLD
 log = extraction.log
-plain_caption(f"{name} · {picked} · {len(log):,} samples at {extraction.sample_rate:.3g} Hz · model: "
-              f"{ctx.source_label}", [name, picked, ctx.source_label])
+plain_caption(
+    f"{name} · {picked} · {len(log):,} samples at {extraction.sample_rate:.3g} Hz · model: {ctx.source_label}",
+    [name, picked, ctx.source_label],
+)
 a, b, c = st.columns(3)
 a.metric("Strokes found", f"{len(rows):,}")
 b.metric("Rated novice", f"{int(novice.sum()):,}")
 c.metric("Mean confidence", f"{p[rows].mean():.2f}", help=CONFIDENCE_HELP)
 
 show_figure(figure(extraction, p, rows), key="raw.trajectory")
-st.caption("Red strokes are the ones the model rates novice, green expert-like; grey is the path between strokes. "
-           "Hover over a stroke for its id and confidence.")
+st.caption(
+    "Red strokes are the ones the model rates novice, green expert-like; grey is the path between strokes. "
+    "Hover over a stroke for its id and confidence."
+)
 
 st.subheader("Strokes and feedback")
 table = feedback_frame(extraction, ctx.bundle, p, run, rows)
@@ -83,10 +97,16 @@ st.dataframe(
     hide_index=True,
     key="raw.table",
     column_config={
-        CONFIDENCE: st.column_config.ProgressColumn(CONFIDENCE, min_value=0.0, max_value=1.0, format="%.2f",
-                                                    help=CONFIDENCE_HELP),
+        CONFIDENCE: st.column_config.ProgressColumn(
+            CONFIDENCE, min_value=0.0, max_value=1.0, format="%.2f", help=CONFIDENCE_HELP
+        ),
         "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
     },
 )
-st.download_button("Download the strokes (CSV)", extraction.to_csv(), file_name=f"{Path(name).stem}_strokes.csv",
-                   mime="text/csv", key="raw.download")
+st.download_button(
+    "Download the strokes (CSV)",
+    extraction.to_csv(),
+    file_name=f"{Path(name).stem}_strokes.csv",
+    mime="text/csv",
+    key="raw.download",
+)

@@ -36,14 +36,38 @@ from ui.keys import Keys
 from ui.widgets import session_picker, show_table
 
 DOWNLOADS = (  # (format, button, file suffix, MIME type, icon, help)
-    ("html", "HTML report", ".html", "text/html", ":material/description:",
-     "The whole report, the debrief first: opens offline in any browser and prints (the strokes on landscape pages)."),
-    ("debrief", "Debrief (one page)", "_debrief.html", "text/html", ":material/assignment:",
-     "The debrief alone: a small page without scripts that prints on one A4 or Letter page, note box included."),
-    ("csv", "CSV", ".csv", "text/csv", ":material/table:",
-     "One row per stroke and method, with the educator's decisions, for spreadsheets."),
-    ("json", "JSON", ".json", "application/json", ":material/data_object:",
-     "Records (as 'python -m nnfb feedback' writes them), debrief, decisions and settings, for other tools."),
+    (
+        "html",
+        "HTML report",
+        ".html",
+        "text/html",
+        ":material/description:",
+        "The whole report, the debrief first: opens offline in any browser and prints (the strokes on landscape pages).",
+    ),
+    (
+        "debrief",
+        "Debrief (one page)",
+        "_debrief.html",
+        "text/html",
+        ":material/assignment:",
+        "The debrief alone: a small page without scripts that prints on one A4 or Letter page, note box included.",
+    ),
+    (
+        "csv",
+        "CSV",
+        ".csv",
+        "text/csv",
+        ":material/table:",
+        "One row per stroke and method, with the educator's decisions, for spreadsheets.",
+    ),
+    (
+        "json",
+        "JSON",
+        ".json",
+        "application/json",
+        ":material/data_object:",
+        "Records (as 'python -m nnfb feedback' writes them), debrief, decisions and settings, for other tools.",
+    ),
 )
 RECORDED = (
     "methods",
@@ -145,8 +169,16 @@ progress.empty()
 run = feedback_for(sub, methods)
 try:
     report = build_report(
-        ctx.bundle, table, run, ctx.training, all_sessions=all_sessions, history=history, note=note,
-        decisions=decisions, source=source, session_date=session_date,
+        ctx.bundle,
+        table,
+        run,
+        ctx.training,
+        all_sessions=all_sessions,
+        history=history,
+        note=note,
+        decisions=decisions,
+        source=source,
+        session_date=session_date,
     )
 except InputError as err:
     st.error("This report cannot be made:", icon=":material/error:")
@@ -199,7 +231,9 @@ if debrief and debrief.coaching:
             [
                 {
                     "coaching point": f"{c.direction.capitalize()} {ctx.bundle.schema[c.feature].label}",
-                    "target range": "" if c.range is None else f"{c.range.lower:.4g}–{c.range.upper:.4g} {c.range.unit}",
+                    "target range": ""
+                    if c.range is None
+                    else f"{c.range.lower:.4g}–{c.range.upper:.4g} {c.range.unit}",
                     "novice strokes": f"{c.count} ({c.share:.0%})",
                     "example stroke": c.example_stroke,
                     "its suggestion": c.example_message,
@@ -216,7 +250,9 @@ else:
     st.info("No stroke of this session is rated novice: no feedback needed.")
 if summary.scope == "trainee":
     show_table(
-        pd.DataFrame([s.to_dict() for s in summary.session_list])[["participant", "session", "n_strokes", "novice_share"]],
+        pd.DataFrame([s.to_dict() for s in summary.session_list])[
+            ["participant", "session", "n_strokes", "novice_share"]
+        ],
         key="report.sessions",
         column_config={"novice_share": st.column_config.NumberColumn("rated novice", format="percent")},
     )
@@ -247,8 +283,10 @@ show_figure(figures["ranges"], key="report.ranges")
 st.subheader("Every stroke (as in the HTML report)")
 show_table(stroke_table(report), key="report.table")
 if report.decisions:
-    st.caption(f"{len(report.decisions)} educator decision(s) from the session library are in the report; an "
-               "edited suggestion is marked as the educator's, not a method's.")
+    st.caption(
+        f"{len(report.decisions)} educator decision(s) from the session library are in the report; an "
+        "edited suggestion is marked as the educator's, not a method's."
+    )
 
 with st.expander("Settings recorded in the report (to reproduce it)"):
     st.code(report.settings["command"], language="bash")

@@ -21,8 +21,9 @@ ctx = review_context()
 session = ctx.session
 st.title("Session")
 session_picker(ctx)
-plain_caption(f"{ctx.session_label} · {len(session):,} strokes · model: {ctx.source_label}",
-              [ctx.session_label, ctx.source_label])
+plain_caption(
+    f"{ctx.session_label} · {len(session):,} strokes · model: {ctx.source_label}", [ctx.session_label, ctx.source_label]
+)
 
 p = session_probabilities(ctx)
 novice = p < NOVICE_THRESHOLD
@@ -73,8 +74,11 @@ d.metric(
     help="Novice strokes shown whose suggestion makes them expert-like on the network; for the others the Stroke "
     "page says why not, and what would be enough.",
 )
-c.metric("Mean confidence", f"{p[rows].mean():.2f}" if len(rows) else "–",
-         help="Mean confidence that a stroke is expert-like (neural network, 0–1).")
+c.metric(
+    "Mean confidence",
+    f"{p[rows].mean():.2f}" if len(rows) else "–",
+    help="Mean confidence that a stroke is expert-like (neural network, 0–1).",
+)
 if not len(rows):
     st.info("No stroke matches the filters; widen the time range, show all participants or every suggestion.")
     st.stop()
@@ -146,8 +150,13 @@ band, band_labels = advice_band(run.settings.get("advice_ranges"), ctx.bundle.fe
 with st.expander("This session's metrics against the range suggestions are kept in"):
     show_figure(
         feature_ranges(
-            session.X[rows], ctx.training.X, ctx.training.labels, ctx.bundle.schema, stroke_ids=[ids[r] for r in rows],
-            band=band, band_label=band_labels,
+            session.X[rows],
+            ctx.training.X,
+            ctx.training.labels,
+            ctx.bundle.schema,
+            stroke_ids=[ids[r] for r in rows],
+            band=band,
+            band_label=band_labels,
         ),
         key="session.ranges",
     )

@@ -55,9 +55,12 @@ def _recently_deleted() -> None:
             pick = st.selectbox(
                 "Deleted session",
                 [s.id for s in binned],
-                format_func=lambda i: next(f"#{s.id} · {s.trainee or '–'} · {s.session} · deleted "
-                                           f"{(s.deleted_at or '')[:16].replace('T', ' ')} UTC" for s in binned
-                                           if s.id == i),
+                format_func=lambda i: next(
+                    f"#{s.id} · {s.trainee or '–'} · {s.session} · deleted "
+                    f"{(s.deleted_at or '')[:16].replace('T', ' ')} UTC"
+                    for s in binned
+                    if s.id == i
+                ),
                 key="sessions.binned",
             )
             if st.button("Restore it", key="sessions.restore", icon=":material/restore_from_trash:"):
@@ -167,8 +170,9 @@ def _open(with_current: bool = False) -> str | None:
         except InputError as err:
             return str(err)
         library.link_sessions([chosen.id], ctx.bundle, ctx.training)
-    set_session(table, library.session_label(chosen), chosen.id, session_source(chosen.source_name,
-                                                                                  chosen.content_sha256))
+    set_session(
+        table, library.session_label(chosen), chosen.id, session_source(chosen.source_name, chosen.content_sha256)
+    )
     return None
 
 
@@ -198,7 +202,8 @@ if problem is not None and problem[0] == chosen.id:
     st.error("This session cannot be opened as it was:", icon=":material/error:")
     st.text(problem[1])  # may name ids and metrics from the data: text
     if not library.missing_features(chosen, ctx.bundle) and st.button(
-        "Open it with the current model instead", key="sessions.open_current",
+        "Open it with the current model instead",
+        key="sessions.open_current",
         help="Reviews it with the model in the sidebar, which has this session's metrics.",
     ):
         if _open(with_current=True) is None:

@@ -113,9 +113,11 @@ cols = st.columns(3 if second else 2)
 cols[0].metric(
     "Confidence (neural network)",
     f"{nnfb_result.p_expert_after:.2f}",
-    **metric_delta(nnfb_result.p_expert_after - nnfb_result.p_expert_before,
-                   f"{nnfb_result.p_expert_after - nnfb_result.p_expert_before:+.2f} from "
-                   f"{nnfb_result.p_expert_before:.2f}", unchanged=f"unchanged from {nnfb_result.p_expert_before:.2f}"),
+    **metric_delta(
+        nnfb_result.p_expert_after - nnfb_result.p_expert_before,
+        f"{nnfb_result.p_expert_after - nnfb_result.p_expert_before:+.2f} from {nnfb_result.p_expert_before:.2f}",
+        unchanged=f"unchanged from {nnfb_result.p_expert_before:.2f}",
+    ),
     help="The network's confidence that the stroke is expert-like, before → after the suggested change "
     f"(calibrated: of the strokes it rates 0.7, about 70 % are expert strokes). From {NOVICE_THRESHOLD:g} on a "
     "stroke counts as expert-like.",
@@ -125,14 +127,16 @@ if second:
     cols[1].metric(
         f"Second opinion ({MODEL_LABELS[second]})",
         f"{after:.2f}",
-        **metric_delta(after - before, f"{after - before:+.2f} from {before:.2f}",
-                       unchanged=f"unchanged from {before:.2f}"),
+        **metric_delta(
+            after - before, f"{after - before:+.2f} from {before:.2f}", unchanged=f"unchanged from {before:.2f}"
+        ),
         help="A different model rates the same suggestion: agreement means the advice does not rely on one "
         "model's quirks.",
     )
 timing = cols[-1].empty()
-timing.metric("Time for the suggestions", ms_text(nnfb_ms / 1000.0), help="NNFB's suggestion; the other methods "
-              "follow.")
+timing.metric(
+    "Time for the suggestions", ms_text(nnfb_ms / 1000.0), help="NNFB's suggestion; the other methods follow."
+)
 spreads = expert_spreads(nnfb_run.settings.get("advice_ranges"))
 consequences = consequence_lines(nnfb_result, bundle, spreads)
 if consequences:
@@ -162,7 +166,8 @@ if nnfb_result.predicted_novice and nnfb_result.drivers:
     alternatives = alternatives_frame(nnfb_result)
     if len(alternatives):
         st.caption(
-            "NNFB's best change of each other metric" + (" set" if ctx.settings.max_changes > 1 else "")
+            "NNFB's best change of each other metric"
+            + (" set" if ctx.settings.max_changes > 1 else "")
             + ", best first, with the confidence it would give: pick the one that suits the trainee."
         )
         wrapped_table(alternatives)
@@ -175,8 +180,9 @@ results = {"nnfb": nnfb_result}
 if ctx.methods:
     slow = "ilp" in ctx.methods and ctx.settings.max_changes > 1
     spinner = "Running the other methods…" + (
-        " The exact forest search (ILP) solves an integer program when C ≥ 2, which can take a few seconds per "
-        "stroke." if slow else ""
+        " The exact forest search (ILP) solves an integer program when C ≥ 2, which can take a few seconds per stroke."
+        if slow
+        else ""
     )
     with st.spinner(spinner):
         baseline_results = feedback_for(ctx, ctx.methods, rows=[row]).results
@@ -210,8 +216,9 @@ target = nnfb_result.target if nnfb_result.changes else None
 band, band_labels = advice_band(nnfb_run.settings.get("advice_ranges"), bundle.feature_names)
 st.caption("The shaded band is the range a suggestion is kept in (the Tuning page lists it).")
 show_figure(
-    stroke_profile(values, ctx.training.X, ctx.training.labels, bundle.schema, target=target, band=band,
-                   band_label=band_labels),
+    stroke_profile(
+        values, ctx.training.X, ctx.training.labels, bundle.schema, target=target, band=band, band_label=band_labels
+    ),
     key="stroke.profile",
 )
 

@@ -44,8 +44,12 @@ if advice_ranges is not None:
     intro.caption(
         "Unless you set a bound, a suggestion stays in the **experts' range** — the "
         f"{percentile_words(quantile)} of the expert strokes in the training data"
-        + (" — " if ctx.settings.advice_range == "experts" else " — or, with *Keep suggestions where experts are* "
-           "switched off in the sidebar, anywhere in the **valid range** (what the simulator can produce) — ")
+        + (
+            " — "
+            if ctx.settings.advice_range == "experts"
+            else " — or, with *Keep suggestions where experts are* "
+            "switched off in the sidebar, anywhere in the **valid range** (what the simulator can produce) — "
+        )
         + "or in the range the schema file gives. Change a value to set your own bound; set it back (or press "
         "Reset) to return to the default."
     )
@@ -63,8 +67,10 @@ if advice_ranges is not None:
         show_table(
             ranges_frame(advice_ranges, bundle),
             key="tuning.ranges",
-            column_config={c: st.column_config.NumberColumn(format="%.4g") for c in
-                           ("valid from", "valid to", "experts from", "experts to", "applied from", "applied to")},
+            column_config={
+                c: st.column_config.NumberColumn(format="%.4g")
+                for c in ("valid from", "valid to", "experts from", "experts to", "applied from", "applied to")
+            },
         )
 
 # -- effect on the current stroke -----------------------------------------------------------------------------

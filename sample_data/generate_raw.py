@@ -99,8 +99,9 @@ def _envelope(tau: np.ndarray, T: float, ramp: float, r0: float, r1: float) -> n
     """Relative speed: raised-cosine ramps of ``ramp`` s from r0 (start) and to r1 (end); 1 in between."""
     up = np.clip(tau * T / ramp, 0, 1)
     down = np.clip((1 - tau) * T / ramp, 0, 1)
-    return np.minimum(r0 + (1 - r0) * (0.5 - 0.5 * np.cos(np.pi * up)),
-                      r1 + (1 - r1) * (0.5 - 0.5 * np.cos(np.pi * down)))
+    return np.minimum(
+        r0 + (1 - r0) * (0.5 - 0.5 * np.cos(np.pi * up)), r1 + (1 - r1) * (0.5 - 0.5 * np.cos(np.pi * down))
+    )
 
 
 def _taper(tau: np.ndarray, frac: float = 0.2) -> np.ndarray:
@@ -108,8 +109,9 @@ def _taper(tau: np.ndarray, frac: float = 0.2) -> np.ndarray:
     return 0.5 - 0.5 * np.cos(np.pi * u)
 
 
-def _heading(u: np.ndarray, phi: np.ndarray | float, beta: np.ndarray | float, phase: float,
-             cycles: int = 1) -> np.ndarray:
+def _heading(
+    u: np.ndarray, phi: np.ndarray | float, beta: np.ndarray | float, phase: float, cycles: int = 1
+) -> np.ndarray:
     """Heading (rad) along the normalised path length u: an arc of total turn phi plus a weave of size beta."""
     return phi * (u - 0.5) + beta * (np.sin(2 * np.pi * cycles * u + phase) - np.sin(phase))
 
@@ -132,8 +134,16 @@ def _arc_turn(S: float, beta: np.ndarray, phase: float, cycles: int = 1) -> tupl
     return phi, ok
 
 
-def _paths(T: float, L: float, jerk: np.ndarray | float, phi: np.ndarray | float, env: np.ndarray, tau: np.ndarray,
-           phases: np.ndarray, cycles: int = 1) -> np.ndarray:
+def _paths(
+    T: float,
+    L: float,
+    jerk: np.ndarray | float,
+    phi: np.ndarray | float,
+    env: np.ndarray,
+    tau: np.ndarray,
+    phases: np.ndarray,
+    cycles: int = 1,
+) -> np.ndarray:
     """Noise-free planar paths (one per jerk value) at DENSE_HZ: positions (J, m, 2)."""
     jerk = np.atleast_1d(jerk)
     phi = np.atleast_1d(phi)
@@ -153,8 +163,18 @@ def _mean_abs_acceleration(xy: np.ndarray, dt: float) -> np.ndarray:
     return np.sqrt((a * a).sum(axis=2)).mean(axis=1)
 
 
-def stroke_shape(rng: np.random.Generator, T: float, L: float, S: float, A: float, r0: float, r1: float,
-                 ramp: float, observe=None, max_hz: float = np.inf) -> tuple[np.ndarray, np.ndarray, float]:
+def stroke_shape(
+    rng: np.random.Generator,
+    T: float,
+    L: float,
+    S: float,
+    A: float,
+    r0: float,
+    r1: float,
+    ramp: float,
+    observe=None,
+    max_hz: float = np.inf,
+) -> tuple[np.ndarray, np.ndarray, float]:
     """The noise-free path of one stroke: times (s, from 0), planar positions (mm, from the origin), mean |a|.
 
     ``observe(times, paths)`` gives the mean |acceleration| each of the planar ``paths`` (J, m, 2) shows *as the
@@ -208,8 +228,9 @@ def observer(rate: float, t0: float, stroke_start: float, stroke_end: float, smo
         local = grid - t0
         out = np.empty(len(paths))
         for j, xy in enumerate(paths):
-            q = np.column_stack([np.interp(local, times, xy[:, 0]), np.interp(local, times, xy[:, 1]),
-                                 np.zeros(len(grid))])
+            q = np.column_stack(
+                [np.interp(local, times, xy[:, 0]), np.interp(local, times, xy[:, 1]), np.zeros(len(grid))]
+            )
             out[j] = stroke_metrics(grid, q, None, s, e, smoothing=smoothing)["acceleration"]
         return out
 
@@ -234,8 +255,9 @@ def _min_jerk(n: int) -> np.ndarray:
     return 10 * s**3 - 15 * s**4 + 6 * s**5
 
 
-def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
-                         settings: RawSettings = RawSettings()) -> tuple[pd.DataFrame, pd.DataFrame]:
+def simulate_raw_session(
+    rng: np.random.Generator, strokes: pd.DataFrame, settings: RawSettings = RawSettings()
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """The raw log and the true strokes of one session's stroke table (rows in order, with ``time``).
 
     Returns ``(log, truth)``: the log's columns are participant, session, time, x, y, z, force, drill (if
@@ -265,8 +287,15 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
 
     def add(t: np.ndarray | float, xyz: np.ndarray, f: np.ndarray | float, drill: int, mag: float) -> None:
         t = np.atleast_1d(np.asarray(t, dtype=float))
-        pieces.append((t, np.broadcast_to(np.atleast_2d(xyz), (len(t), 3)), np.broadcast_to(f, t.shape),
-                       np.broadcast_to(drill, t.shape), np.broadcast_to(mag, t.shape)))
+        pieces.append(
+            (
+                t,
+                np.broadcast_to(np.atleast_2d(xyz), (len(t), 3)),
+                np.broadcast_to(f, t.shape),
+                np.broadcast_to(drill, t.shape),
+                np.broadcast_to(mag, t.shape),
+            )
+        )
 
     pos = np.zeros(3)
     magnification = 10.0
@@ -278,8 +307,9 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
     rho_in = 0.0
     for k in range(n):
         row = strokes.iloc[k]
-        T, L, S, A, F = (float(row[c]) for c in ("duration", "stroke_length", "straightness", "acceleration",
-                                                  "drill_force"))
+        T, L, S, A, F = (
+            float(row[c]) for c in ("duration", "stroke_length", "straightness", "acceleration", "drill_force")
+        )
         before = kind[k - 1] if k else "start"
         after = kind[k]
         ramp = rng.uniform(*cfg.ramp_ms) / 1000.0
@@ -334,8 +364,13 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
                     target = np.append(rng.uniform(-cfg.cavity_mm, cfg.cavity_mm, 2), pos[2])
                     steps = 40
                     mv0, mv1 = off0 + 0.1 * (off1 - off0), off1 - 0.1 * (off1 - off0)
-                    add(np.linspace(mv0, mv1, steps), pos + _min_jerk(steps)[:, None] * (target - pos), 0.0, 0,
-                        magnification)
+                    add(
+                        np.linspace(mv0, mv1, steps),
+                        pos + _min_jerk(steps)[:, None] * (target - pos),
+                        0.0,
+                        0,
+                        magnification,
+                    )
                     pos = target
                 add(off1, pos, 0.0, 0, magnification)
                 add(off1 + 1e-4, pos, rest_force, 1, magnification)
@@ -358,8 +393,17 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
     force[d_dense[last] == 0] = np.maximum(0.0, rng.normal(0, cfg.force_noise, int((d_dense[last] == 0).sum())))
     participant = str(strokes["participant"].iloc[0])
     session = str(strokes["session"].iloc[0])
-    log = pd.DataFrame({"participant": participant, "session": session, "time": np.round(t, 4),
-                        "x": world[:, 0], "y": world[:, 1], "z": world[:, 2], "force": force})
+    log = pd.DataFrame(
+        {
+            "participant": participant,
+            "session": session,
+            "time": np.round(t, 4),
+            "x": world[:, 0],
+            "y": world[:, 1],
+            "z": world[:, 2],
+            "force": force,
+        }
+    )
     if cfg.drill_column:
         log["drill"] = d_dense[last].astype(int)
     if cfg.context:
@@ -375,9 +419,17 @@ def simulate_raw_session(rng: np.random.Generator, strokes: pd.DataFrame,
     return log, tr
 
 
-def raw_session(seed: int, participant: str, n_strokes: int, settings: RawSettings = RawSettings(), *,
-                stream: int = 0, procedure: str = "mastoidectomy", session: int = 1,
-                progress: float = 0.0) -> tuple[pd.DataFrame, pd.DataFrame]:
+def raw_session(
+    seed: int,
+    participant: str,
+    n_strokes: int,
+    settings: RawSettings = RawSettings(),
+    *,
+    stream: int = 0,
+    procedure: str = "mastoidectomy",
+    session: int = 1,
+    progress: float = 0.0,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """A new raw session of one of the cohort's participants (``E01``-``E07``, ``N01``-``N12``).
 
     The cohort is drawn from ``seed`` exactly as ``generate.py`` draws it (with ``--seed 2017``, the participants
@@ -390,8 +442,9 @@ def raw_session(seed: int, participant: str, n_strokes: int, settings: RawSettin
     if person is None:
         raise ValueError(f"unknown participant {participant!r}; use E01-E07 or N01-N12")
     strokes_rng, raw_rng = (np.random.default_rng(s) for s in np.random.SeedSequence([seed, 7919, stream]).spawn(2))
-    strokes = G.simulate_session(strokes_rng, G.PROCEDURES[procedure], person, session, n_strokes, progress,
-                                 sid=f"{participant}-R{session}")
+    strokes = G.simulate_session(
+        strokes_rng, G.PROCEDURES[procedure], person, session, n_strokes, progress, sid=f"{participant}-R{session}"
+    )
     return simulate_raw_session(raw_rng, G.finalize(strokes), settings)
 
 

@@ -74,7 +74,9 @@ def small_table() -> StrokeTable:
 
 @pytest.fixture(scope="session")
 def small_bundle(small_table: StrokeTable) -> ModelBundle:
-    return train_bundle(small_table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
+    return train_bundle(
+        small_table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0
+    )
 
 
 @pytest.fixture(scope="session")

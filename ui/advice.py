@@ -74,19 +74,31 @@ def headline(result: FeedbackResult, lam: float) -> tuple[str, str, str]:
     if not result.predicted_novice or outcome == "expert":
         return "info", ":material/verified:", f"Already expert-like (confidence {before:.2f}): nothing to change."
     if outcome == "no_change":
-        return "info", ":material/block:", (
-            f"No change possible: nothing allowed makes this stroke more expert-like (confidence stays {before:.2f})."
+        return (
+            "info",
+            ":material/block:",
+            (
+                f"No change possible: nothing allowed makes this stroke more expert-like (confidence stays {before:.2f})."
+            ),
         )
     if outcome == "reached" and result.reached_expert:
         return "success", ":material/check_circle:", f"This change makes the stroke expert-like ({change})."
     if outcome == "smaller_preferred":
-        return "warning", ":material/compress:", (
-            f"Smaller than needed: the preference for small changes (λ = {lam:g}) chose a change that leaves the "
-            f"stroke novice-like ({change}). The sentence says what would be enough; lower λ in the sidebar to get it."
+        return (
+            "warning",
+            ":material/compress:",
+            (
+                f"Smaller than needed: the preference for small changes (λ = {lam:g}) chose a change that leaves the "
+                f"stroke novice-like ({change}). The sentence says what would be enough; lower λ in the sidebar to get it."
+            ),
         )
-    return "warning", ":material/warning:", (
-        f"Not enough on its own: the closest allowed change leaves the stroke novice-like ({change}). To go "
-        "further, allow one more change (C) in the sidebar or widen the ranges on the Tuning page."
+    return (
+        "warning",
+        ":material/warning:",
+        (
+            f"Not enough on its own: the closest allowed change leaves the stroke novice-like ({change}). To go "
+            "further, allow one more change (C) in the sidebar or widen the ranges on the Tuning page."
+        ),
     )
 
 
@@ -120,8 +132,9 @@ def value_text(bundle: ModelBundle, feature: str, value: float, spreads: Mapping
     return format_feature(bundle, feature, value)
 
 
-def consequence_lines(result: FeedbackResult, bundle: ModelBundle, spreads: Mapping[str, float] | None = None
-                      ) -> list[str]:
+def consequence_lines(
+    result: FeedbackResult, bundle: ModelBundle, spreads: Mapping[str, float] | None = None
+) -> list[str]:
     """``drill speed (mm/s): 14 mm/s → 19 mm/s (it is stroke length / duration)`` per metric a relation moves."""
     spreads = spreads or {}
     lines = []
@@ -138,8 +151,9 @@ def consequence_lines(result: FeedbackResult, bundle: ModelBundle, spreads: Mapp
 # -- drivers and alternatives -------------------------------------------------------------------------------------
 
 
-def drivers_frame(result: FeedbackResult, bundle: ModelBundle, frozen: Sequence[str] = (),
-                  spreads: Mapping[str, float] | None = None) -> pd.DataFrame:
+def drivers_frame(
+    result: FeedbackResult, bundle: ModelBundle, frozen: Sequence[str] = (), spreads: Mapping[str, float] | None = None
+) -> pd.DataFrame:
     """Every metric of the stroke, the one holding it back most first: how much moving it alone to the experts'
     median would add to the confidence, its value, the experts' median (rounded as the sentences round, with
     ``spreads`` from :func:`expert_spreads`), and whether a suggestion may change it."""
@@ -162,8 +176,9 @@ def drivers_frame(result: FeedbackResult, bundle: ModelBundle, frozen: Sequence[
                 "can it change?": status or "yes",
             }
         )
-    return pd.DataFrame(rows, columns=["metric", "adds to confidence", "this stroke", "experts' median",
-                                       "can it change?"])
+    return pd.DataFrame(
+        rows, columns=["metric", "adds to confidence", "this stroke", "experts' median", "can it change?"]
+    )
 
 
 def drivers_columns() -> dict:
@@ -227,9 +242,12 @@ def ranges_frame(advice_ranges: Mapping[str, Any], bundle: ModelBundle) -> pd.Da
         rows.append(
             {
                 "metric": column_title(bundle.schema[name]),
-                "valid from": r["valid"][0], "valid to": r["valid"][1],
-                "experts from": r["experts"][0], "experts to": r["experts"][1],
-                "applied from": r["applied"][0], "applied to": r["applied"][1],
+                "valid from": r["valid"][0],
+                "valid to": r["valid"][1],
+                "experts from": r["experts"][0],
+                "experts to": r["experts"][1],
+                "applied from": r["applied"][0],
+                "applied to": r["applied"][1],
                 "set by": _source_words(r["source"]),
             }
         )
@@ -250,8 +268,9 @@ def range_texts(advice_ranges: Mapping[str, Any], bundle: ModelBundle, feature: 
     return {"experts": span_text(bundle, feature, *r["experts"]), "source": _source_words(r["source"])}
 
 
-def advice_band(advice_ranges: Mapping[str, Any] | None, feature_names: Sequence[str]
-                ) -> tuple[tuple[np.ndarray, np.ndarray] | None, list[str] | str]:
+def advice_band(
+    advice_ranges: Mapping[str, Any] | None, feature_names: Sequence[str]
+) -> tuple[tuple[np.ndarray, np.ndarray] | None, list[str] | str]:
     """The band the charts shade — the applied advice range of every feature — and its label per feature:
     ``experts' range (5th–95th percentile)`` where it is the experts', ``allowed range`` where the educator, the
     schema or the valid range set it. ``(None, label)`` when the run records no ranges (the chart then shades the

@@ -82,8 +82,10 @@ def identity(user: Mapping[str, Any]) -> tuple[str, str | None]:
     provider's free-form ``preferred_username`` or ``sub`` could otherwise name a local account (e.g. ``admin``)."""
     email = str(user.get("email") or "").strip()
     if not email or user.get("email_verified") is False:
-        raise InputError("The identity provider did not give a verified e-mail address for this account; ask your "
-                         "administrator to release the 'email' claim to the dashboard (scope 'openid email').")
+        raise InputError(
+            "The identity provider did not give a verified e-mail address for this account; ask your "
+            "administrator to release the 'email' claim to the dashboard (scope 'openid email')."
+        )
     from nnfb.accounts import check_username
 
     name = user.get("name")
@@ -108,7 +110,7 @@ def exposure() -> str:
     """Why the dashboard can be reached from another machine in this run, or ``""`` when it cannot."""
     address = st.get_option("server.address")
     if not is_loopback(address):
-        return (f"the server listens on {address}" if address else "the server listens on every network interface")
+        return f"the server listens on {address}" if address else "the server listens on every network interface"
     client = st.context.ip_address
     if isinstance(client, str) and client and not is_loopback(client):
         return "this visitor comes from another machine"
@@ -123,8 +125,10 @@ def login_plan() -> LoginPlan:
     providers = oidc_providers(section if isinstance(section, Mapping) else {})
     chosen = str(os.environ.get(LOGIN_ENV) or _secret(LOGIN_SECRET, "") or "").strip().lower()
     if chosen and chosen != ACCOUNTS:
-        raise InputError(f"{LOGIN_ENV} / {LOGIN_SECRET} is {chosen!r}; the only value is {ACCOUNTS!r} (local "
-                         "accounts). Identity providers are configured in the [auth] section of the secrets.")
+        raise InputError(
+            f"{LOGIN_ENV} / {LOGIN_SECRET} is {chosen!r}; the only value is {ACCOUNTS!r} (local "
+            "accounts). Identity providers are configured in the [auth] section of the secrets."
+        )
     exposed = exposure()
     accounts = chosen == ACCOUNTS or (bool(exposed) and not providers)
     if providers:
@@ -223,8 +227,11 @@ def _accounts_form(plan: LoginPlan) -> None:
     if plan.providers:
         st.caption("Or with an account of this dashboard:")
     if not has_accounts:
-        st.info("There are no accounts yet. An administrator adds one on the server with "
-                f"`{ADD_ACCOUNT}` (the password is asked for), then signs in here.", icon=":material/info:")
+        st.info(
+            "There are no accounts yet. An administrator adds one on the server with "
+            f"`{ADD_ACCOUNT}` (the password is asked for), then signs in here.",
+            icon=":material/info:",
+        )
         return
     with st.form("auth.form"):
         username = st.text_input("Username", key="auth.username", autocomplete="username")

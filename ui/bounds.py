@@ -34,8 +34,9 @@ def _key(kind: str, feature: str) -> str:
 def default_ranges(ctx: AppContext) -> dict[str, tuple[float, float]]:
     """Per metric, the range a suggestion is kept in when the educator sets no bound (original units)."""
     ranges = ctx.bundle.constraints(replace(ctx.settings, bounds=())).ranges
-    return {n: (float(lo), float(hi)) for n, lo, hi in zip(ranges.feature_names, ranges.lower, ranges.upper,
-                                                            strict=True)}
+    return {
+        n: (float(lo), float(hi)) for n, lo, hi in zip(ranges.feature_names, ranges.lower, ranges.upper, strict=True)
+    }
 
 
 def _fill(ctx: AppContext, defaults: Mapping[str, tuple[float, float]], overwrite: bool) -> None:
@@ -79,8 +80,14 @@ def bounds_editor(ctx: AppContext) -> tuple[bool, dict[str, tuple[Any, Any]]]:
     refill = st.session_state.get(FILLED) != marker
     _fill(ctx, defaults, overwrite=refill)  # the inputs start from the stored settings when the page opens
     st.session_state[FILLED] = marker
-    titles = ["Metric", "Lowest allowed", "Highest allowed", "Frozen", "Set by · valid range",
-              "Seen in training · this stroke"]
+    titles = [
+        "Metric",
+        "Lowest allowed",
+        "Highest allowed",
+        "Frozen",
+        "Set by · valid range",
+        "Seen in training · this stroke",
+    ]
     for col, text in zip(st.columns(WIDTHS), titles, strict=True):
         col.markdown(f"**{text}**")
     new_bounds: dict[str, tuple[float | None, float | None]] = {}
@@ -122,8 +129,9 @@ def bounds_editor(ctx: AppContext) -> tuple[bool, dict[str, tuple[Any, Any]]]:
     return False, cells
 
 
-def fill_range_cells(ctx: AppContext, cells: Mapping[str, tuple[Any, Any]], advice_ranges: Mapping[str, Any],
-                     row: int) -> None:
+def fill_range_cells(
+    ctx: AppContext, cells: Mapping[str, tuple[Any, Any]], advice_ranges: Mapping[str, Any], row: int
+) -> None:
     """Write each metric's ranges next to its inputs (which show the range applied): who set the applied range and
     the valid range; the experts' range (rounded as the sentences round it), the whole training table's range,
     and stroke ``row``'s value."""

@@ -292,8 +292,9 @@ def stored_table(db: str, fingerprint: str, _load: Callable[[str], StrokeTable])
 
 
 @st.cache_resource(show_spinner=False, max_entries=16)
-def library_model_for(db: str, fingerprint: str, limit: int | None, seed: int, kinds: tuple[str, ...],
-                      _find: Callable[..., Any]) -> str | None:
+def library_model_for(
+    db: str, fingerprint: str, limit: int | None, seed: int, kinds: tuple[str, ...], _find: Callable[..., Any]
+) -> str | None:
     """The hash of a model the library ``db`` held for this training table and options when first asked, or
     ``None`` (looked up once per server: a model trained afterwards is the in-memory one, :func:`trained_bundle`)."""
     found = _find(fingerprint, limit, seed, kinds)

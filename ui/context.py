@@ -185,17 +185,23 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
     try:
         bundle, info = stored_model(db, digest, library.load_model)
         fingerprint = info.training_fingerprint or ""
-        sample = next((f for f in SAMPLE_TRAINING if (SAMPLE_DIR / f).is_file()
-                       and sample_table(f).fingerprint == fingerprint), None)
+        sample = next(
+            (f for f in SAMPLE_TRAINING if (SAMPLE_DIR / f).is_file() and sample_table(f).fingerprint == fingerprint),
+            None,
+        )
         table = sample_table(sample) if sample else stored_table(db, fingerprint, library.stored_training_table)
     except (InputError, BundleError) as err:
         warnings.append(f"The stored model {label} cannot be used ({err}); using the sample model instead.")
         return None
     training = info.metadata.get("training", {})
     subset = training.get("subset") or {}
-    source = ModelSource("stored", _sample_path(sample) if sample else table.name,
-                         int(subset["rows"]) if subset.get("rows") else None, int(training.get("random_state", 0)),
-                         stored=digest)
+    source = ModelSource(
+        "stored",
+        _sample_path(sample) if sample else table.name,
+        int(subset["rows"]) if subset.get("rows") else None,
+        int(training.get("random_state", 0)),
+        stored=digest,
+    )
     return ResolvedModel(bundle, table, label, source)
 
 
@@ -214,7 +220,7 @@ def resolve_model() -> ResolvedModel:
         if uploaded is not None:
             return _table_model(uploaded, "upload", f"Uploaded: {uploaded.name}")
     elif str(choice).startswith(TABLE):
-        fingerprint = str(choice)[len(TABLE):]
+        fingerprint = str(choice)[len(TABLE) :]
         try:
             table = stored_table(str(library.db_path()), fingerprint, library.stored_training_table)
         except InputError as err:
@@ -259,32 +265,49 @@ def _resolve_session(bundle: ModelBundle) -> ResolvedSession:
         table, label, session_id, source = st.session_state[Keys.OPENED_SESSION]
         if tuple(table.feature_names) == features:
             return ResolvedSession(table, label, session_id, source=source)
-        return ResolvedSession(None, label, no_session=(
-            f"The opened session {label} has other metrics than this model (it needs "
-            f"{', '.join(_missing(table, bundle)) or 'the same metrics in the same order'}); open it again on the "
-            "Sessions page, which chooses the model it was reviewed with."))
+        return ResolvedSession(
+            None,
+            label,
+            no_session=(
+                f"The opened session {label} has other metrics than this model (it needs "
+                f"{', '.join(_missing(table, bundle)) or 'the same metrics in the same order'}); open it again on the "
+                "Sessions page, which chooses the model it was reviewed with."
+            ),
+        )
     if choice == UPLOAD:
         uploaded = st.session_state.get(Keys.UPLOADED_SESSION)
         if uploaded is None:
-            return ResolvedSession(None, "", no_session="Upload a session in the sidebar (2 · Session to review) to "
-                                   "review it.")
+            return ResolvedSession(
+                None, "", no_session="Upload a session in the sidebar (2 · Session to review) to review it."
+            )
         table, name = uploaded
         if tuple(table.feature_names) == features:
             return ResolvedSession(table, f"Uploaded: {name}", source=name)
-        return ResolvedSession(None, name, no_session=(
-            f"The uploaded session {name} does not have this model's metrics; upload it again to read it against "
-            "this model, or choose the training data it was recorded for."))
+        return ResolvedSession(
+            None,
+            name,
+            no_session=(
+                f"The uploaded session {name} does not have this model's metrics; upload it again to read it against "
+                "this model, or choose the training data it was recorded for."
+            ),
+        )
     if choice not in (OPENED, UPLOAD) and (SESSIONS_DIR / str(choice)).is_file():
         try:
             table = sample_session(SESSIONS_DIR / choice, bundle)
         except InputError:
-            return ResolvedSession(None, "", no_session=(
-                "The sample sessions were recorded with other metrics than this model's "
-                f"({', '.join(features)}): upload a session recorded with them in the sidebar (2 · Session to "
-                "review)."))
+            return ResolvedSession(
+                None,
+                "",
+                no_session=(
+                    "The sample sessions were recorded with other metrics than this model's "
+                    f"({', '.join(features)}): upload a session recorded with them in the sidebar (2 · Session to "
+                    "review)."
+                ),
+            )
         st.session_state[Keys.LAST_SESSION] = choice
-        return ResolvedSession(table, f"Sample session {str(choice).removesuffix('.csv')}",
-                               source=session_source(str(choice)))
+        return ResolvedSession(
+            table, f"Sample session {str(choice).removesuffix('.csv')}", source=session_source(str(choice))
+        )
     return ResolvedSession(None, "", no_session="Choose a session to review in the sidebar (2 · Session to review).")
 
 

@@ -37,8 +37,9 @@ def session_id(ctx: AppContext) -> int | None:
     return None if ctx.session is None else library.find_session_id(ctx.session)
 
 
-def report_decisions(ctx: AppContext, together: Sequence[SessionGroup] | None, methods: Sequence[str]
-                     ) -> list[StrokeDecision]:
+def report_decisions(
+    ctx: AppContext, together: Sequence[SessionGroup] | None, methods: Sequence[str]
+) -> list[StrokeDecision]:
     """The current decisions kept in the library for the reported strokes, at their rows in the report: the
     session under review, or (``together``) every listed session of the file, in file order. Decisions on a method
     the report leaves out are left out too."""
@@ -62,7 +63,11 @@ def report_decisions(ctx: AppContext, together: Sequence[SessionGroup] | None, m
             continue
         for d in kept:
             if (d.action == "edit" or d.method in methods) and 0 <= d.position < len(rows):
-                record = {**d.to_dict(), "position": int(rows[d.position]), "educator": library.educator_name(d.educator)}
+                record = {
+                    **d.to_dict(),
+                    "position": int(rows[d.position]),
+                    "educator": library.educator_name(d.educator),
+                }
                 out.append(StrokeDecision.from_dict(record))
     return out
 
@@ -76,7 +81,8 @@ def describe(decision: Decision, ctx: AppContext) -> str:
         changes = "; ".join(
             f"{column_title(ctx.bundle.schema[c.feature])}: {format_feature(ctx.bundle, c.feature, c.from_value)} → "
             f"{format_feature(ctx.bundle, c.feature, c.to_value)}"
-            for c in decision.changes if c.feature in ctx.bundle.feature_names
+            for c in decision.changes
+            if c.feature in ctx.bundle.feature_names
         )
         what = f"{DONE['edit']} (the educator's advice, not a method's): {changes}"
     else:
@@ -109,8 +115,10 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
     st.subheader("Your decision")
     sid = session_id(ctx)
     if sid is None:
-        st.caption("Decisions are kept in the session library with their session, and this session is not stored "
-                   "there (uploads are stored only with the sidebar's switch on).")
+        st.caption(
+            "Decisions are kept in the session library with their session, and this session is not stored "
+            "there (uploads are stored only with the sidebar's switch on)."
+        )
         if st.button("Keep this session in the library", key="decision.store", icon=":material/save:"):
             _store_session(ctx)
         return
@@ -118,7 +126,8 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
     current = {d.position: d for d in library.decisions(sid)}.get(row)
     if current is not None:
         (st.success if current.action == "accept" else st.info)(
-            "Current decision on this stroke:", icon=":material/how_to_reg:")
+            "Current decision on this stroke:", icon=":material/how_to_reg:"
+        )
         st.text(describe(current, ctx))
     offered = {m: r for m, r in results.items() if r.changes}
     action = st.radio("Decision", list(ACTIONS), format_func=ACTIONS.get, horizontal=True, key="decision.action")
@@ -133,8 +142,9 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
     changes: list[tuple[str, float, float]] = []
     values = ctx.session.X[row]
     if action == "edit":
-        mutable = [s for s in ctx.bundle.schema.features if s.mutable and not s.derived
-                   and s.name not in ctx.settings.frozen]
+        mutable = [
+            s for s in ctx.bundle.schema.features if s.mutable and not s.derived and s.name not in ctx.settings.frozen
+        ]
         if not mutable:
             st.info("Every metric is frozen or follows from others: there is nothing to change.")
             return
@@ -142,8 +152,13 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
         suggested = offered.get(method)
         first = suggested.changes[0].feature if suggested is not None and suggested.changes else mutable[0].name
         names = [s.name for s in mutable]
-        feature = left.selectbox("Metric", names, index=names.index(first) if first in names else 0,
-                                 format_func=lambda n: column_title(ctx.bundle.schema[n]), key="decision.metric")
+        feature = left.selectbox(
+            "Metric",
+            names,
+            index=names.index(first) if first in names else 0,
+            format_func=lambda n: column_title(ctx.bundle.schema[n]),
+            key="decision.metric",
+        )
         j = ctx.bundle.feature_names.index(feature)
         start = float(suggested.target[j]) if suggested is not None else float(values[j])
         if st.session_state.get("decision.value_for") != (ctx.session_key, row, feature, method):
@@ -151,20 +166,32 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
             st.session_state["decision.value"] = start
         target = right.number_input(
             f"Target value ({format_feature(ctx.bundle, feature, values[j])} as performed)",
-            key="decision.value", format="%.4g",
+            key="decision.value",
+            format="%.4g",
             step=float(f"{(float(ctx.bundle.scaler.span[j]) or 1.0) / 100:.1g}"),
         )
         if np.isclose(target, values[j]):
             st.caption("Set a value other than the stroke's own to make it a change.")
         else:
             changes = [(feature, float(values[j]), float(target))]
-    note = st.text_area("Note (optional, plain text)", key="decision.note", max_chars=NOTE_LIMIT,
-                        placeholder="Why, or what to tell the trainee…", height=80)
-    if st.button("Save the decision", type="primary", key="decision.save", icon=":material/check:",
-                 disabled=action == "edit" and not changes):
+    note = st.text_area(
+        "Note (optional, plain text)",
+        key="decision.note",
+        max_chars=NOTE_LIMIT,
+        placeholder="Why, or what to tell the trainee…",
+        height=80,
+    )
+    if st.button(
+        "Save the decision",
+        type="primary",
+        key="decision.save",
+        icon=":material/check:",
+        disabled=action == "edit" and not changes,
+    ):
         try:
-            library.record_decision(sid, row, action, method=method if method in results else None,
-                                    changes=changes, note=note or None)
+            library.record_decision(
+                sid, row, action, method=method if method in results else None, changes=changes, note=note or None
+            )
         except InputError as err:
             st.error("Not saved:", icon=":material/error:")
             st.text(str(err))
@@ -178,8 +205,21 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
         files = library.decisions_files(every)
         st.caption(f"{len(every)} decision(s) recorded on this session, every change kept. Download them:")
         one, two, _ = st.columns([1, 1, 2])
-        one.download_button("Decisions (CSV)", files["csv"], file_name=f"nnfb_decisions_session_{sid}.csv",
-                            mime="text/csv", key="decision.csv", icon=":material/table:", use_container_width=True)
-        two.download_button("Decisions (JSON)", files["json"], file_name=f"nnfb_decisions_session_{sid}.json",
-                            mime="application/json", key="decision.json", icon=":material/data_object:",
-                            use_container_width=True)
+        one.download_button(
+            "Decisions (CSV)",
+            files["csv"],
+            file_name=f"nnfb_decisions_session_{sid}.csv",
+            mime="text/csv",
+            key="decision.csv",
+            icon=":material/table:",
+            use_container_width=True,
+        )
+        two.download_button(
+            "Decisions (JSON)",
+            files["json"],
+            file_name=f"nnfb_decisions_session_{sid}.json",
+            mime="application/json",
+            key="decision.json",
+            icon=":material/data_object:",
+            use_container_width=True,
+        )

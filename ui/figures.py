@@ -24,8 +24,12 @@ def readable_lambda_curve(figure: go.Figure, sweep: pd.DataFrame) -> go.Figure:
     zero_at = positive.min() / 10 if positive.size else 1e-3
     ticks = [float(v) if v > 0 else float(zero_at) for v in lam]
     figure.update_xaxes(
-        tickmode="array", tickvals=ticks, ticktext=[f"{v:g}" for v in lam], minor={"showgrid": False},
-        title="λ — preference for small changes (log scale; 0 drawn at the left)", tickangle=0,
+        tickmode="array",
+        tickvals=ticks,
+        ticktext=[f"{v:g}" for v in lam],
+        minor={"showgrid": False},
+        title="λ — preference for small changes (log scale; 0 drawn at the left)",
+        tickangle=0,
     )
     figure.update_layout(yaxis2={"title": "mean confidence after"})
     for trace in figure.data:
@@ -90,6 +94,7 @@ def _plain(text: object) -> object:
 def plain_figure(figure: go.Figure) -> go.Figure:
     """``figure`` with the library's research words (expert probability, H(x_f), L1 weight) replaced by the
     dashboard's (confidence, preference for small changes) in titles, axis titles, legends, hovers and notes."""
+
     def trace(t: Any) -> None:
         for attribute in ("name", "hovertemplate", "hovertext", "text"):
             value = getattr(t, attribute, None)

@@ -283,12 +283,26 @@ def link_sessions(session_ids: Iterable[int], bundle: ModelBundle, training: Str
 # -- decisions ----------------------------------------------------------------------------------------------------
 
 
-def record_decision(session_id: int, position: int, action: str, *, method: str | None, changes: Sequence[Any] = (),
-                    note: str | None = None) -> Decision:
+def record_decision(
+    session_id: int,
+    position: int,
+    action: str,
+    *,
+    method: str | None,
+    changes: Sequence[Any] = (),
+    note: str | None = None,
+) -> Decision:
     """Store an educator's decision on the suggestion for stroke ``position`` of a stored session (one
     transaction, with who and when)."""
-    return get_store().record_decision(int(session_id), int(position), action, method=method,
-                                       changes=list(changes) or None, note=note, actor=current_actor())
+    return get_store().record_decision(
+        int(session_id),
+        int(position),
+        action,
+        method=method,
+        changes=list(changes) or None,
+        note=note,
+        actor=current_actor(),
+    )
 
 
 def decisions(session_id: int, history: bool = False) -> list[Decision]:
@@ -358,8 +372,9 @@ class Rated:
     reason: str = ""  # why it is not rated ("other metrics: magnification")
 
 
-def sessions_frame(sessions: Sequence[StoredSession], ratings: dict[int, tuple[float, float]],
-                   reasons: dict[int, str] | None = None) -> pd.DataFrame:
+def sessions_frame(
+    sessions: Sequence[StoredSession], ratings: dict[int, tuple[float, float]], reasons: dict[int, str] | None = None
+) -> pd.DataFrame:
     """The Sessions page's table: one row per stored session. "novice share" comes from the labels when the
     session has them, else from the model; the model's own rating is shown beside it, and in "current model" why
     it cannot rate a session (``reasons``: session id → words). Missing numbers are blank cells (the table's
@@ -441,8 +456,11 @@ def session_details(session: StoredSession) -> None:
         st.text(
             f"File: {session.source_name}\nContent SHA-256: {session.content_sha256}\nImported: {session.imported_at}\n"
             f"Metrics: {', '.join(session.feature_names)}\n"
-            + ("Model: " + (model.model_id or model.model_hash or "") if model.status == "stored"
-               else f"Model: {model.message}")
+            + (
+                "Model: " + (model.model_id or model.model_hash or "")
+                if model.status == "stored"
+                else f"Model: {model.message}"
+            )
         )
         if runs:
             st.dataframe(runs_frame(runs), hide_index=True, placeholder="")

@@ -45,11 +45,16 @@ def card(item: Arrival, big: bool) -> None:
         # The sentence names metrics from the user's data: plain text, never Markdown. The box says, in our
         # words, whether following it makes the stroke expert-like.
         if big and item.changed and not is_novice(item.after):
-            st.success(f"Makes the stroke expert-like (confidence {item.before:.2f} → {item.after:.2f}).",
-                       icon=":material/check_circle:")
+            st.success(
+                f"Makes the stroke expert-like (confidence {item.before:.2f} → {item.after:.2f}).",
+                icon=":material/check_circle:",
+            )
         elif big and item.changed:
-            st.warning(f"Not enough on its own: the stroke stays novice-like (confidence {item.before:.2f} → "
-                       f"{item.after:.2f}); the closest change is below.", icon=":material/warning:")
+            st.warning(
+                f"Not enough on its own: the stroke stays novice-like (confidence {item.before:.2f} → "
+                f"{item.after:.2f}); the closest change is below.",
+                icon=":material/warning:",
+            )
         elif big:
             st.info("No change to suggest.", icon=":material/info:")
         st.text(item.message)
@@ -59,8 +64,11 @@ def card(item: Arrival, big: bool) -> None:
             left.metric(
                 "Confidence",
                 f"{item.after:.2f}",
-                **metric_delta(item.after - item.before, f"{item.after - item.before:+.2f} from {item.before:.2f}",
-                               unchanged=f"unchanged from {item.before:.2f}"),
+                **metric_delta(
+                    item.after - item.before,
+                    f"{item.after - item.before:+.2f} from {item.before:.2f}",
+                    unchanged=f"unchanged from {item.before:.2f}",
+                ),
                 help="Confidence that the stroke is expert-like, before → after following the suggestion (neural "
                 "network).",
             )

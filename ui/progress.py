@@ -36,12 +36,16 @@ def experts_ranges(advice_ranges: Mapping[str, Any] | None, bundle: ModelBundle)
     """Per metric, the experts' range a run records (``settings["advice_ranges"]``); empty without one."""
     if not advice_ranges:
         return {}
-    return {name: (float(r["experts"][0]), float(r["experts"][1])) for name, r in advice_ranges["features"].items()
-            if name in bundle.feature_names}
+    return {
+        name: (float(r["experts"][0]), float(r["experts"][1]))
+        for name, r in advice_ranges["features"].items()
+        if name in bundle.feature_names
+    }
 
 
-def metrics_side_by_side(bundle: ModelBundle, ranges: Mapping[str, tuple[float, float]],
-                         views: Sequence[SessionView]) -> pd.DataFrame:
+def metrics_side_by_side(
+    bundle: ModelBundle, ranges: Mapping[str, tuple[float, float]], views: Sequence[SessionView]
+) -> pd.DataFrame:
     """One row per metric: the experts' range, then per session the median of its strokes and the share of them
     inside the experts' range (how the trainee's strokes sit against what experts do)."""
     spreads = {name: hi - lo for name, (lo, hi) in ranges.items()}
@@ -102,19 +106,33 @@ def cohort_frame(sessions: Sequence[StoredSession], ratings: Mapping[int, tuple[
         rated = [s for s in mine if s.id in ratings]
         first = ratings[rated[0].id][0] if rated else np.nan
         last = ratings[rated[-1].id][0] if rated else np.nan
-        rows.append({
-            "trainee": trainee,
-            "sessions": len(mine),
-            "rated": len(rated),
-            "first session": rated[0].session if rated else "",
-            "novice share, first": first,
-            "latest session": rated[-1].session if rated else "",
-            "novice share, latest": last,
-            "change": _points(last - first) if len(rated) > 1 else "",
-            "latest date": next((s.date for s in reversed(rated) if s.date), "") if rated else "",
-        })
-    return pd.DataFrame(rows, columns=["trainee", "sessions", "rated", "first session", "novice share, first",
-                                       "latest session", "novice share, latest", "change", "latest date"])
+        rows.append(
+            {
+                "trainee": trainee,
+                "sessions": len(mine),
+                "rated": len(rated),
+                "first session": rated[0].session if rated else "",
+                "novice share, first": first,
+                "latest session": rated[-1].session if rated else "",
+                "novice share, latest": last,
+                "change": _points(last - first) if len(rated) > 1 else "",
+                "latest date": next((s.date for s in reversed(rated) if s.date), "") if rated else "",
+            }
+        )
+    return pd.DataFrame(
+        rows,
+        columns=[
+            "trainee",
+            "sessions",
+            "rated",
+            "first session",
+            "novice share, first",
+            "latest session",
+            "novice share, latest",
+            "change",
+            "latest date",
+        ],
+    )
 
 
 def _points(change: float) -> str:

@@ -38,7 +38,9 @@ def sample_logs() -> list[str]:
 
 
 @st.cache_resource(max_entries=8, show_spinner=False)
-def _extracted(digest: str, name: str, features: tuple[str, ...], _raw: bytes, _bundle: ModelBundle) -> StrokeExtraction:
+def _extracted(
+    digest: str, name: str, features: tuple[str, ...], _raw: bytes, _bundle: ModelBundle
+) -> StrokeExtraction:
     return session_from_log(_raw, name=name, features=features, schema=_bundle.schema)
 
 
@@ -83,8 +85,9 @@ def _for_table(ctx: AppContext, table) -> AppContext:  # noqa: ANN001
     return replace(ctx, session=table, session_key=table.fingerprint, session_label=table.name)
 
 
-def feedback_frame(extraction: StrokeExtraction, bundle: ModelBundle, p: np.ndarray, run: FeedbackRun,
-                   rows: np.ndarray) -> pd.DataFrame:
+def feedback_frame(
+    extraction: StrokeExtraction, bundle: ModelBundle, p: np.ndarray, run: FeedbackRun, rows: np.ndarray
+) -> pd.DataFrame:
     """One row per stroke of ``rows``: id, where it is in the log, the rating, NNFB's suggestion, the metrics."""
     frame = strokes_frame(extraction.table, bundle, p, rows)
     by_row = {r.row: r for r in run.results}
@@ -106,7 +109,7 @@ def figure(extraction: StrokeExtraction, p: np.ndarray, rows: np.ndarray) -> go.
     span = next(s for s in log.sessions if s.start <= strokes[0].start < s.stop)
     ids = extraction.table.stroke_ids()
     return trajectory_figure(
-        log.position[span.start:span.stop],
+        log.position[span.start : span.stop],
         [(s.start - span.start, s.end - span.start) for s in strokes],
         p[rows],
         stroke_ids=[ids[int(r)] for r in rows],
@@ -124,5 +127,14 @@ def show_text(kind: str, text: str) -> None:
         st.text(text)
 
 
-__all__ = ["InputError", "chosen_log", "feedback_frame", "figure", "rate", "read_log", "sample_logs",
-           "session_groups", "show_text"]
+__all__ = [
+    "InputError",
+    "chosen_log",
+    "feedback_frame",
+    "figure",
+    "rate",
+    "read_log",
+    "sample_logs",
+    "session_groups",
+    "show_text",
+]

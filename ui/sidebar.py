@@ -221,8 +221,7 @@ def _advanced(research: bool) -> None:
         on_click=retrain,
         disabled=wanted == applied_model_options(),
         use_container_width=True,
-        help="Enabled when the training size (or, in the research view, the seed) differs from the current "
-        "model's.",
+        help="Enabled when the training size (or, in the research view, the seed) differs from the current model's.",
     )
 
 
@@ -230,8 +229,11 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
     info = ctx.bundle.training
     kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)
     stored = " (kept in the session library)" if ctx.model_source.stored else ""
-    reviewing = (f"{inline_text(ctx.session_label)} — {len(ctx.session):,} strokes" if ctx.session is not None
-                 else "no session yet")
+    reviewing = (
+        f"{inline_text(ctx.session_label)} — {len(ctx.session):,} strokes"
+        if ctx.session is not None
+        else "no session yet"
+    )
     bar.caption(
         f"**Model:** {kinds}, trained on {info.get('n_strokes', 0):,} strokes of {inline_text(ctx.source_label)} "
         f"({info.get('n_expert', 0):,} expert, {info.get('n_novice', 0):,} novice) in {info.get('seconds', 0):.0f} s"
@@ -241,8 +243,11 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
     if validation.get("accuracy") is not None:
         n = len(validation.get("participants") or ())
         strokes = int(validation.get("n_strokes") or 0)
-        whose = f"of {n} participant{'s' if n != 1 else ''} the network never saw in training" if n else (
-            "the network never saw in training")
+        whose = (
+            f"of {n} participant{'s' if n != 1 else ''} the network never saw in training"
+            if n
+            else ("the network never saw in training")
+        )
         bar.caption(f"**Held-out accuracy:** {float(validation['accuracy']):.0%} right on {strokes:,} strokes {whose}.")
     for warning in ctx.bundle.warnings:
         bar.warning(inline_text(warning))

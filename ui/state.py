@@ -153,8 +153,10 @@ def current_settings(bundle: ModelBundle) -> tuple[FeedbackSettings, tuple[str, 
     experts = bool(st.session_state.get(Keys.EXPERT_RANGE, True))
     warnings = []
     if experts and bundle.expert_quantiles is None:
-        warnings.append("This model records no expert strokes (it was trained by an older nnfb), so suggestions may go "
-                        "anywhere in the data's range; retrain it to keep them where experts are.")
+        warnings.append(
+            "This model records no expert strokes (it was trained by an older nnfb), so suggestions may go "
+            "anywhere in the data's range; retrain it to keep them where experts are."
+        )
         experts = False
     advice = "experts" if experts else "data"
     settings = FeedbackSettings.create(max_changes=c, bounds=bounds, frozen=frozen, advice_range=advice)

@@ -82,7 +82,10 @@ def store_uploads(uploads: Sequence[Any], bundle: ModelBundle) -> list[tuple[boo
     for upload in uploads:
         if upload.file_id not in outcomes:
             try:
-                outcomes[upload.file_id] = (True, library.import_table(read_session(upload, bundle), upload.name).message)
+                outcomes[upload.file_id] = (
+                    True,
+                    library.import_table(read_session(upload, bundle), upload.name).message,
+                )
             except InputError as err:
                 outcomes[upload.file_id] = (False, f"Not stored — {err}")
     return [outcomes[upload.file_id] for upload in uploads]

@@ -25,8 +25,10 @@ SHORT_MODEL = {"nn": "NN", "forest": "forest"}
 # opinion (the research view adds which model each method searched, and more).
 AFTER_COLUMN = {"nn": "confidence after (network)", "forest": "second opinion (forest)"}
 CONFIDENCE = "confidence"
-CONFIDENCE_HELP = (f"Confidence that the stroke is expert-like, by the neural network (0–1); below {NOVICE_THRESHOLD:g} "
-                   "the stroke counts as novice.")
+CONFIDENCE_HELP = (
+    f"Confidence that the stroke is expert-like, by the neural network (0–1); below {NOVICE_THRESHOLD:g} "
+    "the stroke counts as novice."
+)
 PLACEHOLDER = ""  # what a table shows for a missing value (never "None")
 
 
@@ -44,8 +46,9 @@ def ms_text(seconds: float) -> str:
     return f"{significant(seconds * 1000.0)} ms"
 
 
-def metric_delta(change: float, text: str, *, digits: int = 2, inverse: bool = False,
-                 unchanged: str = "no change") -> dict[str, str]:
+def metric_delta(
+    change: float, text: str, *, digits: int = 2, inverse: bool = False, unchanged: str = "no change"
+) -> dict[str, str]:
     """``st.metric`` keyword arguments for a change shown as ``text`` (e.g. ``+0.12 since the first``). A change
     that rounds to zero at ``digits`` is ``unchanged``, in grey: never a red "−0.00"."""
     if not np.isfinite(change) or round(float(change), digits) == 0:
@@ -147,15 +150,22 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult], researc
 def comparison_columns(frame: pd.DataFrame) -> dict:
     """Column formats for :func:`comparison_frame` in ``st.dataframe``: confidence bars, wide sentences."""
     config = {
-        c: st.column_config.ProgressColumn(c, min_value=0.0, max_value=1.0, format="%.2f", width="small",
-                                           help="Confidence that the suggested stroke is expert-like, by this model.")
+        c: st.column_config.ProgressColumn(
+            c,
+            min_value=0.0,
+            max_value=1.0,
+            format="%.2f",
+            width="small",
+            help="Confidence that the suggested stroke is expert-like, by this model.",
+        )
         for c in frame.columns
         if c in AFTER_COLUMN.values() or c.endswith(" after")
     }
     config["suggestion"] = st.column_config.TextColumn(width="large")
     config["method"] = st.column_config.TextColumn(
-        width="medium", help="What each method does. The paper's name of each:\n\n"
-        + method_help(["nnfb", "rr", "ri", "sv", "ilp"]))
+        width="medium",
+        help="What each method does. The paper's name of each:\n\n" + method_help(["nnfb", "rr", "ri", "sv", "ilp"]),
+    )
     return config
 
 
@@ -179,8 +189,9 @@ def wrapped_table(data: pd.DataFrame, *, container=st) -> object:
     text = [c for c in data.columns if not pd.api.types.is_numeric_dtype(data[c])]  # ints and bools stay numbers
     data = data.copy()
     for column in text:
-        data[column] = [PLACEHOLDER if v is None or (isinstance(v, float) and np.isnan(v)) else inline_text(v)
-                        for v in data[column]]
+        data[column] = [
+            PLACEHOLDER if v is None or (isinstance(v, float) and np.isnan(v)) else inline_text(v) for v in data[column]
+        ]
     styled = data.style.hide(axis="index").format("{:.2f}", subset=numbers, na_rep=PLACEHOLDER)
     return container.table(styled)
 

@@ -300,6 +300,8 @@ def _check_quantiles(raw: Any, scaler: RangeScaler, check: Checker) -> np.ndarra
             show=False,
         )
     return table
+
+
 __all__ = [
     "FORMAT_TAG",
     "MANIFEST_FILE",

@@ -105,7 +105,8 @@ def train_bundle(
     effective = {kind: _params_of(model) for kind, model in models.items()}
     identity = json.dumps(
         {"data": table.content_hash, "params": params, "effective": effective, "kinds": kinds, "seed": random_state},
-        sort_keys=True, default=str,
+        sort_keys=True,
+        default=str,
     )
     training: dict[str, Any] = {
         "source": table.name,

@@ -115,8 +115,10 @@ def _run(argv: list[str]) -> int:
     except (NNFBError, Exception) as err:  # anything else is our bug: say so in one line
         if os.environ.get("NNFB_DEBUG"):
             raise
-        print(terminal_text(f"internal error: {type(err).__name__}: {_one_line(err)} (set NNFB_DEBUG=1 for "
-                            "details)"), file=sys.stderr)
+        print(
+            terminal_text(f"internal error: {type(err).__name__}: {_one_line(err)} (set NNFB_DEBUG=1 for details)"),
+            file=sys.stderr,
+        )
         return EXIT_INTERNAL
 
 
@@ -132,8 +134,9 @@ def _flush_stdout(code: int) -> int:
     except (OSError, ValueError) as err:
         silence_stdout()
         if code == EXIT_OK:
-            _error(f"Cannot write to standard output: {getattr(err, 'strerror', None) or err}; give --out FILE "
-                   "instead.")
+            _error(
+                f"Cannot write to standard output: {getattr(err, 'strerror', None) or err}; give --out FILE instead."
+            )
             return EXIT_USAGE
     return code
 

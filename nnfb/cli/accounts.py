@@ -57,8 +57,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 
 def _usage(args: argparse.Namespace) -> int:
-    raise InputError("python -m nnfb accounts needs an action: add, list, remove or passwd "
-                     "(see 'python -m nnfb accounts --help').")
+    raise InputError(
+        "python -m nnfb accounts needs an action: add, list, remove or passwd (see 'python -m nnfb accounts --help')."
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -84,8 +85,10 @@ def _add(args: argparse.Namespace) -> int:
     name = check_username(args.name)  # a bad name fails before the password is asked for
     store = SessionStore(args.db)
     if store.account(name) is not None:
-        raise InputError(f"There is an account {quote(name)} already; choose another username, or change its "
-                         "password with 'python -m nnfb accounts passwd'.")
+        raise InputError(
+            f"There is an account {quote(name)} already; choose another username, or change its "
+            "password with 'python -m nnfb accounts passwd'."
+        )
     account = store.create_account(name, read_password(name), role=args.role, display_name=args.display_name)
     say(f"Added {account.role} {account.username} to {store.path}.")
     return 0
@@ -100,8 +103,16 @@ def _list(args: argparse.Namespace) -> int:
     if not accounts:
         say(f"No accounts in {store.path}; add one with 'python -m nnfb accounts add NAME --role admin'.")
         return 0
-    rows = [(a.username, a.role, "password" if a.local else "identity provider", a.display_name or "",
-             (a.created_at or "")[:19].replace("T", " ")) for a in accounts]
+    rows = [
+        (
+            a.username,
+            a.role,
+            "password" if a.local else "identity provider",
+            a.display_name or "",
+            (a.created_at or "")[:19].replace("T", " "),
+        )
+        for a in accounts
+    ]
     header = ("username", "role", "sign-in", "display name", "created")
     widths = [max(len(h), *(len(terminal_text(r[i])) for r in rows)) for i, h in enumerate(header)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))]
@@ -116,8 +127,9 @@ def _remove(args: argparse.Namespace) -> int:
     if store.account(name) is None:
         raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
     if not args.yes:
-        raise InputError(f"Not removed: account {quote(name)} could no longer sign in (its sessions stay); add --yes "
-                         "to remove it.")
+        raise InputError(
+            f"Not removed: account {quote(name)} could no longer sign in (its sessions stay); add --yes to remove it."
+        )
     account = store.remove_account(name)
     say(f"Removed {account.role} {account.username} from {store.path}.")
     return 0

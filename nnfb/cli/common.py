@@ -51,8 +51,13 @@ _WHOLE = re.compile(r"[+-]?[0-9]+")
 # terminal shows ("Trojan source").
 _TERMINAL_ESCAPES = {
     code: f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
-    for code in (*range(0x00, 0x09), *range(0x0B, 0x20), *range(0x7F, 0xA0), *range(0x202A, 0x202F),
-                 *range(0x2066, 0x206A))
+    for code in (
+        *range(0x00, 0x09),
+        *range(0x0B, 0x20),
+        *range(0x7F, 0xA0),
+        *range(0x202A, 0x202F),
+        *range(0x2066, 0x206A),
+    )
 }
 
 
@@ -151,13 +156,20 @@ class StoreOnce(argparse._StoreAction):
 def add_model_source(parser: argparse.ArgumentParser) -> None:
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--model", type=MODEL_DIR, metavar="MODEL_DIR", help="a bundle made by 'python -m nnfb train'")
-    source.add_argument("--train", type=INPUT_FILE, metavar="TRAIN.csv", help="train a model on this labelled table first")
-    parser.add_argument("--schema", type=INPUT_FILE, metavar="SCHEMA.json",
-                        help="feature schema for --train (default: next to it)")
-    parser.add_argument("--seed", type=SEED, default=0, help=f"random seed (0 to {SEED_MAX}) for training and seeded "
-                        "methods")
+    source.add_argument(
+        "--train", type=INPUT_FILE, metavar="TRAIN.csv", help="train a model on this labelled table first"
+    )
     parser.add_argument(
-        "--train-rows", type=TRAIN_ROWS, default=None, metavar="N",
+        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema for --train (default: next to it)"
+    )
+    parser.add_argument(
+        "--seed", type=SEED, default=0, help=f"random seed (0 to {SEED_MAX}) for training and seeded methods"
+    )
+    parser.add_argument(
+        "--train-rows",
+        type=TRAIN_ROWS,
+        default=None,
+        metavar="N",
         help="with --train: train on a seeded random N of its strokes (the dashboard's default subset, same --seed)",
     )
 
@@ -167,16 +179,21 @@ def add_session_source(parser: argparse.ArgumentParser, session_help: str) -> No
     add_model_source(parser)
     source = parser.add_mutually_exclusive_group(required=True)
     source.add_argument("--session", type=INPUT_FILE, metavar="SESSION.csv", help=session_help)
-    source.add_argument("--log", type=INPUT_FILE, metavar="RAW.csv",
-                        help="instead of --session: a raw simulator log (time, x, y, z, ...), cut into strokes")
+    source.add_argument(
+        "--log",
+        type=INPUT_FILE,
+        metavar="RAW.csv",
+        help="instead of --session: a raw simulator log (time, x, y, z, ...), cut into strokes",
+    )
 
 
 def add_method_options(parser: argparse.ArgumentParser) -> None:
     """``--method`` and the constraint options (λ, ε, C, frozen features, bounds)."""
     parser.add_argument(
-        "--method", default="nnfb",
+        "--method",
+        default="nnfb",
         help="nnfb (default), nnfb-paper (the paper's NNFB over the whole valid range), exhaustive, rr, ri, sv, ilp, "
-             "a comma list, or all",
+        "a comma list, or all",
     )
     add_constraint_options(parser)
 
@@ -188,26 +205,39 @@ TRAIN_ROWS = Whole(1, 100_000_000)
 
 
 def add_constraint_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--lambda", dest="lam", type=LAMBDA, default=None,
-                        help=f"preference for small changes, {LAMBDA.describe()} (0 = none; larger = smaller "
-                        "suggestions)")
-    parser.add_argument("--epsilon", dest="eps", type=EPSILON, default=None,
-                        help=f"NNFB's relative step ε, {EPSILON.describe()}")
-    parser.add_argument("--max-changes", type=MAX_CHANGES, default=1, metavar="C",
-                        help="most features a feedback changes (at least 1)")
+    parser.add_argument(
+        "--lambda",
+        dest="lam",
+        type=LAMBDA,
+        default=None,
+        help=f"preference for small changes, {LAMBDA.describe()} (0 = none; larger = smaller suggestions)",
+    )
+    parser.add_argument(
+        "--epsilon", dest="eps", type=EPSILON, default=None, help=f"NNFB's relative step ε, {EPSILON.describe()}"
+    )
+    parser.add_argument(
+        "--max-changes", type=MAX_CHANGES, default=1, metavar="C", help="most features a feedback changes (at least 1)"
+    )
     parser.add_argument("--freeze", default="", metavar="F1,F2", help="features that must not change")
     ranges = parser.add_mutually_exclusive_group()
     ranges.add_argument(
-        "--expert-range", type=EXPERT_QUANTILE, default=None, metavar="Q",
+        "--expert-range",
+        type=EXPERT_QUANTILE,
+        default=None,
+        metavar="Q",
         help="suggestions stay within the experts' Q-(1-Q) quantiles of the training data (default 0.05; "
         "--bound and the schema's advice range take precedence)",
     )
     ranges.add_argument(
-        "--data-range", action="store_true",
+        "--data-range",
+        action="store_true",
         help="suggestions may go anywhere in the valid range (the paper's behaviour) instead of where experts are",
     )
     parser.add_argument(
-        "--bound", action="append", default=[], metavar="FEATURE=LO:HI",
+        "--bound",
+        action="append",
+        default=[],
+        metavar="FEATURE=LO:HI",
         help="allowed range in original units (repeatable, once per feature; LO or HI may be empty)",
     )
 
@@ -223,8 +253,9 @@ def limit_torch_threads(*, only_if_imported: bool = False) -> None:
         return
     text = os.environ.get("NNFB_TORCH_THREADS", "1")
     if not _WHOLE.fullmatch(text.strip()) or not 1 <= int(text) <= 1024:
-        raise InputError(f"NNFB_TORCH_THREADS must be a whole number from 1 to 1024, got {quote(text)}; "
-                         "fix or unset it.")
+        raise InputError(
+            f"NNFB_TORCH_THREADS must be a whole number from 1 to 1024, got {quote(text)}; fix or unset it."
+        )
     import torch
 
     torch.set_num_threads(int(text))
@@ -260,8 +291,9 @@ def load_bundle(args: argparse.Namespace) -> ModelBundle:
     from nnfb.bundle import ModelBundle
 
     if getattr(args, "train_rows", None) is not None:
-        raise InputError(f"--train-rows takes a positive number of strokes and goes with --train, got "
-                         f"{args.train_rows}.")
+        raise InputError(
+            f"--train-rows takes a positive number of strokes and goes with --train, got {args.train_rows}."
+        )
     limit_torch_threads(only_if_imported=True)  # a bundle that still needs torch to rate strokes
     return ModelBundle.load(args.model)
 
@@ -301,7 +333,9 @@ def parse_settings(args: argparse.Namespace) -> FeedbackSettings:
         bounds[name] = (lo, hi)
     quantile = getattr(args, "expert_range", None)
     return FeedbackSettings.create(
-        max_changes=args.max_changes, bounds=bounds, frozen=frozen,
+        max_changes=args.max_changes,
+        bounds=bounds,
+        frozen=frozen,
         advice_range="data" if getattr(args, "data_range", False) else "experts",
         expert_quantile=DEFAULT_EXPERT_QUANTILE if quantile is None else quantile,
     )
@@ -315,8 +349,10 @@ def _bound_value(part: str, text: str) -> float | None:
     except ValueError:
         raise InputError(f"--bound {quote(text)}: LO and HI must be numbers, e.g. drill_force=0.2:0.9.") from None
     if not abs(value) <= MAX_VALUE:  # NaN fails too
-        raise InputError(f"--bound {quote(text)}: LO and HI must be finite numbers within ±{MAX_VALUE:.2g}, "
-                         f"got {quote(part.strip())}.")
+        raise InputError(
+            f"--bound {quote(text)}: LO and HI must be finite numbers within ±{MAX_VALUE:.2g}, "
+            f"got {quote(part.strip())}."
+        )
     return value
 
 
@@ -343,8 +379,12 @@ class FeedbackInputs:
 
     def feedback_kwargs(self) -> dict[str, Any]:
         """The keyword arguments of :func:`nnfb.feedback.generate_feedback` besides the bundle and the session."""
-        return {"methods": self.methods, "settings": self.settings, "method_params": self.method_params,
-                "random_state": self.random_state}
+        return {
+            "methods": self.methods,
+            "settings": self.settings,
+            "method_params": self.method_params,
+            "random_state": self.random_state,
+        }
 
 
 def read_feedback_inputs(args: argparse.Namespace, outputs: Mapping[str, str | None] | None = None) -> FeedbackInputs:
@@ -413,8 +453,10 @@ def check_small_file(path: str, what: str, give: str) -> None:
     :data:`MAX_SCHEMA_BYTES`, before it is read whole. A missing file is left to the reader's own message."""
     file = Path(path)
     if file.exists() and (not file.is_file() or file.stat().st_size > MAX_SCHEMA_BYTES):
-        raise InputError(f"{what} {shown_path(file)} is not a JSON file of at most {MAX_SCHEMA_BYTES // 2**20} MiB "
-                         f"(it is a folder, a device or too big); give {give}.")
+        raise InputError(
+            f"{what} {shown_path(file)} is not a JSON file of at most {MAX_SCHEMA_BYTES // 2**20} MiB "
+            f"(it is a folder, a device or too big); give {give}."
+        )
 
 
 def library_paths() -> list[Path]:
@@ -447,20 +489,27 @@ def check_outputs(
     for option, path in given.items():
         shown = shown_path(path)
         if path.is_dir():
-            raise InputError(f"{option} {shown} is a folder; give a file name inside it, e.g. "
-                             f"{shown_path(path / 'feedback.json')}.")
+            raise InputError(
+                f"{option} {shown} is a folder; give a file name inside it, e.g. {shown_path(path / 'feedback.json')}."
+            )
         for input_option, input_path in (inputs or {}).items():
             if _same_file(path, Path(input_path)):
-                raise InputError(f"{option} {shown} is the input {input_option}; writing it would destroy that file. "
-                                 f"Choose another {option}.")
+                raise InputError(
+                    f"{option} {shown} is the input {input_option}; writing it would destroy that file. "
+                    f"Choose another {option}."
+                )
         for bundle_option, bundle_dir in (bundles or {}).items():
             if _inside(path, Path(bundle_dir)):
-                raise InputError(f"{option} {shown} is inside the model bundle {bundle_option} "
-                                 f"{shown_path(bundle_dir)}; writing there would break the model. Choose a file "
-                                 "outside it.")
+                raise InputError(
+                    f"{option} {shown} is inside the model bundle {bundle_option} "
+                    f"{shown_path(bundle_dir)}; writing there would break the model. Choose a file "
+                    "outside it."
+                )
         if _is_library(path, databases):
-            raise InputError(f"{option} {shown} is a session library (an SQLite database); nnfb never writes over "
-                             f"one. Choose another {option}.")
+            raise InputError(
+                f"{option} {shown} is a session library (an SQLite database); nnfb never writes over "
+                f"one. Choose another {option}."
+            )
         key = _resolved(path)
         if key in seen:
             raise InputError(f"{seen[key]} and {option} are the same file {shown}; give two different files.")
@@ -476,21 +525,28 @@ def check_bundle_destination(out: str, *, inputs: Mapping[str, str] | None = Non
     if path.exists() or path.is_symlink():
         if not path.is_dir():
             kind = "a file" if path.is_file() else "not a folder (a device, pipe or broken link)"
-            raise InputError(f"--out {shown} is {kind}; give a new folder for the model (or an nnfb model bundle to "
-                             "replace).")
+            raise InputError(
+                f"--out {shown} is {kind}; give a new folder for the model (or an nnfb model bundle to replace)."
+            )
         if not is_bundle_dir(path) and any(path.iterdir()):
-            raise InputError(f"--out {shown} is a folder that is not an nnfb model bundle; nnfb only replaces its own "
-                             "bundles. Give a new folder for the model.")
+            raise InputError(
+                f"--out {shown} is a folder that is not an nnfb model bundle; nnfb only replaces its own "
+                "bundles. Give a new folder for the model."
+            )
     for input_option, input_path in (inputs or {}).items():
         if _inside(Path(input_path), path):
-            raise InputError(f"--out {shown} holds the input {input_option} {shown_path(input_path)}; writing the model "
-                             "there would destroy it. Give a new folder for the model.")
+            raise InputError(
+                f"--out {shown} holds the input {input_option} {shown_path(input_path)}; writing the model "
+                "there would destroy it. Give a new folder for the model."
+            )
     ancestor = _resolved(path).parent
     while not ancestor.exists():
         ancestor = ancestor.parent
     for folder in (ancestor, *ancestor.parents):
         if is_bundle_dir(folder):
-            raise InputError(f"--out {shown} is inside the model bundle {shown_path(folder)}; give a folder outside it.")
+            raise InputError(
+                f"--out {shown} is inside the model bundle {shown_path(folder)}; give a folder outside it."
+            )
     if not ancestor.is_dir():
         raise InputError(f"--out {shown} cannot be created: {shown_path(ancestor)} is a file, not a folder.")
     if not os.access(ancestor, os.W_OK | os.X_OK):
@@ -531,8 +587,10 @@ def save_bundle(bundle: ModelBundle, out: str | Path) -> Path:
         shutil.rmtree(staging, ignore_errors=True)
         if old is not None and (old / "bundle").exists() and not destination.exists():
             os.replace(old / "bundle", destination)  # put the previous bundle back
-        raise InputError(f"Cannot write the model to {shown_path(destination)}: {err.strerror or err}; free some "
-                         "space or choose another --out.") from err
+        raise InputError(
+            f"Cannot write the model to {shown_path(destination)}: {err.strerror or err}; free some "
+            "space or choose another --out."
+        ) from err
     except BaseException:
         shutil.rmtree(staging, ignore_errors=True)
         raise
@@ -554,8 +612,10 @@ def write_output(text: str, out: str | None) -> None:
 
     path = Path(out)
     if _is_library(path, ()):  # the last line of defence, whatever the command checked before
-        raise InputError(f"{shown_path(path)} is a session library (an SQLite database); nnfb never writes over one. "
-                         "Choose another --out.")
+        raise InputError(
+            f"{shown_path(path)} is a session library (an SQLite database); nnfb never writes over one. "
+            "Choose another --out."
+        )
     try:
         if path.exists() and not path.is_file() and not path.is_dir():
             with path.open("w", encoding="utf-8") as handle:  # /dev/stdout, a named pipe: nothing to rename
@@ -564,8 +624,9 @@ def write_output(text: str, out: str | None) -> None:
             path.parent.mkdir(parents=True, exist_ok=True)
             write_text_atomic(path, text)
     except OSError as err:
-        raise InputError(f"Cannot write {shown_path(path)}: {err.strerror or err}; free some space or choose another "
-                         "--out.") from err
+        raise InputError(
+            f"Cannot write {shown_path(path)}: {err.strerror or err}; free some space or choose another --out."
+        ) from err
 
 
 def write_stdout(text: str) -> None:

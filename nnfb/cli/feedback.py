@@ -34,8 +34,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     add_method_options(parser)
     parser.add_argument("--format", choices=("json", "csv"), default="json")
     parser.add_argument("--out", type=OUTPUT_FILE, metavar="FILE", help="write here instead of standard output")
-    parser.add_argument("--all-strokes", action="store_true",
-                        help="search on strokes the model already rates expert too")
+    parser.add_argument(
+        "--all-strokes", action="store_true", help="search on strokes the model already rates expert too"
+    )
     parser.set_defaults(run=run)
 
 
@@ -55,8 +56,15 @@ def run(args: argparse.Namespace) -> int:
         for name in names:
             method = get_method(name, **params.get(name, {}))
             for rows in chunk_rows(inputs.bundle, inputs.session, method, only_novice, CHUNK_STROKES):
-                run_ = generate_feedback(inputs.bundle, inputs.session, methods=(name,), method_params=params,
-                                         rows=rows.tolist(), only_novice=only_novice, **kwargs)
+                run_ = generate_feedback(
+                    inputs.bundle,
+                    inputs.session,
+                    methods=(name,),
+                    method_params=params,
+                    rows=rows.tolist(),
+                    only_novice=only_novice,
+                    **kwargs,
+                )
                 warnings.update(dict.fromkeys(run_.warnings))
                 if len(run_):
                     if args.format == "json":
@@ -75,8 +83,9 @@ def run(args: argparse.Namespace) -> int:
     return 0
 
 
-def chunk_rows(bundle: ModelBundle, session: StrokeTable, method: FeedbackMethod, only_novice: bool,
-               size: int) -> list[np.ndarray]:
+def chunk_rows(
+    bundle: ModelBundle, session: StrokeTable, method: FeedbackMethod, only_novice: bool, size: int
+) -> list[np.ndarray]:
     """The session's rows in consecutive chunks of about ``size`` strokes, cut only where ``method``'s targets
     cannot depend on the cut: after a multiple of its ``batch_block`` of the strokes it searches (those its model
     rates novice, with ``only_novice``); one chunk for a method without a block or a short session."""
@@ -92,10 +101,12 @@ def chunk_rows(bundle: ModelBundle, session: StrokeTable, method: FeedbackMethod
         return [np.arange(start, min(start + size, n)) for start in range(0, n, size)]
     if only_novice:
         model = bundle.model(method.model_kind)
-        searched = np.concatenate([
-            model.expert_probability(bundle.scale(session.X[start:start + size])) < NOVICE_THRESHOLD
-            for start in range(0, n, size)
-        ])
+        searched = np.concatenate(
+            [
+                model.expert_probability(bundle.scale(session.X[start : start + size])) < NOVICE_THRESHOLD
+                for start in range(0, n, size)
+            ]
+        )
     else:
         searched = np.ones(n, dtype=bool)
     per_chunk = max(block, size // block * block)

@@ -38,30 +38,67 @@ CHUNK_SIZE = Whole(1, 1_000_000)
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser("report", help=COMMANDS["report"])
     add_session_source(parser, "the session to report on")
-    parser.add_argument("--out", required=True, type=OUTPUT_FILE, metavar="REPORT.html",
-                        help="where to write the report; .html, .csv or .json decides the format")
-    parser.add_argument("--debrief", type=OUTPUT_FILE, metavar="DEBRIEF.html",
-                        help="also write the one-page debrief (an HTML page that prints on one A4/Letter page)")
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=OUTPUT_FILE,
+        metavar="REPORT.html",
+        help="where to write the report; .html, .csv or .json decides the format",
+    )
+    parser.add_argument(
+        "--debrief",
+        type=OUTPUT_FILE,
+        metavar="DEBRIEF.html",
+        help="also write the one-page debrief (an HTML page that prints on one A4/Letter page)",
+    )
     pick = parser.add_argument_group("which session of the file")
     pick.add_argument("--participant", metavar="P", help="the trainee, when the file holds several")
-    pick.add_argument("--session-id", metavar="S", help="the session (its 'session' column), when the file holds several")
-    pick.add_argument("--all-sessions", action="store_true",
-                      help="report on every session of the file's (or --participant's) trainee together")
+    pick.add_argument(
+        "--session-id", metavar="S", help="the session (its 'session' column), when the file holds several"
+    )
+    pick.add_argument(
+        "--all-sessions",
+        action="store_true",
+        help="report on every session of the file's (or --participant's) trainee together",
+    )
     add_method_options(parser)
-    parser.add_argument("--reference", type=INPUT_FILE, metavar="TRAIN.csv",
-                        help="labelled table for the experts' median in the charts (default: the --train table)")
+    parser.add_argument(
+        "--reference",
+        type=INPUT_FILE,
+        metavar="TRAIN.csv",
+        help="labelled table for the experts' median in the charts (default: the --train table)",
+    )
     parser.add_argument("--title", help="report title (default: participant and session)")
-    parser.add_argument("--note", default="", metavar="TEXT",
-                        help="the educator's note on the debrief (plain text, as long as fits its box on the page)")
+    parser.add_argument(
+        "--note",
+        default="",
+        metavar="TEXT",
+        help="the educator's note on the debrief (plain text, as long as fits its box on the page)",
+    )
     parser.add_argument("--date", metavar="YYYY-MM-DD", help="the session's date, shown on the debrief")
-    parser.add_argument("--previous", action="append", default=[], type=INPUT_FILE, metavar="SESSION.csv",
-                        help="an earlier session of the trainee (repeatable, oldest first): the debrief shows the "
-                        "novice share's trend, each rated by the same model")
-    parser.add_argument("--decisions", type=INPUT_FILE, metavar="DECISIONS.json",
-                        help="the educator's decisions: a JSON list of {row, action (accept|reject|edit), method, "
-                        "changes, note, educator, decided_at}, e.g. a report's own \"decisions\"")
-    parser.add_argument("--chunk-size", type=CHUNK_SIZE, default=None, metavar="N",
-                        help=f"strokes per progress step, 1 to {CHUNK_SIZE.maximum:,} (default: the report's)")
+    parser.add_argument(
+        "--previous",
+        action="append",
+        default=[],
+        type=INPUT_FILE,
+        metavar="SESSION.csv",
+        help="an earlier session of the trainee (repeatable, oldest first): the debrief shows the "
+        "novice share's trend, each rated by the same model",
+    )
+    parser.add_argument(
+        "--decisions",
+        type=INPUT_FILE,
+        metavar="DECISIONS.json",
+        help="the educator's decisions: a JSON list of {row, action (accept|reject|edit), method, "
+        'changes, note, educator, decided_at}, e.g. a report\'s own "decisions"',
+    )
+    parser.add_argument(
+        "--chunk-size",
+        type=CHUNK_SIZE,
+        default=None,
+        metavar="N",
+        help=f"strokes per progress step, 1 to {CHUNK_SIZE.maximum:,} (default: the report's)",
+    )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
     parser.set_defaults(run=run)
 
@@ -96,31 +133,57 @@ def run(args: argparse.Namespace) -> int:
             f"{quote(args.session or args.log)} holds {describe(groups)}; a report is about one session: pick one with "
             "--participant/--session-id, or report every session of one trainee with --all-sessions."
         )
-    session = select_sessions(inputs.session, participant=args.participant, session=args.session_id,
-                              all_sessions=args.all_sessions)
+    session = select_sessions(
+        inputs.session, participant=args.participant, session=args.session_id, all_sessions=args.all_sessions
+    )
     history = [point for path in args.previous for point in _previous(path, bundle)]
     reference = None
     if args.reference or args.train:
         from nnfb.data import load_strokes
 
-        reference = load_strokes(args.reference or args.train, schema=args.schema or None,
-                                 features=bundle.feature_names, require_labels=True)
+        reference = load_strokes(
+            args.reference or args.train, schema=args.schema or None, features=bundle.feature_names, require_labels=True
+        )
     from tqdm import tqdm
 
-    with tqdm(total=len(session) * n_methods, desc="feedback", unit="stroke", file=sys.stderr,
-              disable=args.quiet or None, leave=False) as bar:
+    with tqdm(
+        total=len(session) * n_methods,
+        desc="feedback",
+        unit="stroke",
+        file=sys.stderr,
+        disable=args.quiet or None,
+        leave=False,
+    ) as bar:
         run_ = feedback_in_chunks(
-            bundle, session, **inputs.feedback_kwargs(), chunk_size=chunk_size,
+            bundle,
+            session,
+            **inputs.feedback_kwargs(),
+            chunk_size=chunk_size,
             on_progress=lambda n: bar.update(n * n_methods),
         )
     source = ReportSource(
-        model_dir=args.model, training=args.train, train_rows=args.train_rows, model_seed=args.seed,
-        schema=args.schema, session=args.session or args.log, picked=args.participant is not None or args.session_id is not None,
+        model_dir=args.model,
+        training=args.train,
+        train_rows=args.train_rows,
+        model_seed=args.seed,
+        schema=args.schema,
+        session=args.session or args.log,
+        picked=args.participant is not None or args.session_id is not None,
         reference=args.reference,
     )
-    report = build_report(bundle, session, run_, reference, title=args.title, all_sessions=args.all_sessions,
-                          history=history, note=args.note, decisions=decisions, source=source,
-                          session_date=args.date)
+    report = build_report(
+        bundle,
+        session,
+        run_,
+        reference,
+        title=args.title,
+        all_sessions=args.all_sessions,
+        history=history,
+        note=args.note,
+        decisions=decisions,
+        source=source,
+        session_date=args.date,
+    )
     for message in report.warnings:
         warn(message)
     write_output(render_report(report, fmt), args.out)
@@ -138,8 +201,9 @@ def _read_decisions(path: str) -> tuple[StrokeDecision, ...]:
     except FileNotFoundError:
         raise InputError(f"--decisions {quote(path)} does not exist; give the decisions' JSON file.") from None
     except (OSError, UnicodeDecodeError, json.JSONDecodeError) as err:
-        raise InputError(f"--decisions {quote(path)} is not a JSON file ({type(err).__name__}); give a JSON list "
-                         "of decisions.") from None
+        raise InputError(
+            f"--decisions {quote(path)} is not a JSON file ({type(err).__name__}); give a JSON list of decisions."
+        ) from None
     if isinstance(records, dict) and isinstance(records.get("decisions"), list):
         records = records["decisions"]  # a report's own JSON
     if not isinstance(records, list) or not all(isinstance(r, dict) for r in records):
@@ -147,8 +211,10 @@ def _read_decisions(path: str) -> tuple[StrokeDecision, ...]:
     try:
         return tuple(StrokeDecision.from_dict(r) for r in records)
     except (KeyError, TypeError, ValueError) as err:
-        raise InputError(f"--decisions {quote(path)}: a decision is incomplete ({type(err).__name__}: {err}); "
-                         "each needs row and action.") from None
+        raise InputError(
+            f"--decisions {quote(path)}: a decision is incomplete ({type(err).__name__}: {err}); "
+            "each needs row and action."
+        ) from None
 
 
 def _previous(path: str, bundle: ModelBundle) -> list[SessionPoint]:

@@ -80,16 +80,26 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     # Also accepted after the action; SUPPRESS keeps a --db given before the action when none follows it.
     common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
     common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
-    common.add_argument("--educator", metavar="NAME", default=None,
-                        help="act as this educator (an account: see 'accounts list'); default: the local install")
+    common.add_argument(
+        "--educator",
+        metavar="NAME",
+        default=None,
+        help="act as this educator (an account: see 'accounts list'); default: the local install",
+    )
 
     def action(name: str, text: str) -> argparse.ArgumentParser:
         return actions.add_parser(name, parents=[common], help=text)
 
     imp = action("import", "store stroke tables (CSV)")
     imp.add_argument("files", nargs="*", type=INPUT_FILE, metavar="FILE", help="stroke tables to store")
-    imp.add_argument("--log", action="append", default=[], metavar="RAW.csv", type=INPUT_FILE,
-                     help="instead of FILE: a raw simulator log (time, x, y, z, ...) to store as its strokes")
+    imp.add_argument(
+        "--log",
+        action="append",
+        default=[],
+        metavar="RAW.csv",
+        type=INPUT_FILE,
+        help="instead of FILE: a raw simulator log (time, x, y, z, ...) to store as its strokes",
+    )
     imp.add_argument("--trainee", help="trainee of files without a participant column")
     imp.add_argument("--date", metavar="YYYY-MM-DD", help="session date (default: a date in the file name)")
     imp.add_argument("--schema", metavar="SCHEMA.json", help="feature schema (default: next to each file)")
@@ -121,8 +131,13 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     restore.set_defaults(run=_restore)
 
     purge = action("purge", "remove deleted sessions for good")
-    purge.add_argument("session_ids", type=int, nargs="*", metavar="SESSION_ID",
-                       help="deleted sessions to remove now (administrators; needs --yes)")
+    purge.add_argument(
+        "session_ids",
+        type=int,
+        nargs="*",
+        metavar="SESSION_ID",
+        help="deleted sessions to remove now (administrators; needs --yes)",
+    )
     purge.add_argument("--all-expired", action="store_true", help="remove every deleted session past the retention")
     purge.add_argument("--yes", action="store_true", help="really remove the given sessions now (no undo)")
     purge.set_defaults(run=_purge)
@@ -150,8 +165,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 
 
 def _usage(args: argparse.Namespace) -> int:
-    raise InputError(f"python -m nnfb sessions needs an action: {', '.join(ACTIONS)} "
-                     "(see 'python -m nnfb sessions --help').")
+    raise InputError(
+        f"python -m nnfb sessions needs an action: {', '.join(ACTIONS)} (see 'python -m nnfb sessions --help')."
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -169,8 +185,10 @@ def acting(store: SessionStore, name: str | None) -> Actor | None:
         return None
     account = store.account(name)
     if account is None:
-        raise InputError(f"--educator {quote(name)} is not an educator of {quote(str(store.path))}; "
-                         "'python -m nnfb accounts list' shows them, 'accounts add NAME' adds one.")
+        raise InputError(
+            f"--educator {quote(name)} is not an educator of {quote(str(store.path))}; "
+            "'python -m nnfb accounts list' shows them, 'accounts add NAME' adds one."
+        )
     return Actor(account.username, account.role)
 
 
@@ -192,8 +210,10 @@ def _import(args: argparse.Namespace) -> int:
         raise InputError("--date needs a date (YYYY-MM-DD), got an empty one; give one, or leave --date out.")
     actor = acting(store, args.educator)
     if bool(args.files) == bool(args.log):
-        raise InputError("sessions import: give stroke tables (FILE ...) or raw logs (--log RAW.csv), not "
-                         f"{'both' if args.files else 'neither'} (see 'nnfb sessions import --help').")
+        raise InputError(
+            "sessions import: give stroke tables (FILE ...) or raw logs (--log RAW.csv), not "
+            f"{'both' if args.files else 'neither'} (see 'nnfb sessions import --help')."
+        )
     for path in args.files:
         result = store.import_file(path, schema=args.schema, trainee=args.trainee, date=args.date, actor=actor)
         say(result.message)
@@ -206,8 +226,14 @@ def _import(args: argparse.Namespace) -> int:
         extraction = session_from_log(path, schema=args.schema and _schema(args.schema))
         for message in extraction.warnings:
             warn(message)
-        result = store.import_table(extraction.table, Path(path).name, content_sha256=extraction.table.content_hash,
-                                    trainee=args.trainee, date=args.date, actor=actor)
+        result = store.import_table(
+            extraction.table,
+            Path(path).name,
+            content_sha256=extraction.table.content_hash,
+            trainee=args.trainee,
+            date=args.date,
+            actor=actor,
+        )
         say(result.message)
     return 0
 
@@ -233,8 +259,7 @@ def _list(args: argparse.Namespace) -> int:
         kind = "deleted" if args.deleted else "stored"
         say(f"No {kind} sessions{where} in {store.path}; add some with 'python -m nnfb sessions import FILE'.")
         return 0
-    columns: tuple[str, ...] = ("id", "trainee", "session", "date", "strokes", "novice", "runs", "source",
-                                "imported")
+    columns: tuple[str, ...] = ("id", "trainee", "session", "date", "strokes", "novice", "runs", "source", "imported")
     rows = [_row(s) for s in sessions]
     if args.deleted:
         columns += ("deleted", "purged after")
@@ -273,13 +298,22 @@ def _show(args: argparse.Namespace) -> int:
     runs = store.runs(session.id, actor=actor)
     model = store.session_model(session.id, actor=actor)
     if args.format == "json":
-        print(terminal_json({**session.to_dict(), "model": {"status": model.status, "model_id": model.model_id,
-                                                            "message": model.message},
-                             "feedback_runs": [r.to_dict() for r in runs]}))
+        print(
+            terminal_json(
+                {
+                    **session.to_dict(),
+                    "model": {"status": model.status, "model_id": model.model_id, "message": model.message},
+                    "feedback_runs": [r.to_dict() for r in runs],
+                }
+            )
+        )
         return 0
     t = terminal_text
-    labels = (f"{session.n_novice:,} of {session.n_labelled:,} labelled novice ({_share(session.novice_share)})"
-              if session.n_labelled else "no labels (the dashboard rates them with the model)")
+    labels = (
+        f"{session.n_novice:,} of {session.n_labelled:,} labelled novice ({_share(session.novice_share)})"
+        if session.n_labelled
+        else "no labels (the dashboard rates them with the model)"
+    )
     lines = [
         f"Session {session.id}: {t(session.session)} of trainee {t(session.trainee or '–')}",
         f"  owner:     {t(session.owner or 'local')}",
@@ -294,9 +328,11 @@ def _show(args: argparse.Namespace) -> int:
         lines.append("  feedback runs: none stored")
     for r in runs:
         settings = json.dumps({k: r.settings.get(k) for k in ("max_changes", "bounds", "frozen")}, ensure_ascii=True)
-        lines.append(f"  run {r.id}: {', '.join(t(m) for m in r.methods)} · model {t(r.model_id)} (nnfb "
-                     f"{t(r.nnfb_version)}) · seed {r.seed} · {r.n_results:,} results · "
-                     f"{r.created_at[:19].replace('T', ' ')} · settings {settings}")
+        lines.append(
+            f"  run {r.id}: {', '.join(t(m) for m in r.methods)} · model {t(r.model_id)} (nnfb "
+            f"{t(r.nnfb_version)}) · seed {r.seed} · {r.n_results:,} results · "
+            f"{r.created_at[:19].replace('T', ' ')} · settings {settings}"
+        )
     say("\n".join(lines))
     return 0
 
@@ -323,8 +359,10 @@ def _delete(args: argparse.Namespace) -> int:
             f"bin with its feedback runs (restorable for {days} days); add --yes to delete it."
         )
     store.delete_session(session.id, actor=actor)
-    say(f"Deleted session {session.id} ({session.session}, {session.n_strokes:,} strokes) from {store.path}; "
-        f"'sessions restore {session.id}' brings it back within {days} days.")
+    say(
+        f"Deleted session {session.id} ({session.session}, {session.n_strokes:,} strokes) from {store.path}; "
+        f"'sessions restore {session.id}' brings it back within {days} days."
+    )
     return 0
 
 
@@ -339,11 +377,14 @@ def _purge(args: argparse.Namespace) -> int:
     store = _store(args)
     actor = acting(store, args.educator)
     if not args.session_ids and not args.all_expired:
-        raise InputError("Say what to purge: --all-expired (past the retention period) or deleted session ids "
-                         "with --yes.")
+        raise InputError(
+            "Say what to purge: --all-expired (past the retention period) or deleted session ids with --yes."
+        )
     if args.session_ids and not args.yes:
-        raise InputError(f"Not purged: sessions {', '.join(map(str, args.session_ids))} would be removed for good "
-                         "with their strokes, runs and decisions; add --yes to purge them.")
+        raise InputError(
+            f"Not purged: sessions {', '.join(map(str, args.session_ids))} would be removed for good "
+            "with their strokes, runs and decisions; add --yes to purge them."
+        )
     purged = store.purge_sessions(args.session_ids, actor=actor) if args.session_ids else []
     if args.all_expired:
         purged += store.purge_expired(actor=actor)
@@ -355,15 +396,19 @@ def _erase(args: argparse.Namespace) -> int:
     store = _store(args)
     actor = acting(store, args.educator)
     if not args.yes:
-        raise InputError(f"Not erased: every session, run and decision of trainee {quote(args.code)}, their strokes "
-                         "in stored training tables and the models trained on them would be removed for good; "
-                         "add --yes to erase them.")
+        raise InputError(
+            f"Not erased: every session, run and decision of trainee {quote(args.code)}, their strokes "
+            "in stored training tables and the models trained on them would be removed for good; "
+            "add --yes to erase them."
+        )
     report = store.erase_trainee(args.code, actor=actor)
-    say(f"Erased trainee {terminal_text(args.code)}: {report.sessions} session(s), {report.runs} feedback run(s), "
+    say(
+        f"Erased trainee {terminal_text(args.code)}: {report.sessions} session(s), {report.runs} feedback run(s), "
         f"{report.decisions} decision(s); {report.tables_rewritten} training table(s) rewritten without them, "
         f"{report.tables_removed} removed; {report.models_deleted} model(s) trained on their data deleted "
         f"({report.sessions_unlinked} other session(s) were reviewed with them and must be reviewed with another "
-        "model).")
+        "model)."
+    )
     return 0
 
 
@@ -379,9 +424,17 @@ def _audit(args: argparse.Namespace) -> int:
     if not entries:
         _output(args, "No audit rows.\n", "the audit")
         return 0
-    rows = [{"id": str(e.id), "at": e.at[:19].replace("T", " "), "educator": terminal_text(e.educator or "local"),
-             "action": e.action, "object": terminal_text(e.object or ""),
-             "detail": terminal_text(json.dumps(e.detail, sort_keys=True, ensure_ascii=True))} for e in entries]
+    rows = [
+        {
+            "id": str(e.id),
+            "at": e.at[:19].replace("T", " "),
+            "educator": terminal_text(e.educator or "local"),
+            "action": e.action,
+            "object": terminal_text(e.object or ""),
+            "detail": terminal_text(json.dumps(e.detail, sort_keys=True, ensure_ascii=True)),
+        }
+        for e in entries
+    ]
     _output(args, _table(rows, ("id", "at", "educator", "action", "object", "detail")) + "\n", "the audit")
     return 0
 

@@ -52,13 +52,22 @@ def add_parser(subparsers) -> None:  # noqa: ANN001
     add_model_source(parser)
     parser.add_argument("--method", default="nnfb", help="nnfb, rr, ri, sv, ilp, exhaustive, a comma list, or all")
     add_constraint_options(parser)
-    parser.add_argument("--all-strokes", action="store_true",
-                        help="search on strokes the model already rates expert too")
+    parser.add_argument(
+        "--all-strokes", action="store_true", help="search on strokes the model already rates expert too"
+    )
     raw = parser.add_argument_group("raw samples instead of strokes")
-    raw.add_argument("--raw", action="store_true",
-                     help="read raw samples (time, x, y, z, [force], [drill], ...) and answer each stroke as it ends")
-    raw.add_argument("--rate", type=RATE, default=None, metavar="HZ",
-                     help="with --raw: the simulator's sampling rate (required; it sets the segmentation windows)")
+    raw.add_argument(
+        "--raw",
+        action="store_true",
+        help="read raw samples (time, x, y, z, [force], [drill], ...) and answer each stroke as it ends",
+    )
+    raw.add_argument(
+        "--rate",
+        type=RATE,
+        default=None,
+        metavar="HZ",
+        help="with --raw: the simulator's sampling rate (required; it sets the segmentation windows)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -78,8 +87,13 @@ def run(args: argparse.Namespace) -> int:
     bundle = bundle or get_bundle(args, model_kinds_for(methods))
     for message in bundle.warnings:
         warn(message)
-    options = {"methods": methods, "settings": settings, "method_params": nnfb_params(args),
-               "random_state": args.seed, "only_novice": not args.all_strokes}
+    options = {
+        "methods": methods,
+        "settings": settings,
+        "method_params": nnfb_params(args),
+        "random_state": args.seed,
+        "only_novice": not args.all_strokes,
+    }
     if args.raw:
         from nnfb.trajectory.live import RawFeedbackStream
 
@@ -110,8 +124,10 @@ def run(args: argparse.Namespace) -> int:
 def _stdout() -> BinaryIO:
     # UTF-8 whatever the locale: units such as "°" must not fail to encode.
     if sys.stdout is None or getattr(sys.stdout, "closed", False):
-        raise InputError("Standard output is closed; the stream writes its answers there. Run it with standard "
-                         "output open (a pipe, a file or a terminal).")
+        raise InputError(
+            "Standard output is closed; the stream writes its answers there. Run it with standard "
+            "output open (a pipe, a file or a terminal)."
+        )
     return sys.stdout.buffer
 
 

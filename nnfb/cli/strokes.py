@@ -27,8 +27,13 @@ def add_parser(subparsers) -> None:
     )
     parser.add_argument("--log", required=True, metavar="RAW.csv", help="the raw log: time (s), x, y, z (mm), ...")
     parser.add_argument("--out", required=True, metavar="STROKES.csv", help="the stroke table to write")
-    parser.add_argument("--rate", type=float, default=None, metavar="HZ",
-                        help="sampling rate (default: from the log's median sample interval)")
+    parser.add_argument(
+        "--rate",
+        type=float,
+        default=None,
+        metavar="HZ",
+        help="sampling rate (default: from the log's median sample interval)",
+    )
     parser.set_defaults(run=run)
 
 
@@ -47,8 +52,10 @@ def run(args: argparse.Namespace) -> int:
         warn(message)
     _write_atomically(out, extraction.to_csv())
     sessions = len({(s.participant, s.session) for s in extraction.strokes})
-    print(f"Found {len(extraction.strokes)} strokes in {sessions} session(s) of {log.name} ({len(log)} samples at "
-          f"{extraction.sample_rate:.3g} Hz); wrote {out}")
+    print(
+        f"Found {len(extraction.strokes)} strokes in {sessions} session(s) of {log.name} ({len(log)} samples at "
+        f"{extraction.sample_rate:.3g} Hz); wrote {out}"
+    )
     return 0
 
 

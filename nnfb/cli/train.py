@@ -31,15 +31,27 @@ HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser("train", help=COMMANDS["train"], description=__doc__.split("\n\n")[1])
-    parser.add_argument("--data", required=True, type=INPUT_FILE, metavar="TRAIN.csv",
-                        help="labelled strokes (label column)")
-    parser.add_argument("--out", required=True, type=OUTPUT_DIR, metavar="MODEL_DIR",
-                        help="a new folder for the bundle, or an nnfb bundle to replace")
-    parser.add_argument("--schema", type=INPUT_FILE, metavar="SCHEMA.json",
-                        help="feature schema (default: next to the CSV)")
+    parser.add_argument(
+        "--data", required=True, type=INPUT_FILE, metavar="TRAIN.csv", help="labelled strokes (label column)"
+    )
+    parser.add_argument(
+        "--out",
+        required=True,
+        type=OUTPUT_DIR,
+        metavar="MODEL_DIR",
+        help="a new folder for the bundle, or an nnfb bundle to replace",
+    )
+    parser.add_argument(
+        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to the CSV)"
+    )
     parser.add_argument("--seed", type=SEED, default=0, help=f"random seed, 0 to {SEED_MAX} (same seed, same model)")
-    parser.add_argument("--hidden-size", type=HIDDEN_SIZE, default=None, metavar="H",
-                        help=f"hidden units of the network, 1 to {MAX_HIDDEN_SIZE}")
+    parser.add_argument(
+        "--hidden-size",
+        type=HIDDEN_SIZE,
+        default=None,
+        metavar="H",
+        help=f"hidden units of the network, 1 to {MAX_HIDDEN_SIZE}",
+    )
     parser.set_defaults(run=run)
 
 

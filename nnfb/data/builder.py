@@ -172,8 +172,9 @@ class _TableBuilder:
         if values is None:
             out = np.empty(cells.shape, dtype=np.float64)
             for k, j in enumerate(self.numeric_at):
-                out[:, k] = _column_numbers(cells[:, k], None if shown is None else shown[:, k], lines,
-                                            self.problems[j])
+                out[:, k] = _column_numbers(
+                    cells[:, k], None if shown is None else shown[:, k], lines, self.problems[j]
+                )
             return out
         array = _as_floats(values).reshape(cells.shape)
         missing = np.isnan(array)
@@ -226,8 +227,9 @@ class _TableBuilder:
         numbers = self._numbers.array()
         lines = self._lines.array()
         m = len(self.feature_names)
-        frame = pd.DataFrame(numbers[:, :m] if numbers.shape[1] > m else numbers, columns=self.feature_names,
-                             copy=False)
+        frame = pd.DataFrame(
+            numbers[:, :m] if numbers.shape[1] > m else numbers, columns=self.feature_names, copy=False
+        )
         front: list[tuple[str, Any]] = [(c, pd.concat(self._ids[c], ignore_index=True)) for c in self.id_at]
         if self.time_at is not None:
             front.append(("time", numbers[:, m]))
@@ -269,9 +271,8 @@ class _Rows:
             grown = np.empty(self._shape(max(end, 2 * len(self.data))), dtype=self.data.dtype)
             grown[: self.size] = self.data[: self.size]
             self.data = grown
-        self.data[self.size:end] = values
+        self.data[self.size : end] = values
         self.size = end
 
     def array(self) -> np.ndarray:
         return self.data[: self.size]
-

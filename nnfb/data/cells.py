@@ -100,9 +100,12 @@ def _column_numbers(
     elif (values := _all_numbers(np.asarray(column, dtype=object))) is not None:
         pass
     else:
-        text = pd.Series(np.asarray(column, dtype=object)).map(
-            lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v)
-        ).astype(object).str.strip()
+        text = (
+            pd.Series(np.asarray(column, dtype=object))
+            .map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v))
+            .astype(object)
+            .str.strip()
+        )
         values = pd.to_numeric(text, errors="coerce")
         bad = values.isna().to_numpy() & ~text.str.lower().isin(_MISSING_TEXT).to_numpy()
         if bad.any():
@@ -162,8 +165,9 @@ def _contradiction_warnings(X: np.ndarray, labels: np.ndarray, lines: np.ndarray
     candidates = np.sort(order[np.repeat(both, np.diff(np.r_[starts, n]))])
     # A hash may collide, values cannot: group the candidates by their exact values.
     rows = np.ascontiguousarray(X[candidates] + 0.0)
-    _, group = np.unique(rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel(),
-                         return_inverse=True)
+    _, group = np.unique(
+        rows.view(np.dtype((np.void, rows.dtype.itemsize * rows.shape[1]))).ravel(), return_inverse=True
+    )
     group = group.ravel()
     mixed = pd.Series(labels[candidates]).groupby(group).transform("nunique").to_numpy() > 1
     if not mixed.any():
@@ -191,11 +195,11 @@ def _row_keys(X: np.ndarray, block: int = 64) -> np.ndarray:
             columns = slice(start, min(m, start + block))
             salt = _GOLDEN * np.arange(columns.start + 1, columns.stop + 1, dtype=np.uint64)
             for first in range(0, n, rows):
-                values = np.ascontiguousarray(X[first:first + rows, columns]) + 0.0
+                values = np.ascontiguousarray(X[first : first + rows, columns]) + 0.0
                 z = values.view(np.uint64) + salt
                 z = (z ^ (z >> np.uint64(30))) * np.uint64(0xBF58476D1CE4E5B9)
                 z = (z ^ (z >> np.uint64(27))) * np.uint64(0x94D049BB133111EB)
-                keys[first:first + rows] ^= np.bitwise_xor.reduce(z ^ (z >> np.uint64(31)), axis=1)
+                keys[first : first + rows] ^= np.bitwise_xor.reduce(z ^ (z >> np.uint64(31)), axis=1)
     return keys
 
 

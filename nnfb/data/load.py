@@ -54,8 +54,14 @@ def load_strokes(
     encoding, content_hash = _inspect(source_)
     with source_.text(encoding) as stream:
         header, delimiter, chunks = _csv_chunks(_lines(stream), name)
-        builder = _TableBuilder(header, name=name, schema=schema, features=features,
-                                decimal_commas=delimiter == ";", capacity=source_.size // len(header) + 1)
+        builder = _TableBuilder(
+            header,
+            name=name,
+            schema=schema,
+            features=features,
+            decimal_commas=delimiter == ";",
+            capacity=source_.size // len(header) + 1,
+        )
         try:
             for rows, lines in chunks:
                 builder.add_rows(rows, lines)
@@ -134,5 +140,3 @@ def _numeric_column(column: pd.Series, name: str, where: str, lines: np.ndarray)
     values = _column_numbers(column, None, np.asarray(lines), problems)
     problems.check(name, where)
     return pd.Series(values, index=column.index, name=name)
-
-

@@ -31,9 +31,7 @@ def read_header(line: str, name: str) -> tuple[list[str], str]:
     return header, delimiter
 
 
-def _csv_chunks(
-    stream: Iterable[str], name: str
-) -> tuple[list[str], str, Iterator[tuple[list[list[str]], list[int]]]]:
+def _csv_chunks(stream: Iterable[str], name: str) -> tuple[list[str], str, Iterator[tuple[list[list[str]], list[int]]]]:
     """The header of CSV text (checked), its delimiter, and its data rows in chunks, each chunk a list of rows and
     the file line where each row starts. Blank rows (and rows of empty fields such as ",,,") are skipped; a row
     with another number of fields than the header, or text that is not CSV, raises as soon as it is read."""
@@ -84,9 +82,7 @@ def _csv_chunks(
     return header, delimiter, _data_chunks(reader, len(header), reader.line_num, where)
 
 
-def _data_chunks(
-    reader: Any, n_columns: int, previous: int, where: str
-) -> Iterator[tuple[list[list[str]], list[int]]]:
+def _data_chunks(reader: Any, n_columns: int, previous: int, where: str) -> Iterator[tuple[list[list[str]], list[int]]]:
     rows: list[list[str]] = []
     lines: list[int] = []
     per_chunk = max(1, _CHUNK_CELLS // max(1, n_columns))
@@ -117,7 +113,7 @@ def _raise_ragged(row: list[str], line_no: int, n_columns: int, where: str) -> N
     if any("\n" in cell for cell in row):
         raise InputError(
             f"{where}: a quoted field opened on line {line_no} runs over several lines and leaves "
-            f"{len(row)} fields where the header has {n_columns}; close the quote (\") on that line."
+            f'{len(row)} fields where the header has {n_columns}; close the quote (") on that line.'
         )
     raise InputError(
         f"{where}: line {line_no} has {len(row)} fields but the header has {n_columns}; "
@@ -164,4 +160,3 @@ def _canonical_column(name: object) -> str:
     text = str(name).strip()
     lowered = text.lower()
     return lowered if lowered in ID_COLUMNS or lowered == LABEL_COLUMN else text
-

@@ -83,7 +83,7 @@ class _Input:
         """The bytes, a block at a time (at most ``max_bytes`` of them)."""
         if self.raw is not None:
             for start in range(0, len(self.raw), _BLOCK):
-                yield self.raw[start:start + _BLOCK]
+                yield self.raw[start : start + _BLOCK]
             return
         assert self.path is not None
         total = 0
@@ -221,8 +221,10 @@ def _inspect(source: _Input) -> tuple[str, str]:
                 decoded, consumed = codecs.utf_8_decode(data, "strict", False)
             except UnicodeDecodeError as err:
                 line = newlines + data.count(b"\n", 0, err.start) + 1
-                utf8_error = (f"{where} is not UTF-8 text (byte 0x{data[err.start]:02X} on line {line}); save it as "
-                              "'CSV UTF-8' and load it again.")
+                utf8_error = (
+                    f"{where} is not UTF-8 text (byte 0x{data[err.start]:02X} on line {line}); save it as "
+                    "'CSV UTF-8' and load it again."
+                )
             else:
                 head = head or decoded[:1024].lstrip("\ufeff")
                 pending = data[consumed:]
@@ -236,8 +238,10 @@ def _inspect(source: _Input) -> tuple[str, str]:
         try:
             codecs.utf_8_decode(pending, "strict", True)
         except UnicodeDecodeError as err:
-            utf8_error = (f"{where} is not UTF-8 text (byte 0x{pending[err.start]:02X} on line {newlines + 1}); "
-                          "save it as 'CSV UTF-8' and load it again.")
+            utf8_error = (
+                f"{where} is not UTF-8 text (byte 0x{pending[err.start]:02X} on line {newlines + 1}); "
+                "save it as 'CSV UTF-8' and load it again."
+            )
     if size == 0 or blank:
         raise InputError(f"{where} is empty; upload a CSV file with a header row and one row per stroke.")
     if nul_line:

@@ -115,9 +115,7 @@ def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PE
     n_novice = int((table.labels == NOVICE).sum())
     if n_expert == 0 or n_novice == 0:
         only = "expert" if n_novice == 0 else "novice"
-        raise InputError(
-            f"{where}: every stroke is labelled {only}; training needs both expert and novice strokes."
-        )
+        raise InputError(f"{where}: every stroke is labelled {only}; training needs both expert and novice strokes.")
     if min(n_expert, n_novice) < min_per_class:
         raise InputError(
             f"{where}: only {n_expert} expert and {n_novice} novice strokes; training needs at least "
@@ -133,4 +131,3 @@ def check_training_table(table: StrokeTable, min_per_class: int = MIN_STROKES_PE
         )
     if (span <= 0).all():
         raise InputError(f"{where}: every feature is constant; no model can be learned from it.")
-

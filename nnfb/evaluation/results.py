@@ -93,7 +93,10 @@ class MethodScores(_Record):
     median_change_iqr: float = float("nan")
 
     _json_defaults: ClassVar[Mapping[str, Any]] = {
-        "violation_examples": (), "share_inside_experts": None, "share_on_edge": None, "median_change_iqr": None,
+        "violation_examples": (),
+        "share_inside_experts": None,
+        "share_on_edge": None,
+        "median_change_iqr": None,
     }
 
     @property

@@ -110,9 +110,19 @@ def advice_curve(
     rows: list[dict[str, float]] = []
     params = {k: v for k, v in (method_params or {}).items() if k != "lam"}
     if c.expert_quantiles is None or problem.n_strokes == 0:
-        return pd.DataFrame([{"lam": lam, "median_change_iqr": np.nan, "share_reached": np.nan,
-                              "mean_p_after": np.nan, "n_strokes": problem.n_strokes} for lam in grid],
-                            columns=ADVICE_CURVE_COLUMNS)
+        return pd.DataFrame(
+            [
+                {
+                    "lam": lam,
+                    "median_change_iqr": np.nan,
+                    "share_reached": np.nan,
+                    "mean_p_after": np.nan,
+                    "n_strokes": problem.n_strokes,
+                }
+                for lam in grid
+            ],
+            columns=ADVICE_CURVE_COLUMNS,
+        )
     levels = np.linspace(0.0, 1.0, c.expert_quantiles.shape[0])
     iqr = np.array([np.interp(0.75, levels, col) - np.interp(0.25, levels, col) for col in c.expert_quantiles.T])
     iqr = np.where(iqr > 0, iqr, np.nan)
@@ -122,9 +132,15 @@ def advice_curve(
         direct = changed_mask(problem.X, X_f) & ~c.derived[None, :]
         size = np.nansum(np.abs(X_f - problem.X) * direct / iqr[None, :], axis=1)
         p_after = model.expert_probability(X_f)
-        rows.append({"lam": lam, "median_change_iqr": float(np.median(size)),
-                     "share_reached": float((p_after >= NOVICE_THRESHOLD).mean()),
-                     "mean_p_after": float(p_after.mean()), "n_strokes": problem.n_strokes})
+        rows.append(
+            {
+                "lam": lam,
+                "median_change_iqr": float(np.median(size)),
+                "share_reached": float((p_after >= NOVICE_THRESHOLD).mean()),
+                "mean_p_after": float(p_after.mean()),
+                "n_strokes": problem.n_strokes,
+            }
+        )
     return pd.DataFrame(rows, columns=ADVICE_CURVE_COLUMNS)
 
 

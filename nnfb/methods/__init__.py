@@ -57,4 +57,12 @@ def expand_method_names(names: str | list[str] | tuple[str, ...]) -> tuple[str, 
     return tuple(out)
 
 
-__all__ = ["METHODS", "PAPER_METHODS", "PROTOCOL_METHODS", "FeedbackMethod", "SearchOutput", "expand_method_names", "get_method"]
+__all__ = [
+    "METHODS",
+    "PAPER_METHODS",
+    "PROTOCOL_METHODS",
+    "FeedbackMethod",
+    "SearchOutput",
+    "expand_method_names",
+    "get_method",
+]

@@ -132,20 +132,42 @@ class NNFB(
             )
         network = model.advice_network()
         profile = ExpertProfile.from_table(c.expert_quantiles)
-        settings = AdviceSettings(lam=self.lam, plausibility=self.plausibility, grid_size=self.grid_size,
-                                  refine=self.refine)
+        settings = AdviceSettings(
+            lam=self.lam, plausibility=self.plausibility, grid_size=self.grid_size, refine=self.refine
+        )
         lower, upper = problem.advice_bounds()
         # No gradient path here: the line search along every metric covers what the paper's sign update proposes
         # (on the tuning folds its proposals changed no target's quality at C = 1 or 2, and cost half the time).
         consequences = c.with_consequences if c.relations is not None else None
-        choice = select(network, problem.X, lower, upper, problem.mutable, problem.max_changes, profile, settings,
-                        consequences=consequences, dependants=c.dependants, frozen_derived=c.frozen_derived)
+        choice = select(
+            network,
+            problem.X,
+            lower,
+            upper,
+            problem.mutable,
+            problem.max_changes,
+            profile,
+            settings,
+            consequences=consequences,
+            dependants=c.dependants,
+            frozen_derived=c.frozen_derived,
+        )
         one_more = np.full_like(problem.X, np.nan)
         stuck = np.flatnonzero(choice.outcome == "not_reached")
         if stuck.size and problem.max_changes < int(problem.mutable.sum()):
-            extra = select(network, problem.X[stuck], lower[stuck], upper[stuck], problem.mutable,
-                           problem.max_changes + 1, profile, settings,
-                           consequences=consequences, dependants=c.dependants, frozen_derived=c.frozen_derived)
+            extra = select(
+                network,
+                problem.X[stuck],
+                lower[stuck],
+                upper[stuck],
+                problem.mutable,
+                problem.max_changes + 1,
+                profile,
+                settings,
+                consequences=consequences,
+                dependants=c.dependants,
+                frozen_derived=c.frozen_derived,
+            )
             reached = extra.outcome == "reached"
             one_more[stuck[reached]] = extra.target[reached]
         info = {
@@ -259,8 +281,12 @@ class NNFB(
 
 
 @dataclass(kw_only=True, eq=False)
-class NNFBPaper(NNFB, name="nnfb-paper", short_name="NNFB (paper)",
-                label="NNFB as published: highest confidence on the data's range (for the paper's tables)"):
+class NNFBPaper(
+    NNFB,
+    name="nnfb-paper",
+    short_name="NNFB (paper)",
+    label="NNFB as published: highest confidence on the data's range (for the paper's tables)",
+):
     """NNFB exactly as the paper states Problem 1: the post-selected change of highest H, on the data's range."""
 
     advice_range: ClassVar[str | None] = "data"

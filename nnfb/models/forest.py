@@ -336,12 +336,11 @@ def validate_arrays(arrays: dict[str, np.ndarray], n_features: int) -> dict[str,
 
 
 # -- bundle integration (registered in nnfb.bundle.kinds.MODEL_KINDS) -----------------------------------------------
-def train_forest(X: np.ndarray, y: np.ndarray, params: dict[str, Any], random_state: int,
-                 groups: np.ndarray | None = None) -> RandomForestModel:
+def train_forest(
+    X: np.ndarray, y: np.ndarray, params: dict[str, Any], random_state: int, groups: np.ndarray | None = None
+) -> RandomForestModel:
     """``groups`` (participant ids) is accepted for the common training signature; the forest needs none."""
     return RandomForestModel(**{**params, "random_state": random_state}).fit(X, y)
-
-
 
 
 def forest_to_file(model: RandomForestModel) -> tuple[dict[str, Any], bytes]:

@@ -67,8 +67,16 @@ def lambda_curve(sweep_frame: pd.DataFrame) -> go.Figure:
         ("mean_p_after", "mean H(x_f)", "y2", {"color": "#e91e63", "dash": "dash"}),
     ):
         figure.add_trace(
-            go.Scatter(x=x, y=frame[column], name=name, mode="lines+markers", yaxis=axis, line=line,
-                       hovertext=hover, hoverinfo="text")
+            go.Scatter(
+                x=x,
+                y=frame[column],
+                name=name,
+                mode="lines+markers",
+                yaxis=axis,
+                line=line,
+                hovertext=hover,
+                hoverinfo="text",
+            )
         )
     figure.update_layout(
         title="NNFB: λ against sparsity and confidence (C = all features)",
@@ -102,24 +110,52 @@ def advice_curve_figure(curve: pd.DataFrame, current: float | None = None) -> go
     ]
     figure = go.Figure()
     figure.add_trace(
-        go.Scatter(x=ticks, y=size, name="how far the suggestion moves a metric", mode="lines+markers", yaxis="y",
-                   line={"color": "#3f51b5"}, hovertext=hover, hoverinfo="text")
+        go.Scatter(
+            x=ticks,
+            y=size,
+            name="how far the suggestion moves a metric",
+            mode="lines+markers",
+            yaxis="y",
+            line={"color": "#3f51b5"},
+            hovertext=hover,
+            hoverinfo="text",
+        )
     )
     figure.add_trace(
-        go.Scatter(x=ticks, y=share, name="suggestions that make the stroke expert-like", mode="lines+markers",
-                   yaxis="y2", line={"color": "#1b7837", "dash": "dash"}, hovertext=hover, hoverinfo="text")
+        go.Scatter(
+            x=ticks,
+            y=share,
+            name="suggestions that make the stroke expert-like",
+            mode="lines+markers",
+            yaxis="y2",
+            line={"color": "#1b7837", "dash": "dash"},
+            hovertext=hover,
+            hoverinfo="text",
+        )
     )
     if current is not None and f"{current:g}" in ticks:
-        figure.add_vline(x=ticks.index(f"{current:g}"), line_dash="dot", line_color="#616161",
-                         annotation_text="λ in the sidebar", annotation_position="top")
+        figure.add_vline(
+            x=ticks.index(f"{current:g}"),
+            line_dash="dot",
+            line_color="#616161",
+            annotation_text="λ in the sidebar",
+            annotation_position="top",
+        )
     on = f" on {strokes} novice stroke{'s' if strokes != 1 else ''}" if strokes else ""
     figure.update_layout(
         title=f"What the preference for small changes does{on}",
         xaxis={"title": "preference for small changes (λ)", "type": "category"},
         yaxis={"title": "median change (experts' spreads)", "rangemode": "tozero"},
         # Fixed ticks: an overlaying axis otherwise gets ticks synchronised to the left one's (62.4, 78.1 … %).
-        yaxis2={"title": "made expert-like (%)", "overlaying": "y", "side": "right", "range": [0, 102],
-                "tickmode": "array", "tickvals": [0, 25, 50, 75, 100], "showgrid": False},
+        yaxis2={
+            "title": "made expert-like (%)",
+            "overlaying": "y",
+            "side": "right",
+            "range": [0, 102],
+            "tickmode": "array",
+            "tickvals": [0, 25, 50, 75, 100],
+            "showgrid": False,
+        },
         legend={"orientation": "h", "y": -0.25},
         margin={"t": 60, "r": 70},
         height=420,

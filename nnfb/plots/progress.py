@@ -63,20 +63,35 @@ def progress_figure(
     names = [safe_text(s) for s in sessions]
     counts = [""] * n if strokes is None else [f"<br>{int(k):,} strokes" for k in strokes]
     fig = go.Figure()
-    fig.add_trace(go.Scatter(
-        x=names, y=list(map(float, novice_share)), mode="lines+markers", name="share rated novice",
-        line={"color": NOVICE_COLOR}, customdata=counts,
-        hovertemplate="%{x}<br>rated novice: %{y:.0%}%{customdata}<extra></extra>",
-    ))
-    fig.add_trace(go.Scatter(
-        x=names, y=list(map(float, mean_expert_probability)), mode="lines+markers", name="mean expert probability",
-        line={"color": EXPERT_COLOR}, customdata=counts,
-        hovertemplate="%{x}<br>mean expert probability: %{y:.2f}%{customdata}<extra></extra>",
-    ))
+    fig.add_trace(
+        go.Scatter(
+            x=names,
+            y=list(map(float, novice_share)),
+            mode="lines+markers",
+            name="share rated novice",
+            line={"color": NOVICE_COLOR},
+            customdata=counts,
+            hovertemplate="%{x}<br>rated novice: %{y:.0%}%{customdata}<extra></extra>",
+        )
+    )
+    fig.add_trace(
+        go.Scatter(
+            x=names,
+            y=list(map(float, mean_expert_probability)),
+            mode="lines+markers",
+            name="mean expert probability",
+            line={"color": EXPERT_COLOR},
+            customdata=counts,
+            hovertemplate="%{x}<br>mean expert probability: %{y:.2f}%{customdata}<extra></extra>",
+        )
+    )
     fig.update_layout(
-        title=safe_text(title), yaxis={"range": [0, 1.02], "title": "share / probability", "tickformat": ".0%"},
-        xaxis={"title": "session (in time order)", "type": "category"}, legend={"orientation": "h", "y": -0.25},
-        margin={"t": 60, "b": 40}, hovermode="x unified",
+        title=safe_text(title),
+        yaxis={"range": [0, 1.02], "title": "share / probability", "tickformat": ".0%"},
+        xaxis={"title": "session (in time order)", "type": "category"},
+        legend={"orientation": "h", "y": -0.25},
+        margin={"t": 60, "b": 40},
+        hovermode="x unified",
     )
     return fig
 
@@ -106,8 +121,14 @@ def advice_figure(
     names = [safe_text(s) for s in sessions]
     fig = make_subplots(rows=1, cols=1)
     if not rows:
-        fig.add_annotation(text="No advice in these sessions (no stroke rated novice).", showarrow=False,
-                           x=0.5, y=0.5, xref="paper", yref="paper")
+        fig.add_annotation(
+            text="No advice in these sessions (no stroke rated novice).",
+            showarrow=False,
+            x=0.5,
+            y=0.5,
+            xref="paper",
+            yref="paper",
+        )
         fig.update_layout(title=safe_text(title), xaxis={"visible": False}, yaxis={"visible": False})
         return fig
     labels = labels or {}
@@ -118,12 +139,23 @@ def advice_figure(
         denominators = np.maximum(np.asarray(novice_strokes, dtype=float), 1.0)
         z = z / denominators
         text = [[f"{v:.0%}" for v in row] for row in z]
-    fig.add_trace(go.Heatmap(
-        z=z, x=names, y=row_names, text=text, texttemplate="%{text}", colorscale="Purples", showscale=False,
-        hovertemplate="%{y}<br>%{x}: %{text}<extra></extra>",
-    ))
+    fig.add_trace(
+        go.Heatmap(
+            z=z,
+            x=names,
+            y=row_names,
+            text=text,
+            texttemplate="%{text}",
+            colorscale="Purples",
+            showscale=False,
+            hovertemplate="%{y}<br>%{x}: %{text}<extra></extra>",
+        )
+    )
     fig.update_layout(
-        title=safe_text(title), xaxis={"title": "session (in time order)", "type": "category"},
-        yaxis={"autorange": "reversed"}, margin={"t": 60, "l": 10}, height=140 + 36 * len(rows),
+        title=safe_text(title),
+        xaxis={"title": "session (in time order)", "type": "category"},
+        yaxis={"autorange": "reversed"},
+        margin={"t": 60, "l": 10},
+        height=140 + 36 * len(rows),
     )
     return fig

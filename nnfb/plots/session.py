@@ -81,8 +81,13 @@ def probability_timeline(
     fig = go.Figure()
     fig.add_trace(
         go.Scatter(
-            x=x[order], y=p[order], mode="lines", name="session", line={"color": "#9e9e9e", "width": 1},
-            hoverinfo="skip", showlegend=False,
+            x=x[order],
+            y=p[order],
+            mode="lines",
+            name="session",
+            line={"color": "#9e9e9e", "width": 1},
+            hoverinfo="skip",
+            showlegend=False,
         )
     )
     for label, mask, marker in (
@@ -91,13 +96,21 @@ def probability_timeline(
     ):
         fig.add_trace(
             go.Scatter(
-                x=x[mask], y=p[mask], mode="markers", name=label, marker=marker,
-                customdata=ids_array[mask], hovertemplate=hover,
+                x=x[mask],
+                y=p[mask],
+                mode="markers",
+                name=label,
+                marker=marker,
+                customdata=ids_array[mask],
+                hovertemplate=hover,
             )
         )
     fig.add_hline(
-        y=threshold, line_dash="dash", line_color="#555555",
-        annotation_text=f"expert threshold {threshold:g}", annotation_position="top left",
+        y=threshold,
+        line_dash="dash",
+        line_color="#555555",
+        annotation_text=f"expert threshold {threshold:g}",
+        annotation_position="top left",
     )
     n_novice = int(flags.sum())
     default_title = f"Expert probability per stroke ({n_novice} of {p.size} novice)"
@@ -152,22 +165,39 @@ def feature_ranges(
             median = float(np.median(training_X[expert, j]))
             fig.add_trace(
                 go.Scatter(
-                    x=[-0.45, 0.45], y=[median, median], mode="lines", name="expert median",
-                    line={"color": EXPERT_COLOR, "dash": "dash", "width": 2}, legendgroup="median",
-                    showlegend=first, hovertemplate=f"expert median: {median:.4g}<extra></extra>",
+                    x=[-0.45, 0.45],
+                    y=[median, median],
+                    mode="lines",
+                    name="expert median",
+                    line={"color": EXPERT_COLOR, "dash": "dash", "width": 2},
+                    legendgroup="median",
+                    showlegend=first,
+                    hovertemplate=f"expert median: {median:.4g}<extra></extra>",
                 ),
-                row=row, col=col,
+                row=row,
+                col=col,
             )
         fig.add_trace(
             go.Box(
-                y=session_X[:, j], x=np.zeros(session_X.shape[0]), name="session", legendgroup="session",
-                showlegend=first, boxpoints="all", jitter=0.5, pointpos=0, width=0.5,
-                marker={"color": SESSION_COLOR, "size": 4, "opacity": 0.7}, line={"color": SESSION_COLOR},
-                fillcolor="rgba(44, 127, 184, 0.15)", customdata=ids,
-                hovertemplate=("stroke %{customdata}: %{y:.4g}<extra></extra>" if ids is not None
-                               else "%{y:.4g}<extra></extra>"),
+                y=session_X[:, j],
+                x=np.zeros(session_X.shape[0]),
+                name="session",
+                legendgroup="session",
+                showlegend=first,
+                boxpoints="all",
+                jitter=0.5,
+                pointpos=0,
+                width=0.5,
+                marker={"color": SESSION_COLOR, "size": 4, "opacity": 0.7},
+                line={"color": SESSION_COLOR},
+                fillcolor="rgba(44, 127, 184, 0.15)",
+                customdata=ids,
+                hovertemplate=(
+                    "stroke %{customdata}: %{y:.4g}<extra></extra>" if ids is not None else "%{y:.4g}<extra></extra>"
+                ),
             ),
-            row=row, col=col,
+            row=row,
+            col=col,
         )
         fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, row=row, col=col)
     fig.update_layout(title="Session features against the expert range (training data)", boxmode="overlay")
@@ -221,31 +251,59 @@ def stroke_profile(
                 continue
             fig.add_trace(
                 go.Violin(
-                    y=training_X[rows, j], x0=0, name=f"{label} strokes", side=side, width=0.9,
-                    line={"color": color}, fillcolor=color, opacity=0.35, points=False, spanmode="hard",
-                    meanline={"visible": False}, legendgroup=label, showlegend=first, hoverinfo="skip",
+                    y=training_X[rows, j],
+                    x0=0,
+                    name=f"{label} strokes",
+                    side=side,
+                    width=0.9,
+                    line={"color": color},
+                    fillcolor=color,
+                    opacity=0.35,
+                    points=False,
+                    spanmode="hard",
+                    meanline={"visible": False},
+                    legendgroup=label,
+                    showlegend=first,
+                    hoverinfo="skip",
                 ),
-                row=row, col=col,
+                row=row,
+                col=col,
             )
         unit = f" {safe_text(specs[j].unit)}" if specs[j].unit else ""
         fig.add_trace(
             go.Scatter(
-                x=[0], y=[stroke[j]], mode="markers", name="this stroke", legendgroup="stroke", showlegend=first,
-                marker={"symbol": "diamond", "size": 12, "color": SESSION_COLOR, "line": {"color": "white", "width": 1}},
+                x=[0],
+                y=[stroke[j]],
+                mode="markers",
+                name="this stroke",
+                legendgroup="stroke",
+                showlegend=first,
+                marker={
+                    "symbol": "diamond",
+                    "size": 12,
+                    "color": SESSION_COLOR,
+                    "line": {"color": "white", "width": 1},
+                },
                 hovertemplate=f"this stroke: %{{y:.4g}}{unit}<extra></extra>",
             ),
-            row=row, col=col,
+            row=row,
+            col=col,
         )
         if goal is not None and not math.isclose(goal[j], stroke[j], rel_tol=1e-9, abs_tol=1e-12):
             fig.add_trace(
                 go.Scatter(
-                    x=[0, 0], y=[stroke[j], goal[j]], mode="lines+markers", name="suggested",
-                    legendgroup="target", showlegend=not any(t.name == "suggested" for t in fig.data),
+                    x=[0, 0],
+                    y=[stroke[j], goal[j]],
+                    mode="lines+markers",
+                    name="suggested",
+                    legendgroup="target",
+                    showlegend=not any(t.name == "suggested" for t in fig.data),
                     line={"color": TARGET_COLOR, "width": 2, "dash": "dot"},
                     marker={"symbol": "star", "size": [0, 15], "color": TARGET_COLOR},
                     hovertemplate=f"suggested: %{{y:.4g}}{unit}<extra></extra>",
                 ),
-                row=row, col=col,
+                row=row,
+                col=col,
             )
         fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, row=row, col=col)
     fig.update_layout(title="This stroke against expert and novice strokes (training data)", violinmode="overlay")
@@ -266,11 +324,19 @@ def _add_band(fig: go.Figure, lo: float, hi: float, label: str, half_width: floa
     w = half_width
     fig.add_trace(
         go.Scatter(
-            x=[-w, w, w, -w, -w], y=[lo, lo, hi, hi, lo], fill="toself", mode="lines",
-            line={"width": 0}, fillcolor=BAND_COLOR, name=label, legendgroup=group,
-            showlegend=not listed, hovertemplate=f"{label}: {lo:.4g} – {hi:.4g}<extra></extra>",
+            x=[-w, w, w, -w, -w],
+            y=[lo, lo, hi, hi, lo],
+            fill="toself",
+            mode="lines",
+            line={"width": 0},
+            fillcolor=BAND_COLOR,
+            name=label,
+            legendgroup=group,
+            showlegend=not listed,
+            hovertemplate=f"{label}: {lo:.4g} – {hi:.4g}<extra></extra>",
         ),
-        row=row, col=col,
+        row=row,
+        col=col,
     )
 
 
@@ -279,7 +345,9 @@ def _bands(band, training_X: np.ndarray, expert: np.ndarray, m: int) -> tuple[np
     if band is not None:
         lower, upper = (np.asarray(side, dtype=float).reshape(-1) for side in band)
         if lower.size != m or upper.size != m:
-            raise InputError(f"The band has {lower.size}/{upper.size} values but the schema {m} features; give one each.")
+            raise InputError(
+                f"The band has {lower.size}/{upper.size} values but the schema {m} features; give one each."
+            )
         return lower, upper
     if not expert.any():
         return None
@@ -302,10 +370,11 @@ def _grid(titles: list[str], row_height: int) -> tuple[go.Figure, list[tuple[int
     # make_subplots requires vertical_spacing <= 1 / (rows - 1); keep gaps a constant ~70 px whatever the count.
     total = row_height * rows + 100
     spacing = min(70 / total, 1 / max(rows - 1, 1) * 0.9) if rows > 1 else 0.0
-    fig = make_subplots(rows=rows, cols=cols, subplot_titles=titles, vertical_spacing=spacing,
-                        horizontal_spacing=0.08)
+    fig = make_subplots(rows=rows, cols=cols, subplot_titles=titles, vertical_spacing=spacing, horizontal_spacing=0.08)
     fig.update_layout(
-        height=total, template="plotly_white", margin={"l": 50, "r": 20, "t": 80, "b": 60},
+        height=total,
+        template="plotly_white",
+        margin={"l": 50, "r": 20, "t": 80, "b": 60},
         # Below the panels: above them it collides with the figure title on narrow screens and paper.
         legend={"orientation": "h", "yanchor": "top", "y": -20 / total, "xanchor": "center", "x": 0.5},
     )

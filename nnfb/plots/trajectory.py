@@ -77,7 +77,7 @@ def trajectory_figure(
     n = len(xy)
     in_stroke = np.zeros(n, dtype=bool)
     for start, end in strokes:
-        in_stroke[start:end + 1] = True
+        in_stroke[start : end + 1] = True
     scale = colourscale(threshold)
     colours = sample_colorscale(scale, np.clip(p, 0.0, 1.0).tolist()) if len(p) else []
     fig = go.Figure()
@@ -85,33 +85,73 @@ def trajectory_figure(
     idle = np.where(in_stroke[:, None], np.nan, xy)
     step = max(1, int(np.ceil(n / MAX_IDLE_POINTS)))
     idle = idle[::step]
-    fig.add_trace(go.Scatter(
-        x=idle[:, 0], y=idle[:, 1], mode="lines", name="between strokes", line={"color": IDLE_COLOUR, "width": 1},
-        hoverinfo="skip", connectgaps=False,
-    ))
+    fig.add_trace(
+        go.Scatter(
+            x=idle[:, 0],
+            y=idle[:, 1],
+            mode="lines",
+            name="between strokes",
+            line={"color": IDLE_COLOUR, "width": 1},
+            hoverinfo="skip",
+            connectgaps=False,
+        )
+    )
     for k, (start, end) in enumerate(strokes):
-        seg = xy[start:end + 1]
+        seg = xy[start : end + 1]
         rated = "novice" if p[k] < threshold else "expert-like"
         label = f"stroke {safe_text(ids[k])}<br>expert probability {p[k]:.2f} ({rated})"
-        fig.add_trace(go.Scatter(
-            x=seg[:, 0], y=seg[:, 1], mode="lines", name=f"stroke {safe_text(ids[k])}", showlegend=False,
-            line={"color": colours[k], "width": 4}, hovertext=label, hoverinfo="text",
-        ))
+        fig.add_trace(
+            go.Scatter(
+                x=seg[:, 0],
+                y=seg[:, 1],
+                mode="lines",
+                name=f"stroke {safe_text(ids[k])}",
+                showlegend=False,
+                line={"color": colours[k], "width": 4},
+                hovertext=label,
+                hoverinfo="text",
+            )
+        )
     if len(strokes):
         starts = np.array([xy[s] for s, _ in strokes])
-        fig.add_trace(go.Scatter(
-            x=starts[:, 0], y=starts[:, 1], mode="markers", name="stroke start", showlegend=False,
-            marker={"size": 7, "color": p, "colorscale": scale, "cmin": 0.0, "cmax": 1.0,
+        fig.add_trace(
+            go.Scatter(
+                x=starts[:, 0],
+                y=starts[:, 1],
+                mode="markers",
+                name="stroke start",
+                showlegend=False,
+                marker={
+                    "size": 7,
+                    "color": p,
+                    "colorscale": scale,
+                    "cmin": 0.0,
+                    "cmax": 1.0,
                     "line": {"color": "#333333", "width": 0.5},
-                    "colorbar": {"title": {"text": "expert<br>probability"}, "tickvals": [0, threshold, 1],
-                                 "ticktext": ["0 novice", f"{threshold:g}", "1 expert"]}},
-            hovertext=[f"start of stroke {safe_text(i)}" for i in ids], hoverinfo="text",
-        ))
+                    "colorbar": {
+                        "title": {"text": "expert<br>probability"},
+                        "tickvals": [0, threshold, 1],
+                        "ticktext": ["0 novice", f"{threshold:g}", "1 expert"],
+                    },
+                },
+                hovertext=[f"start of stroke {safe_text(i)}" for i in ids],
+                hoverinfo="text",
+            )
+        )
     fig.update_layout(
-        title={"text": safe_text(title)}, height=height, margin={"l": 60, "r": 20, "t": 60, "b": 50},
-        plot_bgcolor="white", legend={"orientation": "h", "y": -0.12},
+        title={"text": safe_text(title)},
+        height=height,
+        margin={"l": 60, "r": 20, "t": 60, "b": 50},
+        plot_bgcolor="white",
+        legend={"orientation": "h", "y": -0.12},
         xaxis={"title": {"text": "along the plane (mm)"}, "showgrid": True, "gridcolor": "#eeeeee", "zeroline": False},
-        yaxis={"title": {"text": "across the plane (mm)"}, "showgrid": True, "gridcolor": "#eeeeee", "zeroline": False,
-               "scaleanchor": "x", "scaleratio": 1},
+        yaxis={
+            "title": {"text": "across the plane (mm)"},
+            "showgrid": True,
+            "gridcolor": "#eeeeee",
+            "zeroline": False,
+            "scaleanchor": "x",
+            "scaleratio": 1,
+        },
     )
     return fig

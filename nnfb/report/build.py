@@ -85,8 +85,19 @@ def build_report(
     summary = _summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
     debrief = _debrief(summary, run, primary, ranges, chosen, points, note, session_date)
     warnings = tuple(dict.fromkeys((*run.warnings, *session.warnings, *_source_warnings(settings))))
-    return Report(summary, tuple(run.results), settings, bundle.schema, strokes, session.X, ranges, warnings,
-                  training, debrief, chosen)
+    return Report(
+        summary,
+        tuple(run.results),
+        settings,
+        bundle.schema,
+        strokes,
+        session.X,
+        ranges,
+        warnings,
+        training,
+        debrief,
+        chosen,
+    )
 
 
 def feedback_in_chunks(

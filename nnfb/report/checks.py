@@ -70,7 +70,9 @@ def _check_date(text: str | None) -> str | None:
     try:
         return date.fromisoformat(str(text)).isoformat()
     except ValueError:
-        raise InputError(f"Session date {quote(text)} is not a date; write it as YYYY-MM-DD, e.g. 2024-03-01.") from None
+        raise InputError(
+            f"Session date {quote(text)} is not a date; write it as YYYY-MM-DD, e.g. 2024-03-01."
+        ) from None
 
 
 def _session_point(item: HistoryItem) -> SessionPoint:

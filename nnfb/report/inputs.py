@@ -68,9 +68,17 @@ class StrokeDecision:
         return "educator" if self.action == "edit" else self.method
 
     def to_dict(self) -> dict[str, Any]:
-        return {"row": self.row, "stroke": self.stroke, "action": self.action, "suggested_by": self.suggested_by,
-                "method": self.method, "changes": [c.to_dict() for c in self.changes], "note": self.note,
-                "educator": self.educator, "decided_at": self.decided_at}
+        return {
+            "row": self.row,
+            "stroke": self.stroke,
+            "action": self.action,
+            "suggested_by": self.suggested_by,
+            "method": self.method,
+            "changes": [c.to_dict() for c in self.changes],
+            "note": self.note,
+            "educator": self.educator,
+            "decided_at": self.decided_at,
+        }
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> StrokeDecision:
@@ -104,7 +112,9 @@ class SessionPoint:
         except (TypeError, ValueError):
             share = math.nan
         if not 0.0 <= share <= 1.0:
-            raise InputError(f"Session {quote(self.name)}: a novice share is between 0 and 1, got {quote(self.novice_share)}.")
+            raise InputError(
+                f"Session {quote(self.name)}: a novice share is between 0 and 1, got {quote(self.novice_share)}."
+            )
         object.__setattr__(self, "novice_share", share)
 
     def to_dict(self) -> dict[str, Any]:
@@ -134,15 +144,24 @@ class ReportSource:
 
     def __post_init__(self) -> None:
         if (self.model_dir is None) == (self.training is None):
-            raise InputError("A report's model comes from a stored bundle (model_dir) or a training table "
-                             "(training): give exactly one.")
+            raise InputError(
+                "A report's model comes from a stored bundle (model_dir) or a training table "
+                "(training): give exactly one."
+            )
         if self.train_rows is not None and (self.model_dir is not None or self.train_rows < 1):
             raise InputError("train_rows is a positive number of strokes of the training table (with training=).")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"model_dir": self.model_dir, "training": self.training, "train_rows": self.train_rows,
-                "model_seed": self.model_seed, "schema": self.schema, "session": self.session,
-                "picked": self.picked, "reference": self.reference}
+        return {
+            "model_dir": self.model_dir,
+            "training": self.training,
+            "train_rows": self.train_rows,
+            "model_seed": self.model_seed,
+            "schema": self.schema,
+            "session": self.session,
+            "picked": self.picked,
+            "reference": self.reference,
+        }
 
 
 def _text_input(value: Any, what: str, limit: int | None = None) -> str:

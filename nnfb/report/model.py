@@ -46,8 +46,13 @@ class Advice:
         return f"{self.text} — {self.share:.0%} of novice strokes"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"feature": self.feature, "direction": self.direction, "text": self.text, "count": self.count,
-                "share": self.share}
+        return {
+            "feature": self.feature,
+            "direction": self.direction,
+            "text": self.text,
+            "count": self.count,
+            "share": self.share,
+        }
 
 
 @dataclass(frozen=True)
@@ -67,9 +72,16 @@ class ExpertRange:
     median: float | None
 
     def to_dict(self) -> dict[str, Any]:
-        return {"feature": self.feature, "unit": self.unit, "lower": self.lower, "upper": self.upper,
-                "source": self.source, "experts": list(self.experts), "valid": list(self.valid),
-                "median": self.median}
+        return {
+            "feature": self.feature,
+            "unit": self.unit,
+            "lower": self.lower,
+            "upper": self.upper,
+            "source": self.source,
+            "experts": list(self.experts),
+            "valid": list(self.valid),
+            "median": self.median,
+        }
 
 
 @dataclass(frozen=True)
@@ -89,9 +101,14 @@ class OutcomeCounts:
         return self.smaller_preferred + self.not_reached + self.no_change
 
     def to_dict(self) -> dict[str, Any]:
-        return {"method": self.method, "n_searched": self.n_searched, "reached": self.reached,
-                "smaller_preferred": self.smaller_preferred, "not_reached": self.not_reached,
-                "no_change": self.no_change}
+        return {
+            "method": self.method,
+            "n_searched": self.n_searched,
+            "reached": self.reached,
+            "smaller_preferred": self.smaller_preferred,
+            "not_reached": self.not_reached,
+            "no_change": self.no_change,
+        }
 
 
 @dataclass(frozen=True)
@@ -110,9 +127,15 @@ class SessionInfo:
         return self.n_novice / self.n_strokes if self.n_strokes else 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        return {"participant": self.participant, "session": self.session, "n_strokes": self.n_strokes,
-                "n_novice": self.n_novice, "novice_share": self.novice_share, "time_start": self.time_start,
-                "time_end": self.time_end}
+        return {
+            "participant": self.participant,
+            "session": self.session,
+            "n_strokes": self.n_strokes,
+            "n_novice": self.n_novice,
+            "novice_share": self.novice_share,
+            "time_start": self.time_start,
+            "time_end": self.time_end,
+        }
 
 
 @dataclass(frozen=True)
@@ -133,11 +156,21 @@ class CoachingPoint:
     example_p_after: float
 
     def to_dict(self) -> dict[str, Any]:
-        return {"feature": self.feature, "direction": self.direction, "count": self.count, "share": self.share,
-                "range": None if self.range is None else self.range.to_dict(),
-                "example": {"row": self.example_row, "stroke": self.example_stroke,
-                            "message": self.example_message, "outcome": self.example_outcome,
-                            "p_expert_before": self.example_p_before, "p_expert_after": self.example_p_after}}
+        return {
+            "feature": self.feature,
+            "direction": self.direction,
+            "count": self.count,
+            "share": self.share,
+            "range": None if self.range is None else self.range.to_dict(),
+            "example": {
+                "row": self.example_row,
+                "stroke": self.example_stroke,
+                "message": self.example_message,
+                "outcome": self.example_outcome,
+                "p_expert_before": self.example_p_before,
+                "p_expert_after": self.example_p_after,
+            },
+        }
 
 
 @dataclass(frozen=True)

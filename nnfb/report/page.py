@@ -57,22 +57,40 @@ def page_view(report: Report) -> PageView:
         debrief=None if report.debrief is None else debrief_view(report),
         cards=_cards(report),
         sessions=tuple(
-            SessionRow(_text(i.participant) or "–", _text(i.session) or "–", i.n_strokes,
-                       f"{i.n_novice} ({_pct(i.novice_share)})")
+            SessionRow(
+                _text(i.participant) or "–",
+                _text(i.session) or "–",
+                i.n_strokes,
+                f"{i.n_novice} ({_pct(i.novice_share)})",
+            )
             for i in s.session_list
-        ) if s.scope == "trainee" else (),
-        scope_note=(f"This report covers all {len(s.session_list)} session(s) of trainee "
-                    f"{', '.join(s.participants) or '–'} in {s.session_name}." if s.scope == "trainee" else None),
+        )
+        if s.scope == "trainee"
+        else (),
+        scope_note=(
+            f"This report covers all {len(s.session_list)} session(s) of trainee "
+            f"{', '.join(s.participants) or '–'} in {s.session_name}."
+            if s.scope == "trainee"
+            else None
+        ),
         primary_method=method_name(s.primary_method),
         n_searched=s.n_searched,
         n_no_change=s.n_no_change,
         outcomes=tuple(
-            OutcomeRow(method_name(o.method), o.n_searched, o.reached, o.not_reaching, o.smaller_preferred,
-                       o.not_reached, o.no_change)
+            OutcomeRow(
+                method_name(o.method),
+                o.n_searched,
+                o.reached,
+                o.not_reaching,
+                o.smaller_preferred,
+                o.not_reached,
+                o.no_change,
+            )
             for o in s.outcomes
         ),
-        advice=tuple(AdviceLine(f"{max(a.share, 0.01) * 100:.0f}", a.text, _pct(a.share), a.count)
-                     for a in s.advice[:8]),
+        advice=tuple(
+            AdviceLine(f"{max(a.share, 0.01) * 100:.0f}", a.text, _pct(a.share), a.count) for a in s.advice[:8]
+        ),
         ranges_note=_ranges_note(report),
         has_time=has_time,
         stroke_head=head,
@@ -123,12 +141,16 @@ def _ranges_note(report: Report) -> str:
     sources = {r.source for r in report.expert_ranges}
     where = "" if report.reference is None else f" Dashed: the experts' median in {report.reference.name}."
     if sources == {"experts"}:
-        return (f"Shaded: the experts' range ({percentile_span(quantile)} of the expert strokes the model was trained "
-                f"on) — the range every suggestion was kept in.{where} Boxes: this session.")
+        return (
+            f"Shaded: the experts' range ({percentile_span(quantile)} of the expert strokes the model was trained "
+            f"on) — the range every suggestion was kept in.{where} Boxes: this session."
+        )
     custom = [f"{r.feature}: {range_source(r.source, quantile)}" for r in report.expert_ranges if r.source != "experts"]
-    return ("Shaded: the allowed range every suggestion was kept in — the experts' "
-            f"{percentile_span(quantile)} except where it was set otherwise ({'; '.join(custom)}).{where} "
-            "Boxes: this session.")
+    return (
+        "Shaded: the allowed range every suggestion was kept in — the experts' "
+        f"{percentile_span(quantile)} except where it was set otherwise ({'; '.join(custom)}).{where} "
+        "Boxes: this session."
+    )
 
 
 def _range_rows(report: Report, wording: Wording) -> tuple[RangeRow, ...]:
@@ -137,12 +159,22 @@ def _range_rows(report: Report, wording: Wording) -> tuple[RangeRow, ...]:
     rows = []
     for r in report.expert_ranges:
         b = bounds.get(r.feature, {})
-        may = "derived (moves with its inputs)" if b.get("derived") else ("yes" if b.get("mutable", True)
-                                                                          else "no (frozen)")
-        rows.append(RangeRow(
-            r.feature, r.unit, wording.expert_span(r.feature, *r.valid), wording.expert_span(r.feature, *r.experts),
-            wording.expert_span(r.feature, r.lower, r.upper), range_source(r.source, quantile), may,
-        ))
+        may = (
+            "derived (moves with its inputs)"
+            if b.get("derived")
+            else ("yes" if b.get("mutable", True) else "no (frozen)")
+        )
+        rows.append(
+            RangeRow(
+                r.feature,
+                r.unit,
+                wording.expert_span(r.feature, *r.valid),
+                wording.expert_span(r.feature, *r.experts),
+                wording.expert_span(r.feature, r.lower, r.upper),
+                range_source(r.source, quantile),
+                may,
+            )
+        )
     return tuple(rows)
 
 
@@ -156,8 +188,13 @@ def _stroke_table(report: Report, has_time: bool, wording: Wording) -> tuple[tup
     others = [m for m in report.summary.methods if m != primary]
     head = ["#", "stroke"] + (["time (s)"] if has_time else []) + ["confidence"]
     head += [specs[n].label + (f" ({specs[n].unit})" if specs[n].unit else "") for n in names]
-    head += [f"{method_name(primary)} suggestion", "outcome", "confidence before → after", "top drivers",
-             "best alternative"]
+    head += [
+        f"{method_name(primary)} suggestion",
+        "outcome",
+        "confidence before → after",
+        "top drivers",
+        "best alternative",
+    ]
     head += [method_name(m) for m in others]
     if report.decisions:
         head += ["educator's decision"]
@@ -167,8 +204,10 @@ def _stroke_table(report: Report, has_time: bool, wording: Wording) -> tuple[tup
         main = results.get(primary)
         changed = {c.feature: c for c in main.changes} if main else {}
         values = tuple(
-            ValueCell(_number(wording, n, float(report.values[i, j])),
-                      _number(wording, n, changed[n].to_value) if n in changed else None)
+            ValueCell(
+                _number(wording, n, float(report.values[i, j])),
+                _number(wording, n, changed[n].to_value) if n in changed else None,
+            )
             for j, n in enumerate(names)
         )
         searched = main is not None and main.predicted_novice
@@ -259,9 +298,14 @@ def _settings(st: Mapping[str, Any]) -> tuple[tuple[str, str], ...]:
     else:
         rows = source.get("train_rows")
         subset = f"a random {rows:,} of its strokes" if rows else "all its strokes"
-        model = f"trained on {source.get('training') or training.get('source')} ({subset}, seed {source.get('model_seed')})"
-    advice = ("the data's valid range (the paper's behaviour)" if st.get("advice_range") == "data"
-              else f"the experts' {percentile_span(quantile)}")
+        model = (
+            f"trained on {source.get('training') or training.get('source')} ({subset}, seed {source.get('model_seed')})"
+        )
+    advice = (
+        "the data's valid range (the paper's behaviour)"
+        if st.get("advice_range") == "data"
+        else f"the experts' {percentile_span(quantile)}"
+    )
     rows_: list[tuple[str, Any]] = [
         ("Methods", ", ".join(st.get("methods", []))),
         ("Primary method", st.get("primary_method")),
@@ -292,13 +336,23 @@ def stroke_table(report: Report) -> pd.DataFrame:
     for r in view.strokes:
         cells = [r.number, r.stroke] + ([r.time] if view.has_time else []) + [r.p_expert]
         cells += [v.text if v.target is None else f"{v.text} → {v.target}" for v in r.values]
-        cells += [r.message, (("✓ " if r.outcome_kind == "reached" else "✗ ") + r.outcome) if r.outcome else "",
-                  r.confidence, r.drivers, r.alternative]
+        cells += [
+            r.message,
+            (("✓ " if r.outcome_kind == "reached" else "✗ ") + r.outcome) if r.outcome else "",
+            r.confidence,
+            r.drivers,
+            r.alternative,
+        ]
         cells += [b.text + (f" → {b.p_after}" if b.p_after is not None else "") for b in r.baselines]
         if report.decisions:
             d = r.decision
-            cells.append("" if d is None else " ".join(x for x in (d.text, f"Note: {d.note}" if d.note else "",
-                                                                    f"({d.who})" if d.who else "") if x))
+            cells.append(
+                ""
+                if d is None
+                else " ".join(
+                    x for x in (d.text, f"Note: {d.note}" if d.note else "", f"({d.who})" if d.who else "") if x
+                )
+            )
         rows.append(cells)
     return pd.DataFrame(rows, columns=_unique(head))
 

@@ -60,14 +60,20 @@ def debrief_view(report: Report) -> DebriefView:
         bars=_bars(report, d),
         outcome=_outcome_text(d, s.primary_method),
         coaching=tuple(_coaching_view(i, c, report, wording) for i, c in enumerate(d.coaching, start=1)),
-        no_coaching=None if d.coaching else (
-            "No stroke of this session was rated novice: nothing to coach." if not d.n_novice else
-            "No change within the allowed ranges helps the novice strokes; see the drivers in the stroke table."),
+        no_coaching=None
+        if d.coaching
+        else (
+            "No stroke of this session was rated novice: nothing to coach."
+            if not d.n_novice
+            else "No change within the allowed ranges helps the novice strokes; see the drivers in the stroke table."
+        ),
         decisions=_decisions_text(d),
         decision_lines=_decision_lines(report, wording),
         note=d.note,
-        footer=(f"nnfb {__version__} · model {_text(report.settings.get('model_id'))} · confidence: how sure the "
-                f"model is that a stroke is expert-like (novice below {NOVICE_THRESHOLD:g})."),
+        footer=(
+            f"nnfb {__version__} · model {_text(report.settings.get('model_id'))} · confidence: how sure the "
+            f"model is that a stroke is expert-like (novice below {NOVICE_THRESHOLD:g})."
+        ),
     )
 
 
@@ -84,13 +90,26 @@ def _trend(d: Debrief) -> tuple[str, str]:
     when = f", {previous.date}" if previous.date else ""
     points = abs(change) * 100
     if abs(change) < SAME_SHARE:
-        text, kind = f"About the same as the previous session ({previous.name}{when}: {_pct(previous.novice_share)})", "same"
+        text, kind = (
+            f"About the same as the previous session ({previous.name}{when}: {_pct(previous.novice_share)})",
+            "same",
+        )
     elif change < 0:
-        text, kind = (f"Better: {points:.0f} points fewer novice strokes than the previous session "
-                      f"({previous.name}{when}: {_pct(previous.novice_share)})"), "better"
+        text, kind = (
+            (
+                f"Better: {points:.0f} points fewer novice strokes than the previous session "
+                f"({previous.name}{when}: {_pct(previous.novice_share)})"
+            ),
+            "better",
+        )
     else:
-        text, kind = (f"Worse: {points:.0f} points more novice strokes than the previous session "
-                      f"({previous.name}{when}: {_pct(previous.novice_share)})"), "worse"
+        text, kind = (
+            (
+                f"Worse: {points:.0f} points more novice strokes than the previous session "
+                f"({previous.name}{when}: {_pct(previous.novice_share)})"
+            ),
+            "worse",
+        )
     if len(d.history) > 1:
         first = d.history[0]
         text += f"; {_pct(first.novice_share)} in the first of the {len(d.history)} earlier sessions given"
@@ -102,22 +121,31 @@ def _bars(report: Report, d: Debrief) -> tuple[Bar, ...]:
     if s.scope == "trainee" and len(s.session_list) > 1:
         points = [(_text(i.session) or "–", i.novice_share, False) for i in s.session_list]
     else:
-        points = [(p.name + (f" ({p.date})" if p.date else ""), p.novice_share, False)
-                  for p in d.history[-MAX_TREND_BARS:]]
+        points = [
+            (p.name + (f" ({p.date})" if p.date else ""), p.novice_share, False) for p in d.history[-MAX_TREND_BARS:]
+        ]
         if points:
             now = ", ".join(d.sessions) or "this session"
             points.append((now + (f" ({d.session_date})" if d.session_date else ""), d.novice_share, True))
-    return tuple(Bar(label, f"{max(share, 0.005) * 100:.0f}", _pct(share), current)
-                 for label, share, current in points[-(MAX_TREND_BARS + 1):])
+    return tuple(
+        Bar(label, f"{max(share, 0.005) * 100:.0f}", _pct(share), current)
+        for label, share, current in points[-(MAX_TREND_BARS + 1) :]
+    )
 
 
 def _outcome_text(d: Debrief, primary: str) -> str:
     o = d.outcomes
     if o is None or not o.n_searched:
         return "No stroke needed a suggestion."
-    rest = [f"{n} {OUTCOME_WORDS[k]}" for k, n in
-            (("not_reached", o.not_reached), ("smaller_preferred", o.smaller_preferred), ("no_change", o.no_change))
-            if n]
+    rest = [
+        f"{n} {OUTCOME_WORDS[k]}"
+        for k, n in (
+            ("not_reached", o.not_reached),
+            ("smaller_preferred", o.smaller_preferred),
+            ("no_change", o.no_change),
+        )
+        if n
+    ]
     text = f"{method_name(primary)}'s suggestions: {o.reached} of {o.n_searched} novice strokes reach expert"
     if o.not_reaching:
         text += f"; {o.not_reaching} do not ({', '.join(rest)})"
@@ -138,8 +166,10 @@ def _coaching_view(number: int, c: CoachingPoint, report: Report, wording: Wordi
         title=f"{c.direction.capitalize()} {spec.label}",
         target=target,
         applied=f"Advised for {c.count} of {n_searched} novice strokes ({_pct(c.share)}).",
-        example=(f"Example: stroke {c.example_stroke}{when} — confidence {c.example_p_before:.2f} → "
-                 f"{c.example_p_after:.2f}, {outcome}:"),
+        example=(
+            f"Example: stroke {c.example_stroke}{when} — confidence {c.example_p_before:.2f} → "
+            f"{c.example_p_after:.2f}, {outcome}:"
+        ),
         message=c.example_message,
         kind="reached" if c.example_p_after >= NOVICE_THRESHOLD else "missed",
     )
@@ -153,7 +183,8 @@ def _target(r: ExpertRange | None, wording: Wording, quantile: float) -> str:
         text = f"Experts: {span} ({percentile_span(quantile)})"
     else:
         text = f"Allowed: {span} ({range_source(r.source, quantile)}); experts: " + wording.expert_span(
-            r.feature, *r.experts)
+            r.feature, *r.experts
+        )
     if r.median is not None and math.isfinite(r.median):
         text += f", median {wording.value(r.feature, r.median)}"
     return text + "."
@@ -171,8 +202,9 @@ def _decisions_text(d: Debrief) -> str | None:
 def _decision_lines(report: Report, wording: Wording) -> tuple[str, ...]:
     """The edited and annotated strokes, edits first (at most :data:`MAX_DEBRIEF_DECISIONS`; on paper one line each,
     the rest of a long note is in the stroke table)."""
-    chosen = sorted((d for d in report.decisions if d.action == "edit" or d.note),
-                    key=lambda d: (d.action != "edit", d.row))
+    chosen = sorted(
+        (d for d in report.decisions if d.action == "edit" or d.note), key=lambda d: (d.action != "edit", d.row)
+    )
     lines = []
     for d in chosen[:MAX_DEBRIEF_DECISIONS]:
         text = f"Stroke {d.stroke}: "

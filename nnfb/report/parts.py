@@ -58,8 +58,14 @@ def outcome_counts(results: Iterable[FeedbackResult], method: str) -> OutcomeCou
     """How ``method``'s suggestions for the strokes it searched (rated novice) ended."""
     searched = [r for r in results if r.method == method and r.predicted_novice]
     counts = Counter(r.outcome for r in searched)
-    return OutcomeCounts(method, len(searched), counts["reached"], counts["smaller_preferred"],
-                         counts["not_reached"], counts["no_change"])
+    return OutcomeCounts(
+        method,
+        len(searched),
+        counts["reached"],
+        counts["smaller_preferred"],
+        counts["not_reached"],
+        counts["no_change"],
+    )
 
 
 def _summary(
@@ -162,19 +168,27 @@ def _settings(
             upper = float(bundle.scaler.inverse_transform(constraints.upper[None, :])[0][j])
             entry = {"applied": [lower, upper], "experts": [lower, upper], "valid": [lower, upper], "source": "data"}
         effective[spec.name] = {
-            "lower": float(entry["applied"][0]), "upper": float(entry["applied"][1]), "unit": spec.unit,
-            "mutable": bool(constraints.mutable[j]), "derived": bool(derived[j]), "source": str(entry["source"]),
-            "experts": [float(v) for v in entry["experts"]], "valid": [float(v) for v in entry["valid"]],
+            "lower": float(entry["applied"][0]),
+            "upper": float(entry["applied"][1]),
+            "unit": spec.unit,
+            "mutable": bool(constraints.mutable[j]),
+            "derived": bool(derived[j]),
+            "source": str(entry["source"]),
+            "experts": [float(v) for v in entry["experts"]],
+            "valid": [float(v) for v in entry["valid"]],
         }
     params = recorded.get("method_params", {})
     primary_params = params.get(primary, {})
     if source is None:
-        source = ReportSource(training=str(bundle.training.get("source", "")),
-                              model_seed=bundle.training.get("random_state"))
+        source = ReportSource(
+            training=str(bundle.training.get("source", "")), model_seed=bundle.training.get("random_state")
+        )
     pick: dict[str, Any] = {}
     if len(groups) == 1 or scope == "trainee":
-        pick = {"participant": groups[0].participant if groups else None,
-                "session_id": groups[0].session if groups and scope != "trainee" else None}
+        pick = {
+            "participant": groups[0].participant if groups else None,
+            "session_id": groups[0].session if groups and scope != "trainee" else None,
+        }
     out = {
         **recorded,
         "methods": list(methods),
@@ -198,8 +212,12 @@ def _settings(
         "source": source.to_dict(),
         "scope": scope,
         "session": {"name": session.name, "sha256": session.content_hash, "n_strokes": len(session), **pick},
-        "reference": None if training is None else {
-            "name": training.name, "sha256": training.content_hash, "n_strokes": len(training),
+        "reference": None
+        if training is None
+        else {
+            "name": training.name,
+            "sha256": training.content_hash,
+            "n_strokes": len(training),
             "n_expert": 0 if training.labels is None else int((training.labels == EXPERT).sum()),
         },
         "schema": bundle.schema.to_dict(),
@@ -220,12 +238,18 @@ def _expert_ranges(bundle: ModelBundle, ranges: Mapping[str, Any]) -> tuple[Expe
         entry = features.get(spec.name)
         if entry is None:
             continue
-        out.append(ExpertRange(
-            spec.name, spec.unit, float(entry["applied"][0]), float(entry["applied"][1]), str(entry["source"]),
-            (float(entry["experts"][0]), float(entry["experts"][1])),
-            (float(entry["valid"][0]), float(entry["valid"][1])),
-            None if medians is None else float(medians[j]),
-        ))
+        out.append(
+            ExpertRange(
+                spec.name,
+                spec.unit,
+                float(entry["applied"][0]),
+                float(entry["applied"][1]),
+                str(entry["source"]),
+                (float(entry["experts"][0]), float(entry["experts"][1])),
+                (float(entry["valid"][0]), float(entry["valid"][1])),
+                None if medians is None else float(medians[j]),
+            )
+        )
     return tuple(out)
 
 
@@ -244,14 +268,27 @@ def _debrief(
     decided = {d.row: d for d in decisions}
     coaching = []
     for advice in summary.advice[:N_COACHING_POINTS]:
-        members = [r for r in searched if any((c.feature, c.direction) == (advice.feature, advice.direction)
-                                              for c in r.changes)]
+        members = [
+            r
+            for r in searched
+            if any((c.feature, c.direction) == (advice.feature, advice.direction) for c in r.changes)
+        ]
         example = _example(members, advice.feature, decided, primary)
-        coaching.append(CoachingPoint(
-            advice.feature, advice.direction, advice.count, advice.share, by_range.get(advice.feature),
-            example.row, example.stroke, example.message, example.outcome, example.p_expert_before,
-            example.p_expert_after,
-        ))
+        coaching.append(
+            CoachingPoint(
+                advice.feature,
+                advice.direction,
+                advice.count,
+                advice.share,
+                by_range.get(advice.feature),
+                example.row,
+                example.stroke,
+                example.message,
+                example.outcome,
+                example.p_expert_before,
+                example.p_expert_after,
+            )
+        )
     counts = Counter(d.action for d in decisions)
     return Debrief(
         participants=summary.participants,
@@ -270,10 +307,12 @@ def _debrief(
     )
 
 
-def _example(members: list[FeedbackResult], feature: str, decided: Mapping[int, StrokeDecision],
-             primary: str) -> FeedbackResult:
+def _example(
+    members: list[FeedbackResult], feature: str, decided: Mapping[int, StrokeDecision], primary: str
+) -> FeedbackResult:
     """A typical stroke for a coaching point: one the educator accepted, else one whose suggestion reaches expert
     (not rejected), with the median size of change among them."""
+
     def verdict(r: FeedbackResult) -> str | None:
         d = decided.get(r.row)
         return None if d is None or (d.action != "edit" and d.method != primary) else d.action

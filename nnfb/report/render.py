@@ -77,16 +77,21 @@ def report_to_html(report: Report, *, include_plotlyjs: bool = True) -> str:
     inline = [code for fragment in figures.values() for code in _inline_scripts(fragment)]
     hashes = dict.fromkeys(_script_hash(code) for code in (*scripts, *inline))
     csp = (
-        "default-src 'none'; script-src " + " ".join(f"'{h}'" for h in hashes)
+        "default-src 'none'; script-src "
+        + " ".join(f"'{h}'" for h in hashes)
         + "; style-src 'unsafe-inline'; img-src data: blob:; font-src data:; connect-src 'none'; "
         "base-uri 'none'; form-action 'none'; object-src 'none'"
     )
     # Markup: these are made here (constants, base64 digests, plotly's own output), never from the data.
-    return _environment().get_template(TEMPLATE).render(
-        page=page_view(report),
-        csp=Markup(csp),
-        scripts=[Markup(code) for code in scripts],
-        figures={name: Markup(fragment) for name, fragment in figures.items()},
+    return (
+        _environment()
+        .get_template(TEMPLATE)
+        .render(
+            page=page_view(report),
+            csp=Markup(csp),
+            scripts=[Markup(code) for code in scripts],
+            figures={name: Markup(fragment) for name, fragment in figures.items()},
+        )
     )
 
 
@@ -99,7 +104,10 @@ def report_to_debrief_html(report: Report) -> str:
 def render_report(report: Report, fmt: str) -> str:
     """The report as ``html``, ``csv`` or ``json`` text, or its one-page ``debrief`` (HTML)."""
     writers: dict[str, Callable[[Report], str]] = {
-        "html": report_to_html, "csv": report_to_csv, "json": report_to_json, "debrief": report_to_debrief_html,
+        "html": report_to_html,
+        "csv": report_to_csv,
+        "json": report_to_json,
+        "debrief": report_to_debrief_html,
     }
     if fmt not in writers:
         raise InputError(f"Unknown report format {quote(fmt)}; choose html, csv, json or debrief.")
@@ -138,8 +146,15 @@ def report_figures(report: Report) -> dict[str, go.Figure]:
     band = None
     if len(report.expert_ranges) == len(report.feature_names):
         band = ([r.lower for r in report.expert_ranges], [r.upper for r in report.expert_ranges])
-    ranges = feature_ranges(session_X, ref_X, ref_y, report.schema, stroke_ids=strokes["stroke"].tolist(),
-                            band=band, band_label=band_label(report))
+    ranges = feature_ranges(
+        session_X,
+        ref_X,
+        ref_y,
+        report.schema,
+        stroke_ids=strokes["stroke"].tolist(),
+        band=band,
+        band_label=band_label(report),
+    )
     return {"timeline": timeline, "ranges": ranges}
 
 
@@ -147,7 +162,9 @@ def _figure_html(fig: go.Figure, name: str) -> str:
     fig.update_layout(autosize=True, width=None)
     return str(
         fig.to_html(
-            full_html=False, include_plotlyjs=False, div_id=f"nnfb-{name}",
+            full_html=False,
+            include_plotlyjs=False,
+            div_id=f"nnfb-{name}",
             config={"displaylogo": False, "responsive": True, "modeBarButtonsToRemove": ["sendDataToCloud"]},
         )
     )

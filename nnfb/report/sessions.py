@@ -89,10 +89,13 @@ def select_sessions(
             return table
         chosen = [g for g in groups if g.participant == participant]
         if not chosen:
-            raise InputError(f"{quote(table.name)} has no participant {quote(participant)}; it holds {describe(groups)}.")
+            raise InputError(
+                f"{quote(table.name)} has no participant {quote(participant)}; it holds {describe(groups)}."
+            )
         return _subset(table, chosen, groups)
     chosen = [
-        g for g in groups
+        g
+        for g in groups
         if (participant is None or g.participant == participant) and (session is None or g.session == session)
     ]
     if not chosen:

@@ -82,12 +82,16 @@ def owned_filter(actor: Actor | None, alias: str, kind: str) -> tuple[str, list[
     assert actor is not None
     key = "hash" if kind == "model" else "fingerprint"
     action = "store_model" if kind == "model" else "store_table"
-    return (f"({alias}.owner = ? OR EXISTS (SELECT 1 FROM audit a WHERE a.action = '{action}' AND "
-            f"a.object = '{kind}:' || {alias}.{key} AND a.educator = ?))", [actor.username, actor.username])
+    return (
+        f"({alias}.owner = ? OR EXISTS (SELECT 1 FROM audit a WHERE a.action = '{action}' AND "
+        f"a.object = '{kind}:' || {alias}.{key} AND a.educator = ?))",
+        [actor.username, actor.username],
+    )
 
 
-def as_seen_by(conn: sqlite3.Connection, actor: Actor | None, kind: str, key: str, owner: str | None,
-               created_at: str | None) -> tuple[str | None, str | None]:
+def as_seen_by(
+    conn: sqlite3.Connection, actor: Actor | None, kind: str, key: str, owner: str | None, created_at: str | None
+) -> tuple[str | None, str | None]:
     """(owner, stored at) of a model or table row as ``actor`` may see it: the truth for the local install,
     administrators and the owner; for an educator who stored the same content after its owner, itself and the
     time it stored it (so nothing says that, or when, someone else did)."""
@@ -95,8 +99,10 @@ def as_seen_by(conn: sqlite3.Connection, actor: Actor | None, kind: str, key: st
         return owner, created_at
     assert actor is not None
     action = "store_model" if kind == "model" else "store_table"
-    row = conn.execute("SELECT MIN(at) FROM audit WHERE action = ? AND object = ? AND educator = ?",
-                       (action, f"{kind}:{key}", actor.username)).fetchone()
+    row = conn.execute(
+        "SELECT MIN(at) FROM audit WHERE action = ? AND object = ? AND educator = ?",
+        (action, f"{kind}:{key}", actor.username),
+    ).fetchone()
     return actor.username, row[0] if row else None
 
 

@@ -45,18 +45,30 @@ def _find(conn: sqlite3.Connection, username: str) -> Account | None:
 class AccountsPart(StoreBase):
     """Accounts and logins (see :class:`SessionStore`)."""
 
-    def create_account(self, username: str, password: str, *, role: str = "educator",
-                       display_name: str | None = None, actor: Actor | None = None) -> Account:
+    def create_account(
+        self,
+        username: str,
+        password: str,
+        *,
+        role: str = "educator",
+        display_name: str | None = None,
+        actor: Actor | None = None,
+    ) -> Account:
         """A new local account with a salted scrypt hash of ``password``; refused if the username is taken."""
         require_admin(actor, "create accounts")
         name, role = check_username(username), check_role(role)
         hashed = hash_password(check_password(password))  # slow on purpose: outside the write lock
         with self._write() as conn:
             if _find(conn, name) is not None:
-                raise InputError(f"There is an account {quote(name)} already; choose another username, or change "
-                                 "its password with 'python -m nnfb accounts passwd'.")
-            conn.execute("INSERT INTO educators (username, display_name, role, password_hash, created_at) "
-                         "VALUES (?, ?, ?, ?, ?)", (name, _display(display_name), role, hashed, self._now()))
+                raise InputError(
+                    f"There is an account {quote(name)} already; choose another username, or change "
+                    "its password with 'python -m nnfb accounts passwd'."
+                )
+            conn.execute(
+                "INSERT INTO educators (username, display_name, role, password_hash, created_at) "
+                "VALUES (?, ?, ?, ?, ?)",
+                (name, _display(display_name), role, hashed, self._now()),
+            )
             self._audit(conn, actor, "account_add", f"account:{name}", {"role": role, "local": True})
             return _find(conn, name)  # type: ignore[return-value]
 
@@ -122,10 +134,15 @@ class AccountsPart(StoreBase):
         with self._write() as conn:
             found = _find(conn, name)
             if found is None:
-                conn.execute("INSERT INTO educators (username, display_name, role, password_hash, created_at) "
-                             "VALUES (?, ?, 'educator', NULL, ?)", (name, _display(display_name), self._now()))
-                self._audit(conn, None, "account_add", f"account:{name}", {"role": "educator", "local": False},
-                            educator=name)
-            self._audit(conn, None, "login", f"account:{name}", {"ok": True, "method": "identity provider"},
-                        educator=name)
+                conn.execute(
+                    "INSERT INTO educators (username, display_name, role, password_hash, created_at) "
+                    "VALUES (?, ?, 'educator', NULL, ?)",
+                    (name, _display(display_name), self._now()),
+                )
+                self._audit(
+                    conn, None, "account_add", f"account:{name}", {"role": "educator", "local": False}, educator=name
+                )
+            self._audit(
+                conn, None, "login", f"account:{name}", {"ok": True, "method": "identity provider"}, educator=name
+            )
             return Actor(name, found.role if found else "educator")

@@ -44,27 +44,32 @@ def redact_audit(conn: sqlite3.Connection, code: str, session_ids: Sequence[int]
     ``[erased]``, and so does the source file name of an import of one of ``session_ids``."""
     pattern = trainee_pattern(code)
     erased = set(session_ids)
-    rows = conn.execute("SELECT id, action, detail_json FROM audit WHERE instr(lower(detail_json), lower(?)) > 0 "
-                        "OR action = 'import'", (code,)).fetchall()
+    rows = conn.execute(
+        "SELECT id, action, detail_json FROM audit WHERE instr(lower(detail_json), lower(?)) > 0 OR action = 'import'",
+        (code,),
+    ).fetchall()
     for row_id, action, text in rows:
         detail = json.loads(text or "{}")
         scrubbed = _scrub(detail, pattern)
         if action == "import" and erased & set(detail.get("created", []) + detail.get("existing", [])):
             scrubbed["source"] = ERASED
         if scrubbed != detail:
-            conn.execute("UPDATE audit SET detail_json = ? WHERE id = ?", (json.dumps(scrubbed, sort_keys=True),
-                                                                          row_id))
+            conn.execute(
+                "UPDATE audit SET detail_json = ? WHERE id = ?", (json.dumps(scrubbed, sort_keys=True), row_id)
+            )
 
 
 class AuditPart(StoreBase):
     """Reading the audit (see :class:`SessionStore`)."""
 
-    def audit_log(self, *, actor: Actor | None = None, action: str | None = None,
-                  limit: int | None = 1000) -> list[AuditEntry]:
+    def audit_log(
+        self, *, actor: Actor | None = None, action: str | None = None, limit: int | None = 1000
+    ) -> list[AuditEntry]:
         """Audit rows, newest first: every row for the local install and administrators, an educator's own
         rows for an educator. ``action`` keeps one kind; ``limit`` the newest rows (``None``: up to 100,000)."""
-        if limit is not None and (isinstance(limit, bool) or not isinstance(limit, int) or not
-                                  0 < limit <= MAX_AUDIT_ROWS):
+        if limit is not None and (
+            isinstance(limit, bool) or not isinstance(limit, int) or not 0 < limit <= MAX_AUDIT_ROWS
+        ):
             raise InputError(f"limit={limit!r} is not a whole number from 1 to {MAX_AUDIT_ROWS}.")
         clauses: list[str] = []
         params: list[Any] = []
@@ -77,7 +82,11 @@ class AuditPart(StoreBase):
             params.append(str(action))
         where = ("WHERE " + " AND ".join(clauses)) if clauses else ""
         with self._connect() as conn:
-            rows = conn.execute(f"SELECT id, at, educator, action, object, detail_json FROM audit {where} "
-                                "ORDER BY id DESC LIMIT ?", [*params, limit or MAX_AUDIT_ROWS]).fetchall()
-        return [AuditEntry(id=r[0], at=r[1], educator=r[2], action=r[3], object=r[4], detail=json.loads(r[5] or "{}"))
-                for r in rows]
+            rows = conn.execute(
+                f"SELECT id, at, educator, action, object, detail_json FROM audit {where} ORDER BY id DESC LIMIT ?",
+                [*params, limit or MAX_AUDIT_ROWS],
+            ).fetchall()
+        return [
+            AuditEntry(id=r[0], at=r[1], educator=r[2], action=r[3], object=r[4], detail=json.loads(r[5] or "{}"))
+            for r in rows
+        ]

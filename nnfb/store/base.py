@@ -29,8 +29,13 @@ class StoreBase:
     ``clock``: returns the current time as an aware ``datetime`` (default: now in UTC); tests move it forward.
     """
 
-    def __init__(self, path: str | os.PathLike[str] | None = None, *, retention_days: int | None = None,
-                 clock: Callable[[], datetime] | None = None) -> None:
+    def __init__(
+        self,
+        path: str | os.PathLike[str] | None = None,
+        *,
+        retention_days: int | None = None,
+        clock: Callable[[], datetime] | None = None,
+    ) -> None:
         self.path = resolve_db_path(path)
         self.retention_days = retention_days
         self.clock = clock
@@ -91,15 +96,31 @@ class StoreBase:
 
     # -- shared steps -----------------------------------------------------------------------------------------
 
-    def _audit(self, conn: sqlite3.Connection, actor: Actor | None, action: str, obj: str | None,
-               detail: dict[str, Any] | None = None, *, educator: str | None = None) -> None:
+    def _audit(
+        self,
+        conn: sqlite3.Connection,
+        actor: Actor | None,
+        action: str,
+        obj: str | None,
+        detail: dict[str, Any] | None = None,
+        *,
+        educator: str | None = None,
+    ) -> None:
         """One audit row, inside the caller's transaction (so it exists exactly when the change does)."""
-        conn.execute("INSERT INTO audit (at, educator, action, object, detail_json) VALUES (?, ?, ?, ?, ?)",
-                     (self._now(), educator if educator is not None else who(actor), action, obj,
-                      json.dumps(detail or {}, sort_keys=True, allow_nan=False)))
+        conn.execute(
+            "INSERT INTO audit (at, educator, action, object, detail_json) VALUES (?, ?, ?, ?, ?)",
+            (
+                self._now(),
+                educator if educator is not None else who(actor),
+                action,
+                obj,
+                json.dumps(detail or {}, sort_keys=True, allow_nan=False),
+            ),
+        )
 
-    def _session(self, conn: sqlite3.Connection, session_id: int, actor: Actor | None, *,
-                 deleted: bool = False) -> StoredSession:
+    def _session(
+        self, conn: sqlite3.Connection, session_id: int, actor: Actor | None, *, deleted: bool = False
+    ) -> StoredSession:
         """The session ``session_id`` if ``actor`` may see it (live, or in the bin with ``deleted=True``);
         otherwise the same "no stored session" error as for an id that does not exist."""
         where, params = session_filter(actor)
@@ -107,8 +128,11 @@ class StoreBase:
         found = select_sessions(conn, f"WHERE s.id = ? AND {state} AND {where}", [_session_id(session_id), *params])
         if not found:
             kind = "deleted session" if deleted else "stored session"
-            hint = ("'python -m nnfb sessions list --deleted' shows the deleted ones" if deleted
-                    else "'python -m nnfb sessions list' shows the stored ones")
+            hint = (
+                "'python -m nnfb sessions list --deleted' shows the deleted ones"
+                if deleted
+                else "'python -m nnfb sessions list' shows the stored ones"
+            )
             raise InputError(f"There is no {kind} {session_id} in {quote(str(self.path))}; {hint}.")
         return found[0]
 

@@ -23,21 +23,28 @@ def file_error(err: sqlite3.Error, path: Path) -> InputError | None:
     where = quote(str(path))
     name = getattr(err, "sqlite_errorname", "") or ""
     if name == "SQLITE_NOTADB" or "file is not a database" in str(err):
-        return InputError(f"{where} is not an SQLite database ({err}); give the path of an nnfb session "
-                          "library, or a new file name to create one.")
+        return InputError(
+            f"{where} is not an SQLite database ({err}); give the path of an nnfb session "
+            "library, or a new file name to create one."
+        )
     if name.startswith("SQLITE_CORRUPT") or "malformed" in str(err):
-        return InputError(f"The session library {where} is damaged (a corrupt page: {err}); restore it from a "
-                          "backup, or rescue what is readable with 'sqlite3 FILE .recover'.")
+        return InputError(
+            f"The session library {where} is damaged (a corrupt page: {err}); restore it from a "
+            "backup, or rescue what is readable with 'sqlite3 FILE .recover'."
+        )
     if name.startswith(("SQLITE_READONLY", "SQLITE_CANTOPEN")) or "readonly" in str(err):
-        return InputError(f"The session library {where} is read-only: it and its folder must be writable (SQLite "
-                          f"keeps {quote(path.name + '-wal')} and {quote(path.name + '-shm')} next to it); make "
-                          f"them writable, or copy the file to a writable folder and give that with --db or "
-                          f"{DB_ENV}.")
+        return InputError(
+            f"The session library {where} is read-only: it and its folder must be writable (SQLite "
+            f"keeps {quote(path.name + '-wal')} and {quote(path.name + '-shm')} next to it); make "
+            f"them writable, or copy the file to a writable folder and give that with --db or "
+            f"{DB_ENV}."
+        )
     if name == "SQLITE_FULL":
         return InputError(f"The disk holding the session library {where} is full; free some space and try again.")
     if name.startswith("SQLITE_IOERR"):
-        return InputError(f"The session library {where} cannot be read or written ({err}); check the disk and "
-                          "try again.")
+        return InputError(
+            f"The session library {where} cannot be read or written ({err}); check the disk and try again."
+        )
     return None
 
 
@@ -45,23 +52,29 @@ def open_connection(path: Path) -> sqlite3.Connection:
     """A new connection to ``path`` in autocommit mode (every transaction is an explicit :func:`transaction`)."""
     where = quote(str(path))
     if path.is_dir():
-        raise InputError(f"The session library {where} is a folder; give a database file path such as "
-                         f"{quote(str(path / 'sessions.db'))}.")
+        raise InputError(
+            f"The session library {where} is a folder; give a database file path such as "
+            f"{quote(str(path / 'sessions.db'))}."
+        )
     if path.exists() and not path.is_file():
         raise InputError(f"The session library {where} is not a regular file; give a database file path.")
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
     except OSError as err:
-        raise InputError(f"Cannot create the folder of the session library {where} ({err.strerror or err}); "
-                         f"choose another --db or set {DB_ENV}.") from err
+        raise InputError(
+            f"Cannot create the folder of the session library {where} ({err.strerror or err}); "
+            f"choose another --db or set {DB_ENV}."
+        ) from err
     if not path.exists() and not os.access(path.parent, os.W_OK):
-        raise InputError(f"Cannot create the session library {where}: its folder is read-only; choose another "
-                         f"--db or set {DB_ENV}.")
+        raise InputError(
+            f"Cannot create the session library {where}: its folder is read-only; choose another --db or set {DB_ENV}."
+        )
     try:
         conn = sqlite3.connect(path, timeout=BUSY_TIMEOUT_MS / 1000, isolation_level=None)
     except sqlite3.Error as err:
         raise file_error(err, path) or InputError(
-            f"Cannot open the session library {where}: {err}; choose another --db or set {DB_ENV}.") from err
+            f"Cannot open the session library {where}: {err}; choose another --db or set {DB_ENV}."
+        ) from err
     try:
         conn.execute(f"PRAGMA busy_timeout = {BUSY_TIMEOUT_MS}")
         conn.execute("PRAGMA foreign_keys = ON")
@@ -71,7 +84,8 @@ def open_connection(path: Path) -> sqlite3.Connection:
         conn.close()
         raise file_error(err, path) or InputError(
             f"{where} is not an SQLite database ({err}); give the path of an nnfb session library, or a new "
-            "file name to create one.") from err
+            "file name to create one."
+        ) from err
     return conn
 
 
@@ -102,8 +116,10 @@ def check_intact(conn: sqlite3.Connection, path: Path) -> None:
     except sqlite3.Error as err:
         raise file_error(err, path) or InputError(f"Cannot check {quote(str(path))}: {err}.") from err
     if problems != ["ok"]:
-        raise InputError(f"The session library {quote(str(path))} is damaged ({'; '.join(problems)[:200]}); "
-                         "restore it from a backup, or rescue what is readable with 'sqlite3 FILE .recover'.")
+        raise InputError(
+            f"The session library {quote(str(path))} is damaged ({'; '.join(problems)[:200]}); "
+            "restore it from a backup, or rescue what is readable with 'sqlite3 FILE .recover'."
+        )
     with _INTACT_LOCK:
         if len(_INTACT) > 10_000:  # one entry per state of a file: forget old states now and then
             _INTACT.clear()
@@ -118,8 +134,10 @@ def transaction(conn: sqlite3.Connection, path: Path) -> Iterator[sqlite3.Connec
     except sqlite3.OperationalError as err:
         if file_error(err, path) is not None:
             raise
-        raise InputError(f"The session library {quote(str(path))} stayed locked by another writer for "
-                         f"{BUSY_TIMEOUT_MS // 1000} s ({err}); try again.") from err
+        raise InputError(
+            f"The session library {quote(str(path))} stayed locked by another writer for "
+            f"{BUSY_TIMEOUT_MS // 1000} s ({err}); try again."
+        ) from err
     try:
         yield conn
     except BaseException:

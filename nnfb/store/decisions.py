@@ -29,8 +29,9 @@ from nnfb.text import quote
 ACTIONS = ("accept", "reject", "edit")
 MAX_NOTE = 4000
 _METHOD = re.compile(r"[a-z][a-z0-9_-]{0,31}")
-_COLUMNS = "d.id, d.session_id, d.position, st.stroke, d.method, d.action, d.changes_json, d.note, d.educator, " \
-           "d.created_at"
+_COLUMNS = (
+    "d.id, d.session_id, d.position, st.stroke, d.method, d.action, d.changes_json, d.note, d.educator, d.created_at"
+)
 
 
 def _change(value: Any, session: StoredSession) -> EditedChange:
@@ -48,16 +49,21 @@ def _change(value: Any, session: StoredSession) -> EditedChange:
     elif isinstance(value, Sequence) and not isinstance(value, str) and len(value) == 3:
         feature, old, new = value
     else:
-        raise InputError(f"Change {quote(value)} is not (feature, from, to); give e.g. "
-                         "{'feature': 'drill_force', 'from': 0.22, 'to': 0.48}.")
+        raise InputError(
+            f"Change {quote(value)} is not (feature, from, to); give e.g. "
+            "{'feature': 'drill_force', 'from': 0.22, 'to': 0.48}."
+        )
     if feature not in session.feature_names:
-        raise InputError(f"Feature {quote(feature)} is not one of the session's features "
-                         f"{list(session.feature_names)}; give one of them.")
+        raise InputError(
+            f"Feature {quote(feature)} is not one of the session's features "
+            f"{list(session.feature_names)}; give one of them."
+        )
     try:
         numbers = float(old), float(new)
     except (TypeError, ValueError):
-        raise InputError(f"The change of {quote(feature)} needs numbers for from and to; got "
-                         f"{quote(old)} and {quote(new)}.") from None
+        raise InputError(
+            f"The change of {quote(feature)} needs numbers for from and to; got {quote(old)} and {quote(new)}."
+        ) from None
     if not all(math.isfinite(x) for x in numbers):
         raise InputError(f"The change of {quote(feature)} needs finite numbers; got {quote(old)} to {quote(new)}.")
     return EditedChange(str(feature), *numbers)
@@ -65,36 +71,75 @@ def _change(value: Any, session: StoredSession) -> EditedChange:
 
 def _decision(row: Sequence[Any]) -> Decision:
     changes = tuple(EditedChange(c["feature"], float(c["from"]), float(c["to"])) for c in json.loads(row[6] or "[]"))
-    return Decision(id=row[0], session_id=row[1], position=row[2], stroke=row[3], method=row[4], action=row[5],
-                    changes=changes, note=row[7], educator=row[8], created_at=row[9])
+    return Decision(
+        id=row[0],
+        session_id=row[1],
+        position=row[2],
+        stroke=row[3],
+        method=row[4],
+        action=row[5],
+        changes=changes,
+        note=row[7],
+        educator=row[8],
+        created_at=row[9],
+    )
 
 
 def select_decisions(conn: sqlite3.Connection, session_id: int, history: bool) -> list[Decision]:
-    latest = "" if history else ("AND d.id = (SELECT MAX(x.id) FROM decisions x WHERE x.session_id = d.session_id "
-                                 "AND x.position = d.position)")
+    latest = (
+        ""
+        if history
+        else (
+            "AND d.id = (SELECT MAX(x.id) FROM decisions x WHERE x.session_id = d.session_id "
+            "AND x.position = d.position)"
+        )
+    )
     order = "d.id" if history else "d.position"
-    rows = conn.execute(f"SELECT {_COLUMNS} FROM decisions d LEFT JOIN strokes st ON st.session_id = d.session_id "
-                        f"AND st.position = d.position WHERE d.session_id = ? {latest} ORDER BY {order}",
-                        (session_id,)).fetchall()
+    rows = conn.execute(
+        f"SELECT {_COLUMNS} FROM decisions d LEFT JOIN strokes st ON st.session_id = d.session_id "
+        f"AND st.position = d.position WHERE d.session_id = ? {latest} ORDER BY {order}",
+        (session_id,),
+    ).fetchall()
     return [_decision(r) for r in rows]
 
 
 def decisions_csv(decisions: Iterable[Decision]) -> str:
     """CSV of decisions for a spreadsheet (text cells made formula-safe): one row per decision, the edited
     changes as "feature: from -> to" joined by "; "."""
-    rows = [{**d.to_dict(), "changes": "; ".join(f"{c.feature}: {c.from_value!r} -> {c.to_value!r}"
-                                                for c in d.changes)} for d in decisions]
-    columns = ["id", "session_id", "position", "stroke", "action", "suggested_by", "method", "changes", "note",
-               "educator", "created_at"]
+    rows = [
+        {**d.to_dict(), "changes": "; ".join(f"{c.feature}: {c.from_value!r} -> {c.to_value!r}" for c in d.changes)}
+        for d in decisions
+    ]
+    columns = [
+        "id",
+        "session_id",
+        "position",
+        "stroke",
+        "action",
+        "suggested_by",
+        "method",
+        "changes",
+        "note",
+        "educator",
+        "created_at",
+    ]
     return frame_to_csv(pd.DataFrame(rows, columns=columns))
 
 
 class DecisionsPart(StoreBase):
     """Recording and listing decisions (see :class:`SessionStore`)."""
 
-    def record_decision(self, session_id: int, position: int, action: str, *, method: str | None = None,
-                        changes: Sequence[Any] | None = None, note: str | None = None,
-                        actor: Actor | None = None) -> Decision:
+    def record_decision(
+        self,
+        session_id: int,
+        position: int,
+        action: str,
+        *,
+        method: str | None = None,
+        changes: Sequence[Any] | None = None,
+        note: str | None = None,
+        actor: Actor | None = None,
+    ) -> Decision:
         """Record the educator's decision on the suggestion for stroke ``position`` (0-based row) of a session.
 
         ``action``: ``accept`` or ``reject`` the suggestion of ``method`` (required), or ``edit`` it: ``changes``
@@ -117,8 +162,9 @@ class DecisionsPart(StoreBase):
         with self._write() as conn:
             info = self._session(conn, session_id, actor)
             if not 0 <= position < info.n_strokes:
-                raise InputError(f"Session {info.id} has strokes 0 to {info.n_strokes - 1}; position {position} is "
-                                 "not one of them.")
+                raise InputError(
+                    f"Session {info.id} has strokes 0 to {info.n_strokes - 1}; position {position} is not one of them."
+                )
             edited: list[EditedChange] = []
             if action == "edit":
                 edited = [_change(c, info) for c in (changes or [])]
@@ -131,11 +177,25 @@ class DecisionsPart(StoreBase):
             cursor = conn.execute(
                 "INSERT INTO decisions (session_id, position, method, action, changes_json, note, educator, "
                 "created_at) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                (info.id, position, method, action,
-                 json.dumps([c.to_dict() for c in edited]) if edited else None, note, who(actor), self._now()))
+                (
+                    info.id,
+                    position,
+                    method,
+                    action,
+                    json.dumps([c.to_dict() for c in edited]) if edited else None,
+                    note,
+                    who(actor),
+                    self._now(),
+                ),
+            )
             decision_id = inserted_id(cursor)
-            self._audit(conn, actor, "decision", f"session:{info.id}",
-                        {"decision": decision_id, "position": position, "action": action, "method": method})
+            self._audit(
+                conn,
+                actor,
+                "decision",
+                f"session:{info.id}",
+                {"decision": decision_id, "position": position, "action": action, "method": method},
+            )
             return next(d for d in select_decisions(conn, info.id, history=True) if d.id == decision_id)
 
     def decisions(self, session_id: int, *, history: bool = False, actor: Actor | None = None) -> list[Decision]:

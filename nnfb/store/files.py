@@ -73,8 +73,12 @@ def is_bundle_folder(folder: Path) -> bool:
     return (folder / "metadata.json").is_file() and any((folder / name).is_file() for name in _MODEL_FILES)
 
 
-def check_output(out: str | os.PathLike[str], *, inputs: Iterable[str | os.PathLike[str]] = (),
-                 library: str | os.PathLike[str] | None = None) -> Path:
+def check_output(
+    out: str | os.PathLike[str],
+    *,
+    inputs: Iterable[str | os.PathLike[str]] = (),
+    library: str | os.PathLike[str] | None = None,
+) -> Path:
     """``out`` if it is safe to write; else :class:`InputError` (call it before doing any work).
 
     Refused: the session library itself (or its ``-wal``/``-shm`` files), any SQLite database, any of
@@ -88,21 +92,27 @@ def check_output(out: str | os.PathLike[str], *, inputs: Iterable[str | os.PathL
         db = Path(library)
         for twin in (db, db.with_name(db.name + "-wal"), db.with_name(db.name + "-shm")):
             if _same(target, twin):
-                raise InputError(f"--out {where} is the session library; writing there would destroy it. Choose "
-                                 "another file name.")
+                raise InputError(
+                    f"--out {where} is the session library; writing there would destroy it. Choose another file name."
+                )
     for source in inputs:
         if _same(target, Path(source)):
-            raise InputError(f"--out {where} is one of the inputs; writing there would destroy it. Choose another "
-                             "file name.")
+            raise InputError(
+                f"--out {where} is one of the inputs; writing there would destroy it. Choose another file name."
+            )
     if target.is_dir():
         raise InputError(f"--out {where} is a folder; give a file name inside it.")
     if target.exists() and not target.is_file():
         raise InputError(f"--out {where} exists and is not a regular file; give a file name.")
     if target.is_file() and _is_library(target):
-        raise InputError(f"--out {where} is an SQLite database (a session library?); writing there would destroy "
-                         "it. Choose another file name.")
+        raise InputError(
+            f"--out {where} is an SQLite database (a session library?); writing there would destroy "
+            "it. Choose another file name."
+        )
     for folder in target.resolve().parents:
         if is_bundle_folder(folder):
-            raise InputError(f"--out {where} is inside the model bundle {quote(str(folder))}; writing there would "
-                             "break it. Choose a file outside the bundle.")
+            raise InputError(
+                f"--out {where} is inside the model bundle {quote(str(folder))}; writing there would "
+                "break it. Choose a file outside the bundle."
+            )
     return target

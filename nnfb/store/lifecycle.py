@@ -49,10 +49,16 @@ class LifecyclePart(StoreBase):
         """Move a session to the bin (hidden everywhere, restorable within the retention period); returns it."""
         with self._write() as conn:
             info = self._session(conn, session_id, actor)
-            conn.execute("UPDATE sessions SET deleted_at = ?, deleted_by = ? WHERE id = ?",
-                         (self._now(), who(actor), info.id))
-            self._audit(conn, actor, "delete", f"session:{info.id}",
-                        {"session": info.session, "trainee": info.trainee, "strokes": info.n_strokes})
+            conn.execute(
+                "UPDATE sessions SET deleted_at = ?, deleted_by = ? WHERE id = ?", (self._now(), who(actor), info.id)
+            )
+            self._audit(
+                conn,
+                actor,
+                "delete",
+                f"session:{info.id}",
+                {"session": info.session, "trainee": info.trainee, "strokes": info.n_strokes},
+            )
             return self._session(conn, info.id, actor, deleted=True)
 
     def deleted_sessions(self, *, actor: Actor | None = None) -> list[StoredSession]:
@@ -76,17 +82,24 @@ class LifecyclePart(StoreBase):
         with self._write() as conn:
             info = self._session(conn, session_id, actor, deleted=True)
             if (info.deleted_at or "") < self._expired_before():
-                raise InputError(f"Session {info.id} was deleted on {(info.deleted_at or '')[:10]}, more than "
-                                 f"{self.retention.days} days ago; it is past the retention period and can no "
-                                 "longer be restored.")
-            twin = conn.execute("SELECT id FROM sessions WHERE owner IS ? AND fingerprint = ? AND deleted_at IS NULL",
-                                (info.owner, info.fingerprint)).fetchone()
+                raise InputError(
+                    f"Session {info.id} was deleted on {(info.deleted_at or '')[:10]}, more than "
+                    f"{self.retention.days} days ago; it is past the retention period and can no "
+                    "longer be restored."
+                )
+            twin = conn.execute(
+                "SELECT id FROM sessions WHERE owner IS ? AND fingerprint = ? AND deleted_at IS NULL",
+                (info.owner, info.fingerprint),
+            ).fetchone()
             if twin is not None:
-                raise InputError(f"Session {info.id} is not restored: session {twin[0]} holds the same strokes "
-                                 "(imported again since); use that one.")
+                raise InputError(
+                    f"Session {info.id} is not restored: session {twin[0]} holds the same strokes "
+                    "(imported again since); use that one."
+                )
             conn.execute("UPDATE sessions SET deleted_at = NULL, deleted_by = NULL WHERE id = ?", (info.id,))
-            self._audit(conn, actor, "restore", f"session:{info.id}",
-                        {"session": info.session, "trainee": info.trainee})
+            self._audit(
+                conn, actor, "restore", f"session:{info.id}", {"session": info.session, "trainee": info.trainee}
+            )
             return self._session(conn, info.id, actor)
 
     def purge_expired(self, *, actor: Actor | None = None) -> list[int]:
@@ -94,13 +107,23 @@ class LifecyclePart(StoreBase):
         for the local install and administrators); returns their ids."""
         where, params = session_filter(actor)
         with self._write() as conn:
-            ids = [r[0] for r in conn.execute(f"SELECT s.id FROM sessions s WHERE s.deleted_at IS NOT NULL AND "
-                                              f"s.deleted_at < ? AND {where} ORDER BY s.id",
-                                              [self._expired_before(), *params])]
+            ids = [
+                r[0]
+                for r in conn.execute(
+                    f"SELECT s.id FROM sessions s WHERE s.deleted_at IS NOT NULL AND "
+                    f"s.deleted_at < ? AND {where} ORDER BY s.id",
+                    [self._expired_before(), *params],
+                )
+            ]
             if ids:
                 self._hard_delete(conn, ids)
-                self._audit(conn, actor, "purge", "sessions:" + ",".join(map(str, ids)),
-                            {"sessions": ids, "reason": "past the retention period"})
+                self._audit(
+                    conn,
+                    actor,
+                    "purge",
+                    "sessions:" + ",".join(map(str, ids)),
+                    {"sessions": ids, "reason": "past the retention period"},
+                )
         return ids
 
     def purge_sessions(self, session_ids: Sequence[int], *, actor: Actor | None = None) -> list[int]:
@@ -110,17 +133,23 @@ class LifecyclePart(StoreBase):
             ids = sorted({self._session(conn, sid, actor, deleted=True).id for sid in session_ids})
             if ids:
                 self._hard_delete(conn, ids)
-                self._audit(conn, actor, "purge", "sessions:" + ",".join(map(str, ids)),
-                            {"sessions": ids, "reason": "on demand"})
+                self._audit(
+                    conn,
+                    actor,
+                    "purge",
+                    "sessions:" + ",".join(map(str, ids)),
+                    {"sessions": ids, "reason": "on demand"},
+                )
         return ids
 
     def _hard_delete(self, conn: sqlite3.Connection, ids: Sequence[int]) -> None:
         """Delete sessions with their strokes, runs and decisions (foreign keys cascade), and orphan trainees."""
         for start in range(0, len(ids), 500):
-            chunk = list(ids[start:start + 500])
+            chunk = list(ids[start : start + 500])
             conn.execute(f"DELETE FROM sessions WHERE id IN ({_marks(chunk)})", chunk)
-        conn.execute("DELETE FROM trainees WHERE id NOT IN (SELECT trainee_id FROM sessions WHERE trainee_id IS NOT "
-                     "NULL)")
+        conn.execute(
+            "DELETE FROM trainees WHERE id NOT IN (SELECT trainee_id FROM sessions WHERE trainee_id IS NOT NULL)"
+        )
 
     def erase_trainee(self, code: str, *, actor: Actor | None = None) -> ErasureReport:
         """Administrators: erase everything stored about trainee ``code`` (see the module's docstring), in one
@@ -130,23 +159,36 @@ class LifecyclePart(StoreBase):
         if not code:
             raise InputError("Give the trainee's code (as 'sessions list' shows it) to erase their data.")
         with self._write() as conn:
-            ids = [r[0] for r in conn.execute("SELECT s.id FROM sessions s JOIN trainees t ON t.id = s.trainee_id "
-                                              "WHERE t.code = ? ORDER BY s.id", (code,))]
+            ids = [
+                r[0]
+                for r in conn.execute(
+                    "SELECT s.id FROM sessions s JOIN trainees t ON t.id = s.trainee_id WHERE t.code = ? ORDER BY s.id",
+                    (code,),
+                )
+            ]
             runs = decisions = 0
             for start in range(0, len(ids), 500):
-                chunk = ids[start:start + 500]
-                runs += conn.execute(f"SELECT COUNT(*) FROM feedback_runs WHERE session_id IN ({_marks(chunk)})",
-                                     chunk).fetchone()[0]
-                decisions += conn.execute(f"SELECT COUNT(*) FROM decisions WHERE session_id IN ({_marks(chunk)})",
-                                          chunk).fetchone()[0]
+                chunk = ids[start : start + 500]
+                runs += conn.execute(
+                    f"SELECT COUNT(*) FROM feedback_runs WHERE session_id IN ({_marks(chunk)})", chunk
+                ).fetchone()[0]
+                decisions += conn.execute(
+                    f"SELECT COUNT(*) FROM decisions WHERE session_id IN ({_marks(chunk)})", chunk
+                ).fetchone()[0]
             self._hard_delete(conn, ids)
             conn.execute("DELETE FROM trainees WHERE code = ?", (code,))
-            tables = [r[0] for r in conn.execute("SELECT DISTINCT fingerprint FROM training_participants WHERE "
-                                                 "participant = ?", (code,))]
+            tables = [
+                r[0]
+                for r in conn.execute(
+                    "SELECT DISTINCT fingerprint FROM training_participants WHERE participant = ?", (code,)
+                )
+            ]
             rewritten = removed = 0
             for fingerprint in tables:
-                row = conn.execute("SELECT name, owner, csv_zlib, schema_json FROM training_tables WHERE "
-                                   "fingerprint = ?", (fingerprint,)).fetchone()
+                row = conn.execute(
+                    "SELECT name, owner, csv_zlib, schema_json FROM training_tables WHERE fingerprint = ?",
+                    (fingerprint,),
+                ).fetchone()
                 delete_table(conn, fingerprint)
                 if row is None:
                     continue
@@ -159,23 +201,28 @@ class LifecyclePart(StoreBase):
                     removed += 1
             doomed = []
             for digest, trained_on, metadata_json in conn.execute(
-                    "SELECT hash, training_fingerprint, metadata_json FROM models").fetchall():
+                "SELECT hash, training_fingerprint, metadata_json FROM models"
+            ).fetchall():
                 training = json.loads(metadata_json or "{}").get("training", {})
                 participants = training.get("participants", []) if isinstance(training, dict) else []
                 if trained_on in tables or code in [str(p) for p in participants or []]:
                     doomed.append(digest)
             unlinked = 0
             if doomed:
-                unlinked = conn.execute(f"SELECT COUNT(*) FROM sessions WHERE model_hash IN ({_marks(doomed)})",
-                                        doomed).fetchone()[0]
+                unlinked = conn.execute(
+                    f"SELECT COUNT(*) FROM sessions WHERE model_hash IN ({_marks(doomed)})", doomed
+                ).fetchone()[0]
                 conn.execute(f"DELETE FROM models WHERE hash IN ({_marks(doomed)})", doomed)
             if not (ids or tables or doomed):
-                raise InputError(f"Nothing is stored about trainee {quote(code)} in {quote(str(self.path))}; "
-                                 "'python -m nnfb sessions list' shows the trainees.")
+                raise InputError(
+                    f"Nothing is stored about trainee {quote(code)} in {quote(str(self.path))}; "
+                    "'python -m nnfb sessions list' shows the trainees."
+                )
             redact_audit(conn, code, ids)
             pattern = trainee_pattern(code)
-            for decision_id, note in conn.execute("SELECT id, note FROM decisions WHERE instr(lower(note), lower(?)) "
-                                                  "> 0", (code,)).fetchall():
+            for decision_id, note in conn.execute(
+                "SELECT id, note FROM decisions WHERE instr(lower(note), lower(?)) > 0", (code,)
+            ).fetchall():
                 conn.execute("UPDATE decisions SET note = ? WHERE id = ?", (pattern.sub(ERASED, note), decision_id))
             report = ErasureReport(len(ids), runs, decisions, rewritten, removed, len(doomed), unlinked)
             self._audit(conn, actor, "erase_trainee", "trainee", report.to_dict())

@@ -35,6 +35,8 @@ def retention_days() -> int:
     if not text:
         return DEFAULT_RETENTION_DAYS
     if not text.isdigit() or int(text) > 36_500:
-        raise InputError(f"{RETENTION_ENV}={quote(text)} is not a whole number of days from 0 to 36500; set it "
-                         f"to e.g. 30, or unset it for the default ({DEFAULT_RETENTION_DAYS}).")
+        raise InputError(
+            f"{RETENTION_ENV}={quote(text)} is not a whole number of days from 0 to 36500; set it "
+            f"to e.g. 30, or unset it for the default ({DEFAULT_RETENTION_DAYS})."
+        )
     return int(text)

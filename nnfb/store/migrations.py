@@ -73,7 +73,7 @@ def _migrate_to_1(conn: sqlite3.Connection) -> None:
             warnings_json TEXT NOT NULL,
             created_at TEXT NOT NULL
         );
-        """
+        """,
     )
 
 
@@ -93,7 +93,7 @@ def _migrate_to_2(conn: sqlite3.Connection) -> None:
             n_novice = (SELECT COUNT(*) FROM strokes WHERE strokes.session_id = sessions.id AND label = 0);
         CREATE INDEX sessions_by_trainee ON sessions (trainee_id);
         CREATE INDEX runs_by_session ON feedback_runs (session_id);
-        """
+        """,
     )
 
 
@@ -202,7 +202,7 @@ def _migrate_to_3(conn: sqlite3.Connection) -> None:
         );
         CREATE INDEX audit_by_educator ON audit (educator);
         CREATE INDEX audit_by_object ON audit (object)
-        """
+        """,
     )
     from nnfb.store.rows import read_table, select_sessions  # rows imports the loader (pandas): only needed here
 
@@ -216,7 +216,10 @@ def _migrate_to_3(conn: sqlite3.Connection) -> None:
 
 # (version reached, step) in order; a database at version v runs every step whose version is above v.
 MIGRATIONS: tuple[tuple[int, Callable[[sqlite3.Connection], None]], ...] = (
-    (1, _migrate_to_1), (2, _migrate_to_2), (3, _migrate_to_3))
+    (1, _migrate_to_1),
+    (2, _migrate_to_2),
+    (3, _migrate_to_3),
+)
 
 
 def migrate(conn: sqlite3.Connection, path: Path) -> None:
@@ -237,8 +240,10 @@ def migrate(conn: sqlite3.Connection, path: Path) -> None:
                     step(conn)
                     broken = conn.execute("PRAGMA foreign_key_check").fetchone()
                     if broken is not None:
-                        raise InputError(f"{quote(str(path))} has rows that point at missing rows (table "
-                                         f"{broken[0]}); it cannot be upgraded. Restore it from a backup.")
+                        raise InputError(
+                            f"{quote(str(path))} has rows that point at missing rows (table "
+                            f"{broken[0]}); it cannot be upgraded. Restore it from a backup."
+                        )
                     conn.execute(f"PRAGMA user_version = {version + 1}")
                     conn.execute(f"PRAGMA application_id = {APPLICATION_ID}")
     finally:
@@ -251,16 +256,22 @@ def check_version(conn: sqlite3.Connection, path: Path) -> int:
     version = conn.execute("PRAGMA user_version").fetchone()[0]
     app_id = conn.execute("PRAGMA application_id").fetchone()[0]
     if app_id not in (0, APPLICATION_ID):
-        raise InputError(f"{where} is an SQLite database of another program (application id {app_id}); "
-                         "give an nnfb session library or a new file name.")
+        raise InputError(
+            f"{where} is an SQLite database of another program (application id {app_id}); "
+            "give an nnfb session library or a new file name."
+        )
     if version > SCHEMA_VERSION:
-        raise InputError(f"{where} has session-library schema version {version}, newer than this nnfb "
-                         f"reads ({SCHEMA_VERSION}); upgrade nnfb.")
+        raise InputError(
+            f"{where} has session-library schema version {version}, newer than this nnfb "
+            f"reads ({SCHEMA_VERSION}); upgrade nnfb."
+        )
     if version == 0 and app_id == 0 and conn.in_transaction:
         # Only trusted inside the write transaction: outside it, a concurrent creator could commit between
         # reading the version and counting the tables.
         tables = conn.execute("SELECT COUNT(*) FROM sqlite_master WHERE type = 'table'").fetchone()[0]
         if tables:
-            raise InputError(f"{where} is an SQLite database with tables of its own, not an nnfb session "
-                             "library; give a new file name to create one.")
+            raise InputError(
+                f"{where} is an SQLite database with tables of its own, not an nnfb session "
+                "library; give a new file name to create one."
+            )
     return int(version)

@@ -55,17 +55,22 @@ def read_bundle_files(directory: str | os.PathLike[str]) -> dict[str, bytes]:
     folder = Path(directory)
     where = quote(str(folder))
     if not folder.is_dir():
-        raise BundleError(f"Model directory {where} does not exist or is not a folder; give the directory "
-                          "'python -m nnfb train' wrote.")
+        raise BundleError(
+            f"Model directory {where} does not exist or is not a folder; give the directory "
+            "'python -m nnfb train' wrote."
+        )
     if not (folder / METADATA_FILE).is_file():
-        raise BundleError(f"{where} is not an nnfb model bundle (no {METADATA_FILE}); train one with "
-                          "'python -m nnfb train'.")
+        raise BundleError(
+            f"{where} is not an nnfb model bundle (no {METADATA_FILE}); train one with 'python -m nnfb train'."
+        )
     files: dict[str, bytes] = {}
     total = 0
     for entry in sorted(folder.iterdir()):
         if entry.is_symlink() or not entry.is_file():
-            raise BundleError(f"{where} holds {quote(entry.name)}, which is a link or a folder; a model bundle is "
-                              "a folder of plain files. Save the bundle again.")
+            raise BundleError(
+                f"{where} holds {quote(entry.name)}, which is a link or a folder; a model bundle is "
+                "a folder of plain files. Save the bundle again."
+            )
         if len(files) >= MAX_BUNDLE_FILES:
             raise BundleError(f"{where} holds more than {MAX_BUNDLE_FILES} files; it is not a model bundle.")
         try:
@@ -95,19 +100,32 @@ def _load_bundle(files: dict[str, bytes], name: str) -> ModelBundle:
 _MODEL_COLUMNS = "m.hash, m.model_id, m.owner, m.created_at, m.training_fingerprint, m.metadata_json"
 
 
-def select_models(conn: sqlite3.Connection, actor: Actor | None, where: str = "",
-                  params: Sequence[Any] = ()) -> list[StoredModel]:
+def select_models(
+    conn: sqlite3.Connection, actor: Actor | None, where: str = "", params: Sequence[Any] = ()
+) -> list[StoredModel]:
     """Models ``actor`` may use matching ``where`` (SQL on ``models m``, starting with AND), newest first."""
     access, access_params = owned_filter(actor, "m", "model")
-    rows = conn.execute(f"SELECT {_MODEL_COLUMNS} FROM models m WHERE {access} {where} "
-                        "ORDER BY m.created_at DESC, m.hash", [*access_params, *params]).fetchall()
+    rows = conn.execute(
+        f"SELECT {_MODEL_COLUMNS} FROM models m WHERE {access} {where} ORDER BY m.created_at DESC, m.hash",
+        [*access_params, *params],
+    ).fetchall()
     out = []
     for r in rows:
-        files = conn.execute("SELECT name, sha256, length(content) FROM model_files WHERE model_hash = ? "
-                             "ORDER BY name", (r[0],)).fetchall()
+        files = conn.execute(
+            "SELECT name, sha256, length(content) FROM model_files WHERE model_hash = ? ORDER BY name", (r[0],)
+        ).fetchall()
         owner, created_at = as_seen_by(conn, actor, "model", r[0], r[2], r[3])
-        out.append(StoredModel(hash=r[0], model_id=r[1], owner=owner, created_at=created_at or "",
-                               training_fingerprint=r[4], files=tuple((n, h, int(b)) for n, h, b in files), metadata=json.loads(r[5] or "{}")))
+        out.append(
+            StoredModel(
+                hash=r[0],
+                model_id=r[1],
+                owner=owner,
+                created_at=created_at or "",
+                training_fingerprint=r[4],
+                files=tuple((n, h, int(b)) for n, h, b in files),
+                metadata=json.loads(r[5] or "{}"),
+            )
+        )
     return out
 
 
@@ -115,16 +133,19 @@ def require_model(conn: sqlite3.Connection, path: Path, model_hash: str, actor: 
     """The stored model ``model_hash`` ``actor`` may use; :class:`ModelNotStoredError` otherwise."""
     found = select_models(conn, actor, "AND m.hash = ?", [str(model_hash)])
     if not found:
-        raise ModelNotStoredError(f"There is no stored model {quote(model_hash)} in {quote(str(path))}; store the "
-                                  "bundle first, or choose another model.")
+        raise ModelNotStoredError(
+            f"There is no stored model {quote(model_hash)} in {quote(str(path))}; store the "
+            "bundle first, or choose another model."
+        )
     return found[0]
 
 
 class ModelsPart(TablesPart, StoreBase):
     """Storing bundles, reading them back checked, and each session's model (see :class:`SessionStore`)."""
 
-    def store_model(self, directory: str | os.PathLike[str], *, training_fingerprint: str | None = None,
-                    actor: Actor | None = None) -> StoredModel:
+    def store_model(
+        self, directory: str | os.PathLike[str], *, training_fingerprint: str | None = None, actor: Actor | None = None
+    ) -> StoredModel:
         """Store the bundle in ``directory`` (every file, by content) after checking that it loads; returns it.
 
         ``training_fingerprint``: the :attr:`StrokeTable.fingerprint` of its training table (default: the
@@ -147,15 +168,29 @@ class ModelsPart(TablesPart, StoreBase):
         with self._write() as conn:
             exists = conn.execute("SELECT 1 FROM models WHERE hash = ?", (digest,)).fetchone()
             if exists is None:
-                conn.execute("INSERT INTO models (hash, model_id, owner, created_at, training_fingerprint, "
-                             "metadata_json) VALUES (?, ?, ?, ?, ?, ?)",
-                             (digest, bundle.model_id, owner_of(actor), self._now(), fingerprint,
-                              json.dumps(metadata, allow_nan=False)))
-                conn.executemany("INSERT INTO model_files (model_hash, name, content, sha256) VALUES (?, ?, ?, ?)",
-                                 [(digest, name, content, hashlib.sha256(content).hexdigest())
-                                  for name, content in files.items()])
-            self._audit(conn, actor, "store_model", f"model:{digest}",
-                        {"model_id": bundle.model_id, "files": len(files), "bytes": sum(map(len, files.values()))})
+                conn.execute(
+                    "INSERT INTO models (hash, model_id, owner, created_at, training_fingerprint, "
+                    "metadata_json) VALUES (?, ?, ?, ?, ?, ?)",
+                    (
+                        digest,
+                        bundle.model_id,
+                        owner_of(actor),
+                        self._now(),
+                        fingerprint,
+                        json.dumps(metadata, allow_nan=False),
+                    ),
+                )
+                conn.executemany(
+                    "INSERT INTO model_files (model_hash, name, content, sha256) VALUES (?, ?, ?, ?)",
+                    [(digest, name, content, hashlib.sha256(content).hexdigest()) for name, content in files.items()],
+                )
+            self._audit(
+                conn,
+                actor,
+                "store_model",
+                f"model:{digest}",
+                {"model_id": bundle.model_id, "files": len(files), "bytes": sum(map(len, files.values()))},
+            )
             return require_model(conn, self.path, digest, actor)
 
     def list_models(self, *, actor: Actor | None = None) -> list[StoredModel]:
@@ -179,22 +214,26 @@ class ModelsPart(TablesPart, StoreBase):
         bundle's hash); :class:`BundleError` naming the file on any mismatch."""
         with self._connect() as conn:
             info = require_model(conn, self.path, model_hash, actor)
-            rows = conn.execute("SELECT name, content, sha256 FROM model_files WHERE model_hash = ? ORDER BY name",
-                                (info.hash,)).fetchall()
+            rows = conn.execute(
+                "SELECT name, content, sha256 FROM model_files WHERE model_hash = ? ORDER BY name", (info.hash,)
+            ).fetchall()
         files: dict[str, bytes] = {}
         for name, content, digest in rows:
             if hashlib.sha256(content).hexdigest() != digest:
-                raise BundleError(f"The stored model {info.hash[:12]} in {quote(str(self.path))} is corrupt: "
-                                  f"{quote(name)} does not match the hash recorded when it was stored; store the "
-                                  "bundle again or retrain.")
+                raise BundleError(
+                    f"The stored model {info.hash[:12]} in {quote(str(self.path))} is corrupt: "
+                    f"{quote(name)} does not match the hash recorded when it was stored; store the "
+                    "bundle again or retrain."
+                )
             files[name] = bytes(content)
         if METADATA_FILE not in files or bundle_hash(files) != info.hash:
-            raise BundleError(f"The stored model {info.hash[:12]} in {quote(str(self.path))} is corrupt: its files "
-                              "do not match the hash it was stored under; store the bundle again or retrain.")
+            raise BundleError(
+                f"The stored model {info.hash[:12]} in {quote(str(self.path))} is corrupt: its files "
+                "do not match the hash it was stored under; store the bundle again or retrain."
+            )
         return files
 
-    def extract_model(self, model_hash: str, directory: str | os.PathLike[str], *,
-                      actor: Actor | None = None) -> Path:
+    def extract_model(self, model_hash: str, directory: str | os.PathLike[str], *, actor: Actor | None = None) -> Path:
         """Write the stored bundle (checked) as a new folder ``directory`` (written next to it under a temporary
         name, then renamed into place); an existing ``directory`` is refused."""
         target = Path(directory)
@@ -237,8 +276,10 @@ class ModelsPart(TablesPart, StoreBase):
             model = found[0] if found else None
             model_id = model.model_id if model else None
             if model_id is None:
-                row = conn.execute("SELECT model_id FROM feedback_runs WHERE model_hash = ? ORDER BY id DESC LIMIT 1",
-                                   (info.model_hash,)).fetchone()
+                row = conn.execute(
+                    "SELECT model_id FROM feedback_runs WHERE model_hash = ? ORDER BY id DESC LIMIT 1",
+                    (info.model_hash,),
+                ).fetchone()
                 model_id = row[0] if row and row[0] else None
             table = None
             if model is not None and model.training_fingerprint:

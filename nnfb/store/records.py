@@ -142,9 +142,14 @@ class StoredModel:
     metadata: dict[str, Any] = field(compare=False, repr=False)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"hash": self.hash, "model_id": self.model_id, "owner": self.owner, "created_at": self.created_at,
-                "training_fingerprint": self.training_fingerprint,
-                "files": [{"name": n, "sha256": h, "bytes": b} for n, h, b in self.files]}
+        return {
+            "hash": self.hash,
+            "model_id": self.model_id,
+            "owner": self.owner,
+            "created_at": self.created_at,
+            "training_fingerprint": self.training_fingerprint,
+            "files": [{"name": n, "sha256": h, "bytes": b} for n, h, b in self.files],
+        }
 
 
 @dataclass(frozen=True)
@@ -160,8 +165,14 @@ class StoredTrainingTable:
     participants: tuple[str, ...]
 
     def to_dict(self) -> dict[str, Any]:
-        return {"fingerprint": self.fingerprint, "name": self.name, "owner": self.owner,
-                "created_at": self.created_at, "strokes": self.n_strokes, "participants": list(self.participants)}
+        return {
+            "fingerprint": self.fingerprint,
+            "name": self.name,
+            "owner": self.owner,
+            "created_at": self.created_at,
+            "strokes": self.n_strokes,
+            "participants": list(self.participants),
+        }
 
 
 @dataclass(frozen=True)
@@ -193,10 +204,15 @@ class SessionModel:
         if self.status == "none":
             return "No model is recorded for this session; choose a model or train one."
         which = f" ({self.model_id})" if self.model_id else ""
-        source = (f"the stored training table {self.training_table.name!r}" if self.training_table is not None
-                  else "its training data")
-        return (f"The model this session was reviewed with{which} is no longer stored; retrain from {source} "
-                "or choose another model.")
+        source = (
+            f"the stored training table {self.training_table.name!r}"
+            if self.training_table is not None
+            else "its training data"
+        )
+        return (
+            f"The model this session was reviewed with{which} is no longer stored; retrain from {source} "
+            "or choose another model."
+        )
 
 
 @dataclass(frozen=True)
@@ -236,10 +252,19 @@ class Decision:
         return "educator" if self.action == "edit" else self.method
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "session_id": self.session_id, "position": self.position, "stroke": self.stroke,
-                "action": self.action, "suggested_by": self.suggested_by, "method": self.method,
-                "changes": [c.to_dict() for c in self.changes], "note": self.note,
-                "educator": self.educator, "created_at": self.created_at}
+        return {
+            "id": self.id,
+            "session_id": self.session_id,
+            "position": self.position,
+            "stroke": self.stroke,
+            "action": self.action,
+            "suggested_by": self.suggested_by,
+            "method": self.method,
+            "changes": [c.to_dict() for c in self.changes],
+            "note": self.note,
+            "educator": self.educator,
+            "created_at": self.created_at,
+        }
 
 
 @dataclass(frozen=True)
@@ -254,8 +279,14 @@ class AuditEntry:
     detail: dict[str, Any] = field(compare=False)
 
     def to_dict(self) -> dict[str, Any]:
-        return {"id": self.id, "at": self.at, "educator": self.educator, "action": self.action,
-                "object": self.object, "detail": self.detail}
+        return {
+            "id": self.id,
+            "at": self.at,
+            "educator": self.educator,
+            "action": self.action,
+            "object": self.object,
+            "detail": self.detail,
+        }
 
 
 @dataclass(frozen=True)
@@ -269,8 +300,13 @@ class Account:
     local: bool  # has a password stored here
 
     def to_dict(self) -> dict[str, Any]:
-        return {"username": self.username, "display_name": self.display_name, "role": self.role,
-                "created_at": self.created_at, "local": self.local}
+        return {
+            "username": self.username,
+            "display_name": self.display_name,
+            "role": self.role,
+            "created_at": self.created_at,
+            "local": self.local,
+        }
 
 
 @dataclass(frozen=True)
@@ -286,6 +322,12 @@ class ErasureReport:
     sessions_unlinked: int  # other sessions reviewed with a deleted model: their model is now "gone"
 
     def to_dict(self) -> dict[str, Any]:
-        return {"sessions": self.sessions, "runs": self.runs, "decisions": self.decisions,
-                "tables_rewritten": self.tables_rewritten, "tables_removed": self.tables_removed,
-                "models_deleted": self.models_deleted, "sessions_unlinked": self.sessions_unlinked}
+        return {
+            "sessions": self.sessions,
+            "runs": self.runs,
+            "decisions": self.decisions,
+            "tables_rewritten": self.tables_rewritten,
+            "tables_removed": self.tables_removed,
+            "models_deleted": self.models_deleted,
+            "sessions_unlinked": self.sessions_unlinked,
+        }

@@ -64,8 +64,15 @@ def check_date(text: str | None) -> str | None:
 
 
 def time_order(s: StoredSession) -> tuple[Any, ...]:
-    return (s.trainee is None, natural_key(s.trainee or ""), s.date is None, s.date or "",
-            natural_key(s.session), s.imported_at, s.id)
+    return (
+        s.trainee is None,
+        natural_key(s.trainee or ""),
+        s.date is None,
+        s.date or "",
+        natural_key(s.session),
+        s.imported_at,
+        s.id,
+    )
 
 
 # -- writing --------------------------------------------------------------------------------------------------
@@ -91,14 +98,17 @@ class Rows:
         )
 
 
-def split_sessions(table: StrokeTable, source_name: str, default_trainee: str | None
-                   ) -> list[tuple[str | None, str, np.ndarray]]:
+def split_sessions(
+    table: StrokeTable, source_name: str, default_trainee: str | None
+) -> list[tuple[str | None, str, np.ndarray]]:
     """(trainee, session name, row positions) per (participant, session) pair, in order of first appearance."""
     stem = Path(source_name).stem or source_name
     participants = table.column_or_none("participant")
     sessions = table.column_or_none("session")
-    keys = [((p.strip() or None) if p is not None else default_trainee, (s.strip() or stem) if s is not None else stem)
-            for p, s in zip(participants, sessions, strict=True)]
+    keys = [
+        ((p.strip() or None) if p is not None else default_trainee, (s.strip() or stem) if s is not None else stem)
+        for p, s in zip(participants, sessions, strict=True)
+    ]
     order: dict[tuple[str | None, str], list[int]] = {}
     for i, key in enumerate(keys):
         order.setdefault(key, []).append(i)
@@ -126,9 +136,20 @@ def group_fingerprints(table: StrokeTable, groups: Sequence[tuple[str | None, st
     return [stored.subset(rows).fingerprint for _, _, rows in groups]
 
 
-def insert_session(conn: sqlite3.Connection, table: StrokeTable, data: Rows, rows: np.ndarray, trainee: str | None,
-                   session_code: str, source_name: str, digest: str, when: str | None, imported_at: str,
-                   owner: str | None, fingerprint: str) -> int:
+def insert_session(
+    conn: sqlite3.Connection,
+    table: StrokeTable,
+    data: Rows,
+    rows: np.ndarray,
+    trainee: str | None,
+    session_code: str,
+    source_name: str,
+    digest: str,
+    when: str | None,
+    imported_at: str,
+    owner: str | None,
+    fingerprint: str,
+) -> int:
     trainee_id = None
     if trainee is not None:
         conn.execute("INSERT OR IGNORE INTO trainees (code, created_at) VALUES (?, ?)", (trainee, imported_at))
@@ -140,9 +161,22 @@ def insert_session(conn: sqlite3.Connection, table: StrokeTable, data: Rows, row
         "INSERT INTO sessions (trainee_id, session_code, session_date, source_name, content_sha256, imported_at, "
         "columns_json, features_json, n_strokes, n_labelled, n_novice, schema_json, owner, fingerprint) "
         "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-        (trainee_id, session_code, when, source_name, digest, imported_at, json.dumps(columns),
-         json.dumps(list(table.feature_names)), len(rows), 0 if labels is None else len(rows),
-         0 if labels is None else int((labels == NOVICE).sum()), schema_json, owner, fingerprint),
+        (
+            trainee_id,
+            session_code,
+            when,
+            source_name,
+            digest,
+            imported_at,
+            json.dumps(columns),
+            json.dumps(list(table.feature_names)),
+            len(rows),
+            0 if labels is None else len(rows),
+            0 if labels is None else int((labels == NOVICE).sum()),
+            schema_json,
+            owner,
+            fingerprint,
+        ),
     )
     session_id = inserted_id(cursor)
     insert_strokes(conn, session_id, data, rows)
@@ -172,15 +206,28 @@ _SESSION_COLUMNS = (
 def select_sessions(conn: sqlite3.Connection, where: str, params: Sequence[Any]) -> list[StoredSession]:
     """Sessions matching ``where`` (an SQL clause on ``sessions s`` and ``trainees t``, starting with WHERE)."""
     rows = conn.execute(
-        f"SELECT {_SESSION_COLUMNS} FROM sessions s LEFT JOIN trainees t ON t.id = s.trainee_id {where} "
-        "ORDER BY s.id", list(params)
+        f"SELECT {_SESSION_COLUMNS} FROM sessions s LEFT JOIN trainees t ON t.id = s.trainee_id {where} ORDER BY s.id",
+        list(params),
     ).fetchall()
     return [
         StoredSession(
-            id=r[0], trainee=r[1], session=r[2], date=r[3], source_name=r[4], content_sha256=r[5],
-            imported_at=r[6], n_strokes=r[7], n_labelled=r[8], n_novice=r[9], n_runs=r[10],
-            feature_names=tuple(json.loads(r[11])), owner=r[12], fingerprint=r[13], model_hash=r[14],
-            deleted_at=r[15], deleted_by=r[16],
+            id=r[0],
+            trainee=r[1],
+            session=r[2],
+            date=r[3],
+            source_name=r[4],
+            content_sha256=r[5],
+            imported_at=r[6],
+            n_strokes=r[7],
+            n_labelled=r[8],
+            n_novice=r[9],
+            n_runs=r[10],
+            feature_names=tuple(json.loads(r[11])),
+            owner=r[12],
+            fingerprint=r[13],
+            model_hash=r[14],
+            deleted_at=r[15],
+            deleted_by=r[16],
         )
         for r in rows
     ]
@@ -188,14 +235,21 @@ def select_sessions(conn: sqlite3.Connection, where: str, params: Sequence[Any])
 
 def read_table(conn: sqlite3.Connection, info: StoredSession) -> StrokeTable:
     """The stored session as a validated :class:`StrokeTable` (same values, schema and features as imported)."""
-    columns_json, schema_json = conn.execute("SELECT columns_json, schema_json FROM sessions WHERE id = ?",
-                                             (info.id,)).fetchone()
-    rows = conn.execute("SELECT stroke, time, label, values_json FROM strokes WHERE session_id = ? ORDER BY position",
-                        (info.id,)).fetchall()
+    columns_json, schema_json = conn.execute(
+        "SELECT columns_json, schema_json FROM sessions WHERE id = ?", (info.id,)
+    ).fetchone()
+    rows = conn.execute(
+        "SELECT stroke, time, label, values_json FROM strokes WHERE session_id = ? ORDER BY position", (info.id,)
+    ).fetchall()
     schema = Schema.from_dict(json.loads(schema_json)) if schema_json else None
     frame = frame_from_rows(info, json.loads(columns_json), rows)
-    return validate_frame(frame, name=f"{info.session} ({info.source_name})", schema=schema,
-                          features=list(info.feature_names), content_hash=info.content_sha256)
+    return validate_frame(
+        frame,
+        name=f"{info.session} ({info.source_name})",
+        schema=schema,
+        features=list(info.feature_names),
+        content_hash=info.content_sha256,
+    )
 
 
 def frame_from_rows(info: StoredSession, columns: Sequence[str], rows: Sequence[Sequence[Any]]) -> pd.DataFrame:

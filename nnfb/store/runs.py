@@ -34,8 +34,10 @@ def settings_match(stored: dict[str, Any], wanted: dict[str, Any]) -> bool:
     for key, value in wanted.items():
         if key == "method_params" and isinstance(value, dict):
             have = stored.get(key, {})
-            if any(not isinstance(have.get(m), dict) or any(have[m].get(k, object()) != v for k, v in p.items())
-                   for m, p in value.items()):
+            if any(
+                not isinstance(have.get(m), dict) or any(have[m].get(k, object()) != v for k, v in p.items())
+                for m, p in value.items()
+            ):
                 return False
         elif stored.get(key, object()) != value:
             return False
@@ -62,7 +64,14 @@ def stored_run(row: Sequence[Any]) -> StoredRun:
     """A ``feedback_runs`` row (id, session_id, methods_json, model_id, nnfb_version, seed, created_at,
     results_json, settings_json, model_hash) as its summary record."""
     return StoredRun(
-        id=int(row[0]), session_id=int(row[1]), methods=tuple(json.loads(row[2])), model_id=row[3],
-        nnfb_version=row[4], seed=row[5], created_at=row[6], n_results=len(json.loads(row[7])),
-        settings=json.loads(row[8]), model_hash=row[9],
+        id=int(row[0]),
+        session_id=int(row[1]),
+        methods=tuple(json.loads(row[2])),
+        model_id=row[3],
+        nnfb_version=row[4],
+        seed=row[5],
+        created_at=row[6],
+        n_results=len(json.loads(row[7])),
+        settings=json.loads(row[8]),
+        model_hash=row[9],
     )

@@ -101,8 +101,9 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         same bytes may hold sessions the educator has since deleted, or other features under another schema.
         """
         table = load_strokes(raw, name=name, schema=schema)
-        return self.import_table(table, name, content_sha256=hashlib.sha256(raw).hexdigest(), trainee=trainee,
-                                 date=date, actor=actor)
+        return self.import_table(
+            table, name, content_sha256=hashlib.sha256(raw).hexdigest(), trainee=trainee, date=date, actor=actor
+        )
 
     def import_table(
         self,
@@ -137,24 +138,49 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
             # Checked inside the write lock: a concurrent import of the same strokes waits and then finds them.
             imported_at = self._now()
             for (trainee_code, session_code, rows), fingerprint in zip(groups, fingerprints, strict=True):
-                found = conn.execute("SELECT id FROM sessions WHERE owner IS ? AND fingerprint = ? AND deleted_at "
-                                     "IS NULL ORDER BY id LIMIT 1", (owner, fingerprint)).fetchone()
+                found = conn.execute(
+                    "SELECT id FROM sessions WHERE owner IS ? AND fingerprint = ? AND deleted_at "
+                    "IS NULL ORDER BY id LIMIT 1",
+                    (owner, fingerprint),
+                ).fetchone()
                 if found is not None:
                     ids.append(int(found[0]))
                     continue
                 data = data or Rows.of(table)
-                session_id = insert_session(conn, table, data, rows, trainee_code, session_code, source_name,
-                                            digest, when, imported_at, owner, fingerprint)
+                session_id = insert_session(
+                    conn,
+                    table,
+                    data,
+                    rows,
+                    trainee_code,
+                    session_code,
+                    source_name,
+                    digest,
+                    when,
+                    imported_at,
+                    owner,
+                    fingerprint,
+                )
                 ids.append(session_id)
                 created.append(session_id)
             by_id = {}
             for start in range(0, len(ids), 500):  # SQLite limits the number of bound parameters
-                chunk = ids[start:start + 500]
-                by_id.update({s.id: s for s in select_sessions(conn, f"WHERE s.id IN ({','.join('?' * len(chunk))})",
-                                                               chunk)})
-            self._audit(conn, actor, "import", "sessions:" + ",".join(map(str, ids)), {
-                "source": source_name, "created": created, "existing": [i for i in ids if i not in created],
-                "strokes": sum(by_id[i].n_strokes for i in created)})
+                chunk = ids[start : start + 500]
+                by_id.update(
+                    {s.id: s for s in select_sessions(conn, f"WHERE s.id IN ({','.join('?' * len(chunk))})", chunk)}
+                )
+            self._audit(
+                conn,
+                actor,
+                "import",
+                "sessions:" + ",".join(map(str, ids)),
+                {
+                    "source": source_name,
+                    "created": created,
+                    "existing": [i for i in ids if i not in created],
+                    "strokes": sum(by_id[i].n_strokes for i in created),
+                },
+            )
         return ImportResult(source_name, digest, tuple(by_id[i] for i in ids), tuple(created))
 
     # -- reading ----------------------------------------------------------------------------------------------
@@ -176,9 +202,14 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         before "N10")."""
         where, params = session_filter(actor)
         with self._connect() as conn:
-            codes = [r[0] for r in conn.execute(
-                f"SELECT DISTINCT t.code FROM trainees t JOIN sessions s ON s.trainee_id = t.id "
-                f"WHERE s.deleted_at IS NULL AND {where}", params)]
+            codes = [
+                r[0]
+                for r in conn.execute(
+                    f"SELECT DISTINCT t.code FROM trainees t JOIN sessions s ON s.trainee_id = t.id "
+                    f"WHERE s.deleted_at IS NULL AND {where}",
+                    params,
+                )
+            ]
         return sorted(codes, key=natural_key)
 
     def get_session(self, session_id: int, *, actor: Actor | None = None) -> StoredSession:
@@ -190,10 +221,13 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         """The session's stroke table as imported: its id columns, label (expert/novice) and features."""
         with self._connect() as conn:
             info = self._session(conn, session_id, actor)
-            columns = json.loads(conn.execute("SELECT columns_json FROM sessions WHERE id = ?",
-                                              (info.id,)).fetchone()[0])
-            rows = conn.execute("SELECT stroke, time, label, values_json FROM strokes WHERE session_id = ? "
-                                "ORDER BY position", (info.id,)).fetchall()
+            columns = json.loads(
+                conn.execute("SELECT columns_json FROM sessions WHERE id = ?", (info.id,)).fetchone()[0]
+            )
+            rows = conn.execute(
+                "SELECT stroke, time, label, values_json FROM strokes WHERE session_id = ? ORDER BY position",
+                (info.id,),
+            ).fetchall()
         return frame_from_rows(info, columns, rows)
 
     def session_table(self, session_id: int, *, actor: Actor | None = None) -> StrokeTable:
@@ -202,8 +236,9 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         with self._connect() as conn:
             return read_table(conn, self._session(conn, session_id, actor))
 
-    def feature_values(self, session_ids: Sequence[int], features: Sequence[str], *,
-                       actor: Actor | None = None) -> dict[int, np.ndarray]:
+    def feature_values(
+        self, session_ids: Sequence[int], features: Sequence[str], *, actor: Actor | None = None
+    ) -> dict[int, np.ndarray]:
         """Each session's values of ``features`` (original units, shape (n_strokes, len(features))), read in one
         query; a session that lacks one of the features, or that ``actor`` may not see, is left out."""
         wanted = list(features)
@@ -212,18 +247,26 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         out: dict[int, np.ndarray] = {}
         with self._connect() as conn:
             for start in range(0, len(ids), 500):  # SQLite limits the number of bound parameters
-                chunk = ids[start:start + 500]
+                chunk = ids[start : start + 500]
                 marks = ",".join("?" * len(chunk))
-                names = dict(conn.execute(f"SELECT s.id, s.features_json FROM sessions s WHERE s.id IN ({marks}) "
-                                          f"AND s.deleted_at IS NULL AND {where}", [*chunk, *access]))
+                names = dict(
+                    conn.execute(
+                        f"SELECT s.id, s.features_json FROM sessions s WHERE s.id IN ({marks}) "
+                        f"AND s.deleted_at IS NULL AND {where}",
+                        [*chunk, *access],
+                    )
+                )
                 columns: dict[int, list[int]] = {}
                 for sid, text in names.items():
                     stored = json.loads(text)
                     if all(f in stored for f in wanted):
                         columns[sid] = [stored.index(f) for f in wanted]
                 rows: dict[int, list[list[float]]] = {sid: [] for sid in columns}
-                for sid, values in conn.execute(f"SELECT session_id, values_json FROM strokes WHERE session_id IN "
-                                                f"({marks}) ORDER BY session_id, position", chunk):
+                for sid, values in conn.execute(
+                    f"SELECT session_id, values_json FROM strokes WHERE session_id IN "
+                    f"({marks}) ORDER BY session_id, position",
+                    chunk,
+                ):
                     if sid in rows:
                         rows[sid].append(json.loads(values))
                 for sid, values in rows.items():
@@ -233,8 +276,9 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
 
     # -- feedback runs ----------------------------------------------------------------------------------------
 
-    def save_run(self, session_id: int, run: FeedbackRun, *, model_hash: str | None = None,
-                 actor: Actor | None = None) -> int:
+    def save_run(
+        self, session_id: int, run: FeedbackRun, *, model_hash: str | None = None, actor: Actor | None = None
+    ) -> int:
         """Store a feedback run for a stored session; returns the run's id.
 
         ``model_hash``: the stored model (:meth:`store_model`) the run was made with; it is recorded on the run
@@ -273,7 +317,8 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
             info = self._session(conn, session_id, actor)
             rows = conn.execute(
                 "SELECT id, session_id, methods_json, model_id, nnfb_version, seed, created_at, results_json, "
-                "settings_json, model_hash FROM feedback_runs WHERE session_id = ? ORDER BY id", (info.id,)
+                "settings_json, model_hash FROM feedback_runs WHERE session_id = ? ORDER BY id",
+                (info.id,),
             ).fetchall()
         return [stored_run(r) for r in rows]
 
@@ -286,8 +331,9 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         wanted = jsonable(settings)
         with self._connect() as conn:
             info = self._session(conn, session_id, actor)
-            rows = conn.execute("SELECT id, settings_json FROM feedback_runs WHERE session_id = ? ORDER BY id DESC",
-                                (info.id,)).fetchall()
+            rows = conn.execute(
+                "SELECT id, settings_json FROM feedback_runs WHERE session_id = ? ORDER BY id DESC", (info.id,)
+            ).fetchall()
         for run_id, text in rows:
             if settings_match(json.loads(text), wanted):
                 return int(run_id)
@@ -300,7 +346,8 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
             row = conn.execute(
                 "SELECT r.settings_json, r.results_json, r.warnings_json FROM feedback_runs r JOIN sessions s ON "
                 f"s.id = r.session_id WHERE r.id = ? AND s.deleted_at IS NULL AND {where}",
-                [int(run_id), *params]).fetchone()
+                [int(run_id), *params],
+            ).fetchone()
         if row is None:
             raise InputError(f"There is no stored feedback run {run_id} in {quote(str(self.path))}.")
         results = tuple(result_from_record(r) for r in json.loads(row[1]))

@@ -56,11 +56,15 @@ def insert_table(conn: sqlite3.Connection, table: StrokeTable, name: str, owner:
     if conn.execute("SELECT 1 FROM training_tables WHERE fingerprint = ?", (fingerprint,)).fetchone():
         return False
     schema_json = json.dumps(table.schema.to_dict()) if table.schema is not None else None
-    conn.execute("INSERT INTO training_tables (fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json) "
-                 "VALUES (?, ?, ?, ?, ?, ?, ?)",
-                 (fingerprint, name, owner, created_at, len(table), zlib.compress(table_csv(table), ZLIB_LEVEL), schema_json))
-    conn.executemany("INSERT INTO training_participants (fingerprint, participant) VALUES (?, ?)",
-                     [(fingerprint, p) for p in participants_of(table)])
+    conn.execute(
+        "INSERT INTO training_tables (fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json) "
+        "VALUES (?, ?, ?, ?, ?, ?, ?)",
+        (fingerprint, name, owner, created_at, len(table), zlib.compress(table_csv(table), ZLIB_LEVEL), schema_json),
+    )
+    conn.executemany(
+        "INSERT INTO training_participants (fingerprint, participant) VALUES (?, ?)",
+        [(fingerprint, p) for p in participants_of(table)],
+    )
     return True
 
 
@@ -69,40 +73,61 @@ def delete_table(conn: sqlite3.Connection, fingerprint: str) -> None:
     conn.execute("DELETE FROM training_tables WHERE fingerprint = ?", (fingerprint,))
 
 
-def select_tables(conn: sqlite3.Connection, actor: Actor | None, where: str = "",
-                  params: Sequence[Any] = ()) -> list[StoredTrainingTable]:
+def select_tables(
+    conn: sqlite3.Connection, actor: Actor | None, where: str = "", params: Sequence[Any] = ()
+) -> list[StoredTrainingTable]:
     """Training tables ``actor`` may use matching ``where`` (SQL on ``training_tables t``, starting with AND)."""
     access, access_params = owned_filter(actor, "t", "table")
-    rows = conn.execute(f"SELECT {_TABLE_COLUMNS} FROM training_tables t WHERE {access} {where} "
-                        "ORDER BY t.created_at DESC, t.fingerprint", [*access_params, *params]).fetchall()
+    rows = conn.execute(
+        f"SELECT {_TABLE_COLUMNS} FROM training_tables t WHERE {access} {where} "
+        "ORDER BY t.created_at DESC, t.fingerprint",
+        [*access_params, *params],
+    ).fetchall()
     out = []
     for r in rows:
-        participants = tuple(p for (p,) in conn.execute(
-            "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant", (r[0],)))
+        participants = tuple(
+            p
+            for (p,) in conn.execute(
+                "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant", (r[0],)
+            )
+        )
         owner, created_at = as_seen_by(conn, actor, "table", r[0], r[2], r[3])
-        out.append(StoredTrainingTable(fingerprint=r[0], name=r[1], owner=owner, created_at=created_at or "",
-                                       n_strokes=r[4], participants=participants))
+        out.append(
+            StoredTrainingTable(
+                fingerprint=r[0],
+                name=r[1],
+                owner=owner,
+                created_at=created_at or "",
+                n_strokes=r[4],
+                participants=participants,
+            )
+        )
     return out
 
 
 class TablesPart(StoreBase):
     """Storing training tables and reading them back (see :class:`SessionStore`)."""
 
-    def store_training_table(self, table: StrokeTable, *, name: str | None = None,
-                             actor: Actor | None = None) -> StoredTrainingTable:
+    def store_training_table(
+        self, table: StrokeTable, *, name: str | None = None, actor: Actor | None = None
+    ) -> StoredTrainingTable:
         """Store a labelled, validated training table (``name``: how it is shown, default ``table.name``).
 
         Content already stored (same fingerprint) is kept once; the actor may then use it. Writes one
         ``store_table`` audit row.
         """
         if table.labels is None:
-            raise InputError(f"{quote(table.name)} has no label column; a training table needs expert/novice "
-                             "labels.")
+            raise InputError(f"{quote(table.name)} has no label column; a training table needs expert/novice labels.")
         label = str(name or table.name)
         with self._write() as conn:
             insert_table(conn, table, label, owner_of(actor), self._now())
-            self._audit(conn, actor, "store_table", f"table:{table.fingerprint}",
-                        {"name": label, "strokes": len(table), "participants": len(participants_of(table))})
+            self._audit(
+                conn,
+                actor,
+                "store_table",
+                f"table:{table.fingerprint}",
+                {"name": label, "strokes": len(table), "participants": len(participants_of(table))},
+            )
             return select_tables(conn, actor, "AND t.fingerprint = ?", [table.fingerprint])[0]
 
     def training_tables(self, *, actor: Actor | None = None) -> list[StoredTrainingTable]:
@@ -115,16 +140,23 @@ class TablesPart(StoreBase):
         with self._connect() as conn:
             found = select_tables(conn, actor, "AND t.fingerprint = ?", [str(fingerprint)])
             if not found:
-                raise InputError(f"There is no stored training table {quote(fingerprint)} in "
-                                 f"{quote(str(self.path))}; store it first, or train from a file.")
-            csv_zlib, schema_json = conn.execute("SELECT csv_zlib, schema_json FROM training_tables WHERE "
-                                                 "fingerprint = ?", (found[0].fingerprint,)).fetchone()
+                raise InputError(
+                    f"There is no stored training table {quote(fingerprint)} in "
+                    f"{quote(str(self.path))}; store it first, or train from a file."
+                )
+            csv_zlib, schema_json = conn.execute(
+                "SELECT csv_zlib, schema_json FROM training_tables WHERE fingerprint = ?", (found[0].fingerprint,)
+            ).fetchone()
         try:
             table = decode_table(csv_zlib, found[0].name, schema_json)
         except (zlib.error, UnicodeDecodeError, InputError) as err:
-            raise InputError(f"The stored training table {fingerprint[:12]} in {quote(str(self.path))} is corrupt "
-                             f"({err}); store it again.") from err
+            raise InputError(
+                f"The stored training table {fingerprint[:12]} in {quote(str(self.path))} is corrupt "
+                f"({err}); store it again."
+            ) from err
         if table.fingerprint != found[0].fingerprint:
-            raise InputError(f"The stored training table {fingerprint[:12]} in {quote(str(self.path))} is corrupt "
-                             "(its content does not match its fingerprint); store it again.")
+            raise InputError(
+                f"The stored training table {fingerprint[:12]} in {quote(str(self.path))} is corrupt "
+                "(its content does not match its fingerprint); store it again."
+            )
         return table

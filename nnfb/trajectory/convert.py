@@ -16,8 +16,15 @@ from nnfb.trajectory.metrics import FEATURES
 from nnfb.trajectory.segment import SegmentationParams, SegmentedStroke, segment_log
 
 # Digits written per column (the sample tables' precision, one more where it costs nothing).
-DECIMALS = {"time": 4, "stroke_length": 3, "drill_speed": 3, "acceleration": 2, "duration": 4,
-            "straightness": 4, "drill_force": 4}
+DECIMALS = {
+    "time": 4,
+    "stroke_length": 3,
+    "drill_speed": 3,
+    "acceleration": 2,
+    "duration": 4,
+    "straightness": 4,
+    "drill_force": 4,
+}
 
 
 @dataclass(frozen=True)
@@ -36,8 +43,9 @@ class StrokeExtraction:
         return frame_to_csv(self.table.frame)
 
 
-def log_to_strokes(log: RawLog, params: SegmentationParams | None = None, *,
-                   sample_rate: float | None = None) -> StrokeExtraction:
+def log_to_strokes(
+    log: RawLog, params: SegmentationParams | None = None, *, sample_rate: float | None = None
+) -> StrokeExtraction:
     """Segment ``log`` and build its stroke table; raises :class:`InputError` if it holds no stroke at all.
 
     Columns: ``participant`` and ``session`` (when the log has them), ``stroke`` (1, 2, ... per session), ``time``
@@ -56,14 +64,20 @@ def log_to_strokes(log: RawLog, params: SegmentationParams | None = None, *,
         )
     warnings = list(log.warnings)
     if log.force is None:
-        warnings.append(f"{quote(log.name)} has no force column, so its strokes have no drill_force; a model that "
-                        "uses drill_force cannot rate them.")
+        warnings.append(
+            f"{quote(log.name)} has no force column, so its strokes have no drill_force; a model that "
+            "uses drill_force cannot rate them."
+        )
     frame = strokes_frame(strokes, log)
-    dropped = [c for c in log.context_columns if c != LABEL_COLUMN and not pd.api.types.is_numeric_dtype(log.context[c])]
+    dropped = [
+        c for c in log.context_columns if c != LABEL_COLUMN and not pd.api.types.is_numeric_dtype(log.context[c])
+    ]
     if dropped:
         frame = frame.drop(columns=dropped)
-        warnings.append(f"Text column(s) {dropped} of {quote(log.name)} are not carried into the stroke table "
-                        "(besides its ids and label, a stroke table holds numbers).")
+        warnings.append(
+            f"Text column(s) {dropped} of {quote(log.name)} are not carried into the stroke table "
+            "(besides its ids and label, a stroke table holds numbers)."
+        )
     warnings.extend(_context_warnings(strokes, log, [c for c in log.context_columns if c not in dropped]))
     table = validate_frame(frame, name=f"strokes of {log.name}", content_hash=log.content_hash)
     return StrokeExtraction(table, tuple(strokes), params, float(rate), tuple(warnings), log)
@@ -96,10 +110,12 @@ def _context_warnings(strokes: Sequence[SegmentedStroke], log: RawLog, names: Se
     out = []
     for name in names:
         values = log.context[name].to_numpy()
-        varying = sum(1 for s in strokes if len(pd.unique(values[s.start:s.end + 1])) > 1)
+        varying = sum(1 for s in strokes if len(pd.unique(values[s.start : s.end + 1])) > 1)
         if varying:
-            out.append(f"Context column {quote(name)} changes within {varying} stroke(s); each stroke carries its "
-                       "value at the stroke's first sample.")
+            out.append(
+                f"Context column {quote(name)} changes within {varying} stroke(s); each stroke carries its "
+                "value at the stroke's first sample."
+            )
     return out
 
 
@@ -123,6 +139,11 @@ def session_from_log(
     extraction = log_to_strokes(load_raw_log(source, name=name), params, sample_rate=sample_rate)
     if features is None and schema is None:
         return extraction
-    table = validate_frame(extraction.table.frame, name=extraction.table.name, schema=schema, features=features,
-                           content_hash=extraction.table.content_hash)
+    table = validate_frame(
+        extraction.table.frame,
+        name=extraction.table.name,
+        schema=schema,
+        features=features,
+        content_hash=extraction.table.content_hash,
+    )
     return replace(extraction, table=table)

@@ -56,8 +56,9 @@ class RawSampleParser:
         where = quote(name)
         text = header.lstrip("\ufeff").rstrip("\r\n")
         if not text.strip():
-            raise InputError(f"{where}: the header line is empty; send the raw log's column names first "
-                             "(time, x, y, z, ...).")
+            raise InputError(
+                f"{where}: the header line is empty; send the raw log's column names first (time, x, y, z, ...)."
+            )
         cells = [c.strip() for c in next(csv.reader([text]))]
         lowered = [c.lower() for c in cells]
         repeated = next((c for i, c in enumerate(lowered) if c in lowered[:i]), None)
@@ -65,21 +66,28 @@ class RawSampleParser:
             raise InputError(f"{where}: column {quote(repeated)} appears twice in the header; name each column once.")
         missing = [c for c in (TIME, *POSITION) if c not in lowered]
         if missing:
-            raise InputError(f"{where}: column {quote(missing[0])} is missing from the header; raw samples need time "
-                             f"(s) and x, y, z (mm), and may have force (N), drill (on/off), participant and session "
-                             f"(header: {cells[:8]}).")
+            raise InputError(
+                f"{where}: column {quote(missing[0])} is missing from the header; raw samples need time "
+                f"(s) and x, y, z (mm), and may have force (N), drill (on/off), participant and session "
+                f"(header: {cells[:8]})."
+            )
         for column in RESERVED:
             if column in lowered:
-                raise InputError(f"{where}: column {quote(column)} is reserved in a raw log (strokes are what "
-                                 "segmentation produces); rename or remove it.")
+                raise InputError(
+                    f"{where}: column {quote(column)} is reserved in a raw log (strokes are what "
+                    "segmentation produces); rename or remove it."
+                )
         components = [c for c in FORCE_COMPONENTS if c in lowered]
         if FORCE in lowered and components:
-            raise InputError(f"{where}: the header has both 'force' and {quote(components[0])}; give the force "
-                             "either as one magnitude or as components, not both.")
+            raise InputError(
+                f"{where}: the header has both 'force' and {quote(components[0])}; give the force "
+                "either as one magnitude or as components, not both."
+            )
         if components and len(components) != 3:
             absent = next(c for c in FORCE_COMPONENTS if c not in components)
-            raise InputError(f"{where}: force components need all three of force_x, force_y, force_z; "
-                             f"{quote(absent)} is missing.")
+            raise InputError(
+                f"{where}: force components need all three of force_x, force_y, force_z; {quote(absent)} is missing."
+            )
         at = {c: i for i, c in enumerate(lowered)}
         self.width = len(cells)
         self._time = at[TIME]
@@ -99,8 +107,10 @@ class RawSampleParser:
         except csv.Error:
             raise InputError(f"{where} is not one CSV row (an unclosed quote?); send one sample per line.") from None
         if len(cells) != self.width:
-            raise InputError(f"{where} has {len(cells)} fields but the header has {self.width}; fix that line "
-                             "(a stray comma or a missing value?).")
+            raise InputError(
+                f"{where} has {len(cells)} fields but the header has {self.width}; fix that line "
+                "(a stray comma or a missing value?)."
+            )
 
         def number(i: int, what: str) -> float:
             text = cells[i].strip()
@@ -109,8 +119,9 @@ class RawSampleParser:
             except ValueError:
                 value = math.nan
             if not math.isfinite(value):
-                raise InputError(f"{where}: {what} is {quote(text)}, not a finite number; send numbers "
-                                 "(decimal point '.').")
+                raise InputError(
+                    f"{where}: {what} is {quote(text)}, not a finite number; send numbers (decimal point '.')."
+                )
             return value
 
         sample: dict[str, Any] = {
@@ -120,15 +131,18 @@ class RawSampleParser:
         if self._force:
             parts = [number(i, "force") for i in self._force]
             if len(parts) == 1 and parts[0] < 0:
-                raise InputError(f"{where}: force {parts[0]:g} is negative; force is a magnitude in N (give signed "
-                                 "components as force_x, force_y, force_z).")
+                raise InputError(
+                    f"{where}: force {parts[0]:g} is negative; force is a magnitude in N (give signed "
+                    "components as force_x, force_y, force_z)."
+                )
             sample["force"] = math.sqrt(sum(p * p for p in parts)) if len(parts) == 3 else parts[0]
         if self._drill is not None:
             text = cells[self._drill].strip()
             state = DRILL_SPELLINGS.get(text.lower())
             if state is None:
-                raise InputError(f"{where}: drill is {quote(text)}; write the drill state as 1/0, on/off, "
-                                 "true/false or yes/no.")
+                raise InputError(
+                    f"{where}: drill is {quote(text)}; write the drill state as 1/0, on/off, true/false or yes/no."
+                )
             sample["drill"] = state
         for column, i in self._ids.items():
             sample[column] = cells[i].strip() or None
@@ -164,8 +178,16 @@ class RawFeedbackStream:
         self.params = params or SegmentationParams()
         self.name = name
         self.clock = clock
-        self.feedback = FeedbackStream(bundle, methods=methods, settings=settings, method_params=method_params,
-                                       random_state=random_state, only_novice=only_novice, name=name, clock=clock)
+        self.feedback = FeedbackStream(
+            bundle,
+            methods=methods,
+            settings=settings,
+            method_params=method_params,
+            random_state=random_state,
+            only_novice=only_novice,
+            name=name,
+            clock=clock,
+        )
         self.parser: RawSampleParser | None = None
         self.segmenter: StreamSegmenter | None = None
         self._features: tuple[str, ...] = ()
@@ -187,14 +209,24 @@ class RawFeedbackStream:
         metrics = [f for f in FEATURES if f != "drill_force" or parser.has_force]
         unknown = [f for f in self.bundle.feature_names if f not in metrics]
         if unknown:
-            reason = ("the samples have no force column" if unknown == ["drill_force"]
-                      else f"strokes cut from raw samples have only {', '.join(metrics)}")
-            raise InputError(f"{quote(self.name)}: the model rates {', '.join(unknown)}, but {reason}; add a force "
-                             "(or force_x, force_y, force_z) column, or use a model trained on these metrics.")
+            reason = (
+                "the samples have no force column"
+                if unknown == ["drill_force"]
+                else f"strokes cut from raw samples have only {', '.join(metrics)}"
+            )
+            raise InputError(
+                f"{quote(self.name)}: the model rates {', '.join(unknown)}, but {reason}; add a force "
+                "(or force_x, force_y, force_z) column, or use a model trained on these metrics."
+            )
         self.parser = parser
         self._features = tuple(metrics)
-        self.segmenter = StreamSegmenter(self.params, sample_rate=self.sample_rate, has_force=parser.has_force,
-                                         has_drill=parser.has_drill, name=self.name)
+        self.segmenter = StreamSegmenter(
+            self.params,
+            sample_rate=self.sample_rate,
+            has_force=parser.has_force,
+            has_drill=parser.has_drill,
+            name=self.name,
+        )
         columns = [*parser.id_columns, "stroke", "time", *metrics]
         self._last_line = line_no
         return self.feedback.start(",".join(columns), line_no)
@@ -237,8 +269,9 @@ class RawFeedbackStream:
                     yield StreamAnswer(number, warnings=warnings, read_at=self.clock())
                 break
         else:
-            raise InputError(f"{quote(self.name)} is empty; send a header line (time, x, y, z, ...), then one CSV "
-                             "line per sample.")
+            raise InputError(
+                f"{quote(self.name)} is empty; send a header line (time, x, y, z, ...), then one CSV line per sample."
+            )
         for raw in iterator:
             read_at = self.clock()
             number += 1
@@ -260,8 +293,11 @@ class RawFeedbackStream:
         ids = [stroke.participant if c == "participant" else stroke.session for c in self.parser.id_columns]
         values = [_cell(v) for v in ids] + [str(stroke.number), repr(float(stroke.start_time))]
         values += [repr(float(stroke.metrics[f])) for f in self._features]
-        extra = {"start_time": float(stroke.start_time), "end_time": float(stroke.end_time),
-                 "samples": int(stroke.samples)}
+        extra = {
+            "start_time": float(stroke.start_time),
+            "end_time": float(stroke.end_time),
+            "samples": int(stroke.samples),
+        }
         for answer in self.feedback.answer(",".join(values), line_no, read_at):
             if answer.record is not None:
                 answer = replace(answer, record={**answer.record, **extra})
@@ -269,14 +305,17 @@ class RawFeedbackStream:
 
     def _text(self, raw: str | bytes, line_no: int, header: bool = False) -> str:
         if len(raw) > MAX_LINE_LENGTH:
-            raise InputError(f"{quote(self.name)}: line {line_no} is over {MAX_LINE_LENGTH:,} characters, too long "
-                             "for one sample; send one sample per line.")
+            raise InputError(
+                f"{quote(self.name)}: line {line_no} is over {MAX_LINE_LENGTH:,} characters, too long "
+                "for one sample; send one sample per line."
+            )
         if isinstance(raw, (bytes, bytearray)):
             try:
                 return bytes(raw).decode("utf-8-sig" if header else "utf-8")
             except UnicodeDecodeError as err:
-                raise InputError(f"{quote(self.name)}: line {line_no} is not UTF-8 text (byte "
-                                 f"0x{raw[err.start]:02X}); send UTF-8.") from None
+                raise InputError(
+                    f"{quote(self.name)}: line {line_no} is not UTF-8 text (byte 0x{raw[err.start]:02X}); send UTF-8."
+                ) from None
         return raw
 
 

@@ -51,8 +51,18 @@ DRILL = "drill"
 SESSION_COLUMNS = ("participant", "session")
 RESERVED = ("stroke",)
 KNOWN_COLUMNS = (TIME, *POSITION, FORCE, *FORCE_COMPONENTS, DRILL, *SESSION_COLUMNS)
-DRILL_SPELLINGS = {"1": True, "0": False, "1.0": True, "0.0": False, "on": True, "off": False, "true": True,
-                   "false": False, "yes": True, "no": False}
+DRILL_SPELLINGS = {
+    "1": True,
+    "0": False,
+    "1.0": True,
+    "0.0": False,
+    "on": True,
+    "off": False,
+    "true": True,
+    "false": False,
+    "yes": True,
+    "no": False,
+}
 # A gap in the sampling of more than this many median intervals is reported (strokes never span a gap).
 GAP_FACTOR = 3.0
 # Segmentation is designed and measured for these rates (the paper's simulator logged ~15 Hz).
@@ -188,8 +198,9 @@ def validate_raw_frame(
     sessions = _sessions(frame, where, lines)
     _check_times(time, sessions, where, lines, frame)
     context_names = [c for c in frame.columns if c not in KNOWN_COLUMNS]
-    context = pd.DataFrame({c: _context_column(frame[c].reset_index(drop=True)) for c in context_names},
-                           index=pd.RangeIndex(len(frame)))
+    context = pd.DataFrame(
+        {c: _context_column(frame[c].reset_index(drop=True)) for c in context_names}, index=pd.RangeIndex(len(frame))
+    )
     warnings.extend(_unit_warnings(where, time, position, force, sessions, lines))
     for array in (time, position, *(a for a in (force, drill) if a is not None)):
         array.flags.writeable = False
@@ -226,8 +237,10 @@ def _sessions(frame: pd.DataFrame, where: str, lines: np.ndarray) -> tuple[Sessi
     n = len(frame)
     if not present:
         return (SessionSpan(None, None, 0, n),)
-    ids = {c: frame[c].map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v).strip())
-           for c in present}
+    ids = {
+        c: frame[c].map(lambda v: "" if v is None or (isinstance(v, float) and np.isnan(v)) else str(v).strip())
+        for c in present
+    }
     for column, values in ids.items():
         empty = np.flatnonzero(values.to_numpy() == "")
         if empty.size:
@@ -256,10 +269,11 @@ def _sessions(frame: pd.DataFrame, where: str, lines: np.ndarray) -> tuple[Sessi
     return tuple(spans)
 
 
-def _check_times(time: np.ndarray, sessions: tuple[SessionSpan, ...], where: str, lines: np.ndarray,
-                 frame: pd.DataFrame) -> None:
+def _check_times(
+    time: np.ndarray, sessions: tuple[SessionSpan, ...], where: str, lines: np.ndarray, frame: pd.DataFrame
+) -> None:
     for span in sessions:
-        step = np.diff(time[span.start:span.stop])
+        step = np.diff(time[span.start : span.stop])
         bad = np.flatnonzero(step <= 0)
         if not bad.size:
             continue
@@ -285,14 +299,20 @@ def _context_column(column: pd.Series) -> pd.Series:
 
 
 def _median_interval(time: np.ndarray, sessions: tuple[SessionSpan, ...]) -> float:
-    steps = np.concatenate([np.diff(time[s.start:s.stop]) for s in sessions] or [np.array([])])
+    steps = np.concatenate([np.diff(time[s.start : s.stop]) for s in sessions] or [np.array([])])
     if steps.size == 0:
         return float("nan")
     return float(np.median(steps))
 
 
-def _unit_warnings(where: str, time: np.ndarray, position: np.ndarray, force: np.ndarray | None,
-                   sessions: tuple[SessionSpan, ...], lines: np.ndarray) -> list[str]:
+def _unit_warnings(
+    where: str,
+    time: np.ndarray,
+    position: np.ndarray,
+    force: np.ndarray | None,
+    sessions: tuple[SessionSpan, ...],
+    lines: np.ndarray,
+) -> list[str]:
     """Usable but suspicious: gaps, a rate outside the tuned range, magnitudes that suggest other units."""
     warnings = []
     interval = _median_interval(time, sessions)
@@ -309,7 +329,7 @@ def _unit_warnings(where: str, time: np.ndarray, position: np.ndarray, force: np
             )
         gaps: list = []
         for span in sessions:
-            step = np.diff(time[span.start:span.stop])
+            step = np.diff(time[span.start : span.stop])
             gaps.extend(span.start + int(i) for i in np.flatnonzero(step > GAP_FACTOR * interval))
         if gaps and interval < 1.0:
             warnings.append(

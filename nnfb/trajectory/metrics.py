@@ -25,8 +25,14 @@ from __future__ import annotations
 import numpy as np
 
 FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
-UNITS = {"stroke_length": "mm", "drill_speed": "mm/s", "acceleration": "mm/s²", "duration": "s",
-         "straightness": "", "drill_force": "N"}
+UNITS = {
+    "stroke_length": "mm",
+    "drill_speed": "mm/s",
+    "acceleration": "mm/s²",
+    "duration": "s",
+    "straightness": "",
+    "drill_force": "N",
+}
 
 
 def stroke_metrics(
@@ -58,10 +64,10 @@ def stroke_metrics(
     if end - start < 2:
         raise ValueError("a stroke needs at least three samples for its acceleration")
     lo, hi = max(0, start - 1), min(n - 1, end + 1)
-    t = np.asarray(time[lo:hi + 1], dtype=np.float64)
+    t = np.asarray(time[lo : hi + 1], dtype=np.float64)
     s, e = start - lo, end - lo
-    q = np.array(position[lo:hi + 1], dtype=np.float64)
-    q[s:e + 1] = _smoothed(q[s:e + 1], smoothing)
+    q = np.array(position[lo : hi + 1], dtype=np.float64)
+    q[s : e + 1] = _smoothed(q[s : e + 1], smoothing)
     steps = np.diff(q, axis=0)
     dt = np.diff(t)
     step_length = np.sqrt((steps * steps).sum(axis=1))
@@ -89,17 +95,17 @@ def stroke_metrics(
     cells = np.empty(e - s + 1)
     cells[0] = (t[s + 1] - t[s]) / 2.0
     cells[-1] = (t[e] - t[e - 1]) / 2.0
-    cells[1:-1] = (t[s + 2:e + 1] - t[s:e - 1]) / 2.0
+    cells[1:-1] = (t[s + 2 : e + 1] - t[s : e - 1]) / 2.0
     metrics = {
         "stroke_length": length,
         "drill_speed": length / duration,
-        "acceleration": float((accel[s:e + 1] * cells).sum() / duration),
+        "acceleration": float((accel[s : e + 1] * cells).sum() / duration),
         "duration": duration,
         "straightness": min(1.0, straightness),
     }
     if force is not None:
-        f = np.asarray(force[lo:hi + 1], dtype=np.float64)
-        metrics["drill_force"] = float((f[s:e + 1] * cells).sum() / duration)
+        f = np.asarray(force[lo : hi + 1], dtype=np.float64)
+        metrics["drill_force"] = float((f[s : e + 1] * cells).sum() / duration)
     return metrics
 
 

@@ -32,8 +32,9 @@ class BoundaryScores:
         return 2 * p * r / (p + r) if p + r else 0.0
 
 
-def boundary_scores(true: Sequence[Sequence[int]] | np.ndarray, detected: Sequence[Sequence[int]] | np.ndarray,
-                    tolerance: int = 1) -> BoundaryScores:
+def boundary_scores(
+    true: Sequence[Sequence[int]] | np.ndarray, detected: Sequence[Sequence[int]] | np.ndarray, tolerance: int = 1
+) -> BoundaryScores:
     """Match the (first, last) sample pairs of detected strokes against the true ones.
 
     >>> s = boundary_scores([(0, 10), (10, 20)], [(1, 10), (12, 20)])
@@ -46,7 +47,9 @@ def boundary_scores(true: Sequence[Sequence[int]] | np.ndarray, detected: Sequen
     stroke_found = np.zeros(len(t), dtype=bool)
     if len(d):
         for i, (start, end) in enumerate(t):
-            stroke_found[i] = bool(((np.abs(d[:, 0] - start) <= tolerance) & (np.abs(d[:, 1] - end) <= tolerance)).any())
+            stroke_found[i] = bool(
+                ((np.abs(d[:, 0] - start) <= tolerance) & (np.abs(d[:, 1] - end) <= tolerance)).any()
+            )
     return BoundaryScores(found, 2 * len(d), 2 * len(t), stroke_found)
 
 

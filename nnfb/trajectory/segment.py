@@ -93,17 +93,21 @@ class SegmentationParams:
             if getattr(self, name) < 0:
                 raise InputError(f"segmentation parameter {name}={getattr(self, name)!r} must be zero or positive.")
         if not 0 < self.turn_angle < 180:
-            raise InputError(f"segmentation parameter turn_angle={self.turn_angle!r} must be between 0 and 180 "
-                             "degrees.")
+            raise InputError(
+                f"segmentation parameter turn_angle={self.turn_angle!r} must be between 0 and 180 degrees."
+            )
         if int(self.min_samples) != self.min_samples or self.min_samples < 3:
-            raise InputError(f"segmentation parameter min_samples={self.min_samples!r} must be a whole number of at "
-                             "least 3 (a stroke's acceleration needs three samples).")
+            raise InputError(
+                f"segmentation parameter min_samples={self.min_samples!r} must be a whole number of at "
+                "least 3 (a stroke's acceleration needs three samples)."
+            )
 
     def replace(self, **changes: Any) -> SegmentationParams:
         unknown = sorted(set(changes) - {f.name for f in fields(self)})
         if unknown:
-            raise InputError(f"unknown segmentation parameter {quote(unknown[0])}; known: "
-                             f"{[f.name for f in fields(self)]}.")
+            raise InputError(
+                f"unknown segmentation parameter {quote(unknown[0])}; known: {[f.name for f in fields(self)]}."
+            )
         return SegmentationParams(**{**{f.name: getattr(self, f.name) for f in fields(self)}, **changes})
 
 
@@ -128,13 +132,19 @@ class _Resolved:
         def count(seconds: float, least: int) -> int:
             return max(least, int(seconds / interval + 0.5))
 
-        return cls(params, float(interval), count(params.velocity_window, 1), count(params.rest_window, 2),
-                   count(params.fit_window, 1), count(params.search, 1),
-                   # The metrics' moving average: about sensor_noise / (100 mm/s² x interval²) samples each side,
-                   # the least that keeps the noise of a second difference near 100 mm/s² (0 up to ~40 Hz at
-                   # 0.05 mm, 1 at 60 Hz, 5 at 100 Hz); chosen by measurement (benchmarks, "metrics").
-                   int(params.sensor_noise / (ACCEL_NOISE * interval * interval) + 1e-9),
-                   math.cos(math.radians(params.turn_angle)))
+        return cls(
+            params,
+            float(interval),
+            count(params.velocity_window, 1),
+            count(params.rest_window, 2),
+            count(params.fit_window, 1),
+            count(params.search, 1),
+            # The metrics' moving average: about sensor_noise / (100 mm/s² x interval²) samples each side,
+            # the least that keeps the noise of a second difference near 100 mm/s² (0 up to ~40 Hz at
+            # 0.05 mm, 1 at 60 Hz, 5 at 100 Hz); chosen by measurement (benchmarks, "metrics").
+            int(params.sensor_noise / (ACCEL_NOISE * interval * interval) + 1e-9),
+            math.cos(math.radians(params.turn_angle)),
+        )
 
     @property
     def lag(self) -> int:
@@ -184,14 +194,14 @@ def _forward_slopes(t: np.ndarray, p: np.ndarray, k: int) -> np.ndarray:
     m = len(t) - k
     mean = np.zeros(m)
     for j in range(k + 1):
-        mean += t[j:j + m]
+        mean += t[j : j + m]
     mean /= k + 1
     stt = np.zeros(m)
     stp = np.zeros((m, 3))
     for j in range(k + 1):
-        d = t[j:j + m] - mean
+        d = t[j : j + m] - mean
         stt += d * d
-        stp += d[:, None] * p[j:j + m]
+        stp += d[:, None] * p[j : j + m]
     return stp / stt[:, None]
 
 
@@ -200,11 +210,11 @@ def _forward_spread(p: np.ndarray, k: int) -> np.ndarray:
     m = len(p) - k
     mean = np.zeros((m, 3))
     for j in range(k + 1):
-        mean += p[j:j + m]
+        mean += p[j : j + m]
     mean /= k + 1
     ss = np.zeros(m)
     for j in range(k + 1):
-        d = p[j:j + m] - mean
+        d = p[j : j + m] - mean
         ss += (d * d).sum(axis=1)
     return np.sqrt(ss / (k + 1))
 
@@ -215,8 +225,8 @@ def _best_break(t: np.ndarray, p: np.ndarray, lo_c: int, hi_c: int, lo_f: int, h
     End of a stroke: p = p_c + v (t - t_c) before c, p_c after. Start: p_c before, p_c + v (t - t_c) after.
     Turn: p_c + v1 (t - t_c) before, p_c + v2 (t - t_c) after.
     """
-    tw = t[lo_f:hi_f + 1]
-    pw = p[lo_f:hi_f + 1]
+    tw = t[lo_f : hi_f + 1]
+    pw = p[lo_f : hi_f + 1]
     idx = np.arange(lo_f, hi_f + 1)
     cands = np.arange(lo_c, hi_c + 1)
     tau = tw[None, :] - t[cands][:, None]  # (C, W)
@@ -289,10 +299,10 @@ class _RunEngine:
         if m == 0:
             return []
         self._reserve(self.n + m)
-        self.t[self.n:self.n + m] = t
-        self.p[self.n:self.n + m] = p
-        self.f[self.n:self.n + m] = f
-        self.rows[self.n:self.n + m] = rows
+        self.t[self.n : self.n + m] = t
+        self.p[self.n : self.n + m] = p
+        self.f[self.n : self.n + m] = f
+        self.rows[self.n : self.n + m] = rows
         self.n += m
         return self._advance()
 
@@ -305,8 +315,16 @@ class _RunEngine:
         if size <= cap:
             return
         new = max(size, 2 * cap)
-        for name, fill in (("t", None), ("f", None), ("rows", None), ("restwin", False), ("rest", False),
-                           ("nb", np.nan), ("nf", np.nan), ("cos", np.nan)):
+        for name, fill in (
+            ("t", None),
+            ("f", None),
+            ("rows", None),
+            ("restwin", False),
+            ("rest", False),
+            ("nb", np.nan),
+            ("nf", np.nan),
+            ("cos", np.nan),
+        ):
             old = getattr(self, name)
             arr = np.empty(new, dtype=old.dtype) if fill is None else np.full(new, fill, dtype=old.dtype)
             arr[:cap] = old
@@ -326,14 +344,14 @@ class _RunEngine:
             lo = self.n_fk
             full = min(stop, n - k)
             if full > lo:
-                self.fk[lo:full] = _forward_slopes(self.t[lo:full + k], self.p[lo:full + k], k)
+                self.fk[lo:full] = _forward_slopes(self.t[lo : full + k], self.p[lo : full + k], k)
             self.n_fk = stop  # windows that cannot be completed (at the end of a finished run) stay NaN
             # speeds before/after each sample and the cosine of the angle between them (NaN without both)
             vf = self.fk[lo:stop]
             vb = np.full_like(vf, np.nan)
             first = max(lo, k)
             if stop > first:
-                vb[first - lo:] = self.fk[first - k:stop - k]
+                vb[first - lo :] = self.fk[first - k : stop - k]
             nb = np.sqrt(vb[:, 0] * vb[:, 0] + vb[:, 1] * vb[:, 1] + vb[:, 2] * vb[:, 2])
             nf = np.sqrt(vf[:, 0] * vf[:, 0] + vf[:, 1] * vf[:, 1] + vf[:, 2] * vf[:, 2])
             dot = vb[:, 0] * vf[:, 0] + vb[:, 1] * vf[:, 1] + vb[:, 2] * vf[:, 2]
@@ -344,8 +362,8 @@ class _RunEngine:
             lo = self.n_rest
             full = min(stop, n - kr)
             if full > lo:
-                slope = _forward_slopes(self.t[lo:full + kr], self.p[lo:full + kr], kr)
-                spread = _forward_spread(self.p[lo:full + kr], kr)
+                slope = _forward_slopes(self.t[lo : full + kr], self.p[lo : full + kr], kr)
+                spread = _forward_spread(self.p[lo : full + kr], kr)
                 speed = np.sqrt(slope[:, 0] * slope[:, 0] + slope[:, 1] * slope[:, 1] + slope[:, 2] * slope[:, 2])
                 self.restwin[lo:full] = (speed < cfg.params.rest_speed) & (spread < cfg.params.rest_spread)
             # a sample is at rest if a rest window [j, j + kr] covers it
@@ -353,7 +371,7 @@ class _RunEngine:
             for d in range(kr + 1):
                 first = max(lo, d)
                 if stop > first:
-                    covered[first - lo:] |= self.restwin[first - d:stop - d]
+                    covered[first - lo :] |= self.restwin[first - d : stop - d]
             self.rest[lo:stop] = covered
             self.n_rest = stop
 
@@ -401,8 +419,9 @@ class _RunEngine:
             d[np.isnan(d)] = -np.inf
             for j in (lo + np.flatnonzero(cand)).tolist():
                 here = d[j - base]
-                if (d[max(0, j - k) - base:j - base] <= here).all() and (d[j + 1 - base:min(top, j + k + 1) - base]
-                                                                          < here).all():
+                if (d[max(0, j - k) - base : j - base] <= here).all() and (
+                    d[j + 1 - base : min(top, j + k + 1) - base] < here
+                ).all():
                     self.pending_turn.append(j)
         self.n_turn = stop
 
@@ -523,9 +542,16 @@ class _RunEngine:
 
     def metrics(self, cut: _Cut) -> dict[str, float]:
         lo, hi = max(0, cut.start - 1), min(self.n - 1, cut.end + 1)
-        force = self.f[lo:hi + 1] if not np.isnan(self.f[lo]) else None
-        return stroke_metrics(self.t[lo:hi + 1], self.p[lo:hi + 1], force, cut.start - lo, cut.end - lo,
-                              smoothing=self.cfg.m, noise=self.cfg.params.sensor_noise)
+        force = self.f[lo : hi + 1] if not np.isnan(self.f[lo]) else None
+        return stroke_metrics(
+            self.t[lo : hi + 1],
+            self.p[lo : hi + 1],
+            force,
+            cut.start - lo,
+            cut.end - lo,
+            smoothing=self.cfg.m,
+            noise=self.cfg.params.sensor_noise,
+        )
 
 
 # --------------------------------------------------------------------------------------------------------------
@@ -595,8 +621,10 @@ class StreamSegmenter:
         where = f"{quote(self.name)}: sample {self.row + 1}"
         if self._key is None or key != self._key:
             if key in self._seen:
-                raise InputError(f"{where} returns to session {quote('/'.join(k for k in key if k) or '-')} after "
-                                 "other sessions; send each session's samples together.")
+                raise InputError(
+                    f"{where} returns to session {quote('/'.join(k for k in key if k) or '-')} after "
+                    "other sessions; send each session's samples together."
+                )
             out += self._end_run(CUT_SESSION)
             self._seen.add(key)
             self._key, self._last_time, self._number = key, None, 0
@@ -623,8 +651,9 @@ class StreamSegmenter:
                 self._context, self._context_base = [], self.row
             self._context.append(dict(context) if context else None)
             f = float(force) if self.has_force and force is not None else math.nan
-            cuts = self._engine.extend(np.array([t]), np.array([[float(v) for v in position]]), np.array([f]),
-                                       np.array([self.row]))
+            cuts = self._engine.extend(
+                np.array([t]), np.array([[float(v) for v in position]]), np.array([f]), np.array([self.row])
+            )
             out += self._emit(cuts)
         self._last_time = t
         self.row += 1
@@ -651,11 +680,21 @@ class StreamSegmenter:
             assert engine is not None
             self._number += 1
             participant, session = self._key or (None, None)
-            out.append(SegmentedStroke(
-                participant, session, self._number, int(engine.rows[cut.start]), int(engine.rows[cut.end]),
-                float(engine.t[cut.start]), float(engine.t[cut.end]), cut.before, cut.after, engine.metrics(cut),
-                self._context[int(engine.rows[cut.start]) - self._context_base] or {},
-            ))
+            out.append(
+                SegmentedStroke(
+                    participant,
+                    session,
+                    self._number,
+                    int(engine.rows[cut.start]),
+                    int(engine.rows[cut.end]),
+                    float(engine.t[cut.start]),
+                    float(engine.t[cut.end]),
+                    cut.before,
+                    cut.after,
+                    engine.metrics(cut),
+                    self._context[int(engine.rows[cut.start]) - self._context_base] or {},
+                )
+            )
         return out
 
 
@@ -669,8 +708,9 @@ def segment_log(
     params = params or SegmentationParams()
     rate = log.sample_rate if sample_rate is None else sample_rate
     if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
-        raise InputError(f"{quote(log.name)}: cannot tell the sample rate (fewer than two samples per session); "
-                         "give sample_rate.")
+        raise InputError(
+            f"{quote(log.name)}: cannot tell the sample rate (fewer than two samples per session); give sample_rate."
+        )
     cfg = _Resolved.of(params, 1.0 / rate)
     strokes: list[SegmentedStroke] = []
     for span in log.sessions:
@@ -685,10 +725,21 @@ def segment_log(
             for cut in cuts:
                 number += 1
                 row = lo + cut.start
-                strokes.append(SegmentedStroke(
-                    span.participant, span.session, number, row, lo + cut.end, float(log.time[row]),
-                    float(log.time[lo + cut.end]), cut.before, cut.after, engine.metrics(cut), _context_row(log, row),
-                ))
+                strokes.append(
+                    SegmentedStroke(
+                        span.participant,
+                        span.session,
+                        number,
+                        row,
+                        lo + cut.end,
+                        float(log.time[row]),
+                        float(log.time[lo + cut.end]),
+                        cut.before,
+                        cut.after,
+                        engine.metrics(cut),
+                        _context_row(log, row),
+                    )
+                )
     return strokes
 
 
@@ -715,20 +766,26 @@ def _runs(log: RawLog, span: SessionSpan, max_gap: float) -> Iterator[tuple[int,
         yield lo + start, hi, reason, CUT_SESSION
 
 
-def stream_log(log: RawLog, params: SegmentationParams | None = None, *, sample_rate: float | None = None,
-               chunk: int = 1) -> list[SegmentedStroke]:
+def stream_log(
+    log: RawLog, params: SegmentationParams | None = None, *, sample_rate: float | None = None, chunk: int = 1
+) -> list[SegmentedStroke]:
     """:func:`segment_log` by way of :class:`StreamSegmenter`, one sample at a time (for checks and benchmarks)."""
     rate = log.sample_rate if sample_rate is None else sample_rate
-    seg = StreamSegmenter(params, sample_rate=rate, has_force=log.force is not None,
-                          has_drill=log.drill is not None, name=log.name)
+    seg = StreamSegmenter(
+        params, sample_rate=rate, has_force=log.force is not None, has_drill=log.drill is not None, name=log.name
+    )
     has_context = len(log.context.columns) > 0
     out: list[SegmentedStroke] = []
     sessions = {i: s for s in log.sessions for i in range(s.start, s.stop)}
     for i in range(len(log)):
         span = sessions[i]
         out += seg.push(
-            float(log.time[i]), log.position[i], force=None if log.force is None else float(log.force[i]),
-            drill=None if log.drill is None else bool(log.drill[i]), participant=span.participant,
-            session=span.session, context=_context_row(log, i) if has_context else None,
+            float(log.time[i]),
+            log.position[i],
+            force=None if log.force is None else float(log.force[i]),
+            drill=None if log.drill is None else bool(log.drill[i]),
+            participant=span.participant,
+            session=span.session,
+            context=_context_row(log, i) if has_context else None,
         )
     return out + seg.close()

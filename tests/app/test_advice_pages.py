@@ -74,8 +74,9 @@ def test_a_stroke_whose_suggestion_is_not_enough_shows_a_warning_and_no_success_
     kind, words, sentence = suggestion(at)
     assert kind == "warning" and not at.main.success, (kind, words)
     assert words.startswith("Not enough on its own")
-    assert sentence.startswith("No single change within the experts' range makes this stroke expert-like; the "
-                               "closest is to "), sentence
+    assert sentence.startswith(
+        "No single change within the experts' range makes this stroke expert-like; the closest is to "
+    ), sentence
 
 
 def test_suggestions_that_reach_expert_are_a_success_and_the_filter_keeps_only_them():
@@ -85,7 +86,9 @@ def test_suggestions_that_reach_expert_are_a_success_and_the_filter_keeps_only_t
     at.button(key="session.open").click().run()
     kind, words, sentence = suggestion(at)
     assert kind == "success" and not at.main.warning
-    assert words.startswith("This change makes the stroke expert-like") and sentence.startswith(("Increase", "Decrease"))
+    assert words.startswith("This change makes the stroke expert-like") and sentence.startswith(
+        ("Increase", "Decrease")
+    )
 
 
 def test_a_smaller_change_chosen_by_lambda_is_a_distinct_note():
@@ -121,12 +124,16 @@ def test_the_stroke_page_shows_the_drivers_and_the_alternatives_and_marks_a_froz
     assert everything["adds to confidence"].is_monotonic_decreasing  # the metric holding the stroke back most first
     assert top.equals(everything.head(3))
     assert not everything["can it change?"].str.startswith("frozen").any()
-    assert (everything.loc[everything["metric"] == "drill speed (mm/s)", "can it change?"]
-            == "follows from stroke length / duration").all()
+    assert (
+        everything.loc[everything["metric"] == "drill speed (mm/s)", "can it change?"]
+        == "follows from stroke length / duration"
+    ).all()
     alternatives = frame_with(at, "other change")
     assert 1 <= len(alternatives) <= 3
     assert alternatives["confidence after"].between(0, 1).all()
-    assert (alternatives["makes it expert-like"] == np.where(alternatives["confidence after"] >= 0.5, "yes", "no")).all()
+    assert (
+        alternatives["makes it expert-like"] == np.where(alternatives["confidence after"] >= 0.5, "yes", "no")
+    ).all()
     assert alternatives["other change"].str.match(r"(Increase|Decrease) ").all()
     _, _, sentence = suggestion(at)
     assert not alternatives["other change"].str.contains("(confidence", regex=False).any()  # said in its column
@@ -290,16 +297,22 @@ def test_hostile_metric_names_and_stroke_ids_are_shown_as_text_never_as_markdown
     at.switch_page("pages/stroke.py").run()
     assert not at.exception, at.exception
 
-    markdown = [n.value for n in at.main if type(n).__name__ in
-                ("Title", "Header", "Subheader", "Markdown", "Caption", "Success", "Warning", "Info", "Error")]
+    markdown = [
+        n.value
+        for n in at.main
+        if type(n).__name__
+        in ("Title", "Header", "Subheader", "Markdown", "Caption", "Success", "Warning", "Info", "Error")
+    ]
     markdown += [m.label for m in at.metric]
     for text in markdown:
         assert not any(piece in unescaped(text) for piece in HOSTILE_PIECES), text
     labels = {FeatureSpec(name).label for name in HOSTILE_NAMES.values()}
     _, _, sentence = suggestion(at)
     assert any(label in sentence for label in labels), sentence  # the names, exactly, as text
-    assert any(t.value.startswith("Stroke id: ") and t.value.removeprefix("Stroke id: ") in session["stroke"].tolist()
-               for t in at.main.text)
+    assert any(
+        t.value.startswith("Stroke id: ") and t.value.removeprefix("Stroke id: ") in session["stroke"].tolist()
+        for t in at.main.text
+    )
     drivers = frames_with(at, "adds to confidence")[-1]
     assert labels <= set(drivers["metric"])
     alternatives = frame_with(at, "other change")

@@ -15,9 +15,15 @@ from tests.app.apptest import APP, ROOT, TIMEOUT
 
 SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
 PASSWORD = "correct horse battery"
-OIDC = {"redirect_uri": "http://localhost:8501/oauth2callback", "cookie_secret": "not-a-real-secret-for-tests",
-        "centre": {"client_id": "nnfb", "client_secret": "x",
-                   "server_metadata_url": "https://id.example.org/.well-known/openid-configuration"}}
+OIDC = {
+    "redirect_uri": "http://localhost:8501/oauth2callback",
+    "cookie_secret": "not-a-real-secret-for-tests",
+    "centre": {
+        "client_id": "nnfb",
+        "client_secret": "x",
+        "server_metadata_url": "https://id.example.org/.well-known/openid-configuration",
+    },
+}
 
 
 @pytest.fixture

@@ -93,13 +93,18 @@ def test_stroke_page_suggestion_reacts_to_lambda_and_c():
     assert "Confidence (neural network)" in labels and "Second opinion (random forest)" in labels
     table = method_table(at, "stroke.methods")
     assert {"method", "suggestion", "confidence after (network)", "second opinion (forest)", "time"} <= set(
-        table.columns)
+        table.columns
+    )
     assert table["time"].str.fullmatch(r"[\d,.]+ ms").all()
     assert len(table) == 1 + len(at.pills(key="nnfb.methods").value)
     assert (table["changes"] <= 1).all()
 
-    assert any(c.value.startswith(f"NNFB ran with λ = 0 (preference for small changes), ε = {NNFB.eps:g} (step "
-                                  "size) and at most C = 1") for c in at.caption)
+    assert any(
+        c.value.startswith(
+            f"NNFB ran with λ = 0 (preference for small changes), ε = {NNFB.eps:g} (step size) and at most C = 1"
+        )
+        for c in at.caption
+    )
     at.select_slider(key="nnfb.lam").set_value(1.0).run()
     assert not at.exception
     # The caption is read back from the result's recorded parameters, so this proves the search reran with λ = 1.
@@ -197,8 +202,9 @@ def test_sidebar_settings_survive_a_page_switch():
     assert not at.exception and at.title[0].value == "Session"
     at.button(key="session.open").click().run()
     assert not at.exception
-    assert any(c.value.startswith("NNFB ran with λ = 0.3 (preference for small changes) and at most C = 2")
-               for c in at.caption)
+    assert any(
+        c.value.startswith("NNFB ran with λ = 0.3 (preference for small changes) and at most C = 2") for c in at.caption
+    )
 
 
 def test_uploading_a_bad_training_table_keeps_the_model():

@@ -59,14 +59,16 @@ def test_a_sample_log_shows_its_strokes_trajectory_and_feedback(page):
 
 def _rgb(colour: str) -> tuple[float, ...]:
     if colour.startswith("#"):
-        return tuple(int(colour[i:i + 2], 16) for i in (1, 3, 5))
-    return tuple(float(v) for v in colour[colour.index("(") + 1:-1].split(","))
+        return tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
+    return tuple(float(v) for v in colour[colour.index("(") + 1 : -1].split(","))
 
 
 def test_an_uploaded_log_with_two_sessions_picks_one(page):
     a = (RAW / "expert_E03_30hz.csv").read_text().splitlines()
     b = (RAW / "novice_N02_30hz.csv").read_text().splitlines()
-    page.file_uploader(key="raw.upload").set_value(("two.csv", ("\n".join(a + b[1:]) + "\n").encode(), "text/csv")).run()
+    page.file_uploader(key="raw.upload").set_value(
+        ("two.csv", ("\n".join(a + b[1:]) + "\n").encode(), "text/csv")
+    ).run()
     assert not page.exception, page.exception
     choice = page.selectbox(key="raw.session")
     assert choice.options == ["E03 / E03-R1", "N02 / N02-R1"]

@@ -51,7 +51,9 @@ def test_report_page_previews_debrief_outcomes_charts_and_every_stroke(page):
     strokes = table_with(page, "#", "NNFB suggestion", "outcome", "top drivers", "best alternative", "RR")
     assert len(strokes) == 320
     assert (strokes["outcome"].str.startswith("✓").sum(), strokes["outcome"].str.startswith("✗").sum()) == (
-        reached, searched - reached)
+        reached,
+        searched - reached,
+    )
     outcomes = table_with(page, "method", "reach expert", "not reached", "smaller change preferred")
     assert outcomes["novice strokes"].tolist()[0] == searched and outcomes["reach expert"].tolist()[0] == reached
     coaching = table_with(page, "coaching point", "target range", "novice strokes", "example stroke")

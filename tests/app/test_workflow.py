@@ -105,8 +105,11 @@ def test_the_report_page_command_reproduces_its_records_with_the_narrowed_ranges
     assert again["settings"]["effective_bounds"] == bounds
     messages = {(r["stroke"], r["method"]): r["message"] for r in again["records"]}
     strokes = table_with(at, "NNFB suggestion")
-    page = {str(s): m for s, m in zip(strokes["stroke"], strokes["NNFB suggestion"], strict=True)
-            if re.match(r"(Increase|Decrease|No )", m)}
+    page = {
+        str(s): m
+        for s, m in zip(strokes["stroke"], strokes["NNFB suggestion"], strict=True)
+        if re.match(r"(Increase|Decrease|No )", m)
+    }
     assert page and all(messages[(stroke, "nnfb")] == message for stroke, message in page.items())
 
 
@@ -336,8 +339,11 @@ def test_progress_compares_two_sessions_and_shows_the_cohort(library):
 def test_metric_deltas_that_round_to_zero_are_grey_and_never_minus_zero():
     from ui.widgets import metric_delta
 
-    assert metric_delta(-0.001, "-0.00 since the first") == {"delta": "no change", "delta_color": "off",
-                                                            "delta_arrow": "off"}
+    assert metric_delta(-0.001, "-0.00 since the first") == {
+        "delta": "no change",
+        "delta_color": "off",
+        "delta_arrow": "off",
+    }
     assert metric_delta(-0.2, "-0.20 since the first")["delta_color"] == "normal"
     assert metric_delta(0.05, "+5 points", inverse=True)["delta_color"] == "inverse"
 

@@ -23,8 +23,9 @@ FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page after signing in trains the m
 pytestmark = pytest.mark.browser
 
 if not CHROMIUM.exists():
-    pytest.skip("Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)",
-                allow_module_level=True)
+    pytest.skip(
+        "Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)", allow_module_level=True
+    )
 sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
 
 
@@ -35,9 +36,14 @@ def server(tmp_path_factory):
     for name, role in (("alice", "educator"), ("bob", "educator"), ("root", "admin")):
         store.create_account(name, PASSWORD, role=role)
     log = (folder / "server.log").open("w")
-    env = {**os.environ, "NNFB_DB": str(store.path), "NNFB_LOGIN": "accounts",
-           "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
-           "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")), "PYTHONPATH": str(ROOT)}
+    env = {
+        **os.environ,
+        "NNFB_DB": str(store.path),
+        "NNFB_LOGIN": "accounts",
+        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
+        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),
+        "PYTHONPATH": str(ROOT),
+    }
     process, url = start_dashboard(env, log)
     if not wait_healthy(process, url, STARTUP_TIMEOUT):
         process.kill()
@@ -78,7 +84,8 @@ def signed_in(browser, url: str, username: str):
     page.get_by_role("textbox", name="Password").fill(PASSWORD)
     page.get_by_role("button", name="Sign in").click()
     expect(page.locator('[data-testid="stSidebar"]').get_by_text(f"Signed in: {username}")).to_be_visible(
-        timeout=FIRST_PAGE_TIMEOUT)
+        timeout=FIRST_PAGE_TIMEOUT
+    )
     settle(page)
     return page
 
@@ -90,8 +97,12 @@ def sessions_page(page) -> None:
 
 
 def stored_count(page) -> str:
-    return page.locator('[data-testid="stMetric"]').filter(has_text="Stored sessions").locator(
-        '[data-testid="stMetricValue"]').inner_text()
+    return (
+        page.locator('[data-testid="stMetric"]')
+        .filter(has_text="Stored sessions")
+        .locator('[data-testid="stMetricValue"]')
+        .inner_text()
+    )
 
 
 def test_nothing_shows_before_signing_in(server, browser):

@@ -97,8 +97,7 @@ def new_tab(browser, url: str, shots: Path):
     tab.on(
         "console",
         lambda message: (
-            message.type == "error"
-            and tab.console_errors.append(f"{message.text} ({message.location.get('url', '')})")
+            message.type == "error" and tab.console_errors.append(f"{message.text} ({message.location.get('url', '')})")
         ),
     )
     tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
@@ -179,7 +178,9 @@ def choose(page, container, label: str, option: str) -> None:
         listed.click()
     except sync_api.TimeoutError as err:  # say what was offered instead
         page.screenshot(path=str(page.shots / "failed-choice.png"))
-        raise AssertionError(f"{label!r} offers {page.get_by_role('option').all_inner_texts()}, not {option!r}") from err
+        raise AssertionError(
+            f"{label!r} offers {page.get_by_role('option').all_inner_texts()}, not {option!r}"
+        ) from err
     settle(page)
 
 
@@ -192,7 +193,8 @@ def upload(page, label: str, name: str, data: bytes) -> None:
 def lambda_right(page) -> None:
     """Move λ one step up with the keyboard."""
     lam = page.locator('[data-testid="stSidebar"] [data-testid="stSlider"]').filter(
-        has_text="λ — preference for small changes")
+        has_text="λ — preference for small changes"
+    )
     lam.get_by_role("slider").focus()
     page.keyboard.press("ArrowRight")
     settle(page)
@@ -237,14 +239,18 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     expect(page.get_by_role("heading", name="NNFB's suggestion")).to_be_visible(timeout=60_000)
     expect(main.locator('[data-testid="stAlertContentWarning"]').first).to_contain_text("Not enough on its own")
     expect(main.locator('[data-testid="stAlertContentSuccess"]')).to_have_count(0)
-    expect(main.locator('[data-testid="stText"]').filter(
-        has_text="No single change within the experts' range makes this stroke expert-like")).to_be_visible()
+    expect(
+        main.locator('[data-testid="stText"]').filter(
+            has_text="No single change within the experts' range makes this stroke expert-like"
+        )
+    ).to_be_visible()
     expect(page.get_by_role("heading", name="Why this stroke is novice-like")).to_be_visible()
     page.get_by_role("heading", name="Other changes to coach").scroll_into_view_if_needed()
     expect(page.get_by_role("heading", name="Other changes to coach")).to_be_visible()
     page.wait_for_timeout(1500)  # the tables draw a moment after they come into view
-    assert visible_cells(page, r"^(acceleration|straightness|drill force|stroke length|duration|drill speed)"), \
+    assert visible_cells(page, r"^(acceleration|straightness|drill force|stroke length|duration|drill speed)"), (
         "the drivers table lists the stroke's metrics"
+    )
     assert visible_cells(page, r"^(Increase|Decrease) .+ from "), "the alternatives table lists other changes"
     check_clean(page, "stroke, not enough", screenshot=False)
 
@@ -270,11 +276,14 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     # Move λ one step with the keyboard and see the suggestion recomputed with the new value.
     lambda_right(page)
     expect(page.get_by_text(re.compile(r"NNFB ran with λ = 0\.01 "))).to_be_visible(timeout=30_000)
-    box = main.locator('[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentWarning"], '
-                       '[data-testid="stAlertContentInfo"]').first
+    box = main.locator(
+        '[data-testid="stAlertContentSuccess"], [data-testid="stAlertContentWarning"], '
+        '[data-testid="stAlertContentInfo"]'
+    ).first
     expect(box).to_contain_text(re.compile(r"expert-like|No change possible"))
     sentence = main.locator('[data-testid="stText"]').filter(
-        has_text=re.compile(r"^((Increase|Decrease) .+ from .+ to |No |Expert-like|Every metric)"))
+        has_text=re.compile(r"^((Increase|Decrease) .+ from .+ to |No |Expert-like|Every metric)")
+    )
     expect(sentence.first).to_be_visible()
     check_clean(page, "stroke", tables=True)
 
@@ -305,14 +314,18 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
     restart the server; reopen the session from the library; the decision is still there; export the debrief."""
     expect = sync_api.expect
     expect.set_options(timeout=60_000)
-    env = {"NNFB_APP_TRAIN_ROWS": "4000", "NNFB_DB": str(tmp_path / "sessions.db"),
-           "NNFB_MODEL_CACHE": str(tmp_path / "models-1")}
+    env = {
+        "NNFB_APP_TRAIN_ROWS": "4000",
+        "NNFB_DB": str(tmp_path / "sessions.db"),
+        "NNFB_MODEL_CACHE": str(tmp_path / "models-1"),
+    }
     log = tmp_path / "server.log"
     with dashboard(env, log) as url:
         page = new_tab(browser, url, shots)
         page.goto(url)
         expect(page.get_by_role("heading", name="Feedback for simulator strokes")).to_be_visible(
-            timeout=FIRST_PAGE_TIMEOUT)
+            timeout=FIRST_PAGE_TIMEOUT
+        )
         settle(page)
         sidebar, main = page.locator('[data-testid="stSidebar"]'), page.locator('[data-testid="stMain"]')
         expect(main.get_by_role("heading", name="Glossary")).to_be_visible()
@@ -324,8 +337,9 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
         settle(page)
         choose(page, sidebar, "Trainee session", "Upload a session (CSV)…")
         upload(page, "Session CSV", "p11.csv", three_sessions())
-        expect(sidebar.get_by_text(re.compile(r"It holds 3 sessions.*Stored in the session library as sessions"))
-               ).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)
+        expect(
+            sidebar.get_by_text(re.compile(r"It holds 3 sessions.*Stored in the session library as sessions"))
+        ).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)
         settle(page)
 
         open_page(page, "Session")

@@ -21,8 +21,10 @@ from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboa
 PARTICIPANT = "![p](http://127.0.0.1:9/t.png)"
 SESSION = "<img src=x onerror=document.title='pwned'>"
 STROKE = "[link](http://evil.example/s)\x1b[31m\u202e"
-FEATURES = {"drill_force": "force [f](http://evil.example/f)",
-            "acceleration": "acc <b>x</b> ![a](http://127.0.0.1:9/a.png)"}
+FEATURES = {
+    "drill_force": "force [f](http://evil.example/f)",
+    "acceleration": "acc <b>x</b> ![a](http://127.0.0.1:9/a.png)",
+}
 UNIT = "<img src=http://127.0.0.1:9/u.png>"
 DESCRIPTION = "[d](http://evil.example/d) <a href=http://evil.example/d>d</a> www.evil.example a@evil.example"
 TABLE_NAME = "table ![n](http://127.0.0.1:9/n.png)"
@@ -34,8 +36,9 @@ RUN_TIMEOUT = 240_000  # ms: the first page trains the models on the hostile tab
 pytestmark = pytest.mark.browser
 
 if not CHROMIUM.exists():
-    pytest.skip("Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)",
-                allow_module_level=True)
+    pytest.skip(
+        "Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)", allow_module_level=True
+    )
 sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
 
 
@@ -66,9 +69,13 @@ def server(tmp_path_factory):
     table = store.store_training_table(load_strokes(paths["train"]), name=TABLE_NAME)
     store.import_file(paths["session"])
     log = (folder / "server.log").open("w")
-    env = {**os.environ, "NNFB_DB": str(store.path),
-           "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
-           "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")), "PYTHONPATH": str(ROOT)}
+    env = {
+        **os.environ,
+        "NNFB_DB": str(store.path),
+        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
+        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),
+        "PYTHONPATH": str(ROOT),
+    }
     env.pop("NNFB_LOGIN", None)
     process, url = start_dashboard(env, log)
     if not wait_healthy(process, url, STARTUP_TIMEOUT):
@@ -104,8 +111,11 @@ def injected(page) -> list[str]:
     found = []
     for frame in page.frames:
         found += frame.locator(FROM_DATA_SELECTOR).evaluate_all("els => els.map(e => e.outerHTML.slice(0, 200))")
-        found += frame.locator("b, strong").filter(has_text="x").evaluate_all(
-            "els => els.filter(e => e.textContent === 'x').map(e => e.outerHTML)")
+        found += (
+            frame.locator("b, strong")
+            .filter(has_text="x")
+            .evaluate_all("els => els.filter(e => e.textContent === 'x').map(e => e.outerHTML)")
+        )
     return found
 
 

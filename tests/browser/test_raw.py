@@ -63,8 +63,10 @@ def page(server):
         browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         tab = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
         tab.console_errors = []
-        tab.on("console", lambda m: m.type == "error" and tab.console_errors.append(
-            f"{m.text} ({m.location.get('url', '')})"))
+        tab.on(
+            "console",
+            lambda m: m.type == "error" and tab.console_errors.append(f"{m.text} ({m.location.get('url', '')})"),
+        )
         tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
         tab.goto(f"{server}/raw", timeout=FIRST_PAGE_TIMEOUT)
         # The first run trains the sample model before the page draws (no status widget shows meanwhile).

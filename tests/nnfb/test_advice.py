@@ -13,7 +13,9 @@ M = 4
 
 def random_network(seed: int, hidden: int = 16) -> Network:
     rng = np.random.default_rng(seed)
-    return Network(rng.normal(0, 2, (hidden, M)), rng.normal(0, 1, hidden), rng.normal(0, 1, hidden), float(rng.normal()))
+    return Network(
+        rng.normal(0, 2, (hidden, M)), rng.normal(0, 1, hidden), rng.normal(0, 1, hidden), float(rng.normal())
+    )
 
 
 def profile(seed: int) -> ExpertProfile:
@@ -35,8 +37,9 @@ def sizes(choice, x0, prof):
 
 
 @settings(max_examples=40, deadline=None)
-@given(seed=st.integers(0, 10_000), c=st.integers(1, 2), lam=st.sampled_from([0.0, 0.1, 1.0]),
-       frozen=st.integers(0, M - 1))
+@given(
+    seed=st.integers(0, 10_000), c=st.integers(1, 2), lam=st.sampled_from([0.0, 0.1, 1.0]), frozen=st.integers(0, M - 1)
+)
 def test_targets_obey_every_constraint(seed, c, lam, frozen):
     net, prof = random_network(seed), profile(seed)
     x0, lower, upper = problem(seed)
@@ -86,8 +89,9 @@ def test_raising_lambda_never_makes_a_suggestion_larger(seed, c):
     x0, lower, upper = problem(seed)
     previous = None
     for lam in (0.0, 0.01, 0.1, 0.3, 1.0, 3.0, 10.0):
-        current = sizes(select(net, x0, lower, upper, np.ones(M, bool), c, prof,
-                               AdviceSettings(lam=lam, grid_size=9)), x0, prof)
+        current = sizes(
+            select(net, x0, lower, upper, np.ones(M, bool), c, prof, AdviceSettings(lam=lam, grid_size=9)), x0, prof
+        )
         if previous is not None:
             assert (current <= previous + 1e-9).all()
         previous = current
@@ -118,23 +122,48 @@ def test_nothing_allowed_means_no_change():
 def test_consequences_are_applied_checked_and_not_counted_against_c():
     net, prof = random_network(5), profile(5)
     x0, lower, upper = problem(5)
+
     # column 3 = mean of columns 0 and 1 (a stand-in relation); it is never changed directly
     def consequences(base, cand):
         out = cand.copy()
         out[..., 3] = base[..., 3] + (cand[..., 0] - base[..., 0]) / 2
         return out
+
     dependants = np.zeros((M, M), dtype=bool)
     dependants[0, 3] = True
     changeable = np.array([True, True, True, False])
     lower[:, 3], upper[:, 3] = -10, 10
-    choice = select(net, x0, lower, upper, changeable, 1, prof, AdviceSettings(grid_size=9),
-                    consequences=consequences, dependants=dependants)
+    choice = select(
+        net,
+        x0,
+        lower,
+        upper,
+        changeable,
+        1,
+        prof,
+        AdviceSettings(grid_size=9),
+        consequences=consequences,
+        dependants=dependants,
+    )
     moved_0 = np.abs(choice.target[:, 0] - x0[:, 0]) > 1e-9
-    np.testing.assert_allclose(choice.target[moved_0, 3], x0[moved_0, 3] + (choice.target[moved_0, 0] - x0[moved_0, 0]) / 2)
+    np.testing.assert_allclose(
+        choice.target[moved_0, 3], x0[moved_0, 3] + (choice.target[moved_0, 0] - x0[moved_0, 0]) / 2
+    )
     assert (np.abs(choice.target[~moved_0, 3] - x0[~moved_0, 3]) < 1e-12).all()
     # a frozen derived metric forbids every change that would move it
-    frozen = select(net, x0, lower, upper, changeable, 1, prof, AdviceSettings(grid_size=9),
-                    consequences=consequences, dependants=dependants, frozen_derived=np.array([0, 0, 0, 1], bool))
+    frozen = select(
+        net,
+        x0,
+        lower,
+        upper,
+        changeable,
+        1,
+        prof,
+        AdviceSettings(grid_size=9),
+        consequences=consequences,
+        dependants=dependants,
+        frozen_derived=np.array([0, 0, 0, 1], bool),
+    )
     assert (np.abs(frozen.target[:, 0] - x0[:, 0]) < 1e-12).all()
 
 

@@ -69,8 +69,9 @@ def test_library_session(case, bundle, clean_session):
 
 
 def test_out_of_bounds_session_searches_from_the_clipped_stroke(bundle):
-    table = load_strokes(BY_ID["out_of_bounds"].make(), name="oob.csv", features=bundle.feature_names,
-                         schema=bundle.schema)
+    table = load_strokes(
+        BY_ID["out_of_bounds"].make(), name="oob.csv", features=bundle.feature_names, schema=bundle.schema
+    )
     j = bundle.feature_names.index("drill_force")
     lower, upper = bundle.schema["drill_force"].lower, bundle.schema["drill_force"].upper
     assert table.X[1, j] == 9.5 and table.X[4, j] == -0.5  # kept as recorded
@@ -86,14 +87,18 @@ def test_out_of_bounds_session_searches_from_the_clipped_stroke(bundle):
 
 def test_a_table_loaded_without_the_models_features_is_refused_by_feedback(bundle):
     table = load_strokes(to_csv(session_frame().drop(columns="duration")), name="other.csv")
-    with pytest.raises(InputError, match=r"'other\.csv' does not match the model: column 'duration' is missing; the "
-                       r"model expects features \['stroke_length'"):
+    with pytest.raises(
+        InputError,
+        match=r"'other\.csv' does not match the model: column 'duration' is missing; the "
+        r"model expects features \['stroke_length'",
+    ):
         generate_feedback(bundle, table)
 
 
 def test_hostile_ids_are_kept_as_text(bundle):
-    table = load_strokes(BY_ID["hostile_ids"].make(), name="ids.csv", features=bundle.feature_names,
-                         schema=bundle.schema)
+    table = load_strokes(
+        BY_ID["hostile_ids"].make(), name="ids.csv", features=bundle.feature_names, schema=bundle.schema
+    )
     assert table.column_or_none("participant")[0] == '=HYPERLINK("http://evil.example","x")'
     assert table.stroke_ids()[2] == "@SUM(1+1)*cmd|' /C calc'!A0"
 

@@ -17,8 +17,9 @@ def test_safe_cell_is_inert_and_restore_cell_undoes_it(text):
     assert restore_cell(cell) == text
 
 
-@pytest.mark.parametrize("text", ["＝1+1", "﹦1+1", "＋cmd|' /C calc'!A0", "－2+3", "＠SUM(A1)", "\u22121+1", "＇quoted",
-                                  "=\u0338x"])
+@pytest.mark.parametrize(
+    "text", ["＝1+1", "﹦1+1", "＋cmd|' /C calc'!A0", "－2+3", "＠SUM(A1)", "\u22121+1", "＇quoted", "=\u0338x"]
+)
 def test_unicode_look_alikes_of_formula_characters_are_quoted_too(text):
     cell = safe_cell(text)
     assert cell == "'" + text  # the original text is kept, only quoted

@@ -50,12 +50,15 @@ def test_any_quantile_is_read_off_the_table(q):
     assert quantile_from_table(TABLE, q) == pytest.approx(np.quantile(EXPERTS, q, axis=0), rel=1e-6)
 
 
-@pytest.mark.parametrize("bounds, match", [
-    ({"a": (-5.0, None)}, "outside what the simulator can produce"),
-    ({"a": (20.0, 10.0)}, "above its upper bound"),
-    ({"zz": (1.0, 2.0)}, "Unknown feature 'zz'"),
-    ({"a": (float("nan"), None)}, "finite number"),
-])
+@pytest.mark.parametrize(
+    "bounds, match",
+    [
+        ({"a": (-5.0, None)}, "outside what the simulator can produce"),
+        ({"a": (20.0, 10.0)}, "above its upper bound"),
+        ({"zz": (1.0, 2.0)}, "Unknown feature 'zz'"),
+        ({"a": (float("nan"), None)}, "finite number"),
+    ],
+)
 def test_bad_bounds_are_refused(bounds, match):
     with pytest.raises(InputError, match=match):
         resolve_ranges(Schema.infer(["a", "b"]), np.array([0.0, 0.0]), np.array([30.0, 1.0]), TABLE, bounds=bounds)

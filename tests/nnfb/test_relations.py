@@ -11,8 +11,17 @@ from nnfb.errors import InputError
 from nnfb.relations import Relations, parse_relation
 from nnfb.schema import Schema
 
-SCHEMA = Schema.from_dict({"version": 2, "features": {
-    "stroke_length": {}, "drill_speed": {"derived": "stroke_length / duration"}, "duration": {}, "force": {}}})
+SCHEMA = Schema.from_dict(
+    {
+        "version": 2,
+        "features": {
+            "stroke_length": {},
+            "drill_speed": {"derived": "stroke_length / duration"},
+            "duration": {},
+            "force": {},
+        },
+    }
+)
 
 
 def test_parse_products_quotients_and_constants():
@@ -48,7 +57,9 @@ def test_a_zero_input_falls_back_to_the_formula():
 
 
 @given(
-    length=st.floats(0.1, 50), duration=st.floats(0.05, 5), new_length=st.floats(0.1, 50),
+    length=st.floats(0.1, 50),
+    duration=st.floats(0.05, 5),
+    new_length=st.floats(0.1, 50),
     new_duration=st.floats(0.05, 5),
 )
 def test_when_the_stroke_obeys_the_relation_the_consequence_is_the_formula(length, duration, new_length, new_duration):

@@ -41,10 +41,14 @@ def test_version_1_schema_is_read_and_written_as_version_2(tmp_path):
 
 
 def test_advice_range_and_relation_round_trip():
-    data = {"version": 2, "features": {
-        "stroke_length": {"unit": "mm", "lower": 0, "upper": 30},
-        "duration": {"unit": "s", "lower": 0.05, "upper": 5, "advice_lower": 0.2, "advice_upper": 0.6},
-        "drill_speed": {"unit": "mm/s", "derived": "stroke_length / duration"}}}
+    data = {
+        "version": 2,
+        "features": {
+            "stroke_length": {"unit": "mm", "lower": 0, "upper": 30},
+            "duration": {"unit": "s", "lower": 0.05, "upper": 5, "advice_lower": 0.2, "advice_upper": 0.6},
+            "drill_speed": {"unit": "mm/s", "derived": "stroke_length / duration"},
+        },
+    }
     schema = Schema.from_dict(data)
     assert schema["duration"].advice_lower == 0.2 and schema["drill_speed"].is_derived
     assert Schema.from_dict(schema.to_dict()) == schema
@@ -74,7 +78,6 @@ def test_version_1_refuses_version_2_keys():
 
 
 def test_restricting_drops_a_relation_whose_inputs_are_gone():
-    schema = Schema.from_dict({"version": 2, "features": {
-        "l": {}, "d": {}, "v": {"derived": "l / d"}}})
+    schema = Schema.from_dict({"version": 2, "features": {"l": {}, "d": {}, "v": {"derived": "l / d"}}})
     assert schema.restricted_to(["l", "v"])["v"].derived is None
     assert schema.restricted_to(["v", "d", "l"])["v"].derived == "l / d"

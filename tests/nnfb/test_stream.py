@@ -39,7 +39,8 @@ def session(small_table: StrokeTable) -> StrokeTable:
 @pytest.fixture(scope="module")
 def forest_bundle(small_table: StrokeTable) -> ModelBundle:
     return train_bundle(
-        small_table, kinds=("nn", "forest"),
+        small_table,
+        kinds=("nn", "forest"),
         params={"nn": {"hidden_size": 16, "max_epochs": 20}, "forest": {"n_estimators": 20, "max_depth": 5}},
         random_state=0,
     )
@@ -86,12 +87,18 @@ def test_expert_strokes_get_a_record_without_changes(small_bundle, session):
         ("N01,S1,5,0.3,abc,30,100,0.4,0.9,0.3\n", "column 'stroke_length' has text 'abc' on line 3 where a number"),
         ("N01,S1,5,0.3,12,30,100,0.4\n", "line 3 has 8 fields but the header has 10"),
         ("N01,S1,5,0.3,12,30,100,0.4,0.9,0.3,7\n", "line 3 has 11 fields but the header has 10"),
-        ("N01,S1,5,0.3,NaN,30,100,0.4,0.9,0.3\n", "column 'stroke_length' has 1 empty or NaN value(s), first on line 3"),
+        (
+            "N01,S1,5,0.3,NaN,30,100,0.4,0.9,0.3\n",
+            "column 'stroke_length' has 1 empty or NaN value(s), first on line 3",
+        ),
         ("N01,S1,5,0.3,12,,100,0.4,0.9,0.3\n", "column 'drill_speed' has 1 empty or NaN value(s), first on line 3"),
         ("N01,S1,5,0.3,12,30,1e999,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite"),
         ("N01,S1,5,0.3,12,30,inf,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite"),
-        ("N01,S1,5,0.3,12,30,1e300,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite or too large value(s), "
-         "first on line 3; replace them with finite numbers within ±3.4e+38"),
+        (
+            "N01,S1,5,0.3,12,30,1e300,0.4,0.9,0.3\n",
+            "column 'acceleration' has 1 infinite or too large value(s), "
+            "first on line 3; replace them with finite numbers within ±3.4e+38",
+        ),
         ("N01,S1,5,later,12,30,100,0.4,0.9,0.3\n", "column 'time' has text 'later' on line 3"),
         ('N01,S1,"5,0.3,12,30,100,0.4,0.9,0.3\n', "a quoted field opened on line 3 is not closed"),
         (b"N01,S1,5,0.3,\xff12,30,100,0.4,0.9,0.3\n", "line 3 is not UTF-8 text (byte 0xFF)"),
@@ -202,14 +209,36 @@ _NUMBER_SPELLINGS = st.one_of(
     st.floats(0, 200, allow_nan=False).map(lambda v: f"{v:.3f}"),
     st.integers(-(10**17), 10**17).map(str),
     st.floats(0, 1e3).map(lambda v: f"{v:.4e}"),
-    st.sampled_from(["", " ", "nan", "NaN", "inf", "-inf", "1e400", "abc", "1,5", " 2.5 ", "+3", ".5", "5.", "1_000",
-                     "0x10", "1e5", "--1", "١٢", "True"]),
+    st.sampled_from(
+        [
+            "",
+            " ",
+            "nan",
+            "NaN",
+            "inf",
+            "-inf",
+            "1e400",
+            "abc",
+            "1,5",
+            " 2.5 ",
+            "+3",
+            ".5",
+            "5.",
+            "1_000",
+            "0x10",
+            "1e5",
+            "--1",
+            "١٢",
+            "True",
+        ]
+    ),
 )
 _LABELS = st.sampled_from(["expert", "novice", " Expert ", "NOVICE", "1", "0", "1.0", "0.0", "", "x", "2"])
 
 
-_LABELLED_HEADER = "participant,session,stroke,time,label,stroke_length,drill_speed,acceleration,duration," \
-                   "straightness,drill_force"
+_LABELLED_HEADER = (
+    "participant,session,stroke,time,label,stroke_length,drill_speed,acceleration,duration,straightness,drill_force"
+)
 
 
 @pytest.fixture(scope="module")
@@ -219,8 +248,11 @@ def labelled_parser(small_bundle: ModelBundle) -> StrokeParser:
 
 
 @settings(max_examples=150, derandomize=True, deadline=None)
-@given(cells=st.lists(_NUMBER_SPELLINGS, min_size=7, max_size=7), label=_LABELS,
-       ids=st.lists(st.sampled_from(["N01", " S2 ", "", "7", "a b"]), min_size=3, max_size=3))
+@given(
+    cells=st.lists(_NUMBER_SPELLINGS, min_size=7, max_size=7),
+    label=_LABELS,
+    ids=st.lists(st.sampled_from(["N01", " S2 ", "", "7", "a b"]), min_size=3, max_size=3),
+)
 def test_a_parsed_line_equals_the_loaders_one_row_table(small_bundle, labelled_parser, cells, label, ids):
     header = _LABELLED_HEADER
     parser = labelled_parser
@@ -228,8 +260,13 @@ def test_a_parsed_line_equals_the_loaders_one_row_table(small_bundle, labelled_p
     line = ",".join(f'"{c}"' if "," in c else c for c in row) + "\n"
     frame = pd.DataFrame([row], columns=header.split(","), dtype=object)
     try:
-        expected = validate_frame(frame, name="standard input", schema=small_bundle.schema,
-                                  features=small_bundle.feature_names, line_numbers=[9])
+        expected = validate_frame(
+            frame,
+            name="standard input",
+            schema=small_bundle.schema,
+            features=small_bundle.feature_names,
+            line_numbers=[9],
+        )
     except InputError as err:
         with pytest.raises(InputError) as raised:
             parser.parse(line, 9)

@@ -28,8 +28,13 @@ from ui.widgets import column_title, markdown_or_none, markdown_safe
 
 @pytest.fixture(scope="module")
 def run(small_table, small_bundle):
-    return generate_feedback(small_bundle, small_table, settings=FeedbackSettings.create(max_changes=1),
-                             rows=list(range(60)), only_novice=True)
+    return generate_feedback(
+        small_bundle,
+        small_table,
+        settings=FeedbackSettings.create(max_changes=1),
+        rows=list(range(60)),
+        only_novice=True,
+    )
 
 
 def test_percentiles_are_written_as_an_educator_reads_them():
@@ -67,7 +72,10 @@ def test_drivers_list_every_metric_in_the_records_order_with_frozen_ones_marked(
     assert len(frame) == len(small_bundle.feature_names)
     assert list(frame["adds to confidence"]) == [d.effect for d in result.drivers]
     marked = dict(zip(frame["metric"], frame["can it change?"], strict=True))
-    assert marked["drill force (N)" if small_bundle.schema["drill_force"].unit else "drill force"] == "frozen: never changed"
+    assert (
+        marked["drill force (N)" if small_bundle.schema["drill_force"].unit else "drill force"]
+        == "frozen: never changed"
+    )
     assert list(frame.columns) == ["metric", "adds to confidence", "this stroke", "experts' median", "can it change?"]
 
 
@@ -83,7 +91,9 @@ def test_alternatives_carry_their_confidence_and_whether_it_is_enough(run):
     result = next(r for r in run.results if r.alternatives)
     frame = alternatives_frame(result)
     assert list(frame["confidence after"]) == [a.p_expert_after for a in result.alternatives]
-    assert list(frame["makes it expert-like"]) == ["yes" if a.p_expert_after >= 0.5 else "no" for a in result.alternatives]
+    assert list(frame["makes it expert-like"]) == [
+        "yes" if a.p_expert_after >= 0.5 else "no" for a in result.alternatives
+    ]
     assert alternatives_frame(replace(result, alternatives=())).empty
 
 
@@ -108,11 +118,17 @@ def test_ranges_frame_and_band_are_the_runs_ranges(run, small_bundle):
 def test_consequences_are_written_with_the_relation_that_moves_them(run, small_bundle):
     from nnfb import Change, FeatureSpec, Schema
 
-    schema = Schema(tuple(FeatureSpec(s.name, unit=s.unit, derived="stroke_length / duration"
-                                      if s.name == "drill_speed" else None) for s in small_bundle.schema.features))
+    schema = Schema(
+        tuple(
+            FeatureSpec(s.name, unit=s.unit, derived="stroke_length / duration" if s.name == "drill_speed" else None)
+            for s in small_bundle.schema.features
+        )
+    )
     bundle = replace(small_bundle, schema=schema)
-    result = replace(next(r for r in run.results if r.changes),
-                     consequences=(Change("drill_speed", 14.04, 19.46, schema["drill_speed"].unit),))
+    result = replace(
+        next(r for r in run.results if r.changes),
+        consequences=(Change("drill_speed", 14.04, 19.46, schema["drill_speed"].unit),),
+    )
     spreads = expert_spreads(run.settings["advice_ranges"])
     [line] = consequence_lines(result, bundle, spreads)
     speed = column_title(schema["drill_speed"])

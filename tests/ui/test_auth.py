@@ -16,8 +16,21 @@ def test_loopback_addresses(host):
     assert is_loopback(host)
 
 
-@pytest.mark.parametrize("host", [None, "", " ", "0.0.0.0", "::", "192.168.1.20", "10.0.0.1", "nnfb.centre.org",
-                                  "localhost.evil.org", "127.0.0.1.nip.io"])
+@pytest.mark.parametrize(
+    "host",
+    [
+        None,
+        "",
+        " ",
+        "0.0.0.0",
+        "::",
+        "192.168.1.20",
+        "10.0.0.1",
+        "nnfb.centre.org",
+        "localhost.evil.org",
+        "127.0.0.1.nip.io",
+    ],
+)
 def test_addresses_others_reach_are_not_loopback(host):
     # None / "" is Streamlit's default: it listens on every interface
     assert not is_loopback(host)
@@ -33,12 +46,22 @@ def test_providers_of_a_secrets_section():
 
 def test_identity_is_the_verified_e_mail_in_lower_case():
     assert identity({"email": " J.Smith@Centre.org ", "email_verified": True, "name": "Jo Smith"}) == (
-        "j.smith@centre.org", "Jo Smith")
+        "j.smith@centre.org",
+        "Jo Smith",
+    )
     assert identity({"email": "a@b.org"}) == ("a@b.org", None)  # a provider that sends no email_verified claim
 
 
-@pytest.mark.parametrize("claims", [{}, {"sub": "admin"}, {"preferred_username": "admin"},
-                                    {"email": "admin", "email_verified": False}, {"email": "bad name!"}])
+@pytest.mark.parametrize(
+    "claims",
+    [
+        {},
+        {"sub": "admin"},
+        {"preferred_username": "admin"},
+        {"email": "admin", "email_verified": False},
+        {"email": "bad name!"},
+    ],
+)
 def test_no_usable_e_mail_is_refused(claims):
     with pytest.raises(InputError):
         identity(claims)

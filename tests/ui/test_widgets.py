@@ -36,9 +36,18 @@ def test_literal_escapes_markdown():
     assert literal("**bold** _x_ [link](u) <b>") == r"\*\*bold\*\* \_x\_ \[link\]\(u\) \<b\>"
 
 
-@pytest.mark.parametrize("hostile", ["![p](http://127.0.0.1:9/t.png)", "<img src=x onerror=alert(1)>",
-                                     "[link](http://evil.example)", "a@evil.example", "www.evil.example",
-                                     ":material/home: :smile:", "x\x1b[31m\u202ey"])
+@pytest.mark.parametrize(
+    "hostile",
+    [
+        "![p](http://127.0.0.1:9/t.png)",
+        "<img src=x onerror=alert(1)>",
+        "[link](http://evil.example)",
+        "a@evil.example",
+        "www.evil.example",
+        ":material/home: :smile:",
+        "x\x1b[31m\u202ey",
+    ],
+)
 def test_inline_text_leaves_markdown_nothing_to_interpret(hostile):
     from ui.widgets import inline_text
 

@@ -39,14 +39,18 @@ def test_add_list_passwd_remove(db, monkeypatch, capsys):
     assert store.verify_login("root", "another long password") == Actor("root", "admin")
     assert main(["accounts", "list", "--format", "json", "--db", str(db)]) == 0
     listed = json.loads(capsys.readouterr().out)
-    assert [(a["username"], a["role"], a["local"]) for a in listed] == [("alice", "educator", True),
-                                                                        ("root", "admin", True)]
+    assert [(a["username"], a["role"], a["local"]) for a in listed] == [
+        ("alice", "educator", True),
+        ("root", "admin", True),
+    ]
     assert "hash" not in str(listed) and "scrypt" not in str(listed)
     assert main(["accounts", "list", "--db", str(db)]) == 0
     assert capsys.readouterr().out.split()[:5] == ["username", "role", "sign-in", "display", "name"]
     stdin(monkeypatch, "a brand new password\n")
     assert main(["accounts", "passwd", "alice", "--db", str(db)]) == 0
-    assert store.verify_login("alice", "a brand new password") and not store.verify_login("alice", "correct horse battery")
+    assert store.verify_login("alice", "a brand new password") and not store.verify_login(
+        "alice", "correct horse battery"
+    )
     assert main(["accounts", "remove", "alice", "--db", str(db)]) == 2
     assert "--yes" in capsys.readouterr().err
     assert main(["accounts", "remove", "alice", "--yes", "--db", str(db)]) == 0
@@ -55,8 +59,10 @@ def test_add_list_passwd_remove(db, monkeypatch, capsys):
 
 def test_a_password_is_never_taken_from_the_command_line(db, monkeypatch, capsys):
     stdin(monkeypatch, "")
-    for argv in (["accounts", "add", "bob", "--password", "hunter22hunter22"], ["accounts", "add", "bob",
-                                                                               "hunter22hunter22"]):
+    for argv in (
+        ["accounts", "add", "bob", "--password", "hunter22hunter22"],
+        ["accounts", "add", "bob", "hunter22hunter22"],
+    ):
         assert main([*argv, "--db", str(db)]) == 2
         err = capsys.readouterr().err
         assert "unrecognized arguments" in err

@@ -63,11 +63,12 @@ def test_cli_session(case, bundle_dir, tmp_path, capsys):
 
 def test_cli_csv_output_neutralises_formulas(bundle_dir, tmp_path, capsys):
     path = write_case(tmp_path, BY_ID["hostile_ids"])
-    code, out, err = cli(capsys, "feedback", "--model", bundle_dir, "--session", path, "--format", "csv",
-                         "--all-strokes")
+    code, out, err = cli(
+        capsys, "feedback", "--model", bundle_dir, "--session", path, "--format", "csv", "--all-strokes"
+    )
     assert code == 0, err
     cells = [cell for row in csv.reader(io.StringIO(out)) for cell in row]
-    assert "'=HYPERLINK(\"http://evil.example\",\"x\")" in cells
+    assert '\'=HYPERLINK("http://evil.example","x")' in cells
     for cell in cells:
         assert not cell.startswith(("=", "+", "@")), cell
         assert not re.match(r"-[^\d.]", cell), cell
@@ -75,8 +76,9 @@ def test_cli_csv_output_neutralises_formulas(bundle_dir, tmp_path, capsys):
 
 def test_cli_csv_output_quotes_unicode_look_alikes_of_formulas(bundle_dir, tmp_path, capsys):
     path = write_case(tmp_path, BY_ID["look_alike_formula_ids"])
-    code, out, err = cli(capsys, "feedback", "--model", bundle_dir, "--session", path, "--format", "csv",
-                         "--all-strokes")
+    code, out, err = cli(
+        capsys, "feedback", "--model", bundle_dir, "--session", path, "--format", "csv", "--all-strokes"
+    )
     assert code == 0, err
     cells = {cell for row in csv.reader(io.StringIO(out)) for cell in row}
     assert {"'＝1+1", "'﹢cmd|' /C calc'!A0", "'＠SUM(1+1)", "'\u22122+3"} <= cells  # quoted, original text kept
@@ -151,13 +153,18 @@ def test_subprocess_exit_status_and_single_line(kind, bundle_dir, tmp_path):
         session.write_bytes(hostile_pickle())
     else:
         session.write_bytes(to_csv(session_frame()))
-        model = make_bundle_variant(bundle_dir, next(b for b in BUNDLES if b.id == "weights_pickle"), tmp_path / "m",
-                                    bundle_dir)
+        model = make_bundle_variant(
+            bundle_dir, next(b for b in BUNDLES if b.id == "weights_pickle"), tmp_path / "m", bundle_dir
+        )
     env = {**os.environ, "PYTHONPATH": str(ROOT), "OMP_NUM_THREADS": "1"}
     env.pop("NNFB_DEBUG", None)
     proc = subprocess.run(
         [sys.executable, "-m", "nnfb", "feedback", "--model", str(model), "--session", str(session)],
-        capture_output=True, text=True, cwd=ROOT, env=env, timeout=120,
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        env=env,
+        timeout=120,
     )
     lines = [ln for ln in proc.stderr.splitlines() if ln.strip()]
     assert proc.returncode == 2, proc.stderr
@@ -175,8 +182,9 @@ FORMAT_ERRORS = ["empty", "png", "pickle", "latin1", "colon", "text_in_number", 
 def test_cli_report_session(case_id, bundle_dir, tmp_path, capsys):
     case = BY_ID[case_id]
     out = tmp_path / "report.html"
-    code, _, err = cli(capsys, "report", "--model", bundle_dir, "--session", write_case(tmp_path, case),
-                       "--out", out, "--quiet")
+    code, _, err = cli(
+        capsys, "report", "--model", bundle_dir, "--session", write_case(tmp_path, case), "--out", out, "--quiet"
+    )
     assert_cli_error(code, err, case.error)
     assert not out.exists()
 
@@ -184,8 +192,19 @@ def test_cli_report_session(case_id, bundle_dir, tmp_path, capsys):
 def test_cli_report_escapes_hostile_ids(bundle_dir, tmp_path, capsys):
     out = tmp_path / "report.html"
     # The hostile ids split the file into four (participant, session) pairs; a report is about one (issue 14).
-    code, _, err = cli(capsys, "report", "--model", bundle_dir, "--session", write_case(tmp_path, BY_ID["hostile_ids"]),
-                       "--participant", "<script>alert(1)</script>", "--out", out, "--quiet")
+    code, _, err = cli(
+        capsys,
+        "report",
+        "--model",
+        bundle_dir,
+        "--session",
+        write_case(tmp_path, BY_ID["hostile_ids"]),
+        "--participant",
+        "<script>alert(1)</script>",
+        "--out",
+        out,
+        "--quiet",
+    )
     assert code == 0, err
     html = out.read_text(encoding="utf-8")
     assert "<script>alert(1)" not in html and "&lt;script&gt;alert(1)" in html
@@ -219,7 +238,6 @@ def test_cli_stream_header(case_id, pattern, bundle_dir, capsys, monkeypatch):
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(BY_ID[case_id].make()), encoding="utf-8"))
     code, _, err = cli(capsys, "stream", "--model", bundle_dir)
     assert_cli_error(code, err, pattern)
-
 
 
 # -- schema files ------------------------------------------------------------------------------------------------

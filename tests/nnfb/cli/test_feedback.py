@@ -65,17 +65,38 @@ def test_feedback_json_matches_the_contract(model_dir, files, capsys):
         assert len(record["changes"]) <= 1
         for change in record["changes"]:
             assert set(change) == {"feature", "from", "to", "unit"}
-            assert change["feature"] in record["message"].replace(" ", "_") or change["feature"].replace(
-                "_", " ") in record["message"]
+            assert (
+                change["feature"] in record["message"].replace(" ", "_")
+                or change["feature"].replace("_", " ") in record["message"]
+            )
     assert any(r["changes"] for r in records), "some novice stroke should get a suggestion"
 
 
 def test_feedback_options_freeze_bound_and_csv(model_dir, files, capsys, tmp_path):
     _, _, session = files
     out_file = tmp_path / "fb.csv"
-    code, _, err = run(capsys, "feedback", "--model", str(model_dir), "--session", str(session), "--method",
-                       "nnfb,exhaustive", "--max-changes", "2", "--freeze", "drill_force", "--bound",
-                       "drill_speed=10:30", "--lambda", "0.1", "--format", "csv", "--out", str(out_file))
+    code, _, err = run(
+        capsys,
+        "feedback",
+        "--model",
+        str(model_dir),
+        "--session",
+        str(session),
+        "--method",
+        "nnfb,exhaustive",
+        "--max-changes",
+        "2",
+        "--freeze",
+        "drill_force",
+        "--bound",
+        "drill_speed=10:30",
+        "--lambda",
+        "0.1",
+        "--format",
+        "csv",
+        "--out",
+        str(out_file),
+    )
     assert code == 0, err
     rows = list(csv.DictReader(io.StringIO(out_file.read_text())))
     assert {r["method"] for r in rows} == {"nnfb", "exhaustive"}

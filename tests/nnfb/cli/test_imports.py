@@ -32,15 +32,29 @@ with open(os.environ["NNFB_IMPORT_PROBE"], "w") as handle:
 def imported(tmp_path, *argv: str, stdin: bytes = b"") -> list[str]:
     probe = tmp_path / "imported.json"
     done = subprocess.run(
-        [sys.executable, "-c", PROBE, *argv], input=stdin, capture_output=True, cwd=ROOT, timeout=300,
+        [sys.executable, "-c", PROBE, *argv],
+        input=stdin,
+        capture_output=True,
+        cwd=ROOT,
+        timeout=300,
         env={**os.environ, "PYTHONPATH": str(ROOT), "NNFB_IMPORT_PROBE": str(probe)},
     )
     assert probe.exists(), done.stderr.decode()
     return json.loads(probe.read_text())
 
 
-@pytest.mark.parametrize("argv", [[], ["--help"], ["--version"], *([c, "--help"] for c in available_commands()),
-                                  ["sessions", "import", "--help"], ["frobnicate"]], ids=" ".join)
+@pytest.mark.parametrize(
+    "argv",
+    [
+        [],
+        ["--help"],
+        ["--version"],
+        *([c, "--help"] for c in available_commands()),
+        ["sessions", "import", "--help"],
+        ["frobnicate"],
+    ],
+    ids=" ".join,
+)
 def test_help_imports_none_of_the_heavy_libraries(argv, tmp_path):
     assert imported(tmp_path, *argv) == []
 
@@ -55,8 +69,18 @@ def session_csv(small_table, tmp_path_factory):
 
 
 def feedback_imports(saved_bundle, session_csv, tmp_path) -> list[str]:
-    found = imported(tmp_path, "feedback", "--model", str(saved_bundle), "--session", str(session_csv),
-                     "--method", "nnfb", "--out", str(tmp_path / "f.json"))
+    found = imported(
+        tmp_path,
+        "feedback",
+        "--model",
+        str(saved_bundle),
+        "--session",
+        str(session_csv),
+        "--method",
+        "nnfb",
+        "--out",
+        str(tmp_path / "f.json"),
+    )
     assert (tmp_path / "f.json").is_file()
     return found
 
@@ -66,8 +90,9 @@ def stream_imports(saved_bundle, session_csv, tmp_path) -> list[str]:
 
 
 @pytest.mark.parametrize("command", [feedback_imports, stream_imports], ids=["feedback", "stream"])
-def test_inference_with_a_saved_model_never_imports_torch_sklearn_plotly_or_streamlit(command, saved_bundle,
-                                                                                      session_csv, tmp_path):
+def test_inference_with_a_saved_model_never_imports_torch_sklearn_plotly_or_streamlit(
+    command, saved_bundle, session_csv, tmp_path
+):
     found = command(saved_bundle, session_csv, tmp_path)
     assert not set(found) & {"torch", "sklearn", "plotly", "streamlit"}, found
 
@@ -79,6 +104,15 @@ def test_inference_with_nnfb_imports_no_scipy(command, saved_bundle, session_csv
 
 def test_the_probe_sees_what_a_command_imports(saved_bundle, session_csv, tmp_path):
     """The report renders plotly figures: the probe must see plotly there (else the tests above prove nothing)."""
-    found = imported(tmp_path, "report", "--model", str(saved_bundle), "--session", str(session_csv), "--out",
-                     str(tmp_path / "r.html"), "--quiet")
+    found = imported(
+        tmp_path,
+        "report",
+        "--model",
+        str(saved_bundle),
+        "--session",
+        str(session_csv),
+        "--out",
+        str(tmp_path / "r.html"),
+        "--quiet",
+    )
     assert (tmp_path / "r.html").is_file() and "plotly" in found

@@ -26,8 +26,18 @@ from tests.conftest import ROOT
 
 PARSER = build_parser()
 
-SESSION_ACTIONS = ("import", "list", "show", "export", "delete", "restore", "purge", "erase-trainee", "audit",
-                   "decisions")
+SESSION_ACTIONS = (
+    "import",
+    "list",
+    "show",
+    "export",
+    "delete",
+    "restore",
+    "purge",
+    "erase-trainee",
+    "audit",
+    "decisions",
+)
 ACCOUNT_ACTIONS = ("add", "list", "remove", "passwd")
 # Commands whose modules other helpers own (the session library, accounts, raw logs, bundle conversion): their
 # options are enumerated like the others', but may still use plain argparse types (see UNTYPED_PATHS, GAPS).
@@ -43,8 +53,16 @@ TEXT: dict[tuple[str, str], tuple[str, ...]] = {
     ("feedback", "--freeze"): ("nose", "drill_force,nose"),
     ("report", "--freeze"): ("nose",),
     ("stream", "--freeze"): ("nose",),
-    ("feedback", "--bound"): ("drill_force", "drill_force=a:b", "drill_force=nan:1", "drill_force=0:inf",
-                              "drill_force=1e300:", "drill_force=0.9:0.1", "=0:1", "nose=0:1"),
+    ("feedback", "--bound"): (
+        "drill_force",
+        "drill_force=a:b",
+        "drill_force=nan:1",
+        "drill_force=0:inf",
+        "drill_force=1e300:",
+        "drill_force=0.9:0.1",
+        "=0:1",
+        "nose=0:1",
+    ),
     ("report", "--bound"): ("drill_force=nan:1", "drill_force=0.9:0.1"),
     ("stream", "--bound"): ("drill_force=nan:1", "drill_force=0.9:0.1", "drill_force"),
     ("report", "--title"): (),  # any text is a title (the HTML report escapes it)
@@ -99,8 +117,11 @@ def commands(parser: argparse.ArgumentParser, path: tuple[str, ...] = ()) -> lis
 
 
 def options(parser: argparse.ArgumentParser) -> list[argparse.Action]:
-    return [a for a in parser._actions
-            if not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction, argparse._VersionAction))]
+    return [
+        a
+        for a in parser._actions
+        if not isinstance(a, (argparse._HelpAction, argparse._SubParsersAction, argparse._VersionAction))
+    ]
 
 
 def name_of(action: argparse.Action) -> str:
@@ -138,8 +159,16 @@ def bad_values(command: str, action: argparse.Action) -> list[str]:
         return ["nan", "inf", "-inf", "1e23", "1.5", "abc", "", "9" * 30, *below, str(t.maximum + 1)]
     if kind == "number":
         t = action.type
-        return ["nan", "inf", "-inf", "abc", "", "1e400", f"{t.minimum - 1:g}" if not t.open_minimum else f"{t.minimum:g}",
-                f"{t.maximum * 10 + 1:g}" if not t.open_maximum else f"{t.maximum:g}"]
+        return [
+            "nan",
+            "inf",
+            "-inf",
+            "abc",
+            "",
+            "1e400",
+            f"{t.minimum - 1:g}" if not t.open_minimum else f"{t.minimum:g}",
+            f"{t.maximum * 10 + 1:g}" if not t.open_maximum else f"{t.maximum:g}",
+        ]
     if kind == "int":
         return ["nan", "1e23", "abc", "", "-5", "0", "99999999999999999999999"]
     if kind == "float":
@@ -167,10 +196,15 @@ def bad_values(command: str, action: argparse.Action) -> list[str]:
 
 
 CASES = [
-    pytest.param(command, name_of(action), value,
-                 marks=[pytest.mark.xfail(strict=True, reason=GAPS[(command, name_of(action), value)])]
-                 if (command, name_of(action), value) in GAPS else [],
-                 id=f"{command}:{name_of(action)}={value!r}")
+    pytest.param(
+        command,
+        name_of(action),
+        value,
+        marks=[pytest.mark.xfail(strict=True, reason=GAPS[(command, name_of(action), value)])]
+        if (command, name_of(action), value) in GAPS
+        else [],
+        id=f"{command}:{name_of(action)}={value!r}",
+    )
     for command, action in ALL
     for value in bad_values(command, action)
 ]
@@ -189,8 +223,7 @@ def files(tmp_path_factory, saved_bundle, small_table):
     db = folder / "library.db"
     assert main(["sessions", "--db", str(db), "import", str(session)]) == 0
     raw = next(iter(sorted((ROOT / "sample_data" / "raw").glob("*.csv"))))
-    return {"tmp": folder, "train": train, "session": session, "model": saved_bundle, "dir": full, "db": db,
-            "raw": raw}
+    return {"tmp": folder, "train": train, "session": session, "model": saved_bundle, "dir": full, "db": db, "raw": raw}
 
 
 def base_arguments(command: str, files: dict) -> dict[str, str | None]:
@@ -202,8 +235,14 @@ def base_arguments(command: str, files: dict) -> dict[str, str | None]:
         "feedback": {"--model": model, "--session": session},
         "report": {"--model": model, "--session": session, "--out": str(tmp / "report.json"), "--quiet": None},
         "stream": {"--model": model},
-        "benchmark": {"--data": str(files["train"]), "--test-novices": "1", "--methods": "rr",
-                      "--max-test-strokes": "5", "--svm-train-size": "20", "--no-progress": None},
+        "benchmark": {
+            "--data": str(files["train"]),
+            "--test-novices": "1",
+            "--methods": "rr",
+            "--max-test-strokes": "5",
+            "--svm-train-size": "20",
+            "--no-progress": None,
+        },
         "sessions": {"list": None, "--db": db},
         "sessions import": {"files": session, "--db": db},
         "sessions list": {"--db": db},
@@ -280,8 +319,9 @@ def test_the_catalogue_covers_every_option():
 
 
 @pytest.mark.parametrize(("command", "option", "value"), CASES)
-def test_a_bad_value_exits_2_with_one_line(command, option, value, files, capsys, nothing_runs, session_on_stdin,
-                                          tmp_path, monkeypatch):
+def test_a_bad_value_exits_2_with_one_line(
+    command, option, value, files, capsys, nothing_runs, session_on_stdin, tmp_path, monkeypatch
+):
     monkeypatch.chdir(tmp_path)
     argv = argv_for(command, option, value, files)
     capsys.readouterr()
@@ -327,25 +367,39 @@ def test_an_option_given_twice_is_refused(command, option, capsys, nothing_runs,
 
 
 def test_the_same_bound_twice_is_refused(files, capsys):
-    code = main(["feedback", "--model", str(files["model"]), "--session", str(files["session"]),
-                 "--bound", "drill_force=0.1:0.5", "--bound", "drill_force=0.2:0.6"])
+    code = main(
+        [
+            "feedback",
+            "--model",
+            str(files["model"]),
+            "--session",
+            str(files["session"]),
+            "--bound",
+            "drill_force=0.1:0.5",
+            "--bound",
+            "drill_force=0.2:0.6",
+        ]
+    )
     err = capsys.readouterr().err
     assert code == 2 and err.strip() == "error: --bound is given twice for 'drill_force'; give one range per feature."
 
 
-@pytest.mark.parametrize(("argv", "message"), [
-    (["train", "--seed", "-5"], "--seed must be at least 0, got '-5'"),
-    (["train", "--seed", "1e23"], "--seed must be a whole number from 0 to 4,294,967,295, got '1e23'"),
-    (["train", "--hidden-size", "100000000"], "--hidden-size must be at most 4,096, got '100000000'"),
-    (["train", "--hidden-size", "-3"], "--hidden-size must be at least 1, got '-3'"),
-    (["feedback", "--lambda", "nan"], "--lambda must be a number in [0, 1e+06], got 'nan'"),
-    (["feedback", "--lambda", "inf"], "--lambda must be a number in [0, 1e+06], got 'inf'"),
-    (["feedback", "--lambda", "-1"], "--lambda must be a number in [0, 1e+06], got '-1'"),
-    (["feedback", "--epsilon", "1"], "--epsilon must be a number in (0, 1), got '1'"),
-    (["feedback", "--max-changes", "0"], "--max-changes must be at least 1, got '0'"),
-    (["feedback", "--max-changes", "1e9"], "--max-changes must be a whole number from 1 to 10,000, got '1e9'"),
-    (["benchmark", "--jobs", "0"], "--jobs must be -1 (one per core) or at least 1, got '0'"),
-])
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["train", "--seed", "-5"], "--seed must be at least 0, got '-5'"),
+        (["train", "--seed", "1e23"], "--seed must be a whole number from 0 to 4,294,967,295, got '1e23'"),
+        (["train", "--hidden-size", "100000000"], "--hidden-size must be at most 4,096, got '100000000'"),
+        (["train", "--hidden-size", "-3"], "--hidden-size must be at least 1, got '-3'"),
+        (["feedback", "--lambda", "nan"], "--lambda must be a number in [0, 1e+06], got 'nan'"),
+        (["feedback", "--lambda", "inf"], "--lambda must be a number in [0, 1e+06], got 'inf'"),
+        (["feedback", "--lambda", "-1"], "--lambda must be a number in [0, 1e+06], got '-1'"),
+        (["feedback", "--epsilon", "1"], "--epsilon must be a number in (0, 1), got '1'"),
+        (["feedback", "--max-changes", "0"], "--max-changes must be at least 1, got '0'"),
+        (["feedback", "--max-changes", "1e9"], "--max-changes must be a whole number from 1 to 10,000, got '1e9'"),
+        (["benchmark", "--jobs", "0"], "--jobs must be -1 (one per core) or at least 1, got '0'"),
+    ],
+)
 def test_number_messages_name_the_option_the_rule_and_the_value(argv, message, capsys):
     assert main(argv) == 2
     assert message in capsys.readouterr().err

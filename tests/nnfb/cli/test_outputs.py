@@ -44,7 +44,7 @@ def snapshot(paths) -> dict[Path, bytes]:
     out = {}
     for path in paths:
         path = Path(path)
-        for file in ([path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file())):
+        for file in [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file()):
             out[file] = file.read_bytes()
     return out
 
@@ -65,31 +65,78 @@ def no_training(monkeypatch):
 
 
 OUTPUT_ON_INPUT = [
-    ("feedback_onto_session", ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{session}"],
-     r"--out '.*session\.csv' is the input --session; writing it would destroy that file"),
-    ("feedback_onto_metadata", ["feedback", "--model", "{model}", "--session", "{session}", "--out",
-                                "{model}/metadata.json"], r"--out '.*metadata\.json' is inside the model bundle --model"),
-    ("feedback_onto_weights_via_dotdot", ["feedback", "--model", "{model}", "--session", "{session}", "--out",
-                                          "{model}/../model/nn.pt"], r"is inside the model bundle --model"),
-    ("feedback_onto_library", ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{db}"],
-     r"--out '.*library\.db' is a session library \(an SQLite database\); nnfb never writes over one"),
-    ("feedback_onto_library_wal", ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{db}-wal"],
-     r"is a session library"),
-    ("feedback_train_onto_schema", ["feedback", "--train", "{train}", "--session", "{session}", "--out",
-                                    "{schema}"], r"--out '.*schema\.json' is the input the schema next to --train"),
-    ("feedback_onto_train", ["feedback", "--train", "{train}", "--session", "{session}", "--out", "{train}"],
-     r"is the input --train"),
-    ("feedback_onto_folder", ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{folder}"],
-     r"--out '.*' is a folder; give a file name inside it"),
-    ("report_onto_session", ["report", "--model", "{model}", "--session", "{session}", "--out", "{session}",
-                             "--quiet"], r"is the input --session"),
-    ("report_onto_reference", ["report", "--model", "{model}", "--session", "{session}", "--reference", "{train}",
-                               "--out", "{train}", "--quiet"], r"is the input --reference"),
+    (
+        "feedback_onto_session",
+        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{session}"],
+        r"--out '.*session\.csv' is the input --session; writing it would destroy that file",
+    ),
+    (
+        "feedback_onto_metadata",
+        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{model}/metadata.json"],
+        r"--out '.*metadata\.json' is inside the model bundle --model",
+    ),
+    (
+        "feedback_onto_weights_via_dotdot",
+        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{model}/../model/nn.pt"],
+        r"is inside the model bundle --model",
+    ),
+    (
+        "feedback_onto_library",
+        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{db}"],
+        r"--out '.*library\.db' is a session library \(an SQLite database\); nnfb never writes over one",
+    ),
+    (
+        "feedback_onto_library_wal",
+        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{db}-wal"],
+        r"is a session library",
+    ),
+    (
+        "feedback_train_onto_schema",
+        ["feedback", "--train", "{train}", "--session", "{session}", "--out", "{schema}"],
+        r"--out '.*schema\.json' is the input the schema next to --train",
+    ),
+    (
+        "feedback_onto_train",
+        ["feedback", "--train", "{train}", "--session", "{session}", "--out", "{train}"],
+        r"is the input --train",
+    ),
+    (
+        "feedback_onto_folder",
+        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{folder}"],
+        r"--out '.*' is a folder; give a file name inside it",
+    ),
+    (
+        "report_onto_session",
+        ["report", "--model", "{model}", "--session", "{session}", "--out", "{session}", "--quiet"],
+        r"is the input --session",
+    ),
+    (
+        "report_onto_reference",
+        [
+            "report",
+            "--model",
+            "{model}",
+            "--session",
+            "{session}",
+            "--reference",
+            "{train}",
+            "--out",
+            "{train}",
+            "--quiet",
+        ],
+        r"is the input --reference",
+    ),
     ("benchmark_onto_data", ["benchmark", "--data", "{train}", "--out", "{train}"], r"is the input --data"),
-    ("benchmark_markdown_onto_data", ["benchmark", "--data", "{train}", "--markdown", "{train}"],
-     r"--markdown '.*' is the input --data"),
-    ("benchmark_two_outputs_one_file", ["benchmark", "--data", "{train}", "--out", "{folder}/x.txt", "--markdown",
-                                        "{folder}/x.txt"], r"--out and --markdown are the same file"),
+    (
+        "benchmark_markdown_onto_data",
+        ["benchmark", "--data", "{train}", "--markdown", "{train}"],
+        r"--markdown '.*' is the input --data",
+    ),
+    (
+        "benchmark_two_outputs_one_file",
+        ["benchmark", "--data", "{train}", "--out", "{folder}/x.txt", "--markdown", "{folder}/x.txt"],
+        r"--out and --markdown are the same file",
+    ),
 ]
 
 
@@ -108,8 +155,9 @@ def test_an_output_through_a_symbolic_or_hard_link_to_an_input_is_refused(inputs
     soft.symlink_to(inputs["session"])
     os.link(inputs["session"], hard)
     for link in (soft, hard):
-        code, _, err = run(capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out",
-                           link)
+        code, _, err = run(
+            capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out", link
+        )
         assert code == 2 and "is the input --session" in err, err
 
 
@@ -151,12 +199,25 @@ def test_a_device_is_written_directly_never_replaced(tmp_path):
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
 @pytest.mark.parametrize("where", ["--out", "stdout"])
 def test_a_full_disk_is_one_line_and_exit_2(where, inputs):
-    argv = [sys.executable, "-m", "nnfb", "feedback", "--model", str(inputs["model"]), "--session",
-            str(inputs["session"])]
+    argv = [
+        sys.executable,
+        "-m",
+        "nnfb",
+        "feedback",
+        "--model",
+        str(inputs["model"]),
+        "--session",
+        str(inputs["session"]),
+    ]
     with open("/dev/full", "w") as full:
-        done = subprocess.run(argv + (["--out", "/dev/full"] if where == "--out" else []), cwd=ROOT, timeout=120,
-                              stdout=full if where == "stdout" else subprocess.PIPE, stderr=subprocess.PIPE,
-                              env={**os.environ, "PYTHONPATH": str(ROOT)})
+        done = subprocess.run(
+            argv + (["--out", "/dev/full"] if where == "--out" else []),
+            cwd=ROOT,
+            timeout=120,
+            stdout=full if where == "stdout" else subprocess.PIPE,
+            stderr=subprocess.PIPE,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
     err = done.stderr.decode().strip().splitlines()
     assert done.returncode == 2, done.stderr
     assert len(err) == 1 and "No space left on device" in err[0] and err[0].startswith("error: "), err
@@ -165,19 +226,43 @@ def test_a_full_disk_is_one_line_and_exit_2(where, inputs):
 @pytest.mark.skipif(not Path("/dev/full").exists(), reason="needs /dev/full")
 def test_the_train_summary_onto_a_full_disk_is_one_line(inputs, tmp_path):
     with open("/dev/full", "w") as full:
-        done = subprocess.run([sys.executable, "-m", "nnfb", "train", "--data", str(inputs["train"]), "--out",
-                               str(tmp_path / "m"), "--hidden-size", "4"], cwd=ROOT, timeout=300, stdout=full,
-                              stderr=subprocess.PIPE, env={**os.environ, "PYTHONPATH": str(ROOT)})
+        done = subprocess.run(
+            [
+                sys.executable,
+                "-m",
+                "nnfb",
+                "train",
+                "--data",
+                str(inputs["train"]),
+                "--out",
+                str(tmp_path / "m"),
+                "--hidden-size",
+                "4",
+            ],
+            cwd=ROOT,
+            timeout=300,
+            stdout=full,
+            stderr=subprocess.PIPE,
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
     err = done.stderr.decode().strip().splitlines()
     assert done.returncode == 2 and len(err) == 1 and "Cannot write to standard output: No space left" in err[0], err
 
 
 def test_a_closed_standard_output_is_one_line_for_feedback_and_stream(inputs):
-    for argv, stdin in ((["feedback", "--model", str(inputs["model"]), "--session", str(inputs["session"])], b""),
-                        (["stream", "--model", str(inputs["model"])], inputs["session"].read_bytes())):
-        done = subprocess.run([sys.executable, "-m", "nnfb", *argv], cwd=ROOT, timeout=120, input=stdin,
-                              stderr=subprocess.PIPE, preexec_fn=lambda: os.close(1),
-                              env={**os.environ, "PYTHONPATH": str(ROOT)})
+    for argv, stdin in (
+        (["feedback", "--model", str(inputs["model"]), "--session", str(inputs["session"])], b""),
+        (["stream", "--model", str(inputs["model"])], inputs["session"].read_bytes()),
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "nnfb", *argv],
+            cwd=ROOT,
+            timeout=120,
+            input=stdin,
+            stderr=subprocess.PIPE,
+            preexec_fn=lambda: os.close(1),
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
         err = done.stderr.decode().strip().splitlines()
         assert done.returncode == 2 and len(err) == 1 and "Standard output is closed" in err[0], (argv, err)
 
@@ -185,14 +270,18 @@ def test_a_closed_standard_output_is_one_line_for_feedback_and_stream(inputs):
 # -- train --out ---------------------------------------------------------------------------------------------------
 
 
-@pytest.mark.parametrize(("make", "pattern"), [
-    (lambda d, i: "/dev/null", r"--out '/dev/null' is not a folder \(a device, pipe or broken link\)"),
-    (lambda d, i: i["train"], r"--out '.*train\.csv' is a file; give a new folder for the model"),
-    (lambda d, i: i["folder"], r"is a folder that is not an nnfb model bundle; nnfb only replaces its own bundles"),
-    (lambda d, i: i["model"] / "sub", r"--out '.*sub' is inside the model bundle"),
-    (lambda d, i: i["db"], r"is a file; give a new folder"),
-    (lambda d, i: i["train"] / "model", r"cannot be created: '.*train\.csv' is a file, not a folder"),
-], ids=["dev_null", "existing_file", "non_bundle_folder", "inside_a_bundle", "session_library", "under_a_file"])
+@pytest.mark.parametrize(
+    ("make", "pattern"),
+    [
+        (lambda d, i: "/dev/null", r"--out '/dev/null' is not a folder \(a device, pipe or broken link\)"),
+        (lambda d, i: i["train"], r"--out '.*train\.csv' is a file; give a new folder for the model"),
+        (lambda d, i: i["folder"], r"is a folder that is not an nnfb model bundle; nnfb only replaces its own bundles"),
+        (lambda d, i: i["model"] / "sub", r"--out '.*sub' is inside the model bundle"),
+        (lambda d, i: i["db"], r"is a file; give a new folder"),
+        (lambda d, i: i["train"] / "model", r"cannot be created: '.*train\.csv' is a file, not a folder"),
+    ],
+    ids=["dev_null", "existing_file", "non_bundle_folder", "inside_a_bundle", "session_library", "under_a_file"],
+)
 def test_train_out_is_checked_before_training(make, pattern, inputs, tmp_path, capsys, no_training):
     before = snapshot([inputs["train"], inputs["db"], inputs["model"]])
     code, out, err = run(capsys, "train", "--data", inputs["train"], "--out", make(tmp_path, inputs))

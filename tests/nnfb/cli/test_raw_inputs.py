@@ -58,8 +58,10 @@ def test_feedback_log_and_session_are_mutually_exclusive(saved_bundle, tmp_path,
 def test_bad_logs_exit_2_with_one_line(saved_bundle, tmp_path, capsys, content, match):
     log = tmp_path / "bad.csv"
     log.write_text(content)
-    for argv in (["feedback", "--model", saved_bundle, "--log", log],
-                 ["report", "--model", saved_bundle, "--log", log, "--out", tmp_path / "r.json"]):
+    for argv in (
+        ["feedback", "--model", saved_bundle, "--log", log],
+        ["report", "--model", saved_bundle, "--log", log, "--out", tmp_path / "r.json"],
+    ):
         code, out, err = run(capsys, *argv)
         assert code == 2, (argv, err)
         assert err.startswith("error: ") and err.count("\n") == 1 and match in err, err
@@ -135,8 +137,7 @@ def test_stream_raw_answers_every_stroke_of_the_batch_segmentation(monkeypatch, 
     data = LOG_NO_DRILL.read_bytes().replace(b"\n", newline)
     code, records, err = stream_raw(monkeypatch, capsys, saved_bundle, data, "--rate", "100", "--all-strokes")
     assert code == 0, err
-    assert [(r["stroke"], r["start_time"]) for r in records] == [
-        (str(s.number), s.start_time) for s in batch.strokes]
+    assert [(r["stroke"], r["start_time"]) for r in records] == [(str(s.number), s.start_time) for s in batch.strokes]
     bundle = ModelBundle.load(saved_bundle)  # the stream rates the metrics unrounded (the table rounds them)
     metrics = np.array([[s.metrics[f] for f in bundle.feature_names] for s in batch.strokes])
     assert [r["p_expert_before"] for r in records] == pytest.approx(list(bundle.expert_probability(metrics)))
@@ -153,8 +154,7 @@ def test_stream_raw_survives_bad_sample_lines(monkeypatch, capsys, saved_bundle)
     cells = lines[50].split(b",")
     cells[3] = b"abc"  # x
     bad = lines[:50] + [b"oops\n", b",".join(cells), lines[49]] + lines[51:]
-    code, records, err = stream_raw(monkeypatch, capsys, saved_bundle, b"".join(bad), "--rate", "30",
-                                    "--all-strokes")
+    code, records, err = stream_raw(monkeypatch, capsys, saved_bundle, b"".join(bad), "--rate", "30", "--all-strokes")
     assert code == 0, err
     errors = [r for r in records if "error" in r]
     assert [e["line"] for e in errors] == [51, 52, 53]

@@ -55,8 +55,23 @@ def strip_seconds(rows):
 @pytest.mark.parametrize("ext", ["html", "csv", "json"])
 def test_cli_writes_each_format(saved_bundle, session_csv, tmp_path, capsys, ext):
     out = tmp_path / f"report.{ext}"
-    code = main(["report", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out),
-                 "--lambda", "0.07", "--freeze", "duration", "--chunk-size", "25"])
+    code = main(
+        [
+            "report",
+            "--model",
+            str(saved_bundle),
+            "--session",
+            str(session_csv),
+            "--out",
+            str(out),
+            "--lambda",
+            "0.07",
+            "--freeze",
+            "duration",
+            "--chunk-size",
+            "25",
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     text = out.read_text(encoding="utf-8")
     if ext == "json":
@@ -71,8 +86,20 @@ def test_cli_writes_each_format(saved_bundle, session_csv, tmp_path, capsys, ext
 
 
 def test_cli_report_records_equal_feedback_json(saved_bundle, session_csv, tmp_path, capsys):
-    options = ["--model", str(saved_bundle), "--session", str(session_csv), "--method", "nnfb,exhaustive",
-               "--lambda", "0.07", "--bound", "drill_force=0.1:0.9", "--seed", "4"]
+    options = [
+        "--model",
+        str(saved_bundle),
+        "--session",
+        str(session_csv),
+        "--method",
+        "nnfb,exhaustive",
+        "--lambda",
+        "0.07",
+        "--bound",
+        "drill_force=0.1:0.9",
+        "--seed",
+        "4",
+    ]
     assert main(["feedback", *options, "--format", "json", "--out", str(tmp_path / "f.json")]) == 0
     # One chunk covers the session, so the batch is the same as feedback's and the numbers match exactly.
     assert main(["report", *options, "--chunk-size", "1000", "--out", str(tmp_path / "r.json")]) == 0
@@ -86,8 +113,23 @@ def test_cli_reference_table_gives_the_charts_median(saved_bundle, session_csv, 
     reference = tmp_path / "train.csv"
     small_table.frame.to_csv(reference, index=False)
     out = tmp_path / "r.json"
-    assert main(["report", "--model", str(saved_bundle), "--session", str(session_csv), "--reference",
-                 str(reference), "--out", str(out), "--quiet"]) == 0
+    assert (
+        main(
+            [
+                "report",
+                "--model",
+                str(saved_bundle),
+                "--session",
+                str(session_csv),
+                "--reference",
+                str(reference),
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    )
     document = json.loads(out.read_text())
     assert len(document["expert_ranges"]) == 6 and document["settings"]["reference"]["n_strokes"] == 1200
     assert f"--reference {reference}" in document["settings"]["command"]
@@ -96,12 +138,39 @@ def test_cli_reference_table_gives_the_charts_median(saved_bundle, session_csv, 
 def test_cli_debrief_note_history_date_and_decisions(saved_bundle, session_csv, small_table, tmp_path, capsys):
     earlier = tmp_path / "n05_2024-12-01.csv"
     small_table.subset(novice_rows(small_table, "N05", 120)[60:]).frame.to_csv(earlier, index=False)
-    first = json.loads(json.dumps({"row": 0, "action": "edit", "changes": [
-        {"feature": "drill_force", "from": 0.3, "to": 0.5}], "note": "Press harder.", "educator": "Dr. A"}))
+    first = json.loads(
+        json.dumps(
+            {
+                "row": 0,
+                "action": "edit",
+                "changes": [{"feature": "drill_force", "from": 0.3, "to": 0.5}],
+                "note": "Press harder.",
+                "educator": "Dr. A",
+            }
+        )
+    )
     (tmp_path / "decisions.json").write_text(json.dumps([first]), encoding="utf-8")
-    code = main(["report", "--model", str(saved_bundle), "--session", str(session_csv), "--out",
-                 str(tmp_path / "r.csv"), "--debrief", str(tmp_path / "d.html"), "--note", "<b>Slow down</b>",
-                 "--previous", str(earlier), "--date", "2025-01-02", "--decisions", str(tmp_path / "decisions.json")])
+    code = main(
+        [
+            "report",
+            "--model",
+            str(saved_bundle),
+            "--session",
+            str(session_csv),
+            "--out",
+            str(tmp_path / "r.csv"),
+            "--debrief",
+            str(tmp_path / "d.html"),
+            "--note",
+            "<b>Slow down</b>",
+            "--previous",
+            str(earlier),
+            "--date",
+            "2025-01-02",
+            "--decisions",
+            str(tmp_path / "decisions.json"),
+        ]
+    )
     assert code == 0, capsys.readouterr().err
     debrief = (tmp_path / "d.html").read_text(encoding="utf-8")
     assert "&lt;b&gt;Slow down&lt;/b&gt;</textarea>" in debrief and "<dt>Date</dt><dd>2025-01-02</dd>" in debrief
@@ -129,8 +198,25 @@ def test_cli_train_rows_trains_on_the_dashboards_subset(small_table, session_csv
     train = tmp_path / "train.csv"
     small_table.frame.to_csv(train, index=False)
     out = tmp_path / "r.json"
-    assert main(["report", "--train", str(train), "--train-rows", "700", "--seed", "2", "--session", str(session_csv),
-                 "--out", str(out), "--quiet"]) == 0, capsys.readouterr().err
+    assert (
+        main(
+            [
+                "report",
+                "--train",
+                str(train),
+                "--train-rows",
+                "700",
+                "--seed",
+                "2",
+                "--session",
+                str(session_csv),
+                "--out",
+                str(out),
+                "--quiet",
+            ]
+        )
+        == 0
+    ), capsys.readouterr().err
     document = json.loads(out.read_text())
     expected = load_or_train(load_strokes(train, require_labels=True), None, limit=700, random_state=2)
     assert document["settings"]["model_training"]["n_strokes"] == 700
@@ -162,19 +248,42 @@ def test_cli_bad_input_exits_2_with_one_line(saved_bundle, session_csv, tmp_path
 
 
 def test_cli_bad_decisions_file_exits_2(saved_bundle, session_csv, tmp_path, capsys):
-    for content, message in (("{", "is not a JSON file"), ('{"a": 1}', "JSON list of decision objects"),
-                             ('[{"row": 0}]', "is not one of"), ('[{"row": 0, "action": "accept", "method": "sv"}]',
-                                                                "'sv' suggestion")):
+    for content, message in (
+        ("{", "is not a JSON file"),
+        ('{"a": 1}', "JSON list of decision objects"),
+        ('[{"row": 0}]', "is not one of"),
+        ('[{"row": 0, "action": "accept", "method": "sv"}]', "'sv' suggestion"),
+    ):
         (tmp_path / "d.json").write_text(content, encoding="utf-8")
-        code = main(["report", "--model", str(saved_bundle), "--session", str(session_csv), "--out",
-                     str(tmp_path / "r.html"), "--decisions", str(tmp_path / "d.json")])
+        code = main(
+            [
+                "report",
+                "--model",
+                str(saved_bundle),
+                "--session",
+                str(session_csv),
+                "--out",
+                str(tmp_path / "r.html"),
+                "--decisions",
+                str(tmp_path / "d.json"),
+            ]
+        )
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and message in err, err
 
 
 def test_cli_missing_session_exits_2(saved_bundle, tmp_path, capsys):
-    code = main(["report", "--model", str(saved_bundle), "--session", str(tmp_path / "none.csv"), "--out",
-                 str(tmp_path / "r.html")])
+    code = main(
+        [
+            "report",
+            "--model",
+            str(saved_bundle),
+            "--session",
+            str(tmp_path / "none.csv"),
+            "--out",
+            str(tmp_path / "r.html"),
+        ]
+    )
     assert code == 2 and "does not exist" in capsys.readouterr().err
 
 
@@ -189,10 +298,12 @@ def test_the_printed_command_reproduces_the_reports_records(small_table, tmp_pat
     with torch_threads(1):
         bundle = load_or_train(table, None, limit=800, random_state=2, kinds=("nn",))
         session = load_strokes(session_path, features=bundle.feature_names, schema=bundle.schema)
-        settings = FeedbackSettings.create(bounds={"drill_force": (0.2, None)}, frozen=["duration"],
-                                           expert_quantile=0.1)
-        run = generate_feedback(bundle, session, methods=["nnfb"], settings=settings,
-                                method_params={"nnfb": {"lam": 0.05}}, random_state=2)
+        settings = FeedbackSettings.create(
+            bounds={"drill_force": (0.2, None)}, frozen=["duration"], expert_quantile=0.1
+        )
+        run = generate_feedback(
+            bundle, session, methods=["nnfb"], settings=settings, method_params={"nnfb": {"lam": 0.05}}, random_state=2
+        )
     source = ReportSource(training=str(train), train_rows=800, model_seed=2, session=str(session_path))
     report = build_report(bundle, session, run, table, source=source)
     assert json.loads(report_to_json(report))["settings"]["effective_bounds"]["drill_speed"]["source"] == "experts"
@@ -201,8 +312,9 @@ def test_the_printed_command_reproduces_the_reports_records(small_table, tmp_pat
     assert {"--expert-range", "--bound", "--train-rows", "--freeze"} <= set(command)
     out = tmp_path / "again.json"
     env = {**os.environ, "PYTHONPATH": str(ROOT), "NNFB_TORCH_THREADS": "1"}
-    done = subprocess.run([sys.executable, *command[1:-1], str(out)], cwd=tmp_path, env=env, capture_output=True,
-                          text=True, timeout=600)
+    done = subprocess.run(
+        [sys.executable, *command[1:-1], str(out)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
+    )
     assert done.returncode == 0, done.stderr
     again = json.loads(out.read_text(encoding="utf-8"))
     assert strip_seconds(again["records"]) == strip_seconds(report.records)

@@ -23,8 +23,10 @@ def test_cli_list_and_show_json(db, capsys):
     assert capsys.readouterr().out.count("Stored") == 2
     assert main(["sessions", "list", "--db", str(db), "--format", "json"]) == 0
     listed = json.loads(capsys.readouterr().out)
-    assert [(r["trainee"], r["session"], r["strokes"]) for r in listed] == [("N13", "N13-S1", 320),
-                                                                            ("N13", "N13-S2", 300)]
+    assert [(r["trainee"], r["session"], r["strokes"]) for r in listed] == [
+        ("N13", "N13-S1", 320),
+        ("N13", "N13-S2", 300),
+    ]
     assert main(["sessions", "--db", str(db), "list"]) == 0  # --db is accepted before the action too
     text = capsys.readouterr().out
     assert text.splitlines()[0].split()[:3] == ["id", "trainee", "session"] and "N13-S2" in text
@@ -106,11 +108,13 @@ def test_outputs_into_a_bundle_or_onto_a_device_are_refused_before_any_work(db, 
     names = sorted(p.name for p in saved_bundle.iterdir())
     monkeypatch.setattr(SessionStore, "session_frame", lambda *a, **k: pytest.fail("work began"))
     monkeypatch.setattr(SessionStore, "decisions", lambda *a, **k: pytest.fail("work began"))
-    for argv in (["export", str(s.id), "--out", str(saved_bundle / "metadata.json")],
-                 ["export", str(s.id), "--out", str(saved_bundle / "session.csv")],
-                 ["export", str(s.id), "--out", "/dev/null"],
-                 ["decisions", str(s.id), "--out", str(db)],
-                 ["audit", "--out", str(saved_bundle / "audit.txt")]):
+    for argv in (
+        ["export", str(s.id), "--out", str(saved_bundle / "metadata.json")],
+        ["export", str(s.id), "--out", str(saved_bundle / "session.csv")],
+        ["export", str(s.id), "--out", "/dev/null"],
+        ["decisions", str(s.id), "--out", str(db)],
+        ["audit", "--out", str(saved_bundle / "audit.txt")],
+    ):
         assert main(["sessions", *argv, "--db", str(db)]) == 2, argv
         assert len(capsys.readouterr().err.strip().splitlines()) == 1
     assert (saved_bundle / "metadata.json").read_bytes() == metadata
@@ -128,8 +132,12 @@ def test_educators_see_and_touch_only_their_own_sessions(db, capsys, fast, tmp_p
     alice_id = store.list_sessions(actor=store.actor_for("alice"))[0].id
     assert main(["sessions", "list", "--educator", "bob", "--format", "json", "--db", str(db)]) == 0
     assert [r["owner"] for r in json.loads(capsys.readouterr().out)] == ["bob"]
-    for argv in (["show", str(alice_id)], ["export", str(alice_id), "--out", str(tmp_path / "x.csv")],
-                 ["delete", str(alice_id), "--yes"], ["decisions", str(alice_id)]):
+    for argv in (
+        ["show", str(alice_id)],
+        ["export", str(alice_id), "--out", str(tmp_path / "x.csv")],
+        ["delete", str(alice_id), "--yes"],
+        ["decisions", str(alice_id)],
+    ):
         assert main(["sessions", *argv, "--educator", "bob", "--db", str(db)]) == 2
         assert f"no stored session {alice_id}" in capsys.readouterr().err
     assert not (tmp_path / "x.csv").exists()
@@ -192,8 +200,14 @@ def test_ids_with_terminal_escapes_never_reach_the_terminal_raw(db, capsys):
 
     evil = "N\x1b[2J\x1b]0;owned\x07\u202e1"
     SessionStore(db).import_bytes(session_csv(5, participants=(evil,), sessions=("S\x1b[31m1",), n=3), "e\x1b.csv")
-    for argv in (["list"], ["list", "--format", "json"], ["show", "1"], ["show", "1", "--format", "json"],
-                 ["audit"], ["import", str(NOVICE_FILES[0])]):
+    for argv in (
+        ["list"],
+        ["list", "--format", "json"],
+        ["show", "1"],
+        ["show", "1", "--format", "json"],
+        ["audit"],
+        ["import", str(NOVICE_FILES[0])],
+    ):
         assert main(["sessions", *argv, "--db", str(db)]) == 0
         out = capsys.readouterr().out
         assert "\x1b" not in out and "\x07" not in out and "\u202e" not in out, argv

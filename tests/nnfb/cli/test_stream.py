@@ -42,8 +42,9 @@ def test_command_answers_every_line_survives_bad_ones_and_ends_cleanly(saved_bun
     lines = session_lines(session, 25)
     bad = ["N01,S1,x,0.3,abc,30,100,0.4,0.9,0.3\n", "1,2\n", "N01,S1,y,0.3,nan,30,100,0.4,0.9,0.3\n"]
     text = "".join(lines[:10] + bad + lines[10:])
-    done = subprocess.run(stream_command(saved_bundle), input=text.encode(), capture_output=True, cwd=ROOT,
-                          env=environment(), timeout=120)
+    done = subprocess.run(
+        stream_command(saved_bundle), input=text.encode(), capture_output=True, cwd=ROOT, env=environment(), timeout=120
+    )
     assert done.returncode == 0, done.stderr.decode()
     assert done.stderr == b""
     out = [json.loads(line) for line in done.stdout.decode().splitlines()]
@@ -61,8 +62,14 @@ def test_command_answers_every_line_survives_bad_ones_and_ends_cleanly(saved_bun
 
 
 def test_command_bad_header_exits_2_with_one_line(saved_bundle):
-    done = subprocess.run(stream_command(saved_bundle), input=b"a,b,c\n1,2,3\n", capture_output=True, cwd=ROOT,
-                          env=environment(), timeout=120)
+    done = subprocess.run(
+        stream_command(saved_bundle),
+        input=b"a,b,c\n1,2,3\n",
+        capture_output=True,
+        cwd=ROOT,
+        env=environment(),
+        timeout=120,
+    )
     assert done.returncode == 2 and done.stdout == b""
     err = done.stderr.decode().strip().splitlines()
     assert len(err) == 1 and err[0].startswith("error: 'standard input': column 'stroke_length' is missing")
@@ -72,8 +79,15 @@ def test_command_answers_each_line_while_input_is_open_and_stops_quietly_on_hang
     """A simulator waits for the answer to a stroke: it must come while standard input is still open. A reader
     that goes away (like '| head -3') ends the command quietly with status 0."""
     lines = session_lines(session, 120)
-    process = subprocess.Popen(stream_command(saved_bundle), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, cwd=ROOT, env=environment(), bufsize=0)
+    process = subprocess.Popen(
+        stream_command(saved_bundle),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env=environment(),
+        bufsize=0,
+    )
     try:
         process.stdin.write(lines[0].encode())
         for number, line in enumerate(lines[1:4], start=2):
@@ -106,8 +120,9 @@ def read_line(fd: int, timeout: float) -> bytes:
     return data
 
 
-def test_command_applies_constraint_options_and_rejects_bad_ones_before_reading(saved_bundle, session, capsys,
-                                                                                monkeypatch):
+def test_command_applies_constraint_options_and_rejects_bad_ones_before_reading(
+    saved_bundle, session, capsys, monkeypatch
+):
     from nnfb.cli import main
 
     text = "".join(session_lines(session, 30)).encode()
@@ -133,8 +148,9 @@ def test_command_reads_cr_and_crlf_line_ends_like_the_loader(saved_bundle, sessi
     lines = [line.rstrip("\n") for line in session_lines(session, 20)]
     ends = ["\r", "\n", "\r\n"] * 7 if ending == "mixed" else [ending] * 21
     data = "".join(line + end for line, end in zip(lines, ends, strict=False)).encode()
-    done = subprocess.run(stream_command(saved_bundle), input=data, capture_output=True, cwd=ROOT,
-                          env=environment(), timeout=120)
+    done = subprocess.run(
+        stream_command(saved_bundle), input=data, capture_output=True, cwd=ROOT, env=environment(), timeout=120
+    )
     assert done.returncode == 0 and done.stderr == b"", done.stderr.decode()
     out = [json.loads(line) for line in done.stdout.decode().splitlines()]
     assert [r["stroke"] for r in out] == session.stroke_ids()[:20]
@@ -145,8 +161,15 @@ def test_command_reads_cr_and_crlf_line_ends_like_the_loader(saved_bundle, sessi
 def test_a_line_ended_by_cr_is_answered_at_once(saved_bundle, session):
     """A simulator that ends its lines with CR must not wait for an LF that never comes."""
     lines = [line.rstrip("\n") + "\r" for line in session_lines(session, 5)]
-    process = subprocess.Popen(stream_command(saved_bundle), stdin=subprocess.PIPE, stdout=subprocess.PIPE,
-                               stderr=subprocess.PIPE, cwd=ROOT, env=environment(), bufsize=0)
+    process = subprocess.Popen(
+        stream_command(saved_bundle),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env=environment(),
+        bufsize=0,
+    )
     try:
         process.stdin.write(lines[0].encode())
         for number, line in enumerate(lines[1:], start=2):
@@ -167,7 +190,7 @@ class _Chunks(io.RawIOBase):
 
     def read1(self, size: int = -1) -> bytes:
         step = min(size, next(self.sizes, 1 << 16))
-        out = self.data[self.position:self.position + step]
+        out = self.data[self.position : self.position + step]
         self.position += len(out)
         return out
 
@@ -178,8 +201,10 @@ def universal_lines(data: bytes) -> list[bytes]:
 
 
 @settings(max_examples=300, derandomize=True, deadline=None)
-@given(st.lists(st.sampled_from([b"a", b"1.5", b",", b"\r", b"\n", b"\r\n", b"\xc3\xa9"]), max_size=40),
-       st.lists(st.integers(1, 6), min_size=40, max_size=40))
+@given(
+    st.lists(st.sampled_from([b"a", b"1.5", b",", b"\r", b"\n", b"\r\n", b"\xc3\xa9"]), max_size=40),
+    st.lists(st.integers(1, 6), min_size=40, max_size=40),
+)
 def test_read_lines_splits_at_cr_lf_and_crlf_whatever_the_reads(parts, sizes):
     from nnfb.cli.stream import read_lines
 
@@ -216,9 +241,19 @@ def test_ids_with_control_characters_are_escaped_on_a_terminal(saved_bundle, ses
     frame.loc[0, "participant"] = "N07\x1b]0;owned\x07\x1b[2J\x9b1m"
     text = frame.to_csv(index=False).encode()
     (tmp_path / "s.csv").write_bytes(text)
-    for argv in (["stream", "--model", str(saved_bundle), "--all-strokes"],
-                 ["feedback", "--model", str(saved_bundle), "--session", str(tmp_path / "s.csv"), "--format", "csv",
-                  "--all-strokes"]):
+    for argv in (
+        ["stream", "--model", str(saved_bundle), "--all-strokes"],
+        [
+            "feedback",
+            "--model",
+            str(saved_bundle),
+            "--session",
+            str(tmp_path / "s.csv"),
+            "--format",
+            "csv",
+            "--all-strokes",
+        ],
+    ):
         terminal = _Terminal(_TerminalBytes(), encoding="utf-8")
         monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO(text)))
         monkeypatch.setattr(sys, "stdout", terminal)

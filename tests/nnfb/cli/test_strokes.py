@@ -31,8 +31,7 @@ def test_strokes_writes_a_table_the_other_commands_read(tmp_path, capsys):
 
 
 def test_rate_option_overrides_the_log_rate(tmp_path, capsys):
-    code, stdout, _ = run(capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"),
-                          "--rate", "30")
+    code, stdout, _ = run(capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"), "--rate", "30")
     assert code == 0 and "at 30 Hz" in stdout
 
 

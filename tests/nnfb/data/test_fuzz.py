@@ -28,15 +28,84 @@ FUZZ = settings(
 )
 
 HOSTILE_NAMES = [
-    "label", "Label", " LABEL ", "participant", "Participant", "session", "stroke", "time", "TIME",
-    "drill_force", "drill_speed", "", " ", "=cmd|' /C calc'!A0", "+1", "@SUM(A1)", "-2", "a,b", 'say "hi"',
-    "line\nbreak", "tab\there", "semi;colon", "pipe|x", "nul\x00", "\ufeffbom", "ünïcödé", "🙂", "x" * 300,
-    "<script>alert(1)</script>", "{0}", "%s", "\\", "nan", "None", "1", "0.5",
+    "label",
+    "Label",
+    " LABEL ",
+    "participant",
+    "Participant",
+    "session",
+    "stroke",
+    "time",
+    "TIME",
+    "drill_force",
+    "drill_speed",
+    "",
+    " ",
+    "=cmd|' /C calc'!A0",
+    "+1",
+    "@SUM(A1)",
+    "-2",
+    "a,b",
+    'say "hi"',
+    "line\nbreak",
+    "tab\there",
+    "semi;colon",
+    "pipe|x",
+    "nul\x00",
+    "\ufeffbom",
+    "ünïcödé",
+    "🙂",
+    "x" * 300,
+    "<script>alert(1)</script>",
+    "{0}",
+    "%s",
+    "\\",
+    "nan",
+    "None",
+    "1",
+    "0.5",
 ]
 NUMBER_TEXT = [
-    "0", "-0", "1", "0.5", ".5", "5.", "1e3", "1E-3", "-1.5e+10", "1e308", "-1.7e308", "1e999", "-1e999", "inf",
-    "-inf", "Infinity", "nan", "NaN", "NA", "n/a", "null", "None", "", " ", "0,5", "1,234,5", "0x10", "1_000",
-    "١٢", "∞", "True", "false", "12abc", "9" * 400, "-", "+", ".", "e5", "1e", "--1",
+    "0",
+    "-0",
+    "1",
+    "0.5",
+    ".5",
+    "5.",
+    "1e3",
+    "1E-3",
+    "-1.5e+10",
+    "1e308",
+    "-1.7e308",
+    "1e999",
+    "-1e999",
+    "inf",
+    "-inf",
+    "Infinity",
+    "nan",
+    "NaN",
+    "NA",
+    "n/a",
+    "null",
+    "None",
+    "",
+    " ",
+    "0,5",
+    "1,234,5",
+    "0x10",
+    "1_000",
+    "١٢",
+    "∞",
+    "True",
+    "false",
+    "12abc",
+    "9" * 400,
+    "-",
+    "+",
+    ".",
+    "e5",
+    "1e",
+    "--1",
 ]
 LABEL_TEXT = ["expert", "novice", "Expert", " NOVICE ", "1", "0", "1.0", "0.0", "2", "", "beginner", "nan", "E"]
 
@@ -55,8 +124,9 @@ def cells() -> st.SearchStrategy[str]:
 def tables(draw) -> tuple[bytes, dict]:
     """CSV bytes of a random table (hostile names and cells, any delimiter, line end and encoding) + load options."""
     n_cols = draw(st.integers(1, 7))
-    names = draw(st.lists(st.one_of(st.sampled_from(HOSTILE_NAMES), st.text(max_size=10)), min_size=n_cols,
-                          max_size=n_cols))
+    names = draw(
+        st.lists(st.one_of(st.sampled_from(HOSTILE_NAMES), st.text(max_size=10)), min_size=n_cols, max_size=n_cols)
+    )
     n_rows = draw(st.integers(0, 8))
     ragged = draw(st.booleans()) and draw(st.integers(0, 9)) == 0
     rows = [
@@ -65,8 +135,12 @@ def tables(draw) -> tuple[bytes, dict]:
     ]
     delimiter = draw(st.sampled_from([",", ",", ";", "\t", "|", ":"]))
     buffer = io.StringIO()
-    writer = csv.writer(buffer, delimiter=delimiter, lineterminator=draw(st.sampled_from(["\n", "\r\n", "\r"])),
-                        quoting=draw(st.sampled_from([csv.QUOTE_MINIMAL, csv.QUOTE_ALL, csv.QUOTE_NONNUMERIC])))
+    writer = csv.writer(
+        buffer,
+        delimiter=delimiter,
+        lineterminator=draw(st.sampled_from(["\n", "\r\n", "\r"])),
+        quoting=draw(st.sampled_from([csv.QUOTE_MINIMAL, csv.QUOTE_ALL, csv.QUOTE_NONNUMERIC])),
+    )
     writer.writerow(names)
     for row in rows:
         writer.writerow(row)
@@ -78,8 +152,9 @@ def tables(draw) -> tuple[bytes, dict]:
         st.fixed_dictionaries(
             {
                 "require_labels": st.booleans(),
-                "features": st.one_of(st.none(), st.lists(st.sampled_from(names + ["drill_force"]), max_size=3,
-                                                          unique=True)),
+                "features": st.one_of(
+                    st.none(), st.lists(st.sampled_from(names + ["drill_force"]), max_size=3, unique=True)
+                ),
                 "schema": st.one_of(st.none(), st.just("bounded")),
             }
         )
@@ -157,8 +232,13 @@ def test_random_tables_load_or_raise_input_error(case: tuple[bytes, dict]) -> No
 def frames(draw):
     """A DataFrame as a Python caller might build one: mixed object cells, None, NaN, bools, non-string names."""
     n_cols = draw(st.integers(1, 5))
-    names = draw(st.lists(st.one_of(st.sampled_from(HOSTILE_NAMES), st.integers(-3, 3), st.text(max_size=6)),
-                          min_size=n_cols, max_size=n_cols))
+    names = draw(
+        st.lists(
+            st.one_of(st.sampled_from(HOSTILE_NAMES), st.integers(-3, 3), st.text(max_size=6)),
+            min_size=n_cols,
+            max_size=n_cols,
+        )
+    )
     n_rows = draw(st.integers(0, 6))
     cell = st.one_of(cells(), st.none(), st.booleans(), st.floats(), st.integers(-(10**400), 10**400))
     columns = {}

@@ -25,8 +25,14 @@ from tests.conftest import SAMPLE
 
 def test_sample_training_table_loads_with_its_schema():
     table = load_strokes(SAMPLE / "tympanotomy.csv", require_labels=True)
-    assert table.feature_names == ("stroke_length", "drill_speed", "acceleration", "duration", "straightness",
-                                   "drill_force")
+    assert table.feature_names == (
+        "stroke_length",
+        "drill_speed",
+        "acceleration",
+        "duration",
+        "straightness",
+        "drill_force",
+    )
     assert table.schema is not None and table.schema["drill_force"].unit == "N"
     assert set(np.unique(table.labels)) == {0, 1}
     assert table.id_columns == ("participant", "session", "stroke", "time")
@@ -75,8 +81,9 @@ def test_one_class_only_is_refused():
 
 def wide_csv(n_columns: int) -> bytes:
     names = ["label", *(f"f{i}" for i in range(n_columns - 1))]
-    rows = [",".join(["expert" if r % 2 else "novice", *(str(r + i % 7) for i in range(n_columns - 1))])
-            for r in range(3)]
+    rows = [
+        ",".join(["expert" if r % 2 else "novice", *(str(r + i % 7) for i in range(n_columns - 1))]) for r in range(3)
+    ]
     return ("\n".join([",".join(names), *rows]) + "\n").encode()
 
 
@@ -112,17 +119,39 @@ def same(a, b) -> None:
         assert a[1:] == b[1:]
 
 
-CELLS = st.sampled_from(["1", "2.5", "-0", "", "x", "é", "ü", "🙂", "nan", "1e39", '"a,b"', '"q\nq"', "expert",
-                         "novice", "N01", "  ", "\x00"])
+CELLS = st.sampled_from(
+    [
+        "1",
+        "2.5",
+        "-0",
+        "",
+        "x",
+        "é",
+        "ü",
+        "🙂",
+        "nan",
+        "1e39",
+        '"a,b"',
+        '"q\nq"',
+        "expert",
+        "novice",
+        "N01",
+        "  ",
+        "\x00",
+    ]
+)
 
 
 @st.composite
 def csv_bytes(draw) -> bytes:
     n_columns = draw(st.integers(1, 4))
-    header = draw(st.sampled_from([["label", "f1", "f2", "f3"], ["participant", "stroke", "f", "g"],
-                                   ["f", "g", "h", "i"]]))[:n_columns]
-    rows = [[draw(CELLS) for _ in range(n_columns + draw(st.sampled_from([0, 0, 0, 0, 1])))]
-            for _ in range(draw(st.integers(0, 12)))]
+    header = draw(
+        st.sampled_from([["label", "f1", "f2", "f3"], ["participant", "stroke", "f", "g"], ["f", "g", "h", "i"]])
+    )[:n_columns]
+    rows = [
+        [draw(CELLS) for _ in range(n_columns + draw(st.sampled_from([0, 0, 0, 0, 1])))]
+        for _ in range(draw(st.integers(0, 12)))
+    ]
     end = draw(st.sampled_from(["\n", "\r\n", "\r"]))
     text = end.join([",".join(header), *(",".join(r) for r in rows)]) + draw(st.sampled_from(["", end]))
     data = text.encode("utf-8")
@@ -149,8 +178,11 @@ def test_problems_are_counted_over_every_chunk_and_the_first_is_named(monkeypatc
     monkeypatch.setattr(nnfb.data.parse, "_CHUNK_CELLS", 4)
     rows = [f"{'expert' if i % 2 else 'novice'},{i}" for i in range(40)]
     rows[17], rows[30] = "novice,fast", "expert,slow"
-    with pytest.raises(InputError, match=r"column 'f' has text 'fast' on line 19 where a number is expected "
-                                         r"\(2 such cell\(s\)\)"):
+    with pytest.raises(
+        InputError,
+        match=r"column 'f' has text 'fast' on line 19 where a number is expected "
+        r"\(2 such cell\(s\)\)",
+    ):
         load_strokes(("label,f\n" + "\n".join(rows)).encode(), name="t.csv")
 
 
@@ -196,8 +228,11 @@ def test_a_wide_file_of_ignored_columns_warns_in_one_short_line(small_bundle):
 
 
 @settings(max_examples=150, derandomize=True, deadline=None)
-@given(st.lists(st.tuples(st.integers(0, 2), st.sampled_from([0.0, -0.0, 1.5]), st.integers(0, 1)), min_size=1,
-                max_size=30))
+@given(
+    st.lists(
+        st.tuples(st.integers(0, 2), st.sampled_from([0.0, -0.0, 1.5]), st.integers(0, 1)), min_size=1, max_size=30
+    )
+)
 def test_contradictory_labels_are_counted_exactly(rows):
     frame = pd.DataFrame(rows, columns=["a", "b", "label"])
     frame["label"] = frame["label"].map({1: "expert", 0: "novice"})

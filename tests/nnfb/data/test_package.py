@@ -13,9 +13,27 @@ from nnfb.errors import InputError
 
 # Every name imported from nnfb.data somewhere in nnfb/, ui/, pages/, tests/ or benchmarks/ (grep "from nnfb.data").
 IMPORTED = (
-    "DEFAULT_MAX_BYTES", "EXPERT", "ID_COLUMNS", "LABEL_COLUMN", "LABEL_SPELLINGS", "NOVICE", "Source", "StrokeTable",
-    "check_table_path", "check_training_table", "decimal_comma_text", "load_strokes", "read_header", "validate_frame",
-    "_bounds_warnings", "_canonical_column", "_check_unique", "_decode", "_numeric_column", "_parse_csv", "_read_bytes",
+    "DEFAULT_MAX_BYTES",
+    "EXPERT",
+    "ID_COLUMNS",
+    "LABEL_COLUMN",
+    "LABEL_SPELLINGS",
+    "NOVICE",
+    "Source",
+    "StrokeTable",
+    "check_table_path",
+    "check_training_table",
+    "decimal_comma_text",
+    "load_strokes",
+    "read_header",
+    "validate_frame",
+    "_bounds_warnings",
+    "_canonical_column",
+    "_check_unique",
+    "_decode",
+    "_numeric_column",
+    "_parse_csv",
+    "_read_bytes",
 )
 
 

@@ -9,13 +9,7 @@ from hypothesis import strategies as st
 
 from nnfb.data import load_strokes
 
-CSV = (
-    "participant,session,stroke,duration,force\n"
-    "N01,S1,a,0.4,0.2\n"
-    ",S1,b,0.5,0.3\n"
-    "N02,,c,0.6,0.4\n"
-    "N02,S2,d,0.7,0.5\n"
-)
+CSV = "participant,session,stroke,duration,force\nN01,S1,a,0.4,0.2\n,S1,b,0.5,0.3\nN02,,c,0.6,0.4\nN02,S2,d,0.7,0.5\n"
 NO_IDS = "duration,force\n0.4,0.2\n0.5,0.3\n0.6,0.4\n0.7,0.5\n"
 
 

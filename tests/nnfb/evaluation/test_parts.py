@@ -82,7 +82,9 @@ def test_parts_that_miss_strokes_are_refused(fold):
 
 def test_classifiers_on_another_scaling_are_refused(fold):
     _, models, classifiers = fold
-    other = RangeScaler(models.facts.scaler.minimum - 1.0, models.facts.scaler.maximum, models.facts.scaler.feature_names)
+    other = RangeScaler(
+        models.facts.scaler.minimum - 1.0, models.facts.scaler.maximum, models.facts.scaler.feature_names
+    )
     with pytest.raises(RuntimeError, match="scaling"):
         assemble_fold(models.facts, dataclasses.replace(classifiers.facts, scaler=other), [])
 

@@ -19,8 +19,11 @@ finite = st.floats(min_value=-1e6, max_value=1e6, allow_nan=False, width=64)
 
 
 @settings(max_examples=60, deadline=None)
-@given(X=arrays(np.float64, st.tuples(st.integers(1, 30), st.integers(1, 6)), elements=finite), seed=st.integers(0, 2**32),
-       data=st.data())
+@given(
+    X=arrays(np.float64, st.tuples(st.integers(1, 30), st.integers(1, 6)), elements=finite),
+    seed=st.integers(0, 2**32),
+    data=st.data(),
+)
 def test_a_stroke_draws_the_same_numbers_in_any_batch(X, seed, data):
     draws = stroke_uniforms(np.random.default_rng(seed), X, 3)
     assert draws.shape == (len(X), 3) and ((draws >= 0) & (draws < 1)).all()
@@ -39,8 +42,9 @@ def test_draws_change_with_the_seed_and_the_stroke_and_look_uniform():
     assert abs(np.corrcoef(a[:, 0], a[:, 1])[0, 1]) < 0.03
     # -0.0 and 0.0 are the same value, so the same stroke.
     zero = np.zeros((1, 3))
-    assert np.array_equal(stroke_uniforms(np.random.default_rng(1), -zero, 1),
-                          stroke_uniforms(np.random.default_rng(1), zero, 1))
+    assert np.array_equal(
+        stroke_uniforms(np.random.default_rng(1), -zero, 1), stroke_uniforms(np.random.default_rng(1), zero, 1)
+    )
 
 
 @pytest.fixture(scope="module")

@@ -215,8 +215,11 @@ def test_raising_lambda_shrinks_the_median_suggestion_at_c_1(small_bundle, small
     medians = []
     for lam in LAMBDA_GRID:
         run = generate_feedback(small_bundle, table, methods="nnfb", method_params={"nnfb": {"lam": lam}})
-        sizes = [sum(abs(c.to_value - c.from_value) / iqr[names.index(c.feature)] for c in r.changes)
-                 for r in run if r.predicted_novice]
+        sizes = [
+            sum(abs(c.to_value - c.from_value) / iqr[names.index(c.feature)] for c in r.changes)
+            for r in run
+            if r.predicted_novice
+        ]
         medians.append(float(np.median(sizes)))
     assert all(b <= a + 1e-9 for a, b in zip(medians, medians[1:], strict=False)), medians
     assert medians[-1] * 3 <= medians[0], medians
@@ -236,14 +239,27 @@ def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_i
     expert = np.arange(n) % 2 == 0
     duration = rng.uniform(0.2, 0.8, n)
     speed = np.where(expert, rng.normal(30, 3, n), rng.normal(15, 3, n))
-    frame = pd.DataFrame({
-        "participant": [f"{'E' if e else 'N'}{i % 5}" for i, e in enumerate(expert)],
-        "label": np.where(expert, "expert", "novice"),
-        "stroke_length": speed * duration, "drill_speed": speed, "duration": duration,
-        "drill_force": rng.normal(0.5, 0.1, n),
-    })
-    schema = Schema.from_dict({"version": 2, "features": {
-        "stroke_length": {}, "drill_speed": {"derived": "stroke_length / duration"}, "duration": {}, "drill_force": {}}})
+    frame = pd.DataFrame(
+        {
+            "participant": [f"{'E' if e else 'N'}{i % 5}" for i, e in enumerate(expert)],
+            "label": np.where(expert, "expert", "novice"),
+            "stroke_length": speed * duration,
+            "drill_speed": speed,
+            "duration": duration,
+            "drill_force": rng.normal(0.5, 0.1, n),
+        }
+    )
+    schema = Schema.from_dict(
+        {
+            "version": 2,
+            "features": {
+                "stroke_length": {},
+                "drill_speed": {"derived": "stroke_length / duration"},
+                "duration": {},
+                "drill_force": {},
+            },
+        }
+    )
     table = validate_frame(frame, name="relation.csv", schema=schema, require_labels=True)
     bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
     novices = table.subset(np.flatnonzero(~expert)[:80])
@@ -257,7 +273,10 @@ def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_i
         (change,) = [c for c in r.changes if c.feature in ("duration", "stroke_length")]
         before = dict(zip(bundle.feature_names, novices.X[r.row], strict=True))
         after = dict(before, **{change.feature: change.to_value})
-        expected = before["drill_speed"] * (after["stroke_length"] / before["stroke_length"]) / (
-            after["duration"] / before["duration"])
+        expected = (
+            before["drill_speed"]
+            * (after["stroke_length"] / before["stroke_length"])
+            / (after["duration"] / before["duration"])
+        )
         assert r.consequences[0].to_value == pytest.approx(expected, rel=1e-6)
     assert sum(r.reached_expert for r in searched) >= 0.8 * len(searched)

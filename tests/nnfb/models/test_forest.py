@@ -209,9 +209,13 @@ def _chain(n_split: int) -> dict[str, np.ndarray]:
     for i in range(n_split):
         left[2 * i], right[2 * i] = 2 * i + 1, 2 * i + 2
     return {
-        "node_offsets": np.array([0, n]), "children_left": left, "children_right": right,
-        "feature": np.where(left >= 0, 0, -2), "threshold": np.where(left >= 0, 0.5, -2.0),
-        "value": np.ones((n, 2)), "classes": np.array([0, 1]),
+        "node_offsets": np.array([0, n]),
+        "children_left": left,
+        "children_right": right,
+        "feature": np.where(left >= 0, 0, -2),
+        "threshold": np.where(left >= 0, 0.5, -2.0),
+        "value": np.ones((n, 2)),
+        "classes": np.array([0, 1]),
     }
 
 

@@ -172,8 +172,9 @@ def test_stroke_profile_shades_the_given_band_behind_the_violins():
     X, y = _data(2)
     plain = stroke_profile(X[0], X, y, Schema.infer(["a", "b"]))
     assert not [t for t in plain.data if getattr(t, "fill", None) == "toself"]  # no band unless one is given
-    fig = stroke_profile(X[0], X, y, Schema.infer(["a", "b"]), band=([0.0, -1.0], [1.0, 2.0]),
-                         band_label=["allowed range", "<b>x</b>"])
+    fig = stroke_profile(
+        X[0], X, y, Schema.infer(["a", "b"]), band=([0.0, -1.0], [1.0, 2.0]), band_label=["allowed range", "<b>x</b>"]
+    )
     bands = [t for t in fig.data if getattr(t, "fill", None) == "toself"]
     assert [(min(t.y), max(t.y)) for t in bands] == [(0.0, 1.0), (-1.0, 2.0)]
     assert [t.name for t in bands] == ["allowed range", "&lt;b&gt;x&lt;/b&gt;"]

@@ -19,8 +19,8 @@ def path(n: int = 60) -> np.ndarray:
 
 def rgb(colour: str) -> tuple[float, ...]:
     if colour.startswith("#"):
-        return tuple(int(colour[i:i + 2], 16) for i in (1, 3, 5))
-    return tuple(float(v) for v in colour[colour.index("(") + 1:-1].split(","))
+        return tuple(int(colour[i : i + 2], 16) for i in (1, 3, 5))
+    return tuple(float(v) for v in colour[colour.index("(") + 1 : -1].split(","))
 
 
 def test_novice_strokes_are_red_and_expert_strokes_green():

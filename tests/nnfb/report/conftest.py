@@ -39,8 +39,12 @@ def session(small_table: StrokeTable) -> StrokeTable:
 @pytest.fixture(scope="package")
 def run(small_bundle: ModelBundle, session: StrokeTable) -> FeedbackRun:
     return generate_feedback(
-        small_bundle, session, methods=("nnfb", "exhaustive"), settings=SETTINGS,
-        method_params={"nnfb": {"lam": 0.07}}, random_state=3,
+        small_bundle,
+        session,
+        methods=("nnfb", "exhaustive"),
+        settings=SETTINGS,
+        method_params={"nnfb": {"lam": 0.07}},
+        random_state=3,
     )
 
 
@@ -60,19 +64,41 @@ def make_decisions(run: FeedbackRun) -> tuple[StrokeDecision, ...]:
     first, second, third = novice[:3]
     force = next(d.value for d in third.drivers if d.feature == "drill_force")
     return (
-        StrokeDecision(first.row, "accept", "nnfb", note="Good: slow down here.", educator="Dr. A",
-                       decided_at="2025-01-02T10:00:00Z"),
+        StrokeDecision(
+            first.row,
+            "accept",
+            "nnfb",
+            note="Good: slow down here.",
+            educator="Dr. A",
+            decided_at="2025-01-02T10:00:00Z",
+        ),
         StrokeDecision(second.row, "reject", "exhaustive", note="Not for this step.", educator="Dr. A"),
-        StrokeDecision(third.row, "edit", "nnfb", changes=(Change("drill_force", force, 0.55),),
-                       note="Press harder.", educator="Dr. B", decided_at="2025-01-02T10:05:00Z"),
+        StrokeDecision(
+            third.row,
+            "edit",
+            "nnfb",
+            changes=(Change("drill_force", force, 0.55),),
+            note="Press harder.",
+            educator="Dr. B",
+            decided_at="2025-01-02T10:05:00Z",
+        ),
     )
 
 
 @pytest.fixture(scope="package")
 def decided(small_bundle: ModelBundle, session: StrokeTable, run: FeedbackRun, small_table: StrokeTable) -> Report:
     """The report with decisions, the educator's note, earlier sessions and a date."""
-    return build_report(small_bundle, session, run, small_table, generated_at=STAMP, history=HISTORY, note=NOTE,
-                        decisions=make_decisions(run), session_date="2025-01-02")
+    return build_report(
+        small_bundle,
+        session,
+        run,
+        small_table,
+        generated_at=STAMP,
+        history=HISTORY,
+        note=NOTE,
+        decisions=make_decisions(run),
+        session_date="2025-01-02",
+    )
 
 
 @pytest.fixture(scope="package")
@@ -90,21 +116,35 @@ def hostile() -> Report:
     """A table whose participant ids, session ids, stroke ids and feature names are all spreadsheet/HTML attacks;
     the report's title and note and a decision's note and educator are attacks too."""
     frame = make_table(n=500, seed=1).frame.copy()
-    frame = frame.rename(columns={
-        "drill_force": HOSTILE[0], "straightness": HOSTILE[1], "duration": HOSTILE[2], "acceleration": HOSTILE[3],
-    })
-    frame["participant"] = [HOSTILE[i % len(HOSTILE)] + ("E" if lab == "expert" else "N")
-                            for i, lab in enumerate(frame["label"])]
+    frame = frame.rename(
+        columns={
+            "drill_force": HOSTILE[0],
+            "straightness": HOSTILE[1],
+            "duration": HOSTILE[2],
+            "acceleration": HOSTILE[3],
+        }
+    )
+    frame["participant"] = [
+        HOSTILE[i % len(HOSTILE)] + ("E" if lab == "expert" else "N") for i, lab in enumerate(frame["label"])
+    ]
     frame["session"] = "<img src=http://x/a.png onerror=alert(1)>"
     frame["stroke"] = [HOSTILE[i % len(HOSTILE)] + str(i) for i in range(len(frame))]
     table = validate_frame(frame.astype(str), name="<b>evil</b>.csv", content_hash="hostile")
-    bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 16, "max_epochs": 20}},
-                          random_state=0)
+    bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 16, "max_epochs": 20}}, random_state=0)
     participants = np.asarray(table.column_or_none("participant"))
     rows = np.flatnonzero(participants == HOSTILE[0] + "N")[:40]  # one (participant, session): a formula
     session = table.subset(rows, name='=cmd|"/c calc"!A1.csv')
     run = generate_feedback(bundle, session, methods=("nnfb",), settings=FeedbackSettings.create(frozen=[HOSTILE[2]]))
     novice = [r for r in run.results if r.predicted_novice]
     decisions = (StrokeDecision(novice[0].row, "accept", note=HOSTILE_NOTE, educator="<b>Dr. X</b>"),) if novice else ()
-    return build_report(bundle, session, run, table, title="<script>alert('title')</script>", generated_at=STAMP,
-                        note=HOSTILE_NOTE, decisions=decisions, history=[(HOSTILE[1], None, 0.5)])
+    return build_report(
+        bundle,
+        session,
+        run,
+        table,
+        title="<script>alert('title')</script>",
+        generated_at=STAMP,
+        note=HOSTILE_NOTE,
+        decisions=decisions,
+        history=[(HOSTILE[1], None, 0.5)],
+    )

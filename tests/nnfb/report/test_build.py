@@ -69,8 +69,9 @@ def test_effective_bounds_are_the_applied_advice_ranges(report, run):
     # Not the data's range: the experts' range is narrower than what the model was trained on.
     speed = report.settings["effective_bounds"]["drill_speed"]
     assert speed["source"] == "experts" and speed["upper"] < speed["valid"][1]
-    assert [(r.lower, r.upper) for r in report.expert_ranges] == [tuple(applied[n]["applied"])
-                                                                   for n in report.feature_names]
+    assert [(r.lower, r.upper) for r in report.expert_ranges] == [
+        tuple(applied[n]["applied"]) for n in report.feature_names
+    ]
 
 
 @pytest.mark.parametrize(
@@ -100,8 +101,10 @@ def test_command_names_a_stored_model_or_the_training_subset(report):
     got = options(reproduce_command(stored))
     assert got["--model"] == ["models/m"] and "--train" not in got and got["--session"] == ["s.csv"]
     assert got["--seed"] == ["3"]  # the run's seed: the bundle is fixed
-    trained = {**report.settings, "source": ReportSource(training="data/t.csv", train_rows=500, model_seed=7,
-                                                         session="s.csv").to_dict()}
+    trained = {
+        **report.settings,
+        "source": ReportSource(training="data/t.csv", train_rows=500, model_seed=7, session="s.csv").to_dict(),
+    }
     got = options(reproduce_command(trained, out="x.json"))
     assert got["--train"] == ["data/t.csv"] and got["--train-rows"] == ["500"] and got["--seed"] == ["7"]
     assert got["--out"] == ["x.json"] and got["--chunk-size"] == ["60"]  # one chunk: the run was one call
@@ -141,7 +144,11 @@ def test_outcome_counts_match_the_records(report):
         tally = Counter(r["outcome"] for r in records)
         assert counts.n_searched == len(records)
         assert (counts.reached, counts.smaller_preferred, counts.not_reached, counts.no_change) == (
-            tally["reached"], tally["smaller_preferred"], tally["not_reached"], tally["no_change"])
+            tally["reached"],
+            tally["smaller_preferred"],
+            tally["not_reached"],
+            tally["no_change"],
+        )
         assert counts.reached == sum(r["reached_expert"] for r in records)
         assert counts.not_reaching == counts.n_searched - counts.reached
     nnfb = report.summary.outcomes_of("nnfb")
@@ -185,8 +192,11 @@ def test_expert_only_session_says_no_feedback_needed(small_bundle, small_table):
 # -- one session per report ---------------------------------------------------------------------------------------
 def test_a_file_with_several_sessions_is_refused(small_bundle, several):
     run = generate_feedback(small_bundle, several)
-    with pytest.raises(InputError, match=r"'p11\.csv' holds 3 sessions \('P11 · P11-S1', .*a report is about one "
-                                         r"session: pick one"):
+    with pytest.raises(
+        InputError,
+        match=r"'p11\.csv' holds 3 sessions \('P11 · P11-S1', .*a report is about one "
+        r"session: pick one",
+    ):
         build_report(small_bundle, several, run)
 
 
@@ -206,15 +216,20 @@ def test_all_sessions_of_one_trainee_are_reported_together(small_bundle, several
 def test_one_session_picked_from_the_file(small_bundle, several):
     one = select_sessions(several, participant="P11", session="P11-S2")
     assert len(one) == 20 and set(one.column_or_none("session")) == {"P11-S2"}
-    report = build_report(small_bundle, one, generate_feedback(small_bundle, one),
-                          source=ReportSource(training="t.csv", model_seed=0, session="p11.csv", picked=True))
+    report = build_report(
+        small_bundle,
+        one,
+        generate_feedback(small_bundle, one),
+        source=ReportSource(training="t.csv", model_seed=0, session="p11.csv", picked=True),
+    )
     got = options(report.settings["command"])
     assert got["--participant"] == ["P11"] and got["--session-id"] == ["P11-S2"] and "--all-sessions" not in got
 
 
 def test_all_sessions_needs_one_trainee(small_bundle, small_table):
-    rows = np.concatenate([np.flatnonzero(np.asarray(small_table.column_or_none("participant")) == p)[:10]
-                           for p in ("N05", "N06")])
+    rows = np.concatenate(
+        [np.flatnonzero(np.asarray(small_table.column_or_none("participant")) == p)[:10] for p in ("N05", "N06")]
+    )
     two = small_table.subset(rows, name="two.csv")
     with pytest.raises(InputError, match="holds the sessions of 2 trainees"):
         build_report(small_bundle, two, generate_feedback(small_bundle, two), all_sessions=True)
@@ -258,12 +273,15 @@ def test_bad_history_is_refused(small_bundle, session, run, history, match):
 
 
 def test_history_accepts_tuples_and_points(small_bundle, session, run):
-    report = build_report(small_bundle, session, run, history=[("S1", "2024-01-01", 0.7), SessionPoint("S2", None, 0.6)])
+    report = build_report(
+        small_bundle, session, run, history=[("S1", "2024-01-01", 0.7), SessionPoint("S2", None, 0.6)]
+    )
     assert report.debrief.history == (SessionPoint("S1", "2024-01-01", 0.7), SessionPoint("S2", None, 0.6))
 
 
-@pytest.mark.parametrize(("note", "match"), [("x" * (MAX_NOTE + 1), "keep it to"), ("a\x00b", "plain text"),
-                                             (b"bytes", "plain text")])
+@pytest.mark.parametrize(
+    ("note", "match"), [("x" * (MAX_NOTE + 1), "keep it to"), ("a\x00b", "plain text"), (b"bytes", "plain text")]
+)
 def test_bad_note_is_refused(small_bundle, session, run, note, match):
     with pytest.raises(InputError, match=match):
         build_report(small_bundle, session, run, note=note)
@@ -300,7 +318,9 @@ def test_decisions_that_do_not_fit_are_refused(small_bundle, session, run, decis
 def test_two_decisions_for_one_stroke_are_refused(small_bundle, session, run):
     row = next(r.row for r in run.results if r.predicted_novice)
     with pytest.raises(InputError, match="Two decisions for stroke"):
-        build_report(small_bundle, session, run, decisions=[StrokeDecision(row, "accept"), StrokeDecision(row, "reject")])
+        build_report(
+            small_bundle, session, run, decisions=[StrokeDecision(row, "accept"), StrokeDecision(row, "reject")]
+        )
 
 
 @pytest.mark.parametrize(
@@ -321,9 +341,19 @@ def test_bad_decisions_are_refused(kwargs, match):
 
 
 def test_decision_reads_the_session_librarys_records():
-    record = {"id": 4, "session_id": 2, "position": 7, "stroke": "8", "action": "edit", "suggested_by": "educator",
-              "method": None, "changes": [{"feature": "drill_force", "from": 0.2, "to": 0.5}], "note": None,
-              "educator": "ed", "created_at": "2025-01-01T00:00:00.000+00:00"}
+    record = {
+        "id": 4,
+        "session_id": 2,
+        "position": 7,
+        "stroke": "8",
+        "action": "edit",
+        "suggested_by": "educator",
+        "method": None,
+        "changes": [{"feature": "drill_force", "from": 0.2, "to": 0.5}],
+        "note": None,
+        "educator": "ed",
+        "created_at": "2025-01-01T00:00:00.000+00:00",
+    }
     d = StrokeDecision.from_dict(record)
     assert (d.row, d.stroke, d.action, d.method, d.note, d.educator) == (7, "8", "edit", None, "", "ed")
     assert d.decided_at == record["created_at"] and d.changes == (Change("drill_force", 0.2, 0.5),)
@@ -343,8 +373,9 @@ def test_build_report_rejects_rows_outside_the_session(small_bundle, session, ru
 
 
 def test_build_report_rejects_a_run_of_another_session(small_bundle, small_table, run):
-    other = small_table.subset(np.flatnonzero(np.asarray(small_table.column_or_none("participant")) == "N07")[:60],
-                               name="other.csv")
+    other = small_table.subset(
+        np.flatnonzero(np.asarray(small_table.column_or_none("participant")) == "N07")[:60], name="other.csv"
+    )
     with pytest.raises(InputError, match="generate the feedback for this session"):
         build_report(small_bundle, other, run)
 
@@ -370,8 +401,9 @@ def test_chunked_feedback_equals_one_call(small_bundle, session):
     assert chunked.settings["chunk_size"] == 7
 
 
-@pytest.mark.parametrize("kwargs, match", [({"chunk_size": 0}, "chunk_size must be at least 1"),
-                                           ({"rows": [0]}, "covers every stroke")])
+@pytest.mark.parametrize(
+    "kwargs, match", [({"chunk_size": 0}, "chunk_size must be at least 1"), ({"rows": [0]}, "covers every stroke")]
+)
 def test_feedback_in_chunks_refuses_bad_arguments(small_bundle, session, kwargs, match):
     with pytest.raises(InputError, match=match):
         feedback_in_chunks(small_bundle, session, **kwargs)

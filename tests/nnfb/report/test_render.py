@@ -57,8 +57,11 @@ def test_html_marks_whether_each_suggestion_reaches_expert(report, html_text):
             assert "<td class='oc reached'>✓ reaches expert</td>" in cells
         else:
             missed += 1
-            words = {"not_reached": "not reached", "smaller_preferred": "smaller change preferred",
-                     "no_change": "no change possible"}[result.outcome]
+            words = {
+                "not_reached": "not reached",
+                "smaller_preferred": "smaller change preferred",
+                "no_change": "no change possible",
+            }[result.outcome]
             assert f"<td class='oc missed'>✗ {words}</td>" in cells
     counts = report.summary.outcomes_of("nnfb")
     assert (reached, missed) == (counts.reached, counts.not_reaching) and missed > 0
@@ -99,7 +102,7 @@ def test_html_lists_every_stroke_with_suggestions(report, html_text, session):
 
 
 def test_html_has_both_charts_and_inlines_plotly_once(html_text):
-    assert html_text.count("id=\"nnfb-timeline\"") == 1 and html_text.count("id=\"nnfb-ranges\"") == 1
+    assert html_text.count('id="nnfb-timeline"') == 1 and html_text.count('id="nnfb-ranges"') == 1
     assert html_text.count("Plotly.newPlot") >= 2
     # plotly.js's own banner appears exactly once: the library is inlined a single time.
     assert len(re.findall(r"plotly\.js v\d", html_text)) == 1
@@ -107,7 +110,9 @@ def test_html_has_both_charts_and_inlines_plotly_once(html_text):
 
 def test_html_records_settings(report, html_text):
     assert "Preference for small changes (λ)</th><td>0.07</td>" in html_text
-    assert "Suggestions kept within</th><td>the experts&#39; 5th–95th percentile — except where the educator" in html_text
+    assert (
+        "Suggestions kept within</th><td>the experts&#39; 5th–95th percentile — except where the educator" in html_text
+    )
     assert "Frozen features</th><td>duration</td>" in html_text
     assert f"Model id</th><td>{report.settings['model_id']}</td>" in html_text
     assert "Seed</th><td>3</td>" in html_text
@@ -118,7 +123,10 @@ def test_html_records_settings(report, html_text):
     assert "--seed 0" in command and "--method nnfb,exhaustive" in command and "--expert-range 0.05" in command
     assert any("trained with seed 0 and the feedback used seed 3" in w for w in report.warnings)
     ranges = html_text.split("<table class='bounds'>", 1)[1].split("</table>", 1)[0]
-    assert "<td>drill_force</td><td></td><td>0.01–0.90</td><td>0.36–0.74</td><td>0.10–0.90</td><td>set by the educator" in ranges
+    assert (
+        "<td>drill_force</td><td></td><td>0.01–0.90</td><td>0.36–0.74</td><td>0.10–0.90</td><td>set by the educator"
+        in ranges
+    )
     assert ranges.count("experts&#39; 5th–95th percentile") == 5 and "no (frozen)" in ranges
 
 
@@ -188,8 +196,11 @@ def test_hostile_note_and_ids_stay_text_on_both_pages(hostile, render):
     escaped = HOSTILE_NOTE.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace("'", "&#39;")
     # The note is the textarea's content, escaped: it cannot close the textarea or start a tag.
     assert f"placeholder='Type a note for the trainee here; it prints with the page.'>{escaped}</textarea>" in text
-    assert text.count("</textarea>") == 1 and "<img" not in text and "onerror=alert" not in text.replace(
-        "onerror=alert(2)&gt;", "").replace("onerror=alert(1)&gt;", "")
+    assert (
+        text.count("</textarea>") == 1
+        and "<img" not in text
+        and "onerror=alert" not in text.replace("onerror=alert(2)&gt;", "").replace("onerror=alert(1)&gt;", "")
+    )
     debrief = text.split("<section class='debrief'", 1)[1].split("</section>", 1)[0]
     assert "&lt;b&gt;Dr. X&lt;/b&gt;" in debrief and "<script" not in debrief
     assert "Trainee</dt><dd>=HYPERLINK(&#34;http://x&#34;)N</dd>" in debrief
@@ -213,7 +224,10 @@ def test_debrief_page_has_who_when_trend_coaching_decisions_and_note(decided):
     assert "<dt>Reviewed by</dt><dd>Dr. A, Dr. B</dd>" in text
     assert f"{d.novice_share:.0%} of strokes rated novice ({d.n_novice} of 60)" in text
     change = round(abs(d.change_from_previous) * 100)
-    assert f"points {'fewer' if d.change_from_previous < 0 else 'more'} novice strokes than the previous session (S2, 2024-12-15: 80%)" in text
+    assert (
+        f"points {'fewer' if d.change_from_previous < 0 else 'more'} novice strokes than the previous session (S2, 2024-12-15: 80%)"
+        in text
+    )
     assert f"{change} points" in text
     assert text.count("<div class='bar-row") == 3 and "<div class='bar-row current'>" in text
     units = {"acceleration": "", "straightness": "", "drill_force": ""}
@@ -306,12 +320,23 @@ def _pages(pdf: bytes) -> int:
 def crowded(small_bundle, session, run, small_table):
     """The fullest debrief there can be: three coaching points, the longest note, many earlier sessions, long
     decision notes, a long reviewer list."""
-    decisions = tuple(StrokeDecision(d.row, d.action, d.method, d.changes, note="A long note. " * 40,
-                                     educator=f"Dr. {'Very-Long-Name-' * 3}{i}") for i, d in enumerate(make_decisions(run)))
+    decisions = tuple(
+        StrokeDecision(
+            d.row, d.action, d.method, d.changes, note="A long note. " * 40, educator=f"Dr. {'Very-Long-Name-' * 3}{i}"
+        )
+        for i, d in enumerate(make_decisions(run))
+    )
     history = [SessionPoint(f"session-with-a-long-name-{i}", f"2024-0{1 + i % 9}-01", (20 - i) / 25) for i in range(9)]
-    return build_report(small_bundle, session, run, small_table, history=history, decisions=decisions,
-                        note=("Steadier force near the facial nerve; slow down in the deep cavity. " * 30)[:MAX_NOTE],
-                        session_date="2025-01-02")
+    return build_report(
+        small_bundle,
+        session,
+        run,
+        small_table,
+        history=history,
+        decisions=decisions,
+        note=("Steadier force near the facial nerve; slow down in the deep cavity. " * 30)[:MAX_NOTE],
+        session_date="2025-01-02",
+    )
 
 
 @pytest.mark.browser
@@ -324,8 +349,10 @@ def test_debrief_prints_on_one_page_and_first_in_the_report(crowded, tmp_path):
         pytest.skip("no Chromium on this machine")
     (tmp_path / "debrief.html").write_text(report_to_debrief_html(crowded), encoding="utf-8")
     (tmp_path / "report.html").write_text(report_to_html(crowded), encoding="utf-8")
-    fits = ("() => [...document.querySelectorAll('.debrief, .debrief .note-box, .debrief textarea')]"
-            ".map(e => e.scrollHeight <= e.clientHeight)")
+    fits = (
+        "() => [...document.querySelectorAll('.debrief, .debrief .note-box, .debrief textarea')]"
+        ".map(e => e.scrollHeight <= e.clientHeight)"
+    )
     with sync_api.sync_playwright() as p:
         browser = p.chromium.launch(executable_path=chromium, args=["--headless", "--no-sandbox", "--disable-gpu"])
         page = browser.new_page(viewport={"width": 703, "height": 1000})  # 186 mm: the width A4 and Letter leave

@@ -14,19 +14,24 @@ from nnfb.report import select_sessions, table_sessions
 @pytest.fixture(scope="module")
 def course():
     """Two trainees: P1 with sessions A and B, P2 with session A (interleaved rows)."""
-    frame = pd.DataFrame({
-        "participant": ["P1", "P2", "P1", "P1", "P2", "P1"],
-        "session": ["A", "A", "B", "A", "A", "B"],
-        "stroke": list(range(1, 7)),
-        "force": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
-    })
+    frame = pd.DataFrame(
+        {
+            "participant": ["P1", "P2", "P1", "P1", "P2", "P1"],
+            "session": ["A", "A", "B", "A", "A", "B"],
+            "stroke": list(range(1, 7)),
+            "force": [0.1, 0.2, 0.3, 0.4, 0.5, 0.6],
+        }
+    )
     return validate_frame(frame, name="course.csv", content_hash="course")
 
 
 def test_sessions_in_order_of_first_appearance(course):
     groups = table_sessions(course)
     assert [(g.participant, g.session, g.rows.tolist()) for g in groups] == [
-        ("P1", "A", [0, 3]), ("P2", "A", [1, 4]), ("P1", "B", [2, 5])]
+        ("P1", "A", [0, 3]),
+        ("P2", "A", [1, 4]),
+        ("P1", "B", [2, 5]),
+    ]
     assert groups[0].label == "P1 · A"
 
 

@@ -41,8 +41,9 @@ def test_json_records_are_the_feedback_cli_records(report, run):
 def test_json_records_carry_outcome_drivers_alternatives_and_consequences(report):
     records = json.loads(report_to_json(report))["records"]
     searched = [r for r in records if r["predicted_novice"]]
-    assert searched and all(set(r) >= {"outcome", "drivers", "alternatives", "consequences", "reached_expert"}
-                            for r in records)
+    assert searched and all(
+        set(r) >= {"outcome", "drivers", "alternatives", "consequences", "reached_expert"} for r in records
+    )
     assert {r["outcome"] for r in searched} <= {"reached", "smaller_preferred", "not_reached", "no_change"}
     assert all(len(r["drivers"]) == 6 for r in searched)  # every metric, frozen ones too
     assert any(d["frozen"] and d["feature"] == "duration" for d in searched[0]["drivers"])
@@ -161,7 +162,7 @@ def test_hostile_csv_cells_are_neutralised_and_round_trip(hostile):
     rows = list(csv.reader(io.StringIO(text)))
     bad = [cell for row in rows for cell in row if _formula_like(cell)]
     assert bad == []
-    assert "'=HYPERLINK(\"http://x\")E" in {cell for row in rows for cell in row} or any(
+    assert '\'=HYPERLINK("http://x")E' in {cell for row in rows for cell in row} or any(
         cell.startswith("'=HYPERLINK") for row in rows for cell in row
     )
     assert records_from_csv(text) == hostile.records

@@ -34,8 +34,10 @@ def session_csv(seed: int, participants=("P1",), sessions=("S1",), n: int = 12, 
 
 def counts(db: Path) -> tuple[int, int, int, int]:
     with sqlite3.connect(db) as conn:
-        return tuple(conn.execute(f"SELECT COUNT(*) FROM {t}").fetchone()[0]
-                     for t in ("trainees", "sessions", "strokes", "feedback_runs"))
+        return tuple(
+            conn.execute(f"SELECT COUNT(*) FROM {t}").fetchone()[0]
+            for t in ("trainees", "sessions", "strokes", "feedback_runs")
+        )
 
 
 @pytest.fixture

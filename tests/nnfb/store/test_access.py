@@ -22,8 +22,13 @@ def library(db, small_bundle):
     a = store.import_bytes(session_csv(1, participants=("A1", "A2"), n=8), "alice.csv", actor=ALICE).session_ids
     b = store.import_bytes(session_csv(2, participants=("B1",), n=8), "bob.csv", actor=BOB).session_ids
     local = store.import_file(NOVICE_FILES[0]).session_ids
-    run = generate_feedback(small_bundle, store.session_table(a[0], actor=ALICE), methods=["nnfb"],
-                            settings=FeedbackSettings.create(), random_state=0)
+    run = generate_feedback(
+        small_bundle,
+        store.session_table(a[0], actor=ALICE),
+        methods=["nnfb"],
+        settings=FeedbackSettings.create(),
+        random_state=0,
+    )
     run_id = store.save_run(a[0], run, actor=ALICE)
     store.record_decision(a[0], 0, "accept", method="nnfb", note="good", actor=ALICE)
     return store, a, b, local, run_id
@@ -70,8 +75,9 @@ def test_bob_cannot_open_change_or_learn_about_alices_sessions(library):
             call(target)
         with pytest.raises(InputError) as absent:
             call(missing)
-        assert (str(theirs.value).replace(f"session {target} ", "session N ")
-                == str(absent.value).replace(f"session {missing} ", "session N ")), name
+        assert str(theirs.value).replace(f"session {target} ", "session N ") == str(absent.value).replace(
+            f"session {missing} ", "session N "
+        ), name
     with pytest.raises(InputError, match="no stored feedback run"):
         store.load_run(run_id, actor=BOB)
     assert store.load_run(run_id, actor=ALICE).results and store.load_run(run_id, actor=ADMIN).results
@@ -102,10 +108,13 @@ def test_the_audit_shows_an_educator_only_their_own_rows(library):
 
 def test_admin_only_operations_are_refused_to_educators(library, fast_hashing):
     store, *_ = library
-    for call in (lambda: store.erase_trainee("A1", actor=ALICE), lambda: store.list_accounts(actor=ALICE),
-                 lambda: store.create_account("eve", "long enough pw", actor=ALICE),
-                 lambda: store.remove_account("alice", actor=ALICE),
-                 lambda: store.set_password("bob", "long enough pw", actor=ALICE)):
+    for call in (
+        lambda: store.erase_trainee("A1", actor=ALICE),
+        lambda: store.list_accounts(actor=ALICE),
+        lambda: store.create_account("eve", "long enough pw", actor=ALICE),
+        lambda: store.remove_account("alice", actor=ALICE),
+        lambda: store.set_password("bob", "long enough pw", actor=ALICE),
+    ):
         with pytest.raises(AccessDenied, match="Only an administrator"):
             call()
     assert store.list_sessions(trainee="A1", actor=ADMIN)  # nothing was erased

@@ -20,8 +20,10 @@ def test_local_accounts_are_created_listed_verified_and_removed(db, fast_hashing
     store.create_account("root", "another long one", role="admin", actor=None)
     with pytest.raises(InputError, match="already"):
         store.create_account("ALICE", "a long password")
-    assert [(a.username, a.role) for a in store.list_accounts(actor=ADMIN)] == [("alice", "educator"),
-                                                                               ("root", "admin")]
+    assert [(a.username, a.role) for a in store.list_accounts(actor=ADMIN)] == [
+        ("alice", "educator"),
+        ("root", "admin"),
+    ]
     assert store.verify_login("alice", "a long password") == Actor("alice", "educator")
     assert store.verify_login("ALICE ", "a long password") == Actor("alice")
     assert store.verify_login("root", "another long one") == Actor("root", "admin")

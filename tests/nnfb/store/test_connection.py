@@ -64,12 +64,15 @@ def test_a_damaged_page_is_one_clear_line(db, capsys):
         page = conn.execute("PRAGMA page_size").fetchone()[0]
     data = bytearray(db.read_bytes())
     middle = (len(data) // page // 2) * page
-    data[middle:middle + page] = b"\xa5" * page
+    data[middle : middle + page] = b"\xa5" * page
     db.write_bytes(bytes(data))
     with pytest.raises(InputError, match="is damaged"):
         SessionStore(db).list_sessions()
-    for argv in (["sessions", "list"], ["sessions", "show", "1"], ["sessions", "export", "1", "--out",
-                                                                   str(db.parent / "x.csv")]):
+    for argv in (
+        ["sessions", "list"],
+        ["sessions", "show", "1"],
+        ["sessions", "export", "1", "--out", str(db.parent / "x.csv")],
+    ):
         assert main([*argv, "--db", str(db)]) == 2
         err = capsys.readouterr().err
         assert "is damaged" in err and "restore it from a backup" in err and len(err.strip().splitlines()) == 1

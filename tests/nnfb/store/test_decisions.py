@@ -33,8 +33,15 @@ def test_the_latest_decision_per_stroke_is_current_and_history_is_kept(session):
     clock.advance(minutes=1)
     store.record_decision(s.id, 5, "reject", method="sv", actor=ALICE)
     clock.advance(minutes=1)
-    edit = store.record_decision(s.id, 2, "edit", method="nnfb", changes=[Change("drill_force", 0.3, 0.45)],
-                                 note="a smaller step first", actor=ALICE)
+    edit = store.record_decision(
+        s.id,
+        2,
+        "edit",
+        method="nnfb",
+        changes=[Change("drill_force", 0.3, 0.45)],
+        note="a smaller step first",
+        actor=ALICE,
+    )
     current = store.decisions(s.id, actor=ALICE)
     assert [(d.position, d.action) for d in current] == [(2, "edit"), (5, "reject")]
     assert current[0] == edit and edit.stroke == "3"  # position 2 is the file's stroke 3
@@ -42,7 +49,10 @@ def test_the_latest_decision_per_stroke_is_current_and_history_is_kept(session):
     assert [c.to_dict() for c in edit.changes] == [{"feature": "drill_force", "from": 0.3, "to": 0.45}]
     history = store.decisions(s.id, history=True, actor=ALICE)
     assert [(d.position, d.action, d.note) for d in history] == [
-        (2, "accept", "good advice"), (5, "reject", None), (2, "edit", "a smaller step first")]
+        (2, "accept", "good advice"),
+        (5, "reject", None),
+        (2, "edit", "a smaller step first"),
+    ]
     assert history[0].suggested_by == "nnfb" and history[0].created_at < history[2].created_at
     local = store.record_decision(s.id, 0, "accept", method="nnfb")  # by the local install
     assert local.educator is None
@@ -93,8 +103,14 @@ def test_a_decision_and_its_audit_row_are_one_transaction(session, db, monkeypat
 
 def test_decisions_export_as_csv_and_json(session):
     store, s, _ = session
-    store.record_decision(s.id, 1, "edit", changes=[{"feature": "duration", "from": 0.5, "to": 0.25}],
-                          note="=cmd|' /C calc'!A0", actor=ALICE)
+    store.record_decision(
+        s.id,
+        1,
+        "edit",
+        changes=[{"feature": "duration", "from": 0.5, "to": 0.25}],
+        note="=cmd|' /C calc'!A0",
+        actor=ALICE,
+    )
     store.record_decision(s.id, 3, "reject", method="nnfb", actor=ALICE)
     found = store.decisions(s.id, actor=ALICE)
     frame = pd.read_csv(pd.io.common.StringIO(decisions_csv(found)), dtype=str, keep_default_na=False)
@@ -103,8 +119,19 @@ def test_decisions_export_as_csv_and_json(session):
     assert frame["note"][0].startswith("'=") and restore_cell(frame["note"][0]) == "=cmd|' /C calc'!A0"
     records = json.loads(json.dumps([d.to_dict() for d in found]))
     assert records[0]["changes"] == [{"feature": "duration", "from": 0.5, "to": 0.25}]
-    assert set(records[0]) == {"id", "session_id", "position", "stroke", "action", "suggested_by", "method",
-                               "changes", "note", "educator", "created_at"}
+    assert set(records[0]) == {
+        "id",
+        "session_id",
+        "position",
+        "stroke",
+        "action",
+        "suggested_by",
+        "method",
+        "changes",
+        "note",
+        "educator",
+        "created_at",
+    }
 
 
 def test_purging_a_session_removes_its_decisions(session, db):

@@ -41,10 +41,17 @@ def test_crlf_and_trailing_newline_copies_of_a_session_are_recognised(db):
 
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(ending=st.sampled_from(["\n", "\r\n", "\r"]), trailing=st.sampled_from(["", "\n", "\r\n\r\n", "\n\n\n"]),
-       quote_ids=st.booleans(), spaces=st.booleans(), bom=st.booleans(), seed=st.integers(0, 5))
-def test_any_rewriting_of_the_same_strokes_is_recognised(tmp_path_factory, ending, trailing, quote_ids, spaces, bom,
-                                                         seed):
+@given(
+    ending=st.sampled_from(["\n", "\r\n", "\r"]),
+    trailing=st.sampled_from(["", "\n", "\r\n\r\n", "\n\n\n"]),
+    quote_ids=st.booleans(),
+    spaces=st.booleans(),
+    bom=st.booleans(),
+    seed=st.integers(0, 5),
+)
+def test_any_rewriting_of_the_same_strokes_is_recognised(
+    tmp_path_factory, ending, trailing, quote_ids, spaces, bom, seed
+):
     db = tmp_path_factory.mktemp("idem") / "s.db"
     store = SessionStore(db)
     raw = session_csv(seed, participants=("P1", "P2"), n=6)
@@ -57,15 +64,27 @@ ids = st.text(alphabet="ab1 -", min_size=0, max_size=4)
 
 
 @settings(max_examples=30, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
-@given(participants=st.lists(ids, min_size=1, max_size=4), sessions=st.lists(ids, min_size=1, max_size=4),
-       with_participant=st.booleans(), with_session=st.booleans(), labels=st.booleans(), trainee=ids)
-def test_the_stored_fingerprint_is_that_of_the_table_read_back(tmp_path_factory, participants, sessions,
-                                                               with_participant, with_session, labels, trainee):
+@given(
+    participants=st.lists(ids, min_size=1, max_size=4),
+    sessions=st.lists(ids, min_size=1, max_size=4),
+    with_participant=st.booleans(),
+    with_session=st.booleans(),
+    labels=st.booleans(),
+    trainee=ids,
+)
+def test_the_stored_fingerprint_is_that_of_the_table_read_back(
+    tmp_path_factory, participants, sessions, with_participant, with_session, labels, trainee
+):
     # The fingerprint computed at import (without a round trip) is the one session_table gives, also for blank
     # participants and sessions (stored as no trainee / the file's name).
     n = max(len(participants), len(sessions))
-    frame = pd.DataFrame({"stroke": range(1, n + 1), "drill_force": [0.1 * (i + 1) for i in range(n)],
-                          "duration": [0.5 + i for i in range(n)]})
+    frame = pd.DataFrame(
+        {
+            "stroke": range(1, n + 1),
+            "drill_force": [0.1 * (i + 1) for i in range(n)],
+            "duration": [0.5 + i for i in range(n)],
+        }
+    )
     if with_participant:
         frame.insert(0, "participant", [participants[i % len(participants)] for i in range(n)])
     if with_session:
@@ -97,8 +116,12 @@ def test_a_file_holding_a_stored_session_and_new_ones_adds_only_the_new_ones(db)
     store = SessionStore(db)
     one = session_csv(9, participants=("A1",), sessions=("S1",), n=5)
     first = store.import_bytes(one, "one.csv")
-    both = pd.concat([pd.read_csv(pd.io.common.BytesIO(one)),
-                      pd.read_csv(pd.io.common.BytesIO(session_csv(10, participants=("B2",), n=5)))])
+    both = pd.concat(
+        [
+            pd.read_csv(pd.io.common.BytesIO(one)),
+            pd.read_csv(pd.io.common.BytesIO(session_csv(10, participants=("B2",), n=5))),
+        ]
+    )
     result = store.import_bytes(both.to_csv(index=False).encode(), "both.csv")
     assert result.session_ids[0] == first.session_ids[0] and len(result.created_ids) == 1
     assert "held the same strokes already" in result.message

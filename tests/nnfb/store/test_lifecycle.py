@@ -44,8 +44,9 @@ def test_a_deleted_session_is_hidden_everywhere_and_restorable(clocked, db):
 def test_after_the_retention_period_it_cannot_be_restored_and_is_purged(clocked, db, small_bundle):
     store, clock = clocked
     (s,) = store.import_bytes(session_csv(2, n=6), "x.csv").sessions
-    run = generate_feedback(small_bundle, store.session_table(s.id), methods=["nnfb"],
-                            settings=FeedbackSettings.create(), random_state=0)
+    run = generate_feedback(
+        small_bundle, store.session_table(s.id), methods=["nnfb"], settings=FeedbackSettings.create(), random_state=0
+    )
     store.save_run(s.id, run)
     store.record_decision(s.id, 0, "accept", method="nnfb")
     store.delete_session(s.id)
@@ -112,17 +113,25 @@ def erasure_library(db, tmp_path):
         folder = bundle.save(tmp_path / name)
         stored_table = store.store_training_table(table, actor=ALICE)
         models.append((store.store_model(folder, training_fingerprint=stored_table.fingerprint, actor=ALICE), bundle))
-    sessions = store.import_bytes(session_csv(7, participants=("N01", "N02"), n=5), "n01 course.csv",
-                                  actor=ALICE).sessions
-    (bobs,) = store.import_bytes(session_csv(8, participants=("N01",), sessions=("S9",), n=5), "bob.csv",
-                                 actor=BOB).sessions
+    sessions = store.import_bytes(
+        session_csv(7, participants=("N01", "N02"), n=5), "n01 course.csv", actor=ALICE
+    ).sessions
+    (bobs,) = store.import_bytes(
+        session_csv(8, participants=("N01",), sessions=("S9",), n=5), "bob.csv", actor=BOB
+    ).sessions
     n01, n02 = sessions
     for s, (model, bundle) in ((n01, models[0]), (n02, models[0])):
-        run = generate_feedback(bundle, store.session_table(s.id, actor=ALICE), methods=["nnfb"],
-                                settings=FeedbackSettings.create(), random_state=0)
+        run = generate_feedback(
+            bundle,
+            store.session_table(s.id, actor=ALICE),
+            methods=["nnfb"],
+            settings=FeedbackSettings.create(),
+            random_state=0,
+        )
         store.save_run(s.id, run, model_hash=model.hash, actor=ALICE)
-        store.record_decision(s.id, 1, "edit", changes=[("drill_force", 0.3, 0.5)], note="N01 pressed hard",
-                              actor=ALICE)
+        store.record_decision(
+            s.id, 1, "edit", changes=[("drill_force", 0.3, 0.5)], note="N01 pressed hard", actor=ALICE
+        )
     store.delete_session(bobs.id, actor=BOB)  # in the bin: erased too
     return store, train, models, n01, n02, bobs
 
@@ -134,8 +143,15 @@ def test_erasing_a_trainee_removes_every_trace_of_them(db, tmp_path):
     store.delete_session(n02.id, actor=ALICE)  # audit rows naming another trainee, which must stay as they are
     store.restore_session(n02.id, actor=ALICE)
     report = store.erase_trainee("N01", actor=ADMIN)
-    assert report.to_dict() == {"sessions": 2, "runs": 1, "decisions": 1, "tables_rewritten": 1, "tables_removed": 0,
-                                "models_deleted": 1, "sessions_unlinked": 1}
+    assert report.to_dict() == {
+        "sessions": 2,
+        "runs": 1,
+        "decisions": 1,
+        "tables_rewritten": 1,
+        "tables_removed": 0,
+        "models_deleted": 1,
+        "sessions_unlinked": 1,
+    }
     # Their sessions (both owners, in the bin too), runs and decisions are gone; N02's remain.
     assert [s.trainee for s in store.list_sessions(actor=ADMIN)] == ["N02"]
     assert store.deleted_sessions(actor=ADMIN) == [] and "N01" not in store.trainees(actor=ADMIN)
@@ -161,9 +177,11 @@ def test_erasing_a_trainee_removes_every_trace_of_them(db, tmp_path):
     assert (erase.educator, erase.object, erase.detail) == ("root", "trainee", report.to_dict())
     assert [e.detail["trainee"] for e in store.audit_log(action="restore", actor=ADMIN)] == ["N02"]
     with sqlite3.connect(db) as conn:
-        everything = "\n".join(str(r) for t in ("sessions", "trainees", "strokes", "decisions", "feedback_runs",
-                                                  "training_participants", "audit")
-                               for r in conn.execute(f"SELECT * FROM {t}"))
+        everything = "\n".join(
+            str(r)
+            for t in ("sessions", "trainees", "strokes", "decisions", "feedback_runs", "training_participants", "audit")
+            for r in conn.execute(f"SELECT * FROM {t}")
+        )
     assert "N01" not in everything
     with pytest.raises(InputError, match="Nothing is stored about trainee 'N01'"):
         store.erase_trainee("N01")

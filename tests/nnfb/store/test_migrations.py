@@ -73,17 +73,24 @@ def test_migration_from_version_1_keeps_the_data(tmp_path):
         conn.executescript(V1_SCHEMA)
         conn.execute("INSERT INTO trainees VALUES (1, 'N07', '2024-01-01T00:00:00')")
         columns = ["participant", "session", "stroke", "time", "label", "drill_force", "duration"]
-        conn.execute("INSERT INTO sessions VALUES (1, 1, 'N07-S1', '2024-01-02', 'n07.csv', 'abc', "
-                     "'2024-01-02T10:00:00', ?, ?)", (json.dumps(columns), json.dumps(["drill_force", "duration"])))
-        conn.execute("INSERT INTO sessions VALUES (2, NULL, 'lab', NULL, 'lab.csv', 'def', '2024-01-03T10:00:00', "
-                     "?, ?)", (json.dumps(["stroke", "drill_force", "duration"]),
-                               json.dumps(["drill_force", "duration"])))
+        conn.execute(
+            "INSERT INTO sessions VALUES (1, 1, 'N07-S1', '2024-01-02', 'n07.csv', 'abc', '2024-01-02T10:00:00', ?, ?)",
+            (json.dumps(columns), json.dumps(["drill_force", "duration"])),
+        )
+        conn.execute(
+            "INSERT INTO sessions VALUES (2, NULL, 'lab', NULL, 'lab.csv', 'def', '2024-01-03T10:00:00', ?, ?)",
+            (json.dumps(["stroke", "drill_force", "duration"]), json.dumps(["drill_force", "duration"])),
+        )
         for i, (label, force) in enumerate([(0, 0.25), (1, 0.5), (0, 0.125)]):
-            conn.execute("INSERT INTO strokes VALUES (1, ?, ?, ?, ?, ?)",
-                         (i, str(i + 1), i * 1.5, label, json.dumps([force, 0.3 + i])))
+            conn.execute(
+                "INSERT INTO strokes VALUES (1, ?, ?, ?, ?, ?)",
+                (i, str(i + 1), i * 1.5, label, json.dumps([force, 0.3 + i])),
+            )
         conn.execute("INSERT INTO strokes VALUES (2, 0, '7', NULL, NULL, ?)", (json.dumps([0.9, 0.1]),))
-        conn.execute("INSERT INTO feedback_runs VALUES (1, 1, '[\"nnfb\"]', '{}', '{}', 'm1', '0.1.0', 3, '[]', "
-                     "'[]', '2024-01-02T11:00:00')")
+        conn.execute(
+            "INSERT INTO feedback_runs VALUES (1, 1, '[\"nnfb\"]', '{}', '{}', 'm1', '0.1.0', 3, '[]', "
+            "'[]', '2024-01-02T11:00:00')"
+        )
     store = SessionStore(db)
     assert store.schema_version() == SCHEMA_VERSION
     sessions = {s.id: s for s in store.list_sessions()}
@@ -133,22 +140,45 @@ def make_v2_library(db, raw: bytes, name: str = "course.csv", broken_session: bo
             "INSERT INTO sessions (trainee_id, session_code, session_date, source_name, content_sha256, imported_at, "
             "columns_json, features_json, n_strokes, n_labelled, n_novice, schema_json) "
             "VALUES (?, ?, NULL, ?, ?, '2024-01-02T10:00:00.000+00:00', ?, ?, ?, ?, ?, NULL)",
-            (trainee_id, session, name, digest, json.dumps(list(table.frame.columns)), json.dumps(features),
-             len(part), len(part), int((labels == 0).sum())))
+            (
+                trainee_id,
+                session,
+                name,
+                digest,
+                json.dumps(list(table.frame.columns)),
+                json.dumps(features),
+                len(part),
+                len(part),
+                int((labels == 0).sum()),
+            ),
+        )
         sid = cursor.lastrowid
         for i, (_, row) in enumerate(part.iterrows()):
-            conn.execute("INSERT INTO strokes VALUES (?, ?, ?, ?, ?, ?)",
-                         (sid, i, row["stroke"], float(row["time"]), int(labels[i]),
-                          json.dumps([float(row[f]) for f in features])))
+            conn.execute(
+                "INSERT INTO strokes VALUES (?, ?, ?, ?, ?, ?)",
+                (
+                    sid,
+                    i,
+                    row["stroke"],
+                    float(row["time"]),
+                    int(labels[i]),
+                    json.dumps([float(row[f]) for f in features]),
+                ),
+            )
         written["sessions"].append((sid, code, session, len(part)))
         written["strokes"] += len(part)
-    conn.execute("INSERT INTO feedback_runs (session_id, methods_json, settings_json, method_params_json, model_id, "
-                 "nnfb_version, seed, results_json, warnings_json, created_at) VALUES (1, '[\"nnfb\"]', '{}', '{}', "
-                 "'m2', '0.1.0', 7, '[]', '[]', '2024-01-02T11:00:00')")
+    conn.execute(
+        "INSERT INTO feedback_runs (session_id, methods_json, settings_json, method_params_json, model_id, "
+        "nnfb_version, seed, results_json, warnings_json, created_at) VALUES (1, '[\"nnfb\"]', '{}', '{}', "
+        "'m2', '0.1.0', 7, '[]', '[]', '2024-01-02T11:00:00')"
+    )
     if broken_session:  # a row version 2 accepted but today's loader does not: a NaN feature value
-        conn.execute("INSERT INTO sessions (trainee_id, session_code, source_name, content_sha256, imported_at, "
-                     "columns_json, features_json, n_strokes) VALUES (NULL, 'odd', 'odd.csv', 'x', "
-                     "'2024-01-03T00:00:00', ?, ?, 1)", (json.dumps(["drill_force"]), json.dumps(["drill_force"])))
+        conn.execute(
+            "INSERT INTO sessions (trainee_id, session_code, source_name, content_sha256, imported_at, "
+            "columns_json, features_json, n_strokes) VALUES (NULL, 'odd', 'odd.csv', 'x', "
+            "'2024-01-03T00:00:00', ?, ?, 1)",
+            (json.dumps(["drill_force"]), json.dumps(["drill_force"])),
+        )
         odd = conn.execute("SELECT MAX(id) FROM sessions").fetchone()[0]
         conn.execute("INSERT INTO strokes VALUES (?, 0, NULL, NULL, NULL, '[NaN]')", (odd,))
     conn.close()

@@ -57,8 +57,10 @@ def test_the_same_content_stored_by_two_educators_is_kept_once_and_usable_by_bot
     second = store.store_model(bundle_dir, actor=BOB)
     bobs_table = store.store_training_table(small_table, actor=BOB)
     # Bob is not told that, or when, Alice stored the same content: he sees himself as its owner, at his time.
-    assert first.hash == second.hash and (second.owner, second.created_at) == ("bob", clock.now.isoformat(
-        timespec="milliseconds"))
+    assert first.hash == second.hash and (second.owner, second.created_at) == (
+        "bob",
+        clock.now.isoformat(timespec="milliseconds"),
+    )
     assert (bobs_table.owner, bobs_table.created_at) == ("bob", second.created_at)
     assert first.created_at == alices_table.created_at < second.created_at
     assert store.get_model(first.hash, actor=Actor("root", "admin")).owner == "alice"
@@ -68,8 +70,9 @@ def test_the_same_content_stored_by_two_educators_is_kept_once_and_usable_by_bot
     assert store.load_model(first.hash, actor=BOB).model_id == first.model_id
 
 
-def test_a_stored_bundle_loads_on_another_installation_the_library_being_its_trust_root(db, bundle_dir, small_table,
-                                                                                          monkeypatch, tmp_path):
+def test_a_stored_bundle_loads_on_another_installation_the_library_being_its_trust_root(
+    db, bundle_dir, small_table, monkeypatch, tmp_path
+):
     store = SessionStore(db)
     stored = store.store_model(bundle_dir)
     monkeypatch.setenv("NNFB_SECRET_FILE", str(tmp_path / "another-installation.key"))
@@ -83,8 +86,10 @@ def test_a_changed_stored_file_is_a_clear_bundle_error(db, bundle_dir):
     store = SessionStore(db)
     stored = store.store_model(bundle_dir)
     with sqlite3.connect(db) as conn:
-        conn.execute("UPDATE model_files SET content = ? WHERE model_hash = ? AND name = 'metadata.json'",
-                     (b'{"format": "edited"}', stored.hash))
+        conn.execute(
+            "UPDATE model_files SET content = ? WHERE model_hash = ? AND name = 'metadata.json'",
+            (b'{"format": "edited"}', stored.hash),
+        )
     with pytest.raises(BundleError, match="corrupt: 'metadata.json' does not match the hash"):
         store.load_model(stored.hash)
 
@@ -112,8 +117,11 @@ def test_only_a_valid_flat_bundle_is_stored(db, bundle_dir, tmp_path):
 def test_a_training_table_comes_back_equal(db, small_table):
     store = SessionStore(db)
     stored = store.store_training_table(small_table, name="train.csv", actor=ALICE)
-    assert (stored.fingerprint, stored.n_strokes, stored.name) == (small_table.fingerprint, len(small_table),
-                                                                   "train.csv")
+    assert (stored.fingerprint, stored.n_strokes, stored.name) == (
+        small_table.fingerprint,
+        len(small_table),
+        "train.csv",
+    )
     assert stored.participants == tuple(sorted(set(small_table.frame["participant"])))
     back = store.training_table(stored.fingerprint, actor=ALICE)
     assert back.fingerprint == small_table.fingerprint
@@ -149,21 +157,32 @@ def test_a_session_remembers_its_model_and_says_when_it_is_gone(db, bundle_dir, 
         store.set_session_model(s.id, "0" * 64, actor=ALICE)
     table = store.store_training_table(small_table, name="train.csv", actor=ALICE)
     model = store.store_model(bundle_dir, training_fingerprint=table.fingerprint, actor=ALICE)
-    run = generate_feedback(small_bundle, store.session_table(s.id, actor=ALICE), methods=["nnfb"],
-                            settings=FeedbackSettings.create(), random_state=0)
+    run = generate_feedback(
+        small_bundle,
+        store.session_table(s.id, actor=ALICE),
+        methods=["nnfb"],
+        settings=FeedbackSettings.create(),
+        random_state=0,
+    )
     store.save_run(s.id, run, model_hash=model.hash, actor=ALICE)  # the run records its model, and so does the session
     assert store.runs(s.id, actor=ALICE)[0].model_hash == model.hash
     linked = store.session_model(s.id, actor=ALICE)
     assert (linked.status, linked.model.hash, linked.training_table.name, linked.message) == (
-        "stored", model.hash, "train.csv", None)
+        "stored",
+        model.hash,
+        "train.csv",
+        None,
+    )
     assert store.load_model(linked.model_hash, actor=ALICE).model_id == small_bundle.model_id
     with sqlite3.connect(db) as conn:  # the model is removed (e.g. by an erasure)
         conn.execute("PRAGMA foreign_keys = ON")
         conn.execute("DELETE FROM models")
     gone = store.session_model(s.id, actor=ALICE)
     assert gone.status == "gone" and gone.model_id == small_bundle.model_id
-    assert gone.message == (f"The model this session was reviewed with ({small_bundle.model_id}) is no longer "
-                            "stored; retrain from its training data or choose another model.")
+    assert gone.message == (
+        f"The model this session was reviewed with ({small_bundle.model_id}) is no longer "
+        "stored; retrain from its training data or choose another model."
+    )
     with pytest.raises(ModelNotStoredError, match="choose another model"):
         store.load_model(gone.model_hash, actor=ALICE)
     store.set_session_model(s.id, None, actor=ALICE)

@@ -17,8 +17,15 @@ def test_dates_found_in_file_names():
 def test_a_table_without_a_source_hash_is_recorded_and_recognised_by_its_fingerprint(db):
     # Schema version 3 replaced the old frame hash: a table handed over without file bytes is identified by
     # StrokeTable.fingerprint, like every other import.
-    frame = pd.DataFrame({"participant": ["P1", "P1"], "stroke": [1, 2], "label": ["expert", "novice"],
-                          "drill_force": [0.25, 0.5], "duration": [0.3, 0.4]})
+    frame = pd.DataFrame(
+        {
+            "participant": ["P1", "P1"],
+            "stroke": [1, 2],
+            "label": ["expert", "novice"],
+            "drill_force": [0.25, 0.5],
+            "duration": [0.3, 0.4],
+        }
+    )
     table = validate_frame(frame, name="t.csv")
     assert not table.content_hash
     store = SessionStore(db)

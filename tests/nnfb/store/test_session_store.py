@@ -50,7 +50,11 @@ def test_a_file_with_several_participants_and_sessions_is_split(db, tmp_path):
     raw = session_csv(3, participants=("A1", "B2"), sessions=("S1", "S2"), n=5)
     result = SessionStore(db).import_bytes(raw, "course_2024-05-06.csv")
     assert [(s.trainee, s.session, s.n_strokes) for s in result.sessions] == [
-        ("A1", "S1", 5), ("A1", "S2", 5), ("B2", "S1", 5), ("B2", "S2", 5)]
+        ("A1", "S1", 5),
+        ("A1", "S2", 5),
+        ("B2", "S1", 5),
+        ("B2", "S2", 5),
+    ]
     assert {s.date for s in result.sessions} == {"2024-05-06"}
     assert SessionStore(db).trainees() == ["A1", "B2"]
     original = load_strokes(raw)
@@ -141,8 +145,9 @@ def test_concurrent_threads_lose_nothing(db):
         try:
             barrier.wait()
             for j in range(3):
-                store.import_bytes(session_csv(100 + 10 * i + j, participants=(f"T{i}",), sessions=(f"S{j}",)),
-                                   f"t{i}_{j}.csv")
+                store.import_bytes(
+                    session_csv(100 + 10 * i + j, participants=(f"T{i}",), sessions=(f"S{j}",)), f"t{i}_{j}.csv"
+                )
         except BaseException as err:  # reported below: a thread's exception is otherwise lost
             errors.append(err)
 
@@ -188,8 +193,14 @@ def test_concurrent_processes_lose_nothing(db, tmp_path):
             path.write_bytes(session_csv(200 + 10 * i + j, participants=(f"P{i}",), sessions=(f"S{j}",)))
             batch.append(str(path))
         batch.insert(2, str(shared))
-        procs.append(subprocess.Popen([sys.executable, "-c", WRITER, str(ROOT), str(db), str(gate), *batch],
-                                      stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True))
+        procs.append(
+            subprocess.Popen(
+                [sys.executable, "-c", WRITER, str(ROOT), str(db), str(gate), *batch],
+                stdout=subprocess.PIPE,
+                stderr=subprocess.PIPE,
+                text=True,
+            )
+        )
     try:
         for p in procs:
             first = p.stdout.readline().strip()
@@ -225,7 +236,11 @@ def test_feedback_runs_are_stored_and_rebuilt_exactly(db, small_bundle):
     assert store.find_run(s.id, {"method_params": {"sv": {}}}) is None
     (stored,) = store.runs(s.id)
     assert (stored.methods, stored.model_id, stored.seed, stored.n_results) == (
-        ("nnfb",), small_bundle.model_id, 4, len(run))
+        ("nnfb",),
+        small_bundle.model_id,
+        4,
+        len(run),
+    )
     assert store.get_session(s.id).n_runs == 1
     # Schema version 3: delete moves the session to the bin; purging removes it with its strokes and runs.
     store.delete_session(s.id)

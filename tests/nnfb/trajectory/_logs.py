@@ -33,8 +33,9 @@ def generator():
 
 
 @functools.cache
-def session(participant: str, rate: float, drill: bool = True, strokes: int = 80, stream: int = 500,
-            noise: float = 0.05) -> tuple[RawLog, pd.DataFrame]:
+def session(
+    participant: str, rate: float, drill: bool = True, strokes: int = 80, stream: int = 500, noise: float = 0.05
+) -> tuple[RawLog, pd.DataFrame]:
     gen = generator()
     settings = gen.RawSettings(rate=rate, drill_column=drill, noise_mm=noise)
     log, truth = gen.raw_session(TEST_SEED, participant, strokes, settings, stream=stream)

@@ -24,8 +24,15 @@ def test_the_stroke_table_loads_as_is_with_ids_metrics_and_context(tmp_path):
     extraction = log_to_strokes(log)
     frame = extraction.table.frame
     assert list(frame.columns[:4]) == ["participant", "session", "stroke", "time"]
-    assert extraction.table.feature_names == ("stroke_length", "drill_speed", "acceleration", "duration",
-                                              "straightness", "drill_force", "magnification")
+    assert extraction.table.feature_names == (
+        "stroke_length",
+        "drill_speed",
+        "acceleration",
+        "duration",
+        "straightness",
+        "drill_force",
+        "magnification",
+    )
     assert frame["stroke"].tolist() == [str(i) for i in range(1, len(frame) + 1)]  # ids are text
     assert (np.diff(frame["time"]) > 0).all()
     path = tmp_path / "strokes.csv"
@@ -86,8 +93,9 @@ def test_sample_logs_are_regenerated_byte_for_byte(tmp_path):
 def test_a_model_trained_on_the_sample_table_rates_experts_raw_strokes_higher():
     table = load_strokes(SAMPLE / "mastoidectomy.csv", require_labels=True)
     rows = np.sort(np.random.default_rng(0).choice(len(table), 4000, replace=False))
-    bundle = train_bundle(table.subset(rows), kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 60}},
-                          random_state=0)
+    bundle = train_bundle(
+        table.subset(rows), kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 60}}, random_state=0
+    )
     scores = {}
     for group, people in (("expert", ("E03", "E06")), ("novice", ("N02", "N08"))):
         p = []

@@ -36,11 +36,15 @@ def test_names_in_any_case_semicolons_decimal_commas_and_force_components():
 
 
 def test_sessions_and_context_columns():
-    text = ("participant,session,time,x,y,z,magnification,procedure\n"
-            "E1,S1,0,0,0,0,10,mastoid\nE1,S1,0.1,1,0,0,10,mastoid\nE1,S2,0,0,0,0,16,mastoid\n")
+    text = (
+        "participant,session,time,x,y,z,magnification,procedure\n"
+        "E1,S1,0,0,0,0,10,mastoid\nE1,S1,0.1,1,0,0,10,mastoid\nE1,S2,0,0,0,0,16,mastoid\n"
+    )
     log = load(text)
-    assert [(s.participant, s.session, s.start, s.stop) for s in log.sessions] == [("E1", "S1", 0, 2),
-                                                                                 ("E1", "S2", 2, 3)]
+    assert [(s.participant, s.session, s.start, s.stop) for s in log.sessions] == [
+        ("E1", "S1", 0, 2),
+        ("E1", "S2", 2, 3),
+    ]
     assert log.context_columns == ("magnification", "procedure")
     assert log.context["magnification"].tolist() == [10, 10, 16]
     assert log.context["procedure"].tolist() == ["mastoid"] * 3
@@ -56,8 +60,10 @@ def test_sessions_and_context_columns():
         ("time,x,y,z\n0,1,2,3\n0.1,NaN,2,3\n", r"column 'x' has 1 empty or NaN value\(s\), first on line 3"),
         ("time,x,y,z\n0,1,2,3\n0,1,2,3\n", r"time 0 on line 3 repeats line 2.*remove the duplicate sample"),
         ("time,x,y,z\n0.2,1,2,3\n0.1,1,2,3\n", r"time goes back from 0.2 to 0.1 on line 3; sort the samples"),
-        ("session,time,x,y,z\nA,0,1,2,3\nB,0,1,2,3\nA,1,1,2,3\n",
-         r"session 'A' appears again on line 4 after other sessions"),
+        (
+            "session,time,x,y,z\nA,0,1,2,3\nB,0,1,2,3\nA,1,1,2,3\n",
+            r"session 'A' appears again on line 4 after other sessions",
+        ),
         ("time,x,y,z,force\n0,1,2,3,-0.2\n", r"column 'force' has 1 negative value\(s\), first -0.2 on line 2"),
         ("time,x,y,z,drill\n0,1,2,3,maybe\n", r"column 'drill' has 'maybe' on line 2 .*1/0, on/off"),
         ("time,x,y,z,force,force_x\n0,1,2,3,1,1\n", r"both 'force' and 'force_x'"),
@@ -98,8 +104,12 @@ def test_a_clean_log_has_no_warnings():
         (np.arange(300) / 30.0, 1e4, 0.5, r"if x, y, z are in micrometres, divide them by 1000"),
         (np.arange(300) / 30.0, 1.0, 400.0, r"if force is in mN or grams-force, convert it to N"),
         (np.arange(300) / 4.0, 1.0, 0.5, r"sampled at about 4 Hz; segmentation is designed and measured for 15-100"),
-        (np.concatenate([np.arange(100), np.arange(200, 400)]) / 30.0, 1.0, 0.5,
-         r"1 gap\(s\) in the sampling longer than 3 x the median interval .* first after line 101"),
+        (
+            np.concatenate([np.arange(100), np.arange(200, 400)]) / 30.0,
+            1.0,
+            0.5,
+            r"1 gap\(s\) in the sampling longer than 3 x the median interval .* first after line 101",
+        ),
     ],
 )
 def test_suspicious_units_and_gaps_warn(times, scale, force, match):

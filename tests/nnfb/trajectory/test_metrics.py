@@ -91,11 +91,11 @@ def test_bad_stroke_bounds_are_refused():
 def test_raw_log_strokes_have_the_generator_s_metrics(rate):
     log, truth = session("E05", rate, True, 60, stream=520)
     strokes = segment_log(log)
-    ratios = {f: [] for f in ("stroke_length", "drill_speed", "acceleration", "duration", "straightness",
-                              "drill_force")}
+    ratios = {
+        f: [] for f in ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
+    }
     for row in truth.itertuples():
-        stroke = next((s for s in strokes if abs(s.start - row.start_row) <= 1 and abs(s.end - row.end_row) <= 1),
-                      None)
+        stroke = next((s for s in strokes if abs(s.start - row.start_row) <= 1 and abs(s.end - row.end_row) <= 1), None)
         if stroke is None:
             continue
         for name in ratios:

@@ -69,8 +69,9 @@ def track(rate: float, pieces, *, noise: float = 0.05, seed: int = 0, drill_off=
             elif piece[0] == "arc":
                 radius, turn = piece[2], piece[3]
                 step = turn / steps
-                pos = pos + radius * 2 * np.sin(step / 2) * np.array([np.cos(heading + step / 2),
-                                                                       np.sin(heading + step / 2), 0.0])
+                pos = pos + radius * 2 * np.sin(step / 2) * np.array(
+                    [np.cos(heading + step / 2), np.sin(heading + step / 2), 0.0]
+                )
                 heading += step
             t.append(t[-1] + dt)
             p.append(pos.copy())
@@ -101,14 +102,22 @@ RATES = [15.0, 30.0, 100.0]
 def test_one_sweep_between_pauses_is_one_stroke(rate):
     frame = track(rate, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("rest", 0.6)])
     b = frame.attrs["boundaries"]
-    (start, end, before, after), = cuts(frame)
+    ((start, end, before, after),) = cuts(frame)
     assert near(start, b[1]) and near(end, b[2]) and (before, after) == ("pause", "pause")
 
 
 @pytest.mark.parametrize("rate", RATES)
 def test_a_reversal_and_a_sharp_turn_cut_the_motion(rate):
-    frame = track(rate, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("move", 0.4, (-15, 0, 0)),
-                         ("move", 0.4, (3, 14.7, 0)), ("rest", 0.6)])  # 180 and then 100 degrees
+    frame = track(
+        rate,
+        [
+            ("rest", 0.6),
+            ("move", 0.4, (15, 0, 0)),
+            ("move", 0.4, (-15, 0, 0)),
+            ("move", 0.4, (3, 14.7, 0)),
+            ("rest", 0.6),
+        ],
+    )  # 180 and then 100 degrees
     b = frame.attrs["boundaries"]
     got = cuts(frame)
     assert [c[2:] for c in got] == [("pause", "turn"), ("turn", "turn"), ("turn", "pause")]
@@ -126,8 +135,9 @@ def test_a_gentle_turn_and_a_smooth_arc_do_not_cut(rate):
 
 @pytest.mark.parametrize("rate", RATES)
 def test_a_pause_cuts_even_without_a_change_of_direction(rate):
-    frame = track(rate, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("rest", 0.3), ("move", 0.4, (15, 0, 0)),
-                         ("rest", 0.6)])
+    frame = track(
+        rate, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("rest", 0.3), ("move", 0.4, (15, 0, 0)), ("rest", 0.6)]
+    )
     b = frame.attrs["boundaries"]
     got = cuts(frame)
     assert len(got) == 2
@@ -151,8 +161,9 @@ def test_too_slow_short_or_tiny_motions_are_not_strokes():
 
 
 def test_sessions_are_segmented_apart_and_numbered_from_one():
-    one = track(30.0, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("rest", 0.6), ("move", 0.4, (-15, 0, 0)),
-                       ("rest", 0.6)])
+    one = track(
+        30.0, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("rest", 0.6), ("move", 0.4, (-15, 0, 0)), ("rest", 0.6)]
+    )
     frame = pd.concat([one.assign(participant="P", session="A"), one.assign(participant="P", session="B")])
     strokes = segment_log(validate_raw_frame(frame.reset_index(drop=True)))
     assert [(s.session, s.number) for s in strokes] == [("A", 1), ("A", 2), ("B", 1), ("B", 2)]

@@ -56,15 +56,23 @@ def logs(draw):
 
 
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(log=logs(), params=st.sampled_from([SegmentationParams(), SegmentationParams(turn_angle=45.0, rest_speed=3.0,
-                                                                                  sensor_noise=0.0)]))
+@given(
+    log=logs(),
+    params=st.sampled_from(
+        [SegmentationParams(), SegmentationParams(turn_angle=45.0, rest_speed=3.0, sensor_noise=0.0)]
+    ),
+)
 def test_stream_equals_batch_on_any_trajectory(log, params):
     assert stream_log(log, params) == segment_log(log, params)
 
 
 @settings(max_examples=6, deadline=None)
-@given(participant=st.sampled_from(["E01", "N02", "N05", "N07"]), rate=st.sampled_from([15.0, 30.0, 100.0]),
-       drill=st.booleans(), stream=st.integers(0, 10_000))
+@given(
+    participant=st.sampled_from(["E01", "N02", "N05", "N07"]),
+    rate=st.sampled_from([15.0, 30.0, 100.0]),
+    drill=st.booleans(),
+    stream=st.integers(0, 10_000),
+)
 def test_stream_equals_batch_on_generated_sessions(participant, rate, drill, stream):
     gen = generator()
     frame, _ = gen.raw_session(2017, participant, 12, gen.RawSettings(rate=rate, drill_column=drill), stream=stream)
@@ -83,8 +91,14 @@ def test_each_stroke_is_emitted_within_the_decision_delay(rate):
     assert seg.decision_delay == pytest.approx(bound)
     waits = []
     for i in range(len(log)):
-        for stroke in seg.push(float(log.time[i]), log.position[i], force=float(log.force[i]),
-                               drill=bool(log.drill[i]), participant="E04", session="E04-R1"):
+        for stroke in seg.push(
+            float(log.time[i]),
+            log.position[i],
+            force=float(log.force[i]),
+            drill=bool(log.drill[i]),
+            participant="E04",
+            session="E04-R1",
+        ):
             waits.append(float(log.time[i]) - stroke.end_time)
     waits += [0.0 for _ in seg.close()]
     assert len(waits) == len(segment_log(log)) > 25
