@@ -57,7 +57,8 @@ DEFAULT_NAME = "standard input"
 MAX_LINE_LENGTH = 64 * 1024
 # Plain decimal numbers, for which float() and the loader's pandas parser give the same float64 (checked on 200K
 # random spellings). Integer parts over 15 digits and every other spelling take the loader's own path.
-_PLAIN_NUMBER = re.compile(r"[-+]?(?:\d{1,15}(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d{1,3})?")
+# ASCII digits only: \d would also match other scripts' digits ("١٢"), which float() reads and the loader refuses.
+_PLAIN_NUMBER = re.compile(r"[-+]?(?:\d{1,15}(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d{1,3})?", re.ASCII)
 
 
 @dataclass(frozen=True)

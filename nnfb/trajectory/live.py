@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import csv
 import math
+import re
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import replace
@@ -46,6 +47,9 @@ from nnfb.trajectory.log import (
 )
 from nnfb.trajectory.metrics import FEATURES
 from nnfb.trajectory.segment import SegmentationParams, SegmentedStroke, StreamSegmenter
+
+# A decimal number as CSV writes it (ASCII digits, optional sign, point and exponent).
+_DECIMAL = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?", re.ASCII)
 
 
 class RawSampleParser:
@@ -114,10 +118,8 @@ class RawSampleParser:
 
         def number(i: int, what: str) -> float:
             text = cells[i].strip()
-            try:
-                value = float(text)
-            except ValueError:
-                value = math.nan
+            # float() alone would also read "1_000" and other scripts' digits ("١٢"), which the log loader refuses.
+            value = float(text) if _DECIMAL.fullmatch(text) else math.nan
             if not math.isfinite(value):
                 raise InputError(
                     f"{where}: {what} is {quote(text)}, not a finite number; send numbers (decimal point '.')."

@@ -100,6 +100,8 @@ def test_expert_strokes_get_a_record_without_changes(small_bundle, session):
             "first on line 3; replace them with finite numbers within ±3.4e+38",
         ),
         ("N01,S1,5,later,12,30,100,0.4,0.9,0.3\n", "column 'time' has text 'later' on line 3"),
+        # Digits of other scripts: Python's float() reads "١٢" as 12, the loader refuses it, and so must the stream
+        ("N01,S1,5,0.3,١٢,30,100,0.4,0.9,0.3\n", "column 'stroke_length' has text '١٢' on line 3"),
         ('N01,S1,"5,0.3,12,30,100,0.4,0.9,0.3\n', "a quoted field opened on line 3 is not closed"),
         (b"N01,S1,5,0.3,\xff12,30,100,0.4,0.9,0.3\n", "line 3 is not UTF-8 text (byte 0xFF)"),
         ("N01,S1,5,0.3,12,30,100,0.4,0.9,\x000.3\n", "line 3 contains binary data"),

@@ -13,6 +13,7 @@ from nnfb.trajectory import (
     SegmentationParams,
     StreamSegmenter,
     decision_delay,
+    load_raw_log,
     segment_log,
     stream_log,
     validate_raw_frame,
@@ -121,3 +122,17 @@ def test_stream_refuses_out_of_order_samples_with_one_line():
     forceful = StreamSegmenter(sample_rate=30.0, has_force=True)
     with pytest.raises(InputError, match=r"has no usable force"):
         forceful.push(0.0, (0, 0, 0), force=-1.0)
+
+
+@pytest.mark.parametrize("spelling", ["١٢", "1_000", "0x1f", "12abc"])
+def test_a_raw_sample_is_read_as_the_log_loader_reads_it(spelling):
+    """float() alone accepts other scripts' digits and underscores; the raw log loader refuses them, so the stream
+    (which must equal the batch segmentation of the same log) refuses them too."""
+    from nnfb.trajectory.live import RawSampleParser
+
+    parser = RawSampleParser("time,x,y,z\n", name="sim")
+    assert parser.parse("0.5,1,2,3\n", 2)["position"] == (1.0, 2.0, 3.0)
+    with pytest.raises(InputError, match=r"'sim'.*x is .*not a finite number"):
+        parser.parse(f"0.6,{spelling},2,3\n", 3)
+    with pytest.raises(InputError):  # and the loader refuses the same cell
+        load_raw_log(f"time,x,y,z\n0.5,1,2,3\n0.6,{spelling},2,3\n".encode(), name="sim.csv")
