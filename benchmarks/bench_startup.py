@@ -227,7 +227,12 @@ def markdown(results: dict[str, Any]) -> str:
 
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--before", metavar="CHECKOUT", help="a checkout of the version to compare")
+    parser.add_argument(
+        "--before",
+        metavar="CHECKOUT",
+        required=True,
+        help="a checkout of the version to compare (the same checkout measures this one twice)",
+    )
     parser.add_argument(
         "--train",
         default=str(ROOT / "sample_data" / "mastoidectomy.csv"),
