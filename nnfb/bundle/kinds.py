@@ -30,7 +30,7 @@ class ModelKind:
 
     name: str
     filename: str
-    train: Callable[..., Any]  # (X, y, params, random_state, groups=None) -> fitted model
+    train: Callable[..., Any]  # (X, y, params, random_state, groups=None, progress=None) -> fitted model
     encode: Callable[[Any], tuple[dict[str, Any], bytes]]  # model -> (its metadata entry, its file's bytes)
     decode: Callable[[bytes, dict[str, Any], int, Checker], Any]  # (bytes, entry, n_features, checker) -> model
 
@@ -46,11 +46,16 @@ class Deferred:
 
 
 def _train_nn(
-    X: np.ndarray, y: np.ndarray, params: dict[str, Any], random_state: int, groups: np.ndarray | None = None
+    X: np.ndarray,
+    y: np.ndarray,
+    params: dict[str, Any],
+    random_state: int,
+    groups: np.ndarray | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> TrainedNetwork:
     from nnfb.models.mlp import ExpertNetwork  # torch: training only
 
-    return ExpertNetwork(**{**params, "random_state": random_state}).fit(X, y, groups).network_
+    return ExpertNetwork(**{**params, "random_state": random_state}).fit(X, y, groups, progress=progress).network_
 
 
 def _encode_nn(model: TrainedNetwork) -> tuple[dict[str, Any], bytes]:

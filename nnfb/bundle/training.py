@@ -4,10 +4,11 @@ scaled strokes, and records how (data hash, effective hyper-parameters, seed, va
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import time
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -66,11 +67,14 @@ def train_bundle(
     params: dict[str, dict[str, Any]] | None = None,
     random_state: int = 0,
     subset: Mapping[str, int] | None = None,
+    progress: Callable[[str, int, int], None] | None = None,
 ) -> ModelBundle:
     """Fit the scaler on ``table`` and train each model kind on the scaled strokes.
 
     A constant feature cannot be scaled or changed: it is frozen, with a warning in ``bundle.warnings``.
     ``subset`` ({"rows": N, "seed": S}) records that ``table`` is a seeded subset of a larger one.
+    ``progress(kind, done, total)`` hears how each kind's training goes (the network: epochs of at most
+    ``max_epochs``; the forest: its start and end); it never changes what is trained.
     """
     random_state = check_seed(random_state)
     check_training_table(table)
@@ -97,8 +101,9 @@ def train_bundle(
     started = time.perf_counter()
     groups = participant_groups(table)
     for kind in kinds:
+        hear = None if progress is None else functools.partial(progress, kind)
         models[kind] = MODEL_KINDS[kind].train(
-            X_scaled, table.labels, dict(params.get(kind, {})), random_state, groups=groups
+            X_scaled, table.labels, dict(params.get(kind, {})), random_state, groups=groups, progress=hear
         )
     # The effective hyper-parameters (defaults included), so that a library release with other defaults never
     # shares a model id with this one.

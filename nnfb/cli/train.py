@@ -7,6 +7,8 @@ replace); the bundle is written to a temporary folder next to it and renamed int
 from __future__ import annotations
 
 import argparse
+import sys
+from typing import Any
 
 from nnfb.cli import COMMANDS, warn
 from nnfb.cli.common import (
@@ -64,7 +66,10 @@ def run(args: argparse.Namespace) -> int:
     table = load_strokes(args.data, schema=args.schema, require_labels=True)
     params = {"nn": {"hidden_size": args.hidden_size}} if args.hidden_size else {}
     limit_torch_threads()
-    bundle = train_bundle(table, kinds=tuple(MODEL_KINDS), params=params, random_state=args.seed)
+    with _TrainingBars() as bars:
+        bundle = train_bundle(
+            table, kinds=tuple(MODEL_KINDS), params=params, random_state=args.seed, progress=bars.update
+        )
     for message in bundle.warnings:
         warn(message)
     save_bundle(bundle, args.out)
@@ -82,3 +87,33 @@ def run(args: argparse.Namespace) -> int:
             f"not trained on ({who}); confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})\n"
         )
     return 0
+
+
+class _TrainingBars:
+    """One tqdm bar per model kind on stderr, when it is a terminal (pipes, logs and tests get none; tqdm is not
+    even imported then): the network's epochs (early stopping may end it before its maximum), the forest's start
+    and end."""
+
+    LABELS = {"nn": ("training the network", "epoch"), "forest": ("training the random forest", "forest")}
+
+    def __init__(self) -> None:
+        self.shown = sys.stderr.isatty()
+        self.bars: dict[str, Any] = {}
+
+    def __enter__(self) -> _TrainingBars:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        for bar in self.bars.values():
+            bar.close()
+
+    def update(self, kind: str, done: int, total: int) -> None:
+        if not self.shown:
+            return
+        from tqdm import tqdm
+
+        bar = self.bars.get(kind)
+        if bar is None:
+            desc, unit = self.LABELS.get(kind, (f"training {kind}", "step"))
+            bar = self.bars[kind] = tqdm(total=total, desc=desc, unit=unit, file=sys.stderr, leave=True)
+        bar.update(max(0, done - bar.n))

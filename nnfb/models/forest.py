@@ -17,6 +17,7 @@ leaf_upper_`` per feature, ±inf where the path never splits on it) and a list o
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass
 from functools import cached_property
 from typing import Any
@@ -337,10 +338,21 @@ def validate_arrays(arrays: dict[str, np.ndarray], n_features: int) -> dict[str,
 
 # -- bundle integration (registered in nnfb.bundle.kinds.MODEL_KINDS) -----------------------------------------------
 def train_forest(
-    X: np.ndarray, y: np.ndarray, params: dict[str, Any], random_state: int, groups: np.ndarray | None = None
+    X: np.ndarray,
+    y: np.ndarray,
+    params: dict[str, Any],
+    random_state: int,
+    groups: np.ndarray | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> RandomForestModel:
-    """``groups`` (participant ids) is accepted for the common training signature; the forest needs none."""
-    return RandomForestModel(**{**params, "random_state": random_state}).fit(X, y)
+    """``groups`` (participant ids) is accepted for the common training signature; the forest needs none.
+    ``progress(done, total)`` hears the start and the end (scikit-learn builds the trees in one call)."""
+    if progress is not None:
+        progress(0, 1)
+    model = RandomForestModel(**{**params, "random_state": random_state}).fit(X, y)
+    if progress is not None:
+        progress(1, 1)
+    return model
 
 
 def forest_to_file(model: RandomForestModel) -> tuple[dict[str, Any], bytes]:

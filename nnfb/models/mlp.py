@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -37,7 +37,13 @@ class ExpertNetwork(NetworkParams):
     (the torch module, for autograd), ``n_epochs_``, ``validation_loss_`` and ``n_features_in_``.
     """
 
-    def fit(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None = None) -> ExpertNetwork:
+    def fit(
+        self,
+        X: np.ndarray,
+        y: np.ndarray,
+        groups: np.ndarray | None = None,
+        progress: Callable[[int, int], None] | None = None,
+    ) -> ExpertNetwork:
         """Train on scaled strokes ``X`` with labels ``y``; ``groups`` (participant ids) make the validation split
         hold out whole participants, so the held-out accuracy is that of trainees the network never saw."""
         self.validate_params()
@@ -45,9 +51,11 @@ class ExpertNetwork(NetworkParams):
         if groups is not None and len(groups) != len(y):
             raise InputError(f"groups has {len(groups)} entries for {len(y)} strokes.")
         with torch_threads(1):
-            return self._fit(X, y, groups)
+            return self._fit(X, y, groups, progress)
 
-    def _fit(self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None) -> ExpertNetwork:
+    def _fit(
+        self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, progress: Callable[[int, int], None] | None
+    ) -> ExpertNetwork:
         rng = np.random.default_rng(self.random_state)
         val_idx, train_idx, held = validation_split(y, groups, self.validation_fraction, rng)
         n_val = len(val_idx)
@@ -69,6 +77,8 @@ class ExpertNetwork(NetworkParams):
                 loss.backward()
                 optimiser.step()
             self.n_epochs_ += 1
+            if progress is not None:  # epochs done of at most max_epochs (early stopping may end sooner)
+                progress(self.n_epochs_, self.max_epochs)
             if n_val == 0:
                 best_state = copy.deepcopy(module.state_dict())
                 continue
