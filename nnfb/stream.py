@@ -61,6 +61,24 @@ MAX_LINE_LENGTH = 64 * 1024
 _PLAIN_NUMBER = re.compile(r"[-+]?(?:\d{1,15}(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d{1,3})?", re.ASCII)
 
 
+def line_text(raw: str | bytes, line_no: int, name: str, unit: str, *, header: bool = False) -> str:
+    """One input line of a stream as text: refused when longer than one ``unit`` (stroke or sample) can be, or
+    not UTF-8 (a BOM is dropped from the header line). Shared by the stroke and the raw-sample streams."""
+    if len(raw) > MAX_LINE_LENGTH:
+        raise InputError(
+            f"{quote(name)}: line {line_no} is over {MAX_LINE_LENGTH:,} characters, too long for one {unit}; send "
+            f"one {unit} per line."
+        )
+    if isinstance(raw, (bytes, bytearray)):
+        try:
+            return bytes(raw).decode("utf-8-sig" if header else "utf-8")
+        except UnicodeDecodeError as err:
+            raise InputError(
+                f"{quote(name)}: line {line_no} is not UTF-8 text (byte 0x{raw[err.start]:02X}); send UTF-8."
+            ) from None
+    return raw
+
+
 @dataclass(frozen=True)
 class StreamAnswer:
     """The answer to one input line: a feedback ``record`` (one per method) or an ``error``, with warnings.
@@ -373,17 +391,4 @@ class FeedbackStream:
         return (self.clock() - answer.read_at) * 1000.0
 
     def _text(self, raw: str | bytes, line_no: int, header: bool = False) -> str:
-        where = quote(self.name)
-        if len(raw) > MAX_LINE_LENGTH:
-            raise InputError(
-                f"{where}: line {line_no} is over {MAX_LINE_LENGTH:,} characters, too long for one stroke; send "
-                "one stroke per line."
-            )
-        if isinstance(raw, (bytes, bytearray)):
-            try:
-                return bytes(raw).decode("utf-8-sig" if header else "utf-8")
-            except UnicodeDecodeError as err:
-                raise InputError(
-                    f"{where}: line {line_no} is not UTF-8 text (byte 0x{raw[err.start]:02X}); send UTF-8."
-                ) from None
-        return raw
+        return line_text(raw, line_no, self.name, "stroke", header=header)

@@ -33,7 +33,7 @@ from typing import Any
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import FeedbackSettings
 from nnfb.errors import InputError
-from nnfb.stream import DEFAULT_NAME, MAX_LINE_LENGTH, FeedbackStream, StreamAnswer
+from nnfb.stream import DEFAULT_NAME, FeedbackStream, StreamAnswer, line_text
 from nnfb.text import quote
 from nnfb.trajectory.log import (
     DRILL,
@@ -306,19 +306,7 @@ class RawFeedbackStream:
             yield answer
 
     def _text(self, raw: str | bytes, line_no: int, header: bool = False) -> str:
-        if len(raw) > MAX_LINE_LENGTH:
-            raise InputError(
-                f"{quote(self.name)}: line {line_no} is over {MAX_LINE_LENGTH:,} characters, too long "
-                "for one sample; send one sample per line."
-            )
-        if isinstance(raw, (bytes, bytearray)):
-            try:
-                return bytes(raw).decode("utf-8-sig" if header else "utf-8")
-            except UnicodeDecodeError as err:
-                raise InputError(
-                    f"{quote(self.name)}: line {line_no} is not UTF-8 text (byte 0x{raw[err.start]:02X}); send UTF-8."
-                ) from None
-        return raw
+        return line_text(raw, line_no, self.name, "sample", header=header)
 
 
 def _cell(value: str | None) -> str:
