@@ -74,3 +74,17 @@ def stop(process: subprocess.Popen) -> None:
     except subprocess.TimeoutExpired:
         process.kill()
         process.wait()
+
+
+def settle(page, timeout: float = 180_000) -> None:
+    """Wait until Streamlit has finished the current run (no running indicator, no spinner), at most ``timeout``
+    ms (a first page trains the models). Twice, 0.8 s apart: the running indicator shows a moment after a run
+    starts, so one look right after a click can miss it."""
+    for pause in (300, 800):
+        page.wait_for_timeout(pause)
+        page.wait_for_function(
+            "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
+            "&& !document.querySelector('[data-testid=\"stSpinner\"]')",
+            timeout=timeout,
+        )
+    page.wait_for_timeout(300)

@@ -13,7 +13,7 @@ import re
 import pytest
 
 from nnfb import Actor, InputError, SessionStore
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
 
 PASSWORD = "correct horse battery"
 SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
@@ -60,18 +60,6 @@ def browser():
         chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
         yield chromium
         chromium.close()
-
-
-def settle(page) -> None:
-    """Wait until Streamlit has finished the current run (see tests/browser/test_e2e.py)."""
-    for pause in (300, 800):
-        page.wait_for_timeout(pause)
-        page.wait_for_function(
-            "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
-            "&& !document.querySelector('[data-testid=\"stSpinner\"]')",
-            timeout=FIRST_PAGE_TIMEOUT,
-        )
-    page.wait_for_timeout(300)
 
 
 def signed_in(browser, url: str, username: str):

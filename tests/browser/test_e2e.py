@@ -27,7 +27,7 @@ from pathlib import Path
 import pytest
 
 from tests.app.apptest import heldout_training, three_sessions
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
 
 SHOTS_ENV = "NNFB_SCREENSHOTS_DIR"
 SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session2.csv"
@@ -110,19 +110,6 @@ def page(browser, server, shots):
     tab = new_tab(browser, server, shots)
     yield tab
     tab.context.close()
-
-
-def settle(page) -> None:
-    """Wait until Streamlit has finished the current run (no running indicator, no spinner). Twice, 0.8 s apart:
-    the running indicator shows a moment after a run starts, so one look right after a click can miss it."""
-    for pause in (300, 800):
-        page.wait_for_timeout(pause)
-        page.wait_for_function(
-            "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
-            "&& !document.querySelector('[data-testid=\"stSpinner\"]')",
-            timeout=FIRST_PAGE_TIMEOUT,
-        )
-    page.wait_for_timeout(300)
 
 
 # Elements whose text is cut when it does not fit: buttons, tabs, metric values and labels, select boxes; with

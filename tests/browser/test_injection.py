@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from nnfb import SessionStore, load_strokes
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
 
 PARTICIPANT = "![p](http://127.0.0.1:9/t.png)"
 SESSION = "<img src=x onerror=document.title='pwned'>"
@@ -87,18 +87,6 @@ def server(tmp_path_factory):
     log.close()
 
 
-def settle(page) -> None:
-    """Wait until Streamlit has finished the current run (see tests/browser/test_e2e.py)."""
-    for pause in (300, 800):
-        page.wait_for_timeout(pause)
-        page.wait_for_function(
-            "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
-            "&& !document.querySelector('[data-testid=\"stSpinner\"]')",
-            timeout=RUN_TIMEOUT,
-        )
-    page.wait_for_timeout(300)
-
-
 # Elements that only the data could have made: an image or a link to an address from the data, the image of
 # SESSION (src "x"), a bold "x" from a feature name, an image with a handler.
 FROM_DATA_SELECTOR = ", ".join(
@@ -131,35 +119,35 @@ def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server):
         page.on("request", lambda request: requests.append(f"{request.url} (on {where[0]})"))
         page.goto(url)
         expect(page.get_by_role("heading", name="Feedback for simulator strokes")).to_be_visible(timeout=RUN_TIMEOUT)
-        settle(page)
+        settle(page, RUN_TIMEOUT)
         sidebar = page.locator('[data-testid="stSidebar"]')
         training = sidebar.locator('[data-testid="stSelectbox"]').filter(has_text="Labelled strokes")
         training.get_by_role("combobox").click()
         page.get_by_role("option").filter(has_text="Library: table").click()
-        settle(page)
+        settle(page, RUN_TIMEOUT)
         expect(sidebar.get_by_text("trained on", exact=False)).to_be_visible(timeout=RUN_TIMEOUT)
         nav = page.locator('[data-testid="stSidebarNav"]')
         where[0] = "the Sessions page"
         nav.get_by_text("Sessions", exact=True).click()
-        settle(page)
+        settle(page, RUN_TIMEOUT)
         where[0] = "opening the session"
         page.get_by_role("button", name="Open for review").click()
-        settle(page)
+        settle(page, RUN_TIMEOUT)
         expect(page.get_by_role("heading", name="Session", exact=True)).to_be_visible(timeout=RUN_TIMEOUT)
         sidebar.get_by_text("Research view").click()  # the Benchmark page too
-        settle(page)
+        settle(page, RUN_TIMEOUT)
 
         seen: dict[str, list[str]] = {}
         for title in PAGES:
             where[0] = title
             nav.get_by_text(title, exact=True).click()
-            settle(page)
+            settle(page, RUN_TIMEOUT)
             page.mouse.wheel(0, 4000)  # tables and charts further down draw when they come into view
             page.wait_for_timeout(800)
             seen[title] = injected(page)
             if title == "Sessions":  # the trainee's progress, from its button
                 page.get_by_role("button", name="Progress of", exact=False).click()
-                settle(page)
+                settle(page, RUN_TIMEOUT)
                 seen["Progress of the trainee"] = injected(page)
                 assert page.get_by_role("heading", name="Progress").count() == 1
         texts = page.locator("body").inner_text()

@@ -12,7 +12,7 @@ from pathlib import Path
 import pytest
 
 from nnfb.trajectory import load_raw_log, log_to_strokes
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
 
 SHOTS_ENV = "NNFB_SCREENSHOTS_DIR"
 RAW_LOG = ROOT / "sample_data" / "raw" / "novice_N02_30hz.csv"
@@ -74,17 +74,6 @@ def page(server):
         settle(tab)
         yield tab
         browser.close()
-
-
-def settle(page) -> None:
-    for pause in (300, 800):
-        page.wait_for_timeout(pause)
-        page.wait_for_function(
-            "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
-            "&& !document.querySelector('[data-testid=\"stSpinner\"]')",
-            timeout=FIRST_PAGE_TIMEOUT,
-        )
-    page.wait_for_timeout(300)
 
 
 def check_clean(page, name: str) -> None:
