@@ -1,7 +1,9 @@
 """The sentences a trainee hears: one change, rounded to fit the metric, with the experts' range alongside.
 
 ``Increase duration from 0.34 s to 0.45 s (experts: 0.23–0.53 s); at the same stroke length, drill speed then
-becomes 19 mm/s.`` Values are rounded to steps of about a hundredth of the experts' spread (a 0.3 s spread shows
+becomes 19 mm/s.`` When the stroke's value is already inside the experts' range, the sentence says so: ``Decrease
+acceleration from 470 mm/s² to 160 mm/s² (experts: 100–630 mm/s²; yours is within it, but with your other metrics
+experts use less)``. Values are rounded to steps of about a hundredth of the experts' spread (a 0.3 s spread shows
 hundredths, a 20 mm/s spread whole numbers, a 1,000 mm/s² spread tens); the experts' range is the one the advice
 was kept in by default. Sentences are plain text: callers render them as text, never as Markdown.
 """
@@ -72,6 +74,11 @@ class Phrase:
     def direction(self) -> str:
         return "increase" if self.new > self.old else "decrease"
 
+    @property
+    def starts_inside(self) -> bool:
+        """Whether the stroke's own value already lies inside the experts' range shown alongside."""
+        return self.experts is not None and self.experts[0] <= self.old <= self.experts[1]
+
 
 class Wording:
     """Writes feedback sentences for one schema; ``spreads`` = experts' range width per feature (original units)."""
@@ -81,18 +88,31 @@ class Wording:
         self.rounding = {
             name: Rounding.for_spread(spreads.get(name, math.nan), spec.unit) for name, spec in self.specs.items()
         }
+        self._labels: dict[str, str] = {}
+        self._spans: dict[tuple[str, float, float], str] = {}
 
+    # Sentences are written for thousands of strokes per call: the look-ups below build their defaults only when
+    # a name is missing, and the experts' range of a feature (the same in every sentence) is written once.
     def _spec(self, name: str) -> FeatureSpec:
-        return self.specs.get(name, FeatureSpec(name))
+        spec = self.specs.get(name)
+        return FeatureSpec(name) if spec is None else spec
 
     def _label(self, name: str) -> str:
-        labels = self.__dict__.setdefault("_labels", {})
-        if name not in labels:
-            labels[name] = self._spec(name).label
-        return labels[name]
+        label = self._labels.get(name)
+        if label is None:
+            label = self._labels[name] = self._spec(name).label
+        return label
 
     def _round(self, name: str) -> Rounding:
-        return self.rounding.get(name, Rounding(2, self._spec(name).unit))
+        rounding = self.rounding.get(name)
+        return Rounding(2, self._spec(name).unit) if rounding is None else rounding
+
+    def _span(self, name: str, rounding: Rounding, low: float, high: float) -> str:
+        key = (name, low, high)
+        text = self._spans.get(key)
+        if text is None:
+            text = self._spans[key] = rounding.span(low, high)
+        return text
 
     def value(self, name: str, value: float) -> str:
         """``0.45 s``: a value of ``name`` as the sentences write it."""
@@ -113,7 +133,15 @@ class Wording:
         text = f"{phrase.direction} {self._label(phrase.feature)}"
         text += f" from {old} to {new}" if with_from else f" to {new}"
         if phrase.experts is not None:
-            text += f" (experts: {rounding.span(*phrase.experts)})"
+            span = self._span(phrase.feature, rounding, *phrase.experts)
+            if with_from and phrase.starts_inside:
+                # The value is one experts use; what makes it novice-like is the combination with the stroke's
+                # other metrics. Saying so keeps "decrease from 470 to 160 (experts: 100–630)" from reading as a
+                # contradiction.
+                more = "more" if phrase.new > phrase.old else "less"
+                text += f" (experts: {span}; yours is within it, but with your other metrics experts use {more})"
+            else:
+                text += f" (experts: {span})"
         return text
 
     def changes(

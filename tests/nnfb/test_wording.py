@@ -32,13 +32,44 @@ def test_sentence_with_experts_range_and_a_consequence():
     wording = Wording(specs, {"duration": 0.3, "drill_speed": 20.0, "stroke_length": 10.0})
     text = sentence(
         wording.changes(
-            [Phrase("duration", 0.34, 0.45, (0.23, 0.53))], [Phrase("drill_speed", 25.0, 19.0)], ["stroke_length"]
+            [Phrase("duration", 0.18, 0.45, (0.23, 0.53))], [Phrase("drill_speed", 25.0, 19.0)], ["stroke_length"]
         )
     )
     assert text == (
-        "Increase duration from 0.34 s to 0.45 s (experts: 0.23–0.53 s); at the same stroke length, "
+        "Increase duration from 0.18 s to 0.45 s (experts: 0.23–0.53 s); at the same stroke length, "
         "drill speed then becomes 19 mm/s."
     )
+
+
+ACCELERATION = {"acceleration": FeatureSpec("acceleration", "mm/s²")}
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "says"),
+    [(470.0, 160.0, "less"), (120.0, 400.0, "more"), (100.0, 300.0, "more"), (630.0, 200.0, "less")],
+)
+def test_a_value_already_inside_the_experts_range_is_said_to_be(old, new, says):
+    # Novice13's "Decrease acceleration from 470 to 160 (experts: 100–630)" read as a contradiction: the value is
+    # one experts use; it is the combination with the stroke's other metrics that experts do not.
+    text = sentence(Wording(ACCELERATION, {"acceleration": 530.0}).change(Phrase("acceleration", old, new, (100, 630))))
+    assert text.startswith(("Decrease acceleration from ", "Increase acceleration from "))
+    assert text.endswith(
+        f"(experts: 100–630 mm/s²; yours is within it, but with your other metrics experts use {says})."
+    )
+
+
+@pytest.mark.parametrize(("old", "new"), [(900.0, 400.0), (40.0, 200.0)])
+def test_a_value_outside_the_experts_range_keeps_the_plain_sentence(old, new):
+    text = Wording(ACCELERATION, {"acceleration": 530.0}).change(Phrase("acceleration", old, new, (100, 630)))
+    assert text.endswith("(experts: 100–630 mm/s²)") and "within" not in text
+
+
+def test_a_target_alone_says_nothing_about_the_start():
+    # "to make it expert-like, decrease acceleration to 160 mm/s²" names no start, so nothing to reconcile.
+    text = Wording(ACCELERATION, {"acceleration": 530.0}).change(
+        Phrase("acceleration", 470.0, 160.0, (100, 630)), with_from=False
+    )
+    assert text == "decrease acceleration to 160 mm/s² (experts: 100–630 mm/s²)"
 
 
 def test_units_from_column_names_render_without_a_schema():
