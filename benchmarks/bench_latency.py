@@ -9,11 +9,16 @@ strokes the network rates novice are the workload. Reported: for one stroke sear
 percentile of the whole ``generate_feedback`` call (records, sentences, drivers, alternatives included) and of the
 search alone (``method.search``) over ``--single`` strokes; for the batch, strokes per second of the whole call and
 of the search alone, wall time and CPU time (the machine is shared; CPU time is what the code costs).
+
+``--records OUT.json`` also writes the records of the batch's first 3,000 strokes by both methods (JSON, timings
+left out), so that two checkouts can be compared byte for byte: a change that only makes the records faster must
+leave this file as it was.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import statistics
 import sys
@@ -44,6 +49,7 @@ def main() -> None:
     ap.add_argument("--novice", default="N07")
     ap.add_argument("--single", type=int, default=200)
     ap.add_argument("--batch", type=int, default=5000)
+    ap.add_argument("--records", default=None, help="write the records of 3,000 batch strokes here and stop")
     args = ap.parse_args()
     table = load_strokes(ROOT / args.data, require_labels=True)
     parts = np.asarray(table.column_or_none("participant"), dtype=object)
@@ -51,6 +57,12 @@ def main() -> None:
     test = table.subset(np.flatnonzero(parts == args.novice))
     net = bundle.model("nn")
     novice_rows = np.flatnonzero(net.expert_probability(bundle.scale(test.X)) < 0.5)
+    if args.records:
+        run = generate_feedback(bundle, test, methods=["nnfb", "nnfb-paper"], rows=np.resize(novice_rows, 3000))
+        records = [{k: v for k, v in r.to_dict().items() if k != "seconds"} for r in run.results]
+        Path(args.records).write_text(json.dumps(records, sort_keys=True), encoding="utf-8")
+        print(f"{len(records)} records written to {args.records}")
+        return
     print(
         f"{args.data}: {len(novice_rows)} of {len(test)} strokes of {args.novice} rated novice; "
         f"load average {os.getloadavg()[0]:.1f}"

@@ -174,10 +174,16 @@ class Network:
         for start in range(0, n, chunk):
             rows = slice(start, start + chunk)
             base = x0_32[rows] @ self.W1T + self.b1  # (r, H)
-            pre = np.repeat(base[None], K, axis=0)  # (K, r, H)
-            for j in cols:
+            if not cols:
+                pre = np.repeat(base[None], K, axis=0)  # (K, r, H)
+            for k, j in enumerate(cols):
                 delta = (candidates[:, rows, j] - x0[None, rows, j]).astype(np.float32)  # (K, r)
-                pre += delta[..., None] * self.W1T[j][None, None, :]
+                if k == 0:
+                    # base + δ·W1[j] in one pass (addition commutes exactly: the same numbers as adding to a copy)
+                    pre = delta[..., None] * self.W1T[j][None, None, :]
+                    pre += base[None]
+                else:
+                    pre += delta[..., None] * self.W1T[j][None, None, :]
             np.maximum(pre, 0.0, out=pre)
             out[:, rows] = pre @ self.w + self.c
         return out / self.temperature

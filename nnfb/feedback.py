@@ -188,6 +188,9 @@ class _Writer:
         self.wording = Wording(self.specs, spreads)
         self.derived = constraints.derived
         self.frozen = ~constraints.mutable & ~self.derived
+        self.units = [self.specs[name].unit for name in self.names]
+        self._held_of: dict[tuple[tuple[str, ...], tuple[str, ...]], list[str]] = {}
+        self.derived_list = self.derived.tolist()
 
     # -- changes and sentences -----------------------------------------------------------------------------
     def _unscale(self, x_scaled: np.ndarray, x_orig: np.ndarray, x_base_scaled: np.ndarray) -> np.ndarray:
@@ -200,12 +203,19 @@ class _Writer:
         self, x_orig: np.ndarray, target: np.ndarray, x_scaled: np.ndarray, t_scaled: np.ndarray
     ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
         moved = changed_mask(x_scaled, t_scaled)
+        return self._changes_of(moved.tolist(), np.asarray(x_orig).tolist(), np.asarray(target).tolist())
+
+    def _changes_of(
+        self, moved: Sequence[bool], x_orig: Sequence[float], target: Sequence[float]
+    ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
+        """The direct changes and the consequences of one target, from its changed-metric mask and its values as
+        Python lists (the batch converts whole arrays once instead of every value on its own)."""
         direct: list[Change] = []
         derived: list[Change] = []
-        for j, name in enumerate(self.names):
-            if moved[j]:
-                change = Change(name, float(x_orig[j]), float(target[j]), self.specs[name].unit)
-                (derived if self.derived[j] else direct).append(change)
+        for j, changed in enumerate(moved):
+            if changed:
+                change = Change(self.names[j], x_orig[j], target[j], self.units[j])
+                (derived if self.derived_list[j] else direct).append(change)
         return tuple(direct), tuple(derived)
 
     def _phrase(self, changes: Sequence[Change], consequences: Sequence[Change], *, with_from: bool = True) -> str:
@@ -219,12 +229,17 @@ class _Writer:
         relations = self.constraints.relations
         if not consequences or relations is None:
             return []
-        changed = {c.feature for c in changes}
-        held: list[str] = []
-        for target, group in zip(relations.targets, relations.inputs, strict=True):
-            if self.names[target] in {c.feature for c in consequences}:
-                held += [self.names[i] for i in group if self.names[i] not in changed and self.names[i] not in held]
-        return held
+        # It depends on which metrics change and move only: a handful of combinations over a whole batch.
+        key = (tuple(c.feature for c in changes), tuple(c.feature for c in consequences))
+        held = self._held_of.get(key)
+        if held is None:
+            changed, moved = set(key[0]), set(key[1])
+            held = []
+            for target, group in zip(relations.targets, relations.inputs, strict=True):
+                if self.names[target] in moved:
+                    held += [self.names[i] for i in group if self.names[i] not in changed and self.names[i] not in held]
+            self._held_of[key] = held
+        return list(held)
 
     # -- drivers ---------------------------------------------------------------------------------------------
     def drivers(self, X_scaled: np.ndarray, X_orig: np.ndarray) -> list[tuple[Driver, ...]]:
@@ -244,23 +259,19 @@ class _Writer:
         frozen = ~c.mutable & ~derived
         if c.frozen_derived is not None:
             frozen |= c.frozen_derived
-        out = []
-        for i in range(n):
-            order = np.argsort(-effect[:, i], kind="stable")
-            out.append(
-                tuple(
-                    Driver(
-                        self.names[j],
-                        float(effect[j, i]),
-                        float(X_orig[i, j]),
-                        float(median_orig[j]),
-                        bool(frozen[j]),
-                        bool(derived[j]),
-                    )
-                    for j in order
-                )
+        # Every stroke's order at once (a stable sort per column is the same as one per stroke), and the values as
+        # Python numbers in one conversion each.
+        orders = np.argsort(-effect, axis=0, kind="stable").T.tolist()
+        effects, values = effect.T.tolist(), np.asarray(X_orig, dtype=np.float64).tolist()
+        medians, frozen_list, derived_list = median_orig.tolist(), frozen.tolist(), derived.tolist()
+        names = self.names
+        return [
+            tuple(
+                Driver(names[j], effects[i][j], values[i][j], medians[j], frozen_list[j], derived_list[j])
+                for j in order
             )
-        return out
+            for i, order in enumerate(orders)
+        ]
 
     # -- records -----------------------------------------------------------------------------------------------
     def results(
@@ -277,23 +288,29 @@ class _Writer:
         # the records, not the search, were most of a batch's time.
         targets = self._unscale(X_f, X_orig, X_all)
         alternatives_of = self._alternative_targets(details, X_orig, X_all)
+        # Python numbers, converted a whole array at a time (per-value conversions were much of the records' cost).
+        moved_all = changed_mask(X_all, X_f).tolist()
+        orig_all = np.asarray(X_orig, dtype=np.float64).tolist()
+        target_all = targets.tolist()
+        before_all, after_all = p_before.tolist(), p_after.tolist()
+        seconds_all = np.asarray(seconds, dtype=np.float64).tolist()
         out = []
         for i, row in enumerate(rows):
-            target = targets[i]
-            changes, consequences = self._changes(X_orig[i], target, X_all[i], X_f[i])
-            novice = p_before[i] < NOVICE_THRESHOLD
+            changes, consequences = self._changes_of(moved_all[i], orig_all[i], target_all[i])
+            novice = before_all[i] < NOVICE_THRESHOLD
             outcome, message, alternatives = self._outcome(
                 i,
                 i in searched,
                 changes,
                 consequences,
-                float(p_before[i]),
-                float(p_after[i]),
+                before_all[i],
+                after_all[i],
                 details,
                 X_orig[i],
                 X_all[i],
                 any_mutable,
                 alternatives_of,
+                orig_all[i],
             )
             out.append(
                 FeedbackResult(
@@ -303,14 +320,14 @@ class _Writer:
                     participant=participants[i],
                     session=sessions[i],
                     predicted_novice=bool(novice),
-                    p_expert_before=float(p_before[i]),
-                    p_expert_after=float(p_after[i]),
+                    p_expert_before=before_all[i],
+                    p_expert_after=after_all[i],
                     changes=changes,
                     message=message,
-                    seconds=float(seconds[i]),
+                    seconds=seconds_all[i],
                     model=method.model_kind,
                     params=params,
-                    target=tuple(float(v) for v in target),
+                    target=tuple(target_all[i]),
                     optimal=None if optimal is None or optimal[i] is None else bool(optimal[i]),
                     outcome=outcome,
                     drivers=drivers[i],
@@ -333,11 +350,12 @@ class _Writer:
         x_scaled,
         any_mutable,
         alternatives_of,
+        orig_list,
     ) -> tuple[str, str, tuple[Alternative, ...]]:
         """The record's outcome, its sentence and its alternatives."""
         if not searched:
             return "expert", expert_message(p_before), ()
-        alternatives = self._alternatives(alternatives_of.get(i, ()), x_orig, x_scaled)
+        alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list)
         if not changes:
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
             return "no_change", message, alternatives
@@ -365,8 +383,9 @@ class _Writer:
         changes, consequences = self._changes(x_orig, target, x_scaled, t_scaled)
         return self._phrase(changes, consequences, with_from=with_from)
 
-    def _alternative_targets(self, details, X_orig, X_scaled) -> dict[int, list[tuple[np.ndarray, np.ndarray, float]]]:
-        """Per stroke, its alternatives as (scaled target, target in original units, margin), unscaled at once."""
+    def _alternative_targets(self, details, X_orig, X_scaled) -> dict[int, list[tuple[list, list, float]]]:
+        """Per stroke, its alternatives as (changed-metric mask, target in original units, confidence), all
+        unscaled, compared and rated at once and handed over as Python lists."""
         if not details or "alternatives" not in details:
             return {}
         owners, scaled, margins = [], [], []
@@ -379,20 +398,21 @@ class _Writer:
             return {}
         owner = np.asarray(owners)
         scaled_all = np.asarray(scaled, dtype=np.float64).reshape(len(owners), -1)
-        original = self._unscale(scaled_all, X_orig[owner], X_scaled[owner])
-        out: dict[int, list[tuple[np.ndarray, np.ndarray, float]]] = {}
+        original = self._unscale(scaled_all, X_orig[owner], X_scaled[owner]).tolist()
+        moved = changed_mask(X_scaled[owner], scaled_all).tolist()
+        # The selection's own calibrated margins: one more rating per alternative would double the cost.
+        p = confidence_of(np.asarray(margins, dtype=np.float64)).tolist()
+        out: dict[int, list[tuple[list, list, float]]] = {}
         for k, i in enumerate(owners):
-            out.setdefault(i, []).append((scaled_all[k], original[k], margins[k]))
+            out.setdefault(i, []).append((moved[k], original[k], p[k]))
         return out
 
-    def _alternatives(self, alternatives, x_orig, x_scaled) -> tuple[Alternative, ...]:
+    def _alternatives(self, alternatives, orig_list) -> tuple[Alternative, ...]:
         out = []
-        for t_scaled, target, margin in alternatives:
-            changes, consequences = self._changes(x_orig, target, x_scaled, t_scaled)
+        for moved, target, p in alternatives:
+            changes, consequences = self._changes_of(moved, orig_list, target)
             if not changes:
                 continue
-            # The selection's own calibrated margin: one more rating per alternative would double the cost.
-            p = float(confidence_of(margin))
             text = sentence(self._phrase(changes, consequences)) + f" (confidence {confidence(p)})"
             out.append(Alternative(changes, p, text, consequences))
         return tuple(out)

@@ -31,6 +31,7 @@ MAX_HIDDEN_SIZE = 4096
 MAX_EPOCHS = 10_000
 MAX_SEED = 2**63 - 1
 WEIGHT_NAMES = ("W1", "b1", "W2", "b2")
+_ROWS_PER_BLOCK = 512  # strokes rated per matrix product (see TrainedNetwork.decision_margin)
 
 
 @dataclass(kw_only=True, eq=False)
@@ -151,12 +152,23 @@ class TrainedNetwork:
     def decision_margin(self, X: np.ndarray, dtype: type = np.float64) -> np.ndarray:
         """logit(expert) − logit(novice), shape (n,); ``dtype=np.float32`` halves the cost of big batches."""
         W1, b1, W2, b2 = self._weights(dtype)
-        hidden = self._check_X(X).astype(dtype, copy=False) @ W1.T
-        hidden += b1
-        np.maximum(hidden, 0.0, out=hidden)
+        X = self._check_X(X).astype(dtype, copy=False)
         # Only the difference of the two logits matters: one matrix-vector product instead of two columns.
         w = W2[EXPERT_CLASS] - W2[1 - EXPERT_CLASS]
-        return (hidden @ w + (b2[EXPERT_CLASS] - b2[1 - EXPERT_CLASS])).astype(np.float64)
+        bias = b2[EXPERT_CLASS] - b2[1 - EXPERT_CLASS]
+        out = np.empty(len(X), dtype=np.float64)
+        # Blocks of rows: a block this size stays in cache and on one BLAS thread (30,000 strokes at once cost 5×
+        # the CPU on the shared 2-core machine). A short tail joins the block before it: BLAS may round a very
+        # small product's last digit differently, and every block then has at least half the size.
+        edges = list(range(0, len(X), _ROWS_PER_BLOCK)) + [len(X)]
+        if len(edges) > 2 and edges[-1] - edges[-2] < _ROWS_PER_BLOCK // 2:
+            del edges[-2]
+        for start, stop in zip(edges[:-1], edges[1:], strict=True):
+            hidden = X[start:stop] @ W1.T
+            hidden += b1
+            np.maximum(hidden, 0.0, out=hidden)
+            out[start:stop] = hidden @ w + bias
+        return out
 
     def expert_probability(self, X: np.ndarray) -> np.ndarray:
         """H(x): the calibrated probability of the expert class, shape (n,)."""
