@@ -1,7 +1,9 @@
 """Choosing the advice: a target experts actually use, the smallest change that gets there, and the truth.
 
 Everything here works in scaled units on a network's weights and on the experts' quantile table; it knows nothing
-about files, sentences or methods (:mod:`nnfb.methods.nnfb` drives it, :mod:`nnfb.feedback` words it).
+about files, sentences or methods (:mod:`nnfb.methods.nnfb` drives it, :mod:`nnfb.feedback` words it). What a
+candidate is rated with — the network's margins, the experts' profile, the drivers — is in
+:mod:`nnfb.advice_scoring` (re-exported here).
 
 **Candidates.** For every mutable, non-derived metric, a line search along its advice range: a coarse grid, then
 finer values around its best point (see :class:`AdviceSettings`), plus any values the caller proposes. For C ≥ 2, the best ``beam`` candidates are each extended by another metric's grid, C − 1 times. Every
@@ -28,65 +30,15 @@ H at all.
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 
+from nnfb.advice_scoring import ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
 from nnfb.results import NOVICE_THRESHOLD
 
-# Normal scores are clipped at the 0.5th/99.5th percentile: beyond the experts' extremes, all values are atypical.
-_Z_CLIP = 0.005
 _MARGIN_FLOOR = float(np.log(NOVICE_THRESHOLD / (1 - NOVICE_THRESHOLD)))  # the margin at which H = threshold
-
-
-def ndtri(p: np.ndarray) -> np.ndarray:
-    """The standard normal quantile function (Acklam's rational approximation, relative error < 1.2e-9): numpy
-    only, so that rating a stroke never imports scipy."""
-    p = np.asarray(p, dtype=np.float64)
-    a = (
-        -3.969683028665376e01,
-        2.209460984245205e02,
-        -2.759285104469687e02,
-        1.383577518672690e02,
-        -3.066479806614716e01,
-        2.506628277459239e00,
-    )
-    b = (
-        -5.447609879822406e01,
-        1.615858368580409e02,
-        -1.556989798598866e02,
-        6.680131188771972e01,
-        -1.328068155288572e01,
-    )
-    c = (
-        -7.784894002430293e-03,
-        -3.223964580411365e-01,
-        -2.400758277161838e00,
-        -2.549732539343734e00,
-        4.374664141464968e00,
-        2.938163982698783e00,
-    )
-    d = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
-    low, high = 0.02425, 1 - 0.02425
-    out = np.empty_like(p)
-    q = np.sqrt(-2 * np.log(np.where(p < low, p, 0.5)))
-    tail_low = (((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / (
-        (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1
-    )
-    q = np.sqrt(-2 * np.log(np.where(p > high, 1 - p, 0.5)))
-    tail_high = -(((((c[0] * q + c[1]) * q + c[2]) * q + c[3]) * q + c[4]) * q + c[5]) / (
-        (((d[0] * q + d[1]) * q + d[2]) * q + d[3]) * q + 1
-    )
-    q = p - 0.5
-    r = q * q
-    central = (
-        (((((a[0] * r + a[1]) * r + a[2]) * r + a[3]) * r + a[4]) * r + a[5])
-        * q
-        / (((((b[0] * r + b[1]) * r + b[2]) * r + b[3]) * r + b[4]) * r + 1)
-    )
-    out = np.where(p < low, tail_low, np.where(p > high, tail_high, central))
-    return out
 
 
 @dataclass(frozen=True)
@@ -107,37 +59,6 @@ class AdviceSettings:
 
 
 @dataclass(frozen=True, eq=False)
-class ExpertProfile:
-    """What the selection knows about experts, in scaled units: the quantile table (L, m), median and IQR (m,)."""
-
-    quantiles: np.ndarray
-    iqr: np.ndarray
-    median: np.ndarray
-
-    @classmethod
-    def from_table(cls, table_scaled: np.ndarray) -> ExpertProfile:
-        table = np.asarray(table_scaled, dtype=np.float64)
-        levels = np.linspace(0, 1, table.shape[0])
-
-        def at(q: float) -> np.ndarray:
-            return np.array([np.interp(q, levels, table[:, j]) for j in range(table.shape[1])])
-
-        # A metric experts barely vary gets 1/100 of their whole range as its unit, never zero.
-        iqr = np.maximum(at(0.75) - at(0.25), 0.01 * np.maximum(table[-1] - table[0], 1e-6))
-        return cls(table, iqr, at(0.5))
-
-    def typicality_of(self, values: np.ndarray, cols: Sequence[int]) -> np.ndarray:
-        """−z²/2 of ``values`` whose last axis holds the columns ``cols`` (in that order)."""
-        values = np.asarray(values, dtype=np.float64)
-        levels = np.linspace(0, 1, self.quantiles.shape[0])
-        out = np.empty(values.shape)
-        for k, j in enumerate(cols):
-            u = np.interp(values[..., k], self.quantiles[:, j], levels)
-            out[..., k] = -0.5 * ndtri(np.clip(u, _Z_CLIP, 1 - _Z_CLIP)) ** 2
-        return out
-
-
-@dataclass(frozen=True, eq=False)
 class Choice:
     """The selection's answer for n strokes (scaled units)."""
 
@@ -147,60 +68,6 @@ class Choice:
     reaching: np.ndarray  # (n, m) for smaller_preferred: the best allowed target that reaches; else NaN
     reaching_margin: np.ndarray  # (n,)
     alternatives: list[list[tuple[np.ndarray, float]]]  # per stroke: (target, margin) of other metric sets
-
-
-class Network:
-    """Margins of candidate strokes from a two-layer ReLU network's weights (float32 arithmetic for ranking)."""
-
-    def __init__(self, W1: np.ndarray, b1: np.ndarray, w: np.ndarray, c: float, temperature: float = 1.0) -> None:
-        self.W1T = np.ascontiguousarray(np.asarray(W1, dtype=np.float32).T)  # (m, H)
-        self.b1 = np.asarray(b1, dtype=np.float32)
-        self.w = np.asarray(w, dtype=np.float32)
-        self.c = float(c)
-        self.temperature = float(temperature)
-
-    def margins(
-        self, x0: np.ndarray, candidates: np.ndarray, cols: Sequence[int] | None = None, chunk: int = 512
-    ) -> np.ndarray:
-        """Calibrated margins of ``candidates`` (K, n, m) of strokes ``x0`` (n, m): shape (K, n).
-
-        ``cols`` lists the only columns in which candidates may differ from ``x0``: a change of c columns moves
-        the hidden pre-activations along c rows of W1, so a candidate costs (c + 1)·H operations, not (m + 1)·H.
-        """
-        K, n, m = candidates.shape
-        cols = list(range(m)) if cols is None else list(cols)
-        out = np.empty((K, n), dtype=np.float64)
-        x0_32 = np.asarray(x0, dtype=np.float32)
-        for start in range(0, n, chunk):
-            rows = slice(start, start + chunk)
-            base = x0_32[rows] @ self.W1T + self.b1  # (r, H)
-            if not cols:
-                pre = np.repeat(base[None], K, axis=0)  # (K, r, H)
-            for k, j in enumerate(cols):
-                delta = (candidates[:, rows, j] - x0[None, rows, j]).astype(np.float32)  # (K, r)
-                if k == 0:
-                    # base + δ·W1[j] in one pass (addition commutes exactly: the same numbers as adding to a copy)
-                    pre = delta[..., None] * self.W1T[j][None, None, :]
-                    pre += base[None]
-                else:
-                    pre += delta[..., None] * self.W1T[j][None, None, :]
-            np.maximum(pre, 0.0, out=pre)
-            out[:, rows] = pre @ self.w + self.c
-        return out / self.temperature
-
-    def margin(self, X: np.ndarray) -> np.ndarray:
-        """Calibrated margins of strokes ``X`` (n, m)."""
-        return self.margins(X, np.asarray(X)[None], cols=[])[0]
-
-
-def log_confidence(margin: np.ndarray) -> np.ndarray:
-    """log H for a calibrated margin, overflow-free."""
-    return -np.logaddexp(0.0, -margin)
-
-
-def confidence(margin: np.ndarray) -> np.ndarray:
-    """H for a calibrated margin (the logistic function, overflow-free)."""
-    return 0.5 * (1.0 + np.tanh(0.5 * np.asarray(margin, dtype=np.float64)))
 
 
 @dataclass(frozen=True, eq=False)
@@ -415,19 +282,14 @@ def _alternatives(
     return out
 
 
-def drivers(network: Network, x: np.ndarray, profile: ExpertProfile) -> np.ndarray:
-    """Why each stroke is novice: the confidence gained by moving each metric alone to the experts' median.
-
-    Shape (n, m), in probability units (H after − H before); frozen and derived metrics are included — that is
-    how an educator learns a stroke cannot be fixed without them.
-    """
-    n, m = x.shape
-    cands = np.repeat(x[None], m, axis=0)
-    for j in range(m):
-        cands[j, :, j] = profile.median[j]
-    p = confidence(network.margins(x, cands))  # (m, n)
-    p0 = confidence(network.margin(x))
-    return (p - p0[None]).T
-
-
-__all__ = ["AdviceSettings", "Choice", "ExpertProfile", "Network", "confidence", "drivers", "log_confidence", "select"]
+__all__ = [
+    "AdviceSettings",
+    "Choice",
+    "ExpertProfile",
+    "Network",
+    "confidence",
+    "drivers",
+    "log_confidence",
+    "ndtri",
+    "select",
+]
