@@ -90,6 +90,7 @@ class Wording:
         }
         self._labels: dict[str, str] = {}
         self._spans: dict[tuple[str, float, float], str] = {}
+        self._quantities: dict[tuple[str, float], str] = {}
 
     # Sentences are written for thousands of strokes per call: the look-ups below build their defaults only when
     # a name is missing, and the experts' range of a feature (the same in every sentence) is written once.
@@ -121,10 +122,21 @@ class Wording:
     def expert_span(self, name: str, low: float, high: float) -> str:
         return self._round(name).span(low, high)
 
+    def _quantity(self, name: str, rounding: Rounding, value: float) -> str:
+        # Targets come from a few grid values per metric, so most are written before: look them up.
+        key = (name, value)
+        text = self._quantities.get(key)
+        if text is None:
+            if len(self._quantities) > 100_000:
+                self._quantities.clear()
+            text = self._quantities[key] = rounding.quantity(value)
+        return text
+
     def change(self, phrase: Phrase, *, with_from: bool = True) -> str:
         """``increase duration from 0.34 s to 0.45 s (experts: 0.23–0.53 s)`` (lower case; callers capitalise)."""
         rounding = self._round(phrase.feature)
-        old, new = rounding.quantity(phrase.old), rounding.quantity(phrase.new)
+        old = rounding.quantity(phrase.old)
+        new = self._quantity(phrase.feature, rounding, phrase.new)
         extra = 1
         while old == new and extra <= 6:  # a precise change that rounds away: show just enough digits to see it
             precise = Rounding(rounding.decimals + extra, rounding.unit)
