@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 import os
+import shutil
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
 import pytest
+from filelock import FileLock
 
 from nnfb.bundle import ModelBundle, train_bundle
 from nnfb.data import StrokeTable, validate_frame
@@ -44,6 +47,18 @@ def make_table(n: int = 1200, seed: int = 0, n_participants: int = 8) -> StrokeT
     return validate_frame(frame, name="synthetic.csv", content_hash=f"synthetic-{n}-{seed}")
 
 
+def run_cli(capsys, *argv: object) -> tuple[int, str, str]:
+    """``python -m nnfb *argv`` in this process (:func:`nnfb.cli.main`): (exit code, standard output, standard
+    error). What is about the process itself (start-up, imports, signals, a closed standard output) runs
+    ``python -m nnfb`` instead."""
+    from nnfb.cli import main
+
+    capsys.readouterr()
+    code = main([str(a) for a in argv])
+    out, err = capsys.readouterr()
+    return code, out, err
+
+
 def _environment(name: str, value: str):
     """Set an environment variable for the whole run (workers included), then put back what was there."""
     previous = os.environ.get(name)
@@ -61,10 +76,63 @@ def _isolated_session_library(tmp_path_factory):
     yield from _environment("NNFB_DB", str(tmp_path_factory.mktemp("library") / "sessions.db"))
 
 
+def shared_tmp(tmp_path_factory) -> Path:
+    """A folder of this run that every xdist worker shares (the workers' base temps are its children)."""
+    base = tmp_path_factory.getbasetemp()
+    return base.parent if os.environ.get("PYTEST_XDIST_WORKER") else base
+
+
+def built_once(tmp_path_factory, name: str, build: Callable[[Path], object]) -> Path:
+    """The folder ``name`` in :func:`shared_tmp`, filled by ``build(folder)`` by the first worker that asks for it;
+    the others wait for it (a file lock) and use it as it is."""
+    folder = shared_tmp(tmp_path_factory) / name
+    with FileLock(f"{folder}.lock"):
+        done = folder / ".built"
+        if not done.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            build(folder)
+            done.touch()
+    return folder
+
+
+def sample_model_cache(tmp_path_factory, rows: int, into: Path) -> Path:
+    """``into``, made a dashboard model cache (``NNFB_MODEL_CACHE``) that holds the models the dashboard trains on
+    its default sample table with ``NNFB_APP_TRAIN_ROWS=rows`` (trained once per run, for every worker; each
+    caller gets a copy of its own to write in). Tests that are not about the cold start give it to the app, which
+    then loads its models instead of training them; ``tests/app/test_pages.py`` and
+    ``tests/nnfb/test_model_cache.py`` check that the cache is written and read."""
+    from nnfb import load_or_train, load_strokes
+    from ui.config import DEFAULT_TRAINING, SAMPLE_DIR, model_kinds
+
+    def build(folder: Path) -> None:
+        table = load_strokes(SAMPLE_DIR / DEFAULT_TRAINING, require_labels=True)
+        load_or_train(table, folder, limit=rows, random_state=0, kinds=model_kinds())
+
+    seeded = built_once(tmp_path_factory, f"models-{rows}", build)
+    shutil.copytree(seeded, into, ignore=shutil.ignore_patterns(".built"))
+    return into
+
+
 @pytest.fixture(scope="session", autouse=True)
 def _isolated_signing_key(tmp_path_factory):
-    """Bundles saved by tests are signed with a key of their own, never the user's (~/.config/nnfb/secret.key)."""
-    yield from _environment("NNFB_SECRET_FILE", str(tmp_path_factory.mktemp("signing") / "secret.key"))
+    """Bundles saved by tests are signed with a key of their own, never the user's (~/.config/nnfb/secret.key);
+    one key for the run, so a bundle one worker saves loads in another (and in the servers they start)."""
+    yield from _environment("NNFB_SECRET_FILE", str(shared_tmp(tmp_path_factory) / "signing" / "secret.key"))
+
+
+CHEAP_SCRYPT = {
+    "n": 2**4,
+    "r": 1,
+    "p": 1,
+}  # a password hash in milliseconds (tests/nnfb/test_accounts.py checks the real cost)
+
+
+@pytest.fixture
+def fast_hashing(monkeypatch):
+    """Password hashes in milliseconds (the stored hash records its cost, so verifying follows it)."""
+    import nnfb.accounts
+
+    monkeypatch.setattr(nnfb.accounts, "SCRYPT_COST", nnfb.accounts.ScryptCost(**CHEAP_SCRYPT))
 
 
 @pytest.fixture(scope="session")
@@ -82,3 +150,16 @@ def small_bundle(small_table: StrokeTable) -> ModelBundle:
 @pytest.fixture(scope="session")
 def saved_bundle(small_bundle: ModelBundle, tmp_path_factory) -> Path:
     return small_bundle.save(tmp_path_factory.mktemp("bundle") / "model")
+
+
+# The slowest tests first, so that with ``-n auto`` they do not become the run's tail: the browser walks (each a
+# server, a Chromium and this process), then the AppTests of the pages, then the rest, each in collection order.
+_FIRST = ("tests/browser/", "tests/app/")
+
+
+def pytest_collection_modifyitems(config, items):
+    def rank(item) -> int:
+        path = Path(str(item.path)).resolve().relative_to(ROOT).as_posix()
+        return next((i for i, prefix in enumerate(_FIRST) if path.startswith(prefix)), len(_FIRST))
+
+    items.sort(key=rank)  # stable: each module's tests stay together and in order

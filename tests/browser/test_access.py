@@ -7,65 +7,39 @@ Runs wherever Debian's Chromium is at /usr/bin/chromium; skipped, with the reaso
 
 from __future__ import annotations
 
-import os
 import re
 
 import pytest
 
+import nnfb.accounts
 from nnfb import Actor, InputError, SessionStore
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import ROOT, browser_api, new_page, running, settle
+from tests.conftest import CHEAP_SCRYPT
 
 PASSWORD = "correct horse battery"
 SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
-STARTUP_TIMEOUT = 60  # s
-FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page after signing in trains the models
+FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page after signing in (the sample models are loaded: see app_env)
 
 pytestmark = pytest.mark.browser
-
-if not CHROMIUM.exists():
-    pytest.skip(
-        "Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)", allow_module_level=True
-    )
-sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
+sync_api = browser_api()
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
+def server(app_env, tmp_path_factory):
     folder = tmp_path_factory.mktemp("access")
     store = SessionStore(folder / "sessions.db")
-    for name, role in (("alice", "educator"), ("bob", "educator"), ("root", "admin")):
-        store.create_account(name, PASSWORD, role=role)
-    log = (folder / "server.log").open("w")
-    env = {
-        **os.environ,
-        "NNFB_DB": str(store.path),
-        "NNFB_LOGIN": "accounts",
-        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
-        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),
-        "PYTHONPATH": str(ROOT),
-    }
-    process, url = start_dashboard(env, log)
-    if not wait_healthy(process, url, STARTUP_TIMEOUT):
-        process.kill()
-        log.close()
-        pytest.fail(f"streamlit did not start; see {log.name}")
-    yield url, store
-    stop(process)
-    log.close()
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_api.sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield chromium
-        chromium.close()
+    with pytest.MonkeyPatch.context() as patch:  # cheap hashes: the server verifies at the cost each one records
+        patch.setattr(nnfb.accounts, "SCRYPT_COST", nnfb.accounts.ScryptCost(**CHEAP_SCRYPT))
+        for name, role in (("alice", "educator"), ("bob", "educator"), ("root", "admin")):
+            store.create_account(name, PASSWORD, role=role)
+    with running(app_env(folder, NNFB_LOGIN="accounts"), folder / "server.log") as url:
+        yield url, store
 
 
 def signed_in(browser, url: str, username: str):
     """A new browser context (its own cookies and Streamlit session) signed in as ``username``."""
     expect = sync_api.expect
-    page = browser.new_context(viewport={"width": 1400, "height": 1000}).new_page()
+    page = new_page(browser, viewport={"width": 1400, "height": 1000})
     page.goto(url)
     expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)
     page.get_by_role("textbox", name="Username").fill(username)
@@ -95,7 +69,7 @@ def stored_count(page) -> str:
 
 def test_nothing_shows_before_signing_in(server, browser):
     url, _ = server
-    page = browser.new_context().new_page()
+    page = new_page(browser)
     for path in ("", "/sessions", "/progress", "/stroke"):
         page.goto(f"{url}{path}")
         sync_api.expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)

@@ -21,86 +21,41 @@ from __future__ import annotations
 import contextlib
 import os
 import re
-from collections.abc import Iterator, Mapping
 from pathlib import Path
 
 import pytest
 
 from tests.app.apptest import heldout_training, three_sessions
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import (
+    ROOT,
+    SHOTS_ENV,
+    browser_api,
+    console_errors,
+    new_page,
+    running,
+    settle,
+    until,
+)
 
-SHOTS_ENV = "NNFB_SCREENSHOTS_DIR"
 SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session2.csv"
 VIEWPORT = {"width": 1280, "height": 800}
-# Streamlit's frontend, opened on a page's URL, first probes that page's path for its server endpoints and then the
-# root (streamlit/streamlit#7074, open): two 404s in the console that say nothing about the app.
-DEEP_LINK_PROBE = re.compile(r"status of 404 \(Not Found\) \(http://[^/]+/[\w-]+/_stcore/(health|host-config)\)$")
-STARTUP_TIMEOUT = 60  # seconds until the server answers its health check
-FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page trains the models
+FIRST_PAGE_TIMEOUT = 180_000  # ms: a first page trains the models (the sample models are loaded: see app_env)
 NOTE = "Lighter pressure first, then speed <b>ok</b>"  # a note as an educator types it, markup included
 
 pytestmark = pytest.mark.browser
-
-if not CHROMIUM.exists():
-    pytest.skip(
-        "Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)", allow_module_level=True
-    )
-sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
-
-
-@contextlib.contextmanager
-def dashboard(env: Mapping[str, str], log_path: Path) -> Iterator[str]:
-    """A running ``streamlit run app.py`` with ``env`` added to this process's environment; yields its URL."""
-    with log_path.open("a") as log:
-        process, url = start_dashboard({**os.environ, "PYTHONPATH": str(ROOT), **env}, log)
-        try:
-            if not wait_healthy(process, url, STARTUP_TIMEOUT):
-                pytest.fail(f"streamlit did not start; see {log_path}")
-            yield url
-        finally:
-            stop(process)
+sync_api = browser_api()
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    env = {
-        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
-        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),  # trains afresh, leaves no files behind
-        "NNFB_DB": str(tmp_path_factory.mktemp("library") / "sessions.db"),  # a library of its own
-    }
-    with dashboard(env, tmp_path_factory.mktemp("streamlit") / "server.log") as url:
+def server(app_env, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("e2e")
+    with running(app_env(folder), folder / "server.log") as url:
         yield url
-
-
-@pytest.fixture(scope="module")
-def shots(tmp_path_factory) -> Path:
-    """Where the screenshots go: ``$NNFB_SCREENSHOTS_DIR`` if set, else a temporary folder (the tree stays clean)."""
-    chosen = os.environ.get(SHOTS_ENV, "").strip()
-    folder = Path(chosen) if chosen else tmp_path_factory.mktemp("screenshots")
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder
-
-
-@pytest.fixture(scope="module")
-def browser():
-    with sync_api.sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield chromium
-        chromium.close()
 
 
 def new_tab(browser, url: str, shots: Path):
     """A new browser session (its own cookies and Streamlit session) at 1280×800, collecting console errors."""
-    context = browser.new_context(viewport=VIEWPORT, accept_downloads=True)
-    tab = context.new_page()
-    tab.console_errors = []
-    tab.on(
-        "console",
-        lambda message: (
-            message.type == "error" and tab.console_errors.append(f"{message.text} ({message.location.get('url', '')})")
-        ),
-    )
-    tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
+    tab = new_page(browser, viewport=VIEWPORT, accept_downloads=True)
     tab.server, tab.shots = url, shots
     return tab
 
@@ -131,12 +86,13 @@ CUT = """(tables) => {
 
 def check_clean(page, name: str, screenshot: bool = True, tables: bool = False) -> None:
     assert page.locator('[data-testid="stException"]').count() == 0, f"{name}: the page shows an exception"
-    errors = [e for e in page.console_errors if not DEEP_LINK_PROBE.search(e)]
+    errors = console_errors(page)
     assert not errors, f"{name}: browser console errors: {errors}"
     cut = page.evaluate(CUT, tables)
     assert not cut, f"{name}: cut at {VIEWPORT['width']} px: {cut}"
     if screenshot:
-        page.wait_for_timeout(1500)  # tables and charts draw on a canvas a moment after the run ends
+        if os.environ.get(SHOTS_ENV):  # the README's: tables and charts draw on a canvas a moment after the run ends
+            page.wait_for_timeout(1500)
         page.screenshot(path=str(page.shots / f"{name}.png"))
 
 
@@ -217,7 +173,9 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     main = page.locator('[data-testid="stMain"]')
     main.get_by_text("Novice strokes only").click()
     settle(page)
-    sentences = visible_cells(page, r"^(Increase|Decrease) .+ from .+ to ")
+    advice = r"^(Increase|Decrease) .+ from .+ to "
+    until(page, lambda: len(visible_cells(page, advice)) >= 5)  # the grid draws a moment after the run
+    sentences = visible_cells(page, advice)
     targets = {re.sub(r" \(experts: .*", "", s.split(" to ", 1)[1]) for s in sentences}
     assert len(sentences) >= 5 and len(targets) >= 2, sentences  # not one sentence for every stroke
     choose(page, main, "NNFB's suggestion", "Suggestion is not enough")
@@ -234,11 +192,12 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     expect(page.get_by_role("heading", name="Why this stroke is novice-like")).to_be_visible()
     page.get_by_role("heading", name="Other changes to coach").scroll_into_view_if_needed()
     expect(page.get_by_role("heading", name="Other changes to coach")).to_be_visible()
-    page.wait_for_timeout(1500)  # the tables draw a moment after they come into view
-    assert visible_cells(page, r"^(acceleration|straightness|drill force|stroke length|duration|drill speed)"), (
-        "the drivers table lists the stroke's metrics"
+    # the tables draw a moment after they come into view
+    drivers = r"^(acceleration|straightness|drill force|stroke length|duration|drill speed)"
+    assert until(page, lambda: visible_cells(page, drivers)), "the drivers table lists the stroke's metrics"
+    assert until(page, lambda: visible_cells(page, r"^(Increase|Decrease) .+ from ")), (
+        "the alternatives table lists other changes"
     )
-    assert visible_cells(page, r"^(Increase|Decrease) .+ from "), "the alternatives table lists other changes"
     check_clean(page, "stroke, not enough", screenshot=False)
 
     # Upload a session through the sidebar.
@@ -296,18 +255,14 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     check_clean(page, "benchmark")
 
 
-def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_path):
+def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, app_env, tmp_path):
     """Upload a training table and a three-session file, pick a session, open strokes, move λ, accept with a note;
     restart the server; reopen the session from the library; the decision is still there; export the debrief."""
     expect = sync_api.expect
     expect.set_options(timeout=60_000)
-    env = {
-        "NNFB_APP_TRAIN_ROWS": "4000",
-        "NNFB_DB": str(tmp_path / "sessions.db"),
-        "NNFB_MODEL_CACHE": str(tmp_path / "models-1"),
-    }
+    env = app_env(tmp_path / "first")
     log = tmp_path / "server.log"
-    with dashboard(env, log) as url:
+    with running(env, log) as url:
         page = new_tab(browser, url, shots)
         page.goto(url)
         expect(page.get_by_role("heading", name="Feedback for simulator strokes")).to_be_visible(
@@ -353,9 +308,10 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, tmp_p
         check_clean(page, "stroke-decision", tables=True)
         page.context.close()
 
-    # A restart: a new server, an empty model cache, the same library. The session opens with its stored model.
-    env["NNFB_MODEL_CACHE"] = str(tmp_path / "models-2")
-    with dashboard(env, log) as url:
+    # A restart: a new server, a model cache of its own (the sample models only: the uploaded training table's model
+    # is never kept there), the same library. The session opens with its stored model.
+    env = app_env(tmp_path / "second", NNFB_DB=env["NNFB_DB"])
+    with running(env, log) as url:
         page = new_tab(browser, url, shots)
         page.goto(f"{url}/sessions")
         expect(page.get_by_role("heading", name="Sessions", exact=True)).to_be_visible(timeout=FIRST_PAGE_TIMEOUT)

@@ -10,13 +10,12 @@ Runs wherever Debian's Chromium is at /usr/bin/chromium; skipped, with the reaso
 from __future__ import annotations
 
 import json
-import os
 
 import pandas as pd
 import pytest
 
 from nnfb import SessionStore, load_strokes
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import ROOT, browser_api, new_page, running, settle
 
 PARTICIPANT = "![p](http://127.0.0.1:9/t.png)"
 SESSION = "<img src=x onerror=document.title='pwned'>"
@@ -30,16 +29,10 @@ DESCRIPTION = "[d](http://evil.example/d) <a href=http://evil.example/d>d</a> ww
 TABLE_NAME = "table ![n](http://127.0.0.1:9/n.png)"
 FROM_DATA = ("127.0.0.1:9", "evil.example")  # addresses only the data names
 PAGES = ("Overview", "Session", "Stroke", "Report", "Tuning", "Live", "Sessions", "Progress", "Benchmark")
-STARTUP_TIMEOUT = 60  # s
 RUN_TIMEOUT = 240_000  # ms: the first page trains the models on the hostile table
 
 pytestmark = pytest.mark.browser
-
-if not CHROMIUM.exists():
-    pytest.skip(
-        "Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)", allow_module_level=True
-    )
-sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
+sync_api = browser_api()
 
 
 def hostile_files(folder):
@@ -62,29 +55,14 @@ def hostile_files(folder):
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
+def server(app_env, tmp_path_factory):
     folder = tmp_path_factory.mktemp("injection")
     paths = hostile_files(folder)
     store = SessionStore(folder / "sessions.db")
     table = store.store_training_table(load_strokes(paths["train"]), name=TABLE_NAME)
     store.import_file(paths["session"])
-    log = (folder / "server.log").open("w")
-    env = {
-        **os.environ,
-        "NNFB_DB": str(store.path),
-        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
-        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),
-        "PYTHONPATH": str(ROOT),
-    }
-    env.pop("NNFB_LOGIN", None)
-    process, url = start_dashboard(env, log)
-    if not wait_healthy(process, url, STARTUP_TIMEOUT):
-        process.kill()
-        log.close()
-        pytest.fail(f"streamlit did not start; see {log.name}")
-    yield url, table
-    stop(process)
-    log.close()
+    with running(app_env(folder), folder / "server.log") as url:
+        yield url, table
 
 
 # Elements that only the data could have made: an image or a link to an address from the data, the image of
@@ -107,13 +85,12 @@ def injected(page) -> list[str]:
     return found
 
 
-def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server):
+def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server, browser):
     url, table = server
     expect = sync_api.expect
     expect.set_options(timeout=60_000)
-    with sync_api.sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        page = browser.new_context(viewport={"width": 1400, "height": 1000}).new_page()
+    page = new_page(browser, viewport={"width": 1400, "height": 1000})
+    try:
         requests: list[str] = []
         where = ["the first page and the training choice"]
         page.on("request", lambda request: requests.append(f"{request.url} (on {where[0]})"))
@@ -151,7 +128,8 @@ def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server):
                 seen["Progress of the trainee"] = injected(page)
                 assert page.get_by_role("heading", name="Progress").count() == 1
         texts = page.locator("body").inner_text()
-        browser.close()
+    finally:
+        page.context.close()
 
     assert not {k: v for k, v in seen.items() if v}, f"elements made from the data: {seen}"
     leaked = [r for r in requests if any(a in r for a in FROM_DATA)]

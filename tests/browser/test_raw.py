@@ -5,80 +5,42 @@ is set (``docs/screenshots/``), else in a temporary folder.
 
 from __future__ import annotations
 
-import os
 import re
 from pathlib import Path
 
 import pytest
 
 from nnfb.trajectory import load_raw_log, log_to_strokes
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, settle, start_dashboard, stop, wait_healthy
+from tests.browser.dashboard import ROOT, browser_api, console_errors, new_page, running, settle, until
 
-SHOTS_ENV = "NNFB_SCREENSHOTS_DIR"
 RAW_LOG = ROOT / "sample_data" / "raw" / "novice_N02_30hz.csv"
-DEEP_LINK_PROBE = re.compile(r"status of 404 \(Not Found\) \(http://[^/]+/[\w-]+/_stcore/(health|host-config)\)$")
-STARTUP_TIMEOUT = 60
-FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page trains the models
+FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page (the sample models are loaded: see app_env)
 
 pytestmark = pytest.mark.browser
-
-if not CHROMIUM.exists():
-    pytest.skip(
-        "Chromium is not installed at /usr/bin/chromium (sudo apt-get install -y chromium)", allow_module_level=True
-    )
-sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
+sync_api = browser_api()
 
 
 @pytest.fixture(scope="module")
-def server(tmp_path_factory):
-    log = (tmp_path_factory.mktemp("streamlit") / "server.log").open("w")
-    env = {
-        **os.environ,
-        "NNFB_APP_TRAIN_ROWS": os.environ.get("NNFB_APP_TRAIN_ROWS", "4000"),
-        "NNFB_MODEL_CACHE": str(tmp_path_factory.mktemp("models")),
-        "NNFB_DB": str(tmp_path_factory.mktemp("library") / "sessions.db"),
-        "PYTHONPATH": str(ROOT),
-    }
-    process, url = start_dashboard(env, log)
-    if not wait_healthy(process, url, STARTUP_TIMEOUT):
-        process.kill()
-        log.close()
-        pytest.fail(f"streamlit did not start; see {log.name}")
-    yield url
-    stop(process)
-    log.close()
+def server(app_env, tmp_path_factory):
+    folder = tmp_path_factory.mktemp("raw")
+    with running(app_env(folder), folder / "server.log") as url:
+        yield url
 
 
 @pytest.fixture(scope="module")
-def shots(tmp_path_factory) -> Path:
-    chosen = os.environ.get(SHOTS_ENV, "").strip()
-    folder = Path(chosen) if chosen else tmp_path_factory.mktemp("screenshots")
-    folder.mkdir(parents=True, exist_ok=True)
-    return folder
-
-
-@pytest.fixture(scope="module")
-def page(server):
-    with sync_api.sync_playwright() as playwright:
-        browser = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        tab = browser.new_context(viewport={"width": 1280, "height": 800}).new_page()
-        tab.console_errors = []
-        tab.on(
-            "console",
-            lambda m: m.type == "error" and tab.console_errors.append(f"{m.text} ({m.location.get('url', '')})"),
-        )
-        tab.on("pageerror", lambda error: tab.console_errors.append(str(error)))
-        tab.goto(f"{server}/raw", timeout=FIRST_PAGE_TIMEOUT)
-        # The first run trains the sample model before the page draws (no status widget shows meanwhile).
-        tab.get_by_role("heading", name="Raw log").wait_for(timeout=FIRST_PAGE_TIMEOUT)
-        settle(tab)
-        yield tab
-        browser.close()
+def page(server, browser):
+    tab = new_page(browser, viewport={"width": 1280, "height": 800})
+    tab.goto(f"{server}/raw", timeout=FIRST_PAGE_TIMEOUT)
+    # The first run loads (or trains) the sample model before the page draws (no status widget shows meanwhile).
+    tab.get_by_role("heading", name="Raw log").wait_for(timeout=FIRST_PAGE_TIMEOUT)
+    settle(tab)
+    yield tab
+    tab.context.close()
 
 
 def check_clean(page, name: str) -> None:
     assert page.locator('[data-testid="stException"]').count() == 0, f"{name}: the page shows an exception"
-    errors = [e for e in page.console_errors if not DEEP_LINK_PROBE.search(e)]
+    errors = console_errors(page)
     assert not errors, f"{name}: browser console errors: {errors}"
 
 
@@ -98,12 +60,14 @@ def test_upload_a_raw_log_and_see_its_strokes_and_feedback(page, shots):
     sync_api.expect(chart).to_have_count(1, timeout=30_000)
     # one coloured line per stroke (plus the grey path between them) drawn in the chart's SVG
     chart.scroll_into_view_if_needed()
-    page.wait_for_timeout(1500)
-    assert chart.locator("g.scatterlayer g.trace").count() >= expected
+    traces = chart.locator("g.scatterlayer g.trace")
+    assert until(page, lambda: traces.count() >= expected)
     table = page.locator('[data-testid="stDataFrame"]')
     sync_api.expect(table).to_have_count(1, timeout=30_000)
-    cells = table.locator("td").all_inner_texts()
-    assert any(re.search(r" from .+ to ", c) for c in cells), "a novice stroke's suggestion is on screen"
+    cells = table.locator("td")
+    assert until(page, lambda: any(re.search(r" from .+ to ", c) for c in cells.all_inner_texts())), (
+        "a novice stroke's suggestion is on screen"
+    )
     page.screenshot(path=str(shots / "raw_log.png"))
 
 
