@@ -7,8 +7,10 @@ would; the sidebar and the page are both in the result (``at.sidebar``, ``at.tit
 from __future__ import annotations
 
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -59,9 +61,14 @@ def shown_tables(at: AppTest) -> list[ShownTable]:
     return out
 
 
-def open_app(page: str = "pages/overview.py", timeout: float = TIMEOUT, **state) -> AppTest:
-    """``app.py`` opened on ``page`` (a file under ``pages/``) with ``state`` put into the session state first."""
+def open_app(
+    page: str = "pages/overview.py", timeout: float = TIMEOUT, secrets: Mapping[str, Any] | None = None, **state
+) -> AppTest:
+    """``app.py`` opened on ``page`` (a file under ``pages/``) with ``secrets`` (``st.secrets``) and ``state`` put
+    into the session state first."""
     at = AppTest.from_file(APP, default_timeout=timeout)
+    for key, value in (secrets or {}).items():
+        at.secrets[key] = value
     for key, value in state.items():
         at.session_state[key] = value
     at.switch_page(page)

@@ -11,7 +11,7 @@ from streamlit import config
 from streamlit.testing.v1 import AppTest
 
 from nnfb import Actor, SessionStore
-from tests.app.apptest import APP, ROOT, TIMEOUT
+from tests.app.apptest import APP, ROOT, TIMEOUT, open_app
 
 SAMPLES = sorted((ROOT / "sample_data" / "sessions").glob("*.csv"))
 PASSWORD = "correct horse battery"
@@ -27,7 +27,7 @@ OIDC = {
 
 
 @pytest.fixture
-def library(tmp_path) -> SessionStore:
+def library(tmp_path, fast_hashing) -> SessionStore:
     """alice (educator) owns two sample sessions, bob (educator) one, root is an administrator; the app uses it."""
     store = SessionStore(tmp_path / "sessions.db")
     for name, role in (("alice", "educator"), ("bob", "educator"), ("root", "admin")):
@@ -40,13 +40,7 @@ def library(tmp_path) -> SessionStore:
 
 
 def start(page: str = "pages/sessions.py", **secrets) -> AppTest:
-    at = AppTest.from_file(APP, default_timeout=TIMEOUT)
-    for key, value in secrets.items():
-        at.secrets[key] = value
-    at.switch_page(page)
-    at.run()
-    assert not at.exception, at.exception
-    return at
+    return open_app(page, secrets=secrets)
 
 
 def sign_in(at: AppTest, username: str, password: str = PASSWORD) -> AppTest:

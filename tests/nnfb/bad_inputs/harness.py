@@ -10,8 +10,8 @@ import pytest
 import torch
 
 from nnfb.bundle import MODEL_KINDS, ModelBundle, train_bundle
-from nnfb.cli import main
 from nnfb.data import load_strokes, validate_frame
+from tests.conftest import run_cli as cli  # noqa: F401 (the command-line half's runner)
 from tests.nnfb.bad_inputs import CATALOGUE, PICKLE_MARKER, session_frame, to_csv, training_frame
 
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
@@ -82,10 +82,3 @@ def assert_cli_error(code: int, err: str, pattern: str) -> None:
     assert lines[0].startswith("error: "), lines
     assert "Traceback" not in err
     assert re.search(pattern, lines[0]), (pattern, lines[0])
-
-
-def cli(capsys, *argv: str) -> tuple[int, str, str]:
-    capsys.readouterr()
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err

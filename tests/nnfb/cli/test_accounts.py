@@ -9,14 +9,13 @@ import sys
 
 import pytest
 
-import nnfb.accounts
 from nnfb.cli import main
 from nnfb.store import Actor, SessionStore
 
 
 @pytest.fixture(autouse=True)
-def fast(monkeypatch):
-    monkeypatch.setattr(nnfb.accounts, "SCRYPT_COST", nnfb.accounts.ScryptCost(n=2**4, r=1, p=1))
+def fast(fast_hashing):
+    """Every test here hashes passwords cheaply."""
 
 
 @pytest.fixture

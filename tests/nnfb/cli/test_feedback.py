@@ -10,6 +10,7 @@ import pytest
 
 from nnfb.cli import main
 from nnfb.results import RECORD_KEYS
+from tests.conftest import run_cli
 
 
 @pytest.fixture(scope="module")
@@ -29,19 +30,13 @@ def model_dir(files):
     return folder / "model"
 
 
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def test_train_writes_a_bundle_and_says_so(model_dir, capsys):
     assert {p.name for p in model_dir.iterdir()} == {"manifest.json", "metadata.json", "nn.npz", "forest.npz"}
 
 
 def test_train_prints_the_accuracy_on_participants_it_did_not_train_on(files, tmp_path, capsys):
     _, train, _ = files
-    code, out, err = run(capsys, "train", "--data", str(train), "--out", str(tmp_path / "m"), "--hidden-size", "8")
+    code, out, err = run_cli(capsys, "train", "--data", str(train), "--out", str(tmp_path / "m"), "--hidden-size", "8")
     assert code == 0, err
     saved = json.loads((tmp_path / "m" / "metadata.json").read_text(encoding="utf-8"))["training"]["validation"]
     line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
@@ -51,7 +46,7 @@ def test_train_prints_the_accuracy_on_participants_it_did_not_train_on(files, tm
 
 def test_feedback_json_matches_the_contract(model_dir, files, capsys):
     _, _, session = files
-    code, out, err = run(capsys, "feedback", "--model", str(model_dir), "--session", str(session))
+    code, out, err = run_cli(capsys, "feedback", "--model", str(model_dir), "--session", str(session))
     assert code == 0, err
     records = json.loads(out)
     assert len(records) == 60
@@ -75,7 +70,7 @@ def test_feedback_json_matches_the_contract(model_dir, files, capsys):
 def test_feedback_options_freeze_bound_and_csv(model_dir, files, capsys, tmp_path):
     _, _, session = files
     out_file = tmp_path / "fb.csv"
-    code, _, err = run(
+    code, _, err = run_cli(
         capsys,
         "feedback",
         "--model",
@@ -106,7 +101,7 @@ def test_feedback_options_freeze_bound_and_csv(model_dir, files, capsys, tmp_pat
 
 def test_feedback_can_train_on_the_fly(files, capsys):
     _, train, session = files
-    code, out, err = run(capsys, "feedback", "--train", str(train), "--session", str(session))
+    code, out, err = run_cli(capsys, "feedback", "--train", str(train), "--session", str(session))
     assert code == 0, err
     assert len(json.loads(out)) == 60
 
@@ -129,7 +124,7 @@ def test_feedback_can_train_on_the_fly(files, capsys):
 def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
     folder, _, session = files
     argv = [a.format(model=model_dir, session=session, train_dir=folder) for a in argv]
-    code, out, err = run(capsys, *argv)
+    code, out, err = run_cli(capsys, *argv)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("error: ")
     assert match in err

@@ -23,7 +23,7 @@ from nnfb.cli import main
 from nnfb.cli.common import check_bundle_destination, check_outputs, terminal_text, write_output
 from nnfb.errors import InputError
 from nnfb.schema import Schema
-from tests.conftest import ROOT
+from tests.conftest import ROOT, run_cli
 
 
 @pytest.fixture(scope="module")
@@ -47,13 +47,6 @@ def snapshot(paths) -> dict[Path, bytes]:
         for file in [path] if path.is_file() else sorted(p for p in path.rglob("*") if p.is_file()):
             out[file] = file.read_bytes()
     return out
-
-
-def run(capsys, *argv) -> tuple[int, str, str]:
-    capsys.readouterr()
-    code = main([str(a) for a in argv])
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture
@@ -143,7 +136,7 @@ OUTPUT_ON_INPUT = [
 @pytest.mark.parametrize(("case", "argv", "pattern"), OUTPUT_ON_INPUT, ids=[c[0] for c in OUTPUT_ON_INPUT])
 def test_an_output_onto_an_input_is_refused_before_any_work(case, argv, pattern, inputs, capsys, no_training):
     before = snapshot([inputs["session"], inputs["train"], inputs["schema"], inputs["model"], inputs["db"]])
-    code, out, err = run(capsys, *[a.format(**inputs) for a in argv])
+    code, out, err = run_cli(capsys, *[a.format(**inputs) for a in argv])
     assert code == 2 and len(err.splitlines()) == 1 and err.startswith("error: "), err
     assert re.search(pattern, err), err
     assert out == ""
@@ -155,7 +148,7 @@ def test_an_output_through_a_symbolic_or_hard_link_to_an_input_is_refused(inputs
     soft.symlink_to(inputs["session"])
     os.link(inputs["session"], hard)
     for link in (soft, hard):
-        code, _, err = run(
+        code, _, err = run_cli(
             capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out", link
         )
         assert code == 2 and "is the input --session" in err, err
@@ -163,7 +156,9 @@ def test_an_output_through_a_symbolic_or_hard_link_to_an_input_is_refused(inputs
 
 def test_a_file_output_is_written_whole_by_rename_and_its_folder_created(inputs, tmp_path, capsys):
     target = tmp_path / "new" / "deeper" / "feedback.json"
-    code, _, err = run(capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out", target)
+    code, _, err = run_cli(
+        capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out", target
+    )
     assert code == 0, err
     assert target.read_text(encoding="utf-8").startswith("[")
     assert sorted(p.name for p in target.parent.iterdir()) == ["feedback.json"]  # no temporary file left
@@ -186,7 +181,7 @@ def test_a_failed_write_leaves_the_old_file_and_no_debris(tmp_path, monkeypatch)
 def test_sessions_export_onto_its_own_library_is_refused(inputs, capsys):
     """The headline bug of issue 15: 'sessions export 1 --db v.db --out v.db' replaced the whole library."""
     before = inputs["db"].read_bytes()
-    code, _, err = run(capsys, "sessions", "export", "1", "--db", inputs["db"], "--out", inputs["db"])
+    code, _, err = run_cli(capsys, "sessions", "export", "1", "--db", inputs["db"], "--out", inputs["db"])
     assert code == 2 and len(err.splitlines()) == 1 and "session library" in err, err
     assert inputs["db"].read_bytes() == before
 
@@ -284,7 +279,7 @@ def test_a_closed_standard_output_is_one_line_for_feedback_and_stream(inputs):
 )
 def test_train_out_is_checked_before_training(make, pattern, inputs, tmp_path, capsys, no_training):
     before = snapshot([inputs["train"], inputs["db"], inputs["model"]])
-    code, out, err = run(capsys, "train", "--data", inputs["train"], "--out", make(tmp_path, inputs))
+    code, out, err = run_cli(capsys, "train", "--data", inputs["train"], "--out", make(tmp_path, inputs))
     assert code == 2 and len(err.splitlines()) == 1 and re.search(pattern, err), err
     assert snapshot(before) == before
     assert Path(os.devnull).is_char_device()
@@ -300,9 +295,11 @@ def test_train_out_holding_its_data_is_refused(tmp_path, small_table, saved_bund
 
 def test_train_replaces_a_bundle_whole_and_keeps_it_when_saving_fails(inputs, tmp_path, capsys, monkeypatch):
     out = tmp_path / "model"
-    assert run(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "4")[0] == 0
+    assert run_cli(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "4")[0] == 0
     first = ModelBundle.load(out).model_id
-    assert run(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "5", "--seed", "1")[0] == 0
+    assert (
+        run_cli(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "5", "--seed", "1")[0] == 0
+    )
     second = ModelBundle.load(out).model_id
     assert second != first
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]  # no staging or old folder left
@@ -314,7 +311,7 @@ def test_train_replaces_a_bundle_whole_and_keeps_it_when_saving_fails(inputs, tm
         raise OSError(errno.ENOSPC, "No space left on device")
 
     monkeypatch.setattr(ModelBundle, "save", save_then_fail)
-    code, _, err = run(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "6")
+    code, _, err = run_cli(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "6")
     assert code == 2 and err.startswith("error: Cannot write the model to") and "No space left" in err, err
     assert ModelBundle.load(out).model_id == second  # the previous bundle, untouched
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model"]
@@ -323,7 +320,7 @@ def test_train_replaces_a_bundle_whole_and_keeps_it_when_saving_fails(inputs, tm
 def test_an_empty_folder_is_a_fine_destination(inputs, tmp_path, capsys):
     out = tmp_path / "empty"
     out.mkdir()
-    assert run(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "4")[0] == 0
+    assert run_cli(capsys, "train", "--data", inputs["train"], "--out", out, "--hidden-size", "4")[0] == 0
     assert (out / "metadata.json").is_file()
 
 
@@ -333,7 +330,9 @@ def test_an_empty_folder_is_a_fine_destination(inputs, tmp_path, capsys):
 def test_the_configured_library_is_never_an_output_even_before_it_exists(inputs, tmp_path, capsys, monkeypatch):
     future = tmp_path / "library-to-be.db"
     monkeypatch.setenv("NNFB_DB", str(future))
-    code, _, err = run(capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out", future)
+    code, _, err = run_cli(
+        capsys, "feedback", "--model", inputs["model"], "--session", inputs["session"], "--out", future
+    )
     assert code == 2 and "is a session library" in err and not future.exists()
 
 

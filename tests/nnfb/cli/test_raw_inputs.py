@@ -13,16 +13,10 @@ import pytest
 from nnfb.bundle import ModelBundle
 from nnfb.cli import main
 from nnfb.trajectory import SegmentationParams, decision_delay, load_raw_log, log_to_strokes
-from tests.conftest import SAMPLE
+from tests.conftest import SAMPLE, run_cli
 
 LOG = SAMPLE / "raw" / "novice_N02_30hz.csv"
 LOG_NO_DRILL = SAMPLE / "raw" / "expert_E05_100hz_nodrill.csv"
-
-
-def run(capsys, *argv):
-    code = main(list(map(str, argv)))
-    out, err = capsys.readouterr()
-    return code, out, err
 
 
 @pytest.fixture(scope="module")
@@ -31,7 +25,7 @@ def extraction():
 
 
 def test_feedback_on_a_raw_log_answers_each_of_its_strokes(saved_bundle, extraction, capsys):
-    code, out, err = run(capsys, "feedback", "--model", saved_bundle, "--log", LOG, "--all-strokes")
+    code, out, err = run_cli(capsys, "feedback", "--model", saved_bundle, "--log", LOG, "--all-strokes")
     assert code == 0, err
     records = json.loads(out)
     assert [r["stroke"] for r in records] == [str(n) for n in extraction.table.frame["stroke"]]
@@ -39,10 +33,10 @@ def test_feedback_on_a_raw_log_answers_each_of_its_strokes(saved_bundle, extract
 
 
 def test_feedback_log_and_session_are_mutually_exclusive(saved_bundle, tmp_path, capsys):
-    code, _, err = run(capsys, "feedback", "--model", saved_bundle, "--log", LOG, "--session", LOG)
+    code, _, err = run_cli(capsys, "feedback", "--model", saved_bundle, "--log", LOG, "--session", LOG)
     assert code == 2
     assert err.count("\n") == 1 and "not allowed with argument" in err
-    code, _, err = run(capsys, "feedback", "--model", saved_bundle)
+    code, _, err = run_cli(capsys, "feedback", "--model", saved_bundle)
     assert code == 2 and err.count("\n") == 1 and "--session" in err and "--log" in err
 
 
@@ -62,7 +56,7 @@ def test_bad_logs_exit_2_with_one_line(saved_bundle, tmp_path, capsys, content, 
         ["feedback", "--model", saved_bundle, "--log", log],
         ["report", "--model", saved_bundle, "--log", log, "--out", tmp_path / "r.json"],
     ):
-        code, out, err = run(capsys, *argv)
+        code, out, err = run_cli(capsys, *argv)
         assert code == 2, (argv, err)
         assert err.startswith("error: ") and err.count("\n") == 1 and match in err, err
         assert out == ""
@@ -75,13 +69,13 @@ def test_a_model_that_needs_force_refuses_a_log_without_it(saved_bundle, tmp_pat
     keep = [i for i, c in enumerate(header) if c != "force"]
     log = tmp_path / "noforce.csv"
     log.write_text("\n".join(",".join(row.split(",")[i] for i in keep) for row in text) + "\n")
-    code, _, err = run(capsys, "feedback", "--model", saved_bundle, "--log", log)
+    code, _, err = run_cli(capsys, "feedback", "--model", saved_bundle, "--log", log)
     assert code == 2 and "drill_force" in err.splitlines()[-1]
 
 
 def test_report_on_a_raw_log(saved_bundle, tmp_path, capsys, extraction):
     out = tmp_path / "report.json"
-    code, _, err = run(capsys, "report", "--model", saved_bundle, "--log", LOG, "--out", out, "--quiet")
+    code, _, err = run_cli(capsys, "report", "--model", saved_bundle, "--log", LOG, "--out", out, "--quiet")
     assert code == 0, err
     report = json.loads(out.read_text())
     text = json.dumps(report)
@@ -92,17 +86,17 @@ def test_report_on_a_raw_log(saved_bundle, tmp_path, capsys, extraction):
 def test_report_refuses_to_overwrite_the_log(saved_bundle, tmp_path, capsys):
     log = tmp_path / "log.csv"
     log.write_bytes(LOG.read_bytes())
-    code, _, err = run(capsys, "report", "--model", saved_bundle, "--log", log, "--out", log.with_suffix(".csv"))
+    code, _, err = run_cli(capsys, "report", "--model", saved_bundle, "--log", log, "--out", log.with_suffix(".csv"))
     assert code == 2 and err.count("\n") == 1
     assert log.read_bytes() == LOG.read_bytes()
 
 
 def test_sessions_import_a_raw_log(tmp_path, capsys, extraction):
     db = tmp_path / "sessions.db"
-    code, out, err = run(capsys, "sessions", "import", "--log", LOG, "--db", db)
+    code, out, err = run_cli(capsys, "sessions", "import", "--log", LOG, "--db", db)
     assert code == 0, err
     assert "N02" in out
-    code, out, _ = run(capsys, "sessions", "list", "--db", db, "--format", "json")
+    code, out, _ = run_cli(capsys, "sessions", "list", "--db", db, "--format", "json")
     listed = json.loads(out)
     assert len(listed) == 1 and listed[0]["strokes"] == len(extraction.table)
 
@@ -116,7 +110,7 @@ def test_sessions_import_a_raw_log(tmp_path, capsys, extraction):
     ],
 )
 def test_sessions_import_bad_arguments_exit_2(tmp_path, capsys, argv, match):
-    code, _, err = run(capsys, *argv, "--db", tmp_path / "s.db")
+    code, _, err = run_cli(capsys, *argv, "--db", tmp_path / "s.db")
     assert code == 2 and err.count("\n") == 1 and match in err, err
 
 

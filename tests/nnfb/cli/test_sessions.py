@@ -83,13 +83,6 @@ def test_cli_refuses_a_database_that_is_not_ours(tmp_path, capsys):
 # -- schema version 3: outputs, owners, the bin, erasure, audit, decisions, terminal safety ----------------------
 
 
-@pytest.fixture
-def fast(monkeypatch):
-    import nnfb.accounts
-
-    monkeypatch.setattr(nnfb.accounts, "SCRYPT_COST", nnfb.accounts.ScryptCost(n=2**4, r=1, p=1))
-
-
 def test_export_onto_the_library_is_refused_and_the_library_survives(db, capsys):
     # Reported: `sessions export 1 --db v.db --out v.db` replaced the whole library with one CSV (exit 0).
     (s,) = SessionStore(db).import_file(NOVICE_FILES[0]).sessions
@@ -121,7 +114,7 @@ def test_outputs_into_a_bundle_or_onto_a_device_are_refused_before_any_work(db, 
     assert sorted(p.name for p in saved_bundle.iterdir()) == names
 
 
-def test_educators_see_and_touch_only_their_own_sessions(db, capsys, fast, tmp_path):
+def test_educators_see_and_touch_only_their_own_sessions(db, capsys, fast_hashing, tmp_path):
     store = SessionStore(db)
     for name in ("alice", "bob"):
         store.create_account(name, "a long password")

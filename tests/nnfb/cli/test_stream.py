@@ -38,6 +38,19 @@ def environment() -> dict[str, str]:
     return {**os.environ, "PYTHONPATH": str(ROOT), "NNFB_TORCH_THREADS": "1"}
 
 
+def stream_process(model: Path) -> subprocess.Popen:
+    """``python -m nnfb stream --model model`` with unbuffered pipes to all three standard streams."""
+    return subprocess.Popen(
+        stream_command(model),
+        stdin=subprocess.PIPE,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        cwd=ROOT,
+        env=environment(),
+        bufsize=0,
+    )
+
+
 def test_command_answers_every_line_survives_bad_ones_and_ends_cleanly(saved_bundle, session):
     lines = session_lines(session, 25)
     bad = ["N01,S1,x,0.3,abc,30,100,0.4,0.9,0.3\n", "1,2\n", "N01,S1,y,0.3,nan,30,100,0.4,0.9,0.3\n"]
@@ -79,15 +92,7 @@ def test_command_answers_each_line_while_input_is_open_and_stops_quietly_on_hang
     """A simulator waits for the answer to a stroke: it must come while standard input is still open. A reader
     that goes away (like '| head -3') ends the command quietly with status 0."""
     lines = session_lines(session, 120)
-    process = subprocess.Popen(
-        stream_command(saved_bundle),
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        cwd=ROOT,
-        env=environment(),
-        bufsize=0,
-    )
+    process = stream_process(saved_bundle)
     try:
         process.stdin.write(lines[0].encode())
         for number, line in enumerate(lines[1:4], start=2):
@@ -161,15 +166,7 @@ def test_command_reads_cr_and_crlf_line_ends_like_the_loader(saved_bundle, sessi
 def test_a_line_ended_by_cr_is_answered_at_once(saved_bundle, session):
     """A simulator that ends its lines with CR must not wait for an LF that never comes."""
     lines = [line.rstrip("\n") + "\r" for line in session_lines(session, 5)]
-    process = subprocess.Popen(
-        stream_command(saved_bundle),
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        cwd=ROOT,
-        env=environment(),
-        bufsize=0,
-    )
+    process = stream_process(saved_bundle)
     try:
         process.stdin.write(lines[0].encode())
         for number, line in enumerate(lines[1:], start=2):

@@ -6,21 +6,16 @@ from pathlib import Path
 
 import pytest
 
-from nnfb.cli import build_parser, main
+from nnfb.cli import build_parser
 from nnfb.data import load_strokes
+from tests.conftest import run_cli
 
 SAMPLE_LOG = Path(__file__).resolve().parents[3] / "sample_data" / "raw" / "expert_E03_30hz.csv"
 
 
-def run(capsys, *argv):
-    code = main(list(argv))
-    out, err = capsys.readouterr()
-    return code, out, err
-
-
 def test_strokes_writes_a_table_the_other_commands_read(tmp_path, capsys):
     out = tmp_path / "deep" / "strokes.csv"
-    code, stdout, err = run(capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(out))
+    code, stdout, err = run_cli(capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(out))
     assert code == 0, err
     table = load_strokes(out)
     assert len(table) > 40 and {"participant", "session", "stroke", "time"} <= set(table.frame.columns)
@@ -31,7 +26,9 @@ def test_strokes_writes_a_table_the_other_commands_read(tmp_path, capsys):
 
 
 def test_rate_option_overrides_the_log_rate(tmp_path, capsys):
-    code, stdout, _ = run(capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"), "--rate", "30")
+    code, stdout, _ = run_cli(
+        capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"), "--rate", "30"
+    )
     assert code == 0 and "at 30 Hz" in stdout
 
 
@@ -48,7 +45,7 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, content, extra, match
     log = tmp_path / "bad.csv"
     log.write_text(content)
     out = tmp_path / "out.csv"
-    code, stdout, err = run(capsys, "strokes", "--log", str(log), "--out", str(out), *extra)
+    code, stdout, err = run_cli(capsys, "strokes", "--log", str(log), "--out", str(out), *extra)
     assert code == 2 and stdout == ""
     assert err.count("\n") == 1 and err.startswith("error: ") and match in err
     assert not out.exists()
@@ -57,12 +54,12 @@ def test_bad_input_exits_2_with_one_line(tmp_path, capsys, content, extra, match
 def test_refuses_to_overwrite_the_log(tmp_path, capsys):
     log = tmp_path / "log.csv"
     log.write_bytes(SAMPLE_LOG.read_bytes())
-    code, _, err = run(capsys, "strokes", "--log", str(log), "--out", str(log))
+    code, _, err = run_cli(capsys, "strokes", "--log", str(log), "--out", str(log))
     assert code == 2 and "is the raw log itself" in err
     assert log.read_bytes() == SAMPLE_LOG.read_bytes()
 
 
 def test_a_missing_option_exits_2_and_help_lists_the_command(capsys):
-    code, stdout, err = run(capsys, "strokes", "--log", str(SAMPLE_LOG))
+    code, stdout, err = run_cli(capsys, "strokes", "--log", str(SAMPLE_LOG))
     assert code == 2 and stdout == "" and err.count("\n") == 1 and "--out" in err
     assert "strokes" in build_parser().format_help()

@@ -45,14 +45,6 @@ def db(tmp_path) -> Path:
     return tmp_path / "library" / "sessions.db"
 
 
-@pytest.fixture
-def fast_hashing(monkeypatch):
-    """Password hashes in milliseconds (the stored hash records its cost, so verifying follows it)."""
-    import nnfb.accounts
-
-    monkeypatch.setattr(nnfb.accounts, "SCRYPT_COST", nnfb.accounts.ScryptCost(n=2**4, r=1, p=1))
-
-
 class Clock:
     """A clock the test moves forward (``SessionStore(clock=...)``)."""
 
