@@ -20,19 +20,12 @@ from nnfb.data import check_training_table, load_strokes, validate_frame
 from nnfb.errors import InputError
 from nnfb.limits import MAX_COLUMNS, MAX_VALUE
 from nnfb.schema import Schema
-from tests.conftest import SAMPLE
+from tests.conftest import FEATURES, SAMPLE
 
 
 def test_sample_training_table_loads_with_its_schema():
     table = load_strokes(SAMPLE / "tympanotomy.csv", require_labels=True)
-    assert table.feature_names == (
-        "stroke_length",
-        "drill_speed",
-        "acceleration",
-        "duration",
-        "straightness",
-        "drill_force",
-    )
+    assert table.feature_names == FEATURES
     assert table.schema is not None and table.schema["drill_force"].unit == "N"
     assert set(np.unique(table.labels)) == {0, 1}
     assert table.id_columns == ("participant", "session", "stroke", "time")

@@ -13,6 +13,7 @@ from nnfb.data import load_strokes
 from nnfb.errors import InputError
 from nnfb.results import NOVICE_THRESHOLD
 from nnfb.trajectory import boundary_scores, load_raw_log, log_to_strokes, segment_log, validate_raw_frame
+from tests.conftest import FEATURES
 from tests.nnfb.trajectory._logs import SAMPLE, generator, session
 
 RAW = SAMPLE / "raw"
@@ -24,15 +25,7 @@ def test_the_stroke_table_loads_as_is_with_ids_metrics_and_context(tmp_path):
     extraction = log_to_strokes(log)
     frame = extraction.table.frame
     assert list(frame.columns[:4]) == ["participant", "session", "stroke", "time"]
-    assert extraction.table.feature_names == (
-        "stroke_length",
-        "drill_speed",
-        "acceleration",
-        "duration",
-        "straightness",
-        "drill_force",
-        "magnification",
-    )
+    assert extraction.table.feature_names == (*FEATURES, "magnification")
     assert frame["stroke"].tolist() == [str(i) for i in range(1, len(frame) + 1)]  # ids are text
     assert (np.diff(frame["time"]) > 0).all()
     path = tmp_path / "strokes.csv"
