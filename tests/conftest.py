@@ -47,6 +47,15 @@ def make_table(n: int = 1200, seed: int = 0, n_participants: int = 8) -> StrokeT
     return validate_frame(frame, name="synthetic.csv", content_hash=f"synthetic-{n}-{seed}")
 
 
+def cli_files(folder: Path, table: StrokeTable, session_rows: int) -> tuple[Path, Path]:
+    """``folder/train.csv`` (``table`` as it is) and ``folder/session.csv`` (its first ``session_rows`` strokes
+    without their labels): the command line's inputs."""
+    train, session = folder / "train.csv", folder / "session.csv"
+    table.frame.to_csv(train, index=False)
+    table.frame.drop(columns=["label"]).iloc[:session_rows].to_csv(session, index=False)
+    return train, session
+
+
 def run_cli(capsys, *argv: object) -> tuple[int, str, str]:
     """``python -m nnfb *argv`` in this process (:func:`nnfb.cli.main`): (exit code, standard output, standard
     error). What is about the process itself (start-up, imports, signals, a closed standard output) runs

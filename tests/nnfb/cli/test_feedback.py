@@ -10,16 +10,13 @@ import pytest
 
 from nnfb.cli import main
 from nnfb.results import RECORD_KEYS
-from tests.conftest import run_cli
+from tests.conftest import cli_files, run_cli
 
 
 @pytest.fixture(scope="module")
 def files(tmp_path_factory, small_table):
     folder = tmp_path_factory.mktemp("cli")
-    train = folder / "train.csv"
-    small_table.frame.to_csv(train, index=False)
-    session = folder / "session.csv"
-    small_table.frame.drop(columns=["label"]).iloc[:60].to_csv(session, index=False)
+    train, session = cli_files(folder, small_table, 60)
     return folder, train, session
 
 

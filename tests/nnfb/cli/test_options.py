@@ -22,7 +22,7 @@ import nnfb.bundle
 import nnfb.evaluation
 from nnfb.cli import build_parser, main
 from nnfb.cli.common import PathOption, Real, StoreOnce, Whole
-from tests.conftest import ROOT
+from tests.conftest import ROOT, cli_files
 
 PARSER = build_parser()
 
@@ -213,10 +213,7 @@ CASES = [
 @pytest.fixture(scope="module")
 def files(tmp_path_factory, saved_bundle, small_table):
     folder = tmp_path_factory.mktemp("options")
-    train = folder / "train.csv"
-    small_table.frame.to_csv(train, index=False)
-    session = folder / "session.csv"
-    small_table.frame.drop(columns=["label"]).iloc[:20].to_csv(session, index=False)
+    train, session = cli_files(folder, small_table, 20)
     full = folder / "full"  # a folder that is neither empty nor a bundle
     full.mkdir()
     (full / "notes.txt").write_text("not a model")

@@ -23,16 +23,13 @@ from nnfb.cli import main
 from nnfb.cli.common import check_bundle_destination, check_outputs, terminal_text, write_output
 from nnfb.errors import InputError
 from nnfb.schema import Schema
-from tests.conftest import ROOT, run_cli
+from tests.conftest import ROOT, cli_files, run_cli
 
 
 @pytest.fixture(scope="module")
 def inputs(tmp_path_factory, small_table, saved_bundle):
     folder = tmp_path_factory.mktemp("outputs")
-    train = folder / "train.csv"
-    small_table.frame.to_csv(train, index=False)
-    session = folder / "session.csv"
-    small_table.frame.drop(columns=["label"]).iloc[:30].to_csv(session, index=False)
+    train, session = cli_files(folder, small_table, 30)
     schema = folder / "schema.json"  # found next to train.csv and session.csv by the loader
     Schema.infer(small_table.feature_names).save(schema)
     db = folder / "library.db"

@@ -16,7 +16,7 @@ from nnfb.feedback import generate_feedback
 from nnfb.methods import METHODS, PAPER_METHODS, get_method
 from nnfb.methods.forest_search import StrokeGeometry
 from nnfb.methods.sv import split_vote
-from tests.conftest import make_table
+from tests.conftest import cli_files, make_table
 
 FOREST_METHODS = ("rr", "ri", "sv", "ilp")
 FOREST_PARAMS = {"n_estimators": 15, "max_depth": 5, "min_samples_leaf": 10}
@@ -164,10 +164,7 @@ def test_generate_feedback_runs_every_paper_method(bundle, table) -> None:
 
 
 def test_cli_feedback_with_forest_methods(table, tmp_path, capsys) -> None:
-    train = tmp_path / "train.csv"
-    table.frame.to_csv(train, index=False)
-    session = tmp_path / "session.csv"
-    table.frame.iloc[:30].drop(columns=["label"]).to_csv(session, index=False)
+    train, session = cli_files(tmp_path, table, 30)
     code = main(
         [
             "feedback",
