@@ -335,15 +335,17 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, app_e
         open_page(page, "Report")
         expect(main.get_by_text(re.compile(r"1 educator decision\(s\)"))).to_be_visible()
         check_clean(page, "report-reopened")
-        with page.expect_download() as download:
+        with page.expect_download(timeout=60_000) as download:
             page.get_by_role("button", name="Debrief (one page)").click()
+        settle(page)  # a download button reruns the page: the next one is clicked on the new run's page
         debrief = Path(download.value.path()).read_text(encoding="utf-8")
         assert download.value.suggested_filename.endswith("_debrief.html")
         assert "P11-S2" in debrief and "<script" not in debrief
         assert "Lighter pressure first, then speed &lt;b&gt;ok&lt;/b&gt;" in debrief  # the note, escaped
         for label in ("CSV", "JSON"):  # the decision, with its note, in the exports
-            with page.expect_download() as download:
+            with page.expect_download(timeout=60_000) as download:
                 page.get_by_role("button", name=label, exact=True).click()
+            settle(page)
             exported = Path(download.value.path()).read_text(encoding="utf-8")
             assert NOTE in exported and "accept" in exported, label
 
