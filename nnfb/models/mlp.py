@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -61,7 +61,7 @@ class ExpertNetwork(NetworkParams):
         n_val = len(val_idx)
         generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
         module = _build(X.shape[1], self.hidden_size, generator)
-        optimiser = torch.optim.Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
+        optimiser = Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
         loss_fn = nn.CrossEntropyLoss()
         X_train, y_train = torch.from_numpy(X[train_idx]), torch.from_numpy(y[train_idx])
         X_val, y_val = torch.from_numpy(X[val_idx]), torch.from_numpy(y[val_idx])
@@ -176,6 +176,52 @@ def torch_threads(n: int) -> Iterator[None]:
         yield
     finally:
         torch.set_num_threads(previous)
+
+
+class Adam:
+    """Adam with L2 weight decay: the update of ``torch.optim.Adam`` on CPU (its single-tensor path), written out.
+
+    Constructing ``torch.optim.Adam`` imports ``torch._dynamo``, 1.3–2.8 s on this project's machines, which every
+    first training paid (the dashboard's cold start, ``python -m nnfb train``). The same tensor operations in the
+    same order give the same weights bit for bit (``tests/nnfb/models/test_mlp.py`` compares them).
+    """
+
+    def __init__(
+        self,
+        params: Iterable[nn.Parameter],
+        lr: float,
+        weight_decay: float = 0.0,
+        betas: tuple[float, float] = (0.9, 0.999),
+        eps: float = 1e-8,
+    ) -> None:
+        self.params = list(params)
+        self.lr, self.weight_decay, self.eps = lr, weight_decay, eps
+        self.beta1, self.beta2 = betas
+        self.exp_avgs = [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params]
+        self.exp_avg_sqs = [torch.zeros_like(p, memory_format=torch.preserve_format) for p in self.params]
+        self.steps = 0
+
+    def zero_grad(self) -> None:
+        for param in self.params:
+            param.grad = None
+
+    @torch.no_grad()
+    def step(self) -> None:
+        self.steps += 1
+        step = float(self.steps)  # torch counts steps in a float32 tensor: exact for any count training reaches
+        bias_correction1 = 1 - self.beta1**step
+        bias_correction2_sqrt = (1 - self.beta2**step) ** 0.5
+        step_size = self.lr / bias_correction1
+        for param, exp_avg, exp_avg_sq in zip(self.params, self.exp_avgs, self.exp_avg_sqs, strict=True):
+            grad = param.grad
+            if grad is None:
+                continue
+            if self.weight_decay != 0:
+                grad = grad.add(param, alpha=self.weight_decay)
+            exp_avg.lerp_(grad, 1 - self.beta1)
+            exp_avg_sq.mul_(self.beta2).addcmul_(grad, grad, value=1 - self.beta2)
+            denom = (exp_avg_sq.sqrt() / bias_correction2_sqrt).add_(self.eps)
+            param.addcdiv_(exp_avg, denom, value=-step_size)
 
 
 def _build(n_features: int, hidden_size: int, generator: torch.Generator) -> nn.Sequential:

@@ -96,3 +96,45 @@ def test_bad_hyper_parameters_are_refused_before_training(params, message) -> No
     y = np.repeat([0, 1], 20)
     with pytest.raises(InputError, match=message):
         ExpertNetwork(**params).fit(X, y)
+
+
+@pytest.mark.parametrize("weight_decay", [0.0, 1e-4, 0.05])
+def test_our_adam_trains_the_same_weights_as_torchs_bit_for_bit(weight_decay) -> None:
+    """nnfb.models.mlp.Adam exists only to skip torch.optim's import of torch._dynamo: it must change nothing."""
+    from nnfb.models.mlp import Adam, _build
+
+    rng = np.random.default_rng(3)
+    X = torch.from_numpy(rng.random((300, 6)).astype(np.float32))
+    y = torch.from_numpy((rng.random(300) < 0.5).astype(np.int64))
+    modules = [_build(6, 16, torch.Generator().manual_seed(7)) for _ in range(2)]
+    optimisers = [
+        torch.optim.Adam(modules[0].parameters(), lr=0.01, weight_decay=weight_decay),
+        Adam(modules[1].parameters(), lr=0.01, weight_decay=weight_decay),
+    ]
+    loss_fn = torch.nn.CrossEntropyLoss()
+    for _step in range(120):
+        batch = torch.from_numpy(rng.choice(300, 64, replace=False))
+        for module, optimiser in zip(modules, optimisers, strict=True):
+            optimiser.zero_grad()
+            loss_fn(module(X[batch]), y[batch]).backward()
+            optimiser.step()
+    theirs, ours = (list(m.parameters()) for m in modules)
+    assert all(torch.equal(a, b) for a, b in zip(theirs, ours, strict=True))
+    assert not torch.equal(theirs[0], _build(6, 16, torch.Generator().manual_seed(7))[0].weight)  # it did train
+
+
+def test_training_does_not_import_torch_dynamo() -> None:
+    """The reason for our Adam: a first training must not pay torch._dynamo's import (seconds)."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from nnfb.models.mlp import ExpertNetwork\n"
+        "rng = np.random.default_rng(0)\n"
+        "X = rng.random((200, 6)); y = (X[:, 0] > 0.5).astype(int)\n"
+        "ExpertNetwork(max_epochs=3, random_state=0).fit(X, y)\n"
+        "print('torch._dynamo' in sys.modules)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "False"
