@@ -1,0 +1,271 @@
+"""The Stroke page's parts: which stroke (title, previous/next novice, the stroke picker), and its review — NNFB's
+suggestion and whether it is enough, why the stroke is novice-like, other changes to coach, the other methods side
+by side, the educator's decision, the stroke against experts and novices, and the what-if editor.
+
+The review is a fragment (:data:`FRAGMENT`): every part of it depends on λ (NNFB's suggestion, its alternatives, the
+comparison, the decision form, the profile's target), and nothing outside it does. Moving the sidebar's λ slider
+reruns that fragment only (:func:`ui.state.lambda_changed` targets it while the page shows it), not the sidebar,
+the context and the header: the λ step costs NNFB's few milliseconds and the redraw of the review, not the page's.
+The slider itself is the one place that shows λ besides the review's own caption, so the two never disagree.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+import streamlit as st
+
+from nnfb import NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
+from ui.advice import (
+    DRIVERS_SHOWN,
+    advice_band,
+    alternatives_frame,
+    consequence_lines,
+    drivers_columns,
+    drivers_frame,
+    expert_spreads,
+    show_suggestion,
+)
+from ui.cache import feedback_for, novice_rows, session_probabilities
+from ui.config import MODEL_LABELS, plain_method
+from ui.context import AppContext
+from ui.decisions import decision_panel
+from ui.figures import show_figure
+from ui.keys import Keys
+from ui.state import current_method_params, research_view, select_stroke
+from ui.whatif import render_what_if
+from ui.widgets import (
+    comparison_frame,
+    markdown_safe,
+    metric_delta,
+    ms_text,
+    other_model_probability,
+    plain_caption,
+    session_picker,
+    show_table,
+    stroke_name,
+    wrapped_table,
+)
+
+FRAGMENT = "stroke.review"  # the review's fragment key (st.rerun(FRAGMENT) from a widget callback reruns it)
+
+
+def stroke_header(ctx: AppContext, row: int) -> None:
+    """The title, the session picker, previous/next novice stroke, the stroke picker and where the stroke sits."""
+    session = ctx.session
+    ids = session.stroke_ids()
+    p = session_probabilities(ctx)
+    novices = novice_rows(ctx).tolist()
+    # A stroke id comes from the user's file: in the title only when Markdown cannot turn it into something else.
+    st.title(f"Stroke {stroke_name(ids, row)}")
+    if not markdown_safe(ids[row]):
+        st.text(f"Stroke id: {ids[row]}")
+    session_picker(ctx)
+    previous = [r for r in novices if r < row]
+    following = [r for r in novices if r > row]
+    nav_prev, nav_pick, nav_next = st.columns([1.6, 2.4, 1.6], vertical_alignment="bottom")
+    nav_prev.button(
+        "← Previous novice",
+        key="stroke.prev",
+        disabled=not previous,
+        use_container_width=True,
+        on_click=select_stroke,
+        args=(previous[-1] if previous else row,),
+    )
+    nav_next.button(
+        "Next novice →",
+        key="stroke.next",
+        disabled=not following,
+        use_container_width=True,
+        on_click=select_stroke,
+        args=(following[0] if following else row,),
+    )
+    # The picker mirrors the stored stroke; choosing another one stores it (the callback runs before this script).
+    st.session_state["stroke.pick"] = row
+    nav_pick.selectbox(
+        "Stroke",
+        range(len(session)),
+        key="stroke.pick",
+        format_func=lambda r: f"{ids[r]} — {'novice' if is_novice(p[r]) else 'expert-like'} (confidence {p[r]:.2f})",
+        on_change=lambda: select_stroke(int(st.session_state["stroke.pick"])),
+    )
+    details = [f"session {ctx.session_label}"]
+    for column in ("participant", "time"):
+        value = session.column_or_none(column)[row]
+        if value is not None:
+            details.append(f"{column} {value}{' s' if column == 'time' else ''}")
+    position = f"novice stroke {novices.index(row) + 1} of {len(novices)}" if row in novices else "rated expert-like"
+    plain_caption(" · ".join([position, *details]), details)
+
+
+@st.fragment(key=FRAGMENT)
+def stroke_review(ctx: AppContext, row: int) -> None:
+    """Everything on the Stroke page that depends on λ, as a fragment (see the module's text)."""
+    st.session_state[Keys.LAMBDA_FRAGMENT] = FRAGMENT  # this page's run shows the fragment a λ change reruns
+    # A fragment rerun gets the context of the last full run: λ is read afresh (nothing else changes without one).
+    ctx = replace(ctx, method_params=current_method_params())
+    research = research_view()
+    started = time.perf_counter()
+    nnfb_run = feedback_for(ctx, "nnfb", rows=[row])
+    nnfb_result = nnfb_run.results[0]
+    nnfb_ms = (time.perf_counter() - started) * 1000.0
+    timing = _suggestion(ctx, row, nnfb_result, nnfb_ms, research)
+    spreads = expert_spreads(nnfb_run.settings.get("advice_ranges"))
+    consequences = consequence_lines(nnfb_result, ctx.bundle, spreads)
+    if consequences:
+        st.text("What follows from the change: " + "; ".join(consequences) + ".")
+    if nnfb_result.predicted_novice and nnfb_result.drivers:
+        _why_novice(ctx, nnfb_result, spreads)
+    results = _all_methods(ctx, row, nnfb_result, research, timing, started, nnfb_ms)
+    decision_panel(ctx, row, results)
+    target = _profile(ctx, row, nnfb_run, nnfb_result)
+    st.subheader("What if…")
+    st.caption("Change the metrics by hand (original units) and see how both models rate the stroke.")
+    render_what_if(ctx, row, target)
+    st.caption(f"Methods shown: {', '.join(plain_method(m) for m in ('nnfb', *ctx.methods))}.")
+
+
+def _suggestion(ctx: AppContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> object:
+    """NNFB's suggestion, how it was made and the confidence before → after; returns the timing metric's place."""
+    used = dict(result.params)  # read back from the result: what the search really ran with
+    second = ctx.other_model
+    st.subheader("NNFB's suggestion")
+    show_suggestion(result, float(used.get("lam", float("nan"))))
+    step = f", ε = {used.get('eps', float('nan')):g} (step size)" if research else ""
+    st.caption(
+        f"NNFB ran with λ = {used.get('lam', float('nan')):g} (preference for small changes){step} and at most "
+        f"C = {ctx.settings.max_changes} changed metric(s) within the ranges set on the Tuning page"
+        + (", kept where experts are." if ctx.settings.advice_range == "experts" else ".")
+    )
+    cols = st.columns(3 if second else 2)
+    cols[0].metric(
+        "Confidence (neural network)",
+        f"{result.p_expert_after:.2f}",
+        **metric_delta(
+            result.p_expert_after - result.p_expert_before,
+            f"{result.p_expert_after - result.p_expert_before:+.2f} from {result.p_expert_before:.2f}",
+            unchanged=f"unchanged from {result.p_expert_before:.2f}",
+        ),
+        help="The network's confidence that the stroke is expert-like, before → after the suggested change "
+        f"(calibrated: of the strokes it rates 0.7, about 70 % are expert strokes). From {NOVICE_THRESHOLD:g} on a "
+        "stroke counts as expert-like.",
+    )
+    if second:
+        values = ctx.session.X[row]
+        before, after = other_model_probability(ctx.bundle, np.vstack([values, result.target]), second)
+        cols[1].metric(
+            f"Second opinion ({MODEL_LABELS[second]})",
+            f"{after:.2f}",
+            **metric_delta(
+                after - before, f"{after - before:+.2f} from {before:.2f}", unchanged=f"unchanged from {before:.2f}"
+            ),
+            help="A different model rates the same suggestion: agreement means the advice does not rely on one "
+            "model's quirks.",
+        )
+    timing = cols[-1].empty()
+    timing.metric(
+        "Time for the suggestions", ms_text(nnfb_ms / 1000.0), help="NNFB's suggestion; the other methods follow."
+    )
+    return timing
+
+
+def _why_novice(ctx: AppContext, result: FeedbackResult, spreads: object) -> None:
+    """What holds the stroke back (each metric moved to the experts' median) and NNFB's other changes."""
+    st.subheader("Why this stroke is novice-like")
+    st.caption(
+        "Each metric moved on its own to the experts' median: how much that would add to the network's confidence "
+        "that the stroke is expert-like. The metrics at the top hold the stroke back most. A suggestion never "
+        "changes a frozen metric, so a stroke held back mainly by one cannot be fixed without it."
+    )
+    drivers = drivers_frame(result, ctx.bundle, ctx.settings.frozen, spreads)
+    show_table(drivers.head(DRIVERS_SHOWN), key="stroke.drivers", column_config=drivers_columns())
+    if len(drivers) > DRIVERS_SHOWN:
+        with st.expander(f"Show all {len(drivers)} metrics"):
+            show_table(drivers, key="stroke.drivers_all", column_config=drivers_columns())
+    if drivers.head(DRIVERS_SHOWN)["can it change?"].str.startswith("frozen").any():
+        st.warning(
+            "A frozen metric is among the three that hold this stroke back most: no suggestion may change it. "
+            "Unfreeze it on the Tuning page if the trainee can work on it.",
+            icon=":material/lock:",
+        )
+    st.subheader("Other changes to coach")
+    alternatives = alternatives_frame(result)
+    if len(alternatives):
+        st.caption(
+            "NNFB's best change of each other metric"
+            + (" set" if ctx.settings.max_changes > 1 else "")
+            + ", best first, with the confidence it would give: pick the one that suits the trainee."
+        )
+        wrapped_table(alternatives)
+    else:
+        st.caption("No change of another metric makes this stroke more expert-like within the allowed ranges.")
+
+
+def _all_methods(
+    ctx: AppContext,
+    row: int,
+    nnfb_result: FeedbackResult,
+    research: bool,
+    timing: object,
+    started: float,
+    nnfb_ms: float,
+) -> dict[str, FeedbackResult]:
+    """The chosen baselines next to NNFB (they follow NNFB's suggestion: ILP with C ≥ 2 can take seconds)."""
+    st.subheader("All methods side by side")
+    results = {"nnfb": nnfb_result}
+    if not ctx.methods:
+        st.caption("Choose other methods in the sidebar (*Other methods shown next to NNFB*) to see them here.")
+        return results
+    slow = "ilp" in ctx.methods and ctx.settings.max_changes > 1
+    spinner = "Running the other methods…" + (
+        " The exact forest search (ILP) solves an integer program when C ≥ 2, which can take a few seconds per stroke."
+        if slow
+        else ""
+    )
+    with st.spinner(spinner):
+        baseline_results = feedback_for(ctx, ctx.methods, rows=[row]).results
+    results.update({r.method: r for r in baseline_results})
+    server_ms = (time.perf_counter() - started) * 1000.0
+    timing.metric(  # type: ignore[attr-defined]
+        "Time for the suggestions",
+        ms_text(server_ms / 1000.0),
+        help=f"Time to compute (or fetch) every suggestion on this page after the last change; NNFB's took "
+        f"{ms_text(nnfb_ms / 1000.0)}.",
+    )
+    frame = comparison_frame(ctx, [nnfb_result, *baseline_results], research=research)
+    values = ctx.session.X[row]
+    before = {kind: float(other_model_probability(ctx.bundle, values, kind)[0]) for kind in ctx.bundle.models}
+    st.caption(
+        "Confidence that the stroke as performed is expert-like: "
+        + ", ".join(f"{MODEL_LABELS.get(k, k)} {v:.2f}" for k, v in before.items())
+        + ". Each row is one method's suggestion; the last two columns rate the suggested stroke (0–1) by the neural "
+        "network and, as a second opinion, by the random forest. The sidebar's *Other methods* help gives the "
+        "paper's names."
+    )
+    wrapped_table(frame)  # wrapped: the methods' names and sentences are long for a laptop screen
+    return results
+
+
+def _profile(ctx: AppContext, row: int, run: FeedbackRun, result: FeedbackResult) -> np.ndarray | None:
+    """The stroke against the training distributions, with NNFB's target; returns the target (None: no change)."""
+    from nnfb.plots.session import stroke_profile
+
+    st.subheader("This stroke against experts and novices")
+    target = result.target if result.changes else None
+    band, band_labels = advice_band(run.settings.get("advice_ranges"), ctx.bundle.feature_names)
+    st.caption("The shaded band is the range a suggestion is kept in (the Tuning page lists it).")
+    show_figure(
+        stroke_profile(
+            ctx.session.X[row],
+            ctx.training.X,
+            ctx.training.labels,
+            ctx.bundle.schema,
+            target=target,
+            band=band,
+            band_label=band_labels,
+        ),
+        key="stroke.profile",
+    )
+    return target
