@@ -20,12 +20,10 @@ from __future__ import annotations
 import os
 import tempfile
 from collections.abc import Iterable, Sequence
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import pandas as pd
 import streamlit as st
 
 from nnfb import (
@@ -358,131 +356,3 @@ def nnfb_run(
     )
     store.save_run(session.id, run, actor=actor)
     return run
-
-
-# -- the Sessions page's table ------------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class Rated:
-    """How the current model sees a stored session: rated, or why not."""
-
-    share: float | None  # share of strokes rated novice
-    confidence: float | None  # mean confidence that a stroke is expert-like
-    reason: str = ""  # why it is not rated ("other metrics: magnification")
-
-
-def sessions_frame(
-    sessions: Sequence[StoredSession], ratings: dict[int, tuple[float, float]], reasons: dict[int, str] | None = None
-) -> pd.DataFrame:
-    """The Sessions page's table: one row per stored session. "novice share" comes from the labels when the
-    session has them, else from the model; the model's own rating is shown beside it, and in "current model" why
-    it cannot rate a session (``reasons``: session id → words). Missing numbers are blank cells (the table's
-    placeholder), never "None"."""
-    reasons = reasons or {}
-    rows = []
-    for s in sessions:
-        rated = ratings.get(s.id)
-        share = s.novice_share if s.novice_share is not None else (rated[0] if rated else np.nan)
-        source = "labels" if s.novice_share is not None else ("model" if rated else "")
-        rows.append(
-            {
-                "id": s.id,
-                "trainee": s.trainee or "",
-                "session": s.session,
-                "date": s.date or "",
-                "strokes": s.n_strokes,
-                "novice share": share,
-                "from": source,
-                "rated novice (model)": np.nan if rated is None else rated[0],
-                "confidence (model)": np.nan if rated is None else rated[1],
-                "runs": s.n_runs,
-                "source file": s.source_name,
-                "imported (UTC)": s.imported_at[:19].replace("T", " "),
-                "current model": "" if rated else reasons.get(s.id, "cannot rate it"),
-            }
-        )
-    columns = [
-        "id",
-        "trainee",
-        "session",
-        "date",
-        "strokes",
-        "novice share",
-        "from",
-        "rated novice (model)",
-        "confidence (model)",
-        "runs",
-        "source file",
-        "imported (UTC)",
-        "current model",
-    ]
-    return pd.DataFrame(rows, columns=columns)
-
-
-def sessions_columns() -> dict[str, Any]:
-    """Column formats of :func:`sessions_frame` in ``st.dataframe``."""
-    return {
-        "id": st.column_config.NumberColumn("id", format="%d", width="small"),
-        "novice share": st.column_config.ProgressColumn("novice share", min_value=0.0, max_value=1.0, format="percent"),
-        "rated novice (model)": st.column_config.NumberColumn(format="percent"),
-        "confidence (model)": st.column_config.NumberColumn(
-            format="%.2f", help="Mean confidence that a stroke is expert-like, by the current model (0–1)."
-        ),
-    }
-
-
-def runs_frame(runs: Sequence[StoredRun]) -> pd.DataFrame:
-    """The feedback runs stored for a session, one row each, newest last."""
-    rows = [
-        {
-            "run": r.id,
-            "methods": ", ".join(r.methods),
-            "model": r.model_id or "",
-            "seed": r.seed,
-            "results": r.n_results,
-            "created (UTC)": r.created_at[:19].replace("T", " "),
-        }
-        for r in runs
-    ]
-    return pd.DataFrame(rows, columns=["run", "methods", "model", "seed", "results", "created (UTC)"])
-
-
-def session_details(session: StoredSession) -> None:
-    """An expander with a stored session's file, hash, features, model and feedback runs (user strings as text)."""
-    runs = session_runs(session.id)
-    model = session_model(session.id)
-    with st.expander(f"Details: {len(runs)} stored feedback run(s), {len(decisions(session.id))} decision(s)"):
-        st.text(
-            f"File: {session.source_name}\nContent SHA-256: {session.content_sha256}\nImported: {session.imported_at}\n"
-            f"Metrics: {', '.join(session.feature_names)}\n"
-            + (
-                "Model: " + (model.model_id or model.model_hash or "")
-                if model.status == "stored"
-                else f"Model: {model.message}"
-            )
-        )
-        if runs:
-            st.dataframe(runs_frame(runs), hide_index=True, placeholder="")
-
-
-def filter_frame(frame: pd.DataFrame, text: str) -> pd.DataFrame:
-    """Rows where every word of ``text`` occurs (case-insensitive) in the trainee, session, date or file name."""
-    words = text.lower().split()
-    if not words or frame.empty:
-        return frame
-    haystack = (
-        frame["trainee"].astype(str)
-        + " "
-        + frame["session"].astype(str)
-        + " "
-        + frame["date"].astype(str)
-        + " "
-        + frame["source file"].astype(str)
-        + " #"
-        + frame["id"].astype(str)
-    ).str.lower()
-    keep = np.ones(len(frame), dtype=bool)
-    for word in words:
-        keep &= haystack.str.contains(word, regex=False).to_numpy()
-    return frame[keep].reset_index(drop=True)

@@ -12,7 +12,7 @@ import numpy as np
 import pandas as pd
 
 from nnfb import ModelBundle, StoredSession
-from nnfb.plots.progress import Advice
+from nnfb.plots.progress import Advice, top_advice
 from ui.advice import span_text, value_text
 from ui.widgets import column_title
 
@@ -139,3 +139,39 @@ def _points(change: float) -> str:
     """A change of a share in percentage points, never "−0": ``−12 points``, ``+3 points``, ``no change``."""
     points = int(round(change * 100))
     return f"{points:+d} points".replace("-", "−") if points else "no change"
+
+
+def distinct_labels(sessions: Sequence[StoredSession]) -> list[str]:
+    """The sessions' names as x labels, with the stored id where two share a name (e.g. the same session number in
+    two procedures)."""
+    names = [s.session for s in sessions]
+    return [f"{s.session} (#{s.id})" if names.count(s.session) > 1 else s.session for s in sessions]
+
+
+def advice_table(
+    labels: Sequence[str],
+    sessions: Sequence[StoredSession],
+    counts: Sequence[Mapping[Advice, int]],
+    novices: Sequence[int],
+    feature_labels: Mapping[str, str],
+) -> pd.DataFrame:
+    """Per session: its strokes, how many are rated novice, and the advice NNFB gives most often (with its share of
+    the novice strokes)."""
+    rows = []
+    for label, s, count, n in zip(labels, sessions, counts, novices, strict=True):
+        top = top_advice(count)
+        rows.append(
+            {
+                "session": label,
+                "date": s.date or "",
+                "strokes": s.n_strokes,
+                "rated novice": n,
+                "most frequent advice": ""
+                if top is None
+                else f"{top[0][1]} {feature_labels.get(top[0][0], top[0][0])}",
+                "feature": "" if top is None else top[0][0],
+                "direction": "" if top is None else top[0][1],
+                "of novice strokes": float("nan") if top is None or not n else top[1] / n,
+            }
+        )
+    return pd.DataFrame(rows)
