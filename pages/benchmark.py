@@ -1,27 +1,17 @@
 """Benchmark (research view): the paper's evaluation protocol on the loaded data, with a progress bar; Tables 1–2
-(times in milliseconds) and Figure 4."""
+(times in milliseconds) and Figure 4. The run: :mod:`ui.benchmark`."""
 
 from __future__ import annotations
 
 import streamlit as st
 
-from nnfb import (
-    PAPER_METHODS,
-    InputError,
-    effectiveness_summary,
-    quality_table,
-    results_to_json,
-    run_protocol,
-    table1,
-    table2,
-    training_subset,
-)
+from nnfb import PAPER_METHODS, effectiveness_summary, quality_table, results_to_json, table1, table2
 from nnfb.plots.evaluation import effectiveness_vs_time
-from ui.cache import sample_table
-from ui.config import SAMPLE_DIR, SAMPLE_TRAINING, method_label
+from ui.benchmark import benchmark_tables, run_evaluation
+from ui.config import method_label
 from ui.figures import ms_table, readable_figure4, show_figure
 from ui.frame import page_context
-from ui.widgets import inline_text, show_table
+from ui.widgets import show_table
 
 RESULTS = "benchmark.results"  # list of ProtocolResult, kept for the whole browser session
 
@@ -35,11 +25,7 @@ st.markdown(
     "Each held-out novice retrains every model, so start small."
 )
 
-# The training data chosen in the sidebar first, then the other sample procedures.
-tables = {ctx.source_label: ctx.training}
-for filename, label in SAMPLE_TRAINING.items():
-    if label != ctx.source_label and (SAMPLE_DIR / filename).is_file():
-        tables[label] = sample_table(filename)
+tables = benchmark_tables(ctx)
 with st.form("benchmark.form"):
     chosen = st.multiselect(
         "Data sets",
@@ -90,35 +76,11 @@ if submitted:
     if not chosen or not methods:
         st.error("Choose at least one data set and one method.")
     else:
-        results = []
-        bar = st.progress(0.0, text="Starting…")
-        try:
-            for i, label in enumerate(chosen):
-                # A seeded sample of the table, under the table's own name (Table 2 names its columns by it).
-                table = training_subset(tables[label], int(train_rows) or None, ctx.seed, name=tables[label].name)
-
-                def report(done: int, total: int, message: str, i: int = i, label: str = label) -> None:
-                    share = (i + done / max(total, 1)) / len(chosen)
-                    bar.progress(min(share, 1.0), text=f"{label}: {message} ({done}/{total})")
-
-                results.append(
-                    run_protocol(
-                        table,
-                        test_novices=int(folds),
-                        methods=methods,
-                        settings=ctx.settings,
-                        method_params=ctx.method_params,
-                        max_test_strokes=int(per_novice),
-                        random_state=ctx.seed,
-                        progress=report,
-                    )
-                )
-        except InputError as err:
-            bar.empty()
-            st.error(f"Not run — {inline_text(err)}")
-        else:
-            bar.progress(1.0, text=f"Done in {sum(r.seconds for r in results):.0f} s.")
-            st.session_state[RESULTS] = results
+        done = run_evaluation(
+            ctx, tables, chosen, methods, folds=int(folds), per_novice=int(per_novice), train_rows=int(train_rows)
+        )
+        if done is not None:
+            st.session_state[RESULTS] = done
 
 results = st.session_state.get(RESULTS)
 if not results:

@@ -1,6 +1,6 @@
 """Session: every stroke's confidence (that it is expert-like) over the session, the strokes table with NNFB's
 suggestion and whether it is enough, and a way to open a stroke. A file with several sessions shows one at a time
-(the picker on top)."""
+(the picker on top). The filters and the table: :mod:`ui.session`."""
 
 from __future__ import annotations
 
@@ -9,13 +9,14 @@ import streamlit as st
 
 from nnfb import NOVICE_THRESHOLD
 from nnfb.plots.session import feature_ranges, probability_timeline
-from ui.advice import REACH_FILTERS, REACHES, advice_band, keep_by_reach, reach_label
+from ui.advice import REACHES, advice_band, reach_label
 from ui.cache import feedback_for, session_probabilities
 from ui.figures import show_figure
 from ui.frame import review_context
 from ui.nav import go_to
+from ui.session import column_order, stroke_filters, suggestions_columns, suggestions_table
 from ui.state import select_stroke, selected_stroke
-from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, plain_caption, session_picker, show_table, strokes_frame
+from ui.widgets import plain_caption, session_picker, show_table
 
 ctx = review_context()
 session = ctx.session
@@ -36,33 +37,7 @@ by_row = {r.row: r for r in run.results}
 reach = [reach_label(by_row.get(r)) for r in range(len(session))]
 
 # -- filters --------------------------------------------------------------------------------------------------
-participants = session.column_or_none("participant")
-choices = sorted({p_ for p_ in participants if p_ is not None})
-widths = [1.4, 1.6, 1.6, 2.0] if len(choices) > 1 else [1.4, 1.6, 2.4]
-left, reach_col, *middle, right = st.columns(widths, vertical_alignment="bottom")
-only_novice = left.toggle(
-    "Novice strokes only", key="session.only_novice", help=f"Strokes the model rates below {NOVICE_THRESHOLD:g}."
-)
-keep = novice.copy() if only_novice else np.ones(len(session), dtype=bool)
-by_reach = reach_col.selectbox(
-    "NNFB's suggestion",
-    list(REACH_FILTERS),
-    format_func=REACH_FILTERS.get,
-    key="session.reach",
-    help="Keep the strokes whose suggestion makes them expert-like, or those where it is not enough (no allowed "
-    "change is, or the preference for small changes chose a smaller one).",
-)
-keep &= np.array([keep_by_reach(label, by_reach) for label in reach], dtype=bool)
-if len(choices) > 1:
-    picked = middle[0].multiselect("Participants", choices, key="session.participants", placeholder="All participants")
-    if picked:
-        keep &= np.isin(np.asarray(participants, dtype=object), picked)
-times = session.frame["time"].to_numpy(dtype=float) if "time" in session.frame.columns else None
-if times is not None and len(times) and float(times.min()) < float(times.max()):
-    low, high = float(np.floor(times.min())), float(np.ceil(times.max()))
-    window = right.slider("Time in the session (s)", low, high, (low, high), step=1.0, key="session.time")
-    keep &= (times >= window[0]) & (times <= window[1])
-rows = np.flatnonzero(keep)
+rows, times = stroke_filters(ctx, novice, reach)
 
 a, b, c, d = st.columns(4)
 a.metric("Strokes shown", f"{len(rows):,} of {len(session):,}")
@@ -97,32 +72,16 @@ show_figure(
 )
 
 # -- strokes table with NNFB's suggestion ---------------------------------------------------------------------
-table = strokes_frame(session, ctx.bundle, p, rows)
-place = table.columns.get_loc("rated") + 1
-table.insert(place, "NNFB suggestion", [by_row[int(r)].message if int(r) in by_row else "" for r in rows])
-table.insert(place + 1, "makes it expert-like", [reach[int(r)] for r in rows])
+table = suggestions_table(ctx, p, rows, by_row, reach)
 st.subheader("Strokes")
 st.caption("Click a row to open that stroke. Metrics are in original units.")
-first = ["stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion"]
-columns = [c for c in first if c in table.columns] + [c for c in table.columns if c not in first]
 event = show_table(
     table,
-    column_order=columns,
+    column_order=column_order(table),
     on_select="rerun",
     selection_mode="single-row",
     key="session.table",
-    column_config={
-        CONFIDENCE: st.column_config.ProgressColumn(
-            CONFIDENCE, min_value=0.0, max_value=1.0, format="%.2f", width="small", help=CONFIDENCE_HELP
-        ),
-        "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
-        "makes it expert-like": st.column_config.TextColumn(
-            "makes it expert-like",
-            help="Whether NNFB's suggestion makes the stroke expert-like on the network: yes; no (the closest "
-            "allowed change is not enough, or the preference for small changes chose a smaller one); or no "
-            "change possible. Click the header to sort.",
-        ),
-    },
+    column_config=suggestions_columns(),
 )
 if event.selection.rows:
     select_stroke(int(rows[event.selection.rows[0]]))

@@ -1,0 +1,90 @@
+"""The Session page's parts: the filters over the session's strokes, and the strokes table with NNFB's suggestion
+for every novice stroke and whether it makes the stroke expert-like."""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+import pandas as pd
+import streamlit as st
+
+from nnfb import NOVICE_THRESHOLD, FeedbackResult
+from ui.advice import REACH_FILTERS, keep_by_reach
+from ui.context import AppContext
+from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, strokes_frame
+
+FIRST_COLUMNS = ("stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion")
+
+
+def stroke_filters(ctx: AppContext, novice: np.ndarray, reach: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
+    """The filters (novice only, whether the suggestion is enough, participants, a time window): the rows they
+    keep, and the strokes' times (``None`` without a time column)."""
+    session = ctx.session
+    participants = session.column_or_none("participant")
+    choices = sorted({p_ for p_ in participants if p_ is not None})
+    widths = [1.4, 1.6, 1.6, 2.0] if len(choices) > 1 else [1.4, 1.6, 2.4]
+    left, reach_col, *middle, right = st.columns(widths, vertical_alignment="bottom")
+    only_novice = left.toggle(
+        "Novice strokes only", key="session.only_novice", help=f"Strokes the model rates below {NOVICE_THRESHOLD:g}."
+    )
+    keep = novice.copy() if only_novice else np.ones(len(session), dtype=bool)
+    by_reach = reach_col.selectbox(
+        "NNFB's suggestion",
+        list(REACH_FILTERS),
+        format_func=REACH_FILTERS.get,
+        key="session.reach",
+        help="Keep the strokes whose suggestion makes them expert-like, or those where it is not enough (no allowed "
+        "change is, or the preference for small changes chose a smaller one).",
+    )
+    keep &= np.array([keep_by_reach(label, by_reach) for label in reach], dtype=bool)
+    if len(choices) > 1:
+        picked = middle[0].multiselect(
+            "Participants", choices, key="session.participants", placeholder="All participants"
+        )
+        if picked:
+            keep &= np.isin(np.asarray(participants, dtype=object), picked)
+    times = session.frame["time"].to_numpy(dtype=float) if "time" in session.frame.columns else None
+    if times is not None and len(times) and float(times.min()) < float(times.max()):
+        low, high = float(np.floor(times.min())), float(np.ceil(times.max()))
+        window = right.slider("Time in the session (s)", low, high, (low, high), step=1.0, key="session.time")
+        keep &= (times >= window[0]) & (times <= window[1])
+    return np.flatnonzero(keep), times
+
+
+def suggestions_table(
+    ctx: AppContext,
+    p: np.ndarray,
+    rows: np.ndarray,
+    by_row: Mapping[int, FeedbackResult],
+    reach: Sequence[str],
+) -> pd.DataFrame:
+    """The strokes table of ``rows`` with NNFB's suggestion and whether it makes the stroke expert-like, next to
+    the network's rating."""
+    table = strokes_frame(ctx.session, ctx.bundle, p, rows)
+    place = table.columns.get_loc("rated") + 1
+    table.insert(place, "NNFB suggestion", [by_row[int(r)].message if int(r) in by_row else "" for r in rows])
+    table.insert(place + 1, "makes it expert-like", [reach[int(r)] for r in rows])
+    return table
+
+
+def column_order(table: pd.DataFrame) -> list[str]:
+    """The table's columns with the stroke, its rating and NNFB's suggestion first."""
+    return [c for c in FIRST_COLUMNS if c in table.columns] + [c for c in table.columns if c not in FIRST_COLUMNS]
+
+
+def suggestions_columns() -> dict[str, Any]:
+    """Column formats of :func:`suggestions_table` in ``st.dataframe``."""
+    return {
+        CONFIDENCE: st.column_config.ProgressColumn(
+            CONFIDENCE, min_value=0.0, max_value=1.0, format="%.2f", width="small", help=CONFIDENCE_HELP
+        ),
+        "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
+        "makes it expert-like": st.column_config.TextColumn(
+            "makes it expert-like",
+            help="Whether NNFB's suggestion makes the stroke expert-like on the network: yes; no (the closest "
+            "allowed change is not enough, or the preference for small changes chose a smaller one); or no "
+            "change possible. Click the header to sort.",
+        ),
+    }
