@@ -60,6 +60,9 @@ class ModelSet(Mapping[str, Any]):
             model = self._models[kind] = model.build()
         return model
 
+    def __contains__(self, kind: object) -> bool:
+        return kind in self._models  # without building a deferred model (Mapping's own test would build it)
+
     def __iter__(self) -> Iterator[str]:
         return iter(self._models)
 

@@ -228,3 +228,13 @@ def test_from_files_needs_no_signature_but_every_hash_and_value(small_bundle):
     edited = {**content, "metadata.json": json.dumps(metadata).encode()}
     with pytest.raises(BundleError, match="expert_quantiles of 'stroke_length' must be inside the training range"):
         ModelBundle.from_files({**edited, "manifest.json": build_manifest(edited, b"x" * 32)})
+
+
+def test_asking_whether_a_bundle_has_a_model_kind_does_not_build_it():
+    from nnfb.bundle.core import ModelSet
+    from nnfb.bundle.kinds import Deferred
+
+    built = []
+    models = ModelSet({"forest": Deferred(lambda: built.append("forest") or "a forest")})
+    assert "forest" in models and "nn" not in models and not built
+    assert models["forest"] == "a forest" and built == ["forest"]
