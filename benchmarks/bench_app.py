@@ -10,8 +10,8 @@ Usage (from the repository root)::
    suggestion is on screen; from the server's launch. Twice: cold (an empty model cache: the models train; the
    training time is read from the sidebar), then warm (a restart: the models trained on the sample data are
    loaded from the cache).
-2. λ in the browser (on the warm server): the sidebar's λ slider moved one step with the keyboard (on the Stroke page
-   it reruns the page's review fragment only), the clock stops when the page says "NNFB ran with λ = <new value>"; every step of the grid up (values never computed
+2. λ in the browser (on the warm server): λ moved one step with the keyboard, the clock stops when the page says
+   "NNFB ran with λ = <new value>" and the run has finished; every step of the grid up (values never computed
    before on this server), then back down (values computed before: cached).
 3. Server side: AppTest on the Stroke page, models warm; for each change (λ, C, a bound) the median over
    ``--repeats`` changes of (a) the whole page rerun on the server and (b) the time to compute every suggestion
@@ -124,9 +124,7 @@ def interaction(repeats: int) -> dict[str, dict[str, float]]:
         change()
         at.run()
         assert not at.exception, at.exception
-        measured = ((time.perf_counter() - began) * 1000.0, *server_ms())
-        at.run()  # a λ change reruns the Stroke page's review only; AppTest's tree then lacks the sidebar
-        return measured
+        return ((time.perf_counter() - began) * 1000.0, *server_ms())
 
     lambdas = [0.1, 0.2, 0.5, 0.02, 0.01, 0.005, 0.002, 1.0, 2.0, 0.001, 0.0]
     results: dict[str, list[tuple[float, float, float]]] = {"λ": [], "C (1 ↔ 2)": [], "bound": []}
@@ -191,7 +189,7 @@ def main() -> int:
     os.environ.setdefault("NNFB_APP_TRAIN_ROWS", "10000")  # the default model size
     print(
         "| change | NNFB's new suggestion (median) | all suggestions on the page: NNFB + RR, RI, SV, ILP "
-        "(median / max) | Stroke page rerun on the server (the review fragment for λ; median) |"
+        "(median / max) | whole Stroke page rerun (median) |"
     )
     print("|---|---|---|---|")
     for name, row in interaction(args.repeats).items():

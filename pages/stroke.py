@@ -11,4 +11,4 @@ from ui.stroke import stroke_header, stroke_review
 ctx = review_context()
 row = selected_stroke(ctx)
 stroke_header(ctx, row)
-stroke_review(ctx, row)  # a fragment: a λ change reruns it alone
+stroke_review(ctx, row)

@@ -26,7 +26,6 @@ from streamlit.navigation.page import StreamlitPage
 
 from ui.auth import require_login
 from ui.context import AppContext
-from ui.keys import Keys
 from ui.nav import build_navigation
 from ui.sidebar import render_sidebar
 from ui.state import research_view
@@ -42,7 +41,6 @@ def draw_frame() -> tuple[StreamlitPage, AppContext]:
     # An emoji favicon is drawn locally; a Material one (or a page's icon) is fetched from fonts.gstatic.com, which
     # offline machines cannot reach.
     st.set_page_config(page_title="nnfb — stroke feedback", page_icon="🩺", layout="wide")
-    st.session_state.pop(Keys.LAMBDA_FRAGMENT, None)  # the page sets it again if it shows a λ fragment
     require_login()  # here, not in app.py: a deep link runs this frame without app.py (see the module's text)
     page = build_navigation(research=research_view())
     ctx = render_sidebar()

@@ -50,4 +50,3 @@ class Keys:
     LAST_TRAINING = "_nnfb.last_training"
     LAST_SESSION = "_nnfb.last_session"
     SESSION_KEY = "_nnfb.session_key"  # key of the session reviewed in the latest run
-    LAMBDA_FRAGMENT = "_nnfb.lambda_fragment"  # key of the fragment the page shown reruns on a λ change, if any

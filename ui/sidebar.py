@@ -28,7 +28,7 @@ from ui.config import (
 )
 from ui.context import AppContext, build_context, resolve_model
 from ui.keys import Keys
-from ui.state import applied_model_options, init_state, lambda_changed, research_view, retrain
+from ui.state import applied_model_options, init_state, research_view, retrain
 from ui.uploads import accept_session, session_uploader, training_uploader
 from ui.widgets import inline_text
 
@@ -143,7 +143,6 @@ def _feedback_settings(bar: Any) -> None:
         LAMBDA_CHOICES,
         key=Keys.LAM,
         persist_state=SESSION_SCOPE,
-        on_change=lambda_changed,  # on the Stroke page, reruns its suggestion only
         help="How far a suggestion may move a metric from what the trainee did. At 0, NNFB suggests the value "
         "experts use that makes the stroke most convincingly expert-like. Raise it and the suggested value moves "
         "closer to the trainee's own, even when that is no longer enough to make the stroke expert-like — the "

@@ -10,7 +10,6 @@ from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
 import streamlit as st
-from streamlit.errors import StreamlitAPIException
 
 from nnfb import METHODS, PAPER_METHODS, FeedbackSettings, InputError, ModelBundle, StrokeTable
 from ui.cache import novice_rows
@@ -127,17 +126,6 @@ def set_bounds(bounds: Mapping[str, tuple[float | None, float | None]], frozen: 
     """Replace the per-feature bounds (original units; ``None`` = the schema's bound) and the frozen features."""
     st.session_state[Keys.BOUNDS] = {f: (lo, hi) for f, (lo, hi) in bounds.items()}
     st.session_state[Keys.FROZEN] = sorted(set(frozen))
-
-
-def lambda_changed() -> None:
-    """The sidebar's λ slider moved (its callback): rerun only the fragment of the page shown that depends on λ
-    (the Stroke page's review, :mod:`ui.stroke`), else the whole page, as for any other setting."""
-    fragment = st.session_state.get(Keys.LAMBDA_FRAGMENT)
-    if fragment:
-        try:
-            st.rerun(fragment)
-        except StreamlitAPIException:
-            pass  # the fragment is not on screen any more (its page is being left): the whole page reruns
 
 
 def select_stroke(row: int) -> None:

@@ -2,17 +2,16 @@
 suggestion and whether it is enough, why the stroke is novice-like, other changes to coach, the other methods side
 by side, the educator's decision, the stroke against experts and novices, and the what-if editor.
 
-The review is a fragment (:data:`FRAGMENT`): every part of it depends on λ (NNFB's suggestion, its alternatives, the
-comparison, the decision form, the profile's target), and nothing outside it does. Moving the sidebar's λ slider
-reruns that fragment only (:func:`ui.state.lambda_changed` targets it while the page shows it), not the sidebar,
-the context and the header: the λ step costs NNFB's few milliseconds and the redraw of the review, not the page's.
-The slider itself is the one place that shows λ besides the review's own caption, so the two never disagree.
+Not a fragment, measured: every part of the review depends on λ (NNFB's suggestion, its alternatives, the
+comparison, the decision form, the profile's target), so a λ fragment would hold all of it, and Streamlit 1.68 shows
+a fragment rerun's output when the fragment has finished — the suggestion then waited for the profile chart. With
+the whole page rerun the suggestion is on screen while the rest is still drawn (``BENCHMARKS.md``, Dashboard: 390 ms
+against 1,295 ms, median of 8 λ steps in Chromium, the two versions back to back at load 24).
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import replace
 
 import numpy as np
 import streamlit as st
@@ -33,8 +32,7 @@ from ui.config import MODEL_LABELS, plain_method
 from ui.context import AppContext
 from ui.decisions import decision_panel
 from ui.figures import show_figure
-from ui.keys import Keys
-from ui.state import current_method_params, research_view, select_stroke
+from ui.state import research_view, select_stroke
 from ui.whatif import render_what_if
 from ui.widgets import (
     comparison_frame,
@@ -48,8 +46,6 @@ from ui.widgets import (
     stroke_name,
     wrapped_table,
 )
-
-FRAGMENT = "stroke.review"  # the review's fragment key (st.rerun(FRAGMENT) from a widget callback reruns it)
 
 
 def stroke_header(ctx: AppContext, row: int) -> None:
@@ -100,12 +96,8 @@ def stroke_header(ctx: AppContext, row: int) -> None:
     plain_caption(" · ".join([position, *details]), details)
 
 
-@st.fragment(key=FRAGMENT)
 def stroke_review(ctx: AppContext, row: int) -> None:
-    """Everything on the Stroke page that depends on λ, as a fragment (see the module's text)."""
-    st.session_state[Keys.LAMBDA_FRAGMENT] = FRAGMENT  # this page's run shows the fragment a λ change reruns
-    # A fragment rerun gets the context of the last full run: λ is read afresh (nothing else changes without one).
-    ctx = replace(ctx, method_params=current_method_params())
+    """Everything on the Stroke page below the header: NNFB's suggestion first, drawn before anything else runs."""
     research = research_view()
     started = time.perf_counter()
     nnfb_run = feedback_for(ctx, "nnfb", rows=[row])

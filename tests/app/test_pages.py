@@ -109,14 +109,8 @@ def test_stroke_page_suggestion_reacts_to_lambda_and_c():
     assert not at.exception
     # The caption is read back from the result's recorded parameters, so this proves the search reran with λ = 1.
     assert any(c.value.startswith("NNFB ran with λ = 1 (preference for small changes), ε = ") for c in at.caption)
-    # Only the review (a fragment) reran: AppTest's tree holds what this run drew, and the title and sidebar are not
-    # in it (the browser keeps them). A plain rerun draws the whole page again.
-    assert not at.title and not at.sidebar.select_slider
-    at.run()
-    assert at.title[0].value.startswith("Stroke ") and at.select_slider(key="nnfb.lam").value == 1.0
 
     at.select_slider(key="nnfb.lam").set_value(0.0).run()
-    at.run()
     at.number_input(key="nnfb.max_changes").set_value(3).run()
     assert not at.exception
     table = method_table(at, "stroke.methods")
@@ -198,14 +192,6 @@ def test_uploading_a_session_and_a_bad_file():
     at.button(key="session.open").click().run()
     assert not at.exception
     assert "session Uploaded: mine.csv" in unescaped(at.caption[0].value)
-
-
-def test_a_lambda_change_reruns_the_whole_page_once_the_stroke_page_is_left():
-    at = open_page("pages/stroke.py")
-    at.switch_page("pages/session.py").run()
-    assert not at.exception and at.title[0].value == "Session"
-    at.select_slider(key="nnfb.lam").set_value(0.3).run()
-    assert not at.exception and at.title[0].value == "Session"  # the whole page, not a fragment of another one
 
 
 def test_sidebar_settings_survive_a_page_switch():
