@@ -114,7 +114,7 @@ def interaction(repeats: int) -> dict[str, dict[str, float]]:
     from ui import cache
 
     def server_ms() -> tuple[float, float]:
-        metric = next(m for m in at.metric if m.label == "Server time for the suggestions")
+        metric = next(m for m in at.metric if m.label == "Time for the suggestions")
         nnfb = re.search(r"NNFB's took (\d+) ms", metric.help or "")
         return float(metric.value.split()[0]), float(nnfb.group(1)) if nnfb else float("nan")
 
