@@ -20,7 +20,8 @@ import warnings
 from collections.abc import Sequence
 from typing import NoReturn
 
-from nnfb.cli.common import StoreOnce, silence_stdout, terminal_text
+from nnfb.cli.options import StoreOnce
+from nnfb.cli.outputs import silence_stdout, terminal_text
 from nnfb.errors import InputError, NNFBError
 from nnfb.version import __version__
 

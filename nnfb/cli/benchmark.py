@@ -15,20 +15,9 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli import COMMANDS
-from nnfb.cli.common import (
-    INPUT_FILE,
-    LAMBDA,
-    MAX_CHANGES,
-    OUTPUT_FILE,
-    SEED,
-    Whole,
-    check_inputs,
-    check_outputs,
-    library_paths,
-    limit_torch_threads,
-    table_inputs,
-    write_output,
-)
+from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, table_inputs
+from nnfb.cli.options import INPUT_FILE, LAMBDA, MAX_CHANGES, OUTPUT_FILE, SEED, Whole
+from nnfb.cli.outputs import check_outputs, write_output
 
 if TYPE_CHECKING:
     from tqdm import tqdm

@@ -15,7 +15,9 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.common import OUTPUT_FILE, add_method_options, add_session_source, read_feedback_inputs, write_output
+from nnfb.cli.inputs import read_feedback_inputs
+from nnfb.cli.options import OUTPUT_FILE, add_method_options, add_session_source
+from nnfb.cli.outputs import write_output
 
 if TYPE_CHECKING:
     import numpy as np

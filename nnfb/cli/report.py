@@ -15,16 +15,9 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.common import (
-    INPUT_FILE,
-    OUTPUT_FILE,
-    Whole,
-    add_method_options,
-    add_session_source,
-    check_small_file,
-    read_feedback_inputs,
-    write_output,
-)
+from nnfb.cli.inputs import check_small_file, read_feedback_inputs
+from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, Whole, add_method_options, add_session_source
+from nnfb.cli.outputs import write_output
 from nnfb.errors import InputError
 from nnfb.text import quote
 

@@ -30,7 +30,7 @@ import re
 import unicodedata
 from typing import Any
 
-from nnfb.cli.common import INPUT_FILE
+from nnfb.cli.options import INPUT_FILE
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv, to_json
 from nnfb.store import DB_ENV, Actor, SessionStore, StoredSession, decisions_csv, default_db_path

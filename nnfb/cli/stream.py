@@ -22,19 +22,9 @@ from collections.abc import Iterator
 from typing import BinaryIO
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.common import (
-    Real,
-    add_constraint_options,
-    add_model_source,
-    check_inputs,
-    get_bundle,
-    load_bundle,
-    model_kinds_for,
-    nnfb_params,
-    parse_settings,
-    silence_stdout,
-    terminal_text,
-)
+from nnfb.cli.inputs import check_inputs, get_bundle, load_bundle, model_kinds_for, nnfb_params, parse_settings
+from nnfb.cli.options import Real, add_constraint_options, add_model_source
+from nnfb.cli.outputs import silence_stdout, terminal_text
 from nnfb.errors import InputError
 
 # The stream's longest line (nnfb.stream.MAX_LINE_LENGTH; repeated here so that '--help' does not import it).

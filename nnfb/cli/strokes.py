@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 from nnfb.cli import warn
-from nnfb.cli.common import check_outputs
+from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
 

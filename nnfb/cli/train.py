@@ -11,21 +11,9 @@ import sys
 from typing import Any
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.common import (
-    INPUT_FILE,
-    OUTPUT_DIR,
-    SEED,
-    SEED_MAX,
-    Whole,
-    check_bundle_destination,
-    check_inputs,
-    limit_torch_threads,
-    save_bundle,
-    shown_path,
-    table_inputs,
-    terminal_text,
-    write_stdout,
-)
+from nnfb.cli.inputs import check_inputs, limit_torch_threads, table_inputs
+from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED, SEED_MAX, Whole
+from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
 
 HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)

@@ -3,8 +3,8 @@ for its type: exit status 2, exactly one line on stderr starting "error: ", noth
 nothing trained or run. A new option cannot be forgotten: one whose kind this test does not know fails
 ``test_every_option_has_a_known_kind``.
 
-Kinds: range-checked numbers (:class:`~nnfb.cli.common.Whole`, :class:`~nnfb.cli.common.Real`: NaN, infinities,
-out of range, not a number), paths (:class:`~nnfb.cli.common.PathOption`: missing, a folder, an input as an output,
+Kinds: range-checked numbers (:class:`~nnfb.cli.options.Whole`, :class:`~nnfb.cli.options.Real`: NaN, infinities,
+out of range, not a number), paths (:class:`~nnfb.cli.options.PathOption`: missing, a folder, an input as an output,
 a model bundle's file, a session library, /dev/null as a model folder...), choices, flags, and free text (its bad
 values listed in :data:`TEXT`).
 """
@@ -21,7 +21,7 @@ import pytest
 import nnfb.bundle
 import nnfb.evaluation
 from nnfb.cli import build_parser, main
-from nnfb.cli.common import PathOption, Real, StoreOnce, Whole
+from nnfb.cli.options import PathOption, Real, StoreOnce, Whole
 from tests.conftest import ROOT
 
 PARSER = build_parser()

@@ -20,7 +20,7 @@ import nnfb.bundle
 import nnfb.files
 from nnfb.bundle import ModelBundle
 from nnfb.cli import main
-from nnfb.cli.common import check_bundle_destination, check_outputs, terminal_text, write_output
+from nnfb.cli.outputs import check_bundle_destination, check_outputs, terminal_text, write_output
 from nnfb.errors import InputError
 from nnfb.schema import Schema
 from tests.conftest import ROOT
