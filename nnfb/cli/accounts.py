@@ -20,7 +20,7 @@ import getpass
 import sys
 
 from nnfb.accounts import ROLES, check_username
-from nnfb.cli.sessions import say, terminal_json, terminal_text
+from nnfb.cli.library_text import say, terminal_json, terminal_text
 from nnfb.errors import InputError
 from nnfb.store import DB_ENV, SessionStore, default_db_path
 from nnfb.text import quote

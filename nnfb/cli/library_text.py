@@ -1,0 +1,53 @@
+"""What the session library's commands (``sessions``, ``accounts``) print: terminal-safe text and JSON, tables.
+
+Ids, names and notes come from users and files; printed as they are, an escape sequence in one would be obeyed by
+the terminal. Every line these commands compose goes through :func:`say` (or :func:`terminal_json`), and a table's
+cells through :func:`terminal_text`.
+"""
+
+from __future__ import annotations
+
+import re
+import unicodedata
+from typing import Any
+
+from nnfb.export import to_json
+
+# Every character that may be a control or format character (C0, DEL, and anything outside ASCII); the
+# categories are checked per match, so plain ASCII text passes at the speed of the regular expression.
+_SUSPECT = re.compile(r"[^\x20-\x7e]")
+
+
+def _unsafe(ch: str) -> bool:
+    return unicodedata.category(ch) in ("Cc", "Cf")
+
+
+def terminal_text(value: object) -> str:
+    """``value`` as text safe for a terminal: control and format characters (ESC, CR, bidi overrides…) escaped."""
+    return _SUSPECT.sub(lambda m: ascii(m[0])[1:-1] if _unsafe(m[0]) else m[0], str(value))
+
+
+def _json_escape(ch: str) -> str:
+    code = ord(ch)
+    if code > 0xFFFF:  # as a UTF-16 surrogate pair, the way JSON spells characters beyond the BMP
+        code -= 0x10000
+        return f"\\u{0xD800 + (code >> 10):04x}\\u{0xDC00 + (code & 0x3FF):04x}"
+    return f"\\u{code:04x}"
+
+
+def terminal_json(value: Any) -> str:
+    """Strict JSON with every control or format character inside strings written as a ``\\u`` escape."""
+    return _SUSPECT.sub(lambda m: _json_escape(m[0]) if m[0] != "\n" and _unsafe(m[0]) else m[0], to_json(value))
+
+
+def say(text: str) -> None:
+    """Print lines we composed; any control character left in them is escaped (newlines separate lines)."""
+    print("\n".join(terminal_text(line) for line in text.split("\n")))
+
+
+def column_table(rows: list[dict[str, str]], columns: tuple[str, ...]) -> str:
+    """``rows`` as left-aligned columns under a header line of ``columns`` (cells already terminal-safe)."""
+    widths = {c: max(len(c), *(len(r[c]) for r in rows)) for c in columns}
+    lines = ["  ".join(c.ljust(widths[c]) for c in columns)]
+    lines += ["  ".join(r[c].ljust(widths[c]) for c in columns) for r in rows]
+    return "\n".join(line.rstrip() for line in lines)
