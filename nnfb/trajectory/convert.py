@@ -13,7 +13,8 @@ from nnfb.export import frame_to_csv
 from nnfb.text import quote
 from nnfb.trajectory.log import RawLog
 from nnfb.trajectory.metrics import FEATURES
-from nnfb.trajectory.segment import SegmentationParams, SegmentedStroke, segment_log
+from nnfb.trajectory.segment import SegmentedStroke, segment_log
+from nnfb.trajectory.windows import SegmentationParams
 
 # Digits written per column (the sample tables' precision, one more where it costs nothing).
 DECIMALS = {

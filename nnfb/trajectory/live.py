@@ -46,7 +46,8 @@ from nnfb.trajectory.log import (
     TIME,
 )
 from nnfb.trajectory.metrics import FEATURES
-from nnfb.trajectory.segment import SegmentationParams, SegmentedStroke, StreamSegmenter
+from nnfb.trajectory.segment import SegmentedStroke, StreamSegmenter
+from nnfb.trajectory.windows import SegmentationParams
 
 # A decimal number as CSV writes it (ASCII digits, optional sign, point and exponent).
 _DECIMAL = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?", re.ASCII)
