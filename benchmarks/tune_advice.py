@@ -33,7 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
-from nnfb.evaluation.protocol import FoldOptions, evaluate_fold  # noqa: E402
+from nnfb.evaluation.steps import FoldOptions, evaluate_fold  # noqa: E402
 from nnfb.methods.nnfb import NNFB  # noqa: E402
 
 WEIGHT_DECAYS = (1e-5, 1e-4, 1e-3, 3e-3)

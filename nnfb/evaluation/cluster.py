@@ -4,7 +4,7 @@ How the work divides, per fold: two training tasks that run at once — the bund
 evaluation classifiers; per method, search tasks over parts of the test strokes (about ``chunk_strokes`` each,
 cut only at multiples of the method's ``batch_block``), which start as soon as the bundle is trained; and one
 scoring task per method, which joins its parts in stroke order. Every task is a step of
-:mod:`nnfb.evaluation.protocol`, so the numbers are the ones :func:`~nnfb.evaluation.protocol.evaluate_fold`
+:mod:`nnfb.evaluation.steps`, so the numbers are the ones :func:`~nnfb.evaluation.steps.evaluate_fold`
 computes locally with the same seed; only the timings differ. With 3 folds and 6 methods there are some
 3 × (2 + 6 × (parts + 1)) tasks, so more workers than folds still help.
 
@@ -30,7 +30,8 @@ from typing import TYPE_CHECKING, Any
 from nnfb.data import StrokeTable
 from nnfb.errors import InputError
 from nnfb.evaluation.parallel import Progress, limited_threads
-from nnfb.evaluation.protocol import (
+from nnfb.evaluation.results import FoldResult
+from nnfb.evaluation.steps import (
     FoldOptions,
     assemble_fold,
     fold_kinds,
@@ -41,7 +42,6 @@ from nnfb.evaluation.protocol import (
     train_fold_classifiers,
     train_fold_models,
 )
-from nnfb.evaluation.results import FoldResult
 from nnfb.text import quote
 from nnfb.version import __version__
 

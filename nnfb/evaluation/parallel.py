@@ -12,7 +12,7 @@ from nnfb.data import StrokeTable
 from nnfb.evaluation.results import FoldResult
 
 if TYPE_CHECKING:
-    from nnfb.evaluation.protocol import FoldOptions
+    from nnfb.evaluation.steps import FoldOptions
     from nnfb.methods import FeedbackMethod
 
 Progress = Callable[[int, int, str], None]
@@ -20,7 +20,7 @@ Progress = Callable[[int, int, str], None]
 
 
 class FoldRunner(Protocol):
-    """What :func:`parallel_folds` runs per novice: :func:`nnfb.evaluation.protocol.evaluate_fold`."""
+    """What :func:`parallel_folds` runs per novice: :func:`nnfb.evaluation.steps.evaluate_fold`."""
 
     def __call__(
         self,

@@ -9,7 +9,7 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from nnfb.evaluation.protocol import (
+from nnfb.evaluation.steps import (
     FoldOptions,
     assemble_fold,
     evaluate_fold,

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-import nnfb.evaluation.protocol as protocol
+import nnfb.evaluation.steps as protocol
 from nnfb.constraints import FeedbackSettings
 from nnfb.errors import InputError
 from nnfb.evaluation import CLASSIFIERS, FoldOptions, resolve_methods, run_protocol, tables_markdown
