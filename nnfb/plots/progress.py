@@ -15,7 +15,7 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from nnfb.errors import InputError
-from nnfb.plots.session import EXPERT_COLOR, NOVICE_COLOR, safe_text
+from nnfb.plots.style import EXPERT_COLOR, NOVICE_COLOR, safe_text
 from nnfb.results import FeedbackResult
 
 Advice = tuple[str, str]  # (feature, "increase" | "decrease")

@@ -10,37 +10,28 @@ Plotly renders a subset of HTML tags in titles, labels and hover text; an escape
 
 from __future__ import annotations
 
-import html
 import math
 from collections.abc import Sequence
 
 import numpy as np
 import plotly.graph_objects as go
-from plotly.subplots import make_subplots
 
 from nnfb.errors import InputError
-from nnfb.schema import FeatureSpec, Schema
+from nnfb.plots.style import (
+    BAND_COLOR,
+    EXPERT_COLOR,
+    NOVICE_COLOR,
+    SESSION_COLOR,
+    TARGET_COLOR,
+    feature_title,
+    panel_grid,
+    safe_text,
+)
+from nnfb.schema import Schema
 
-EXPERT_COLOR = "#1b7837"
-NOVICE_COLOR = "#c51b7d"
-SESSION_COLOR = "#2c7fb8"
-TARGET_COLOR = "#e08214"
-BAND_COLOR = "rgba(27, 120, 55, 0.18)"
 # Violins of a 60K-stroke training table would embed every value in the figure; a fixed-size sample drawn with a
 # fixed local generator keeps the figure small and identical from run to run.
 MAX_DISTRIBUTION_POINTS = 2000
-_COLUMNS = 3
-
-
-def safe_text(value: object) -> str:
-    """``value`` as text Plotly shows literally: tags and entities escaped, so ``<b>`` is not bold."""
-    return html.escape(str(value), quote=False)
-
-
-def feature_title(spec: FeatureSpec) -> str:
-    """``drill force (N)``, escaped for Plotly."""
-    unit = f" ({spec.unit})" if spec.unit else ""
-    return safe_text(spec.label + unit)
 
 
 def probability_timeline(
@@ -156,7 +147,7 @@ def feature_ranges(
     ids = None if stroke_ids is None else np.asarray([safe_text(s) for s in stroke_ids], dtype=object)
     if ids is not None and ids.size != session_X.shape[0]:
         raise InputError(f"feature_ranges: {session_X.shape[0]} session strokes but {ids.size} stroke ids.")
-    fig, positions = _grid([feature_title(s) for s in specs], row_height=250)
+    fig, positions = panel_grid([feature_title(s) for s in specs], row_height=250)
     for j, (row, col) in enumerate(positions):
         first = j == 0
         if bands is not None:
@@ -240,7 +231,7 @@ def stroke_profile(
     }
     bands = None if band is None else _bands(band, training_X, expert, m)
     labels = _band_labels(band_label, m)
-    fig, positions = _grid([feature_title(s) for s in specs], row_height=250)
+    fig, positions = panel_grid([feature_title(s) for s in specs], row_height=250)
     for j, (row, col) in enumerate(positions):
         first = j == 0
         if bands is not None:
@@ -355,30 +346,6 @@ def _bands(band, training_X: np.ndarray, expert: np.ndarray, m: int) -> tuple[np
 
     q = DEFAULT_EXPERT_QUANTILE
     return np.quantile(training_X[expert], q, axis=0), np.quantile(training_X[expert], 1 - q, axis=0)
-
-
-def _grid(titles: list[str], row_height: int) -> tuple[go.Figure, list[tuple[int, int]]]:
-    """A grid of ``len(titles)`` panels, each with its own y axis; returns the figure and (row, col) per panel."""
-    n = len(titles)
-    if n == 0:
-        fig = go.Figure()
-        fig.add_annotation(text="No features to show.", showarrow=False, x=0.5, y=0.5, xref="paper", yref="paper")
-        fig.update_layout(template="plotly_white", height=200)
-        return fig, []
-    cols = min(_COLUMNS, n)
-    rows = math.ceil(n / cols)
-    # make_subplots requires vertical_spacing <= 1 / (rows - 1); keep gaps a constant ~70 px whatever the count.
-    total = row_height * rows + 100
-    spacing = min(70 / total, 1 / max(rows - 1, 1) * 0.9) if rows > 1 else 0.0
-    fig = make_subplots(rows=rows, cols=cols, subplot_titles=titles, vertical_spacing=spacing, horizontal_spacing=0.08)
-    fig.update_layout(
-        height=total,
-        template="plotly_white",
-        margin={"l": 50, "r": 20, "t": 80, "b": 60},
-        # Below the panels: above them it collides with the figure title on narrow screens and paper.
-        legend={"orientation": "h", "yanchor": "top", "y": -20 / total, "xanchor": "center", "x": 0.5},
-    )
-    return fig, [(k // cols + 1, k % cols + 1) for k in range(n)]
 
 
 def _matrix(X: np.ndarray, m: int, name: str) -> np.ndarray:

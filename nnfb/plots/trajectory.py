@@ -18,7 +18,7 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.colors import sample_colorscale
 
-from nnfb.plots.session import safe_text
+from nnfb.plots.style import safe_text
 from nnfb.results import NOVICE_THRESHOLD
 
 # Red (novice) → yellow (at the threshold) → green (expert); the middle stop is moved to the threshold.

@@ -15,9 +15,9 @@ from nnfb.plots.session import (
     MAX_DISTRIBUTION_POINTS,
     feature_ranges,
     probability_timeline,
-    safe_text,
     stroke_profile,
 )
+from nnfb.plots.style import safe_text
 from nnfb.schema import FeatureSpec, Schema
 
 HOSTILE = ('=HYPERLINK("http://x")', "<script>alert(1)</script>", "+1", "@SUM(A1)", "<b>bold</b>&amp;")
