@@ -18,11 +18,11 @@ from nnfb.data import StrokeTable
 from nnfb.errors import InputError
 from nnfb.feedback import check_session, generate_feedback
 from nnfb.methods import METHODS
-from nnfb.report.checks import HistoryItem, _check_date, _check_decisions, _check_run, _check_scope, _session_point
-from nnfb.report.command import _source_warnings
-from nnfb.report.inputs import MAX_NOTE, PRIMARY_METHOD, ReportSource, StrokeDecision, _text_input
+from nnfb.report.checks import HistoryItem, check_date, check_decisions, check_run, check_scope, session_point
+from nnfb.report.command import source_warnings
+from nnfb.report.inputs import MAX_NOTE, PRIMARY_METHOD, ReportSource, StrokeDecision, text_input
 from nnfb.report.model import Report
-from nnfb.report.parts import _debrief, _expert_ranges, _settings, _strokes_frame, _summary
+from nnfb.report.parts import build_debrief, build_expert_ranges, build_settings, build_strokes_frame, build_summary
 from nnfb.results import FeedbackRun
 from nnfb.text import quote
 
@@ -67,24 +67,26 @@ def build_report(
         )
     if training is not None and not training.has_labels:
         raise InputError(f"Reference table {quote(training.name)} has no 'label' column; expert ranges need labels.")
-    groups = _check_scope(session, all_sessions)
-    _check_run(bundle, session, run)
-    note = _text_input(note, "The educator's note", MAX_NOTE)
-    session_date = _check_date(session_date)
-    points = tuple(_session_point(item) for item in history)
+    groups = check_scope(session, all_sessions)
+    check_run(bundle, session, run)
+    note = text_input(note, "The educator's note", MAX_NOTE)
+    session_date = check_date(session_date)
+    points = tuple(session_point(item) for item in history)
     methods = tuple(run.settings.get("methods") or dict.fromkeys(r.method for r in run.results))
     primary = PRIMARY_METHOD if PRIMARY_METHOD in methods else (methods[0] if methods else PRIMARY_METHOD)
-    chosen = _check_decisions(tuple(decisions), session, run, bundle.schema)
+    chosen = check_decisions(tuple(decisions), session, run, bundle.schema)
     kind = METHODS[primary].model_kind if primary in METHODS else "nn"
     kind = kind if kind in bundle.models else "nn"
     p_expert = bundle.expert_probability(session.X, kind=kind) if len(session) else np.empty(0)
-    strokes = _strokes_frame(session, p_expert)
+    strokes = build_strokes_frame(session, p_expert)
     scope = "trainee" if all_sessions else "session"
-    settings, constraints_ranges = _settings(bundle, session, run, training, primary, methods, scope, groups, source)
-    ranges = _expert_ranges(bundle, constraints_ranges)
-    summary = _summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
-    debrief = _debrief(summary, run, primary, ranges, chosen, points, note, session_date)
-    warnings = tuple(dict.fromkeys((*run.warnings, *session.warnings, *_source_warnings(settings))))
+    settings, constraints_ranges = build_settings(
+        bundle, session, run, training, primary, methods, scope, groups, source
+    )
+    ranges = build_expert_ranges(bundle, constraints_ranges)
+    summary = build_summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
+    debrief = build_debrief(summary, run, primary, ranges, chosen, points, note, session_date)
+    warnings = tuple(dict.fromkeys((*run.warnings, *session.warnings, *source_warnings(settings))))
     return Report(
         summary,
         tuple(run.results),

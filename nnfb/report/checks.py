@@ -22,7 +22,7 @@ from nnfb.text import quote
 HistoryItem = SessionPoint | tuple[str, str | None, float] | Mapping[str, Any]
 
 
-def _check_scope(session: StrokeTable, all_sessions: bool) -> tuple[Any, ...]:
+def check_scope(session: StrokeTable, all_sessions: bool) -> tuple[Any, ...]:
     groups = table_sessions(session)
     if len(groups) <= 1:
         return groups
@@ -42,7 +42,7 @@ def _check_scope(session: StrokeTable, all_sessions: bool) -> tuple[Any, ...]:
     return groups
 
 
-def _check_run(bundle: ModelBundle, session: StrokeTable, run: FeedbackRun) -> None:
+def check_run(bundle: ModelBundle, session: StrokeTable, run: FeedbackRun) -> None:
     run_model = run.settings.get("model_id")
     if run_model is not None and str(run_model) != bundle.model_id:
         raise InputError(
@@ -64,7 +64,7 @@ def _check_run(bundle: ModelBundle, session: StrokeTable, run: FeedbackRun) -> N
         )
 
 
-def _check_date(text: str | None) -> str | None:
+def check_date(text: str | None) -> str | None:
     if text is None or text == "":
         return None
     try:
@@ -75,7 +75,7 @@ def _check_date(text: str | None) -> str | None:
         ) from None
 
 
-def _session_point(item: HistoryItem) -> SessionPoint:
+def session_point(item: HistoryItem) -> SessionPoint:
     if isinstance(item, SessionPoint):
         return item
     if isinstance(item, Mapping):
@@ -91,7 +91,7 @@ def _session_point(item: HistoryItem) -> SessionPoint:
     return SessionPoint(name, date, value)
 
 
-def _check_decisions(
+def check_decisions(
     decisions: Sequence[StrokeDecision], session: StrokeTable, run: FeedbackRun, schema: Schema
 ) -> tuple[StrokeDecision, ...]:
     """The decisions with stroke ids and units filled in, in row order; refuses any that does not fit."""

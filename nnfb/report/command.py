@@ -78,7 +78,7 @@ def _command_seed(settings: Mapping[str, Any]) -> int:
     return int(settings.get("random_state") or 0)
 
 
-def _source_warnings(settings: Mapping[str, Any]) -> list[str]:
+def source_warnings(settings: Mapping[str, Any]) -> list[str]:
     source = settings.get("source") or {}
     seed, model_seed = settings.get("random_state"), source.get("model_seed")
     if source.get("model_dir") or model_seed is None or seed is None or int(seed) == int(model_seed):

@@ -47,7 +47,7 @@ class StrokeDecision:
             raise InputError(f"A decision's row must be a whole number, got {quote(self.row)}.")
         object.__setattr__(self, "row", int(self.row))
         object.__setattr__(self, "changes", tuple(self.changes))
-        object.__setattr__(self, "note", _text_input(self.note, "A decision's note"))
+        object.__setattr__(self, "note", text_input(self.note, "A decision's note"))
         if self.action == "edit":
             if not self.changes:
                 raise InputError("An edit needs the educator's change: at least one (feature, from, to).")
@@ -164,7 +164,7 @@ class ReportSource:
         }
 
 
-def _text_input(value: Any, what: str, limit: int | None = None) -> str:
+def text_input(value: Any, what: str, limit: int | None = None) -> str:
     """A plain-text input (a note): text, no NUL, at most ``limit`` characters; ``None`` is empty."""
     if value is None:
         return ""

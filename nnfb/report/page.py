@@ -26,13 +26,13 @@ from nnfb.report.page_views import (
     ValueCell,
 )
 from nnfb.report.page_words import (
-    _pct,
-    _prob,
-    _text,
+    as_text,
     decision_cell,
     method_name,
     outcome_words,
+    percent,
     percentile_span,
+    probability,
     range_source,
     wording_for,
 )
@@ -58,10 +58,10 @@ def page_view(report: Report) -> PageView:
         cards=_cards(report),
         sessions=tuple(
             SessionRow(
-                _text(i.participant) or "–",
-                _text(i.session) or "–",
+                as_text(i.participant) or "–",
+                as_text(i.session) or "–",
                 i.n_strokes,
-                f"{i.n_novice} ({_pct(i.novice_share)})",
+                f"{i.n_novice} ({percent(i.novice_share)})",
             )
             for i in s.session_list
         )
@@ -89,7 +89,7 @@ def page_view(report: Report) -> PageView:
             for o in s.outcomes
         ),
         advice=tuple(
-            AdviceLine(f"{max(a.share, 0.01) * 100:.0f}", a.text, _pct(a.share), a.count) for a in s.advice[:8]
+            AdviceLine(f"{max(a.share, 0.01) * 100:.0f}", a.text, percent(a.share), a.count) for a in s.advice[:8]
         ),
         ranges_note=_ranges_note(report),
         has_time=has_time,
@@ -97,7 +97,7 @@ def page_view(report: Report) -> PageView:
         strokes=strokes,
         settings=_settings(st),
         ranges=_range_rows(report, wording),
-        command=_text(st.get("command")),
+        command=as_text(st.get("command")),
         warnings=report.warnings,
         version=__version__,
     )
@@ -110,7 +110,7 @@ def _meta(report: Report) -> str:
         when = f" · strokes from {s.time_start:.1f} s to {s.time_end:.1f} s"
     return (
         f"Session file {s.session_name}{when} · generated {s.generated_at} · model "
-        f"{_text(report.settings.get('model_id'))} · nnfb {_text(report.settings.get('nnfb_version'))}"
+        f"{as_text(report.settings.get('model_id'))} · nnfb {as_text(report.settings.get('nnfb_version'))}"
     )
 
 
@@ -120,16 +120,18 @@ def _cards(report: Report) -> tuple[tuple[str, str], ...]:
         ("Participant", ", ".join(s.participants) or "–"),
         ("Sessions" if s.scope == "trainee" else "Session", ", ".join(s.sessions) or "–"),
         ("Strokes", str(s.n_strokes)),
-        ("Rated novice", f"{s.n_novice} ({_pct(s.novice_share)})"),
+        ("Rated novice", f"{s.n_novice} ({percent(s.novice_share)})"),
     ]
     if s.n_labelled_novice is not None:
         cards.append(("Labelled novice", str(s.n_labelled_novice)))
     if s.time_start is not None and s.time_end is not None and s.scope == "session":
         cards.append(("Duration", f"{s.time_end - s.time_start:.0f} s"))
     primary = method_name(s.primary_method)
-    cards.append((f"Confidence with {primary}", f"{_prob(s.mean_p_expert_before)} → {_prob(s.mean_p_expert_after)}"))
+    cards.append(
+        (f"Confidence with {primary}", f"{probability(s.mean_p_expert_before)} → {probability(s.mean_p_expert_after)}")
+    )
     if s.n_searched:
-        cards.append(("Reach expert", f"{s.n_reached} of {s.n_searched} ({_pct(s.n_reached / s.n_searched)})"))
+        cards.append(("Reach expert", f"{s.n_reached} of {s.n_searched} ({percent(s.n_reached / s.n_searched)})"))
         cards.append(("Do not reach expert", f"{s.n_searched - s.n_reached} of {s.n_searched}"))
     return tuple(cards)
 
@@ -216,7 +218,7 @@ def _stroke_table(report: Report, has_time: bool, wording: Wording) -> tuple[tup
             StrokeRow(
                 kind="novice" if stroke.p_expert < NOVICE_THRESHOLD else "expert",
                 number=str(int(stroke.row) + 1),
-                stroke=_text(stroke.stroke),
+                stroke=as_text(stroke.stroke),
                 time="" if pd.isna(stroke.time) else f"{stroke.time:.2f}",
                 p_expert=f"{stroke.p_expert:.2f}",
                 values=values,
@@ -325,7 +327,7 @@ def _settings(st: Mapping[str, Any]) -> tuple[tuple[str, str], ...]:
         rows_.append(("Strokes per chunk", st["chunk_size"]))
     for name, values in params.items():
         rows_.append((f"Parameters of {name}", ", ".join(f"{k}={v}" for k, v in values.items()) or "defaults"))
-    return tuple((k, _text(v)) for k, v in rows_)
+    return tuple((k, as_text(v)) for k, v in rows_)
 
 
 def stroke_table(report: Report) -> pd.DataFrame:

@@ -14,10 +14,10 @@ import pandas as pd
 from nnfb.report.model import OUTCOME_WORDS, CoachingPoint, Debrief, ExpertRange, Report
 from nnfb.report.page_views import Bar, CoachingView, DebriefView
 from nnfb.report.page_words import (
-    _pct,
-    _text,
+    as_text,
     educator_change,
     method_name,
+    percent,
     percentile_span,
     range_source,
     wording_for,
@@ -54,7 +54,7 @@ def debrief_view(report: Report) -> DebriefView:
     return DebriefView(
         title=title,
         who=tuple(facts),
-        share=f"{_pct(d.novice_share)} of strokes rated novice ({d.n_novice} of {d.n_strokes})",
+        share=f"{percent(d.novice_share)} of strokes rated novice ({d.n_novice} of {d.n_strokes})",
         trend=trend,
         trend_kind=kind,
         bars=_bars(report, d),
@@ -71,7 +71,7 @@ def debrief_view(report: Report) -> DebriefView:
         decision_lines=_decision_lines(report, wording),
         note=d.note,
         footer=(
-            f"nnfb {__version__} · model {_text(report.settings.get('model_id'))} · confidence: how sure the "
+            f"nnfb {__version__} · model {as_text(report.settings.get('model_id'))} · confidence: how sure the "
             f"model is that a stroke is expert-like (novice below {NOVICE_THRESHOLD:g})."
         ),
     )
@@ -91,14 +91,14 @@ def _trend(d: Debrief) -> tuple[str, str]:
     points = abs(change) * 100
     if abs(change) < SAME_SHARE:
         text, kind = (
-            f"About the same as the previous session ({previous.name}{when}: {_pct(previous.novice_share)})",
+            f"About the same as the previous session ({previous.name}{when}: {percent(previous.novice_share)})",
             "same",
         )
     elif change < 0:
         text, kind = (
             (
                 f"Better: {points:.0f} points fewer novice strokes than the previous session "
-                f"({previous.name}{when}: {_pct(previous.novice_share)})"
+                f"({previous.name}{when}: {percent(previous.novice_share)})"
             ),
             "better",
         )
@@ -106,20 +106,20 @@ def _trend(d: Debrief) -> tuple[str, str]:
         text, kind = (
             (
                 f"Worse: {points:.0f} points more novice strokes than the previous session "
-                f"({previous.name}{when}: {_pct(previous.novice_share)})"
+                f"({previous.name}{when}: {percent(previous.novice_share)})"
             ),
             "worse",
         )
     if len(d.history) > 1:
         first = d.history[0]
-        text += f"; {_pct(first.novice_share)} in the first of the {len(d.history)} earlier sessions given"
+        text += f"; {percent(first.novice_share)} in the first of the {len(d.history)} earlier sessions given"
     return text + ".", kind
 
 
 def _bars(report: Report, d: Debrief) -> tuple[Bar, ...]:
     s = report.summary
     if s.scope == "trainee" and len(s.session_list) > 1:
-        points = [(_text(i.session) or "–", i.novice_share, False) for i in s.session_list]
+        points = [(as_text(i.session) or "–", i.novice_share, False) for i in s.session_list]
     else:
         points = [
             (p.name + (f" ({p.date})" if p.date else ""), p.novice_share, False) for p in d.history[-MAX_TREND_BARS:]
@@ -128,7 +128,7 @@ def _bars(report: Report, d: Debrief) -> tuple[Bar, ...]:
             now = ", ".join(d.sessions) or "this session"
             points.append((now + (f" ({d.session_date})" if d.session_date else ""), d.novice_share, True))
     return tuple(
-        Bar(label, f"{max(share, 0.005) * 100:.0f}", _pct(share), current)
+        Bar(label, f"{max(share, 0.005) * 100:.0f}", percent(share), current)
         for label, share, current in points[-(MAX_TREND_BARS + 1) :]
     )
 
@@ -165,7 +165,7 @@ def _coaching_view(number: int, c: CoachingPoint, report: Report, wording: Wordi
         number=str(number),
         title=f"{c.direction.capitalize()} {spec.label}",
         target=target,
-        applied=f"Advised for {c.count} of {n_searched} novice strokes ({_pct(c.share)}).",
+        applied=f"Advised for {c.count} of {n_searched} novice strokes ({percent(c.share)}).",
         example=(
             f"Example: stroke {c.example_stroke}{when} — confidence {c.example_p_before:.2f} → "
             f"{c.example_p_after:.2f}, {outcome}:"

@@ -67,15 +67,18 @@ def wording_for(report: Report) -> Wording:
     return Wording(specs, spreads)
 
 
-def _text(value: Any) -> str:
+def as_text(value: Any) -> str:
+    """A value as page text (None as nothing)."""
     return "" if value is None else str(value)
 
 
-def _pct(share: float) -> str:
+def percent(share: float) -> str:
+    """A share in [0, 1] as a whole percentage, ``"42%"``."""
     return f"{share:.0%}"
 
 
-def _prob(value: float | None) -> str:
+def probability(value: float | None) -> str:
+    """An expert probability to two decimals (``"–"`` when unknown)."""
     return "–" if value is None else f"{value:.2f}"
 
 

@@ -35,7 +35,7 @@ from nnfb.version import __version__
 N_COACHING_POINTS = 3
 
 
-def _strokes_frame(session: StrokeTable, p_expert: np.ndarray) -> pd.DataFrame:
+def build_strokes_frame(session: StrokeTable, p_expert: np.ndarray) -> pd.DataFrame:
     frame = pd.DataFrame({"row": np.arange(len(session)), "stroke": session.stroke_ids()})
     for column in ("participant", "session"):
         frame[column] = session.column_or_none(column)
@@ -68,7 +68,7 @@ def outcome_counts(results: Iterable[FeedbackResult], method: str) -> OutcomeCou
     )
 
 
-def _summary(
+def build_summary(
     session: StrokeTable,
     run: FeedbackRun,
     p_expert: np.ndarray,
@@ -135,7 +135,7 @@ def _summary(
     )
 
 
-def _settings(
+def build_settings(
     bundle: ModelBundle,
     session: StrokeTable,
     run: FeedbackRun,
@@ -226,7 +226,7 @@ def _settings(
     return out, ranges or {}
 
 
-def _expert_ranges(bundle: ModelBundle, ranges: Mapping[str, Any]) -> tuple[ExpertRange, ...]:
+def build_expert_ranges(bundle: ModelBundle, ranges: Mapping[str, Any]) -> tuple[ExpertRange, ...]:
     """The applied advice range of every feature, with the experts' median from the model's quantile table."""
     features = ranges.get("features", {})
     if not features:
@@ -253,7 +253,7 @@ def _expert_ranges(bundle: ModelBundle, ranges: Mapping[str, Any]) -> tuple[Expe
     return tuple(out)
 
 
-def _debrief(
+def build_debrief(
     summary: ReportSummary,
     run: FeedbackRun,
     primary: str,
