@@ -33,7 +33,8 @@ from typing import Any
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import FeedbackSettings
 from nnfb.errors import InputError
-from nnfb.stream import DEFAULT_NAME, FeedbackStream, StreamAnswer, line_text
+from nnfb.stream import FeedbackStream, StreamAnswer, answer_lines
+from nnfb.stream_parser import DEFAULT_NAME
 from nnfb.text import quote
 from nnfb.trajectory.log import (
     DRILL,
@@ -261,30 +262,7 @@ class RawFeedbackStream:
     def run(self, lines: Iterable[str | bytes]) -> Iterator[StreamAnswer]:
         """Answer ``lines`` (the header first) in order; blank lines are skipped and counted. Raises
         :class:`InputError` for a missing or bad header."""
-        number = 0
-        iterator = iter(lines)
-        for raw in iterator:
-            number += 1
-            header = self._text(raw, number, header=True)
-            if header.strip():
-                warnings = self.start(header, number)
-                if warnings:
-                    yield StreamAnswer(number, warnings=warnings, read_at=self.clock())
-                break
-        else:
-            raise InputError(
-                f"{quote(self.name)} is empty; send a header line (time, x, y, z, ...), then one CSV line per sample."
-            )
-        for raw in iterator:
-            read_at = self.clock()
-            number += 1
-            try:
-                line = self._text(raw, number)
-            except InputError as err:
-                yield StreamAnswer(number, error=str(err), read_at=read_at)
-                continue
-            if line.strip():
-                yield from self.answer(line, number, read_at)
+        yield from answer_lines(lines, self, unit="sample", header_hint=" (time, x, y, z, ...)")
         yield from self.close()
 
     def latency_ms(self, answer: StreamAnswer) -> float:
@@ -305,9 +283,6 @@ class RawFeedbackStream:
             if answer.record is not None:
                 answer = replace(answer, record={**answer.record, **extra})
             yield answer
-
-    def _text(self, raw: str | bytes, line_no: int, header: bool = False) -> str:
-        return line_text(raw, line_no, self.name, "sample", header=header)
 
 
 def _cell(value: str | None) -> str:

@@ -14,7 +14,8 @@ from nnfb.data import StrokeTable, validate_frame
 from nnfb.errors import InputError
 from nnfb.feedback import generate_feedback
 from nnfb.results import RECORD_KEYS
-from nnfb.stream import MAX_LINE_LENGTH, FeedbackStream, StreamAnswer, StrokeParser
+from nnfb.stream import MAX_LINE_LENGTH, FeedbackStream, StreamAnswer
+from nnfb.stream_parser import StrokeParser
 from tests.conftest import make_table
 
 HEADER = "participant,session,stroke,time,stroke_length,drill_speed,acceleration,duration,straightness,drill_force"
