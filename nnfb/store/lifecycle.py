@@ -115,15 +115,7 @@ class LifecyclePart(StoreBase):
                     [self._expired_before(), *params],
                 )
             ]
-            if ids:
-                self._hard_delete(conn, ids)
-                self._audit(
-                    conn,
-                    actor,
-                    "purge",
-                    "sessions:" + ",".join(map(str, ids)),
-                    {"sessions": ids, "reason": "past the retention period"},
-                )
+            self._purge(conn, ids, actor, "past the retention period")
         return ids
 
     def purge_sessions(self, session_ids: Sequence[int], *, actor: Actor | None = None) -> list[int]:
@@ -131,16 +123,16 @@ class LifecyclePart(StoreBase):
         require_admin(actor, "purge deleted sessions before the retention period ends")
         with self._write() as conn:
             ids = sorted({self._session(conn, sid, actor, deleted=True).id for sid in session_ids})
-            if ids:
-                self._hard_delete(conn, ids)
-                self._audit(
-                    conn,
-                    actor,
-                    "purge",
-                    "sessions:" + ",".join(map(str, ids)),
-                    {"sessions": ids, "reason": "on demand"},
-                )
+            self._purge(conn, ids, actor, "on demand")
         return ids
+
+    def _purge(self, conn: sqlite3.Connection, ids: list[int], actor: Actor | None, reason: str) -> None:
+        """Remove the sessions ``ids`` for good and audit it, with ``reason`` (nothing when there are none)."""
+        if ids:
+            self._hard_delete(conn, ids)
+            self._audit(
+                conn, actor, "purge", "sessions:" + ",".join(map(str, ids)), {"sessions": ids, "reason": reason}
+            )
 
     def _hard_delete(self, conn: sqlite3.Connection, ids: Sequence[int]) -> None:
         """Delete sessions with their strokes, runs and decisions (foreign keys cascade), and orphan trainees."""
