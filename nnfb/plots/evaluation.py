@@ -9,6 +9,7 @@ dashboard shows and the HTML report embeds. Nothing here trains, searches or rea
 from __future__ import annotations
 
 import html
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -16,6 +17,8 @@ import plotly.graph_objects as go
 
 from nnfb.errors import InputError
 from nnfb.results import NOVICE_THRESHOLD
+
+Line = tuple[Any, str, dict[str, str]]  # (values, name, line style) of one trace
 
 # One colour per method (stable across figures and pages); unknown methods cycle through the rest.
 METHOD_COLOURS = {
@@ -36,6 +39,19 @@ def _check_columns(frame: pd.DataFrame, columns: tuple[str, ...], what: str) -> 
     missing = [c for c in columns if c not in frame.columns]
     if missing:
         raise InputError(f"{what} needs columns {list(columns)}; {missing} missing.")
+
+
+def _two_axis_lines(x: Any, left: Line, right: Line, hover: list[str]) -> go.Figure:
+    """A figure of two lines over ``x``, ``left`` on the y axis and ``right`` on y2, both with the ``hover`` texts;
+    each line is (values, name, line style)."""
+    figure = go.Figure()
+    for (y, name, line), axis in ((left, "y"), (right, "y2")):
+        figure.add_trace(
+            go.Scatter(
+                x=x, y=y, name=name, mode="lines+markers", yaxis=axis, line=line, hovertext=hover, hoverinfo="text"
+            )
+        )
+    return figure
 
 
 def method_colour(method: str, index: int = 0) -> str:
@@ -61,23 +77,12 @@ def lambda_curve(sweep_frame: pd.DataFrame) -> go.Figure:
         f"{label}<br>changed features: {c:.2f}<br>mean H(x_f): {p:.3f}<br>H(x_f) ≥ {NOVICE_THRESHOLD:g}: {s:.0%}"
         for label, c, p, s in zip(labels, frame["mean_changes"], frame["mean_p_after"], share, strict=True)
     ]
-    figure = go.Figure()
-    for column, name, axis, line in (
-        ("mean_changes", "changed features", "y", {"color": "#3f51b5"}),
-        ("mean_p_after", "mean H(x_f)", "y2", {"color": "#e91e63", "dash": "dash"}),
-    ):
-        figure.add_trace(
-            go.Scatter(
-                x=x,
-                y=frame[column],
-                name=name,
-                mode="lines+markers",
-                yaxis=axis,
-                line=line,
-                hovertext=hover,
-                hoverinfo="text",
-            )
-        )
+    figure = _two_axis_lines(
+        x,
+        (frame["mean_changes"], "changed features", {"color": "#3f51b5"}),
+        (frame["mean_p_after"], "mean H(x_f)", {"color": "#e91e63", "dash": "dash"}),
+        hover,
+    )
     figure.update_layout(
         title="NNFB: λ against sparsity and confidence (C = all features)",
         xaxis={"title": "λ (L1 weight)", "type": "log"},
@@ -108,30 +113,11 @@ def advice_curve_figure(curve: pd.DataFrame, current: float | None = None) -> go
         f"<br>mean confidence after: {p:.2f}"
         for t, s, r, p in zip(ticks, size, share, mean_p, strict=True)
     ]
-    figure = go.Figure()
-    figure.add_trace(
-        go.Scatter(
-            x=ticks,
-            y=size,
-            name="how far the suggestion moves a metric",
-            mode="lines+markers",
-            yaxis="y",
-            line={"color": "#3f51b5"},
-            hovertext=hover,
-            hoverinfo="text",
-        )
-    )
-    figure.add_trace(
-        go.Scatter(
-            x=ticks,
-            y=share,
-            name="suggestions that make the stroke expert-like",
-            mode="lines+markers",
-            yaxis="y2",
-            line={"color": "#1b7837", "dash": "dash"},
-            hovertext=hover,
-            hoverinfo="text",
-        )
+    figure = _two_axis_lines(
+        ticks,
+        (size, "how far the suggestion moves a metric", {"color": "#3f51b5"}),
+        (share, "suggestions that make the stroke expert-like", {"color": "#1b7837", "dash": "dash"}),
+        hover,
     )
     if current is not None and f"{current:g}" in ticks:
         figure.add_vline(

@@ -63,28 +63,21 @@ def progress_figure(
     names = [safe_text(s) for s in sessions]
     counts = [""] * n if strokes is None else [f"<br>{int(k):,} strokes" for k in strokes]
     fig = go.Figure()
-    fig.add_trace(
-        go.Scatter(
-            x=names,
-            y=list(map(float, novice_share)),
-            mode="lines+markers",
-            name="share rated novice",
-            line={"color": NOVICE_COLOR},
-            customdata=counts,
-            hovertemplate="%{x}<br>rated novice: %{y:.0%}%{customdata}<extra></extra>",
+    for values, name, color, shown in (
+        (novice_share, "share rated novice", NOVICE_COLOR, "rated novice: %{y:.0%}"),
+        (mean_expert_probability, "mean expert probability", EXPERT_COLOR, "mean expert probability: %{y:.2f}"),
+    ):
+        fig.add_trace(
+            go.Scatter(
+                x=names,
+                y=list(map(float, values)),
+                mode="lines+markers",
+                name=name,
+                line={"color": color},
+                customdata=counts,
+                hovertemplate=f"%{{x}}<br>{shown}%{{customdata}}<extra></extra>",
+            )
         )
-    )
-    fig.add_trace(
-        go.Scatter(
-            x=names,
-            y=list(map(float, mean_expert_probability)),
-            mode="lines+markers",
-            name="mean expert probability",
-            line={"color": EXPERT_COLOR},
-            customdata=counts,
-            hovertemplate="%{x}<br>mean expert probability: %{y:.2f}%{customdata}<extra></extra>",
-        )
-    )
     fig.update_layout(
         title=safe_text(title),
         yaxis={"range": [0, 1.02], "title": "share / probability", "tickformat": ".0%"},
