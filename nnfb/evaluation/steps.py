@@ -174,7 +174,8 @@ def train_fold_models(
 ) -> FoldModels:
     """Step 1 of a fold: the bundle (every model kind ``methods`` search on) trained without ``novice``'s strokes,
     and the problems (scaled test strokes and constraints) the methods search."""
-    seed, train_rows, test_rows, evaluated = fold_rows(table, novice, options)
+    rows = fold_rows(table, novice, options)
+    seed, train_rows, _, evaluated = rows
     started = time.perf_counter()
     train_table = table.subset(train_rows, name=f"{table.name} without {novice}")
     kinds = fold_kinds(methods)
@@ -188,14 +189,11 @@ def train_fold_models(
         if policy not in problems:
             problems[policy] = FeedbackProblem(X_test, bundle.constraints(options.settings, advice_range=policy))
     participants = participants_of(table)
-    facts = FoldFacts(
-        novice=novice,
-        seed=seed,
-        n_train=int(train_rows.size),
-        n_test=int(test_rows.size),
-        n_evaluated=int(evaluated.size),
+    facts = _step_facts(
+        novice,
+        rows,
+        started,
         train_participants=tuple(sorted(set(participants[train_rows].tolist()))),
-        seconds=time.perf_counter() - started,
         scaler=bundle.scaler,
     )
     return FoldModels(facts=facts, kinds=kinds, bundle=bundle, problems=problems)
@@ -207,7 +205,8 @@ def train_fold_classifiers(table: StrokeTable, novice: str, options: FoldOptions
     The scaling is fitted here as :func:`~nnfb.bundle.train_bundle` fits it (min–max of the training strokes), so
     that both steps can run at once; :func:`assemble_fold` checks that they agree.
     """
-    seed, train_rows, test_rows, evaluated = fold_rows(table, novice, options)
+    rows = fold_rows(table, novice, options)
+    seed, train_rows, _, evaluated = rows
     started = time.perf_counter()
     X = table.X
     scaler = RangeScaler.fit(X[train_rows], table.feature_names)
@@ -217,18 +216,24 @@ def train_fold_classifiers(table: StrokeTable, novice: str, options: FoldOptions
     )
     X_test = scaler.transform(X[evaluated])
     baseline = {name: float(np.mean(c.predict(X_test) == EXPERT)) for name, c in classifiers.items()}
-    facts = FoldFacts(
+    facts = _step_facts(novice, rows, started, train_participants=(), scaler=scaler, baseline=baseline)
+    return FoldClassifiers(facts=facts, classifiers=classifiers, y_train=y_train)
+
+
+def _step_facts(
+    novice: str, rows: tuple[int, np.ndarray, np.ndarray, np.ndarray], started: float, **recorded: Any
+) -> FoldFacts:
+    """The record of a training step of the fold on ``rows`` (:func:`fold_rows`) that began at ``started``."""
+    seed, train_rows, test_rows, evaluated = rows
+    return FoldFacts(
         novice=novice,
         seed=seed,
         n_train=int(train_rows.size),
         n_test=int(test_rows.size),
         n_evaluated=int(evaluated.size),
-        train_participants=(),
         seconds=time.perf_counter() - started,
-        scaler=scaler,
-        baseline=baseline,
+        **recorded,
     )
-    return FoldClassifiers(facts=facts, classifiers=classifiers, y_train=y_train)
 
 
 def method_parts(method: FeedbackMethod, n_strokes: int, chunk_strokes: int | None) -> list[tuple[int, int]]:
