@@ -24,9 +24,7 @@ import io
 import json
 import os
 import platform
-import subprocess
 import sys
-import threading
 import time
 from pathlib import Path
 
@@ -38,6 +36,7 @@ sys.path.insert(0, str(ROOT / "sample_data"))
 
 import generate_raw as R  # noqa: E402
 
+from benchmarks.stream_pipe import finish, send_paced, start_stream  # noqa: E402
 from nnfb.trajectory import SegmentationParams, decision_delay  # noqa: E402
 
 TARGET_P99_MS = 50.0
@@ -55,44 +54,10 @@ def measure(model: Path, text: str, rate: float, method: str) -> dict:
     lines = text.splitlines(keepends=True)
     header, samples = lines[0], lines[1:]
     times = [float(line.split(",")[2]) for line in samples]  # participant, session, time, ...
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "NNFB_TORCH_THREADS": "1"}
-    process = subprocess.Popen(
-        [
-            sys.executable,
-            "-m",
-            "nnfb",
-            "stream",
-            "--model",
-            str(model),
-            "--raw",
-            "--rate",
-            f"{rate:g}",
-            "--method",
-            method,
-            "--all-strokes",
-        ],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        cwd=ROOT,
-        env=env,
-        bufsize=0,
-    )
+    process = start_stream("--model", str(model), "--raw", "--rate", f"{rate:g}", "--method", method, "--all-strokes")
     process.stdin.write(header.encode())
-    sent: dict[int, float] = {}
-
-    def writer() -> None:
-        t0 = time.perf_counter() + 8.0  # let the process load and warm up first
-        for i, line in enumerate(samples):
-            delay = t0 + i / rate - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            sent[i + 2] = time.perf_counter()  # file line: header 1, samples 2, 3, ...
-            process.stdin.write(line.encode())
-        process.stdin.close()
-
-    thread = threading.Thread(target=writer, daemon=True)
-    thread.start()
+    # File line: header 1, samples 2, 3, ...; the schedule starts in 8 s, to let the process load and warm up first.
+    thread, sent = send_paced(process, samples, rate, first_line=2, start_in=8.0)
     latency, end_to_end, delays, errors, strokes = [], [], [], 0, 0
     for raw in process.stdout:
         received = time.perf_counter()
@@ -107,11 +72,7 @@ def measure(model: Path, text: str, rate: float, method: str) -> dict:
         latency.append(record["latency_ms"])
         end_to_end.append((received - sent[decided]) * 1000.0)
         delays.append(times[decided - 2] - record["end_time"])
-    thread.join()
-    code = process.wait()
-    stderr = process.stderr.read().decode().strip()
-    if code != 0:
-        raise SystemExit(f"stream --raw exited with {code}: {stderr}")
+    stderr = finish(process, thread, "stream --raw")
     return {
         "strokes": strokes,
         "errors": errors,

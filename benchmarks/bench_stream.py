@@ -29,7 +29,6 @@ import platform
 import subprocess
 import sys
 import tempfile
-import threading
 import time
 from pathlib import Path
 
@@ -38,6 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks.stream_pipe import finish, send_paced, start_stream  # noqa: E402
 from nnfb.methods import METHODS, PAPER_METHODS  # noqa: E402
 
 LIMIT_MS = 1000.0  # the paper's real-time limit
@@ -47,35 +47,13 @@ TARGET_NNFB_P99_MS = 50.0
 def measure(model: Path, session: Path, method: str, rate: float) -> dict:
     lines = session.read_text(encoding="utf-8").splitlines(keepends=True)
     header, strokes = lines[0], [line for line in lines[1:] if line.strip()]
-    env = {**os.environ, "PYTHONPATH": str(ROOT), "NNFB_TORCH_THREADS": "1"}
     started = time.perf_counter()
-    process = subprocess.Popen(
-        [sys.executable, "-m", "nnfb", "stream", "--model", str(model), "--method", method],
-        stdin=subprocess.PIPE,
-        stdout=subprocess.PIPE,
-        stderr=subprocess.PIPE,
-        cwd=ROOT,
-        env=env,
-        bufsize=0,
-    )
+    process = start_stream("--model", str(model), "--method", method)
     # Warm: the header and the first stroke (a probe, not counted); its answer means the model is loaded and warm.
     process.stdin.write((header + strokes[0]).encode())
     probe = json.loads(process.stdout.readline())
     ready_s = time.perf_counter() - started
-    sent: dict[int, float] = {}
-
-    def writer() -> None:
-        t0 = time.perf_counter()
-        for i, line in enumerate(strokes[1:]):
-            delay = t0 + i / rate - time.perf_counter()
-            if delay > 0:
-                time.sleep(delay)
-            sent[i + 3] = time.perf_counter()  # file line: header 1, probe 2, then 3, 4, ...
-            process.stdin.write(line.encode())
-        process.stdin.close()
-
-    thread = threading.Thread(target=writer, daemon=True)
-    thread.start()
+    thread, sent = send_paced(process, strokes[1:], rate, first_line=3)  # file line: header 1, probe 2, then 3, ...
     latency, end_to_end, errors = [], [], 0
     for raw in process.stdout:
         received = time.perf_counter()
@@ -85,11 +63,7 @@ def measure(model: Path, session: Path, method: str, rate: float) -> dict:
             continue
         latency.append(record["latency_ms"])
         end_to_end.append((received - sent[record["line"]]) * 1000.0)
-    thread.join()
-    code = process.wait()
-    stderr = process.stderr.read().decode().strip()
-    if code != 0:
-        raise SystemExit(f"stream --method {method} exited with {code}: {stderr}")
+    stderr = finish(process, thread, f"stream --method {method}")
     return {
         "method": method,
         "strokes": len(latency),
