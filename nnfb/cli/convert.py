@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from nnfb.cli import COMMANDS
 from nnfb.errors import InputError
 from nnfb.text import quote
 
@@ -12,7 +13,7 @@ from nnfb.text import quote
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "convert-model",
-        help="convert a model saved by an older nnfb (bundle format 1) to the current format",
+        help=COMMANDS["convert-model"],
         description="Read a format-1 model bundle, check it against the table it was trained on, compute what "
         "format 1 lacks (the experts' quantiles, the calibration and validation summary) and write a format-2 "
         "bundle signed with this installation's key. The old folder is left as it is.",

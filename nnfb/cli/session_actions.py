@@ -20,6 +20,15 @@ def _store(args: argparse.Namespace) -> SessionStore:
     return SessionStore(args.db)
 
 
+def _open(args: argparse.Namespace, *, out: str | None = None) -> tuple[SessionStore, Actor | None]:
+    """The library and the educator acting on it; ``out`` (a file to write) is checked first, before any work:
+    never over the library or into a model bundle."""
+    store = _store(args)
+    if out is not None:
+        check_output(out, library=store.path)
+    return store, acting(store, args.educator)
+
+
 def acting(store: SessionStore, name: str | None) -> Actor | None:
     """The actor ``--educator NAME`` names (with the role recorded for it), or ``None`` (the local install)."""
     if name is None:
@@ -86,8 +95,7 @@ def _schema(path: str):
 
 
 def list_sessions(args: argparse.Namespace) -> int:
-    store = _store(args)
-    actor = acting(store, args.educator)
+    store, actor = _open(args)
     if args.deleted:
         sessions = [s for s in store.deleted_sessions(actor=actor) if args.trainee is None or s.trainee == args.trainee]
     else:
@@ -126,8 +134,7 @@ def _row(s: StoredSession) -> dict[str, str]:
 
 
 def show_session(args: argparse.Namespace) -> int:
-    store = _store(args)
-    actor = acting(store, args.educator)
+    store, actor = _open(args)
     session = store.get_session(args.session_id, actor=actor)
     runs = store.runs(session.id, actor=actor)
     model = store.session_model(session.id, actor=actor)
@@ -172,9 +179,7 @@ def show_session(args: argparse.Namespace) -> int:
 
 
 def export_session(args: argparse.Namespace) -> int:
-    store = _store(args)
-    check_output(args.out, library=store.path)  # before any work: never over the library or a bundle
-    actor = acting(store, args.educator)
+    store, actor = _open(args, out=args.out)
     frame = store.session_frame(args.session_id, actor=actor)
     write_text_atomic(args.out, frame_to_csv(frame))
     say(f"Wrote session {args.session_id} ({len(frame):,} strokes) to {args.out}")
@@ -182,8 +187,7 @@ def export_session(args: argparse.Namespace) -> int:
 
 
 def delete_session(args: argparse.Namespace) -> int:
-    store = _store(args)
-    actor = acting(store, args.educator)
+    store, actor = _open(args)
     session = store.get_session(args.session_id, actor=actor)
     days = store.retention.days
     if not args.yes:
@@ -208,8 +212,7 @@ def restore_session(args: argparse.Namespace) -> int:
 
 
 def purge_sessions(args: argparse.Namespace) -> int:
-    store = _store(args)
-    actor = acting(store, args.educator)
+    store, actor = _open(args)
     if not args.session_ids and not args.all_expired:
         raise InputError(
             "Say what to purge: --all-expired (past the retention period) or deleted session ids with --yes."
@@ -227,8 +230,7 @@ def purge_sessions(args: argparse.Namespace) -> int:
 
 
 def erase_trainee(args: argparse.Namespace) -> int:
-    store = _store(args)
-    actor = acting(store, args.educator)
+    store, actor = _open(args)
     if not args.yes:
         raise InputError(
             f"Not erased: every session, run and decision of trainee {quote(args.code)}, their strokes "
@@ -247,10 +249,7 @@ def erase_trainee(args: argparse.Namespace) -> int:
 
 
 def show_audit(args: argparse.Namespace) -> int:
-    store = _store(args)
-    if args.out is not None:
-        check_output(args.out, library=store.path)
-    actor = acting(store, args.educator)
+    store, actor = _open(args, out=args.out)
     entries = store.audit_log(actor=actor, action=args.only, limit=args.limit)
     if args.format == "json":
         _output(args, terminal_json([e.to_dict() for e in entries]) + "\n", "the audit")
@@ -274,10 +273,7 @@ def show_audit(args: argparse.Namespace) -> int:
 
 
 def show_decisions(args: argparse.Namespace) -> int:
-    store = _store(args)
-    if args.out is not None:
-        check_output(args.out, library=store.path)
-    actor = acting(store, args.educator)
+    store, actor = _open(args, out=args.out)
     found = store.decisions(args.session_id, history=args.history, actor=actor)
     text = decisions_csv(found) if args.format == "csv" else terminal_json([d.to_dict() for d in found]) + "\n"
     if args.out is None and args.format == "csv":

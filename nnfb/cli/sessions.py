@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 
+from nnfb.cli import COMMANDS
 from nnfb.cli.options import INPUT_FILE
 from nnfb.cli.session_actions import (
     delete_session,
@@ -46,7 +47,7 @@ ACTIONS = ("import", "list", "show", "export", "delete", "restore", "purge", "er
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("sessions", help="the session library: import, list, show, export, delete, ...")
+    parser = subparsers.add_parser("sessions", help=COMMANDS["sessions"])
     actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
     parser.add_argument("--db", metavar="PATH", default=None, help=db_help)

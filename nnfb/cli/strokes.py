@@ -12,7 +12,7 @@ import os
 import tempfile
 from pathlib import Path
 
-from nnfb.cli import warn
+from nnfb.cli import COMMANDS, warn
 from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
@@ -21,7 +21,7 @@ from nnfb.text import quote
 def add_parser(subparsers) -> None:
     parser = subparsers.add_parser(
         "strokes",
-        help="cut a raw simulator log (time, x, y, z, ...) into strokes and write their metrics",
+        help=COMMANDS["strokes"],
         description="Segment the drill trajectory of a raw log into strokes (at pauses, drill on/off and abrupt "
         "changes of direction) and write a stroke table: participant, session, stroke, time and the six metrics.",
     )

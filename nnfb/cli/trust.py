@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import argparse
 
+from nnfb.cli import COMMANDS
 from nnfb.text import quote
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
     parser = subparsers.add_parser(
         "trust-model",
-        help="check a model bundle from another nnfb installation and sign it with this installation's key",
+        help=COMMANDS["trust-model"],
         description="Check every file of the bundle against its manifest and every recorded value for "
         "consistency, then sign the manifest with this installation's key, so the bundle loads here. Only do "
         "this for a bundle whose origin you trust: signing says that you vouch for it.",
