@@ -40,11 +40,10 @@ from nnfb.trajectory.log import (
     DRILL,
     DRILL_SPELLINGS,
     FORCE,
-    FORCE_COMPONENTS,
     POSITION,
-    RESERVED,
     SESSION_COLUMNS,
     TIME,
+    check_log_columns,
 )
 from nnfb.trajectory.metrics import FEATURES
 from nnfb.trajectory.segment import SegmentedStroke, StreamSegmenter
@@ -77,23 +76,7 @@ class RawSampleParser:
                 f"(s) and x, y, z (mm), and may have force (N), drill (on/off), participant and session "
                 f"(header: {cells[:8]})."
             )
-        for column in RESERVED:
-            if column in lowered:
-                raise InputError(
-                    f"{where}: column {quote(column)} is reserved in a raw log (strokes are what "
-                    "segmentation produces); rename or remove it."
-                )
-        components = [c for c in FORCE_COMPONENTS if c in lowered]
-        if FORCE in lowered and components:
-            raise InputError(
-                f"{where}: the header has both 'force' and {quote(components[0])}; give the force "
-                "either as one magnitude or as components, not both."
-            )
-        if components and len(components) != 3:
-            absent = next(c for c in FORCE_COMPONENTS if c not in components)
-            raise InputError(
-                f"{where}: force components need all three of force_x, force_y, force_z; {quote(absent)} is missing."
-            )
+        components = check_log_columns(lowered, where, "the header")
         at = {c: i for i, c in enumerate(lowered)}
         self.width = len(cells)
         self._time = at[TIME]

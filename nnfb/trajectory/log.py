@@ -161,23 +161,7 @@ def validate_raw_frame(
             f"have force (N), drill (on/off), participant and session (columns found: {shown[:8]}). Rename or "
             "add the column."
         )
-    for column in RESERVED:
-        if column in frame.columns:
-            raise InputError(
-                f"{where}: column {quote(column)} is reserved in a raw log (strokes are what segmentation "
-                "produces); rename or remove it."
-            )
-    components = [c for c in FORCE_COMPONENTS if c in frame.columns]
-    if FORCE in frame.columns and components:
-        raise InputError(
-            f"{where}: the log has both 'force' and {quote(components[0])}; give the force either as one "
-            "magnitude (force) or as components (force_x, force_y, force_z), not both."
-        )
-    if components and len(components) != 3:
-        absent = next(c for c in FORCE_COMPONENTS if c not in components)
-        raise InputError(
-            f"{where}: force components need all three of force_x, force_y, force_z; {quote(absent)} is missing."
-        )
+    components = check_log_columns(list(frame.columns), where, "the log")
     warnings: list[str] = []
     time = _numeric(frame, TIME, where, lines)
     position = np.column_stack([_numeric(frame, c, where, lines) for c in POSITION])
@@ -206,6 +190,30 @@ def validate_raw_frame(
         array.flags.writeable = False
     lines.flags.writeable = False
     return RawLog(name, time, position, force, drill, sessions, context, lines, content_hash, tuple(warnings))
+
+
+def check_log_columns(columns: Sequence[str], where: str, what: str) -> list[str]:
+    """Refuse a reserved column, a force given both as a magnitude and as components, or an incomplete set of
+    components, in ``columns`` (lower case) of a log or a stream's header (``what`` names it in the message).
+    Returns the force components present (none or all three)."""
+    for column in RESERVED:
+        if column in columns:
+            raise InputError(
+                f"{where}: column {quote(column)} is reserved in a raw log (strokes are what segmentation "
+                "produces); rename or remove it."
+            )
+    components = [c for c in FORCE_COMPONENTS if c in columns]
+    if FORCE in columns and components:
+        raise InputError(
+            f"{where}: {what} has both 'force' and {quote(components[0])}; give the force either as one "
+            "magnitude (force) or as components (force_x, force_y, force_z), not both."
+        )
+    if components and len(components) != 3:
+        absent = next(c for c in FORCE_COMPONENTS if c not in components)
+        raise InputError(
+            f"{where}: force components need all three of force_x, force_y, force_z; {quote(absent)} is missing."
+        )
+    return components
 
 
 def _canonical(name: str) -> str:
