@@ -226,6 +226,17 @@ class Procedure:
 # fmt: off
 # (The parameter tables below are kept in a compact, aligned layout.)
 
+# How variable a novice type is, and how its metrics couple: part of the behaviour, the same in both procedures
+# (what the finer task scales is the medians). The near-expert resident's spread differs between the two.
+NOVICE_SPREAD = {
+    "hesitant": dict(sd_duration=0.50, sd_speed=0.45, sd_force=0.30, straight_on_speed=0.45),
+    "aggressive": dict(sd_speed=0.40, sd_force=0.28, sd_jerk=0.32, straight_on_speed=0.85,
+                       straight_on_jerk=0.80, jerk_on_speed=0.35),
+    "inconsistent": dict(sd_duration=0.60, sd_speed=0.60, sd_force=0.45, sd_jerk=0.45,
+                         sd_straight=0.85, straight_on_speed=0.60),
+}
+STYLE_SD = dict(duration=0.12, speed=0.12, force=0.12, jerk=0.15, straight=0.20)  # the same in both procedures
+
 # D1, cortical mastoidectomy: removing the cortex and mastoid air cells with a large cutting burr.  Experts
 # make long, fast, sweeping, firm and straight strokes ("paint-brush" strokes parallel to the structures).
 MASTOID_EXPERT = Mode(duration=0.42, speed=14.0, force=0.50, jerk=1.35, straight=0.93,
@@ -240,23 +251,20 @@ MASTOIDECTOMY = Procedure(
     novice_types={
         # Afraid of the drill: short, slow, light strokes, many small corrections (jerkier than their
         # speed warrants), and long pauses between strokes.
-        "hesitant": Mode(duration=0.34, speed=5.5, force=0.20, jerk=2.1, straight=0.80,
-                         sd_duration=0.50, sd_speed=0.45, sd_force=0.30, straight_on_speed=0.45),
+        "hesitant": Mode(duration=0.34, speed=5.5, force=0.20, jerk=2.1, straight=0.80, **NOVICE_SPREAD["hesitant"]),
         # Pushes through the bone: fast, forceful, jerky strokes that wander (straightness drops fast with
         # speed -- the defining novice coupling).
         "aggressive": Mode(duration=0.36, speed=28.0, force=0.85, jerk=2.6, straight=0.78,
-                           sd_speed=0.40, sd_force=0.28, sd_jerk=0.32, straight_on_speed=0.85,
-                           straight_on_jerk=0.80, jerk_on_speed=0.35),
+                           **NOVICE_SPREAD["aggressive"]),
         # No settled technique: roughly expert medians but much wider spread in everything.
         "inconsistent": Mode(duration=0.40, speed=10.0, force=0.32, jerk=2.2, straight=0.80,
-                             sd_duration=0.60, sd_speed=0.60, sd_force=0.45, sd_jerk=0.45,
-                             sd_straight=0.85, straight_on_speed=0.60),
+                             **NOVICE_SPREAD["inconsistent"]),
         # A senior resident: close to expert, but lighter on the drill and a little less smooth.
         "near_expert": Mode(duration=0.40, speed=10.0, force=0.30, jerk=2.0, straight=0.85,
                             sd_speed=0.45, sd_force=0.30, straight_on_speed=0.40),
     },
     gap=0.18,
-    style_sd=dict(duration=0.12, speed=0.12, force=0.12, jerk=0.15, straight=0.20),
+    style_sd=STYLE_SD,
 )
 
 # D2, posterior tympanotomy: opening the facial recess between the facial nerve and the chorda tympani
@@ -278,14 +286,11 @@ TYMPANOTOMY = Procedure(
     # matter more here, so every novice type is clearly lighter (or, if aggressive, heavier) and less
     # smooth and straight than an expert -- even the near-expert resident.
     novice_types={
-        "hesitant": Mode(duration=0.42, speed=2.0, force=0.08, jerk=2.6, straight=0.76,
-                         sd_duration=0.50, sd_speed=0.45, sd_force=0.30, straight_on_speed=0.45),
+        "hesitant": Mode(duration=0.42, speed=2.0, force=0.08, jerk=2.6, straight=0.76, **NOVICE_SPREAD["hesitant"]),
         "aggressive": Mode(duration=0.42, speed=13.0, force=0.60, jerk=2.6, straight=0.77,
-                           sd_speed=0.40, sd_force=0.28, sd_jerk=0.32, straight_on_speed=0.85,
-                           straight_on_jerk=0.80, jerk_on_speed=0.35),
+                           **NOVICE_SPREAD["aggressive"]),
         "inconsistent": Mode(duration=0.50, speed=3.4, force=0.13, jerk=2.7, straight=0.76,
-                             sd_duration=0.60, sd_speed=0.60, sd_force=0.45, sd_jerk=0.45,
-                             sd_straight=0.85, straight_on_speed=0.60),
+                             **NOVICE_SPREAD["inconsistent"]),
         "near_expert": Mode(duration=0.52, speed=3.4, force=0.11, jerk=2.8, straight=0.76,
                             sd_speed=0.40, sd_force=0.28, straight_on_speed=0.40),
     },
@@ -300,7 +305,7 @@ TYMPANOTOMY = Procedure(
     # A novice manages far fewer expert-level strokes than in the (easier) mastoidectomy, where they have
     # also had more practice: 0.25 x their mastoidectomy share at the start, plus what they learn.
     good_scale=0.25,
-    style_sd=dict(duration=0.12, speed=0.12, force=0.12, jerk=0.15, straight=0.20),
+    style_sd=STYLE_SD,
 )
 
 # fmt: on
