@@ -36,7 +36,7 @@ sys.path.insert(0, str(ROOT / "sample_data"))
 
 import generate_raw as R  # noqa: E402
 
-from benchmarks.stream_pipe import finish, send_paced, start_stream  # noqa: E402
+from benchmarks.stream_pipe import finish, read_answers, send_paced, start_stream  # noqa: E402
 from nnfb.trajectory import SegmentationParams, decision_delay  # noqa: E402
 
 TARGET_P99_MS = 50.0
@@ -58,14 +58,10 @@ def measure(model: Path, text: str, rate: float, method: str) -> dict:
     process.stdin.write(header.encode())
     # File line: header 1, samples 2, 3, ...; the schedule starts in 8 s, to let the process load and warm up first.
     thread, sent = send_paced(process, samples, rate, first_line=2, start_in=8.0)
-    latency, end_to_end, delays, errors, strokes = [], [], [], 0, 0
-    for raw in process.stdout:
-        received = time.perf_counter()
-        record = json.loads(raw)
-        if "error" in record:
-            errors += 1
-            continue
-        strokes += 1
+    answers, errors = read_answers(process)
+    strokes = len(answers)
+    latency, end_to_end, delays = [], [], []
+    for received, record in answers:
         decided = record["line"]
         if decided - 2 == len(samples) - 1:
             continue  # the last stroke, ended by the end of input: no sample decided it

@@ -37,7 +37,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from benchmarks.stream_pipe import finish, send_paced, start_stream  # noqa: E402
+from benchmarks.stream_pipe import finish, read_answers, send_paced, start_stream  # noqa: E402
 from nnfb.methods import METHODS, PAPER_METHODS  # noqa: E402
 
 LIMIT_MS = 1000.0  # the paper's real-time limit
@@ -54,15 +54,9 @@ def measure(model: Path, session: Path, method: str, rate: float) -> dict:
     probe = json.loads(process.stdout.readline())
     ready_s = time.perf_counter() - started
     thread, sent = send_paced(process, strokes[1:], rate, first_line=3)  # file line: header 1, probe 2, then 3, ...
-    latency, end_to_end, errors = [], [], 0
-    for raw in process.stdout:
-        received = time.perf_counter()
-        record = json.loads(raw)
-        if "error" in record:
-            errors += 1
-            continue
-        latency.append(record["latency_ms"])
-        end_to_end.append((received - sent[record["line"]]) * 1000.0)
+    answers, errors = read_answers(process)
+    latency = [record["latency_ms"] for _, record in answers]
+    end_to_end = [(received - sent[record["line"]]) * 1000.0 for received, record in answers]
     stderr = finish(process, thread, f"stream --method {method}")
     return {
         "method": method,

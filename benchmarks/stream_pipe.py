@@ -1,16 +1,18 @@
 """What the two streaming benchmarks share (``bench_stream.py``: stroke lines, ``bench_raw_stream.py``: raw
 samples): a ``python -m nnfb stream`` process with pipes, lines written to it at the simulator's pace from a
-thread, and the end of the run.
+thread, the answers read as they come, and the end of the run.
 """
 
 from __future__ import annotations
 
+import json
 import os
 import subprocess
 import sys
 import threading
 import time
 from pathlib import Path
+from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -52,6 +54,22 @@ def send_paced(
     thread = threading.Thread(target=writer, daemon=True)
     thread.start()
     return thread, sent
+
+
+def read_answers(process: subprocess.Popen[bytes]) -> tuple[list[tuple[float, dict[str, Any]]], int]:
+    """Every line ``process`` writes until it closes its output: (the clock when it was read, the record) of each
+    answer, and how many lines were errors."""
+    assert process.stdout is not None
+    answers: list[tuple[float, dict[str, Any]]] = []
+    errors = 0
+    for raw in process.stdout:
+        received = time.perf_counter()
+        record = json.loads(raw)
+        if "error" in record:
+            errors += 1
+            continue
+        answers.append((received, record))
+    return answers, errors
 
 
 def finish(process: subprocess.Popen[bytes], thread: threading.Thread, what: str) -> str:
