@@ -33,20 +33,21 @@ from typing import Any
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import FeedbackSettings
 from nnfb.errors import InputError
-from nnfb.stream import DEFAULT_NAME, FeedbackStream, StreamAnswer, line_text
+from nnfb.stream import FeedbackStream, StreamAnswer, answer_lines
+from nnfb.stream_parser import DEFAULT_NAME
 from nnfb.text import quote
 from nnfb.trajectory.log import (
     DRILL,
     DRILL_SPELLINGS,
     FORCE,
-    FORCE_COMPONENTS,
     POSITION,
-    RESERVED,
     SESSION_COLUMNS,
     TIME,
+    check_log_columns,
 )
 from nnfb.trajectory.metrics import FEATURES
-from nnfb.trajectory.segment import SegmentationParams, SegmentedStroke, StreamSegmenter
+from nnfb.trajectory.segment import SegmentedStroke, StreamSegmenter
+from nnfb.trajectory.windows import SegmentationParams
 
 # A decimal number as CSV writes it (ASCII digits, optional sign, point and exponent).
 _DECIMAL = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?", re.ASCII)
@@ -75,23 +76,7 @@ class RawSampleParser:
                 f"(s) and x, y, z (mm), and may have force (N), drill (on/off), participant and session "
                 f"(header: {cells[:8]})."
             )
-        for column in RESERVED:
-            if column in lowered:
-                raise InputError(
-                    f"{where}: column {quote(column)} is reserved in a raw log (strokes are what "
-                    "segmentation produces); rename or remove it."
-                )
-        components = [c for c in FORCE_COMPONENTS if c in lowered]
-        if FORCE in lowered and components:
-            raise InputError(
-                f"{where}: the header has both 'force' and {quote(components[0])}; give the force "
-                "either as one magnitude or as components, not both."
-            )
-        if components and len(components) != 3:
-            absent = next(c for c in FORCE_COMPONENTS if c not in components)
-            raise InputError(
-                f"{where}: force components need all three of force_x, force_y, force_z; {quote(absent)} is missing."
-            )
+        components = check_log_columns(lowered, where, "the header")
         at = {c: i for i, c in enumerate(lowered)}
         self.width = len(cells)
         self._time = at[TIME]
@@ -260,30 +245,7 @@ class RawFeedbackStream:
     def run(self, lines: Iterable[str | bytes]) -> Iterator[StreamAnswer]:
         """Answer ``lines`` (the header first) in order; blank lines are skipped and counted. Raises
         :class:`InputError` for a missing or bad header."""
-        number = 0
-        iterator = iter(lines)
-        for raw in iterator:
-            number += 1
-            header = self._text(raw, number, header=True)
-            if header.strip():
-                warnings = self.start(header, number)
-                if warnings:
-                    yield StreamAnswer(number, warnings=warnings, read_at=self.clock())
-                break
-        else:
-            raise InputError(
-                f"{quote(self.name)} is empty; send a header line (time, x, y, z, ...), then one CSV line per sample."
-            )
-        for raw in iterator:
-            read_at = self.clock()
-            number += 1
-            try:
-                line = self._text(raw, number)
-            except InputError as err:
-                yield StreamAnswer(number, error=str(err), read_at=read_at)
-                continue
-            if line.strip():
-                yield from self.answer(line, number, read_at)
+        yield from answer_lines(lines, self, unit="sample", header_hint=" (time, x, y, z, ...)")
         yield from self.close()
 
     def latency_ms(self, answer: StreamAnswer) -> float:
@@ -304,9 +266,6 @@ class RawFeedbackStream:
             if answer.record is not None:
                 answer = replace(answer, record={**answer.record, **extra})
             yield answer
-
-    def _text(self, raw: str | bytes, line_no: int, header: bool = False) -> str:
-        return line_text(raw, line_no, self.name, "sample", header=header)
 
 
 def _cell(value: str | None) -> str:
