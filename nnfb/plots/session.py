@@ -17,6 +17,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 from nnfb.errors import InputError
+from nnfb.plots.density import half_violin
 from nnfb.plots.style import (
     BAND_COLOR,
     EXPERT_COLOR,
@@ -28,10 +29,6 @@ from nnfb.plots.style import (
     safe_text,
 )
 from nnfb.schema import Schema
-
-# Violins of a 60K-stroke training table would embed every value in the figure; a fixed-size sample drawn with a
-# fixed local generator keeps the figure small and identical from run to run.
-MAX_DISTRIBUTION_POINTS = 2000
 
 
 def probability_timeline(
@@ -190,7 +187,7 @@ def feature_ranges(
             row=row,
             col=col,
         )
-        fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, row=row, col=col)
+        fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, showgrid=False, zeroline=False, row=row, col=col)
     fig.update_layout(title="Session features against the expert range (training data)", boxmode="overlay")
     return fig
 
@@ -211,8 +208,8 @@ def stroke_profile(
     value (diamond, "this stroke") and, where ``target`` differs from it, the suggested value (star, "suggested")
     joined to the stroke's value by an arrow-like line. Behind the violins, ``band`` = (lower, upper) per feature
     (original units) is shaded: the range the suggestion was kept in, named by ``band_label`` as in
-    :func:`feature_ranges` (no band when ``None``). Violins use at most ``MAX_DISTRIBUTION_POINTS`` strokes per
-    class (a fixed sample), so the figure stays small for large training tables.
+    :func:`feature_ranges` (no band when ``None``). The violins' outlines are estimated here from every training stroke
+    (:mod:`nnfb.plots.density`), so the figure stays small for large training tables and the browser draws it fast.
     """
     specs = schema.features
     m = len(specs)
@@ -224,11 +221,7 @@ def stroke_profile(
         raise InputError(f"stroke_profile: the target has {goal.size} values but the schema {m} features.")
     training_X = _matrix(training_X, m, "training_X")
     expert = _expert_rows(training_X, training_labels)
-    rng = np.random.default_rng(0)
-    samples = {
-        "expert": _sample(np.flatnonzero(expert), rng),
-        "novice": _sample(np.flatnonzero(~expert), rng),
-    }
+    classes = {"expert": expert, "novice": ~expert}
     bands = None if band is None else _bands(band, training_X, expert, m)
     labels = _band_labels(band_label, m)
     fig, positions = panel_grid([feature_title(s) for s in specs], row_height=250)
@@ -236,23 +229,19 @@ def stroke_profile(
         first = j == 0
         if bands is not None:
             _add_band(fig, bands[0][j], bands[1][j], labels[j], 0.5, row, col)
-        for label, side, color in (("expert", "positive", EXPERT_COLOR), ("novice", "negative", NOVICE_COLOR)):
-            rows = samples[label]
-            if rows.size == 0:
+        for label, side, color in (("expert", 1, EXPERT_COLOR), ("novice", -1, NOVICE_COLOR)):
+            x, y = half_violin(training_X[classes[label], j], side, half_width=0.45)
+            if not x:
                 continue
             fig.add_trace(
-                go.Violin(
-                    y=training_X[rows, j],
-                    x0=0,
+                go.Scatter(
+                    x=x,
+                    y=y,
+                    mode="lines",
+                    fill="toself",
                     name=f"{label} strokes",
-                    side=side,
-                    width=0.9,
-                    line={"color": color},
-                    fillcolor=color,
-                    opacity=0.35,
-                    points=False,
-                    spanmode="hard",
-                    meanline={"visible": False},
+                    line={"color": color, "width": 1},
+                    fillcolor=_translucent(color, 0.35),
                     legendgroup=label,
                     showlegend=first,
                     hoverinfo="skip",
@@ -296,8 +285,8 @@ def stroke_profile(
                 row=row,
                 col=col,
             )
-        fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, row=row, col=col)
-    fig.update_layout(title="This stroke against expert and novice strokes (training data)", violinmode="overlay")
+        fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, showgrid=False, zeroline=False, row=row, col=col)
+    fig.update_layout(title="This stroke against expert and novice strokes (training data)")
     return fig
 
 
@@ -364,7 +353,7 @@ def _expert_rows(training_X: np.ndarray, training_labels: np.ndarray) -> np.ndar
     return labels == 1
 
 
-def _sample(rows: np.ndarray, rng: np.random.Generator) -> np.ndarray:
-    if rows.size <= MAX_DISTRIBUTION_POINTS:
-        return rows
-    return np.sort(rng.choice(rows, MAX_DISTRIBUTION_POINTS, replace=False))
+def _translucent(color: str, alpha: float) -> str:
+    """``#rrggbb`` as ``rgba(r, g, b, alpha)`` (a fill that lets the band and the other class show through)."""
+    r, g, b = (int(color[i : i + 2], 16) for i in (1, 3, 5))
+    return f"rgba({r}, {g}, {b}, {alpha})"

@@ -42,7 +42,7 @@ def bands(figure: dict) -> dict[str, tuple[str, float, float]]:
     """The shaded band of every panel of a session figure: panel axis → (legend name, lower, upper)."""
     out = {}
     for trace in figure["data"]:
-        if trace.get("fill") == "toself":
+        if str(trace.get("legendgroup", "")).startswith("band: "):  # the violins are filled outlines too
             out[trace.get("yaxis", "y")] = (trace["name"], min(trace["y"]), max(trace["y"]))
     return out
 

@@ -11,8 +11,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from nnfb.errors import InputError
+from nnfb.plots.density import half_violin, kernel_density
 from nnfb.plots.session import (
-    MAX_DISTRIBUTION_POINTS,
     feature_ranges,
     probability_timeline,
     stroke_profile,
@@ -114,7 +114,7 @@ def test_feature_ranges_names_each_band_once_per_label():
     X, y = _data(3, n=200)
     labels = ["experts' range (5th–95th percentile)", "allowed range", "experts' range (5th–95th percentile)"]
     fig = feature_ranges(X[:5], X, y, Schema.infer(["a", "b", "c"]), band=([0, 0, 0], [1, 2, 3]), band_label=labels)
-    bands = [t for t in fig.data if getattr(t, "fill", None) == "toself"]
+    bands = _bands(fig)
     assert [t.name for t in bands] == labels
     assert [t.showlegend for t in bands] == [True, True, False]  # the legend lists each label once
     with pytest.raises(InputError, match="2 labels but the schema 3"):
@@ -171,25 +171,68 @@ def test_stroke_profile_without_target_has_no_suggestion():
 def test_stroke_profile_shades_the_given_band_behind_the_violins():
     X, y = _data(2)
     plain = stroke_profile(X[0], X, y, Schema.infer(["a", "b"]))
-    assert not [t for t in plain.data if getattr(t, "fill", None) == "toself"]  # no band unless one is given
+    assert not _bands(plain)  # no band unless one is given
     fig = stroke_profile(
         X[0], X, y, Schema.infer(["a", "b"]), band=([0.0, -1.0], [1.0, 2.0]), band_label=["allowed range", "<b>x</b>"]
     )
-    bands = [t for t in fig.data if getattr(t, "fill", None) == "toself"]
+    bands = _bands(fig)
     assert [(min(t.y), max(t.y)) for t in bands] == [(0.0, 1.0), (-1.0, 2.0)]
     assert [t.name for t in bands] == ["allowed range", "&lt;b&gt;x&lt;/b&gt;"]
-    assert fig.data.index(bands[0]) < next(i for i, t in enumerate(fig.data) if t.type == "violin")  # drawn first
+    assert fig.data.index(bands[0]) < fig.data.index(_violins(fig)[0])  # drawn first, behind the violins
     with pytest.raises(InputError, match="band has 1/1 values"):
         stroke_profile(X[0], X, y, Schema.infer(["a", "b"]), band=([0.0], [1.0]))
 
 
-def test_stroke_profile_samples_large_training_tables_deterministically():
-    X, y = _data(2, n=3 * MAX_DISTRIBUTION_POINTS)
-    first = stroke_profile(X[0], X, y, Schema.infer(["a", "b"]))
+def _bands(fig: go.Figure) -> list:
+    return [t for t in fig.data if str(t.legendgroup or "").startswith("band: ")]
+
+
+def _violins(fig: go.Figure) -> list:
+    return [t for t in fig.data if t.legendgroup in ("expert", "novice")]
+
+
+def test_stroke_profile_violins_are_small_outlines_of_every_stroke_expert_right_novice_left():
+    X, y = _data(2, n=30_000)
+    fig = stroke_profile(X[0], X, y, Schema.infer(["a", "b"]))
+    violins = _violins(fig)
+    assert len(violins) == 4  # two panels, two classes
+    for trace in violins:
+        assert trace.fill == "toself" and len(trace.y) < 200  # an outline, not 15,000 values for the browser
+        x = np.array(trace.x)
+        assert (x >= 0).all() if trace.legendgroup == "expert" else (x <= 0).all()
+        assert np.abs(x).max() == pytest.approx(0.45)  # every violin as wide as the others
+        assert x[0] == x[-1] == 0.0  # closed on the axis
+    expert_a = next(t for t in violins if t.legendgroup == "expert" and t.xaxis in (None, "x"))
+    assert min(expert_a.y) == pytest.approx(X[y == 1, 0].min()) and max(expert_a.y) == pytest.approx(X[y == 1, 0].max())
     again = stroke_profile(X[0], X, y, Schema.infer(["a", "b"]))
-    violin = first.data[0]
-    assert len(violin.y) == MAX_DISTRIBUTION_POINTS
-    np.testing.assert_array_equal(violin.y, again.data[0].y)
+    assert [t.to_plotly_json() for t in again.data] == [t.to_plotly_json() for t in fig.data]
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    n=st.integers(2, 3000),
+    scale=st.floats(1e-3, 1e4),
+    seed=st.integers(0, 2**16),
+    skew=st.booleans(),
+)
+def test_binned_density_equals_the_exact_gaussian_kernel_estimate(n, scale, seed, skew):
+    rng = np.random.default_rng(seed)
+    values = (rng.lognormal(size=n) if skew else rng.normal(size=n)) * scale
+    grid, density = kernel_density(values)
+    if np.ptp(values) == 0:
+        return
+    q1, q3 = np.quantile(values, [0.25, 0.75])
+    spread = min(np.std(values, ddof=1), (q3 - q1) / 1.349) or np.std(values, ddof=1)
+    h = 1.059 * spread * n ** (-0.2)
+    exact = np.exp(-0.5 * ((grid[:, None] - values[None, :]) / h) ** 2).sum(axis=1) / (n * h * np.sqrt(2 * np.pi))
+    assert grid[0] == values.min() and grid[-1] == values.max()
+    np.testing.assert_allclose(density, exact, rtol=0, atol=0.01 * exact.max())
+
+
+def test_density_of_no_values_or_one_value_is_drawn_without_error():
+    assert half_violin(np.array([]), 1, 0.45) == ([], [])
+    assert half_violin(np.array([3.0, 3.0, 3.0]), -1, 0.45) == ([0.0, -0.45], [3.0, 3.0])
+    assert half_violin(np.array([np.nan, 2.0]), 1, 0.45) == ([0.0, 0.45], [2.0, 2.0])
 
 
 def test_stroke_profile_rejects_wrong_lengths():
