@@ -1,7 +1,8 @@
 """``python -m nnfb feedback (--model DIR | --train CSV) --session CSV [--method ...] ...``
 
 A long session is given feedback in chunks of about :data:`CHUNK_STROKES` strokes (one library call each, its
-records turned into output text before the next), with a progress bar on stderr when it is a terminal. The
+records turned into output text and written out — to the temporary file that is renamed into place at the end —
+before the next), with a progress bar on stderr when it is a terminal. The
 output is the one a single call would give (the same targets and changes; probabilities may differ in their
 last bits, as BLAS rounds a product of another number of rows differently): chunks are cut per method, only where
 its targets cannot depend on the cut (at multiples of the method's ``batch_block`` of searched strokes; a method
@@ -12,10 +13,23 @@ from __future__ import annotations
 
 import argparse
 import sys
+from collections.abc import Callable, Iterator
+from contextlib import ExitStack, contextmanager
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.common import OUTPUT_FILE, add_method_options, add_session_source, read_feedback_inputs, write_output
+from nnfb.cli.common import (
+    OUTPUT_FILE,
+    _is_library,
+    add_method_options,
+    add_session_source,
+    read_feedback_inputs,
+    shown_path,
+    write_stdout,
+)
+from nnfb.errors import InputError
+from nnfb.files import atomic_text_writer
 
 if TYPE_CHECKING:
     import numpy as np
@@ -49,10 +63,11 @@ def run(args: argparse.Namespace) -> int:
     kwargs = inputs.feedback_kwargs()
     names, params = kwargs.pop("methods"), kwargs.pop("method_params")
     only_novice = not args.all_strokes
-    parts: list[str] = []
     warnings: dict[str, None] = {}
     n = len(inputs.session)
-    with _progress_bar(n * len(names)) as bar:
+    written = 0  # chunks with records written so far
+    # The bar closes before the output does (a terminal shows the output after the bar, as it always did).
+    with _output(args.out) as write, _progress_bar(n * len(names)) as bar:
         for name in names:
             method = get_method(name, **params.get(name, {}))
             for rows in chunk_rows(inputs.bundle, inputs.session, method, only_novice, CHUNK_STROKES):
@@ -68,19 +83,81 @@ def run(args: argparse.Namespace) -> int:
                 warnings.update(dict.fromkeys(run_.warnings))
                 if len(run_):
                     if args.format == "json":
-                        parts.append(to_json(run_.to_records())[2:-2])  # the records inside "[\n" ... "\n]"
+                        # The records inside "[\n" ... "\n]", joined by ",\n": one JSON list.
+                        write(("[\n" if not written else ",\n") + to_json(run_.to_records())[2:-2])
                     else:
                         text = frame_to_csv(run_.to_frame())
-                        parts.append(text if not parts else text.split("\n", 1)[1])
+                        write(text if not written else text.split("\n", 1)[1])  # one header
+                    written += 1
                 bar.update(len(rows))
+        if args.format == "json":
+            write("\n]" if written else "[]")
+        elif not written:
+            write(frame_to_csv(_empty_frame()))
     for message in warnings:
         warn(message)
-    if args.format == "json":
-        text = "[\n" + ",\n".join(parts) + "\n]" if parts else "[]"
-    else:
-        text = "".join(parts) if parts else frame_to_csv(_empty_frame())
-    write_output(text, args.out)
     return 0
+
+
+@contextmanager
+def _output(out: str | None) -> Iterator[Callable[[str], None]]:
+    """``write(text)`` for the command's output, chunk by chunk, so that it is never held whole: the bytes
+    :func:`~nnfb.cli.common.write_output` writes for the chunks joined, with its rules — a file is written to a
+    temporary name and renamed into place when the last chunk is in (an error before leaves the old file), a device
+    or pipe directly, a session library never; standard output gets a final newline, and on a terminal the whole
+    text at the end (after the progress bar)."""
+    if out is None:
+        held: list[str] = []
+        try:
+            stream = not sys.stdout.isatty()
+        except (AttributeError, ValueError, OSError):  # none or closed: write_stdout says so
+            stream = True
+        last = ""
+
+        def write(text: str) -> None:
+            nonlocal last
+            if stream:
+                write_stdout(text)
+            else:
+                held.append(text)
+            last = text[-1:] or last
+
+        yield write
+        write_stdout("".join(held) + ("" if last == "\n" else "\n"))
+        return
+    path = Path(out)
+    if _is_library(path, ()):  # the last line of defence, whatever was checked before
+        raise InputError(
+            f"{shown_path(path)} is a session library (an SQLite database); nnfb never writes over one. "
+            "Choose another --out."
+        )
+    with ExitStack() as stack:
+        try:
+            if path.exists() and not path.is_file() and not path.is_dir():  # /dev/stdout, a named pipe
+                raw: Callable[[str], Any] = stack.enter_context(path.open("w", encoding="utf-8")).write
+            else:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                raw = stack.enter_context(atomic_text_writer(path))
+        except OSError as err:
+            raise _cannot_write(path, err) from err
+
+        def write_file(text: str) -> None:
+            try:
+                raw(text)
+            except OSError as err:
+                raise _cannot_write(path, err) from err
+
+        yield write_file
+        try:
+            stack.close()  # flush, fsync and rename into place
+        except OSError as err:
+            raise _cannot_write(path, err) from err
+
+
+def _cannot_write(path: Path, err: OSError) -> InputError:
+    return InputError(
+        f"Cannot write {shown_path(path)}: {err.strerror or err}; free some space or choose another --out."
+    )
 
 
 def chunk_rows(

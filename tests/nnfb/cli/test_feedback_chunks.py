@@ -96,3 +96,81 @@ def test_methods_cut_anywhere_and_uncut_methods(saved_bundle, session_csv, monke
     assert [len(c) for c in feedback_cli.chunk_rows(bundle, session, rr, True, 128)] == [128, 128, 44]
     monkeypatch.setattr(type(rr), "batch_block", None)  # a method whose targets depend on the whole batch
     assert [len(c) for c in feedback_cli.chunk_rows(bundle, session, rr, True, 128)] == [300]
+
+
+def _whole_text(runs, fmt: str) -> str:
+    """What ``feedback`` wrote before it streamed: the chunks' texts assembled whole (the code it replaced)."""
+    from nnfb.export import frame_to_csv, to_json
+    from nnfb.results import FeedbackRun
+
+    parts: list[str] = []
+    for run_ in runs:
+        if len(run_):
+            if fmt == "json":
+                parts.append(to_json(run_.to_records())[2:-2])
+            else:
+                text = frame_to_csv(run_.to_frame())
+                parts.append(text if not parts else text.split("\n", 1)[1])
+    if fmt == "json":
+        return "[\n" + ",\n".join(parts) + "\n]" if parts else "[]"
+    return "".join(parts) if parts else frame_to_csv(FeedbackRun(()).to_frame())
+
+
+@pytest.fixture
+def recorded_runs(monkeypatch):
+    """Every FeedbackRun the command computes, in order (so that the old text can be built from the same ones)."""
+    import nnfb.feedback
+
+    runs: list = []
+    real = nnfb.feedback.generate_feedback
+
+    def recording(*args, **kwargs):
+        runs.append(real(*args, **kwargs))
+        return runs[-1]
+
+    monkeypatch.setattr(nnfb.feedback, "generate_feedback", recording)
+    return runs
+
+
+@pytest.mark.parametrize("fmt", ["json", "csv"])
+@pytest.mark.parametrize("methods", [("nnfb",), ("nnfb", "nnfb-paper")])
+def test_streamed_output_has_the_bytes_of_the_whole_text(
+    saved_bundle, session_csv, tmp_path, monkeypatch, small_blocks, recorded_runs, fmt, methods, capsys
+):
+    monkeypatch.setattr(feedback_cli, "CHUNK_STROKES", 40)
+    out = tmp_path / f"out.{fmt}"
+    out.write_text("an older output")
+    args = ["--format", fmt, "--method", ",".join(methods)]
+    _feedback(saved_bundle, session_csv, out, *args)
+    assert len(recorded_runs) > 2 * len(methods)  # several chunks per method, each written on its own
+    assert out.read_bytes() == _whole_text(recorded_runs, fmt).encode("utf-8")
+    assert [p.name for p in tmp_path.iterdir()] == [out.name]  # the temporary file was renamed into place
+
+    recorded_runs.clear()
+    capsys.readouterr()
+    assert main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), *args]) == 0
+    text = _whole_text(recorded_runs, fmt)
+    assert capsys.readouterr().out == (text if text.endswith("\n") else text + "\n")
+
+
+def test_a_failure_after_some_chunks_leaves_the_old_file_and_no_debris(
+    saved_bundle, session_csv, tmp_path, monkeypatch, small_blocks, recorded_runs, capsys
+):
+    import nnfb.feedback
+    from nnfb.errors import InputError
+
+    monkeypatch.setattr(feedback_cli, "CHUNK_STROKES", 40)
+    recording = nnfb.feedback.generate_feedback
+
+    def failing(*args, **kwargs):
+        if len(recorded_runs) == 3:
+            raise InputError("a failure in the fourth chunk")
+        return recording(*args, **kwargs)
+
+    monkeypatch.setattr(nnfb.feedback, "generate_feedback", failing)
+    out = tmp_path / "out.json"
+    out.write_text("the previous output")
+    assert main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out)]) == 2
+    assert "a failure in the fourth chunk" in capsys.readouterr().err
+    assert out.read_text() == "the previous output"
+    assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
