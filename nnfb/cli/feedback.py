@@ -38,7 +38,7 @@ if TYPE_CHECKING:
     from nnfb.data import StrokeTable
     from nnfb.methods import FeedbackMethod
 
-# Strokes per library call: a call holds its records at once (some 7 KB a stroke with drivers and alternatives).
+# Rows per library call: a call holds its records at once (some 7 KB a stroke with drivers and alternatives).
 CHUNK_STROKES = 20_000
 
 
@@ -163,9 +163,15 @@ def _cannot_write(path: Path, err: OSError) -> InputError:
 def chunk_rows(
     bundle: ModelBundle, session: StrokeTable, method: FeedbackMethod, only_novice: bool, size: int
 ) -> list[np.ndarray]:
-    """The session's rows in consecutive chunks of about ``size`` strokes, cut only where ``method``'s targets
-    cannot depend on the cut: after a multiple of its ``batch_block`` of the strokes it searches (those its model
-    rates novice, with ``only_novice``); one chunk for a method without a block or a short session."""
+    """The session's rows in consecutive chunks of at most ``size`` rows where possible, cut only where
+    ``method``'s targets cannot depend on the cut: where the strokes it searches before the cut (those its model
+    rates novice, with ``only_novice``) are a multiple of its ``batch_block``. A chunk is longer than ``size`` only
+    when no such place lies within ``size`` rows (it then ends at the first one after), i.e. by at most the rows
+    that one block of searched strokes spans. One chunk for a method without a block or a short session.
+
+    Rows, not searched strokes, are counted: every row gets a record (a stroke already rated expert too, some
+    7 KB with its drivers), and a stretch of expert-like strokes once made a chunk of 20,000 searched strokes
+    168,000 rows long (1.8 GB of records on a 1M-stroke session)."""
     import numpy as np
 
     from nnfb.results import NOVICE_THRESHOLD
@@ -186,9 +192,18 @@ def chunk_rows(
         )
     else:
         searched = np.ones(n, dtype=bool)
-    per_chunk = max(block, size // block * block)
-    cuts = np.flatnonzero(searched)[per_chunk - 1 :: per_chunk] + 1
-    return [chunk for chunk in np.split(np.arange(n), cuts[cuts < n]) if chunk.size]
+    before = np.concatenate([[0], np.cumsum(searched)])  # searched strokes before each row (and before the end)
+    places = np.union1d(np.flatnonzero(before % block == 0), [n])  # where a cut may go, 0 and n included
+    cuts: list[int] = []
+    start = 0
+    while start + size < n:
+        i = int(np.searchsorted(places, start + size, side="right")) - 1  # the last place within size rows
+        cut = int(places[i] if places[i] > start else places[i + 1])
+        if cut >= n:
+            break
+        cuts.append(cut)
+        start = cut
+    return [chunk for chunk in np.split(np.arange(n), cuts) if chunk.size]
 
 
 class _NoBar:

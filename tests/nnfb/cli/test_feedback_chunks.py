@@ -78,15 +78,46 @@ def test_chunked_csv_has_one_header_and_the_rows_of_one_call(
     pd.testing.assert_frame_equal(chunked.drop(columns="seconds"), whole.drop(columns="seconds"), rtol=1e-10)
 
 
+def _check_cuts(chunks, searched, size):
+    """Every cut falls where the searched strokes before it are a multiple of BLOCK; a chunk is longer than
+    ``size`` rows only when no such place lies within ``size`` rows of its start, and then ends at the first one."""
+    n = len(searched)
+    assert np.array_equal(np.concatenate(chunks), np.arange(n))
+    before = np.concatenate([[0], np.cumsum(searched)])
+    for chunk in chunks:
+        start, stop = int(chunk[0]), int(chunk[-1]) + 1
+        assert stop == n or before[stop] % BLOCK == 0
+        if stop - start > size:
+            assert all(before[p] % BLOCK for p in range(start + 1, stop))
+        elif stop < n:  # not cut earlier than it could have been
+            assert all(before[p] % BLOCK for p in range(stop + 1, min(start + size, n) + 1))
+
+
 def test_cuts_fall_after_whole_blocks_of_searched_strokes(saved_bundle, session_csv, small_blocks):
     bundle = ModelBundle.load(saved_bundle)
     session = load_strokes(session_csv, features=bundle.feature_names, schema=bundle.schema)
     chunks = feedback_cli.chunk_rows(bundle, session, get_method("nnfb"), True, 40)
     assert len(chunks) > 2
-    assert np.array_equal(np.concatenate(chunks), np.arange(len(session)))
     searched = bundle.model("nn").expert_probability(bundle.scale(session.X)) < NOVICE_THRESHOLD
-    counts = [int(searched[c].sum()) for c in chunks]
-    assert all(count == 32 for count in counts[:-1]) and 0 < counts[-1] <= 32  # 40 // 16 * 16
+    _check_cuts(chunks, searched, 40)
+
+
+def test_a_stretch_of_expert_like_strokes_is_cut_by_rows(saved_bundle, session_csv, tmp_path, small_blocks):
+    """The bug at 1M strokes: a chunk held 20,000 *searched* strokes, and a stretch of strokes the model rates
+    expert (each still a record) made it 168,000 rows long. Here the expert-like strokes come first."""
+    bundle = ModelBundle.load(saved_bundle)
+    session = load_strokes(session_csv, features=bundle.feature_names, schema=bundle.schema)
+    p = bundle.model("nn").expert_probability(bundle.scale(session.X))
+    n_expert = int((p >= NOVICE_THRESHOLD).sum())
+    assert n_expert > 3 * 40
+    sorted_csv = tmp_path / "experts_first.csv"
+    session.frame.iloc[np.argsort(-p, kind="stable")].to_csv(sorted_csv, index=False)
+    session = load_strokes(sorted_csv, features=bundle.feature_names, schema=bundle.schema)
+    searched = bundle.model("nn").expert_probability(bundle.scale(session.X)) < NOVICE_THRESHOLD
+    chunks = feedback_cli.chunk_rows(bundle, session, get_method("nnfb"), True, 40)
+    _check_cuts(chunks, searched, 40)
+    assert [len(c) for c in chunks[: n_expert // 40]] == [40] * (n_expert // 40)
+    assert max(len(c) for c in chunks) <= 40 + BLOCK
 
 
 def test_methods_cut_anywhere_and_uncut_methods(saved_bundle, session_csv, monkeypatch):
