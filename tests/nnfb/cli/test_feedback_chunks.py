@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 
 import numpy as np
@@ -205,3 +206,30 @@ def test_a_failure_after_some_chunks_leaves_the_old_file_and_no_debris(
     assert "a failure in the fourth chunk" in capsys.readouterr().err
     assert out.read_text() == "the previous output"
     assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
+
+
+class _Terminal(io.StringIO):
+    def isatty(self) -> bool:
+        return True
+
+
+def test_a_bar_on_a_terminal_only_and_a_terminal_gets_the_output_after_it(
+    saved_bundle, session_csv, tmp_path, monkeypatch, recorded_runs
+):
+    """On a terminal, stderr shows the strokes done; the output, streamed to a file or a pipe, comes whole after
+    the bar on a terminal standard output (never interleaved with the bar's redraws)."""
+    monkeypatch.setattr(feedback_cli, "CHUNK_STROKES", 100)
+    terminal_err, terminal_out = _Terminal(), _Terminal()
+    monkeypatch.setattr("sys.stderr", terminal_err)
+    monkeypatch.setattr("sys.stdout", terminal_out)
+    assert main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--format", "csv"]) == 0
+    assert "feedback" in terminal_err.getvalue() and "300/300" in terminal_err.getvalue()
+    assert terminal_out.getvalue() == _whole_text(recorded_runs, "csv")
+
+    piped = io.StringIO()  # not a terminal: no bar at all
+    monkeypatch.setattr("sys.stderr", piped)
+    assert (
+        main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(tmp_path / "f")])
+        == 0
+    )
+    assert "300/300" not in piped.getvalue() and "stroke/s" not in piped.getvalue()

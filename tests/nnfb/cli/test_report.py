@@ -320,3 +320,17 @@ def test_the_printed_command_reproduces_the_reports_records(small_table, tmp_pat
     assert strip_seconds(again["records"]) == strip_seconds(report.records)
     assert again["settings"]["effective_bounds"] == report.settings["effective_bounds"]
     assert again["settings"]["model_id"] == report.settings["model_id"]
+
+
+def test_report_shows_a_bar_on_a_terminal_only(saved_bundle, session_csv, tmp_path, monkeypatch):
+    import io
+
+    class Terminal(io.StringIO):
+        def isatty(self) -> bool:
+            return True
+
+    for stream, shown in ((Terminal(), True), (io.StringIO(), False)):
+        monkeypatch.setattr("sys.stderr", stream)
+        out = tmp_path / "r.json"
+        assert main(["report", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out)]) == 0
+        assert ("feedback" in stream.getvalue() and "60/60" in stream.getvalue()) is shown, stream.getvalue()
