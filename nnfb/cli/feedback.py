@@ -1,7 +1,8 @@
 """``python -m nnfb feedback (--model DIR | --train CSV) --session CSV [--method ...] ...``
 
 A long session is given feedback in chunks of about :data:`CHUNK_STROKES` strokes (one library call each, its
-records turned into output text before the next), with a progress bar on stderr when it is a terminal. The
+records turned into output text and written out — to the temporary file that is renamed into place at the end —
+before the next), with a progress bar on stderr when it is a terminal. The
 output is the one a single call would give (the same targets and changes; probabilities may differ in their
 last bits, as BLAS rounds a product of another number of rows differently): chunks are cut per method, only where
 its targets cannot depend on the cut (at multiples of the method's ``batch_block`` of searched strokes; a method
@@ -17,7 +18,7 @@ from typing import TYPE_CHECKING, Any
 from nnfb.cli import COMMANDS, warn
 from nnfb.cli.inputs import read_feedback_inputs
 from nnfb.cli.options import OUTPUT_FILE, add_method_options, add_session_source
-from nnfb.cli.outputs import write_output
+from nnfb.cli.outputs import output_writer
 
 if TYPE_CHECKING:
     import numpy as np
@@ -26,7 +27,7 @@ if TYPE_CHECKING:
     from nnfb.data import StrokeTable
     from nnfb.methods import FeedbackMethod
 
-# Strokes per library call: a call holds its records at once (some 7 KB a stroke with drivers and alternatives).
+# Rows per library call: a call holds its records at once (some 7 KB a stroke with drivers and alternatives).
 CHUNK_STROKES = 20_000
 
 
@@ -51,10 +52,11 @@ def run(args: argparse.Namespace) -> int:
     kwargs = inputs.feedback_kwargs()
     names, params = kwargs.pop("methods"), kwargs.pop("method_params")
     only_novice = not args.all_strokes
-    parts: list[str] = []
     warnings: dict[str, None] = {}
     n = len(inputs.session)
-    with _progress_bar(n * len(names)) as bar:
+    written = 0  # chunks with records written so far
+    # The bar closes before the output does (a terminal shows the output after the bar, as it always did).
+    with output_writer(args.out) as write, _progress_bar(n * len(names)) as bar:
         for name in names:
             method = get_method(name, **params.get(name, {}))
             for rows in chunk_rows(inputs.bundle, inputs.session, method, only_novice, CHUNK_STROKES):
@@ -70,27 +72,34 @@ def run(args: argparse.Namespace) -> int:
                 warnings.update(dict.fromkeys(run_.warnings))
                 if len(run_):
                     if args.format == "json":
-                        parts.append(to_json(run_.to_records())[2:-2])  # the records inside "[\n" ... "\n]"
+                        # The records inside "[\n" ... "\n]", joined by ",\n": one JSON list.
+                        write(("[\n" if not written else ",\n") + to_json(run_.to_records())[2:-2])
                     else:
                         text = frame_to_csv(run_.to_frame())
-                        parts.append(text if not parts else text.split("\n", 1)[1])
+                        write(text if not written else text.split("\n", 1)[1])  # one header
+                    written += 1
                 bar.update(len(rows))
+        if args.format == "json":
+            write("\n]" if written else "[]")
+        elif not written:
+            write(frame_to_csv(_empty_frame()))
     for message in warnings:
         warn(message)
-    if args.format == "json":
-        text = "[\n" + ",\n".join(parts) + "\n]" if parts else "[]"
-    else:
-        text = "".join(parts) if parts else frame_to_csv(_empty_frame())
-    write_output(text, args.out)
     return 0
 
 
 def chunk_rows(
     bundle: ModelBundle, session: StrokeTable, method: FeedbackMethod, only_novice: bool, size: int
 ) -> list[np.ndarray]:
-    """The session's rows in consecutive chunks of about ``size`` strokes, cut only where ``method``'s targets
-    cannot depend on the cut: after a multiple of its ``batch_block`` of the strokes it searches (those its model
-    rates novice, with ``only_novice``); one chunk for a method without a block or a short session."""
+    """The session's rows in consecutive chunks of at most ``size`` rows where possible, cut only where
+    ``method``'s targets cannot depend on the cut: where the strokes it searches before the cut (those its model
+    rates novice, with ``only_novice``) are a multiple of its ``batch_block``. A chunk is longer than ``size`` only
+    when no such place lies within ``size`` rows (it then ends at the first one after), i.e. by at most the rows
+    that one block of searched strokes spans. One chunk for a method without a block or a short session.
+
+    Rows, not searched strokes, are counted: every row gets a record (a stroke already rated expert too, some
+    7 KB with its drivers), and a stretch of expert-like strokes once made a chunk of 20,000 searched strokes
+    168,000 rows long (1.8 GB of records on a 1M-stroke session)."""
     import numpy as np
 
     from nnfb.results import NOVICE_THRESHOLD
@@ -111,9 +120,18 @@ def chunk_rows(
         )
     else:
         searched = np.ones(n, dtype=bool)
-    per_chunk = max(block, size // block * block)
-    cuts = np.flatnonzero(searched)[per_chunk - 1 :: per_chunk] + 1
-    return [chunk for chunk in np.split(np.arange(n), cuts[cuts < n]) if chunk.size]
+    before = np.concatenate([[0], np.cumsum(searched)])  # searched strokes before each row (and before the end)
+    places = np.union1d(np.flatnonzero(before % block == 0), [n])  # where a cut may go, 0 and n included
+    cuts: list[int] = []
+    start = 0
+    while start + size < n:
+        i = int(np.searchsorted(places, start + size, side="right")) - 1  # the last place within size rows
+        cut = int(places[i] if places[i] > start else places[i + 1])
+        if cut >= n:
+            break
+        cuts.append(cut)
+        start = cut
+    return [chunk for chunk in np.split(np.arange(n), cuts) if chunk.size]
 
 
 class _NoBar:

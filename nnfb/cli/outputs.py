@@ -18,7 +18,8 @@ import os
 import shutil
 import sys
 import tempfile
-from collections.abc import Iterable, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
+from contextlib import ExitStack, contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -173,32 +174,73 @@ def save_bundle(bundle: ModelBundle, out: str | Path) -> Path:
 
 
 def write_output(text: str, out: str | None) -> None:
-    """Write ``text`` to the file ``out`` (temporary file + rename; a device or pipe such as ``/dev/stdout`` is
-    written directly), or to standard output when ``out`` is None. A session library (an SQLite file) is never
-    written over; a full disk, a missing permission or a closed standard output raise one-line
-    :class:`InputError`."""
+    """Write ``text`` to the file ``out``, or to standard output when ``out`` is None, by :func:`output_writer`'s
+    rules (a session library is never written over; failures raise one-line :class:`InputError`)."""
+    with output_writer(out) as write:
+        write(text)
+
+
+@contextmanager
+def output_writer(out: str | None) -> Iterator[Callable[[str], None]]:
+    """``write(text)`` for the command's output, chunk by chunk, so that it is never held whole: the bytes
+    :func:`write_output` writes for the chunks joined, with its rules — a file is written to a
+    temporary name and renamed into place when the last chunk is in (an error before leaves the old file), a device
+    or pipe directly, a session library never; standard output gets a final newline, and on a terminal the whole
+    text at the end (after the progress bar)."""
     if out is None:
-        write_stdout(text if text.endswith("\n") else text + "\n")
+        held: list[str] = []
+        try:
+            stream = not sys.stdout.isatty()
+        except (AttributeError, ValueError, OSError):  # none or closed: write_stdout says so
+            stream = True
+        last = ""
+
+        def write(text: str) -> None:
+            nonlocal last
+            if stream:
+                write_stdout(text)
+            else:
+                held.append(text)
+            last = text[-1:] or last
+
+        yield write
+        write_stdout("".join(held) + ("" if last == "\n" else "\n"))
         return
-    from nnfb.files import write_text_atomic
+    from nnfb.files import atomic_text_writer
 
     path = Path(out)
-    if _is_library(path, ()):  # the last line of defence, whatever the command checked before
+    if _is_library(path, ()):  # the last line of defence, whatever was checked before
         raise InputError(
             f"{shown_path(path)} is a session library (an SQLite database); nnfb never writes over one. "
             "Choose another --out."
         )
-    try:
-        if path.exists() and not path.is_file() and not path.is_dir():
-            with path.open("w", encoding="utf-8") as handle:  # /dev/stdout, a named pipe: nothing to rename
-                handle.write(text)
-        else:
-            path.parent.mkdir(parents=True, exist_ok=True)
-            write_text_atomic(path, text)
-    except OSError as err:
-        raise InputError(
-            f"Cannot write {shown_path(path)}: {err.strerror or err}; free some space or choose another --out."
-        ) from err
+    with ExitStack() as stack:
+        try:
+            if path.exists() and not path.is_file() and not path.is_dir():  # /dev/stdout, a named pipe
+                raw: Callable[[str], Any] = stack.enter_context(path.open("w", encoding="utf-8")).write
+            else:
+                path.parent.mkdir(parents=True, exist_ok=True)
+                raw = stack.enter_context(atomic_text_writer(path))
+        except OSError as err:
+            raise cannot_write(path, err) from err
+
+        def write_file(text: str) -> None:
+            try:
+                raw(text)
+            except OSError as err:
+                raise cannot_write(path, err) from err
+
+        yield write_file
+        try:
+            stack.close()  # flush, fsync and rename into place
+        except OSError as err:
+            raise cannot_write(path, err) from err
+
+
+def cannot_write(path: Path, err: OSError) -> InputError:
+    return InputError(
+        f"Cannot write {shown_path(path)}: {err.strerror or err}; free some space or choose another --out."
+    )
 
 
 def write_stdout(text: str) -> None:
