@@ -6,7 +6,8 @@ with a username and password kept here (salted scrypt hash: see :mod:`nnfb.accou
 * ``add NAME [--role educator|admin] [--display-name TEXT]`` — a new account;
 * ``list [--format table|json]`` — every educator known to the library (no password hashes);
 * ``remove NAME --yes`` — remove an account (its sessions stay; administrators see them);
-* ``passwd NAME`` — set a new password.
+* ``passwd NAME`` — set a new password;
+* ``role NAME educator|admin`` — change an account's role (recorded in the audit).
 
 Passwords are never taken from the command line (it shows in the process list and the shell history): they are
 asked for twice at the terminal, or read as the first line of standard input when it is not a terminal
@@ -27,7 +28,7 @@ from nnfb.text import quote
 
 
 def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("accounts", help="local accounts for the dashboard: add, list, remove, passwd")
+    parser = subparsers.add_parser("accounts", help="local accounts for the dashboard: add, list, remove, passwd, role")
     actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
     parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
@@ -53,12 +54,17 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     passwd.add_argument("name", metavar="NAME")
     passwd.set_defaults(run=_passwd)
 
+    role = actions.add_parser("role", parents=[common], help="change an account's role")
+    role.add_argument("name", metavar="NAME")
+    role.add_argument("role", choices=ROLES, metavar="ROLE", help="educator or admin")
+    role.set_defaults(run=_role)
+
     parser.set_defaults(run=_usage)
 
 
 def _usage(args: argparse.Namespace) -> int:
     raise InputError(
-        "python -m nnfb accounts needs an action: add, list, remove or passwd (see 'python -m nnfb accounts --help')."
+        "python -m nnfb accounts needs an action: add, list, remove, passwd or role (see 'python -m nnfb accounts --help')."
     )
 
 
@@ -143,3 +149,21 @@ def _passwd(args: argparse.Namespace) -> int:
     store.set_password(name, read_password(name))
     say(f"Changed the password of {name}.")
     return 0
+
+
+def _role(args: argparse.Namespace) -> int:
+    store = SessionStore(args.db)
+    name = check_username(args.name)
+    before = store.account(name)
+    if before is None:
+        raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
+    account = store.set_role(name, args.role)
+    if before.role == account.role:
+        say(f"{account.username} is already {_a(account.role)}; nothing changed.")
+    else:
+        say(f"{account.username} is now {_a(account.role)} (was {_a(before.role)}).")
+    return 0
+
+
+def _a(role: str) -> str:
+    return "an administrator" if role == "admin" else "an educator"

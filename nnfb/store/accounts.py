@@ -98,6 +98,27 @@ class AccountsPart(StoreBase):
             self._audit(conn, actor, "account_remove", f"account:{name}", {"role": found.role})
             return found
 
+    def set_role(self, username: str, role: str, *, actor: Actor | None = None) -> Account:
+        """Give the account ``username`` the role ``role`` (``educator`` or ``admin``); only the local install and
+        administrators may. Refused: an unknown account, and demoting the last administrator (nobody could manage
+        accounts from the dashboard any more). Audited as ``account_role`` with the old and new role."""
+        require_admin(actor, "change roles")
+        name, role = check_username(username), check_role(role)
+        with self._write() as conn:
+            found = _find(conn, name)
+            if found is None:
+                raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
+            if found.role == "admin" and role != "admin":
+                admins = conn.execute("SELECT COUNT(*) FROM educators WHERE role = 'admin'").fetchone()[0]
+                if admins <= 1 and actor is not None:
+                    raise InputError(
+                        f"{quote(name)} is the last administrator; make another account an administrator first."
+                    )
+            if found.role != role:
+                conn.execute("UPDATE educators SET role = ? WHERE username = ?", (role, name))
+            self._audit(conn, actor, "account_role", f"account:{name}", {"from": found.role, "to": role})
+            return _find(conn, name)  # type: ignore[return-value]
+
     def set_password(self, username: str, password: str, *, actor: Actor | None = None) -> None:
         """Give the account a new password (an administrator for anyone, an educator for themselves)."""
         name = check_username(username)

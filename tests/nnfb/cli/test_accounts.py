@@ -10,6 +10,8 @@ import sys
 import pytest
 
 import nnfb.accounts
+import nnfb.errors
+import nnfb.store
 from nnfb.cli import main
 from nnfb.store import Actor, SessionStore
 
@@ -110,3 +112,56 @@ def test_an_existing_name_is_refused_before_the_password_is_read(db, monkeypatch
     stdin(monkeypatch, "")  # nothing to read: the refusal must come first
     assert main(["accounts", "add", "ERIN", "--db", str(db)]) == 2
     assert "already" in capsys.readouterr().err
+
+
+def test_role_promotes_and_demotes_an_account_and_is_audited(db, monkeypatch, capsys):
+    stdin(monkeypatch, "correct horse battery\n")
+    assert main(["accounts", "add", "alice", "--db", str(db)]) == 0
+    capsys.readouterr()
+    assert main(["accounts", "role", "Alice", "admin", "--db", str(db)]) == 0
+    assert capsys.readouterr().out == "alice is now an administrator (was an educator).\n"
+    store = SessionStore(db)
+    assert store.account("alice").role == "admin"
+    assert store.verify_login("alice", "correct horse battery") == Actor("alice", "admin")
+    assert main(["accounts", "role", "alice", "admin", "--db", str(db)]) == 0
+    assert "already an administrator; nothing changed" in capsys.readouterr().out
+    assert main(["accounts", "role", "alice", "educator", "--db", str(db)]) == 0
+    assert store.account("alice").role == "educator"
+    entries = store.audit_log(action="account_role")
+    assert [(e.object, e.detail) for e in reversed(entries)] == [
+        ("account:alice", {"from": "educator", "to": "admin"}),
+        ("account:alice", {"from": "admin", "to": "admin"}),
+        ("account:alice", {"from": "admin", "to": "educator"}),
+    ]
+    assert all(e.educator is None for e in entries)  # the command line: the local install
+
+
+@pytest.mark.parametrize(
+    ("argv", "message"),
+    [
+        (["accounts", "role", "nobody", "admin"], "There is no account 'nobody'"),
+        (["accounts", "role", "alice", "root"], "invalid choice"),
+        (["accounts", "role", "alice"], "ROLE"),
+        (["accounts", "role", "bad name!", "admin"], "is not valid"),
+    ],
+)
+def test_role_refuses_bad_input_with_one_line_and_exit_2(db, monkeypatch, capsys, argv, message):
+    stdin(monkeypatch, "correct horse battery\n")
+    assert main(["accounts", "add", "alice", "--db", str(db)]) == 0
+    capsys.readouterr()
+    assert main([*argv, "--db", str(db)]) == 2
+    out, err = capsys.readouterr()
+    assert out == "" and err.count("\n") == 1 and message in err
+    assert SessionStore(db).account("alice").role == "educator"
+
+
+def test_the_last_administrator_cannot_demote_themselves_from_the_dashboard(db):
+    store = SessionStore(db)
+    store.create_account("root", "correct horse battery", role="admin")
+    store.create_account("alice", "correct horse battery")
+    with pytest.raises(nnfb.errors.InputError, match="last administrator"):
+        store.set_role("root", "educator", actor=Actor("root", "admin"))
+    with pytest.raises(nnfb.store.AccessDenied):
+        store.set_role("alice", "admin", actor=Actor("alice"))
+    store.set_role("alice", "admin", actor=Actor("root", "admin"))
+    assert store.set_role("root", "educator", actor=Actor("alice", "admin")).role == "educator"

@@ -38,7 +38,7 @@ SESSION_ACTIONS = (
     "audit",
     "decisions",
 )
-ACCOUNT_ACTIONS = ("add", "list", "remove", "passwd")
+ACCOUNT_ACTIONS = ("add", "list", "remove", "passwd", "role")
 # Commands whose modules other helpers own (the session library, accounts, raw logs, bundle conversion): their
 # options are enumerated like the others', but may still use plain argparse types (see UNTYPED_PATHS, GAPS).
 OTHERS = ("sessions", "accounts", "strokes", "convert-model", "trust-model")
@@ -80,6 +80,7 @@ TEXT: dict[tuple[str, str], tuple[str, ...]] = {
     ("accounts add", "--display-name"): (),  # any text names a person
     ("accounts remove", "name"): ("",),
     ("accounts passwd", "name"): ("",),
+    ("accounts role", "name"): ("", "bad name!"),
 }
 # Options of the session library (nnfb/cli/sessions.py, owned by another helper) that do not use the shared option
 # types yet, by role, so that their bad values can still be tried.
@@ -259,6 +260,7 @@ def base_arguments(command: str, files: dict) -> dict[str, str | None]:
         "accounts list": {"--db": db},
         "accounts remove": {"name": "alice", "--db": db},
         "accounts passwd": {"name": "alice", "--db": db},
+        "accounts role": {"name": "alice", "role": "admin", "--db": db},
         "strokes": {"--log": str(files["raw"]), "--out": str(tmp / "strokes.csv")},
         "convert-model": {"old_dir": model, "--data": str(files["train"]), "--out": str(tmp / "converted")},
         "trust-model": {"directory": model},
