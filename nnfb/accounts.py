@@ -10,6 +10,11 @@
   and a 32-byte key, written as ``scrypt$n=131072,r=8,p=1$<salt>$<key>`` (base64). The parameters travel with
   the hash, so a later, higher cost applies to new passwords while old ones still verify.
   :func:`verify_password` compares in constant time (:func:`hmac.compare_digest`).
+* **Repeated attempts** are limited: after :data:`MAX_FAILED_LOGINS` wrong passwords for one username (or from
+  one browser session) within :data:`LOGIN_WINDOW`, further attempts are refused with :class:`LoginLocked`,
+  without checking the password, until the oldest of those failures is older than the window. A successful
+  sign-in or a new password starts the count again. The store counts them from its audit rows
+  (:meth:`nnfb.store.SessionStore.verify_login`), so the command line and the dashboard share one count.
 """
 
 from __future__ import annotations
@@ -20,11 +25,14 @@ import hmac
 import re
 import secrets
 from dataclasses import dataclass
+from datetime import timedelta
 
 from nnfb.errors import InputError
 from nnfb.text import quote
 
 ROLES = ("educator", "admin")
+MAX_FAILED_LOGINS = 5
+LOGIN_WINDOW = timedelta(minutes=15)
 MIN_PASSWORD, MAX_PASSWORD = 8, 1024
 _USERNAME = re.compile(r"[a-z0-9._@+-]{1,128}")
 
@@ -49,6 +57,15 @@ SCRYPT_COST = ScryptCost()
 # login allocate gigabytes).
 _MAX_COST = ScryptCost(n=2**20, r=16, p=4)
 _SALT_BYTES, _KEY_BYTES = 16, 32
+
+
+class LoginLocked(InputError):
+    """Too many wrong passwords for this username (or from this browser session) lately: the attempt was refused
+    without checking the password. ``retry_after``: seconds until the next attempt is allowed."""
+
+    def __init__(self, message: str, retry_after: float) -> None:
+        super().__init__(message)
+        self.retry_after = retry_after
 
 
 def check_username(name: object) -> str:

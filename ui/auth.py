@@ -36,6 +36,7 @@ LOGIN_SECRET = "nnfb_login"
 ACCOUNTS = "accounts"  # the value of NNFB_LOGIN / nnfb_login that offers the local-accounts form
 ACTOR_KEY = "auth.actor"  # the signed-in Actor, in the browser session's state
 METHOD_KEY = "auth.method"  # how they signed in: "password" or "oidc"
+CLIENT_KEY = "auth.client"  # a random name for this browser session (the library's limit on wrong passwords)
 FORWARDED = ("x-forwarded-for", "forwarded", "x-real-ip", "x-forwarded-host")
 ADD_ACCOUNT = "python -m nnfb accounts add NAME --role admin"
 
@@ -238,13 +239,26 @@ def _accounts_form(plan: LoginPlan) -> None:
         password = st.text_input("Password", key="auth.password", type="password", autocomplete="current-password")
         submitted = st.form_submit_button("Sign in", type="primary", icon=":material/login:")
     if submitted:
-        actor = store.verify_login(username, password)
+        from nnfb.accounts import LoginLocked
+
+        try:
+            actor = store.verify_login(username, password, client=_client_id())
+        except LoginLocked as err:
+            st.error(str(err), icon=":material/lock_clock:")
+            return
         if actor is None:
             st.error("Wrong username or password.", icon=":material/error:")
             return
         _start_fresh()
         st.session_state[ACTOR_KEY], st.session_state[METHOD_KEY] = actor, "password"
         st.rerun()
+
+
+def _client_id() -> str:
+    """A random name for this browser session, so the library can limit its wrong passwords across usernames."""
+    import secrets
+
+    return str(st.session_state.setdefault(CLIENT_KEY, secrets.token_hex(8)))
 
 
 def _account_box(actor: Actor) -> None:

@@ -7,11 +7,22 @@ an educator may change their own password. Every change and every login attempt 
 
 from __future__ import annotations
 
+import math
 import sqlite3
 from collections.abc import Sequence
+from datetime import datetime
 from typing import Any
 
-from nnfb.accounts import check_password, check_role, check_username, hash_password, verify_password
+from nnfb.accounts import (
+    LOGIN_WINDOW,
+    MAX_FAILED_LOGINS,
+    LoginLocked,
+    check_password,
+    check_role,
+    check_username,
+    hash_password,
+    verify_password,
+)
 from nnfb.errors import InputError
 from nnfb.store.access import Actor, require_admin, sees_all
 from nnfb.store.base import StoreBase
@@ -131,22 +142,70 @@ class AccountsPart(StoreBase):
             conn.execute("UPDATE educators SET password_hash = ? WHERE username = ?", (hashed, name))
             self._audit(conn, actor, "account_password", f"account:{name}", {})
 
-    def verify_login(self, username: str, password: str) -> Actor | None:
+    def verify_login(self, username: str, password: str, *, client: str | None = None) -> Actor | None:
         """The :class:`Actor` (with its recorded role) when ``password`` is the local account's; else ``None``.
 
         Unknown usernames take as long as wrong passwords; every attempt writes a ``login`` audit row.
+        ``client`` names the browser session the attempt comes from (any text; recorded, never shown).
+        After :data:`~nnfb.accounts.MAX_FAILED_LOGINS` failures for the username or from ``client`` within
+        :data:`~nnfb.accounts.LOGIN_WINDOW` (counted since its last successful sign-in or new password), the
+        attempt is refused with :class:`~nnfb.accounts.LoginLocked` without checking the password, and recorded
+        as a ``login`` row with ``locked: true`` (such rows do not count as failures).
         """
         try:
             name = check_username(username)
         except InputError:
             verify_password(password, None)
             return None
+        client = None if client is None else str(client)[:200]
         with self._connect() as conn:
-            row = conn.execute("SELECT role, password_hash FROM educators WHERE username = ?", (name,)).fetchone()
+            wait = self._locked_for(conn, f"account:{name}", client)
+            row = (
+                conn.execute("SELECT role, password_hash FROM educators WHERE username = ?", (name,)).fetchone()
+                if wait is None
+                else None
+            )
+        detail: dict[str, Any] = {"ok": False, "method": "password"}
+        if client is not None:
+            detail["client"] = client
+        if wait is not None:
+            with self._write() as conn:
+                self._audit(conn, None, "login", f"account:{name}", {**detail, "locked": True}, educator=name)
+            minutes = max(1, math.ceil(wait / 60))
+            raise LoginLocked(
+                f"Too many wrong passwords ({MAX_FAILED_LOGINS} within {_minutes(LOGIN_WINDOW.total_seconds())}); "
+                f"signing in is paused for {minutes} minute{'s' if minutes != 1 else ''}. Try again then, or ask "
+                "an administrator to set a new password ('python -m nnfb accounts passwd').",
+                wait,
+            )
         ok = verify_password(password, row[1] if row else None)
         with self._write() as conn:
-            self._audit(conn, None, "login", f"account:{name}", {"ok": ok, "method": "password"}, educator=name)
+            self._audit(conn, None, "login", f"account:{name}", {**detail, "ok": ok}, educator=name)
         return Actor(name, row[0]) if ok and row else None
+
+    def _locked_for(self, conn: sqlite3.Connection, obj: str, client: str | None) -> float | None:
+        """Seconds until ``obj`` (``account:NAME``) or ``client`` may try again, or ``None`` if it may now."""
+        now = self._time()
+        since = (now - LOGIN_WINDOW).isoformat(timespec="milliseconds")
+        waits = []
+        for column, value in (("object", obj), ("json_extract(detail_json, '$.client')", client)):
+            if value is None:
+                continue
+            reset = conn.execute(
+                f"SELECT COALESCE(MAX(id), 0) FROM audit WHERE {column} = ? AND ("
+                "(action = 'login' AND json_extract(detail_json, '$.ok') = 1) OR action = 'account_password')",
+                (value,),
+            ).fetchone()[0]
+            failures = conn.execute(
+                f"SELECT at FROM audit WHERE {column} = ? AND action = 'login' AND id > ? AND at >= ? "
+                "AND json_extract(detail_json, '$.ok') = 0 AND json_extract(detail_json, '$.locked') IS NULL "
+                "ORDER BY id DESC LIMIT ?",
+                (value, reset, since, MAX_FAILED_LOGINS),
+            ).fetchall()
+            if len(failures) >= MAX_FAILED_LOGINS:
+                oldest = datetime.fromisoformat(failures[-1][0])
+                waits.append(max(1.0, (oldest + LOGIN_WINDOW - now).total_seconds()))
+        return max(waits) if waits else None
 
     def actor_for(self, username: str, *, display_name: str | None = None) -> Actor:
         """The :class:`Actor` of someone an identity provider signed in (e.g. Streamlit's ``st.login``): the role
@@ -167,3 +226,7 @@ class AccountsPart(StoreBase):
                 conn, None, "login", f"account:{name}", {"ok": True, "method": "identity provider"}, educator=name
             )
             return Actor(name, found.role if found else "educator")
+
+
+def _minutes(seconds: float) -> str:
+    return f"{round(seconds / 60)} minutes"

@@ -168,3 +168,17 @@ def test_an_unverified_e_mail_is_refused(library):
     assert not at.exception, at.exception
     assert "verified e-mail address" in at.error[0].value
     assert library.account("root").local  # nobody became the local administrator
+
+
+def test_repeated_wrong_passwords_pause_signing_in_with_a_clear_message(library, monkeypatch):
+    import nnfb.accounts
+
+    monkeypatch.setattr(nnfb.accounts, "SCRYPT_COST", nnfb.accounts.ScryptCost(n=2**4, r=1, p=1))
+    at = start(nnfb_login="accounts")
+    for _ in range(nnfb.accounts.MAX_FAILED_LOGINS):
+        sign_in(at, "alice", "wrong password")
+        assert at.error[0].value == "Wrong username or password."
+    sign_in(at, "alice")  # the right password, too late
+    assert at.title[0].value == "Sign in"
+    assert at.error[0].value.startswith("Too many wrong passwords (5 within 15 minutes); signing in is paused")
+    assert library.audit_log(action="login")[0].detail["locked"] is True

@@ -54,3 +54,77 @@ def test_an_identity_provider_login_is_recorded_once_with_its_role(db, fast_hash
     assert store.actor_for("j.smith@centre.org").is_admin  # the role recorded in the library
     assert store.verify_login("j.smith@centre.org", "any password at all") is None  # no local password
     assert len(store.list_accounts()) == 1
+
+
+class Clock:
+    """A clock tests move forward by hand."""
+
+    def __init__(self) -> None:
+        from datetime import UTC, datetime
+
+        self.now = datetime(2026, 3, 1, 9, 0, tzinfo=UTC)
+
+    def __call__(self):
+        return self.now
+
+    def advance(self, **kwargs) -> None:
+        from datetime import timedelta
+
+        self.now += timedelta(**kwargs)
+
+
+def test_five_wrong_passwords_lock_the_username_for_fifteen_minutes(db, fast_hashing):
+    from nnfb.accounts import LOGIN_WINDOW, MAX_FAILED_LOGINS, LoginLocked
+
+    clock = Clock()
+    store = SessionStore(db, clock=clock)
+    store.create_account("alice", "a long password")
+    store.create_account("bob", "bobs long password")
+    for _ in range(MAX_FAILED_LOGINS):
+        clock.advance(seconds=30)
+        assert store.verify_login("alice", "not it at all") is None
+    with pytest.raises(
+        LoginLocked, match=r"Too many wrong passwords \(5 within 15 minutes\); signing in is paused for 13"
+    ):
+        store.verify_login("alice", "a long password")  # even the right password: not checked while locked
+    assert store.verify_login("bob", "bobs long password") == Actor("bob")  # another username is not locked
+    rows = [e for e in store.audit_log(action="login") if e.object == "account:alice"]
+    assert [e.detail.get("locked", False) for e in reversed(rows)] == [False] * MAX_FAILED_LOGINS + [True]
+    clock.advance(minutes=12)
+    with pytest.raises(LoginLocked, match="paused for 1 minute"):
+        store.verify_login("alice", "a long password")  # refused attempts do not extend the pause
+    clock.advance(seconds=LOGIN_WINDOW.total_seconds() - 12 * 60 - MAX_FAILED_LOGINS * 30 + 31)
+    assert store.verify_login("alice", "a long password") == Actor("alice")  # the oldest failure left the window
+
+
+def test_a_success_or_a_new_password_starts_the_count_again(db, fast_hashing):
+    from nnfb.accounts import LoginLocked
+
+    clock = Clock()
+    store = SessionStore(db, clock=clock)
+    store.create_account("alice", "a long password")
+    for _ in range(4):
+        assert store.verify_login("alice", "wrong one") is None
+    assert store.verify_login("alice", "a long password") == Actor("alice")
+    for _ in range(4):
+        assert store.verify_login("alice", "wrong one") is None
+    assert store.verify_login("alice", "a long password") == Actor("alice")  # 4 since the success: not locked
+    for _ in range(5):
+        assert store.verify_login("alice", "wrong one") is None
+    with pytest.raises(LoginLocked):
+        store.verify_login("alice", "a long password")
+    store.set_password("alice", "a new long password", actor=ADMIN)  # the administrator's way out
+    assert store.verify_login("alice", "a new long password") == Actor("alice")
+
+
+def test_one_browser_session_is_limited_across_usernames(db, fast_hashing):
+    from nnfb.accounts import LoginLocked
+
+    store = SessionStore(db, clock=Clock())
+    for name in ("alice", "bob", "carol", "dave", "erin", "frank"):
+        store.create_account(name, "a long password")
+    for name in ("alice", "bob", "carol", "dave", "erin"):
+        assert store.verify_login(name, "guess", client="browser-1") is None
+    with pytest.raises(LoginLocked):
+        store.verify_login("frank", "a long password", client="browser-1")
+    assert store.verify_login("frank", "a long password", client="browser-2") == Actor("frank")
