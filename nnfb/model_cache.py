@@ -53,7 +53,7 @@ def code_fingerprint() -> str:
     paths = (
         sorted((_PACKAGE / "models").rglob("*.py"))
         + sorted((_PACKAGE / "bundle").rglob("*.py"))
-        + [_PACKAGE / "scaling.py", _PACKAGE / "integrity.py"]
+        + [_PACKAGE / "scaling.py", _PACKAGE / "integrity.py", _PACKAGE / "shift.py"]
     )
     for path in paths:
         if path.is_file():

@@ -355,8 +355,17 @@ def build_context(resolved: ResolvedModel) -> AppContext:
         pick=pick,
         library_id=library_id,
         no_session=found.no_session,
-        warnings=(*resolved.warnings, *found.warnings, *notes),
+        warnings=(*resolved.warnings, *found.warnings, *notes, *_procedure_warning(bundle, session)),
     )
+
+
+def _procedure_warning(bundle: ModelBundle, session: StrokeTable | None) -> tuple[str, ...]:
+    """The warning when the session under review does not look like the model's training sessions (another
+    procedure's data; see :mod:`nnfb.shift`)."""
+    from nnfb.shift import distribution_warning
+
+    found = None if session is None else distribution_warning(bundle, session)
+    return (found,) if found else ()
 
 
 def refreshed(ctx: AppContext) -> tuple[AppContext, tuple[str, ...]]:

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from nnfb import shift
 from nnfb.bundle.strict import (
     FORMAT_TAG,
     MANIFEST_FILE,
@@ -33,6 +34,7 @@ from nnfb.integrity import ALGORITHM, MANIFEST_TAG, MANIFEST_VERSION, manifest_b
 from nnfb.ranges import POLICIES, QUANTILE_LEVELS, check_expert_quantile
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
+from nnfb.shift import StrokeDistribution
 from nnfb.text import quote
 
 MAX_FEATURES = 10_000
@@ -89,6 +91,7 @@ TOP_KEYS = (
     "advice",
     "warnings",
 )
+OPTIONAL_TOP_KEYS = ("stroke_distribution",)
 TRAINING_KEYS = (
     "source",
     "data_sha256",
@@ -120,6 +123,7 @@ class Contents:
     expert_quantiles: np.ndarray
     advice: dict[str, Any]
     warnings: tuple[str, ...]
+    stroke_distribution: StrokeDistribution | None = None
 
 
 def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Contents:
@@ -134,7 +138,7 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
             f"{where}: {METADATA_FILE} says bundle format {quote(metadata.get('format_version'))}, but its manifest is "
             f"of format {BUNDLE_FORMAT_VERSION}; {RETRAIN}."
         )
-    check.obj(metadata, "the metadata", TOP_KEYS)
+    check.obj(metadata, "the metadata", TOP_KEYS, OPTIONAL_TOP_KEYS)
     version = check.text(metadata["nnfb_version"], "nnfb_version", 64)
     schema = _check_schema(metadata["schema"], check)
     m = len(schema)
@@ -158,7 +162,54 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
     except InputError:
         check.fail("advice.quantile", "in [0, 0.5)", advice["quantile"])
     notes = tuple(check.texts(metadata["warnings"], "warnings", max_len=10_000))
-    return Contents(version, schema, scaler, dict(models), dict(training), quantiles, dict(advice), notes)
+    distribution = None
+    if "stroke_distribution" in metadata:
+        distribution = _check_distribution(metadata["stroke_distribution"], m, check)
+    return Contents(version, schema, scaler, dict(models), dict(training), quantiles, dict(advice), notes, distribution)
+
+
+def _check_distribution(raw: Any, m: int, check: Checker) -> StrokeDistribution:
+    """``stroke_distribution`` (:mod:`nnfb.shift`): finite arrays of the right shapes, quantiles non-decreasing,
+    covariances symmetric and positive semi-definite, a positive threshold, a calibration record."""
+    key = "stroke_distribution"
+    d = check.obj(raw, key, ("method", "quantiles", "mean", "between", "within", "threshold", "calibration"))
+    if d["method"] != shift.METHOD:
+        check.fail(f"{key}.method", quote(shift.METHOD), d["method"])
+    if m > shift.MAX_FEATURES:
+        check.fail(key, f"absent for more than {shift.MAX_FEATURES} features", None, show=False)
+    rows = check.array(d["quantiles"], f"{key}.quantiles", max_len=len(shift.LEVELS))
+    if len(rows) != len(shift.LEVELS):
+        check.fail(f"{key}.quantiles", f"{len(shift.LEVELS)} rows (one per level)", f"{len(rows)} rows")
+    quantiles = np.stack([check.numbers(r, f"{key}.quantiles[{i}]", m) for i, r in enumerate(rows)])
+    if (np.diff(quantiles, axis=0) < 0).any():
+        check.fail(f"{key}.quantiles", "non-decreasing from level 0 to 1", None, show=False)
+    mean = check.numbers(d["mean"], f"{key}.mean", 2 * m)
+    matrices = []
+    for name in ("between", "within"):
+        rows = check.array(d[name], f"{key}.{name}", 2 * m)
+        matrix = np.stack([check.numbers(r, f"{key}.{name}[{i}]", 2 * m) for i, r in enumerate(rows)])
+        scale = max(1.0, float(np.abs(matrix).max()))
+        if np.abs(matrix - matrix.T).max() > 1e-9 * scale:
+            check.fail(f"{key}.{name}", "a symmetric matrix", None, show=False)
+        if np.linalg.eigvalsh(matrix).min() < -1e-9 * scale:
+            check.fail(f"{key}.{name}", "a covariance (positive semi-definite)", None, show=False)
+        matrices.append(matrix)
+    threshold = check.number(d["threshold"], f"{key}.threshold", 0.0, 1e12, lo_open=True)
+    c = check.obj(
+        d["calibration"],
+        f"{key}.calibration",
+        ("split", "participants", "sessions", "quantile", "median", "floor", "min_strokes"),
+    )
+    if c["split"] != "participants":
+        check.fail(f"{key}.calibration.split", "'participants'", c["split"])
+    check.integer(c["participants"], f"{key}.calibration.participants", shift.MIN_PARTICIPANTS, MAX_STROKES)
+    check.integer(c["sessions"], f"{key}.calibration.sessions", c["participants"], MAX_STROKES)
+    check.number(c["quantile"], f"{key}.calibration.quantile", 0.0, 1.0)
+    check.number(c["median"], f"{key}.calibration.median", 0.0)
+    if check.number(c["floor"], f"{key}.calibration.floor", 0.0) > threshold:
+        check.fail(f"{key}.threshold", f"at least calibration.floor ({c['floor']!r})", threshold)
+    check.integer(c["min_strokes"], f"{key}.calibration.min_strokes", 1, MAX_STROKES)
+    return shift.StrokeDistribution(quantiles, mean, matrices[0], matrices[1], threshold, dict(c))
 
 
 def _check_schema(raw: Any, check: Checker) -> Schema:

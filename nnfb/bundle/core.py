@@ -35,6 +35,7 @@ from nnfb.integrity import build_manifest, installation_key, signature_status
 from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY, QUANTILE_LEVELS
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
+from nnfb.shift import StrokeDistribution
 from nnfb.text import quote
 from nnfb.version import BUNDLE_FORMAT_VERSION, __version__
 
@@ -91,6 +92,7 @@ class ModelBundle:
     version: str = __version__
     expert_quantiles: np.ndarray | None = None
     advice: dict[str, Any] = field(default_factory=_default_advice)
+    stroke_distribution: StrokeDistribution | None = None
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -184,6 +186,8 @@ class ModelBundle:
             "advice": self.advice,
             "warnings": list(self.warnings),
         }
+        if self.stroke_distribution is not None:
+            metadata["stroke_distribution"] = self.stroke_distribution.to_dict()
         try:
             text = json.dumps(metadata, indent=2, allow_nan=False)
         except ValueError as err:  # NaN or infinity somewhere in the records
@@ -300,6 +304,7 @@ def _build(files: Mapping[str, bytes], where: str, manifest: Mapping[str, Any] |
         version=contents.version,
         expert_quantiles=contents.expert_quantiles,
         advice=contents.advice,
+        stroke_distribution=contents.stroke_distribution,
     )
     bundle.__dict__["_content_files"] = dict(files)
     return bundle

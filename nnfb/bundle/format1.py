@@ -34,7 +34,7 @@ from nnfb.bundle.core import ModelBundle, _default_advice
 from nnfb.bundle.kinds import _checked_params
 from nnfb.bundle.storage import check_folder, list_plain_files, read_plain_file, where_label
 from nnfb.bundle.strict import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
-from nnfb.bundle.training import network_records, participant_groups, valid_bounds_from_data
+from nnfb.bundle.training import network_records, participant_groups, training_distribution, valid_bounds_from_data
 from nnfb.data import EXPERT, StrokeTable
 from nnfb.errors import BundleError, InputError
 from nnfb.integrity import sha256_hex
@@ -250,6 +250,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         version=__version__,
         expert_quantiles=expert_quantile_table(trained_on.X[y == EXPERT]),
         advice=_default_advice(),
+        stroke_distribution=training_distribution(trained_on),
     )
 
 

@@ -21,6 +21,7 @@ from nnfb.models.network import MAX_SEED
 from nnfb.ranges import expert_quantile_table
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
+from nnfb.shift import StrokeDistribution, fit_stroke_distribution
 from nnfb.text import quote
 
 
@@ -137,7 +138,17 @@ def train_bundle(
         tuple(warnings),
         expert_quantiles=expert_quantile_table(X[table.labels == EXPERT]),
         advice=_default_advice(),
+        stroke_distribution=training_distribution(table),
     )
+
+
+def training_distribution(table: StrokeTable) -> StrokeDistribution | None:
+    """The distribution of ``table``'s sessions that warns about a session from another procedure
+    (:func:`nnfb.shift.fit_stroke_distribution`; ``None`` without participant ids)."""
+    participants = participant_groups(table)
+    sessions = table.column_or_none("session")
+    has_sessions = any(s is not None for s in sessions)
+    return fit_stroke_distribution(table.X, participants, list(sessions) if has_sessions else None)
 
 
 def _params_of(model: Any) -> dict[str, Any]:

@@ -73,8 +73,11 @@ def run(args: argparse.Namespace) -> int:
                         text = frame_to_csv(run_.to_frame())
                         parts.append(text if not parts else text.split("\n", 1)[1])
                 bar.update(len(rows))
-    for message in warnings:
-        warn(message)
+    from nnfb.shift import distribution_warning
+
+    for message in (*warnings, distribution_warning(inputs.bundle, inputs.session)):
+        if message:
+            warn(message)
     if args.format == "json":
         text = "[\n" + ",\n".join(parts) + "\n]" if parts else "[]"
     else:

@@ -24,6 +24,7 @@ from nnfb.report.inputs import MAX_NOTE, PRIMARY_METHOD, ReportSource, StrokeDec
 from nnfb.report.model import Report
 from nnfb.report.parts import _debrief, _expert_ranges, _settings, _strokes_frame, _summary
 from nnfb.results import FeedbackRun
+from nnfb.shift import distribution_warning
 from nnfb.text import quote
 
 DEFAULT_CHUNK_SIZE = 100
@@ -84,7 +85,10 @@ def build_report(
     ranges = _expert_ranges(bundle, constraints_ranges)
     summary = _summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
     debrief = _debrief(summary, run, primary, ranges, chosen, points, note, session_date)
-    warnings = tuple(dict.fromkeys((*run.warnings, *session.warnings, *_source_warnings(settings))))
+    shifted = distribution_warning(bundle, session)
+    warnings = tuple(
+        dict.fromkeys((*run.warnings, *session.warnings, *_source_warnings(settings), *[shifted] * bool(shifted)))
+    )
     return Report(
         summary,
         tuple(run.results),

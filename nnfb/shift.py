@@ -1,0 +1,233 @@
+"""Does a session look like the strokes a model was trained on? A check against a model from another procedure.
+
+Two procedures can share feature names and ranges (a tympanotomy's strokes lie inside a mastoidectomy's ranges),
+so a range check cannot tell them apart, and a stroke-level likelihood cannot either: the other procedure's strokes
+fall where one procedure's hesitant novices are dense, and a held-out participant's personal style lowers the
+likelihood more than the procedure does (measured: see ``benchmarks/measure_shift.py``). What differs is the
+*session*: the joint shape of its strokes. So the model is of sessions, built from the training strokes:
+
+1. Every stroke is mapped feature by feature to normal scores ``z`` through the training strokes' quantile table
+   (101 levels, all strokes; skewed and bounded features become comparable), and to ``phi = [z, z²]``: per session
+   the mean of ``phi`` holds each feature's typical level and spread.
+2. A session of ``n`` strokes has mean ``phi`` ~ N(mean, between + within / n): ``between`` is how much training
+   sessions differ (participants' styles, expert and novice), ``within`` the strokes' spread inside a session.
+   Its score is the squared Mahalanobis distance of its mean from ``mean`` under that covariance.
+3. The threshold is calibrated at training on the training participants' own sessions, each held out: for each
+   participant, the model is fitted on the others and that participant's sessions are scored; the threshold is
+   the largest such score (:data:`THRESHOLD_QUANTILE`), so no training participant's held-out session warns —
+   and never less than the 99.9th percentile of chi-square with 2m degrees of freedom (what a session drawn from
+   the training distribution itself would exceed once in a thousand), so that few training sessions do not make
+   it jumpy.
+
+Arrays only (numpy; scipy's ``ndtri`` for normal scores): the fitted :class:`StrokeDistribution` is stored in a
+bundle's ``metadata.json`` as ``stroke_distribution`` and checked when loaded (:mod:`nnfb.bundle.checks`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from nnfb.text import quote
+
+METHOD = "session-moments"
+LEVELS = np.round(np.linspace(0.0, 1.0, 101), 2)
+MAX_FEATURES = 32  # phi has 2m entries and its covariances (2m)² each: beyond this the check is not fitted
+MIN_PARTICIPANTS = 3  # the calibration holds out participants: fewer cannot say what another one looks like
+MIN_STROKES = 20  # a session with fewer strokes is not checked (its mean says too little)
+THRESHOLD_QUANTILE = 1.0  # of the held-out sessions' scores
+FLOOR_LEVEL = 0.999  # the threshold is at least this quantile of chi-square (2m degrees of freedom)
+_CLIP = 1e-3  # normal scores are clipped at ±3.09 (a level outside the training range is "beyond the last one")
+_RIDGE = 1e-4  # added to every covariance's diagonal (a constant feature has none of its own)
+WARNING = (
+    "This session's strokes do not look like the ones the model was trained on ({detail}); its advice may not "
+    "apply — train on this procedure's data."
+)
+
+
+@dataclass(frozen=True, eq=False)
+class StrokeDistribution:
+    """The training sessions' distribution (see the module): quantile table (101, m) in original units, and the
+    mean (2m,) and covariances ``between``, ``within`` (2m, 2m) of a session's mean ``phi``; ``threshold`` the
+    calibrated score above which a session warns; ``calibration`` how it was found."""
+
+    quantiles: np.ndarray
+    mean: np.ndarray
+    between: np.ndarray
+    within: np.ndarray
+    threshold: float
+    calibration: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def n_features(self) -> int:
+        return int(self.quantiles.shape[1])
+
+    def score(self, X: np.ndarray) -> float:
+        """The squared Mahalanobis distance of the strokes ``X`` (n, m; original units), taken as one session, from
+        the training sessions."""
+        phi = _phi(self.quantiles, np.asarray(X, dtype=np.float64))
+        return _distance(phi.mean(axis=0), len(phi), self.mean, self.between, self.within)
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "method": METHOD,
+            "quantiles": self.quantiles.tolist(),
+            "mean": self.mean.tolist(),
+            "between": self.between.tolist(),
+            "within": self.within.tolist(),
+            "threshold": float(self.threshold),
+            "calibration": dict(self.calibration),
+        }
+
+
+def _normal_scores(quantiles: np.ndarray, X: np.ndarray) -> np.ndarray:
+    from scipy.special import ndtri
+
+    u = np.empty_like(X, dtype=np.float64)
+    for j in range(X.shape[1]):
+        values, inverse = np.unique(quantiles[:, j], return_inverse=True)
+        if len(values) == 1:  # a constant feature: its own value is the middle, any other one an extreme
+            u[:, j] = np.where(X[:, j] == values[0], 0.5, np.where(X[:, j] < values[0], 0.0, 1.0))
+            continue
+        levels = np.bincount(inverse, LEVELS) / np.bincount(inverse)  # tied quantiles: their mean level
+        u[:, j] = np.interp(X[:, j], values, levels)
+    return ndtri(np.clip(u, _CLIP, 1.0 - _CLIP))
+
+
+def _phi(quantiles: np.ndarray, X: np.ndarray) -> np.ndarray:
+    z = _normal_scores(quantiles, X)
+    return np.hstack([z, z * z])
+
+
+def _distance(v: np.ndarray, n: int, mean: np.ndarray, between: np.ndarray, within: np.ndarray) -> float:
+    cov = between + within / max(n, 1) + _RIDGE * np.eye(len(mean))
+    d = v - mean
+    return float(d @ np.linalg.solve(cov, d))
+
+
+def _codes(keys: Sequence[Any]) -> np.ndarray:
+    _, codes = np.unique(np.asarray([str(k) for k in keys], dtype=object), return_inverse=True)
+    return codes.astype(np.intp)
+
+
+def _moments(phi: np.ndarray, codes: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per-session means (S, d) and sizes, the mean of the means, and the pooled within-session covariance."""
+    _, codes = np.unique(codes, return_inverse=True)
+    sizes = np.bincount(codes).astype(np.float64)
+    sums = np.zeros((len(sizes), phi.shape[1]))
+    np.add.at(sums, codes, phi)
+    means = sums / sizes[:, None]
+    scatter = phi.T @ phi - (means * sizes[:, None]).T @ means
+    within = scatter / max(len(phi) - len(sizes), 1)
+    return means, sizes, means.mean(axis=0), (within + within.T) / 2
+
+
+def _between(means: np.ndarray, sizes: np.ndarray, within: np.ndarray) -> np.ndarray:
+    """How much sessions' means differ beyond what their strokes' spread explains (positive semi-definite)."""
+    raw = np.cov(means.T, ddof=1) - within * float(np.mean(1.0 / sizes))
+    raw = (raw + raw.T) / 2
+    values, vectors = np.linalg.eigh(raw)
+    return (vectors * np.maximum(values, 0.0)) @ vectors.T
+
+
+def _fit(X: np.ndarray, sessions: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    quantiles = np.quantile(X, LEVELS, axis=0)
+    means, sizes, mean, within = _moments(_phi(quantiles, X), sessions)
+    return quantiles, mean, _between(means, sizes, within), within
+
+
+def fit_stroke_distribution(
+    X: np.ndarray, participants: Sequence[Any] | None, sessions: Sequence[Any] | None
+) -> StrokeDistribution | None:
+    """The distribution of the training strokes ``X`` (n, m; original units), by session, with its warning
+    threshold calibrated by holding out each participant; ``None`` when it cannot be calibrated (no participant
+    ids, fewer than :data:`MIN_PARTICIPANTS` participants with a session of :data:`MIN_STROKES` strokes, or more
+    than :data:`MAX_FEATURES` features). ``sessions``: each stroke's session id (``None``: one per participant)."""
+    X = np.asarray(X, dtype=np.float64)
+    if participants is None or X.ndim != 2 or not 1 <= X.shape[1] <= MAX_FEATURES or not np.isfinite(X).all():
+        return None
+    people = np.asarray([str(p) for p in participants], dtype=object)
+    keys = people if sessions is None else np.asarray([f"{p}\x00{s}" for p, s in zip(people, sessions, strict=True)])
+    codes = _codes(keys)
+    sizes = np.bincount(codes)
+    kept = sizes[codes] >= MIN_STROKES
+    X, people, codes = X[kept], people[kept], codes[kept]
+    names = sorted(set(people))
+    if len(names) < MIN_PARTICIPANTS:
+        return None
+    held_out: list[float] = []
+    for name in names:
+        train = people != name
+        quantiles, mean, between, within = _fit(X[train], codes[train])
+        test_codes = codes[~train]
+        phi = _phi(quantiles, X[~train])
+        for code in np.unique(test_codes):
+            rows = phi[test_codes == code]
+            held_out.append(_distance(rows.mean(axis=0), len(rows), mean, between, within))
+    quantiles, mean, between, within = _fit(X, codes)
+    from scipy.stats import chi2
+
+    scores = np.asarray(held_out)
+    # A few calibration sessions say little about the tail: never below what a session drawn from the training
+    # distribution itself exceeds once in a thousand (the score is then about chi-square with 2m degrees of freedom).
+    floor = float(chi2.ppf(FLOOR_LEVEL, 2 * X.shape[1]))
+    threshold = max(float(np.quantile(scores, THRESHOLD_QUANTILE)), floor)
+    calibration = {
+        "split": "participants",
+        "participants": len(names),
+        "sessions": len(scores),
+        "quantile": THRESHOLD_QUANTILE,
+        "median": float(np.median(scores)),
+        "floor": floor,
+        "min_strokes": MIN_STROKES,
+    }
+    return StrokeDistribution(quantiles, mean, between, within, threshold, calibration)
+
+
+def session_groups(table: Any) -> list[tuple[str, np.ndarray]]:
+    """The (label, row indices) of each (participant, session) of a :class:`~nnfb.data.StrokeTable`, in order of
+    first appearance; the whole table as one when it has neither column."""
+    participants = table.column_or_none("participant")
+    sessions = table.column_or_none("session")
+    keys = [" ".join(str(v) for v in (p, s) if v is not None) for p, s in zip(participants, sessions, strict=True)]
+    order: dict[str, list[int]] = {}
+    for i, key in enumerate(keys):
+        order.setdefault(key, []).append(i)
+    return [(key, np.asarray(rows, dtype=np.intp)) for key, rows in order.items()]
+
+
+def distribution_warning(bundle: Any, table: Any) -> str | None:
+    """One warning when a session of ``table`` (a :class:`~nnfb.data.StrokeTable` with the bundle's features) does
+    not look like the bundle's training sessions; ``None`` when every checked session does, when no session has
+    :data:`MIN_STROKES` strokes, or when the bundle has no :class:`StrokeDistribution` (saved before it existed)."""
+    model: StrokeDistribution | None = getattr(bundle, "stroke_distribution", None)
+    if model is None or len(table) == 0 or tuple(table.feature_names) != tuple(bundle.feature_names):
+        return None
+    X = np.asarray(table.X, dtype=np.float64)
+    checked = [(label, model.score(X[rows])) for label, rows in session_groups(table) if len(rows) >= MIN_STROKES]
+    odd = [(label, score) for label, score in checked if score > model.threshold]
+    if not odd:
+        return None
+    reach = f"the training participants' own sessions, held out, reach at most {model.threshold:.3g}"
+    if len(checked) == 1:
+        detail = f"distance {odd[0][1]:.3g} from the training sessions; {reach}"
+    else:
+        named = ", ".join(quote(label) for label, _ in odd[:3]) + (", …" if len(odd) > 3 else "")
+        detail = (
+            f"{len(odd)} of its {len(checked)} sessions, {named}, lie further from the training sessions than {reach}"
+        )
+    return WARNING.format(detail=detail)
+
+
+__all__ = [
+    "MAX_FEATURES",
+    "METHOD",
+    "MIN_STROKES",
+    "StrokeDistribution",
+    "distribution_warning",
+    "fit_stroke_distribution",
+    "session_groups",
+]

@@ -1,0 +1,189 @@
+"""nnfb.shift: a model from one procedure warns about another procedure's session, not about held-out sessions of
+its own; the fitted distribution is stored in the bundle, checked when loaded, and absent from older bundles."""
+
+from __future__ import annotations
+
+import copy
+import json
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+from nnfb.bundle import MODEL_KINDS, ModelBundle
+from nnfb.bundle.checks import check_metadata
+from nnfb.data import load_strokes, validate_frame
+from nnfb.errors import BundleError
+from nnfb.report import build_report
+from nnfb.shift import MIN_STROKES, distribution_warning, fit_stroke_distribution, session_groups
+from tests.conftest import ROOT, SAMPLE, make_table
+
+KINDS = {name: kind.filename for name, kind in MODEL_KINDS.items()}
+HELD_OUT = ("E01", "N08")
+
+
+def _ids(table, column):
+    return np.asarray(table.column_or_none(column), dtype=object)
+
+
+@pytest.fixture(scope="module")
+def mastoidectomy():
+    return load_strokes(SAMPLE / "mastoidectomy.csv")
+
+
+@pytest.fixture(scope="module")
+def tympanotomy():
+    return load_strokes(SAMPLE / "tympanotomy.csv")
+
+
+def _fit_without(table, held_out):
+    people = _ids(table, "participant")
+    keep = ~np.isin(people, held_out)
+    return fit_stroke_distribution(table.X[keep], people[keep], _ids(table, "session")[keep])
+
+
+def test_a_mastoidectomy_model_warns_on_tympanotomy_sessions_not_on_held_out_mastoidectomy_ones(
+    mastoidectomy, tympanotomy
+):
+    model = _fit_without(mastoidectomy, HELD_OUT)
+    assert model.calibration["participants"] == 17 and model.calibration["sessions"] == 78
+    held = [
+        model.score(mastoidectomy.X[rows]) for label, rows in session_groups(mastoidectomy) if label[:3] in HELD_OUT
+    ]
+    assert len(held) == 10 and max(held) <= model.threshold  # participants it never saw: no false alarm
+    other = np.array([model.score(tympanotomy.X[rows]) for _, rows in session_groups(tympanotomy)])
+    assert np.mean(other > model.threshold) >= 0.75  # measured 0.83 (40 of 48)
+    for name in ("novice13_session1", "novice13_session4", "expert03_session7"):  # same procedure, unseen sessions
+        assert model.score(load_strokes(SAMPLE / "sessions" / f"{name}.csv").X) <= model.threshold
+
+
+def test_a_tympanotomy_model_warns_on_mastoidectomy_sessions(mastoidectomy, tympanotomy):
+    model = _fit_without(tympanotomy, HELD_OUT)
+    held = [model.score(tympanotomy.X[rows]) for label, rows in session_groups(tympanotomy) if label[:3] in HELD_OUT]
+    # One false alarm of five: N08's third session (measured over every participant held out in turn: 1 of 48).
+    assert len(held) == 5 and sum(h > model.threshold for h in held) == 1
+    other = np.array([model.score(mastoidectomy.X[rows]) for _, rows in session_groups(mastoidectomy)])
+    assert np.mean(other > model.threshold) >= 0.9
+
+
+def test_it_is_not_fitted_without_participants_or_with_too_few():
+    X = np.random.default_rng(0).normal(size=(300, 3))
+    assert fit_stroke_distribution(X, None, None) is None
+    assert fit_stroke_distribution(X, ["a", "b"] * 150, None) is None
+    assert fit_stroke_distribution(X, ["a", "b", "c"] * 100, None) is not None
+
+
+def _shifted(table, factor: float, name: str, participant: str | None = None):
+    """``table`` with slower, lighter strokes (another procedure's look), optionally one participant's only."""
+    frame = table.frame.copy()
+    if participant is not None:
+        frame = frame[frame["participant"] == participant]
+    frame["drill_speed"] = frame["drill_speed"] * factor
+    frame["drill_force"] = frame["drill_force"] * factor
+    return validate_frame(frame.reset_index(drop=True), name=name)
+
+
+def test_the_bundle_stores_it_and_the_report_warns_once(small_bundle, saved_bundle):
+    from nnfb.feedback import generate_feedback
+
+    assert small_bundle.stroke_distribution is not None
+    loaded = ModelBundle.load(saved_bundle)
+    assert np.array_equal(loaded.stroke_distribution.between, small_bundle.stroke_distribution.between)
+    assert loaded.stroke_distribution.threshold == small_bundle.stroke_distribution.threshold
+    same = make_table(n=400, seed=7)
+    assert distribution_warning(loaded, same) is None
+    other = _shifted(same, 0.4, "other.csv")
+    message = distribution_warning(loaded, other)
+    assert message.startswith("This session's strokes do not look like the ones the model was trained on (")
+    assert message.endswith("its advice may not apply — train on this procedure's data.")
+    one = _shifted(same, 0.4, "one.csv", participant=same.frame["participant"].iloc[0])
+    run = generate_feedback(loaded, one, methods=("nnfb",), rows=[0, 1])
+    report = build_report(loaded, one, run)
+    assert [w for w in report.warnings if "do not look like" in w] == [distribution_warning(loaded, one)]
+
+
+def test_feedback_on_the_command_line_warns_in_one_stderr_line_and_exits_0(saved_bundle, tmp_path):
+    session = tmp_path / "session.csv"
+    source = make_table(n=200, seed=3)
+    frame = source.frame.copy()
+    frame = frame[frame["participant"] == frame["participant"].iloc[0]]
+    assert len(frame) >= MIN_STROKES
+    frame["drill_speed"] *= 0.4
+    frame["drill_force"] *= 0.4
+    frame.to_csv(session, index=False)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "nnfb",
+            "feedback",
+            "--model",
+            str(saved_bundle),
+            "--session",
+            str(session),
+            "--method",
+            "nnfb",
+        ],
+        capture_output=True,
+        text=True,
+        cwd=ROOT,
+        check=False,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = [line for line in done.stderr.splitlines() if "do not look like" in line]
+    assert len(lines) == 1 and lines[0].startswith("warning: This session's strokes do not look like")
+
+
+def test_a_bundle_without_it_loads_and_never_warns(small_bundle):
+    from dataclasses import replace
+
+    older = replace(small_bundle, stroke_distribution=None)
+    older.__dict__.pop("_content_files", None)
+    meta = json.loads(older.content_files()["metadata.json"])
+    assert "stroke_distribution" not in meta
+    assert distribution_warning(older, make_table(n=300, seed=1)) is None
+
+
+@pytest.fixture(scope="module")
+def metadata(small_bundle) -> dict:
+    return json.loads(small_bundle.content_files()["metadata.json"])
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d.update(threshold=-1.0), r"stroke_distribution\.threshold must be a finite number above 0"),
+        (lambda d: d["mean"].pop(), r"stroke_distribution\.mean must be a list of 12 entries"),
+        (
+            lambda d: d["between"][0].__setitem__(1, d["between"][0][1] + 1.0),
+            r"stroke_distribution\.between must be a symmetric",
+        ),
+        (
+            lambda d: d["within"].__setitem__(0, [-1.0] + d["within"][0][1:]) or _symmetric(d["within"]),
+            r"positive semi-definite",
+        ),
+        (lambda d: d["quantiles"].reverse(), r"non-decreasing"),
+        (lambda d: d.update(method="gmm"), r"stroke_distribution\.method must be 'session-moments'"),
+        (lambda d: d.update(extra=1), r"unknown keys 'extra'"),
+        (lambda d: d["calibration"].update(participants=2), r"calibration\.participants must be a whole number from 3"),
+    ],
+)
+def test_an_inconsistent_distribution_is_refused_in_one_line(metadata, edit, message):
+    meta = copy.deepcopy(metadata)
+    edit(meta["stroke_distribution"])
+    with pytest.raises(BundleError, match=message) as info:
+        check_metadata(meta, "'m'", KINDS)
+    assert "\n" not in str(info.value)
+
+
+def _symmetric(matrix):
+    matrix[0][0] = -1.0
+    for i in range(1, len(matrix)):
+        matrix[i][0] = matrix[0][i]
+
+
+def test_a_short_session_is_not_checked(small_bundle):
+    short = make_table(n=MIN_STROKES * 3, seed=2)  # 8 participants: no session of MIN_STROKES strokes
+    assert all(len(rows) < MIN_STROKES for _, rows in session_groups(short))
+    assert distribution_warning(small_bundle, _shifted(short, 0.2, "short.csv")) is None
