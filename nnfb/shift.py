@@ -108,7 +108,7 @@ def _distance(v: np.ndarray, n: int, mean: np.ndarray, between: np.ndarray, with
     return float(d @ np.linalg.solve(cov, d))
 
 
-def _codes(keys: Sequence[Any]) -> np.ndarray:
+def _codes(keys: Sequence[Any] | np.ndarray) -> np.ndarray:
     _, codes = np.unique(np.asarray([str(k) for k in keys], dtype=object), return_inverse=True)
     return codes.astype(np.intp)
 
@@ -140,7 +140,7 @@ def _fit(X: np.ndarray, sessions: np.ndarray) -> tuple[np.ndarray, np.ndarray, n
 
 
 def fit_stroke_distribution(
-    X: np.ndarray, participants: Sequence[Any] | None, sessions: Sequence[Any] | None
+    X: np.ndarray, participants: Sequence[Any] | np.ndarray | None, sessions: Sequence[Any] | np.ndarray | None
 ) -> StrokeDistribution | None:
     """The distribution of the training strokes ``X`` (n, m; original units), by session, with its warning
     threshold calibrated by holding out each participant; ``None`` when it cannot be calibrated (no participant

@@ -86,9 +86,8 @@ def build_report(
     summary = _summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
     debrief = _debrief(summary, run, primary, ranges, chosen, points, note, session_date)
     shifted = distribution_warning(bundle, session)
-    warnings = tuple(
-        dict.fromkeys((*run.warnings, *session.warnings, *_source_warnings(settings), *[shifted] * bool(shifted)))
-    )
+    notes = (*run.warnings, *session.warnings, *_source_warnings(settings), *([shifted] if shifted else []))
+    warnings = tuple(dict.fromkeys(notes))
     return Report(
         summary,
         tuple(run.results),
