@@ -15,6 +15,11 @@
   without checking the password, until the oldest of those failures is older than the window. A successful
   sign-in or a new password starts the count again. The store counts them from its audit rows
   (:meth:`nnfb.store.SessionStore.verify_login`), so the command line and the dashboard share one count.
+* **Sign-in tokens** keep a dashboard sign-in across page reloads: ``<id>.<expires>.<signature>``, where ``id`` is
+  16 random bytes (hex), ``expires`` a Unix time (:data:`TOKEN_LIFETIME` after sign-in) and ``signature`` an
+  HMAC-SHA256, keyed with the installation's secret (the key that signs model bundles, :mod:`nnfb.integrity`), of
+  both. The library keeps the sha256 of the id, the username, and when it was revoked; a token is honoured only
+  when its signature, expiry and library row all agree (:meth:`nnfb.store.SessionStore.actor_for_token`).
 """
 
 from __future__ import annotations
@@ -33,6 +38,8 @@ from nnfb.text import quote
 ROLES = ("educator", "admin")
 MAX_FAILED_LOGINS = 5
 LOGIN_WINDOW = timedelta(minutes=15)
+TOKEN_LIFETIME = timedelta(hours=12)
+_TOKEN = re.compile(r"([0-9a-f]{32})\.([0-9]{1,12})\.([0-9a-f]{64})")
 MIN_PASSWORD, MAX_PASSWORD = 8, 1024
 _USERNAME = re.compile(r"[a-z0-9._@+-]{1,128}")
 
@@ -149,3 +156,20 @@ def verify_password(password: object, stored: str | None) -> bool:
         return False
     cost, salt, key = parsed
     return hmac.compare_digest(_derive(password, salt, cost), key) and real
+
+
+def sign_token(token_id: str, expires: int, key: bytes) -> str:
+    """A sign-in token: ``token_id`` (32 hex digits) and its expiry (Unix seconds), signed with ``key``."""
+    mac = hmac.new(key, f"nnfb-login-token|{token_id}|{expires}".encode("ascii"), hashlib.sha256).hexdigest()
+    return f"{token_id}.{expires}.{mac}"
+
+
+def read_token(token: object, key: bytes) -> tuple[str, int] | None:
+    """(token id, expiry) of a token :func:`sign_token` made with ``key``; ``None`` for anything else."""
+    found = _TOKEN.fullmatch(token) if isinstance(token, str) else None
+    if found is None:
+        return None
+    token_id, expires = found.group(1), int(found.group(2))
+    if not hmac.compare_digest(sign_token(token_id, expires, key), token):
+        return None
+    return token_id, expires

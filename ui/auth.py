@@ -17,6 +17,13 @@
 fails closed: when a login is needed and nobody is signed in, the run stops before the library is touched.
 Signing out, or another person signing in, clears the browser session's state (the opened session, uploads,
 what-if values), so nothing of one educator's work stays on screen for the next.
+
+A local-accounts sign-in survives a page reload: the library issues a signed, expiring token
+(:meth:`~nnfb.SessionStore.issue_login_token`), kept in the browser as the cookie :data:`TOKEN_COOKIE`
+(``SameSite=Strict``, ``Secure`` over HTTPS, 12 hours). Streamlit reads cookies (``st.context.cookies``) but cannot
+set them from Python, so a one-line script in an ``st.html`` element sets it — which is why it cannot be
+``HttpOnly``: a script running in the page could read it. Signing out revokes the token in the library (a copied
+cookie is then worthless) and clears the cookie.
 """
 
 from __future__ import annotations
@@ -36,6 +43,9 @@ LOGIN_SECRET = "nnfb_login"
 ACCOUNTS = "accounts"  # the value of NNFB_LOGIN / nnfb_login that offers the local-accounts form
 ACTOR_KEY = "auth.actor"  # the signed-in Actor, in the browser session's state
 METHOD_KEY = "auth.method"  # how they signed in: "password" or "oidc"
+TOKEN_COOKIE = "nnfb_login"  # the browser cookie that keeps a local-accounts sign-in across reloads
+TOKEN_KEY = "auth.token"  # this browser session's sign-in token
+COOKIE_KEY = "auth.cookie"  # the cookie script to send on this run: the token to set, or "" to clear it
 CLIENT_KEY = "auth.client"  # a random name for this browser session (the library's limit on wrong passwords)
 FORWARDED = ("x-forwarded-for", "forwarded", "x-real-ip", "x-forwarded-host")
 ADD_ACCOUNT = "python -m nnfb accounts add NAME --role admin"
@@ -169,11 +179,66 @@ def require_login() -> Actor | None:
     if actor is None:
         found = st.session_state.get(ACTOR_KEY)
         actor = found if isinstance(found, Actor) else None
+    if actor is None and plan.accounts:
+        actor = _token_actor()
     if actor is None:
         _sign_in_screen(plan)
+        _send_cookie()
         st.stop()
     _account_box(actor)
+    _send_cookie()
     return actor
+
+
+def cookie_token() -> str | None:
+    """The sign-in token the browser sent with this session's first request (``st.context.cookies``)."""
+    try:
+        value = st.context.cookies.get(TOKEN_COOKIE)
+    except Exception:  # noqa: BLE001 (no request: bare mode or a page test)
+        return None
+    return str(value) if value else None
+
+
+def _token_actor() -> Actor | None:
+    """The educator a kept sign-in token (the cookie) signs in again after a reload, or ``None``."""
+    token = cookie_token()
+    if token is None or st.session_state.get(COOKIE_KEY) == "":  # signed out in this browser session
+        return None
+    from ui.library import get_store
+
+    try:
+        actor = get_store().actor_for_token(token)
+    except InputError:
+        return None
+    if actor is None:
+        st.session_state[COOKIE_KEY] = ""  # expired or revoked: clear the cookie
+        return None
+    st.session_state[ACTOR_KEY], st.session_state[METHOD_KEY] = actor, "password"
+    st.session_state[TOKEN_KEY] = token
+    return actor
+
+
+def cookie_script(token: str | None, *, max_age: int) -> str:
+    """The script that sets (or, with ``token=None``, clears) the sign-in cookie; the token is hex and digits."""
+    if token is None:
+        return f"<script>document.cookie = '{TOKEN_COOKIE}=; Max-Age=0; Path=/; SameSite=Strict';</script>"
+    if not all(c in "0123456789abcdef." for c in token):
+        raise InputError("A sign-in token holds only hex digits and dots.")
+    return (
+        f"<script>document.cookie = '{TOKEN_COOKIE}={token}; Max-Age={max_age}; Path=/; SameSite=Strict'"
+        " + (location.protocol === 'https:' ? '; Secure' : '');</script>"
+    )
+
+
+def _send_cookie() -> None:
+    """Set or clear the sign-in cookie when this run has one to send (once: the script runs when it is drawn)."""
+    pending = st.session_state.pop(COOKIE_KEY, None)
+    if pending is None:
+        return
+    from nnfb.accounts import TOKEN_LIFETIME
+
+    script = cookie_script(pending or None, max_age=int(TOKEN_LIFETIME.total_seconds()))
+    st.html(script, unsafe_allow_javascript=True, width="content")
 
 
 def _identity_provider_actor(plan: LoginPlan) -> Actor | None:
@@ -251,6 +316,8 @@ def _accounts_form(plan: LoginPlan) -> None:
             return
         _start_fresh()
         st.session_state[ACTOR_KEY], st.session_state[METHOD_KEY] = actor, "password"
+        token = store.issue_login_token(actor)
+        st.session_state[TOKEN_KEY] = st.session_state[COOKIE_KEY] = token
         st.rerun()
 
 
@@ -267,7 +334,13 @@ def _account_box(actor: Actor) -> None:
     bar.text(f"Signed in: {actor.username}" + (" (administrator)" if actor.is_admin else ""))
     if bar.button("Sign out", key="auth.logout", icon=":material/logout:"):
         oidc = st.session_state.get(METHOD_KEY) == "oidc"
+        token = st.session_state.get(TOKEN_KEY) or cookie_token()
+        if token:
+            from ui.library import get_store
+
+            get_store().revoke_login_token(token)
         _start_fresh()
         if oidc:
             st.logout()
+        st.session_state[COOKIE_KEY] = ""  # clear the cookie on the sign-in screen
         st.rerun()

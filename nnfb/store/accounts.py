@@ -7,7 +7,9 @@ an educator may change their own password. Every change and every login attempt 
 
 from __future__ import annotations
 
+import hashlib
 import math
+import secrets
 import sqlite3
 from collections.abc import Sequence
 from datetime import datetime
@@ -16,11 +18,14 @@ from typing import Any
 from nnfb.accounts import (
     LOGIN_WINDOW,
     MAX_FAILED_LOGINS,
+    TOKEN_LIFETIME,
     LoginLocked,
     check_password,
     check_role,
     check_username,
     hash_password,
+    read_token,
+    sign_token,
     verify_password,
 )
 from nnfb.errors import InputError
@@ -106,6 +111,7 @@ class AccountsPart(StoreBase):
             if found is None:
                 raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
             conn.execute("DELETE FROM educators WHERE username = ?", (name,))
+            conn.execute("DELETE FROM login_tokens WHERE username = ?", (name,))
             self._audit(conn, actor, "account_remove", f"account:{name}", {"role": found.role})
             return found
 
@@ -140,6 +146,9 @@ class AccountsPart(StoreBase):
             if _find(conn, name) is None:
                 raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
             conn.execute("UPDATE educators SET password_hash = ? WHERE username = ?", (hashed, name))
+            conn.execute(  # a new password signs out every browser that kept the old sign-in
+                "UPDATE login_tokens SET revoked_at = ? WHERE username = ? AND revoked_at IS NULL", (self._now(), name)
+            )
             self._audit(conn, actor, "account_password", f"account:{name}", {})
 
     def verify_login(self, username: str, password: str, *, client: str | None = None) -> Actor | None:
@@ -207,6 +216,67 @@ class AccountsPart(StoreBase):
                 waits.append(max(1.0, (oldest + LOGIN_WINDOW - now).total_seconds()))
         return max(waits) if waits else None
 
+    # -- sign-in tokens (a dashboard sign-in that survives a reload) -------------------------------------------
+
+    def issue_login_token(self, actor: Actor) -> str:
+        """A signed token that signs ``actor`` (just verified by :meth:`verify_login`) in again until it expires
+        (:data:`~nnfb.accounts.TOKEN_LIFETIME`) or is revoked; audited as ``login_token``."""
+        from nnfb.integrity import installation_key
+
+        key = installation_key(create=True)
+        assert key is not None
+        token_id = secrets.token_hex(16)
+        expires = self._time() + TOKEN_LIFETIME
+        token = sign_token(token_id, int(expires.timestamp()), key)
+        with self._write() as conn:
+            if _find(conn, actor.username) is None:
+                raise InputError(f"There is no account {quote(actor.username)}; it cannot be signed in.")
+            conn.execute(
+                "INSERT INTO login_tokens (id_sha256, username, created_at, expires_at) VALUES (?, ?, ?, ?)",
+                (_digest(token_id), actor.username, self._now(), expires.isoformat(timespec="milliseconds")),
+            )
+            self._audit(conn, actor, "login_token", f"account:{actor.username}", {"issued": True})
+        return token
+
+    def actor_for_token(self, token: object) -> Actor | None:
+        """The :class:`Actor` (with the role recorded now) a token from :meth:`issue_login_token` signs in, or
+        ``None``: a token not signed with this installation's key, expired, revoked, unknown, or whose account is
+        gone. Nothing is written (a reload is not a sign-in)."""
+        from nnfb.integrity import installation_key
+
+        key = installation_key()
+        read = None if key is None else read_token(token, key)
+        if read is None:
+            return None
+        token_id, expires = read
+        if expires <= self._time().timestamp():
+            return None
+        with self._connect() as conn:
+            row = conn.execute(
+                "SELECT e.username, e.role FROM login_tokens t JOIN educators e ON e.username = t.username "
+                "WHERE t.id_sha256 = ? AND t.revoked_at IS NULL AND t.expires_at > ?",
+                (_digest(token_id), self._now()),
+            ).fetchone()
+        return Actor(row[0], row[1]) if row else None
+
+    def revoke_login_token(self, token: object) -> bool:
+        """Revoke a token (sign-out): it never signs anyone in again. Whether it was a live token of this library."""
+        from nnfb.integrity import installation_key
+
+        key = installation_key()
+        read = None if key is None else read_token(token, key)
+        if read is None:
+            return False
+        with self._write() as conn:
+            row = conn.execute(
+                "SELECT username FROM login_tokens WHERE id_sha256 = ? AND revoked_at IS NULL", (_digest(read[0]),)
+            ).fetchone()
+            if row is None:
+                return False
+            conn.execute("UPDATE login_tokens SET revoked_at = ? WHERE id_sha256 = ?", (self._now(), _digest(read[0])))
+            self._audit(conn, None, "login_token", f"account:{row[0]}", {"revoked": True}, educator=row[0])
+        return True
+
     def actor_for(self, username: str, *, display_name: str | None = None) -> Actor:
         """The :class:`Actor` of someone an identity provider signed in (e.g. Streamlit's ``st.login``): the role
         recorded for them, or ``educator`` for someone new, who is then recorded (without a password)."""
@@ -226,6 +296,10 @@ class AccountsPart(StoreBase):
                 conn, None, "login", f"account:{name}", {"ok": True, "method": "identity provider"}, educator=name
             )
             return Actor(name, found.role if found else "educator")
+
+
+def _digest(token_id: str) -> str:
+    return hashlib.sha256(token_id.encode("ascii")).hexdigest()
 
 
 def _minutes(seconds: float) -> str:

@@ -2,7 +2,7 @@
 (``action``), on which object, with details as JSON — written in the same transaction as the change itself.
 
 Actions: ``import``, ``delete``, ``restore``, ``purge``, ``decision``, ``store_model``, ``store_table``,
-``account_add``, ``account_remove``, ``account_password``, ``account_role``, ``login`` (``detail.ok`` says whether it succeeded)
+``account_add``, ``account_remove``, ``account_password``, ``account_role``, ``login``, ``login_token`` (issued at sign-in, revoked at sign-out) (``detail.ok`` says whether it succeeded)
 and ``erase_trainee``. Objects: ``session:ID``, ``sessions:ID,ID``, ``model:HASH``, ``table:FINGERPRINT``,
 ``account:USERNAME``, ``trainee``. Details hold ids, counts and names, never strokes or notes.
 """

@@ -16,7 +16,7 @@ from nnfb.errors import InputError
 from nnfb.store.connection import transaction
 from nnfb.text import quote
 
-SCHEMA_VERSION = 3
+SCHEMA_VERSION = 4
 # PRAGMA application_id marks the file as ours ("nnfb" in ASCII), so another program's database is never migrated.
 APPLICATION_ID = 0x6E6E6662
 
@@ -214,11 +214,34 @@ def _migrate_to_3(conn: sqlite3.Connection) -> None:
         conn.execute("UPDATE sessions SET fingerprint = ? WHERE id = ?", (fingerprint, info.id))
 
 
+def _migrate_to_4(conn: sqlite3.Connection) -> None:
+    """Version 4: sign-in tokens, so that a local-accounts sign-in survives a page reload (:mod:`nnfb.accounts`).
+
+    ``login_tokens`` keeps only the sha256 of each token's random id (a copy of the library cannot sign anyone
+    in), who it signs in, when it was issued, when it expires and when it was revoked (sign-out, a new password).
+    No existing table or row changes.
+    """
+    _run_script(
+        conn,
+        """
+        CREATE TABLE login_tokens (
+            id_sha256 TEXT PRIMARY KEY,
+            username TEXT NOT NULL,
+            created_at TEXT NOT NULL,
+            expires_at TEXT NOT NULL,
+            revoked_at TEXT
+        );
+        CREATE INDEX login_tokens_by_username ON login_tokens (username)
+        """,
+    )
+
+
 # (version reached, step) in order; a database at version v runs every step whose version is above v.
 MIGRATIONS: tuple[tuple[int, Callable[[sqlite3.Connection], None]], ...] = (
     (1, _migrate_to_1),
     (2, _migrate_to_2),
     (3, _migrate_to_3),
+    (4, _migrate_to_4),
 )
 
 

@@ -182,3 +182,42 @@ def test_repeated_wrong_passwords_pause_signing_in_with_a_clear_message(library,
     assert at.title[0].value == "Sign in"
     assert at.error[0].value.startswith("Too many wrong passwords (5 within 15 minutes); signing in is paused")
     assert library.audit_log(action="login")[0].detail["locked"] is True
+
+
+def _cookie_scripts(at: AppTest) -> list[str]:
+    return [str(h.proto.body) for h in at.get("html") if "nnfb_login" in str(h.proto.body)]
+
+
+def test_a_local_sign_in_survives_a_reload_until_signing_out_revokes_it(library, monkeypatch):
+    import ui.auth
+
+    at = sign_in(start(nnfb_login="accounts"), "alice")
+    token = at.session_state["auth.token"]
+    assert _cookie_scripts(at) == [ui.auth.cookie_script(token, max_age=12 * 3600)]
+    assert "SameSite=Strict" in _cookie_scripts(at)[0] and "Secure" in _cookie_scripts(at)[0]
+    assert library.actor_for_token(token) == Actor("alice")
+    # A reload is a new browser session that sends the cookie with its first request.
+    monkeypatch.setattr(ui.auth, "cookie_token", lambda: token)
+    again = start(nnfb_login="accounts")
+    assert again.title[0].value == "Sessions" and "Signed in: alice" in sidebar_texts(again)
+    assert shown_ids(again) == {s.id for s in library.list_sessions(actor=Actor("alice"))}
+    again.sidebar.button(key="auth.logout").click().run()
+    assert again.title[0].value == "Sign in"
+    assert _cookie_scripts(again) == [ui.auth.cookie_script(None, max_age=0)]  # the cookie is cleared
+    assert library.actor_for_token(token) is None  # and revoked: a copy of it signs nobody in
+    assert start(nnfb_login="accounts").title[0].value == "Sign in"
+
+
+def test_a_forged_or_foreign_cookie_signs_nobody_in(library, monkeypatch):
+    import ui.auth
+
+    at = sign_in(start(nnfb_login="accounts"), "bob")
+    token = at.session_state["auth.token"]
+    token_id, expires, _ = token.split(".")
+    for forged in (
+        f"{token_id}.{int(expires) + 10**6}.{'0' * 64}",
+        "not a token",
+        token[:-1] + ("1" if token.endswith("0") else "0"),
+    ):
+        monkeypatch.setattr(ui.auth, "cookie_token", lambda forged=forged: forged)
+        assert start(nnfb_login="accounts").title[0].value == "Sign in", forged

@@ -127,6 +127,8 @@ def test_every_key_of_the_metadata_is_required(small_bundle):
     paths = _key_paths(metadata)
     assert len(paths) > 40
     for path in paths:
+        if tuple(path) == ("stroke_distribution",):
+            continue  # optional as a whole (bundles saved before it existed have none); each of its keys is required
         meta = copy.deepcopy(metadata)
         node = meta
         for key in path[:-1]:

@@ -120,8 +120,17 @@ def test_admin_only_operations_are_refused_to_educators(library, fast_hashing):
     assert store.list_sessions(trainee="A1", actor=ADMIN)  # nothing was erased
 
 
-# Methods that need no actor: they touch no session, model, table, decision or audit row of anyone.
-NO_ACTOR = {"schema_version", "purge_date", "verify_login", "actor_for"}
+# Methods that need no actor: they touch no session, model, table, decision or audit row of anyone (the sign-in
+# methods are how an actor comes to be: issue_login_token takes the actor verify_login just returned).
+NO_ACTOR = {
+    "schema_version",
+    "purge_date",
+    "verify_login",
+    "actor_for",
+    "issue_login_token",
+    "actor_for_token",
+    "revoke_login_token",
+}
 
 
 def test_every_method_that_reads_or_changes_the_library_takes_the_actor():

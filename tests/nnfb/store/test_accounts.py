@@ -128,3 +128,32 @@ def test_one_browser_session_is_limited_across_usernames(db, fast_hashing):
     with pytest.raises(LoginLocked):
         store.verify_login("frank", "a long password", client="browser-1")
     assert store.verify_login("frank", "a long password", client="browser-2") == Actor("frank")
+
+
+def test_sign_in_tokens_expire_are_revoked_and_die_with_a_new_password(db, fast_hashing):
+    from nnfb.accounts import TOKEN_LIFETIME
+
+    clock = Clock()
+    store = SessionStore(db, clock=clock)
+    store.create_account("alice", "a long password")
+    alice = store.verify_login("alice", "a long password")
+    token = store.issue_login_token(alice)
+    assert store.actor_for_token(token) == Actor("alice")
+    store.set_role("alice", "admin")
+    assert store.actor_for_token(token) == Actor("alice", "admin")  # the role recorded now
+    with sqlite3.connect(db) as conn:
+        stored = conn.execute("SELECT id_sha256, username FROM login_tokens").fetchall()
+    assert stored[0][1] == "alice" and token.split(".")[0] not in repr(stored)  # only a hash of the id is kept
+    clock.advance(seconds=TOKEN_LIFETIME.total_seconds() + 1)
+    assert store.actor_for_token(token) is None  # expired
+    clock.advance(seconds=-TOKEN_LIFETIME.total_seconds())
+    assert store.revoke_login_token(token) and store.actor_for_token(token) is None  # signed out
+    assert not store.revoke_login_token(token)
+    second = store.issue_login_token(Actor("alice", "admin"))
+    store.set_password("alice", "a new long password")
+    assert store.actor_for_token(second) is None  # a new password signs every browser out
+    third = store.issue_login_token(Actor("alice", "admin"))
+    store.remove_account("alice")
+    assert store.actor_for_token(third) is None
+    actions = [e.detail for e in store.audit_log(action="login_token")]
+    assert {"issued": True} in actions and {"revoked": True} in actions

@@ -196,7 +196,7 @@ def test_a_version_2_library_is_upgraded_with_every_row_kept(tmp_path):
     with sqlite3.connect(db) as conn:
         old_strokes = conn.execute("SELECT * FROM strokes ORDER BY session_id, position").fetchall()
     store = SessionStore(db)
-    assert store.schema_version() == 3
+    assert store.schema_version() == SCHEMA_VERSION
     assert counts(db) == before
     with sqlite3.connect(db) as conn:
         assert conn.execute("SELECT * FROM strokes ORDER BY session_id, position").fetchall() == old_strokes
@@ -247,7 +247,7 @@ def test_a_failing_upgrade_leaves_the_version_2_file_as_it_was(tmp_path, monkeyp
         assert conn.execute("SELECT name FROM sqlite_master WHERE name = 'audit'").fetchone() is None
     assert counts(db) == before
     monkeypatch.setattr(rows_module, "read_table", real)
-    assert SessionStore(db).schema_version() == 3 and counts(db) == before
+    assert SessionStore(db).schema_version() == SCHEMA_VERSION and counts(db) == before
 
 
 def test_a_version_2_row_the_loader_no_longer_accepts_is_kept_without_a_fingerprint(tmp_path):
@@ -256,3 +256,36 @@ def test_a_version_2_row_the_loader_no_longer_accepts_is_kept_without_a_fingerpr
     store = SessionStore(db)
     sessions = {s.session: s for s in store.list_sessions()}
     assert sessions["odd"].fingerprint is None and sessions["S1"].fingerprint is not None
+
+
+def test_a_version_3_library_is_upgraded_to_4_with_every_row_kept(tmp_path):
+    from nnfb.store import Actor
+
+    db = tmp_path / "v3.db"
+    make_v2_library(db, session_csv(31, participants=("A1", "B2"), n=6))
+    conn = sqlite3.connect(db, isolation_level=None)
+    conn.execute("BEGIN")
+    MIGRATIONS[2][1](conn)
+    conn.execute("PRAGMA user_version = 3")
+    conn.execute(
+        "INSERT INTO educators (username, display_name, role, password_hash, created_at) "
+        "VALUES ('alice', 'Alice', 'admin', NULL, '2025-01-01T00:00:00')"
+    )
+    conn.execute(
+        "INSERT INTO audit (at, educator, action, object, detail_json) "
+        "VALUES ('2025-01-01T00:00:00', 'alice', 'login', 'account:alice', '{\"ok\": true}')"
+    )
+    conn.execute("COMMIT")
+    tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+    before = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
+    conn.close()
+    store = SessionStore(db)
+    assert store.schema_version() == 4
+    with sqlite3.connect(db) as conn:
+        after = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
+        assert conn.execute("SELECT COUNT(*) FROM login_tokens").fetchone()[0] == 0
+    assert after == before and sum(map(len, before.values())) >= 20
+    assert store.account("alice").role == "admin" and len(store.list_sessions()) == 2
+    assert store.actor_for_token("0" * 32 + ".1." + "0" * 64) is None
+    token = store.issue_login_token(Actor("alice", "admin"))
+    assert store.actor_for_token(token) == Actor("alice", "admin")
