@@ -166,7 +166,9 @@ def sign_token(token_id: str, expires: int, key: bytes) -> str:
 
 def read_token(token: object, key: bytes) -> tuple[str, int] | None:
     """(token id, expiry) of a token :func:`sign_token` made with ``key``; ``None`` for anything else."""
-    found = _TOKEN.fullmatch(token) if isinstance(token, str) else None
+    if not isinstance(token, str):
+        return None
+    found = _TOKEN.fullmatch(token)
     if found is None:
         return None
     token_id, expires = found.group(1), int(found.group(2))

@@ -171,3 +171,23 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     expect(a.get_by_text("Stored sessions")).to_have_count(0)
     for page in (a, b, root):
         page.context.close()
+
+
+def test_a_sign_in_survives_a_reload_and_signing_out_ends_it(server, browser):
+    url, store = server
+    expect = sync_api.expect
+    page = signed_in(browser, url, "bob")
+    cookie = next(c for c in page.context.cookies() if c["name"] == "nnfb_login")
+    assert cookie["sameSite"] == "Strict" and not cookie["httpOnly"]  # set by a script: see README
+    assert store.actor_for_token(cookie["value"]) == Actor("bob")
+    page.reload()
+    expect(page.locator('[data-testid="stSidebar"]').get_by_text("Signed in: bob")).to_be_visible(timeout=60_000)
+    expect(page.get_by_role("heading", name="Sign in")).to_have_count(0)
+    page.locator('[data-testid="stSidebar"]').get_by_role("button", name="Sign out").click()
+    settle(page)
+    expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)
+    assert store.actor_for_token(cookie["value"]) is None  # revoked in the library
+    page.reload()
+    expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)
+    assert not [c for c in page.context.cookies() if c["name"] == "nnfb_login" and c["value"]]
+    page.context.close()
