@@ -19,7 +19,7 @@ likelihood more than the procedure does (measured: see ``benchmarks/measure_shif
    the training distribution itself would exceed once in a thousand), so that few training sessions do not make
    it jumpy.
 
-Arrays only (numpy; scipy's ``ndtri`` for normal scores): the fitted :class:`StrokeDistribution` is stored in a
+Arrays only (numpy; fitting also uses scipy's chi-square quantile): the fitted :class:`StrokeDistribution` is stored in a
 bundle's ``metadata.json`` as ``stroke_distribution`` and checked when loaded (:mod:`nnfb.bundle.checks`).
 """
 
@@ -69,7 +69,10 @@ class StrokeDistribution:
         """The squared Mahalanobis distance of the strokes ``X`` (n, m; original units), taken as one session, from
         the training sessions."""
         phi = _phi(self.quantiles, np.asarray(X, dtype=np.float64))
-        return _distance(phi.mean(axis=0), len(phi), self.mean, self.between, self.within)
+        # Scored as a session of at most the training sessions' typical length: the threshold was calibrated at
+        # that length, and a longer session's smaller sampling noise must not make style differences look larger.
+        n = min(len(phi), int(self.calibration.get("session_strokes", len(phi))))
+        return _distance(phi.mean(axis=0), n, self.mean, self.between, self.within)
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -83,9 +86,37 @@ class StrokeDistribution:
         }
 
 
-def _normal_scores(quantiles: np.ndarray, X: np.ndarray) -> np.ndarray:
-    from scipy.special import ndtri
+_A = (-3.969683028665376e01, 2.209460984245205e02, -2.759285104469687e02, 1.383577518672690e02,
+      -3.066479806614716e01, 2.506628277459239e00)  # fmt: skip
+_B = (-5.447609879822406e01, 1.615858368580409e02, -1.556989798598866e02, 6.680131188771972e01,
+      -1.328068155288572e01)  # fmt: skip
+_C = (-7.784894002430293e-03, -3.223964580411365e-01, -2.400758277161838e00, -2.549732539343734e00,
+      4.374664141464968e00, 2.938163982698783e00)  # fmt: skip
+_D = (7.784695709041462e-03, 3.224671290700398e-01, 2.445134137142996e00, 3.754408661907416e00)
 
+
+def _poly(coefficients: Sequence[float], x: np.ndarray) -> np.ndarray:
+    out = np.zeros_like(x)
+    for c in coefficients:
+        out = out * x + c
+    return out
+
+
+def ndtri(p: np.ndarray) -> np.ndarray:
+    """The standard normal quantile of ``p`` in (0, 1) (Acklam's rational approximation, relative error below
+    1.2e-9): numpy only, so that rating a session never imports scipy."""
+    p = np.asarray(p, dtype=np.float64)
+    low = np.minimum(p, 1.0 - p)
+    tail = low < 0.02425
+    q = p - 0.5
+    r = q * q
+    central = _poly(_A, r) * q / (_poly(_B, r) * r + 1.0)
+    t = np.sqrt(-2.0 * np.log(np.where(tail, low, 0.5)))
+    outer = _poly(_C, t) / (_poly(_D, t) * t + 1.0)
+    return np.where(tail, np.where(p < 0.5, outer, -outer), central)
+
+
+def _normal_scores(quantiles: np.ndarray, X: np.ndarray) -> np.ndarray:
     u = np.empty_like(X, dtype=np.float64)
     for j in range(X.shape[1]):
         values, inverse = np.unique(quantiles[:, j], return_inverse=True)
@@ -158,6 +189,7 @@ def fit_stroke_distribution(
     names = sorted(set(people))
     if len(names) < MIN_PARTICIPANTS:
         return None
+    typical = int(np.median(np.bincount(_codes(codes))))
     held_out: list[float] = []
     for name in names:
         train = people != name
@@ -166,7 +198,7 @@ def fit_stroke_distribution(
         phi = _phi(quantiles, X[~train])
         for code in np.unique(test_codes):
             rows = phi[test_codes == code]
-            held_out.append(_distance(rows.mean(axis=0), len(rows), mean, between, within))
+            held_out.append(_distance(rows.mean(axis=0), min(len(rows), typical), mean, between, within))
     quantiles, mean, between, within = _fit(X, codes)
     from scipy.stats import chi2
 
@@ -183,6 +215,7 @@ def fit_stroke_distribution(
         "median": float(np.median(scores)),
         "floor": floor,
         "min_strokes": MIN_STROKES,
+        "session_strokes": typical,
     }
     return StrokeDistribution(quantiles, mean, between, within, threshold, calibration)
 

@@ -198,7 +198,7 @@ def _check_distribution(raw: Any, m: int, check: Checker) -> StrokeDistribution:
     c = check.obj(
         d["calibration"],
         f"{key}.calibration",
-        ("split", "participants", "sessions", "quantile", "median", "floor", "min_strokes"),
+        ("split", "participants", "sessions", "quantile", "median", "floor", "min_strokes", "session_strokes"),
     )
     if c["split"] != "participants":
         check.fail(f"{key}.calibration.split", "'participants'", c["split"])
@@ -209,6 +209,7 @@ def _check_distribution(raw: Any, m: int, check: Checker) -> StrokeDistribution:
     if check.number(c["floor"], f"{key}.calibration.floor", 0.0) > threshold:
         check.fail(f"{key}.threshold", f"at least calibration.floor ({c['floor']!r})", threshold)
     check.integer(c["min_strokes"], f"{key}.calibration.min_strokes", 1, MAX_STROKES)
+    check.integer(c["session_strokes"], f"{key}.calibration.session_strokes", c["min_strokes"], MAX_STROKES)
     return shift.StrokeDistribution(quantiles, mean, matrices[0], matrices[1], threshold, dict(c))
 
 

@@ -187,3 +187,12 @@ def test_a_short_session_is_not_checked(small_bundle):
     short = make_table(n=MIN_STROKES * 3, seed=2)  # 8 participants: no session of MIN_STROKES strokes
     assert all(len(rows) < MIN_STROKES for _, rows in session_groups(short))
     assert distribution_warning(small_bundle, _shifted(short, 0.2, "short.csv")) is None
+
+
+def test_normal_scores_match_scipy_without_importing_it():
+    from scipy.special import ndtri as reference
+
+    from nnfb.shift import ndtri
+
+    p = np.concatenate([np.linspace(1e-3, 1 - 1e-3, 10_001), [0.02425, 0.97575, 0.5]])
+    assert np.abs(ndtri(p) - reference(p)).max() < 1e-8
