@@ -34,7 +34,7 @@ COMMANDS: dict[str, str] = {
     "report": "write a session feedback report (HTML, CSV or JSON, from the --out extension)",
     "stream": "live feedback: CSV strokes on stdin, one JSON line per stroke on stdout",
     "sessions": "the session library: import, list, show, export, delete, ...",
-    "accounts": "local accounts for the dashboard: add, list, remove, passwd",
+    "accounts": "local accounts for the dashboard: add, list, remove, passwd, role",
     "strokes": "cut a raw simulator log (time, x, y, z, ...) into strokes and write their metrics",
     "convert-model": "convert a model saved by an older nnfb (bundle format 1) to the current format",
     "trust-model": "check a model bundle from another nnfb installation and sign it with this installation's key",
