@@ -83,8 +83,11 @@ def run(args: argparse.Namespace) -> int:
             write("\n]" if written else "[]")
         elif not written:
             write(frame_to_csv(_empty_frame()))
-    for message in warnings:
-        warn(message)
+    from nnfb.shift import distribution_warning
+
+    for message in (*warnings, distribution_warning(inputs.bundle, inputs.session)):
+        if message:
+            warn(message)
     return 0
 
 

@@ -24,6 +24,7 @@ from nnfb.report.inputs import MAX_NOTE, PRIMARY_METHOD, ReportSource, StrokeDec
 from nnfb.report.model import Report
 from nnfb.report.parts import build_debrief, build_expert_ranges, build_settings, build_strokes_frame, build_summary
 from nnfb.results import FeedbackRun
+from nnfb.shift import distribution_warning
 from nnfb.text import quote
 
 DEFAULT_CHUNK_SIZE = 100
@@ -86,7 +87,9 @@ def build_report(
     ranges = build_expert_ranges(bundle, constraints_ranges)
     summary = build_summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
     debrief = build_debrief(summary, run, primary, ranges, chosen, points, note, session_date)
-    warnings = tuple(dict.fromkeys((*run.warnings, *session.warnings, *source_warnings(settings))))
+    shifted = distribution_warning(bundle, session)
+    notes = (*run.warnings, *session.warnings, *source_warnings(settings), *([shifted] if shifted else []))
+    warnings = tuple(dict.fromkeys(notes))
     return Report(
         summary,
         tuple(run.results),
