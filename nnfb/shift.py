@@ -102,6 +102,34 @@ def _poly(coefficients: Sequence[float], x: np.ndarray) -> np.ndarray:
     return out
 
 
+def chi2_quantile_even(p: float, half_dof: int) -> float:
+    """The ``p`` quantile of chi-square with ``2 * half_dof`` degrees of freedom, exactly (to float precision).
+
+    With an even number of degrees of freedom the distribution function has a closed form, P(χ² ≤ x) =
+    P(Poisson(x / 2) ≥ half_dof), so bisection on it needs nothing but numpy — training would otherwise import
+    scipy.stats (half a second) only for this number.
+    """
+    if not 0.0 < p < 1.0 or half_dof < 1:
+        raise ValueError(f"chi2_quantile_even needs 0 < p < 1 and half_dof >= 1, got {p}, {half_dof}.")
+    i = np.arange(half_dof)
+    log_factorials = np.concatenate([[0.0], np.cumsum(np.log(np.arange(1, half_dof)))])
+
+    def below(x: float) -> float:  # P(chi-square <= x) = 1 - P(Poisson(x / 2) < half_dof)
+        lam = x / 2.0
+        terms = i * np.log(lam) - lam - log_factorials if lam > 0 else np.where(i == 0, 0.0, -np.inf)
+        return 1.0 - float(np.exp(terms).sum())
+
+    lo, hi = 0.0, 2.0 * half_dof
+    while below(hi) < p:
+        hi *= 2.0
+    for _ in range(200):
+        mid = (lo + hi) / 2.0
+        if mid in (lo, hi):
+            break
+        lo, hi = (mid, hi) if below(mid) < p else (lo, mid)
+    return (lo + hi) / 2.0
+
+
 def ndtri(p: np.ndarray) -> np.ndarray:
     """The standard normal quantile of ``p`` in (0, 1) (Acklam's rational approximation, relative error below
     1.2e-9): numpy only, so that rating a session never imports scipy."""
@@ -200,12 +228,10 @@ def fit_stroke_distribution(
             rows = phi[test_codes == code]
             held_out.append(_distance(rows.mean(axis=0), min(len(rows), typical), mean, between, within))
     quantiles, mean, between, within = _fit(X, codes)
-    from scipy.stats import chi2
-
     scores = np.asarray(held_out)
     # A few calibration sessions say little about the tail: never below what a session drawn from the training
     # distribution itself exceeds once in a thousand (the score is then about chi-square with 2m degrees of freedom).
-    floor = float(chi2.ppf(FLOOR_LEVEL, 2 * X.shape[1]))
+    floor = chi2_quantile_even(FLOOR_LEVEL, X.shape[1])
     threshold = max(float(np.quantile(scores, THRESHOLD_QUANTILE)), floor)
     calibration = {
         "split": "participants",

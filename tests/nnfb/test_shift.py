@@ -196,3 +196,29 @@ def test_normal_scores_match_scipy_without_importing_it():
 
     p = np.concatenate([np.linspace(1e-3, 1 - 1e-3, 10_001), [0.02425, 0.97575, 0.5]])
     assert np.abs(ndtri(p) - reference(p)).max() < 1e-8
+
+
+@pytest.mark.parametrize("half_dof", [1, 2, 3, 6, 12, 32])
+@pytest.mark.parametrize("p", [0.5, 0.9, 0.999, 0.999999])
+def test_the_threshold_floor_is_scipys_chi_square_quantile_without_scipy(half_dof, p):
+    from scipy.stats import chi2
+
+    from nnfb.shift import chi2_quantile_even
+
+    assert chi2_quantile_even(p, half_dof) == pytest.approx(chi2.ppf(p, 2 * half_dof), rel=1e-10)
+
+
+def test_fitting_the_distribution_imports_no_scipy():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np\n"
+        "from nnfb.shift import fit_stroke_distribution\n"
+        "rng = np.random.default_rng(0)\n"
+        "X = rng.normal(size=(600, 6)); people = np.repeat(['P1', 'P2', 'P3', 'P4'], 150)\n"
+        "assert fit_stroke_distribution(X, people, None) is not None\n"
+        "print(any(name.startswith('scipy') for name in sys.modules))\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert done.stdout.strip() == "False"
