@@ -79,10 +79,9 @@ def run(args: argparse.Namespace) -> int:
 
 class _TrainingBars:
     """One tqdm bar per model kind on stderr, when it is a terminal (pipes, logs and tests get none; tqdm is not
-    even imported then): the network's epochs (early stopping may end it before its maximum), the forest's start
-    and end."""
+    even imported then): the network's epochs (early stopping may end it before its maximum), the forest's trees."""
 
-    LABELS = {"nn": ("training the network", "epoch"), "forest": ("training the random forest", "forest")}
+    LABELS = {"nn": ("training the network", "epoch"), "forest": ("training the random forest", "tree")}
 
     def __init__(self) -> None:
         self.shown = sys.stderr.isatty()

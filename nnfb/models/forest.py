@@ -77,7 +77,14 @@ class RandomForestModel(HasParams):
         check_param(self.min_samples_leaf >= 1, "min_samples_leaf", "at least 1", self.min_samples_leaf)
         check_param(self.max_depth is None or self.max_depth >= 1, "max_depth", "at least 1 (or None)", self.max_depth)
 
-    def fit(self, X: np.ndarray, y: np.ndarray) -> RandomForestModel:
+    def fit(
+        self, X: np.ndarray, y: np.ndarray, progress: Callable[[int, int], None] | None = None
+    ) -> RandomForestModel:
+        """Grow the forest; ``progress(trees, n_estimators)`` hears it grow, in about twenty steps.
+
+        With ``progress`` the trees are added in steps (scikit-learn's ``warm_start``), which gives the same forest
+        as one call: each new tree's seed is drawn from the same generator, in the same order (a test compares them).
+        """
         from sklearn.ensemble import RandomForestClassifier
 
         X, y = check_training_data(X, y)
@@ -89,7 +96,16 @@ class RandomForestModel(HasParams):
             max_features=self.max_features,
             random_state=self.random_state,
             n_jobs=1,
-        ).fit(X, y)
+            warm_start=progress is not None,
+        )
+        if progress is None:
+            estimator.fit(X, y)
+        else:
+            step = max(1, self.n_estimators // 20)
+            progress(0, self.n_estimators)
+            for trees in (*range(step, self.n_estimators, step), self.n_estimators):
+                estimator.set_params(n_estimators=trees).fit(X, y)
+                progress(trees, self.n_estimators)
         self._set_state(arrays_from_sklearn(estimator), X.shape[1])
         return self
 
@@ -346,13 +362,8 @@ def train_forest(
     progress: Callable[[int, int], None] | None = None,
 ) -> RandomForestModel:
     """``groups`` (participant ids) is accepted for the common training signature; the forest needs none.
-    ``progress(done, total)`` hears the start and the end (scikit-learn builds the trees in one call)."""
-    if progress is not None:
-        progress(0, 1)
-    model = RandomForestModel(**{**params, "random_state": random_state}).fit(X, y)
-    if progress is not None:
-        progress(1, 1)
-    return model
+    ``progress(trees, total)`` hears the trees grow (the same forest with or without it)."""
+    return RandomForestModel(**{**params, "random_state": random_state}).fit(X, y, progress=progress)
 
 
 def forest_to_file(model: RandomForestModel) -> tuple[dict[str, Any], bytes]:
