@@ -1,0 +1,286 @@
+"""The records of a feedback run: scaled targets turned into what an educator reads.
+
+:class:`RecordWriter` gives every searched stroke its changes in original units (derived metrics recomputed and
+said as consequences), its sentence with the experts' range, its outcome (``reached_expert`` / ``outcome``), its
+drivers (why the stroke is novice-like) and its alternatives; :func:`nnfb.feedback.generate_feedback` runs the
+search and hands the targets here. The records are built in whole-array passes (a batch's numbers converted to
+Python once), so writing them costs about what the search does.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from nnfb.advice import confidence as confidence_of
+from nnfb.bundle import ModelBundle
+from nnfb.constraints import Constraints, changed_mask
+from nnfb.results import NOVICE_THRESHOLD, Alternative, Change, Driver, FeedbackResult, reaches_expert
+from nnfb.wording import (
+    Phrase,
+    Wording,
+    all_frozen_message,
+    confidence,
+    expert_message,
+    no_improvement_message,
+    not_reached_message,
+    sentence,
+    smaller_preferred_message,
+)
+
+
+class RecordWriter:
+    """Turns scaled targets into records: changes in original units, sentences, drivers and alternatives."""
+
+    def __init__(self, bundle: ModelBundle, constraints: Constraints, model: Any) -> None:
+        self.bundle = bundle
+        self.constraints = constraints
+        self.model = model
+        self.names = bundle.feature_names
+        self.span = bundle.scaler.span  # computed once: the records unscale thousands of targets
+        self.specs = {f.name: f for f in bundle.schema.features}
+        ranges = constraints.ranges
+        if ranges is not None:
+            spreads = dict(zip(self.names, (ranges.expert_upper - ranges.expert_lower).tolist(), strict=True))
+            self.experts = {
+                n: (float(lo), float(hi))
+                for n, lo, hi in zip(self.names, ranges.expert_lower, ranges.expert_upper, strict=True)
+            }
+            self.custom = any(s in ("educator", "schema", "data") for s in (*ranges.source_lower, *ranges.source_upper))
+        else:
+            spreads = dict(zip(self.names, bundle.scaler.span.tolist(), strict=True))
+            self.experts = {}
+            self.custom = True
+        self.wording = Wording(self.specs, spreads)
+        self.derived = constraints.derived
+        self.frozen = ~constraints.mutable & ~self.derived
+        self.units = [self.specs[name].unit for name in self.names]
+        self._held_of: dict[tuple[tuple[str, ...], tuple[str, ...]], list[str]] = {}
+        self.derived_list = self.derived.tolist()
+
+    # -- changes and sentences -----------------------------------------------------------------------------
+    def _unscale(self, x_scaled: np.ndarray, x_orig: np.ndarray, x_base_scaled: np.ndarray) -> np.ndarray:
+        """Targets in original units, one row or many (rows of ``x_scaled`` against the same-shaped bases)."""
+        target = np.asarray(x_scaled, dtype=np.float64) * self.span + self.bundle.scaler.minimum
+        # Unchanged values are copied exactly, so the records show the stroke's own numbers, not a round trip.
+        return np.where(changed_mask(x_base_scaled, x_scaled), target, x_orig)
+
+    def _changes(
+        self, x_orig: np.ndarray, target: np.ndarray, x_scaled: np.ndarray, t_scaled: np.ndarray
+    ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
+        moved = changed_mask(x_scaled, t_scaled)
+        return self._changes_of(moved.tolist(), np.asarray(x_orig).tolist(), np.asarray(target).tolist())
+
+    def _changes_of(
+        self, moved: Sequence[bool], x_orig: Sequence[float], target: Sequence[float]
+    ) -> tuple[tuple[Change, ...], tuple[Change, ...]]:
+        """The direct changes and the consequences of one target, from its changed-metric mask and its values as
+        Python lists (the batch converts whole arrays once instead of every value on its own)."""
+        direct: list[Change] = []
+        derived: list[Change] = []
+        for j, changed in enumerate(moved):
+            if changed:
+                change = Change(self.names[j], x_orig[j], target[j], self.units[j])
+                (derived if self.derived_list[j] else direct).append(change)
+        return tuple(direct), tuple(derived)
+
+    def _phrase(self, changes: Sequence[Change], consequences: Sequence[Change], *, with_from: bool = True) -> str:
+        phrases = [Phrase(c.feature, c.from_value, c.to_value, self.experts.get(c.feature)) for c in changes]
+        moved = [Phrase(c.feature, c.from_value, c.to_value) for c in consequences]
+        held = self._held(changes, consequences)
+        return self.wording.changes(phrases, moved, held, with_from=with_from)
+
+    def _held(self, changes: Sequence[Change], consequences: Sequence[Change]) -> list[str]:
+        """The inputs of a consequence's relation that the suggestion leaves as they are ("at the same length")."""
+        relations = self.constraints.relations
+        if not consequences or relations is None:
+            return []
+        # It depends on which metrics change and move only: a handful of combinations over a whole batch.
+        key = (tuple(c.feature for c in changes), tuple(c.feature for c in consequences))
+        held = self._held_of.get(key)
+        if held is None:
+            changed, moved = set(key[0]), set(key[1])
+            held = []
+            for target, group in zip(relations.targets, relations.inputs, strict=True):
+                if self.names[target] in moved:
+                    held += [self.names[i] for i in group if self.names[i] not in changed and self.names[i] not in held]
+            self._held_of[key] = held
+        return list(held)
+
+    # -- drivers ---------------------------------------------------------------------------------------------
+    def drivers(self, X_scaled: np.ndarray, X_orig: np.ndarray) -> list[tuple[Driver, ...]]:
+        """Per stroke, every metric ordered by the confidence gained by moving it alone to the experts' median."""
+        c = self.constraints
+        if c.expert_quantiles is None or len(X_scaled) == 0:
+            return [() for _ in range(len(X_scaled))]
+        median_scaled = c.expert_quantiles[len(c.expert_quantiles) // 2]
+        median_orig = self.bundle.scaler.inverse_transform(median_scaled[None])[0]
+        n, m = X_scaled.shape
+        moved = np.repeat(X_scaled[None], m, axis=0)
+        for j in range(m):
+            moved[j, :, j] = median_scaled[j]
+        p = self.model.expert_probability(moved.reshape(-1, m)).reshape(m, n)
+        effect = p - self.model.expert_probability(X_scaled)[None]
+        derived = self.derived
+        frozen = ~c.mutable & ~derived
+        if c.frozen_derived is not None:
+            frozen |= c.frozen_derived
+        # Every stroke's order at once (a stable sort per column is the same as one per stroke), and the values as
+        # Python numbers in one conversion each.
+        orders = np.argsort(-effect, axis=0, kind="stable").T.tolist()
+        effects, values = effect.T.tolist(), np.asarray(X_orig, dtype=np.float64).tolist()
+        medians, frozen_list, derived_list = median_orig.tolist(), frozen.tolist(), derived.tolist()
+        names = self.names
+        return [
+            tuple(
+                Driver(names[j], effects[i][j], values[i][j], medians[j], frozen_list[j], derived_list[j])
+                for j in order
+            )
+            for i, order in enumerate(orders)
+        ]
+
+    # -- records -----------------------------------------------------------------------------------------------
+    def results(
+        self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched, details
+    ) -> list[FeedbackResult]:
+        rows = positions.tolist()
+        stroke_ids = table.stroke_ids(rows)
+        participants = table.column_or_none("participant", rows)
+        sessions = table.column_or_none("session", rows)
+        params = tuple(sorted(method.get_params().items()))
+        drivers = self.drivers(X_all, X_orig)
+        any_mutable = bool(self.constraints.mutable.any())
+        # One vectorised pass over every stroke (and every alternative) instead of one small array call each:
+        # the records, not the search, were most of a batch's time.
+        targets = self._unscale(X_f, X_orig, X_all)
+        alternatives_of = self._alternative_targets(details, X_orig, X_all)
+        # Python numbers, converted a whole array at a time (per-value conversions were much of the records' cost).
+        moved_all = changed_mask(X_all, X_f).tolist()
+        orig_all = np.asarray(X_orig, dtype=np.float64).tolist()
+        target_all = targets.tolist()
+        before_all, after_all = p_before.tolist(), p_after.tolist()
+        seconds_all = np.asarray(seconds, dtype=np.float64).tolist()
+        out = []
+        for i, row in enumerate(rows):
+            changes, consequences = self._changes_of(moved_all[i], orig_all[i], target_all[i])
+            novice = before_all[i] < NOVICE_THRESHOLD
+            outcome, message, alternatives = self._outcome(
+                i,
+                i in searched,
+                changes,
+                consequences,
+                before_all[i],
+                after_all[i],
+                details,
+                X_orig[i],
+                X_all[i],
+                any_mutable,
+                alternatives_of,
+                orig_all[i],
+            )
+            out.append(
+                FeedbackResult(
+                    method=name,
+                    stroke=stroke_ids[i],
+                    row=row,
+                    participant=participants[i],
+                    session=sessions[i],
+                    predicted_novice=bool(novice),
+                    p_expert_before=before_all[i],
+                    p_expert_after=after_all[i],
+                    changes=changes,
+                    message=message,
+                    seconds=seconds_all[i],
+                    model=method.model_kind,
+                    params=params,
+                    target=tuple(target_all[i]),
+                    optimal=None if optimal is None or optimal[i] is None else bool(optimal[i]),
+                    outcome=outcome,
+                    drivers=drivers[i],
+                    alternatives=alternatives,
+                    consequences=consequences,
+                )
+            )
+        return out
+
+    def _outcome(
+        self,
+        i,
+        searched,
+        changes,
+        consequences,
+        p_before,
+        p_after,
+        details,
+        x_orig,
+        x_scaled,
+        any_mutable,
+        alternatives_of,
+        orig_list,
+    ) -> tuple[str, str, tuple[Alternative, ...]]:
+        """The record's outcome, its sentence and its alternatives."""
+        if not searched:
+            return "expert", expert_message(p_before), ()
+        alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list)
+        if not changes:
+            message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
+            return "no_change", message, alternatives
+        advice = self._phrase(changes, consequences)
+        outcome = (
+            details["outcome"][i]
+            if details and "outcome" in details
+            else ("reached" if reaches_expert(p_after) else "not_reached")
+        )
+        if outcome == "reached" or (outcome != "smaller_preferred" and reaches_expert(p_after)):
+            return "reached", sentence(advice), alternatives
+        if outcome == "smaller_preferred" and details is not None:
+            reach = self._target_text(details["reaching"][i], x_orig, x_scaled, with_from=False)
+            p_reach = float(confidence_of(details["reaching_margin"][i]))
+            return "smaller_preferred", smaller_preferred_message(advice, p_after, reach, p_reach), alternatives
+        one_more = None
+        if details is not None and "one_more" in details and np.isfinite(details["one_more"][i]).all():
+            one_more = self._target_text(details["one_more"][i], x_orig, x_scaled, with_from=False)
+        message = not_reached_message(advice, p_before, p_after, self.constraints.max_changes, one_more, self.custom)
+        return "not_reached", message, alternatives
+
+    def _target_text(self, t_scaled, x_orig, x_scaled, *, with_from: bool = True) -> str:
+        t_scaled = np.asarray(t_scaled, dtype=np.float64)
+        target = self._unscale(t_scaled, x_orig, x_scaled)
+        changes, consequences = self._changes(x_orig, target, x_scaled, t_scaled)
+        return self._phrase(changes, consequences, with_from=with_from)
+
+    def _alternative_targets(self, details, X_orig, X_scaled) -> dict[int, list[tuple[list, list, float]]]:
+        """Per stroke, its alternatives as (changed-metric mask, target in original units, confidence), all
+        unscaled, compared and rated at once and handed over as Python lists."""
+        if not details or "alternatives" not in details:
+            return {}
+        owners, scaled, margins = [], [], []
+        for i, alternatives in enumerate(details["alternatives"]):
+            for t_scaled, margin in alternatives:
+                owners.append(i)
+                scaled.append(t_scaled)
+                margins.append(margin)
+        if not owners:
+            return {}
+        owner = np.asarray(owners)
+        scaled_all = np.asarray(scaled, dtype=np.float64).reshape(len(owners), -1)
+        original = self._unscale(scaled_all, X_orig[owner], X_scaled[owner]).tolist()
+        moved = changed_mask(X_scaled[owner], scaled_all).tolist()
+        # The selection's own calibrated margins: one more rating per alternative would double the cost.
+        p = confidence_of(np.asarray(margins, dtype=np.float64)).tolist()
+        out: dict[int, list[tuple[list, list, float]]] = {}
+        for k, i in enumerate(owners):
+            out.setdefault(i, []).append((moved[k], original[k], p[k]))
+        return out
+
+    def _alternatives(self, alternatives, orig_list) -> tuple[Alternative, ...]:
+        out = []
+        for moved, target, p in alternatives:
+            changes, consequences = self._changes_of(moved, orig_list, target)
+            if not changes:
+                continue
+            text = sentence(self._phrase(changes, consequences)) + f" (confidence {confidence(p)})"
+            out.append(Alternative(changes, p, text, consequences))
+        return tuple(out)
