@@ -1,6 +1,6 @@
 """The :class:`ModelBundle`: a trained model's schema, scaling and models, with its files — encoded for saving,
 and checked and decoded when loaded (:meth:`ModelBundle.load` from a signed folder, :meth:`ModelBundle.from_files`
-from the session library). Every way in ends in :func:`_build`, which checks every value before a bundle exists.
+from the session library). Every way in ends in :func:`build_bundle`, which checks every value before a bundle exists.
 """
 
 from __future__ import annotations
@@ -74,7 +74,7 @@ class ModelSet(Mapping[str, Any]):
         return f"ModelSet({list(self._models)})"
 
 
-def _default_advice() -> dict[str, Any]:
+def default_advice() -> dict[str, Any]:
     return {"policy": DEFAULT_POLICY, "quantile": DEFAULT_EXPERT_QUANTILE}
 
 
@@ -94,7 +94,7 @@ class ModelBundle:
     warnings: tuple[str, ...] = ()
     version: str = __version__
     expert_quantiles: np.ndarray | None = None
-    advice: dict[str, Any] = field(default_factory=_default_advice)
+    advice: dict[str, Any] = field(default_factory=default_advice)
     stroke_distribution: StrokeDistribution | None = None
 
     @property
@@ -153,7 +153,7 @@ class ModelBundle:
         cached = self.__dict__.get("_content_files")
         if cached is None:
             cached = self._encode()
-            _build(cached, "this model", None)  # a bundle that would not load back is a bug: never write it
+            build_bundle(cached, "this model", None)  # a bundle that would not load back is a bug: never write it
             self.__dict__["_content_files"] = cached
         return dict(cached)
 
@@ -234,7 +234,7 @@ class ModelBundle:
             )
         files = read_listed_files(directory, names, manifest, where)
         check_listed_files(files, manifest, where)
-        return _build(files, where, manifest)
+        return build_bundle(files, where, manifest)
 
     @classmethod
     def from_files(cls, files: Mapping[str, bytes], *, where: str = "the stored model") -> ModelBundle:
@@ -252,7 +252,7 @@ class ModelBundle:
         allowed = [k.filename for k in MODEL_KINDS.values()] + [METADATA_FILE]
         manifest = parse_manifest(files.pop(MANIFEST_FILE), where, allowed)
         check_listed_files(files, manifest, where)
-        return _build(files, where, manifest)
+        return build_bundle(files, where, manifest)
 
 
 def check_bundle_destination(directory: str | Path) -> Path:
@@ -261,7 +261,7 @@ def check_bundle_destination(directory: str | Path) -> Path:
     return check_destination(directory)
 
 
-def _build(files: Mapping[str, bytes], where: str, manifest: Mapping[str, Any] | None) -> ModelBundle:
+def build_bundle(files: Mapping[str, bytes], where: str, manifest: Mapping[str, Any] | None) -> ModelBundle:
     """The bundle the (verified) content files describe, after checking every value (shared by every way in)."""
     if METADATA_FILE not in files:
         raise BundleError(f"{where}: {METADATA_FILE} is missing; retrain the model.")

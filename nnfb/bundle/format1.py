@@ -30,8 +30,8 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.bundle.core import ModelBundle, _default_advice
-from nnfb.bundle.kinds import _checked_params
+from nnfb.bundle.core import ModelBundle, default_advice
+from nnfb.bundle.kinds import checked_params
 from nnfb.bundle.storage import check_folder, list_plain_files, read_plain_file, where_label
 from nnfb.bundle.strict import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
 from nnfb.bundle.training import network_records, participant_groups, training_distribution, valid_bounds_from_data
@@ -208,7 +208,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         models["nn"] = _convert_network(old, check, X_scaled, y, participant_groups(trained_on), conversion)
     if old.forest_arrays is not None:
         entry = meta["models"]["forest"]
-        params = _checked_params(forest.RandomForestModel, entry.get("params"), "models.forest.params", check)
+        params = checked_params(forest.RandomForestModel, entry.get("params"), "models.forest.params", check)
         try:
             models["forest"] = forest.RandomForestModel.from_state(params, old.forest_arrays, m)
         except (ValueError, RuntimeError, IndexError) as err:
@@ -249,7 +249,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         warnings=notes,
         version=__version__,
         expert_quantiles=expert_quantile_table(trained_on.X[y == EXPERT]),
-        advice=_default_advice(),
+        advice=default_advice(),
         stroke_distribution=training_distribution(trained_on),
     )
 
@@ -265,7 +265,7 @@ def _convert_network(
     entry = check.obj(
         old.metadata["models"]["nn"], "models.nn", ("params", "sha256"), ("n_epochs", "temperature", "validation")
     )
-    params = _checked_params(NetworkParams, entry["params"], "models.nn.params", check)
+    params = checked_params(NetworkParams, entry["params"], "models.nn.params", check)
     n_epochs = entry.get("n_epochs")
     if n_epochs is not None:
         check.integer(n_epochs, "models.nn.n_epochs", 1, params["max_epochs"])

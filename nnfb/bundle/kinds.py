@@ -65,7 +65,7 @@ def _encode_nn(model: TrainedNetwork) -> tuple[dict[str, Any], bytes]:
 
 def _decode_nn(data: bytes, entry: dict[str, Any], n_features: int, check: Checker) -> TrainedNetwork:
     check.obj(entry, "models.nn", ("file", "params", "n_epochs", "temperature"))
-    params = _checked_params(NetworkParams, entry["params"], "models.nn.params", check)
+    params = checked_params(NetworkParams, entry["params"], "models.nn.params", check)
     n_epochs = entry["n_epochs"]  # null: not recorded (a bundle converted from an early format 1)
     if n_epochs is not None:
         check.integer(n_epochs, "models.nn.n_epochs", 1, params["max_epochs"])
@@ -90,7 +90,7 @@ def _decode_nn(data: bytes, entry: dict[str, Any], n_features: int, check: Check
 
 def _decode_forest(data: bytes, entry: dict[str, Any], n_features: int, check: Checker) -> Deferred:
     check.obj(entry, "models.forest", ("file", "params", "n_trees", "n_leaves"))
-    params = _checked_params(forest.RandomForestModel, entry["params"], "models.forest.params", check)
+    params = checked_params(forest.RandomForestModel, entry["params"], "models.forest.params", check)
     check.integer(params["n_estimators"], "models.forest.params.n_estimators", 1, forest.MAX_TREES)
     if params["max_depth"] is not None:
         check.integer(params["max_depth"], "models.forest.params.max_depth", 1, 1000)
@@ -128,7 +128,7 @@ def _decode_forest(data: bytes, entry: dict[str, Any], n_features: int, check: C
     return Deferred(functools.partial(forest.RandomForestModel.from_state, params, arrays, n_features))
 
 
-def _checked_params(cls: Any, raw: Any, key: str, check: Checker) -> dict[str, Any]:
+def checked_params(cls: Any, raw: Any, key: str, check: Checker) -> dict[str, Any]:
     """``raw`` as the hyper-parameters of ``cls``: exactly its parameter names, each of its type and range."""
     names = cls.param_names()
     params = check.obj(raw, key, names)

@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.bundle.core import ModelBundle, _default_advice
+from nnfb.bundle.core import ModelBundle, default_advice
 from nnfb.bundle.kinds import MODEL_KINDS
 from nnfb.data import EXPERT, StrokeTable, check_training_table
 from nnfb.errors import InputError
@@ -137,7 +137,7 @@ def train_bundle(
         training,
         tuple(warnings),
         expert_quantiles=expert_quantile_table(X[table.labels == EXPERT]),
-        advice=_default_advice(),
+        advice=default_advice(),
         stroke_distribution=training_distribution(table),
     )
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
-from nnfb.bundle.core import ModelBundle, _build
+from nnfb.bundle.core import ModelBundle, build_bundle
 from nnfb.bundle.storage import check_folder, check_listed_files, read_listed_files, read_manifest
 from nnfb.bundle.storage import where_label as _where
 from nnfb.bundle.strict import MANIFEST_FILE
@@ -49,7 +49,7 @@ def trust_bundle(directory: str | Path) -> TrustResult:
         )
     files = read_listed_files(directory, names, manifest, where)
     check_listed_files(files, manifest, where)
-    bundle = _build(files, where, manifest)
+    bundle = build_bundle(files, where, manifest)
     if status == "valid":
         return TrustResult(bundle, previous, previous, signed=False)
     key = installation_key(create=True)

@@ -37,7 +37,7 @@ def probability_timeline(
     stroke_ids: Sequence[object],
     times: Sequence[float] | np.ndarray | None = None,
     novice: Sequence[bool] | np.ndarray | None = None,
-    threshold: float = 0.5,
+    threshold: float | None = None,
     title: str | None = None,
 ) -> go.Figure:
     """The expert probability of every stroke over the session, novice strokes flagged.
@@ -47,6 +47,10 @@ def probability_timeline(
     ("expert-like") and red crosses for novice strokes ("novice"); a dashed line marks the threshold. Hover shows
     the stroke id and its probability.
     """
+    if threshold is None:  # the one threshold (nnfb.results imports pandas: only when it is needed)
+        from nnfb.results import NOVICE_THRESHOLD
+
+        threshold = NOVICE_THRESHOLD
     p = np.asarray(p_expert, dtype=float).reshape(-1)
     ids = [safe_text(s) for s in stroke_ids]
     if len(ids) != p.size:
