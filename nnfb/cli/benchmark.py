@@ -15,7 +15,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli import COMMANDS
-from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, table_inputs
+from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, reading_progress, table_inputs
 from nnfb.cli.options import INPUT_FILE, LAMBDA, MAX_CHANGES, OUTPUT_FILE, SEED, Whole
 from nnfb.cli.outputs import check_outputs, write_output
 
@@ -136,7 +136,10 @@ def run(args: argparse.Namespace) -> int:
         {"--out": args.out, "--markdown": args.markdown}, inputs=table_inputs(args), databases=library_paths()
     )
     # Every file is read and checked before the first (long) run starts, so a typo fails in a second.
-    tables = [load_strokes(path, schema=args.schema, require_labels=True) for path in args.data]
+    tables = [
+        load_strokes(path, schema=args.schema, require_labels=True, progress=reading_progress(path))
+        for path in args.data
+    ]
     limit_torch_threads()
     results: list[ProtocolResult] = []
     with dask_client(args.scheduler, args.cluster) if on_cluster else contextlib.nullcontext() as client:

@@ -28,6 +28,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
 def run(args: argparse.Namespace) -> int:
     from nnfb.bundle import ModelBundle, check_bundle_destination
     from nnfb.bundle.format1 import convert, read_format1
+    from nnfb.cli.inputs import reading_progress
     from nnfb.data import load_strokes
 
     old_dir, out = Path(args.old_dir), check_bundle_destination(args.out)
@@ -38,7 +39,7 @@ def run(args: argparse.Namespace) -> int:
                 "write the converted model to a new folder."
             )
     old = read_format1(old_dir)
-    table = load_strokes(args.data, schema=args.schema, require_labels=True)
+    table = load_strokes(args.data, schema=args.schema, require_labels=True, progress=reading_progress(args.data))
     bundle = convert(old, table)
     bundle.save(out)
     ModelBundle.load(out)  # what was written loads back, with every check

@@ -16,13 +16,13 @@ from __future__ import annotations
 import argparse
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli.options import WHOLE_NUMBER
-from nnfb.cli.outputs import check_outputs, shown_path
+from nnfb.cli.outputs import check_outputs, shown_path, terminal_text
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.text import quote
@@ -70,11 +70,42 @@ def get_bundle(args: argparse.Namespace, kinds: tuple[str, ...] = ("nn",)) -> Mo
     from nnfb.bundle import train_bundle
     from nnfb.data import load_strokes
 
-    table = load_strokes(args.train, schema=args.schema, require_labels=True)
+    table = load_strokes(args.train, schema=args.schema, require_labels=True, progress=reading_progress(args.train))
     limit_torch_threads()
     from nnfb.model_cache import training_subset
 
     return train_bundle(training_subset(table, args.train_rows, args.seed), kinds=kinds, random_state=args.seed)
+
+
+# A table smaller than this reads in well under a second: no bar for it.
+READING_BAR_BYTES = 8 * 2**20
+
+
+def reading_progress(path: str | os.PathLike[str] | None) -> Callable[[int, int], None] | None:
+    """A bar "reading NAME" on standard error while a large table loads (``load_strokes(progress=)``), when
+    standard error is a terminal; None otherwise (pipes, logs and tests get nothing, and tqdm is not imported)."""
+    try:
+        if path is None or not sys.stderr.isatty() or os.path.getsize(path) < READING_BAR_BYTES:
+            return None
+    except (OSError, ValueError, AttributeError):
+        return None
+    from tqdm import tqdm
+
+    bar = tqdm(
+        total=os.path.getsize(path),
+        desc=f"reading {terminal_text(Path(path).name)}",
+        unit="B",
+        unit_scale=True,
+        file=sys.stderr,
+        leave=False,
+    )
+
+    def hear(done: int, total: int) -> None:
+        bar.update(max(0, done - bar.n))
+        if done >= total:
+            bar.close()
+
+    return hear
 
 
 def load_bundle(args: argparse.Namespace) -> ModelBundle:
@@ -100,7 +131,7 @@ def load_session(path: str, bundle: ModelBundle, *, raw: bool = False) -> Stroke
         return extraction.table
     from nnfb.data import load_strokes
 
-    return load_strokes(path, features=bundle.feature_names, schema=bundle.schema)
+    return load_strokes(path, features=bundle.feature_names, schema=bundle.schema, progress=reading_progress(path))
 
 
 def parse_settings(args: argparse.Namespace) -> FeedbackSettings:

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.inputs import check_small_file, read_feedback_inputs
+from nnfb.cli.inputs import check_small_file, read_feedback_inputs, reading_progress
 from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, Whole, add_method_options, add_session_source
 from nnfb.cli.outputs import write_output
 from nnfb.errors import InputError
@@ -217,7 +217,7 @@ def _previous(path: str, bundle: ModelBundle) -> list[SessionPoint]:
     from nnfb.results import NOVICE_THRESHOLD
     from nnfb.store import date_from_name
 
-    table = load_strokes(path, features=bundle.feature_names, schema=bundle.schema)
+    table = load_strokes(path, features=bundle.feature_names, schema=bundle.schema, progress=reading_progress(path))
     date = date_from_name(Path(path).name)
     novice = bundle.expert_probability(table.X) < NOVICE_THRESHOLD if len(table) else None
     points = []

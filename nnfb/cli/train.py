@@ -11,7 +11,7 @@ import sys
 from typing import Any
 
 from nnfb.cli import COMMANDS, warn
-from nnfb.cli.inputs import check_inputs, limit_torch_threads, table_inputs
+from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress, table_inputs
 from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED, SEED_MAX, Whole
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
@@ -51,7 +51,7 @@ def run(args: argparse.Namespace) -> int:
     from nnfb.bundle import MODEL_KINDS, train_bundle
     from nnfb.data import load_strokes
 
-    table = load_strokes(args.data, schema=args.schema, require_labels=True)
+    table = load_strokes(args.data, schema=args.schema, require_labels=True, progress=reading_progress(args.data))
     params = {"nn": {"hidden_size": args.hidden_size}} if args.hidden_size else {}
     limit_torch_threads()
     with _TrainingBars() as bars:

@@ -5,7 +5,7 @@ simulator logs with."""
 from __future__ import annotations
 
 import io
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 
 import numpy as np
@@ -30,6 +30,7 @@ def load_strokes(
     features: Sequence[str] | None = None,
     require_labels: bool = False,
     max_bytes: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
 ) -> StrokeTable:
     """Read and validate a stroke table.
 
@@ -44,6 +45,9 @@ def load_strokes(
     Raises :class:`InputError` — and nothing else — for anything unusable, with the column and the line of the
     file. Values outside the schema's bounds are kept and reported in ``StrokeTable.warnings``, and so are strokes
     with equal feature values but opposite labels.
+
+    ``progress(done, total)`` hears the reading: characters read so far (bytes, in ASCII text) of the file's
+    ``total`` bytes, then ``(total, total)`` once the table is built; it changes nothing that is read.
     """
     source_ = _Input.of(source, name, limits.DEFAULT_MAX_BYTES if max_bytes is None else max_bytes)
     name = source_.name
@@ -52,8 +56,17 @@ def load_strokes(
     if isinstance(schema, (str, Path)):
         schema = Schema.load(schema)
     encoding, content_hash = _inspect(source_)
+    heard = None
+    if progress is not None:  # (characters read so far, the file's size): characters are bytes in ASCII text
+        read = 0
+
+        def heard(characters: int) -> None:
+            nonlocal read
+            read += characters
+            progress(min(read, source_.size), source_.size)
+
     with source_.text(encoding) as stream:
-        header, delimiter, chunks = _csv_chunks(_lines(stream), name)
+        header, delimiter, chunks = _csv_chunks(_lines(stream, heard), name)
         builder = _TableBuilder(
             header,
             name=name,
@@ -69,7 +82,10 @@ def load_strokes(
         except UnicodeDecodeError:  # checked in the first pass: the file changed since
             raise InputError(f"{quote(name)} changed while it was read; load it again.") from None
     source_.check_unchanged()
-    return builder.finish(require_labels=require_labels, content_hash=content_hash)
+    table = builder.finish(require_labels=require_labels, content_hash=content_hash)
+    if progress is not None:
+        progress(source_.size, source_.size)
+    return table
 
 
 def validate_frame(

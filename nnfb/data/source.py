@@ -12,7 +12,7 @@ import json
 import os
 import re
 import stat
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import IO, Any
@@ -280,12 +280,15 @@ def _document_kind(head: str, text: Any, size: int) -> str | None:
     return None
 
 
-def _lines(stream: IO[str]) -> Iterator[str]:
-    """The lines of a text stream (each ending in "\\n", the last one maybe not), split a block at a time."""
+def _lines(stream: IO[str], on_block: Callable[[int], None] | None = None) -> Iterator[str]:
+    """The lines of a text stream (each ending in "\\n", the last one maybe not), split a block at a time;
+    ``on_block(characters)`` hears each block as it is read."""
 
     def blocks() -> Iterator[list[str]]:
         rest = ""
         while block := stream.read(_BLOCK):
+            if on_block is not None:
+                on_block(len(block))
             parts = (rest + block).split("\n")
             rest = parts.pop()
             yield [part + "\n" for part in parts]

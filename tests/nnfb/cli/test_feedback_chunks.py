@@ -233,3 +233,18 @@ def test_a_bar_on_a_terminal_only_and_a_terminal_gets_the_output_after_it(
         == 0
     )
     assert "300/300" not in piped.getvalue() and "stroke/s" not in piped.getvalue()
+
+
+@pytest.mark.parametrize("terminal", [True, False])
+def test_a_large_session_shows_a_reading_bar_on_a_terminal_only(
+    saved_bundle, session_csv, tmp_path, monkeypatch, terminal
+):
+    import nnfb.cli.inputs
+
+    monkeypatch.setattr(nnfb.cli.inputs, "READING_BAR_BYTES", 0)  # this small session counts as large
+    err = _Terminal() if terminal else io.StringIO()
+    monkeypatch.setattr("sys.stderr", err)
+    out = tmp_path / "fb.json"
+    assert main(["feedback", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out)]) == 0
+    assert (f"reading {session_csv.name}" in err.getvalue()) is terminal, err.getvalue()
+    assert json.loads(out.read_text(encoding="utf-8"))  # the feedback itself is unchanged by the bar

@@ -240,3 +240,20 @@ def test_contradictory_labels_are_counted_exactly(rows):
         assert len(found) == 1 and found[0].startswith(f"{involved} strokes ({len(mixed)} group(s)")
     else:
         assert found == []
+
+
+def test_progress_hears_the_reading_to_the_end_and_changes_nothing(tmp_path, monkeypatch):
+    import nnfb.data.source
+    from tests.conftest import make_table
+
+    monkeypatch.setattr(nnfb.data.source, "_BLOCK", 4096)  # several blocks from a small file
+    path = tmp_path / "train.csv"
+    make_table(3000, seed=2).frame.to_csv(path, index=False)
+    size = path.stat().st_size
+    heard: list[tuple[int, int]] = []
+    listened = load_strokes(path, require_labels=True, progress=lambda done, total: heard.append((done, total)))
+    quiet = load_strokes(path, require_labels=True)
+    assert len(heard) > 10 and all(total == size for _, total in heard)
+    done = [d for d, _ in heard]
+    assert done == sorted(done) and done[-1] == size and done[0] <= 4096
+    assert listened.fingerprint == quiet.fingerprint and listened.content_hash == quiet.content_hash
