@@ -305,3 +305,24 @@ def library_model_for(
 def kept_model(db: str, model_key: str, _store: Callable[[], str | None]) -> str | None:
     """Store a trained model in the library ``db`` once per server (``_store`` does it); its hash, or ``None``."""
     return _store()
+
+
+@st.cache_resource(show_spinner=False, max_entries=8)
+def _profile_background(
+    training_key: str, band_json: str, _training: StrokeTable, _schema: Any, _band: Any, _labels: Any
+) -> Any:
+    from nnfb.plots.session import profile_background
+
+    return profile_background(_training.X, _training.labels, _schema, band=_band, band_label=_labels)
+
+
+def profile_background_for(ctx: AppContext, band: Any, labels: Any) -> Any:
+    """The Stroke page's profile chart without the stroke (panels, bands, violins), built once per training table
+    and band: it does not change with λ or the stroke, and building it was most of a λ step's server time.
+    ``nnfb.plots.session.stroke_profile`` copies it; nothing changes it."""
+    band_json = json.dumps(
+        [None if band is None else [np.asarray(side, dtype=float).tolist() for side in band], labels],
+        default=str,
+    )
+    key = f"{ctx.bundle.cache_key}:{ctx.training.fingerprint}"  # the schema (titles, units) is the model's
+    return _profile_background(key, band_json, ctx.training, ctx.bundle.schema, band, labels)

@@ -27,7 +27,7 @@ from ui.advice import (
     expert_spreads,
     show_suggestion,
 )
-from ui.cache import feedback_for, novice_rows, session_probabilities
+from ui.cache import feedback_for, novice_rows, profile_background_for, session_probabilities
 from ui.config import MODEL_LABELS, plain_method
 from ui.context import AppContext
 from ui.decisions import decision_panel
@@ -257,6 +257,7 @@ def _profile(ctx: AppContext, row: int, run: FeedbackRun, result: FeedbackResult
             target=target,
             band=band,
             band_label=band_labels,
+            background=profile_background_for(ctx, band, band_labels),
         ),
         key="stroke.profile",
     )

@@ -26,6 +26,7 @@ from nnfb.plots.style import (
     TARGET_COLOR,
     feature_title,
     panel_grid,
+    panel_positions,
     safe_text,
 )
 from nnfb.schema import Schema
@@ -205,6 +206,7 @@ def stroke_profile(
     *,
     band: tuple[Sequence[float], Sequence[float]] | None = None,
     band_label: str | Sequence[str] = "experts' range",
+    background: go.Figure | None = None,
 ) -> go.Figure:
     """One stroke against the expert and novice distributions, one panel per feature on its own axis.
 
@@ -214,6 +216,9 @@ def stroke_profile(
     (original units) is shaded: the range the suggestion was kept in, named by ``band_label`` as in
     :func:`feature_ranges` (no band when ``None``). The violins' outlines are estimated here from every training stroke
     (:mod:`nnfb.plots.density`), so the figure stays small for large training tables and the browser draws it fast.
+
+    ``background``: :func:`profile_background` of the same training data, schema and band, built once by a caller
+    that draws many strokes (the dashboard, at every λ step); it is copied, never changed. Without it, it is built.
     """
     specs = schema.features
     m = len(specs)
@@ -223,36 +228,11 @@ def stroke_profile(
     goal = None if target is None else np.asarray(target, dtype=float).reshape(-1)
     if goal is not None and goal.size != m:
         raise InputError(f"stroke_profile: the target has {goal.size} values but the schema {m} features.")
-    training_X = _matrix(training_X, m, "training_X")
-    expert = _expert_rows(training_X, training_labels)
-    classes = {"expert": expert, "novice": ~expert}
-    bands = None if band is None else _bands(band, training_X, expert, m)
-    labels = _band_labels(band_label, m)
-    fig, positions = panel_grid([feature_title(s) for s in specs], row_height=250)
-    for j, (row, col) in enumerate(positions):
-        first = j == 0
-        if bands is not None:
-            _add_band(fig, bands[0][j], bands[1][j], labels[j], 0.5, row, col)
-        for label, side, color in (("expert", 1, EXPERT_COLOR), ("novice", -1, NOVICE_COLOR)):
-            x, y = half_violin(training_X[classes[label], j], side, half_width=0.45)
-            if not x:
-                continue
-            fig.add_trace(
-                go.Scatter(
-                    x=x,
-                    y=y,
-                    mode="lines",
-                    fill="toself",
-                    name=f"{label} strokes",
-                    line={"color": color, "width": 1},
-                    fillcolor=_translucent(color, 0.35),
-                    legendgroup=label,
-                    showlegend=first,
-                    hoverinfo="skip",
-                ),
-                row=row,
-                col=col,
-            )
+    if background is None:
+        fig = profile_background(training_X, training_labels, schema, band=band, band_label=band_label)
+    else:
+        fig = go.Figure(background)
+    for j, (row, col) in enumerate(panel_positions(m)):
         unit = f" {safe_text(specs[j].unit)}" if specs[j].unit else ""
         fig.add_trace(
             go.Scatter(
@@ -261,7 +241,7 @@ def stroke_profile(
                 mode="markers",
                 name="this stroke",
                 legendgroup="stroke",
-                showlegend=first,
+                showlegend=j == 0,
                 marker={
                     "symbol": "diamond",
                     "size": 12,
@@ -285,6 +265,49 @@ def stroke_profile(
                     line={"color": TARGET_COLOR, "width": 2, "dash": "dot"},
                     marker={"symbol": "star", "size": [0, 15], "color": TARGET_COLOR},
                     hovertemplate=f"suggested: %{{y:.4g}}{unit}<extra></extra>",
+                ),
+                row=row,
+                col=col,
+            )
+    return fig
+
+
+def profile_background(
+    training_X: np.ndarray,
+    training_labels: np.ndarray,
+    schema: Schema,
+    *,
+    band: tuple[Sequence[float], Sequence[float]] | None = None,
+    band_label: str | Sequence[str] = "experts' range",
+) -> go.Figure:
+    """What :func:`stroke_profile` draws whatever the stroke: the panels, the bands and the violins."""
+    specs = schema.features
+    m = len(specs)
+    training_X = _matrix(training_X, m, "training_X")
+    expert = _expert_rows(training_X, training_labels)
+    classes = {"expert": expert, "novice": ~expert}
+    bands = None if band is None else _bands(band, training_X, expert, m)
+    labels = _band_labels(band_label, m)
+    fig, positions = panel_grid([feature_title(s) for s in specs], row_height=250)
+    for j, (row, col) in enumerate(positions):
+        if bands is not None:
+            _add_band(fig, bands[0][j], bands[1][j], labels[j], 0.5, row, col)
+        for label, side, color in (("expert", 1, EXPERT_COLOR), ("novice", -1, NOVICE_COLOR)):
+            x, y = half_violin(training_X[classes[label], j], side, half_width=0.45)
+            if not x:
+                continue
+            fig.add_trace(
+                go.Scatter(
+                    x=x,
+                    y=y,
+                    mode="lines",
+                    fill="toself",
+                    name=f"{label} strokes",
+                    line={"color": color, "width": 1},
+                    fillcolor=_translucent(color, 0.35),
+                    legendgroup=label,
+                    showlegend=j == 0,
+                    hoverinfo="skip",
                 ),
                 row=row,
                 col=col,

@@ -56,4 +56,10 @@ def panel_grid(titles: list[str], row_height: int) -> tuple[go.Figure, list[tupl
         # Below the panels: above them it collides with the figure title on narrow screens and paper.
         legend={"orientation": "h", "yanchor": "top", "y": -20 / total, "xanchor": "center", "x": 0.5},
     )
-    return fig, [(k // cols + 1, k % cols + 1) for k in range(n)]
+    return fig, panel_positions(n)
+
+
+def panel_positions(n: int) -> list[tuple[int, int]]:
+    """The (row, col) of each of ``n`` panels in :func:`panel_grid`'s grid, row by row."""
+    cols = max(1, min(PANEL_COLUMNS, n))
+    return [(k // cols + 1, k % cols + 1) for k in range(n)]

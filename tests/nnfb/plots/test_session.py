@@ -268,3 +268,18 @@ def test_hostile_schema_names_in_a_figure_never_emit_tags():
     X, y = _data(len(HOSTILE))
     text = _all_text(stroke_profile(X[0], X, y, schema, target=X[1])) + _all_text(feature_ranges(X, X, y, schema))
     assert "<script>" not in text and "<b>" not in text
+
+
+def test_a_prebuilt_background_gives_the_same_figure_and_is_never_changed():
+    from nnfb.plots.session import profile_background
+
+    X, y = _data(4, n=400)
+    schema = Schema.infer(["a", "b", "c", "d"])
+    band = ([0.0, 0.0, 0.0, 0.0], [1.0, 2.0, 1.5, 1.0])
+    background = profile_background(X, y, schema, band=band)
+    before = background.to_plotly_json()
+    for row in (0, 7, 33):
+        built = stroke_profile(X[row], X, y, schema, X[row + 1], band=band)
+        reused = stroke_profile(X[row], X, y, schema, X[row + 1], band=band, background=background)
+        assert reused.to_plotly_json() == built.to_plotly_json()
+    assert background.to_plotly_json() == before
