@@ -9,7 +9,7 @@ import streamlit as st
 from nnfb import Arrival, StrokeTable, is_novice
 from nnfb.plots.session import probability_timeline
 from ui.figures import show_figure
-from ui.widgets import metric_delta, ms_text, plain_caption
+from ui.widgets import confidence_change, ms_text, plain_caption
 
 REAL_TIME_LIMIT_MS = 1000.0  # the paper's limit: feedback within 1 s, before the next move
 TITLE = "Confidence that each stroke is expert-like, as it arrives"
@@ -64,11 +64,7 @@ def card(item: Arrival, big: bool) -> None:
             left.metric(
                 "Confidence",
                 f"{item.after:.2f}",
-                **metric_delta(
-                    item.after - item.before,
-                    f"{item.after - item.before:+.2f} from {item.before:.2f}",
-                    unchanged=f"unchanged from {item.before:.2f}",
-                ),
+                **confidence_change(item.before, item.after),
                 help="Confidence that the stroke is expert-like, before → after following the suggestion (neural "
                 "network).",
             )

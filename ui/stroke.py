@@ -36,8 +36,8 @@ from ui.state import research_view, select_stroke
 from ui.whatif import render_what_if
 from ui.widgets import (
     comparison_frame,
+    confidence_change,
     markdown_safe,
-    metric_delta,
     ms_text,
     other_model_probability,
     plain_caption,
@@ -135,11 +135,7 @@ def _suggestion(ctx: AppContext, row: int, result: FeedbackResult, nnfb_ms: floa
     cols[0].metric(
         "Confidence (neural network)",
         f"{result.p_expert_after:.2f}",
-        **metric_delta(
-            result.p_expert_after - result.p_expert_before,
-            f"{result.p_expert_after - result.p_expert_before:+.2f} from {result.p_expert_before:.2f}",
-            unchanged=f"unchanged from {result.p_expert_before:.2f}",
-        ),
+        **confidence_change(result.p_expert_before, result.p_expert_after),
         help="The network's confidence that the stroke is expert-like, before → after the suggested change "
         f"(calibrated: of the strokes it rates 0.7, about 70 % are expert strokes). From {NOVICE_THRESHOLD:g} on a "
         "stroke counts as expert-like.",
@@ -150,9 +146,7 @@ def _suggestion(ctx: AppContext, row: int, result: FeedbackResult, nnfb_ms: floa
         cols[1].metric(
             f"Second opinion ({MODEL_LABELS[second]})",
             f"{after:.2f}",
-            **metric_delta(
-                after - before, f"{after - before:+.2f} from {before:.2f}", unchanged=f"unchanged from {before:.2f}"
-            ),
+            **confidence_change(before, after),
             help="A different model rates the same suggestion: agreement means the advice does not rely on one "
             "model's quirks.",
         )

@@ -17,9 +17,9 @@ from ui.context import AppContext
 from ui.keys import Keys
 from ui.widgets import (
     column_title,
+    confidence_change,
     format_feature,
     markdown_or_none,
-    metric_delta,
     other_model_probability,
     plain_caption,
 )
@@ -81,7 +81,7 @@ def render_what_if(ctx: AppContext, row: int, suggestion: Sequence[float] | None
         col.metric(
             f"Confidence ({MODEL_LABELS.get(kind, kind)})",
             f"{now:.2f}",
-            **metric_delta(now - then, f"{now - then:+.2f} from {then:.2f}", unchanged=f"as performed: {then:.2f}"),
+            **confidence_change(then, now, unchanged=f"as performed: {then:.2f}"),
             help="Confidence that the edited stroke is expert-like, by this model (0–1).",
         )
     specs = bundle.schema.features

@@ -56,6 +56,16 @@ def metric_delta(
     return {"delta": text, "delta_color": "inverse" if inverse else "normal"}
 
 
+def confidence_change(before: float, after: float, unchanged: str | None = None) -> dict[str, str]:
+    """:func:`metric_delta` for a confidence going from ``before`` to ``after`` ("+0.60 from 0.09"); ``unchanged``
+    defaults to "unchanged from 0.09"."""
+    return metric_delta(
+        after - before,
+        f"{after - before:+.2f} from {before:.2f}",
+        unchanged=f"unchanged from {before:.2f}" if unchanged is None else unchanged,
+    )
+
+
 def session_picker(ctx: AppContext, *, key: str = Keys.PICK, container=st) -> None:
     """When the file under review holds several (participant, session) pairs: the picker of the one reviewed.
 

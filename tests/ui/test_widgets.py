@@ -64,3 +64,11 @@ def test_inline_text_keeps_plain_words_as_they_are():
     from ui.widgets import inline_text
 
     assert inline_text("Sample: mastoidectomy") == "Sample\\: mastoidectomy"
+
+
+def test_a_confidence_change_reads_from_before_and_is_grey_when_it_rounds_to_nothing():
+    from ui.widgets import confidence_change
+
+    assert confidence_change(0.09, 0.69) == {"delta": "+0.60 from 0.09", "delta_color": "normal"}
+    assert confidence_change(0.5, 0.501)["delta"] == "unchanged from 0.50"
+    assert confidence_change(0.5, 0.501, unchanged="as performed: 0.50")["delta"] == "as performed: 0.50"
