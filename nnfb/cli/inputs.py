@@ -84,15 +84,18 @@ READING_BAR_BYTES = 8 * 2**20
 def reading_progress(path: str | os.PathLike[str] | None) -> Callable[[int, int], None] | None:
     """A bar "reading NAME" on standard error while a large table loads (``load_strokes(progress=)``), when
     standard error is a terminal; None otherwise (pipes, logs and tests get nothing, and tqdm is not imported)."""
+    if path is None:
+        return None
     try:
-        if path is None or not sys.stderr.isatty() or os.path.getsize(path) < READING_BAR_BYTES:
-            return None
+        size = os.path.getsize(path) if sys.stderr.isatty() else 0
     except (OSError, ValueError, AttributeError):
+        return None
+    if size == 0 or size < READING_BAR_BYTES:
         return None
     from tqdm import tqdm
 
     bar = tqdm(
-        total=os.path.getsize(path),
+        total=size,
         desc=f"reading {terminal_text(Path(path).name)}",
         unit="B",
         unit_scale=True,
