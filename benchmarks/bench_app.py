@@ -10,9 +10,11 @@ Usage (from the repository root)::
    suggestion is on screen; from the server's launch. Twice: cold (an empty model cache: the models train; the
    training time is read from the sidebar), then warm (a restart: the models trained on the sample data are
    loaded from the cache).
-2. λ in the browser (on the warm server): λ moved one step with the keyboard, the clock stops when the page says
-   "NNFB ran with λ = <new value>" and the run has finished; every step of the grid up (values never computed
-   before on this server), then back down (values computed before: cached).
+2. λ in the browser (on the warm server): λ moved one step with the keyboard; the clock runs inside the page, from
+   the key's event to the first frame painted after the caption "NNFB ran with λ = <new value>" (under NNFB's new
+   suggestion) entered the page; every step of the grid up (values never computed before on this server), then
+   back down (values computed before: cached). Also printed: the same step as Python sees it (key press → the page's
+   answer back), a few ms longer.
 3. Server side: AppTest on the Stroke page, models warm; for each change (λ, C, a bound) the median over
    ``--repeats`` changes of (a) the whole page rerun on the server and (b) the time to compute every suggestion
    on the page (NNFB and the chosen baselines on that stroke; the page's own "Time for the suggestions" metric).
@@ -42,6 +44,30 @@ RUN_DONE = (
     "() => !document.querySelector('[data-testid=\"stStatusWidget\"]') "
     "&& !document.querySelector('[data-testid=\"stSpinner\"]')"
 )
+# The λ step's clock runs inside the page. Playwright's own waits re-check the page after 0, 20, 50, 100, 100, 500 ms
+# (a text shown after 180 ms is seen at ~270 ms), and their text matching competes with the page for its one main
+# thread. In the page, the key's event time and the first DOM mutation that adds the new caption are exact; the next
+# animation frame (the paint that shows it) is the moment an educator sees the new suggestion.
+WATCH_FOR_TEXT = """needle => {
+  const holds = node => (node.nodeType === 3 ? node.data : node.textContent || '').includes(needle);
+  window.__nnfbKeyAt = null;
+  document.addEventListener('keydown', event => { window.__nnfbKeyAt = event.timeStamp; }, {once: true, capture: true});
+  window.__nnfbShown = new Promise(resolve => {
+    const watcher = new MutationObserver(records => {
+      for (const record of records) {
+        const added = record.type === 'characterData' ? holds(record.target) : [...record.addedNodes].some(holds);
+        if (added) {
+          watcher.disconnect();
+          const at = performance.now();
+          requestAnimationFrame(() => resolve({inDom: at, painted: performance.now()}));
+          return;
+        }
+      }
+    });
+    watcher.observe(document.body, {subtree: true, childList: true, characterData: true});
+  });
+}"""
+SHOWN_AFTER_KEY = "async () => { const s = await window.__nnfbShown; return s.painted - window.__nnfbKeyAt; }"
 
 
 def start_to_suggestion(model_cache: Path, library: Path, lambda_steps: bool = False) -> dict[str, Any]:
@@ -77,19 +103,19 @@ def start_to_suggestion(model_cache: Path, library: Path, lambda_steps: bool = F
                 )
                 grid = list(LAMBDA_GRID)
                 for key, values, name in (("ArrowRight", grid[1:], "new"), ("ArrowLeft", grid[-2::-1], "cached")):
-                    times = []
+                    times, in_page = [], []
                     for lam in values:
                         slider.focus()
+                        page.evaluate(WATCH_FOR_TEXT, f"NNFB ran with λ = {lam:g} ")
                         began = time.perf_counter()
                         page.keyboard.press(key)
-                        page.get_by_text(re.compile(rf"NNFB ran with λ = {re.escape(f'{lam:g}')} ")).wait_for(
-                            timeout=120_000
-                        )
-                        page.locator(SUGGESTION_SHOWN).first.wait_for(timeout=120_000)
+                        in_page.append(float(page.evaluate(SHOWN_AFTER_KEY)))  # waits inside the page: no polling
                         times.append((time.perf_counter() - began) * 1000.0)
+                        page.locator(SUGGESTION_SHOWN).first.wait_for(timeout=120_000)
                         page.wait_for_function(RUN_DONE, timeout=120_000)  # the rest of the page, before the next
                         page.wait_for_timeout(500)
-                    out[f"lambda_{name}_ms"] = times
+                    out[f"lambda_{name}_ms"] = in_page
+                    out[f"lambda_{name}_roundtrip_ms"] = times
             browser.close()
     finally:
         stop(server)
@@ -177,11 +203,13 @@ def main() -> int:
                     f"strokes in {run['training_s']:.0f} s)"
                 )
                 for name in ("new", "cached"):
-                    values = run.get(f"lambda_{name}_ms")
-                    if values:
+                    values, polled = run.get(f"lambda_{name}_ms"), run.get(f"lambda_{name}_roundtrip_ms")
+                    if values and polled:
                         print(
-                            f"λ one step ({name} values, {len(values)} steps) → new suggestion in the browser: median "
-                            f"{statistics.median(values):.0f} ms (min {min(values):.0f}, max {max(values):.0f})"
+                            f"λ one step ({name} values, {len(values)} steps) → new suggestion painted in the browser "
+                            f"(key event → first frame showing it): median {statistics.median(values):.0f} ms "
+                            f"(min {min(values):.0f}, max {max(values):.0f}); key press → the page's answer back in Python: "
+                            f"{statistics.median(polled):.0f} ms (min {min(polled):.0f}, max {max(polled):.0f})"
                         )
         print(f"load average: {os.getloadavg()[0]:.1f} (1 min)")
     if args.skip_server:
