@@ -21,7 +21,7 @@ import getpass
 import sys
 
 from nnfb.accounts import ROLES, check_username
-from nnfb.cli.library_text import say, terminal_json, terminal_text
+from nnfb.cli.library_text import cell_text, say, terminal_json
 from nnfb.errors import InputError
 from nnfb.store import DB_ENV, SessionStore, default_db_path
 from nnfb.text import quote
@@ -77,7 +77,7 @@ def read_password(name: str) -> str:
     if sys.stdin is None:
         raise InputError("No password given: run this at a terminal, or pipe the password on standard input.")
     if sys.stdin.isatty():
-        first = getpass.getpass(f"New password for {terminal_text(name)}: ")
+        first = getpass.getpass(f"New password for {cell_text(name)}: ")
         if getpass.getpass("Repeat it: ") != first:
             raise InputError("The two passwords differ; nothing was changed. Run the command again.")
         return first
@@ -120,9 +120,9 @@ def _list(args: argparse.Namespace) -> int:
         for a in accounts
     ]
     header = ("username", "role", "sign-in", "display name", "created")
-    widths = [max(len(h), *(len(terminal_text(r[i])) for r in rows)) for i, h in enumerate(header)]
+    widths = [max(len(h), *(len(cell_text(r[i])) for r in rows)) for i, h in enumerate(header)]
     lines = ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True))]
-    lines += ["  ".join(terminal_text(v).ljust(w) for v, w in zip(r, widths, strict=True)) for r in rows]
+    lines += ["  ".join(cell_text(v).ljust(w) for v, w in zip(r, widths, strict=True)) for r in rows]
     say("\n".join(line.rstrip() for line in lines))
     return 0
 

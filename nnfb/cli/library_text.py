@@ -2,15 +2,15 @@
 
 Ids, names and notes come from users and files; printed as they are, an escape sequence in one would be obeyed by
 the terminal. Every line these commands compose goes through :func:`say` (or :func:`terminal_json`), and a table's
-cells through :func:`terminal_text`.
+cells through :func:`cell_text`.
 """
 
 from __future__ import annotations
 
 import re
-import unicodedata
 from typing import Any
 
+from nnfb.cli.outputs import is_control, terminal_text
 from nnfb.export import to_json
 
 # Every character that may be a control or format character (C0, DEL, and anything outside ASCII); the
@@ -18,13 +18,10 @@ from nnfb.export import to_json
 _SUSPECT = re.compile(r"[^\x20-\x7e]")
 
 
-def _unsafe(ch: str) -> bool:
-    return unicodedata.category(ch) in ("Cc", "Cf")
-
-
-def terminal_text(value: object) -> str:
-    """``value`` as text safe for a terminal: control and format characters (ESC, CR, bidi overrides…) escaped."""
-    return _SUSPECT.sub(lambda m: ascii(m[0])[1:-1] if _unsafe(m[0]) else m[0], str(value))
+def cell_text(value: object) -> str:
+    """``value`` as one terminal-safe line (a table cell, a name in a prompt): :func:`~nnfb.cli.outputs.terminal_text`
+    with tab and newline escaped too, so that a value cannot break the table's lines."""
+    return terminal_text(value, keep_lines=False)
 
 
 def _json_escape(ch: str) -> str:
@@ -37,12 +34,12 @@ def _json_escape(ch: str) -> str:
 
 def terminal_json(value: Any) -> str:
     """Strict JSON with every control or format character inside strings written as a ``\\u`` escape."""
-    return _SUSPECT.sub(lambda m: _json_escape(m[0]) if m[0] != "\n" and _unsafe(m[0]) else m[0], to_json(value))
+    return _SUSPECT.sub(lambda m: _json_escape(m[0]) if m[0] != "\n" and is_control(m[0]) else m[0], to_json(value))
 
 
 def say(text: str) -> None:
     """Print lines we composed; any control character left in them is escaped (newlines separate lines)."""
-    print("\n".join(terminal_text(line) for line in text.split("\n")))
+    print("\n".join(cell_text(line) for line in text.split("\n")))
 
 
 def column_table(rows: list[dict[str, str]], columns: tuple[str, ...]) -> str:

@@ -7,8 +7,9 @@ Importing this module is cheap on purpose (the standard library only): the CLI's
   database (a session library), a folder, or — for a bundle — a device or a folder nnfb did not write.
   :func:`write_output` writes through :mod:`nnfb.files` (temporary file + rename) and turns a full disk or a
   closed standard output into one line; :func:`save_bundle` puts a bundle into place the same way.
-* **Terminal text.** :func:`terminal_text` escapes control characters (and bidirectional overrides) in text shown
-  on a terminal, so an id such as ``"\\x1b]0;pwned\\x07"`` is printed, not obeyed.
+* **Terminal text.** :func:`terminal_text` escapes control and format characters (ESC, CR, C1, bidirectional
+  overrides...) in text shown on a terminal, so an id such as ``"\\x1b]0;pwned\\x07"`` is printed, not obeyed. It is
+  the one such function: the session library's commands use it too (:mod:`nnfb.cli.library_text`).
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import os
 import shutil
 import sys
 import tempfile
+import unicodedata
 from collections.abc import Callable, Iterable, Iterator, Mapping
 from contextlib import ExitStack, contextmanager
 from pathlib import Path
@@ -30,18 +32,34 @@ if TYPE_CHECKING:
 
 SQLITE_HEADER = b"SQLite format 3\x00"
 _SQLITE_SIDE_FILES = ("-wal", "-shm", "-journal")
-# C0 controls except tab and newline, DEL, C1 controls, and the bidirectional overrides that reorder what a
-# terminal shows ("Trojan source").
-_TERMINAL_ESCAPES = {
-    code: f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}"
-    for code in (
-        *range(0x00, 0x09),
-        *range(0x0B, 0x20),
-        *range(0x7F, 0xA0),
-        *range(0x202A, 0x202F),
-        *range(0x2066, 0x206A),
-    )
-}
+
+
+def _escape(code: int) -> str:
+    return f"\\x{code:02x}" if code < 0x100 else f"\\u{code:04x}" if code < 0x10000 else f"\\U{code:08x}"
+
+
+def is_control(ch: str) -> bool:
+    """Whether ``ch`` must not reach a terminal as it is: a control (Cc: C0, DEL, C1) or format character (Cf: the
+    bidirectional overrides of "Trojan source", zero-width joiners, soft hyphens...), which a terminal may obey
+    rather than show, or a lone surrogate (Cs: from a file's undecodable bytes), which no terminal encoding prints."""
+    return unicodedata.category(ch) in ("Cc", "Cf", "Cs")
+
+
+class _TerminalEscapes(dict[int, "str | int"]):
+    """``str.translate``'s table for :func:`terminal_text`: every control or format character to its escape, every
+    other character to itself. Filled as characters are first met (the Unicode tables are not scanned at import)."""
+
+    def __init__(self, kept: str) -> None:
+        super().__init__({ord(ch): ord(ch) for ch in kept})
+
+    def __missing__(self, code: int) -> str | int:
+        shown: str | int = _escape(code) if is_control(chr(code)) else code
+        self[code] = shown
+        return shown
+
+
+_KEEP_LINES = _TerminalEscapes("\t\n")
+_ONE_LINE = _TerminalEscapes("")
 
 
 def check_outputs(
@@ -272,13 +290,16 @@ def silence_stdout() -> None:
         pass
 
 
-def terminal_text(text: str) -> str:
-    r"""``text`` with control characters (except tab and newline) and bidirectional overrides escaped.
+def terminal_text(value: object, *, keep_lines: bool = True) -> str:
+    r"""``value`` as text a terminal shows rather than obeys: every control or format character (:func:`is_control`)
+    escaped; tab and newline are kept unless ``keep_lines`` is false (a table cell, a one-line value).
 
-    >>> terminal_text("N07\x1b[2J")
-    'N07\\x1b[2J'
+    >>> terminal_text("N07\x1b[2J\u202e")
+    'N07\\x1b[2J\\u202e'
+    >>> terminal_text("a\tb\nc", keep_lines=False)
+    'a\\x09b\\x0ac'
     """
-    return text.translate(_TERMINAL_ESCAPES)
+    return str(value).translate(_KEEP_LINES if keep_lines else _ONE_LINE)
 
 
 def shown_path(path: str | os.PathLike[str]) -> str:

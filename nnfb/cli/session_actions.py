@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from nnfb.cli.library_text import column_table, say, terminal_json, terminal_text
+from nnfb.cli.library_text import cell_text, column_table, say, terminal_json
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
 from nnfb.store import Actor, SessionStore, StoredSession, decisions_csv
@@ -122,13 +122,13 @@ def list_sessions(args: argparse.Namespace) -> int:
 def _row(s: StoredSession) -> dict[str, str]:
     return {
         "id": str(s.id),
-        "trainee": terminal_text(s.trainee or "–"),
-        "session": terminal_text(s.session),
+        "trainee": cell_text(s.trainee or "–"),
+        "session": cell_text(s.session),
         "date": s.date or "–",
         "strokes": f"{s.n_strokes:,}",
         "novice": _share(s.novice_share),
         "runs": str(s.n_runs),
-        "source": terminal_text(s.source_name),
+        "source": cell_text(s.source_name),
         "imported": s.imported_at[:19].replace("T", " "),
     }
 
@@ -149,7 +149,7 @@ def show_session(args: argparse.Namespace) -> int:
             )
         )
         return 0
-    t = terminal_text
+    t = cell_text
     labels = (
         f"{session.n_novice:,} of {session.n_labelled:,} labelled novice ({_share(session.novice_share)})"
         if session.n_labelled
@@ -192,8 +192,8 @@ def delete_session(args: argparse.Namespace) -> int:
     days = store.retention.days
     if not args.yes:
         raise InputError(
-            f"Not deleted: session {session.id} ({terminal_text(session.session)} of "
-            f"{terminal_text(session.trainee or 'no trainee')}, {session.n_strokes:,} strokes) would move to the "
+            f"Not deleted: session {session.id} ({cell_text(session.session)} of "
+            f"{cell_text(session.trainee or 'no trainee')}, {session.n_strokes:,} strokes) would move to the "
             f"bin with its feedback runs (restorable for {days} days); add --yes to delete it."
         )
     store.delete_session(session.id, actor=actor)
@@ -239,7 +239,7 @@ def erase_trainee(args: argparse.Namespace) -> int:
         )
     report = store.erase_trainee(args.code, actor=actor)
     say(
-        f"Erased trainee {terminal_text(args.code)}: {report.sessions} session(s), {report.runs} feedback run(s), "
+        f"Erased trainee {cell_text(args.code)}: {report.sessions} session(s), {report.runs} feedback run(s), "
         f"{report.decisions} decision(s); {report.tables_rewritten} training table(s) rewritten without them, "
         f"{report.tables_removed} removed; {report.models_deleted} model(s) trained on their data deleted "
         f"({report.sessions_unlinked} other session(s) were reviewed with them and must be reviewed with another "
@@ -261,10 +261,10 @@ def show_audit(args: argparse.Namespace) -> int:
         {
             "id": str(e.id),
             "at": e.at[:19].replace("T", " "),
-            "educator": terminal_text(e.educator or "local"),
+            "educator": cell_text(e.educator or "local"),
             "action": e.action,
-            "object": terminal_text(e.object or ""),
-            "detail": terminal_text(json.dumps(e.detail, sort_keys=True, ensure_ascii=True)),
+            "object": cell_text(e.object or ""),
+            "detail": cell_text(json.dumps(e.detail, sort_keys=True, ensure_ascii=True)),
         }
         for e in entries
     ]
@@ -277,6 +277,6 @@ def show_decisions(args: argparse.Namespace) -> int:
     found = store.decisions(args.session_id, history=args.history, actor=actor)
     text = decisions_csv(found) if args.format == "csv" else terminal_json([d.to_dict() for d in found]) + "\n"
     if args.out is None and args.format == "csv":
-        text = "\n".join(terminal_text(line) for line in text.split("\n"))
+        text = "\n".join(cell_text(line) for line in text.split("\n"))
     _output(args, text, f"{len(found)} decision(s) of session {args.session_id}")
     return 0
