@@ -14,6 +14,7 @@ import pytest
 
 from nnfb.cli import available_commands
 from tests.conftest import ROOT
+from tests.nnfb.cli.helpers import on_session
 
 HEAVY = ("torch", "sklearn", "scipy", "plotly", "streamlit")
 # Runs the command line in-process, then records which of HEAVY it imported (a command's own output is untouched).
@@ -69,18 +70,8 @@ def session_csv(small_table, tmp_path_factory):
 
 
 def feedback_imports(saved_bundle, session_csv, tmp_path) -> list[str]:
-    found = imported(
-        tmp_path,
-        "feedback",
-        "--model",
-        str(saved_bundle),
-        "--session",
-        str(session_csv),
-        "--method",
-        "nnfb",
-        "--out",
-        str(tmp_path / "f.json"),
-    )
+    argv = on_session("feedback", saved_bundle, session_csv, "--method", "nnfb", "--out", tmp_path / "f.json")
+    found = imported(tmp_path, *argv)
     assert (tmp_path / "f.json").is_file()
     return found
 
@@ -104,15 +95,6 @@ def test_inference_with_nnfb_imports_no_scipy(command, saved_bundle, session_csv
 
 def test_the_probe_sees_what_a_command_imports(saved_bundle, session_csv, tmp_path):
     """The report renders plotly figures: the probe must see plotly there (else the tests above prove nothing)."""
-    found = imported(
-        tmp_path,
-        "report",
-        "--model",
-        str(saved_bundle),
-        "--session",
-        str(session_csv),
-        "--out",
-        str(tmp_path / "r.html"),
-        "--quiet",
-    )
+    argv = on_session("report", saved_bundle, session_csv, "--out", tmp_path / "r.html", "--quiet")
+    found = imported(tmp_path, *argv)
     assert (tmp_path / "r.html").is_file() and "plotly" in found

@@ -24,6 +24,7 @@ from nnfb.cli.outputs import check_bundle_destination, check_outputs, terminal_t
 from nnfb.errors import InputError
 from nnfb.schema import Schema
 from tests.conftest import ROOT, cli_files, run_cli
+from tests.nnfb.cli.helpers import on_session
 
 
 @pytest.fixture(scope="module")
@@ -54,32 +55,22 @@ def no_training(monkeypatch):
     monkeypatch.setattr(nnfb.bundle, "train_bundle", refuse)
 
 
-OUTPUT_ON_INPUT = [
-    (
-        "feedback_onto_session",
-        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{session}"],
-        r"--out '.*session\.csv' is the input --session; writing it would destroy that file",
-    ),
-    (
-        "feedback_onto_metadata",
-        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{model}/metadata.json"],
-        r"--out '.*metadata\.json' is inside the model bundle --model",
-    ),
-    (
-        "feedback_onto_weights_via_dotdot",
-        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{model}/../model/nn.pt"],
-        r"is inside the model bundle --model",
-    ),
-    (
-        "feedback_onto_library",
-        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{db}"],
+# feedback --model {model} --session {session} --out TARGET, by case: (TARGET, the error)
+FEEDBACK_ONTO = {
+    "session": ("{session}", r"--out '.*session\.csv' is the input --session; writing it would destroy that file"),
+    "metadata": ("{model}/metadata.json", r"--out '.*metadata\.json' is inside the model bundle --model"),
+    "weights_via_dotdot": ("{model}/../model/nn.pt", r"is inside the model bundle --model"),
+    "library": (
+        "{db}",
         r"--out '.*library\.db' is a session library \(an SQLite database\); nnfb never writes over one",
     ),
-    (
-        "feedback_onto_library_wal",
-        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{db}-wal"],
-        r"is a session library",
-    ),
+    "library_wal": ("{db}-wal", r"is a session library"),
+    "folder": ("{folder}", r"--out '.*' is a folder; give a file name inside it"),
+}
+FEEDBACK = on_session("feedback", "{model}", "{session}", "--out")
+
+OUTPUT_ON_INPUT = [
+    *((f"feedback_onto_{case}", [*FEEDBACK, target], pattern) for case, (target, pattern) in FEEDBACK_ONTO.items()),
     (
         "feedback_train_onto_schema",
         ["feedback", "--train", "{train}", "--session", "{session}", "--out", "{schema}"],
@@ -91,29 +82,13 @@ OUTPUT_ON_INPUT = [
         r"is the input --train",
     ),
     (
-        "feedback_onto_folder",
-        ["feedback", "--model", "{model}", "--session", "{session}", "--out", "{folder}"],
-        r"--out '.*' is a folder; give a file name inside it",
-    ),
-    (
         "report_onto_session",
-        ["report", "--model", "{model}", "--session", "{session}", "--out", "{session}", "--quiet"],
+        on_session("report", "{model}", "{session}", "--out", "{session}", "--quiet"),
         r"is the input --session",
     ),
     (
         "report_onto_reference",
-        [
-            "report",
-            "--model",
-            "{model}",
-            "--session",
-            "{session}",
-            "--reference",
-            "{train}",
-            "--out",
-            "{train}",
-            "--quiet",
-        ],
+        on_session("report", "{model}", "{session}", "--reference", "{train}", "--out", "{train}", "--quiet"),
         r"is the input --reference",
     ),
     ("benchmark_onto_data", ["benchmark", "--data", "{train}", "--out", "{train}"], r"is the input --data"),

@@ -22,6 +22,7 @@ from nnfb.feedback import generate_feedback
 from nnfb.model_cache import load_or_train
 from nnfb.models.mlp import torch_threads
 from nnfb.report import ReportSource, build_report, decisions_from_csv, records_from_csv, report_to_json
+from tests.nnfb.cli.helpers import on_session
 
 ROOT = Path(__file__).resolve().parents[3]
 
@@ -55,23 +56,8 @@ def strip_seconds(rows):
 @pytest.mark.parametrize("ext", ["html", "csv", "json"])
 def test_cli_writes_each_format(saved_bundle, session_csv, tmp_path, capsys, ext):
     out = tmp_path / f"report.{ext}"
-    code = main(
-        [
-            "report",
-            "--model",
-            str(saved_bundle),
-            "--session",
-            str(session_csv),
-            "--out",
-            str(out),
-            "--lambda",
-            "0.07",
-            "--freeze",
-            "duration",
-            "--chunk-size",
-            "25",
-        ]
-    )
+    options = ["--out", out, "--lambda", "0.07", "--freeze", "duration", "--chunk-size", "25"]
+    code = main(on_session("report", saved_bundle, session_csv, *options))
     assert code == 0, capsys.readouterr().err
     text = out.read_text(encoding="utf-8")
     if ext == "json":
@@ -86,23 +72,12 @@ def test_cli_writes_each_format(saved_bundle, session_csv, tmp_path, capsys, ext
 
 
 def test_cli_report_records_equal_feedback_json(saved_bundle, session_csv, tmp_path, capsys):
-    options = [
-        "--model",
-        str(saved_bundle),
-        "--session",
-        str(session_csv),
-        "--method",
-        "nnfb,exhaustive",
-        "--lambda",
-        "0.07",
-        "--bound",
-        "drill_force=0.1:0.9",
-        "--seed",
-        "4",
-    ]
-    assert main(["feedback", *options, "--format", "json", "--out", str(tmp_path / "f.json")]) == 0
+    options = ["--method", "nnfb,exhaustive", "--lambda", "0.07", "--bound", "drill_force=0.1:0.9", "--seed", "4"]
+    feedback_json = ["--format", "json", "--out", tmp_path / "f.json"]
+    assert main(on_session("feedback", saved_bundle, session_csv, *options, *feedback_json)) == 0
     # One chunk covers the session, so the batch is the same as feedback's and the numbers match exactly.
-    assert main(["report", *options, "--chunk-size", "1000", "--out", str(tmp_path / "r.json")]) == 0
+    report_json = ["--chunk-size", "1000", "--out", tmp_path / "r.json"]
+    assert main(on_session("report", saved_bundle, session_csv, *options, *report_json)) == 0
     feedback = json.loads((tmp_path / "f.json").read_text())
     records = json.loads((tmp_path / "r.json").read_text())["records"]
     assert strip_seconds(records) == strip_seconds(feedback)
@@ -113,23 +88,7 @@ def test_cli_reference_table_gives_the_charts_median(saved_bundle, session_csv, 
     reference = tmp_path / "train.csv"
     small_table.frame.to_csv(reference, index=False)
     out = tmp_path / "r.json"
-    assert (
-        main(
-            [
-                "report",
-                "--model",
-                str(saved_bundle),
-                "--session",
-                str(session_csv),
-                "--reference",
-                str(reference),
-                "--out",
-                str(out),
-                "--quiet",
-            ]
-        )
-        == 0
-    )
+    assert main(on_session("report", saved_bundle, session_csv, "--reference", reference, "--out", out, "--quiet")) == 0
     document = json.loads(out.read_text())
     assert len(document["expert_ranges"]) == 6 and document["settings"]["reference"]["n_strokes"] == 1200
     assert f"--reference {reference}" in document["settings"]["command"]
@@ -150,27 +109,16 @@ def test_cli_debrief_note_history_date_and_decisions(saved_bundle, session_csv, 
         )
     )
     (tmp_path / "decisions.json").write_text(json.dumps([first]), encoding="utf-8")
-    code = main(
-        [
-            "report",
-            "--model",
-            str(saved_bundle),
-            "--session",
-            str(session_csv),
-            "--out",
-            str(tmp_path / "r.csv"),
-            "--debrief",
-            str(tmp_path / "d.html"),
-            "--note",
-            "<b>Slow down</b>",
-            "--previous",
-            str(earlier),
-            "--date",
-            "2025-01-02",
-            "--decisions",
-            str(tmp_path / "decisions.json"),
-        ]
-    )
+    outputs = [
+        "--out",
+        tmp_path / "r.csv",
+        "--debrief",
+        tmp_path / "d.html",
+        "--decisions",
+        tmp_path / "decisions.json",
+    ]
+    notes = ["--note", "<b>Slow down</b>", "--previous", earlier, "--date", "2025-01-02"]
+    code = main(on_session("report", saved_bundle, session_csv, *outputs, *notes))
     assert code == 0, capsys.readouterr().err
     debrief = (tmp_path / "d.html").read_text(encoding="utf-8")
     assert "&lt;b&gt;Slow down&lt;/b&gt;</textarea>" in debrief and "<dt>Date</dt><dd>2025-01-02</dd>" in debrief
@@ -180,7 +128,7 @@ def test_cli_debrief_note_history_date_and_decisions(saved_bundle, session_csv, 
 
 
 def test_cli_refuses_a_file_with_several_sessions_and_picks_one(saved_bundle, several_csv, tmp_path, capsys):
-    base = ["report", "--model", str(saved_bundle), "--session", str(several_csv)]
+    base = on_session("report", saved_bundle, several_csv)
     assert main([*base, "--out", str(tmp_path / "r.json")]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "holds 3 sessions" in err and "--participant/--session-id" in err
@@ -198,25 +146,10 @@ def test_cli_train_rows_trains_on_the_dashboards_subset(small_table, session_csv
     train = tmp_path / "train.csv"
     small_table.frame.to_csv(train, index=False)
     out = tmp_path / "r.json"
-    assert (
-        main(
-            [
-                "report",
-                "--train",
-                str(train),
-                "--train-rows",
-                "700",
-                "--seed",
-                "2",
-                "--session",
-                str(session_csv),
-                "--out",
-                str(out),
-                "--quiet",
-            ]
-        )
-        == 0
-    ), capsys.readouterr().err
+    trained = ["--train", str(train), "--train-rows", "700", "--seed", "2"]
+    assert main(["report", *trained, "--session", str(session_csv), "--out", str(out), "--quiet"]) == 0, (
+        capsys.readouterr().err
+    )
     document = json.loads(out.read_text())
     expected = load_or_train(load_strokes(train, require_labels=True), None, limit=700, random_state=2)
     assert document["settings"]["model_training"]["n_strokes"] == 700
@@ -241,13 +174,14 @@ def test_cli_train_rows_trains_on_the_dashboards_subset(small_table, session_csv
 )
 def test_cli_bad_input_exits_2_with_one_line(saved_bundle, session_csv, tmp_path, capsys, extra, message, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    code = main(["report", "--model", str(saved_bundle), "--session", str(session_csv), *extra])
+    code = main(on_session("report", saved_bundle, session_csv, *extra))
     err = capsys.readouterr().err
     assert code == 2
     assert err.startswith("error: ") and err.count("\n") == 1 and message in err
 
 
 def test_cli_bad_decisions_file_exits_2(saved_bundle, session_csv, tmp_path, capsys):
+    options = ["--out", tmp_path / "r.html", "--decisions", tmp_path / "d.json"]
     for content, message in (
         ("{", "is not a JSON file"),
         ('{"a": 1}', "JSON list of decision objects"),
@@ -255,35 +189,13 @@ def test_cli_bad_decisions_file_exits_2(saved_bundle, session_csv, tmp_path, cap
         ('[{"row": 0, "action": "accept", "method": "sv"}]', "'sv' suggestion"),
     ):
         (tmp_path / "d.json").write_text(content, encoding="utf-8")
-        code = main(
-            [
-                "report",
-                "--model",
-                str(saved_bundle),
-                "--session",
-                str(session_csv),
-                "--out",
-                str(tmp_path / "r.html"),
-                "--decisions",
-                str(tmp_path / "d.json"),
-            ]
-        )
+        code = main(on_session("report", saved_bundle, session_csv, *options))
         err = capsys.readouterr().err
         assert code == 2 and err.count("\n") == 1 and message in err, err
 
 
 def test_cli_missing_session_exits_2(saved_bundle, tmp_path, capsys):
-    code = main(
-        [
-            "report",
-            "--model",
-            str(saved_bundle),
-            "--session",
-            str(tmp_path / "none.csv"),
-            "--out",
-            str(tmp_path / "r.html"),
-        ]
-    )
+    code = main(on_session("report", saved_bundle, tmp_path / "none.csv", "--out", tmp_path / "r.html"))
     assert code == 2 and "does not exist" in capsys.readouterr().err
 
 
@@ -332,6 +244,6 @@ def test_report_shows_a_bar_on_a_terminal_only(saved_bundle, session_csv, tmp_pa
     for stream, shown in ((Terminal(), True), (io.StringIO(), False)):
         monkeypatch.setattr("sys.stderr", stream)
         out = tmp_path / "r.json"
-        assert main(["report", "--model", str(saved_bundle), "--session", str(session_csv), "--out", str(out)]) == 0
+        assert main(on_session("report", saved_bundle, session_csv, "--out", out)) == 0
         # the bar with its total (tqdm may redraw it only at the start and clear it, when the work is that quick)
         assert ("feedback" in stream.getvalue() and "/60 [" in stream.getvalue()) is shown, stream.getvalue()
