@@ -3,38 +3,39 @@ tests import from it stay there, whichever part of the package defines them."""
 
 from __future__ import annotations
 
+import ast
 import importlib
+import re
 
 import pytest
 
 import nnfb.data
 import nnfb.limits
 from nnfb.errors import InputError
+from tests.conftest import ROOT
 
-# Every name imported from nnfb.data somewhere in nnfb/, ui/, pages/, tests/ or benchmarks/ (grep "from nnfb.data").
-IMPORTED = (
-    "DEFAULT_MAX_BYTES",
-    "EXPERT",
-    "ID_COLUMNS",
-    "LABEL_COLUMN",
-    "LABEL_SPELLINGS",
-    "NOVICE",
-    "Source",
-    "StrokeTable",
-    "check_table_path",
-    "check_training_table",
-    "decimal_comma_text",
-    "load_strokes",
-    "read_header",
-    "validate_frame",
-    "_bounds_warnings",
-    "_canonical_column",
-    "_check_unique",
-    "_decode",
-    "_numeric_column",
-    "_parse_csv",
-    "_read_bytes",
-)
+
+def imported_from_nnfb_data() -> list[str]:
+    """Every name imported with ``from nnfb.data import …`` somewhere in nnfb/, ui/, pages/, tests/, benchmarks/
+    or app.py (the statements found as text, each then parsed: parsing whole files would slow collection)."""
+    files = [ROOT / "app.py", *(p for folder in FOLDERS for p in sorted((ROOT / folder).rglob("*.py")))]
+    names: set[str] = set()
+    for path in files:
+        for statement in IMPORT_STATEMENT.finditer(path.read_text(encoding="utf-8")):
+            (node,) = ast.parse(statement.group(0).strip()).body
+            assert isinstance(node, ast.ImportFrom), statement.group(0)
+            names.update(alias.name for alias in node.names)
+    return sorted(names)
+
+
+IMPORT_STATEMENT = re.compile(r"^[ \t]*from nnfb\.data import (?:\([^)]*\)|[^\n]*)", re.MULTILINE)
+FOLDERS = ("nnfb", "ui", "pages", "tests", "benchmarks")
+IMPORTED = imported_from_nnfb_data()
+
+
+def test_the_scan_finds_the_loaders_names_and_its_private_helpers():
+    """The scan above sees what it is meant to (else the test below would pass on nothing)."""
+    assert {"load_strokes", "StrokeTable", "DEFAULT_MAX_BYTES", "_parse_csv", "_read_bytes"} <= set(IMPORTED)
 
 
 @pytest.mark.parametrize("name", IMPORTED)

@@ -117,21 +117,11 @@ def test_decisions_export_as_csv_and_json(session):
     assert list(frame["action"]) == ["edit", "reject"] and list(frame["suggested_by"]) == ["educator", "nnfb"]
     assert frame["changes"][0] == "duration: 0.5 -> 0.25"
     assert frame["note"][0].startswith("'=") and restore_cell(frame["note"][0]) == "=cmd|' /C calc'!A0"
+    columns = "id,session_id,position,stroke,action,suggested_by,method,changes,note,educator,created_at"
+    assert ",".join(frame.columns) == columns  # the CSV's header
     records = json.loads(json.dumps([d.to_dict() for d in found]))
     assert records[0]["changes"] == [{"feature": "duration", "from": 0.5, "to": 0.25}]
-    assert set(records[0]) == {
-        "id",
-        "session_id",
-        "position",
-        "stroke",
-        "action",
-        "suggested_by",
-        "method",
-        "changes",
-        "note",
-        "educator",
-        "created_at",
-    }
+    assert ",".join(records[0]) == columns  # the JSON's keys: the same, in the same order
 
 
 def test_purging_a_session_removes_its_decisions(session, db):
