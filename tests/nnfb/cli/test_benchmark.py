@@ -20,28 +20,9 @@ def csv_path(tmp_path_factory):
 
 def test_cli_writes_json_and_markdown(csv_path, tmp_path, capsys):
     out, md = tmp_path / "results.json", tmp_path / "tables.md"
-    code = main(
-        [
-            "benchmark",
-            "--data",
-            str(csv_path),
-            "--test-novices",
-            "1",
-            "--methods",
-            "rr",
-            "--seed",
-            "2",
-            "--max-test-strokes",
-            "40",
-            "--svm-train-size",
-            "200",
-            "--out",
-            str(out),
-            "--markdown",
-            str(md),
-            "--no-progress",
-        ]
-    )
+    sizes = ["--test-novices", "1", "--max-test-strokes", "40", "--svm-train-size", "200"]
+    run = ["--methods", "rr", "--seed", "2", *sizes]
+    code = main(["benchmark", "--data", str(csv_path), *run, "--out", str(out), "--markdown", str(md), "--no-progress"])
     assert code == 0, capsys.readouterr().err
     document = json.loads(out.read_text(encoding="utf-8"))
     assert document["format"] == "nnfb-benchmark" and len(document["results"]) == 1

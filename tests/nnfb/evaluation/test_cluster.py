@@ -66,29 +66,10 @@ def csv_path(tmp_path_factory):
 
 def _benchmark(csv_path, out_dir, *extra):
     json_path, md_path = out_dir / "results.json", out_dir / "tables.md"
-    code = main(
-        [
-            "benchmark",
-            "--data",
-            str(csv_path),
-            "--test-novices",
-            "2",
-            "--methods",
-            "rr,ri,sv",
-            "--seed",
-            "4",
-            "--max-test-strokes",
-            "40",
-            "--svm-train-size",
-            "200",
-            "--out",
-            str(json_path),
-            "--markdown",
-            str(md_path),
-            "--no-progress",
-            *extra,
-        ]
-    )
+    sizes = ["--test-novices", "2", "--max-test-strokes", "40", "--svm-train-size", "200"]
+    run = ["--methods", "rr,ri,sv", "--seed", "4", *sizes]
+    outputs = ["--out", str(json_path), "--markdown", str(md_path)]
+    code = main(["benchmark", "--data", str(csv_path), *run, *outputs, "--no-progress", *extra])
     assert code == 0
     document = json.loads(json_path.read_text(encoding="utf-8"))
     return document["results"][0], md_path.read_text(encoding="utf-8")
