@@ -18,6 +18,7 @@ from nnfb.errors import BundleError
 from nnfb.report import build_report
 from nnfb.shift import MIN_STROKES, distribution_warning, fit_stroke_distribution, session_groups
 from tests.conftest import ROOT, SAMPLE, make_table
+from tests.processes import fresh_python
 
 KINDS = {name: kind.filename for name, kind in MODEL_KINDS.items()}
 HELD_OUT = ("E01", "N08")
@@ -209,16 +210,12 @@ def test_the_threshold_floor_is_scipys_chi_square_quantile_without_scipy(half_do
 
 
 def test_fitting_the_distribution_imports_no_scipy():
-    import subprocess
-    import sys
-
-    code = (
-        "import sys, numpy as np\n"
-        "from nnfb.shift import fit_stroke_distribution\n"
-        "rng = np.random.default_rng(0)\n"
-        "X = rng.normal(size=(600, 6)); people = np.repeat(['P1', 'P2', 'P3', 'P4'], 150)\n"
-        "assert fit_stroke_distribution(X, people, None) is not None\n"
-        "print(any(name.startswith('scipy') for name in sys.modules))\n"
-    )
-    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert done.stdout.strip() == "False"
+    code = """
+        import sys, numpy as np
+        from nnfb.shift import fit_stroke_distribution
+        rng = np.random.default_rng(0)
+        X = rng.normal(size=(600, 6)); people = np.repeat(['P1', 'P2', 'P3', 'P4'], 150)
+        assert fit_stroke_distribution(X, people, None) is not None
+        print(any(name.startswith('scipy') for name in sys.modules))
+    """
+    assert fresh_python(code) == "False"

@@ -9,6 +9,7 @@ import torch
 from nnfb.errors import InputError, NotFittedError
 from nnfb.models.mlp import ExpertNetwork, module_from_network
 from nnfb.models.network import NetworkParams, TrainedNetwork
+from tests.processes import fresh_python
 
 
 def test_analytic_input_gradient_matches_autograd(small_bundle, small_table):
@@ -125,16 +126,12 @@ def test_our_adam_trains_the_same_weights_as_torchs_bit_for_bit(weight_decay) ->
 
 def test_training_does_not_import_torch_dynamo() -> None:
     """The reason for our Adam: a first training must not pay torch._dynamo's import (seconds)."""
-    import subprocess
-    import sys
-
-    code = (
-        "import sys, numpy as np\n"
-        "from nnfb.models.mlp import ExpertNetwork\n"
-        "rng = np.random.default_rng(0)\n"
-        "X = rng.random((200, 6)); y = (X[:, 0] > 0.5).astype(int)\n"
-        "ExpertNetwork(max_epochs=3, random_state=0).fit(X, y)\n"
-        "print('torch._dynamo' in sys.modules)\n"
-    )
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
-    assert out.stdout.strip() == "False"
+    code = """
+        import sys, numpy as np
+        from nnfb.models.mlp import ExpertNetwork
+        rng = np.random.default_rng(0)
+        X = rng.random((200, 6)); y = (X[:, 0] > 0.5).astype(int)
+        ExpertNetwork(max_epochs=3, random_state=0).fit(X, y)
+        print('torch._dynamo' in sys.modules)
+    """
+    assert fresh_python(code) == "False"
