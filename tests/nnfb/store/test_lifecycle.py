@@ -8,10 +8,11 @@ import sqlite3
 import pandas as pd
 import pytest
 
-from nnfb import FeedbackSettings, InputError, generate_feedback, train_bundle, validate_frame
+from nnfb import InputError, train_bundle, validate_frame
 from nnfb.store import Actor, SessionStore
 from tests.conftest import make_table
 from tests.nnfb.store.conftest import Clock, counts, rows_of, session_csv
+from tests.nnfb.store.helpers import nnfb_run
 
 ALICE, BOB, ADMIN = Actor("alice"), Actor("bob"), Actor("root", "admin")
 
@@ -44,10 +45,7 @@ def test_a_deleted_session_is_hidden_everywhere_and_restorable(clocked, db):
 def test_after_the_retention_period_it_cannot_be_restored_and_is_purged(clocked, db, small_bundle):
     store, clock = clocked
     (s,) = store.import_bytes(session_csv(2, n=6), "x.csv").sessions
-    run = generate_feedback(
-        small_bundle, store.session_table(s.id), methods=["nnfb"], settings=FeedbackSettings.create(), random_state=0
-    )
-    store.save_run(s.id, run)
+    store.save_run(s.id, nnfb_run(small_bundle, store, s.id))
     store.record_decision(s.id, 0, "accept", method="nnfb")
     store.delete_session(s.id)
     clock.advance(days=30, seconds=1)
@@ -121,14 +119,7 @@ def erasure_library(db, tmp_path):
     ).sessions
     n01, n02 = sessions
     for s, (model, bundle) in ((n01, models[0]), (n02, models[0])):
-        run = generate_feedback(
-            bundle,
-            store.session_table(s.id, actor=ALICE),
-            methods=["nnfb"],
-            settings=FeedbackSettings.create(),
-            random_state=0,
-        )
-        store.save_run(s.id, run, model_hash=model.hash, actor=ALICE)
+        store.save_run(s.id, nnfb_run(bundle, store, s.id, actor=ALICE), model_hash=model.hash, actor=ALICE)
         store.record_decision(
             s.id, 1, "edit", changes=[("drill_force", 0.3, 0.5)], note="N01 pressed hard", actor=ALICE
         )

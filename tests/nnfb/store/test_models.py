@@ -12,9 +12,10 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from nnfb import BundleError, FeedbackSettings, InputError, ModelBundle, generate_feedback
+from nnfb import BundleError, InputError, ModelBundle
 from nnfb.store import Actor, ModelNotStoredError, SessionStore, bundle_hash
 from tests.nnfb.store.conftest import Clock, session_csv
+from tests.nnfb.store.helpers import nnfb_run
 
 ALICE, BOB = Actor("alice"), Actor("bob")
 
@@ -157,13 +158,7 @@ def test_a_session_remembers_its_model_and_says_when_it_is_gone(db, bundle_dir, 
         store.set_session_model(s.id, "0" * 64, actor=ALICE)
     table = store.store_training_table(small_table, name="train.csv", actor=ALICE)
     model = store.store_model(bundle_dir, training_fingerprint=table.fingerprint, actor=ALICE)
-    run = generate_feedback(
-        small_bundle,
-        store.session_table(s.id, actor=ALICE),
-        methods=["nnfb"],
-        settings=FeedbackSettings.create(),
-        random_state=0,
-    )
+    run = nnfb_run(small_bundle, store, s.id, actor=ALICE)
     store.save_run(s.id, run, model_hash=model.hash, actor=ALICE)  # the run records its model, and so does the session
     assert store.runs(s.id, actor=ALICE)[0].model_hash == model.hash
     linked = store.session_model(s.id, actor=ALICE)
