@@ -26,21 +26,12 @@ from tests.nnfb.bad_inputs import (
     FEATURES,
     PICKLE_MARKER,
     SCHEMAS,
-    harness,
     make_bundle_variant,
     session_frame,
     to_csv,
 )
+from tests.nnfb.bad_inputs.harness import *  # noqa: F403 (the shared fixtures, for pytest to find here)
 from tests.nnfb.bad_inputs.harness import SESSIONS, SMALL_NN, TRAINING, assert_one_line_message
-
-# The shared fixtures (see harness), made visible to pytest in this module.
-bundle = harness.bundle
-bundle_dir = harness.bundle_dir
-other_bundle_dir = harness.other_bundle_dir
-clean_session = harness.clean_session
-no_pickle_marker = harness.no_pickle_marker
-one_torch_thread = harness.one_torch_thread
-
 
 # -- the library: sessions -------------------------------------------------------------------------------------
 

@@ -1,5 +1,7 @@
 """Fixtures and assertions shared by the library and command-line halves of the bad-input tests
-(``tests/nnfb/test_bad_input.py``, ``tests/nnfb/cli/test_bad_input.py``): import the fixtures by name."""
+(``tests/nnfb/test_bad_input.py``, ``tests/nnfb/cli/test_bad_input.py``): ``from …harness import *`` brings a test
+module the fixtures (pytest finds them by name in the module; imported one by one, each would be a redefinition where
+a test asks for it); the other names are imported by name."""
 
 from __future__ import annotations
 
@@ -13,6 +15,9 @@ from nnfb.bundle import MODEL_KINDS, ModelBundle, train_bundle
 from nnfb.data import load_strokes, validate_frame
 from tests.conftest import run_cli as cli  # noqa: F401 (the command-line half's runner)
 from tests.nnfb.bad_inputs import CATALOGUE, PICKLE_MARKER, session_frame, to_csv, training_frame
+
+# What ``from tests.nnfb.bad_inputs.harness import *`` brings: the fixtures.
+__all__ = ["bundle", "bundle_dir", "clean_session", "no_pickle_marker", "one_torch_thread", "other_bundle_dir"]
 
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
 TRAINING = [c for c in CATALOGUE if c.role == "training"]
