@@ -133,18 +133,17 @@ def test_consequences_are_applied_checked_and_not_counted_against_c():
     dependants[0, 3] = True
     changeable = np.array([True, True, True, False])
     lower[:, 3], upper[:, 3] = -10, 10
+    settings = AdviceSettings(grid_size=9)
     relation = {"consequences": consequences, "dependants": dependants}
-    choice = select(net, x0, lower, upper, changeable, 1, prof, AdviceSettings(grid_size=9), **relation)
+    choice = select(net, x0, lower, upper, changeable, 1, prof, settings, **relation)
     moved_0 = np.abs(choice.target[:, 0] - x0[:, 0]) > 1e-9
     np.testing.assert_allclose(
         choice.target[moved_0, 3], x0[moved_0, 3] + (choice.target[moved_0, 0] - x0[moved_0, 0]) / 2
     )
     assert (np.abs(choice.target[~moved_0, 3] - x0[~moved_0, 3]) < 1e-12).all()
     # a frozen derived metric forbids every change that would move it
-    frozen_3 = np.array([0, 0, 0, 1], bool)
-    frozen = select(
-        net, x0, lower, upper, changeable, 1, prof, AdviceSettings(grid_size=9), **relation, frozen_derived=frozen_3
-    )
+    frozen_derived = np.array([0, 0, 0, 1], bool)  # metric 3 may not move
+    frozen = select(net, x0, lower, upper, changeable, 1, prof, settings, **relation, frozen_derived=frozen_derived)
     assert (np.abs(frozen.target[:, 0] - x0[:, 0]) < 1e-12).all()
 
 
