@@ -24,8 +24,8 @@ from nnfb.data import (
     LABEL_COLUMN,
     LABEL_SPELLINGS,
     StrokeTable,
-    _bounds_warnings,
-    _canonical_column,
+    bounds_warnings,
+    canonical_column,
     decimal_comma_text,
     read_header,
     validate_frame,
@@ -59,7 +59,7 @@ class StrokeParser:
         # The loader's header rules (delimiter, empty or repeated names, a one-column header that hides another
         # delimiter, the column limit) apply as they are, and fix the delimiter the data lines must use.
         self.header, self.delimiter = read_header(text, name)
-        canonical = [_canonical_column(c) for c in self.header]
+        canonical = [canonical_column(c) for c in self.header]
         position = {column: i for i, column in enumerate(canonical)}
         # validate_frame is the one place that decides which columns are features, ids and the label: run it on a
         # probe row of zeros so the header obeys exactly its rules and wording (missing feature, reserved name).
@@ -159,7 +159,7 @@ class StrokeParser:
         x = np.asarray(numbers[: len(self.features)], dtype=np.float64)
         warnings: tuple[str, ...] = ()
         if ((x < self._lower) | (x > self._upper)).any():  # the loader's out-of-range warning, only when it applies
-            warnings = tuple(_bounds_warnings(frame, self._schema, np.asarray([line_no])))
+            warnings = tuple(bounds_warnings(frame, self._schema, np.asarray([line_no])))
         ids = {c: values[c] for c in self._id_at}
         return _ParsedStroke(frame, self.features, labels, self.name, "", warnings, self._schema, values=x, cells=ids)
 

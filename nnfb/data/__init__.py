@@ -22,15 +22,9 @@ CSV, lines), ``parse`` (header and rows in chunks), ``cells`` (cells to numbers 
 needs) and ``load`` (the entry points). Import from ``nnfb.data``; the parts are its implementation.
 """
 
-from nnfb.data.cells import _bounds_warnings as _bounds_warnings
-from nnfb.data.load import _decode as _decode
-from nnfb.data.load import _numeric_column as _numeric_column
-from nnfb.data.load import _parse_csv as _parse_csv
-from nnfb.data.load import _read_bytes as _read_bytes
-from nnfb.data.load import load_strokes, validate_frame
-from nnfb.data.parse import _canonical_column as _canonical_column
-from nnfb.data.parse import _check_unique as _check_unique
-from nnfb.data.parse import decimal_comma_text, read_header
+from nnfb.data.cells import bounds_warnings
+from nnfb.data.load import decode_text, load_strokes, numeric_column, parse_csv, read_bytes, validate_frame
+from nnfb.data.parse import canonical_column, check_unique_columns, decimal_comma_text, read_header
 from nnfb.data.source import Source, check_table_path
 from nnfb.data.table import (
     EXPERT,
@@ -44,8 +38,9 @@ from nnfb.data.table import (
 )
 from nnfb.limits import DEFAULT_MAX_BYTES
 
-# The underscored names are the loader's helpers that nnfb.stream and nnfb.trajectory.log read with the loader's
-# rules and wording (bounds warnings, canonical names, the whole-text reading of raw logs).
+# Besides the entry points, the loader's building blocks that nnfb.stream_parser and nnfb.trajectory.log use to read
+# with the loader's rules and wording: bounds warnings, canonical column names and unique columns, and the
+# whole-text reading of a raw log (read_bytes, decode_text, parse_csv, numeric_column).
 __all__ = [
     "DEFAULT_MAX_BYTES",
     "EXPERT",
@@ -56,10 +51,17 @@ __all__ = [
     "NOVICE",
     "Source",
     "StrokeTable",
+    "bounds_warnings",
+    "canonical_column",
     "check_table_path",
     "check_training_table",
+    "check_unique_columns",
     "decimal_comma_text",
+    "decode_text",
     "load_strokes",
+    "numeric_column",
+    "parse_csv",
+    "read_bytes",
     "read_header",
     "validate_frame",
 ]

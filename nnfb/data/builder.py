@@ -13,13 +13,13 @@ import pandas as pd
 from nnfb.data.cells import (
     _all_numbers,
     _as_floats,
-    _bounds_warnings,
     _column_numbers,
     _contradiction_warnings,
     _LabelProblems,
     _NumberProblems,
+    bounds_warnings,
 )
-from nnfb.data.parse import _canonical_column, _check_unique, decimal_comma_text
+from nnfb.data.parse import canonical_column, check_unique_columns, decimal_comma_text
 from nnfb.data.table import _LABEL_NAMES, ID_COLUMNS, LABEL_COLUMN, LABEL_SPELLINGS, StrokeTable
 from nnfb.errors import InputError
 from nnfb.limits import MAX_COLUMNS, MAX_VALUE
@@ -56,8 +56,8 @@ class _TableBuilder:
                 f"{where} has {len(columns):,} columns, more than the {MAX_COLUMNS:,} nnfb reads; keep the feature, "
                 "id and label columns (split a wider table into several files)."
             )
-        canonical = [_canonical_column(c) for c in columns]
-        _check_unique(canonical, canonical, where)
+        canonical = [canonical_column(c) for c in columns]
+        check_unique_columns(canonical, canonical, where)
         self.columns = canonical
         self.feature_names: list[str] = []
         self.warnings: list[str] = []
@@ -87,7 +87,7 @@ class _TableBuilder:
         if wanted is None:
             chosen = candidates
         else:
-            wanted = [_canonical_column(f) for f in wanted]
+            wanted = [canonical_column(f) for f in wanted]
             reserved = [f for f in wanted if f in ID_COLUMNS or f == LABEL_COLUMN]
             if reserved:
                 raise InputError(
@@ -243,7 +243,7 @@ class _TableBuilder:
         schema = self.schema
         if schema is not None:
             schema = schema.restricted_to(self.feature_names)
-            warnings.extend(_bounds_warnings(frame, schema, lines))
+            warnings.extend(bounds_warnings(frame, schema, lines))
         if labels is not None:
             warnings.extend(_contradiction_warnings(numbers[:, :m], labels, lines))
         return StrokeTable(frame, tuple(self.feature_names), labels, self.name, content_hash, tuple(warnings), schema)

@@ -203,7 +203,7 @@ def _row_keys(X: np.ndarray, block: int = 64) -> np.ndarray:
     return keys
 
 
-def _bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
+def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
     """One warning per feature with values outside the schema's range (kept: a trainee may exceed it)."""
     warnings = []
     for spec in schema.features:

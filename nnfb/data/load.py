@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb import limits
 from nnfb.data.builder import _TableBuilder
 from nnfb.data.cells import _column_numbers, _NumberProblems
-from nnfb.data.parse import _canonical_column, _csv_chunks
+from nnfb.data.parse import _csv_chunks, canonical_column
 from nnfb.data.source import Source, _Input, _inspect, _lines
 from nnfb.data.table import LABEL_COLUMN, StrokeTable
 from nnfb.errors import InputError
@@ -117,7 +117,7 @@ def validate_frame(
 # -- the whole-text helpers nnfb.trajectory.log reads raw simulator logs with (same rules and wording) --------------
 
 
-def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes, str]:
+def read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes, str]:
     """All the bytes of ``source`` (within ``max_bytes``) and its name, with the loader's messages."""
     source_ = _Input.of(source, name, max_bytes)
     if source_.raw is not None:
@@ -125,13 +125,13 @@ def _read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes
     return b"".join(source_.blocks()), source_.name
 
 
-def _decode(raw: bytes, name: str) -> str:
+def decode_text(raw: bytes, name: str) -> str:
     """The text of ``raw``, after the loader's checks (empty, binary formats, encodings, web pages, JSON)."""
     encoding, _ = _inspect(_Input(name, len(raw), raw=raw))
     return raw.decode(encoding)
 
 
-def _parse_csv(text: str, name: str) -> tuple[pd.DataFrame, list[int]]:
+def parse_csv(text: str, name: str) -> tuple[pd.DataFrame, list[int]]:
     """CSV text as an all-text frame and the file line of each row, with the loader's header and row checks. In a
     semicolon-separated file a column holding a decimal-comma number ("0,22") is read with decimal points."""
     header, delimiter, chunks = _csv_chunks(_lines(io.StringIO(text, newline=None)), name)
@@ -143,14 +143,14 @@ def _parse_csv(text: str, name: str) -> tuple[pd.DataFrame, list[int]]:
     frame = pd.DataFrame(rows, columns=header, dtype=object)
     if delimiter == ";":
         for column in frame.columns:
-            if _canonical_column(column) not in {"participant", "session", "stroke", LABEL_COLUMN}:
+            if canonical_column(column) not in {"participant", "session", "stroke", LABEL_COLUMN}:
                 text_column = frame[column].astype(str).str.strip()
                 if text_column.str.fullmatch(r"-?\d+,\d+").any():
                     frame[column] = text_column.str.replace(",", ".", regex=False)
     return frame, lines
 
 
-def _numeric_column(column: pd.Series, name: str, where: str, lines: np.ndarray) -> pd.Series:
+def numeric_column(column: pd.Series, name: str, where: str, lines: np.ndarray) -> pd.Series:
     """``column`` as float64 numbers, or the loader's message for its first problem (text, empty, too large)."""
     problems = _NumberProblems()
     values = _column_numbers(column, None, np.asarray(lines), problems)

@@ -78,7 +78,7 @@ def _csv_chunks(stream: Iterable[str], name: str) -> tuple[list[str], str, Itera
         raise InputError(
             f"{where}: column {position} of the header (line {header_line}) has no name; name every column."
         )
-    _check_unique(header, [_canonical_column(h) for h in header], where)
+    check_unique_columns(header, [canonical_column(h) for h in header], where)
     return header, delimiter, _data_chunks(reader, len(header), reader.line_num, where)
 
 
@@ -121,7 +121,7 @@ def _raise_ragged(row: list[str], line_no: int, n_columns: int, where: str) -> N
     )
 
 
-def _check_unique(shown: list[str], canonical: list[str], where: str) -> None:
+def check_unique_columns(shown: list[str], canonical: list[str], where: str) -> None:
     seen: dict[str, int] = {}
     for i, column in enumerate(canonical):
         if column in seen:
@@ -156,7 +156,7 @@ def decimal_comma_text(cells: Sequence[str]) -> list[str]:
     return [cell.replace(",", ".") for cell in cells]
 
 
-def _canonical_column(name: object) -> str:
+def canonical_column(name: object) -> str:
     text = str(name).strip()
     lowered = text.lower()
     return lowered if lowered in ID_COLUMNS or lowered == LABEL_COLUMN else text

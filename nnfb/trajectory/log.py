@@ -36,11 +36,11 @@ import pandas as pd
 from nnfb.data import (
     DEFAULT_MAX_BYTES,
     Source,
-    _check_unique,
-    _decode,
-    _numeric_column,
-    _parse_csv,
-    _read_bytes,
+    check_unique_columns,
+    decode_text,
+    numeric_column,
+    parse_csv,
+    read_bytes,
 )
 from nnfb.errors import InputError
 from nnfb.text import quote
@@ -127,9 +127,9 @@ def load_raw_log(source: Source, *, name: str | None = None, max_bytes: int | No
     >>> len(log), log.sample_rate
     (2, 100.0)
     """
-    raw, name = _read_bytes(source, name, DEFAULT_MAX_BYTES if max_bytes is None else max_bytes)
-    text = _decode(raw, name)
-    frame, lines = _parse_csv(text, name)
+    raw, name = read_bytes(source, name, DEFAULT_MAX_BYTES if max_bytes is None else max_bytes)
+    text = decode_text(raw, name)
+    frame, lines = parse_csv(text, name)
     return validate_raw_frame(frame, name=name, line_numbers=lines, content_hash=hashlib.sha256(raw).hexdigest())
 
 
@@ -147,7 +147,7 @@ def validate_raw_frame(
     where = quote(name)
     shown = [str(c).strip() for c in frame.columns]
     canonical = [_canonical(c) for c in shown]
-    _check_unique(shown, canonical, where)
+    check_unique_columns(shown, canonical, where)
     frame = frame.set_axis(canonical, axis=1)
     if len(frame) == 0:
         raise InputError(f"{where} has a header but no samples; add at least one data row.")
@@ -223,7 +223,7 @@ def _canonical(name: str) -> str:
 
 def _numeric(frame: pd.DataFrame, column: str, where: str, lines: np.ndarray) -> np.ndarray:
     # The stroke loader's number parsing and wording (text in a number column, empty/NaN, infinite values).
-    values = _numeric_column(frame[column], column, where, lines).to_numpy(dtype=np.float64, copy=True)
+    values = numeric_column(frame[column], column, where, lines).to_numpy(dtype=np.float64, copy=True)
     return values
 
 

@@ -33,14 +33,15 @@ FOLDERS = ("nnfb", "ui", "pages", "tests", "benchmarks")
 IMPORTED = imported_from_nnfb_data()
 
 
-def test_the_scan_finds_the_loaders_names_and_its_private_helpers():
+def test_the_scan_finds_the_loaders_names_and_its_building_blocks():
     """The scan above sees what it is meant to (else the test below would pass on nothing)."""
-    assert {"load_strokes", "StrokeTable", "DEFAULT_MAX_BYTES", "_parse_csv", "_read_bytes"} <= set(IMPORTED)
+    assert {"load_strokes", "StrokeTable", "DEFAULT_MAX_BYTES", "parse_csv", "read_bytes"} <= set(IMPORTED)
 
 
 @pytest.mark.parametrize("name", IMPORTED)
 def test_every_name_the_project_imports_is_in_nnfb_data(name):
     assert getattr(nnfb.data, name) is not None
+    assert name in nnfb.data.__all__, f"{name} is imported from nnfb.data but is not one of its public names"
 
 
 def test_the_public_names_are_defined_once():
