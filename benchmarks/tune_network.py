@@ -89,6 +89,7 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
     "mixup 0.4 + 120 epochs + hidden 240": ({"max_epochs": 120, "hidden_size": 240}, {"mixup": 0.4}),
     "mixup 0.4 + 120 epochs + patience 12": ({"max_epochs": 120, "patience": 12}, {"mixup": 0.4}),
     "patience 3": ({"patience": 3}, {}),
+    "at most 20 epochs": ({"max_epochs": 20}, {}),
     "refit on all strokes": ({}, {"refit": True}),
     "mixup 0.4 + refit on all strokes": ({}, {"mixup": 0.4, "refit": True}),
     "label smoothing 0.1": ({}, {"smoothing": 0.1}),
