@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import argparse
 import contextlib
-import copy
 import json
 import sys
 import time
@@ -64,7 +63,7 @@ from nnfb.evaluation.steps import (  # noqa: E402
 )
 from nnfb.methods import get_method  # noqa: E402
 from nnfb.models import mlp  # noqa: E402
-from nnfb.models.network import NetworkParams, TrainedNetwork, held_out_summary, validation_split  # noqa: E402
+from nnfb.models.network import NetworkParams, TrainedNetwork, validation_split  # noqa: E402
 
 # name -> (NetworkParams overrides, training options). Options: noise (std of Gaussian input noise, scaled units:
 # every feature spans [0, 1]), mixup (Beta(α, α) mixing of pairs of strokes and their labels), smoothing (label
@@ -102,9 +101,9 @@ VARIANTS: dict[str, tuple[dict[str, Any], dict[str, Any]]] = {
 class VariantNetwork(mlp.ExpertNetwork):
     """The library's trainer with the training options of :data:`VARIANTS` (all off: the library's network).
 
-    The options change the training batches and the training loss only; early stopping and the temperature use
-    the plain cross-entropy on the untouched validation split, as the library does. The trained network records
-    the library's hyper-parameters only, so its bundle is an ordinary one.
+    The options change the training batches' loss only (:meth:`_batch_loss`, the library trainer's step for it);
+    early stopping and the temperature use the plain cross-entropy on the untouched validation split, as the
+    library does. The trained network records the library's hyper-parameters only, so its bundle is an ordinary one.
     """
 
     noise: float = 0.0
@@ -113,104 +112,55 @@ class VariantNetwork(mlp.ExpertNetwork):
     balance: bool = False
     refit: bool = False
 
+    def get_params(self, deep: bool = True) -> dict[str, Any]:
+        """The library's hyper-parameters only: what the bundle records."""
+        return {name: getattr(self, name) for name in NetworkParams.param_names()}
+
     def _fit(
         self, X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, progress: Callable[[int, int], None] | None
     ) -> VariantNetwork:
-        rng = np.random.default_rng(self.random_state)
-        val_idx, train_idx, held = validation_split(y, groups, self.validation_fraction, rng)
-        n_val = len(val_idx)
-        generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
-        module = mlp._build(X.shape[1], self.hidden_size, generator)
-        optimiser = mlp.Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
-        loss_fn = nn.CrossEntropyLoss()
+        # The library's own split (the same seeded draw as its _fit's first), for the class weights.
+        _, train_idx, _ = validation_split(
+            y, groups, self.validation_fraction, np.random.default_rng(self.random_state)
+        )
         counts = np.bincount(y[train_idx], minlength=2).astype(np.float32)
         weight = torch.from_numpy(counts.sum() / (2 * np.maximum(counts, 1))) if self.balance else None
-        train_loss = nn.CrossEntropyLoss(weight=weight, label_smoothing=self.smoothing)
-        X_train, y_train = torch.from_numpy(X[train_idx]), torch.from_numpy(y[train_idx])
-        X_val, y_val = torch.from_numpy(X[val_idx]), torch.from_numpy(y[val_idx])
-        # A second generator for the augmentations, so that the batches' order is the library's whatever they do.
-        augment = torch.Generator().manual_seed(int(self.random_state) + 7919)
-        mixing = np.random.default_rng([int(self.random_state), 7919])
-
-        def epoch(module: nn.Module, optimiser: mlp.Adam, X_t: torch.Tensor, y_t: torch.Tensor) -> None:
-            module.train()
-            permutation = torch.randperm(len(X_t), generator=generator)
-            for start in range(0, len(X_t), self.batch_size):
-                batch = permutation[start : start + self.batch_size]
-                xb, yb = X_t[batch], y_t[batch]
-                if self.noise > 0:
-                    xb = xb + self.noise * torch.randn(xb.shape, generator=augment)
-                optimiser.zero_grad()
-                if self.mixup > 0:
-                    partner = torch.randperm(len(xb), generator=augment)
-                    mix = float(mixing.beta(self.mixup, self.mixup))
-                    logits = module(mix * xb + (1 - mix) * xb[partner])
-                    loss = mix * train_loss(logits, yb) + (1 - mix) * train_loss(logits, yb[partner])
-                elif weight is None and self.smoothing == 0:
-                    loss = loss_fn(module(xb), yb)
-                else:
-                    loss = train_loss(module(xb), yb)
-                loss.backward()
-                optimiser.step()
-
-        best_loss, best_state, stale, best_epoch = np.inf, copy.deepcopy(module.state_dict()), 0, 0
-        self.n_epochs_ = 0
-        for _epoch in range(self.max_epochs):
-            epoch(module, optimiser, X_train, y_train)
-            self.n_epochs_ += 1
-            if n_val == 0:
-                best_state = copy.deepcopy(module.state_dict())
-                continue
-            module.eval()
-            with torch.no_grad():
-                val_loss = float(loss_fn(module(X_val), y_val))
-            if val_loss < best_loss - 1e-5:
-                best_loss, best_state, stale, best_epoch = (
-                    val_loss,
-                    copy.deepcopy(module.state_dict()),
-                    0,
-                    self.n_epochs_,
-                )
-            else:
-                stale += 1
-                if stale >= self.patience:
-                    break
-        module.load_state_dict(best_state)
-        module.eval()
-        first, second = mlp._layers(module)
-        W1, b1, W2, b2 = (
-            t.detach().numpy().astype(np.float64) for t in (first.weight, first.bias, second.weight, second.bias)
-        )
-        params = {name: getattr(self, name) for name in NetworkParams.param_names()}
-        untempered = TrainedNetwork(W1, b1, W2, b2, params=params, n_epochs=self.n_epochs_)
-        summary = held_out_summary(untempered.decision_margin(X[val_idx]), y[val_idx], held)
-        if self.refit and n_val and best_epoch:
+        self._train_loss = nn.CrossEntropyLoss(weight=weight, label_smoothing=self.smoothing)
+        self._plain = weight is None and self.smoothing == 0
+        # Generators of their own for the augmentations, so that the batches' order is the library's whatever they do.
+        self._augment = torch.Generator().manual_seed(int(self.random_state) + 7919)
+        self._mixing = np.random.default_rng([int(self.random_state), 7919])
+        super()._fit(X, y, groups, progress)
+        if self.refit and self.validation_loss_ is not None and self.best_epoch_:
             # Train again from a fresh start on every stroke, validation split included, for the epochs early
-            # stopping chose; the temperature and the held-out figures stay those of the first network.
-            module = mlp._build(X.shape[1], self.hidden_size, generator)
+            # stopping chose (the shuffling generator goes on where training left it); the temperature and the
+            # held-out figures stay those of the first network.
+            module = mlp.build_module(X.shape[1], self.hidden_size, self._generator)
             optimiser = mlp.Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
             X_all, y_all = torch.from_numpy(X), torch.from_numpy(y)
-            for _epoch in range(best_epoch):
-                epoch(module, optimiser, X_all, y_all)
+            for _epoch in range(self.best_epoch_):
+                self._train_epoch(module, optimiser, X_all, y_all, self._generator)
             module.eval()
-            first, second = mlp._layers(module)
-            W1, b1, W2, b2 = (
-                t.detach().numpy().astype(np.float64) for t in (first.weight, first.bias, second.weight, second.bias)
-            )
-        self.network_ = TrainedNetwork(
-            W1,
-            b1,
-            W2,
-            b2,
-            temperature=summary["temperature"],
-            params=params,
-            n_epochs=self.n_epochs_,
-            validation=summary,
-        )
-        self.module_ = module
-        self.n_features_in_ = X.shape[1]
-        self.validation_loss_ = float(best_loss) if n_val else None
+            W1, b1, W2, b2 = mlp.weights_of(module)
+            self.network_ = replace(self.network_, W1=W1, b1=b1, W2=W2, b2=b2)
+            self.module_ = module
         return self
+
+    def _train_epoch(
+        self, module: nn.Module, optimiser: mlp.Adam, X: torch.Tensor, y: torch.Tensor, generator: torch.Generator
+    ) -> None:
+        self._generator = generator  # the library's shuffling generator, for the refit
+        super()._train_epoch(module, optimiser, X, y, generator)
+
+    def _batch_loss(self, module: nn.Module, X: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        if self.noise > 0:
+            X = X + self.noise * torch.randn(X.shape, generator=self._augment)
+        if self.mixup > 0:
+            partner = torch.randperm(len(X), generator=self._augment)
+            mix = float(self._mixing.beta(self.mixup, self.mixup))
+            logits = module(mix * X + (1 - mix) * X[partner])
+            return mix * self._train_loss(logits, y) + (1 - mix) * self._train_loss(logits, y[partner])
+        return super()._batch_loss(module, X, y) if self._plain else self._train_loss(module(X), y)
 
 
 @contextlib.contextmanager

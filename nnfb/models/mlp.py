@@ -34,7 +34,8 @@ class ExpertNetwork(NetworkParams):
     epoch by validation loss), the temperature that calibrates the confidence (H = σ(margin / T), fitted by
     validation log-loss; it never changes which side of 0.5 a stroke is on) and the held-out accuracy reported to
     users. ``fit`` learns ``network_`` (the numpy network: weights, temperature, validation summary), ``module_``
-    (the torch module, for autograd), ``n_epochs_``, ``validation_loss_`` and ``n_features_in_``.
+    (the torch module, for autograd), ``n_epochs_``, ``best_epoch_`` (the epoch whose weights were kept; without a
+    validation split, the last), ``validation_loss_`` and ``n_features_in_``.
     """
 
     def fit(
@@ -60,33 +61,27 @@ class ExpertNetwork(NetworkParams):
         val_idx, train_idx, held = validation_split(y, groups, self.validation_fraction, rng)
         n_val = len(val_idx)
         generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
-        module = _build(X.shape[1], self.hidden_size, generator)
+        module = build_module(X.shape[1], self.hidden_size, generator)
         optimiser = Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
         loss_fn = nn.CrossEntropyLoss()
         X_train, y_train = torch.from_numpy(X[train_idx]), torch.from_numpy(y[train_idx])
         X_val, y_val = torch.from_numpy(X[val_idx]), torch.from_numpy(y[val_idx])
         best_loss, best_state, stale = np.inf, copy.deepcopy(module.state_dict()), 0
-        self.n_epochs_ = 0
+        self.n_epochs_ = self.best_epoch_ = 0
         for _epoch in range(self.max_epochs):
-            module.train()
-            permutation = torch.randperm(len(X_train), generator=generator)
-            for start in range(0, len(X_train), self.batch_size):
-                batch = permutation[start : start + self.batch_size]
-                optimiser.zero_grad()
-                loss = loss_fn(module(X_train[batch]), y_train[batch])
-                loss.backward()
-                optimiser.step()
+            self._train_epoch(module, optimiser, X_train, y_train, generator)
             self.n_epochs_ += 1
             if progress is not None:  # epochs done of at most max_epochs (early stopping may end sooner)
                 progress(self.n_epochs_, self.max_epochs)
             if n_val == 0:
-                best_state = copy.deepcopy(module.state_dict())
+                best_state, self.best_epoch_ = copy.deepcopy(module.state_dict()), self.n_epochs_
                 continue
             module.eval()
             with torch.no_grad():
                 val_loss = float(loss_fn(module(X_val), y_val))
             if val_loss < best_loss - 1e-5:
                 best_loss, best_state, stale = val_loss, copy.deepcopy(module.state_dict()), 0
+                self.best_epoch_ = self.n_epochs_
             else:
                 stale += 1
                 if stale >= self.patience:
@@ -95,10 +90,7 @@ class ExpertNetwork(NetworkParams):
         module.eval()
         for parameter in module.parameters():
             parameter.requires_grad_(False)
-        first, second = _layers(module)
-        W1, b1, W2, b2 = (
-            t.detach().numpy().astype(np.float64) for t in (first.weight, first.bias, second.weight, second.bias)
-        )
+        W1, b1, W2, b2 = weights_of(module)
         # The held-out margins are those of the numpy network on the float32 strokes training saw.
         untempered = TrainedNetwork(W1, b1, W2, b2, params=self.get_params(), n_epochs=self.n_epochs_)
         summary = held_out_summary(untempered.decision_margin(X[val_idx]), y[val_idx], held)
@@ -116,6 +108,23 @@ class ExpertNetwork(NetworkParams):
         self.n_features_in_ = X.shape[1]
         self.validation_loss_ = float(best_loss) if n_val else None
         return self
+
+    def _train_epoch(
+        self, module: nn.Module, optimiser: Adam, X: torch.Tensor, y: torch.Tensor, generator: torch.Generator
+    ) -> None:
+        """One pass over ``(X, y)`` in batches of ``batch_size``, shuffled by ``generator`` (a research variant may
+        change a batch's loss: :meth:`_batch_loss`; ``benchmarks/tune_network.py`` does)."""
+        module.train()
+        permutation = torch.randperm(len(X), generator=generator)
+        for start in range(0, len(X), self.batch_size):
+            batch = permutation[start : start + self.batch_size]
+            optimiser.zero_grad()
+            self._batch_loss(module, X[batch], y[batch]).backward()
+            optimiser.step()
+
+    def _batch_loss(self, module: nn.Module, X: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """The training loss of one batch: the cross-entropy of the module's logits."""
+        return nn.functional.cross_entropy(module(X), y)
 
     # -- prediction: the trained weights, in numpy (nnfb.models.network) ------------------------------------
     def _network(self) -> TrainedNetwork:
@@ -154,7 +163,7 @@ class ExpertNetwork(NetworkParams):
 
 def module_from_network(network: TrainedNetwork) -> nn.Sequential:
     """A float64 torch module computing ``network``'s logits (for autograd checks of the numpy maths)."""
-    module = _build(network.n_features_in_, network.hidden_size, torch.Generator().manual_seed(0)).double()
+    module = build_module(network.n_features_in_, network.hidden_size, torch.Generator().manual_seed(0)).double()
     first, second = _layers(module)
     with torch.no_grad():
         for layer, W, b in ((first, network.W1, network.b1), (second, network.W2, network.b2)):
@@ -224,7 +233,7 @@ class Adam:
             param.addcdiv_(exp_avg, denom, value=-step_size)
 
 
-def _build(n_features: int, hidden_size: int, generator: torch.Generator) -> nn.Sequential:
+def build_module(n_features: int, hidden_size: int, generator: torch.Generator) -> nn.Sequential:
     module = nn.Sequential(nn.Linear(n_features, hidden_size), nn.ReLU(), nn.Linear(hidden_size, 2))
     # Initialise from our own generator (PyTorch's default uses the global RNG, which a library must not touch).
     for layer in _layers(module):
@@ -235,8 +244,16 @@ def _build(n_features: int, hidden_size: int, generator: torch.Generator) -> nn.
     return module
 
 
+def weights_of(module: nn.Module) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """``W1, b1, W2, b2`` of a module built by :func:`build_module`, as float64 numpy arrays (a copy)."""
+    first, second = _layers(module)
+    return tuple(  # type: ignore[return-value]
+        t.detach().numpy().astype(np.float64) for t in (first.weight, first.bias, second.weight, second.bias)
+    )
+
+
 def _layers(module: nn.Module) -> tuple[nn.Linear, nn.Linear]:
-    """The hidden and the output layer of a network built by :func:`_build`."""
+    """The hidden and the output layer of a network built by :func:`build_module`."""
     first, _, second = module.children()
     assert isinstance(first, nn.Linear) and isinstance(second, nn.Linear)
     return first, second

@@ -102,12 +102,12 @@ def test_bad_hyper_parameters_are_refused_before_training(params, message) -> No
 @pytest.mark.parametrize("weight_decay", [0.0, 1e-4, 0.05])
 def test_our_adam_trains_the_same_weights_as_torchs_bit_for_bit(weight_decay) -> None:
     """nnfb.models.mlp.Adam exists only to skip torch.optim's import of torch._dynamo: it must change nothing."""
-    from nnfb.models.mlp import Adam, _build
+    from nnfb.models.mlp import Adam, build_module
 
     rng = np.random.default_rng(3)
     X = torch.from_numpy(rng.random((300, 6)).astype(np.float32))
     y = torch.from_numpy((rng.random(300) < 0.5).astype(np.int64))
-    modules = [_build(6, 16, torch.Generator().manual_seed(7)) for _ in range(2)]
+    modules = [build_module(6, 16, torch.Generator().manual_seed(7)) for _ in range(2)]
     optimisers = [
         torch.optim.Adam(modules[0].parameters(), lr=0.01, weight_decay=weight_decay),
         Adam(modules[1].parameters(), lr=0.01, weight_decay=weight_decay),
@@ -121,7 +121,7 @@ def test_our_adam_trains_the_same_weights_as_torchs_bit_for_bit(weight_decay) ->
             optimiser.step()
     theirs, ours = (list(m.parameters()) for m in modules)
     assert all(torch.equal(a, b) for a, b in zip(theirs, ours, strict=True))
-    assert not torch.equal(theirs[0], _build(6, 16, torch.Generator().manual_seed(7))[0].weight)  # it did train
+    assert not torch.equal(theirs[0], build_module(6, 16, torch.Generator().manual_seed(7))[0].weight)  # it did train
 
 
 def test_training_does_not_import_torch_dynamo() -> None:
