@@ -23,7 +23,7 @@ import sys
 from nnfb.accounts import ROLES, check_username
 from nnfb.cli.library_text import say, terminal_json, terminal_text
 from nnfb.errors import InputError
-from nnfb.store import DB_ENV, SessionStore, default_db_path
+from nnfb.store import DB_ENV, Account, SessionStore, default_db_path
 from nnfb.text import quote
 
 
@@ -127,11 +127,20 @@ def _list(args: argparse.Namespace) -> int:
     return 0
 
 
-def _remove(args: argparse.Namespace) -> int:
+def _existing_account(args: argparse.Namespace) -> tuple[SessionStore, Account]:
+    """The library ``--db`` names and its account ``NAME``; remove, passwd and role all refuse a name it lacks
+    with the same message."""
     store = SessionStore(args.db)
     name = check_username(args.name)
-    if store.account(name) is None:
+    account = store.account(name)
+    if account is None:
         raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
+    return store, account
+
+
+def _remove(args: argparse.Namespace) -> int:
+    store, account = _existing_account(args)
+    name = account.username
     if not args.yes:
         raise InputError(
             f"Not removed: account {quote(name)} could no longer sign in (its sessions stay); add --yes to remove it."
@@ -142,22 +151,16 @@ def _remove(args: argparse.Namespace) -> int:
 
 
 def _passwd(args: argparse.Namespace) -> int:
-    store = SessionStore(args.db)
-    name = check_username(args.name)
-    if store.account(name) is None:
-        raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
+    store, account = _existing_account(args)
+    name = account.username
     store.set_password(name, read_password(name))
     say(f"Changed the password of {name}.")
     return 0
 
 
 def _role(args: argparse.Namespace) -> int:
-    store = SessionStore(args.db)
-    name = check_username(args.name)
-    before = store.account(name)
-    if before is None:
-        raise InputError(f"There is no account {quote(name)}; 'python -m nnfb accounts list' shows them.")
-    account = store.set_role(name, args.role)
+    store, before = _existing_account(args)
+    account = store.set_role(before.username, args.role)
     if before.role == account.role:
         say(f"{account.username} is already {_a(account.role)}; nothing changed.")
     else:
