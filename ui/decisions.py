@@ -27,6 +27,8 @@ ACTIONS = {"accept": "Accept the suggestion", "reject": "Reject it", "edit": "Wr
 DONE = {"accept": "Accepted", "reject": "Rejected", "edit": "Replaced by the educator's own change"}
 FILLED = "decision.filled_for"  # (session key, row) the widgets were last reset for
 NOTE_LIMIT = 800  # what a report's debrief prints of a note
+# The decisions' two downloads: (format, MIME type, icon); the third column is left empty.
+DECISION_DOWNLOADS = (("csv", "text/csv", ":material/table:"), ("json", "application/json", ":material/data_object:"))
 
 
 def session_id(ctx: AppContext) -> int | None:
@@ -204,22 +206,13 @@ def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResu
     if every:
         files = library.decisions_files(every)
         st.caption(f"{len(every)} decision(s) recorded on this session, every change kept. Download them:")
-        one, two, _ = st.columns([1, 1, 2])
-        one.download_button(
-            "Decisions (CSV)",
-            files["csv"],
-            file_name=f"nnfb_decisions_session_{sid}.csv",
-            mime="text/csv",
-            key="decision.csv",
-            icon=":material/table:",
-            use_container_width=True,
-        )
-        two.download_button(
-            "Decisions (JSON)",
-            files["json"],
-            file_name=f"nnfb_decisions_session_{sid}.json",
-            mime="application/json",
-            key="decision.json",
-            icon=":material/data_object:",
-            use_container_width=True,
-        )
+        for column, (fmt, mime, icon) in zip(st.columns([1, 1, 2]), DECISION_DOWNLOADS, strict=False):
+            column.download_button(
+                f"Decisions ({fmt.upper()})",
+                files[fmt],
+                file_name=f"nnfb_decisions_session_{sid}.{fmt}",
+                mime=mime,
+                key=f"decision.{fmt}",
+                icon=icon,
+                use_container_width=True,
+            )
