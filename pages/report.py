@@ -1,9 +1,6 @@
 """Report: the report of one session — its one-page debrief, outcomes, charts and strokes — and the downloads
 (the self-contained HTML report, the debrief alone, CSV for spreadsheets, JSON for other tools). The parts:
-:mod:`ui.report`.
-
-Every text from the data (ids, feature names, notes) goes to the screen through ``st.text``, dataframe cells,
-widget options or ``st.code``: never through Markdown.
+:mod:`ui.report`, whose rule this page keeps too: text from the data never goes to the screen through Markdown.
 """
 
 from __future__ import annotations
