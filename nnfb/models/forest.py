@@ -89,15 +89,8 @@ class RandomForestModel(HasParams):
 
         X, y = check_training_data(X, y)
         self.validate_params()
-        estimator = RandomForestClassifier(
-            n_estimators=self.n_estimators,
-            max_depth=self.max_depth,
-            min_samples_leaf=self.min_samples_leaf,
-            max_features=self.max_features,
-            random_state=self.random_state,
-            n_jobs=1,
-            warm_start=progress is not None,
-        )
+        # The hyper-parameters are RandomForestClassifier's own, by name: they pass through as they are.
+        estimator = RandomForestClassifier(**self.get_params(), n_jobs=1, warm_start=progress is not None)
         if progress is None:
             estimator.fit(X, y)
         else:
