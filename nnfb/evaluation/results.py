@@ -106,8 +106,9 @@ class MethodScores(_Record):
 
 
 @dataclass(frozen=True, kw_only=True)
-class FoldResult(_Record):
-    """One leave-one-novice-out fold: who was held out, what trained, and every method's scores."""
+class FoldSplit:
+    """Who a leave-one-novice-out fold held out and what it trained and tested on: what each of its training
+    steps records (:class:`~nnfb.evaluation.steps.FoldFacts`) and its result keeps, declared once for both."""
 
     novice: str
     seed: int
@@ -115,6 +116,17 @@ class FoldResult(_Record):
     n_test: int
     n_evaluated: int
     train_participants: tuple[str, ...]
+
+    def split(self) -> dict[str, Any]:
+        """These fields alone, by name (to pass them on to a record of the same fold)."""
+        return {f.name: getattr(self, f.name) for f in fields(FoldSplit)}
+
+
+@dataclass(frozen=True, kw_only=True)
+class FoldResult(_Record, FoldSplit):
+    """One leave-one-novice-out fold: who was held out, what trained (:class:`FoldSplit`, its first fields), and
+    every method's scores."""
+
     baseline: dict[str, float]  # share of the *unchanged* test strokes each classifier already labels expert
     train_seconds: float
     methods: tuple[MethodScores, ...]

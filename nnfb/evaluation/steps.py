@@ -27,7 +27,7 @@ from nnfb.errors import InputError
 from nnfb.evaluation.classifiers import train_classifiers
 from nnfb.evaluation.folds import fold_seed, participants_of
 from nnfb.evaluation.parallel import limited_threads
-from nnfb.evaluation.results import FoldResult, MethodScores
+from nnfb.evaluation.results import FoldResult, FoldSplit, MethodScores
 from nnfb.evaluation.scoring import score_found
 from nnfb.feedback import method_rng
 from nnfb.methods import METHODS, FeedbackMethod, expand_method_names, get_method
@@ -97,15 +97,9 @@ def evaluate_fold(
 
 
 @dataclass(frozen=True, kw_only=True)
-class FoldFacts:
+class FoldFacts(FoldSplit):
     """What a fold's training step records (small: it travels from a cluster's worker to the caller)."""
 
-    novice: str
-    seed: int
-    n_train: int
-    n_test: int
-    n_evaluated: int
-    train_participants: tuple[str, ...]
     seconds: float
     scaler: RangeScaler  # the scaling the step used: both training steps of a fold must agree on it
     baseline: Mapping[str, float] | None = None  # classifiers only: share of unchanged strokes labelled expert
@@ -294,12 +288,7 @@ def assemble_fold(models: FoldFacts, classifiers: FoldFacts, scores: Sequence[Me
     if not same or models.n_evaluated != classifiers.n_evaluated:
         raise RuntimeError(f"Fold {models.novice}: the classifiers were not trained on the bundle's scaling.")
     return FoldResult(
-        novice=models.novice,
-        seed=models.seed,
-        n_train=models.n_train,
-        n_test=models.n_test,
-        n_evaluated=models.n_evaluated,
-        train_participants=models.train_participants,
+        **models.split(),
         baseline=dict(classifiers.baseline or {}),
         train_seconds=round(models.seconds + classifiers.seconds, 3),
         methods=tuple(scores),
