@@ -73,6 +73,36 @@ class Change:
         return cls(str(record["feature"]), float(record["from"]), float(record["to"]), str(record.get("unit", "")))
 
 
+class DecisionFields:
+    """What the two records of an educator's decision on a stroke's suggestion share: the report's
+    :class:`~nnfb.report.inputs.StrokeDecision` and the session library's :class:`~nnfb.store.Decision` both say
+    whose advice the stroke ends up with (:attr:`suggested_by`) and write these fields, in this order, between
+    their own first and last keys (:meth:`decision_fields`)."""
+
+    stroke: str | None
+    action: str
+    method: str | None
+    changes: tuple[Any, ...]  # each with to_dict(): the report's Change, the library's EditedChange
+    note: str | None
+    educator: str | None
+
+    @property
+    def suggested_by(self) -> str | None:
+        """Whose advice the stroke ends up with: ``"educator"`` for an edit, else the method's name."""
+        return "educator" if self.action == "edit" else self.method
+
+    def decision_fields(self) -> dict[str, Any]:
+        return {
+            "stroke": self.stroke,
+            "action": self.action,
+            "suggested_by": self.suggested_by,
+            "method": self.method,
+            "changes": [c.to_dict() for c in self.changes],
+            "note": self.note,
+            "educator": self.educator,
+        }
+
+
 @dataclass(frozen=True)
 class Driver:
     """How much one metric makes the stroke novice-like: ``effect`` = the confidence gained by moving it alone

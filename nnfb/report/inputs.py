@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from nnfb.errors import InputError
-from nnfb.results import Change
+from nnfb.results import Change, DecisionFields
 from nnfb.text import quote
 
 # The report's primary method when it ran (a decision is about its suggestion unless it names another).
@@ -23,7 +23,7 @@ MAX_NOTE = 800  # the debrief's note: what fits its box on the printed page what
 
 
 @dataclass(frozen=True)
-class StrokeDecision:
+class StrokeDecision(DecisionFields):
     """An educator's decision on the suggestion for one stroke: ``accept`` or ``reject`` ``method``'s suggestion,
     or ``edit`` it — ``changes`` is then the educator's own advice (original units), never a method's.
 
@@ -62,23 +62,8 @@ class StrokeDecision:
             if self.method is None:
                 raise InputError(f"Say which method's suggestion to {self.action} (method='nnfb', for instance).")
 
-    @property
-    def suggested_by(self) -> str | None:
-        """Whose advice the stroke ends up with: ``"educator"`` for an edit, else the method's name."""
-        return "educator" if self.action == "edit" else self.method
-
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "row": self.row,
-            "stroke": self.stroke,
-            "action": self.action,
-            "suggested_by": self.suggested_by,
-            "method": self.method,
-            "changes": [c.to_dict() for c in self.changes],
-            "note": self.note,
-            "educator": self.educator,
-            "decided_at": self.decided_at,
-        }
+        return {"row": self.row, **self.decision_fields(), "decided_at": self.decided_at}
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> StrokeDecision:

@@ -6,6 +6,8 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from nnfb.results import DecisionFields
+
 
 @dataclass(frozen=True)
 class StoredSession:
@@ -228,7 +230,7 @@ class EditedChange:
 
 
 @dataclass(frozen=True)
-class Decision:
+class Decision(DecisionFields):
     """An educator's decision on the suggestion for one stroke of a session: accept, reject or edit.
 
     The current decision of a stroke is its latest; older ones are its history. An ``edit`` holds the
@@ -247,22 +249,12 @@ class Decision:
     educator: str | None  # None = the local install
     created_at: str
 
-    @property
-    def suggested_by(self) -> str | None:
-        return "educator" if self.action == "edit" else self.method
-
     def to_dict(self) -> dict[str, Any]:
         return {
             "id": self.id,
             "session_id": self.session_id,
             "position": self.position,
-            "stroke": self.stroke,
-            "action": self.action,
-            "suggested_by": self.suggested_by,
-            "method": self.method,
-            "changes": [c.to_dict() for c in self.changes],
-            "note": self.note,
-            "educator": self.educator,
+            **self.decision_fields(),
             "created_at": self.created_at,
         }
 
