@@ -25,7 +25,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, replace
-from typing import Any, Protocol
+from typing import Any, Protocol, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -136,6 +136,19 @@ def answer_lines(
             continue
         if line.strip():
             yield from stream.answer(line, number, read_at)
+
+
+class StreamOptions(TypedDict, total=False):
+    """:class:`FeedbackStream`'s keyword arguments, by name and type (its signature gives the defaults): what
+    :class:`~nnfb.trajectory.live.RawFeedbackStream` takes besides its own and hands on to the stream it wraps."""
+
+    methods: str | Sequence[str]
+    settings: FeedbackSettings | None
+    method_params: Mapping[str, Mapping[str, Any]] | None
+    random_state: int
+    only_novice: bool
+    name: str
+    clock: Callable[[], float]
 
 
 class FeedbackStream:

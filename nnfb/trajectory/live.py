@@ -25,15 +25,13 @@ from __future__ import annotations
 import csv
 import math
 import re
-import time
-from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from collections.abc import Iterable, Iterator
 from dataclasses import replace
-from typing import Any
+from typing import Any, Unpack
 
 from nnfb.bundle import ModelBundle
-from nnfb.constraints import FeedbackSettings
 from nnfb.errors import InputError
-from nnfb.stream import FeedbackStream, StreamAnswer, answer_lines
+from nnfb.stream import FeedbackStream, StreamAnswer, StreamOptions, answer_lines
 from nnfb.stream_parser import DEFAULT_NAME
 from nnfb.text import quote
 from nnfb.trajectory.log import (
@@ -150,31 +148,16 @@ class RawFeedbackStream:
         *,
         sample_rate: float,
         params: SegmentationParams | None = None,
-        methods: str | Sequence[str] = ("nnfb",),
-        settings: FeedbackSettings | None = None,
-        method_params: Mapping[str, Mapping[str, Any]] | None = None,
-        random_state: int = 0,
-        only_novice: bool = True,
-        name: str = DEFAULT_NAME,
-        clock: Callable[[], float] = time.perf_counter,
+        **options: Unpack[StreamOptions],
     ) -> None:
         if not (isinstance(sample_rate, (int, float)) and math.isfinite(sample_rate) and sample_rate > 0):
             raise InputError(f"The sample rate {sample_rate!r} must be a positive number of samples per second (Hz).")
         self.bundle = bundle
         self.sample_rate = float(sample_rate)
         self.params = params or SegmentationParams()
-        self.name = name
-        self.clock = clock
-        self.feedback = FeedbackStream(
-            bundle,
-            methods=methods,
-            settings=settings,
-            method_params=method_params,
-            random_state=random_state,
-            only_novice=only_novice,
-            name=name,
-            clock=clock,
-        )
+        self.feedback = FeedbackStream(bundle, **options)
+        self.name = self.feedback.name
+        self.clock = self.feedback.clock
         self.parser: RawSampleParser | None = None
         self.segmenter: StreamSegmenter | None = None
         self._features: tuple[str, ...] = ()
