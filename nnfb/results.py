@@ -202,6 +202,18 @@ class FeedbackResult:
         """The suggestion (or the unchanged stroke, if it needs none) is expert-like on the method's own model."""
         return reaches_expert(self.p_expert_after)
 
+    def outcome_columns(self) -> dict[str, Any]:
+        """What the stroke's suggestion achieved, as flat columns, in the order both flat tables write them: the
+        run's (:meth:`FeedbackRun.to_frame`) and the report's CSV (:func:`nnfb.report.tabular.report_to_frame`)."""
+        return {
+            "predicted_novice": self.predicted_novice,
+            "p_expert_before": self.p_expert_before,
+            "p_expert_after": self.p_expert_after,
+            "reached_expert": self.reached_expert,
+            "outcome": self.outcome,
+            "n_changes": len(self.changes),
+        }
+
     def to_dict(self) -> dict[str, Any]:
         """The CLI's JSON record (``RECORD_KEYS`` first), plus session, row, model, optimal, outcome, consequences."""
         return {
@@ -287,12 +299,7 @@ class FeedbackRun:
                     "participant": r.participant,
                     "session": r.session,
                     "method": r.method,
-                    "predicted_novice": r.predicted_novice,
-                    "p_expert_before": r.p_expert_before,
-                    "p_expert_after": r.p_expert_after,
-                    "reached_expert": r.reached_expert,
-                    "outcome": r.outcome,
-                    "n_changes": len(r.changes),
+                    **r.outcome_columns(),
                     "changed_features": ";".join(r.changed_features),
                     "message": r.message,
                     "seconds": r.seconds,
