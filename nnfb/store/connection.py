@@ -7,9 +7,10 @@ import os
 import sqlite3
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
+from typing import Any
 
 from nnfb.errors import InputError
 from nnfb.store.location import DB_ENV
@@ -145,6 +146,12 @@ def transaction(conn: sqlite3.Connection, path: Path) -> Iterator[sqlite3.Connec
             conn.execute("ROLLBACK")
         raise
     conn.execute("COMMIT")
+
+
+def first_column(conn: sqlite3.Connection, sql: str, params: Sequence[Any] = ()) -> list[Any]:
+    """The first column of every row ``sql`` selects, in its order: the ids, codes or fingerprints a query
+    lists."""
+    return [row[0] for row in conn.execute(sql, params)]
 
 
 def inserted_id(cursor: sqlite3.Cursor) -> int:

@@ -32,6 +32,7 @@ from nnfb.errors import InputError
 from nnfb.store.access import Actor, require_admin, session_filter, who
 from nnfb.store.audit import ERASED, redact_audit, trainee_pattern
 from nnfb.store.base import StoreBase
+from nnfb.store.connection import first_column
 from nnfb.store.records import ErasureReport, StoredSession
 from nnfb.store.rows import select_sessions
 from nnfb.store.tables import decode_table, delete_table, insert_table
@@ -107,14 +108,12 @@ class LifecyclePart(StoreBase):
         for the local install and administrators); returns their ids."""
         where, params = session_filter(actor)
         with self._write() as conn:
-            ids = [
-                r[0]
-                for r in conn.execute(
-                    f"SELECT s.id FROM sessions s WHERE s.deleted_at IS NOT NULL AND "
-                    f"s.deleted_at < ? AND {where} ORDER BY s.id",
-                    [self._expired_before(), *params],
-                )
-            ]
+            ids = first_column(
+                conn,
+                f"SELECT s.id FROM sessions s WHERE s.deleted_at IS NOT NULL AND "
+                f"s.deleted_at < ? AND {where} ORDER BY s.id",
+                [self._expired_before(), *params],
+            )
             self._purge(conn, ids, actor, "past the retention period")
         return ids
 
@@ -151,13 +150,11 @@ class LifecyclePart(StoreBase):
         if not code:
             raise InputError("Give the trainee's code (as 'sessions list' shows it) to erase their data.")
         with self._write() as conn:
-            ids = [
-                r[0]
-                for r in conn.execute(
-                    "SELECT s.id FROM sessions s JOIN trainees t ON t.id = s.trainee_id WHERE t.code = ? ORDER BY s.id",
-                    (code,),
-                )
-            ]
+            ids = first_column(
+                conn,
+                "SELECT s.id FROM sessions s JOIN trainees t ON t.id = s.trainee_id WHERE t.code = ? ORDER BY s.id",
+                (code,),
+            )
             runs = decisions = 0
             for start in range(0, len(ids), 500):
                 chunk = ids[start : start + 500]
@@ -169,12 +166,9 @@ class LifecyclePart(StoreBase):
                 ).fetchone()[0]
             self._hard_delete(conn, ids)
             conn.execute("DELETE FROM trainees WHERE code = ?", (code,))
-            tables = [
-                r[0]
-                for r in conn.execute(
-                    "SELECT DISTINCT fingerprint FROM training_participants WHERE participant = ?", (code,)
-                )
-            ]
+            tables = first_column(
+                conn, "SELECT DISTINCT fingerprint FROM training_participants WHERE participant = ?", (code,)
+            )
             rewritten = removed = 0
             for fingerprint in tables:
                 row = conn.execute(

@@ -21,7 +21,7 @@ from nnfb.schema import Schema, find_schema_file
 from nnfb.store.access import Actor, owner_of, session_filter
 from nnfb.store.accounts import AccountsPart
 from nnfb.store.audit import AuditPart
-from nnfb.store.connection import inserted_id
+from nnfb.store.connection import first_column, inserted_id
 from nnfb.store.decisions import DecisionsPart
 from nnfb.store.lifecycle import LifecyclePart
 from nnfb.store.models import ModelsPart, require_model
@@ -202,14 +202,12 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         before "N10")."""
         where, params = session_filter(actor)
         with self._connect() as conn:
-            codes = [
-                r[0]
-                for r in conn.execute(
-                    f"SELECT DISTINCT t.code FROM trainees t JOIN sessions s ON s.trainee_id = t.id "
-                    f"WHERE s.deleted_at IS NULL AND {where}",
-                    params,
-                )
-            ]
+            codes = first_column(
+                conn,
+                f"SELECT DISTINCT t.code FROM trainees t JOIN sessions s ON s.trainee_id = t.id "
+                f"WHERE s.deleted_at IS NULL AND {where}",
+                params,
+            )
         return sorted(codes, key=natural_key)
 
     def get_session(self, session_id: int, *, actor: Actor | None = None) -> StoredSession:

@@ -22,6 +22,7 @@ from nnfb.errors import InputError
 from nnfb.schema import Schema
 from nnfb.store.access import Actor, as_seen_by, owned_filter, owner_of
 from nnfb.store.base import StoreBase
+from nnfb.store.connection import first_column
 from nnfb.store.records import StoredTrainingTable
 from nnfb.text import quote
 
@@ -86,9 +87,10 @@ def select_tables(
     out = []
     for r in rows:
         participants = tuple(
-            p
-            for (p,) in conn.execute(
-                "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant", (r[0],)
+            first_column(
+                conn,
+                "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant",
+                (r[0],),
             )
         )
         owner, created_at = as_seen_by(conn, actor, "table", r[0], r[2], r[3])
