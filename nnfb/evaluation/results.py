@@ -200,6 +200,7 @@ __all__ = [
     "RESULTS_FORMAT",
     "RESULTS_FORMAT_VERSION",
     "FoldResult",
+    "FoldSplit",
     "MethodScores",
     "ProtocolResult",
     "load_results",
