@@ -73,6 +73,36 @@ class Change:
         return cls(str(record["feature"]), float(record["from"]), float(record["to"]), str(record.get("unit", "")))
 
 
+class DecisionFields:
+    """What the two records of an educator's decision on a stroke's suggestion share: the report's
+    :class:`~nnfb.report.inputs.StrokeDecision` and the session library's :class:`~nnfb.store.Decision` both say
+    whose advice the stroke ends up with (:attr:`suggested_by`) and write these fields, in this order, between
+    their own first and last keys (:meth:`decision_fields`)."""
+
+    stroke: str | None
+    action: str
+    method: str | None
+    changes: tuple[Any, ...]  # each with to_dict(): the report's Change, the library's EditedChange
+    note: str | None
+    educator: str | None
+
+    @property
+    def suggested_by(self) -> str | None:
+        """Whose advice the stroke ends up with: ``"educator"`` for an edit, else the method's name."""
+        return "educator" if self.action == "edit" else self.method
+
+    def decision_fields(self) -> dict[str, Any]:
+        return {
+            "stroke": self.stroke,
+            "action": self.action,
+            "suggested_by": self.suggested_by,
+            "method": self.method,
+            "changes": [c.to_dict() for c in self.changes],
+            "note": self.note,
+            "educator": self.educator,
+        }
+
+
 @dataclass(frozen=True)
 class Driver:
     """How much one metric makes the stroke novice-like: ``effect`` = the confidence gained by moving it alone
@@ -172,6 +202,18 @@ class FeedbackResult:
         """The suggestion (or the unchanged stroke, if it needs none) is expert-like on the method's own model."""
         return reaches_expert(self.p_expert_after)
 
+    def outcome_columns(self) -> dict[str, Any]:
+        """What the stroke's suggestion achieved, as flat columns, in the order both flat tables write them: the
+        run's (:meth:`FeedbackRun.to_frame`) and the report's CSV (:func:`nnfb.report.tabular.report_to_frame`)."""
+        return {
+            "predicted_novice": self.predicted_novice,
+            "p_expert_before": self.p_expert_before,
+            "p_expert_after": self.p_expert_after,
+            "reached_expert": self.reached_expert,
+            "outcome": self.outcome,
+            "n_changes": len(self.changes),
+        }
+
     def to_dict(self) -> dict[str, Any]:
         """The CLI's JSON record (``RECORD_KEYS`` first), plus session, row, model, optimal, outcome, consequences."""
         return {
@@ -257,12 +299,7 @@ class FeedbackRun:
                     "participant": r.participant,
                     "session": r.session,
                     "method": r.method,
-                    "predicted_novice": r.predicted_novice,
-                    "p_expert_before": r.p_expert_before,
-                    "p_expert_after": r.p_expert_after,
-                    "reached_expert": r.reached_expert,
-                    "outcome": r.outcome,
-                    "n_changes": len(r.changes),
+                    **r.outcome_columns(),
                     "changed_features": ";".join(r.changed_features),
                     "message": r.message,
                     "seconds": r.seconds,
