@@ -13,7 +13,7 @@ import pytest
 
 import nnfb.accounts
 from nnfb import Actor, InputError, SessionStore
-from tests.browser.dashboard import ROOT, browser_api, new_page, running, settle
+from tests.browser.dashboard import ROOT, browser_api, new_page, running, settle, until
 from tests.conftest import CHEAP_SCRYPT
 
 PASSWORD = "correct horse battery"
@@ -151,7 +151,8 @@ def test_a_sign_in_survives_a_reload_and_signing_out_ends_it(server, browser):
     url, store = server
     expect = sync_api.expect
     page = signed_in(browser, url, "bob")
-    cookie = next(c for c in page.context.cookies() if c["name"] == "nnfb_login")
+    cookie = until(page, lambda: next((c for c in page.context.cookies() if c["name"] == "nnfb_login"), None), 30_000)
+    assert cookie, "signing in sets the nnfb_login cookie"  # a moment after the run that signs in
     assert cookie["sameSite"] == "Strict" and not cookie["httpOnly"]  # set by a script: see README
     assert store.actor_for_token(cookie["value"]) == Actor("bob")
     page.reload()

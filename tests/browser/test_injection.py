@@ -125,8 +125,10 @@ def test_hostile_ids_are_text_on_every_page_and_fetch_nothing(server, browser):
             if title == "Sessions":  # the trainee's progress, from its button
                 page.get_by_role("button", name="Progress of", exact=False).click()
                 settle(page, RUN_TIMEOUT)
+                # the button's run switches page, and on a busy machine the switch can follow a quiet moment
+                expect(page.get_by_role("heading", name="Progress")).to_have_count(1)
+                settle(page, RUN_TIMEOUT)
                 seen["Progress of the trainee"] = injected(page)
-                assert page.get_by_role("heading", name="Progress").count() == 1
         texts = page.locator("body").inner_text()
     finally:
         page.context.close()
