@@ -145,6 +145,22 @@ def fast_hashing(monkeypatch):
 
 
 @pytest.fixture(scope="session")
+def browser():
+    """One headless Chromium for every test of this worker that needs one (the browser walks, the report's print
+    checks), started on first use; each test opens contexts of its own. Skips where Chromium or Playwright is
+    missing."""
+    from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS
+
+    if not CHROMIUM.exists():
+        pytest.skip(f"Chromium is not installed at {CHROMIUM} (sudo apt-get install -y chromium)")
+    sync_api = pytest.importorskip("playwright.sync_api", reason="the playwright Python package is not installed")
+    with sync_api.sync_playwright() as playwright:
+        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
+        yield chromium
+        chromium.close()
+
+
+@pytest.fixture(scope="session")
 def small_table() -> StrokeTable:
     return make_table()
 

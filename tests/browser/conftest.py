@@ -1,5 +1,5 @@
-"""What the browser tests share: one Chromium per worker, the screenshot folder, and the dashboard's environment
-(its models pre-trained, a library of its own).
+"""What the browser tests share: the screenshot folder and the dashboard's environment (its models pre-trained, a
+library of its own); the one Chromium of each worker is ``tests/conftest.py``'s ``browser``.
 
 Runs wherever Debian's Chromium is at /usr/bin/chromium (CI installs it); each module skips, with the reason,
 elsewhere (:func:`tests.browser.dashboard.browser_api`).
@@ -13,18 +13,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.browser.dashboard import CHROMIUM, CHROMIUM_ARGS, ROOT, SHOTS_ENV, TRAIN_ROWS
+from tests.browser.dashboard import ROOT, SHOTS_ENV, TRAIN_ROWS
 from tests.conftest import sample_model_cache
-
-
-@pytest.fixture(scope="session")
-def browser():
-    from playwright.sync_api import sync_playwright
-
-    with sync_playwright() as playwright:
-        chromium = playwright.chromium.launch(executable_path=str(CHROMIUM), args=CHROMIUM_ARGS)
-        yield chromium
-        chromium.close()
 
 
 @pytest.fixture(scope="session")

@@ -8,7 +8,6 @@ from __future__ import annotations
 import base64
 import hashlib
 import re
-import shutil
 from collections import Counter
 from html.parser import HTMLParser
 from importlib import resources
@@ -286,16 +285,11 @@ def test_render_report_dispatches(report):
 
 # -- a real browser ---------------------------------------------------------------------------------------------
 @pytest.mark.browser
-def test_report_renders_in_chromium_without_csp_errors(html_text, tmp_path):
-    sync_api = pytest.importorskip("playwright.sync_api")
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        pytest.skip("no Chromium on this machine")
+def test_report_renders_in_chromium_without_csp_errors(html_text, tmp_path, browser):
     path = tmp_path / "report.html"  # pytest's temporary folder: the test writes nothing into the repository
     path.write_text(html_text, encoding="utf-8")
-    with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=["--no-sandbox"])
-        page = browser.new_page()
+    page = browser.new_page()  # a context of its own, closed with the page
+    try:
         problems: list[str] = []
         requests: list[str] = []
         page.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
@@ -306,7 +300,8 @@ def test_report_renders_in_chromium_without_csp_errors(html_text, tmp_path):
         assert page.eval_on_selector_all(".js-plotly-plot", "els => els.length") == 2
         page.emulate_media(media="print")
         pdf = page.pdf(format="A4")
-        browser.close()
+    finally:
+        page.close()
     assert problems == []
     assert [u for u in requests if not u.startswith("file://")] == []
     assert pdf.startswith(b"%PDF")
@@ -340,22 +335,17 @@ def crowded(small_bundle, session, run, small_table):
 
 
 @pytest.mark.browser
-def test_debrief_prints_on_one_page_and_first_in_the_report(crowded, tmp_path):
+def test_debrief_prints_on_one_page_and_first_in_the_report(crowded, tmp_path, browser):
     """Chromium's print: the debrief alone is one A4 page and one Letter page; in the report and alone nothing of it
     is cut off (its print box holds all of it), and a note typed into the page is printed whole."""
-    sync_api = pytest.importorskip("playwright.sync_api")
-    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
-    if chromium is None:
-        pytest.skip("no Chromium on this machine")
     (tmp_path / "debrief.html").write_text(report_to_debrief_html(crowded), encoding="utf-8")
     (tmp_path / "report.html").write_text(report_to_html(crowded), encoding="utf-8")
     fits = (
         "() => [...document.querySelectorAll('.debrief, .debrief .note-box, .debrief textarea')]"
         ".map(e => e.scrollHeight <= e.clientHeight)"
     )
-    with sync_api.sync_playwright() as p:
-        browser = p.chromium.launch(executable_path=chromium, args=["--headless", "--no-sandbox", "--disable-gpu"])
-        page = browser.new_page(viewport={"width": 703, "height": 1000})  # 186 mm: the width A4 and Letter leave
+    page = browser.new_page(viewport={"width": 703, "height": 1000})  # 186 mm: the width A4 and Letter leave
+    try:
         page.goto((tmp_path / "debrief.html").as_uri())
         page.emulate_media(media="print")
         pages = {fmt: _pages(page.pdf(format=fmt)) for fmt in ("A4", "Letter")}
@@ -368,6 +358,7 @@ def test_debrief_prints_on_one_page_and_first_in_the_report(crowded, tmp_path):
         assert page.evaluate(fits) == [True, True, True]
         top = page.evaluate("() => document.querySelector('.debrief').getBoundingClientRect().top")
         whole = _pages(page.pdf(format="A4"))
-        browser.close()
+    finally:
+        page.close()
     assert pages == {"A4": 1, "Letter": 1} and typed == 1
     assert top < 5 and whole > 2
