@@ -58,12 +58,13 @@ def sessions_page(page) -> None:
     sync_api.expect(page.get_by_role("heading", name="Sessions", exact=True)).to_be_visible(timeout=60_000)
 
 
-def stored_count(page) -> str:
+def stored_count(page):
+    """The "Stored sessions" metric's value (a locator: ``expect(...).to_have_text`` waits for the run that
+    changes it, which on a busy machine can come a moment after ``settle``)."""
     return (
         page.locator('[data-testid="stMetric"]')
         .filter(has_text="Stored sessions")
         .locator('[data-testid="stMetricValue"]')
-        .inner_text()
     )
 
 
@@ -94,7 +95,7 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     a.get_by_role("button", name="Import the sample sessions").click()
     settle(a)
     expect(a.get_by_text(f"Imported {len(SAMPLES)} new session(s)")).to_be_visible()
-    assert stored_count(a) == str(len(SAMPLES))
+    expect(stored_count(a)).to_have_text(str(len(SAMPLES)))
     alice = [s.id for s in store.list_sessions(actor=Actor("alice"))]
     assert len(alice) == len(SAMPLES)
 
@@ -115,19 +116,19 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     a.locator('[data-testid="stSidebarNav"]').get_by_text("Overview", exact=True).click()  # a new run of A's
     settle(a)
     sessions_page(a)
-    assert stored_count(a) == str(len(SAMPLES))  # A still sees only A's
+    expect(stored_count(a)).to_have_text(str(len(SAMPLES)))  # A still sees only A's
 
     root = signed_in(browser, url, "root")
     expect(root.locator('[data-testid="stSidebar"]').get_by_text("Signed in: root (administrator)")).to_be_visible()
     sessions_page(root)
-    assert stored_count(root) == str(2 * len(SAMPLES))
+    expect(stored_count(root)).to_have_text(str(2 * len(SAMPLES)))
 
     # A deletes one of A's sessions: gone for A, recorded with who, restorable.
     a.get_by_role("button", name="Delete…").click()
     settle(a)
     a.get_by_role("button", name="Yes, delete it").click()
     settle(a)
-    assert stored_count(a) == str(len(SAMPLES) - 1)
+    expect(stored_count(a)).to_have_text(str(len(SAMPLES) - 1))
     (deleted,) = store.deleted_sessions()
     assert deleted.deleted_by == "alice" and deleted.id in alice
     entry = store.audit_log(action="delete")[0]
@@ -135,7 +136,7 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     a.get_by_text(re.compile(r"Recently deleted \(1\)")).click()
     a.get_by_role("button", name="Restore it").click()
     settle(a)
-    assert stored_count(a) == str(len(SAMPLES))
+    expect(stored_count(a)).to_have_text(str(len(SAMPLES)))
     assert store.audit_log(action="restore")[0].educator == "alice"
 
     # Signing out leaves nothing of A's on screen: the next visitor of that browser sees the sign-in screen.
