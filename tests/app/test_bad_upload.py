@@ -142,18 +142,25 @@ def test_loader_limit_behind_the_upload(session_app, monkeypatch):
     assert _state(at)["caption"] == before["caption"]
 
 
-def test_streamlit_upload_limit_is_configured_and_read():
+def _server_option(name: str) -> tuple[object, str]:
+    """``server.<name>`` as the dashboard's .streamlit/config.toml sets it, and as Streamlit reads it (printed)."""
     config = tomllib.loads((ROOT / ".streamlit" / "config.toml").read_text(encoding="utf-8"))
-    limit_mb = config["server"]["maxUploadSize"]
+    code = f"import streamlit.config as c; print(c.get_option('server.{name}'))"
+    read = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
+    assert read.returncode == 0, read.stderr
+    return config["server"][name], read.stdout.strip()
+
+
+def test_streamlit_upload_limit_is_configured_and_read():
+    limit_mb, read = _server_option("maxUploadSize")
     assert isinstance(limit_mb, int) and 1 <= limit_mb <= nnfb.limits.DEFAULT_MAX_BYTES // 2**20
-    read = subprocess.run(
-        [sys.executable, "-c", "import streamlit.config as c; print(c.get_option('server.maxUploadSize'))"],
-        cwd=ROOT,
-        capture_output=True,
-        text=True,
-        timeout=60,
-    )
-    assert read.stdout.strip() == str(limit_mb), read.stderr
+    assert read == str(limit_mb)
+
+
+def test_the_dashboard_watches_no_files():
+    """A file watcher would walk the virtual environment inside the checkout at every start (BENCHMARKS.md,
+    Dashboard): the dashboard's configuration turns it off, and Streamlit reads it so."""
+    assert _server_option("fileWatcherType") == ("none", "none")
 
 
 def test_hostile_pickle_upload_is_never_unpickled(session_app):
