@@ -10,8 +10,6 @@ which AppTest bypasses) backed by the loader's own ``max_bytes`` limit, tested h
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 import tomllib
 
 import pytest
@@ -20,6 +18,7 @@ from streamlit.testing.v1 import AppTest
 import nnfb.limits
 from tests.app.apptest import ROOT, open_app, unescaped
 from tests.nnfb.bad_inputs import BY_ID, CATALOGUE, PICKLE_MARKER, SCHEMAS, session_frame, to_csv
+from tests.processes import fresh_python
 
 SESSIONS = [c for c in CATALOGUE if c.role == "session"]
 TRAINING = [c for c in CATALOGUE if c.role == "training"]
@@ -145,10 +144,9 @@ def test_loader_limit_behind_the_upload(session_app, monkeypatch):
 def _server_option(name: str) -> tuple[object, str]:
     """``server.<name>`` as the dashboard's .streamlit/config.toml sets it, and as Streamlit reads it (printed)."""
     config = tomllib.loads((ROOT / ".streamlit" / "config.toml").read_text(encoding="utf-8"))
-    code = f"import streamlit.config as c; print(c.get_option('server.{name}'))"
-    read = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert read.returncode == 0, read.stderr
-    return config["server"][name], read.stdout.strip()
+    return config["server"][name], fresh_python(
+        f"import streamlit.config as c; print(c.get_option('server.{name}'))", ROOT
+    )
 
 
 def test_streamlit_upload_limit_is_configured_and_read():
