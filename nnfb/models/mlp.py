@@ -63,7 +63,6 @@ class ExpertNetwork(NetworkParams):
         generator = torch.Generator().manual_seed(int(rng.integers(2**31)))
         module = build_module(X.shape[1], self.hidden_size, generator)
         optimiser = Adam(module.parameters(), lr=self.learning_rate, weight_decay=self.weight_decay)
-        loss_fn = nn.CrossEntropyLoss()
         X_train, y_train = torch.from_numpy(X[train_idx]), torch.from_numpy(y[train_idx])
         X_val, y_val = torch.from_numpy(X[val_idx]), torch.from_numpy(y[val_idx])
         best_loss, best_state, stale = np.inf, copy.deepcopy(module.state_dict()), 0
@@ -78,7 +77,7 @@ class ExpertNetwork(NetworkParams):
                 continue
             module.eval()
             with torch.no_grad():
-                val_loss = float(loss_fn(module(X_val), y_val))
+                val_loss = float(nn.functional.cross_entropy(module(X_val), y_val))
             if val_loss < best_loss - 1e-5:
                 best_loss, best_state, stale = val_loss, copy.deepcopy(module.state_dict()), 0
                 self.best_epoch_ = self.n_epochs_
@@ -247,9 +246,10 @@ def build_module(n_features: int, hidden_size: int, generator: torch.Generator) 
 def weights_of(module: nn.Module) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """``W1, b1, W2, b2`` of a module built by :func:`build_module`, as float64 numpy arrays (a copy)."""
     first, second = _layers(module)
-    return tuple(  # type: ignore[return-value]
+    W1, b1, W2, b2 = (
         t.detach().numpy().astype(np.float64) for t in (first.weight, first.bias, second.weight, second.bias)
     )
+    return W1, b1, W2, b2
 
 
 def _layers(module: nn.Module) -> tuple[nn.Linear, nn.Linear]:
