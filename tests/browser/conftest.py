@@ -8,12 +8,12 @@ elsewhere (:func:`tests.browser.dashboard.browser_api`).
 from __future__ import annotations
 
 import os
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import pytest
 
-from tests.browser.dashboard import ROOT, SHOTS_ENV, TRAIN_ROWS
+from tests.browser.dashboard import ROOT, SHOTS_ENV, TRAIN_ROWS, running
 from tests.conftest import sample_model_cache
 
 
@@ -50,3 +50,12 @@ def app_env(tmp_path_factory) -> Callable[..., dict[str, str]]:
         return out
 
     return env
+
+
+@pytest.fixture(scope="module")
+def server(app_env, tmp_path_factory, request) -> Iterator[str]:
+    """The URL of a dashboard shared by a module's tests (files in a folder named after the module, no login); a
+    module that needs another set-up (accounts, a seeded library) declares its own ``server``."""
+    folder = tmp_path_factory.mktemp(request.module.__name__.rsplit(".", 1)[-1])
+    with running(app_env(folder), folder / "server.log") as url:
+        yield url

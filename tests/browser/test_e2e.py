@@ -46,13 +46,6 @@ pytestmark = pytest.mark.browser
 sync_api = browser_api()
 
 
-@pytest.fixture(scope="module")
-def server(app_env, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("e2e")
-    with running(app_env(folder), folder / "server.log") as url:
-        yield url
-
-
 def new_tab(browser, url: str, shots: Path):
     """A new browser session (its own cookies and Streamlit session) at 1280×800, collecting console errors."""
     tab = new_page(browser, viewport=VIEWPORT, accept_downloads=True)

@@ -11,20 +11,13 @@ from pathlib import Path
 import pytest
 
 from nnfb.trajectory import load_raw_log, log_to_strokes
-from tests.browser.dashboard import ROOT, browser_api, console_errors, new_page, running, settle, until
+from tests.browser.dashboard import ROOT, browser_api, console_errors, new_page, settle, until
 
 RAW_LOG = ROOT / "sample_data" / "raw" / "novice_N02_30hz.csv"
 FIRST_PAGE_TIMEOUT = 180_000  # ms: the first page (the sample models are loaded: see app_env)
 
 pytestmark = pytest.mark.browser
 sync_api = browser_api()
-
-
-@pytest.fixture(scope="module")
-def server(app_env, tmp_path_factory):
-    folder = tmp_path_factory.mktemp("raw")
-    with running(app_env(folder), folder / "server.log") as url:
-        yield url
 
 
 @pytest.fixture(scope="module")
