@@ -17,7 +17,15 @@ import numpy as np
 from nnfb.advice import confidence as confidence_of
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import Constraints, changed_mask
-from nnfb.results import NOVICE_THRESHOLD, Alternative, Change, Driver, FeedbackResult, reaches_expert
+from nnfb.results import (
+    HOLDS_BACK_LOG_ODDS,
+    NOVICE_THRESHOLD,
+    Alternative,
+    Change,
+    Driver,
+    FeedbackResult,
+    reaches_expert,
+)
 from nnfb.wording import (
     Phrase,
     Wording,
@@ -29,6 +37,12 @@ from nnfb.wording import (
     sentence,
     smaller_preferred_message,
 )
+
+
+def _logit(p: np.ndarray) -> np.ndarray:
+    """log(p / (1 − p)), finite: a forest's probability can be exactly 0 or 1."""
+    p = np.clip(p, 1e-15, 1 - 1e-15)
+    return np.log(p) - np.log1p(-p)
 
 
 class RecordWriter:
@@ -122,7 +136,9 @@ class RecordWriter:
         for j in range(m):
             moved[j, :, j] = median_scaled[j]
         p = self.model.expert_probability(moved.reshape(-1, m)).reshape(m, n)
-        effect = p - self.model.expert_probability(X_scaled)[None]
+        p0 = self.model.expert_probability(X_scaled)[None]
+        effect = p - p0
+        log_odds = _logit(p) - _logit(p0)
         derived = self.derived
         frozen = ~c.mutable & ~derived
         if c.frozen_derived is not None:
@@ -131,11 +147,20 @@ class RecordWriter:
         # Python numbers in one conversion each.
         orders = np.argsort(-effect, axis=0, kind="stable").T.tolist()
         effects, values = effect.T.tolist(), np.asarray(X_orig, dtype=np.float64).tolist()
+        log_odds_list = log_odds.T.tolist()
         medians, frozen_list, derived_list = median_orig.tolist(), frozen.tolist(), derived.tolist()
         names = self.names
         return [
             tuple(
-                Driver(names[j], effects[i][j], values[i][j], medians[j], frozen_list[j], derived_list[j])
+                Driver(
+                    names[j],
+                    effects[i][j],
+                    values[i][j],
+                    medians[j],
+                    frozen_list[j],
+                    derived_list[j],
+                    log_odds_list[i][j],
+                )
                 for j in order
             )
             for i, order in enumerate(orders)
@@ -179,6 +204,7 @@ class RecordWriter:
                 any_mutable,
                 alternatives_of,
                 orig_all[i],
+                drivers[i],
             )
             out.append(
                 FeedbackResult(
@@ -219,6 +245,7 @@ class RecordWriter:
         any_mutable,
         alternatives_of,
         orig_list,
+        drivers,
     ) -> tuple[str, str, tuple[Alternative, ...]]:
         """The record's outcome, its sentence and its alternatives."""
         if not searched:
@@ -226,7 +253,7 @@ class RecordWriter:
         alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list)
         if not changes:
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
-            return "no_change", message, alternatives
+            return "no_change", self._with_unchangeable_driver(message, drivers, any_mutable), alternatives
         advice = self._phrase(changes, consequences)
         outcome = (
             details["outcome"][i]
@@ -243,7 +270,15 @@ class RecordWriter:
         if details is not None and "one_more" in details and np.isfinite(details["one_more"][i]).all():
             one_more = self._target_text(details["one_more"][i], x_orig, x_scaled, with_from=False)
         message = not_reached_message(advice, p_before, p_after, self.constraints.max_changes, one_more, self.custom)
-        return "not_reached", message, alternatives
+        return "not_reached", self._with_unchangeable_driver(message, drivers, any_mutable), alternatives
+
+    def _with_unchangeable_driver(self, message: str, drivers: Sequence[Driver], any_mutable: bool) -> str:
+        """When no allowed change is enough and what holds the stroke back most is a metric the suggestions may
+        not change (frozen by the educator or the schema), say so: that is the real advice."""
+        top = max(drivers, key=lambda d: d.log_odds, default=None)
+        if not any_mutable or top is None or not top.frozen or not top.log_odds >= HOLDS_BACK_LOG_ODDS:
+            return message
+        return f"{message} {self.wording.unchangeable_driver(top.feature, top.value, top.expert_median)}"
 
     def _target_text(self, t_scaled, x_orig, x_scaled, *, with_from: bool = True) -> str:
         t_scaled = np.asarray(t_scaled, dtype=np.float64)
@@ -281,6 +316,6 @@ class RecordWriter:
             changes, consequences = self._changes_of(moved, orig_list, target)
             if not changes:
                 continue
-            text = sentence(self._phrase(changes, consequences)) + f" (confidence {confidence(p)})"
+            text = sentence(f"{self._phrase(changes, consequences)}; confidence then {confidence(p)}")
             out.append(Alternative(changes, p, text, consequences))
         return tuple(out)

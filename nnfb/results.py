@@ -6,6 +6,7 @@ to DataFrames, and never print or render themselves. The sentences are written b
 
 from __future__ import annotations
 
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
@@ -103,10 +104,21 @@ class DecisionFields:
         }
 
 
+# A metric whose move to the experts' median would raise the stroke's log-odds of being expert by less than this
+# (odds × e) is not named as what holds the stroke back.
+HOLDS_BACK_LOG_ODDS = 1.0
+
+
 @dataclass(frozen=True)
 class Driver:
     """How much one metric makes the stroke novice-like: ``effect`` = the confidence gained by moving it alone
-    to the experts' median (0 when it already is typical; large when it is what holds the stroke back)."""
+    to the experts' median (0 when it already is typical; large when it is what holds the stroke back).
+
+    ``log_odds`` is the same move on the model's log-odds scale. It ranks the metrics in the same order, but it
+    still tells them apart on a stroke far from expert, where no single metric moves the confidence itself off 0
+    (a stroke at 0.000002 that a frozen metric holds back: +0.002 in confidence, +6.7 in log-odds). NaN (None in
+    JSON) in records stored before it existed.
+    """
 
     feature: str
     effect: float
@@ -114,6 +126,7 @@ class Driver:
     expert_median: float
     frozen: bool = False  # the educator or the schema froze it: no suggestion may change it
     derived: bool = False  # a relation computes it from other metrics: it changes only through them
+    log_odds: float = float("nan")
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -123,6 +136,7 @@ class Driver:
             "expert_median": self.expert_median,
             "frozen": self.frozen,
             "derived": self.derived,
+            "log_odds": self.log_odds if math.isfinite(self.log_odds) else None,  # strict JSON has no NaN
         }
 
     @classmethod
@@ -134,6 +148,7 @@ class Driver:
             float(record.get("expert_median", float("nan"))),
             bool(record.get("frozen", False)),
             bool(record.get("derived", False)),
+            float(record.get("log_odds") if record.get("log_odds") is not None else float("nan")),
         )
 
 

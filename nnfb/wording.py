@@ -119,6 +119,13 @@ class Wording:
         """``0.45 s``: a value of ``name`` as the sentences write it."""
         return self._round(name).quantity(value)
 
+    def unchangeable_driver(self, name: str, value: float, expert_median: float) -> str:
+        """Said when the metric that holds a stroke back most is one the suggestions may not change."""
+        return (
+            f"What holds it back most is {self._label(name)} ({self.value(name, value)}; experts' median "
+            f"{self.value(name, expert_median)}), which the suggestions may not change."
+        )
+
     def expert_span(self, name: str, low: float, high: float) -> str:
         return self._round(name).span(low, high)
 

@@ -159,6 +159,7 @@ def drivers_frame(
     ``spreads`` from :func:`expert_spreads`), and whether a suggestion may change it."""
     spreads = spreads or {}
     rows = []
+    strongest = max((d.log_odds for d in result.drivers if d.log_odds > 0), default=math.nan)
     for driver in result.drivers:
         spec = bundle.schema[driver.feature]
         if spec.derived and driver.feature not in frozen:
@@ -171,13 +172,15 @@ def drivers_frame(
             {
                 "metric": column_title(spec),
                 "adds to confidence": driver.effect,
+                "holds it back": max(driver.log_odds, 0.0) / strongest if strongest > 0 else math.nan,
                 "this stroke": value_text(bundle, driver.feature, driver.value, spreads),
                 "experts' median": value_text(bundle, driver.feature, driver.expert_median, spreads),
                 "can it change?": status or "yes",
             }
         )
     return pd.DataFrame(
-        rows, columns=["metric", "adds to confidence", "this stroke", "experts' median", "can it change?"]
+        rows,
+        columns=["metric", "adds to confidence", "holds it back", "this stroke", "experts' median", "can it change?"],
     )
 
 
@@ -188,6 +191,15 @@ def drivers_columns() -> dict:
             format="%+.2f",
             help="How much the confidence that the stroke is expert-like would rise if this metric alone were moved "
             "to the experts' median (0–1 scale).",
+        ),
+        "holds it back": st.column_config.ProgressColumn(
+            "holds it back",
+            format="percent",
+            min_value=0.0,
+            max_value=1.0,
+            help="How strongly this metric holds the stroke back, against the metric that holds it back most "
+            "(100 %), on the model's log-odds scale. On a stroke far from expert no single metric moves the "
+            "confidence off 0, but this still says which one matters most.",
         ),
         "metric": st.column_config.TextColumn(width="medium"),
         "can it change?": st.column_config.TextColumn(width="medium"),

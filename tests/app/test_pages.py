@@ -150,14 +150,17 @@ def test_freezing_a_feature_removes_it_from_every_suggestion():
     at.toggle(key=f"tuning.frozen.{feature}").set_value(True).run()
     assert not at.exception
     table = method_table(at, "tuning.stroke")
-    assert not table["suggestion"].str.contains(label).any(), table["suggestion"].tolist()
+    # No sentence changes it (it may still be named as what holds a stroke back: "… which the suggestions may not
+    # change").
+    changes_it = rf"(?i)(?:increase|decrease) {label}"
+    assert not table["suggestion"].str.contains(changes_it).any(), table["suggestion"].tolist()
     assert any(unescaped(c.value).startswith("In use — frozen: " + label) for c in at.caption)
     # The setting is shared: the Session page's suggestions for every novice stroke leave it alone too.
     at.switch_page("pages/session.py").run()
     assert not at.exception
     suggestions = method_table(at, "session.table")["NNFB suggestion"]
     assert suggestions.str.len().gt(0).any()
-    assert not suggestions.str.contains(label).any()
+    assert not suggestions.str.contains(changes_it).any()
 
 
 def test_tuning_rejects_an_inverted_range_and_keeps_the_settings():

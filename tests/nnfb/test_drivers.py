@@ -1,0 +1,110 @@
+"""Why a stroke is novice (``drivers``): the log-odds measure next to the confidence one, and the sentence that
+names a metric the suggestions may not change when it is what holds the stroke back."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+
+import numpy as np
+import pytest
+
+from nnfb import FeedbackSettings, generate_feedback
+from nnfb.bundle import train_bundle
+from nnfb.data import validate_frame
+from nnfb.export import to_json
+from nnfb.results import HOLDS_BACK_LOG_ODDS, Driver, FeedbackResult
+from tests.conftest import make_table
+
+
+def _logit(p: float) -> float:
+    return math.log(p) - math.log1p(-p)
+
+
+def test_log_odds_rank_like_the_confidence_and_equal_the_move_to_the_experts_median(small_bundle, small_table):
+    run = generate_feedback(small_bundle, small_table, rows=range(200))
+    novices = [r for r in run.results if r.predicted_novice]
+    assert novices
+    X = small_table.X
+    names = list(small_bundle.feature_names)
+    for result in novices[:20]:
+        log_odds = [d.log_odds for d in result.drivers]
+        assert all(math.isfinite(v) for v in log_odds)
+        assert log_odds == sorted(log_odds, reverse=True)  # the records' order (by confidence) is the same
+        for driver in result.drivers:
+            assert np.sign(driver.log_odds) == np.sign(driver.effect) or abs(driver.effect) < 1e-12
+            # Brute force: the stroke with this one metric at the experts' median, rated by the bundle itself.
+            moved = X[result.row].copy()
+            moved[names.index(driver.feature)] = driver.expert_median
+            p_moved = float(small_bundle.expert_probability(moved[None])[0])
+            expected = _logit(p_moved) - _logit(result.p_expert_before)
+            assert driver.log_odds == pytest.approx(expected, rel=1e-4, abs=1e-4)
+
+
+def test_a_record_without_log_odds_reads_as_nan_and_writes_strict_json():
+    old = {"feature": "duration", "effect": 0.2, "value": 0.4, "expert_median": 0.3}
+    driver = Driver.from_dict(old)
+    assert math.isnan(driver.log_odds)
+    assert driver.to_dict()["log_odds"] is None
+    back = Driver.from_dict(json.loads(to_json(driver.to_dict())))  # strict JSON: no NaN token
+    assert math.isnan(back.log_odds) and back.to_dict() == driver.to_dict()
+    new = Driver("duration", 0.2, 0.4, 0.3, log_odds=1.5)
+    assert Driver.from_dict(json.loads(to_json(new.to_dict()))) == new
+
+
+@pytest.fixture(scope="module")
+def setting_held_back():
+    """A table where a simulator setting separates experts from novices (experts never use magnification 6) and
+    the six metrics overlap a lot: with the setting frozen, a novice stroke at 6 cannot be made expert-like."""
+    table = make_table(n=1600, seed=3)
+    frame = table.frame.copy()
+    rng = np.random.default_rng(3)
+    expert = (frame["label"] == "expert").to_numpy()
+    frame["magnification"] = np.where(expert, rng.choice([10, 16], len(frame)), rng.choice([6, 6, 10], len(frame)))
+    table = validate_frame(frame.astype({"magnification": float}), name="setting.csv", content_hash="setting-3")
+    bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
+    settings = FeedbackSettings.create(frozen=["magnification"])
+    return table, generate_feedback(bundle, table, settings=settings, rows=np.flatnonzero(~expert)[:300])
+
+
+def test_a_frozen_metric_that_holds_the_stroke_back_most_is_named_in_the_message(setting_held_back):
+    _, run = setting_held_back
+    named = 0
+    for result in run.results:
+        top = max(result.drivers, key=lambda d: d.log_odds, default=None)
+        says = "What holds it back most is magnification" in result.message
+        unchangeable = top is not None and top.feature == "magnification" and top.log_odds >= HOLDS_BACK_LOG_ODDS
+        if result.outcome in ("not_reached", "no_change") and unchangeable:
+            assert top.frozen
+            assert says, result.message
+            assert "which the suggestions may not change" in result.message
+            named += 1
+        else:
+            assert not says, result.message  # never said where a suggestion is enough, or something else holds back
+    assert named > 0  # the case happens on this table
+
+
+def test_the_named_driver_carries_the_strokes_value_and_the_experts_median(setting_held_back):
+    table, run = setting_held_back
+    result = next(r for r in run.results if "What holds it back most" in r.message)
+    top = max(result.drivers, key=lambda d: d.log_odds)
+    assert top.value == pytest.approx(table.frame["magnification"].iloc[result.row])
+    assert top.value == 6.0
+    assert re.search(r"magnification \(6(\.0*)?; experts' median (10|13|16)(\.0*)?\)", result.message), result.message
+
+
+def test_alternatives_read_as_one_sentence_with_the_confidence_after(setting_held_back):
+    _, run = setting_held_back
+    alternatives = [a for r in run.results for a in r.alternatives]
+    assert alternatives
+    for alternative in alternatives:
+        assert ". (" not in alternative.message and alternative.message.endswith(".")
+        assert f"confidence then {alternative.p_expert_after:.2f}." in alternative.message
+
+
+def test_records_round_trip_with_their_drivers(setting_held_back):
+    _, run = setting_held_back
+    for result in run.results[:10]:
+        back = FeedbackResult.from_dict(json.loads(to_json(result.to_dict())))
+        assert back.drivers == result.drivers
