@@ -24,7 +24,8 @@ argmax of f − λ·g has a non-increasing g).
 
 **Outcome.** ``reached``: the chosen target's H ≥ the novice threshold. ``smaller_preferred``: λ chose a change
 that does not reach although a larger allowed one does (that one is reported). ``not_reached``: no allowed change
-of at most C metrics reaches; the target is the best attempt (highest log H + β·typicality, independent of λ). ``no_change``: no allowed change raises
+of at most C metrics reaches; the target is the best attempt (highest log H + β·typicality) at λ = 0, and with
+λ > 0 the best step by the full score (the closest attempt is then reported as well). ``no_change``: no allowed change raises
 H at all.
 """
 
@@ -68,6 +69,9 @@ class Choice:
     reaching: np.ndarray  # (n, m) for smaller_preferred: the best allowed target that reaches; else NaN
     reaching_margin: np.ndarray  # (n,)
     alternatives: list[list[tuple[np.ndarray, float]]]  # per stroke: (target, margin) of other metric sets
+    # (n, m) for not_reached where λ chose a smaller step than the closest attempt: that attempt; else NaN
+    closest: np.ndarray | None = None
+    closest_margin: np.ndarray | None = None  # (n,)
 
 
 @dataclass(frozen=True, eq=False)
@@ -239,10 +243,12 @@ def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0
     # both non-increasing in λ: raising λ never makes a suggestion larger.
     switch = any_reaches & ((settings.lam == 0) | (pool.size[reach_best, rows] <= pool.size[best, rows]))
     best = np.where(switch, reach_best, best)
-    # Nothing reaches: the target is the best attempt — confidence and plausibility, whatever λ says (the edge of
-    # the range, where the network's confidence is highest, is rarely where experts are).
+    # Nothing reaches: at λ = 0 the target is the best attempt (confidence and plausibility: the edge of the range,
+    # where the network's confidence is highest, is rarely where experts are). With λ > 0 it is the best step by
+    # the same score as everywhere else — a preference for small changes applies to a stroke no single change
+    # fixes too (otherwise λ leaves every such stroke's advice as it is) — and the closest attempt is reported.
     closest = np.where(improves, pool.quality, -np.inf).argmax(axis=0)
-    pick = np.where(any_reaches, best, closest)
+    pick = np.where(any_reaches, best, closest if settings.lam == 0 else best)
     target = np.where(any_improves[:, None], pool.cands[pick, rows], x0)
     target_margin = np.where(any_improves, pool.margin[pick, rows], base_margin)
     outcome = np.where(
@@ -255,8 +261,15 @@ def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0
     smaller = outcome == "smaller_preferred"
     reaching[smaller] = pool.cands[reach_best[smaller], rows[smaller]]
     reaching_margin[smaller] = pool.margin[reach_best[smaller], rows[smaller]]
+    smaller_step = (outcome == "not_reached") & (pick != closest)
+    closest_target = np.full((n, m), np.nan)
+    closest_margin = np.full(n, np.nan)
+    closest_target[smaller_step] = pool.cands[closest[smaller_step], rows[smaller_step]]
+    closest_margin[smaller_step] = pool.margin[closest[smaller_step], rows[smaller_step]]
     alternatives = _alternatives(pool, score, improves, pick, any_improves)
-    return Choice(target, target_margin, outcome, reaching, reaching_margin, alternatives)
+    return Choice(
+        target, target_margin, outcome, reaching, reaching_margin, alternatives, closest_target, closest_margin
+    )
 
 
 def _alternatives(

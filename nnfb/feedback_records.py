@@ -269,7 +269,13 @@ class RecordWriter:
         one_more = None
         if details is not None and "one_more" in details and np.isfinite(details["one_more"][i]).all():
             one_more = self._target_text(details["one_more"][i], x_orig, x_scaled, with_from=False)
-        message = not_reached_message(advice, p_before, p_after, self.constraints.max_changes, one_more, self.custom)
+        closest = None
+        if details is not None and details.get("closest") is not None and np.isfinite(details["closest"][i]).all():
+            closest_text = self._target_text(details["closest"][i], x_orig, x_scaled, with_from=False)
+            closest = (closest_text, float(confidence_of(details["closest_margin"][i])))
+        message = not_reached_message(
+            advice, p_before, p_after, self.constraints.max_changes, one_more, self.custom, closest
+        )
         return "not_reached", self._with_unchangeable_driver(message, drivers, any_mutable), alternatives
 
     def _with_unchangeable_driver(self, message: str, drivers: Sequence[Driver], any_mutable: bool) -> str:

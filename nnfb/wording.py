@@ -212,15 +212,31 @@ def no_improvement_message(p_expert: float) -> str:
 
 
 def not_reached_message(
-    closest: str, p_before: float, p_after: float, max_changes: int, one_more: str | None, custom_range: bool
+    advice: str,
+    p_before: float,
+    p_after: float,
+    max_changes: int,
+    one_more: str | None,
+    custom_range: bool,
+    closest: tuple[str, float] | None = None,
 ) -> str:
-    """No allowed change reaches expert: say so, give the closest, and what one more change would do."""
+    """No allowed change reaches expert: say so, give the advice (the closest attempt, or — when the preference
+    for small changes chose a smaller step — that step and then the ``closest`` attempt with its confidence), and
+    what one more change would do."""
     count = "single change" if max_changes == 1 else f"change of up to {max_changes} metrics"
     where = "the allowed ranges" if custom_range else "the experts' range"
-    text = (
-        f"No {count} within {where} makes this stroke expert-like; the closest is to {closest} "
-        f"(confidence {confidence(p_before)} → {confidence(p_after)})."
-    )
+    if closest is None:
+        text = (
+            f"No {count} within {where} makes this stroke expert-like; the closest is to {advice} "
+            f"(confidence {confidence(p_before)} → {confidence(p_after)})."
+        )
+    else:
+        closest_text, p_closest = closest
+        text = (
+            f"No {count} within {where} makes this stroke expert-like; as the preference for small changes asks, "
+            f"a smaller step is to {advice} (confidence {confidence(p_before)} → {confidence(p_after)}); the "
+            f"closest is to {closest_text} (confidence {confidence(p_closest)})."
+        )
     if one_more:
         text += f" Changing {max_changes + 1} metrics would: {one_more}."
     return text

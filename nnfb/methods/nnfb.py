@@ -175,6 +175,8 @@ class NNFB(
             "reaching": choice.reaching,
             "reaching_margin": choice.reaching_margin,
             "one_more": one_more,
+            "closest": choice.closest,
+            "closest_margin": choice.closest_margin,
             "alternatives": choice.alternatives,
         }
         return choice.target, info

@@ -112,6 +112,40 @@ def test_smaller_preferred_only_when_lambda_chose_a_smaller_change():
     assert (large.reaching_margin[smaller] >= 0).all() and (large.margin[smaller] < 0).all()
 
 
+def hopeless_network(seed: int) -> Network:
+    """A network no single change convinces: its output bias keeps every margin far below 0."""
+    net = random_network(seed)
+    return Network(net.W1T.T, net.b1, net.w, net.c - 100.0)
+
+
+@settings(max_examples=20, deadline=None)
+@given(seed=st.integers(0, 10_000))
+def test_lambda_also_shrinks_the_step_of_a_stroke_no_change_fixes_and_the_closest_is_kept(seed):
+    net, prof = hopeless_network(seed), profile(seed)
+    x0, lower, upper = problem(seed, n=30)
+    at_zero = select(net, x0, lower, upper, np.ones(M, bool), 1, prof, AdviceSettings(lam=0.0, grid_size=9))
+    stuck = at_zero.outcome == "not_reached"
+    assert stuck.any() and not (at_zero.outcome == "reached").any()
+    assert np.isnan(at_zero.closest).all()  # at λ = 0 the suggestion is the closest attempt itself
+    previous = sizes(at_zero, x0, prof)
+    for lam in (0.1, 1.0, 10.0, 100.0):
+        choice = select(net, x0, lower, upper, np.ones(M, bool), 1, prof, AdviceSettings(lam=lam, grid_size=9))
+        np.testing.assert_array_equal(choice.outcome, at_zero.outcome)  # λ changes the step, not the verdict
+        current = sizes(choice, x0, prof)
+        assert (current <= previous + 1e-9).all()
+        previous = current
+        # Where λ chose a smaller step, the closest attempt is the λ = 0 suggestion, with its margin.
+        smaller = ~np.isnan(choice.closest).any(axis=1)
+        assert (smaller <= stuck).all()
+        np.testing.assert_allclose(choice.closest[smaller], at_zero.target[smaller])
+        np.testing.assert_allclose(choice.closest_margin[smaller], at_zero.margin[smaller])
+        if smaller.any():
+            np.testing.assert_allclose(net.margin(choice.closest[smaller]), choice.closest_margin[smaller], atol=1e-3)
+        assert np.isnan(choice.closest[~smaller]).all()
+        assert (current[smaller] < sizes(at_zero, x0, prof)[smaller]).all()
+    assert smaller.any()  # at λ = 100 some stroke gets a smaller step
+
+
 def test_nothing_allowed_means_no_change():
     net, prof = random_network(1), profile(1)
     x0, lower, upper = problem(1)

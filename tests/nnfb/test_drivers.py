@@ -10,9 +10,10 @@ import re
 import numpy as np
 import pytest
 
-from nnfb import FeedbackSettings, generate_feedback
+from nnfb import LAMBDA_GRID, FeedbackSettings, generate_feedback
 from nnfb.bundle import train_bundle
 from nnfb.data import validate_frame
+from nnfb.evaluation import advice_curve
 from nnfb.export import to_json
 from nnfb.results import HOLDS_BACK_LOG_ODDS, Driver, FeedbackResult
 from tests.conftest import make_table
@@ -54,9 +55,10 @@ def test_a_record_without_log_odds_reads_as_nan_and_writes_strict_json():
 
 
 @pytest.fixture(scope="module")
-def setting_held_back():
+def setting_model():
     """A table where a simulator setting separates experts from novices (experts never use magnification 6) and
-    the six metrics overlap a lot: with the setting frozen, a novice stroke at 6 cannot be made expert-like."""
+    the six metrics overlap a lot, and a network trained on it: with the setting frozen, a novice stroke at 6
+    cannot be made expert-like."""
     table = make_table(n=1600, seed=3)
     frame = table.frame.copy()
     rng = np.random.default_rng(3)
@@ -64,8 +66,15 @@ def setting_held_back():
     frame["magnification"] = np.where(expert, rng.choice([10, 16], len(frame)), rng.choice([6, 6, 10], len(frame)))
     table = validate_frame(frame.astype({"magnification": float}), name="setting.csv", content_hash="setting-3")
     bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
+    return table, bundle
+
+
+@pytest.fixture(scope="module")
+def setting_held_back(setting_model):
+    table, bundle = setting_model
+    novices = np.flatnonzero(table.frame["label"].to_numpy() == "novice")[:300]
     settings = FeedbackSettings.create(frozen=["magnification"])
-    return table, generate_feedback(bundle, table, settings=settings, rows=np.flatnonzero(~expert)[:300])
+    return table, generate_feedback(bundle, table, settings=settings, rows=novices)
 
 
 def test_a_frozen_metric_that_holds_the_stroke_back_most_is_named_in_the_message(setting_held_back):
@@ -108,3 +117,44 @@ def test_records_round_trip_with_their_drivers(setting_held_back):
     for result in run.results[:10]:
         back = FeedbackResult.from_dict(json.loads(to_json(result.to_dict())))
         assert back.drivers == result.drivers
+
+
+# -- λ on strokes no single change fixes -------------------------------------------------------------------------
+
+
+def _change_size(result, iqr: dict[str, float]) -> float:
+    return sum(abs(c.to_value - c.from_value) / iqr[c.feature] for c in result.changes)
+
+
+def test_a_larger_lambda_gives_a_smaller_step_to_a_stroke_no_change_fixes_and_says_which_is_closest(setting_model):
+    table, bundle = setting_model
+    frozen = FeedbackSettings.create(frozen=["magnification"])
+    rows = np.flatnonzero(table.frame["label"].to_numpy() == "novice")[:300]
+    runs = {
+        lam: generate_feedback(bundle, table, settings=frozen, rows=rows, method_params={"nnfb": {"lam": lam}})
+        for lam in (0.0, 3.0)
+    }
+    experts = table.frame[table.frame["label"] == "expert"]
+    iqr = {f: float(experts[f].quantile(0.75) - experts[f].quantile(0.25)) for f in bundle.feature_names}
+    smaller_steps = 0
+    for before, after in zip(runs[0.0].results, runs[3.0].results, strict=True):
+        if before.outcome != "not_reached":
+            continue
+        assert after.outcome == "not_reached"  # λ changes the step, never the verdict
+        assert _change_size(after, iqr) <= _change_size(before, iqr) + 1e-9
+        if "a smaller step is to" in after.message:
+            smaller_steps += 1
+            assert _change_size(after, iqr) < _change_size(before, iqr)
+            assert "as the preference for small changes asks" in after.message and "the closest is to" in after.message
+        else:
+            assert after.changes == before.changes
+    assert smaller_steps > 0
+    assert not any("a smaller step" in r.message for r in runs[0.0].results)
+
+
+def test_lambda_moves_the_median_change_3x_across_the_slider_on_a_table_where_half_cannot_be_fixed(setting_model):
+    table, bundle = setting_model
+    curve = advice_curve(bundle, table, FeedbackSettings.create(frozen=["magnification"]), lams=LAMBDA_GRID)
+    sizes = curve.set_index("lam")["median_change_iqr"]
+    assert sizes.is_monotonic_decreasing
+    assert sizes.iloc[0] >= 3 * sizes.iloc[-1], sizes.to_dict()
