@@ -52,6 +52,16 @@ RECORD_KEYS = (
 )
 
 
+def record_dict(record: Any, keys: tuple[str, ...]) -> dict[str, Any]:
+    """``record``'s attributes ``keys`` as a JSON-ready dict, in that order: a sequence of records (changes,
+    drivers, alternatives) becomes the list of their ``to_dict()``."""
+    out: dict[str, Any] = {}
+    for key in keys:
+        value = getattr(record, key)
+        out[key] = [v.to_dict() for v in value] if isinstance(value, (tuple, list)) else value
+    return out
+
+
 @dataclass(frozen=True)
 class Change:
     """One metric change in original units."""
@@ -151,13 +161,7 @@ class Alternative:
         return reaches_expert(self.p_expert_after)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "changes": [c.to_dict() for c in self.changes],
-            "p_expert_after": self.p_expert_after,
-            "reached_expert": self.reached_expert,
-            "message": self.message,
-            "consequences": [c.to_dict() for c in self.consequences],
-        }
+        return record_dict(self, ("changes", "p_expert_after", "reached_expert", "message", "consequences"))
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> Alternative:
@@ -216,26 +220,7 @@ class FeedbackResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The CLI's JSON record (``RECORD_KEYS`` first), plus session, row, model, optimal, outcome, consequences."""
-        return {
-            "stroke": self.stroke,
-            "participant": self.participant,
-            "method": self.method,
-            "predicted_novice": self.predicted_novice,
-            "p_expert_before": self.p_expert_before,
-            "p_expert_after": self.p_expert_after,
-            "changes": [c.to_dict() for c in self.changes],
-            "message": self.message,
-            "seconds": self.seconds,
-            "reached_expert": self.reached_expert,
-            "drivers": [d.to_dict() for d in self.drivers],
-            "alternatives": [a.to_dict() for a in self.alternatives],
-            "session": self.session,
-            "row": self.row,
-            "model": self.model,
-            "optimal": self.optimal,
-            "outcome": self.outcome,
-            "consequences": [c.to_dict() for c in self.consequences],
-        }
+        return record_dict(self, (*RECORD_KEYS, "session", "row", "model", "optimal", "outcome", "consequences"))
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> FeedbackResult:
