@@ -154,6 +154,14 @@ def first_column(conn: sqlite3.Connection, sql: str, params: Sequence[Any] = ())
     return [row[0] for row in conn.execute(sql, params)]
 
 
+def named_rows(conn: sqlite3.Connection, sql: str, params: Sequence[Any] = ()) -> list[dict[str, Any]]:
+    """Every row ``sql`` selects as a dict from column name to value, in its order: a record's fields, when the
+    query names each column after its field (``s.session_code AS session``)."""
+    cursor = conn.execute(sql, params)
+    names = [column[0] for column in cursor.description]
+    return [dict(zip(names, row, strict=True)) for row in cursor.fetchall()]
+
+
 def inserted_id(cursor: sqlite3.Cursor) -> int:
     """The row id the ``INSERT`` just run on ``cursor`` gave its new row."""
     if cursor.lastrowid is None:  # sqlite3 sets it after every INSERT; None would be a bug here

@@ -22,7 +22,7 @@ from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
 from nnfb.store.access import Actor, who
 from nnfb.store.base import StoreBase
-from nnfb.store.connection import inserted_id
+from nnfb.store.connection import inserted_id, named_rows
 from nnfb.store.records import Decision, EditedChange, StoredSession
 from nnfb.text import quote
 
@@ -30,7 +30,8 @@ ACTIONS = ("accept", "reject", "edit")
 MAX_NOTE = 4000
 _METHOD = re.compile(r"[a-z][a-z0-9_-]{0,31}")
 _COLUMNS = (
-    "d.id, d.session_id, d.position, st.stroke, d.method, d.action, d.changes_json, d.note, d.educator, d.created_at"
+    "d.id AS id, d.session_id AS session_id, d.position AS position, st.stroke AS stroke, d.method AS method, "
+    "d.action AS action, d.changes_json AS changes, d.note AS note, d.educator AS educator, d.created_at AS created_at"
 )
 
 
@@ -69,20 +70,10 @@ def _change(value: Any, session: StoredSession) -> EditedChange:
     return EditedChange(str(feature), *numbers)
 
 
-def _decision(row: Sequence[Any]) -> Decision:
-    changes = tuple(EditedChange(c["feature"], float(c["from"]), float(c["to"])) for c in json.loads(row[6] or "[]"))
-    return Decision(
-        id=row[0],
-        session_id=row[1],
-        position=row[2],
-        stroke=row[3],
-        method=row[4],
-        action=row[5],
-        changes=changes,
-        note=row[7],
-        educator=row[8],
-        created_at=row[9],
-    )
+def _decision(row: dict[str, Any]) -> Decision:
+    edited = json.loads(row["changes"] or "[]")
+    changes = tuple(EditedChange(c["feature"], float(c["from"]), float(c["to"])) for c in edited)
+    return Decision(**{**row, "changes": changes})
 
 
 def select_decisions(conn: sqlite3.Connection, session_id: int, history: bool) -> list[Decision]:
@@ -95,11 +86,12 @@ def select_decisions(conn: sqlite3.Connection, session_id: int, history: bool) -
         )
     )
     order = "d.id" if history else "d.position"
-    rows = conn.execute(
+    rows = named_rows(
+        conn,
         f"SELECT {_COLUMNS} FROM decisions d LEFT JOIN strokes st ON st.session_id = d.session_id "
         f"AND st.position = d.position WHERE d.session_id = ? {latest} ORDER BY {order}",
         (session_id,),
-    ).fetchall()
+    )
     return [_decision(r) for r in rows]
 
 

@@ -26,7 +26,7 @@ import pandas as pd
 from nnfb.data import EXPERT, LABEL_COLUMN, NOVICE, StrokeTable, validate_frame
 from nnfb.errors import InputError
 from nnfb.schema import Schema
-from nnfb.store.connection import inserted_id
+from nnfb.store.connection import inserted_id, named_rows
 from nnfb.store.records import StoredSession
 from nnfb.text import quote
 
@@ -197,40 +197,23 @@ def insert_strokes(conn: sqlite3.Connection, session_id: int, data: Rows, rows: 
 # -- reading --------------------------------------------------------------------------------------------------
 
 _SESSION_COLUMNS = (
-    "s.id, t.code, s.session_code, s.session_date, s.source_name, s.content_sha256, s.imported_at, s.n_strokes, "
-    "s.n_labelled, s.n_novice, (SELECT COUNT(*) FROM feedback_runs r WHERE r.session_id = s.id), s.features_json, "
-    "s.owner, s.fingerprint, s.model_hash, s.deleted_at, s.deleted_by"
+    "s.id AS id, t.code AS trainee, s.session_code AS session, s.session_date AS date, s.source_name AS source_name, "
+    "s.content_sha256 AS content_sha256, s.imported_at AS imported_at, s.n_strokes AS n_strokes, "
+    "s.n_labelled AS n_labelled, s.n_novice AS n_novice, "
+    "(SELECT COUNT(*) FROM feedback_runs r WHERE r.session_id = s.id) AS n_runs, s.features_json AS feature_names, "
+    "s.owner AS owner, s.fingerprint AS fingerprint, s.model_hash AS model_hash, s.deleted_at AS deleted_at, "
+    "s.deleted_by AS deleted_by"
 )
 
 
 def select_sessions(conn: sqlite3.Connection, where: str, params: Sequence[Any]) -> list[StoredSession]:
     """Sessions matching ``where`` (an SQL clause on ``sessions s`` and ``trainees t``, starting with WHERE)."""
-    rows = conn.execute(
+    rows = named_rows(
+        conn,
         f"SELECT {_SESSION_COLUMNS} FROM sessions s LEFT JOIN trainees t ON t.id = s.trainee_id {where} ORDER BY s.id",
         list(params),
-    ).fetchall()
-    return [
-        StoredSession(
-            id=r[0],
-            trainee=r[1],
-            session=r[2],
-            date=r[3],
-            source_name=r[4],
-            content_sha256=r[5],
-            imported_at=r[6],
-            n_strokes=r[7],
-            n_labelled=r[8],
-            n_novice=r[9],
-            n_runs=r[10],
-            feature_names=tuple(json.loads(r[11])),
-            owner=r[12],
-            fingerprint=r[13],
-            model_hash=r[14],
-            deleted_at=r[15],
-            deleted_by=r[16],
-        )
-        for r in rows
-    ]
+    )
+    return [StoredSession(**{**r, "feature_names": tuple(json.loads(r["feature_names"]))}) for r in rows]
 
 
 def read_table(conn: sqlite3.Connection, info: StoredSession) -> StrokeTable:
