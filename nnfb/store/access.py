@@ -17,11 +17,13 @@ tells one educator what another has stored.
 from __future__ import annotations
 
 import sqlite3
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
 from nnfb.accounts import check_role, check_username
 from nnfb.errors import InputError
+from nnfb.store.connection import named_rows
 
 
 class AccessDenied(InputError):
@@ -73,6 +75,10 @@ def session_filter(actor: Actor | None, alias: str = "s") -> tuple[str, list[Any
     return f"{alias}.owner = ?", [actor.username]
 
 
+# A stored model and a stored training table: (the table, its alias in queries, its key column).
+_OWNED = {"model": ("models", "m", "hash"), "table": ("training_tables", "t", "fingerprint")}
+
+
 def owned_filter(actor: Actor | None, alias: str, kind: str) -> tuple[str, list[Any]]:
     """SQL condition on a ``models`` or ``training_tables`` row ``alias``: owned by the actor, or stored by it
     (the same content stored by two educators is kept once, owned by the first; the second one's ``store_*``
@@ -80,7 +86,7 @@ def owned_filter(actor: Actor | None, alias: str, kind: str) -> tuple[str, list[
     if sees_all(actor):
         return "1 = 1", []
     assert actor is not None
-    key = "hash" if kind == "model" else "fingerprint"
+    key = _OWNED[kind][2]
     action = "store_model" if kind == "model" else "store_table"
     return (
         f"({alias}.owner = ? OR EXISTS (SELECT 1 FROM audit a WHERE a.action = '{action}' AND "
@@ -104,6 +110,26 @@ def as_seen_by(
         (action, f"{kind}:{key}", actor.username),
     ).fetchone()
     return actor.username, row[0] if row else None
+
+
+def select_owned(
+    conn: sqlite3.Connection, actor: Actor | None, kind: str, columns: str, where: str, params: Sequence[Any]
+) -> list[dict[str, Any]]:
+    """The stored models (``kind`` ``"model"``, queried as ``models m``) or training tables (``"table"``, as
+    ``training_tables t``) ``actor`` may use that match ``where`` (SQL starting with AND), newest first: the rows
+    of ``columns`` by name (:func:`named_rows`; they name the key, ``owner`` and ``created_at``), with the owner
+    and the time ``actor`` may see (:func:`as_seen_by`)."""
+    table, alias, key = _OWNED[kind]
+    access, access_params = owned_filter(actor, alias, kind)
+    rows = named_rows(
+        conn,
+        f"SELECT {columns} FROM {table} {alias} WHERE {access} {where} ORDER BY {alias}.created_at DESC, {alias}.{key}",
+        [*access_params, *params],
+    )
+    for row in rows:
+        owner, created_at = as_seen_by(conn, actor, kind, row[key], row["owner"], row["created_at"])
+        row.update(owner=owner, created_at=created_at or "")
+    return rows
 
 
 def require_admin(actor: Actor | None, what: str) -> None:

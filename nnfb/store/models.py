@@ -21,7 +21,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from nnfb.errors import BundleError, InputError
-from nnfb.store.access import Actor, as_seen_by, owned_filter, owner_of
+from nnfb.store.access import Actor, owner_of, select_owned
 from nnfb.store.base import StoreBase
 from nnfb.store.records import SessionModel, StoredModel
 from nnfb.store.tables import TablesPart, select_tables
@@ -97,35 +97,23 @@ def _load_bundle(files: dict[str, bytes], name: str) -> ModelBundle:
     return ModelBundle.from_files(files, where=name)
 
 
-_MODEL_COLUMNS = "m.hash, m.model_id, m.owner, m.created_at, m.training_fingerprint, m.metadata_json"
+_MODEL_COLUMNS = (
+    "m.hash AS hash, m.model_id AS model_id, m.owner AS owner, m.created_at AS created_at, "
+    "m.training_fingerprint AS training_fingerprint, m.metadata_json AS metadata"
+)
 
 
 def select_models(
     conn: sqlite3.Connection, actor: Actor | None, where: str = "", params: Sequence[Any] = ()
 ) -> list[StoredModel]:
     """Models ``actor`` may use matching ``where`` (SQL on ``models m``, starting with AND), newest first."""
-    access, access_params = owned_filter(actor, "m", "model")
-    rows = conn.execute(
-        f"SELECT {_MODEL_COLUMNS} FROM models m WHERE {access} {where} ORDER BY m.created_at DESC, m.hash",
-        [*access_params, *params],
-    ).fetchall()
     out = []
-    for r in rows:
+    for r in select_owned(conn, actor, "model", _MODEL_COLUMNS, where, params):
         files = conn.execute(
-            "SELECT name, sha256, length(content) FROM model_files WHERE model_hash = ? ORDER BY name", (r[0],)
+            "SELECT name, sha256, length(content) FROM model_files WHERE model_hash = ? ORDER BY name", (r["hash"],)
         ).fetchall()
-        owner, created_at = as_seen_by(conn, actor, "model", r[0], r[2], r[3])
-        out.append(
-            StoredModel(
-                hash=r[0],
-                model_id=r[1],
-                owner=owner,
-                created_at=created_at or "",
-                training_fingerprint=r[4],
-                files=tuple((n, h, int(b)) for n, h, b in files),
-                metadata=json.loads(r[5] or "{}"),
-            )
-        )
+        listing = tuple((n, h, int(b)) for n, h, b in files)
+        out.append(StoredModel(**{**r, "files": listing, "metadata": json.loads(r["metadata"] or "{}")}))
     return out
 
 

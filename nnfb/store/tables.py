@@ -20,7 +20,7 @@ from typing import Any
 from nnfb.data import ID_COLUMNS, LABEL_COLUMN, StrokeTable, load_strokes
 from nnfb.errors import InputError
 from nnfb.schema import Schema
-from nnfb.store.access import Actor, as_seen_by, owned_filter, owner_of
+from nnfb.store.access import Actor, owner_of, select_owned
 from nnfb.store.base import StoreBase
 from nnfb.store.connection import first_column
 from nnfb.store.records import StoredTrainingTable
@@ -28,7 +28,11 @@ from nnfb.text import quote
 
 # Level 3: the 60K-stroke sample table's 3.8 MB of CSV becomes 1.38 MB in 0.08 s (level 6: 1.25 MB in 0.27 s).
 ZLIB_LEVEL = 3
-_TABLE_COLUMNS = "t.fingerprint, t.name, t.owner, t.created_at, t.n_strokes"
+_TABLE_COLUMNS = (
+    "t.fingerprint AS fingerprint, t.name AS name, t.owner AS owner, t.created_at AS created_at, "
+    "t.n_strokes AS n_strokes"
+)
+_PARTICIPANTS = "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant"
 
 
 def table_csv(table: StrokeTable) -> bytes:
@@ -78,33 +82,10 @@ def select_tables(
     conn: sqlite3.Connection, actor: Actor | None, where: str = "", params: Sequence[Any] = ()
 ) -> list[StoredTrainingTable]:
     """Training tables ``actor`` may use matching ``where`` (SQL on ``training_tables t``, starting with AND)."""
-    access, access_params = owned_filter(actor, "t", "table")
-    rows = conn.execute(
-        f"SELECT {_TABLE_COLUMNS} FROM training_tables t WHERE {access} {where} "
-        "ORDER BY t.created_at DESC, t.fingerprint",
-        [*access_params, *params],
-    ).fetchall()
-    out = []
-    for r in rows:
-        participants = tuple(
-            first_column(
-                conn,
-                "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant",
-                (r[0],),
-            )
-        )
-        owner, created_at = as_seen_by(conn, actor, "table", r[0], r[2], r[3])
-        out.append(
-            StoredTrainingTable(
-                fingerprint=r[0],
-                name=r[1],
-                owner=owner,
-                created_at=created_at or "",
-                n_strokes=r[4],
-                participants=participants,
-            )
-        )
-    return out
+    return [
+        StoredTrainingTable(**r, participants=tuple(first_column(conn, _PARTICIPANTS, (r["fingerprint"],))))
+        for r in select_owned(conn, actor, "table", _TABLE_COLUMNS, where, params)
+    ]
 
 
 class TablesPart(StoreBase):
