@@ -87,7 +87,7 @@ class DecisionFields:
     """What the two records of an educator's decision on a stroke's suggestion share: the report's
     :class:`~nnfb.report.inputs.StrokeDecision` and the session library's :class:`~nnfb.store.Decision` both say
     whose advice the stroke ends up with (:attr:`suggested_by`) and write these fields, in this order, between
-    their own first and last keys (:meth:`decision_fields`)."""
+    their own first and last keys (:meth:`decision_record`)."""
 
     stroke: str | None
     action: str
@@ -101,16 +101,12 @@ class DecisionFields:
         """Whose advice the stroke ends up with: ``"educator"`` for an edit, else the method's name."""
         return "educator" if self.action == "edit" else self.method
 
-    def decision_fields(self) -> dict[str, Any]:
-        return {
-            "stroke": self.stroke,
-            "action": self.action,
-            "suggested_by": self.suggested_by,
-            "method": self.method,
-            "changes": [c.to_dict() for c in self.changes],
-            "note": self.note,
-            "educator": self.educator,
-        }
+    def decision_record(self, first: tuple[str, ...], last: str) -> dict[str, Any]:
+        """The record's JSON form: its own ``first`` keys, the decision's fields, then its own ``last`` key (when
+        the decision was made)."""
+        return record_dict(
+            self, (*first, "stroke", "action", "suggested_by", "method", "changes", "note", "educator", last)
+        )
 
 
 @dataclass(frozen=True)

@@ -63,7 +63,7 @@ class StrokeDecision(DecisionFields):
                 raise InputError(f"Say which method's suggestion to {self.action} (method='nnfb', for instance).")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"row": self.row, **self.decision_fields(), "decided_at": self.decided_at}
+        return self.decision_record(("row",), "decided_at")
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> StrokeDecision:

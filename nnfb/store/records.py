@@ -250,13 +250,7 @@ class Decision(DecisionFields):
     created_at: str
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "id": self.id,
-            "session_id": self.session_id,
-            "position": self.position,
-            **self.decision_fields(),
-            "created_at": self.created_at,
-        }
+        return self.decision_record(("id", "session_id", "position"), "created_at")
 
 
 @dataclass(frozen=True)

@@ -1,11 +1,14 @@
 """The JSON records of results: :func:`nnfb.results.record_dict` writes the keys asked for, in that order, and the
-records' ``to_dict`` keep the CLI's contract (``RECORD_KEYS`` first, then the rest, key for key)."""
+records' ``to_dict`` keep the CLI's contract (``RECORD_KEYS`` first, then the rest, key for key); the report's and the
+library's decision records write the fields they share in one order."""
 
 from __future__ import annotations
 
 import json
 
+from nnfb.report.inputs import StrokeDecision
 from nnfb.results import RECORD_KEYS, Alternative, Change, Driver, FeedbackResult, record_dict
+from nnfb.store.records import Decision, EditedChange
 
 CHANGES = (Change("drill_force", 0.2, 0.4, "N"), Change("speed", 3.0, 1.5))
 
@@ -81,3 +84,24 @@ def test_a_result_writes_the_cli_record_key_for_key() -> None:
     assert record == expected and list(record) == list(expected)  # the same keys, in the same order
     again = FeedbackResult.from_dict(json.loads(json.dumps(record)))
     assert again.to_dict() == record and again.alternatives == (alternative,)
+
+
+def test_both_decision_records_write_the_shared_fields_between_their_own_keys() -> None:
+    shared = ["stroke", "action", "suggested_by", "method", "changes", "note", "educator"]
+    stored = Decision(1, 2, 3, "s4", "nnfb", "edit", (EditedChange("speed", 3.0, 1.5),), "slower", "alice", "t0")
+    assert list(stored.to_dict()) == ["id", "session_id", "position", *shared, "created_at"]
+    assert stored.to_dict()["changes"] == [{"feature": "speed", "from": 3.0, "to": 1.5}]
+    assert stored.to_dict()["suggested_by"] == "educator" and stored.to_dict()["created_at"] == "t0"
+    reported = StrokeDecision(4, "reject", "sv", decided_at="t1", stroke="s5")
+    assert reported.to_dict() == {
+        "row": 4,
+        "stroke": "s5",
+        "action": "reject",
+        "suggested_by": "sv",
+        "method": "sv",
+        "changes": [],
+        "note": "",
+        "educator": None,
+        "decided_at": "t1",
+    }
+    assert list(reported.to_dict()) == ["row", *shared, "decided_at"]
