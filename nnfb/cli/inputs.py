@@ -17,7 +17,7 @@ import argparse
 import os
 import sys
 from collections.abc import Callable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -202,13 +202,9 @@ class FeedbackInputs:
     random_state: int
 
     def feedback_kwargs(self) -> dict[str, Any]:
-        """The keyword arguments of :func:`nnfb.feedback.generate_feedback` besides the bundle and the session."""
-        return {
-            "methods": self.methods,
-            "settings": self.settings,
-            "method_params": self.method_params,
-            "random_state": self.random_state,
-        }
+        """The keyword arguments of :func:`nnfb.feedback.generate_feedback` besides the bundle and the session: every
+        other field, by its name (methods, settings, method_params, random_state)."""
+        return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("bundle", "session")}
 
 
 def read_feedback_inputs(args: argparse.Namespace, outputs: Mapping[str, str | None] | None = None) -> FeedbackInputs:
