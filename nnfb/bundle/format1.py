@@ -30,18 +30,23 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.bundle.core import ModelBundle, default_advice
+from nnfb.bundle.core import ModelBundle
 from nnfb.bundle.kinds import checked_params
 from nnfb.bundle.storage import check_folder, list_plain_files, read_plain_file, where_label
 from nnfb.bundle.strict import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
-from nnfb.bundle.training import network_records, participant_groups, training_distribution, valid_bounds_from_data
-from nnfb.data import EXPERT, StrokeTable
+from nnfb.bundle.training import (
+    network_records,
+    participant_groups,
+    table_parts,
+    table_record,
+    valid_bounds_from_data,
+)
+from nnfb.data import StrokeTable
 from nnfb.errors import BundleError, InputError
 from nnfb.integrity import sha256_hex
 from nnfb.models import forest
 from nnfb.models.network import NetworkParams, TrainedNetwork, held_out_summary, validation_split
 from nnfb.models.npz import ArrayFileError, read_npz
-from nnfb.ranges import expert_quantile_table
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
 from nnfb.text import quote
@@ -225,11 +230,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
     new_training: dict[str, Any] = {
         "source": check.text(training["source"], "training.source", 1000),
         "data_sha256": training["data_sha256"],
-        "data_fingerprint": trained_on.fingerprint,
-        "n_strokes": len(trained_on),
-        "n_expert": int(np.count_nonzero(y == EXPERT)),
-        "n_novice": int(np.count_nonzero(y != EXPERT)),
-        "participants": sorted({str(p) for p in trained_on.column_or_none("participant") if p is not None}),
+        **table_record(trained_on),
         "random_state": check.integer(training["random_state"], "training.random_state", 0, 2**63 - 1),
         "subset": subset,
         "seconds": check.number(training["seconds"], "training.seconds", 0.0, 1e8),
@@ -248,9 +249,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         training=new_training,
         warnings=notes,
         version=__version__,
-        expert_quantiles=expert_quantile_table(trained_on.X[y == EXPERT]),
-        advice=default_advice(),
-        stroke_distribution=training_distribution(trained_on),
+        **table_parts(trained_on),
     )
 
 

@@ -117,11 +117,7 @@ def train_bundle(
     training: dict[str, Any] = {
         "source": table.name,
         "data_sha256": table.content_hash,
-        "data_fingerprint": table.fingerprint,
-        "n_strokes": len(table),
-        "n_expert": int(np.count_nonzero(table.labels == EXPERT)),
-        "n_novice": int(np.count_nonzero(table.labels != EXPERT)),
-        "participants": sorted({str(p) for p in table.column_or_none("participant") if p is not None}),
+        **table_record(table),
         "random_state": random_state,
         "subset": None if subset is None else {"rows": int(subset["rows"]), "seed": int(subset["seed"])},
         "seconds": round(time.perf_counter() - started, 3),
@@ -130,16 +126,28 @@ def train_bundle(
     }
     if "nn" in models:
         training.update(network_records(models["nn"]))
-    return ModelBundle(
-        schema,
-        scaler,
-        models,
-        training,
-        tuple(warnings),
-        expert_quantiles=expert_quantile_table(X[table.labels == EXPERT]),
-        advice=default_advice(),
-        stroke_distribution=training_distribution(table),
-    )
+    return ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
+
+
+def table_record(table: StrokeTable) -> dict[str, Any]:
+    """What a bundle's ``training`` record says of the table it was trained on (after its source and hash)."""
+    return {
+        "data_fingerprint": table.fingerprint,
+        "n_strokes": len(table),
+        "n_expert": int(np.count_nonzero(table.labels == EXPERT)),
+        "n_novice": int(np.count_nonzero(table.labels != EXPERT)),
+        "participants": sorted({str(p) for p in table.column_or_none("participant") if p is not None}),
+    }
+
+
+def table_parts(table: StrokeTable) -> dict[str, Any]:
+    """The parts of a bundle computed from its training table: the experts' quantile table, the default advice
+    policy and the distribution of its sessions (:func:`training_distribution`)."""
+    return {
+        "expert_quantiles": expert_quantile_table(table.X[table.labels == EXPERT]),
+        "advice": default_advice(),
+        "stroke_distribution": training_distribution(table),
+    }
 
 
 def training_distribution(table: StrokeTable) -> StrokeDistribution | None:
