@@ -53,6 +53,16 @@ RECORD_KEYS = (
 )
 
 
+def record_dict(record: Any, keys: tuple[str, ...]) -> dict[str, Any]:
+    """``record``'s attributes ``keys`` as a JSON-ready dict, in that order: a sequence of records (changes,
+    drivers, alternatives) becomes the list of their ``to_dict()``."""
+    out: dict[str, Any] = {}
+    for key in keys:
+        value = getattr(record, key)
+        out[key] = [v.to_dict() for v in value] if isinstance(value, (tuple, list)) else value
+    return out
+
+
 @dataclass(frozen=True)
 class Change:
     """One metric change in original units."""
@@ -78,7 +88,7 @@ class DecisionFields:
     """What the two records of an educator's decision on a stroke's suggestion share: the report's
     :class:`~nnfb.report.inputs.StrokeDecision` and the session library's :class:`~nnfb.store.Decision` both say
     whose advice the stroke ends up with (:attr:`suggested_by`) and write these fields, in this order, between
-    their own first and last keys (:meth:`decision_fields`)."""
+    their own first and last keys (:meth:`decision_record`)."""
 
     stroke: str | None
     action: str
@@ -92,16 +102,12 @@ class DecisionFields:
         """Whose advice the stroke ends up with: ``"educator"`` for an edit, else the method's name."""
         return "educator" if self.action == "edit" else self.method
 
-    def decision_fields(self) -> dict[str, Any]:
-        return {
-            "stroke": self.stroke,
-            "action": self.action,
-            "suggested_by": self.suggested_by,
-            "method": self.method,
-            "changes": [c.to_dict() for c in self.changes],
-            "note": self.note,
-            "educator": self.educator,
-        }
+    def decision_record(self, first: tuple[str, ...], last: str) -> dict[str, Any]:
+        """The record's JSON form: its own ``first`` keys, the decision's fields, then its own ``last`` key (when
+        the decision was made)."""
+        return record_dict(
+            self, (*first, "stroke", "action", "suggested_by", "method", "changes", "note", "educator", last)
+        )
 
 
 # A metric whose move to the experts' median would raise the stroke's log-odds of being expert by less than this
@@ -166,13 +172,7 @@ class Alternative:
         return reaches_expert(self.p_expert_after)
 
     def to_dict(self) -> dict[str, Any]:
-        return {
-            "changes": [c.to_dict() for c in self.changes],
-            "p_expert_after": self.p_expert_after,
-            "reached_expert": self.reached_expert,
-            "message": self.message,
-            "consequences": [c.to_dict() for c in self.consequences],
-        }
+        return record_dict(self, ("changes", "p_expert_after", "reached_expert", "message", "consequences"))
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> Alternative:
@@ -231,26 +231,7 @@ class FeedbackResult:
 
     def to_dict(self) -> dict[str, Any]:
         """The CLI's JSON record (``RECORD_KEYS`` first), plus session, row, model, optimal, outcome, consequences."""
-        return {
-            "stroke": self.stroke,
-            "participant": self.participant,
-            "method": self.method,
-            "predicted_novice": self.predicted_novice,
-            "p_expert_before": self.p_expert_before,
-            "p_expert_after": self.p_expert_after,
-            "changes": [c.to_dict() for c in self.changes],
-            "message": self.message,
-            "seconds": self.seconds,
-            "reached_expert": self.reached_expert,
-            "drivers": [d.to_dict() for d in self.drivers],
-            "alternatives": [a.to_dict() for a in self.alternatives],
-            "session": self.session,
-            "row": self.row,
-            "model": self.model,
-            "optimal": self.optimal,
-            "outcome": self.outcome,
-            "consequences": [c.to_dict() for c in self.consequences],
-        }
+        return record_dict(self, (*RECORD_KEYS, "session", "row", "model", "optimal", "outcome", "consequences"))
 
     @classmethod
     def from_dict(cls, record: Mapping[str, Any]) -> FeedbackResult:
