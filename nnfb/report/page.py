@@ -36,7 +36,7 @@ from nnfb.report.page_words import (
     range_source,
     wording_for,
 )
-from nnfb.results import NOVICE_THRESHOLD, Change, FeedbackResult
+from nnfb.results import HOLDS_BACK_LOG_ODDS, NOVICE_THRESHOLD, Change, FeedbackResult
 from nnfb.schema import FeatureSpec
 from nnfb.version import __version__
 from nnfb.wording import Wording
@@ -250,15 +250,19 @@ def _message(result: FeedbackResult | None) -> str:
 
 
 def _drivers(result: FeedbackResult, specs: Mapping[str, FeatureSpec], derived: frozenset[str]) -> str:
-    """``drill force +0.31, duration (frozen) +0.12``: the metrics that hold the stroke back most. A derived metric
-    (moved only through its inputs) is marked as such, not as frozen."""
+    """``drill force +0.31, duration (frozen) +0.12``: the metrics that hold the stroke back most, with the
+    confidence each would add alone. On a stroke far from expert no metric adds 0.01 alone; those that still move
+    its log-odds by ``HOLDS_BACK_LOG_ODDS`` are named without a number. A derived metric (moved only through its
+    inputs) is marked as such, not as frozen."""
     parts: list[str] = []
     for d in result.drivers:
-        if len(parts) == N_DRIVERS or not d.effect >= MIN_DRIVER_EFFECT:
+        if len(parts) == N_DRIVERS:
             break
+        if not (d.effect >= MIN_DRIVER_EFFECT or d.log_odds >= HOLDS_BACK_LOG_ODDS):
+            break  # ordered by confidence, which is the log-odds' order too: no later metric qualifies
         label = specs[d.feature].label if d.feature in specs else d.feature
         mark = " (derived)" if d.feature in derived else (" (frozen)" if d.frozen else "")
-        parts.append(f"{label}{mark} +{d.effect:.2f}")
+        parts.append(f"{label}{mark} +{d.effect:.2f}" if d.effect >= MIN_DRIVER_EFFECT else f"{label}{mark}")
     return ", ".join(parts) or "none stands out"
 
 

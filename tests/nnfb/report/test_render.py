@@ -9,6 +9,7 @@ import base64
 import hashlib
 import re
 from collections import Counter
+from dataclasses import replace
 from html.parser import HTMLParser
 from importlib import resources
 
@@ -25,6 +26,7 @@ from nnfb.report import (
     report_to_debrief_html,
     report_to_html,
 )
+from nnfb.results import Driver
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
 
 
@@ -295,7 +297,7 @@ def test_report_renders_in_chromium_without_csp_errors(html_text, tmp_path, brow
         page.on("console", lambda m: problems.append(m.text) if m.type in ("error", "warning") else None)
         page.on("pageerror", lambda e: problems.append(str(e)))
         page.on("request", lambda r: requests.append(r.url))
-        page.goto(path.as_uri())
+        page.goto(path.as_uri(), timeout=120_000)  # a loaded machine is slow to start the page
         page.wait_for_selector("#nnfb-ranges .main-svg", timeout=20_000)
         assert page.eval_on_selector_all(".js-plotly-plot", "els => els.length") == 2
         page.emulate_media(media="print")
@@ -346,14 +348,14 @@ def test_debrief_prints_on_one_page_and_first_in_the_report(crowded, tmp_path, b
     )
     page = browser.new_page(viewport={"width": 703, "height": 1000})  # 186 mm: the width A4 and Letter leave
     try:
-        page.goto((tmp_path / "debrief.html").as_uri())
+        page.goto((tmp_path / "debrief.html").as_uri(), timeout=120_000)
         page.emulate_media(media="print")
         pages = {fmt: _pages(page.pdf(format=fmt)) for fmt in ("A4", "Letter")}
         assert page.evaluate(fits) == [True, True, True]
         page.fill("textarea", "Typed by the educator. " * 40)
         assert page.evaluate(fits) == [True, True, True]
         typed = _pages(page.pdf(format="Letter"))
-        page.goto((tmp_path / "report.html").as_uri())
+        page.goto((tmp_path / "report.html").as_uri(), timeout=120_000)
         page.emulate_media(media="print")
         assert page.evaluate(fits) == [True, True, True]
         top = page.evaluate("() => document.querySelector('.debrief').getBoundingClientRect().top")
@@ -362,3 +364,23 @@ def test_debrief_prints_on_one_page_and_first_in_the_report(crowded, tmp_path, b
         page.close()
     assert pages == {"A4": 1, "Letter": 1} and typed == 1
     assert top < 5 and whole > 2
+
+
+def test_a_stroke_far_from_expert_still_names_what_holds_it_back(report):
+    """No metric adds 0.01 of confidence alone, but the log-odds still rank them: named, without a number."""
+    from nnfb.report.page import _drivers
+
+    result = next(r for r in report.results if r.method == "nnfb" and r.predicted_novice)
+    far = replace(
+        result,
+        drivers=(
+            Driver("magnification", 0.002, 6.0, 16.0, frozen=True, log_odds=6.7),
+            Driver("duration", 0.0001, 0.8, 0.35, log_odds=3.1),
+            Driver("drill_force", 0.00001, 0.3, 0.5, log_odds=0.4),
+        ),
+    )
+    assert _drivers(far, {}, frozenset()) == "magnification (frozen), duration"
+    weak = replace(far, drivers=(Driver("duration", 0.0001, 0.8, 0.35, log_odds=0.4),))
+    assert _drivers(weak, {}, frozenset()) == "none stands out"
+    stored = replace(far, drivers=(Driver("duration", 0.2, 0.8, 0.35),))  # a record stored before log_odds
+    assert _drivers(stored, {}, frozenset()) == "duration +0.20"
