@@ -1,9 +1,11 @@
 """``python -m nnfb``: the command line (a contract: see DESIGN §5 and the README).
 
-Each sub-command lives in its own module with ``add_parser(subparsers)`` and ``run(args) -> int``, and imports
-what it needs to run inside ``run``: a command pays only for its own imports (torch to train, plotly for a report,
-scipy for the ILP), and ``--help`` for none of them. :func:`main` imports the module of the command it was given
-and no other; the other commands appear in the top-level help by their one-line summary in :data:`COMMANDS`.
+Each sub-command lives in its own module with ``add_arguments(parser)``, ``run(args) -> int`` and, optionally, a
+``DESCRIPTION`` for its ``--help``; :func:`add_command` makes its parser (the summary from :data:`COMMANDS`) and
+sets ``run``. A module imports what it needs to run inside ``run``: a command pays only for its own imports (torch
+to train, plotly for a report, scipy for the ILP), and ``--help`` for none of them. :func:`main` imports the module
+of the command it was given and no other; the other commands appear in the top-level help by their one-line
+summary in :data:`COMMANDS`.
 
 Bad input exits with status 2 and one line on stderr; no traceback unless ``NNFB_DEBUG=1``.
 """
@@ -25,9 +27,9 @@ from nnfb.cli.outputs import silence_stdout, terminal_text
 from nnfb.errors import InputError, NNFBError
 from nnfb.version import __version__
 
-# Sub-command -> its one-line summary, in the order ``--help`` lists them; a command's add_parser uses this summary
-# as its help. Each lives in the module nnfb.cli.<name> (or the one MODULES names); one that does not exist (yet) is
-# left out.
+# Sub-command -> its one-line summary, in the order ``--help`` lists them; add_command gives it to the command's
+# parser as its help. Each lives in the module nnfb.cli.<name> (or the one MODULES names); one that does not exist
+# (yet) is left out.
 COMMANDS: dict[str, str] = {
     "train": "train the models on a labelled stroke table",
     "feedback": "generate feedback for every novice stroke of a session",
@@ -77,10 +79,19 @@ def build_parser(only: Sequence[str] | None = None) -> argparse.ArgumentParser:
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in available_commands():
         if only is None or name in only:
-            importlib.import_module(module_of(name)).add_parser(subparsers)
+            add_command(subparsers, name)
         else:
             subparsers.add_parser(name, help=COMMANDS[name], add_help=False)
     return parser
+
+
+def add_command(subparsers: argparse._SubParsersAction[_Parser], name: str) -> None:
+    """The parser of the command ``name``, from its module: the summary in :data:`COMMANDS` as its help, the
+    module's ``DESCRIPTION`` (if any), the options its ``add_arguments(parser)`` declares, and its ``run``."""
+    module = importlib.import_module(module_of(name))
+    parser = subparsers.add_parser(name, help=COMMANDS[name], description=getattr(module, "DESCRIPTION", None))
+    module.add_arguments(parser)
+    parser.set_defaults(run=module.run)
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -27,8 +27,7 @@ from nnfb.store import DB_ENV, Account, SessionStore, default_db_path
 from nnfb.text import quote
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("accounts", help="local accounts for the dashboard: add, list, remove, passwd, role")
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
     parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
@@ -59,17 +58,12 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     role.add_argument("role", choices=ROLES, metavar="ROLE", help="educator or admin")
     role.set_defaults(run=_role)
 
-    parser.set_defaults(run=_usage)
 
-
-def _usage(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """``accounts`` without an action (an action's parser sets ``args.run`` to that action instead)."""
     raise InputError(
         "python -m nnfb accounts needs an action: add, list, remove, passwd or role (see 'python -m nnfb accounts --help')."
     )
-
-
-def run(args: argparse.Namespace) -> int:
-    return int(args.run(args))
 
 
 def read_password(name: str) -> str:

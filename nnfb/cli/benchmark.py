@@ -14,7 +14,6 @@ import contextlib
 import sys
 from typing import TYPE_CHECKING, Any
 
-from nnfb.cli import COMMANDS
 from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, reading_progress, table_inputs
 from nnfb.cli.options import INPUT_FILE, LAMBDA, MAX_CHANGES, OUTPUT_FILE, SEED, Whole
 from nnfb.cli.outputs import check_outputs, write_output
@@ -31,8 +30,7 @@ JOBS = Whole(1, 256, special=((-1, "one per core"),))
 CHUNK_STROKES = Whole(1, 10_000_000)
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("benchmark", help=COMMANDS["benchmark"])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--data",
         required=True,
@@ -101,7 +99,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "--markdown", type=OUTPUT_FILE, metavar="TABLES.md", help="write the tables here instead of standard output"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,28 +1,26 @@
-"""``python -m nnfb convert-model OLD_DIR --data TRAIN.csv --out NEW_DIR``: a format-1 bundle to format 2."""
+"""``python -m nnfb convert-model OLD_DIR --data TRAIN.csv --out NEW_DIR``: a format-1 bundle to format 2.
+
+Read a format-1 model bundle, check it against the table it was trained on, compute what format 1 lacks (the
+experts' quantiles, the calibration and validation summary) and write a format-2 bundle signed with this
+installation's key. The old folder is left as it is.
+"""
 
 from __future__ import annotations
 
 import argparse
 from pathlib import Path
 
-from nnfb.cli import COMMANDS
 from nnfb.errors import InputError
 from nnfb.text import quote
 
+DESCRIPTION = __doc__.split("\n\n")[1]
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
-        "convert-model",
-        help=COMMANDS["convert-model"],
-        description="Read a format-1 model bundle, check it against the table it was trained on, compute what "
-        "format 1 lacks (the experts' quantiles, the calibration and validation summary) and write a format-2 "
-        "bundle signed with this installation's key. The old folder is left as it is.",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("old_dir", metavar="OLD_DIR", help="the format-1 bundle folder")
     parser.add_argument("--data", required=True, metavar="TRAIN.csv", help="the table the model was trained on")
     parser.add_argument("--schema", metavar="SCHEMA.json", help="feature schema of the table (default: next to it)")
     parser.add_argument("--out", required=True, metavar="NEW_DIR", help="a new folder for the converted bundle")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

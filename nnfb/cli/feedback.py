@@ -15,7 +15,7 @@ import argparse
 import sys
 from typing import TYPE_CHECKING, Any
 
-from nnfb.cli import COMMANDS, warn
+from nnfb.cli import warn
 from nnfb.cli.inputs import read_feedback_inputs
 from nnfb.cli.options import OUTPUT_FILE, add_method_options, add_session_source
 from nnfb.cli.outputs import output_writer
@@ -31,8 +31,7 @@ if TYPE_CHECKING:
 CHUNK_STROKES = 20_000
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("feedback", help=COMMANDS["feedback"])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_session_source(parser, "the strokes to give feedback on")
     add_method_options(parser)
     parser.add_argument("--format", choices=("json", "csv"), default="json")
@@ -40,7 +39,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     parser.add_argument(
         "--all-strokes", action="store_true", help="search on strokes the model already rates expert too"
     )
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

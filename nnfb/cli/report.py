@@ -14,7 +14,7 @@ import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from nnfb.cli import COMMANDS, warn
+from nnfb.cli import warn
 from nnfb.cli.inputs import check_small_file, read_feedback_inputs, reading_progress
 from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, Whole, add_method_options, add_session_source
 from nnfb.cli.outputs import write_output
@@ -28,8 +28,7 @@ if TYPE_CHECKING:
 CHUNK_SIZE = Whole(1, 1_000_000)
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("report", help=COMMANDS["report"])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_session_source(parser, "the session to report on")
     parser.add_argument(
         "--out",
@@ -93,7 +92,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         help=f"strokes per progress step, 1 to {CHUNK_SIZE.maximum:,} (default: the report's)",
     )
     parser.add_argument("--quiet", action="store_true", help="no progress bar")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

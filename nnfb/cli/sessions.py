@@ -26,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 
-from nnfb.cli import COMMANDS
 from nnfb.cli.options import INPUT_FILE
 from nnfb.cli.session_actions import (
     delete_session,
@@ -46,8 +45,7 @@ from nnfb.store import DB_ENV, default_db_path
 ACTIONS = ("import", "list", "show", "export", "delete", "restore", "purge", "erase-trainee", "audit", "decisions")
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("sessions", help=COMMANDS["sessions"])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
     parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
@@ -135,15 +133,9 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
     dec.add_argument("--out", metavar="FILE", help="write to this file instead of the terminal")
     dec.set_defaults(run=show_decisions)
 
-    parser.set_defaults(run=_usage)
 
-
-def _usage(args: argparse.Namespace) -> int:
+def run(args: argparse.Namespace) -> int:
+    """``sessions`` without an action (an action's parser sets ``args.run`` to that action instead)."""
     raise InputError(
         f"python -m nnfb sessions needs an action: {', '.join(ACTIONS)} (see 'python -m nnfb sessions --help')."
     )
-
-
-def run(args: argparse.Namespace) -> int:
-    """Dispatch to the chosen action (the parser sets ``args.run`` to it)."""
-    return int(args.run(args))

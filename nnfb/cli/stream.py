@@ -21,7 +21,7 @@ import sys
 from collections.abc import Iterator
 from typing import BinaryIO
 
-from nnfb.cli import COMMANDS, warn
+from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, get_bundle, load_bundle, model_kinds_for, nnfb_params, parse_settings
 from nnfb.cli.options import Real, add_constraint_options, add_model_source
 from nnfb.cli.outputs import silence_stdout, terminal_text
@@ -32,13 +32,13 @@ _READ_SIZE = 64 * 1024
 RATE = Real(0.0, 100_000.0, open_minimum=True)  # Hz
 
 
-def add_parser(subparsers) -> None:  # noqa: ANN001
-    parser = subparsers.add_parser(
-        "stream",
-        help=COMMANDS["stream"],
-        description="Read strokes as CSV lines on standard input (header first) and answer each with one JSON "
-        "line of feedback per method, as soon as it is computed. Malformed lines get an error line.",
-    )
+DESCRIPTION = (
+    "Read strokes as CSV lines on standard input (header first) and answer each with one JSON line of feedback per "
+    "method, as soon as it is computed. Malformed lines get an error line."
+)
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_model_source(parser)
     parser.add_argument("--method", default="nnfb", help="nnfb, rr, ri, sv, ilp, exhaustive, a comma list, or all")
     add_constraint_options(parser)
@@ -58,7 +58,6 @@ def add_parser(subparsers) -> None:  # noqa: ANN001
         metavar="HZ",
         help="with --raw: the simulator's sampling rate (required; it sets the segmentation windows)",
     )
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

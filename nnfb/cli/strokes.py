@@ -12,19 +12,18 @@ import os
 import tempfile
 from pathlib import Path
 
-from nnfb.cli import COMMANDS, warn
+from nnfb.cli import warn
 from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
 
+DESCRIPTION = (
+    "Segment the drill trajectory of a raw log into strokes (at pauses, drill on/off and abrupt changes of "
+    "direction) and write a stroke table: participant, session, stroke, time and the six metrics."
+)
 
-def add_parser(subparsers) -> None:
-    parser = subparsers.add_parser(
-        "strokes",
-        help=COMMANDS["strokes"],
-        description="Segment the drill trajectory of a raw log into strokes (at pauses, drill on/off and abrupt "
-        "changes of direction) and write a stroke table: participant, session, stroke, time and the six metrics.",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--log", required=True, metavar="RAW.csv", help="the raw log: time (s), x, y, z (mm), ...")
     parser.add_argument("--out", required=True, metavar="STROKES.csv", help="the stroke table to write")
     parser.add_argument(
@@ -34,7 +33,6 @@ def add_parser(subparsers) -> None:
         metavar="HZ",
         help="sampling rate (default: from the log's median sample interval)",
     )
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,7 +10,7 @@ import argparse
 import sys
 from typing import Any
 
-from nnfb.cli import COMMANDS, warn
+from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress, table_inputs
 from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED, SEED_MAX, Whole
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
@@ -19,8 +19,10 @@ from nnfb.limits import MAX_HIDDEN_SIZE
 HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("train", help=COMMANDS["train"], description=__doc__.split("\n\n")[1])
+DESCRIPTION = __doc__.split("\n\n")[1]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--data", required=True, type=INPUT_FILE, metavar="TRAIN.csv", help="labelled strokes (label column)"
     )
@@ -42,7 +44,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="H",
         help=f"hidden units of the network, 1 to {MAX_HIDDEN_SIZE}",
     )
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -1,23 +1,21 @@
-"""``python -m nnfb trust-model DIR``: vouch for a bundle saved by another installation (sign it with this key)."""
+"""``python -m nnfb trust-model DIR``: vouch for a bundle saved by another installation (sign it with this key).
+
+Check every file of the bundle against its manifest and every recorded value for consistency, then sign the
+manifest with this installation's key, so the bundle loads here. Only do this for a bundle whose origin you trust:
+signing says that you vouch for it.
+"""
 
 from __future__ import annotations
 
 import argparse
 
-from nnfb.cli import COMMANDS
 from nnfb.text import quote
 
+DESCRIPTION = __doc__.split("\n\n")[1]
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser(
-        "trust-model",
-        help=COMMANDS["trust-model"],
-        description="Check every file of the bundle against its manifest and every recorded value for "
-        "consistency, then sign the manifest with this installation's key, so the bundle loads here. Only do "
-        "this for a bundle whose origin you trust: signing says that you vouch for it.",
-    )
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("directory", metavar="DIR", help="the model bundle folder")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
