@@ -22,17 +22,14 @@ import sys
 
 from nnfb.accounts import ROLES, check_username
 from nnfb.cli.library_text import cell_text, say, terminal_json
+from nnfb.cli.options import add_library_actions
 from nnfb.errors import InputError
-from nnfb.store import DB_ENV, Account, SessionStore, default_db_path
+from nnfb.store import Account, SessionStore
 from nnfb.text import quote
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
-    db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
-    parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
-    common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
-    common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
+    actions, common = add_library_actions(parser)
 
     add = actions.add_parser("add", parents=[common], help="add an account (the password is asked for)")
     add.add_argument("name", metavar="NAME", help="username: letters, digits, . _ @ + -")

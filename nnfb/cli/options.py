@@ -10,7 +10,8 @@ Importing this module is cheap on purpose (no numpy, pandas or torch): ``python 
   (:class:`StoreOnce`, installed by the CLI's parser class).
 * **Shared options.** Where the model comes from (:func:`add_model_source`), the session too
   (:func:`add_session_source`), the methods and the constraints (:func:`add_method_options`,
-  :func:`add_constraint_options`); :mod:`nnfb.cli.inputs` reads what they give.
+  :func:`add_constraint_options`); :mod:`nnfb.cli.inputs` reads what they give. The session library's commands
+  take ``--db`` before and after their action (:func:`add_library_actions`).
 """
 
 from __future__ import annotations
@@ -116,6 +117,22 @@ class StoreOnce(argparse._StoreAction):
 
 
 # -- options shared by several commands ---------------------------------------------------------------------------
+
+
+def add_library_actions(
+    parser: argparse.ArgumentParser,
+) -> tuple[argparse._SubParsersAction[argparse.ArgumentParser], argparse.ArgumentParser]:
+    """The actions of a command on the session library (``sessions``, ``accounts``) and the parent parser every
+    action is made with: ``--db PATH`` is taken before the action and after it."""
+    from nnfb.store import DB_ENV, default_db_path  # here: it loads pandas, and every --help reads this module
+
+    actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
+    db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
+    parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
+    # Also accepted after the action; SUPPRESS keeps a --db given before the action when none follows it.
+    common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
+    common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
+    return actions, common
 
 
 def add_model_source(parser: argparse.ArgumentParser) -> None:

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 
-from nnfb.cli.options import INPUT_FILE
+from nnfb.cli.options import INPUT_FILE, add_library_actions
 from nnfb.cli.session_actions import (
     delete_session,
     erase_trainee,
@@ -40,18 +40,12 @@ from nnfb.cli.session_actions import (
     show_session,
 )
 from nnfb.errors import InputError
-from nnfb.store import DB_ENV, default_db_path
 
 ACTIONS = ("import", "list", "show", "export", "delete", "restore", "purge", "erase-trainee", "audit", "decisions")
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
-    db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
-    parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
-    # Also accepted after the action; SUPPRESS keeps a --db given before the action when none follows it.
-    common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
-    common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
+    actions, common = add_library_actions(parser)
     common.add_argument(
         "--educator",
         metavar="NAME",
