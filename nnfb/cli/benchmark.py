@@ -15,7 +15,7 @@ import sys
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, LAMBDA, MAX_CHANGES, OUTPUT_FILE, SEED, Whole
+from nnfb.cli.options import INPUT_FILE, LAMBDA, OUTPUT_FILE, Whole, add_shared_option
 from nnfb.cli.outputs import check_outputs, write_output
 
 if TYPE_CHECKING:
@@ -39,9 +39,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="DATA.csv",
         help="labelled strokes with a participant column (one or more data sets)",
     )
-    parser.add_argument(
-        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to each CSV)"
-    )
+    add_shared_option(parser, "--schema", "feature schema (default: next to each CSV)")
     parser.add_argument(
         "--test-novices", type=TEST_NOVICES, default=3, metavar="N", help="novices held out, one per fold"
     )
@@ -52,7 +50,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="METHOD",
         help="methods to compare (names or comma lists; default: all of the paper's)",
     )
-    parser.add_argument("--seed", type=SEED, default=0, help="seed for the choice of novices, models and methods")
+    add_shared_option(parser, "--seed", "seed for the choice of novices, models and methods")
     parser.add_argument(
         "--max-test-strokes",
         type=MAX_TEST_STROKES,
@@ -67,12 +65,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="K",
         help="strokes the SVM evaluation classifier trains on (stratified subsample; default: the protocol's)",
     )
-    parser.add_argument(
-        "--lambda", dest="lam", type=LAMBDA, default=None, help=f"NNFB's L1 weight λ, {LAMBDA.describe()}"
-    )
-    parser.add_argument(
-        "--max-changes", type=MAX_CHANGES, default=1, metavar="C", help="most features a feedback changes"
-    )
+    add_shared_option(parser, "--lambda", f"NNFB's L1 weight λ, {LAMBDA.describe()}")
+    add_shared_option(parser, "--max-changes", "most features a feedback changes")
     parser.add_argument("--jobs", type=JOBS, default=1, metavar="J", help="folds run at once (-1: one per core)")
     cluster = parser.add_mutually_exclusive_group()
     cluster.add_argument(

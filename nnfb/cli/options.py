@@ -8,10 +8,11 @@ Importing this module is cheap on purpose (no numpy, pandas or torch): ``python 
   :data:`INPUT_FILE`, :data:`MODEL_DIR`, :data:`OUTPUT_FILE` and :data:`OUTPUT_DIR` mark what a path option is
   (the CLI's own tests enumerate every option by these types). A single-valued option given twice is refused
   (:class:`StoreOnce`, installed by the CLI's parser class).
-* **Shared options.** Where the model comes from (:func:`add_model_source`), the session too
-  (:func:`add_session_source`), the methods and the constraints (:func:`add_method_options`,
-  :func:`add_constraint_options`); :mod:`nnfb.cli.inputs` reads what they give. The session library's commands
-  take ``--db`` before and after their action (:func:`add_library_actions`).
+* **Shared options.** An option several commands take is declared once in :data:`SHARED_OPTIONS` (its type,
+  default, metavar) and added with the command's own help (:func:`add_shared_option`). Where the model comes from
+  (:func:`add_model_source`), the session too (:func:`add_session_source`), the methods and the constraints
+  (:func:`add_method_options`, :func:`add_constraint_options`); :mod:`nnfb.cli.inputs` reads what they give. The
+  session library's commands take ``--db`` before and after their action (:func:`add_library_actions`).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from __future__ import annotations
 import argparse
 import re
 from dataclasses import dataclass
+from typing import Any
 
 from nnfb.limits import MAX_COLUMNS
 from nnfb.text import quote
@@ -103,6 +105,10 @@ OUTPUT_DIR = PathOption("bundle_out")
 DATABASE = PathOption("database")
 SEED = Whole(0, SEED_MAX)
 MAX_CHANGES = Whole(1, MAX_COLUMNS)  # a stroke has at most MAX_COLUMNS features to change
+LAMBDA = Real(0.0, 1e6)
+EPSILON = Real(0.0, 1.0, open_minimum=True, open_maximum=True)
+EXPERT_QUANTILE = Real(0.0, 0.5, open_maximum=True)  # nnfb.ranges.check_expert_quantile's range
+TRAIN_ROWS = Whole(1, 100_000_000)
 
 
 class StoreOnce(argparse._StoreAction):
@@ -117,6 +123,20 @@ class StoreOnce(argparse._StoreAction):
 
 
 # -- options shared by several commands ---------------------------------------------------------------------------
+
+# An option several commands take, declared once (its type, default, metavar, dest); its help is the command's,
+# which says what it means there (what a seed seeds, where the schema is looked for by default).
+SHARED_OPTIONS: dict[str, dict[str, Any]] = {
+    "--schema": {"type": INPUT_FILE, "metavar": "SCHEMA.json"},
+    "--seed": {"type": SEED, "default": 0},
+    "--lambda": {"dest": "lam", "type": LAMBDA, "default": None},
+    "--max-changes": {"type": MAX_CHANGES, "default": 1, "metavar": "C"},
+}
+
+
+def add_shared_option(parser: argparse.ArgumentParser, name: str, help: str) -> None:
+    """The option ``name`` of :data:`SHARED_OPTIONS`, with this command's ``help``."""
+    parser.add_argument(name, **SHARED_OPTIONS[name], help=help)
 
 
 def add_library_actions(
@@ -141,12 +161,8 @@ def add_model_source(parser: argparse.ArgumentParser) -> None:
     source.add_argument(
         "--train", type=INPUT_FILE, metavar="TRAIN.csv", help="train a model on this labelled table first"
     )
-    parser.add_argument(
-        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema for --train (default: next to it)"
-    )
-    parser.add_argument(
-        "--seed", type=SEED, default=0, help=f"random seed (0 to {SEED_MAX}) for training and seeded methods"
-    )
+    add_shared_option(parser, "--schema", "feature schema for --train (default: next to it)")
+    add_shared_option(parser, "--seed", f"random seed (0 to {SEED_MAX}) for training and seeded methods")
     parser.add_argument(
         "--train-rows",
         type=TRAIN_ROWS,
@@ -180,26 +196,16 @@ def add_method_options(parser: argparse.ArgumentParser) -> None:
     add_constraint_options(parser)
 
 
-LAMBDA = Real(0.0, 1e6)
-EPSILON = Real(0.0, 1.0, open_minimum=True, open_maximum=True)
-EXPERT_QUANTILE = Real(0.0, 0.5, open_maximum=True)  # nnfb.ranges.check_expert_quantile's range
-TRAIN_ROWS = Whole(1, 100_000_000)
-
-
 def add_constraint_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument(
+    add_shared_option(
+        parser,
         "--lambda",
-        dest="lam",
-        type=LAMBDA,
-        default=None,
-        help=f"preference for small changes, {LAMBDA.describe()} (0 = none; larger = smaller suggestions)",
+        f"preference for small changes, {LAMBDA.describe()} (0 = none; larger = smaller suggestions)",
     )
     parser.add_argument(
         "--epsilon", dest="eps", type=EPSILON, default=None, help=f"NNFB's relative step ε, {EPSILON.describe()}"
     )
-    parser.add_argument(
-        "--max-changes", type=MAX_CHANGES, default=1, metavar="C", help="most features a feedback changes (at least 1)"
-    )
+    add_shared_option(parser, "--max-changes", "most features a feedback changes (at least 1)")
     parser.add_argument("--freeze", default="", metavar="F1,F2", help="features that must not change")
     ranges = parser.add_mutually_exclusive_group()
     ranges.add_argument(

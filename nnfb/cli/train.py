@@ -12,7 +12,7 @@ from typing import Any
 
 from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED, SEED_MAX, Whole
+from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, Whole, add_shared_option
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
 
@@ -33,10 +33,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="MODEL_DIR",
         help="a new folder for the bundle, or an nnfb bundle to replace",
     )
-    parser.add_argument(
-        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to the CSV)"
-    )
-    parser.add_argument("--seed", type=SEED, default=0, help=f"random seed, 0 to {SEED_MAX} (same seed, same model)")
+    add_shared_option(parser, "--schema", "feature schema (default: next to the CSV)")
+    add_shared_option(parser, "--seed", f"random seed, 0 to {SEED_MAX} (same seed, same model)")
     parser.add_argument(
         "--hidden-size",
         type=HIDDEN_SIZE,
