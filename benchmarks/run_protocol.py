@@ -26,6 +26,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from nnfb.bundle import train_bundle  # noqa: E402
+from nnfb.cli.benchmark import protocol_options  # noqa: E402
 from nnfb.constraints import FeedbackProblem, FeedbackSettings  # noqa: E402
 from nnfb.data import load_strokes  # noqa: E402
 from nnfb.evaluation import (  # noqa: E402
@@ -231,16 +232,7 @@ def main() -> int:
         table = load_strokes(path, require_labels=True)
         bar, update = progress_bar(path.stem)
         settings = None if args.expert_bounds is None else expert_bounds(table, args.expert_bounds)
-        result = run_protocol(
-            table,
-            test_novices=args.test_novices,
-            methods=methods,
-            random_state=args.seed,
-            settings=settings,
-            max_test_strokes=args.max_test_strokes,
-            n_jobs=args.jobs,
-            progress=update,
-        )
+        result = run_protocol(table, methods=methods, settings=settings, progress=update, **protocol_options(args))
         bar.close()
         (out_dir / f"protocol_{path.stem}{suffix}.json").write_text(results_to_json([result]), encoding="utf-8")
         print(

@@ -99,22 +99,13 @@ def run(args: argparse.Namespace) -> int:
     from nnfb.constraints import FeedbackSettings
     from nnfb.data import load_strokes
     from nnfb.errors import InputError
-    from nnfb.evaluation import (
-        DEFAULT_CHUNK_STROKES,
-        FoldOptions,
-        dask_client,
-        results_to_json,
-        run_protocol,
-        tables_markdown,
-    )
+    from nnfb.evaluation import dask_client, results_to_json, run_protocol, tables_markdown
     from nnfb.evaluation.cluster import parse_cluster, parse_scheduler
     from nnfb.methods import expand_method_names
 
     methods = expand_method_names(",".join(args.methods))
     settings = FeedbackSettings(max_changes=args.max_changes)
     method_params = {"nnfb": {"lam": args.lam}} if args.lam is not None and "nnfb" in methods else {}
-    svm_train_size = FoldOptions.svm_train_size if args.svm_train_size is None else args.svm_train_size
-    chunk_strokes = DEFAULT_CHUNK_STROKES if args.chunk_strokes is None else args.chunk_strokes
     on_cluster = args.scheduler is not None or args.cluster is not None
     if on_cluster and args.jobs != 1:
         raise InputError("--jobs is for a run on this machine; on a cluster its workers run the folds (drop --jobs).")
@@ -139,23 +130,36 @@ def run(args: argparse.Namespace) -> int:
                 results.append(
                     run_protocol(
                         table,
-                        test_novices=args.test_novices,
                         methods=methods,
                         settings=settings,
                         method_params=method_params,
-                        max_test_strokes=args.max_test_strokes,
-                        svm_train_size=svm_train_size,
-                        random_state=args.seed,
-                        n_jobs=args.jobs,
                         progress=progress,
                         client=client,
-                        chunk_strokes=chunk_strokes,
+                        **protocol_options(args),
                     )
                 )
     if args.out:
         write_output(results_to_json(results), args.out)
     write_output(tables_markdown(results), args.markdown)
     return 0
+
+
+def protocol_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keywords of :func:`~nnfb.evaluation.run_protocol` that options give: ``--test-novices``,
+    ``--max-test-strokes``, ``--seed`` and ``--jobs`` (this command's, and ``benchmarks/run_protocol.py``'s), and
+    this command's ``--svm-train-size`` and ``--chunk-strokes`` (the protocol's defaults where not given)."""
+    from nnfb.evaluation import DEFAULT_CHUNK_STROKES, FoldOptions
+
+    svm_train_size = getattr(args, "svm_train_size", None)
+    chunk_strokes = getattr(args, "chunk_strokes", None)
+    return {
+        "test_novices": args.test_novices,
+        "max_test_strokes": args.max_test_strokes,
+        "random_state": args.seed,
+        "n_jobs": args.jobs,
+        "svm_train_size": FoldOptions.svm_train_size if svm_train_size is None else svm_train_size,
+        "chunk_strokes": DEFAULT_CHUNK_STROKES if chunk_strokes is None else chunk_strokes,
+    }
 
 
 class _progress_bar:
