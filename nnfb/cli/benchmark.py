@@ -14,9 +14,8 @@ import contextlib
 import sys
 from typing import TYPE_CHECKING, Any
 
-from nnfb.cli import COMMANDS
 from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, LAMBDA, MAX_CHANGES, OUTPUT_FILE, SEED, Whole
+from nnfb.cli.options import INPUT_FILE, LAMBDA, OUTPUT_FILE, Whole, add_shared_option
 from nnfb.cli.outputs import check_outputs, write_output
 
 if TYPE_CHECKING:
@@ -31,8 +30,7 @@ JOBS = Whole(1, 256, special=((-1, "one per core"),))
 CHUNK_STROKES = Whole(1, 10_000_000)
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("benchmark", help=COMMANDS["benchmark"])
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--data",
         required=True,
@@ -41,9 +39,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="DATA.csv",
         help="labelled strokes with a participant column (one or more data sets)",
     )
-    parser.add_argument(
-        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to each CSV)"
-    )
+    add_shared_option(parser, "--schema", "feature schema (default: next to each CSV)")
     parser.add_argument(
         "--test-novices", type=TEST_NOVICES, default=3, metavar="N", help="novices held out, one per fold"
     )
@@ -54,7 +50,7 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="METHOD",
         help="methods to compare (names or comma lists; default: all of the paper's)",
     )
-    parser.add_argument("--seed", type=SEED, default=0, help="seed for the choice of novices, models and methods")
+    add_shared_option(parser, "--seed", "seed for the choice of novices, models and methods")
     parser.add_argument(
         "--max-test-strokes",
         type=MAX_TEST_STROKES,
@@ -69,12 +65,8 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="K",
         help="strokes the SVM evaluation classifier trains on (stratified subsample; default: the protocol's)",
     )
-    parser.add_argument(
-        "--lambda", dest="lam", type=LAMBDA, default=None, help=f"NNFB's L1 weight λ, {LAMBDA.describe()}"
-    )
-    parser.add_argument(
-        "--max-changes", type=MAX_CHANGES, default=1, metavar="C", help="most features a feedback changes"
-    )
+    add_shared_option(parser, "--lambda", f"NNFB's L1 weight λ, {LAMBDA.describe()}")
+    add_shared_option(parser, "--max-changes", "most features a feedback changes")
     parser.add_argument("--jobs", type=JOBS, default=1, metavar="J", help="folds run at once (-1: one per core)")
     cluster = parser.add_mutually_exclusive_group()
     cluster.add_argument(
@@ -101,29 +93,19 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         "--markdown", type=OUTPUT_FILE, metavar="TABLES.md", help="write the tables here instead of standard output"
     )
     parser.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     from nnfb.constraints import FeedbackSettings
     from nnfb.data import load_strokes
     from nnfb.errors import InputError
-    from nnfb.evaluation import (
-        DEFAULT_CHUNK_STROKES,
-        FoldOptions,
-        dask_client,
-        results_to_json,
-        run_protocol,
-        tables_markdown,
-    )
+    from nnfb.evaluation import dask_client, results_to_json, run_protocol, tables_markdown
     from nnfb.evaluation.cluster import parse_cluster, parse_scheduler
     from nnfb.methods import expand_method_names
 
     methods = expand_method_names(",".join(args.methods))
     settings = FeedbackSettings(max_changes=args.max_changes)
     method_params = {"nnfb": {"lam": args.lam}} if args.lam is not None and "nnfb" in methods else {}
-    svm_train_size = FoldOptions.svm_train_size if args.svm_train_size is None else args.svm_train_size
-    chunk_strokes = DEFAULT_CHUNK_STROKES if args.chunk_strokes is None else args.chunk_strokes
     on_cluster = args.scheduler is not None or args.cluster is not None
     if on_cluster and args.jobs != 1:
         raise InputError("--jobs is for a run on this machine; on a cluster its workers run the folds (drop --jobs).")
@@ -148,23 +130,36 @@ def run(args: argparse.Namespace) -> int:
                 results.append(
                     run_protocol(
                         table,
-                        test_novices=args.test_novices,
                         methods=methods,
                         settings=settings,
                         method_params=method_params,
-                        max_test_strokes=args.max_test_strokes,
-                        svm_train_size=svm_train_size,
-                        random_state=args.seed,
-                        n_jobs=args.jobs,
                         progress=progress,
                         client=client,
-                        chunk_strokes=chunk_strokes,
+                        **protocol_options(args),
                     )
                 )
     if args.out:
         write_output(results_to_json(results), args.out)
     write_output(tables_markdown(results), args.markdown)
     return 0
+
+
+def protocol_options(args: argparse.Namespace) -> dict[str, Any]:
+    """The keywords of :func:`~nnfb.evaluation.run_protocol` that options give: ``--test-novices``,
+    ``--max-test-strokes``, ``--seed`` and ``--jobs`` (this command's, and ``benchmarks/run_protocol.py``'s), and
+    this command's ``--svm-train-size`` and ``--chunk-strokes`` (the protocol's defaults where not given)."""
+    from nnfb.evaluation import DEFAULT_CHUNK_STROKES, FoldOptions
+
+    svm_train_size = getattr(args, "svm_train_size", None)
+    chunk_strokes = getattr(args, "chunk_strokes", None)
+    return {
+        "test_novices": args.test_novices,
+        "max_test_strokes": args.max_test_strokes,
+        "random_state": args.seed,
+        "n_jobs": args.jobs,
+        "svm_train_size": FoldOptions.svm_train_size if svm_train_size is None else svm_train_size,
+        "chunk_strokes": DEFAULT_CHUNK_STROKES if chunk_strokes is None else chunk_strokes,
+    }
 
 
 class _progress_bar:

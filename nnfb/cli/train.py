@@ -10,17 +10,19 @@ import argparse
 import sys
 from typing import Any
 
-from nnfb.cli import COMMANDS, warn
+from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED, SEED_MAX, Whole
+from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, Whole, add_shared_option
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
 
 HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)
 
 
-def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) -> None:
-    parser = subparsers.add_parser("train", help=COMMANDS["train"], description=__doc__.split("\n\n")[1])
+DESCRIPTION = __doc__.split("\n\n")[1]
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--data", required=True, type=INPUT_FILE, metavar="TRAIN.csv", help="labelled strokes (label column)"
     )
@@ -31,10 +33,8 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="MODEL_DIR",
         help="a new folder for the bundle, or an nnfb bundle to replace",
     )
-    parser.add_argument(
-        "--schema", type=INPUT_FILE, metavar="SCHEMA.json", help="feature schema (default: next to the CSV)"
-    )
-    parser.add_argument("--seed", type=SEED, default=0, help=f"random seed, 0 to {SEED_MAX} (same seed, same model)")
+    add_shared_option(parser, "--schema", "feature schema (default: next to the CSV)")
+    add_shared_option(parser, "--seed", f"random seed, 0 to {SEED_MAX} (same seed, same model)")
     parser.add_argument(
         "--hidden-size",
         type=HIDDEN_SIZE,
@@ -42,7 +42,6 @@ def add_parser(subparsers: argparse._SubParsersAction[argparse.ArgumentParser]) 
         metavar="H",
         help=f"hidden units of the network, 1 to {MAX_HIDDEN_SIZE}",
     )
-    parser.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
