@@ -15,6 +15,7 @@ table for all data sets), ``figure4.html`` and ``lambda_<data>.csv`` / ``figure3
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import time
 from dataclasses import dataclass
@@ -86,27 +87,11 @@ class TargetConfidenceNNFB(NNFB):
         return np.where(improve[:, None], chosen, x0)
 
 
-# The paper's Tables 1 and 2 (Ma et al. 2017), for the side-by-side comparison in BENCHMARKS.md.
-PAPER_TABLE1 = {
-    "D1": {
-        "rr": (0.19, 0.23, 0.35, 0.27, 0.32, 0.30),
-        "ri": (0.44, 0.39, 0.50, 0.46, 0.42, 0.40),
-        "sv": (0.63, 0.59, 0.60, 0.62, 0.50, 0.53),
-        "ilp": (0.72, 0.87, 0.71, 0.76, 0.70, 0.76),
-        "nnfb": (0.86, 0.82, 0.78, 0.82, 0.68, 0.73),
-    },
-    "D2": {
-        "rr": (0.21, 0.22, 0.29, 0.37, 0.32, 0.32),
-        "ri": (0.48, 0.49, 0.47, 0.52, 0.47, 0.43),
-        "sv": (0.61, 0.69, 0.62, 0.61, 0.56, 0.59),
-        "ilp": (0.88, 0.90, 0.79, 0.77, 0.78, 0.84),
-        "nnfb": (0.92, 0.82, 0.81, 0.72, 0.79, 0.81),
-    },
-}
-PAPER_TABLE2 = {
-    "D1": {"rr": 0.013, "ri": 0.504, "sv": 0.023, "ilp": 31.738, "nnfb": 0.142},
-    "D2": {"rr": 0.014, "ri": 0.401, "sv": 0.017, "ilp": 27.760, "nnfb": 0.121},
-}
+# The paper's Tables 1 and 2 (Ma et al. 2017), for the side-by-side comparison in BENCHMARKS.md: published
+# numbers, so they are data (benchmarks/paper_tables.json), not code.
+_PAPER = json.loads((ROOT / "benchmarks" / "paper_tables.json").read_text(encoding="utf-8"))
+PAPER_TABLE1: dict[str, dict[str, list[float]]] = _PAPER["table1"]
+PAPER_TABLE2: dict[str, dict[str, float]] = _PAPER["table2"]
 
 
 def paper_comparison(results: list[ProtocolResult]) -> str:
