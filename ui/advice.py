@@ -188,12 +188,14 @@ def drivers_columns() -> dict:
     return {
         "adds to confidence": st.column_config.NumberColumn(
             "adds to confidence",
+            width="small",
             format="%+.2f",
             help="How much the confidence that the stroke is expert-like would rise if this metric alone were moved "
             "to the experts' median (0–1 scale).",
         ),
         "holds it back": st.column_config.ProgressColumn(
             "holds it back",
+            width="small",
             format="percent",
             min_value=0.0,
             max_value=1.0,
@@ -206,12 +208,18 @@ def drivers_columns() -> dict:
     }
 
 
+def _without_confidence(message: str, p_after: float) -> str:
+    """The sentence without its "; confidence then 0.44." ending: the table has the number in its own column."""
+    ending = f"; confidence then {p_after:.2f}."
+    return message[: -len(ending)] + "." if message.endswith(ending) else message
+
+
 def alternatives_frame(result: FeedbackResult) -> pd.DataFrame:
     """The other changes worth coaching (other metrics), best first, with the confidence after each."""
     rows = [
         {
             # The confidence has its own column: the sentence's "(confidence 0.44)" would say it twice.
-            "other change": alternative.message.removesuffix(f" (confidence {alternative.p_expert_after:.2f})"),
+            "other change": _without_confidence(alternative.message, alternative.p_expert_after),
             "confidence after": alternative.p_expert_after,
             "makes it expert-like": "yes" if alternative.reached_expert else "no",
         }

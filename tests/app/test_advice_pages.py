@@ -136,7 +136,9 @@ def test_the_stroke_page_shows_the_drivers_and_the_alternatives_and_marks_a_froz
     ).all()
     assert alternatives["other change"].str.match(r"(Increase|Decrease) ").all()
     _, _, sentence = suggestion(at)
-    assert not alternatives["other change"].str.contains("(confidence", regex=False).any()  # said in its column
+    said_twice = alternatives["other change"].str.contains(r"\(confidence|confidence then", regex=True)
+    assert not said_twice.any()  # said in its column
+    assert alternatives["other change"].str.endswith(".").all()
     assert sentence not in set(alternatives["other change"])
 
     # Freeze the metric that holds the stroke back most: it stays a driver, marked, and the page says what it means.

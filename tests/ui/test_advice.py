@@ -104,6 +104,9 @@ def test_alternatives_carry_their_confidence_and_whether_it_is_enough(run):
     assert list(frame["makes it expert-like"]) == [
         "yes" if a.p_expert_after >= 0.5 else "no" for a in result.alternatives
     ]
+    for text, alternative in zip(frame["other change"], result.alternatives, strict=True):
+        assert "confidence" not in text and text.endswith(".")  # the number is in its own column
+        assert alternative.message.startswith(text[:-1])
     assert alternatives_frame(replace(result, alternatives=())).empty
 
 
