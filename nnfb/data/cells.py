@@ -4,6 +4,7 @@ values outside the schema's bounds and strokes with equal values but both labels
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -20,56 +21,63 @@ _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
 
 
 @dataclass
+class _BadCells:
+    """Cells with one kind of problem so far, chunk after chunk: how many, and the first one's line (and text)."""
+
+    count: int = 0
+    line: int = 0
+    value: str = ""
+
+    def note(self, bad: np.ndarray, lines: np.ndarray, text: Callable[[int], str] | None = None) -> None:
+        """Count the cells ``bad`` marks; if none was counted before, keep the first one's line (and ``text(row)``)."""
+        if not bad.any():
+            return
+        if not self.count:
+            row = int(np.flatnonzero(bad)[0])
+            self.line = int(lines[row])
+            if text is not None:
+                self.value = text(row)
+        self.count += int(bad.sum())
+
+
+@dataclass
 class _NumberProblems:
     """What is wrong with one numeric column so far, chunk after chunk: the first of each kind and how many."""
 
     boolean: bool = False
-    text_count: int = 0
-    text_line: int = 0
-    text_value: str = ""
-    missing_count: int = 0
-    missing_line: int = 0
-    large_count: int = 0
-    large_line: int = 0
+    text: _BadCells = field(default_factory=_BadCells)
+    missing: _BadCells = field(default_factory=_BadCells)
+    large: _BadCells = field(default_factory=_BadCells)
 
     def note(self, missing: np.ndarray, large: np.ndarray, lines: np.ndarray) -> None:
-        if missing.any():
-            if not self.missing_count:
-                self.missing_line = int(lines[np.flatnonzero(missing)[0]])
-            self.missing_count += int(missing.sum())
-        if large.any():
-            if not self.large_count:
-                self.large_line = int(lines[np.flatnonzero(large)[0]])
-            self.large_count += int(large.sum())
+        self.missing.note(missing, lines)
+        self.large.note(large, lines)
 
     def check(self, name: str, where: str) -> None:
         """Raise the column's first problem, in the order: true/false values, text, missing, too large."""
         if self.boolean:
             raise InputError(f"{where}: column {quote(name)} holds true/false values; it must hold numbers.")
-        if self.text_count:
+        if self.text.count:
             raise InputError(
-                f"{where}: column {quote(name)} has text {quote(self.text_value)} on line {self.text_line} where a "
-                f"number is expected ({self.text_count} such cell(s)); fix or remove those rows."
+                f"{where}: column {quote(name)} has text {quote(self.text.value)} on line {self.text.line} where a "
+                f"number is expected ({self.text.count} such cell(s)); fix or remove those rows."
             )
-        if self.missing_count:
+        if self.missing.count:
             raise InputError(
-                f"{where}: column {quote(name)} has {self.missing_count} empty or NaN value(s), first on line "
-                f"{self.missing_line}; fill them in or remove those rows."
+                f"{where}: column {quote(name)} has {self.missing.count} empty or NaN value(s), first on line "
+                f"{self.missing.line}; fill them in or remove those rows."
             )
-        if self.large_count:
+        if self.large.count:
             raise InputError(
-                f"{where}: column {quote(name)} has {self.large_count} infinite or too large value(s), first on line "
-                f"{self.large_line}; replace them with finite numbers within ±{MAX_VALUE:.2g}."
+                f"{where}: column {quote(name)} has {self.large.count} infinite or too large value(s), first on line "
+                f"{self.large.line}; replace them with finite numbers within ±{MAX_VALUE:.2g}."
             )
 
 
 @dataclass
-class _LabelProblems:
+class _LabelProblems(_BadCells):
     """Unreadable labels so far: the first one, how many, and the five smallest distinct spellings seen."""
 
-    count: int = 0
-    line: int = 0
-    value: str = ""
     seen: set[str] = field(default_factory=set)
 
     def check(self, where: str) -> None:
@@ -108,12 +116,7 @@ def _column_numbers(
         )
         values = pd.to_numeric(text, errors="coerce")
         bad = values.isna().to_numpy() & ~text.str.lower().isin(_MISSING_TEXT).to_numpy()
-        if bad.any():
-            row = int(np.flatnonzero(bad)[0])
-            if not problems.text_count:
-                problems.text_line = int(lines[row])
-                problems.text_value = text.iloc[row] if shown is None else str(shown[row]).strip()
-            problems.text_count += int(bad.sum())
+        problems.text.note(bad, lines, lambda row: text.iloc[row] if shown is None else str(shown[row]).strip())
     array = _as_floats(values)
     missing = np.isnan(array)
     problems.note(missing, ~(np.abs(array) <= MAX_VALUE) & ~missing, lines)
