@@ -200,6 +200,7 @@ class RunEngine:
         cfg, n, fin = self.cfg, self.n, self.finished
         k, kr, w, span = cfg.k, cfg.kr, cfg.w, cfg.span
         inf = 1 << 60
+        size = n if fin else inf
         still: list[int] = []
         for a in self.pending_end:
             b = self.closed.get(a)
@@ -207,45 +208,42 @@ class RunEngine:
                 still.append(a)
                 continue
             b_eff = inf if b is None else b
-            size = n if fin else inf
             lo_c = max(1, max(0, a - 2) - span)
             hi_c = min(size - 2, min(b_eff, a + k) + span)
             lo_f = max(0, lo_c - w)
             hi_f = min(size - 1, hi_c + kr)
             hi_c = min(hi_c, max(lo_c, b_eff - 1))
             hi_f = min(hi_f, max(hi_c + 1, b_eff - 1))
-            if not fin and hi_f >= n:
+            if not self._locate(lo_c, hi_c, lo_f, hi_f, END):
                 still.append(a)
-                continue
-            if hi_c >= lo_c and hi_f > lo_f:
-                self.events.append((best_break(self.t, self.p, lo_c, hi_c, lo_f, hi_f, END), END))
         self.pending_end = still
         waiting: list[tuple[int, int]] = []
         for a, b in self.pending_start:
-            size = n if fin else inf
             lo_c = max(1, max(a, b - k) - span)
             hi_c = min(size - 2, min(size - 1, b + 2) + span)
             lo_f = max(0, lo_c - kr)
             hi_f = min(size - 1, hi_c + w)
             lo_c = max(lo_c, min(hi_c, a + 1))
             lo_f = max(lo_f, min(lo_c - 1, a + 1))
-            if not fin and hi_f >= n:
+            if not self._locate(lo_c, hi_c, lo_f, hi_f, START):
                 waiting.append((a, b))
-                continue
-            if hi_c >= lo_c and hi_f > lo_f:
-                self.events.append((best_break(self.t, self.p, lo_c, hi_c, lo_f, hi_f, START), START))
         self.pending_start = waiting
         turns: list[int] = []
         for j in self.pending_turn:
-            size = n if fin else inf
             lo_c, hi_c = max(1, j - span), min(size - 2, j + span)
             lo_f, hi_f = max(0, lo_c - w), min(size - 1, hi_c + w)
-            if not fin and hi_f >= n:
+            if not self._locate(lo_c, hi_c, lo_f, hi_f, TURN):
                 turns.append(j)
-                continue
-            if hi_c >= lo_c and hi_f > lo_f:
-                self.events.append((best_break(self.t, self.p, lo_c, hi_c, lo_f, hi_f, TURN), TURN))
         self.pending_turn = turns
+
+    def _locate(self, lo_c: int, hi_c: int, lo_f: int, hi_f: int, kind: int) -> bool:
+        """Add the ``kind`` event best placed among the candidates ``lo_c..hi_c`` (fitted on ``lo_f..hi_f``), or none
+        where the windows are empty; False, adding nothing, while the fit's samples have not all arrived."""
+        if not self.finished and hi_f >= self.n:
+            return False
+        if hi_c >= lo_c and hi_f > lo_f:
+            self.events.append((best_break(self.t, self.p, lo_c, hi_c, lo_f, hi_f, kind), kind))
+        return True
 
     def _frontier(self) -> int:
         """No event not yet computed can fall on a sample before this one."""
