@@ -7,7 +7,6 @@ from __future__ import annotations
 
 import streamlit as st
 
-from nnfb import InputError
 from ui import library
 from ui.config import MODEL_LABELS
 from ui.frame import page_context
@@ -18,17 +17,11 @@ from ui.widgets import plain_caption, show_table
 
 ctx = page_context()
 st.title("Progress")
-try:
-    trainees = library.trainees()
-except InputError as err:
-    st.error(str(err))
-    st.stop()
-if not trainees:
-    st.info(
-        "The session library has no trainee yet: import sessions on the Sessions page (or with "
-        "`python -m nnfb sessions import`)."
-    )
-    st.stop()
+trainees = library.stored_or_stop(
+    library.trainees,
+    "The session library has no trainee yet: import sessions on the Sessions page (or with "
+    "`python -m nnfb sessions import`).",
+)
 if st.session_state.get(Keys.PROGRESS_TRAINEE) not in trainees:
     # Start with the trainee who has the most sessions: that is where progress shows.
     counts = {t: len(library.list_sessions(trainee=t)) for t in trainees}

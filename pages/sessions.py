@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import streamlit as st
 
-from nnfb import InputError
 from ui import library
 from ui.frame import page_context
 from ui.sessions import (
@@ -36,18 +35,12 @@ import_samples_button(left)
 library_uploader(right, ctx.bundle)
 
 # -- the list -------------------------------------------------------------------------------------------------
-try:
-    sessions = library.list_sessions()
-except InputError as err:
-    st.error(str(err))
-    st.stop()
-if not sessions:
-    st.info(
-        "The library is empty: import the sample sessions above, upload session files, or run "
-        "`python -m nnfb sessions import FILE.csv`."
-    )
-    recently_deleted()
-    st.stop()
+sessions = library.stored_or_stop(
+    library.list_sessions,
+    "The library is empty: import the sample sessions above, upload session files, or run "
+    "`python -m nnfb sessions import FILE.csv`.",
+    also=recently_deleted,
+)
 
 with st.spinner("Rating the stored sessions with the current model…"):
     ratings = library.model_ratings(sessions, ctx.bundle)

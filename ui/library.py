@@ -19,9 +19,9 @@ from __future__ import annotations
 
 import os
 import tempfile
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import streamlit as st
@@ -54,6 +54,7 @@ from ui.config import SESSIONS_DIR
 
 SECRET_KEY = "nnfb_db"
 LOCAL = "local"  # how the single-user install (no login) is named as the educator of a decision
+T = TypeVar("T")
 
 
 def educator_name(name: str | None) -> str:
@@ -89,6 +90,23 @@ def get_store() -> SessionStore:
 
 
 # -- sessions -----------------------------------------------------------------------------------------------------
+
+
+def stored_or_stop(read: Callable[[], list[T]], empty: str, *, also: Callable[[], None] | None = None) -> list[T]:
+    """What ``read()`` finds in the library, for a page that has nothing to show without it. The page stops when the
+    library cannot be opened (its InputError shown as an error) or holds nothing (``empty`` shown, then what ``also``
+    draws)."""
+    try:
+        found = read()
+    except InputError as err:
+        st.error(str(err))
+        st.stop()
+    if not found:
+        st.info(empty)
+        if also is not None:
+            also()
+        st.stop()
+    return found
 
 
 def list_sessions(trainee: str | None = None) -> list[StoredSession]:

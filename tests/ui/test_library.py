@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-from nnfb import SessionStore
+from types import SimpleNamespace
+
+import pytest
+
+from nnfb import InputError, SessionStore
 from tests.conftest import make_table
 
 
@@ -24,3 +28,51 @@ def test_the_first_open_of_a_library_empties_the_bin_of_expired_sessions(tmp_pat
     ui.library.get_store()
     assert SessionStore(path).deleted_sessions() == []
     assert SessionStore(path).audit_log(action="purge")
+
+
+class _Stopped(Exception):
+    pass
+
+
+@pytest.fixture
+def shown(monkeypatch) -> list[tuple[str, str]]:
+    """What ``ui.library`` draws (error, info) and whether it stops the page, on a stand-in for Streamlit."""
+    import ui.library
+
+    drawn: list[tuple[str, str]] = []
+
+    def stop() -> None:
+        drawn.append(("stop", ""))
+        raise _Stopped
+
+    draw = SimpleNamespace(
+        error=lambda text: drawn.append(("error", text)), info=lambda text: drawn.append(("info", text)), stop=stop
+    )
+    monkeypatch.setattr(ui.library, "st", draw)
+    return drawn
+
+
+def test_stored_or_stop_returns_what_the_library_holds(shown):
+    from ui.library import stored_or_stop
+
+    assert stored_or_stop(lambda: ["N01", "N02"], "empty") == ["N01", "N02"]
+    assert shown == []
+
+
+def test_stored_or_stop_says_the_library_is_empty_draws_the_rest_and_stops(shown):
+    from ui.library import stored_or_stop
+
+    with pytest.raises(_Stopped):
+        stored_or_stop(list, "Nothing stored yet.", also=lambda: shown.append(("also", "")))
+    assert shown == [("info", "Nothing stored yet."), ("also", ""), ("stop", "")]
+
+
+def test_stored_or_stop_shows_why_the_library_cannot_be_opened_and_stops(shown):
+    from ui.library import stored_or_stop
+
+    def unreadable() -> list[str]:
+        raise InputError("'lib.db' is not a session library")
+
+    with pytest.raises(_Stopped):
+        stored_or_stop(unreadable, "never shown", also=lambda: shown.append(("also", "")))
+    assert shown == [("error", "'lib.db' is not a session library"), ("stop", "")]
