@@ -165,5 +165,9 @@ def test_a_sign_in_survives_a_reload_and_signing_out_ends_it(server, browser):
     assert store.actor_for_token(cookie["value"]) is None  # revoked in the library
     page.reload()
     expect(page.get_by_role("heading", name="Sign in")).to_be_visible(timeout=60_000)
-    assert not [c for c in page.context.cookies() if c["name"] == "nnfb_login" and c["value"]]
+    # The cookie is cleared by a script a moment after the run that signs out (or that finds its token revoked).
+    cleared = until(
+        page, lambda: not [c for c in page.context.cookies() if c["name"] == "nnfb_login" and c["value"]], 30_000
+    )
+    assert cleared, page.context.cookies()
     page.context.close()
