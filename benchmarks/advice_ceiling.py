@@ -401,6 +401,30 @@ def summarise(folds: list[dict]) -> dict[str, Any]:
     return out
 
 
+def table_lines(runs: list[dict]) -> list[str]:
+    """A markdown table of the runs' means over folds (six-classifier mean effectiveness)."""
+    out = [
+        "| procedure | strokes | ILP | NNFB | ILP + 0.05 | ceiling (most of 6) | − ILP (min … max) | per-classifier ceiling "
+        "| best value of NNFB's metric | C = 2 sample: C = 1 / C = 2 ceiling, NNFB C = 2 |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
+    for run in runs:
+        s = run["summary"]
+        d = s["oracle_minus_ilp"]
+        c2 = s.get("c2")
+        c2_text = (
+            f"{c2['oracle_c1']:.3f} / {c2['oracle_c2']:.3f}, {c2['nnfb_c2']:.3f} ({c2['n_strokes']} strokes)"
+            if c2
+            else "–"
+        )
+        out.append(
+            f"| {run['dataset']} | {s['n_evaluated']} of {s['n_test']} | {s['ilp']:.3f} | {s['nnfb']:.3f} | "
+            f"{s['ilp_plus_0.05']:.3f} | {s['oracle']:.3f} | {d['mean']:+.3f} ({d['min']:+.3f} … {d['max']:+.3f}) | "
+            f"{s['per_classifier']['mean']:.3f} | {s['oracle_on_nnfb_metric']:.3f} | {c2_text} |"
+        )
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--data", default="sample_data/tympanotomy.csv")
@@ -425,9 +449,10 @@ def main() -> None:
         text = json.dumps(merged, indent=1) + "\n"
         if args.out:
             Path(args.out).write_text(text, encoding="utf-8")
-        print(json.dumps([{r["dataset"]: r["summary"]} for r in merged["runs"]], indent=1))
+        for line in table_lines(merged["runs"]):
+            print(line)
         return
-    started = time.perf_counter()
+    started, cpu_started = time.perf_counter(), time.process_time()
     load_before = os.getloadavg()
     table = load_strokes(ROOT / args.data, require_labels=True)
     novices = choose_test_novices(table, args.test_novices, args.seed)
@@ -468,6 +493,7 @@ def main() -> None:
         "folds": folds,
         "summary": summarise(folds),
         "seconds": round(time.perf_counter() - started, 1),
+        "cpu_seconds": round(time.process_time() - cpu_started, 1),
         "load_average": {"start": [round(v, 2) for v in load_before], "end": [round(v, 2) for v in os.getloadavg()]},
     }
     print(json.dumps(run["summary"], indent=1))
