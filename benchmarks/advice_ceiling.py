@@ -33,14 +33,17 @@ of the metric NNFB chose: what a better target value alone could give) and, on a
 grid, every single metric on ``--grid``) next to the C = 1 ceiling, NNFB (C = 1), ILP and the library's NNFB with
 C = 2 on the same strokes.
 
-Usage (``--sample 0``: every test stroke; D1's ~13,900 strokes are sampled to stay within ~15 min on one core)::
+Usage (as run for ``benchmarks/results/advice_ceiling.json``; ``--sample 0``: every test stroke. D1's ~13,900
+test strokes are sampled, 1,000 per fold by the protocol's own seeded subsample, to stay near ~10 min of CPU)::
 
     nice -n 5 .venv/bin/python benchmarks/advice_ceiling.py --data sample_data/tympanotomy.csv --sample 0 \\
-        --out /tmp/ceiling_d2.json
-    nice -n 5 .venv/bin/python benchmarks/advice_ceiling.py --data sample_data/mastoidectomy.csv --sample 600 \\
-        --out /tmp/ceiling_d1.json
+        --c2-sample 200 --out /tmp/ceiling_d2.json          # 27.5 min wall at load 4-14 (2 cores, shared)
+    nice -n 5 .venv/bin/python benchmarks/advice_ceiling.py --data sample_data/mastoidectomy.csv --sample 1000 \\
+        --c2-sample 100 --out /tmp/ceiling_d1.json          # 40 min wall, ~10.5 min CPU, at load 11-15
     .venv/bin/python benchmarks/advice_ceiling.py --merge /tmp/ceiling_d2.json /tmp/ceiling_d1.json \\
-        --out benchmarks/results/advice_ceiling.json
+        --out benchmarks/results/advice_ceiling.json        # joins the runs, prints the summary table
+
+Each run prints one line per fold and its summary; ``--novices N03`` runs one fold, ``--grid`` sets the grid.
 """
 
 from __future__ import annotations
