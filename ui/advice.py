@@ -172,7 +172,7 @@ def drivers_frame(
             {
                 "metric": column_title(spec),
                 "adds to confidence": driver.effect,
-                "holds it back": max(driver.log_odds, 0.0) / strongest if strongest > 0 else math.nan,
+                "holds it back": 100 * max(driver.log_odds, 0.0) / strongest if strongest > 0 else math.nan,
                 "this stroke": value_text(bundle, driver.feature, driver.value, spreads),
                 "experts' median": value_text(bundle, driver.feature, driver.expert_median, spreads),
                 "can it change?": status or "yes",
@@ -188,7 +188,6 @@ def drivers_columns() -> dict:
     return {
         "adds to confidence": st.column_config.NumberColumn(
             "adds to confidence",
-            width="small",
             format="%+.2f",
             help="How much the confidence that the stroke is expert-like would rise if this metric alone were moved "
             "to the experts' median (0–1 scale).",
@@ -196,14 +195,14 @@ def drivers_columns() -> dict:
         "holds it back": st.column_config.ProgressColumn(
             "holds it back",
             width="small",
-            format="percent",
+            format="%.0f%%",
             min_value=0.0,
-            max_value=1.0,
+            max_value=100.0,
             help="How strongly this metric holds the stroke back, against the metric that holds it back most "
             "(100 %), on the model's log-odds scale. On a stroke far from expert no single metric moves the "
             "confidence off 0, but this still says which one matters most.",
         ),
-        "metric": st.column_config.TextColumn(width="medium"),
+        "metric": st.column_config.TextColumn(),
         "can it change?": st.column_config.TextColumn(width="medium"),
     }
 

@@ -162,8 +162,10 @@ def _why_novice(ctx: AppContext, result: FeedbackResult, spreads: object) -> Non
     st.subheader("Why this stroke is novice-like")
     st.caption(
         "Each metric moved on its own to the experts' median: how much that would add to the network's confidence "
-        "that the stroke is expert-like. The metrics at the top hold the stroke back most. A suggestion never "
-        "changes a frozen metric, so a stroke held back mainly by one cannot be fixed without it."
+        "that the stroke is expert-like. The metrics at the top hold the stroke back most; the bar compares them "
+        "with the first (on the model's log-odds scale, so it still ranks them on a stroke so far from expert that "
+        "no metric alone adds anything). A suggestion never changes a frozen metric, so a stroke held back mainly by "
+        "one cannot be fixed without it."
     )
     drivers = drivers_frame(result, ctx.bundle, ctx.settings.frozen, spreads)
     show_table(drivers.head(DRIVERS_SHOWN), key="stroke.drivers", column_config=drivers_columns())

@@ -85,8 +85,9 @@ def test_drivers_list_every_metric_in_the_records_order_with_frozen_ones_marked(
         "can it change?",
     ]
     strongest = max(d.log_odds for d in result.drivers)
-    assert list(frame["holds it back"]) == pytest.approx([max(d.log_odds, 0) / strongest for d in result.drivers])
-    assert frame["holds it back"].iloc[0] == pytest.approx(1.0) and frame["holds it back"].between(0, 1).all()
+    weights = [100 * max(d.log_odds, 0) / strongest for d in result.drivers]
+    assert list(frame["holds it back"]) == pytest.approx(weights)  # in % of the strongest
+    assert frame["holds it back"].iloc[0] == pytest.approx(100) and frame["holds it back"].between(0, 100).all()
 
 
 def test_driver_values_are_rounded_as_the_sentence_rounds_them(run, small_bundle):
