@@ -9,19 +9,9 @@ from hypothesis import strategies as st
 
 from nnfb.errors import InputError
 from nnfb.relations import Relations, parse_relation
-from nnfb.schema import Schema
+from tests.schemas import speed_relation_schema
 
-SCHEMA = Schema.from_dict(
-    {
-        "version": 2,
-        "features": {
-            "stroke_length": {},
-            "drill_speed": {"derived": "stroke_length / duration"},
-            "duration": {},
-            "force": {},
-        },
-    }
-)
+SCHEMA = speed_relation_schema()
 
 
 def test_parse_products_quotients_and_constants():

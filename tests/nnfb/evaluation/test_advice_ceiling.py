@@ -13,20 +13,10 @@ import pytest
 from nnfb.constraints import FeedbackProblem, FeedbackSettings, check_targets, resolve_constraints
 from nnfb.data import EXPERT, NOVICE
 from nnfb.scaling import RangeScaler
-from nnfb.schema import Schema
 from tests.conftest import ROOT
+from tests.schemas import speed_relation_schema
 
-SCHEMA = Schema.from_dict(
-    {
-        "version": 2,
-        "features": {
-            "stroke_length": {},
-            "drill_speed": {"derived": "stroke_length / duration"},
-            "duration": {},
-            "force": {},
-        },
-    }
-)
+SCHEMA = speed_relation_schema()
 NAMES = ("stroke_length", "drill_speed", "duration", "force")
 
 

@@ -13,6 +13,7 @@ from nnfb.errors import InputError
 from nnfb.feedback import generate_feedback
 from nnfb.methods import get_method
 from nnfb.methods.nnfb import LAMBDA_GRID, NNFB, NNFBPaper, bounded_sign_update
+from tests.schemas import speed_relation_schema
 
 FAST = settings(max_examples=60, deadline=None, derandomize=True)
 
@@ -232,7 +233,6 @@ def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_i
 
     from nnfb.bundle import train_bundle
     from nnfb.data import validate_frame
-    from nnfb.schema import Schema
 
     rng = np.random.default_rng(3)
     n = 1600
@@ -249,17 +249,7 @@ def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_i
             "drill_force": rng.normal(0.5, 0.1, n),
         }
     )
-    schema = Schema.from_dict(
-        {
-            "version": 2,
-            "features": {
-                "stroke_length": {},
-                "drill_speed": {"derived": "stroke_length / duration"},
-                "duration": {},
-                "drill_force": {},
-            },
-        }
-    )
+    schema = speed_relation_schema(force="drill_force")
     table = validate_frame(frame, name="relation.csv", schema=schema, require_labels=True)
     bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
     novices = table.subset(np.flatnonzero(~expert)[:80])
