@@ -53,6 +53,7 @@ Each fold also times the forest on its candidates (``cost``): a batch of ``--cos
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import os
 import sys
@@ -64,6 +65,8 @@ import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
+
+from tune_network import network_trainer  # noqa: E402  # benchmarks/, the script's own folder
 
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
 from nnfb.advice import ExpertProfile, log_confidence  # noqa: E402
@@ -234,11 +237,13 @@ def forest_cost(forest: Any, rated: dict[str, np.ndarray], strokes: int) -> dict
     }
 
 
-def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int) -> list[dict[str, Any]]:
+def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int, seed: int = 0) -> list[dict[str, Any]]:
+    """Every rule on one fold; ``seed`` ≠ 0 trains the network with another seed (``tune_network``'s offset: another
+    initialisation, split and batch order), the forest and the classifiers as always."""
     nnfb, ilp = get_method("nnfb"), get_method("ilp")
     options = FoldOptions(settings=FeedbackSettings(max_changes=1), latency_strokes=0)
     started = time.perf_counter()
-    with limited_threads(1):
+    with limited_threads(1), network_trainer({}, seed) if seed else contextlib.nullcontext():
         models = train_fold_models(table, novice, [nnfb, ilp], options)
         classifiers = train_fold_classifiers(table, novice, options)
         trained = time.perf_counter() - started
@@ -271,6 +276,7 @@ def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int) -
                 "data": data,
                 "novice": novice,
                 "rule": name,
+                "seed": seed,
                 "n": int(problem.n_strokes),
                 "mean": round(scores.mean_effectiveness, 4),
                 **{k: round(v, 4) for k, v in scores.effectiveness.items()},
@@ -301,8 +307,9 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
     for data in dict.fromkeys(r["data"] for r in rows):
         at = [r for r in rows if r["data"] == data]
         novices = sorted({r["novice"] for r in at})
+        seeds = sorted({r.get("seed", 0) for r in at})
         out += [
-            f"\n{data}, folds {', '.join(novices)}",
+            f"\n{data}, folds {', '.join(novices)}, network seeds {', '.join(map(str, seeds))} (per fold: mean over seeds)",
             "| rule | mean of 6 | Δ vs NNFB | per fold | NB | KNN | RF | nn says expert | rf says expert "
             "| median change (IQR) | on edge | differs from NNFB |",
             "|---|---|---|---|---|---|---|---|---|---|---|---|",
@@ -310,11 +317,12 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
         base = np.mean([r["mean"] for r in at if r["rule"] == "nnfb (library)"])
         for rule in dict.fromkeys(r["rule"] for r in at):
             rr = sorted((r for r in at if r["rule"] == rule), key=lambda r: r["novice"])
+            folds = {nv: [r["mean"] for r in rr if r["novice"] == nv] for nv in novices}
 
             def avg(key: str, rr: list[dict[str, Any]] = rr, digits: int = 3) -> str:
                 return f"{np.mean([r[key] for r in rr]):.{digits}f}"
 
-            per_fold = " / ".join(f"{r['mean']:.3f}" for r in rr)
+            per_fold = " / ".join(f"{np.mean(v):.3f}" for v in folds.values() if v)
             delta = np.mean([r["mean"] for r in rr]) - base
             out.append(
                 f"| {rule} | {avg('mean')} | {delta:+.3f} | {per_fold} | {avg('NB')} | {avg('KNN')} | {avg('RF')} "
@@ -330,6 +338,7 @@ def main() -> None:
     ap.add_argument("--novices", default="N02,N05,N11", help="tuning novices (never the protocol's test novices)")
     ap.add_argument("--grid", type=int, default=20, help="values per metric across its advice range")
     ap.add_argument("--cost-strokes", type=int, default=1000)
+    ap.add_argument("--seeds", default="0", help="network seed offsets (tune_network.py's); 0: the library's")
     ap.add_argument("--merge", nargs="*", default=[], help="earlier outputs whose rows join this one's")
     ap.add_argument("--out", default=None)
     args = ap.parse_args()
@@ -339,7 +348,8 @@ def main() -> None:
     for path in args.data if not args.merge else []:
         table = load_strokes(ROOT / path, require_labels=True)
         for novice in args.novices.split(","):
-            rows += run_fold(table, novice, Path(path).stem, args.grid, args.cost_strokes)
+            for seed in (int(v) for v in args.seeds.split(",")):
+                rows += run_fold(table, novice, Path(path).stem, args.grid, args.cost_strokes, seed)
     for line in summary(rows):
         print(line)
     if args.out:
