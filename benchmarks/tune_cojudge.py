@@ -39,12 +39,19 @@ Rules (λ = 0 throughout; "improves": the network's margin rises, as the library
 Rule for a promising result: ≥ +0.02 over the library's default in mean-of-6 on D2's tuning folds; then D1's
 tuning folds (no worse than −0.005); only then D2's test folds (a report, nothing tuned on them).
 
-Usage::
+Usage (as run for ``benchmarks/results/tune_cojudge.json``; ~15–40 s per D2 fold-seed, ~1–2 min per D1 one, at
+load 2–7 on 2 shared cores)::
 
-    nice -n 5 .venv/bin/python benchmarks/tune_cojudge.py --data sample_data/tympanotomy.csv --out /tmp/cj_d2.json
-    nice -n 5 .venv/bin/python benchmarks/tune_cojudge.py --data sample_data/mastoidectomy.csv --out /tmp/cj_d1.json
-    .venv/bin/python benchmarks/tune_cojudge.py --merge /tmp/cj_d2.json /tmp/cj_d1.json \\
-        --out benchmarks/results/tune_cojudge.json                              # the table of every merged row
+    nice -n 5 .venv/bin/python benchmarks/tune_cojudge.py --data sample_data/tympanotomy.csv --seeds 0,1,2 \
+        --out /tmp/cj_d2s.json
+    nice -n 5 .venv/bin/python benchmarks/tune_cojudge.py --data sample_data/tympanotomy.csv --seeds 3,4 \
+        --out /tmp/cj_d2s34.json
+    nice -n 5 .venv/bin/python benchmarks/tune_cojudge.py --data sample_data/tympanotomy.csv \
+        --novices N01,N08,N09,N12 --seeds 0,1,2 --out /tmp/cj_d2e.json     # D2's other non-test novices
+    nice -n 5 .venv/bin/python benchmarks/tune_cojudge.py --data sample_data/mastoidectomy.csv --seeds 0,1,2 \
+        --out /tmp/cj_d1s.json
+    .venv/bin/python benchmarks/tune_cojudge.py --merge /tmp/cj_d2s.json /tmp/cj_d2s34.json /tmp/cj_d2e.json \
+        /tmp/cj_d1s.json --out benchmarks/results/tune_cojudge.json          # the tables of every merged row
 
 Each fold also times the forest on its candidates (``cost``): a batch of ``--cost-strokes`` strokes' candidates
 (the fold's strokes repeated if it has fewer) and single strokes (median over 50).
@@ -302,10 +309,13 @@ def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int, s
 
 
 def summary(rows: list[dict[str, Any]]) -> list[str]:
-    """Per data set (folds as given), per rule: the mean over folds and its difference from the library's NNFB."""
+    """Per data set and fold group (the tuning novices N02, N05, N11; any others), per rule: the mean over folds ×
+    seeds and its difference from the library's NNFB (``size``: the mean over folds of each fold's median)."""
     out = []
-    for data in dict.fromkeys(r["data"] for r in rows):
-        at = [r for r in rows if r["data"] == data]
+    tuning = {"N02", "N05", "N11"}
+    groups = dict.fromkeys((r["data"], r["novice"] in tuning) for r in rows)
+    for data, is_tuning in groups:
+        at = [r for r in rows if r["data"] == data and (r["novice"] in tuning) == is_tuning]
         novices = sorted({r["novice"] for r in at})
         seeds = sorted({r.get("seed", 0) for r in at})
         out += [
