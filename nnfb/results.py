@@ -110,6 +110,11 @@ class DecisionFields:
         )
 
 
+def _float_or_nan(value: Any) -> float:
+    """A stored number, or NaN where the record has none (``None`` in JSON, or missing)."""
+    return float("nan") if value is None else float(value)
+
+
 # A metric whose move to the experts' median would raise the stroke's log-odds of being expert by less than this
 # (odds × e) is not named as what holds the stroke back.
 HOLDS_BACK_LOG_ODDS = 1.0
@@ -154,7 +159,7 @@ class Driver:
             float(record.get("expert_median", float("nan"))),
             bool(record.get("frozen", False)),
             bool(record.get("derived", False)),
-            float(record.get("log_odds") if record.get("log_odds") is not None else float("nan")),
+            _float_or_nan(record.get("log_odds")),
         )
 
 
