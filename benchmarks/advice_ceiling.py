@@ -67,17 +67,11 @@ sys.path.insert(0, str(ROOT))
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
 from nnfb.constraints import FeedbackProblem, changed_mask, check_targets  # noqa: E402
 from nnfb.data import EXPERT  # noqa: E402
+from nnfb.evaluation import steps  # noqa: E402  (the protocol's own fold steps)
 from nnfb.evaluation.classifiers import CLASSIFIERS  # noqa: E402
 from nnfb.evaluation.folds import choose_test_novices  # noqa: E402
 from nnfb.evaluation.parallel import limited_threads  # noqa: E402
 from nnfb.evaluation.scoring import score_found  # noqa: E402
-from nnfb.evaluation.steps import (  # noqa: E402
-    FoldOptions,
-    score_targets,
-    search_part,
-    train_fold_classifiers,
-    train_fold_models,
-)
 from nnfb.feedback import method_rng  # noqa: E402
 from nnfb.methods import get_method  # noqa: E402
 
@@ -252,21 +246,21 @@ def changed_metric_counts(problem: FeedbackProblem, X_raw: np.ndarray) -> dict[s
 def run_fold(table: Any, novice: str, args: argparse.Namespace) -> dict[str, Any]:
     started = time.perf_counter()
     nnfb, ilp = get_method("nnfb"), get_method("ilp")
-    options = FoldOptions(
+    options = steps.FoldOptions(
         settings=FeedbackSettings(max_changes=1), max_test_strokes=args.sample or None, latency_strokes=0
     )
     with limited_threads(1):
-        models = train_fold_models(table, novice, [nnfb, ilp], options)
-        classifiers = train_fold_classifiers(table, novice, options)
+        models = steps.train_fold_models(table, novice, [nnfb, ilp], options)
+        classifiers = steps.train_fold_classifiers(table, novice, options)
         trained = time.perf_counter() - started
         model = models.bundle.model("nn")
         problem = models.problem_for(nnfb)
         assert problem is models.problem_for(ilp)
         found, methods = {}, {}
         for method in (nnfb, ilp):
-            part = search_part(models, method, 0, models.n_evaluated)
+            part = steps.search_part(models, method, 0, models.n_evaluated)
             found[method.name] = part.X_f
-            methods[method.name] = score_targets(models, classifiers, method, [part], options)
+            methods[method.name] = steps.score_targets(models, classifiers, method, [part], options)
         searched = time.perf_counter() - started
         final_nnfb = problem.finalise(found["nnfb"])
         on_nnfb = changed_mask(problem.X, final_nnfb) & ~problem.constraints.derived[None, :]

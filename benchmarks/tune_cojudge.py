@@ -78,15 +78,8 @@ from tune_network import network_trainer  # noqa: E402  # benchmarks/, the scrip
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
 from nnfb.advice import ExpertProfile, log_confidence  # noqa: E402
 from nnfb.constraints import FeedbackProblem, changed_mask  # noqa: E402
+from nnfb.evaluation import steps  # noqa: E402  (the protocol's own fold steps)
 from nnfb.evaluation.parallel import limited_threads  # noqa: E402
-from nnfb.evaluation.steps import (  # noqa: E402
-    FoldOptions,
-    SearchPart,
-    score_targets,
-    search_part,
-    train_fold_classifiers,
-    train_fold_models,
-)
 from nnfb.methods import get_method  # noqa: E402
 from nnfb.results import NOVICE_THRESHOLD  # noqa: E402
 
@@ -248,17 +241,17 @@ def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int, s
     """Every rule on one fold; ``seed`` ≠ 0 trains the network with another seed (``tune_network``'s offset: another
     initialisation, split and batch order), the forest and the classifiers as always."""
     nnfb, ilp = get_method("nnfb"), get_method("ilp")
-    options = FoldOptions(settings=FeedbackSettings(max_changes=1), latency_strokes=0)
+    options = steps.FoldOptions(settings=FeedbackSettings(max_changes=1), latency_strokes=0)
     started = time.perf_counter()
     with limited_threads(1), network_trainer({}, seed) if seed else contextlib.nullcontext():
-        models = train_fold_models(table, novice, [nnfb, ilp], options)
-        classifiers = train_fold_classifiers(table, novice, options)
+        models = steps.train_fold_models(table, novice, [nnfb, ilp], options)
+        classifiers = steps.train_fold_classifiers(table, novice, options)
         trained = time.perf_counter() - started
         problem = models.problem_for(nnfb)
         assert problem is models.problem_for(ilp)
         network, forest = models.bundle.model("nn"), models.bundle.model("forest")
         t0 = time.perf_counter()
-        parts = {m.name: search_part(models, m, 0, models.n_evaluated) for m in (nnfb, ilp)}
+        parts = {m.name: steps.search_part(models, m, 0, models.n_evaluated) for m in (nnfb, ilp)}
         nnfb_seconds = (time.perf_counter() - t0) / max(problem.n_strokes, 1)  # both methods; an upper bound
         rated = rate_candidates(problem, network.advice_network(), grid, parts["nnfb"].X_f)
         K, n, m = rated["cands"].shape
@@ -270,8 +263,8 @@ def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int, s
         cost["fold_rf_seconds"] = round(rf_seconds, 3)
         cost["fold_nnfb_ilp_search_ms_per_stroke"] = round(1000 * nnfb_seconds, 3)
 
-        def row(name: str, part: SearchPart, method: Any = nnfb) -> dict[str, Any]:
-            scores = score_targets(models, classifiers, method, [part], options)
+        def row(name: str, part: steps.SearchPart, method: Any = nnfb) -> dict[str, Any]:
+            scores = steps.score_targets(models, classifiers, method, [part], options)
             final = problem.finalise(part.X_f)
             direct = changed_mask(problem.X, final) & ~problem.constraints.derived[None, :]
             lib_final = problem.finalise(parts["nnfb"].X_f)
@@ -299,7 +292,7 @@ def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int, s
 
         rows = [row("nnfb (library)", parts["nnfb"]), row("ilp (reference)", parts["ilp"], ilp)]
         zeros = np.zeros(n)
-        rows += [row(name, SearchPart(0, n, X, zeros)) for name, X in targets.items()]
+        rows += [row(name, steps.SearchPart(0, n, X, zeros)) for name, X in targets.items()]
     for r in rows:
         r["cost"] = cost if r["rule"] == "nnfb (library)" else None
         r["seconds"] = {"train": round(trained, 1), "total": round(time.perf_counter() - started, 1)}

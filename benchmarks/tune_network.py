@@ -53,14 +53,8 @@ from torch import nn  # noqa: E402
 
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
 from nnfb.bundle import kinds as bundle_kinds  # noqa: E402
+from nnfb.evaluation import steps  # noqa: E402  (the protocol's own fold steps)
 from nnfb.evaluation.parallel import limited_threads  # noqa: E402
-from nnfb.evaluation.steps import (  # noqa: E402
-    FoldOptions,
-    score_targets,
-    search_part,
-    train_fold_classifiers,
-    train_fold_models,
-)
 from nnfb.methods import get_method  # noqa: E402
 from nnfb.models import mlp  # noqa: E402
 from nnfb.models.network import NetworkParams, TrainedNetwork, validation_split  # noqa: E402
@@ -200,13 +194,13 @@ def main() -> None:
     rows: list[dict[str, Any]] = []
     for earlier in args.merge:
         rows += json.loads(Path(earlier).read_text(encoding="utf-8"))["rows"]
-    options = FoldOptions(settings=FeedbackSettings(max_changes=1), latency_strokes=0)
+    options = steps.FoldOptions(settings=FeedbackSettings(max_changes=1), latency_strokes=0)
     novices = args.novices.split(",")
     for path in args.data if names else []:
         table = load_strokes(ROOT / path, require_labels=True)
         for novice in novices:
             with limited_threads(1):
-                classifiers = train_fold_classifiers(table, novice, options)
+                classifiers = steps.train_fold_classifiers(table, novice, options)
                 for name in names:
                     for offset in seeds:
                         rows += run_variant(table, novice, name, offset, options, classifiers, Path(path).stem)
@@ -223,7 +217,7 @@ _checked: list[bool] = []
 
 
 def run_variant(
-    table: Any, novice: str, name: str, offset: int, options: FoldOptions, classifiers: Any, data: str
+    table: Any, novice: str, name: str, offset: int, options: steps.FoldOptions, classifiers: Any, data: str
 ) -> list[dict[str, Any]]:
     """One variant (network seed offset ``offset``) on one fold: its bundle, NNFB's targets scored by the fold's
     classifiers (and ILP's, for the default at offset 0)."""
@@ -233,24 +227,24 @@ def run_variant(
     started = time.perf_counter()
     methods = [nnfb, ilp] if (name, offset) == ("default", 0) else [nnfb]
     if (name, offset) == ("default", 0):  # the library's own trainer
-        models = train_fold_models(table, novice, methods, fold_options)
+        models = steps.train_fold_models(table, novice, methods, fold_options)
         if not _checked:  # the variant trainer with every option off is the library's, bit for bit
             with network_trainer({}):
-                again = train_fold_models(table, novice, [nnfb], fold_options)
+                again = steps.train_fold_models(table, novice, [nnfb], fold_options)
             mine, theirs = (b.model("nn").arrays() for b in (models.bundle, again.bundle))  # type: ignore[attr-defined]
             if not all(np.array_equal(mine[k], theirs[k]) for k in mine):
                 raise SystemExit("VariantNetwork with every option off differs from ExpertNetwork")
             _checked.append(True)
     else:
         with network_trainer(training, offset):
-            models = train_fold_models(table, novice, methods, fold_options)
+            models = steps.train_fold_models(table, novice, methods, fold_options)
     trained = time.perf_counter() - started
     network = models.bundle.model("nn")
     assert isinstance(network, TrainedNetwork)
     rows = []
     for method in methods:
-        part = search_part(models, method, 0, models.n_evaluated)
-        scores = score_targets(models, classifiers, method, [part], options)
+        part = steps.search_part(models, method, 0, models.n_evaluated)
+        scores = steps.score_targets(models, classifiers, method, [part], options)
         row = {
             "data": data,
             "novice": novice,
