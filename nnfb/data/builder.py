@@ -195,11 +195,7 @@ class _TableBuilder:
             bad = bad_shown
         if bad.any():
             problems = self.label_problems
-            if not problems.count:
-                first = int(np.flatnonzero(bad)[0])
-                problems.line = int(lines[first])
-                problems.value = str(shown.iloc[first if codes is None else codes[first]])
-            problems.count += int(bad.sum())
+            problems.note(bad, lines, lambda row: str(shown.iloc[row if codes is None else codes[row]]))
             problems.seen = set(sorted(problems.seen | set(shown[bad_shown]))[:5])
         return values
 
