@@ -99,6 +99,7 @@ _EXPORTS: dict[str, str] = {
     "tables_markdown": "nnfb.evaluation",
     "format_value": "nnfb.text",
     "Rounding": "nnfb.wording",
+    "without_confidence_after": "nnfb.wording",
     # errors
     "NNFBError": "nnfb.errors",
     "InputError": "nnfb.errors",

@@ -70,8 +70,8 @@ class Choice:
     reaching_margin: np.ndarray  # (n,)
     alternatives: list[list[tuple[np.ndarray, float]]]  # per stroke: (target, margin) of other metric sets
     # (n, m) for not_reached where λ chose a smaller step than the closest attempt: that attempt; else NaN
-    closest: np.ndarray | None = None
-    closest_margin: np.ndarray | None = None  # (n,)
+    closest: np.ndarray
+    closest_margin: np.ndarray  # (n,)
 
 
 @dataclass(frozen=True, eq=False)

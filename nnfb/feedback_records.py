@@ -30,12 +30,12 @@ from nnfb.wording import (
     Phrase,
     Wording,
     all_frozen_message,
-    confidence,
     expert_message,
     no_improvement_message,
     not_reached_message,
     sentence,
     smaller_preferred_message,
+    with_confidence_after,
 )
 
 
@@ -270,7 +270,7 @@ class RecordWriter:
         if details is not None and "one_more" in details and np.isfinite(details["one_more"][i]).all():
             one_more = self._target_text(details["one_more"][i], x_orig, x_scaled, with_from=False)
         closest = None
-        if details is not None and details.get("closest") is not None and np.isfinite(details["closest"][i]).all():
+        if details is not None and "closest" in details and np.isfinite(details["closest"][i]).all():
             closest_text = self._target_text(details["closest"][i], x_orig, x_scaled, with_from=False)
             closest = (closest_text, float(confidence_of(details["closest_margin"][i])))
         message = not_reached_message(
@@ -281,7 +281,7 @@ class RecordWriter:
     def _with_unchangeable_driver(self, message: str, drivers: Sequence[Driver], any_mutable: bool) -> str:
         """When no allowed change is enough and what holds the stroke back most is a metric the suggestions may
         not change (frozen by the educator or the schema), say so: that is the real advice."""
-        top = max(drivers, key=lambda d: d.log_odds, default=None)
+        top = drivers[0] if drivers else None  # ordered by confidence gained, the log-odds' order too
         if not any_mutable or top is None or not top.frozen or not top.log_odds >= HOLDS_BACK_LOG_ODDS:
             return message
         return f"{message} {self.wording.unchangeable_driver(top.feature, top.value, top.expert_median)}"
@@ -322,6 +322,6 @@ class RecordWriter:
             changes, consequences = self._changes_of(moved, orig_list, target)
             if not changes:
                 continue
-            text = sentence(f"{self._phrase(changes, consequences)}; confidence then {confidence(p)}")
+            text = with_confidence_after(self._phrase(changes, consequences), p)
             out.append(Alternative(changes, p, text, consequences))
         return tuple(out)

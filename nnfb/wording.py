@@ -196,6 +196,21 @@ def confidence(p: float) -> str:
     return f"{p:.{_CONFIDENCE_DECIMALS}f}"
 
 
+def with_confidence_after(advice: str, p_after: float) -> str:
+    """An alternative's sentence: the advice, then the confidence it would give ("…; confidence then 0.44.")."""
+    return sentence(f"{advice}{_confidence_after(p_after)}")
+
+
+def without_confidence_after(message: str, p_after: float) -> str:
+    """The inverse of :func:`with_confidence_after`, for a table that shows the confidence in its own column."""
+    ending = _confidence_after(p_after) + "."
+    return message[: -len(ending)] + "." if message.endswith(ending) else message
+
+
+def _confidence_after(p_after: float) -> str:
+    return f"; confidence then {confidence(p_after)}"
+
+
 def expert_message(p_expert: float) -> str:
     return f"Expert-like stroke (confidence {confidence(p_expert)}): no change needed."
 

@@ -19,7 +19,7 @@ import numpy as np
 import pandas as pd
 import streamlit as st
 
-from nnfb import FeedbackResult, ModelBundle, Rounding
+from nnfb import FeedbackResult, ModelBundle, Rounding, without_confidence_after
 from ui.widgets import column_title, format_feature
 
 # What the Session page's column says of each outcome (sortable: "yes" first, then the two kinds of "not enough").
@@ -207,18 +207,12 @@ def drivers_columns() -> dict:
     }
 
 
-def _without_confidence(message: str, p_after: float) -> str:
-    """The sentence without its "; confidence then 0.44." ending: the table has the number in its own column."""
-    ending = f"; confidence then {p_after:.2f}."
-    return message[: -len(ending)] + "." if message.endswith(ending) else message
-
-
 def alternatives_frame(result: FeedbackResult) -> pd.DataFrame:
     """The other changes worth coaching (other metrics), best first, with the confidence after each."""
     rows = [
         {
-            # The confidence has its own column: the sentence's "(confidence 0.44)" would say it twice.
-            "other change": _without_confidence(alternative.message, alternative.p_expert_after),
+            # The confidence has its own column: the sentence's "; confidence then 0.44" would say it twice.
+            "other change": without_confidence_after(alternative.message, alternative.p_expert_after),
             "confidence after": alternative.p_expert_after,
             "makes it expert-like": "yes" if alternative.reached_expert else "no",
         }
