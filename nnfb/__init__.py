@@ -50,6 +50,8 @@ _EXPORTS: dict[str, str] = {
     "StrokeExtraction": "nnfb.trajectory.convert",
     "NOVICE_THRESHOLD": "nnfb.results",
     "is_novice": "nnfb.results",
+    "MIN_COACHING_GAIN": "nnfb.results",
+    "worth_coaching": "nnfb.results",
     "Change": "nnfb.results",
     "FeedbackResult": "nnfb.results",
     "FeedbackRun": "nnfb.results",

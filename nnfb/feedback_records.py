@@ -25,6 +25,7 @@ from nnfb.results import (
     Driver,
     FeedbackResult,
     reaches_expert,
+    worth_coaching,
 )
 from nnfb.wording import (
     Phrase,
@@ -250,7 +251,7 @@ class RecordWriter:
         """The record's outcome, its sentence and its alternatives."""
         if not searched:
             return "expert", expert_message(p_before), ()
-        alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list)
+        alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list, p_before)
         if not changes:
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
             return "no_change", self._with_unchangeable_driver(message, drivers, any_mutable), alternatives
@@ -316,9 +317,14 @@ class RecordWriter:
             out.setdefault(i, []).append((moved[k], original[k], p[k]))
         return out
 
-    def _alternatives(self, alternatives, orig_list) -> tuple[Alternative, ...]:
+    def _alternatives(self, alternatives, orig_list, p_before: float) -> tuple[Alternative, ...]:
+        """The search's alternatives an educator could coach: a change that neither reaches expert nor raises the
+        confidence noticeably ("decrease straightness from 0.82 to 0.81; confidence then 0.34" on a stroke at 0.337)
+        is left out (:func:`nnfb.results.worth_coaching`)."""
         out = []
         for moved, target, p in alternatives:
+            if not worth_coaching(p_before, p):
+                continue
             changes, consequences = self._changes_of(moved, orig_list, target)
             if not changes:
                 continue

@@ -37,6 +37,29 @@ def reaches_expert(p_expert: float) -> bool:
     return bool(p_expert >= NOVICE_THRESHOLD)
 
 
+# An alternative that does not reach expert must raise the confidence by at least this much, or the odds of being
+# expert by e (log-odds + 1, the drivers' HOLDS_BACK_LOG_ODDS: on a stroke far from expert, 0.0001 → 0.0003 is
+# that much). A smaller gain is below the confidence's own error — its calibration error on held-out participants
+# is 0.06–0.07 (BENCHMARKS.md, "Is the confidence calibrated?") — so it is nothing to coach.
+MIN_COACHING_GAIN = 0.05
+
+
+def worth_coaching(p_before: float, p_after: float) -> bool:
+    """True when a change taking a stroke from ``p_before`` to ``p_after`` is worth offering an educator: it
+    reaches expert, or it raises the confidence noticeably (see :data:`MIN_COACHING_GAIN`)."""
+    if reaches_expert(p_after):
+        return True
+    if p_after - p_before >= MIN_COACHING_GAIN:
+        return True
+    odds_gain = _log_odds(p_after) - _log_odds(p_before)
+    return bool(odds_gain >= HOLDS_BACK_LOG_ODDS)
+
+
+def _log_odds(p: float) -> float:
+    p = min(max(float(p), 1e-15), 1 - 1e-15)
+    return math.log(p) - math.log1p(-p)
+
+
 RECORD_KEYS = (
     "stroke",
     "participant",

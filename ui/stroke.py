@@ -16,7 +16,7 @@ import time
 import numpy as np
 import streamlit as st
 
-from nnfb import NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
+from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
 from ui.advice import (
     DRIVERS_SHOWN,
     advice_band,
@@ -188,7 +188,10 @@ def _why_novice(ctx: AppContext, result: FeedbackResult, spreads: object) -> Non
         )
         wrapped_table(alternatives)
     else:
-        st.caption("No change of another metric makes this stroke more expert-like within the allowed ranges.")
+        st.caption(
+            "No change of another metric makes this stroke expert-like or raises its confidence noticeably "
+            f"(by {MIN_COACHING_GAIN:g} or more) within the allowed ranges."
+        )
 
 
 def _all_methods(

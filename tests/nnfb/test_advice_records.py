@@ -51,3 +51,46 @@ def test_margins_in_blocks_are_the_single_product(n):
         hidden = np.maximum(X.astype(dtype) @ W1.T + b1, 0.0)
         reference = (hidden @ (W2[1] - W2[0]) + (b2[1] - b2[0])).astype(np.float64)
         assert _same(net.decision_margin(X, dtype=dtype).tolist(), reference.tolist())
+
+
+def test_every_alternative_offered_is_worth_coaching(monkeypatch):
+    """An alternative that neither reaches expert nor raises the confidence noticeably ("decrease straightness from
+    0.82 to 0.81; confidence then 0.34" on a stroke at 0.337, seen on the sample session) is not a change to coach:
+    the records leave it out. The table: experts and novices differ in acceleration only, so a change of another
+    metric barely moves the confidence."""
+    import nnfb.feedback_records
+    from nnfb.bundle import train_bundle
+    from nnfb.data import validate_frame
+    from nnfb.results import worth_coaching
+    from tests.conftest import make_table
+
+    frame = make_table(n=1500, seed=3).frame.copy()
+    rng = np.random.default_rng(3)
+    for name, low, high in (("straightness", 0.6, 1.0), ("drill_force", 0.1, 1.0), ("drill_speed", 10, 60)):
+        frame[name] = rng.uniform(low, high, len(frame)).round(3)
+    frame["stroke_length"] = (frame["drill_speed"] * frame["duration"]).round(3)
+    table = validate_frame(frame, name="acceleration-only.csv", content_hash="acceleration-only")
+    bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
+    rows = np.flatnonzero(table.labels == NOVICE)
+
+    def offered() -> list[tuple[float, float]]:
+        records = generate_feedback(bundle, table, methods="nnfb", rows=rows).results
+        return [(r.p_expert_before, a.p_expert_after) for r in records for a in r.alternatives]
+
+    kept = offered()
+    assert kept and all(worth_coaching(before, after) for before, after in kept)
+    monkeypatch.setattr(nnfb.feedback_records, "worth_coaching", lambda before, after: True)
+    everything = offered()
+    assert any(not worth_coaching(before, after) for before, after in everything), "the rule removes something here"
+    assert set(kept) <= set(everything)
+
+
+def test_worth_coaching_is_a_noticeable_gain_or_expert():
+    from nnfb.results import NOVICE_THRESHOLD, worth_coaching
+
+    assert worth_coaching(0.30, NOVICE_THRESHOLD)  # reaches expert
+    assert worth_coaching(0.30, 0.36)  # + 0.06 in confidence
+    assert not worth_coaching(0.337, 0.339)  # + 0.002: within the confidence's own error
+    assert worth_coaching(0.0001, 0.002)  # odds × 20 on a stroke far from expert
+    assert not worth_coaching(0.0001, 0.00011)
+    assert not worth_coaching(0.4, 0.38)  # a loss is never offered
