@@ -29,7 +29,8 @@ class Rounding:
 
     @classmethod
     def for_spread(cls, spread: float, unit: str = "") -> Rounding:
-        """Steps of about 1/100 of ``spread`` (the experts' range width) at most, at most 6 decimals."""
+        """The largest power-of-ten step that divides ``spread`` (the experts' range width) into at least 10
+        (1/10 to 1/100 of it: 100–630 mm/s² in tens, 0.21–0.72 s in hundredths), at most 6 decimals."""
         if not math.isfinite(spread) or spread <= 0:
             return cls(2, unit)
         return cls(int(min(6, 2 - math.ceil(math.log10(spread)))), unit)
