@@ -7,7 +7,7 @@ switches. :func:`render_sidebar` also takes in uploads and returns the run's :cl
 
 from __future__ import annotations
 
-from typing import Any
+from typing import Any, Final
 
 import streamlit as st
 
@@ -34,7 +34,7 @@ from ui.widgets import inline_text
 
 # Sidebar widgets live in app.py but Streamlit scopes a widget's value to the page by default: "session" keeps the
 # settings when the user moves to another page.
-SESSION_SCOPE = "session"
+SESSION_SCOPE: Final = "session"
 
 
 def render_sidebar() -> AppContext:
@@ -47,11 +47,11 @@ def render_sidebar() -> AppContext:
     bar.markdown("### 1 · Training data")
     options = _training_options()
     if st.session_state.get(Keys.TRAINING) not in options:
-        st.session_state[Keys.TRAINING] = options[0]
+        st.session_state[Keys.TRAINING] = next(iter(options))  # the first choice (options is a dict)
     bar.selectbox(
         "Labelled strokes the models learn from",
         list(options),
-        format_func=options.get,
+        format_func=lambda value: options[value],
         key=Keys.TRAINING,
         persist_state=SESSION_SCOPE,
         help="Each row is one stroke with a 'label' column (expert or novice). Changing it retrains the models, "
