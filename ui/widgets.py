@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import re
 from collections.abc import Iterable, Sequence
+from typing import Literal, TypedDict
 
 import numpy as np
 import pandas as pd
@@ -46,9 +47,17 @@ def ms_text(seconds: float) -> str:
     return f"{significant(seconds * 1000.0)} ms"
 
 
+class MetricDelta(TypedDict, total=False):
+    """The ``st.metric`` keyword arguments of a change (:func:`metric_delta`), typed as ``st.metric`` takes them."""
+
+    delta: str
+    delta_color: Literal["normal", "inverse", "off"]
+    delta_arrow: Literal["auto", "up", "down", "off"]
+
+
 def metric_delta(
     change: float, text: str, *, digits: int = 2, inverse: bool = False, unchanged: str = "no change"
-) -> dict[str, str]:
+) -> MetricDelta:
     """``st.metric`` keyword arguments for a change shown as ``text`` (e.g. ``+0.12 since the first``). A change
     that rounds to zero at ``digits`` is ``unchanged``, in grey: never a red "−0.00"."""
     if not np.isfinite(change) or round(float(change), digits) == 0:
@@ -56,7 +65,7 @@ def metric_delta(
     return {"delta": text, "delta_color": "inverse" if inverse else "normal"}
 
 
-def confidence_change(before: float, after: float, unchanged: str | None = None) -> dict[str, str]:
+def confidence_change(before: float, after: float, unchanged: str | None = None) -> MetricDelta:
     """:func:`metric_delta` for a confidence going from ``before`` to ``after`` ("+0.60 from 0.09"); ``unchanged``
     defaults to "unchanged from 0.09"."""
     return metric_delta(
@@ -110,7 +119,7 @@ def strokes_frame(
     rows = np.asarray(rows, dtype=int)
     frame = session.frame.iloc[rows]
     out = pd.DataFrame(index=pd.RangeIndex(len(rows)))
-    out["stroke"] = session.stroke_ids(rows)
+    out["stroke"] = session.stroke_ids(rows.tolist())
     for column in ("participant", "session"):
         if column in frame.columns:
             out[column] = frame[column].to_numpy()
@@ -139,7 +148,7 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult], researc
     whether the answer is proven optimal and the time it took."""
     rows = []
     for result in results:
-        row = {"method": plain_method(result.method), "suggestion": result.message}
+        row: dict[str, object] = {"method": plain_method(result.method), "suggestion": result.message}
         for kind in ctx.bundle.models:
             after = (
                 result.p_expert_after
