@@ -272,7 +272,7 @@ def _start_fresh() -> None:
 def _sign_in_screen(plan: LoginPlan) -> None:
     st.title("Sign in")
     st.caption(f"The nnfb dashboard keeps trainees' performance data; everyone signs in ({plan.reason}).")
-    labels = {None: "Sign in with your organisation's account"}
+    labels: dict[str | None, str] = {None: "Sign in with your organisation's account"}
     for provider in plan.providers:
         label = labels.get(provider) or f"Sign in with {str(provider).replace('-', ' ').title()}"
         if st.button(label, key=f"auth.oidc.{provider or 'default'}", type="primary", icon=":material/login:"):

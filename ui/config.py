@@ -31,8 +31,9 @@ DEFAULT_TRAIN_ROWS = 10_000
 LAMBDA_CHOICES = LAMBDA_GRID  # the library's grid: what each step does is measured (BENCHMARKS.md)
 EPS_CHOICES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
 # The library's defaults, chosen by measurement on training data (BENCHMARKS.md, issue 2).
-DEFAULT_LAMBDA = float(get_method("nnfb").lam)
-DEFAULT_EPS = float(get_method("nnfb").eps)
+_NNFB_DEFAULTS = get_method("nnfb").get_params()
+DEFAULT_LAMBDA = float(_NNFB_DEFAULTS["lam"])
+DEFAULT_EPS = float(_NNFB_DEFAULTS["eps"])
 MODEL_LABELS = {"nn": "neural network", "forest": "random forest"}
 # What each method does, in an educator's words (the paper's short name and the library's label go in the help).
 PLAIN_METHODS = {
