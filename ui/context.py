@@ -19,9 +19,10 @@ one picked (:func:`ui.state.pick_session`, drawn on the review pages by :func:`u
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, replace
-from typing import Any
+from dataclasses import dataclass, fields, replace
+from typing import Any, TypeVar
 
+import numpy as np
 import streamlit as st
 
 from nnfb import (
@@ -83,7 +84,8 @@ class ModelSource:
 
 @dataclass(frozen=True, eq=False)
 class AppContext:
-    """Everything a page needs, resolved for this run. Never mutate it; change settings through :mod:`ui.state`."""
+    """Everything a page needs, resolved for this run. Never mutate it; change settings through :mod:`ui.state`.
+    With a session under review it is a :class:`ReviewContext` (:func:`build_context` makes one)."""
 
     bundle: ModelBundle
     training: StrokeTable
@@ -115,6 +117,29 @@ class AppContext:
 
     def unit(self, feature: str) -> str:
         return self.bundle.schema[feature].unit
+
+    @property
+    def training_labels(self) -> np.ndarray:
+        """The labels of the training table (the model was trained on it, so it has them)."""
+        labels = self.training.labels
+        if labels is None:  # cannot happen: every model is trained on a labelled table
+            raise ValueError(f"The training table {self.training.name} has no labels.")
+        return labels
+
+
+@dataclass(frozen=True, eq=False)
+class ReviewContext(AppContext):
+    """An :class:`AppContext` with a session under review: what :func:`build_context` builds when there is one.
+    The review pages get it from :func:`ui.frame.review_context`; every part that reads the session takes it, so a
+    page without a session cannot call one (the type check says so)."""
+
+    session: StrokeTable
+
+
+def with_session(ctx: AppContext, session: StrokeTable, **changes: Any) -> ReviewContext:
+    """``ctx`` reviewing ``session`` (and the other ``changes``, as :func:`dataclasses.replace` takes them)."""
+    values = {f.name: getattr(ctx, f.name) for f in fields(ctx)}
+    return ReviewContext(**{**values, **changes, "session": session})
 
 
 # -- resolving the data and the model -----------------------------------------------------------------------------
@@ -337,7 +362,7 @@ def build_context(resolved: ResolvedModel) -> AppContext:
     st.session_state[Keys.SESSION_KEY] = key
     ids = dict(st.session_state.get(Keys.UPLOADED_IDS, {}))
     library_id = found.library_id if found.library_id is not None else ids.get(key)
-    return AppContext(
+    ctx = AppContext(
         bundle=bundle,
         training=resolved.training,
         session=session,
@@ -357,6 +382,7 @@ def build_context(resolved: ResolvedModel) -> AppContext:
         no_session=found.no_session,
         warnings=(*resolved.warnings, *found.warnings, *notes, *_procedure_warning(bundle, session)),
     )
+    return ctx if session is None else with_session(ctx, session)
 
 
 def _procedure_warning(bundle: ModelBundle, session: StrokeTable | None) -> tuple[str, ...]:
@@ -368,7 +394,10 @@ def _procedure_warning(bundle: ModelBundle, session: StrokeTable | None) -> tupl
     return (found,) if found else ()
 
 
-def refreshed(ctx: AppContext) -> tuple[AppContext, tuple[str, ...]]:
+_Context = TypeVar("_Context", bound=AppContext)
+
+
+def refreshed(ctx: _Context) -> tuple[_Context, tuple[str, ...]]:
     """``ctx`` with the settings as they are now (after a page changed bounds or frozen features this run), and
     why any of them cannot be used."""
     settings, notes = current_settings(ctx.bundle)

@@ -25,7 +25,7 @@ import streamlit as st
 from streamlit.navigation.page import StreamlitPage
 
 from ui.auth import require_login
-from ui.context import AppContext
+from ui.context import AppContext, ReviewContext
 from ui.nav import build_navigation
 from ui.sidebar import render_sidebar
 from ui.state import research_view
@@ -73,11 +73,11 @@ def page_context() -> AppContext:
     return ctx
 
 
-def review_context() -> AppContext:
+def review_context() -> ReviewContext:
     """:func:`page_context` for a page that reviews one session (Session, Stroke, Tuning, Live, Report): when there
     is no session that fits the model, it says why and what to do, and the page stops there."""
     ctx = page_context()
-    if ctx.session is None:
+    if not isinstance(ctx, ReviewContext):  # build_context makes one whenever there is a session
         st.info(inline_text(ctx.no_session or "Choose a session to review in the sidebar."), icon=":material/info:")
         st.stop()
     return ctx
