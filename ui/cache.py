@@ -24,6 +24,7 @@ from nnfb import (
     FeedbackSettings,
     ModelBundle,
     Report,
+    Schema,
     StrokeTable,
     advice_curve,
     generate_feedback,
@@ -36,7 +37,11 @@ from nnfb import (
 from ui.config import MODEL_LABELS, SAMPLE_DIR, model_kinds
 
 if TYPE_CHECKING:
-    from ui.context import AppContext
+    import plotly.graph_objects as go
+
+    from ui.context import AppContext, ReviewContext
+
+Band = tuple[Sequence[float], Sequence[float]]  # a chart's shaded band: (lower, upper) per feature, original units
 
 
 def settings_key(settings: FeedbackSettings) -> str:
@@ -117,7 +122,7 @@ def _feedback_one(
     )
 
 
-def feedback_for(ctx: AppContext, methods: str | Sequence[str], rows: Sequence[int] | None = None) -> FeedbackRun:
+def feedback_for(ctx: ReviewContext, methods: str | Sequence[str], rows: Sequence[int] | None = None) -> FeedbackRun:
     """Verified feedback of ``methods`` for the session's ``rows`` (all rows if ``None``), cached per method.
 
     Each method's results are cached on (model, session, rows, settings, that method's options, seed), so
@@ -158,12 +163,12 @@ def _probabilities(
     return _bundle.expert_probability(_session.X, kind)
 
 
-def session_probabilities(ctx: AppContext, kind: str = "nn") -> np.ndarray:
+def session_probabilities(ctx: ReviewContext, kind: str = "nn") -> np.ndarray:
     """H(x) of every stroke of the session by model ``kind`` (cached)."""
     return _probabilities(ctx.bundle.cache_key, ctx.session_key, kind, ctx.bundle, ctx.session)
 
 
-def novice_rows(ctx: AppContext) -> np.ndarray:
+def novice_rows(ctx: ReviewContext) -> np.ndarray:
     """Rows of the session the network rates novice (expert probability below the threshold), in session order."""
     return np.flatnonzero(session_probabilities(ctx) < NOVICE_THRESHOLD)
 
@@ -183,7 +188,7 @@ def _sweep(
     return lambda_sweep(_bundle, _X, _settings, method_params=_params)  # the paper's λ grid (Figure 3)
 
 
-def lambda_curve_data(ctx: AppContext, rows: Sequence[int]) -> pd.DataFrame:
+def lambda_curve_data(ctx: ReviewContext, rows: Sequence[int]) -> pd.DataFrame:
     """The paper's Figure 3 (:func:`nnfb.lambda_sweep`: λ in NNFB's update, over the paper's λ grid) on the
     session's ``rows``, with the context's settings and NNFB's other options (the sidebar's λ is not used: λ is
     what the sweep varies)."""
@@ -216,7 +221,7 @@ def _advice_curve(
     return advice_curve(_bundle, _session, _settings, method_params=_params)
 
 
-def advice_curve_data(ctx: AppContext) -> pd.DataFrame:
+def advice_curve_data(ctx: ReviewContext) -> pd.DataFrame:
     """What λ does to NNFB's advice on the session's novice strokes (:func:`nnfb.advice_curve` over
     :data:`~nnfb.LAMBDA_GRID`), with the context's C, ranges and frozen metrics and NNFB's other options."""
     params = {k: v for k, v in ctx.method_params.get("nnfb", {}).items() if k != "lam"}
@@ -309,14 +314,20 @@ def kept_model(db: str, model_key: str, _store: Callable[[], str | None]) -> str
 
 @st.cache_resource(show_spinner=False, max_entries=8)
 def _profile_background(
-    training_key: str, band_json: str, _training: StrokeTable, _schema: Any, _band: Any, _labels: Any
-) -> Any:
+    training_key: str,
+    band_json: str,
+    _training_X: np.ndarray,
+    _training_labels: np.ndarray,
+    _schema: Schema,
+    _band: Band | None,
+    _labels: str | Sequence[str],
+) -> go.Figure:
     from nnfb.plots.session import profile_background
 
-    return profile_background(_training.X, _training.labels, _schema, band=_band, band_label=_labels)
+    return profile_background(_training_X, _training_labels, _schema, band=_band, band_label=_labels)
 
 
-def profile_background_for(ctx: AppContext, band: Any, labels: Any) -> Any:
+def profile_background_for(ctx: AppContext, band: Band | None, labels: str | Sequence[str]) -> go.Figure:
     """The Stroke page's profile chart without the stroke (panels, bands, violins), built once per training table
     and band: it does not change with λ or the stroke, and building it was most of a λ step's server time.
     ``nnfb.plots.session.stroke_profile`` copies it; nothing changes it."""
@@ -325,4 +336,4 @@ def profile_background_for(ctx: AppContext, band: Any, labels: Any) -> Any:
         default=str,
     )
     key = f"{ctx.bundle.cache_key}:{ctx.training.fingerprint}"  # the schema (titles, units) is the model's
-    return _profile_background(key, band_json, ctx.training, ctx.bundle.schema, band, labels)
+    return _profile_background(key, band_json, ctx.training.X, ctx.training_labels, ctx.bundle.schema, band, labels)

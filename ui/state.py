@@ -28,7 +28,7 @@ from ui.config import (
 from ui.keys import Keys
 
 if TYPE_CHECKING:
-    from ui.context import AppContext
+    from ui.context import ReviewContext
 
 
 def _defaults() -> dict[str, Any]:
@@ -133,7 +133,7 @@ def select_stroke(row: int) -> None:
     st.session_state[Keys.STROKE] = (st.session_state.get(Keys.SESSION_KEY, ""), int(row))
 
 
-def selected_stroke(ctx: AppContext) -> int:
+def selected_stroke(ctx: ReviewContext) -> int:
     """The row (position in the session) opened on the Stroke page: the chosen one, else the first novice stroke."""
     stored = st.session_state.get(Keys.STROKE)
     if stored is not None and stored[0] == ctx.session_key and 0 <= stored[1] < len(ctx.session):
