@@ -12,10 +12,9 @@ from __future__ import annotations
 
 import math
 import re
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from typing import Any
 
-import numpy as np
 import pandas as pd
 import streamlit as st
 
@@ -152,7 +151,10 @@ def consequence_lines(
 
 
 def drivers_frame(
-    result: FeedbackResult, bundle: ModelBundle, frozen: Sequence[str] = (), spreads: Mapping[str, float] | None = None
+    result: FeedbackResult,
+    bundle: ModelBundle,
+    frozen: Collection[str] = (),
+    spreads: Mapping[str, float] | None = None,
 ) -> pd.DataFrame:
     """Every metric of the stroke, the one holding it back most first: how much moving it alone to the experts'
     median would add to the confidence, its value, the experts' median (rounded as the sentences round, with
@@ -283,7 +285,7 @@ def range_texts(advice_ranges: Mapping[str, Any], bundle: ModelBundle, feature: 
 
 def advice_band(
     advice_ranges: Mapping[str, Any] | None, feature_names: Sequence[str]
-) -> tuple[tuple[np.ndarray, np.ndarray] | None, list[str] | str]:
+) -> tuple[tuple[list[float], list[float]] | None, list[str] | str]:
     """The band the charts shade — the applied advice range of every feature — and its label per feature:
     ``experts' range (5th–95th percentile)`` where it is the experts', ``allowed range`` where the educator, the
     schema or the valid range set it. ``(None, label)`` when the run records no ranges (the chart then shades the
@@ -293,7 +295,7 @@ def advice_band(
     if advice_ranges is None:
         return None, experts
     features = advice_ranges["features"]
-    lower = np.array([features[f]["applied"][0] for f in feature_names], dtype=float)
-    upper = np.array([features[f]["applied"][1] for f in feature_names], dtype=float)
+    lower = [float(features[f]["applied"][0]) for f in feature_names]
+    upper = [float(features[f]["applied"][1]) for f in feature_names]
     labels = [experts if features[f]["source"] == "experts" else ALLOWED_BAND for f in feature_names]
     return (lower, upper), labels

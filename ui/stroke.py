@@ -12,9 +12,11 @@ against 1,295 ms, median of 8 λ steps in Chromium, the two versions back to bac
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 
 import numpy as np
 import streamlit as st
+from streamlit.delta_generator import DeltaGenerator
 
 from nnfb import NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
 from ui.advice import (
@@ -29,7 +31,7 @@ from ui.advice import (
 )
 from ui.cache import feedback_for, novice_rows, profile_background_for, session_probabilities
 from ui.config import MODEL_LABELS, plain_method
-from ui.context import AppContext
+from ui.context import ReviewContext
 from ui.decisions import decision_panel
 from ui.figures import show_figure
 from ui.state import research_view, select_stroke
@@ -48,7 +50,7 @@ from ui.widgets import (
 )
 
 
-def stroke_header(ctx: AppContext, row: int) -> None:
+def stroke_header(ctx: ReviewContext, row: int) -> None:
     """The title, the session picker, previous/next novice stroke, the stroke picker and where the stroke sits."""
     session = ctx.session
     ids = session.stroke_ids()
@@ -84,7 +86,9 @@ def stroke_header(ctx: AppContext, row: int) -> None:
         "Stroke",
         range(len(session)),
         key="stroke.pick",
-        format_func=lambda r: f"{ids[r]} — {'novice' if is_novice(p[r]) else 'expert-like'} (confidence {p[r]:.2f})",
+        format_func=lambda r: (
+            f"{ids[r]} — {'novice' if is_novice(float(p[r])) else 'expert-like'} (confidence {p[r]:.2f})"
+        ),
         on_change=lambda: select_stroke(int(st.session_state["stroke.pick"])),
     )
     details = [f"session {ctx.session_label}"]
@@ -96,7 +100,7 @@ def stroke_header(ctx: AppContext, row: int) -> None:
     plain_caption(" · ".join([position, *details]), details)
 
 
-def stroke_review(ctx: AppContext, row: int) -> None:
+def stroke_review(ctx: ReviewContext, row: int) -> None:
     """Everything on the Stroke page below the header: NNFB's suggestion first, drawn before anything else runs."""
     research = research_view()
     started = time.perf_counter()
@@ -119,7 +123,7 @@ def stroke_review(ctx: AppContext, row: int) -> None:
     st.caption(f"Methods shown: {', '.join(plain_method(m) for m in ('nnfb', *ctx.methods))}.")
 
 
-def _suggestion(ctx: AppContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> object:
+def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> DeltaGenerator:
     """NNFB's suggestion, how it was made and the confidence before → after; returns the timing metric's place."""
     used = dict(result.params)  # read back from the result: what the search really ran with
     second = ctx.other_model
@@ -157,7 +161,7 @@ def _suggestion(ctx: AppContext, row: int, result: FeedbackResult, nnfb_ms: floa
     return timing
 
 
-def _why_novice(ctx: AppContext, result: FeedbackResult, spreads: object) -> None:
+def _why_novice(ctx: ReviewContext, result: FeedbackResult, spreads: Mapping[str, float]) -> None:
     """What holds the stroke back (each metric moved to the experts' median) and NNFB's other changes."""
     st.subheader("Why this stroke is novice-like")
     st.caption(
@@ -192,11 +196,11 @@ def _why_novice(ctx: AppContext, result: FeedbackResult, spreads: object) -> Non
 
 
 def _all_methods(
-    ctx: AppContext,
+    ctx: ReviewContext,
     row: int,
     nnfb_result: FeedbackResult,
     research: bool,
-    timing: object,
+    timing: DeltaGenerator,
     started: float,
     nnfb_ms: float,
 ) -> dict[str, FeedbackResult]:
@@ -216,7 +220,7 @@ def _all_methods(
         baseline_results = feedback_for(ctx, ctx.methods, rows=[row]).results
     results.update({r.method: r for r in baseline_results})
     server_ms = (time.perf_counter() - started) * 1000.0
-    timing.metric(  # type: ignore[attr-defined]
+    timing.metric(
         "Time for the suggestions",
         ms_text(server_ms / 1000.0),
         help=f"Time to compute (or fetch) every suggestion on this page after the last change; NNFB's took "
@@ -236,7 +240,7 @@ def _all_methods(
     return results
 
 
-def _profile(ctx: AppContext, row: int, run: FeedbackRun, result: FeedbackResult) -> np.ndarray | None:
+def _profile(ctx: ReviewContext, row: int, run: FeedbackRun, result: FeedbackResult) -> tuple[float, ...] | None:
     """The stroke against the training distributions, with NNFB's target; returns the target (None: no change)."""
     from nnfb.plots.session import stroke_profile
 
@@ -248,7 +252,7 @@ def _profile(ctx: AppContext, row: int, run: FeedbackRun, result: FeedbackResult
         stroke_profile(
             ctx.session.X[row],
             ctx.training.X,
-            ctx.training.labels,
+            ctx.training_labels,
             ctx.bundle.schema,
             target=target,
             band=band,

@@ -8,12 +8,13 @@ as 0 — issue 14, bug 1). They are filled from the stroke whenever another stro
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Final
 
 import numpy as np
 import streamlit as st
 
 from ui.config import MODEL_LABELS
-from ui.context import AppContext
+from ui.context import ReviewContext
 from ui.keys import Keys
 from ui.widgets import (
     column_title,
@@ -25,7 +26,7 @@ from ui.widgets import (
 )
 
 ROW = Keys.WHATIF  # (session key, row) the inputs were last filled from
-SCOPE = "session"
+SCOPE: Final = "session"
 
 
 def _key(feature: str) -> str:
@@ -37,7 +38,7 @@ def _load(features: Sequence[str], values: Sequence[float]) -> None:
         st.session_state[_key(feature)] = float(value)
 
 
-def render_what_if(ctx: AppContext, row: int, suggestion: Sequence[float] | None) -> None:
+def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | None) -> None:
     """Inputs for every metric of stroke ``row`` (original units), filled from the stroke when it is opened, or
     from NNFB's ``suggestion`` (``None``: no change suggested) on request; both models rate the edited stroke."""
     bundle = ctx.bundle
