@@ -111,7 +111,7 @@ with st.expander("This session's metrics against the range suggestions are kept 
         feature_ranges(
             session.X[rows],
             ctx.training.X,
-            ctx.training.labels,
+            ctx.training_labels,
             ctx.bundle.schema,
             stroke_ids=[ids[r] for r in rows],
             band=band,

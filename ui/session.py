@@ -12,13 +12,15 @@ import streamlit as st
 
 from nnfb import NOVICE_THRESHOLD, FeedbackResult
 from ui.advice import REACH_FILTERS, keep_by_reach
-from ui.context import AppContext
+from ui.context import ReviewContext
 from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, strokes_frame
 
 FIRST_COLUMNS = ("stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion")
 
 
-def stroke_filters(ctx: AppContext, novice: np.ndarray, reach: Sequence[str]) -> tuple[np.ndarray, np.ndarray | None]:
+def stroke_filters(
+    ctx: ReviewContext, novice: np.ndarray, reach: Sequence[str]
+) -> tuple[np.ndarray, np.ndarray | None]:
     """The filters (novice only, whether the suggestion is enough, participants, a time window): the rows they
     keep, and the strokes' times (``None`` without a time column)."""
     session = ctx.session
@@ -33,7 +35,7 @@ def stroke_filters(ctx: AppContext, novice: np.ndarray, reach: Sequence[str]) ->
     by_reach = reach_col.selectbox(
         "NNFB's suggestion",
         list(REACH_FILTERS),
-        format_func=REACH_FILTERS.get,
+        format_func=lambda choice: REACH_FILTERS[choice],
         key="session.reach",
         help="Keep the strokes whose suggestion makes them expert-like, or those where it is not enough (no allowed "
         "change is, or the preference for small changes chose a smaller one).",
@@ -54,7 +56,7 @@ def stroke_filters(ctx: AppContext, novice: np.ndarray, reach: Sequence[str]) ->
 
 
 def suggestions_table(
-    ctx: AppContext,
+    ctx: ReviewContext,
     p: np.ndarray,
     rows: np.ndarray,
     by_row: Mapping[int, FeedbackResult],

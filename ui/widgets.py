@@ -8,12 +8,14 @@ The frames are plain pandas, so they are tested without a running app; only :fun
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Sequence
-from typing import Literal, TypedDict
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, Literal, TypedDict, overload
 
 import numpy as np
 import pandas as pd
 import streamlit as st
+from streamlit.delta_generator import DeltaGenerator
+from streamlit.elements.arrow import DataframeState
 
 from nnfb import NOVICE_THRESHOLD, FeatureSpec, FeedbackResult, ModelBundle, StrokeTable, format_value
 from ui.config import MODEL_LABELS, method_help, method_name, plain_method
@@ -188,12 +190,25 @@ def comparison_columns(frame: pd.DataFrame) -> dict:
     return config
 
 
-def show_table(data: pd.DataFrame, **kwargs) -> object:
-    """``st.dataframe`` as every page shows tables: no index, and an empty cell (not "None") for a missing value."""
+@overload
+def show_table(data: pd.DataFrame, *, on_select: Literal["ignore"] = "ignore", **kwargs: Any) -> DeltaGenerator: ...
+
+
+@overload
+def show_table(
+    data: pd.DataFrame, *, on_select: Literal["rerun"] | Callable[..., None], **kwargs: Any
+) -> DataframeState: ...
+
+
+def show_table(
+    data: pd.DataFrame, *, on_select: Literal["ignore", "rerun"] | Callable[..., None] = "ignore", **kwargs: Any
+) -> DeltaGenerator | DataframeState:
+    """``st.dataframe`` as every page shows tables: no index, and an empty cell (not "None") for a missing value.
+    With ``on_select``, the rows can be selected and it returns the selection (``.selection.rows``)."""
     kwargs.setdefault("hide_index", True)
     kwargs.setdefault("placeholder", PLACEHOLDER)
     container = kwargs.pop("container", st)
-    return container.dataframe(data, **kwargs)
+    return container.dataframe(data, on_select=on_select, **kwargs)
 
 
 def wrapped_table(data: pd.DataFrame, *, container=st) -> object:
