@@ -19,7 +19,7 @@ from nnfb import Decision, FeedbackResult, InputError, StrokeDecision, select_se
 from nnfb.report.sessions import SessionGroup
 from ui import library
 from ui.config import plain_method
-from ui.context import AppContext
+from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
 from ui.widgets import column_title, format_feature, inline_text
 
@@ -40,7 +40,7 @@ def session_id(ctx: AppContext) -> int | None:
 
 
 def report_decisions(
-    ctx: AppContext, together: Sequence[SessionGroup] | None, methods: Sequence[str]
+    ctx: ReviewContext, together: Sequence[SessionGroup] | None, methods: Sequence[str]
 ) -> list[StrokeDecision]:
     """The current decisions kept in the library for the reported strokes, at their rows in the report: the
     session under review, or (``together``) every listed session of the file, in file order. Decisions on a method
@@ -102,7 +102,7 @@ def _reset(ctx: AppContext, row: int) -> None:
         st.session_state.pop("decision.value", None)
 
 
-def _store_session(ctx: AppContext) -> None:
+def _store_session(ctx: ReviewContext) -> None:
     try:
         result = library.import_table(ctx.session, ctx.session.name)
     except InputError as err:
@@ -112,7 +112,7 @@ def _store_session(ctx: AppContext) -> None:
     st.rerun()
 
 
-def decision_panel(ctx: AppContext, row: int, results: Mapping[str, FeedbackResult]) -> None:
+def decision_panel(ctx: ReviewContext, row: int, results: Mapping[str, FeedbackResult]) -> None:
     """The decision on stroke ``row``: what was decided before, and the form to decide now."""
     st.subheader("Your decision")
     sid = session_id(ctx)

@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import re
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import pandas as pd
@@ -30,7 +31,7 @@ from nnfb.report.sessions import SessionGroup
 from ui import library
 from ui.cache import feedback_for
 from ui.config import OPENED, plain_method
-from ui.context import AppContext
+from ui.context import AppContext, ReviewContext
 from ui.decisions import report_decisions
 from ui.keys import Keys
 
@@ -86,7 +87,7 @@ RECORDED = (
 ALL_SESSIONS = "report.all_sessions"
 
 
-def report_scope(ctx: AppContext) -> tuple[AppContext, list[SessionGroup], bool]:
+def report_scope(ctx: ReviewContext) -> tuple[ReviewContext, list[SessionGroup], bool]:
     """The context of the reported table (the session picked, or with the toggle every session of its trainee in
     the file), the trainee's sessions in the file, and whether the report covers all of them."""
     groups = ctx.groups
@@ -125,7 +126,7 @@ def trainee_history(ctx: AppContext, table: StrokeTable, all_sessions: bool) -> 
     return [SessionPoint(s.session, s.date, ratings[s.id][0]) for s in stored[:cut] if s.id in ratings], session_date
 
 
-def report_source(ctx: AppContext) -> ReportSource:
+def report_source(ctx: ReviewContext) -> ReportSource:
     """The model as the command line would get it again: the training table with the same subset and seed."""
     model = ctx.model_source
     return ReportSource(
@@ -140,7 +141,12 @@ def report_source(ctx: AppContext) -> ReportSource:
 
 
 def make_report(
-    ctx: AppContext, sub: AppContext, methods: list[str], siblings: list[SessionGroup], all_sessions: bool, note: str
+    ctx: ReviewContext,
+    sub: ReviewContext,
+    methods: list[str],
+    siblings: list[SessionGroup],
+    all_sessions: bool,
+    note: str,
 ) -> Report:
     """The report of ``methods`` on ``sub``'s table, with a progress bar method by method; on an input error it
     says so and the page stops."""
@@ -187,7 +193,7 @@ def download_buttons(report: Report) -> None:
     for column, (fmt, label, suffix, mime, icon, tip) in zip(st.columns(len(DOWNLOADS)), DOWNLOADS, strict=True):
         column.download_button(
             label,
-            lambda fmt=fmt: render_report(report, fmt),
+            partial(render_report, report, fmt),  # made when the button is pressed
             file_name=f"{stem}{suffix}",
             mime=mime,
             key=f"report.download_{fmt}",
@@ -208,7 +214,7 @@ def coaching_frame(ctx: AppContext, report: Report) -> pd.DataFrame:
                 "example stroke": c.example_stroke,
                 "its suggestion": c.example_message,
             }
-            for c in report.debrief.coaching
+            for c in (report.debrief.coaching if report.debrief is not None else ())
         ]
     )
 
