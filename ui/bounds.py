@@ -18,7 +18,7 @@ import streamlit as st
 
 from nnfb import format_value
 from ui.advice import range_texts
-from ui.context import AppContext
+from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
 from ui.state import set_bounds
 from ui.widgets import column_title, format_feature, markdown_or_none, plain_caption
@@ -34,6 +34,8 @@ def _key(kind: str, feature: str) -> str:
 def default_ranges(ctx: AppContext) -> dict[str, tuple[float, float]]:
     """Per metric, the range a suggestion is kept in when the educator sets no bound (original units)."""
     ranges = ctx.bundle.constraints(replace(ctx.settings, bounds=())).ranges
+    if ranges is None:  # cannot happen: a bundle's constraints always record the ranges they applied
+        raise ValueError("The model's constraints record no ranges.")
     return {
         n: (float(lo), float(hi)) for n, lo, hi in zip(ranges.feature_names, ranges.lower, ranges.upper, strict=True)
     }
@@ -130,7 +132,7 @@ def bounds_editor(ctx: AppContext) -> tuple[bool, dict[str, tuple[Any, Any]]]:
 
 
 def fill_range_cells(
-    ctx: AppContext, cells: Mapping[str, tuple[Any, Any]], advice_ranges: Mapping[str, Any], row: int
+    ctx: ReviewContext, cells: Mapping[str, tuple[Any, Any]], advice_ranges: Mapping[str, Any], row: int
 ) -> None:
     """Write each metric's ranges next to its inputs (which show the range applied): who set the applied range and
     the valid range; the experts' range (rounded as the sentences round it), the whole training table's range,
@@ -139,11 +141,11 @@ def fill_range_cells(
     for j, name in enumerate(ctx.bundle.feature_names):
         range_cell, seen_cell = cells[name]
         text = range_texts(advice_ranges, ctx.bundle, name)
-        valid = advice_ranges["features"][name]["valid"]
+        valid_low, valid_high = advice_ranges["features"][name]["valid"]
         unit = ctx.unit(name)
         plain_caption(text["source"], [unit], container=range_cell)
         span = float(ctx.bundle.scaler.span[j])
-        plain_caption(f"valid {_span(*valid, span, unit)}", [unit], container=range_cell)
+        plain_caption(f"valid {_span(valid_low, valid_high, span, unit)}", [unit], container=range_cell)
         seen = _span(float(X_train[:, j].min()), float(X_train[:, j].max()), span, unit)
         plain_caption(f"experts {text['experts']} · all {seen}", [unit], container=seen_cell)
         value = format_feature(ctx.bundle, name, ctx.session.X[row, j])
