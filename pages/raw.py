@@ -16,6 +16,7 @@ from ui.raw import (
     UPLOAD_KEY,
     InputError,
     chosen_log,
+    extraction_log,
     feedback_frame,
     figure,
     rate,
@@ -74,7 +75,7 @@ else:
 with st.spinner("Rating the strokes and finding suggestions…"):
     p, run = rate(ctx, extraction)
 novice = p[rows] < NOVICE_THRESHOLD
-log = extraction.log
+log = extraction_log(extraction)
 plain_caption(
     f"{name} · {picked} · {len(log):,} samples at {extraction.sample_rate:.3g} Hz · model: {ctx.source_label}",
     [name, picked, ctx.source_label],

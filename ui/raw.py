@@ -15,15 +15,25 @@ import numpy as np
 import pandas as pd
 import streamlit as st
 
-from nnfb import NOVICE_THRESHOLD, FeedbackRun, InputError, ModelBundle, StrokeExtraction, session_from_log
+from nnfb import (
+    NOVICE_THRESHOLD,
+    FeedbackRun,
+    InputError,
+    ModelBundle,
+    StrokeExtraction,
+    StrokeTable,
+    session_from_log,
+)
 from nnfb.plots.trajectory import trajectory_figure
 from ui.cache import feedback_for
 from ui.config import SAMPLE_DIR
+from ui.context import ReviewContext, with_session
 from ui.widgets import literal, markdown_safe, strokes_frame
 
 if TYPE_CHECKING:
     import plotly.graph_objects as go
 
+    from nnfb.trajectory.log import RawLog
     from ui.context import AppContext
 
 RAW_DIR = SAMPLE_DIR / "raw"
@@ -69,6 +79,13 @@ def session_groups(extraction: StrokeExtraction) -> list[tuple[str, np.ndarray]]
     return [(label, np.asarray(rows, dtype=int)) for label, rows in out.items()]
 
 
+def extraction_log(extraction: StrokeExtraction) -> RawLog:
+    """The log the strokes were cut from (:func:`nnfb.session_from_log` always keeps it)."""
+    if extraction.log is None:  # cannot happen for an extraction of read_log
+        raise ValueError(f"The strokes of {extraction.table.name} come without their log.")
+    return extraction.log
+
+
 def rate(ctx: AppContext, extraction: StrokeExtraction) -> tuple[np.ndarray, FeedbackRun]:
     """The network's expert probability of every stroke and NNFB's suggestion for the novice ones (cached, with
     the settings every page uses)."""
@@ -79,10 +96,8 @@ def rate(ctx: AppContext, extraction: StrokeExtraction) -> tuple[np.ndarray, Fee
     return p, run
 
 
-def _for_table(ctx: AppContext, table) -> AppContext:  # noqa: ANN001
-    from dataclasses import replace
-
-    return replace(ctx, session=table, session_key=table.fingerprint, session_label=table.name)
+def _for_table(ctx: AppContext, table: StrokeTable) -> ReviewContext:
+    return with_session(ctx, table, session_key=table.fingerprint, session_label=table.name)
 
 
 def feedback_frame(
@@ -104,7 +119,7 @@ def feedback_frame(
 
 def figure(extraction: StrokeExtraction, p: np.ndarray, rows: np.ndarray) -> go.Figure:
     """The trajectory of the session whose strokes are ``rows``, the strokes coloured by expert probability."""
-    log = extraction.log
+    log = extraction_log(extraction)
     strokes = [extraction.strokes[int(r)] for r in rows]
     span = next(s for s in log.sessions if s.start <= strokes[0].start < s.stop)
     ids = extraction.table.stroke_ids()
@@ -130,6 +145,7 @@ def show_text(kind: str, text: str) -> None:
 __all__ = [
     "InputError",
     "chosen_log",
+    "extraction_log",
     "feedback_frame",
     "figure",
     "rate",
