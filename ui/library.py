@@ -279,6 +279,12 @@ def session_model(session_id: int) -> SessionModel:
     return get_store().session_model(int(session_id), actor=current_actor())
 
 
+def stored_hash(model: SessionModel) -> str | None:
+    """The hash of a session's model when the library still stores it (``model.status == "stored"``), else
+    ``None``."""
+    return model.model_hash if model.model is not None else None
+
+
 def link_sessions(session_ids: Iterable[int], bundle: ModelBundle, training: StrokeTable) -> str | None:
     """Record ``bundle`` (stored now if needed) as the model the sessions are reviewed with; its hash, or ``None``
     with a toast when the library cannot be written."""

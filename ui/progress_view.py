@@ -37,12 +37,13 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
         )
     )
     model = library.session_model(skipped[0].id)
-    if model.status == "stored" and st.button(
+    digest = library.stored_hash(model)
+    if digest is not None and st.button(
         f"Rate with the model {skipped[0].session} was reviewed with",
         key="progress.use_model",
         help="Makes that stored model the current one (every page uses it) and rates this trainee's sessions with it.",
     ):
-        pin_model(model.model_hash, f"{library.session_label(skipped[0])} ({model.model_id or model.model_hash[:12]})")
+        pin_model(digest, f"{library.session_label(skipped[0])} ({model.model_id or digest[:12]})")
         st.rerun()
 
 

@@ -199,9 +199,10 @@ def open_session(ctx: AppContext, chosen: StoredSession, with_current: bool = Fa
     """Review ``chosen``: with the model it was reviewed with when the library still holds it, else (or with
     ``with_current``) with the current model; the reason when neither can be used."""
     model = library.session_model(chosen.id)
-    if model.status == "stored" and not with_current:
+    digest = library.stored_hash(model)
+    if digest is not None and not with_current:
         try:
-            bundle, _ = library.load_model(model.model_hash)
+            bundle, _ = library.load_model(digest)
         except (InputError, BundleError) as err:
             return f"The model this session was reviewed with cannot be loaded ({err}); retrain it or choose another."
         try:
@@ -209,8 +210,8 @@ def open_session(ctx: AppContext, chosen: StoredSession, with_current: bool = Fa
         except InputError as err:
             return str(err)
         label = library.session_label(chosen)
-        if model.model_hash != (ctx.model_source.stored or library.bundle_digest(ctx.bundle)):
-            pin_model(model.model_hash, f"{label} ({model.model_id or model.model_hash[:12]})")
+        if digest != (ctx.model_source.stored or library.bundle_digest(ctx.bundle)):
+            pin_model(digest, f"{label} ({model.model_id or digest[:12]})")
     else:
         if model.status == "gone" and not with_current:
             return model.message
