@@ -7,6 +7,7 @@ import streamlit as st
 from nnfb import NOVICE_THRESHOLD
 from ui.cache import novice_rows, session_probabilities
 from ui.config import baseline_choices, method_name, plain_method
+from ui.context import ReviewContext
 from ui.frame import page_context
 from ui.nav import go_to
 from ui.widgets import inline_text, plain_caption
@@ -22,7 +23,7 @@ st.markdown(
 )
 
 a, b, c = st.columns(3)
-if ctx.session is not None:
+if isinstance(ctx, ReviewContext):  # a session to review
     p = session_probabilities(ctx)
     novices = novice_rows(ctx)
     a.metric("Strokes in this session", f"{len(ctx.session):,}")
