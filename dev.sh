@@ -47,7 +47,7 @@ case "${1:-}" in
     # Lint, format, types, then the tests in parallel (-n auto: one worker per core; pass -n 0 to run serially).
     "$VENV/bin/ruff" check $CODE
     "$VENV/bin/ruff" format --check $CODE
-    "$VENV/bin/mypy"  # the library, nnfb/ (configuration: [tool.mypy] in pyproject.toml)
+    "$VENV/bin/mypy"  # the library and the dashboard: nnfb/, ui/, pages/, app.py ([tool.mypy] in pyproject.toml)
     exec "$PY" -m pytest -n auto "$@"
     ;;
   screenshots)
