@@ -8,11 +8,14 @@ The frames are plain pandas, so they are tested without a running app; only :fun
 from __future__ import annotations
 
 import re
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from typing import Any, Literal, TypedDict, overload
 
 import numpy as np
 import pandas as pd
 import streamlit as st
+from streamlit.delta_generator import DeltaGenerator
+from streamlit.elements.arrow import DataframeState
 
 from nnfb import NOVICE_THRESHOLD, FeatureSpec, FeedbackResult, ModelBundle, StrokeTable, format_value
 from ui.config import MODEL_LABELS, method_help, method_name, plain_method
@@ -46,9 +49,17 @@ def ms_text(seconds: float) -> str:
     return f"{significant(seconds * 1000.0)} ms"
 
 
+class MetricDelta(TypedDict, total=False):
+    """The ``st.metric`` keyword arguments of a change (:func:`metric_delta`), typed as ``st.metric`` takes them."""
+
+    delta: str
+    delta_color: Literal["normal", "inverse", "off"]
+    delta_arrow: Literal["auto", "up", "down", "off"]
+
+
 def metric_delta(
     change: float, text: str, *, digits: int = 2, inverse: bool = False, unchanged: str = "no change"
-) -> dict[str, str]:
+) -> MetricDelta:
     """``st.metric`` keyword arguments for a change shown as ``text`` (e.g. ``+0.12 since the first``). A change
     that rounds to zero at ``digits`` is ``unchanged``, in grey: never a red "−0.00"."""
     if not np.isfinite(change) or round(float(change), digits) == 0:
@@ -56,7 +67,7 @@ def metric_delta(
     return {"delta": text, "delta_color": "inverse" if inverse else "normal"}
 
 
-def confidence_change(before: float, after: float, unchanged: str | None = None) -> dict[str, str]:
+def confidence_change(before: float, after: float, unchanged: str | None = None) -> MetricDelta:
     """:func:`metric_delta` for a confidence going from ``before`` to ``after`` ("+0.60 from 0.09"); ``unchanged``
     defaults to "unchanged from 0.09"."""
     return metric_delta(
@@ -110,7 +121,7 @@ def strokes_frame(
     rows = np.asarray(rows, dtype=int)
     frame = session.frame.iloc[rows]
     out = pd.DataFrame(index=pd.RangeIndex(len(rows)))
-    out["stroke"] = session.stroke_ids(rows)
+    out["stroke"] = session.stroke_ids(rows.tolist())
     for column in ("participant", "session"):
         if column in frame.columns:
             out[column] = frame[column].to_numpy()
@@ -139,7 +150,7 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult], researc
     whether the answer is proven optimal and the time it took."""
     rows = []
     for result in results:
-        row = {"method": plain_method(result.method), "suggestion": result.message}
+        row: dict[str, object] = {"method": plain_method(result.method), "suggestion": result.message}
         for kind in ctx.bundle.models:
             after = (
                 result.p_expert_after
@@ -179,12 +190,25 @@ def comparison_columns(frame: pd.DataFrame) -> dict:
     return config
 
 
-def show_table(data: pd.DataFrame, **kwargs) -> object:
-    """``st.dataframe`` as every page shows tables: no index, and an empty cell (not "None") for a missing value."""
+@overload
+def show_table(data: pd.DataFrame, *, on_select: Literal["ignore"] = "ignore", **kwargs: Any) -> DeltaGenerator: ...
+
+
+@overload
+def show_table(
+    data: pd.DataFrame, *, on_select: Literal["rerun"] | Callable[..., None], **kwargs: Any
+) -> DataframeState: ...
+
+
+def show_table(
+    data: pd.DataFrame, *, on_select: Literal["ignore", "rerun"] | Callable[..., None] = "ignore", **kwargs: Any
+) -> DeltaGenerator | DataframeState:
+    """``st.dataframe`` as every page shows tables: no index, and an empty cell (not "None") for a missing value.
+    With ``on_select``, the rows can be selected and it returns the selection (``.selection.rows``)."""
     kwargs.setdefault("hide_index", True)
     kwargs.setdefault("placeholder", PLACEHOLDER)
     container = kwargs.pop("container", st)
-    return container.dataframe(data, **kwargs)
+    return container.dataframe(data, on_select=on_select, **kwargs)
 
 
 def wrapped_table(data: pd.DataFrame, *, container=st) -> object:
