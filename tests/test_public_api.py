@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import ast
+import inspect
 import subprocess
 import sys
 
@@ -28,3 +30,12 @@ def test_importing_nnfb_imports_no_heavy_library():
     code = "import sys, nnfb; print(','.join(m for m in ('torch', 'pandas', 'sklearn', 'scipy', 'plotly', 'streamlit') if m in sys.modules))"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.strip()
     assert out == ""
+
+
+def test_the_type_checker_s_imports_are_the_exports_table():
+    # A type checker cannot read _EXPORTS: the TYPE_CHECKING block names every export, from the same module.
+    tree = ast.parse(inspect.getsource(nnfb))
+    block = next(n for n in tree.body if isinstance(n, ast.If) and ast.unparse(n.test) == "TYPE_CHECKING")
+    imported = {a.asname: n.module for n in block.body if isinstance(n, ast.ImportFrom) for a in n.names}
+    assert imported == nnfb._EXPORTS
+    assert all(isinstance(n, ast.ImportFrom) and all(a.asname == a.name for a in n.names) for n in block.body)
