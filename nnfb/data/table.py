@@ -67,7 +67,7 @@ class StrokeTable:
     def __len__(self) -> int:
         return len(self.frame)
 
-    def stroke_ids(self, rows: Sequence[int] | None = None) -> list[str]:
+    def stroke_ids(self, rows: np.ndarray | Sequence[int] | None = None) -> list[str]:
         """A readable id per stroke (of ``rows``, positions, when given): the ``stroke`` column if present, else the
         1-based row number."""
         positions = range(len(self.frame)) if rows is None else [int(r) for r in rows]
@@ -75,13 +75,13 @@ class StrokeTable:
             return [str(v) for v in self._values("stroke", rows)]
         return [str(i + 1) for i in positions]
 
-    def column_or_none(self, name: str, rows: Sequence[int] | None = None) -> list[str | None]:
+    def column_or_none(self, name: str, rows: np.ndarray | Sequence[int] | None = None) -> list[str | None]:
         """Column ``name`` as text (of ``rows``, positions, when given), ``None`` where it is empty or absent."""
         if name in self.frame.columns:
             return [None if pd.isna(v) else str(v) for v in self._values(name, rows)]
         return [None] * (len(self.frame) if rows is None else len(rows))
 
-    def _values(self, name: str, rows: Sequence[int] | None) -> list:
+    def _values(self, name: str, rows: np.ndarray | Sequence[int] | None) -> list:
         # Only the rows asked for: feedback on one stroke of a long session must not convert the whole column.
         column = self.frame[name]
         return column.tolist() if rows is None else column.iloc[np.asarray(rows, dtype=np.int64)].tolist()
