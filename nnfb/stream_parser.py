@@ -179,10 +179,10 @@ class _ParsedStroke(StrokeTable):
     def X(self) -> np.ndarray:
         return self.values.reshape(1, -1).copy()
 
-    def stroke_ids(self, rows: Sequence[int] | None = None) -> list[str]:
+    def stroke_ids(self, rows: np.ndarray | Sequence[int] | None = None) -> list[str]:
         return [str(self.cells["stroke"])] if "stroke" in self.cells else ["1"]  # one row: rows can only be [0]
 
-    def column_or_none(self, name: str, rows: Sequence[int] | None = None) -> list[str | None]:
+    def column_or_none(self, name: str, rows: np.ndarray | Sequence[int] | None = None) -> list[str | None]:
         if name in self.cells:
             return [str(self.cells[name])]
         return super().column_or_none(name, rows)
