@@ -17,8 +17,12 @@ the default NNFB's own candidates (the exact pool :func:`nnfb.advice.select` bui
     between candidates are not sampling noise). The smoothed scores, each + β·typicality (β = 0.1):
     ``lmH`` log(mean H) (the smoothed classifier of randomised smoothing), ``mlH`` mean log H, ``lmm`` log H of
     the mean margin (mean log-odds), ``q25`` the 25th percentile of log H over draws (a robust, chance-constrained
-    variant). Rows also vary the pool (``top 30``), the draws (16) and an off-manifold variant (every metric,
-    derived ones included, perturbed independently).
+    variant). Rows also vary the pool (``top 30``), the draws (16), s = 1, and an off-manifold variant (every
+    metric, derived ones included, perturbed independently).
+(a′) **per metric**: the top 10 in the library's order are mostly one metric's neighbouring values (on D2's fold
+    N02, 312 of 363 strokes have a single metric among them), so they re-rank the *value*, while the ceiling puts
+    the headroom in the *metric*. ``per metric:`` rows rescore each metric's best candidate instead (the library's
+    target and its alternatives: one per metric, 5 on D1/D2) by the smoothed judges, by q + 2·log H_rf, or both.
 (b) **mixup α 0.4 + forest co-judge**: the network trained with mixup (``tune_network.py``'s trainer), and
     q + 2·log(H_rf + 1e-3) over the improving candidates (``tune_cojudge.py``'s rule c, w = 2), with the bundle's
     forest; ``top 10``: the forest asked about the top 10 only (the affordable form).
@@ -33,6 +37,11 @@ with the protocol's fold code; network seeds ``--seeds`` (``tune_network.py``'s 
 Adoption rule (fixed before the runs): ≥ +0.02 over the default NNFB in mean-of-6 on D2's tuning folds (mean over
 seeds), then no worse than −0.005 on D1's tuning folds, and the latency targets hold (one stroke ≤ 10 ms median,
 batch ≥ 5,000 strokes/s): each fold-seed of the library network times the extra cost on ``--cost-strokes``.
+
+The summary gives, per rule, the mean over folds × seeds, NB/KNN/RF, the median change (mean of the folds'
+medians, experts' IQRs), the share on an edge of the advice range, the share the rule's network calls expert, the
+paired per-fold differences (a fold: the mean over its seeds) to the default NNFB and to ILP, and the classifier
+column furthest below ILP's.
 
 Usage (as run for ``benchmarks/results/tune_smooth.json``)::
 
@@ -146,6 +155,23 @@ def perturbed(
     return out
 
 
+def perturbed_changed(
+    problem: FeedbackProblem, x0: np.ndarray, targets: np.ndarray, z: np.ndarray, scale: float
+) -> np.ndarray:
+    """As :func:`perturbed`, but only the metric each candidate changes moves (the learner's execution noise
+    around the advised value; the metrics the advice leaves alone stay as observed): (k, M, n, m)."""
+    c = problem.constraints
+    profile = ExpertProfile.from_table(c.expert_quantiles)
+    settable = np.asarray(problem.mutable, dtype=bool) & ~np.asarray(c.derived, dtype=bool)
+    moved = (np.abs(targets - x0[None]) > 1e-9) & settable[None, None, :]  # (k, n, m)
+    step = z[None, :, None, :] * (scale * profile.iqr)[None, None, None, :] * moved[:, None]
+    out = targets[:, None] + step
+    if c.relations is not None and np.asarray(c.derived).any():
+        k, M, n, m = out.shape
+        out = c.with_consequences(x0, out.reshape(k * M, n, m)).reshape(k, M, n, m)
+    return out
+
+
 def top_order(pool: Any, base_margin: np.ndarray, top: int) -> tuple[np.ndarray, np.ndarray, dict[str, np.ndarray]]:
     """Each stroke's ``top`` candidates in the library's order at λ = 0 (reaching ones first, then by quality;
     ties to the smaller change): indices (top, n), valid (top, n), and the pool's improves/reaches/q/typ."""
@@ -233,6 +259,14 @@ def rule_targets(
             out[f"per metric: smooth {name} s={s:g}"] = pick_from(o_pm, v_pm, total)
             if name == "lmH":
                 out[f"per metric: smooth lmH s={s:g} + rf2"] = pick_from(o_pm, v_pm, total + rf_pm)
+    # 1-D: only the advised metric is perturbed (is the advised *value* robust to how precisely it is executed?).
+    for s in (0.5, 1.0):
+        for label, o, v, t, ty, sz in (
+            ("top 10", o10, v10, targets[:10], typ_top[:10], size_top[:10]),
+            ("per metric", o_pm, v_pm, t_pm, typ_pm, size_pm),
+        ):
+            score = smoothed_scores(fast_margins(network, perturbed_changed(problem, x0, t, z, s)))["lmH"]
+            out[f"{label}: 1-D smooth lmH s={s:g}"] = pick_from(o, v, score + BETA * ty - 1e-9 * sz)
     judged = smoothed(1.0, True, args.draws, 10)["lmH"]
     out["smooth lmH s=1"] = pick_from(o10, v10, judged + BETA * typ_top[:10] - 1e-9 * size_top[:10])
     # Variants of the pool, the draws and the manifold, at s = 0.25 with log(mean H).
@@ -430,6 +464,13 @@ def run_fold(table: Any, novice: str, data: str, args: Any) -> list[dict[str, An
     return rows
 
 
+def fold_group(novice: str) -> str:
+    """Which folds a novice's belong to: the tuning folds, the protocol's test folds (a report only), or others."""
+    if novice in ("N02", "N05", "N11"):
+        return "tuning"
+    return "test (report only)" if novice in ("N03", "N04", "N06", "N07", "N10") else "other non-test"
+
+
 def _mean(values: list[float]) -> float:
     return float(np.mean(values)) if values else float("nan")
 
@@ -439,9 +480,8 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
     folds' medians), edge share, and the paired per-fold differences (fold = mean over its seeds) to the default
     NNFB (library network) and to ILP: mean (min … max)."""
     out = []
-    tuning = {"N02", "N05", "N11"}
-    for data, is_tuning in dict.fromkeys((r["data"], r["novice"] in tuning) for r in rows):
-        at = [r for r in rows if r["data"] == data and (r["novice"] in tuning) == is_tuning]
+    for data, group in dict.fromkeys((r["data"], fold_group(r["novice"])) for r in rows):
+        at = [r for r in rows if r["data"] == data and fold_group(r["novice"]) == group]
         novices = sorted({r["novice"] for r in at})
         seeds = sorted({r["seed"] for r in at if r["network"] != "forest"})
 
@@ -456,11 +496,14 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
         base = fold_mean("default", "nnfb (library)")
         ilp = fold_mean("forest", "ilp (reference)")
         out += [
-            f"\n{data}, folds {', '.join(novices)}, network seeds {', '.join(map(str, seeds))}",
+            f"\n{data}, {group} folds {', '.join(novices)}, network seeds {', '.join(map(str, seeds))}",
             "| network | rule | mean of 6 | Δ vs default (min … max over folds) | Δ vs ILP (min … max) | NB | KNN | RF "
-            "| median change (IQR) | on edge | nn says expert |",
-            "|---|---|---|---|---|---|---|---|---|---|---|",
+            "| median change (IQR) | on edge | nn says expert | worst column − ILP's |",
+            "|---|---|---|---|---|---|---|---|---|---|---|---|",
         ]
+        columns = ("NN", "RF", "LR", "SVM", "NB", "KNN")
+        ilp_rows = [r for r in at if r["rule"] == "ilp (reference)"]
+        ilp_col = {c: _mean([r[c] for r in ilp_rows]) for c in columns}
         for net, rule in dict.fromkeys((r["network"], r["rule"]) for r in at):
             rr = [r for r in at if r["network"] == net and r["rule"] == rule]
             folds = fold_mean(net, rule)
@@ -474,9 +517,13 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
                 return f"{np.mean(d):+.3f} ({min(d):+.3f} … {max(d):+.3f})" if d else "–"
 
             sizes = fold_mean(net, rule, "size")
+            gaps = {c: _mean([r[c] for r in rr]) - ilp_col[c] for c in columns}
+            low = min(gaps, key=lambda c: gaps[c])
+            worst = f"{low} {gaps[low]:+.3f}"
             out.append(
                 f"| {net} | {rule} | {avg('mean')} | {paired(d0)} | {paired(d1)} | {avg('NB')} | {avg('KNN')} "
-                f"| {avg('RF')} | {np.mean(list(sizes.values())):.2f} | {avg('edge')} | {avg('nn_expert')} |"
+                f"| {avg('RF')} | {np.mean(list(sizes.values())):.2f} | {avg('edge')} | {avg('nn_expert')} "
+                f"| {worst} |"
             )
         costs = [r["cost"] for r in at if r.get("cost")]
         if costs:
@@ -506,9 +553,16 @@ def main() -> None:
     args.seeds = [int(v) for v in args.seeds.split(",")]
     args.scales = [float(v) for v in args.scales.split(",")]
     rows: list[dict[str, Any]] = []
-    for earlier in args.merge:
-        rows += json.loads(Path(earlier).read_text(encoding="utf-8"))["rows"]
     costs: list[dict[str, Any]] = []
+    seen: set[tuple[Any, ...]] = set()
+    for earlier in args.merge:
+        merged = json.loads(Path(earlier).read_text(encoding="utf-8"))
+        costs += merged.get("costs", [])
+        for r in merged.get("rows", []):
+            key = (r["data"], r["novice"], r["network"], r["rule"], r["seed"])
+            if key not in seen:  # a fold's library and ILP rows appear in every run of it: keep the first
+                seen.add(key)
+                rows.append(r)
     for path in args.data if not args.merge else []:
         table = load_strokes(ROOT / path, require_labels=True)
         for novice in args.novices.split(","):
@@ -522,8 +576,13 @@ def main() -> None:
         return
     for line in summary(rows):
         print(line)
-    if args.out:
-        Path(args.out).write_text(json.dumps({"rows": rows}, indent=1) + "\n", encoding="utf-8")
+    for cost in costs:
+        print("cost:", json.dumps(cost, ensure_ascii=False))
+    if args.out:  # one row a line (the file stays small enough to read in a diff)
+        lines = [json.dumps(r, ensure_ascii=False, separators=(",", ":")) for r in rows]
+        body = ",\n".join(lines)
+        cost_text = json.dumps(costs, ensure_ascii=False, indent=1)
+        Path(args.out).write_text(f'{{"rows": [\n{body}\n],\n"costs": {cost_text}}}\n', encoding="utf-8")
 
 
 if __name__ == "__main__":
