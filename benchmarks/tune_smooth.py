@@ -62,6 +62,7 @@ import os
 import sys
 import time
 from pathlib import Path
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
@@ -87,10 +88,10 @@ DRAW_SEED = 20261224  # the perturbations' seed: fixed, the same draws for every
 NETWORKS = {"default": {}, "mixup 0.4": {"mixup": 0.4}}
 
 
-def library_pool(network: Any, problem: FeedbackProblem, method: Any) -> tuple[Any, np.ndarray, Any]:
-    """The candidate pool the library's NNFB decides on (its first ``select`` call, as ``NNFB.advise`` makes it),
-    the strokes' own margins, and the library's choice."""
-    c = problem.constraints
+def library_pool(network: Any, problem: FeedbackProblem, method: Any) -> tuple[Any, np.ndarray, np.ndarray]:
+    """The candidate pool the library's NNFB decides on (its first ``select`` call in ``NNFB.advise``, caught on its
+    way into ``advice._decide``), the strokes' own margins, and the library's targets: the library's own call,
+    so the pool is the one it decides on."""
     captured: list[tuple[Any, np.ndarray]] = []
     original = advice._decide
 
@@ -98,29 +99,13 @@ def library_pool(network: Any, problem: FeedbackProblem, method: Any) -> tuple[A
         captured.append((pool, base_margin))
         return original(pool, base_margin, settings, x0)
 
-    lower, upper = problem.advice_bounds()
-    settings = AdviceSettings(
-        lam=method.lam, plausibility=method.plausibility, grid_size=method.grid_size, refine=method.refine
-    )
     advice._decide = spy
     try:
-        choice = advice.select(
-            network,
-            problem.X,
-            lower,
-            upper,
-            problem.mutable,
-            problem.max_changes,
-            ExpertProfile.from_table(c.expert_quantiles),
-            settings,
-            consequences=c.with_consequences if c.relations is not None else None,
-            dependants=c.dependants,
-            frozen_derived=c.frozen_derived,
-        )
+        targets, _ = method.advise(SimpleNamespace(advice_network=lambda: network), problem)
     finally:
         advice._decide = original
     pool, base = captured[0]
-    return pool, base, choice
+    return pool, base, targets
 
 
 def fast_margins(network: Any, X: np.ndarray) -> np.ndarray:
@@ -443,8 +428,8 @@ def run_fold(table: Any, novice: str, data: str, args: Any) -> list[dict[str, An
                 problem = models.problem_for(nnfb)
                 network = models.bundle.model("nn").advice_network()
                 lib = steps.search_part(models, nnfb, 0, models.n_evaluated)
-                pool, base, choice = library_pool(network, problem, nnfb)
-                if not np.array_equal(choice.target, lib.X_f):
+                pool, base, targets = library_pool(network, problem, nnfb)
+                if not np.array_equal(targets, lib.X_f):
                     raise SystemExit(f"{novice} {net} {seed}: the captured pool does not give the library's target")
                 targets = rule_targets(problem, network, forest, pool, base, args)
                 # The top-k order's first is the library's target (up to exact ties of quality at nothing reached).
