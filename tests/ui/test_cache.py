@@ -7,26 +7,23 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from nnfb import NOVICE_THRESHOLD, FeedbackSettings, InputError, generate_feedback, validate_frame
+from nnfb import NOVICE_THRESHOLD, InputError, generate_feedback, validate_frame
 from nnfb.evaluation import DEFAULT_LAMBDAS
+from tests.ui.contexts import synthetic_context
 from ui.cache import feedback_for, lambda_curve_data, novice_rows, sample_session, session_probabilities
 from ui.config import SESSIONS_DIR
-from ui.context import AppContext, ModelSource
+from ui.context import AppContext
 
 
 @pytest.fixture(scope="module")
 def ctx(small_table, small_bundle) -> AppContext:
     session = validate_frame(small_table.frame.iloc[:40], name="forty.csv", features=small_table.feature_names)
-    return AppContext(
-        bundle=small_bundle,
-        training=small_table,
-        session=session,
-        settings=FeedbackSettings.create(max_changes=1),
-        method_params={"nnfb": {"lam": 0.0, "eps": 0.2}},
-        methods=("exhaustive",),
+    return synthetic_context(
+        small_table,
+        small_bundle,
         seed=0,
-        source_label="synthetic",
-        model_source=ModelSource("upload", "synthetic.csv", None, 0),
+        methods=("exhaustive",),
+        session=session,
         session_key=session.fingerprint,
     )
 

@@ -7,22 +7,19 @@ from dataclasses import fields, replace
 
 import pytest
 
-from nnfb import FeedbackSettings, validate_frame
-from ui.context import AppContext, ModelSource, ReviewContext, refreshed, with_session
+from nnfb import validate_frame
+from tests.ui.contexts import synthetic_context
+from ui.context import AppContext, ReviewContext, refreshed, with_session
 
 
 @pytest.fixture(scope="module")
 def bare(small_table, small_bundle) -> AppContext:
-    return AppContext(
-        bundle=small_bundle,
-        training=small_table,
-        session=None,
-        settings=FeedbackSettings.create(max_changes=1),
-        method_params={"nnfb": {"lam": 0.0, "eps": 0.2}},
-        methods=("rr",),
+    return synthetic_context(
+        small_table,
+        small_bundle,
         seed=3,
-        source_label="synthetic",
-        model_source=ModelSource("upload", "synthetic.csv", None, 3),
+        methods=("rr",),
+        session=None,
         no_session="Choose a session.",
         warnings=("a warning",),
     )
