@@ -73,7 +73,13 @@ def as_text(value: Any) -> str:
 
 
 def percent(share: float) -> str:
-    """A share in [0, 1] as a whole percentage, ``"42%"``."""
+    """A share in [0, 1] as a whole percentage, ``"42%"``; a share that is neither none nor all never reads as
+    ``0%`` or ``100%`` (1 of 220 is ``"0.5%"``, 219 of 220 ``"99.5%"``, 1 of 5,000 ``"<0.1%"``): next to its
+    count, "0% (1)" or "219 of 220 (100%)" would contradict it."""
+    if 0 < share < 0.005 or 0.995 <= share < 1:
+        if 0.001 <= share <= 0.999:
+            return f"{share:.1%}"
+        return "<0.1%" if share < 0.5 else ">99.9%"
     return f"{share:.0%}"
 
 

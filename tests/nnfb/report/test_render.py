@@ -26,6 +26,7 @@ from nnfb.report import (
     report_to_debrief_html,
     report_to_html,
 )
+from nnfb.report.page_words import percent
 from nnfb.results import Driver
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
 
@@ -384,3 +385,21 @@ def test_a_stroke_far_from_expert_still_names_what_holds_it_back(report):
     assert _drivers(weak, {}, frozenset()) == "none stands out"
     stored = replace(far, drivers=(Driver("duration", 0.2, 0.8, 0.35),))  # a record stored before log_odds
     assert _drivers(stored, {}, frozenset()) == "duration +0.20"
+
+
+@pytest.mark.parametrize(
+    ("share", "shown"),
+    [
+        (0, "0%"),
+        (1, "100%"),
+        (0.42, "42%"),
+        (1 / 220, "0.5%"),
+        (219 / 220, "99.5%"),
+        (1 / 5000, "<0.1%"),
+        (4999 / 5000, ">99.9%"),
+    ],
+)
+def test_a_share_that_is_neither_none_nor_all_never_reads_0_or_100_percent(share, shown):
+    # "Reach expert: 219 of 220 (100%)" next to "1 does not", "Increase straightness — 0% of novice strokes (1)"
+    assert percent(share) == shown
+
