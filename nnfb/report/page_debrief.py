@@ -148,7 +148,7 @@ def _outcome_text(d: Debrief, primary: str) -> str:
     ]
     text = f"{method_name(primary)}'s suggestions: {o.reached} of {o.n_searched} novice strokes reach expert"
     if o.not_reaching:
-        text += f"; {o.not_reaching} do not ({', '.join(rest)})"
+        text += f"; {o.not_reaching} {'does' if o.not_reaching == 1 else 'do'} not ({', '.join(rest)})"
     return text + "."
 
 

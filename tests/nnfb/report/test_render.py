@@ -26,6 +26,8 @@ from nnfb.report import (
     report_to_debrief_html,
     report_to_html,
 )
+from nnfb.report.model import OutcomeCounts
+from nnfb.report.page_debrief import _outcome_text
 from nnfb.report.page_words import percent
 from nnfb.results import Driver
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
@@ -403,3 +405,11 @@ def test_a_share_that_is_neither_none_nor_all_never_reads_0_or_100_percent(share
     # "Reach expert: 219 of 220 (100%)" next to "1 does not", "Increase straightness — 0% of novice strokes (1)"
     assert percent(share) == shown
 
+
+@pytest.mark.parametrize(
+    ("missed", "said"), [(1, "219 of 220 novice strokes reach expert; 1 does not"), (2, "; 2 do not")]
+)
+def test_the_debrief_counts_the_suggestions_that_do_not_reach_expert_in_good_english(report, missed, said):
+    outcomes = OutcomeCounts("nnfb", 220, 220 - missed, 0, missed, 0)
+    debrief = replace(report.debrief, outcomes=outcomes)
+    assert said in _outcome_text(debrief, "nnfb")
