@@ -61,12 +61,10 @@ def ms_table(table: pd.DataFrame) -> pd.DataFrame:
 
 
 def readable_progress(figure: go.Figure) -> go.Figure:
-    """The progress figure (:func:`nnfb.plots.progress.progress_figure`) saying "confidence" where the library
-    says "expert probability"."""
+    """The progress figure (:func:`nnfb.plots.progress.progress_figure`) saying what its confidence is of."""
     for trace in figure.data:
-        if trace.name == "mean expert probability":
+        if trace.name == "mean confidence":
             trace.name = "mean confidence (expert-like)"
-            trace.hovertemplate = (trace.hovertemplate or "").replace("mean expert probability", "mean confidence")
     figure.update_layout(yaxis={"title": "share / confidence"})
     return figure
 

@@ -65,7 +65,7 @@ def progress_figure(
     fig = go.Figure()
     for values, name, color, shown in (
         (novice_share, "share rated novice", NOVICE_COLOR, "rated novice: %{y:.0%}"),
-        (mean_expert_probability, "mean expert probability", EXPERT_COLOR, "mean expert probability: %{y:.2f}"),
+        (mean_expert_probability, "mean confidence", EXPERT_COLOR, "mean confidence: %{y:.2f}"),
     ):
         fig.add_trace(
             go.Scatter(
@@ -80,7 +80,7 @@ def progress_figure(
         )
     fig.update_layout(
         title=safe_text(title),
-        yaxis={"range": [0, 1.02], "title": "share / probability", "tickformat": ".0%"},
+        yaxis={"range": [0, 1.02], "title": "share / confidence", "tickformat": ".0%"},
         xaxis={"title": "session (in time order)", "type": "category"},
         legend={"orientation": "h", "y": -0.25},
         margin={"t": 60, "b": 40},

@@ -70,7 +70,7 @@ def probability_timeline(
     order = np.argsort(x, kind="stable")
     ids_array = np.asarray(ids, dtype=object)
     hover = "stroke %{customdata}<br>" + ("t = %{x:.2f} s" if times is not None else "#%{x:.0f}")
-    hover += "<br>expert probability %{y:.2f}<extra></extra>"
+    hover += "<br>confidence %{y:.2f}<extra></extra>"
     fig = go.Figure()
     fig.add_trace(
         go.Scatter(
@@ -106,11 +106,11 @@ def probability_timeline(
         annotation_position="top left",
     )
     n_novice = int(flags.sum())
-    default_title = f"Expert probability per stroke ({n_novice} of {p.size} novice)"
+    default_title = f"Confidence that each stroke is expert-like ({n_novice} of {p.size} novice)"
     fig.update_layout(
         title=safe_text(title) if title is not None else default_title,
         xaxis_title=x_title,
-        yaxis={"title": "expert probability", "range": [-0.03, 1.03]},
+        yaxis={"title": "confidence", "range": [-0.03, 1.03]},
         legend={"orientation": "h", "yanchor": "bottom", "y": 1.0, "xanchor": "right", "x": 1.0},
         margin={"l": 60, "r": 20, "t": 70, "b": 50},
         height=360,

@@ -56,7 +56,7 @@ def trajectory_figure(
     *,
     stroke_ids: Sequence[str] | None = None,
     threshold: float = NOVICE_THRESHOLD,
-    title: str = "Drill path seen from above the drilling plane; strokes coloured by expert probability",
+    title: str = "Drill path seen from above the drilling plane; strokes coloured by confidence",
     height: int = 620,
 ) -> go.Figure:
     """The path of ``position`` (n, 3; mm) with stroke ``k`` (rows ``strokes[k]``, inclusive) coloured by
@@ -99,7 +99,7 @@ def trajectory_figure(
     for k, (start, end) in enumerate(strokes):
         seg = xy[start : end + 1]
         rated = "novice" if p[k] < threshold else "expert-like"
-        label = f"stroke {safe_text(ids[k])}<br>expert probability {p[k]:.2f} ({rated})"
+        label = f"stroke {safe_text(ids[k])}<br>confidence {p[k]:.2f} ({rated})"
         fig.add_trace(
             go.Scatter(
                 x=seg[:, 0],
@@ -129,7 +129,7 @@ def trajectory_figure(
                     "cmax": 1.0,
                     "line": {"color": "#333333", "width": 0.5},
                     "colorbar": {
-                        "title": {"text": "expert<br>probability"},
+                        "title": {"text": "confidence"},
                         "tickvals": [0, threshold, 1],
                         "ticktext": ["0 novice", f"{threshold:g}", "1 expert"],
                     },

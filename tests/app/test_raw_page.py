@@ -103,3 +103,13 @@ def test_ids_from_the_log_are_shown_as_text(page):
     assert not page.exception, page.exception
     assert any("**bold** [x](http://e.x)" in t.value for t in page.text)
     assert page.dataframe[0].value["session"].iloc[0] == "**bold** [x](http://e.x)"
+
+
+def test_the_drill_path_says_confidence_like_every_other_page():
+    # its colour bar read "expert probability" (the figure's words reached the page through the colour bar)
+    page = open_app("pages/raw.py")
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    words = json.dumps(figure(page)).lower()
+    assert "probability" not in words
+    bars = [t["marker"]["colorbar"] for t in figure(page)["data"] if "colorbar" in t.get("marker", {})]
+    assert bars and "confidence" in json.dumps(bars).lower()

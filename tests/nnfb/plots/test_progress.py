@@ -10,7 +10,7 @@ from nnfb.plots.progress import advice_figure, progress_figure, top_advice
 
 def test_progress_figures_escape_text_and_check_lengths():
     fig = progress_figure(["<b>S1</b>", "S2"], [0.8, 0.5], [0.3, 0.6], strokes=[10, 12])
-    assert [t.name for t in fig.data] == ["share rated novice", "mean expert probability"]
+    assert [t.name for t in fig.data] == ["share rated novice", "mean confidence"]
     assert list(fig.data[0].x) == ["&lt;b&gt;S1&lt;/b&gt;", "S2"] and list(fig.data[1].y) == [0.3, 0.6]
     with pytest.raises(InputError, match="one per session"):
         progress_figure(["S1"], [0.8, 0.5], [0.3])

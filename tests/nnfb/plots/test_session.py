@@ -283,3 +283,10 @@ def test_a_prebuilt_background_gives_the_same_figure_and_is_never_changed():
         reused = stroke_profile(X[row], X, y, schema, X[row + 1], band=band, background=background)
         assert reused.to_plotly_json() == built.to_plotly_json()
     assert background.to_plotly_json() == before
+
+
+def test_the_timeline_says_confidence_as_the_report_and_the_dashboard_do():
+    # the report's chart read "Expert probability per stroke" over an axis "expert probability"
+    fig = probability_timeline([0.2, 0.8], stroke_ids=["1", "2"])
+    assert "probability" not in fig.to_json().lower()
+    assert fig.layout.yaxis.title.text == "confidence"

@@ -31,7 +31,7 @@ def test_novice_strokes_are_red_and_expert_strokes_green():
     assert green[1] > 150 and green[0] < 100
     assert middle[0] > 200 and middle[1] > 150  # yellow at the threshold
     assert [len(t.x) for t in lines] == [21, 16, 15]
-    assert "expert probability 0.05 (novice)" in lines[0].hovertext
+    assert "confidence 0.05 (novice)" in lines[0].hovertext
 
 
 def test_user_strings_are_escaped():
