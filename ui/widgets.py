@@ -8,7 +8,7 @@ The frames are plain pandas, so they are tested without a running app; only :fun
 from __future__ import annotations
 
 import re
-from collections.abc import Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any, Literal, TypedDict, overload
 
 import numpy as np
@@ -203,12 +203,30 @@ def show_table(
 def show_table(
     data: pd.DataFrame, *, on_select: Literal["ignore", "rerun"] | Callable[..., None] = "ignore", **kwargs: Any
 ) -> DeltaGenerator | DataframeState:
-    """``st.dataframe`` as every page shows tables: no index, and an empty cell (not "None") for a missing value.
-    With ``on_select``, the rows can be selected and it returns the selection (``.selection.rows``)."""
+    """``st.dataframe`` as every page shows tables: no index, an empty cell (not "None") for a missing value, and
+    shares in whole percents, as the metrics above the tables show them (:func:`whole_percents`). With
+    ``on_select``, the rows can be selected and it returns the selection (``.selection.rows``)."""
     kwargs.setdefault("hide_index", True)
     kwargs.setdefault("placeholder", PLACEHOLDER)
     container = kwargs.pop("container", st)
+    data = whole_percents(data, kwargs.get("column_config") or {})
     return container.dataframe(data, on_select=on_select, **kwargs)
+
+
+def whole_percents(data: pd.DataFrame, column_config: Mapping[str, Any]) -> pd.DataFrame:
+    """``data`` with the columns ``column_config`` shows as percents rounded to whole percents: Streamlit's
+    ``percent`` format shows two decimals ("68.75%", "10.67%") where the page's metrics say "69%"."""
+    shares = [
+        c
+        for c, config in column_config.items()
+        if c in data.columns
+        and isinstance(config, Mapping)
+        and (config.get("type_config") or {}).get("format") == "percent"
+        and pd.api.types.is_float_dtype(data[c])
+    ]
+    if not shares:
+        return data
+    return data.assign(**{c: data[c].round(2) for c in shares})
 
 
 def wrapped_table(data: pd.DataFrame, *, container=st) -> object:

@@ -131,3 +131,21 @@ def test_files_added_on_the_sessions_page_are_read_against_the_model_once(tmp_pa
     at.run()  # a rerun shows the first outcome again instead of importing the file a second time
     assert any(c.value.startswith("Stored first.csv as session") for c in at.caption)
     assert len(store.list_sessions()) == 1
+
+
+def test_shares_in_the_library_s_tables_are_whole_percents_as_in_their_metrics(library):
+    # Streamlit's percent format showed "68.75%" and "10.67%" in the tables where the metrics said "69%"
+    def percent_columns(at: AppTest) -> list:
+        return [
+            df.value[c]
+            for df in at.dataframe
+            for c in df.value.columns
+            if "share" in c or "rated novice (model)" in c or "of novice strokes" in c or "in experts' range" in c
+        ]
+
+    for page in ("pages/sessions.py", "pages/progress.py"):
+        columns = percent_columns(open_page(page))
+        assert columns, page
+        for values in columns:
+            shares = values.dropna().astype(float)
+            assert ((shares * 100).round(6) % 1 == 0).all(), (page, values.name, list(shares))
