@@ -9,7 +9,7 @@ from nnfb import PAPER_METHODS, effectiveness_summary, quality_table, results_to
 from nnfb.plots.evaluation import effectiveness_vs_time
 from ui.benchmark import benchmark_tables, run_evaluation
 from ui.config import method_label
-from ui.figures import ms_table, readable_figure4, show_figure
+from ui.figures import ms_table, readable_figure4, readable_methods, show_figure
 from ui.frame import page_context
 from ui.widgets import show_table
 
@@ -91,20 +91,22 @@ st.subheader("Table 1 · Effectiveness")
 st.caption(
     "Share of the suggested strokes each evaluation classifier labels expert (mean ± std over held-out novices)."
 )
-show_table(table1(results), key="benchmark.table1", hide_index=False)
+show_table(readable_methods(table1(results)), key="benchmark.table1", hide_index=False)
 st.subheader("Table 2 · Time per suggestion")
 st.caption(
     "Milliseconds, mean ± std over every scored stroke (two significant digits); batched methods report the "
     "batch time divided by its strokes."
 )
-show_table(ms_table(table2(results, digits=12)), key="benchmark.table2", hide_index=False)
+show_table(readable_methods(ms_table(table2(results, digits=12))), key="benchmark.table2", hide_index=False)
 with st.expander("Latency of one stroke searched alone, and quality beyond the paper"):
-    show_table(ms_table(table2(results, digits=12, latency=True)), key="benchmark.latency", hide_index=False)
+    show_table(
+        readable_methods(ms_table(table2(results, digits=12, latency=True))), key="benchmark.latency", hide_index=False
+    )
     st.caption(
         "Violations must be 0; plausibility = share of suggested strokes whose 10 nearest training strokes are "
         "mostly expert."
     )
-    show_table(quality_table(results), key="benchmark.quality", hide_index=False)
+    show_table(readable_methods(quality_table(results)), key="benchmark.quality", hide_index=False)
 st.subheader("Figure 4 · Effectiveness against time per suggestion")
 show_figure(readable_figure4(effectiveness_vs_time(effectiveness_summary(results))), key="benchmark.figure4")
 st.download_button(

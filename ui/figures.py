@@ -11,6 +11,7 @@ import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
 
+from ui.config import method_name
 from ui.widgets import significant
 
 _CELL = re.compile(r"^\s*(-?[\d.eE+-]+)\s*±\s*(-?[\d.eE+-]+)\s*$")
@@ -41,9 +42,26 @@ def readable_lambda_curve(figure: go.Figure, sweep: pd.DataFrame) -> go.Figure:
 
 
 def readable_figure4(figure: go.Figure) -> go.Figure:
-    """Figure 4 with its axis in words: the share of suggested strokes the evaluation classifiers call expert."""
+    """Figure 4 with its axis in words (the share of suggested strokes the evaluation classifiers call expert) and
+    its methods by the names the page's form gives them (``NNFB · mastoidectomy``, not ``nnfb · mastoidectomy``)."""
     figure.update_layout(yaxis={"title": "share of suggested strokes the classifiers call expert"})
+    for trace in figure.data:
+        method, dot, rest = (trace.name or "").partition(" · ")
+        if dot:
+            trace.name = f"{method_name(method)} · {rest}"
+            if trace.hovertemplate:
+                trace.hovertemplate = trace.hovertemplate.replace(f"{method} · ", f"{method_name(method)} · ", 1)
     return figure
+
+
+def readable_methods(table: pd.DataFrame) -> pd.DataFrame:
+    """A research table (:func:`nnfb.table1`, :func:`nnfb.table2`, ...) with its methods by their short names
+    (``NNFB``, ``RR``), as the page's form and figure name them, instead of the library's ids (``nnfb``, ``rr``)."""
+    if "method" not in (table.index.names or ()):
+        return table
+    if isinstance(table.index, pd.MultiIndex):
+        return table.rename(index=method_name, level="method")
+    return table.rename(index=method_name)
 
 
 def ms_table(table: pd.DataFrame) -> pd.DataFrame:

@@ -6,6 +6,7 @@ subset, no model files) is ``tests/app/conftest.py``'s.
 
 from __future__ import annotations
 
+import json
 import re
 
 from streamlit.testing.v1 import AppTest
@@ -231,8 +232,11 @@ def test_benchmark_page_runs_a_small_protocol():
     assert not at.exception
     assert [s.value for s in at.subheader][:2] == ["Table 1 · Effectiveness", "Table 2 · Time per suggestion"]
     table = method_table(at, "benchmark.table1")
-    assert list(table.index.get_level_values("method")) == ["nnfb", "rr"]
-    times = next(df.value for df in at.dataframe if list(df.value.index) == ["nnfb", "rr"])
+    # the methods by the names the form and the figure give them, not the library's ids
+    assert list(table.index.get_level_values("method")) == ["NNFB", "RR"]
+    times = next(df.value for df in at.dataframe if list(df.value.index) == ["NNFB", "RR"])
+    legend = [t["name"] for t in json.loads(at.get("plotly_chart")[0].proto.spec)["data"] if t.get("showlegend", True)]
+    assert legend and all(name.split(" · ")[0] in {"NNFB", "RR"} for name in legend), legend
     assert times.map(lambda cell: bool(re.fullmatch(r"[\d,.]+ ± [\d,.]+ ms", cell))).all().all(), times
     assert not times.map(lambda cell: cell.startswith("0.000")).any().any()
 
