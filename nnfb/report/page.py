@@ -220,12 +220,12 @@ def _stroke_table(report: Report, has_time: bool, wording: Wording) -> tuple[tup
                 number=str(int(stroke.row) + 1),
                 stroke=as_text(stroke.stroke),
                 time="" if pd.isna(stroke.time) else f"{stroke.time:.2f}",
-                p_expert=f"{stroke.p_expert:.2f}",
+                p_expert=probability(stroke.p_expert),
                 values=values,
                 message=_message(main),
                 outcome=outcome_words(main) if searched and main else "",
                 outcome_kind=("reached" if main.reached_expert else "missed") if searched and main else "",
-                confidence=f"{main.p_expert_before:.2f} → {main.p_expert_after:.2f}" if main else "–",
+                confidence=f"{probability(main.p_expert_before)} → {probability(main.p_expert_after)}" if main else "–",
                 drivers=_drivers(main, specs, derived) if searched and main else "",
                 alternative=_best_alternative(main, specs, wording) if searched and main else "",
                 baselines=tuple(_baseline(results.get(m), specs, wording) for m in others),
@@ -271,7 +271,7 @@ def _best_alternative(result: FeedbackResult, specs: Mapping[str, FeatureSpec], 
     if not result.alternatives:
         return "–"
     best = max(result.alternatives, key=lambda a: a.p_expert_after)
-    return f"{_short(best.changes, specs, wording)} (confidence {best.p_expert_after:.2f})"
+    return f"{_short(best.changes, specs, wording)} (confidence {probability(best.p_expert_after)})"
 
 
 def _baseline(result: FeedbackResult | None, specs: Mapping[str, FeatureSpec], wording: Wording) -> AlternativeCell:
@@ -280,7 +280,7 @@ def _baseline(result: FeedbackResult | None, specs: Mapping[str, FeatureSpec], w
     if not result.predicted_novice:
         return AlternativeCell("no change needed")
     kind = "reached" if result.reached_expert else "missed"
-    return AlternativeCell(_short(result.changes, specs, wording), f"{result.p_expert_after:.2f}", kind)
+    return AlternativeCell(_short(result.changes, specs, wording), probability(result.p_expert_after), kind)
 
 
 def _short(changes: Sequence[Change], specs: Mapping[str, FeatureSpec], wording: Wording) -> str:

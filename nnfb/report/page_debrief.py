@@ -19,6 +19,7 @@ from nnfb.report.page_words import (
     method_name,
     percent,
     percentile_span,
+    probability,
     range_source,
     wording_for,
 )
@@ -167,8 +168,8 @@ def _coaching_view(number: int, c: CoachingPoint, report: Report, wording: Wordi
         target=target,
         applied=f"Advised for {c.count} of {n_searched} novice strokes ({percent(c.share)}).",
         example=(
-            f"Example: stroke {c.example_stroke}{when} — confidence {c.example_p_before:.2f} → "
-            f"{c.example_p_after:.2f}, {outcome}:"
+            f"Example: stroke {c.example_stroke}{when} — confidence {probability(c.example_p_before)} → "
+            f"{probability(c.example_p_after)}, {outcome}:"
         ),
         message=c.example_message,
         kind="reached" if c.example_p_after >= NOVICE_THRESHOLD else "missed",

@@ -4,13 +4,14 @@ the report's numbers, outcomes, and the educator's decisions as sentences (all p
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from nnfb.methods import METHODS
 from nnfb.report.inputs import StrokeDecision
 from nnfb.report.model import OUTCOME_WORDS, Report
 from nnfb.report.page_views import DecisionCell
-from nnfb.results import FeedbackResult
+from nnfb.results import NOVICE_THRESHOLD, FeedbackResult
 from nnfb.wording import Phrase, Wording, sentence
 
 
@@ -84,8 +85,13 @@ def percent(share: float) -> str:
 
 
 def probability(value: float | None) -> str:
-    """An expert probability to two decimals (``"–"`` when unknown)."""
-    return "–" if value is None else f"{value:.2f}"
+    """A confidence to two decimals (``"–"`` when unknown), never rounded up to the novice threshold: a novice
+    stroke at 0.4996 reads ``"0.499"``, not ``"0.50"`` next to "novice below 0.5"."""
+    if value is None:
+        return "–"
+    if NOVICE_THRESHOLD - 0.005 <= value < NOVICE_THRESHOLD:
+        return f"{math.floor(value * 1000) / 1000:.3f}"
+    return f"{value:.2f}"
 
 
 def outcome_words(result: FeedbackResult) -> str:

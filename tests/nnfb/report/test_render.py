@@ -28,7 +28,7 @@ from nnfb.report import (
 )
 from nnfb.report.model import OutcomeCounts
 from nnfb.report.page_debrief import _outcome_text
-from nnfb.report.page_words import percent
+from nnfb.report.page_words import percent, probability
 from nnfb.results import Driver
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
 
@@ -413,3 +413,18 @@ def test_the_debrief_counts_the_suggestions_that_do_not_reach_expert_in_good_eng
     outcomes = OutcomeCounts("nnfb", 220, 220 - missed, 0, missed, 0)
     debrief = replace(report.debrief, outcomes=outcomes)
     assert said in _outcome_text(debrief, "nnfb")
+
+
+def test_a_novice_stroke_just_under_the_threshold_never_reads_as_the_threshold(report):
+    # the sample session's stroke 12 read "confidence 0.50", rated novice ("novice below 0.5")
+    assert (probability(0.4996), probability(0.496), probability(0.5), probability(0.21)) == (
+        "0.499",
+        "0.496",
+        "0.50",
+        "0.21",
+    )
+    strokes = report.strokes.copy()
+    strokes.loc[strokes.index[0], "p_expert"] = 0.4996
+    html = report_to_html(replace(report, strokes=strokes))
+    first = html[html.index("<tbody>", html.index("class='strokes'")) :].split("</tr>")[0]
+    assert "<td>0.499</td>" in first, first
