@@ -169,7 +169,7 @@ def advice_table(
                 "most frequent advice": ""
                 if top is None
                 else f"{top[0][1]} {feature_labels.get(top[0][0], top[0][0])}",
-                "feature": "" if top is None else top[0][0],
+                "feature": "" if top is None else feature_labels.get(top[0][0], top[0][0]),
                 "direction": "" if top is None else top[0][1],
                 "of novice strokes": float("nan") if top is None or not n else top[1] / n,
             }

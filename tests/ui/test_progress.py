@@ -38,6 +38,7 @@ def test_the_advice_table_names_the_most_frequent_advice_and_its_share_of_novice
     table = advice_table(["S1", "S2"], sessions, counts, [8, 0], {"drill_force": "drill force"})
     first, second = table.iloc[0], table.iloc[1]
     assert first["most frequent advice"] == "increase drill force" and first["of novice strokes"] == 6 / 8
+    assert (first["feature"], first["direction"]) == ("drill force", "increase")  # the metric's label, not its column
     assert (first["date"], first["strokes"], first["rated novice"]) == ("2026-01-02", 30, 8)
     # No novice stroke, no advice: blank words and no share, never "None".
     assert second["most frequent advice"] == "" and second["date"] == "" and pd.isna(second["of novice strokes"])
