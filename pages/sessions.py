@@ -45,7 +45,7 @@ sessions = library.stored_or_stop(
 with st.spinner("Rating the stored sessions with the current model…"):
     ratings = library.model_ratings(sessions, ctx.bundle)
 reasons = {
-    s.id: "other metrics (missing: " + ", ".join(library.missing_features(s, ctx.bundle)) + ")"
+    s.id: "other metrics (missing: " + library.missing_metrics(s, ctx.bundle) + ")"
     for s in sessions
     if s.id not in ratings and library.missing_features(s, ctx.bundle)
 }

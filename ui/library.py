@@ -168,6 +168,15 @@ def missing_features(session: StoredSession, bundle: ModelBundle) -> list[str]:
     return [f for f in bundle.feature_names if f not in session.feature_names]
 
 
+def missing_metrics(session: StoredSession, bundle: ModelBundle) -> str:
+    """:func:`missing_features` as the pages say it: the metrics' labels (``"path length (mm), jerk (mm/s³)"``), or
+    ``"every metric of this model"`` when the session has none of them ("" when it fits)."""
+    missing = missing_features(session, bundle)
+    if missing and len(missing) == len(bundle.feature_names):
+        return "every metric of this model"
+    return ", ".join(bundle.schema[f].label for f in missing)
+
+
 def table_for_model(session: StoredSession, bundle: ModelBundle) -> StrokeTable:
     """A stored session restricted to the model's features and schema, ready for the review pages.
 

@@ -32,8 +32,7 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
     )
     st.text(
         "\n".join(
-            f"{s.session} (#{s.id}): missing {', '.join(library.missing_features(s, ctx.bundle)) or 'nothing'}"
-            for s in skipped
+            f"{s.session} (#{s.id}): missing {library.missing_metrics(s, ctx.bundle) or 'nothing'}" for s in skipped
         )
     )
     model = library.session_model(skipped[0].id)

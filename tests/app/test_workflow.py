@@ -166,14 +166,14 @@ def test_when_the_model_is_really_gone_the_message_says_so_and_what_to_do(librar
     # Sessions table and Progress say why it cannot rate them, instead of a bare "Left out" or "None".
     assert not any(b.key == "sessions.open_current" for b in at.button)
     frame = table_with(at, "source file")
-    assert (frame.loc[frame["trainee"] == "P11", "current model"] == "other metrics (missing: drill_force)").all()
+    assert (frame.loc[frame["trainee"] == "P11", "current model"] == "other metrics (missing: drill force)").all()
     assert not frame.astype(str).isin(["None", "nan"]).any().any() or frame["rated novice (model)"].isna().any()
     assert all(df.proto.placeholder == "" and df.proto.HasField("placeholder") for df in at.dataframe)
     at.switch_page("pages/progress.py").run()
     at.selectbox(key="progress.trainee").set_value("P11").run()
     assert not at.exception, at.exception
     assert not any(w.value.startswith("Left out") for w in at.warning)
-    assert any("P11-S1" in t.value and "missing drill_force" in t.value for t in at.main.text)
+    assert any("P11-S1" in t.value and "missing drill force" in t.value for t in at.main.text)
 
 
 # -- bug 4: a training upload does not review its own participants ------------------------------------------------

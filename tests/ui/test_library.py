@@ -76,3 +76,16 @@ def test_stored_or_stop_shows_why_the_library_cannot_be_opened_and_stops(shown):
     with pytest.raises(_Stopped):
         stored_or_stop(unreadable, "never shown", also=lambda: shown.append(("also", "")))
     assert shown == [("error", "'lib.db' is not a session library"), ("stop", "")]
+
+
+def test_missing_metrics_are_said_by_their_labels(small_bundle):
+    # Progress listed "N13-S1 (#2): missing path_length_mm, mean_velocity_mm_s, jerk_mm_s3, ..." (column names)
+    from ui.library import missing_metrics
+
+    names = list(small_bundle.feature_names)
+    some = SimpleNamespace(feature_names=tuple(names[1:]))
+    none = SimpleNamespace(feature_names=("something_else",))
+    everything = SimpleNamespace(feature_names=tuple(names))
+    assert missing_metrics(some, small_bundle) == small_bundle.schema[names[0]].label != names[0]
+    assert missing_metrics(none, small_bundle) == "every metric of this model"
+    assert missing_metrics(everything, small_bundle) == ""
