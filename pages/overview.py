@@ -56,6 +56,9 @@ st.markdown(
    and what the preference for small changes (λ) does to this session's suggestions.
 5. **Report** page: the one-page debrief for the trainee and the downloads. **Sessions** and **Progress**: the
    session library, a trainee's sessions over time, two sessions side by side, and every trainee at a glance.
+6. **Live** page: the session replayed as the simulator would send it, with each novice stroke's feedback as it
+   arrives. **Raw log** page: a simulator's raw log of the drill tip (time and position), cut into strokes and
+   rated like a session.
 
 Settings in the sidebar (C, λ, the other methods, the ranges set on *Tuning*) apply to every page. The
 *Research view* switch at the bottom of the sidebar adds what the paper's evaluation needs (the Benchmark page).

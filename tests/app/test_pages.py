@@ -264,3 +264,16 @@ def test_advice_stays_where_experts_are_by_default_and_the_switch_says_so():
     assert not at.exception, at.exception
     assert not any("kept where experts are" in c.value for c in at.caption)
     assert nnfb_sentence(at)  # a suggestion, or a plain-words reason why there is none
+
+
+def test_the_overview_s_quick_start_names_every_page_of_the_menu():
+    # Live and Raw log were in the menu but not in the quick start
+    from ui.nav import PAGES, RESEARCH_PAGES, available_pages
+
+    at = open_page("pages/overview.py")
+    quick_start = next(m.value for m in at.markdown if "**Choose the data**" in m.value)
+    titles = [
+        title for path, title, *_ in PAGES if path in available_pages(research=False) and path not in RESEARCH_PAGES
+    ]
+    missing = [t for t in titles if t != "Overview" and f"**{t}**" not in quick_start]
+    assert not missing, missing
