@@ -428,3 +428,10 @@ def test_a_novice_stroke_just_under_the_threshold_never_reads_as_the_threshold(r
     html = report_to_html(replace(report, strokes=strokes))
     first = html[html.index("<tbody>", html.index("class='strokes'")) :].split("</tr>")[0]
     assert "<td>0.499</td>" in first, first
+
+
+def test_the_strokes_table_says_how_novice_rows_are_marked_as_they_are(html_text):
+    # it said "Rows marked red" of rows marked by a magenta bar on screen and a black one in print
+    assert "marked red" not in html_text and "bar at their left edge" in html_text
+    css = resources.files("nnfb.report").joinpath("templates/report.css").read_text()
+    assert "tr.novice td:first-child { border-left:" in css
