@@ -25,6 +25,7 @@ from nnfb import (
     session_from_log,
 )
 from nnfb.plots.trajectory import trajectory_figure
+from nnfb.trajectory import FEATURES as LOG_METRICS
 from ui.cache import feedback_for
 from ui.config import SAMPLE_DIR
 from ui.context import ReviewContext, with_session
@@ -55,7 +56,16 @@ def _extracted(
 
 
 def read_log(raw: bytes, name: str, bundle: ModelBundle) -> StrokeExtraction:
-    """The strokes of a raw log's bytes, checked against the model's metrics; raises :class:`InputError`."""
+    """The strokes of a raw log's bytes, checked against the model's metrics; raises :class:`InputError` (first,
+    without reading the log, when the model uses none of the metrics a log's strokes have)."""
+    if not set(bundle.feature_names) & set(LOG_METRICS):
+        raise InputError(
+            "The current model was trained on other metrics ("
+            + ", ".join(bundle.schema[f].label for f in bundle.feature_names)
+            + ") than the strokes cut from a raw log have ("
+            + ", ".join(f.replace("_", " ") for f in LOG_METRICS)
+            + "). Choose training data with those metrics in the sidebar, such as a sample procedure."
+        )
     digest = hashlib.sha256(raw).hexdigest()
     return _extracted(digest, name, tuple(bundle.feature_names), raw, bundle)
 
