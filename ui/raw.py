@@ -113,7 +113,9 @@ def _for_table(ctx: AppContext, table: StrokeTable) -> ReviewContext:
 def feedback_frame(
     extraction: StrokeExtraction, bundle: ModelBundle, p: np.ndarray, run: FeedbackRun, rows: np.ndarray
 ) -> pd.DataFrame:
-    """One row per stroke of ``rows``: id, where it is in the log, the rating, NNFB's suggestion, the metrics."""
+    """One row per stroke of ``rows``: id, the rating and NNFB's suggestion first (so that the suggestion is in view
+    on a laptop screen, not behind a sideways scroll), then where it is in the log, the metrics, and last the
+    participant and session (the same on every row of a session; the caption names them)."""
     frame = strokes_frame(extraction.table, bundle, p, rows)
     by_row = {r.row: r for r in run.results}
     strokes = [extraction.strokes[int(r)] for r in rows]
@@ -121,9 +123,12 @@ def feedback_frame(
     frame.insert(place, "NNFB suggestion", [by_row[int(r)].message if int(r) in by_row else "" for r in rows])
     if "time (s)" in frame.columns:
         frame = frame.drop(columns=["time (s)"])
-    frame.insert(1, "start (s)", [round(s.start_time, 3) for s in strokes])
-    frame.insert(2, "end (s)", [round(s.end_time, 3) for s in strokes])
-    frame.insert(3, "samples", [s.samples for s in strokes])
+    ids = [c for c in ("participant", "session") if c in frame.columns]
+    frame = frame[[c for c in frame.columns if c not in ids] + ids]
+    place = frame.columns.get_loc("NNFB suggestion") + 1
+    frame.insert(place, "start (s)", [round(s.start_time, 3) for s in strokes])
+    frame.insert(place + 1, "end (s)", [round(s.end_time, 3) for s in strokes])
+    frame.insert(place + 2, "samples", [s.samples for s in strokes])
     return frame
 
 

@@ -113,3 +113,12 @@ def test_the_drill_path_says_confidence_like_every_other_page():
     assert "probability" not in words
     bars = [t["marker"]["colorbar"] for t in figure(page)["data"] if "colorbar" in t.get("marker", {})]
     assert bars and "confidence" in json.dumps(bars).lower()
+
+
+def test_the_suggestion_is_in_view_next_to_the_rating_and_the_session_s_ids_come_last():
+    # the table scrolled sideways at 1280 px with the suggestion cut after the participant and session columns
+    page = open_app("pages/raw.py")
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    columns = list(page.dataframe[0].value.columns)
+    assert columns[: columns.index("NNFB suggestion") + 1] == ["stroke", CONFIDENCE, "rated", "NNFB suggestion"]
+    assert columns[-2:] == ["participant", "session"]
