@@ -148,24 +148,26 @@ def compare_two(
     two = right.selectbox(
         "Session B", positions, index=len(usable) - 1, format_func=labels.__getitem__, key="progress.compare_b"
     )
+    if one == two:
+        st.caption("Choose two different sessions to compare them.")
+        return
     views = []
     ranges: dict[str, tuple[float, float]] = {}
-    for column, index in ((left, one), (right, two)):
+    # The tables name the sessions "A" and "B", as the two boxes above do: with their names (and ids) in every
+    # header the table of metrics was wider than the page at 1280 px and cut its last column's numbers.
+    for column, index, letter in ((left, one, "A"), (right, two, "B")):
         s, (table, run) = usable[index], per_session[index]
         if table is None or run is None:
             column.warning("No advice for this session (see above).")
             continue
         share, confidence = ratings[s.id]
         n_novice = sum(is_novice(r.p_expert_before) for r in run.results)
-        views.append(SessionView(labels[index], table.X, share, confidence, counts[index], n_novice))
+        views.append(SessionView(letter, table.X, share, confidence, counts[index], n_novice))
         ranges = ranges or experts_ranges(run.settings.get("advice_ranges"), ctx.bundle)
         x, y = column.columns(2)
         x.metric("Rated novice", f"{share:.0%}", help=f"{s.n_strokes:,} strokes")
         y.metric("Mean confidence", f"{confidence:.2f}")
     if len(views) < 2:
-        return
-    if views[0].label == views[1].label:
-        st.caption("Choose two different sessions to compare them.")
         return
     st.markdown(
         "**Every metric against the experts' range** (the median stroke and the share of strokes inside the range)"

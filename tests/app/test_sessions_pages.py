@@ -149,3 +149,22 @@ def test_shares_in_the_library_s_tables_are_whole_percents_as_in_their_metrics(l
         for values in columns:
             shares = values.dropna().astype(float)
             assert ((shares * 100).round(6) % 1 == 0).all(), (page, values.name, list(shares))
+
+
+def test_the_two_sessions_compared_are_a_and_b_in_the_tables_as_in_the_boxes_above_them(library):
+    # every header carried the session's name and id ("N13-S1 (#2): in experts' range"): at 1280 px the table was
+    # wider than the page and cut its last column's numbers
+    at = open_page("pages/progress.py")
+    metrics = next(df.value for df in at.dataframe if "experts' range" in df.value.columns)
+    assert list(metrics.columns) == [
+        "metric",
+        "experts' range",
+        "A: median",
+        "A: in experts' range",
+        "B: median",
+        "B: in experts' range",
+    ]
+    advice = next(df.value for df in at.dataframe if "recurs" in df.value.columns)
+    assert list(advice.columns) == ["advice", "A: of novice strokes", "B: of novice strokes", "recurs"]
+    at.selectbox(key="progress.compare_b").set_value(at.selectbox(key="progress.compare_a").value).run()
+    assert any("two different sessions" in c.value for c in at.caption)
