@@ -193,7 +193,7 @@ def feature_ranges(
             col=col,
         )
         fig.update_xaxes(range=[-0.6, 0.6], showticklabels=False, showgrid=False, zeroline=False, row=row, col=col)
-    fig.update_layout(title="Session features against the expert range (training data)", boxmode="overlay")
+    fig.update_layout(title="This session's strokes against the experts, metric by metric", boxmode="overlay")
     return fig
 
 

@@ -220,7 +220,7 @@ def test_the_charts_shade_the_applied_range_named_by_who_set_it():
         assert (low, high) == pytest.approx(tuple(expected[feature]["applied"]))
 
     at = open_app("pages/session.py", **{"nnfb.bounds": {"drill_force": (0.3, 0.7)}})
-    ranges = next(c for c in charts(at) if "Session features" in c["layout"]["title"]["text"])
+    ranges = next(c for c in charts(at) if "metric by metric" in c["layout"]["title"]["text"])
     shaded = list(bands(ranges).values())
     assert [n for n, _, _ in shaded] == ["experts' range (5th–95th percentile)"] * 5 + ["allowed range"]
     assert shaded[-1][1:] == pytest.approx((0.3, 0.7))

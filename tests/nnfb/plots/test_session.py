@@ -290,3 +290,12 @@ def test_the_timeline_says_confidence_as_the_report_and_the_dashboard_do():
     fig = probability_timeline([0.2, 0.8], stroke_ids=["1", "2"])
     assert "probability" not in fig.to_json().lower()
     assert fig.layout.yaxis.title.text == "confidence"
+
+
+def test_the_ranges_figure_is_titled_in_the_report_s_words():
+    # it read "Session features against the expert range (training data)" under a heading "Metrics against the
+    # expert range", also when the band is an allowed range the educator set
+    X = np.random.default_rng(0).normal(size=(40, 2))
+    y = np.arange(40) % 2
+    title = feature_ranges(X[:5], X, y, Schema.infer(["a", "b"])).layout.title.text
+    assert "features" not in title and "training data" not in title and "metric" in title
