@@ -5,7 +5,7 @@ side. Every session is rated by the one model of the context."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Final
 
 import streamlit as st
 
@@ -19,6 +19,10 @@ from ui.state import pin_model
 from ui.widgets import metric_delta, show_table
 
 PerSession = list[tuple[StrokeTable | None, FeedbackRun | None]]
+SCOPE: Final = (
+    "session"  # the Progress page's choices outlive a visit to another page (Streamlit scopes them to the page)
+)
+COMPARE_A, COMPARE_B = "progress.compare_a", "progress.compare_b"
 
 
 def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
@@ -142,11 +146,20 @@ def compare_two(
     if len(usable) < 2:
         st.caption("With a second session of this trainee, the two can be compared here.")
         return
-    positions = list(range(len(usable)))
+    # The choices are stored session ids, kept for the browser session (an educator who looks at another page and
+    # comes back finds the same two sessions); another trainee's ids are not among the options, so the first and
+    # the latest session are compared until two others are chosen.
+    ids = [s.id for s in usable]
+    label_of = dict(zip(ids, labels, strict=True))
+    for key, default in ((COMPARE_A, ids[0]), (COMPARE_B, ids[-1])):
+        if st.session_state.get(key) not in ids:
+            st.session_state[key] = default
     left, right = st.columns(2)
-    one = left.selectbox("Session A", positions, index=0, format_func=labels.__getitem__, key="progress.compare_a")
-    two = right.selectbox(
-        "Session B", positions, index=len(usable) - 1, format_func=labels.__getitem__, key="progress.compare_b"
+    one = ids.index(
+        left.selectbox("Session A", ids, format_func=label_of.__getitem__, key=COMPARE_A, persist_state=SCOPE)
+    )
+    two = ids.index(
+        right.selectbox("Session B", ids, format_func=label_of.__getitem__, key=COMPARE_B, persist_state=SCOPE)
     )
     if one == two:
         st.caption("Choose two different sessions to compare them.")

@@ -168,3 +168,20 @@ def test_the_two_sessions_compared_are_a_and_b_in_the_tables_as_in_the_boxes_abo
     assert list(advice.columns) == ["advice", "A: of novice strokes", "B: of novice strokes", "recurs"]
     at.selectbox(key="progress.compare_b").set_value(at.selectbox(key="progress.compare_a").value).run()
     assert any("two different sessions" in c.value for c in at.caption)
+
+
+def test_progress_keeps_the_trainee_and_the_two_sessions_chosen_after_a_visit_to_another_page(library):
+    # both went back to the trainee with the most sessions and to its first and latest session
+    at = open_page("pages/progress.py")
+    at.selectbox(key="progress.compare_a").select_index(1).run()
+    at.selectbox(key="progress.compare_b").select_index(2).run()
+    chosen = at.selectbox(key="progress.compare_a").value, at.selectbox(key="progress.compare_b").value
+    at.switch_page("pages/sessions.py").run()
+    at.switch_page("pages/progress.py").run()
+    assert not at.exception, at.exception
+    assert (at.selectbox(key="progress.compare_a").index, at.selectbox(key="progress.compare_b").index) == (1, 2)
+    assert (at.selectbox(key="progress.compare_a").value, at.selectbox(key="progress.compare_b").value) == chosen
+    at.selectbox(key="progress.trainee").set_value("E03").run()
+    at.switch_page("pages/sessions.py").run()
+    at.switch_page("pages/progress.py").run()
+    assert at.selectbox(key="progress.trainee").value == "E03"
