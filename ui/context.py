@@ -227,7 +227,10 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
         int(training.get("random_state", 0)),
         stored=digest,
     )
-    return ResolvedModel(bundle, table, label, source)
+    # Named by the table it was trained on, as every other training choice is ("trained on 7,000 strokes of
+    # Library: train.csv"), not by the session it was opened with (``label``, the sidebar's "Model of …").
+    trained_on = SAMPLE_TRAINING[sample] if sample else f"Library: {table.name}"
+    return ResolvedModel(bundle, table, trained_on, source)
 
 
 def resolve_model() -> ResolvedModel:

@@ -143,6 +143,9 @@ def test_after_a_restart_a_stored_session_opens_with_the_model_it_was_reviewed_w
     assert not at.error, [e.value for e in at.error]
     assert at.title[0].value == "Session" and "train.csv" not in trained  # the stored model, not retrained
     assert "Library #" in model_caption(at) or "kept in the session library" in model_caption(at)
+    # trained on the uploaded table, not on the session it was opened with ("strokes of Library #2: P11 · P11-S2")
+    trained_on = unescaped(model_caption(at)).split("**Reviewing:**")[0]
+    assert "strokes of Library: train.csv" in trained_on and "P11-S2" not in trained_on, trained_on
     assert "magnification" in table_with(at, "NNFB suggestion").columns  # the session's own metrics
     assert at.selectbox(key="nnfb.training_choice").value == "stored-model"
 
