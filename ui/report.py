@@ -34,6 +34,7 @@ from ui.config import OPENED, plain_method
 from ui.context import AppContext, ReviewContext
 from ui.decisions import report_decisions
 from ui.keys import Keys
+from ui.progress import distinct_labels
 
 DOWNLOADS = (  # (format, button, file suffix, MIME type, icon, help)
     (
@@ -123,7 +124,8 @@ def trainee_history(ctx: AppContext, table: StrokeTable, all_sessions: bool) -> 
     mine = [i for i, s in enumerate(stored) if s.session in current]
     cut = mine[0] if mine else len(stored)
     session_date = stored[mine[0]].date if mine and not all_sessions else None
-    return [SessionPoint(s.session, s.date, ratings[s.id][0]) for s in stored[:cut] if s.id in ratings], session_date
+    names = dict(zip([s.id for s in stored], distinct_labels(stored), strict=True))  # as the Progress page names them
+    return [SessionPoint(names[s.id], s.date, ratings[s.id][0]) for s in stored[:cut] if s.id in ratings], session_date
 
 
 def report_source(ctx: ReviewContext) -> ReportSource:

@@ -1,0 +1,23 @@
+"""ui.report: what the dashboard gives the report besides the session (the trainee's history)."""
+
+from __future__ import annotations
+
+from types import SimpleNamespace
+
+from nnfb.data.load import load_strokes
+from tests.app.apptest import ROOT
+from tests.ui.test_progress import stored
+from ui import report as ui_report
+
+
+def test_the_debrief_s_history_tells_two_sessions_of_one_name_apart(monkeypatch):
+    # the debrief's trend listed "N13-S1" twice (a mastoidectomy and a tympanotomy session of the same trainee);
+    # the Progress page calls them "N13-S1 (#2)" and "N13-S1 (#6)"
+    earlier = [stored(2, "N13-S1"), stored(6, "N13-S1"), stored(3, "N13-S2"), stored(4, "N13-S3")]
+    monkeypatch.setattr(ui_report.library, "list_sessions", lambda trainee: earlier)
+    monkeypatch.setattr(
+        ui_report.library, "model_ratings", lambda sessions, bundle: {s.id: (0.5, 0.4) for s in sessions}
+    )
+    table = load_strokes(ROOT / "sample_data" / "sessions" / "novice13_session3.csv")
+    history, _ = ui_report.trainee_history(SimpleNamespace(bundle=None), table, all_sessions=False)
+    assert [p.name for p in history] == ["N13-S1 (#2)", "N13-S1 (#6)", "N13-S2"]
