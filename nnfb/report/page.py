@@ -13,6 +13,7 @@ from typing import Any
 
 import pandas as pd
 
+from nnfb.methods import METHODS
 from nnfb.report.model import Report
 from nnfb.report.page_debrief import debrief_view
 from nnfb.report.page_views import (
@@ -91,6 +92,8 @@ def page_view(report: Report) -> PageView:
         advice=tuple(
             AdviceLine(f"{max(a.share, 0.01) * 100:.0f}", a.text, percent(a.share), a.count) for a in s.advice[:8]
         ),
+        # The tables name the methods by the paper's short names (RR, RI, ...): the page says what each one is.
+        method_notes=tuple(METHODS[o.method].label for o in s.outcomes if o.method in METHODS),
         ranges_note=_ranges_note(report),
         has_time=has_time,
         stroke_head=head,

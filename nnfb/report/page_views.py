@@ -160,3 +160,4 @@ class PageView:
     command: str
     warnings: tuple[str, ...]
     version: str
+    method_notes: tuple[str, ...] = ()  # what each method of the outcomes table is: "RR — random feature, ..."

@@ -14,8 +14,10 @@ from html.parser import HTMLParser
 from importlib import resources
 
 import pytest
+from markupsafe import escape
 
 from nnfb.errors import InputError
+from nnfb.methods import METHODS
 from nnfb.report import (
     MAX_NOTE,
     SessionPoint,
@@ -435,3 +437,11 @@ def test_the_strokes_table_says_how_novice_rows_are_marked_as_they_are(html_text
     assert "marked red" not in html_text and "bar at their left edge" in html_text
     css = resources.files("nnfb.report").joinpath("templates/report.css").read_text()
     assert "tr.novice td:first-child { border-left:" in css
+
+
+def test_the_report_says_what_each_method_of_its_tables_is(report, html_text):
+    # the outcomes and strokes tables named the methods RR, RI, SV, ILP and the page never said what they are
+    outcomes = html_text[html_text.index("<section class='outcomes'>") :].split("</section>")[0]
+    assert report.summary.outcomes
+    for o in report.summary.outcomes:
+        assert str(escape(METHODS[o.method].label)) in outcomes, METHODS[o.method].label
