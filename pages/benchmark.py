@@ -9,7 +9,7 @@ from nnfb import PAPER_METHODS, effectiveness_summary, quality_table, results_to
 from nnfb.plots.evaluation import effectiveness_vs_time
 from ui.benchmark import benchmark_tables, run_evaluation
 from ui.config import method_label
-from ui.figures import ms_table, readable_figure4, readable_methods, show_figure
+from ui.figures import means_only, ms_table, readable_figure4, readable_methods, show_figure
 from ui.frame import page_context
 from ui.widgets import show_table
 
@@ -88,10 +88,18 @@ if not results:
     st.stop()
 
 st.subheader("Table 1 · Effectiveness")
-st.caption(
-    "Share of the suggested strokes each evaluation classifier labels expert (mean ± std over held-out novices)."
-)
-show_table(readable_methods(table1(results)), key="benchmark.table1", hide_index=False)
+effectiveness = readable_methods(table1(results))
+if all(len(r.folds) == 1 for r in results):
+    st.caption(
+        "Share of the suggested strokes each evaluation classifier labels expert, on one held-out novice (with "
+        "more held-out novices the table gives mean ± std over them)."
+    )
+    effectiveness = means_only(effectiveness)
+else:
+    st.caption(
+        "Share of the suggested strokes each evaluation classifier labels expert (mean ± std over held-out novices)."
+    )
+show_table(effectiveness, key="benchmark.table1", hide_index=False)
 st.subheader("Table 2 · Time per suggestion")
 st.caption(
     "Milliseconds, mean ± std over every scored stroke (two significant digits); batched methods report the "

@@ -54,6 +54,12 @@ def readable_figure4(figure: go.Figure) -> go.Figure:
     return figure
 
 
+def means_only(table: pd.DataFrame) -> pd.DataFrame:
+    """A table of ``"mean ± std"`` cells (:func:`nnfb.table1`) as the means alone: over one held-out novice the
+    std is 0 by construction, and "0.87 ± 0.00" would read as a measured spread of none."""
+    return table.map(lambda cell: str(cell).split(" ± ")[0])
+
+
 def readable_methods(table: pd.DataFrame) -> pd.DataFrame:
     """A research table (:func:`nnfb.table1`, :func:`nnfb.table2`, ...) with its methods by their short names
     (``NNFB``, ``RR``), as the page's form and figure name them, instead of the library's ids (``nnfb``, ``rr``)."""

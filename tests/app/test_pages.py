@@ -234,6 +234,9 @@ def test_benchmark_page_runs_a_small_protocol():
     table = method_table(at, "benchmark.table1")
     # the methods by the names the form and the figure give them, not the library's ids
     assert list(table.index.get_level_values("method")) == ["NNFB", "RR"]
+    # one held-out novice (the default): the means alone, not "0.87 ± 0.00"
+    assert not table.map(lambda cell: "±" in cell).any().any(), table
+    assert table.map(lambda cell: 0 <= float(cell) <= 1).all().all()
     times = next(df.value for df in at.dataframe if list(df.value.index) == ["NNFB", "RR"])
     legend = [t["name"] for t in json.loads(at.get("plotly_chart")[0].proto.spec)["data"] if t.get("showlegend", True)]
     assert legend and all(name.split(" · ")[0] in {"NNFB", "RR"} for name in legend), legend
