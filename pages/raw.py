@@ -102,6 +102,9 @@ st.dataframe(
             CONFIDENCE, min_value=0.0, max_value=1.0, format="%.2f", help=CONFIDENCE_HELP
         ),
         "NNFB suggestion": st.column_config.TextColumn("NNFB suggestion", width="large"),
+        # as many decimals on every row ("12.56" and "12.793" stood one above the other)
+        "start (s)": st.column_config.NumberColumn("start (s)", format="%.2f"),
+        "end (s)": st.column_config.NumberColumn("end (s)", format="%.2f"),
     },
 )
 st.download_button(

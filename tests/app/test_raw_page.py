@@ -122,3 +122,11 @@ def test_the_suggestion_is_in_view_next_to_the_rating_and_the_session_s_ids_come
     columns = list(page.dataframe[0].value.columns)
     assert columns[: columns.index("NNFB suggestion") + 1] == ["stroke", CONFIDENCE, "rated", "NNFB suggestion"]
     assert columns[-2:] == ["participant", "session"]
+
+
+def test_a_stroke_s_start_and_end_are_shown_with_as_many_decimals_on_every_row():
+    # "12.56" stood above "12.793": the column showed each value's own decimals
+    page = open_app("pages/raw.py")
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    columns = json.loads(page.dataframe[0].proto.columns)
+    assert columns["start (s)"]["type_config"]["format"] == columns["end (s)"]["type_config"]["format"] == "%.2f"
