@@ -5,7 +5,7 @@ side. Every session is rated by the one model of the context."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Final
 
 import streamlit as st
 
@@ -19,6 +19,10 @@ from ui.state import pin_model
 from ui.widgets import metric_delta, show_table
 
 PerSession = list[tuple[StrokeTable | None, FeedbackRun | None]]
+SCOPE: Final = (
+    "session"  # the Progress page's choices outlive a visit to another page (Streamlit scopes them to the page)
+)
+COMPARE_A, COMPARE_B = "progress.compare_a", "progress.compare_b"
 
 
 def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
@@ -32,8 +36,7 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
     )
     st.text(
         "\n".join(
-            f"{s.session} (#{s.id}): missing {', '.join(library.missing_features(s, ctx.bundle)) or 'nothing'}"
-            for s in skipped
+            f"{s.session} (#{s.id}): missing {library.missing_metrics(s, ctx.bundle) or 'nothing'}" for s in skipped
         )
     )
     model = library.session_model(skipped[0].id)
@@ -143,30 +146,41 @@ def compare_two(
     if len(usable) < 2:
         st.caption("With a second session of this trainee, the two can be compared here.")
         return
-    positions = list(range(len(usable)))
+    # The choices are stored session ids, kept for the browser session (an educator who looks at another page and
+    # comes back finds the same two sessions); another trainee's ids are not among the options, so the first and
+    # the latest session are compared until two others are chosen.
+    ids = [s.id for s in usable]
+    label_of = dict(zip(ids, labels, strict=True))
+    for key, default in ((COMPARE_A, ids[0]), (COMPARE_B, ids[-1])):
+        if st.session_state.get(key) not in ids:
+            st.session_state[key] = default
     left, right = st.columns(2)
-    one = left.selectbox("Session A", positions, index=0, format_func=labels.__getitem__, key="progress.compare_a")
-    two = right.selectbox(
-        "Session B", positions, index=len(usable) - 1, format_func=labels.__getitem__, key="progress.compare_b"
+    one = ids.index(
+        left.selectbox("Session A", ids, format_func=label_of.__getitem__, key=COMPARE_A, persist_state=SCOPE)
     )
+    two = ids.index(
+        right.selectbox("Session B", ids, format_func=label_of.__getitem__, key=COMPARE_B, persist_state=SCOPE)
+    )
+    if one == two:
+        st.caption("Choose two different sessions to compare them.")
+        return
     views = []
     ranges: dict[str, tuple[float, float]] = {}
-    for column, index in ((left, one), (right, two)):
+    # The tables name the sessions "A" and "B", as the two boxes above do: with their names (and ids) in every
+    # header the table of metrics was wider than the page at 1280 px and cut its last column's numbers.
+    for column, index, letter in ((left, one, "A"), (right, two, "B")):
         s, (table, run) = usable[index], per_session[index]
         if table is None or run is None:
             column.warning("No advice for this session (see above).")
             continue
         share, confidence = ratings[s.id]
         n_novice = sum(is_novice(r.p_expert_before) for r in run.results)
-        views.append(SessionView(labels[index], table.X, share, confidence, counts[index], n_novice))
+        views.append(SessionView(letter, table.X, share, confidence, counts[index], n_novice))
         ranges = ranges or experts_ranges(run.settings.get("advice_ranges"), ctx.bundle)
         x, y = column.columns(2)
         x.metric("Rated novice", f"{share:.0%}", help=f"{s.n_strokes:,} strokes")
         y.metric("Mean confidence", f"{confidence:.2f}")
     if len(views) < 2:
-        return
-    if views[0].label == views[1].label:
-        st.caption("Choose two different sessions to compare them.")
         return
     st.markdown(
         "**Every metric against the experts' range** (the median stroke and the share of strokes inside the range)"

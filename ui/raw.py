@@ -25,6 +25,7 @@ from nnfb import (
     session_from_log,
 )
 from nnfb.plots.trajectory import trajectory_figure
+from nnfb.trajectory import FEATURES as LOG_METRICS
 from ui.cache import feedback_for
 from ui.config import SAMPLE_DIR
 from ui.context import ReviewContext, with_session
@@ -55,7 +56,16 @@ def _extracted(
 
 
 def read_log(raw: bytes, name: str, bundle: ModelBundle) -> StrokeExtraction:
-    """The strokes of a raw log's bytes, checked against the model's metrics; raises :class:`InputError`."""
+    """The strokes of a raw log's bytes, checked against the model's metrics; raises :class:`InputError` (first,
+    without reading the log, when the model uses none of the metrics a log's strokes have)."""
+    if not set(bundle.feature_names) & set(LOG_METRICS):
+        raise InputError(
+            "The current model was trained on other metrics ("
+            + ", ".join(bundle.schema[f].label for f in bundle.feature_names)
+            + ") than the strokes cut from a raw log have ("
+            + ", ".join(f.replace("_", " ") for f in LOG_METRICS)
+            + "). Choose training data with those metrics in the sidebar, such as a sample procedure."
+        )
     digest = hashlib.sha256(raw).hexdigest()
     return _extracted(digest, name, tuple(bundle.feature_names), raw, bundle)
 
@@ -103,7 +113,9 @@ def _for_table(ctx: AppContext, table: StrokeTable) -> ReviewContext:
 def feedback_frame(
     extraction: StrokeExtraction, bundle: ModelBundle, p: np.ndarray, run: FeedbackRun, rows: np.ndarray
 ) -> pd.DataFrame:
-    """One row per stroke of ``rows``: id, where it is in the log, the rating, NNFB's suggestion, the metrics."""
+    """One row per stroke of ``rows``: id, the rating and NNFB's suggestion first (so that the suggestion is in view
+    on a laptop screen, not behind a sideways scroll), then where it is in the log, the metrics, and last the
+    participant and session (the same on every row of a session; the caption names them)."""
     frame = strokes_frame(extraction.table, bundle, p, rows)
     by_row = {r.row: r for r in run.results}
     strokes = [extraction.strokes[int(r)] for r in rows]
@@ -111,9 +123,12 @@ def feedback_frame(
     frame.insert(place, "NNFB suggestion", [by_row[int(r)].message if int(r) in by_row else "" for r in rows])
     if "time (s)" in frame.columns:
         frame = frame.drop(columns=["time (s)"])
-    frame.insert(1, "start (s)", [round(s.start_time, 3) for s in strokes])
-    frame.insert(2, "end (s)", [round(s.end_time, 3) for s in strokes])
-    frame.insert(3, "samples", [s.samples for s in strokes])
+    ids = [c for c in ("participant", "session") if c in frame.columns]
+    frame = frame[[c for c in frame.columns if c not in ids] + ids]
+    place = frame.columns.get_loc("NNFB suggestion") + 1
+    frame.insert(place, "start (s)", [round(s.start_time, 3) for s in strokes])
+    frame.insert(place + 1, "end (s)", [round(s.end_time, 3) for s in strokes])
+    frame.insert(place + 2, "samples", [s.samples for s in strokes])
     return frame
 
 

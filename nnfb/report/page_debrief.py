@@ -19,6 +19,7 @@ from nnfb.report.page_words import (
     method_name,
     percent,
     percentile_span,
+    probability,
     range_source,
     wording_for,
 )
@@ -148,7 +149,7 @@ def _outcome_text(d: Debrief, primary: str) -> str:
     ]
     text = f"{method_name(primary)}'s suggestions: {o.reached} of {o.n_searched} novice strokes reach expert"
     if o.not_reaching:
-        text += f"; {o.not_reaching} do not ({', '.join(rest)})"
+        text += f"; {o.not_reaching} {'does' if o.not_reaching == 1 else 'do'} not ({', '.join(rest)})"
     return text + "."
 
 
@@ -167,8 +168,8 @@ def _coaching_view(number: int, c: CoachingPoint, report: Report, wording: Wordi
         target=target,
         applied=f"Advised for {c.count} of {n_searched} novice strokes ({percent(c.share)}).",
         example=(
-            f"Example: stroke {c.example_stroke}{when} — confidence {c.example_p_before:.2f} → "
-            f"{c.example_p_after:.2f}, {outcome}:"
+            f"Example: stroke {c.example_stroke}{when} — confidence {probability(c.example_p_before)} → "
+            f"{probability(c.example_p_after)}, {outcome}:"
         ),
         message=c.example_message,
         kind="reached" if c.example_p_after >= NOVICE_THRESHOLD else "missed",

@@ -4,13 +4,14 @@ the report's numbers, outcomes, and the educator's decisions as sentences (all p
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 from nnfb.methods import METHODS
 from nnfb.report.inputs import StrokeDecision
 from nnfb.report.model import OUTCOME_WORDS, Report
 from nnfb.report.page_views import DecisionCell
-from nnfb.results import FeedbackResult
+from nnfb.results import NOVICE_THRESHOLD, FeedbackResult
 from nnfb.wording import Phrase, Wording, sentence
 
 
@@ -73,13 +74,24 @@ def as_text(value: Any) -> str:
 
 
 def percent(share: float) -> str:
-    """A share in [0, 1] as a whole percentage, ``"42%"``."""
+    """A share in [0, 1] as a whole percentage, ``"42%"``; a share that is neither none nor all never reads as
+    ``0%`` or ``100%`` (1 of 220 is ``"0.5%"``, 219 of 220 ``"99.5%"``, 1 of 5,000 ``"<0.1%"``): next to its
+    count, "0% (1)" or "219 of 220 (100%)" would contradict it."""
+    if 0 < share < 0.005 or 0.995 <= share < 1:
+        if 0.001 <= share <= 0.999:
+            return f"{share:.1%}"
+        return "<0.1%" if share < 0.5 else ">99.9%"
     return f"{share:.0%}"
 
 
 def probability(value: float | None) -> str:
-    """An expert probability to two decimals (``"–"`` when unknown)."""
-    return "–" if value is None else f"{value:.2f}"
+    """A confidence to two decimals (``"–"`` when unknown), never rounded up to the novice threshold: a novice
+    stroke at 0.4996 reads ``"0.499"``, not ``"0.50"`` next to "novice below 0.5"."""
+    if value is None:
+        return "–"
+    if NOVICE_THRESHOLD - 0.005 <= value < NOVICE_THRESHOLD:
+        return f"{math.floor(value * 1000) / 1000:.3f}"
+    return f"{value:.2f}"
 
 
 def outcome_words(result: FeedbackResult) -> str:

@@ -6,6 +6,7 @@ subset, no model files) is ``tests/app/conftest.py``'s.
 
 from __future__ import annotations
 
+import json
 import re
 
 from streamlit.testing.v1 import AppTest
@@ -231,8 +232,14 @@ def test_benchmark_page_runs_a_small_protocol():
     assert not at.exception
     assert [s.value for s in at.subheader][:2] == ["Table 1 · Effectiveness", "Table 2 · Time per suggestion"]
     table = method_table(at, "benchmark.table1")
-    assert list(table.index.get_level_values("method")) == ["nnfb", "rr"]
-    times = next(df.value for df in at.dataframe if list(df.value.index) == ["nnfb", "rr"])
+    # the methods by the names the form and the figure give them, not the library's ids
+    assert list(table.index.get_level_values("method")) == ["NNFB", "RR"]
+    # one held-out novice (the default): the means alone, not "0.87 ± 0.00"
+    assert not table.map(lambda cell: "±" in cell).any().any(), table
+    assert table.map(lambda cell: 0 <= float(cell) <= 1).all().all()
+    times = next(df.value for df in at.dataframe if list(df.value.index) == ["NNFB", "RR"])
+    legend = [t["name"] for t in json.loads(at.get("plotly_chart")[0].proto.spec)["data"] if t.get("showlegend", True)]
+    assert legend and all(name.split(" · ")[0] in {"NNFB", "RR"} for name in legend), legend
     assert times.map(lambda cell: bool(re.fullmatch(r"[\d,.]+ ± [\d,.]+ ms", cell))).all().all(), times
     assert not times.map(lambda cell: cell.startswith("0.000")).any().any()
 
@@ -260,3 +267,16 @@ def test_advice_stays_where_experts_are_by_default_and_the_switch_says_so():
     assert not at.exception, at.exception
     assert not any("kept where experts are" in c.value for c in at.caption)
     assert nnfb_sentence(at)  # a suggestion, or a plain-words reason why there is none
+
+
+def test_the_overview_s_quick_start_names_every_page_of_the_menu():
+    # Live and Raw log were in the menu but not in the quick start
+    from ui.nav import PAGES, RESEARCH_PAGES, available_pages
+
+    at = open_page("pages/overview.py")
+    quick_start = next(m.value for m in at.markdown if "**Choose the data**" in m.value)
+    titles = [
+        title for path, title, *_ in PAGES if path in available_pages(research=False) and path not in RESEARCH_PAGES
+    ]
+    missing = [t for t in titles if t != "Overview" and f"**{t}**" not in quick_start]
+    assert not missing, missing

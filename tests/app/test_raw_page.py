@@ -103,3 +103,30 @@ def test_ids_from_the_log_are_shown_as_text(page):
     assert not page.exception, page.exception
     assert any("**bold** [x](http://e.x)" in t.value for t in page.text)
     assert page.dataframe[0].value["session"].iloc[0] == "**bold** [x](http://e.x)"
+
+
+def test_the_drill_path_says_confidence_like_every_other_page():
+    # its colour bar read "expert probability" (the figure's words reached the page through the colour bar)
+    page = open_app("pages/raw.py")
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    words = json.dumps(figure(page)).lower()
+    assert "probability" not in words
+    bars = [t["marker"]["colorbar"] for t in figure(page)["data"] if "colorbar" in t.get("marker", {})]
+    assert bars and "confidence" in json.dumps(bars).lower()
+
+
+def test_the_suggestion_is_in_view_next_to_the_rating_and_the_session_s_ids_come_last():
+    # the table scrolled sideways at 1280 px with the suggestion cut after the participant and session columns
+    page = open_app("pages/raw.py")
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    columns = list(page.dataframe[0].value.columns)
+    assert columns[: columns.index("NNFB suggestion") + 1] == ["stroke", CONFIDENCE, "rated", "NNFB suggestion"]
+    assert columns[-2:] == ["participant", "session"]
+
+
+def test_a_stroke_s_start_and_end_are_shown_with_as_many_decimals_on_every_row():
+    # "12.56" stood above "12.793": the column showed each value's own decimals
+    page = open_app("pages/raw.py")
+    page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    columns = json.loads(page.dataframe[0].proto.columns)
+    assert columns["start (s)"]["type_config"]["format"] == columns["end (s)"]["type_config"]["format"] == "%.2f"

@@ -131,3 +131,57 @@ def test_files_added_on_the_sessions_page_are_read_against_the_model_once(tmp_pa
     at.run()  # a rerun shows the first outcome again instead of importing the file a second time
     assert any(c.value.startswith("Stored first.csv as session") for c in at.caption)
     assert len(store.list_sessions()) == 1
+
+
+def test_shares_in_the_library_s_tables_are_whole_percents_as_in_their_metrics(library):
+    # Streamlit's percent format showed "68.75%" and "10.67%" in the tables where the metrics said "69%"
+    def percent_columns(at: AppTest) -> list:
+        return [
+            df.value[c]
+            for df in at.dataframe
+            for c in df.value.columns
+            if "share" in c or "rated novice (model)" in c or "of novice strokes" in c or "in experts' range" in c
+        ]
+
+    for page in ("pages/sessions.py", "pages/progress.py"):
+        columns = percent_columns(open_page(page))
+        assert columns, page
+        for values in columns:
+            shares = values.dropna().astype(float)
+            assert ((shares * 100).round(6) % 1 == 0).all(), (page, values.name, list(shares))
+
+
+def test_the_two_sessions_compared_are_a_and_b_in_the_tables_as_in_the_boxes_above_them(library):
+    # every header carried the session's name and id ("N13-S1 (#2): in experts' range"): at 1280 px the table was
+    # wider than the page and cut its last column's numbers
+    at = open_page("pages/progress.py")
+    metrics = next(df.value for df in at.dataframe if "experts' range" in df.value.columns)
+    assert list(metrics.columns) == [
+        "metric",
+        "experts' range",
+        "A: median",
+        "A: in experts' range",
+        "B: median",
+        "B: in experts' range",
+    ]
+    advice = next(df.value for df in at.dataframe if "recurs" in df.value.columns)
+    assert list(advice.columns) == ["advice", "A: of novice strokes", "B: of novice strokes", "recurs"]
+    at.selectbox(key="progress.compare_b").set_value(at.selectbox(key="progress.compare_a").value).run()
+    assert any("two different sessions" in c.value for c in at.caption)
+
+
+def test_progress_keeps_the_trainee_and_the_two_sessions_chosen_after_a_visit_to_another_page(library):
+    # both went back to the trainee with the most sessions and to its first and latest session
+    at = open_page("pages/progress.py")
+    at.selectbox(key="progress.compare_a").select_index(1).run()
+    at.selectbox(key="progress.compare_b").select_index(2).run()
+    chosen = at.selectbox(key="progress.compare_a").value, at.selectbox(key="progress.compare_b").value
+    at.switch_page("pages/sessions.py").run()
+    at.switch_page("pages/progress.py").run()
+    assert not at.exception, at.exception
+    assert (at.selectbox(key="progress.compare_a").index, at.selectbox(key="progress.compare_b").index) == (1, 2)
+    assert (at.selectbox(key="progress.compare_a").value, at.selectbox(key="progress.compare_b").value) == chosen
+    at.selectbox(key="progress.trainee").set_value("E03").run()
+    at.switch_page("pages/sessions.py").run()
+    at.switch_page("pages/progress.py").run()
+    assert at.selectbox(key="progress.trainee").value == "E03"

@@ -14,8 +14,10 @@ from html.parser import HTMLParser
 from importlib import resources
 
 import pytest
+from markupsafe import escape
 
 from nnfb.errors import InputError
+from nnfb.methods import METHODS
 from nnfb.report import (
     MAX_NOTE,
     SessionPoint,
@@ -26,6 +28,9 @@ from nnfb.report import (
     report_to_debrief_html,
     report_to_html,
 )
+from nnfb.report.model import OutcomeCounts
+from nnfb.report.page_debrief import _outcome_text
+from nnfb.report.page_words import percent, probability
 from nnfb.results import Driver
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
 
@@ -384,3 +389,59 @@ def test_a_stroke_far_from_expert_still_names_what_holds_it_back(report):
     assert _drivers(weak, {}, frozenset()) == "none stands out"
     stored = replace(far, drivers=(Driver("duration", 0.2, 0.8, 0.35),))  # a record stored before log_odds
     assert _drivers(stored, {}, frozenset()) == "duration +0.20"
+
+
+@pytest.mark.parametrize(
+    ("share", "shown"),
+    [
+        (0, "0%"),
+        (1, "100%"),
+        (0.42, "42%"),
+        (1 / 220, "0.5%"),
+        (219 / 220, "99.5%"),
+        (1 / 5000, "<0.1%"),
+        (4999 / 5000, ">99.9%"),
+    ],
+)
+def test_a_share_that_is_neither_none_nor_all_never_reads_0_or_100_percent(share, shown):
+    # "Reach expert: 219 of 220 (100%)" next to "1 does not", "Increase straightness — 0% of novice strokes (1)"
+    assert percent(share) == shown
+
+
+@pytest.mark.parametrize(
+    ("missed", "said"), [(1, "219 of 220 novice strokes reach expert; 1 does not"), (2, "; 2 do not")]
+)
+def test_the_debrief_counts_the_suggestions_that_do_not_reach_expert_in_good_english(report, missed, said):
+    outcomes = OutcomeCounts("nnfb", 220, 220 - missed, 0, missed, 0)
+    debrief = replace(report.debrief, outcomes=outcomes)
+    assert said in _outcome_text(debrief, "nnfb")
+
+
+def test_a_novice_stroke_just_under_the_threshold_never_reads_as_the_threshold(report):
+    # the sample session's stroke 12 read "confidence 0.50", rated novice ("novice below 0.5")
+    assert (probability(0.4996), probability(0.496), probability(0.5), probability(0.21)) == (
+        "0.499",
+        "0.496",
+        "0.50",
+        "0.21",
+    )
+    strokes = report.strokes.copy()
+    strokes.loc[strokes.index[0], "p_expert"] = 0.4996
+    html = report_to_html(replace(report, strokes=strokes))
+    first = html[html.index("<tbody>", html.index("class='strokes'")) :].split("</tr>")[0]
+    assert "<td>0.499</td>" in first, first
+
+
+def test_the_strokes_table_says_how_novice_rows_are_marked_as_they_are(html_text):
+    # it said "Rows marked red" of rows marked by a magenta bar on screen and a black one in print
+    assert "marked red" not in html_text and "bar at their left edge" in html_text
+    css = resources.files("nnfb.report").joinpath("templates/report.css").read_text()
+    assert "tr.novice td:first-child { border-left:" in css
+
+
+def test_the_report_says_what_each_method_of_its_tables_is(report, html_text):
+    # the outcomes and strokes tables named the methods RR, RI, SV, ILP and the page never said what they are
+    outcomes = html_text[html_text.index("<section class='outcomes'>") :].split("</section>")[0]
+    assert report.summary.outcomes
+    for o in report.summary.outcomes:
+        assert str(escape(METHODS[o.method].label)) in outcomes, METHODS[o.method].label
