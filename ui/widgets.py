@@ -114,6 +114,14 @@ def format_feature(bundle: ModelBundle, feature: str, value: float) -> str:
     return f"{text} {unit}".strip()
 
 
+def shown_confidence(p: float | np.ndarray) -> np.ndarray:
+    """Confidences for a table that formats them with two decimals: a novice one that would round up to the
+    threshold (0.4996 → "0.50", next to "novice below 0.5") is shown as 0.49; every other value as it is. The
+    report's rule too (``nnfb.report.page_words.probability``)."""
+    p = np.asarray(p, dtype=float)
+    return np.where((p < NOVICE_THRESHOLD) & (p >= NOVICE_THRESHOLD - 0.005), NOVICE_THRESHOLD - 0.01, p)
+
+
 def strokes_frame(
     session: StrokeTable, bundle: ModelBundle, p_expert: np.ndarray, rows: Sequence[int] | np.ndarray
 ) -> pd.DataFrame:
@@ -129,7 +137,7 @@ def strokes_frame(
         out["time (s)"] = frame["time"].to_numpy()
     if "label" in frame.columns:
         out["label (given)"] = frame["label"].to_numpy()
-    out[CONFIDENCE] = p_expert[rows]
+    out[CONFIDENCE] = shown_confidence(p_expert[rows])
     out["rated"] = np.where(p_expert[rows] < NOVICE_THRESHOLD, "novice", "expert-like")
     for spec in bundle.schema.features:
         out[column_title(spec)] = frame[spec.name].to_numpy()
@@ -157,7 +165,7 @@ def comparison_frame(ctx: AppContext, results: Sequence[FeedbackResult], researc
                 if kind == result.model
                 else other_model_probability(ctx.bundle, np.asarray(result.target), kind)[0]
             )
-            row[AFTER_COLUMN.get(kind, f"{SHORT_MODEL.get(kind, kind)} after")] = float(after)
+            row[AFTER_COLUMN.get(kind, f"{SHORT_MODEL.get(kind, kind)} after")] = float(shown_confidence(after))
         if research:
             row["paper's name"] = method_name(result.method)
             row["searched on"] = MODEL_LABELS.get(result.model, result.model)

@@ -20,6 +20,16 @@ def test_strokes_frame_rates_with_the_novice_threshold(small_table, small_bundle
     assert column_title(small_bundle.schema["drill_force"]) in frame.columns
 
 
+def test_a_novice_confidence_is_never_shown_as_the_threshold(small_table, small_bundle):
+    """The tables show confidence with two decimals: a novice stroke at 0.4996 must not read "0.50" (the report's
+    rule, nnfb.report.page_words.probability), and an expert-like one stays as it is."""
+    p = np.array([NOVICE_THRESHOLD - 4e-4, NOVICE_THRESHOLD - 0.006, NOVICE_THRESHOLD, 0.8765])
+    frame = strokes_frame(small_table, small_bundle, np.concatenate([p, np.zeros(len(small_table) - 4)]), range(4))
+    shown = [f"{v:.2f}" for v in frame["confidence"]]
+    assert float(shown[0]) < NOVICE_THRESHOLD and shown[1] == f"{p[1]:.2f}" and shown[2:] == ["0.50", "0.88"]
+    assert list(frame["rated"]) == ["novice", "novice", "expert-like", "expert-like"]
+
+
 def test_values_carry_their_unit_and_titles_their_unit():
     from nnfb import FeatureSpec
 
