@@ -161,6 +161,12 @@ def run(args: argparse.Namespace) -> int:
         session=args.session or args.log,
         picked=args.participant is not None or args.session_id is not None,
         reference=args.reference,
+        log=args.log is not None and args.session is None,
+        previous=tuple(str(path) for path in args.previous),
+        decisions=args.decisions,
+        title=args.title,
+        note=args.note,
+        date=args.date,
     )
     report = build_report(
         bundle,

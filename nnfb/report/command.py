@@ -14,13 +14,14 @@ from nnfb.report.inputs import PRIMARY_METHOD
 
 
 def reproduce_command(settings: Mapping[str, Any], *, out: str = "report.html") -> str:
-    """The ``python -m nnfb report`` command line that makes this report's records again (from its settings).
+    """The ``python -m nnfb report`` command line that makes this report again (from its settings).
 
     It names the model as the report got it — the stored bundle (``--model``) or the training table with the same
-    subset and seed (``--train T.csv --train-rows N --seed S``) — the session (and which of the file's sessions),
-    the methods and their options, and the advice range as applied (``--expert-range Q`` or ``--data-range``, then
-    the educator's ``--bound``\\ s). The chunk size is the run's, or one chunk for a run made in one call, so the
-    batches (and their float arithmetic) are the same.
+    subset and seed (``--train T.csv --train-rows N --seed S``) — the session (``--log`` for a raw log; and which
+    of the file's sessions), the methods and their options, the advice range as applied (``--expert-range Q`` or
+    ``--data-range``, then the educator's ``--bound``\\ s), and the debrief's inputs (``--previous``,
+    ``--decisions``, ``--title``, ``--note``, ``--date``). The chunk size is the run's, or one chunk for a run made
+    in one call, so the batches (and their float arithmetic) are the same.
     """
     source = settings.get("source") or {}
     session = settings.get("session") or {}
@@ -33,7 +34,7 @@ def reproduce_command(settings: Mapping[str, Any], *, out: str = "report.html") 
             parts += ["--train-rows", str(source["train_rows"])]
         if source.get("schema"):
             parts += ["--schema", str(source["schema"])]
-    parts += ["--session", str(source.get("session") or session.get("name") or "")]
+    parts += ["--log" if source.get("log") else "--session", str(source.get("session") or session.get("name") or "")]
     trainee_scope = settings.get("scope") == "trainee"
     if source.get("picked"):
         if session.get("participant") is not None:
@@ -64,6 +65,11 @@ def reproduce_command(settings: Mapping[str, Any], *, out: str = "report.html") 
     elif reference and (source.get("model_dir") or reference not in (trained_on, PurePath(trained_on).name)):
         # The reference defaults to the --train table (a table's name is its file name).
         parts += ["--reference", str(reference)]
+    for earlier in source.get("previous") or ():
+        parts += ["--previous", str(earlier)]
+    for option, key in (("--decisions", "decisions"), ("--title", "title"), ("--note", "note"), ("--date", "date")):
+        if source.get(key):
+            parts += [option, str(source[key])]
     parts += ["--seed", str(_command_seed(settings))]
     parts += ["--chunk-size", str(settings.get("chunk_size") or max(int(session.get("n_strokes") or 1), 1))]
     parts += ["--out", out]

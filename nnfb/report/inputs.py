@@ -115,7 +115,9 @@ class ReportSource:
     (``--seed S``; :func:`nnfb.model_cache.training_subset` with that seed). ``session`` is the session file;
     ``picked`` says the reported session was picked out of a file that holds several (``--participant``,
     ``--session-id``). ``reference`` is the labelled table the charts compare with, when it is not the training
-    table (``--reference``).
+    table (``--reference``). ``log`` says the session file is a raw simulator log (``--log``). The debrief's inputs,
+    so the printed command makes the whole report again: the earlier sessions of its trend (``previous``,
+    ``--previous``, oldest first), the educator's ``decisions`` file, ``title``, ``note`` and ``date``.
     """
 
     model_dir: str | None = None
@@ -126,6 +128,12 @@ class ReportSource:
     session: str | None = None
     picked: bool = False
     reference: str | None = None
+    log: bool = False
+    previous: tuple[str, ...] = ()
+    decisions: str | None = None
+    title: str | None = None
+    note: str = ""
+    date: str | None = None
 
     def __post_init__(self) -> None:
         if (self.model_dir is None) == (self.training is None):
@@ -146,6 +154,12 @@ class ReportSource:
             "session": self.session,
             "picked": self.picked,
             "reference": self.reference,
+            "log": self.log,
+            "previous": list(self.previous),
+            "decisions": self.decisions,
+            "title": self.title,
+            "note": self.note,
+            "date": self.date,
         }
 
 

@@ -39,7 +39,7 @@ JSON_LAYOUT = """\
                "effective_bounds": {feature: {"lower", "upper", "unit", "mutable", "derived", "source", "experts",
                "valid"}}, "random_state", "model_id", "nnfb_version", "report_nnfb_version", "threshold",
                "model_training": {...}, "source": {"model_dir", "training", "train_rows", "model_seed", "schema",
-               "session", "picked"}, "scope", "session": {"name", "sha256", "n_strokes", "participant",
+               "session", "picked", "reference", "log", "previous", "decisions", "title", "note", "date"}, "scope", "session": {"name", "sha256", "n_strokes", "participant",
                "session_id"}, "reference": {...} | null, "schema": {...}, "command": "python -m nnfb report ..."},
   "expert_ranges": [{"feature", "unit", "lower", "upper", "source", "experts": [lo, hi], "valid": [lo, hi],
                      "median"}],

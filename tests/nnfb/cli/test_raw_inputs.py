@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import io
 import json
+import shlex
 import sys
 
 import numpy as np
@@ -81,6 +82,15 @@ def test_report_on_a_raw_log(saved_bundle, tmp_path, capsys, extraction):
     text = json.dumps(report)
     assert "N02" in text and "novice_N02_30hz.csv" in text
     assert len(extraction.table) > 40
+
+
+def test_a_report_on_a_raw_log_prints_a_command_that_reads_the_log(saved_bundle, tmp_path, capsys):
+    """The printed command must reproduce the report: it said ``--session LOG.csv``, which reads the raw log as a
+    stroke table and fails."""
+    out = tmp_path / "report.json"
+    assert run_cli(capsys, "report", "--model", saved_bundle, "--log", LOG, "--out", out, "--quiet")[0] == 0
+    command = shlex.split(json.loads(out.read_text())["settings"]["command"])
+    assert command[command.index("--log") + 1] == str(LOG) and "--session" not in command
 
 
 def test_report_refuses_to_overwrite_the_log(saved_bundle, tmp_path, capsys):

@@ -127,6 +127,31 @@ def test_cli_debrief_note_history_date_and_decisions(saved_bundle, session_csv, 
     assert decision.action == "edit" and decision.suggested_by == "educator" and decision.note == "Press harder."
 
 
+def test_the_printed_command_names_the_debrief_inputs_too(saved_bundle, session_csv, small_table, tmp_path):
+    """A report's printed command makes the report again: the trend (--previous), the educator's note, the date,
+    the title and the decisions are part of it (the command named only what the records depend on)."""
+    earlier = tmp_path / "n05 2024-12-01.csv"
+    small_table.subset(novice_rows(small_table, "N05", 120)[60:]).frame.to_csv(earlier, index=False)
+    decisions = tmp_path / "decisions.json"
+    decisions.write_text(json.dumps([{"row": 0, "action": "accept", "method": "nnfb"}]), encoding="utf-8")
+    given = {
+        "--previous": str(earlier),
+        "--note": "Steadier force; don't rush.\nNext: 'paint-brush' strokes.",
+        "--date": "2025-01-02",
+        "--title": "N05 <week 2>",
+        "--decisions": str(decisions),
+    }
+    out = tmp_path / "r.json"
+    argv = on_session("report", saved_bundle, session_csv, "--out", out, "--quiet")
+    assert main([*argv, *(str(a) for pair in given.items() for a in pair)]) == 0
+    command = shlex.split(json.loads(out.read_text())["settings"]["command"])
+    assert {option: command[command.index(option) + 1] for option in given} == given
+    without = tmp_path / "plain.json"
+    assert main(on_session("report", saved_bundle, session_csv, "--out", without, "--quiet")) == 0
+    plain = shlex.split(json.loads(without.read_text())["settings"]["command"])
+    assert not set(given) & set(plain)
+
+
 def test_cli_refuses_a_file_with_several_sessions_and_picks_one(saved_bundle, several_csv, tmp_path, capsys):
     base = on_session("report", saved_bundle, several_csv)
     assert main([*base, "--out", str(tmp_path / "r.json")]) == 2
