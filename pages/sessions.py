@@ -24,10 +24,12 @@ from ui.widgets import show_table
 ctx = page_context()
 st.title("Sessions")
 st.caption(
-    f"The session library in `{library.db_path()}` keeps every stored session with its strokes, the model and "
-    "training table it was reviewed with, the feedback runs and your decisions. Set NNFB_DB (or `nnfb_db` in "
-    "Streamlit's secrets) to use another file."
+    "The session library keeps every stored session with its strokes, the model and training table it was "
+    "reviewed with, the feedback runs and your decisions."
 )
+with st.expander("Where the library is kept (for administrators)"):
+    st.text(f"File: {library.db_path()}")  # an administrator's path: text, never Markdown
+    st.caption("Set NNFB_DB (or nnfb_db in Streamlit's secrets) to use another file.")
 
 # -- adding sessions ------------------------------------------------------------------------------------------
 left, right = st.columns([1, 2])

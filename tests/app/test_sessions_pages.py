@@ -185,3 +185,18 @@ def test_progress_keeps_the_trainee_and_the_two_sessions_chosen_after_a_visit_to
     at.switch_page("pages/sessions.py").run()
     at.switch_page("pages/progress.py").run()
     assert at.selectbox(key="progress.trainee").value == "E03"
+
+
+def test_the_library_file_is_shown_as_text_for_administrators_only(tmp_path):
+    """The file's path is the administrator's (NNFB_DB) and any string: text, never Markdown (a path with `**`
+    or a backtick rendered as formatting in the page's caption), and not in the educator's caption."""
+    folder = tmp_path / "a `b` **c**"
+    folder.mkdir()
+    os.environ["NNFB_DB"] = str(folder / "sessions.db")
+    at = open_page("pages/sessions.py")
+    assert not at.exception, at.exception
+    (admin,) = [e for e in at.expander if e.label.startswith("Where the library is kept")]
+    outside = [c.value for c in at.caption if c not in admin.caption]
+    assert outside and not any("NNFB_DB" in c or str(folder) in c for c in outside)
+    assert [t.value for t in admin.text] == [f"File: {folder / 'sessions.db'}"]
+    assert "NNFB_DB" in admin.caption[0].value
