@@ -10,13 +10,22 @@ from ui.config import baseline_choices, method_name, plain_method
 from ui.context import ReviewContext
 from ui.frame import page_context
 from ui.nav import go_to
-from ui.widgets import inline_text, plain_caption
+from ui.session import example_advice
+from ui.widgets import inline_text, markdown_safe, plain_caption
 
 ctx = page_context()
 st.title("Feedback for simulator strokes")
+example = example_advice(ctx) if isinstance(ctx, ReviewContext) else None
+# This session's own advice when there is one (its numbers then agree with every other page); else an illustration.
+if example and markdown_safe(example[0]) and markdown_safe(example[1]):  # user strings: Markdown must not change them
+    stroke, sentence = example
+    whose = inline_text(f"NNFB's advice for stroke {stroke} of this session.")
+    such_as = f"*“{inline_text(sentence)}”* ({whose})"
+else:
+    such_as = "*“Increase drill force from 0.22 N to 0.48 N (experts: 0.25–0.86 N).”*"
 st.markdown(
     "This dashboard turns a trainee's drilling strokes into **one clear instruction per novice stroke**, such as "
-    "*“Increase drill force from 0.22 N to 0.48 N (experts: 0.25–0.86 N).”* A model learns what expert strokes "
+    f"{such_as} A model learns what expert strokes "
     "look like from labelled strokes; for every stroke it rates as novice, it suggests one change to a value "
     "experts use, and says whether that change is enough to make the stroke expert-like (based on the NNFB method "
     "of Ma et al., IJCAI 2017)."

@@ -90,3 +90,18 @@ def suggestions_columns() -> dict[str, Any]:
             "change possible. Click the header to sort.",
         ),
     }
+
+
+def example_advice(ctx: ReviewContext, look_at: int = 20) -> tuple[str, str] | None:
+    """(stroke id, NNFB's sentence) for the first of the session's first ``look_at`` novice strokes whose suggestion
+    makes it expert-like — the Overview's example of what the advice reads like, in this session's own words and
+    ranges — or ``None`` when none does."""
+    from ui.cache import feedback_for, novice_rows
+
+    rows = novice_rows(ctx)[:look_at]
+    if not len(rows):
+        return None
+    for result in feedback_for(ctx, "nnfb", rows=[int(r) for r in rows]).results:
+        if result.reached_expert and result.changes:
+            return str(result.stroke), result.message
+    return None

@@ -320,8 +320,12 @@ def test_hostile_metric_names_and_stroke_ids_are_shown_as_text_never_as_markdown
     alternatives = frame_with(at, "other change")
     assert alternatives["other change"].str.len().gt(0).all()
 
-    at.switch_page("pages/tuning.py").run()
-    assert not at.exception, at.exception
+    for page in ("pages/overview.py", "pages/tuning.py"):
+        at.switch_page(page).run()
+        assert not at.exception, at.exception
+        for node in at.main:
+            if type(node).__name__ in ("Title", "Subheader", "Markdown", "Caption", "Success", "Warning", "Info"):
+                assert not any(piece in unescaped(node.value) for piece in HOSTILE_PIECES), (page, node.value)
     for node in at.main:
         if type(node).__name__ in ("Title", "Subheader", "Markdown", "Caption", "Success", "Warning", "Info"):
             assert not any(piece in unescaped(node.value) for piece in HOSTILE_PIECES), node.value

@@ -280,3 +280,19 @@ def test_the_overview_s_quick_start_names_every_page_of_the_menu():
     ]
     missing = [t for t in titles if t != "Overview" and f"**{t}**" not in quick_start]
     assert not missing, missing
+
+
+def test_the_overview_s_example_is_this_session_s_own_advice():
+    """The Overview's example sentence was written by hand ("experts: 0.25–0.86 N") and disagreed with the sample
+    model's own range (0.25–0.90 N): with a session under review it is NNFB's sentence for one of its strokes."""
+    at = open_page("pages/overview.py")
+    intro = unescaped(next(m.value for m in at.markdown if "one clear instruction per novice stroke" in m.value))
+    found = re.search(r"such as \*“(.+?)”\* \(NNFB's advice for stroke (.+?) of this session\.\)", intro)
+    assert found, intro
+    example, stroke = found.groups()
+    assert "(experts: " in example and "0.25–0.86 N" not in intro
+    at.switch_page("pages/stroke.py").run()
+    assert not at.exception, at.exception
+    box, _, sentence = suggestion(at)
+    if at.title[0].value == f"Stroke {stroke}":  # the Stroke page opens the first novice stroke
+        assert box == "success" and sentence == example
