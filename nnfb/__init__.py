@@ -52,6 +52,7 @@ _EXPORTS: dict[str, str] = {
     "is_novice": "nnfb.results",
     "MIN_COACHING_GAIN": "nnfb.results",
     "worth_coaching": "nnfb.results",
+    "rounds_up_to_threshold": "nnfb.results",
     "Change": "nnfb.results",
     "FeedbackResult": "nnfb.results",
     "FeedbackRun": "nnfb.results",
@@ -169,6 +170,7 @@ if TYPE_CHECKING:  # what a type checker reads: each name of _EXPORTS from its m
     from nnfb.results import FeedbackResult as FeedbackResult
     from nnfb.results import FeedbackRun as FeedbackRun
     from nnfb.results import is_novice as is_novice
+    from nnfb.results import rounds_up_to_threshold as rounds_up_to_threshold
     from nnfb.results import worth_coaching as worth_coaching
     from nnfb.schema import FeatureSpec as FeatureSpec
     from nnfb.schema import Schema as Schema

@@ -24,6 +24,7 @@ from nnfb.results import (
     Change,
     Driver,
     FeedbackResult,
+    log_odds,
     reaches_expert,
     worth_coaching,
 )
@@ -38,12 +39,6 @@ from nnfb.wording import (
     smaller_preferred_message,
     with_confidence_after,
 )
-
-
-def _logit(p: np.ndarray) -> np.ndarray:
-    """log(p / (1 − p)), finite: a forest's probability can be exactly 0 or 1."""
-    p = np.clip(p, 1e-15, 1 - 1e-15)
-    return np.log(p) - np.log1p(-p)
 
 
 class RecordWriter:
@@ -139,7 +134,7 @@ class RecordWriter:
         p = self.model.expert_probability(moved.reshape(-1, m)).reshape(m, n)
         p0 = self.model.expert_probability(X_scaled)[None]
         effect = p - p0
-        log_odds = _logit(p) - _logit(p0)
+        gain_log_odds = log_odds(p) - log_odds(p0)
         derived = self.derived
         frozen = ~c.mutable & ~derived
         if c.frozen_derived is not None:
@@ -148,7 +143,7 @@ class RecordWriter:
         # Python numbers in one conversion each.
         orders = np.argsort(-effect, axis=0, kind="stable").T.tolist()
         effects, values = effect.T.tolist(), np.asarray(X_orig, dtype=np.float64).tolist()
-        log_odds_list = log_odds.T.tolist()
+        log_odds_list = gain_log_odds.T.tolist()
         medians, frozen_list, derived_list = median_orig.tolist(), frozen.tolist(), derived.tolist()
         names = self.names
         return [

@@ -11,6 +11,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import numpy as np
 import pandas as pd
 
 # The one threshold: a stroke whose expert probability H(x) is below it is called novice (and gets feedback);
@@ -51,13 +52,20 @@ def worth_coaching(p_before: float, p_after: float) -> bool:
         return True
     if p_after - p_before >= MIN_COACHING_GAIN:
         return True
-    odds_gain = _log_odds(p_after) - _log_odds(p_before)
-    return bool(odds_gain >= HOLDS_BACK_LOG_ODDS)
+    return bool(log_odds(p_after) - log_odds(p_before) >= HOLDS_BACK_LOG_ODDS)
 
 
-def _log_odds(p: float) -> float:
-    p = min(max(float(p), 1e-15), 1 - 1e-15)
-    return math.log(p) - math.log1p(-p)
+def log_odds(p: Any) -> Any:
+    """log(p / (1 − p)) of a probability or an array of them, finite: a forest's probability can be exactly 0 or 1."""
+    p = np.clip(p, 1e-15, 1 - 1e-15)
+    return np.log(p) - np.log1p(-p)
+
+
+def rounds_up_to_threshold(p: Any) -> Any:
+    """True where a novice probability (below :data:`NOVICE_THRESHOLD`) would read as the threshold with two
+    decimals (0.4996 → "0.50", next to "novice below 0.5"): the places that show confidence write those otherwise."""
+    p = np.asarray(p, dtype=float)
+    return (p < NOVICE_THRESHOLD) & (p >= NOVICE_THRESHOLD - 0.005)
 
 
 RECORD_KEYS = (

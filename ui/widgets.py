@@ -17,7 +17,15 @@ import streamlit as st
 from streamlit.delta_generator import DeltaGenerator
 from streamlit.elements.arrow import DataframeState
 
-from nnfb import NOVICE_THRESHOLD, FeatureSpec, FeedbackResult, ModelBundle, StrokeTable, format_value
+from nnfb import (
+    NOVICE_THRESHOLD,
+    FeatureSpec,
+    FeedbackResult,
+    ModelBundle,
+    StrokeTable,
+    format_value,
+    rounds_up_to_threshold,
+)
 from ui.config import MODEL_LABELS, method_help, method_name, plain_method
 from ui.context import AppContext
 from ui.keys import Keys
@@ -118,8 +126,7 @@ def shown_confidence(p: float | np.ndarray) -> np.ndarray:
     """Confidences for a table that formats them with two decimals: a novice one that would round up to the
     threshold (0.4996 → "0.50", next to "novice below 0.5") is shown as 0.49; every other value as it is. The
     report's rule too (``nnfb.report.page_words.probability``)."""
-    p = np.asarray(p, dtype=float)
-    return np.where((p < NOVICE_THRESHOLD) & (p >= NOVICE_THRESHOLD - 0.005), NOVICE_THRESHOLD - 0.01, p)
+    return np.where(rounds_up_to_threshold(p), NOVICE_THRESHOLD - 0.01, np.asarray(p, dtype=float))
 
 
 def strokes_frame(

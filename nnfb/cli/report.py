@@ -161,7 +161,7 @@ def run(args: argparse.Namespace) -> int:
         session=args.session or args.log,
         picked=args.participant is not None or args.session_id is not None,
         reference=args.reference,
-        log=args.log is not None and args.session is None,
+        log=args.log is not None,  # --session and --log are exclusive
         previous=tuple(str(path) for path in args.previous),
         decisions=args.decisions,
         title=args.title,

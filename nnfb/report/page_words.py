@@ -11,7 +11,7 @@ from nnfb.methods import METHODS
 from nnfb.report.inputs import StrokeDecision
 from nnfb.report.model import OUTCOME_WORDS, Report
 from nnfb.report.page_views import DecisionCell
-from nnfb.results import NOVICE_THRESHOLD, FeedbackResult
+from nnfb.results import FeedbackResult, rounds_up_to_threshold
 from nnfb.wording import Phrase, Wording, sentence
 
 
@@ -89,7 +89,7 @@ def probability(value: float | None) -> str:
     stroke at 0.4996 reads ``"0.499"``, not ``"0.50"`` next to "novice below 0.5"."""
     if value is None:
         return "–"
-    if NOVICE_THRESHOLD - 0.005 <= value < NOVICE_THRESHOLD:
+    if rounds_up_to_threshold(value):
         return f"{math.floor(value * 1000) / 1000:.3f}"
     return f"{value:.2f}"
 
