@@ -12,6 +12,7 @@ import streamlit as st
 
 from nnfb import NOVICE_THRESHOLD, FeedbackResult
 from ui.advice import REACH_FILTERS, keep_by_reach
+from ui.cache import feedback_for, novice_rows
 from ui.context import ReviewContext
 from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, strokes_frame
 
@@ -96,8 +97,6 @@ def example_advice(ctx: ReviewContext, look_at: int = 20) -> tuple[str, str] | N
     """(stroke id, NNFB's sentence) for the first of the session's first ``look_at`` novice strokes whose suggestion
     makes it expert-like — the Overview's example of what the advice reads like, in this session's own words and
     ranges — or ``None`` when none does."""
-    from ui.cache import feedback_for, novice_rows
-
     rows = novice_rows(ctx)[:look_at]
     if not len(rows):
         return None
