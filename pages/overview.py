@@ -10,22 +10,14 @@ from ui.config import baseline_choices, method_name, plain_method
 from ui.context import ReviewContext
 from ui.frame import page_context
 from ui.nav import go_to
-from ui.session import example_advice
-from ui.widgets import inline_text, markdown_safe, plain_caption
+from ui.session import advice_example, metric_list
+from ui.widgets import inline_text, plain_caption
 
 ctx = page_context()
 st.title("Feedback for simulator strokes")
-example = example_advice(ctx) if isinstance(ctx, ReviewContext) else None
-# This session's own advice when there is one (its numbers then agree with every other page); else an illustration.
-if example and markdown_safe(example[0]) and markdown_safe(example[1]):  # user strings: Markdown must not change them
-    stroke, sentence = example
-    whose = inline_text(f"NNFB's advice for stroke {stroke} of this session.")
-    such_as = f"*“{inline_text(sentence)}”* ({whose})"
-else:
-    such_as = "*“Increase drill force from 0.22 N to 0.48 N (experts: 0.25–0.86 N).”*"
 st.markdown(
-    "This dashboard turns a trainee's drilling strokes into **one clear instruction per novice stroke**, such as "
-    f"{such_as} A model learns what expert strokes "
+    "This dashboard turns a trainee's strokes into **one clear instruction per novice stroke**, such as "
+    f"{advice_example(ctx)} A model learns what expert strokes "
     "look like from labelled strokes; for every stroke it rates as novice, it suggests one change to a value "
     "experts use, and says whether that change is enough to make the stroke expert-like (based on the NNFB method "
     "of Ma et al., IJCAI 2017)."
@@ -105,8 +97,8 @@ methods = "\n".join(
 )
 st.markdown(
     f"""
-- **Stroke**: one continuous drilling motion, one row of the table; its **metrics** (stroke length, drill speed,
-  acceleration, duration, straightness, drill force in the sample data) are the numbers the simulator measures.
+- **Stroke**: one continuous motion, one row of the table; its **metrics** (here {metric_list(ctx)}) are the
+  numbers the simulator measures.
 - **Expert-like / novice**: how the model rates a stroke — expert-like from a confidence of {NOVICE_THRESHOLD:g}
   on, novice below it.
 - **Confidence**: the model's confidence that a stroke is expert-like, from 0 to 1 (the *confidence after* a

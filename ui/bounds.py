@@ -21,7 +21,7 @@ from ui.advice import range_texts
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
 from ui.state import set_bounds
-from ui.widgets import column_title, format_feature, markdown_or_none, plain_caption
+from ui.widgets import column_title, format_feature, markdown_or_none, plain_caption, with_unit
 
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
 FILLED = "tuning.filled_from"  # the defaults the inputs were last filled from
@@ -154,4 +154,4 @@ def fill_range_cells(
 
 def _span(low: float, high: float, span: float, unit: str) -> str:
     """``0.1–30.0 mm``: limits with the precision the training range calls for (as the tables show values)."""
-    return f"{format_value(low, span)}–{format_value(high, span)} {unit}".rstrip()
+    return with_unit(f"{format_value(low, span)}–{format_value(high, span)}", unit)

@@ -35,6 +35,7 @@ from ui.context import AppContext, ReviewContext
 from ui.decisions import report_decisions
 from ui.keys import Keys
 from ui.progress import distinct_labels
+from ui.widgets import with_unit
 
 DOWNLOADS = (  # (format, button, file suffix, MIME type, icon, help)
     (
@@ -211,7 +212,9 @@ def coaching_frame(ctx: AppContext, report: Report) -> pd.DataFrame:
         [
             {
                 "coaching point": f"{c.direction.capitalize()} {ctx.bundle.schema[c.feature].label}",
-                "target range": "" if c.range is None else f"{c.range.lower:.4g}–{c.range.upper:.4g} {c.range.unit}",
+                "target range": ""
+                if c.range is None
+                else with_unit(f"{c.range.lower:.4g}–{c.range.upper:.4g}", c.range.unit),
                 "novice strokes": f"{c.count} ({c.share:.0%})",
                 "example stroke": c.example_stroke,
                 "its suggestion": c.example_message,

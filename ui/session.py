@@ -13,9 +13,12 @@ import streamlit as st
 from nnfb import NOVICE_THRESHOLD, FeedbackResult
 from ui.advice import REACH_FILTERS, keep_by_reach
 from ui.cache import feedback_for, novice_rows
-from ui.context import ReviewContext
-from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, strokes_frame
+from ui.context import AppContext, ReviewContext
+from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, inline_text, markdown_safe, strokes_frame
 
+# The Overview's illustration when the session gives no example of its own; its metric is the sample data's.
+SAMPLE_EXAMPLE = "Increase drill force from 0.22 N to 0.48 N (experts: 0.25–0.86 N)."
+SAMPLE_EXAMPLE_FEATURE = "drill_force"
 FIRST_COLUMNS = ("stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion")
 
 
@@ -104,3 +107,26 @@ def example_advice(ctx: ReviewContext, look_at: int = 20) -> tuple[str, str] | N
         if result.reached_expert and result.changes:
             return str(result.stroke), result.message
     return None
+
+
+def advice_example(ctx: AppContext) -> str:
+    """The Overview's "such as …" (Markdown): NNFB's advice for a stroke of the session under review
+    (:func:`example_advice`: its numbers then agree with every other page); else the sample data's sentence, said
+    to be the sample's when the model has other metrics (an educator's own model has no drill force)."""
+    example = example_advice(ctx) if isinstance(ctx, ReviewContext) else None
+    if (
+        example and markdown_safe(example[0]) and markdown_safe(example[1])
+    ):  # user strings: Markdown must not change them
+        stroke, sentence = example
+        whose = inline_text(f"NNFB's advice for stroke {stroke} of this session.")
+        return f"*“{inline_text(sentence)}”* ({whose})"
+    if SAMPLE_EXAMPLE_FEATURE in ctx.bundle.feature_names:
+        return f"*“{SAMPLE_EXAMPLE}”*"
+    return f"*“{SAMPLE_EXAMPLE}”* (an example from the sample data; your model's metrics are {metric_list(ctx)})"
+
+
+def metric_list(ctx: AppContext) -> str:
+    """The model's metrics by their plain names, for a sentence (Markdown-escaped): ``path length, jerk and idle time``."""
+    labels = [ctx.bundle.schema[name].label for name in ctx.bundle.feature_names]
+    listed = labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1]
+    return inline_text(listed)

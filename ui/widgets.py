@@ -114,12 +114,23 @@ def column_title(spec: FeatureSpec) -> str:
     return f"{spec.label} ({spec.unit})" if spec.unit else spec.label
 
 
+# Units written right after the number ("25°", "40%"), as the sentences write them (nnfb.wording.Rounding).
+TIGHT_UNITS = ("%", "°")
+
+
+def with_unit(number: str, unit: str) -> str:
+    """``0.48 N``, ``25°``, ``0.93`` (no unit): a formatted number (or range) and its unit, as the sentences join
+    them."""
+    if not unit:
+        return number
+    return f"{number}{unit}" if unit in TIGHT_UNITS else f"{number} {unit}"
+
+
 def format_feature(bundle: ModelBundle, feature: str, value: float) -> str:
     """A value with the precision its range calls for, and its unit: ``0.48 N``."""
     j = bundle.feature_names.index(feature)
     unit = bundle.schema[feature].unit
-    text = format_value(float(value), float(bundle.scaler.span[j]))
-    return f"{text} {unit}".strip()
+    return with_unit(format_value(float(value), float(bundle.scaler.span[j])), unit)
 
 
 def shown_confidence(p: float | np.ndarray) -> np.ndarray:

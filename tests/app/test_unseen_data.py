@@ -1,0 +1,83 @@
+"""The dashboard on an educator's own data, unlike the sample's (``tests/app/unseen.py`` makes it): other metric
+names and units, 3 or 8 metrics, an integer count, a magnification to freeze, a session that is all expert-like, a
+Windows-1252 file with accented names. Each test is a problem an educator saw (the walk of helper "unseenui").
+"""
+
+from __future__ import annotations
+
+import re
+
+import pytest
+import streamlit as st
+from streamlit.testing.v1 import AppTest
+
+from tests.app import unseen
+from tests.app.apptest import open_app, unescaped
+from ui.keys import Keys
+
+
+@pytest.fixture(autouse=True)
+def library(tmp_path, monkeypatch):
+    """A library of the test's own; the models trained on the tables stay cached (same table, same model)."""
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "sessions.db"))
+    st.cache_data.clear()
+
+
+def reviewing(train: bytes, session: bytes | None, page: str = "pages/overview.py", name: str = "mine.csv") -> AppTest:
+    """The dashboard after the educator uploaded ``train`` (and ``session``), opened on ``page``."""
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    at.file_uploader(key=Keys.TRAINING_UPLOAD).set_value(("train.csv", train, "text/csv")).run()
+    assert not at.exception, at.exception
+    if session is not None:
+        at.selectbox(key=Keys.SESSION).set_value("upload").run()
+        at.file_uploader(key=Keys.SESSION_UPLOAD).set_value((name, session, "text/csv")).run()
+        assert not at.exception, at.exception
+    if page != "pages/overview.py":
+        at.switch_page(page).run()
+        assert not at.exception, at.exception
+    return at
+
+
+def texts(at: AppTest) -> list[str]:
+    """Every text of the page's main area, as the reader sees it."""
+    parts = [
+        e.value for kind in ("markdown", "caption", "text", "info", "warning", "success") for e in at.main.get(kind)
+    ]
+    return [unescaped(str(p)) for p in parts]
+
+
+SIX_LABELS = ("path length", "jerk", "idle time", "tool tilt", "n corrections", "magnification")
+
+
+# -- the Overview spoke of drilling and drill force to an educator whose model has neither --------------------------
+
+
+@pytest.mark.parametrize("session", [None, unseen.csv(unseen.session_all_expert())], ids=["no session", "all expert"])
+def test_the_overview_names_the_model_s_own_metrics_and_calls_the_sample_s_example_one(session):
+    at = reviewing(unseen.csv(unseen.training_six()), session)
+    words = " ".join(texts(at))
+    assert "drilling" not in words
+    for mention in re.finditer("drill force", words):
+        after = words[mention.start() : mention.start() + 200]
+        assert "sample data" in after, after  # the illustration is the sample's, and says so
+    glossary = next(t for t in texts(at) if "- **Stroke**:" in t)
+    assert all(label in glossary for label in SIX_LABELS), glossary
+    assert "stroke length" not in glossary
+
+
+def test_the_overview_of_the_sample_keeps_its_example_unqualified():
+    at = open_app()
+    words = " ".join(texts(at))
+    assert "sample data;" not in words
+    assert "drill force" in words
+
+
+# -- units: "30.6 °" on the Tuning page next to "1–23°" in the sentences ---------------------------------------------
+
+
+def test_degrees_are_written_as_the_sentences_write_them_on_the_tuning_page():
+    at = reviewing(unseen.csv(unseen.training_six()), unseen.csv(unseen.session_for(unseen.SIX)), "pages/tuning.py")
+    shown = [t for t in texts(at) if "°" in t]
+    assert shown, "the tool tilt's ranges are shown in degrees"
+    assert not [t for t in shown if " °" in t], shown
