@@ -81,3 +81,21 @@ def test_degrees_are_written_as_the_sentences_write_them_on_the_tuning_page():
     shown = [t for t in texts(at) if "°" in t]
     assert shown, "the tool tilt's ranges are shown in degrees"
     assert not [t for t in shown if " °" in t], shown
+
+
+# -- "Held-out accuracy: 86%" on a table of 86% novice strokes: as good as saying "novice" every time ---------------
+
+
+def _accuracy_caption(at: AppTest) -> str:
+    return next(c.value for c in at.sidebar.caption if "Held-out accuracy" in c.value)
+
+
+def test_a_held_out_accuracy_on_imbalanced_classes_says_what_always_one_class_would_score():
+    at = reviewing(unseen.csv(unseen.training_imbalanced()), None)
+    caption = unescaped(_accuracy_caption(at))
+    assert re.search(r'\d+% are novice strokes: saying "novice" every time would be right \d+% of the time', caption)
+
+
+def test_a_held_out_accuracy_on_balanced_classes_is_said_alone():
+    at = reviewing(unseen.csv(unseen.training_six()), None)
+    assert "every time" not in _accuracy_caption(at)
