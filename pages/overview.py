@@ -10,7 +10,7 @@ from ui.config import baseline_choices, method_name, plain_method
 from ui.context import ReviewContext
 from ui.frame import page_context
 from ui.nav import go_to
-from ui.session import advice_example, metric_list
+from ui.session import advice_example, metric_words
 from ui.widgets import inline_text, plain_caption
 
 ctx = page_context()
@@ -97,7 +97,7 @@ methods = "\n".join(
 )
 st.markdown(
     f"""
-- **Stroke**: one continuous motion, one row of the table; its **metrics** (here {metric_list(ctx)}) are the
+- **Stroke**: one continuous motion, one row of the table; its **metrics** (here {metric_words(ctx)}) are the
   numbers the simulator measures.
 - **Expert-like / novice**: how the model rates a stroke — expert-like from a confidence of {NOVICE_THRESHOLD:g}
   on, novice below it.

@@ -122,11 +122,13 @@ def advice_example(ctx: AppContext) -> str:
         return f"*“{inline_text(sentence)}”* ({whose})"
     if SAMPLE_EXAMPLE_FEATURE in ctx.bundle.feature_names:
         return f"*“{SAMPLE_EXAMPLE}”*"
-    return f"*“{SAMPLE_EXAMPLE}”* (an example from the sample data; your model's metrics are {metric_list(ctx)})"
+    return f"*“{SAMPLE_EXAMPLE}”* (an example from the sample data, not from your model's {metric_words(ctx)})"
 
 
-def metric_list(ctx: AppContext) -> str:
-    """The model's metrics by their plain names, for a sentence (Markdown-escaped): ``path length, jerk and idle time``."""
+def metric_words(ctx: AppContext) -> str:
+    """The model's metrics for a Markdown sentence: ``path length, jerk and idle time`` (escaped), or ``6 metrics``
+    when a name is one Markdown could change (user strings go into Markdown only when it cannot)."""
     labels = [ctx.bundle.schema[name].label for name in ctx.bundle.feature_names]
-    listed = labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1]
-    return inline_text(listed)
+    if not labels or not all(markdown_safe(label) for label in labels):
+        return f"{len(labels)} metric{'s' if len(labels) != 1 else ''}"
+    return inline_text(labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1])
