@@ -19,7 +19,7 @@ import pandas as pd
 import streamlit as st
 
 from nnfb import FeedbackResult, ModelBundle, Rounding, without_confidence_after
-from ui.widgets import column_title, format_feature
+from ui.widgets import column_title, format_feature, inline_text
 
 # What the Session page's column says of each outcome (sortable: "yes" first, then the two kinds of "not enough").
 REACHES = {
@@ -63,10 +63,12 @@ def _ordinal(value: float) -> str:
 # -- the outcome --------------------------------------------------------------------------------------------------
 
 
-def headline(result: FeedbackResult, lam: float) -> tuple[str, str, str]:
+def headline(result: FeedbackResult, lam: float, unfreeze: str | None = None) -> tuple[str, str, str]:
     """(box kind, icon, our words) for ``result``'s outcome: ``success`` only when the suggestion makes the stroke
     expert-like; ``warning`` when it does not (two different notes: nothing allowed is enough, or λ chose a
-    smaller change than would be); ``info`` when there is nothing to change."""
+    smaller change than would be); ``info`` when there is nothing to change. ``unfreeze``: the plain name of the
+    metric the educator froze that holds the stroke back most (:func:`frozen_holding_back`), the first thing to
+    try when nothing allowed is enough."""
     before, after = result.p_expert_before, result.p_expert_after
     change = f"confidence {before:.2f} → {after:.2f}"
     outcome = result.outcome or ("reached" if result.reached_expert else "not_reached")
@@ -96,14 +98,30 @@ def headline(result: FeedbackResult, lam: float) -> tuple[str, str, str]:
         ":material/warning:",
         (
             f"Not enough on its own: the closest allowed change leaves the stroke novice-like ({change}). To go "
-            "further, allow one more change (C) in the sidebar or widen the ranges on the Tuning page."
+            + (
+                f"further, unfreeze {unfreeze} on the Tuning page (you froze it, and it holds this stroke back most), "
+                "allow one more change (C) in the sidebar or widen the ranges."
+                if unfreeze
+                else "further, allow one more change (C) in the sidebar or widen the ranges on the Tuning page."
+            )
         ),
     )
 
 
-def show_suggestion(result: FeedbackResult, lam: float) -> None:
-    """The outcome box, then the sentence itself as plain text."""
-    kind, icon, words = headline(result, lam)
+def frozen_holding_back(result: FeedbackResult, bundle: ModelBundle, frozen: Collection[str]) -> str | None:
+    """The plain name (Markdown-escaped) of the metric that holds ``result``'s stroke back most when it is one of
+    ``frozen`` (the educator's frozen metrics; the schema's unchangeable ones cannot be unfrozen), else ``None``."""
+    if not result.drivers:
+        return None
+    top = result.drivers[0]
+    if not top.frozen or top.feature not in frozen or not bundle.schema[top.feature].mutable:
+        return None
+    return inline_text(bundle.schema[top.feature].label)
+
+
+def show_suggestion(result: FeedbackResult, lam: float, unfreeze: str | None = None) -> None:
+    """The outcome box (``unfreeze``: see :func:`headline`), then the sentence itself as plain text."""
+    kind, icon, words = headline(result, lam, unfreeze)
     getattr(st, kind)(words, icon=icon)
     st.text(result.message)
 

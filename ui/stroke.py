@@ -27,6 +27,7 @@ from ui.advice import (
     drivers_columns,
     drivers_frame,
     expert_spreads,
+    frozen_holding_back,
     show_suggestion,
 )
 from ui.cache import feedback_for, novice_rows, profile_background_for, session_probabilities
@@ -128,7 +129,8 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
     used = dict(result.params)  # read back from the result: what the search really ran with
     second = ctx.other_model
     st.subheader("NNFB's suggestion")
-    show_suggestion(result, float(used.get("lam", float("nan"))))
+    unfreeze = frozen_holding_back(result, ctx.bundle, ctx.settings.frozen)
+    show_suggestion(result, float(used.get("lam", float("nan"))), unfreeze)
     step = f", ε = {used.get('eps', float('nan')):g} (step size)" if research else ""
     st.caption(
         f"NNFB ran with λ = {used.get('lam', float('nan')):g} (preference for small changes){step} and at most "

@@ -12,7 +12,7 @@ import streamlit as st
 from streamlit.testing.v1 import AppTest
 
 from tests.app import unseen
-from tests.app.apptest import open_app, unescaped
+from tests.app.apptest import open_app, shown_tables, suggestion, unescaped
 from ui.keys import Keys
 
 
@@ -99,3 +99,41 @@ def test_a_held_out_accuracy_on_imbalanced_classes_says_what_always_one_class_wo
 def test_a_held_out_accuracy_on_balanced_classes_is_said_alone():
     at = reviewing(unseen.csv(unseen.training_six()), None)
     assert "every time" not in _accuracy_caption(at)
+
+
+# -- freezing the metric the advice used most: the advice avoids it and says so, and the box says what to unfreeze --
+
+
+def _freeze(at: AppTest, feature: str) -> None:
+    at.switch_page("pages/tuning.py").run()
+    at.toggle(key=f"tuning.frozen.{feature}").set_value(True).run()
+    assert not at.exception, at.exception
+    assert feature in at.session_state[Keys.FROZEN]
+
+
+def _suggestions(at: AppTest) -> list[str]:
+    at.switch_page("pages/session.py").run()
+    table = next(t.value for t in shown_tables(at) if "NNFB suggestion" in t.value.columns)
+    return [s for s in table["NNFB suggestion"].astype(str) if s]
+
+
+def test_a_frozen_metric_is_never_changed_and_the_stroke_it_holds_back_says_to_unfreeze_it():
+    at = reviewing(unseen.csv(unseen.training_six()), unseen.csv(unseen.session_for(unseen.SIX)))
+    changes = [s.split(". ")[0] for s in _suggestions(at)]
+    assert any("jerk" in c for c in changes), "unfrozen, jerk is what the advice changes most often"
+    _freeze(at, "jerk_m_s3")
+    said = _suggestions(at)
+    for sentence in said:  # jerk is only ever named as what may not change
+        assert sentence.count("jerk") == sentence.count("which the suggestions may not change"), sentence
+    assert any("What holds it back most is jerk" in s for s in said)
+    at.switch_page("pages/stroke.py").run()
+    session_key = at.session_state[Keys.SESSION_KEY]
+    boxes = []
+    for row in range(30):
+        at.session_state[Keys.STROKE] = (session_key, row)
+        at.run()
+        kind, box, sentence = suggestion(at)
+        if kind == "warning" and "What holds it back most is jerk" in sentence:
+            boxes.append(box)
+    assert boxes, "some strokes are held back most by the frozen jerk"
+    assert all("unfreeze jerk on the Tuning page" in unescaped(b) for b in boxes), boxes
