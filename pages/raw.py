@@ -19,6 +19,7 @@ from ui.raw import (
     extraction_log,
     feedback_frame,
     figure,
+    model_problem,
     rate,
     read_log,
     sample_logs,
@@ -34,6 +35,10 @@ st.caption(
     "drill (on/off), participant and session. It is cut into strokes at pauses, drill on/off and abrupt changes of "
     "direction; each stroke's six metrics are rated by the model and novice strokes get NNFB's suggestion."
 )
+problem = model_problem(ctx.bundle)
+if problem is not None:  # said before a log is picked: none of its strokes could be rated
+    show_text("info", problem)
+    st.stop()
 upload_col, sample_col = st.columns([3, 2], vertical_alignment="bottom")
 upload = upload_col.file_uploader(
     "Raw log (CSV)",

@@ -55,17 +55,26 @@ def _extracted(
     return session_from_log(_raw, name=name, features=features, schema=_bundle.schema)
 
 
+def model_problem(bundle: ModelBundle) -> str | None:
+    """Why the model cannot rate the strokes cut from a raw log (it uses none of their metrics), or ``None``: the
+    page says so before the educator picks a log."""
+    if set(bundle.feature_names) & set(LOG_METRICS):
+        return None
+    return (
+        "The current model was trained on other metrics ("
+        + ", ".join(bundle.schema[f].label for f in bundle.feature_names)
+        + ") than the strokes cut from a raw log have ("
+        + ", ".join(f.replace("_", " ") for f in LOG_METRICS)
+        + "). Choose training data with those metrics in the sidebar, such as a sample procedure."
+    )
+
+
 def read_log(raw: bytes, name: str, bundle: ModelBundle) -> StrokeExtraction:
     """The strokes of a raw log's bytes, checked against the model's metrics; raises :class:`InputError` (first,
     without reading the log, when the model uses none of the metrics a log's strokes have)."""
-    if not set(bundle.feature_names) & set(LOG_METRICS):
-        raise InputError(
-            "The current model was trained on other metrics ("
-            + ", ".join(bundle.schema[f].label for f in bundle.feature_names)
-            + ") than the strokes cut from a raw log have ("
-            + ", ".join(f.replace("_", " ") for f in LOG_METRICS)
-            + "). Choose training data with those metrics in the sidebar, such as a sample procedure."
-        )
+    problem = model_problem(bundle)
+    if problem is not None:
+        raise InputError(problem)
     digest = hashlib.sha256(raw).hexdigest()
     return _extracted(digest, name, tuple(bundle.feature_names), raw, bundle)
 
@@ -160,6 +169,7 @@ def show_text(kind: str, text: str) -> None:
 __all__ = [
     "InputError",
     "chosen_log",
+    "model_problem",
     "extraction_log",
     "feedback_frame",
     "figure",

@@ -14,6 +14,7 @@ from streamlit.testing.v1 import AppTest
 from tests.app import unseen
 from tests.app.apptest import open_app, shown_tables, suggestion, unescaped
 from ui.keys import Keys
+from ui.raw import SAMPLE_KEY, UPLOAD_KEY
 
 
 @pytest.fixture(autouse=True)
@@ -137,3 +138,20 @@ def test_a_frozen_metric_is_never_changed_and_the_stroke_it_holds_back_says_to_u
             boxes.append(box)
     assert boxes, "some strokes are held back most by the frozen jerk"
     assert all("unfreeze jerk on the Tuning page" in unescaped(b) for b in boxes), boxes
+
+
+# -- the Raw log page let an educator pick a log, cut it, and only then said their model cannot rate its strokes ----
+
+
+def test_the_raw_log_page_says_at_once_that_a_model_of_other_metrics_cannot_rate_a_log():
+    at = reviewing(unseen.csv(unseen.training_six()), None, "pages/raw.py")
+    said = " ".join(texts(at))
+    assert "trained on other metrics" in said and "path length" in said, said
+    assert UPLOAD_KEY not in [w.key for w in at.main.get("file_uploader")]
+    assert SAMPLE_KEY not in [w.key for w in at.main.selectbox]
+
+
+def test_the_raw_log_page_of_the_sample_model_offers_its_logs():
+    at = open_app("pages/raw.py")
+    assert SAMPLE_KEY in [w.key for w in at.main.selectbox]
+    assert "trained on other metrics" not in " ".join(texts(at))
