@@ -29,13 +29,13 @@ from nnfb import (
 )
 from nnfb.report.sessions import SessionGroup
 from ui import library
+from ui.advice import span_text
 from ui.cache import feedback_for
 from ui.config import OPENED, plain_method
 from ui.context import AppContext, ReviewContext
 from ui.decisions import report_decisions
 from ui.keys import Keys
 from ui.progress import distinct_labels
-from ui.widgets import with_unit
 
 DOWNLOADS = (  # (format, button, file suffix, MIME type, icon, help)
     (
@@ -207,14 +207,17 @@ def download_buttons(report: Report) -> None:
 
 
 def coaching_frame(ctx: AppContext, report: Report) -> pd.DataFrame:
-    """The debrief's coaching points as a table: the change, the experts' range, how often, an example."""
+    """The debrief's coaching points as a table: the change, the experts' range (rounded as the sentences and the
+    printed debrief round it), how often, an example."""
     return pd.DataFrame(
         [
             {
                 "coaching point": f"{c.direction.capitalize()} {ctx.bundle.schema[c.feature].label}",
                 "target range": ""
                 if c.range is None
-                else with_unit(f"{c.range.lower:.4g}–{c.range.upper:.4g}", c.range.unit),
+                else span_text(
+                    ctx.bundle, c.feature, c.range.lower, c.range.upper, c.range.experts[1] - c.range.experts[0]
+                ),
                 "novice strokes": f"{c.count} ({c.share:.0%})",
                 "example stroke": c.example_stroke,
                 "its suggestion": c.example_message,

@@ -155,3 +155,19 @@ def test_the_raw_log_page_of_the_sample_model_offers_its_logs():
     at = open_app("pages/raw.py")
     assert SAMPLE_KEY in [w.key for w in at.main.selectbox]
     assert "trained on other metrics" not in " ".join(texts(at))
+
+
+# -- the Report page's coaching points: "0–89.82 m/s³" beside a sentence that says "experts: 0–90 m/s³" -------------
+
+
+def test_the_coaching_points_target_ranges_are_written_as_their_sentences_write_them():
+    at = reviewing(unseen.csv(unseen.training_eight()), unseen.csv(unseen.session_for(unseen.EIGHT, seed=15)))
+    at.switch_page("pages/report.py").run()
+    assert not at.exception, at.exception
+    table = next(t.value for t in shown_tables(at) if "coaching point" in t.value.columns)
+    assert len(table) >= 2
+    for _, row in table.iterrows():
+        label = row["coaching point"].split(" ", 1)[1]
+        quoted = re.findall(re.escape(label) + r" [^()]*\(experts: ([^;)]*)", row["its suggestion"])
+        assert quoted, row["its suggestion"]
+        assert row["target range"] == quoted[0], (row["target range"], row["its suggestion"])
