@@ -8,7 +8,7 @@ as 0 — issue 14, bug 1). They are filled from the stroke whenever another stro
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Final
+from typing import Any, Final
 
 import numpy as np
 import streamlit as st
@@ -27,6 +27,7 @@ from ui.widgets import (
 
 ROW = Keys.WHATIF  # (session key, row) the inputs were last filled from
 SCOPE: Final = "session"
+PER_ROW: Final = 6  # inputs side by side
 
 
 def _key(feature: str) -> str:
@@ -56,11 +57,16 @@ def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | N
         args=(features, tuple(suggestion if suggestion is not None else values)),
         disabled=suggestion is None,
     )
-    inputs = st.columns(min(len(features), 6))
+    # Rows of up to PER_ROW inputs, each row its own columns aligned at the bottom: a long metric name that wraps
+    # onto two lines does not push its input below its neighbours', and the 7th metric starts a row of its own.
+    per_row = min(len(features), PER_ROW)
     edited = np.empty(len(features))
+    inputs: list[Any] = []
     for j, spec in enumerate(bundle.schema.features):
         span = float(bundle.scaler.span[j]) or 1.0
-        column = inputs[j % len(inputs)]
+        if j % per_row == 0:
+            inputs = st.columns(per_row, vertical_alignment="bottom")
+        column = inputs[j % per_row]
         # Widget labels and tooltips are Markdown: a metric name or description that Markdown could change is
         # shown as plain text above its input instead.
         label = markdown_or_none(column_title(spec))

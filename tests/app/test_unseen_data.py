@@ -171,3 +171,39 @@ def test_the_coaching_points_target_ranges_are_written_as_their_sentences_write_
         quoted = re.findall(re.escape(label) + r" [^()]*\(experts: ([^;)]*)", row["its suggestion"])
         assert quoted, row["its suggestion"]
         assert row["target range"] == quoted[0], (row["target range"], row["its suggestion"])
+
+
+# -- the what-if editor of 8 metrics: the 7th input sat under the 1st, and a long name pushed its input down --------
+
+
+def _input_rows(at: AppTest) -> list[list[tuple[str, bool]]]:
+    """The what-if inputs row by row: (key, whether its column aligns its content at the bottom)."""
+    rows = []
+
+    def walk(node) -> None:
+        children = list(getattr(node, "children", {}).values())
+        columns = [c for c in children if type(c).__name__ == "Column"]
+        row = []
+        for column in columns:
+            for child in column.children.values():
+                if type(child).__name__ == "NumberInput" and str(child.key).startswith("whatif."):
+                    row.append((child.key, column.proto.vertical_alignment != 0))
+        if row:
+            rows.append(row)
+        for child in children:
+            if child not in columns:
+                walk(child)
+
+    walk(at.main)
+    return rows
+
+
+def test_the_what_if_inputs_of_many_metrics_are_rows_aligned_at_the_bottom():
+    at = reviewing(
+        unseen.csv(unseen.training_eight()), unseen.csv(unseen.session_for(unseen.EIGHT, seed=15)), "pages/stroke.py"
+    )
+    rows = _input_rows(at)
+    names = [m.name for m in unseen.EIGHT]
+    assert [key for row in rows for key, _ in row] == [f"whatif.{n}" for n in names]  # read left to right
+    assert len(rows) == 2 and all(len(row) <= 6 for row in rows)
+    assert all(bottom for row in rows for _, bottom in row)
