@@ -11,7 +11,7 @@ from ui import library
 from ui.config import MODEL_LABELS
 from ui.frame import page_context
 from ui.keys import Keys
-from ui.progress import cohort_frame, distinct_labels
+from ui.progress import cohort_frame, default_trainee, distinct_labels, under_review_trainee
 from ui.progress_view import SCOPE, advice_per_session, compare_two, headline, recurring, unrated_sessions
 from ui.widgets import plain_caption, show_table
 
@@ -23,9 +23,9 @@ trainees = library.stored_or_stop(
     "`python -m nnfb sessions import`).",
 )
 if st.session_state.get(Keys.PROGRESS_TRAINEE) not in trainees:
-    # Start with the trainee who has the most sessions: that is where progress shows.
-    counts = {t: len(library.list_sessions(trainee=t)) for t in trainees}
-    st.session_state[Keys.PROGRESS_TRAINEE] = max(trainees, key=lambda t: counts[t])
+    st.session_state[Keys.PROGRESS_TRAINEE] = default_trainee(
+        trainees, library.list_sessions(), ctx.bundle, under_review_trainee(ctx)
+    )
 trainee = st.selectbox("Trainee", trainees, key=Keys.PROGRESS_TRAINEE, persist_state=SCOPE)
 sessions = library.list_sessions(trainee=trainee)
 kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)

@@ -94,6 +94,33 @@ def recurring_advice(bundle: ModelBundle, views: Sequence[SessionView], top: int
     return pd.DataFrame(rows, columns=["advice", *[f"{v.label}: of novice strokes" for v in views], "recurs"])
 
 
+def under_review_trainee(ctx: Any) -> str | None:
+    """The participant of the session under review (an :class:`~ui.context.AppContext`), when it has exactly one."""
+    session = getattr(ctx, "session", None)
+    if session is None or not len(session):
+        return None
+    ids = {p for p in session.column_or_none("participant") if p is not None}
+    return str(next(iter(ids))) if len(ids) == 1 else None
+
+
+def default_trainee(
+    trainees: Sequence[str], sessions: Sequence[StoredSession], bundle: ModelBundle, under_review: str | None = None
+) -> str:
+    """The trainee the Progress page opens on: the one under review when the library has them; else the one with
+    the most sessions the model can rate (recorded with its metrics), then the most sessions. (The most sessions
+    alone opened an educator's own model on a sample trainee it cannot rate.)"""
+    if under_review in trainees:
+        return str(under_review)
+    rateable = {t: 0 for t in trainees}
+    total = {t: 0 for t in trainees}
+    wanted = set(bundle.feature_names)
+    for s in sessions:
+        if s.trainee in total:
+            total[s.trainee] += 1
+            rateable[s.trainee] += wanted <= set(s.feature_names)
+    return max(trainees, key=lambda t: (rateable[t], total[t]))
+
+
 def cohort_frame(sessions: Sequence[StoredSession], ratings: Mapping[int, tuple[float, float]]) -> pd.DataFrame:
     """One row per trainee: sessions stored and rated, the first and latest rated session's novice share (by the
     one model), the change, and the latest date. A trainee whose sessions the model cannot rate has blank cells."""

@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import re
 
+import pandas as pd
 import pytest
 import streamlit as st
 from streamlit.testing.v1 import AppTest
@@ -207,3 +208,21 @@ def test_the_what_if_inputs_of_many_metrics_are_rows_aligned_at_the_bottom():
     assert [key for row in rows for key, _ in row] == [f"whatif.{n}" for n in names]  # read left to right
     assert len(rows) == 2 and all(len(row) <= 6 for row in rows)
     assert all(bottom for row in rows for _, bottom in row)
+
+
+# -- Progress opened on a sample trainee the educator's model cannot rate, not on the trainee under review ----------
+
+
+def test_progress_opens_on_the_trainee_under_review_not_on_sample_sessions_of_other_metrics():
+    parts = []
+    for i in range(3):
+        part = unseen.session_for(unseen.SIX, participant="T05", seed=30 + i)
+        part["session"] = f"T05-S{i + 1}"
+        parts.append(part)
+    at = reviewing(unseen.csv(unseen.training_six()), unseen.csv(pd.concat(parts)), "pages/sessions.py")
+    at.button(key="sessions.import_samples").click().run()  # 6 sample sessions, 5 of them of trainee N13
+    assert not at.exception, at.exception
+    at.switch_page("pages/progress.py").run()
+    assert not at.exception, at.exception
+    assert at.selectbox(key=Keys.PROGRESS_TRAINEE).value == "T05"
+    assert not at.main.warning, [w.value for w in at.main.warning]  # every session shown is rated
