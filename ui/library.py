@@ -29,6 +29,7 @@ import streamlit as st
 from nnfb import (
     DB_ENV,
     Decision,
+    FeatureSpec,
     FeedbackRun,
     FeedbackSettings,
     ImportResult,
@@ -185,10 +186,12 @@ def table_for_model(session: StoredSession, bundle: ModelBundle) -> StrokeTable:
     """
     missing = missing_features(session, bundle)
     if missing:
+        theirs = ", ".join(FeatureSpec(name).label for name in session.feature_names)
+        ours = ", ".join(bundle.schema[name].label for name in bundle.feature_names)
         raise InputError(
-            f"Session #{session.id} has the metrics {list(session.feature_names)}, but this model needs "
-            f"{list(bundle.feature_names)} (missing: {', '.join(missing)}); review it with the model it was made "
-            "for: choose that training data in the sidebar."
+            f"Session #{session.id} was recorded with other metrics ({theirs}) than this model's ({ours}; missing: "
+            f"{missing_metrics(session, bundle)}); review it with the model it was made for: choose that training "
+            "data in the sidebar."
         )
     return validate_frame(
         get_store().session_frame(session.id, actor=current_actor()),

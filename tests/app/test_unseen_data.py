@@ -16,6 +16,7 @@ from tests.app import unseen
 from tests.app.apptest import open_app, shown_tables, suggestion, unescaped
 from ui.keys import Keys
 from ui.raw import SAMPLE_KEY, UPLOAD_KEY
+from ui.sessions import CHOSEN
 
 
 @pytest.fixture(autouse=True)
@@ -226,3 +227,19 @@ def test_progress_opens_on_the_trainee_under_review_not_on_sample_sessions_of_ot
     assert not at.exception, at.exception
     assert at.selectbox(key=Keys.PROGRESS_TRAINEE).value == "T05"
     assert not at.main.warning, [w.value for w in at.main.warning]  # every session shown is rated
+
+
+# -- opening a sample session with the educator's model: "has the metrics ['stroke_length', ...]" (Python lists) ------
+
+
+def test_a_session_of_other_metrics_says_which_in_plain_names_when_it_cannot_be_opened():
+    at = reviewing(unseen.csv(unseen.training_six()), None, "pages/sessions.py")
+    at.button(key="sessions.import_samples").click().run()
+    choice = at.selectbox(key=CHOSEN)
+    sample = next(i for i in choice.options if "N13" in str(i))
+    choice.select(sample).run()
+    at.button(key="sessions.open").click().run()
+    assert not at.exception, at.exception
+    said = [t.value for t in at.main.text if "recorded with other metrics" in t.value]
+    assert said, [t.value for t in at.main.text]
+    assert "[" not in said[0] and "stroke length" in said[0] and "path length" in said[0], said[0]
