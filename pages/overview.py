@@ -10,7 +10,7 @@ from ui.config import baseline_choices, method_name, plain_method
 from ui.context import ReviewContext
 from ui.frame import page_context
 from ui.nav import go_to
-from ui.session import advice_example, metric_words
+from ui.session import advice_example, calibrated_on, metric_words
 from ui.widgets import inline_text, plain_caption
 
 ctx = page_context()
@@ -71,8 +71,7 @@ if st.button("Open the session", type="primary", key="overview.open_session", di
 st.subheader("How to read the advice")
 st.markdown(
     f"""
-- **Confidence** (0–1): how sure the network is that a stroke is expert-like. It is calibrated on trainees it
-  never saw in training, so a confidence of 0.7 means that about 7 in 10 such strokes are expert strokes. Below
+- **Confidence** (0–1): how sure the network is that a stroke is expert-like. {calibrated_on(ctx)} Below
   {NOVICE_THRESHOLD:g} a stroke counts as novice and gets a suggestion.
 - **The suggestion** changes one metric (at most *C*) to a value experts use. It stays in the **experts' range** —
   where 90 % of the expert strokes in the training data are (their 5th–95th percentile) — unless you set other

@@ -132,3 +132,21 @@ def metric_words(ctx: AppContext) -> str:
     if not labels or not all(markdown_safe(label) for label in labels):
         return f"{len(labels)} metric{'s' if len(labels) != 1 else ''}"
     return inline_text(labels[0] if len(labels) == 1 else ", ".join(labels[:-1]) + " and " + labels[-1])
+
+
+def calibrated_on(ctx: AppContext) -> str:
+    """The Overview's sentence on what the confidence was calibrated on: trainees held out of training; or, when
+    the table had too few participants to hold any out whole, strokes of the training participants; or nothing."""
+    validation = ctx.bundle.validation or {}
+    if validation.get("participants"):
+        return (
+            "It is calibrated on trainees it never saw in training, so a confidence of 0.7 means that about 7 in 10 "
+            "such strokes are expert strokes."
+        )
+    if validation.get("n_strokes"):
+        return (
+            "It is calibrated on strokes it never saw in training, but of the trainees it trained on (too few "
+            "participants to hold any out whole): a confidence of 0.7 means that about 7 in 10 such strokes of "
+            "theirs are expert strokes; for a new trainee it may be less reliable."
+        )
+    return "It is not calibrated (too few strokes to hold any out): read it as a rough rating."

@@ -275,7 +275,10 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
         whose = (
             f"of {n} participant{'s' if n != 1 else ''} the network never saw in training"
             if n
-            else ("the network never saw in training")
+            else (
+                "the network never saw in training, but of participants it trained on (fewer than 3 experts or 3 "
+                "novices: none could be held out whole), so expect less on a new trainee"
+            )
         )
         bar.caption(
             f"**Held-out accuracy:** {float(validation['accuracy']):.0%} right on {strokes:,} strokes {whose}."

@@ -47,7 +47,7 @@ def texts(at: AppTest) -> list[str]:
     parts = [
         e.value for kind in ("markdown", "caption", "text", "info", "warning", "success") for e in at.main.get(kind)
     ]
-    return [unescaped(str(p)) for p in parts]
+    return [" ".join(unescaped(str(p)).split()) for p in parts]  # Markdown's line breaks are spaces
 
 
 SIX_LABELS = ("path length", "jerk", "idle time", "tool tilt", "n corrections", "magnification")
@@ -243,3 +243,20 @@ def test_a_session_of_other_metrics_says_which_in_plain_names_when_it_cannot_be_
     said = [t.value for t in at.main.text if "recorded with other metrics" in t.value]
     assert said, [t.value for t in at.main.text]
     assert "[" not in said[0] and "stroke length" in said[0] and "path length" in said[0], said[0]
+
+
+# -- few participants: "held out" strokes of the very trainees it trained on, and "calibrated on trainees it never saw"
+
+
+def test_with_too_few_participants_to_hold_out_the_accuracy_and_calibration_say_whose_strokes_they_are():
+    at = reviewing(unseen.csv(unseen.training_imbalanced()), None)  # 2 experts, 4 novices
+    assert "participants it trained on" in _accuracy_caption(at)
+    words = " ".join(texts(at))
+    assert "calibrated on trainees it never saw" not in words
+    assert "but of the trainees it trained on" in words
+
+
+def test_with_participants_held_out_the_calibration_is_on_trainees_it_never_saw():
+    at = reviewing(unseen.csv(unseen.training_six()), None)
+    assert "participants it trained on" not in _accuracy_caption(at)
+    assert "calibrated on trainees it never saw" in " ".join(texts(at))
