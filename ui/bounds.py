@@ -21,7 +21,7 @@ from ui.advice import range_texts
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
 from ui.state import set_bounds
-from ui.widgets import column_title, format_feature, markdown_or_none, plain_caption, with_unit
+from ui.widgets import column_title, format_feature, input_format, markdown_or_none, plain_caption, with_unit
 
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
 FILLED = "tuning.filled_from"  # the defaults the inputs were last filled from
@@ -62,8 +62,8 @@ def reset_bounds(ctx: AppContext) -> None:
     _fill(ctx, default_ranges(ctx), overwrite=True)
 
 
-def _limit(col: Any, label: str, key: str, step: float) -> float:
-    return col.number_input(label, key=key, step=step, format="%.4g", label_visibility="collapsed")
+def _limit(col: Any, label: str, key: str, step: float, fmt: str) -> float:
+    return col.number_input(label, key=key, step=step, format=fmt, label_visibility="collapsed")
 
 
 def _side(value: float, default: float) -> float | None:
@@ -102,8 +102,9 @@ def bounds_editor(ctx: AppContext) -> tuple[bool, dict[str, tuple[Any, Any]]]:
         label = markdown_or_none(spec.label) or "this metric"  # widget labels are Markdown (here hidden: aria)
         low, high = defaults[spec.name]
         step = float(f"{(high - low) / 50 or 0.01:.1g}")
-        lo = _limit(lo_col, f"Lowest allowed {label}", _key("lo", spec.name), step)
-        hi = _limit(hi_col, f"Highest allowed {label}", _key("hi", spec.name), step)
+        fmt = input_format(ctx.bundle, spec.name)
+        lo = _limit(lo_col, f"Lowest allowed {label}", _key("lo", spec.name), step, fmt)
+        hi = _limit(hi_col, f"Highest allowed {label}", _key("hi", spec.name), step, fmt)
         is_frozen = frozen_col.toggle(
             f"Freeze {label}",
             key=_key("frozen", spec.name),

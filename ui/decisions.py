@@ -21,7 +21,7 @@ from ui import library
 from ui.config import plain_method
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
-from ui.widgets import column_title, format_feature, inline_text
+from ui.widgets import column_title, format_feature, inline_text, input_format
 
 ACTIONS = {"accept": "Accept the suggestion", "reject": "Reject it", "edit": "Write my own change"}
 DONE = {"accept": "Accepted", "reject": "Rejected", "edit": "Replaced by the educator's own change"}
@@ -169,7 +169,7 @@ def decision_panel(ctx: ReviewContext, row: int, results: Mapping[str, FeedbackR
         target = right.number_input(
             f"Target value ({format_feature(ctx.bundle, feature, values[j])} as performed)",
             key="decision.value",
-            format="%.4g",
+            format=input_format(ctx.bundle, feature),
             step=float(f"{(float(ctx.bundle.scaler.span[j]) or 1.0) / 100:.1g}"),
         )
         if np.isclose(target, values[j]):

@@ -7,6 +7,7 @@ The frames are plain pandas, so they are tested without a running app; only :fun
 
 from __future__ import annotations
 
+import math
 import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any, Literal, TypedDict, overload
@@ -124,6 +125,18 @@ def with_unit(number: str, unit: str) -> str:
     if not unit:
         return number
     return f"{number}{unit}" if unit in TIGHT_UNITS else f"{number} {unit}"
+
+
+def input_format(bundle: ModelBundle, feature: str) -> str:
+    """The printf format of a number input for ``feature``: four significant digits (``%.4g``: "0.3569", "89.86",
+    "5") unless the metric's values reach 10,000 or its range is below 0.01 wide, where ``%g`` would turn to
+    exponent notation ("2.331e+04", "7.398e-06"); then fixed decimals, about a thousandth of its range."""
+    j = bundle.feature_names.index(feature)
+    largest = float(max(abs(bundle.scaler.minimum[j]), abs(bundle.scaler.maximum[j])))
+    span = float(bundle.scaler.span[j])
+    if not (math.isfinite(largest) and math.isfinite(span)) or span <= 0 or (largest < 1e4 and span >= 0.01):
+        return "%.4g"
+    return f"%.{min(12, max(0, 3 - math.floor(math.log10(span))))}f"
 
 
 def format_feature(bundle: ModelBundle, feature: str, value: float) -> str:

@@ -260,3 +260,23 @@ def test_with_participants_held_out_the_calibration_is_on_trainees_it_never_saw(
     at = reviewing(unseen.csv(unseen.training_six()), None)
     assert "participants it trained on" not in _accuracy_caption(at)
     assert "calibrated on trainees it never saw" in " ".join(texts(at))
+
+
+# -- other scales: "%.4g" showed 21,500 µm as "2.15e+04" in the Tuning and what-if inputs ---------------------------
+
+
+def _shown(widget) -> str:
+    """A number input's value as it shows it (its printf format)."""
+    return widget.proto.format % widget.value
+
+
+@pytest.mark.parametrize("page", ["pages/tuning.py", "pages/stroke.py"])
+def test_number_inputs_of_large_and_tiny_metrics_show_plain_numbers(page):
+    at = reviewing(unseen.csv(unseen.training_scales()), unseen.csv(unseen.session_for(unseen.SCALES, seed=16)), page)
+    inputs = [w for w in at.main.number_input if "tip_travel" in str(w.key) or "tremor" in str(w.key)]
+    assert len(inputs) >= 2, [w.key for w in at.main.number_input]
+    for widget in inputs:
+        shown = _shown(widget)
+        assert "e" not in shown.lower(), (widget.key, shown)
+        assert widget.value == 0 or float(shown) != 0, (widget.key, shown)  # a tiny value keeps its digits
+        assert abs(float(shown) - widget.value) <= 0.01 * abs(widget.value) + 1e-12, (widget.key, shown)

@@ -49,6 +49,13 @@ EIGHT = (
     Metric("suction_contact_fraction", 0.7, 0.4, 0.12),
 )
 
+# Other scales: micrometres in the tens of thousands, metres in the ten-thousandths.
+SCALES = (
+    Metric("tip_travel_um", 15000.0, 32000.0, 5000.0),
+    Metric("tremor_amplitude_m", 0.00004, 0.00011, 0.00002),
+    Metric("idle_time_s", 0.3, 1.4, 0.35),
+)
+
 
 def strokes(
     metrics: tuple[Metric, ...],
@@ -83,7 +90,7 @@ def strokes(
                         continue
                     centre = m.novice if novice_like else m.expert
                     value = max(m.lower, rng.normal(centre, m.spread))
-                    row[m.name] = int(round(value)) if m.integer else round(value, 3)
+                    row[m.name] = int(round(value)) if m.integer else float(f"{value:.4g}")
                 rows.append(row)
     return pd.DataFrame(rows)
 
@@ -113,6 +120,10 @@ def training_three(seed: int = 1) -> pd.DataFrame:
 
 def training_eight(seed: int = 2) -> pd.DataFrame:
     return strokes(EIGHT, cohort(), seed=seed)
+
+
+def training_scales(seed: int = 4) -> pd.DataFrame:
+    return strokes(SCALES, cohort(), seed=seed)
 
 
 def training_imbalanced(seed: int = 3) -> pd.DataFrame:
@@ -153,6 +164,8 @@ TABLES = {
     "train_three.csv": lambda: csv(training_three()),
     "train_eight.csv": lambda: csv(training_eight()),
     "train_imbalanced.csv": lambda: csv(training_imbalanced()),
+    "train_scales.csv": lambda: csv(training_scales()),
+    "session_scales.csv": lambda: csv(session_for(SCALES, seed=16)),
     "session_six.csv": lambda: csv(session_for(SIX)),
     "session_three.csv": lambda: csv(session_for(THREE, seed=14)),
     "session_eight.csv": lambda: csv(session_for(EIGHT, seed=15)),
