@@ -10,22 +10,14 @@ from ui.config import baseline_choices, method_name, plain_method
 from ui.context import ReviewContext
 from ui.frame import page_context
 from ui.nav import go_to
-from ui.session import example_advice
-from ui.widgets import inline_text, markdown_safe, plain_caption
+from ui.session import advice_example, calibrated_on, metric_words
+from ui.widgets import inline_text, plain_caption
 
 ctx = page_context()
 st.title("Feedback for simulator strokes")
-example = example_advice(ctx) if isinstance(ctx, ReviewContext) else None
-# This session's own advice when there is one (its numbers then agree with every other page); else an illustration.
-if example and markdown_safe(example[0]) and markdown_safe(example[1]):  # user strings: Markdown must not change them
-    stroke, sentence = example
-    whose = inline_text(f"NNFB's advice for stroke {stroke} of this session.")
-    such_as = f"*“{inline_text(sentence)}”* ({whose})"
-else:
-    such_as = "*“Increase drill force from 0.22 N to 0.48 N (experts: 0.25–0.86 N).”*"
 st.markdown(
-    "This dashboard turns a trainee's drilling strokes into **one clear instruction per novice stroke**, such as "
-    f"{such_as} A model learns what expert strokes "
+    "This dashboard turns a trainee's strokes into **one clear instruction per novice stroke**, such as "
+    f"{advice_example(ctx)} A model learns what expert strokes "
     "look like from labelled strokes; for every stroke it rates as novice, it suggests one change to a value "
     "experts use, and says whether that change is enough to make the stroke expert-like (based on the NNFB method "
     "of Ma et al., IJCAI 2017)."
@@ -79,8 +71,7 @@ if st.button("Open the session", type="primary", key="overview.open_session", di
 st.subheader("How to read the advice")
 st.markdown(
     f"""
-- **Confidence** (0–1): how sure the network is that a stroke is expert-like. It is calibrated on trainees it
-  never saw in training, so a confidence of 0.7 means that about 7 in 10 such strokes are expert strokes. Below
+- **Confidence** (0–1): how sure the network is that a stroke is expert-like. {calibrated_on(ctx)} Below
   {NOVICE_THRESHOLD:g} a stroke counts as novice and gets a suggestion.
 - **The suggestion** changes one metric (at most *C*) to a value experts use. It stays in the **experts' range** —
   where 90 % of the expert strokes in the training data are (their 5th–95th percentile) — unless you set other
@@ -105,8 +96,8 @@ methods = "\n".join(
 )
 st.markdown(
     f"""
-- **Stroke**: one continuous drilling motion, one row of the table; its **metrics** (stroke length, drill speed,
-  acceleration, duration, straightness, drill force in the sample data) are the numbers the simulator measures.
+- **Stroke**: one continuous motion, one row of the table; its **metrics** (here {metric_words(ctx)}) are the
+  numbers the simulator measures.
 - **Expert-like / novice**: how the model rates a stroke — expert-like from a confidence of {NOVICE_THRESHOLD:g}
   on, novice below it.
 - **Confidence**: the model's confidence that a stroke is expert-like, from 0 to 1 (the *confidence after* a
