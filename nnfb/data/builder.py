@@ -61,6 +61,9 @@ class _TableBuilder:
         self.columns = canonical
         self.feature_names: list[str] = []
         self.warnings: list[str] = []
+        # Without a model's or a schema's list, every other column is a candidate feature; one that holds no number
+        # at all (ids such as 'trial_id', free-text notes) is then not a feature but ignored (see `finish`).
+        self.features_given = features is not None or schema is not None
         self.plan_error: InputError | None = None
         try:
             self.feature_names = self._choose_features(features, schema)
@@ -207,6 +210,8 @@ class _TableBuilder:
             raise InputError(f"{where} has a header but no strokes; add at least one data row.")
         if self.plan_error is not None:
             raise self.plan_error
+        if not self.features_given:
+            self._drop_text_columns()
         for j, feature in zip(self.feature_at, self.feature_names, strict=True):
             self.problems[j].check(feature, where)
         labels = None
@@ -243,6 +248,38 @@ class _TableBuilder:
         if labels is not None:
             warnings.extend(_contradiction_warnings(numbers[:, :m], labels, lines))
         return StrokeTable(frame, tuple(self.feature_names), labels, self.name, content_hash, tuple(warnings), schema)
+
+    def _drop_text_columns(self) -> None:
+        """Candidate features without a single number (every cell text or empty, some text) are not features: an
+        id such as 'trial_id' or a notes column. They are ignored with one warning; a column mixing numbers and
+        text stays a feature, and its text is refused as a typo would be."""
+        text_columns = [
+            k
+            for k, j in enumerate(self.feature_at)
+            if self.problems[j].text.count
+            and not self.problems[j].boolean
+            and self.problems[j].text.count + self.problems[j].missing.count >= self.n_rows
+        ]
+        if not text_columns:
+            return
+        names = [self.feature_names[k] for k in text_columns]
+        keep = [k for k in range(len(self.feature_names)) if k not in text_columns]
+        if not keep:
+            raise InputError(
+                f"{self.where} has no numeric feature columns: {names} hold text, not numbers; add numeric columns "
+                "such as stroke_length or drill_force."
+            )
+        more = f" and {len(names) - 10:,} more" if len(names) > 10 else ""
+        self.warnings.append(
+            f"Ignored column(s) {names[:10]}{more}: they hold text, not numbers, so they are not features."
+        )
+        numbers = self._numbers.array()
+        # The time column (if any) stays after the features.
+        columns = keep + list(range(len(self.feature_names), numbers.shape[1]))
+        self._numbers = _Rows(numbers.dtype, len(columns))
+        self._numbers.extend(numbers[:, columns])
+        self.feature_names = [self.feature_names[k] for k in keep]
+        self.feature_at = [self.feature_at[k] for k in keep]
 
 
 class _Rows:
