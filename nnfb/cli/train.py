@@ -68,10 +68,17 @@ def run(args: argparse.Namespace) -> int:
     validation = t.get("validation") or {}
     if validation.get("accuracy") is not None:
         # Participants the network never saw: the accuracy an educator can expect on a new trainee.
-        who = ", ".join(terminal_text(str(p)) for p in validation.get("participants", []))
+        held = [terminal_text(str(p)) for p in validation.get("participants", [])]
+        # Too few participants of a class to hold whole ones out: the split was of strokes, which says less.
+        whose = (
+            f"of participants not trained on ({', '.join(held)})"
+            if held
+            else "held out at random (a class has fewer than 3 participants, too few to hold one out whole; expect "
+            "lower accuracy on a new trainee)"
+        )
         write_stdout(
-            f"Held-out accuracy {validation['accuracy']:.2f} on {validation['n_strokes']} strokes of participants "
-            f"not trained on ({who}); confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})\n"
+            f"Held-out accuracy {validation['accuracy']:.2f} on {validation['n_strokes']} strokes {whose}; "
+            f"confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})\n"
         )
     return 0
 
