@@ -105,6 +105,7 @@ class Constraints:
     relations: Relations | None = None
     frozen_derived: np.ndarray | None = None
     expert_quantiles: np.ndarray | None = None
+    whole: np.ndarray | None = None  # (m,) whole-number metrics (counts, zoom steps): advice keeps them whole
 
     @property
     def dependants(self) -> np.ndarray:
@@ -137,6 +138,7 @@ def resolve_constraints(
     *,
     advice_range: str | None = None,
     valid_from_data: np.ndarray | None = None,
+    whole: np.ndarray | None = None,
 ) -> Constraints:
     """Turn the schema and the user's settings into scaled constraints, checking every name and range.
 
@@ -164,7 +166,8 @@ def resolve_constraints(
     relations = Relations.from_schema(schema)
     derived = relations.derived_mask(len(names))
     frozen = np.array([(not s.mutable) or s.name in settings.frozen for s in schema.features])
-    mutable = ~frozen & ~scaler.constant & (ranges.lower < ranges.upper) & ~derived
+    # A range of one value (every expert records the same setting) is still advice: set it to that value.
+    mutable = ~frozen & ~scaler.constant & ~derived
     quantiles = None
     if expert_table is not None:
         quantiles = scaler.transform(np.asarray(expert_table, dtype=np.float64))
@@ -179,6 +182,7 @@ def resolve_constraints(
         relations if relations else None,
         derived & frozen,
         quantiles,
+        None if whole is None else np.asarray(whole, dtype=bool),
     )
 
 
