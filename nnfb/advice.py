@@ -101,6 +101,7 @@ def select(
     frozen_derived: np.ndarray | None = None,
     extra_values: np.ndarray | None = None,
     min_change: float = 1e-9,
+    whole: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
 ) -> Choice:
     """The advice for strokes ``x0`` (n, m, scaled) within per-stroke bounds ``lower``/``upper`` (n, m).
 
@@ -109,6 +110,8 @@ def select(
     (m, m) says which derived column each column moves; ``frozen_derived`` (m,) marks derived metrics that must
     not move (a change that would move one is not allowed). Any other metric never changes. ``extra_values``
     (E, n, m) are more values to try for each metric (e.g. the points of NNFB's path), checked like the grid's.
+    ``whole`` = (mask (m,), minimum (m,), span (m,)) of the scaler: the metrics it marks (counts, zoom steps) are
+    only ever set to whole numbers in original units, inside their bounds.
     """
     n, m = x0.shape
     changeable = np.asarray(changeable, dtype=bool)
@@ -122,6 +125,8 @@ def select(
 
     def evaluate(cands: np.ndarray, cols: list[int]) -> _Scored:
         """Score a block whose candidates differ from x0 only in ``cols`` (plus the derived ones they move)."""
+        if whole is not None:
+            cands = _whole_numbers(cands, cols, x0, lower, upper, whole, min_change)
         moved = sorted(set(cols) | {int(d) for c in cols for d in np.flatnonzero(dependants[c])})
         if derived.any():
             cands = apply(x0, cands)
@@ -170,6 +175,34 @@ def select(
         frontier = evaluate(extended, every)
         blocks.append(frontier)
     return _decide(_join(blocks), base_margin, settings, x0)
+
+
+def _whole_numbers(
+    cands: np.ndarray,
+    cols: list[int],
+    x0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    whole: tuple[np.ndarray, np.ndarray, np.ndarray],
+    min_change: float,
+) -> np.ndarray:
+    """``cands`` with every changed value of a whole-number metric among ``cols`` rounded to a whole number in
+    original units, within the stroke's bounds (the nearest whole number inside them; none inside: the rounded
+    value, which the bounds check then refuses)."""
+    mask, minimum, span = whole
+    columns = [j for j in cols if mask[j]]
+    if not columns:
+        return cands
+    cands = cands.copy()
+    for j in columns:
+        values = cands[:, :, j]
+        changed = np.abs(values - x0[None, :, j]) > min_change
+        lo = np.ceil(minimum[j] + lower[:, j] * span[j] - 1e-9)
+        hi = np.floor(minimum[j] + upper[:, j] * span[j] + 1e-9)
+        rounded = np.round(minimum[j] + values * span[j])
+        snapped = np.where((lo <= hi)[None], np.clip(rounded, lo[None], hi[None]), rounded)
+        cands[:, :, j] = np.where(changed, (snapped - minimum[j]) / span[j], values)
+    return cands
 
 
 def _refined(coarse: _Scored, grid: np.ndarray, j: int, points: int, x0: np.ndarray) -> np.ndarray:

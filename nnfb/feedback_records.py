@@ -63,7 +63,7 @@ class RecordWriter:
             spreads = dict(zip(self.names, bundle.scaler.span.tolist(), strict=True))
             self.experts = {}
             self.custom = True
-        self.wording = Wording(self.specs, spreads)
+        self.wording = Wording(self.specs, spreads, bundle.integer_features)
         self.derived = constraints.derived
         self.frozen = ~constraints.mutable & ~self.derived
         self.units = [self.specs[name].unit for name in self.names]

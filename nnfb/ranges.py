@@ -45,12 +45,19 @@ def check_expert_quantile(q: Any) -> float:
     return value
 
 
-def expert_quantile_table(X_expert: np.ndarray) -> np.ndarray:
-    """Quantiles of the expert strokes at :data:`QUANTILE_LEVELS`, shape (101, m), original units."""
+def expert_quantile_table(X_expert: np.ndarray, whole: np.ndarray | None = None) -> np.ndarray:
+    """Quantiles of the expert strokes at :data:`QUANTILE_LEVELS`, shape (101, m), original units.
+
+    Columns ``whole`` marks (whole-number metrics: counts, zoom steps) take the nearest recorded value instead of
+    interpolating, so that their experts' range and median are values experts use ("0–4", not "0.66–4")."""
     X_expert = np.asarray(X_expert, dtype=np.float64)
     if X_expert.ndim != 2 or len(X_expert) == 0:
         raise InputError("The expert range needs at least one expert stroke.")
-    return np.quantile(X_expert, QUANTILE_LEVELS, axis=0)
+    table = np.quantile(X_expert, QUANTILE_LEVELS, axis=0)
+    if whole is not None and np.any(whole):
+        columns = np.flatnonzero(whole)
+        table[:, columns] = np.quantile(X_expert[:, columns], QUANTILE_LEVELS, axis=0, method="inverted_cdf")
+    return table
 
 
 def quantile_from_table(table: np.ndarray, q: float) -> np.ndarray:

@@ -11,7 +11,7 @@ was kept in by default. Sentences are plain text: callers render them as text, n
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 from nnfb.schema import FeatureSpec
@@ -28,12 +28,14 @@ class Rounding:
     unit: str = ""
 
     @classmethod
-    def for_spread(cls, spread: float, unit: str = "") -> Rounding:
+    def for_spread(cls, spread: float, unit: str = "", whole: bool = False) -> Rounding:
         """The largest power-of-ten step that divides ``spread`` (the experts' range width) into at least 10
-        (1/10 to 1/100 of it: 100–630 mm/s² in tens, 0.21–0.72 s in hundredths), at most 6 decimals."""
+        (1/10 to 1/100 of it: 100–630 mm/s² in tens, 0.21–0.72 s in hundredths), at most 6 decimals; a
+        ``whole``-number metric (a count, a zoom step) never shows decimals."""
         if not math.isfinite(spread) or spread <= 0:
-            return cls(2, unit)
-        return cls(int(min(6, 2 - math.ceil(math.log10(spread)))), unit)
+            return cls(0 if whole else 2, unit)
+        decimals = int(min(6, 2 - math.ceil(math.log10(spread))))
+        return cls(min(decimals, 0) if whole else decimals, unit)
 
     def number(self, value: float) -> str:
         if not math.isfinite(value):
@@ -55,8 +57,15 @@ class Rounding:
         )
 
     def span(self, low: float, high: float) -> str:
-        """``0.23–0.53 s``."""
-        text = f"{self.number(low)}–{self.number(high)}"
+        """``0.23–0.53 s``; one value when both ends round alike (every expert uses 3: ``3``); ``−3.3 to 1.5 mm``
+        when an end is negative, where a dash would read as a minus sign."""
+        first, last = self.number(low), self.number(high)
+        if first == last:
+            text = first
+        elif first.startswith("-") or last.startswith("-"):
+            text = f"{first} to {last}"
+        else:
+            text = f"{first}–{last}"
         if not self.unit:
             return text
         return f"{text}{self.unit}" if self.unit in ("%", "°") else f"{text} {self.unit}"
@@ -84,10 +93,15 @@ class Phrase:
 class Wording:
     """Writes feedback sentences for one schema; ``spreads`` = experts' range width per feature (original units)."""
 
-    def __init__(self, specs: Mapping[str, FeatureSpec], spreads: Mapping[str, float]) -> None:
+    def __init__(
+        self, specs: Mapping[str, FeatureSpec], spreads: Mapping[str, float], whole: Collection[str] = ()
+    ) -> None:
+        """``whole`` names the whole-number metrics (counts, zoom steps), written without decimals."""
         self.specs = dict(specs)
+        whole = set(whole)
         self.rounding = {
-            name: Rounding.for_spread(spreads.get(name, math.nan), spec.unit) for name, spec in self.specs.items()
+            name: Rounding.for_spread(spreads.get(name, math.nan), spec.unit, name in whole)
+            for name, spec in self.specs.items()
         }
         self._labels: dict[str, str] = {}
         self._spans: dict[tuple[str, float, float], str] = {}

@@ -107,7 +107,7 @@ TRAINING_KEYS = (
     "valid_from_data",
 )
 NETWORK_TRAINING_KEYS = ("validation", "calibration")
-OPTIONAL_TRAINING_KEYS = ("conversion",)
+OPTIONAL_TRAINING_KEYS = ("conversion", "integer_features")
 CALIBRATION_SOURCES = ("validation", "none")
 
 
@@ -280,6 +280,8 @@ def _check_training(raw: Any, m: int, has_network: bool, check: Checker) -> dict
             check.fail("training.subset.rows", f"n_strokes ({n})", subset["rows"])
     check.number(t["seconds"], "training.seconds", 0.0, 1e8)
     check.text(t["model_id"], "training.model_id", 12, re.compile(r"[0-9a-f]{12}"))
+    if "integer_features" in t:
+        check.texts(t["integer_features"], "training.integer_features", m)
     flags = check.array(t["valid_from_data"], "training.valid_from_data", m)
     for j, pair in enumerate(flags):
         if not (isinstance(pair, list) and len(pair) == 2 and all(isinstance(b, bool) for b in pair)):

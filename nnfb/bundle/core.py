@@ -131,6 +131,12 @@ class ModelBundle:
         """The network's held-out validation summary (accuracy on participants it never saw), if recorded."""
         return self.training.get("validation")
 
+    @property
+    def integer_features(self) -> frozenset[str]:
+        """Features every training stroke records as a whole number (a count, a zoom step): advice sets them to
+        whole numbers and sentences write them without decimals. Bundles saved before this was recorded have none."""
+        return frozenset(self.training.get("integer_features", ())) & set(self.feature_names)
+
     def constraints(self, settings: FeedbackSettings, *, advice_range: str | None = None) -> Constraints:
         recorded = self.training.get("valid_from_data")
         valid_from_data = None if recorded is None else np.asarray(recorded, dtype=bool)
@@ -141,6 +147,7 @@ class ModelBundle:
             self.expert_quantiles,
             advice_range=advice_range,
             valid_from_data=valid_from_data,
+            whole=np.isin(self.feature_names, sorted(self.integer_features)),
         )
 
     def expert_probability(self, X_original: np.ndarray, kind: str = "nn") -> np.ndarray:

@@ -124,6 +124,9 @@ def train_bundle(
         "model_id": hashlib.sha256(identity.encode()).hexdigest()[:12],
         "valid_from_data": valid_from_data,
     }
+    integers = integer_features(table)
+    if integers:  # written only when there are some, so that other bundles' metadata stays as it was
+        training["integer_features"] = integers
     if "nn" in models:
         training.update(network_records(models["nn"]))
     return ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
@@ -140,11 +143,21 @@ def table_record(table: StrokeTable) -> dict[str, Any]:
     }
 
 
+def integer_features(table: StrokeTable) -> list[str]:
+    """The features every stroke of ``table`` records as a whole number, with more than one value (a count such as
+    ``n_corrections``, a zoom step): advice on them must be a whole number too."""
+    X = table.X
+    whole = np.all(X == np.round(X), axis=0) & (X.max(axis=0) > X.min(axis=0))
+    return [name for name, flag in zip(table.feature_names, whole.tolist(), strict=True) if flag]
+
+
 def table_parts(table: StrokeTable) -> dict[str, Any]:
     """The parts of a bundle computed from its training table: the experts' quantile table, the default advice
     policy and the distribution of its sessions (:func:`training_distribution`)."""
     return {
-        "expert_quantiles": expert_quantile_table(table.X[table.labels == EXPERT]),
+        "expert_quantiles": expert_quantile_table(
+            table.X[table.labels == EXPERT], whole=np.isin(table.feature_names, integer_features(table))
+        ),
         "advice": default_advice(),
         "stroke_distribution": training_distribution(table),
     }

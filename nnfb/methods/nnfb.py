@@ -139,6 +139,9 @@ class NNFB(
         # No gradient path here: the line search along every metric covers what the paper's sign update proposes
         # (on the tuning folds its proposals changed no target's quality at C = 1 or 2, and cost half the time).
         consequences = c.with_consequences if c.relations is not None else None
+        whole = None
+        if c.scaler is not None and c.whole is not None and c.whole.any():
+            whole = (c.whole, c.scaler.minimum, c.scaler.span)
         choice = select(
             network,
             problem.X,
@@ -151,6 +154,7 @@ class NNFB(
             consequences=consequences,
             dependants=c.dependants,
             frozen_derived=c.frozen_derived,
+            whole=whole,
         )
         one_more = np.full_like(problem.X, np.nan)
         stuck = np.flatnonzero(choice.outcome == "not_reached")
@@ -167,6 +171,7 @@ class NNFB(
                 consequences=consequences,
                 dependants=c.dependants,
                 frozen_derived=c.frozen_derived,
+                whole=whole,
             )
             reached = extra.outcome == "reached"
             one_more[stuck[reached]] = extra.target[reached]

@@ -102,6 +102,7 @@ def build_report(
         training,
         debrief,
         chosen,
+        tuple(sorted(bundle.integer_features)),
     )
 
 

@@ -302,6 +302,7 @@ class Report:
     reference: StrokeTable | None = field(default=None, repr=False)
     debrief: Debrief | None = None
     decisions: tuple[StrokeDecision, ...] = ()
+    whole_features: tuple[str, ...] = ()  # whole-number metrics (counts, zoom steps): written without decimals
 
     @property
     def records(self) -> list[dict[str, Any]]:

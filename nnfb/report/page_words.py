@@ -65,7 +65,7 @@ def wording_for(report: Report) -> Wording:
         for j, name in enumerate(report.feature_names):
             if not spreads.get(name, 0) > 0:
                 spreads[name] = float(report.values[:, j].max() - report.values[:, j].min()) or 1.0
-    return Wording(specs, spreads)
+    return Wording(specs, spreads, report.whole_features)
 
 
 def as_text(value: Any) -> str:

@@ -3,10 +3,13 @@ spellings, integer metrics, extra text columns, few participants, a metric every
 
 from __future__ import annotations
 
+import re
+
 import numpy as np
 import pytest
 
-from nnfb import load_strokes
+from nnfb import FeedbackSettings, generate_feedback, load_strokes
+from nnfb.bundle import train_bundle
 from nnfb.errors import InputError
 from tests.nnfb import unseen_tables
 
@@ -43,3 +46,92 @@ def test_a_table_of_text_columns_only_says_it_has_no_numbers(folder):
     path.write_text("participant,notes,comment\nP1,steady,ok\nP2,fast,\n", encoding="utf-8")
     with pytest.raises(InputError, match=r"no numeric feature columns.*'notes', 'comment'"):
         load_strokes(path)
+
+
+@pytest.fixture(scope="module")
+def wide_bundle():
+    table = validate(unseen_tables.wide())
+    return table, train_bundle(table, kinds=("nn",), random_state=0)
+
+
+@pytest.fixture(scope="module")
+def constant_bundle():
+    table = validate(unseen_tables.constant_expert())
+    return table, train_bundle(table, kinds=("nn", "forest"), random_state=0)
+
+
+def validate(unseen: unseen_tables.UnseenTable):
+    from nnfb.data import validate_frame
+    from nnfb.schema import Schema
+
+    schema = Schema.from_dict(unseen.schema) if unseen.schema else None
+    frame = unseen.frame.drop(columns=[c for c in ("trial_id", "notes") if c in unseen.frame])
+    return validate_frame(frame.astype(str), name=f"{unseen.name}.csv", schema=schema, require_labels=True)
+
+
+def novice_session(table):
+    return table.subset(np.flatnonzero(table.labels == 0)[:150])
+
+
+WORDS = re.compile(r"(?:from|to) (-?\d+(?:\.\d+)?)")
+
+
+def test_a_whole_number_metric_is_advised_and_written_in_whole_numbers(wide_bundle):
+    """``n_corrections`` (a count) is recorded in whole numbers: its advice targets are whole numbers inside the
+    experts' range, and every sentence writes it without decimals ('decrease n corrections from 10 to 1', never
+    'to 1.1' or 'from 10.0'); the frozen ``magnification`` too."""
+    table, bundle = wide_bundle
+    assert {"n_corrections", "magnification"} <= bundle.integer_features
+    assert "smoothness" not in bundle.integer_features
+    run = generate_feedback(bundle, novice_session(table), methods="nnfb", settings=FeedbackSettings.create(2))
+    seen = 0
+    for result in run.results:
+        record = result.to_dict()
+        for change in (*record["changes"], *(c for a in record["alternatives"] for c in a["changes"])):
+            if change["feature"] == "n_corrections":
+                seen += 1
+                assert float(change["to"]) == round(float(change["to"])), change
+        for text in _sentences(result):
+            for fragment in re.findall(r"n corrections (?:from \S+ )?to [^ ;)]+", text):
+                assert not re.search(r"\d\.\d", fragment), text
+            for fragment in re.findall(r"magnification \(([^;]+); experts' median ([^)]+)\)", text):
+                assert not any("." in part for part in fragment), text
+    assert seen, "no advice on n_corrections: the test data no longer exercises whole numbers"
+
+
+def _sentences(result):
+    record = result.to_dict()
+    return [record["message"], *(a["message"] for a in record["alternatives"])]
+
+
+def test_a_metric_every_expert_records_alike_is_advice_not_frozen(constant_bundle):
+    """Every expert sets ``clamp_setting`` to 3 (novices vary): the advice range is that one value, and setting it
+    is the advice for many strokes. It was treated as frozen — the sentence then said 'What holds it back most is
+    clamp setting (1.00; experts' median 3.00), which the suggestions may not change' though nobody froze it."""
+    table, bundle = constant_bundle
+    session = novice_session(table)
+    run = generate_feedback(bundle, session, methods="all", settings=FeedbackSettings.create(1))
+    records = [r.to_dict() for r in run.results]
+    clamp = [r for r in records if any(c["feature"] == "clamp_setting" for c in r["changes"])]
+    assert {r["method"] for r in clamp} >= {"nnfb"}
+    for record in clamp:
+        (change,) = [c for c in record["changes"] if c["feature"] == "clamp_setting"]
+        assert change["to"] == 3, (record["method"], change)
+    nnfb = [r["message"] for r in clamp if r["method"] == "nnfb"]
+    assert any(m.startswith(("Increase clamp setting from 1 to 3", "Decrease clamp setting from 5 to 3")) for m in nnfb)
+    assert all("(experts: 3)" in m for m in nnfb)
+    assert not any("clamp setting" in r["message"] and "may not change" in r["message"] for r in records)
+    # Frozen by the educator, it is named as such again.
+    frozen = generate_feedback(
+        bundle, session, methods="nnfb", settings=FeedbackSettings.create(1, frozen=["clamp_setting"])
+    )
+    assert not any(c["feature"] == "clamp_setting" for r in frozen.results for c in r.to_dict()["changes"])
+
+
+def test_ranges_with_negative_ends_do_not_read_as_a_minus_dash():
+    from nnfb.wording import Rounding
+
+    assert Rounding(1, "mm").span(-3.3, 1.5) == "-3.3 to 1.5 mm"
+    assert Rounding(1, "mm").span(-4.0, -1.2) == "-4.0 to -1.2 mm"
+    assert Rounding(2, "N").span(0.21, 0.6) == "0.21–0.60 N"
+    assert Rounding(0, "").span(3, 3) == "3"
