@@ -56,6 +56,8 @@ _UNIT_WORDS = {
     "kn": "kN",
     "g": "g",
     "kg": "kg",
+    "pa": "Pa",
+    "kpa": "kPa",
     "deg": "°",
     "rad": "rad",
     "hz": "Hz",
@@ -109,6 +111,12 @@ class FeatureSpec:
         label, unit = unit_from_name(self.name)
         if unit and unit == self.unit:
             return label
+        # A suffix that spells the schema's unit in another case or without its signs (``grip_kpa`` with unit
+        # "kPa", ``accuracy_percent`` with "%" is above) is the unit too: "grip (kPa)", not "grip kpa (kPa)".
+        words = [w for w in re.split(r"[_\s]+", self.name.strip()) if w]
+        spelled = re.sub(r"[^0-9a-zµ]", "", self.unit.lower())
+        if len(words) > 1 and spelled and words[-1].lower() == spelled:
+            return " ".join(words[:-1])
         return self.name.replace("_", " ").strip() or self.name
 
     @property

@@ -135,3 +135,22 @@ def test_ranges_with_negative_ends_do_not_read_as_a_minus_dash():
     assert Rounding(1, "mm").span(-4.0, -1.2) == "-4.0 to -1.2 mm"
     assert Rounding(2, "N").span(0.21, 0.6) == "0.21–0.60 N"
     assert Rounding(0, "").span(3, 3) == "3"
+
+
+@pytest.mark.parametrize(
+    ("name", "unit", "label"),
+    [
+        ("grip_kpa", "kPa", "grip"),  # was "grip kpa": 'Increase grip kpa from 35 kPa to 67 kPa'
+        ("grip_KPA", "kPa", "grip"),
+        ("tremor_um", "µm", "tremor"),
+        ("reaction_ms", "ms", "reaction"),
+        ("magnification", "×", "magnification"),
+        ("kpa", "kPa", "kpa"),  # a name is never all unit
+    ],
+)
+def test_a_unit_suffix_is_not_repeated_in_the_label(name, unit, label):
+    from nnfb.schema import FeatureSpec, Schema
+
+    assert FeatureSpec(name, unit=unit).label == label
+    if name == "grip_kpa":  # without a schema, the suffix is read as the unit
+        assert Schema.infer([name]).features[0].title == "grip (kPa)"
