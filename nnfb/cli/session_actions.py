@@ -66,6 +66,10 @@ def import_files(args: argparse.Namespace) -> int:
         )
     for path in args.files:
         result = store.import_file(path, schema=args.schema, trainee=args.trainee, date=args.date, actor=actor)
+        from nnfb.cli import warn
+
+        for message in result.warnings:  # e.g. columns that are not features, as every other command says
+            warn(message)
         say(result.message)
     for path in args.log:
         from pathlib import Path

@@ -74,6 +74,7 @@ def run(args: argparse.Namespace) -> int:
     bundle = load_bundle(args) if args.model else None
     check_inputs(args)
     bundle = bundle or get_bundle(args, model_kinds_for(methods))
+    said = set(bundle.warnings)  # a warning is said once: the header's "ignored columns" may repeat the model's
     for message in bundle.warnings:
         warn(message)
     options = {
@@ -94,7 +95,10 @@ def run(args: argparse.Namespace) -> int:
     try:
         for answer in stream.run(read_lines(sys.stdin.buffer)):
             for message in answer.warnings:
-                warn(message)
+                if message not in said:
+                    warn(message)
+                if answer.is_notice:
+                    said.add(message)
             if answer.is_notice:
                 continue
             # Latency runs to this moment, just before the write (serialising adds some microseconds).

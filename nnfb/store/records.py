@@ -74,6 +74,7 @@ class ImportResult:
     content_sha256: str
     sessions: tuple[StoredSession, ...]
     created_ids: tuple[int, ...] = ()
+    warnings: tuple[str, ...] = ()  # the loader's (ignored columns, values outside the valid range)
 
     @property
     def created(self) -> bool:

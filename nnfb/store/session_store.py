@@ -4,6 +4,7 @@ models, decisions, accounts and the audit come from the parts it is built of (``
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -101,9 +102,10 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
         same bytes may hold sessions the educator has since deleted, or other features under another schema.
         """
         table = load_strokes(raw, name=name, schema=schema)
-        return self.import_table(
+        result = self.import_table(
             table, name, content_sha256=hashlib.sha256(raw).hexdigest(), trainee=trainee, date=date, actor=actor
         )
+        return dataclasses.replace(result, warnings=table.warnings)
 
     def import_table(
         self,

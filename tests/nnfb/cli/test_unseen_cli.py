@@ -34,3 +34,41 @@ def test_train_on_enough_participants_names_them(files, tmp_path, capsys):
     assert code == 0, err
     line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
     assert "participants not trained on (E" in line and "at random" not in line
+
+
+@pytest.fixture(scope="module")
+def wide_model(files, tmp_path_factory):
+    from nnfb.cli import main
+
+    out = tmp_path_factory.mktemp("wide_model") / "model"
+    assert main(["train", "--data", str(files["wide"][0]), "--out", str(out)]) == 0
+    return out
+
+
+def test_stream_says_a_warning_once(files, wide_model, capsys, monkeypatch):
+    """The model's training table and the streamed session both have 'trial_id' and 'notes' columns: the
+    'Ignored column(s)' warning was printed twice, identically, before the first answer."""
+    import io
+    import sys
+
+    _, session = files["wide"]
+    lines = session.read_text(encoding="utf-8").splitlines(keepends=True)[:6]
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO("".join(lines).encode())))
+    code, out, err = run_cli(capsys, "stream", "--model", wide_model)
+    assert code == 0, err
+    assert err.count("Ignored column(s) ['trial_id', 'notes']") == 1, err
+    assert len([json.loads(line) for line in out.splitlines()]) == 5
+
+
+def test_sessions_import_takes_a_session_with_text_columns(files, tmp_path, capsys):
+    """No model is involved in an import, so every column but the ids is a candidate feature: 'trial_id' and
+    'notes' were refused as 'text where a number is expected'."""
+    _, session = files["wide"]
+    db = tmp_path / "library.db"
+    code, out, err = run_cli(capsys, "sessions", "--db", db, "import", session)
+    assert code == 0, err
+    assert "Stored" in out and "trial_id" in err
+    code, out, err = run_cli(capsys, "sessions", "--db", db, "export", "1", "--out", tmp_path / "back.csv")
+    assert code == 0, err
+    header = (tmp_path / "back.csv").read_text(encoding="utf-8").splitlines()[0]
+    assert "n_corrections" in header and "notes" not in header
