@@ -13,7 +13,7 @@ change that would move it.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -168,6 +168,23 @@ def resolve_constraints(
     frozen = np.array([(not s.mutable) or s.name in settings.frozen for s in schema.features])
     # A range of one value (every expert records the same setting) is still advice: set it to that value.
     mutable = ~frozen & ~scaler.constant & ~derived
+    notes = list(ranges.warnings)
+    for j, spec in enumerate(schema.features):
+        if spec.name not in settings.bounds_dict:
+            continue
+        if not spec.mutable or spec.name in settings.frozen:
+            why = 'the schema marks it not changeable ("mutable": false)' if not spec.mutable else "it is frozen"
+            notes.append(
+                f"The allowed range given for {quote(spec.name)} has no effect: {why}, so no suggestion changes it."
+            )
+        elif whole is not None and whole[j] and np.ceil(ranges.lower[j] - 1e-9) > np.floor(ranges.upper[j] + 1e-9):
+            notes.append(
+                f"{quote(spec.name)} is a whole number in every training stroke and its allowed range "
+                f"[{ranges.lower[j]:g}, {ranges.upper[j]:g}] holds none, so no suggestion changes it; widen it to "
+                "include a whole number."
+            )
+    if len(notes) > len(ranges.warnings):
+        ranges = replace(ranges, warnings=tuple(notes))
     quantiles = None
     if expert_table is not None:
         quantiles = scaler.transform(np.asarray(expert_table, dtype=np.float64))

@@ -154,3 +154,23 @@ def test_a_unit_suffix_is_not_repeated_in_the_label(name, unit, label):
     assert FeatureSpec(name, unit=unit).label == label
     if name == "grip_kpa":  # without a schema, the suffix is read as the unit
         assert Schema.infer([name]).features[0].title == "grip (kPa)"
+
+
+@pytest.mark.parametrize(
+    ("bounds", "frozen", "feature", "says"),
+    [
+        ({"magnification": (6.0, 16.0)}, (), "magnification", 'not changeable ("mutable": false)'),
+        ({"smoothness": (0.7, 0.9)}, ("smoothness",), "smoothness", "it is frozen"),
+        ({"n_corrections": (2.2, 2.8)}, (), "n_corrections", "holds none"),
+    ],
+)
+def test_a_bound_that_cannot_apply_says_so(wide_bundle, bounds, frozen, feature, says):
+    """A bound was silently accepted where no suggestion may use it: on a metric the schema marks not changeable,
+    on a frozen one, or a whole-number metric's range with no whole number in it."""
+    table, bundle = wide_bundle
+    settings = FeedbackSettings.create(1, bounds=bounds, frozen=frozen)
+    run = generate_feedback(bundle, novice_session(table), methods="nnfb", settings=settings)
+    assert any(feature in w and says in w and "no suggestion changes it" in w for w in run.warnings), run.warnings
+    assert not any(c["feature"] == feature for r in run.results for c in r.to_dict()["changes"])
+    plain = generate_feedback(bundle, novice_session(table), methods="nnfb", settings=FeedbackSettings.create(1))
+    assert not any("no suggestion changes it" in w for w in plain.warnings)
