@@ -42,6 +42,10 @@ class Rounding:
             return str(value)
         if self.decimals >= 0:
             text = f"{value:.{self.decimals}f}"
+            # "Decrease force to 0.0 N" would tell a trainee to press nothing: a value that rounds to 0 keeps two
+            # digits, unless it is under a twentieth of a step (float noise around a true 0).
+            if float(text) == 0 and abs(value) >= 0.05 * 10.0**-self.decimals:
+                text = f"{value:.2g}"
         else:
             rounded = round(value, self.decimals)
             # Never round a non-zero value to 0: keep its own leading digits instead.

@@ -174,3 +174,15 @@ def test_a_bound_that_cannot_apply_says_so(wide_bundle, bounds, frozen, feature,
     assert not any(c["feature"] == feature for r in run.results for c in r.to_dict()["changes"])
     plain = generate_feedback(bundle, novice_session(table), methods="nnfb", settings=FeedbackSettings.create(1))
     assert not any("no suggestion changes it" in w for w in plain.warnings)
+
+
+def test_a_small_value_of_a_heavy_tailed_metric_is_not_written_as_zero():
+    """Experts' contact force spans 0.07–1.4 N (lognormal), so values are written to tenths; a target of 0.03 N was
+    written 'decrease contact force to 0.0 N'. Float noise around a true 0 still reads 0."""
+    from nnfb.wording import Rounding
+
+    tenths = Rounding(1, "N")
+    assert tenths.quantity(0.03) == "0.03 N"
+    assert tenths.quantity(-0.04) == "-0.04 N"
+    assert tenths.quantity(1e-12) == "0.0 N" and tenths.quantity(-1e-12) == "0.0 N"
+    assert tenths.quantity(0.26) == "0.3 N"
