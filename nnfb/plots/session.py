@@ -335,7 +335,8 @@ def _add_band(fig: go.Figure, lo: float, hi: float, label: str, half_width: floa
             y=[lo, lo, hi, hi, lo],
             fill="toself",
             mode="lines",
-            line={"width": 0},
+            # A range of one value (every expert records the same setting) has no area: drawn as a thick line.
+            line={"width": 0} if hi > lo else {"width": 5, "color": BAND_COLOR},
             fillcolor=BAND_COLOR,
             name=label,
             legendgroup=group,

@@ -186,3 +186,19 @@ def test_a_small_value_of_a_heavy_tailed_metric_is_not_written_as_zero():
     assert tenths.quantity(-0.04) == "-0.04 N"
     assert tenths.quantity(1e-12) == "0.0 N" and tenths.quantity(-1e-12) == "0.0 N"
     assert tenths.quantity(0.26) == "0.3 N"
+
+
+def test_a_one_value_experts_range_is_visible_in_the_metric_panels(constant_bundle):
+    """Every expert's clamp setting is 3: the shaded band of 3–3 had no area, so the panel showed no range."""
+    from nnfb.plots.session import feature_ranges
+
+    table, bundle = constant_bundle
+    ranges = bundle.constraints(FeedbackSettings.create(1)).ranges
+    fig = feature_ranges(
+        novice_session(table).X, table.X, table.labels, bundle.schema, band=(ranges.lower, ranges.upper)
+    )
+    bands = [t for t in fig.data if t.type == "scatter" and t.fill == "toself"]
+    flat = [t for t in bands if max(t.y) == min(t.y)]
+    assert len(flat) == 1 and flat[0].y[0] == 3
+    assert flat[0].line.width and flat[0].line.width > 0
+    assert all(not t.line.width for t in bands if max(t.y) > min(t.y))
