@@ -1,8 +1,8 @@
 """Models kept on disk between runs: train a bundle once, load it on the next start.
 
 The dashboard trains its models on the sample data at every server start unless they are kept; a bundle trained
-on a table is saved under a folder named after the table's :attr:`~nnfb.data.StrokeTable.fingerprint`, the
-training options and the code that trained it, and loaded from there the next time::
+on a table is saved under a folder named after the table's :attr:`~nnfb.data.StrokeTable.fingerprint`, its
+schema, the training options and the code that trained it, and loaded from there the next time::
 
     folder = model_cache_dir()            # $NNFB_MODEL_CACHE, ~/.cache/nnfb/models, or None ("off")
     bundle = load_or_train(table, folder, limit=10_000, random_state=0, kinds=("nn", "forest"))
@@ -18,6 +18,7 @@ sees half a bundle.
 from __future__ import annotations
 
 import hashlib
+import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
@@ -75,8 +76,14 @@ def training_subset(
 
 
 def bundle_key(table: StrokeTable, limit: int | None, random_state: int, kinds: tuple[str, ...]) -> str:
-    """The folder name of the bundle trained on ``table`` with these options by this code."""
-    identity = f"{table.fingerprint}:{limit}:{random_state}:{','.join(kinds)}:{code_fingerprint()}"
+    """The folder name of the bundle trained on ``table`` (its strokes and its schema: the same strokes with
+    another schema file — other units, a metric marked not changeable — make another model) with these options by
+    this code."""
+    schema = "" if table.schema is None else json.dumps(table.schema.to_dict(), sort_keys=True)
+    identity = (
+        f"{table.fingerprint}:{hashlib.sha256(schema.encode()).hexdigest()}:{limit}:{random_state}:"
+        f"{','.join(kinds)}:{code_fingerprint()}"
+    )
     return hashlib.sha256(identity.encode()).hexdigest()[:20]
 
 

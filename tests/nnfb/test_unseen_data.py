@@ -202,3 +202,23 @@ def test_a_one_value_experts_range_is_visible_in_the_metric_panels(constant_bund
     assert len(flat) == 1 and flat[0].y[0] == 3
     assert flat[0].line.width and flat[0].line.width > 0
     assert all(not t.line.width for t in bands if max(t.y) > min(t.y))
+
+
+def test_a_kept_model_is_not_reused_for_the_same_strokes_under_another_schema(tmp_path):
+    """The same strokes, first without a schema, then with one that marks magnification not changeable: the
+    model kept on disk for the first was loaded for the second (its cache key held the strokes only), so the
+    suggestions still changed magnification and the units were the column names' guesses."""
+    from nnfb import load_or_train
+
+    unseen = unseen_tables.wide(n=400)
+    path = tmp_path / "wide.csv"
+    unseen.frame.to_csv(path, index=False)
+    plain = load_strokes(path, require_labels=True)
+    first = load_or_train(plain, tmp_path / "cache", random_state=0)
+    assert first.schema["magnification"].mutable
+    unseen_tables.write(unseen, tmp_path)  # the same CSV, now with wide.schema.json next to it
+    described = load_strokes(path, require_labels=True)
+    assert described.fingerprint == plain.fingerprint  # the same strokes
+    second = load_or_train(described, tmp_path / "cache", random_state=0)
+    assert not second.schema["magnification"].mutable
+    assert second.schema["magnification"].unit == "×"
