@@ -35,6 +35,7 @@ from nnfb.bundle.kinds import checked_params
 from nnfb.bundle.storage import check_folder, list_plain_files, read_plain_file, where_label
 from nnfb.bundle.strict import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
 from nnfb.bundle.training import (
+    integer_features,
     network_records,
     participant_groups,
     table_parts,
@@ -240,6 +241,9 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
     if "nn" in models:
         new_training.update(network_records(models["nn"]))
     new_training["conversion"] = conversion
+    integers = integer_features(trained_on)
+    if integers:  # as train_bundle records them: the whole-number metrics of the training table
+        new_training["integer_features"] = integers
     notes = meta.get("warnings", [])
     notes = tuple(str(n) for n in notes) if isinstance(notes, list) else ()
     return ModelBundle(

@@ -222,3 +222,18 @@ def test_a_kept_model_is_not_reused_for_the_same_strokes_under_another_schema(tm
     second = load_or_train(described, tmp_path / "cache", random_state=0)
     assert not second.schema["magnification"].mutable
     assert second.schema["magnification"].unit == "×"
+
+
+def test_a_converted_format1_bundle_knows_its_whole_number_metrics(tmp_path):
+    """``convert-model`` recomputes what a bundle derives from its training table: the whole-number metrics too,
+    so advice from a converted bundle is the same as from a freshly trained one."""
+    from nnfb.bundle.format1 import convert, read_format1
+    from tests.nnfb.bad_inputs import write_format1
+
+    table = validate(unseen_tables.wide(n=600))
+    params = {"nn": {"hidden_size": 12, "max_epochs": 6}}
+    bundle = train_bundle(table, kinds=("nn",), params=params, random_state=0)
+    v1 = write_format1(bundle.save(tmp_path / "v2"), tmp_path / "v1")
+    converted = convert(read_format1(v1), table)
+    assert converted.integer_features == bundle.integer_features and "n_corrections" in bundle.integer_features
+    np.testing.assert_array_equal(converted.expert_quantiles, bundle.expert_quantiles)
