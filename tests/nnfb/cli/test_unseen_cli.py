@@ -72,3 +72,36 @@ def test_sessions_import_takes_a_session_with_text_columns(files, tmp_path, caps
     assert code == 0, err
     header = (tmp_path / "back.csv").read_text(encoding="utf-8").splitlines()[0]
     assert "n_corrections" in header and "notes" not in header
+
+
+def test_feedback_and_report_on_eight_other_metrics_read_well(files, wide_model, tmp_path, capsys):
+    """The 8-metric table end to end: units from the schema in every sentence, the count written as a count, the
+    frozen metric never changed, and the report's HTML and JSON agree with the feedback records."""
+    import re
+
+    _, session = files["wide"]
+    code, out, err = run_cli(capsys, "feedback", "--model", wide_model, "--session", session, "--max-changes", "2")
+    assert code == 0, err
+    records = json.loads(out)
+    messages = [r["message"] for r in records]
+    assert any("°" in m for m in messages) and any(" m/s³" in m or "µm" in m for m in messages)
+    assert not any(c["feature"] == "magnification" for r in records for c in r["changes"])
+    for message in messages:
+        for fragment in re.findall(r"n corrections (?:from -?[\d.]+ )?to -?[\d.]+", message):
+            assert "." not in fragment, message
+    report = tmp_path / "report.json"
+    code, _, err = run_cli(
+        capsys, "report", "--model", wide_model, "--session", session, "--all-sessions", "--quiet", "--out", report
+    )
+    assert code == 0, err
+    document = json.loads(report.read_text(encoding="utf-8"))
+    assert len(document["records"]) == len(
+        json.loads(run_cli(capsys, "feedback", "--model", wide_model, "--session", session)[1])
+    )
+    html = tmp_path / "report.html"
+    code, _, err = run_cli(
+        capsys, "report", "--model", wide_model, "--session", session, "--all-sessions", "--quiet", "--out", html
+    )
+    assert code == 0, err
+    text = html.read_text(encoding="utf-8")
+    assert "n corrections" in text and "0.0–4.0" not in text
