@@ -13,7 +13,7 @@ change that would move it.
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -105,6 +105,7 @@ class Constraints:
     relations: Relations | None = None
     frozen_derived: np.ndarray | None = None
     expert_quantiles: np.ndarray | None = None
+    whole: np.ndarray | None = None  # (m,) whole-number metrics (counts, zoom steps): advice keeps them whole
 
     @property
     def dependants(self) -> np.ndarray:
@@ -137,6 +138,7 @@ def resolve_constraints(
     *,
     advice_range: str | None = None,
     valid_from_data: np.ndarray | None = None,
+    whole: np.ndarray | None = None,
 ) -> Constraints:
     """Turn the schema and the user's settings into scaled constraints, checking every name and range.
 
@@ -164,7 +166,25 @@ def resolve_constraints(
     relations = Relations.from_schema(schema)
     derived = relations.derived_mask(len(names))
     frozen = np.array([(not s.mutable) or s.name in settings.frozen for s in schema.features])
-    mutable = ~frozen & ~scaler.constant & (ranges.lower < ranges.upper) & ~derived
+    # A range of one value (every expert records the same setting) is still advice: set it to that value.
+    mutable = ~frozen & ~scaler.constant & ~derived
+    notes = list(ranges.warnings)
+    for j, spec in enumerate(schema.features):
+        if spec.name not in settings.bounds_dict:
+            continue
+        if not spec.mutable or spec.name in settings.frozen:
+            why = 'the schema marks it not changeable ("mutable": false)' if not spec.mutable else "it is frozen"
+            notes.append(
+                f"The allowed range given for {quote(spec.name)} has no effect: {why}, so no suggestion changes it."
+            )
+        elif whole is not None and whole[j] and np.ceil(ranges.lower[j] - 1e-9) > np.floor(ranges.upper[j] + 1e-9):
+            notes.append(
+                f"{quote(spec.name)} is a whole number in every training stroke and its allowed range "
+                f"[{ranges.lower[j]:g}, {ranges.upper[j]:g}] holds none, so no suggestion changes it; widen it to "
+                "include a whole number."
+            )
+    if len(notes) > len(ranges.warnings):
+        ranges = replace(ranges, warnings=tuple(notes))
     quantiles = None
     if expert_table is not None:
         quantiles = scaler.transform(np.asarray(expert_table, dtype=np.float64))
@@ -179,6 +199,7 @@ def resolve_constraints(
         relations if relations else None,
         derived & frozen,
         quantiles,
+        None if whole is None else np.asarray(whole, dtype=bool),
     )
 
 

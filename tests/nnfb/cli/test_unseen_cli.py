@@ -1,0 +1,107 @@
+"""The command line on stroke tables unlike the sample (``tests/nnfb/unseen_tables.py``), read as a user would."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from tests.conftest import run_cli
+from tests.nnfb import unseen_tables
+
+
+@pytest.fixture(scope="module")
+def files(tmp_path_factory):
+    """Every unseen table on disk: name → (training CSV, session CSV)."""
+    folder = tmp_path_factory.mktemp("unseen_cli")
+    return {name: unseen_tables.write(build(), folder) for name, build in unseen_tables.ALL.items()}
+
+
+def test_train_on_few_participants_says_how_the_accuracy_was_held_out(files, tmp_path, capsys):
+    """4 participants, one expert: no participant can be held out whole, and the line must not claim one was
+    (it printed 'strokes of participants not trained on ()')."""
+    train, _ = files["imbalanced"]
+    code, out, err = run_cli(capsys, "train", "--data", train, "--out", tmp_path / "model")
+    assert code == 0, err
+    line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
+    assert "()" not in line and "not trained on" not in line
+    assert "at random" in line and "fewer than 3 participants" in line
+
+
+def test_train_on_enough_participants_names_them(files, tmp_path, capsys):
+    train, _ = files["three"]
+    code, out, err = run_cli(capsys, "train", "--data", train, "--out", tmp_path / "model")
+    assert code == 0, err
+    line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
+    assert "participants not trained on (E" in line and "at random" not in line
+
+
+@pytest.fixture(scope="module")
+def wide_model(files, tmp_path_factory):
+    from nnfb.cli import main
+
+    out = tmp_path_factory.mktemp("wide_model") / "model"
+    assert main(["train", "--data", str(files["wide"][0]), "--out", str(out)]) == 0
+    return out
+
+
+def test_stream_says_a_warning_once(files, wide_model, capsys, monkeypatch):
+    """The model's training table and the streamed session both have 'trial_id' and 'notes' columns: the
+    'Ignored column(s)' warning was printed twice, identically, before the first answer."""
+    import io
+    import sys
+
+    _, session = files["wide"]
+    lines = session.read_text(encoding="utf-8").splitlines(keepends=True)[:6]
+    monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO("".join(lines).encode())))
+    code, out, err = run_cli(capsys, "stream", "--model", wide_model)
+    assert code == 0, err
+    assert err.count("Ignored column(s) ['trial_id', 'notes']") == 1, err
+    assert len([json.loads(line) for line in out.splitlines()]) == 5
+
+
+def test_sessions_import_takes_a_session_with_text_columns(files, tmp_path, capsys):
+    """No model is involved in an import, so every column but the ids is a candidate feature: 'trial_id' and
+    'notes' were refused as 'text where a number is expected'."""
+    _, session = files["wide"]
+    db = tmp_path / "library.db"
+    code, out, err = run_cli(capsys, "sessions", "--db", db, "import", session)
+    assert code == 0, err
+    assert "Stored" in out and "trial_id" in err
+    code, out, err = run_cli(capsys, "sessions", "--db", db, "export", "1", "--out", tmp_path / "back.csv")
+    assert code == 0, err
+    header = (tmp_path / "back.csv").read_text(encoding="utf-8").splitlines()[0]
+    assert "n_corrections" in header and "notes" not in header
+
+
+def test_feedback_and_report_on_eight_other_metrics_read_well(files, wide_model, tmp_path, capsys):
+    """The 8-metric table end to end: units from the schema in every sentence, the count written as a count, the
+    frozen metric never changed, and the report's HTML and JSON agree with the feedback records."""
+    import re
+
+    _, session = files["wide"]
+    code, out, err = run_cli(capsys, "feedback", "--model", wide_model, "--session", session, "--max-changes", "2")
+    assert code == 0, err
+    records = json.loads(out)
+    messages = [r["message"] for r in records]
+    assert any("°" in m for m in messages) and any(" m/s³" in m or "µm" in m for m in messages)
+    assert not any(c["feature"] == "magnification" for r in records for c in r["changes"])
+    for message in messages:
+        for fragment in re.findall(r"n corrections (?:from -?[\d.]+ )?to -?[\d.]+", message):
+            assert "." not in fragment, message
+    report = tmp_path / "report.json"
+    code, _, err = run_cli(
+        capsys, "report", "--model", wide_model, "--session", session, "--all-sessions", "--quiet", "--out", report
+    )
+    assert code == 0, err
+    document = json.loads(report.read_text(encoding="utf-8"))
+    assert len(document["records"]) == len(
+        json.loads(run_cli(capsys, "feedback", "--model", wide_model, "--session", session)[1])
+    )
+    html = tmp_path / "report.html"
+    code, _, err = run_cli(
+        capsys, "report", "--model", wide_model, "--session", session, "--all-sessions", "--quiet", "--out", html
+    )
+    assert code == 0, err
+    text = html.read_text(encoding="utf-8")
+    assert "n corrections" in text and "0.0–4.0" not in text
