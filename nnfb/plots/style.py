@@ -56,6 +56,9 @@ def panel_grid(titles: list[str], row_height: int) -> tuple[go.Figure, list[tupl
         # Below the panels: above them it collides with the figure title on narrow screens and paper.
         legend={"orientation": "h", "yanchor": "top", "y": -20 / total, "xanchor": "center", "x": 0.5},
     )
+    # A metric's own numbers on its axis: Plotly's default SI prefixes write 150 µm as "150µ" on an axis titled
+    # "(m)" and 50,000 as "50k", which an educator misreads next to the sentences' plain numbers.
+    fig.update_yaxes(exponentformat="none", separatethousands=True)
     return fig, panel_positions(n)
 
 

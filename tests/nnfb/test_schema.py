@@ -20,6 +20,8 @@ from nnfb.schema import Schema, unit_from_name
         ("drill_speed", "drill speed", ""),
         ("stroke_length", "stroke length", ""),
         ("angle_deg", "angle", "°"),
+        ("irrigation_flow_ml_min", "irrigation flow", "ml/min"),  # was "irrigation flow ml" in min
+        ("dose_ul", "dose", "µl"),
         ("s", "s", ""),  # a name is never all unit
     ],
 )

@@ -299,3 +299,16 @@ def test_the_ranges_figure_is_titled_in_the_report_s_words():
     y = np.arange(40) % 2
     title = feature_ranges(X[:5], X, y, Schema.infer(["a", "b"])).layout.title.text
     assert "features" not in title and "training data" not in title and "metric" in title
+
+
+@pytest.mark.parametrize("scale", [1e-4, 5e4])
+def test_metric_axes_write_plain_numbers_not_si_prefixes(scale):
+    """A tremor in metres (1e-4) or a count in µm (5e4): Plotly's default ticks read "150µ" on an axis titled
+    "(m)" and "50k"; the panels of both figures write the number itself, with thousands separated."""
+    X, y = _data(3)
+    X = X * scale
+    schema = Schema.infer(["tremor_m", "path_um", "n"])
+    for fig in (stroke_profile(X[0], X, y, schema), feature_ranges(X[:10], X, y, schema)):
+        axes = [fig.layout[name] for name in fig.layout if name.startswith("yaxis")]
+        assert len(axes) == 3
+        assert all(a.exponentformat == "none" and a.separatethousands for a in axes)
