@@ -55,7 +55,7 @@ def load_strokes(
         schema = find_schema_file(source)
     if isinstance(schema, (str, Path)):
         schema = Schema.load(schema)
-    encoding, content_hash = _inspect(source_)
+    encoding, content_hash, encoding_warnings = _inspect(source_)
     heard = None
     if progress is not None:  # (characters read so far, the file's size): characters are bytes in ASCII text
         read = 0
@@ -75,6 +75,7 @@ def load_strokes(
             decimal_commas=delimiter == ";",
             capacity=source_.size // len(header) + 1,
         )
+        builder.warnings.extend(encoding_warnings)
         try:
             for rows, lines in chunks:
                 builder.add_rows(rows, lines)
@@ -127,7 +128,7 @@ def read_bytes(source: Source, name: str | None, max_bytes: int) -> tuple[bytes,
 
 def decode_text(raw: bytes, name: str) -> str:
     """The text of ``raw``, after the loader's checks (empty, binary formats, encodings, web pages, JSON)."""
-    encoding, _ = _inspect(_Input(name, len(raw), raw=raw))
+    encoding, _, _ = _inspect(_Input(name, len(raw), raw=raw))
     return raw.decode(encoding)
 
 

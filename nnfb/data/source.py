@@ -180,9 +180,18 @@ def _size_text(size: int) -> str:
     return f"{size / 2**20:.1f} MiB" if size >= 2**20 else f"{size} bytes"
 
 
-def _inspect(source: _Input) -> tuple[str, str]:
+# Bytes Windows-1252 leaves undefined: a file holding one was not written in it.
+_CP1252_UNDEFINED = (b"\x81", b"\x8d", b"\x8f", b"\x90", b"\x9d")
+
+
+def _inspect(source: _Input) -> tuple[str, str, list[str]]:
     """Check, a block at a time, that the bytes are text at all — not empty, not a known binary format, UTF-8 (or
-    UTF-16 with a BOM), not a web page or a JSON document — and return their encoding and SHA-256."""
+    UTF-16 with a BOM), not a web page or a JSON document — and return their encoding, SHA-256 and warnings.
+
+    Text that is not UTF-8 is read as Windows-1252 (what Excel's plain "CSV" writes on a Western-European Windows,
+    so the usual file with an accented name in it) with a warning, if every byte is defined there and nothing
+    before the first bad byte was UTF-8 beyond ASCII: a file that mixes the two, or holds bytes Windows-1252 does
+    not define, is still refused, since reading it either way would garble names."""
     where = quote(source.name)
     digest = hashlib.sha256()
     size = 0
@@ -194,6 +203,8 @@ def _inspect(source: _Input) -> tuple[str, str]:
     newlines = 0  # line ends before the current block
     nul_line = 0
     utf8_error: str | None = None
+    utf8_beyond_ascii = False  # valid UTF-8 multi-byte characters before the first bad byte
+    cp1252_possible = True
     for block in source.blocks():
         digest.update(block)
         if size == 0:
@@ -213,6 +224,8 @@ def _inspect(source: _Input) -> tuple[str, str]:
                 nul_line = -1
             head = head or text[:1024]
             continue
+        if cp1252_possible and any(byte in block for byte in _CP1252_UNDEFINED):
+            cp1252_possible = False
         if not nul_line and (nul := block.find(b"\x00")) >= 0:
             nul_line = newlines + block.count(b"\n", 0, nul) + 1
         if utf8_error is None:
@@ -220,6 +233,7 @@ def _inspect(source: _Input) -> tuple[str, str]:
             try:
                 decoded, consumed = codecs.utf_8_decode(data, "strict", False)
             except UnicodeDecodeError as err:
+                utf8_beyond_ascii = utf8_beyond_ascii or not data[: err.start].isascii()
                 line = newlines + data.count(b"\n", 0, err.start) + 1
                 utf8_error = (
                     f"{where} is not UTF-8 text (byte 0x{data[err.start]:02X} on line {line}); save it as "
@@ -228,6 +242,7 @@ def _inspect(source: _Input) -> tuple[str, str]:
             else:
                 head = head or decoded[:1024].lstrip("\ufeff")
                 pending = data[consumed:]
+                utf8_beyond_ascii = utf8_beyond_ascii or not data[:consumed].isascii()
         newlines += block.count(b"\n")
     if utf16:
         try:
@@ -250,13 +265,22 @@ def _inspect(source: _Input) -> tuple[str, str]:
         raise InputError(
             f"{where} contains binary data (a NUL byte on line {nul_line}), not CSV text; export it as a .csv file."
         )
+    warnings: list[str] = []
     if utf8_error is not None:
-        raise InputError(utf8_error)
-    encoding = "utf-16" if utf16 else "utf-8-sig"
+        if not cp1252_possible or utf8_beyond_ascii:
+            raise InputError(utf8_error)
+        encoding = "cp1252"
+        head = next(iter(source.blocks()), b"")[:4096].decode(encoding, errors="replace")[:1024]
+        warnings.append(
+            f"{where} is not UTF-8 text; it was read as Windows-1252 (Excel's plain 'CSV' on Windows). If names "
+            "with accents look wrong, save it as 'CSV UTF-8' and load it again."
+        )
+    else:
+        encoding = "utf-16" if utf16 else "utf-8-sig"
     document = _document_kind(head, lambda: source.all_text(encoding), size)
     if document:
         raise InputError(f"{where} is {document}, not CSV text; export the table as a .csv file.")
-    return encoding, digest.hexdigest()
+    return encoding, digest.hexdigest(), warnings
 
 
 def _document_kind(head: str, text: Any, size: int) -> str | None:

@@ -138,6 +138,20 @@ def _latin1() -> bytes:
     return to_csv(frame, encoding="latin-1")
 
 
+def _utf8_then_latin1() -> bytes:
+    """Line 3 in UTF-8 ("Müller"), line 4 in latin-1 ("Gödel"): no one encoding reads both names."""
+    frame = session_frame()
+    frame.loc[1, "participant"] = "Müller"
+    frame.loc[2, "participant"] = "G_6del"
+    return to_csv(frame).replace(b"G_6del", b"G\xf6del")  # the lone byte 0xF6 (latin-1 'o umlaut') in UTF-8 text
+
+
+def _undefined_in_cp1252() -> bytes:
+    frame = session_frame()
+    frame.loc[1, "participant"] = "N_81"
+    return to_csv(frame).replace(b"N_81", b"N\x81")  # byte 0x81: not UTF-8, and undefined in Windows-1252
+
+
 def _rename(frame: pd.DataFrame, mapping: dict[str, str]) -> pd.DataFrame:
     return frame.rename(columns=mapping)
 
@@ -273,9 +287,24 @@ CATALOGUE: tuple[BadInput, ...] = (
     BadInput(
         "latin1",
         S,
-        "non-UTF-8 text (latin-1)",
+        "Windows-1252 / latin-1 text (Excel's plain 'CSV' on Windows)",
         _latin1,
-        r"is not UTF-8 text \(byte 0xFC on line 3\); save it as 'CSV UTF-8'",
+        warning=r"is not UTF-8 text; it was read as Windows-1252 .* save it as 'CSV UTF-8'",
+        outcome="loads, read as Windows-1252, with a warning",
+    ),
+    BadInput(
+        "utf8_and_latin1",
+        S,
+        "UTF-8 and latin-1 mixed in one file",
+        _utf8_then_latin1,
+        r"is not UTF-8 text \(byte 0xF6 on line 4\); save it as 'CSV UTF-8'",
+    ),
+    BadInput(
+        "not_cp1252",
+        S,
+        "neither UTF-8 nor Windows-1252 (a byte Windows-1252 does not define)",
+        _undefined_in_cp1252,
+        r"is not UTF-8 text \(byte 0x81 on line 3\); save it as 'CSV UTF-8'",
     ),
     BadInput(
         "missing_column",

@@ -167,7 +167,16 @@ def test_subprocess_exit_status_and_single_line(kind, bundle_dir, tmp_path):
 
 # -- the other commands that read files ------------------------------------------------------------------------
 
-FORMAT_ERRORS = ["empty", "png", "pickle", "latin1", "colon", "text_in_number", "label_unexpected", "unclosed_quote"]
+FORMAT_ERRORS = [
+    "empty",
+    "png",
+    "pickle",
+    "not_cp1252",
+    "colon",
+    "text_in_number",
+    "label_unexpected",
+    "unclosed_quote",
+]
 
 
 @pytest.mark.parametrize("case_id", [*FORMAT_ERRORS, "missing_column"])
@@ -209,7 +218,7 @@ def test_cli_sessions_import(case_id, tmp_path, capsys):
     assert_cli_error(code, err, case.error)
 
 
-@pytest.mark.parametrize("case_id", ["empty", "png", "latin1", "text_in_number", "train_no_label"])
+@pytest.mark.parametrize("case_id", ["empty", "png", "not_cp1252", "text_in_number", "train_no_label"])
 def test_cli_benchmark_data(case_id, tmp_path, capsys):
     case = BY_ID[case_id]
     code, _, err = cli(capsys, "benchmark", "--data", write_case(tmp_path, case), "--no-progress")

@@ -257,3 +257,20 @@ def test_progress_hears_the_reading_to_the_end_and_changes_nothing(tmp_path, mon
     done = [d for d, _ in heard]
     assert done == sorted(done) and done[-1] == size and done[0] <= 4096
     assert listened.fingerprint == quiet.fingerprint and listened.content_hash == quiet.content_hash
+
+
+def test_a_windows_1252_file_is_read_with_its_accents_and_a_warning():
+    """Excel's plain 'CSV' on a Western-European Windows writes Windows-1252: the names keep their accents (é, ü,
+    and the 0x80–0x9F letters only Windows-1252 has: Š, €), the strokes are those of the UTF-8 file, and a warning
+    says how the file was read."""
+    from tests.nnfb.bad_inputs import session_frame, to_csv
+
+    frame = session_frame()
+    frame.loc[:, "participant"] = "Šimon-Gérard-Müller€"
+    utf8 = load_strokes(to_csv(frame), name="utf8.csv")
+    cp1252 = load_strokes(to_csv(frame, encoding="cp1252"), name="cp1252.csv")
+    names = ["Šimon-Gérard-Müller€"] * len(frame)
+    assert list(cp1252.frame["participant"]) == list(utf8.frame["participant"]) == names
+    np.testing.assert_array_equal(cp1252.X, utf8.X)
+    assert not any("Windows-1252" in w for w in utf8.warnings)
+    assert any("'cp1252.csv' is not UTF-8 text; it was read as Windows-1252" in w for w in cp1252.warnings)
