@@ -18,8 +18,8 @@ from typing import Any
 import pandas as pd
 import streamlit as st
 
-from nnfb import FeedbackResult, ModelBundle, Rounding, without_confidence_after
-from ui.widgets import column_title, format_feature, inline_text
+from nnfb import FeedbackResult, ModelBundle, without_confidence_after
+from ui.widgets import column_title, format_feature, inline_text, rounding
 
 # What the Session page's column says of each outcome (sortable: "yes" first, then the two kinds of "not enough").
 REACHES = {
@@ -143,9 +143,10 @@ def expert_spreads(advice_ranges: Mapping[str, Any] | None) -> dict[str, float]:
 
 
 def value_text(bundle: ModelBundle, feature: str, value: float, spreads: Mapping[str, float]) -> str:
-    """``1290 mm/s²``: a value rounded as the sentences round it (to the experts' spread) when it is known."""
+    """``1290 mm/s²``: a value rounded as the sentences round it (to the experts' spread) when it is known; a
+    whole-number metric's without decimals."""
     if feature in spreads:
-        return Rounding.for_spread(spreads[feature], bundle.schema[feature].unit).quantity(value)
+        return rounding(bundle, feature, spreads[feature]).quantity(value)
     return format_feature(bundle, feature, value)
 
 
@@ -288,10 +289,10 @@ def ranges_frame(advice_ranges: Mapping[str, Any], bundle: ModelBundle) -> pd.Da
 
 
 def span_text(bundle: ModelBundle, feature: str, low: float, high: float, spread: float | None = None) -> str:
-    """``0.23–0.53 s``, rounded as the sentences round (about a hundredth of the experts' spread)."""
-    unit = bundle.schema[feature].unit
+    """``0.23–0.53 s``, rounded as the sentences round (about a hundredth of the experts' spread; a whole-number
+    metric's without decimals: ``0–4``)."""
     width = high - low if spread is None else spread
-    return Rounding.for_spread(width if math.isfinite(width) else float("nan"), unit).span(low, high)
+    return rounding(bundle, feature, width if math.isfinite(width) else float("nan")).span(low, high)
 
 
 def range_texts(advice_ranges: Mapping[str, Any], bundle: ModelBundle, feature: str) -> dict[str, str]:

@@ -21,7 +21,16 @@ from ui.advice import range_texts
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
 from ui.state import set_bounds
-from ui.widgets import column_title, format_feature, input_format, markdown_or_none, plain_caption, with_unit
+from ui.widgets import (
+    column_title,
+    format_feature,
+    input_format,
+    markdown_or_none,
+    plain_caption,
+    rounding,
+    whole_number,
+    with_unit,
+)
 
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
 FILLED = "tuning.filled_from"  # the defaults the inputs were last filled from
@@ -101,7 +110,8 @@ def bounds_editor(ctx: AppContext) -> tuple[bool, dict[str, tuple[Any, Any]]]:
         name_col.text(column_title(spec), help=markdown_or_none(spec.description))
         label = markdown_or_none(spec.label) or "this metric"  # widget labels are Markdown (here hidden: aria)
         low, high = defaults[spec.name]
-        step = float(f"{(high - low) / 50 or 0.01:.1g}")
+        # A whole-number metric (a count, a zoom step) steps by one; its bounds may still be set between.
+        step = 1.0 if whole_number(ctx.bundle, spec.name) else float(f"{(high - low) / 50 or 0.01:.1g}")
         fmt = input_format(ctx.bundle, spec.name)
         lo = _limit(lo_col, f"Lowest allowed {label}", _key("lo", spec.name), step, fmt)
         hi = _limit(hi_col, f"Highest allowed {label}", _key("hi", spec.name), step, fmt)
@@ -145,14 +155,17 @@ def fill_range_cells(
         valid_low, valid_high = advice_ranges["features"][name]["valid"]
         unit = ctx.unit(name)
         plain_caption(text["source"], [unit], container=range_cell)
-        span = float(ctx.bundle.scaler.span[j])
-        plain_caption(f"valid {_span(valid_low, valid_high, span, unit)}", [unit], container=range_cell)
-        seen = _span(float(X_train[:, j].min()), float(X_train[:, j].max()), span, unit)
+        plain_caption(f"valid {_span(ctx, name, valid_low, valid_high)}", [unit], container=range_cell)
+        seen = _span(ctx, name, float(X_train[:, j].min()), float(X_train[:, j].max()))
         plain_caption(f"experts {text['experts']} · all {seen}", [unit], container=seen_cell)
         value = format_feature(ctx.bundle, name, ctx.session.X[row, j])
         plain_caption(f"this stroke {value}", [unit], container=seen_cell)
 
 
-def _span(low: float, high: float, span: float, unit: str) -> str:
-    """``0.1–30.0 mm``: limits with the precision the training range calls for (as the tables show values)."""
-    return with_unit(f"{format_value(low, span)}–{format_value(high, span)}", unit)
+def _span(ctx: AppContext, name: str, low: float, high: float) -> str:
+    """``0.1–30.0 mm``: limits with the precision the training range calls for (as the tables show values); a
+    whole-number metric's as the sentences write its ranges (``0–8``)."""
+    span = float(ctx.bundle.scaler.span[ctx.bundle.feature_names.index(name)])
+    if whole_number(ctx.bundle, name):
+        return rounding(ctx.bundle, name, span).span(low, high)
+    return with_unit(f"{format_value(low, span)}–{format_value(high, span)}", ctx.unit(name))

@@ -21,7 +21,7 @@ from ui import library
 from ui.config import plain_method
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
-from ui.widgets import column_title, format_feature, inline_text, input_format
+from ui.widgets import column_title, format_feature, inline_text, input_format, input_value, whole_input
 
 ACTIONS = {"accept": "Accept the suggestion", "reject": "Reject it", "edit": "Write my own change"}
 DONE = {"accept": "Accepted", "reject": "Rejected", "edit": "Replaced by the educator's own change"}
@@ -162,15 +162,18 @@ def decision_panel(ctx: ReviewContext, row: int, results: Mapping[str, FeedbackR
             key="decision.metric",
         )
         j = ctx.bundle.feature_names.index(feature)
-        start = float(suggested.target[j]) if suggested is not None else float(values[j])
+        # A whole-number metric (a count) is set in whole numbers, as the sentences write it; another method's
+        # target for it (only NNFB keeps it whole) starts at the nearest one.
+        whole = whole_input(ctx.bundle, feature, ctx.session.X[:, j])
+        start = input_value(suggested.target[j] if suggested is not None else values[j], whole)
         if st.session_state.get("decision.value_for") != (ctx.session_key, row, feature, method):
             st.session_state["decision.value_for"] = (ctx.session_key, row, feature, method)
             st.session_state["decision.value"] = start
         target = right.number_input(
             f"Target value ({format_feature(ctx.bundle, feature, values[j])} as performed)",
             key="decision.value",
-            format=input_format(ctx.bundle, feature),
-            step=float(f"{(float(ctx.bundle.scaler.span[j]) or 1.0) / 100:.1g}"),
+            format="%d" if whole else input_format(ctx.bundle, feature),
+            step=1 if whole else float(f"{(float(ctx.bundle.scaler.span[j]) or 1.0) / 100:.1g}"),
         )
         if np.isclose(target, values[j]):
             st.caption("Set a value other than the stroke's own to make it a change.")

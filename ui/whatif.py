@@ -21,9 +21,11 @@ from ui.widgets import (
     confidence_change,
     format_feature,
     input_format,
+    input_value,
     markdown_or_none,
     other_model_probability,
     plain_caption,
+    whole_input,
 )
 
 ROW = Keys.WHATIF  # (session key, row) the inputs were last filled from
@@ -35,9 +37,9 @@ def _key(feature: str) -> str:
     return f"whatif.{feature}"
 
 
-def _load(features: Sequence[str], values: Sequence[float]) -> None:
-    for feature, value in zip(features, values, strict=True):
-        st.session_state[_key(feature)] = float(value)
+def _load(features: Sequence[str], values: Sequence[float], whole: Sequence[bool]) -> None:
+    for feature, value, is_whole in zip(features, values, whole, strict=True):
+        st.session_state[_key(feature)] = input_value(value, is_whole)
 
 
 def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | None) -> None:
@@ -46,16 +48,19 @@ def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | N
     bundle = ctx.bundle
     features = bundle.feature_names
     values = ctx.session.X[row]
+    # A whole-number metric (a count, a zoom step) is edited in whole numbers: step 1, no decimals, as the
+    # sentences write it (and NNFB's suggestion sets it), when the session records it so.
+    whole = tuple(whole_input(bundle, f, ctx.session.X[:, j]) for j, f in enumerate(features))
     if st.session_state.get(ROW) != (ctx.session_key, row) or any(_key(f) not in st.session_state for f in features):
         st.session_state[ROW] = (ctx.session_key, row)
-        _load(features, values)
+        _load(features, values, whole)
     load_a, load_b, _ = st.columns([1.1, 1.4, 1.5])
-    load_a.button("Start from the stroke", key="whatif.reset", on_click=_load, args=(features, tuple(values)))
+    load_a.button("Start from the stroke", key="whatif.reset", on_click=_load, args=(features, tuple(values), whole))
     load_b.button(
         "Start from NNFB's suggestion",
         key="whatif.suggestion",
         on_click=_load,
-        args=(features, tuple(suggestion if suggestion is not None else values)),
+        args=(features, tuple(suggestion if suggestion is not None else values), whole),
         disabled=suggestion is None,
     )
     # Rows of up to PER_ROW inputs, each row its own columns aligned at the bottom: a long metric name that wraps
@@ -78,8 +83,8 @@ def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | N
         edited[j] = column.number_input(
             label or f"metric {j + 1}",
             key=_key(spec.name),
-            step=float(f"{span / 100:.1g}"),
-            format=input_format(bundle, spec.name),
+            step=1 if whole[j] else float(f"{span / 100:.1g}"),
+            format="%d" if whole[j] else input_format(bundle, spec.name),
             help=f"{description} {as_performed}" if description else markdown_or_none(as_performed),
             label_visibility="visible" if label else "collapsed",
             persist_state=SCOPE,

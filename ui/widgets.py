@@ -23,6 +23,7 @@ from nnfb import (
     FeatureSpec,
     FeedbackResult,
     ModelBundle,
+    Rounding,
     StrokeTable,
     format_value,
     rounds_up_to_threshold,
@@ -140,10 +141,42 @@ def input_format(bundle: ModelBundle, feature: str) -> str:
 
 
 def format_feature(bundle: ModelBundle, feature: str, value: float) -> str:
-    """A value with the precision its range calls for, and its unit: ``0.48 N``."""
+    """A value with the precision its range calls for, and its unit: ``0.48 N``; a whole-number metric without
+    decimals (``3``), as the sentences write it."""
     j = bundle.feature_names.index(feature)
-    unit = bundle.schema[feature].unit
-    return with_unit(format_value(float(value), float(bundle.scaler.span[j])), unit)
+    span = float(bundle.scaler.span[j])
+    if whole_number(bundle, feature):
+        return rounding(bundle, feature, span).quantity(float(value))
+    return with_unit(format_value(float(value), span), bundle.schema[feature].unit)
+
+
+def whole_number(bundle: ModelBundle, feature: str) -> bool:
+    """Whether ``feature`` is one of the model's whole-number metrics (every training stroke a whole number: a
+    count, a zoom step; :attr:`nnfb.ModelBundle.integer_features`): its values and ranges are written without
+    decimals, as the sentences write them."""
+    return feature in bundle.integer_features
+
+
+def rounding(bundle: ModelBundle, feature: str, spread: float) -> Rounding:
+    """How the sentences write ``feature``'s values for an experts' ``spread`` (:meth:`nnfb.Rounding.for_spread`,
+    whole numbers for a whole-number metric)."""
+    return Rounding.for_spread(spread, bundle.schema[feature].unit, whole=whole_number(bundle, feature))
+
+
+def whole_input(bundle: ModelBundle, feature: str, values: Sequence[float] | np.ndarray) -> bool:
+    """Whether the number input of ``feature`` takes whole numbers (step 1, no decimals): a whole-number metric
+    whose ``values`` (the strokes it is filled from) are all whole numbers. A session that records a count with
+    decimals keeps a decimal input, so that the input shows the stroke's own value."""
+    if not whole_number(bundle, feature):
+        return False
+    v = np.asarray(values, dtype=float)
+    return bool(np.all(np.isfinite(v) & (v == np.round(v))))
+
+
+def input_value(value: float, whole: bool) -> float | int:
+    """A number input's value: an ``int`` for a whole-number input (Streamlit's integer input: step 1, no
+    decimals), else a ``float``."""
+    return int(round(float(value))) if whole else float(value)
 
 
 def shown_confidence(p: float | np.ndarray) -> np.ndarray:
@@ -171,7 +204,9 @@ def strokes_frame(
     out[CONFIDENCE] = shown_confidence(p_expert[rows])
     out["rated"] = np.where(p_expert[rows] < NOVICE_THRESHOLD, "novice", "expert-like")
     for spec in bundle.schema.features:
-        out[column_title(spec)] = frame[spec.name].to_numpy()
+        values = frame[spec.name].to_numpy()
+        # A whole-number metric shows as one ("3", not "3.0"): integers, when every shown stroke has a whole one.
+        out[column_title(spec)] = values.astype(np.int64) if whole_input(bundle, spec.name, values) else values
     return out
 
 

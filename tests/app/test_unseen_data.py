@@ -280,3 +280,46 @@ def test_number_inputs_of_large_and_tiny_metrics_show_plain_numbers(page):
         assert "e" not in shown.lower(), (widget.key, shown)
         assert widget.value == 0 or float(shown) != 0, (widget.key, shown)  # a tiny value keeps its digits
         assert abs(float(shown) - widget.value) <= 0.01 * abs(widget.value) + 1e-12, (widget.key, shown)
+
+
+# -- whole-number metrics: the sentences said "0–4" corrections, the Tuning page "valid 0.00–8.00", "this stroke 3.00"
+
+
+WHOLE = ("n_corrections", "magnification")  # every training stroke of training_six has whole numbers of both
+
+
+def _captions(at: AppTest, start: str) -> list[str]:
+    """The Tuning page's captions that start with ``start``, one per metric in the model's order."""
+    return [t for t in texts(at) if t.startswith(start)]
+
+
+def test_whole_number_metrics_are_written_without_decimals_on_the_tuning_page():
+    at = reviewing(unseen.csv(unseen.training_six()), unseen.csv(unseen.session_for(unseen.SIX)), "pages/tuning.py")
+    names = [m.name for m in unseen.SIX]
+    for start in ("valid ", "experts ", "this stroke "):
+        shown = _captions(at, start)
+        assert len(shown) == len(names), (start, shown)
+        for name, text in zip(names, shown, strict=True):
+            if name in WHOLE:
+                assert "." not in text, (name, text)  # "valid 0–8", "experts 0–3 · all 0–8", "this stroke 3"
+    assert _captions(at, "valid ")[names.index("n_corrections")] == "valid 0–8"
+    assert "." in _captions(at, "valid ")[names.index("idle_time_s")]  # other metrics keep their decimals
+    for name in WHOLE:
+        for side in ("lo", "hi"):
+            widget = at.number_input(key=f"tuning.{side}.{name}")
+            assert widget.step == 1, (widget.key, widget.step)
+
+
+def test_the_what_if_and_decision_inputs_of_a_whole_number_metric_step_by_one_without_decimals():
+    at = reviewing(unseen.csv(unseen.training_six()), unseen.csv(unseen.session_for(unseen.SIX)), "pages/stroke.py")
+    for name in WHOLE:
+        widget = at.number_input(key=f"whatif.{name}")
+        assert widget.step == 1 and "." not in _shown(widget), (name, widget.step, _shown(widget))
+        assert not re.search(r"\d\.\d", unescaped(widget.help)), widget.help  # "As performed: 3."
+    assert "." in _shown(at.number_input(key="whatif.idle_time_s"))
+    at.radio(key="decision.action").set_value("edit").run()
+    at.selectbox(key="decision.metric").set_value("n_corrections").run()
+    assert not at.exception, at.exception
+    target = at.number_input(key="decision.value")
+    assert target.step == 1 and "." not in _shown(target), (target.step, _shown(target))
+    assert not re.search(r"\d\.\d", target.label), target.label  # "Target value (3 as performed)"

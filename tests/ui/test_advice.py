@@ -182,3 +182,17 @@ def test_a_nan_effect_or_value_still_builds_a_frame(small_bundle, run):
     broken = replace(result.drivers[0], effect=float("nan"), value=float("nan"), expert_median=float("nan"))
     frame = drivers_frame(replace(result, drivers=(broken,)), small_bundle)
     assert len(frame) == 1 and np.isnan(frame["adds to confidence"].iloc[0])
+
+
+def test_a_whole_number_metric_s_values_and_ranges_are_written_as_the_sentences_write_them(small_bundle):
+    from nnfb import Rounding
+    from ui.advice import span_text, value_text
+
+    counting = replace(small_bundle, training={**small_bundle.training, "integer_features": ["straightness"]})
+    spreads = {"straightness": 4.0, "drill_force": 0.6}
+    assert value_text(counting, "straightness", 3.0, spreads) == "3"  # was "3.0", with the spread's decimals
+    assert value_text(counting, "straightness", 3.0, spreads) == Rounding.for_spread(4.0, "", whole=True).quantity(3)
+    assert value_text(counting, "straightness", 3.0, {}) == "3"  # no spread known: still no decimals
+    assert span_text(counting, "straightness", 0.0, 4.0) == "0–4"
+    assert span_text(small_bundle, "straightness", 0.0, 4.0) == "0.0–4.0"  # a measured metric as before
+    assert value_text(counting, "drill_force", 0.48, spreads) == value_text(small_bundle, "drill_force", 0.48, spreads)

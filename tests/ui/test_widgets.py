@@ -82,3 +82,31 @@ def test_a_confidence_change_reads_from_before_and_is_grey_when_it_rounds_to_not
     assert confidence_change(0.09, 0.69) == {"delta": "+0.60 from 0.09", "delta_color": "normal"}
     assert confidence_change(0.5, 0.501)["delta"] == "unchanged from 0.50"
     assert confidence_change(0.5, 0.501, unchanged="as performed: 0.50")["delta"] == "as performed: 0.50"
+
+
+def _counting(bundle, feature: str):
+    """``bundle`` with ``feature`` recorded as a whole-number metric (as train_bundle records a count)."""
+    from dataclasses import replace
+
+    return replace(bundle, training={**bundle.training, "integer_features": [feature]})
+
+
+def test_a_whole_number_metric_is_written_without_decimals_as_the_sentences_write_it(small_bundle, small_table):
+    from ui.widgets import whole_number
+
+    counting = _counting(small_bundle, "straightness")
+    assert whole_number(counting, "straightness") and not whole_number(counting, "drill_force")
+    assert format_feature(small_bundle, "straightness", 1.0) == "1.000"  # as before, a measured metric
+    assert format_feature(counting, "straightness", 1.0) == "1"
+    assert format_feature(counting, "drill_force", 0.4) == format_feature(small_bundle, "drill_force", 0.4)
+    rows = np.arange(3)
+    frame = strokes_frame(small_table, counting, np.zeros(len(small_table)), rows)
+    title = column_title(counting.schema["straightness"])
+    assert list(frame[title]) == list(small_table.frame["straightness"].iloc[:3])  # not whole here: kept as is
+    from nnfb import validate_frame
+
+    counts = small_table.frame.copy()
+    counts["straightness"] = np.round(counts["straightness"] * 10)  # a whole number in every stroke
+    whole_table = validate_frame(counts, name="counts.csv", features=small_table.feature_names)
+    frame = strokes_frame(whole_table, counting, np.zeros(len(whole_table)), rows)
+    assert frame[title].dtype.kind == "i" and list(frame[title]) == [int(v) for v in counts["straightness"][:3]]
