@@ -1,7 +1,8 @@
 """The dashboard's caches: every ``st.cache_resource`` / ``st.cache_data`` wrapper around the library, in one place.
 
 One key per thing: a bundle is keyed by :attr:`ModelBundle.cache_key`, a table by
-:attr:`StrokeTable.fingerprint`; settings and method options by their canonical JSON. Arguments whose names start
+:attr:`StrokeTable.fingerprint`, the model trained on a table as the disk cache keys it
+(:func:`nnfb.model_cache.bundle_key`: strokes, schema, options, code); settings and method options by their canonical JSON. Arguments whose names start
 with ``_`` are not hashed (Streamlit's rule): each one is named by a key argument beside it.
 Fitted models and tables are ``cache_resource`` (shared, never mutated); results are ``cache_data``.
 """
@@ -34,6 +35,7 @@ from nnfb import (
     model_cache_dir,
     render_report,
 )
+from nnfb.model_cache import bundle_key
 from ui.config import MODEL_LABELS, SAMPLE_DIR, model_kinds
 
 if TYPE_CHECKING:
@@ -75,9 +77,11 @@ def sample_session(path: Path, bundle: ModelBundle) -> StrokeTable:
 
 @st.cache_resource(show_spinner=False, max_entries=4)
 def _trained(
-    fingerprint: str, limit: int | None, seed: int, kinds: tuple[str, ...], folder: str | None, _table: StrokeTable
+    key: str, folder: str | None, _table: StrokeTable, _limit: int | None, _seed: int, _kinds: tuple[str, ...]
 ) -> ModelBundle:
-    return load_or_train(_table, None if folder is None else Path(folder), limit=limit, random_state=seed, kinds=kinds)
+    return load_or_train(
+        _table, None if folder is None else Path(folder), limit=_limit, random_state=_seed, kinds=_kinds
+    )
 
 
 def trained_bundle(training: StrokeTable, limit: int | None, seed: int, persist: bool) -> ModelBundle:
@@ -90,8 +94,11 @@ def trained_bundle(training: StrokeTable, limit: int | None, seed: int, persist:
     folder = model_cache_dir() if persist else None
     n = len(training) if limit is None else min(limit, len(training))
     names = " and the ".join(MODEL_LABELS.get(k, k) for k in kinds)
+    # Keyed as the disk cache names the bundle's folder: the strokes, the schema (the same strokes under another
+    # schema file — other units, a metric marked not changeable — make another model), the options and the code.
+    key = bundle_key(training, limit, seed, kinds)
     with st.spinner(f"Training the {names} on {n:,} strokes (only when the training data changes)…", show_time=True):
-        return _trained(training.fingerprint, limit, seed, kinds, None if folder is None else str(folder), training)
+        return _trained(key, None if folder is None else str(folder), training, limit, seed, kinds)
 
 
 # -- results ------------------------------------------------------------------------------------------------------

@@ -75,3 +75,23 @@ def _bundle_with_feature(bundle, name):
 
     schema = Schema([*bundle.schema.features, FeatureSpec(name)])
     return replace(bundle, schema=schema)
+
+
+def test_the_same_strokes_under_another_schema_train_another_model(small_table):
+    """The in-memory model is keyed as the disk cache keys a bundle (nnfb.model_cache.bundle_key): by the strokes
+    and the schema; the same strokes with another schema file (other units, a metric marked not changeable) got
+    the first schema's model."""
+    from nnfb import FeatureSpec, Schema
+    from ui.cache import trained_bundle
+
+    table = small_table.subset(list(range(300)), name="schema-test.csv")
+    specs = [FeatureSpec(n, unit="mm" if n == "stroke_length" else "") for n in table.feature_names]
+    first = replace(table, schema=Schema(specs))
+    frozen = [replace(s, mutable=False) if s.name == "drill_force" else replace(s, unit="cm") for s in specs]
+    second = replace(table, schema=Schema(frozen))
+    assert first.fingerprint == second.fingerprint  # the same strokes
+    a = trained_bundle(first, None, 0, persist=False)
+    b = trained_bundle(second, None, 0, persist=False)
+    assert a.schema["stroke_length"].unit == "mm" and a.schema["drill_force"].mutable
+    assert b.schema["stroke_length"].unit == "cm" and not b.schema["drill_force"].mutable
+    assert trained_bundle(first, None, 0, persist=False) is a  # and each is kept
