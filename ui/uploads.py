@@ -33,7 +33,7 @@ if TYPE_CHECKING:
     from ui.context import ResolvedModel
 
 Status = tuple[str, str, tuple[str, ...]]  # (kind "success" | "error", message, the file's warnings)
-OUTCOMES = "sessions.upload_outcomes"  # {upload id: (stored, message)} of the Sessions page's uploads
+OUTCOMES = "sessions.upload_outcomes"  # {upload id: (stored, message, the loader's warnings)}, Sessions page
 
 
 def read_session(upload: Any, bundle: ModelBundle) -> StrokeTable:
@@ -72,22 +72,27 @@ def library_uploader(container: Any, bundle: ModelBundle) -> None:
         "own session. Files are read against the current model.",
     )
     # Each file is read and stored once; reruns show its first answer ("Stored as session 7"), not "already stored".
-    for ok, message in store_uploads(uploads or [], bundle):
+    for ok, message, warnings in store_uploads(uploads or [], bundle):
         (container.caption if ok else container.error)(message)
+        if warnings:  # ignored columns, values out of range: as `sessions import` prints them; they quote the file
+            container.warning("Read with warnings:", icon=":material/warning:")
+            container.text("\n".join(warnings))
 
 
-def store_uploads(uploads: Sequence[Any], bundle: ModelBundle) -> list[tuple[bool, str]]:
-    """Store each uploaded file in the library (read as :func:`read_session` reads it): (stored, message) per file."""
-    outcomes: dict[str, tuple[bool, str]] = st.session_state.setdefault(OUTCOMES, {})
+def store_uploads(uploads: Sequence[Any], bundle: ModelBundle) -> list[tuple[bool, str, tuple[str, ...]]]:
+    """Store each uploaded file in the library (read as :func:`read_session` reads it): (stored, message, the
+    loader's warnings) per file."""
+    outcomes: dict[str, tuple[bool, str, tuple[str, ...]]] = st.session_state.setdefault(OUTCOMES, {})
     for upload in uploads:
         if upload.file_id not in outcomes:
             try:
-                outcomes[upload.file_id] = (
-                    True,
-                    library.import_table(read_session(upload, bundle), upload.name).message,
-                )
+                table = read_session(upload, bundle)
+                result = library.import_table(table, upload.name)
             except InputError as err:
-                outcomes[upload.file_id] = (False, f"Not stored — {err}")
+                outcomes[upload.file_id] = (False, f"Not stored — {err}", ())
+            else:
+                warnings = tuple(dict.fromkeys((*result.warnings, *table.warnings)))
+                outcomes[upload.file_id] = (True, result.message, warnings)
     return [outcomes[upload.file_id] for upload in uploads]
 
 

@@ -200,3 +200,25 @@ def test_the_library_file_is_shown_as_text_for_administrators_only(tmp_path):
     assert outside and not any("NNFB_DB" in c or str(folder) in c for c in outside)
     assert [t.value for t in admin.text] == [f"File: {folder / 'sessions.db'}"]
     assert "NNFB_DB" in admin.caption[0].value
+
+
+def test_a_file_added_on_the_sessions_page_shows_the_loader_s_warnings_as_text(tmp_path):
+    """``sessions import`` prints the loader's warnings (ignored columns, values out of range); the page's upload
+    said only "Stored …", so a notes column vanished silently. The warnings quote the file's column names: text."""
+    import pandas as pd
+
+    os.environ["NNFB_DB"] = str(tmp_path / "warned.db")
+    at = open_page("pages/sessions.py")
+    frame = pd.read_csv(SAMPLES[0])
+    frame["**note** [x](http://evil.example)"] = "re-positioned"
+    frame.loc[0, "drill_force"] = 99.0  # outside the valid range
+    at.file_uploader(key="sessions.upload").set_value([("noted.csv", frame.to_csv(index=False).encode(), "text/csv")])
+    at.run()
+    assert not at.exception, at.exception
+    assert any(c.value.startswith("Stored noted.csv as session") for c in at.caption)
+    said = "\n".join(t.value for t in at.main.text)
+    assert "Ignored column(s) ['**note** [x](http://evil.example)']" in said, said
+    assert "Column 'drill_force' has 1 value(s) outside its range" in said, said
+    assert not any("evil" in m.value for m in [*at.main.markdown, *at.main.warning, *at.main.caption])
+    at.run()  # a rerun shows them again with the first outcome
+    assert "Ignored column(s)" in "\n".join(t.value for t in at.main.text)
