@@ -19,7 +19,6 @@ from streamlit.testing.v1 import AppTest
 from nnfb import LAMBDA_GRID, FeatureSpec, FeedbackSettings, generate_feedback, load_strokes
 from nnfb.evaluation import DEFAULT_LAMBDAS
 from tests.app.apptest import ROOT, open_app, shown_tables, suggestion, unescaped
-from ui.config import model_kinds
 
 FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
 SESSION_CSV = ROOT / "sample_data" / "sessions" / "novice13_session1.csv"
@@ -52,7 +51,7 @@ def sample_bundle():
     from ui import cache
 
     table = cache.sample_table("mastoidectomy.csv")
-    return cache._trained(table.fingerprint, 2500, 0, model_kinds(), None, table)
+    return cache.trained_bundle(table, 2500, 0, persist=False)
 
 
 def open_session_filtered(choice: str, **state) -> AppTest:
