@@ -73,7 +73,7 @@ def library_uploader(container: Any, bundle: ModelBundle) -> None:
     )
     # Each file is read and stored once; reruns show its first answer ("Stored as session 7"), not "already stored".
     for ok, message, warnings in store_uploads(uploads or [], bundle):
-        (container.caption if ok else container.error)(message)
+        (container.caption if ok else container.error)(inline_text(message))  # it names the file: text, not Markdown
         if warnings:  # ignored columns, values out of range: as `sessions import` prints them; they quote the file
             container.warning("Read with warnings:", icon=":material/warning:")
             container.text("\n".join(warnings))
@@ -209,6 +209,7 @@ def show_status(status: Status | None, message: Any, notes: Any) -> None:
     if not status:
         return
     kind, text, warnings = status
-    (message.error if kind == "error" else message.success)(text)
+    # Both name the user's file and columns: shown as written, never as Markdown (a column "**note**" is not bold).
+    (message.error if kind == "error" else message.success)(inline_text(text))
     if warnings:
-        notes.warning("\n\n".join(warnings))
+        notes.warning("\n\n".join(inline_text(w) for w in warnings))

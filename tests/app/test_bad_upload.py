@@ -99,17 +99,17 @@ def test_session_upload(case, session_app):
     assert model_after == model_before  # a session upload never touches the model
     if not case.loads:
         assert type(shown).__name__ == "Error", shown
-        assert shown.value.startswith(f"Not loaded — {name!r}"), shown.value
-        assert re.search(case.error, shown.value), (case.error, shown.value)
+        assert unescaped(shown.value).startswith(f"Not loaded — {name!r}"), unescaped(shown.value)
+        assert re.search(case.error, unescaped(shown.value)), (case.error, unescaped(shown.value))
         assert after["caption"] == before["caption"]  # the previous session stays under review
         return
-    assert type(shown).__name__ == "Success" and f"Loaded 12 strokes from {name}" in shown.value, shown
+    assert type(shown).__name__ == "Success" and f"Loaded 12 strokes from {name}" in unescaped(shown.value), shown
     # A file with several (participant, session) pairs is reviewed one session at a time: the first one.
-    reviewed = "12 strokes" if "It holds" not in shown.value else "strokes"
+    reviewed = "12 strokes" if "It holds" not in unescaped(shown.value) else "strokes"
     assert f"Reviewing:** Uploaded: {name}" in after["caption"][0] and reviewed in after["caption"][0]
     if case.warning:
         notes = _message_under(at, "nnfb.session_upload", offset=2)
-        assert type(notes).__name__ == "Warning" and re.search(case.warning, notes.value), notes
+        assert type(notes).__name__ == "Warning" and re.search(case.warning, unescaped(notes.value)), notes
 
 
 @pytest.mark.parametrize("case", TRAINING, ids=lambda c: c.id)
@@ -118,14 +118,16 @@ def test_training_upload(case, training_app):
     name, before, after = _upload_case(at, "nnfb.training_upload", case)
     assert (after["lam"], after["max_changes"]) == (before["lam"], before["max_changes"])
     if not case.loads:
-        errors = [e.value for e in at.sidebar.error]
+        errors = [unescaped(e.value) for e in at.sidebar.error]
         assert errors and errors[0].startswith(f"Not loaded — {name!r}"), errors
         assert re.search(case.error, errors[0]), (case.error, errors[0])
         assert after["caption"] == before["caption"]  # same model, same session
         return
     assert f"trained on 60 strokes of Uploaded: {name}" in after["caption"][0], after["caption"]
     if case.warning:
-        assert any(re.search(case.warning, w.value) for w in at.sidebar.warning), [w.value for w in at.sidebar.warning]
+        assert any(re.search(case.warning, unescaped(w.value)) for w in at.sidebar.warning), [
+            w.value for w in at.sidebar.warning
+        ]
 
 
 def test_loader_limit_behind_the_upload(session_app, monkeypatch):
@@ -137,7 +139,9 @@ def test_loader_limit_behind_the_upload(session_app, monkeypatch):
     _upload(at, "nnfb.session_upload", "large.csv", data)
     shown = _message_under(at, "nnfb.session_upload")
     assert type(shown).__name__ == "Error"
-    assert re.search(rf"'large\.csv' is {len(data)} bytes, over the 500 bytes limit; split it", shown.value), shown
+    assert re.search(
+        rf"'large\.csv' is {len(data)} bytes, over the 500 bytes limit; split it", unescaped(shown.value)
+    ), shown
     assert _state(at)["caption"] == before["caption"]
 
 
@@ -177,7 +181,7 @@ def test_schema_upload(case, training_app):
     try:
         at.file_uploader(key="nnfb.schema_upload").set_value((f"{case.id}.json", case.text, "application/json")).run()
         assert not at.exception, at.exception
-        errors = [e.value for e in at.sidebar.error]
+        errors = [unescaped(e.value) for e in at.sidebar.error]
         assert errors and errors[0].startswith("Not loaded — ") and f"{case.id}.json" in errors[0], errors
         assert _state(at)["caption"] == before["caption"]
     finally:

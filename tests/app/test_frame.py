@@ -55,7 +55,7 @@ def test_the_context_is_built_once_in_a_run_that_accepts_an_upload(counted):
     before = dict(counted)
     at.file_uploader(key="nnfb.session_upload").set_value(("mine.csv", SESSION_CSV.read_bytes(), "text/csv")).run()
     assert not at.exception
-    assert any("Loaded 300 strokes from mine.csv" in s.value for s in at.sidebar.success)
+    assert any("Loaded 300 strokes from mine.csv" in unescaped(s.value) for s in at.sidebar.success)
     assert "Uploaded: mine.csv" in unescaped(
         at.caption[0].value
     )  # the page already reviews the upload, in the same run

@@ -179,17 +179,35 @@ def test_tuning_rejects_an_inverted_range_and_keeps_the_settings():
     assert at.session_state["nnfb.bounds"] == {}
 
 
+def test_an_upload_s_file_and_column_names_are_text_in_the_sidebar_never_markdown():
+    """The sidebar's "Loaded … from FILE" and the file's warnings quote the user's file and column names: a column
+    "**note** [x](http://evil.example)" is shown as written (escaped), not bold, not a link."""
+    import pandas as pd
+
+    hostile = "**note** [x](http://evil.example)"
+    at = open_page("pages/session.py")
+    at.selectbox(key="nnfb.session_choice").set_value("upload").run()
+    frame = pd.read_csv(SESSION_CSV).assign(**{hostile: 1.0})
+    at.file_uploader(key="nnfb.session_upload").set_value(("**x**.csv", frame.to_csv(index=False).encode(), "text/csv"))
+    at.run()
+    assert not at.exception, at.exception
+    (loaded,) = [s.value for s in at.sidebar.success if "Loaded 300 strokes" in unescaped(s.value)]
+    assert "from **x**.csv" in unescaped(loaded) and "**x**" not in loaded  # escaped: shown with its stars
+    warned = [w.value for w in at.sidebar.warning if hostile in unescaped(w.value)]
+    assert warned and all("**note**" not in w and "](http" not in w for w in warned), warned
+
+
 def test_uploading_a_session_and_a_bad_file():
     at = open_page("pages/session.py")
     at.selectbox(key="nnfb.session_choice").set_value("upload").run()
     at.file_uploader(key="nnfb.session_upload").set_value(("mine.csv", SESSION_CSV.read_bytes(), "text/csv")).run()
     assert not at.exception
-    assert any("Loaded 300 strokes from mine.csv" in s.value for s in at.sidebar.success)
+    assert any("Loaded 300 strokes from mine.csv" in unescaped(s.value) for s in at.sidebar.success)
     assert at.metric[0].value == "300 of 300"
     bad = b"participant,stroke,drill_force\nN1,1,abc\n"
     at.file_uploader(key="nnfb.session_upload").set_value(("broken.csv", bad, "text/csv")).run()
     assert not at.exception
-    errors = [e.value for e in at.sidebar.error]
+    errors = [unescaped(e.value) for e in at.sidebar.error]
     assert errors and errors[0].startswith("Not loaded — ") and "broken.csv" in errors[0]
     assert at.metric[0].value == "300 of 300"  # the previous session stays under review
     # The uploaded session stays under review on the next page.
@@ -217,7 +235,7 @@ def test_uploading_a_bad_training_table_keeps_the_model():
     assert not at.exception
     at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", SESSION_CSV.read_bytes(), "text/csv")).run()
     assert not at.exception
-    errors = [e.value for e in at.sidebar.error]
+    errors = [unescaped(e.value) for e in at.sidebar.error]
     assert errors and "novice" in errors[0]  # a single novice's session cannot train a model
     assert any("trained on 2,500 strokes" in c.value for c in at.sidebar.caption)
 

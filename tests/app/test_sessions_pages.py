@@ -120,8 +120,8 @@ def test_files_added_on_the_sessions_page_are_read_against_the_model_once(tmp_pa
         [("first.csv", good, "text/csv"), ("short.csv", bad, "text/csv")]
     ).run()
     assert not at.exception, at.exception
-    assert any(c.value.startswith("Stored first.csv as session") for c in at.caption)
-    errors = [e.value for e in at.error]
+    assert any(unescaped(c.value).startswith("Stored first.csv as session") for c in at.caption)
+    errors = [unescaped(e.value) for e in at.error]
     assert errors and errors[0].startswith("Not stored — 'short.csv': column 'stroke_length' is missing"), errors
     store = SessionStore(tmp_path / "added.db")
     (stored,) = store.list_sessions()
@@ -129,7 +129,7 @@ def test_files_added_on_the_sessions_page_are_read_against_the_model_once(tmp_pa
     model_features = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
     assert store.session_table(stored.id).feature_names == model_features  # the table read against the model
     at.run()  # a rerun shows the first outcome again instead of importing the file a second time
-    assert any(c.value.startswith("Stored first.csv as session") for c in at.caption)
+    assert any(unescaped(c.value).startswith("Stored first.csv as session") for c in at.caption)
     assert len(store.list_sessions()) == 1
 
 
@@ -215,7 +215,7 @@ def test_a_file_added_on_the_sessions_page_shows_the_loader_s_warnings_as_text(t
     at.file_uploader(key="sessions.upload").set_value([("noted.csv", frame.to_csv(index=False).encode(), "text/csv")])
     at.run()
     assert not at.exception, at.exception
-    assert any(c.value.startswith("Stored noted.csv as session") for c in at.caption)
+    assert any(unescaped(c.value).startswith("Stored noted.csv as session") for c in at.caption)
     said = "\n".join(t.value for t in at.main.text)
     assert "Ignored column(s) ['**note** [x](http://evil.example)']" in said, said
     assert "Column 'drill_force' has 1 value(s) outside its range" in said, said

@@ -120,7 +120,7 @@ def test_after_a_restart_a_stored_session_opens_with_the_model_it_was_reviewed_w
     at = open_app("pages/overview.py")
     upload_training(at, heldout_training())
     upload_session(at, three_sessions(), "p11.csv")
-    assert any("Stored in the session library as sessions" in s.value for s in at.sidebar.success)
+    assert any("Stored in the session library as sessions" in unescaped(s.value) for s in at.sidebar.success)
     stored = library.list_sessions(trainee="P11")
     assert [s.session for s in stored] == ["P11-S1", "P11-S2", "P11-S3"]
     assert {library.session_model(s.id).status for s in stored} == {"stored"}
@@ -201,7 +201,7 @@ def test_a_training_upload_reviews_none_of_its_participants_and_says_once_what_t
 def test_a_file_with_several_sessions_is_reviewed_one_session_at_a_time(library):
     at = open_app("pages/session.py")
     upload_session(at, three_sessions(with_magnification=False), "p11.csv")
-    assert any("It holds 3 sessions" in s.value for s in at.sidebar.success)
+    assert any("It holds 3 sessions" in unescaped(s.value) for s in at.sidebar.success)
     picker = at.selectbox(key="nnfb.pick")
     assert picker.options == ["P11 · P11-S1 (320 strokes)", "P11 · P11-S2 (300 strokes)", "P11 · P11-S3 (280 strokes)"]
     assert len(table_with(at, "NNFB suggestion")) == 320
@@ -223,7 +223,7 @@ def test_uploads_are_stored_only_with_the_switch_on_and_the_switch_is_remembered
     assert at.toggle(key="nnfb.store_uploads").value is True
     at.toggle(key="nnfb.store_uploads").set_value(False).run()
     upload_session(at, (SESSIONS / "novice13_session2.csv").read_bytes(), "mine.csv")
-    message = next(s.value for s in at.sidebar.success if "mine.csv" in s.value)
+    message = next(unescaped(s.value) for s in at.sidebar.success if "mine" in s.value)
     assert "Not stored in the session library" in message
     assert library.list_sessions() == []
     at.switch_page("pages/tuning.py").run()
@@ -231,7 +231,7 @@ def test_uploads_are_stored_only_with_the_switch_on_and_the_switch_is_remembered
     assert at.toggle(key="nnfb.store_uploads").value is False  # remembered across pages
     at.toggle(key="nnfb.store_uploads").set_value(True).run()
     upload_session(at, (SESSIONS / "novice13_session3.csv").read_bytes(), "again.csv")
-    message = next(s.value for s in at.sidebar.success if "again.csv" in s.value)
+    message = next(unescaped(s.value) for s in at.sidebar.success if "again" in s.value)
     (stored,) = library.list_sessions()
     assert f"Stored in the session library as session {stored.id}." in message
 
