@@ -122,7 +122,7 @@ class NNFB(
 
     def advise(self, model: TrainedNetwork, problem: FeedbackProblem) -> tuple[np.ndarray, dict]:
         """The shipped selection on one chunk: targets and what the records say of them (see the module)."""
-        from nnfb.advice import AdviceSettings, ExpertProfile, select
+        from nnfb.advice import AdviceSettings, Choice, ExpertProfile, select
 
         c = problem.constraints
         if c.expert_quantiles is None:
@@ -142,30 +142,16 @@ class NNFB(
         whole = None
         if c.scaler is not None and c.whole is not None and c.whole.any():
             whole = (c.whole, c.scaler.minimum, c.scaler.span)
-        choice = select(
-            network,
-            problem.X,
-            lower,
-            upper,
-            problem.mutable,
-            problem.max_changes,
-            profile,
-            settings,
-            consequences=consequences,
-            dependants=c.dependants,
-            frozen_derived=c.frozen_derived,
-            whole=whole,
-        )
-        one_more = np.full_like(problem.X, np.nan)
-        stuck = np.flatnonzero(choice.outcome == "not_reached")
-        if stuck.size and problem.max_changes < int(problem.mutable.sum()):
-            extra = select(
+
+        def choose(rows: slice | np.ndarray, max_changes: int) -> Choice:
+            """The advice for strokes ``rows`` with at most ``max_changes`` metrics changed."""
+            return select(
                 network,
-                problem.X[stuck],
-                lower[stuck],
-                upper[stuck],
+                problem.X[rows],
+                lower[rows],
+                upper[rows],
                 problem.mutable,
-                problem.max_changes + 1,
+                max_changes,
                 profile,
                 settings,
                 consequences=consequences,
@@ -173,6 +159,12 @@ class NNFB(
                 frozen_derived=c.frozen_derived,
                 whole=whole,
             )
+
+        choice = choose(slice(None), problem.max_changes)
+        one_more = np.full_like(problem.X, np.nan)
+        stuck = np.flatnonzero(choice.outcome == "not_reached")
+        if stuck.size and problem.max_changes < int(problem.mutable.sum()):
+            extra = choose(stuck, problem.max_changes + 1)
             reached = extra.outcome == "reached"
             one_more[stuck[reached]] = extra.target[reached]
         info = {

@@ -117,13 +117,17 @@ def wide(n: int = 1500, seed: int = 1) -> UnseenTable:
     return UnseenTable("wide", frame, _WIDE_SCHEMA)
 
 
-def no_schema(n: int = 1500, seed: int = 2) -> UnseenTable:
+def _wide_only(n: int, seed: int, experts: int, novices: int, expert_share: float | None) -> pd.DataFrame:
+    """The wide table's metrics with plain ids and labels (no id or notes columns)."""
     rng = np.random.default_rng(seed)
-    codes, expert = _participants(rng, n, 4, 6, None)
-    frame = pd.DataFrame(
+    codes, expert = _participants(rng, n, experts, novices, expert_share)
+    return pd.DataFrame(
         {**_ids(codes, rng), "label": np.where(expert, "expert", "novice"), **_wide_metrics(rng, expert)}
     )
-    return UnseenTable("noschema", frame, None)
+
+
+def no_schema(n: int = 1500, seed: int = 2) -> UnseenTable:
+    return UnseenTable("noschema", _wide_only(n, seed, 4, 6, None), None)
 
 
 def three(n: int = 900, seed: int = 3) -> UnseenTable:
@@ -151,12 +155,7 @@ def three(n: int = 900, seed: int = 3) -> UnseenTable:
 
 
 def imbalanced(n: int = 1200, seed: int = 4) -> UnseenTable:
-    rng = np.random.default_rng(seed)
-    codes, expert = _participants(rng, n, 1, 3, 0.1)
-    frame = pd.DataFrame(
-        {**_ids(codes, rng), "label": np.where(expert, "expert", "novice"), **_wide_metrics(rng, expert)}
-    )
-    return UnseenTable("imbalanced", frame, _WIDE_SCHEMA)
+    return UnseenTable("imbalanced", _wide_only(n, seed, 1, 3, 0.1), _WIDE_SCHEMA)
 
 
 def signed(n: int = 1200, seed: int = 5) -> UnseenTable:
