@@ -30,3 +30,15 @@ def format_value(value: float, span: float) -> str:
     text = f"{value:.{min(decimals, 6)}f}"
     # A value a hair below zero rounds to "-0.00"; nobody should be told to reach minus zero.
     return text[1:] if text.startswith("-") and float(text) == 0 else text
+
+
+# Units written right after the number ("25°", "40%"); every other unit after a space ("0.48 N").
+_TIGHT_UNITS = ("%", "°")
+
+
+def with_unit(number: str, unit: str) -> str:
+    """``0.48 N``, ``25°``, ``0.93`` (no unit): a formatted number (or range) and its unit, as every sentence,
+    table and page writes them."""
+    if not unit:
+        return number
+    return f"{number}{unit}" if unit in _TIGHT_UNITS else f"{number} {unit}"

@@ -15,6 +15,7 @@ from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 from nnfb.schema import FeatureSpec
+from nnfb.text import with_unit
 
 # A confidence is shown with two decimals; "0.50" must not read as reached when it is 0.496.
 _CONFIDENCE_DECIMALS = 2
@@ -54,11 +55,7 @@ class Rounding:
         return text[1:] if text.startswith("-") and float(text) == 0 else text
 
     def quantity(self, value: float) -> str:
-        return (
-            f"{self.number(value)} {self.unit}".rstrip()
-            if self.unit not in ("%", "°")
-            else f"{self.number(value)}{self.unit}"
-        )
+        return with_unit(self.number(value), self.unit)
 
     def span(self, low: float, high: float) -> str:
         """``0.23–0.53 s``; one value when both ends round alike (every expert uses 3: ``3``); ``−3.3 to 1.5 mm``
@@ -70,9 +67,7 @@ class Rounding:
             text = f"{first} to {last}"
         else:
             text = f"{first}–{last}"
-        if not self.unit:
-            return text
-        return f"{text}{self.unit}" if self.unit in ("%", "°") else f"{text} {self.unit}"
+        return with_unit(text, self.unit)
 
 
 @dataclass(frozen=True)

@@ -27,6 +27,7 @@ from nnfb import (
     StrokeTable,
     format_value,
     rounds_up_to_threshold,
+    with_unit,
 )
 from ui.config import MODEL_LABELS, method_help, method_name, plain_method
 from ui.context import AppContext
@@ -114,18 +115,6 @@ def session_picker(ctx: AppContext, *, key: str = Keys.PICK, container=st) -> No
 def column_title(spec: FeatureSpec) -> str:
     """``drill force (N)``: the feature's plain name with its unit, for table headers and inputs."""
     return f"{spec.label} ({spec.unit})" if spec.unit else spec.label
-
-
-# Units written right after the number ("25°", "40%"), as the sentences write them (nnfb.wording.Rounding).
-TIGHT_UNITS = ("%", "°")
-
-
-def with_unit(number: str, unit: str) -> str:
-    """``0.48 N``, ``25°``, ``0.93`` (no unit): a formatted number (or range) and its unit, as the sentences join
-    them."""
-    if not unit:
-        return number
-    return f"{number}{unit}" if unit in TIGHT_UNITS else f"{number} {unit}"
 
 
 def input_format(bundle: ModelBundle, feature: str) -> str:
