@@ -37,6 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnfb.advice_scoring import ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
+from nnfb.ranges import whole_number_ends
 from nnfb.results import NOVICE_THRESHOLD
 
 _MARGIN_FLOOR = float(np.log(NOVICE_THRESHOLD / (1 - NOVICE_THRESHOLD)))  # the margin at which H = threshold
@@ -197,8 +198,7 @@ def _whole_numbers(
     for j in columns:
         values = cands[:, :, j]
         changed = np.abs(values - x0[None, :, j]) > min_change
-        lo = np.ceil(minimum[j] + lower[:, j] * span[j] - 1e-9)
-        hi = np.floor(minimum[j] + upper[:, j] * span[j] + 1e-9)
+        lo, hi = whole_number_ends(minimum[j] + lower[:, j] * span[j], minimum[j] + upper[:, j] * span[j])
         rounded = np.round(minimum[j] + values * span[j])
         snapped = np.where((lo <= hi)[None], np.clip(rounded, lo[None], hi[None]), rounded)
         cands[:, :, j] = np.where(changed, (snapped - minimum[j]) / span[j], values)

@@ -25,6 +25,7 @@ from nnfb.ranges import (
     AdviceRanges,
     check_expert_quantile,
     resolve_ranges,
+    whole_number_ends,
 )
 from nnfb.relations import Relations
 from nnfb.scaling import RangeScaler
@@ -177,7 +178,7 @@ def resolve_constraints(
             notes.append(
                 f"The allowed range given for {quote(spec.name)} has no effect: {why}, so no suggestion changes it."
             )
-        elif whole is not None and whole[j] and np.ceil(ranges.lower[j] - 1e-9) > np.floor(ranges.upper[j] + 1e-9):
+        elif whole is not None and whole[j] and np.greater(*whole_number_ends(ranges.lower[j], ranges.upper[j])):
             notes.append(
                 f"{quote(spec.name)} is a whole number in every training stroke and its allowed range "
                 f"[{ranges.lower[j]:g}, {ranges.upper[j]:g}] holds none, so no suggestion changes it; widen it to "

@@ -45,6 +45,12 @@ def check_expert_quantile(q: Any) -> float:
     return value
 
 
+def whole_number_ends(lower: np.ndarray | float, upper: np.ndarray | float) -> tuple[np.ndarray, np.ndarray]:
+    """The smallest and largest whole numbers inside ``[lower, upper]`` (original units; a bound a hair off a whole
+    number counts as on it); the range holds none where the first is above the second."""
+    return np.ceil(np.asarray(lower) - 1e-9), np.floor(np.asarray(upper) + 1e-9)
+
+
 def expert_quantile_table(X_expert: np.ndarray, whole: np.ndarray | None = None) -> np.ndarray:
     """Quantiles of the expert strokes at :data:`QUANTILE_LEVELS`, shape (101, m), original units.
 
