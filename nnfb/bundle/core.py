@@ -103,7 +103,7 @@ class ModelBundle:
 
     @property
     def model_id(self) -> str:
-        """Short stable id of this trained bundle (data hash + hyper-parameters), shown in reports."""
+        """Short stable id of this trained bundle (data hash + schema + hyper-parameters), shown in reports."""
         return str(self.training.get("model_id", "unsaved"))
 
     @cached_property

@@ -1,5 +1,6 @@
 """Training a bundle: :func:`train_bundle` fits the scaler on a training table and trains each model kind on the
-scaled strokes, and records how (data hash, effective hyper-parameters, seed, validation) under a stable model id.
+scaled strokes, and records how (data hash, schema, effective hyper-parameters, seed, validation) under a stable
+model id.
 """
 
 from __future__ import annotations
@@ -82,12 +83,9 @@ def train_bundle(
     unknown = [k for k in kinds if k not in MODEL_KINDS]
     if unknown:
         raise InputError(f"Unknown model kind {quote(unknown[0])}; available: {sorted(MODEL_KINDS)}.")
-    schema = (schema or table.schema or Schema.infer(table.feature_names)).restricted_to(table.feature_names)
     X = table.X
     scaler = RangeScaler.fit(X, table.feature_names)
-    # Which valid bounds the schema leaves open and the training data fills (see nnfb.ranges).
-    valid_from_data = valid_bounds_from_data(schema)
-    schema = schema.with_data_bounds(scaler.minimum, scaler.maximum)
+    schema, valid_from_data = effective_schema(table, schema, scaler=scaler)
     warnings = list(table.warnings)
     for name in (n for n, constant in zip(table.feature_names, scaler.constant, strict=True) if constant):
         warnings.append(
@@ -109,8 +107,17 @@ def train_bundle(
     # The effective hyper-parameters (defaults included), so that a library release with other defaults never
     # shares a model id with this one.
     effective = {kind: _params_of(model) for kind, model in models.items()}
+    # The schema is part of the model (units, what may change, advice ranges): the same strokes under another
+    # schema are another model, with another id.
     identity = json.dumps(
-        {"data": table.content_hash, "params": params, "effective": effective, "kinds": kinds, "seed": random_state},
+        {
+            "data": table.content_hash,
+            "params": params,
+            "effective": effective,
+            "kinds": kinds,
+            "seed": random_state,
+            **schema_identity(schema, valid_from_data),
+        },
         sort_keys=True,
         default=str,
     )
@@ -130,6 +137,27 @@ def train_bundle(
     if "nn" in models:
         training.update(network_records(models["nn"]))
     return ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
+
+
+def effective_schema(
+    table: StrokeTable, schema: Schema | None = None, *, scaler: RangeScaler | None = None
+) -> tuple[Schema, list[list[bool]]]:
+    """The schema a bundle trained on ``table`` records, and which of its valid bounds come from the data.
+
+    The schema is ``schema``, else the table's, else the one its column names say (:meth:`Schema.infer`),
+    restricted to the table's features, with the valid bounds it leaves open filled with the table's minimum and
+    maximum (``scaler``: the table's, fitted here when not given); the flags are per feature, [lower, upper]: True
+    where the bound was filled from the data (``training.valid_from_data``, :func:`valid_bounds_from_data`).
+    """
+    declared = (schema or table.schema or Schema.infer(table.feature_names)).restricted_to(table.feature_names)
+    scaler = scaler or RangeScaler.fit(table.X, table.feature_names)
+    return declared.with_data_bounds(scaler.minimum, scaler.maximum), valid_bounds_from_data(declared)
+
+
+def schema_identity(schema: Schema, valid_from_data: list[list[bool]]) -> dict[str, Any]:
+    """What a bundle's identity holds of its schema (its effective schema and which bounds came from the data),
+    normalised: :func:`train_bundle` hashes it into the model id."""
+    return json.loads(json.dumps({"schema": schema.to_dict(), "valid_from_data": valid_from_data}, sort_keys=True))
 
 
 def table_record(table: StrokeTable) -> dict[str, Any]:

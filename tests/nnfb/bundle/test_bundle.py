@@ -238,3 +238,30 @@ def test_asking_whether_a_bundle_has_a_model_kind_does_not_build_it():
     models = ModelSet({"forest": Deferred(lambda: built.append("forest") or "a forest")})
     assert "forest" in models and "nn" not in models and not built
     assert models["forest"] == "a forest" and built == ["forest"]
+
+
+def test_the_model_id_names_the_schema_the_bundle_was_trained_with(small_table):
+    """The same strokes trained without a schema file and with one (or with two different ones) made bundles of one
+    model id, which reports print as the model's identity: the id is of the bundle's effective schema too."""
+    from dataclasses import replace
+
+    from nnfb import FeatureSpec, Schema
+
+    params = {"nn": {"hidden_size": 8, "max_epochs": 2}}
+    table = small_table.subset(list(range(300)), name="ids.csv")
+
+    def trained(schema):
+        return train_bundle(replace(table, schema=schema), kinds=("nn",), params=params, random_state=0)
+
+    def under(**changes):
+        return Schema(tuple(FeatureSpec(n, **changes.get(n, {})) for n in table.feature_names))
+
+    plain = trained(None)
+    cm = trained(under(stroke_length={"unit": "cm"}))
+    frozen = trained(under(drill_force={"mutable": False}))
+    advice = trained(under(drill_force={"advice_lower": 0.3, "advice_upper": 0.6}))
+    closed = trained(under(drill_force={"lower": float(table.X[:, -1].min())}))  # the data's minimum, given
+    assert len({b.model_id for b in (plain, cm, frozen, advice, closed)}) == 5
+    assert trained(under(stroke_length={"unit": "cm"})).model_id == cm.model_id  # the same schema: the same id
+    # A schema file saying what the column names say is the bundle trained without one: the same bundle, one id.
+    assert trained(Schema.infer(table.feature_names)).model_id == plain.model_id
