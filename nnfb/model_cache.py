@@ -22,11 +22,13 @@ import json
 import os
 from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from nnfb.bundle import ModelBundle, train_bundle
 from nnfb.bundle.storage import write_folder
+from nnfb.bundle.training import effective_schema, schema_identity
 from nnfb.data import StrokeTable
 from nnfb.errors import BundleError
 
@@ -75,15 +77,25 @@ def training_subset(
     return table.subset(rows, name=name or f"{table.name} ({limit:,} of {len(table):,} strokes)")
 
 
+def schema_key(table: StrokeTable) -> str:
+    """A hash of ``table``'s schema (its canonical JSON; the empty text for a table without one): with the
+    fingerprint, what names the table a model is trained from (:func:`bundle_key`, the dashboard's caches)."""
+    schema = "" if table.schema is None else json.dumps(table.schema.to_dict(), sort_keys=True)
+    return hashlib.sha256(schema.encode()).hexdigest()
+
+
+def trained_schema(table: StrokeTable, limit: int | None, random_state: int) -> dict[str, Any]:
+    """The schema of the bundle trained on (a seeded ``limit`` subset of) ``table`` as its identity holds it
+    (:func:`nnfb.bundle.training.schema_identity`), computed without training: a saved bundle whose metadata
+    gives the same (:func:`nnfb.bundle.training.stored_schema_identity`) was trained with this schema."""
+    return schema_identity(*effective_schema(training_subset(table, limit, random_state)))
+
+
 def bundle_key(table: StrokeTable, limit: int | None, random_state: int, kinds: tuple[str, ...]) -> str:
     """The folder name of the bundle trained on ``table`` (its strokes and its schema: the same strokes with
     another schema file — other units, a metric marked not changeable — make another model) with these options by
     this code."""
-    schema = "" if table.schema is None else json.dumps(table.schema.to_dict(), sort_keys=True)
-    identity = (
-        f"{table.fingerprint}:{hashlib.sha256(schema.encode()).hexdigest()}:{limit}:{random_state}:"
-        f"{','.join(kinds)}:{code_fingerprint()}"
-    )
+    identity = f"{table.fingerprint}:{schema_key(table)}:{limit}:{random_state}:{','.join(kinds)}:{code_fingerprint()}"
     return hashlib.sha256(identity.encode()).hexdigest()[:20]
 
 

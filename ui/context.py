@@ -43,6 +43,7 @@ from ui.cache import (
     stored_model,
     stored_table,
     trained_bundle,
+    training_table_key,
 )
 from ui.config import (
     DEFAULT_SESSION,
@@ -184,7 +185,7 @@ def _table_model(table: StrokeTable, kind: str, label: str) -> ResolvedModel:
     kinds = model_kinds()
     source = ModelSource(kind, table.name, limit, seed)
     db = str(library.db_path())
-    digest = library_model_for(db, table.fingerprint, limit, seed, kinds, library.find_model)
+    digest = library_model_for(db, training_table_key(table), limit, seed, kinds, table, library.find_model)
     if digest is not None:
         try:
             bundle, _ = stored_model(db, digest, library.load_model)

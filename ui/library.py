@@ -265,24 +265,32 @@ def load_model(digest: str) -> tuple[ModelBundle, StoredModel]:
     return store.load_model(digest, actor=actor), store.get_model(digest, actor=actor)
 
 
-def find_model(training_fingerprint: str, limit: int | None, seed: int, kinds: Sequence[str]) -> StoredModel | None:
-    """A stored model trained on the table ``training_fingerprint`` (a seeded ``limit`` subset of it, or all of
-    it) with ``seed`` and these model kinds, newest first; ``None`` when there is none."""
+def find_model(training: StrokeTable, limit: int | None, seed: int, kinds: Sequence[str]) -> StoredModel | None:
+    """A stored model trained on the table ``training`` (a seeded ``limit`` subset of it, or all of it) under its
+    schema, with ``seed`` and these model kinds, newest first; ``None`` when there is none. The same strokes under
+    another schema (other units, a metric marked not changeable, other advice ranges) are another model: the stored
+    bundle's schema (its metadata's) must be the one training on ``training`` would give."""
+    from nnfb.bundle.training import stored_schema_identity
+    from nnfb.model_cache import trained_schema
+
     try:
         models = get_store().list_models(actor=current_actor())
     except InputError:
         return None
+    wanted: dict[str, Any] | None = None  # computed for the first model trained on these strokes, if any
     for model in models:
-        training = model.metadata.get("training", {})
-        subset = training.get("subset")
+        recorded = model.metadata.get("training", {})
+        subset = recorded.get("subset")
         rows = None if not subset else int(subset.get("rows", 0))
         if (
-            model.training_fingerprint == training_fingerprint
+            model.training_fingerprint == training.fingerprint
             and rows == limit
-            and int(training.get("random_state", -1)) == int(seed)
+            and int(recorded.get("random_state", -1)) == int(seed)
             and sorted(model.metadata.get("models", {})) == sorted(kinds)
         ):
-            return model
+            wanted = trained_schema(training, limit, seed) if wanted is None else wanted
+            if stored_schema_identity(model.metadata) == wanted:
+                return model
     return None
 
 

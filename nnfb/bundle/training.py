@@ -156,8 +156,15 @@ def effective_schema(
 
 def schema_identity(schema: Schema, valid_from_data: list[list[bool]]) -> dict[str, Any]:
     """What a bundle's identity holds of its schema (its effective schema and which bounds came from the data),
-    normalised: :func:`train_bundle` hashes it into the model id."""
+    normalised: :func:`train_bundle` hashes it into the model id, and a stored model trained on the same strokes
+    is the one asked for only when its metadata gives the same (:func:`stored_schema_identity`)."""
     return json.loads(json.dumps({"schema": schema.to_dict(), "valid_from_data": valid_from_data}, sort_keys=True))
+
+
+def stored_schema_identity(metadata: Mapping[str, Any]) -> dict[str, Any]:
+    """:func:`schema_identity` of a saved bundle, read from its ``metadata.json`` (as parsed)."""
+    training = metadata.get("training") or {}
+    return {"schema": metadata.get("schema"), "valid_from_data": training.get("valid_from_data")}
 
 
 def table_record(table: StrokeTable) -> dict[str, Any]:

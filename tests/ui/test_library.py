@@ -89,3 +89,47 @@ def test_missing_metrics_are_said_by_their_labels(small_bundle):
     assert missing_metrics(some, small_bundle) == small_bundle.schema[names[0]].label != names[0]
     assert missing_metrics(none, small_bundle) == "every metric of this model"
     assert missing_metrics(everything, small_bundle) == ""
+
+
+def _under_schema(table, **changes):
+    """``table``'s strokes under a schema of its own (``changes`` per feature name: FeatureSpec fields)."""
+    from dataclasses import replace
+
+    from nnfb import FeatureSpec, Schema
+
+    specs = [FeatureSpec(n, **changes.get(n, {})) for n in table.feature_names]
+    return replace(table, schema=Schema(tuple(specs)))
+
+
+def test_a_stored_model_is_opened_only_for_the_schema_it_was_trained_with(small_table, tmp_path, monkeypatch):
+    """The library matched a stored model by the training table's fingerprint alone: the same strokes uploaded with
+    another schema file (other units, a metric marked not changeable) opened the model stored for the first
+    schema, in the same server and after a restart."""
+    import streamlit as st
+
+    from ui.context import _table_model
+    from ui.keys import Keys
+
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "lib.db"))
+    for key in list(st.session_state):
+        del st.session_state[key]
+    st.session_state[Keys.STORE_UPLOADS] = True
+    st.cache_resource.clear()
+    strokes = small_table.subset(list(range(300)), name="schema-test.csv")
+    first = _under_schema(strokes, stroke_length={"unit": "mm"})
+    second = _under_schema(strokes, stroke_length={"unit": "cm"}, drill_force={"mutable": False})
+    assert first.fingerprint == second.fingerprint  # the same strokes
+
+    a = _table_model(first, "upload", "Uploaded: first")
+    assert a.source.stored is not None and a.bundle.schema["stroke_length"].unit == "mm"
+    b = _table_model(second, "upload", "Uploaded: second")  # the same server
+    assert b.bundle.schema["stroke_length"].unit == "cm" and not b.bundle.schema["drill_force"].mutable
+    assert b.source.stored not in (None, a.source.stored)
+
+    st.cache_resource.clear()  # a server restart: only the library remembers
+    again = _table_model(second, "upload", "Uploaded: second")
+    assert again.source.stored == b.source.stored  # the model stored for this schema, not the first one's
+    assert again.bundle.schema["stroke_length"].unit == "cm" and not again.bundle.schema["drill_force"].mutable
+    assert _table_model(first, "upload", "Uploaded: first").source.stored == a.source.stored
+    for key in list(st.session_state):
+        del st.session_state[key]
