@@ -23,7 +23,7 @@ from typing import Any
 
 from nnfb.accounts import check_role, check_username
 from nnfb.errors import InputError
-from nnfb.store.connection import named_rows
+from nnfb.store.connection import first_column, named_rows
 
 
 class AccessDenied(InputError):
@@ -73,6 +73,15 @@ def session_filter(actor: Actor | None, alias: str = "s") -> tuple[str, list[Any
         return "1 = 1", []
     assert actor is not None
     return f"{alias}.owner = ?", [actor.username]
+
+
+def visible_sessions_column(
+    conn: sqlite3.Connection, actor: Actor | None, select: str, condition: str, params: Sequence[Any] = ()
+) -> list[Any]:
+    """The first column of every row of ``select WHERE condition`` (``condition``'s ``?`` bound to ``params``)
+    among the sessions ``s`` that ``actor`` may see (:func:`session_filter`): the ids or codes a query lists."""
+    where, access = session_filter(actor)
+    return first_column(conn, f"{select} WHERE {condition} AND {where}", [*params, *access])
 
 
 # A stored model and a stored training table: (the table, its alias in queries, its key column).

@@ -29,7 +29,7 @@ from datetime import datetime
 import numpy as np
 
 from nnfb.errors import InputError
-from nnfb.store.access import Actor, require_admin, session_filter, who
+from nnfb.store.access import Actor, require_admin, session_filter, visible_sessions_column, who
 from nnfb.store.audit import ERASED, redact_audit, trainee_pattern
 from nnfb.store.base import StoreBase
 from nnfb.store.connection import first_column
@@ -106,13 +106,15 @@ class LifecyclePart(StoreBase):
     def purge_expired(self, *, actor: Actor | None = None) -> list[int]:
         """Remove for good the deleted sessions past the retention period that ``actor`` may see (all of them
         for the local install and administrators); returns their ids."""
-        where, params = session_filter(actor)
         with self._write() as conn:
-            ids = first_column(
-                conn,
-                f"SELECT s.id FROM sessions s WHERE s.deleted_at IS NOT NULL AND "
-                f"s.deleted_at < ? AND {where} ORDER BY s.id",
-                [self._expired_before(), *params],
+            ids = sorted(
+                visible_sessions_column(
+                    conn,
+                    actor,
+                    "SELECT s.id FROM sessions s",
+                    "s.deleted_at IS NOT NULL AND s.deleted_at < ?",
+                    [self._expired_before()],
+                )
             )
             self._purge(conn, ids, actor, "past the retention period")
         return ids

@@ -19,10 +19,10 @@ from nnfb.data import StrokeTable, load_strokes
 from nnfb.errors import InputError
 from nnfb.results import FeedbackRun
 from nnfb.schema import Schema, find_schema_file
-from nnfb.store.access import Actor, owner_of, session_filter
+from nnfb.store.access import Actor, owner_of, session_filter, visible_sessions_column
 from nnfb.store.accounts import AccountsPart
 from nnfb.store.audit import AuditPart
-from nnfb.store.connection import first_column, inserted_id
+from nnfb.store.connection import inserted_id
 from nnfb.store.decisions import DecisionsPart
 from nnfb.store.lifecycle import LifecyclePart
 from nnfb.store.models import ModelsPart, require_model
@@ -202,13 +202,12 @@ class SessionStore(LifecyclePart, ModelsPart, DecisionsPart, AccountsPart, Audit
     def trainees(self, *, actor: Actor | None = None) -> list[str]:
         """Codes of the trainees with at least one stored session ``actor`` may see, sorted naturally ("N2"
         before "N10")."""
-        where, params = session_filter(actor)
         with self._connect() as conn:
-            codes = first_column(
+            codes = visible_sessions_column(
                 conn,
-                f"SELECT DISTINCT t.code FROM trainees t JOIN sessions s ON s.trainee_id = t.id "
-                f"WHERE s.deleted_at IS NULL AND {where}",
-                params,
+                actor,
+                "SELECT DISTINCT t.code FROM trainees t JOIN sessions s ON s.trainee_id = t.id",
+                "s.deleted_at IS NULL",
             )
         return sorted(codes, key=natural_key)
 
