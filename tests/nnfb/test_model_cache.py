@@ -126,3 +126,26 @@ def test_without_a_usable_key_the_bundle_is_returned_unsaved(tmp_path, counted_t
     cache = tmp_path / "cache"
     assert isinstance(load_or_train(make_table(n=200), cache), ModelBundle)
     assert not cache.exists() or list(cache.iterdir()) == []
+
+
+def test_the_schema_a_bundle_records_is_known_before_training(tmp_path, counted_training):
+    """nnfb.model_cache.trained_schema: the schema (and data-filled bounds) of the bundle load_or_train would make,
+    without training; the session library matches a stored bundle to a training table by it."""
+    import json
+    from dataclasses import replace
+
+    from nnfb import FeatureSpec, Schema
+    from nnfb.bundle.training import stored_schema_identity
+
+    table = make_table(n=400)
+    frozen = Schema(tuple(FeatureSpec(n, unit="cm", mutable=n != "drill_force") for n in table.feature_names))
+    for source, limit in ((table, 300), (replace(table, schema=frozen), 300), (table, None)):
+        folder = tmp_path / f"{limit}-{source.schema is None}"
+        load_or_train(source, folder, limit=limit, random_state=1)
+        (saved,) = folder.iterdir()
+        metadata = json.loads((saved / "metadata.json").read_text(encoding="utf-8"))
+        assert model_cache.trained_schema(source, limit, 1) == stored_schema_identity(metadata)
+    assert model_cache.trained_schema(table, 300, 1) != model_cache.trained_schema(table, 300, 2)  # other strokes
+    assert model_cache.trained_schema(table, 300, 1) != model_cache.trained_schema(
+        replace(table, schema=frozen), 300, 1
+    )
