@@ -107,6 +107,7 @@ class Constraints:
     frozen_derived: np.ndarray | None = None
     expert_quantiles: np.ndarray | None = None
     whole: np.ndarray | None = None  # (m,) whole-number metrics (counts, zoom steps): advice keeps them whole
+    plausibility: float | None = None  # β the bundle chose for NNFB at training (nnfb.plausibility); None: default
 
     @property
     def dependants(self) -> np.ndarray:
@@ -140,11 +141,13 @@ def resolve_constraints(
     advice_range: str | None = None,
     valid_from_data: np.ndarray | None = None,
     whole: np.ndarray | None = None,
+    plausibility: float | None = None,
 ) -> Constraints:
     """Turn the schema and the user's settings into scaled constraints, checking every name and range.
 
     ``expert_table`` (101, m, original units) is the experts' quantile table of the training data;
-    ``advice_range`` overrides the settings' policy (the paper's NNFB always searches the data's range).
+    ``advice_range`` overrides the settings' policy (the paper's NNFB always searches the data's range);
+    ``plausibility`` is the β the bundle chose for NNFB (:mod:`nnfb.plausibility`), carried to the method.
     """
     names = schema.names
     if settings.max_changes < 1:
@@ -201,6 +204,7 @@ def resolve_constraints(
         derived & frozen,
         quantiles,
         None if whole is None else np.asarray(whole, dtype=bool),
+        None if plausibility is None else float(plausibility),
     )
 
 

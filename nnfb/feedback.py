@@ -123,7 +123,9 @@ def generate_feedback(
     }
     record = {
         "methods": list(names),
-        "method_params": {n: m.get_params() for n, m in instances.items()},
+        "method_params": {
+            n: _applied_params(m, constraint_sets[getattr(m, "advice_range", None)]) for n, m in instances.items()
+        },
         "random_state": random_state,
         "model_id": bundle.model_id,
         "nnfb_version": bundle.version,
@@ -133,6 +135,15 @@ def generate_feedback(
     }
     range_notes = tuple(dict.fromkeys(w for c in constraint_sets.values() if c.ranges for w in c.ranges.warnings))
     return FeedbackRun(tuple(results), record, tuple(bundle.warnings) + tuple(table.warnings) + range_notes)
+
+
+def _applied_params(method: FeedbackMethod, constraints: Constraints) -> dict[str, Any]:
+    """A method's parameters as they were applied: NNFB's β is the model's own unless one was asked for."""
+    params = method.get_params()
+    plausibility_for = getattr(method, "plausibility_for", None)
+    if callable(plausibility_for) and "plausibility" in params:
+        params["plausibility"] = plausibility_for(constraints)
+    return params
 
 
 def _expand(details: dict, todo: np.ndarray, n: int) -> dict:

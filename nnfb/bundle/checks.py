@@ -38,6 +38,7 @@ from nnfb.shift import StrokeDistribution
 from nnfb.text import quote
 
 MAX_FEATURES = 10_000
+MAX_PLAUSIBILITY = 1e6  # β as NNFB accepts it: any finite weight; a chosen one lies in nnfb.plausibility's grid
 _HEX64 = re.compile(r"[0-9a-f]{64}")
 _HEX = re.compile(r"[0-9a-f]+")
 
@@ -154,18 +155,35 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
             )
     training = _check_training(metadata["training"], m, "nn" in models, check)
     quantiles = _check_quantiles(metadata["expert_quantiles"], scaler, check)
-    advice = check.obj(metadata["advice"], "advice", ("policy", "quantile"))
+    advice = check.obj(metadata["advice"], "advice", ("policy", "quantile"), ("plausibility", "plausibility_trials"))
     if advice["policy"] not in POLICIES:
         check.fail("advice.policy", f"one of {list(POLICIES)}", advice["policy"])
     try:
         check_expert_quantile(check.number(advice["quantile"], "advice.quantile"))
     except InputError:
         check.fail("advice.quantile", "in [0, 0.5)", advice["quantile"])
+    if "plausibility" in advice:  # chosen at training since nnfb.plausibility; older bundles use the default
+        check.number(advice["plausibility"], "advice.plausibility", 0.0, MAX_PLAUSIBILITY)
+    if "plausibility_trials" in advice:
+        _check_plausibility_trials(advice["plausibility_trials"], check)
     notes = tuple(check.texts(metadata["warnings"], "warnings", max_len=10_000))
     distribution = None
     if "stroke_distribution" in metadata:
         distribution = _check_distribution(metadata["stroke_distribution"], m, check)
     return Contents(version, schema, scaler, dict(models), dict(training), quantiles, dict(advice), notes, distribution)
+
+
+def _check_plausibility_trials(raw: Any, check: Checker) -> None:
+    """``advice.plausibility_trials``: how many strokes β was chosen on, and [β, share on an edge] per β tried."""
+    key = "advice.plausibility_trials"
+    trials = check.obj(raw, key, ("strokes", "on_edge"))
+    check.integer(trials["strokes"], f"{key}.strokes", 1, MAX_STROKES)
+    rows = check.array(trials["on_edge"], f"{key}.on_edge", max_len=100)
+    for i, row in enumerate(rows):
+        numbers = isinstance(row, list) and len(row) == 2
+        numbers = numbers and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in row)
+        if not (numbers and 0 <= row[0] <= MAX_PLAUSIBILITY and 0 <= row[1] <= 1):  # NaN fails every comparison
+            check.fail(f"{key}.on_edge[{i}]", "[β ≥ 0, a share in [0, 1]]", row)
 
 
 def _check_distribution(raw: Any, m: int, check: Checker) -> StrokeDistribution:

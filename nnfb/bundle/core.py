@@ -148,6 +148,7 @@ class ModelBundle:
             advice_range=advice_range,
             valid_from_data=valid_from_data,
             whole=np.isin(self.feature_names, sorted(self.integer_features)),
+            plausibility=self.advice.get("plausibility"),
         )
 
     def expert_probability(self, X_original: np.ndarray, kind: str = "nn") -> np.ndarray:

@@ -18,6 +18,7 @@ from nnfb.bundle.kinds import MODEL_KINDS
 from nnfb.data import EXPERT, StrokeTable, check_training_table
 from nnfb.errors import InputError
 from nnfb.models.network import MAX_SEED
+from nnfb.plausibility import choose_plausibility
 from nnfb.ranges import expert_quantile_table
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
@@ -129,7 +130,12 @@ def train_bundle(
         training["integer_features"] = integers
     if "nn" in models:
         training.update(network_records(models["nn"]))
-    return ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
+    bundle = ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
+    # How strongly NNFB keeps its suggestions where experts are, measured on this table (nnfb.plausibility).
+    choice = choose_plausibility(bundle, table, random_state)
+    if choice is not None:
+        bundle.advice.update(choice.to_dict())
+    return bundle
 
 
 def table_record(table: StrokeTable) -> dict[str, Any]:

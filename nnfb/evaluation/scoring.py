@@ -18,6 +18,7 @@ from nnfb.evaluation.folds import MAJORITY
 from nnfb.evaluation.results import MethodScores
 from nnfb.feedback import method_rng
 from nnfb.methods import FeedbackMethod
+from nnfb.plausibility import share_on_edge
 from nnfb.results import NOVICE_THRESHOLD
 
 PLAUSIBILITY_NEIGHBOURS = 10  # x_f is plausible when most of its 10 nearest training strokes are expert
@@ -126,11 +127,10 @@ def advice_quality(problem: FeedbackProblem, X_f: np.ndarray, valid: np.ndarray)
     values = X_f[rows, cols]
     tol = 1e-9 * np.maximum(1.0, np.abs(values))
     inside = (values >= lo[cols] - tol) & (values <= hi[cols] + tol)
-    edge = (np.abs(values - c.lower[cols]) <= tol) | (np.abs(values - c.upper[cols]) <= tol)
     size = np.abs(values - problem.X[rows, cols]) / np.where(iqr[cols] > 0, iqr[cols], np.nan)
     return {
         "share_inside_experts": float(inside.mean()),
-        "share_on_edge": float(edge.mean()),
+        "share_on_edge": share_on_edge(problem, X_f, valid),  # the number each bundle chooses its β by
         "median_change_iqr": float(np.nanmedian(size)) if np.isfinite(size).any() else nan,
     }
 

@@ -31,10 +31,11 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from nnfb.constraints import FeedbackProblem
+from nnfb.constraints import Constraints, FeedbackProblem
 from nnfb.errors import InputError
 from nnfb.methods.base import FeedbackMethod, SearchOutput, subset_masks
 from nnfb.params import check_param
+from nnfb.plausibility import DEFAULT_PLAUSIBILITY
 
 if TYPE_CHECKING:
     from nnfb.models.network import TrainedNetwork
@@ -88,7 +89,8 @@ class NNFB(
     n_checkpoints: int = 8
     min_change: float = 0.01
     selection: str = "advice"
-    plausibility: float = 0.1
+    # β, the weight of the experts' typicality; None: the one the bundle chose at training (nnfb.plausibility).
+    plausibility: float | None = None
     grid_size: int = 12
     refine: int = 8
 
@@ -99,7 +101,12 @@ class NNFB(
         check_param(self.selection in SELECTIONS, "selection", "'advice' or 'paper'", self.selection)
         check_param(self.max_iter >= 1, "max_iter", "at least 1", self.max_iter)
         check_param(self.n_checkpoints >= 1, "n_checkpoints", "at least 1", self.n_checkpoints)
-        check_param(0 <= self.plausibility < float("inf"), "plausibility", "a finite number ≥ 0", self.plausibility)
+        check_param(
+            self.plausibility is None or 0 <= self.plausibility < float("inf"),
+            "plausibility",
+            "a finite number ≥ 0 (or None: the model's)",
+            self.plausibility,
+        )
         check_param(2 <= self.grid_size <= 1000, "grid_size", "between 2 and 1000", self.grid_size)
         check_param(0 <= self.refine <= 1000, "refine", "between 0 and 1000", self.refine)
 
@@ -120,6 +127,12 @@ class NNFB(
         seconds = (time.perf_counter() - started) / max(problem.n_strokes, 1)
         return SearchOutput(X_f, np.full(problem.n_strokes, seconds), details=_join_details(details))
 
+    def plausibility_for(self, constraints: Constraints) -> float:
+        """β as applied: the one asked for, else the one the model chose at training, else the default."""
+        if self.plausibility is not None:
+            return float(self.plausibility)
+        return DEFAULT_PLAUSIBILITY if constraints.plausibility is None else constraints.plausibility
+
     def advise(self, model: TrainedNetwork, problem: FeedbackProblem) -> tuple[np.ndarray, dict]:
         """The shipped selection on one chunk: targets and what the records say of them (see the module)."""
         from nnfb.advice import AdviceSettings, Choice, ExpertProfile, select
@@ -133,7 +146,7 @@ class NNFB(
         network = model.advice_network()
         profile = ExpertProfile.from_table(c.expert_quantiles)
         settings = AdviceSettings(
-            lam=self.lam, plausibility=self.plausibility, grid_size=self.grid_size, refine=self.refine
+            lam=self.lam, plausibility=self.plausibility_for(c), grid_size=self.grid_size, refine=self.refine
         )
         lower, upper = problem.advice_bounds()
         # No gradient path here: the line search along every metric covers what the paper's sign update proposes

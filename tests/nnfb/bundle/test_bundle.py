@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from nnfb.bundle import ModelBundle, check_bundle_destination, train_bundle
+from nnfb.plausibility import PLAUSIBILITY_GRID
 
 
 def test_save_load_round_trip(small_bundle, saved_bundle, small_table):
@@ -71,7 +72,13 @@ def test_a_saved_bundle_is_its_manifest_metadata_and_plain_weight_arrays(small_b
     assert meta["models"]["nn"]["temperature"] == small_bundle.model("nn").temperature > 0
     assert meta["expert_quantiles"]["levels"][:3] == [0.0, 0.01, 0.02]
     assert np.array(meta["expert_quantiles"]["values"]).shape == (101, 6)
-    assert meta["advice"] == {"policy": "experts", "quantile": 0.05}
+    advice = meta["advice"]
+    assert (advice["policy"], advice["quantile"]) == ("experts", 0.05)
+    # β chosen on the training table (nnfb.plausibility): one of the grid, with the shares it was chosen by
+    assert advice["plausibility"] in PLAUSIBILITY_GRID
+    assert [beta for beta, _ in advice["plausibility_trials"]["on_edge"]] == list(
+        PLAUSIBILITY_GRID[: len(advice["plausibility_trials"]["on_edge"])]
+    )
     training = meta["training"]
     assert training["calibration"] == {
         "method": "temperature",

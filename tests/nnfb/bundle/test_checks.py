@@ -87,6 +87,11 @@ def _set(meta: dict, path: str, value: object) -> dict:
         ("expert_quantiles.values.3", [1.0], r"expert_quantiles\.values\[3\] must be a list of 6 entries"),
         ("advice.policy", "anywhere", r"advice\.policy must be one of \['experts', 'data'\]"),
         ("advice.quantile", 0.5, r"advice\.quantile must be in \[0, 0\.5\)"),
+        ("advice.plausibility", -0.5, r"advice\.plausibility must be a finite number at least 0"),
+        ("advice.plausibility", "0.3", r"advice\.plausibility must be a finite number"),
+        ("advice.plausibility_trials.strokes", 0, r"advice\.plausibility_trials\.strokes must be a whole number from 1"),
+        ("advice.plausibility_trials.on_edge.0", [0.1, 1.5], r"advice\.plausibility_trials\.on_edge\[0\] must be \[β ≥ 0"),
+        ("advice.plausibility_trials.on_edge.0", [0.1], r"advice\.plausibility_trials\.on_edge\[0\] must be \[β ≥ 0, a share in \[0, 1\]\], got"),
         ("warnings", "none", r"warnings must be a list"),
         ("nnfb_version", "x" * 100, r"nnfb_version must be text of at most 64 characters"),
         ("models.svm", {"file": "svm.bin"}, r"models must be an object without unknown keys 'svm'"),
@@ -118,6 +123,9 @@ def _key_paths(node: object, prefix: tuple = ()) -> list[tuple]:
     return out
 
 
+OPTIONAL_AS_A_WHOLE = {("stroke_distribution",), ("advice", "plausibility"), ("advice", "plausibility_trials")}
+
+
 def test_every_key_of_the_metadata_is_required(small_bundle):
     from nnfb.bundle import ModelBundle
     from nnfb.integrity import build_manifest
@@ -127,8 +135,8 @@ def test_every_key_of_the_metadata_is_required(small_bundle):
     paths = _key_paths(metadata)
     assert len(paths) > 40
     for path in paths:
-        if tuple(path) == ("stroke_distribution",):
-            continue  # optional as a whole (bundles saved before it existed have none); each of its keys is required
+        if tuple(path) in OPTIONAL_AS_A_WHOLE:
+            continue  # bundles saved before these existed have none; each of their keys is required
         meta = copy.deepcopy(metadata)
         node = meta
         for key in path[:-1]:
