@@ -124,7 +124,7 @@ def generate_feedback(
     record = {
         "methods": list(names),
         "method_params": {
-            n: _applied_params(m, constraint_sets[getattr(m, "advice_range", None)]) for n, m in instances.items()
+            n: applied_params(m, constraint_sets[getattr(m, "advice_range", None)]) for n, m in instances.items()
         },
         "random_state": random_state,
         "model_id": bundle.model_id,
@@ -137,7 +137,7 @@ def generate_feedback(
     return FeedbackRun(tuple(results), record, tuple(bundle.warnings) + tuple(table.warnings) + range_notes)
 
 
-def _applied_params(method: FeedbackMethod, constraints: Constraints) -> dict[str, Any]:
+def applied_params(method: FeedbackMethod, constraints: Constraints) -> dict[str, Any]:
     """A method's parameters as they were applied: NNFB's β is the model's own unless one was asked for."""
     params = method.get_params()
     plausibility_for = getattr(method, "plausibility_for", None)
