@@ -19,7 +19,7 @@ from nnfb.bundle import ModelBundle
 from nnfb.constraints import Constraints, FeedbackProblem, FeedbackSettings, verify_targets
 from nnfb.data import StrokeTable
 from nnfb.errors import InputError
-from nnfb.feedback_records import RecordWriter
+from nnfb.feedback_records import RecordWriter, applied_params
 from nnfb.methods import FeedbackMethod, expand_method_names, get_method
 from nnfb.results import NOVICE_THRESHOLD, FeedbackResult, FeedbackRun
 from nnfb.text import quote
@@ -135,15 +135,6 @@ def generate_feedback(
     }
     range_notes = tuple(dict.fromkeys(w for c in constraint_sets.values() if c.ranges for w in c.ranges.warnings))
     return FeedbackRun(tuple(results), record, tuple(bundle.warnings) + tuple(table.warnings) + range_notes)
-
-
-def applied_params(method: FeedbackMethod, constraints: Constraints) -> dict[str, Any]:
-    """A method's parameters as they were applied: NNFB's β is the model's own unless one was asked for."""
-    params = method.get_params()
-    plausibility_for = getattr(method, "plausibility_for", None)
-    if callable(plausibility_for) and "plausibility" in params:
-        params["plausibility"] = plausibility_for(constraints)
-    return params
 
 
 def _expand(details: dict, todo: np.ndarray, n: int) -> dict:

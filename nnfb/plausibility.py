@@ -19,7 +19,7 @@ bundle from before this rule records no β and keeps :data:`DEFAULT_PLAUSIBILITY
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, cast
 
 import numpy as np
 
@@ -30,6 +30,7 @@ from nnfb.results import NOVICE_THRESHOLD
 if TYPE_CHECKING:
     from nnfb.bundle import ModelBundle
     from nnfb.data import StrokeTable
+    from nnfb.models.network import TrainedNetwork
 
 # β for a bundle that records none (trained before the rule), and the smallest β the rule considers: the value the
 # sample data's tuning folds chose (BENCHMARKS.md "Advice quality").
@@ -84,7 +85,7 @@ def choose_plausibility(bundle: ModelBundle, table: StrokeTable, random_state: i
 
     if "nn" not in bundle.models or bundle.expert_quantiles is None or table.labels is None:
         return None
-    network = bundle.model("nn")
+    network = cast("TrainedNetwork", bundle.model("nn"))
     X = bundle.scale(table.X)
     novice = np.flatnonzero((table.labels != EXPERT) & (network.expert_probability(X) < NOVICE_THRESHOLD))
     if novice.size == 0:

@@ -124,6 +124,19 @@ def stroke_review(ctx: ReviewContext, row: int) -> None:
     st.caption(f"Methods shown: {', '.join(plain_method(m) for m in ('nnfb', *ctx.methods))}.")
 
 
+def _typicality_words(applied: object, chosen: object) -> str:
+    """How strongly the suggestion prefers values typical of experts, and where that weight came from."""
+    if not isinstance(applied, (int, float)):
+        return ""
+    if applied == chosen:
+        return (
+            f" Weight of typical expert values β = {applied:g}, chosen for this model: the smallest that keeps "
+            "suggestions off the edge of the experts' range on its training strokes (or, where none does, the one "
+            "that keeps most off it)."
+        )
+    return f" Weight of typical expert values β = {applied:g}."
+
+
 def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> DeltaGenerator:
     """NNFB's suggestion, how it was made and the confidence before → after; returns the timing metric's place."""
     used = dict(result.params)  # read back from the result: what the search really ran with
@@ -136,6 +149,7 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
         f"NNFB ran with λ = {used.get('lam', float('nan')):g} (preference for small changes){step} and at most "
         f"C = {ctx.settings.max_changes} changed metric(s) within the ranges set on the Tuning page"
         + (", kept where experts are." if ctx.settings.advice_range == "experts" else ".")
+        + _typicality_words(used.get("plausibility"), ctx.bundle.advice.get("plausibility"))
     )
     cols = st.columns(3 if second else 2)
     cols[0].metric(

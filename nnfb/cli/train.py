@@ -15,6 +15,7 @@ from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress,
 from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, Whole, add_shared_option
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
+from nnfb.plausibility import EDGE_LIMIT
 
 HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)
 
@@ -80,7 +81,26 @@ def run(args: argparse.Namespace) -> int:
             f"Held-out accuracy {validation['accuracy']:.2f} on {validation['n_strokes']} strokes {whose}; "
             f"confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})\n"
         )
+    write_stdout(typicality_line(bundle.advice))
     return 0
+
+
+def typicality_line(advice: dict[str, Any]) -> str:
+    """What the bundle chose for NNFB's weight of typical expert values (nnfb.plausibility), and why."""
+    if "plausibility" not in advice:
+        return ""
+    beta, trials = advice["plausibility"], advice["plausibility_trials"]
+    shares = ", ".join(f"{b:g}: {share:.0%}" for b, share in trials["on_edge"])
+    why = (
+        "the smallest that keeps suggestions off the edge of the experts' range"
+        if dict(trials["on_edge"]).get(beta, 1.0) <= EDGE_LIMIT
+        else f"no β tried brings the share on the edge of the experts' range down to {EDGE_LIMIT:.0%}; this one has "
+        "the fewest there"
+    )
+    return (
+        f"Advice weight of typical expert values β = {beta:g}: {why} (share on an edge of {trials['strokes']} "
+        f"training novice strokes, by β: {shares})\n"
+    )
 
 
 class _TrainingBars:

@@ -16,7 +16,8 @@ from nnfb.constraints import FeedbackProblem, changed_mask, check_targets
 from nnfb.data import EXPERT
 from nnfb.evaluation.folds import MAJORITY
 from nnfb.evaluation.results import MethodScores
-from nnfb.feedback import applied_params, method_rng
+from nnfb.feedback import method_rng
+from nnfb.feedback_records import applied_params
 from nnfb.methods import FeedbackMethod
 from nnfb.plausibility import share_on_edge
 from nnfb.results import NOVICE_THRESHOLD

@@ -331,3 +331,11 @@ def test_hostile_metric_names_and_stroke_ids_are_shown_as_text_never_as_markdown
     assert labels <= {t.value for t in at.main.text}
     widgets = [w.label for w in at.number_input] + [w.label for w in at.toggle]
     assert not any(piece in label for label in widgets for piece in HOSTILE_PIECES), widgets
+
+
+def test_the_stroke_page_says_which_weight_of_typical_values_the_model_chose():
+    at = open_app("pages/stroke.py")
+    assert not at.exception, at.exception
+    beta = sample_bundle().advice["plausibility"]
+    caption = next(c.value for c in at.caption if c.value.startswith("NNFB ran with"))
+    assert f"β = {beta:g}, chosen for this model" in caption

@@ -34,6 +34,11 @@ def test_train_on_enough_participants_names_them(files, tmp_path, capsys):
     assert code == 0, err
     line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
     assert "participants not trained on (E" in line and "at random" not in line
+    beta_line = next(line for line in out.splitlines() if line.startswith("Advice weight of typical expert values"))
+    advice = json.loads((tmp_path / "model" / "metadata.json").read_text())["advice"]
+    assert f"β = {advice['plausibility']:g}:" in beta_line
+    for beta, share in advice["plausibility_trials"]["on_edge"]:  # the evidence the choice was made on
+        assert f"{beta:g}: {share:.0%}" in beta_line
 
 
 @pytest.fixture(scope="module")
