@@ -74,13 +74,16 @@ from ui.state import (
 class ModelSource:
     """Where the run's model came from, as the command line would get it again: the training table (a path under
     the repository for the sample data, else the table's file name), the seeded subset (``limit`` strokes, or
-    ``None`` for all) and the seed; ``stored`` is the library's hash when the model was loaded from the library."""
+    ``None`` for all) and the seed; ``stored`` is the library's hash when the model was loaded from the library;
+    ``schema`` the file name of a schema uploaded with the table (the sample's sits next to its CSV, where the
+    command line looks by default)."""
 
     kind: str  # "sample", "library" (a training table kept in the library), "upload" or "stored"
     training_name: str
     limit: int | None
     seed: int
     stored: str | None = None
+    schema: str | None = None
 
 
 @dataclass(frozen=True, eq=False)
@@ -175,7 +178,7 @@ def _applied_limit(table: StrokeTable, limit: int | None) -> int | None:
     return limit if limit is not None and len(table) > limit else None
 
 
-def _table_model(table: StrokeTable, kind: str, label: str) -> ResolvedModel:
+def _table_model(table: StrokeTable, kind: str, label: str, schema: str | None = None) -> ResolvedModel:
     """The model for a training table that is not a sample: the one the library holds for it with these options,
     else trained now (and, with the sidebar's "keep uploads" switch on, stored in the library)."""
     from ui import library
@@ -183,7 +186,7 @@ def _table_model(table: StrokeTable, kind: str, label: str) -> ResolvedModel:
     size, seed = applied_model_options()
     limit = _applied_limit(table, train_rows_limit() if size == "subset" else None)
     kinds = model_kinds()
-    source = ModelSource(kind, table.name, limit, seed)
+    source = ModelSource(kind, table.name, limit, seed, schema=schema)
     db = str(library.db_path())
     digest = library_model_for(db, training_table_key(table), limit, seed, kinds, table, library.find_model)
     if digest is not None:
@@ -247,7 +250,8 @@ def resolve_model() -> ResolvedModel:
     elif choice == UPLOAD:
         uploaded: StrokeTable | None = st.session_state.get(Keys.UPLOADED_TRAINING)
         if uploaded is not None:
-            return _table_model(uploaded, "upload", f"Uploaded: {uploaded.name}")
+            schema = st.session_state.get(Keys.UPLOADED_SCHEMA)
+            return _table_model(uploaded, "upload", f"Uploaded: {uploaded.name}", schema)
     elif str(choice).startswith(TABLE):
         fingerprint = str(choice)[len(TABLE) :]
         try:

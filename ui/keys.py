@@ -38,6 +38,7 @@ class Keys:
     WHATIF = "_nnfb.whatif"  # (session key, row, values) the what-if editor shows, kept across page switches
     # What was accepted last, so a bad upload never replaces good data.
     UPLOADED_TRAINING = "_nnfb.uploaded_training"  # the StrokeTable of the accepted training upload
+    UPLOADED_SCHEMA = "_nnfb.uploaded_schema"  # the file name of the schema uploaded with it (None: none)
     TRAINING_STATUS = "_nnfb.training_status"  # (kind, message, warnings) of the last training upload
     TRAINING_SEEN = "_nnfb.training_seen"
     UPLOADED_SESSION = "_nnfb.uploaded_session"  # (StrokeTable, file name) of the accepted session upload

@@ -129,6 +129,7 @@ def training_uploader(bar: Any) -> None:
             st.session_state[Keys.TRAINING_STATUS] = ("error", f"Not loaded — {err}", ())
         else:
             st.session_state[Keys.UPLOADED_TRAINING] = table
+            st.session_state[Keys.UPLOADED_SCHEMA] = None if schema_file is None else schema_file.name
             kept = ""
             if storing_uploads():
                 try:

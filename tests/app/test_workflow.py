@@ -358,3 +358,42 @@ def test_times_are_milliseconds_with_two_significant_digits():
     assert ms_text(0.000123) == "0.12 ms" and ms_text(0.0456) == "46 ms" and ms_text(1.234) == "1,200 ms"
     table = pd.DataFrame({"D1": ["0.000123456789 ± 0.000045678", "–"]}, index=["nnfb", "ilp"])
     assert ms_table(table)["D1"].tolist() == ["0.12 ± 0.046 ms", "–"]
+
+
+def test_the_report_command_names_the_schema_uploaded_with_the_training_table(library, tmp_path, monkeypatch):
+    """A schema uploaded beside the training table changes the model (here: magnification may not change, tip
+    force is in mN), so the printed command must give it, or it trains another model (another id, other advice)."""
+    schema = json.loads((ROOT / "sample_data" / "schema.json").read_text(encoding="utf-8"))
+    schema["features"]["tip_force"] = {**schema["features"].pop("drill_force"), "unit": "mN"}
+    schema["features"]["magnification"] = {"unit": "×", "mutable": False}
+    files = {
+        "train.csv": heldout_training(),
+        "units.json": json.dumps(schema).encode(),
+        "p11.csv": three_sessions(),
+    }
+    # A forest method, so that the command trains the same model kinds as the dashboard (nn and forest).
+    at = open_app("pages/report.py", **{"nnfb.methods": ["rr"]})
+    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
+    at.file_uploader(key="nnfb.schema_upload").set_value(("units.json", files["units.json"], "application/json"))
+    at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
+    assert not at.exception, at.exception
+    upload_session(at, files["p11.csv"], "p11.csv")
+    shown = json.loads(next(j.value for j in at.json))
+    code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
+    assert "--schema units.json" in code
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    out = tmp_path / "again.json"
+    argv = shlex.split(code)[3:]
+    argv[argv.index("--out") + 1] = str(out)
+    from nnfb.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(argv) == 0
+    again = json.loads(out.read_text(encoding="utf-8"))
+    assert again["settings"]["model_id"] == shown["model_id"]  # the schema's model, not the schemaless one
+    assert again["settings"]["effective_bounds"] == shown["effective_bounds"]
+    assert (
+        shown["effective_bounds"]["tip_force"]["unit"] == "mN"
+        and not shown["effective_bounds"]["magnification"]["mutable"]
+    )
