@@ -19,6 +19,7 @@ novice's strokes without labels), the command line's inputs.
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -117,17 +118,18 @@ def wide(n: int = 1500, seed: int = 1) -> UnseenTable:
     return UnseenTable("wide", frame, _WIDE_SCHEMA)
 
 
-def _wide_only(n: int, seed: int, experts: int, novices: int, expert_share: float | None) -> pd.DataFrame:
-    """The wide table's metrics with plain ids and labels (no id or notes columns)."""
+Metrics = Callable[[np.random.Generator, np.ndarray], dict[str, np.ndarray]]
+
+
+def _plain(n: int, seed: int, experts: int, novices: int, expert_share: float | None, metrics: Metrics) -> pd.DataFrame:
+    """``metrics(rng, expert)`` with plain ids and labels ``expert``/``novice`` (no id or notes columns)."""
     rng = np.random.default_rng(seed)
     codes, expert = _participants(rng, n, experts, novices, expert_share)
-    return pd.DataFrame(
-        {**_ids(codes, rng), "label": np.where(expert, "expert", "novice"), **_wide_metrics(rng, expert)}
-    )
+    return pd.DataFrame({**_ids(codes, rng), "label": np.where(expert, "expert", "novice"), **metrics(rng, expert)})
 
 
 def no_schema(n: int = 1500, seed: int = 2) -> UnseenTable:
-    return UnseenTable("noschema", _wide_only(n, seed, 4, 6, None), None)
+    return UnseenTable("noschema", _plain(n, seed, 4, 6, None, _wide_metrics), None)
 
 
 def three(n: int = 900, seed: int = 3) -> UnseenTable:
@@ -155,40 +157,34 @@ def three(n: int = 900, seed: int = 3) -> UnseenTable:
 
 
 def imbalanced(n: int = 1200, seed: int = 4) -> UnseenTable:
-    return UnseenTable("imbalanced", _wide_only(n, seed, 1, 3, 0.1), _WIDE_SCHEMA)
+    return UnseenTable("imbalanced", _plain(n, seed, 1, 3, 0.1, _wide_metrics), _WIDE_SCHEMA)
+
+
+def _signed_metrics(rng: np.random.Generator, expert: np.ndarray) -> dict[str, np.ndarray]:
+    e = expert.astype(float)
+    return {
+        "offset_mm": rng.normal(-4.0 + 3.0 * e, 1.5).round(2),
+        "contact_force_N": rng.lognormal(np.log(0.3) + 0.6 * (1 - e), 0.9).round(3),
+        "depth_error_mm": rng.normal(-0.8 * (1 - e), 0.5).round(2),
+        "duration_s": np.clip(rng.lognormal(np.log(1.2) - 0.3 * e, 0.4), 0.05, 20).round(2),
+    }
 
 
 def signed(n: int = 1200, seed: int = 5) -> UnseenTable:
-    rng = np.random.default_rng(seed)
-    codes, expert = _participants(rng, n, 3, 5, None)
+    return UnseenTable("signed", _plain(n, seed, 3, 5, None, _signed_metrics), None)
+
+
+def _constant_expert_metrics(rng: np.random.Generator, expert: np.ndarray) -> dict[str, np.ndarray]:
     e = expert.astype(float)
-    frame = pd.DataFrame(
-        {
-            **_ids(codes, rng),
-            "label": np.where(expert, "expert", "novice"),
-            "offset_mm": rng.normal(-4.0 + 3.0 * e, 1.5).round(2),
-            "contact_force_N": rng.lognormal(np.log(0.3) + 0.6 * (1 - e), 0.9).round(3),
-            "depth_error_mm": rng.normal(-0.8 * (1 - e), 0.5).round(2),
-            "duration_s": np.clip(rng.lognormal(np.log(1.2) - 0.3 * e, 0.4), 0.05, 20).round(2),
-        }
-    )
-    return UnseenTable("signed", frame, None)
+    return {
+        "clamp_setting": np.where(expert, 3, rng.integers(1, 6, len(expert))).astype(int),
+        "speed_mm_s": np.clip(rng.normal(20 + 8 * e, 5), 1, 80).round(1),
+        "force_N": np.clip(rng.normal(0.6 - 0.2 * e, 0.12), 0.01, 2).round(3),
+    }
 
 
 def constant_expert(n: int = 1200, seed: int = 6) -> UnseenTable:
-    rng = np.random.default_rng(seed)
-    codes, expert = _participants(rng, n, 3, 5, None)
-    e = expert.astype(float)
-    frame = pd.DataFrame(
-        {
-            **_ids(codes, rng),
-            "label": np.where(expert, "expert", "novice"),
-            "clamp_setting": np.where(expert, 3, rng.integers(1, 6, n)).astype(int),
-            "speed_mm_s": np.clip(rng.normal(20 + 8 * e, 5), 1, 80).round(1),
-            "force_N": np.clip(rng.normal(0.6 - 0.2 * e, 0.12), 0.01, 2).round(3),
-        }
-    )
-    return UnseenTable("constexpert", frame, None)
+    return UnseenTable("constexpert", _plain(n, seed, 3, 5, None, _constant_expert_metrics), None)
 
 
 ALL = {f.__name__: f for f in (wide, three, no_schema, imbalanced, signed, constant_expert)}
