@@ -24,13 +24,17 @@ NN_FILE = "nn.npz"
 REFUSED = "is not a plain data file (corrupt, or it holds Python objects); nnfb refused to load it"
 
 
+Progress = Callable[[int, int], None]
+Fit = Callable[[dict[str, Any], np.ndarray, np.ndarray, np.ndarray | None, Progress | None], Any]
+
+
 @dataclass(frozen=True)
 class ModelKind:
     """How one kind of model is trained, saved and loaded."""
 
     name: str
     filename: str
-    train: Callable[..., Any]  # (X, y, params, random_state, groups=None, progress=None) -> fitted model
+    train: Callable[..., Any]  # trainer(fit): (X, y, params, random_state, groups=None, progress=None) -> model
     encode: Callable[[Any], tuple[dict[str, Any], bytes]]  # model -> (its metadata entry, its file's bytes)
     decode: Callable[[bytes, dict[str, Any], int, Checker], Any]  # (bytes, entry, n_features, checker) -> model
 
@@ -45,17 +49,30 @@ class Deferred:
 # -- the network ----------------------------------------------------------------------------------------------
 
 
-def _train_nn(
-    X: np.ndarray,
-    y: np.ndarray,
-    params: dict[str, Any],
-    random_state: int,
-    groups: np.ndarray | None = None,
-    progress: Callable[[int, int], None] | None = None,
+def trainer(fit: Fit) -> Callable[..., Any]:
+    """A kind's ``train``, the one signature every kind is trained with: ``fit(params, X, y, groups, progress)``
+    with ``random_state`` among the hyper-parameters. ``groups`` are the participant ids (a kind that needs none
+    ignores them); ``progress(done, total)`` hears the training go on (the same model with or without it)."""
+
+    def train(
+        X: np.ndarray,
+        y: np.ndarray,
+        params: dict[str, Any],
+        random_state: int,
+        groups: np.ndarray | None = None,
+        progress: Progress | None = None,
+    ) -> Any:
+        return fit({**params, "random_state": random_state}, X, y, groups, progress)
+
+    return train
+
+
+def _fit_nn(
+    params: dict[str, Any], X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, progress: Progress | None
 ) -> TrainedNetwork:
     from nnfb.models.mlp import ExpertNetwork  # torch: training only
 
-    return ExpertNetwork(**{**params, "random_state": random_state}).fit(X, y, groups, progress=progress).network_
+    return ExpertNetwork(**params).fit(X, y, groups, progress=progress).network_
 
 
 def _encode_nn(model: TrainedNetwork) -> tuple[dict[str, Any], bytes]:
@@ -86,6 +103,12 @@ def _decode_nn(data: bytes, entry: dict[str, Any], n_features: int, check: Check
 
 
 # -- the forest -----------------------------------------------------------------------------------------------
+
+
+def _fit_forest(
+    params: dict[str, Any], X: np.ndarray, y: np.ndarray, groups: np.ndarray | None, progress: Progress | None
+) -> forest.RandomForestModel:
+    return forest.RandomForestModel(**params).fit(X, y, progress=progress)  # the forest needs no groups
 
 
 def _decode_forest(data: bytes, entry: dict[str, Any], n_features: int, check: Checker) -> Deferred:
@@ -146,8 +169,8 @@ def checked_params(cls: Any, raw: Any, key: str, check: Checker) -> dict[str, An
 
 
 MODEL_KINDS: dict[str, ModelKind] = {
-    "nn": ModelKind("nn", NN_FILE, _train_nn, _encode_nn, _decode_nn),
-    "forest": ModelKind("forest", forest.FOREST_FILE, forest.train_forest, forest.forest_to_file, _decode_forest),
+    "nn": ModelKind("nn", NN_FILE, trainer(_fit_nn), _encode_nn, _decode_nn),
+    "forest": ModelKind("forest", forest.FOREST_FILE, trainer(_fit_forest), forest.forest_to_file, _decode_forest),
 }
 
 __all__ = ["MAX_HIDDEN_SIZE", "MODEL_KINDS", "NN_FILE", "Deferred", "ModelKind"]

@@ -346,19 +346,6 @@ def validate_arrays(arrays: dict[str, np.ndarray], n_features: int) -> dict[str,
 
 
 # -- bundle integration (registered in nnfb.bundle.kinds.MODEL_KINDS) -----------------------------------------------
-def train_forest(
-    X: np.ndarray,
-    y: np.ndarray,
-    params: dict[str, Any],
-    random_state: int,
-    groups: np.ndarray | None = None,
-    progress: Callable[[int, int], None] | None = None,
-) -> RandomForestModel:
-    """``groups`` (participant ids) is accepted for the common training signature; the forest needs none.
-    ``progress(trees, total)`` hears the trees grow (the same forest with or without it)."""
-    return RandomForestModel(**{**params, "random_state": random_state}).fit(X, y, progress=progress)
-
-
 def forest_to_file(model: RandomForestModel) -> tuple[dict[str, Any], bytes]:
     """The bundle's record of a trained forest and its ``forest.npz`` (plain arrays, deterministic bytes)."""
     entry = {"params": model.get_params(), "n_trees": model.n_trees_, "n_leaves": model.n_leaves()}
