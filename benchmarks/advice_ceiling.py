@@ -64,6 +64,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from benchmarks._common import markdown_table  # noqa: E402
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
 from nnfb.constraints import FeedbackProblem, changed_mask, check_targets  # noqa: E402
 from nnfb.data import EXPERT  # noqa: E402
@@ -398,13 +399,23 @@ def summarise(folds: list[dict]) -> dict[str, Any]:
     return out
 
 
+TABLE_HEADER = (
+    "procedure",
+    "strokes",
+    "ILP",
+    "NNFB",
+    "ILP + 0.05",
+    "ceiling (most of 6)",
+    "− ILP (min … max)",
+    "per-classifier ceiling",
+    "best value of NNFB's metric",
+    "C = 2 sample: C = 1 / C = 2 ceiling, NNFB C = 2",
+)
+
+
 def table_lines(runs: list[dict]) -> list[str]:
     """A markdown table of the runs' means over folds (six-classifier mean effectiveness)."""
-    out = [
-        "| procedure | strokes | ILP | NNFB | ILP + 0.05 | ceiling (most of 6) | − ILP (min … max) | per-classifier ceiling "
-        "| best value of NNFB's metric | C = 2 sample: C = 1 / C = 2 ceiling, NNFB C = 2 |",
-        "|---|---|---|---|---|---|---|---|---|---|",
-    ]
+    rows = []
     for run in runs:
         s = run["summary"]
         d = s["oracle_minus_ilp"]
@@ -414,12 +425,12 @@ def table_lines(runs: list[dict]) -> list[str]:
             if c2
             else "–"
         )
-        out.append(
-            f"| {run['dataset']} | {s['n_evaluated']} of {s['n_test']} | {s['ilp']:.3f} | {s['nnfb']:.3f} | "
-            f"{s['ilp_plus_0.05']:.3f} | {s['oracle']:.3f} | {d['mean']:+.3f} ({d['min']:+.3f} … {d['max']:+.3f}) | "
-            f"{s['per_classifier']['mean']:.3f} | {s['oracle_on_nnfb_metric']:.3f} | {c2_text} |"
-        )
-    return out
+        cells = [run["dataset"], f"{s['n_evaluated']} of {s['n_test']}"]
+        cells += [f"{s[key]:.3f}" for key in ("ilp", "nnfb", "ilp_plus_0.05", "oracle")]
+        cells.append(f"{d['mean']:+.3f} ({d['min']:+.3f} … {d['max']:+.3f})")
+        cells += [f"{v:.3f}" for v in (s["per_classifier"]["mean"], s["oracle_on_nnfb_metric"])]
+        rows.append([*cells, c2_text])
+    return markdown_table(TABLE_HEADER, rows)
 
 
 def main() -> None:

@@ -75,6 +75,7 @@ sys.path.insert(0, str(ROOT))
 
 from tune_network import network_trainer  # noqa: E402  # benchmarks/, the script's own folder
 
+from benchmarks._common import markdown_table  # noqa: E402
 from nnfb import FeedbackSettings, load_strokes  # noqa: E402
 from nnfb.advice import ExpertProfile, log_confidence  # noqa: E402
 from nnfb.constraints import FeedbackProblem, changed_mask  # noqa: E402
@@ -301,6 +302,22 @@ def run_fold(table: Any, novice: str, data: str, grid: int, cost_strokes: int, s
     return rows
 
 
+SUMMARY_HEADER = (
+    "rule",
+    "mean of 6",
+    "Δ vs NNFB",
+    "per fold",
+    "NB",
+    "KNN",
+    "RF",
+    "nn says expert",
+    "rf says expert",
+    "median change (IQR)",
+    "on edge",
+    "differs from NNFB",
+)
+
+
 def summary(rows: list[dict[str, Any]]) -> list[str]:
     """Per data set and fold group (the tuning novices N02, N05, N11; any others), per rule: the mean over folds ×
     seeds and its difference from the library's NNFB (``size``: the mean over folds of each fold's median)."""
@@ -311,13 +328,8 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
         at = [r for r in rows if r["data"] == data and (r["novice"] in tuning) == is_tuning]
         novices = sorted({r["novice"] for r in at})
         seeds = sorted({r.get("seed", 0) for r in at})
-        out += [
-            f"\n{data}, folds {', '.join(novices)}, network seeds {', '.join(map(str, seeds))} (per fold: mean over seeds)",
-            "| rule | mean of 6 | Δ vs NNFB | per fold | NB | KNN | RF | nn says expert | rf says expert "
-            "| median change (IQR) | on edge | differs from NNFB |",
-            "|---|---|---|---|---|---|---|---|---|---|---|---|",
-        ]
         base = np.mean([r["mean"] for r in at if r["rule"] == "nnfb (library)"])
+        lines = []
         for rule in dict.fromkeys(r["rule"] for r in at):
             rr = sorted((r for r in at if r["rule"] == rule), key=lambda r: r["novice"])
             folds = {nv: [r["mean"] for r in rr if r["novice"] == nv] for nv in novices}
@@ -327,11 +339,11 @@ def summary(rows: list[dict[str, Any]]) -> list[str]:
 
             per_fold = " / ".join(f"{np.mean(v):.3f}" for v in folds.values() if v)
             delta = np.mean([r["mean"] for r in rr]) - base
-            out.append(
-                f"| {rule} | {avg('mean')} | {delta:+.3f} | {per_fold} | {avg('NB')} | {avg('KNN')} | {avg('RF')} "
-                f"| {avg('nn_expert')} | {avg('rf_expert')} | {avg('size', digits=2)} | {avg('edge')} "
-                f"| {avg('differs_from_nnfb')} |"
-            )
+            cells = [rule, avg("mean"), f"{delta:+.3f}", per_fold]
+            cells += [avg(key) for key in ("NB", "KNN", "RF", "nn_expert", "rf_expert")]
+            lines.append([*cells, avg("size", digits=2), avg("edge"), avg("differs_from_nnfb")])
+        title = f"\n{data}, folds {', '.join(novices)}, network seeds {', '.join(map(str, seeds))} (per fold: mean over seeds)"
+        out += [title, *markdown_table(SUMMARY_HEADER, lines)]
     return out
 
 
