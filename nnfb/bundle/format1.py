@@ -35,10 +35,10 @@ from nnfb.bundle.kinds import checked_params
 from nnfb.bundle.storage import check_folder, list_plain_files, read_plain_file, where_label
 from nnfb.bundle.strict import MANIFEST_FILE, METADATA_FILE, Checker, parse_json
 from nnfb.bundle.training import (
+    bundle_of,
     integer_features,
     network_records,
     participant_groups,
-    table_parts,
     table_record,
     valid_bounds_from_data,
 )
@@ -51,7 +51,6 @@ from nnfb.models.npz import ArrayFileError, read_npz
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
 from nnfb.text import quote
-from nnfb.version import __version__
 
 FORMAT1_FILES = {"nn": "nn.pt", "forest": forest.FOREST_FILE}
 _STATE_KEYS = {"0.weight": "W1", "0.bias": "b1", "2.weight": "W2", "2.bias": "b2"}
@@ -246,15 +245,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         new_training["integer_features"] = integers
     notes = meta.get("warnings", [])
     notes = tuple(str(n) for n in notes) if isinstance(notes, list) else ()
-    return ModelBundle(
-        schema=schema,
-        scaler=scaler,
-        models=models,
-        training=new_training,
-        warnings=notes,
-        version=__version__,
-        **table_parts(trained_on),
-    )
+    return bundle_of(trained_on, schema, scaler, models, new_training, notes)
 
 
 def _convert_network(

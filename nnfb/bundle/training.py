@@ -8,7 +8,7 @@ import functools
 import hashlib
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -129,6 +129,19 @@ def train_bundle(
         training["integer_features"] = integers
     if "nn" in models:
         training.update(network_records(models["nn"]))
+    return bundle_of(table, schema, scaler, models, training, warnings)
+
+
+def bundle_of(
+    table: StrokeTable,
+    schema: Schema,
+    scaler: RangeScaler,
+    models: dict[str, Any],
+    training: dict[str, Any],
+    warnings: Iterable[str],
+) -> ModelBundle:
+    """The bundle of ``models`` trained on ``table``, with its ``training`` record and ``warnings`` and the parts
+    computed from the table (:func:`table_parts`): what training makes, and the conversion of a format-1 bundle."""
     return ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
 
 
