@@ -235,6 +235,25 @@ S, T = "session", "training"
 _S = session_frame
 _T = training_frame
 
+
+def _session_cell(id: str, what: str, row: int, column: str, text: str, error: str) -> BadInput:
+    """A good session but for one cell (``row``, ``column``), which holds ``text``."""
+    return BadInput(id, S, what, lambda: to_csv(_with_cell(_S(), row, column, text)), error)
+
+
+# One cell of a good session holding what the loader must refuse: (id, what, row, column, text, error).
+# fmt: off
+_SESSION_CELLS: tuple[tuple[str, str, int, str, str, str], ...] = (
+    ("text_in_number", "text in a numeric column", 2, "drill_speed", "fast", r"column 'drill_speed' has text 'fast' on line 4 where a number is expected \(1 such cell\(s\)\)"),
+    ("nan", "NaN in a feature", 1, "drill_force", "NaN", r"column 'drill_force' has 1 empty or NaN value\(s\), first on line 3; fill them in or remove"),
+    ("empty_cell", "an empty cell", 5, "duration", "", r"column 'duration' has 1 empty or NaN value\(s\), first on line 7"),
+    ("infinite", "an infinite value", 3, "acceleration", "-inf", r"column 'acceleration' has 1 infinite or too large value\(s\), first on line 5; replace them with finite numbers"),
+    ("beyond_float32", "a value beyond the 32-bit float range (1e300)", 2, "drill_force", "1e300", r"column 'drill_force' has 1 infinite or too large value\(s\), first on line 4; replace them with finite numbers within ±3\.4e\+38"),
+    ("label_unexpected", "a label spelled unexpectedly ('beginner')", 2, "label", "beginner", r"column 'label' has unexpected value 'beginner' on line 4 \(1 such cell\(s\).*use expert/novice or 1/0"),
+    ("label_empty", "an empty label", 6, "label", "", r"column 'label' is empty on line 8 \(1 unlabelled or unreadable cell\(s\)\); label every stroke"),
+)
+# fmt: on
+
 CATALOGUE: tuple[BadInput, ...] = (
     BadInput("empty", S, "empty file", lambda: b"", r"'empty\.csv' is empty; upload a CSV file"),
     BadInput("blank", S, "only blank lines", lambda: b"\n  \n\t\n", r"is empty; upload a CSV file"),
@@ -349,13 +368,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         _unnamed_column,
         r"column 12 of the header \(line 1\) has no name; name every column",
     ),
-    BadInput(
-        "text_in_number",
-        S,
-        "text in a numeric column",
-        lambda: to_csv(_with_cell(_S(), 2, "drill_speed", "fast")),
-        r"column 'drill_speed' has text 'fast' on line 4 where a number is expected \(1 such cell\(s\)\)",
-    ),
+    *(_session_cell(*case) for case in _SESSION_CELLS),
     BadInput(
         "text_after_blank_lines",
         S,
@@ -364,40 +377,11 @@ CATALOGUE: tuple[BadInput, ...] = (
         r"column 'drill_speed' has text 'fast' on line 6 ",
     ),
     BadInput(
-        "nan",
-        S,
-        "NaN in a feature",
-        lambda: to_csv(_with_cell(_S(), 1, "drill_force", "NaN")),
-        r"column 'drill_force' has 1 empty or NaN value\(s\), first on line 3; fill them in or remove",
-    ),
-    BadInput(
-        "empty_cell",
-        S,
-        "an empty cell",
-        lambda: to_csv(_with_cell(_S(), 5, "duration", "")),
-        r"column 'duration' has 1 empty or NaN value\(s\), first on line 7",
-    ),
-    BadInput(
-        "infinite",
-        S,
-        "an infinite value",
-        lambda: to_csv(_with_cell(_S(), 3, "acceleration", "-inf")),
-        r"column 'acceleration' has 1 infinite or too large value\(s\), first on line 5; replace them with finite numbers",
-    ),
-    BadInput(
         "overflow",
         S,
         "a number too large for a float (1e999, or 400 digits)",
         lambda: to_csv(_with_cell(_with_cell(_S(), 0, "stroke_length", "1e999"), 3, "stroke_length", "9" * 400)),
         r"column 'stroke_length' has 2 infinite or too large value\(s\), first on line 2",
-    ),
-    BadInput(
-        "beyond_float32",
-        S,
-        "a value beyond the 32-bit float range (1e300)",
-        lambda: to_csv(_with_cell(_S(), 2, "drill_force", "1e300")),
-        r"column 'drill_force' has 1 infinite or too large value\(s\), first on line 4; replace them with finite "
-        r"numbers within ±3\.4e\+38",
     ),
     BadInput(
         "too_many_columns",
@@ -445,20 +429,6 @@ CATALOGUE: tuple[BadInput, ...] = (
         "labels 'Expert', ' NOVICE ', '1', '0'",
         lambda: to_csv(_S().assign(label=["Expert", " NOVICE ", "1", "0"] * 3)),
         outcome="loads",
-    ),
-    BadInput(
-        "label_unexpected",
-        S,
-        "a label spelled unexpectedly ('beginner')",
-        lambda: to_csv(_with_cell(_S(), 2, "label", "beginner")),
-        r"column 'label' has unexpected value 'beginner' on line 4 \(1 such cell\(s\).*use expert/novice or 1/0",
-    ),
-    BadInput(
-        "label_empty",
-        S,
-        "an empty label",
-        lambda: to_csv(_with_cell(_S(), 6, "label", "")),
-        r"column 'label' is empty on line 8 \(1 unlabelled or unreadable cell\(s\)\); label every stroke",
     ),
     BadInput("no_label", S, "a session without labels", lambda: to_csv(_S().drop(columns="label")), outcome="loads"),
     BadInput(
@@ -757,6 +727,27 @@ class BadBundle:
     error: str
 
 
+def _resigned_value(id: str, what: str, path: str, value: object, error: str) -> BadBundle:
+    """A case that sets the metadata value at ``path`` (dotted, as :func:`_set` takes it) and re-signs the bundle."""
+    return BadBundle(id, f"{what} (re-signed)", _edit_meta(_set(path, value)), error)
+
+
+# One metadata value set to what the consistency checks must refuse, re-signed: (id, what, path, value, error).
+# fmt: off
+_RESIGNED_VALUES: tuple[tuple[str, str, str, object, str], ...] = (
+    ("unknown_key", "an unknown metadata key", "expert_range", [0, 1], r"metadata\.json is not consistent \(the metadata must be an object without unknown keys 'expert_range'\)"),
+    ("models_not_object", "metadata 'models' is not an object", "models", ["nn"], r"not consistent \(models must be an object"),
+    ("training_not_object", "metadata 'training' is not an object", "training", [1, 2], r"not consistent \(training must be an object"),
+    ("counts_inconsistent", "n_expert + n_novice != n_strokes", "training.n_expert", 1, r"not consistent \(training\.n_expert \+ n_novice must be n_strokes"),
+    ("hidden_size_absurd", "hidden_size 100,000,000", "models.nn.params.hidden_size", 100_000_000, r"models\.nn\.params: hidden_size must be between 1 and 4096, got 100000000"),
+    ("wrong_shapes", "weights that do not fit the recorded network", "models.nn.params.hidden_size", 9, r"nn\.npz is corrupt \(weights for 8 hidden units and 6 features; the metadata records 9 and 6\)"),
+    ("temperature_zero", "a calibration temperature of 0", "models.nn.temperature", 0, r"models\.nn\.temperature must be a finite number above 0 and at most 1000, got '0'"),
+    ("temperature_disagrees", "validation and network temperatures differ", "models.nn.temperature", 3.5, r"training\.validation\.temperature must be the network's temperature \(3\.5\)"),
+    ("forest_counts", "a forest's recorded tree count edited", "models.forest.n_leaves", 3, r"forest\.npz is corrupt \(\d+ trees with \d+ leaves; the metadata records \d+ and 3\)"),
+)
+# fmt: on
+
+
 BUNDLES: tuple[BadBundle, ...] = (
     # the folder itself
     BadBundle("missing", "a folder that does not exist", lambda d: shutil.rmtree(d), r"does not exist; train one"),
@@ -914,12 +905,6 @@ BUNDLES: tuple[BadBundle, ...] = (
         r"is not an nnfb model bundle \(metadata\.json has the wrong format tag\)",
     ),
     BadBundle(
-        "unknown_key",
-        "an unknown metadata key (re-signed)",
-        _edit_meta(_set("expert_range", [0, 1])),
-        r"metadata\.json is not consistent \(the metadata must be an object without unknown keys 'expert_range'\)",
-    ),
-    BadBundle(
         "scaler_min_above_max",
         "a scaler minimum above its maximum (re-signed)",
         _edit_meta(_scaler_min_above_max),
@@ -931,48 +916,7 @@ BUNDLES: tuple[BadBundle, ...] = (
         _edit_meta(lambda m: m["scaler"].update(minimum=m["scaler"]["minimum"][:2])),
         r"not consistent \(scaler\.minimum must be a list of 6 entries \(one per feature\)",
     ),
-    BadBundle(
-        "models_not_object",
-        "metadata 'models' is not an object (re-signed)",
-        _edit_meta(_set("models", ["nn"])),
-        r"not consistent \(models must be an object",
-    ),
-    BadBundle(
-        "training_not_object",
-        "metadata 'training' is not an object (re-signed)",
-        _edit_meta(_set("training", [1, 2])),
-        r"not consistent \(training must be an object",
-    ),
-    BadBundle(
-        "counts_inconsistent",
-        "n_expert + n_novice != n_strokes (re-signed)",
-        _edit_meta(_set("training.n_expert", 1)),
-        r"not consistent \(training\.n_expert \+ n_novice must be n_strokes",
-    ),
-    BadBundle(
-        "hidden_size_absurd",
-        "hidden_size 100,000,000 (re-signed)",
-        _edit_meta(_set("models.nn.params.hidden_size", 100_000_000)),
-        r"models\.nn\.params: hidden_size must be between 1 and 4096, got 100000000",
-    ),
-    BadBundle(
-        "wrong_shapes",
-        "weights that do not fit the recorded network (re-signed)",
-        _edit_meta(_set("models.nn.params.hidden_size", 9)),
-        r"nn\.npz is corrupt \(weights for 8 hidden units and 6 features; the metadata records 9 and 6\)",
-    ),
-    BadBundle(
-        "temperature_zero",
-        "a calibration temperature of 0 (re-signed)",
-        _edit_meta(_set("models.nn.temperature", 0)),
-        r"models\.nn\.temperature must be a finite number above 0 and at most 1000, got '0'",
-    ),
-    BadBundle(
-        "temperature_disagrees",
-        "validation and network temperatures differ (re-signed)",
-        _edit_meta(_set("models.nn.temperature", 3.5)),
-        r"training\.validation\.temperature must be the network's temperature \(3\.5\)",
-    ),
+    *(_resigned_value(*case) for case in _RESIGNED_VALUES),
     BadBundle(
         "quantiles_decreasing",
         "an expert quantile table that decreases (re-signed)",
@@ -1032,12 +976,6 @@ BUNDLES: tuple[BadBundle, ...] = (
         "a hostile pickle as forest.npz (re-signed)",
         _replace("forest.npz", lambda d: hostile_pickle()),
         r"forest\.npz is not a plain data file.*nnfb refused to load it",
-    ),
-    BadBundle(
-        "forest_counts",
-        "a forest's recorded tree count edited (re-signed)",
-        _edit_meta(_set("models.forest.n_leaves", 3)),
-        r"forest\.npz is corrupt \(\d+ trees with \d+ leaves; the metadata records \d+ and 3\)",
     ),
 )
 
