@@ -9,7 +9,7 @@ import functools
 import hashlib
 import json
 import time
-from collections.abc import Callable, Mapping
+from collections.abc import Callable, Iterable, Mapping
 from typing import Any
 
 import numpy as np
@@ -137,7 +137,7 @@ def train_bundle(
         training["integer_features"] = integers
     if "nn" in models:
         training.update(network_records(models["nn"]))
-    bundle = ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
+    bundle = bundle_of(table, schema, scaler, models, training, warnings)
     # How strongly NNFB keeps its suggestions where experts are, measured on this table (nnfb.plausibility).
     choice = choose_plausibility(bundle, table, random_state)
     if choice is not None:
@@ -171,6 +171,19 @@ def stored_schema_identity(metadata: Mapping[str, Any]) -> dict[str, Any]:
     """:func:`schema_identity` of a saved bundle, read from its ``metadata.json`` (as parsed)."""
     training = metadata.get("training") or {}
     return {"schema": metadata.get("schema"), "valid_from_data": training.get("valid_from_data")}
+
+
+def bundle_of(
+    table: StrokeTable,
+    schema: Schema,
+    scaler: RangeScaler,
+    models: dict[str, Any],
+    training: dict[str, Any],
+    warnings: Iterable[str],
+) -> ModelBundle:
+    """The bundle of ``models`` trained on ``table``, with its ``training`` record and ``warnings`` and the parts
+    computed from the table (:func:`table_parts`): what training makes, and the conversion of a format-1 bundle."""
+    return ModelBundle(schema, scaler, models, training, tuple(warnings), **table_parts(table))
 
 
 def table_record(table: StrokeTable) -> dict[str, Any]:
