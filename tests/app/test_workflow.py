@@ -51,6 +51,17 @@ def upload_session(at: AppTest, data: bytes, name: str) -> None:
     assert not at.exception, at.exception
 
 
+def rerun_report_command(code: str, folder, out, monkeypatch) -> dict:
+    """Run the Report page's printed command in ``folder`` (where its file names point), writing JSON to ``out``."""
+    from nnfb.cli import main
+
+    argv = shlex.split(code)[3:]
+    argv[argv.index("--out") + 1] = str(out)
+    monkeypatch.chdir(folder)
+    assert main(argv) == 0
+    return json.loads(out.read_text(encoding="utf-8"))
+
+
 def model_caption(at: AppTest) -> str:
     return next(c.value for c in at.sidebar.caption if c.value.startswith("**Model:**"))
 
@@ -93,14 +104,7 @@ def test_the_report_page_command_reproduces_its_records_with_the_narrowed_ranges
     assert any(entry["upper"] < entry["valid"][1] for entry in bounds.values())  # narrowed, not the valid range
     code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
     assert "--train-rows 2500" in code and "--expert-range 0.05" in code and "--lambda 0.03" in code
-    out = tmp_path / "again.json"
-    argv = shlex.split(code)[3:]
-    argv[argv.index("--out") + 1] = str(out)
-    from nnfb.cli import main
-
-    monkeypatch.chdir(ROOT)
-    assert main(argv) == 0
-    again = json.loads(out.read_text(encoding="utf-8"))
+    again = rerun_report_command(code, ROOT, tmp_path / "again.json", monkeypatch)
     assert again["settings"]["model_id"] == shown["model_id"]  # the same model: same subset, same seed
     assert again["settings"]["effective_bounds"] == bounds
     messages = {(r["stroke"], r["method"]): r["message"] for r in again["records"]}
@@ -383,14 +387,7 @@ def test_the_report_command_names_the_schema_uploaded_with_the_training_table(li
     assert "--schema units.json" in code
     for name, data in files.items():
         (tmp_path / name).write_bytes(data)
-    out = tmp_path / "again.json"
-    argv = shlex.split(code)[3:]
-    argv[argv.index("--out") + 1] = str(out)
-    from nnfb.cli import main
-
-    monkeypatch.chdir(tmp_path)
-    assert main(argv) == 0
-    again = json.loads(out.read_text(encoding="utf-8"))
+    again = rerun_report_command(code, tmp_path, tmp_path / "again.json", monkeypatch)
     assert again["settings"]["model_id"] == shown["model_id"]  # the schema's model, not the schemaless one
     assert again["settings"]["effective_bounds"] == shown["effective_bounds"]
     assert (
