@@ -101,6 +101,7 @@ _EXPORTS: dict[str, str] = {
     "table2": "nnfb.evaluation",
     "tables_markdown": "nnfb.evaluation",
     "format_value": "nnfb.text",
+    "names_text": "nnfb.text",
     "with_unit": "nnfb.text",
     "Rounding": "nnfb.wording",
     "without_confidence_after": "nnfb.wording",
@@ -192,6 +193,7 @@ if TYPE_CHECKING:  # what a type checker reads: each name of _EXPORTS from its m
     from nnfb.store import resolve_db_path as resolve_db_path
     from nnfb.stream import FeedbackStream as FeedbackStream
     from nnfb.text import format_value as format_value
+    from nnfb.text import names_text as names_text
     from nnfb.text import with_unit as with_unit
     from nnfb.trajectory.convert import StrokeExtraction as StrokeExtraction
     from nnfb.trajectory.convert import session_from_log as session_from_log

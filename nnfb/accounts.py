@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from datetime import timedelta
 
 from nnfb.errors import InputError
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 ROLES = ("educator", "admin")
 MAX_FAILED_LOGINS = 5
@@ -88,7 +88,7 @@ def check_username(name: object) -> str:
 
 def check_role(role: object) -> str:
     if role not in ROLES:
-        raise InputError(f"Role {quote(role)} is not one of {list(ROLES)}; give 'educator' or 'admin'.")
+        raise InputError(f"Role {quote(role)} is not a role; give {names_text(ROLES, last='or')}.")
     return str(role)
 
 

@@ -30,7 +30,7 @@ from nnfb.ranges import (
 from nnfb.relations import Relations
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 # A change smaller than this (in scaled units, i.e. 1e-9 of the training range) is float noise, not a change.
 CHANGE_ATOL = 1e-9
@@ -57,7 +57,9 @@ class FeedbackSettings:
 
     def __post_init__(self) -> None:
         if self.advice_range not in POLICIES:
-            raise InputError(f"advice_range must be one of {list(POLICIES)}, got {quote(self.advice_range)}.")
+            raise InputError(
+                f"advice_range must be one of {names_text(POLICIES, last='or')}, got {quote(self.advice_range)}."
+            )
         object.__setattr__(self, "expert_quantile", check_expert_quantile(self.expert_quantile))
 
     @classmethod
@@ -151,7 +153,7 @@ def resolve_constraints(
         raise InputError(f"max_changes must be at least 1, got {settings.max_changes}.")
     unknown = sorted((set(settings.frozen) | set(settings.bounds_dict)) - set(names))
     if unknown:
-        raise InputError(f"Unknown feature {quote(unknown[0])} in bounds/freeze; known features: {list(names)}.")
+        raise InputError(f"Unknown feature {quote(unknown[0])} in bounds/freeze; known features: {names_text(names)}.")
     ranges = resolve_ranges(
         schema,
         scaler.minimum,

@@ -22,7 +22,7 @@ from nnfb.errors import InputError
 from nnfb.feedback_records import RecordWriter
 from nnfb.methods import FeedbackMethod, expand_method_names, get_method
 from nnfb.results import NOVICE_THRESHOLD, FeedbackResult, FeedbackRun
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 __all__ = ["NOVICE_THRESHOLD", "check_session", "generate_feedback", "method_rng"]
 
@@ -39,7 +39,7 @@ def check_session(bundle: ModelBundle, table: StrokeTable) -> None:
         detail = f"column {quote(missing[0])} is missing" if missing else "the feature columns differ"
         raise InputError(
             f"{quote(table.name)} does not match the model: {detail}; the model expects features "
-            f"{list(bundle.feature_names)}. Load the session with the model's features."
+            f"{names_text(bundle.feature_names)}. Load the session with the model's features."
         )
 
 

@@ -27,6 +27,7 @@ from typing import Any, Self
 import numpy as np
 
 from nnfb.errors import InputError
+from nnfb.text import names_text
 
 ParamValue = bool | int | float | str | None
 """What a hyper-parameter may hold: immutable scalars only, so that a setting hashes and serialises one way."""
@@ -59,7 +60,9 @@ class HasParams:
         names = self.param_names()
         for name, value in params.items():
             if name not in names:
-                raise InputError(f"{type(self).__name__} has no parameter {name!r}; its parameters are {list(names)}.")
+                raise InputError(
+                    f"{type(self).__name__} has no parameter {name!r}; its parameters are {names_text(names)}."
+                )
             setattr(self, name, value)
         return self
 

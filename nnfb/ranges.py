@@ -22,7 +22,7 @@ import numpy as np
 
 from nnfb.errors import InputError
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 POLICIES = ("experts", "data")
 DEFAULT_POLICY = "experts"
@@ -124,13 +124,13 @@ def resolve_ranges(
     policy on a model that records no expert strokes.
     """
     if policy not in POLICIES:
-        raise InputError(f"Unknown advice range {quote(policy)}; use one of {list(POLICIES)}.")
+        raise InputError(f"Unknown advice range {quote(policy)}; use one of {names_text(POLICIES, last='or')}.")
     quantile = check_expert_quantile(quantile)
     names = schema.names
     bounds = dict(bounds or {})
     unknown = sorted(set(bounds) - set(names))
     if unknown:
-        raise InputError(f"Unknown feature {quote(unknown[0])} in bounds; known features: {list(names)}.")
+        raise InputError(f"Unknown feature {quote(unknown[0])} in bounds; known features: {names_text(names)}.")
     m = len(names)
     valid_lower = np.array(
         [s.lower if s.lower is not None else data_minimum[j] for j, s in enumerate(schema.features)], dtype=np.float64

@@ -32,7 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from nnfb.errors import InputError
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 SCHEMA_VERSION = 2
 SUPPORTED_VERSIONS = (1, 2)
@@ -171,13 +171,13 @@ class Schema:
         for spec in self.features:
             if spec.name == name:
                 return spec
-        raise InputError(f"Unknown feature {quote(name)}; known features: {list(self.names)}.")
+        raise InputError(f"Unknown feature {quote(name)}; known features: {names_text(self.names)}.")
 
     def index(self, name: str) -> int:
         try:
             return self.names.index(name)
         except ValueError:
-            raise InputError(f"Unknown feature {quote(name)}; known features: {list(self.names)}.") from None
+            raise InputError(f"Unknown feature {quote(name)}; known features: {names_text(self.names)}.") from None
 
     @classmethod
     def infer(cls, names: Iterable[str]) -> Schema:
@@ -234,7 +234,10 @@ class Schema:
                 raise InputError(f"{where}: expected an object with unit/description/lower/upper/mutable.")
             unknown = set(raw) - _SPEC_KEYS
             if unknown:
-                raise InputError(f"{where}: unknown key(s) {sorted(unknown)}; allowed: {sorted(_SPEC_KEYS)}.")
+                raise InputError(
+                    f"{where}: unknown key(s) {names_text(sorted(unknown))}; allowed: "
+                    f"{names_text(sorted(_SPEC_KEYS), last='or')}."
+                )
             if version == 1 and set(raw) & {"advice_lower", "advice_upper", "derived"}:
                 raise InputError(f"{where}: advice ranges and 'derived' need schema version 2; set \"version\": 2.")
             lower = _optional_number(raw.get("lower"), f"{where}, 'lower'")
@@ -350,7 +353,7 @@ def _check_relations(schema: Schema, source: str) -> None:
                 raise InputError(f"{where}: a metric cannot be derived from itself.")
             if name not in schema.names:
                 raise InputError(
-                    f"{where}: {quote(name)} is not a feature of this schema; known: {list(schema.names)}."
+                    f"{where}: {quote(name)} is not a feature of this schema; known: {names_text(schema.names)}."
                 )
             if name in derived:
                 raise InputError(f"{where}: {quote(name)} is itself derived; derive from measured metrics only.")

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from typing import Any
 
 _MAX_ECHO = 40
@@ -14,6 +15,27 @@ def quote(value: Any) -> str:
     if len(text) > _MAX_ECHO:
         text = text[: _MAX_ECHO - 1] + "…"
     return repr(text)
+
+
+def names_text(names: Iterable[Any], *, last: str = "and", limit: int | None = None) -> str:
+    """Names in a message as words, each one ``quote``-d: ``'a', 'b' and 'c'``; ``last="or"`` where the message
+    lists choices (``'a', 'b' or 'c'``). ``limit`` keeps a long list one readable line: the first ``limit`` names,
+    then ``and 7 more``. No names: ``none``.
+
+    >>> names_text(["ilp", "nnfb", "rr"], last="or")
+    "'ilp', 'nnfb' or 'rr'"
+    >>> names_text(["a", "b", "c", "d"], limit=2)
+    "'a', 'b' and 2 more"
+    """
+    shown = [quote(name) for name in names]
+    if not shown:
+        return "none"
+    if limit is not None and len(shown) > max(limit, 1):
+        kept = max(limit, 1)
+        return f"{', '.join(shown[:kept])} and {len(shown) - kept:,} more"
+    if len(shown) == 1:
+        return shown[0]
+    return f"{', '.join(shown[:-1])} {last} {shown[-1]}"
 
 
 def format_value(value: float, span: float) -> str:

@@ -35,7 +35,7 @@ from nnfb.ranges import POLICIES, QUANTILE_LEVELS, check_expert_quantile
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
 from nnfb.shift import StrokeDistribution
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 MAX_FEATURES = 10_000
 _HEX64 = re.compile(r"[0-9a-f]{64}")
@@ -156,7 +156,7 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
     quantiles = _check_quantiles(metadata["expert_quantiles"], scaler, check)
     advice = check.obj(metadata["advice"], "advice", ("policy", "quantile"))
     if advice["policy"] not in POLICIES:
-        check.fail("advice.policy", f"one of {list(POLICIES)}", advice["policy"])
+        check.fail("advice.policy", f"one of {names_text(POLICIES, last='or')}", advice["policy"])
     try:
         check_expert_quantile(check.number(advice["quantile"], "advice.quantile"))
     except InputError:
@@ -297,7 +297,9 @@ def _check_training(raw: Any, m: int, has_network: bool, check: Checker) -> dict
         if c["method"] != "temperature":
             check.fail("training.calibration.method", "'temperature'", c["method"])
         if c["fitted_on"] not in CALIBRATION_SOURCES:
-            check.fail("training.calibration.fitted_on", f"one of {list(CALIBRATION_SOURCES)}", c["fitted_on"])
+            check.fail(
+                "training.calibration.fitted_on", f"one of {names_text(CALIBRATION_SOURCES, last='or')}", c["fitted_on"]
+            )
         if (c["fitted_on"] == "validation") != (n_val > 0):
             check.fail(
                 "training.calibration.fitted_on",

@@ -36,7 +36,7 @@ from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY, QUANTILE_LEVELS
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
 from nnfb.shift import StrokeDistribution
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 from nnfb.version import BUNDLE_FORMAT_VERSION, __version__
 
 TRUST_COMMAND = "python -m nnfb trust-model"
@@ -118,7 +118,7 @@ class ModelBundle:
     def model(self, kind: str) -> ExpertModel:
         if kind not in self.models:
             raise InputError(
-                f"This model bundle has no {quote(kind)} model (it has {sorted(self.models)}); retrain it "
+                f"This model bundle has no {quote(kind)} model (it has {names_text(sorted(self.models))}); retrain it "
                 f"with that model kind."
             )
         return self.models[kind]
@@ -278,7 +278,8 @@ def build_bundle(files: Mapping[str, bytes], where: str, manifest: Mapping[str, 
     if set(files) != expected:
         odd = sorted(set(files) ^ expected)[0]
         raise BundleError(
-            f"{where}: the files ({sorted(files)}) are not those its metadata describes ({sorted(expected)}; "
+            f"{where}: the files ({names_text(sorted(files))}) are not those its metadata describes "
+            f"({names_text(sorted(expected))}; "
             f"first difference {quote(odd)}); retrain the model."
         )
     check = _Checker(where)

@@ -50,7 +50,7 @@ from nnfb.models.network import NetworkParams, TrainedNetwork, held_out_summary,
 from nnfb.models.npz import ArrayFileError, read_npz
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 from nnfb.version import __version__
 
 FORMAT1_FILES = {"nn": "nn.pt", "forest": forest.FOREST_FILE}
@@ -185,8 +185,8 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         raise BundleError(f"{err} ({FIX})") from None
     if schema.names != trained_on.feature_names:
         raise BundleError(
-            f"{where}: its features {list(schema.names)} are not the columns of --data {quote(table.name)} "
-            f"{list(trained_on.feature_names)}; give the table it was trained on."
+            f"{where}: its features {names_text(schema.names)} are not the columns of --data {quote(table.name)} "
+            f"{names_text(trained_on.feature_names)}; give the table it was trained on."
         )
     scaler = RangeScaler.fit(trained_on.X, trained_on.feature_names)
     recorded = check.obj(meta.get("scaler"), "scaler", ("feature_names", "minimum", "maximum"))

@@ -25,7 +25,7 @@ from nnfb.bundle.kinds import MODEL_KINDS
 from nnfb.bundle.strict import FORMAT_TAG, MANIFEST_FILE, METADATA_FILE, RETRAIN, parse_json
 from nnfb.errors import BundleError
 from nnfb.integrity import sha256_hex
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 MAX_FILE_BYTES = 512 * 2**20
 # Every name a bundle of any format has held: a folder of only these may be replaced by a new bundle.
@@ -143,7 +143,7 @@ def read_listed_files(directory: Path, names: list[str], manifest: Mapping[str, 
     if extra:
         raise BundleError(
             f"{where} holds {quote(extra[0])}, which is not one of its files ({MANIFEST_FILE} lists "
-            f"{sorted(listed)}); remove it, or retrain the model."
+            f"{names_text(sorted(listed))}); remove it, or retrain the model."
         )
     missing = sorted(listed - set(names))
     if missing:

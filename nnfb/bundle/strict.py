@@ -18,7 +18,7 @@ from typing import Any, NoReturn
 import numpy as np
 
 from nnfb.errors import BundleError
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 FORMAT_TAG = "nnfb-model-bundle"
 MANIFEST_FILE = "manifest.json"
@@ -112,7 +112,7 @@ class Checker:
             self.fail(key, "an object", value)
         missing = [k for k in required if k not in value]
         if missing:
-            self.fail(key, f"an object with {sorted(missing)}", None, show=False)
+            self.fail(key, f"an object with {names_text(sorted(missing))}", None, show=False)
         unknown = sorted(set(value) - set(required) - set(optional))
         if unknown:
             self.fail(

@@ -22,7 +22,7 @@ from nnfb.ranges import expert_quantile_table
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
 from nnfb.shift import StrokeDistribution, fit_stroke_distribution
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 
 def participant_groups(table: StrokeTable) -> np.ndarray | None:
@@ -81,7 +81,9 @@ def train_bundle(
     check_training_table(table)
     unknown = [k for k in kinds if k not in MODEL_KINDS]
     if unknown:
-        raise InputError(f"Unknown model kind {quote(unknown[0])}; available: {sorted(MODEL_KINDS)}.")
+        raise InputError(
+            f"Unknown model kind {quote(unknown[0])}; available: {names_text(sorted(MODEL_KINDS), last='or')}."
+        )
     schema = (schema or table.schema or Schema.infer(table.feature_names)).restricted_to(table.feature_names)
     X = table.X
     scaler = RangeScaler.fit(X, table.feature_names)

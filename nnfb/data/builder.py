@@ -24,7 +24,7 @@ from nnfb.data.table import _LABEL_NAMES, ID_COLUMNS, LABEL_COLUMN, LABEL_SPELLI
 from nnfb.errors import InputError
 from nnfb.limits import MAX_COLUMNS, MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 
 class _TableBuilder:
@@ -108,16 +108,17 @@ class _TableBuilder:
                 raise InputError(
                     f"{where}: column {quote(missing[0])} is missing"
                     + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else "")
-                    + f"; expected feature columns: {wanted}. Rename or add the column."
+                    + f"; expected feature columns: {names_text(wanted)}. Rename or add the column."
                 )
             extra = [c for c in candidates if c not in wanted_set]
             if extra:  # a wide file's list is cut: the warning stays one readable line
-                more = f" and {len(extra) - 10:,} more" if len(extra) > 10 else ""
-                self.warnings.append(f"Ignored column(s) {extra[:10]}{more}: they are not features of this model.")
+                self.warnings.append(
+                    f"Ignored column(s) {names_text(extra, limit=10)}: they are not features of this model."
+                )
             chosen = wanted
         if not chosen:
             raise InputError(
-                f"{where} has no feature columns (only {self.columns}); add numeric columns such as "
+                f"{where} has no feature columns (only {names_text(self.columns)}); add numeric columns such as "
                 "stroke_length or drill_force."
             )
         return chosen
@@ -266,12 +267,11 @@ class _TableBuilder:
         keep = [k for k in range(len(self.feature_names)) if k not in text_columns]
         if not keep:
             raise InputError(
-                f"{self.where} has no numeric feature columns: {names} hold text, not numbers; add numeric columns "
-                "such as stroke_length or drill_force."
+                f"{self.where} has no numeric feature columns: {names_text(names)} hold text, not numbers; add "
+                "numeric columns such as stroke_length or drill_force."
             )
-        more = f" and {len(names) - 10:,} more" if len(names) > 10 else ""
         self.warnings.append(
-            f"Ignored column(s) {names[:10]}{more}: they hold text, not numbers, so they are not features."
+            f"Ignored column(s) {names_text(names, limit=10)}: they hold text, not numbers, so they are not features."
         )
         numbers = self._numbers.array()
         # The time column (if any) stays after the features.

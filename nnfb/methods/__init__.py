@@ -12,7 +12,7 @@ from nnfb.methods.nnfb import NNFB, NNFBPaper
 from nnfb.methods.ri import RandomIterative
 from nnfb.methods.rr import RandomRandom
 from nnfb.methods.sv import SplitVoting
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 METHODS: dict[str, type[FeedbackMethod]] = {
     NNFB.name: NNFB,
@@ -34,7 +34,9 @@ def get_method(name: str, **params: Any) -> FeedbackMethod:
     try:
         cls = METHODS[name]
     except KeyError:
-        raise InputError(f"Unknown method {quote(name)}; available: {sorted(METHODS)} or 'all'.") from None
+        raise InputError(
+            f"Unknown method {quote(name)}; available: {names_text([*sorted(METHODS), 'all'], last='or')}."
+        ) from None
     try:
         return cls(**params)
     except TypeError as err:
@@ -49,7 +51,9 @@ def expand_method_names(names: str | list[str] | tuple[str, ...]) -> tuple[str, 
     for name in names:
         for expanded in PAPER_METHODS if name == "all" else (name,):
             if expanded not in METHODS:
-                raise InputError(f"Unknown method {quote(expanded)}; available: {sorted(METHODS)} or 'all'.")
+                raise InputError(
+                    f"Unknown method {quote(expanded)}; available: {names_text([*sorted(METHODS), 'all'], last='or')}."
+                )
             if expanded not in out:
                 out.append(expanded)
     if not out:

@@ -54,6 +54,7 @@ from nnfb.methods.forest_search import (
 )
 from nnfb.models.forest import RandomForestModel
 from nnfb.params import check_param
+from nnfb.text import names_text
 
 if TYPE_CHECKING:  # scipy is imported where the MILP is built and solved: C = 1 and C = 2 never pay for it
     from scipy import sparse
@@ -87,7 +88,7 @@ class ILP(FeedbackMethod, name="ilp", short_name="ILP", model_kind="forest", lab
         super().validate_params()
         check_param(self.time_limit > 0, "time_limit", "a positive number of seconds", self.time_limit)
         check_param(0 <= self.mip_rel_gap < 1, "mip_rel_gap", "in [0, 1)", self.mip_rel_gap)
-        check_param(self.solver in SOLVERS, "solver", f"one of {list(SOLVERS)}", self.solver)
+        check_param(self.solver in SOLVERS, "solver", f"one of {names_text(SOLVERS, last='or')}", self.solver)
 
     def search(self, model: RandomForestModel, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         self.validate_params()

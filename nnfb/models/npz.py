@@ -14,6 +14,8 @@ from collections.abc import Mapping, Sequence
 
 import numpy as np
 
+from nnfb.text import names_text
+
 _EPOCH = (1980, 1, 1, 0, 0, 0)  # the earliest time a zip member can carry
 MAX_ARRAY_BYTES = 512 * 2**20  # what a bundle's arrays may unpack to (a 120-tree forest is ~2 MB)
 
@@ -56,7 +58,9 @@ def read_npz(
         with archive:
             members = sorted(archive.files)
             if members != sorted(names):
-                raise ArrayFileError(f"it holds the arrays {members[:8]}, expected {sorted(names)}")
+                raise ArrayFileError(
+                    f"it holds the arrays {names_text(members, limit=8)}, expected {names_text(sorted(names))}"
+                )
             arrays = {name: archive[name] for name in names}
     except ArrayFileError:
         raise

@@ -17,6 +17,7 @@ import plotly.graph_objects as go
 
 from nnfb.errors import InputError
 from nnfb.results import NOVICE_THRESHOLD
+from nnfb.text import names_text
 
 Line = tuple[Any, str, dict[str, str]]  # (values, name, line style) of one trace
 
@@ -38,7 +39,7 @@ _BOX_WIDTH = 0.16  # in decades of seconds
 def _check_columns(frame: pd.DataFrame, columns: tuple[str, ...], what: str) -> None:
     missing = [c for c in columns if c not in frame.columns]
     if missing:
-        raise InputError(f"{what} needs columns {list(columns)}; {missing} missing.")
+        raise InputError(f"{what} needs columns {names_text(columns)}; {names_text(missing)} missing.")
 
 
 def _two_axis_lines(x: Any, left: Line, right: Line, hover: list[str]) -> go.Figure:

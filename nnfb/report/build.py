@@ -25,7 +25,7 @@ from nnfb.report.model import Report
 from nnfb.report.parts import build_debrief, build_expert_ranges, build_settings, build_strokes_frame, build_summary
 from nnfb.results import FeedbackRun
 from nnfb.shift import distribution_warning
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 DEFAULT_CHUNK_SIZE = 100
 
@@ -63,8 +63,8 @@ def build_report(
     check_session(bundle, session)
     if training is not None and tuple(training.feature_names) != bundle.feature_names:
         raise InputError(
-            f"Reference table {quote(training.name)} has features {list(training.feature_names)}, but the model "
-            f"expects {list(bundle.feature_names)}; give the table the model was trained on."
+            f"Reference table {quote(training.name)} has features {names_text(training.feature_names)}, but the model "
+            f"expects {names_text(bundle.feature_names)}; give the table the model was trained on."
         )
     if training is not None and not training.has_labels:
         raise InputError(f"Reference table {quote(training.name)} has no 'label' column; expert ranges need labels.")

@@ -17,7 +17,7 @@ from nnfb.report.inputs import SessionPoint, StrokeDecision
 from nnfb.report.sessions import describe, table_sessions, trainees
 from nnfb.results import FeedbackRun
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 HistoryItem = SessionPoint | tuple[str, str | None, float] | Mapping[str, Any]
 
@@ -130,7 +130,7 @@ def check_decisions(
             if c.feature not in schema.names:
                 raise InputError(
                     f"The educator's change of stroke {quote(ids[d.row])} names feature {quote(c.feature)}; known "
-                    f"features: {list(schema.names)}."
+                    f"features: {names_text(schema.names)}."
                 )
             changes.append(c if c.unit else replace(c, unit=schema[c.feature].unit))
         out.append(replace(d, stroke=ids[d.row], changes=tuple(changes)))

@@ -14,7 +14,7 @@ import numpy as np
 
 from nnfb.errors import InputError
 from nnfb.results import Change, DecisionFields
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 # The report's primary method when it ran (a decision is about its suggestion unless it names another).
 PRIMARY_METHOD = "nnfb"
@@ -42,7 +42,7 @@ class StrokeDecision(DecisionFields):
 
     def __post_init__(self) -> None:
         if self.action not in DECISION_ACTIONS:
-            raise InputError(f"Decision {quote(self.action)} is not one of {list(DECISION_ACTIONS)}.")
+            raise InputError(f"Decision {quote(self.action)} is not one of {names_text(DECISION_ACTIONS, last='or')}.")
         if isinstance(self.row, bool) or not isinstance(self.row, (int, np.integer)):
             raise InputError(f"A decision's row must be a whole number, got {quote(self.row)}.")
         object.__setattr__(self, "row", int(self.row))

@@ -24,7 +24,7 @@ from nnfb.store.access import Actor, who
 from nnfb.store.base import StoreBase
 from nnfb.store.connection import inserted_id, named_rows
 from nnfb.store.records import Decision, EditedChange, StoredSession
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 ACTIONS = ("accept", "reject", "edit")
 MAX_NOTE = 4000
@@ -57,7 +57,7 @@ def _change(value: Any, session: StoredSession) -> EditedChange:
     if feature not in session.feature_names:
         raise InputError(
             f"Feature {quote(feature)} is not one of the session's features "
-            f"{list(session.feature_names)}; give one of them."
+            f"{names_text(session.feature_names)}; give one of them."
         )
     try:
         numbers = float(old), float(new)
@@ -140,7 +140,7 @@ class DecisionsPart(StoreBase):
         with the educator and the time, with a ``decision`` audit row, in one transaction.
         """
         if action not in ACTIONS:
-            raise InputError(f"Decision {quote(action)} is not one of {list(ACTIONS)}.")
+            raise InputError(f"Decision {quote(action)} is not one of {names_text(ACTIONS, last='or')}.")
         if method is not None and not _METHOD.fullmatch(str(method)):
             raise InputError(f"Method {quote(method)} is not a method name such as 'nnfb' or 'sv'.")
         if method is None and action != "edit":

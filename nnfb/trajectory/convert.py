@@ -10,7 +10,7 @@ import pandas as pd
 from nnfb.data import LABEL_COLUMN, StrokeTable, validate_frame
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 from nnfb.trajectory.log import RawLog
 from nnfb.trajectory.metrics import FEATURES
 from nnfb.trajectory.segment import SegmentedStroke, segment_log
@@ -76,7 +76,7 @@ def log_to_strokes(
     if dropped:
         frame = frame.drop(columns=dropped)
         warnings.append(
-            f"Text column(s) {dropped} of {quote(log.name)} are not carried into the stroke table "
+            f"Text column(s) {names_text(dropped)} of {quote(log.name)} are not carried into the stroke table "
             "(besides its ids and label, a stroke table holds numbers)."
         )
     warnings.extend(_context_warnings(strokes, log, [c for c in log.context_columns if c not in dropped]))

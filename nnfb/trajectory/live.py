@@ -33,7 +33,7 @@ from nnfb.bundle import ModelBundle
 from nnfb.errors import InputError
 from nnfb.stream import FeedbackStream, StreamAnswer, StreamOptions, answer_lines
 from nnfb.stream_parser import DEFAULT_NAME
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 from nnfb.trajectory.log import (
     DRILL,
     DRILL_SPELLINGS,
@@ -72,7 +72,7 @@ class RawSampleParser:
             raise InputError(
                 f"{where}: column {quote(missing[0])} is missing from the header; raw samples need time "
                 f"(s) and x, y, z (mm), and may have force (N), drill (on/off), participant and session "
-                f"(header: {cells[:8]})."
+                f"(header: {names_text(cells, limit=8)})."
             )
         components = check_log_columns(lowered, where, "the header")
         at = {c: i for i, c in enumerate(lowered)}

@@ -43,7 +43,7 @@ from nnfb.data import (
     read_bytes,
 )
 from nnfb.errors import InputError
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 TIME, POSITION = "time", ("x", "y", "z")
 FORCE, FORCE_COMPONENTS = "force", ("force_x", "force_y", "force_z")
@@ -158,8 +158,8 @@ def validate_raw_frame(
     if missing:
         raise InputError(
             f"{where}: column {quote(missing[0])} is missing; a raw log needs time (s) and x, y, z (mm), and may "
-            f"have force (N), drill (on/off), participant and session (columns found: {shown[:8]}). Rename or "
-            "add the column."
+            f"have force (N), drill (on/off), participant and session (columns found: {names_text(shown, limit=8)}). "
+            "Rename or add the column."
         )
     components = check_log_columns(list(frame.columns), where, "the log")
     warnings: list[str] = []

@@ -81,7 +81,7 @@ def test_a_table_loaded_without_the_models_features_is_refused_by_feedback(bundl
     with pytest.raises(
         InputError,
         match=r"'other\.csv' does not match the model: column 'duration' is missing; the "
-        r"model expects features \['stroke_length'",
+        r"model expects features 'stroke_length', ",
     ):
         generate_feedback(bundle, table)
 

@@ -37,7 +37,7 @@ def test_params_are_read_back_from_the_constructor():
 def test_set_params_sets_and_returns_self_and_refuses_unknown_names():
     thing = _Thing()
     assert thing.set_params(steps=7) is thing and thing.steps == 7
-    with pytest.raises(InputError, match=r"_Thing has no parameter 'stpes'; its parameters are \['rate'"):
+    with pytest.raises(InputError, match=r"_Thing has no parameter 'stpes'; its parameters are 'rate'"):
         thing.set_params(stpes=1)
 
 

@@ -145,7 +145,7 @@ def test_header_warnings_come_first_as_a_notice(small_bundle, session):
     lines = session_lines(session, 2)
     header = lines[0].rstrip("\n") + ",comment\n"
     answers = list(FeedbackStream(small_bundle).run([header, lines[1].rstrip("\n") + ",ok\n"]))
-    assert answers[0].is_notice and "Ignored column(s) ['comment']" in answers[0].warnings[0]
+    assert answers[0].is_notice and "Ignored column(s) 'comment':" in answers[0].warnings[0]
     with pytest.raises(ValueError, match="notice"):
         answers[0].to_dict()
     assert answers[1].record is not None

@@ -311,7 +311,8 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "a required feature column missing",
         lambda: to_csv(_S().drop(columns="duration")),
-        r"column 'duration' is missing; expected feature columns: \['stroke_length'.*Rename or add the column",
+        r"column 'duration' is missing; expected feature columns: 'stroke_length', .* and '[a-z_]+'\. Rename or "
+        "add the column",
     ),
     BadInput(
         "features_renamed",
@@ -325,7 +326,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "an extra column the model does not know",
         lambda: to_csv(_S().assign(tremor=0.1)),
-        warning=r"Ignored column\(s\) \['tremor'\]",
+        warning=r"Ignored column\(s\) 'tremor':",
         outcome="loads; the column is ignored with a warning",
     ),
     BadInput(
@@ -412,7 +413,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "3,000 columns the model does not know",
         _wide_but_allowed,
-        warning=r"Ignored column\(s\) \['extra0', .*'extra9'\] and 2,990 more: they are not features",
+        warning=r"Ignored column\(s\) 'extra0', .*'extra9' and 2,990 more: they are not features",
         outcome="loads; the columns are ignored with one short warning",
     ),
     BadInput(
@@ -1175,7 +1176,7 @@ SCHEMAS: tuple[BadSchema, ...] = (
         "unknown_key",
         "a misspelt key",
         b'{"features": {"drill_force": {"min": 0}}}',
-        r"feature 'drill_force': unknown key\(s\) \['min'\]; allowed: ",
+        r"feature 'drill_force': unknown key\(s\) 'min'; allowed: ",
     ),
     BadSchema(
         "text_bound",

@@ -216,7 +216,7 @@ def test_a_wide_file_of_ignored_columns_warns_in_one_short_line(small_bundle):
     frame = pd.DataFrame(np.ones((2, 506)), columns=[*small_bundle.feature_names, *(f"x{i}" for i in range(500))])
     table = validate_frame(frame, features=small_bundle.feature_names)
     (warning,) = table.warnings
-    assert warning.startswith("Ignored column(s) ['x0', 'x1'") and "and 490 more: they are not features" in warning
+    assert warning.startswith("Ignored column(s) 'x0', 'x1'") and "and 490 more: they are not features" in warning
     assert len(warning) < 200
 
 

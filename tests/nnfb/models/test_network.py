@@ -54,7 +54,7 @@ def test_nn_npz_must_hold_exactly_the_four_float64_arrays() -> None:
     net = _network()
     with pytest.raises(ArrayFileError, match="has dtype float32, not float64"):
         TrainedNetwork.from_npz(npz_bytes({k: v.astype(np.float32) for k, v in net.arrays().items()}))
-    with pytest.raises(ArrayFileError, match=r"holds the arrays \['W1', 'W2', 'b1', 'b2', 'extra'\]"):
+    with pytest.raises(ArrayFileError, match=r"holds the arrays 'W1', 'W2', 'b1', 'b2' and 'extra', expected 'W1'"):
         TrainedNetwork.from_npz(npz_bytes({**net.arrays(), "extra": np.zeros(1)}))
 
 

@@ -1,0 +1,56 @@
+"""Names in messages as words (nnfb.text.names_text), never a Python list."""
+
+from __future__ import annotations
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from nnfb import InputError, names_text
+from nnfb.methods import METHODS, get_method
+from nnfb.schema import Schema
+from nnfb.text import quote
+
+# Names as users type them (column headers, feature names), with hostile characters but no '[' of their own.
+_NAMES = st.lists(st.text(st.characters(blacklist_characters="[]"), max_size=60), max_size=12)
+
+
+@given(_NAMES, st.sampled_from(["and", "or"]))
+def test_every_name_appears_quoted_and_no_list_brackets(names: list[str], last: str) -> None:
+    text = names_text(names, last=last)
+    for name in names:
+        assert quote(name) in text
+    assert "[" not in text and "]" not in text
+    if len(names) >= 2:
+        assert text.endswith(f" {last} {quote(names[-1])}")
+
+
+@given(_NAMES, st.integers(1, 5))
+def test_a_long_list_is_cut_with_a_count(names: list[str], limit: int) -> None:
+    text = names_text(names, limit=limit)
+    for name in names[:limit]:
+        assert quote(name) in text
+    if len(names) > limit:
+        assert text.endswith(f" and {len(names) - limit} more")
+    else:
+        assert text == names_text(names)
+
+
+def test_words_of_a_few_names() -> None:
+    assert names_text([]) == "none"
+    assert names_text(["nn"]) == "'nn'"
+    assert names_text(["forest", "nn"]) == "'forest' and 'nn'"
+    assert names_text(("ilp", "nnfb", "rr"), last="or") == "'ilp', 'nnfb' or 'rr'"
+    assert names_text(["a\nb"]) == "'a\\nb'"  # a control character stays escaped, as quote writes it
+
+
+def test_messages_that_list_names_write_words() -> None:
+    """A refusal names every choice, quoted, and shows no Python list."""
+    with pytest.raises(InputError) as method:
+        get_method("nope")
+    with pytest.raises(InputError) as feature:
+        Schema.infer(["grip (kPa)", "stroke_length"]).index("grip")
+    for err, names in ((method, [*METHODS, "all"]), (feature, ["grip (kPa)", "stroke_length"])):
+        text = str(err.value)
+        assert "[" not in text and all(quote(n) in text for n in names), text
+    assert str(method.value).endswith(f" or {quote('all')}.")
