@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 import unicodedata
 from typing import Any
 
@@ -57,6 +58,31 @@ def frame_to_csv(frame: pd.DataFrame) -> str:
     return buffer.getvalue()
 
 
+# Significant digits a number keeps in the JSON the library writes. A float64 holds 15-17; the arithmetic of a
+# target (a value plus a step, a scaled value unscaled) leaves noise in the last 2-3 (625.48 written
+# 625.4800000000012), far below any measurement's precision (the simulator's metrics have 4-6 digits).
+JSON_DIGITS = 12
+
+
+def plain_floats(value: Any) -> Any:
+    """``value`` (a number, or dicts/lists/tuples of them) with every finite float rounded to :data:`JSON_DIGITS`
+    significant digits, so that JSON shows 625.48 and 0.1275, not 625.4800000000012 and 0.12749999999999995.
+    Idempotent: a value read back from that JSON is written again as the same text. Integers, NaN and infinities
+    are left as they are (tuples become lists, as JSON writes them).
+
+    >>> plain_floats({"to": 625.4800000000012, "share": [0.12749999999999995, 2, float("nan")]})
+    {'to': 625.48, 'share': [0.1275, 2, nan]}
+    """
+    if isinstance(value, float):
+        return float(f"{value:.{JSON_DIGITS}g}") if math.isfinite(value) else value
+    if isinstance(value, dict):
+        return {k: plain_floats(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [plain_floats(v) for v in value]
+    return value
+
+
 def to_json(records: Any) -> str:
-    """Strict JSON (no NaN/Infinity tokens, which many parsers reject)."""
-    return json.dumps(records, indent=2, allow_nan=False, ensure_ascii=False)
+    """Strict JSON (no NaN/Infinity tokens, which many parsers reject), floats without binary noise
+    (:func:`plain_floats`)."""
+    return json.dumps(plain_floats(records), indent=2, allow_nan=False, ensure_ascii=False)

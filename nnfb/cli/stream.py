@@ -61,6 +61,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from nnfb.export import plain_floats
     from nnfb.methods import expand_method_names
     from nnfb.stream import FeedbackStream
 
@@ -103,7 +104,7 @@ def run(args: argparse.Namespace) -> int:
                 continue
             # Latency runs to this moment, just before the write (serialising adds some microseconds).
             record = answer.to_dict(stream.latency_ms(answer) if answer.record is not None else None)
-            text = json.dumps(record, allow_nan=False, ensure_ascii=False) + "\n"
+            text = json.dumps(plain_floats(record), allow_nan=False, ensure_ascii=False) + "\n"
             out.write((terminal_text(text) if escape else text).encode("utf-8"))
             out.flush()
     except BrokenPipeError:

@@ -12,6 +12,7 @@ from typing import Any, ClassVar, Self
 import numpy as np
 
 from nnfb.errors import InputError
+from nnfb.export import plain_floats
 from nnfb.text import quote
 from nnfb.version import __version__
 
@@ -165,7 +166,7 @@ def results_to_json(results: Sequence[ProtocolResult]) -> str:
         "nnfb_version": __version__,
         "results": [r.to_dict() for r in results],
     }
-    return json.dumps(_finite(document), indent=2, allow_nan=False, ensure_ascii=False)
+    return json.dumps(plain_floats(_finite(document)), indent=2, allow_nan=False, ensure_ascii=False)
 
 
 def load_results(source: str | Path) -> tuple[ProtocolResult, ...]:

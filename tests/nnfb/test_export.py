@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import json
+
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from nnfb.export import restore_cell, safe_cell
+from nnfb.export import JSON_DIGITS, plain_floats, restore_cell, safe_cell, to_json
 
 
 @settings(max_examples=200, derandomize=True, deadline=None)
@@ -31,3 +33,24 @@ def test_unicode_look_alikes_of_formula_characters_are_quoted_too(text):
 def test_look_alike_cells_round_trip(text):
     assert restore_cell(safe_cell(text)) == text
     assert restore_cell(text) == text or safe_cell(restore_cell(text)) == text
+
+
+@settings(max_examples=300, derandomize=True, deadline=None)
+@given(st.floats(allow_nan=False, allow_infinity=False))
+def test_json_floats_lose_only_binary_noise_and_read_back_as_the_same_text(value):
+    shown = plain_floats(value)
+    assert shown == pytest.approx(value, rel=1e-11, abs=0)
+    assert float(f"{shown:.{JSON_DIGITS}g}") == shown and plain_floats(shown) == shown  # at most 12 digits
+    text = to_json({"x": [shown, 3, None]})
+    assert to_json(json.loads(text)) == text  # read back and written again: the very same text
+
+
+def test_json_writes_the_numbers_arithmetic_meant():
+    assert json.loads(to_json({"to": 625.48 + 1.2e-12, "share": (0.1 + 0.0275 - 1e-17,), "n": 3})) == {
+        "to": 625.48,
+        "share": [0.1275],
+        "n": 3,
+    }
+    assert "625.4800000000012" not in to_json([625.4800000000012]) and to_json([0.3036397935701719]) == (
+        "[\n  0.30363979357\n]"
+    )

@@ -253,9 +253,10 @@ def test_the_printed_command_reproduces_the_reports_records(small_table, tmp_pat
         [sys.executable, *command[1:-1], str(out)], cwd=tmp_path, env=env, capture_output=True, text=True, timeout=600
     )
     assert done.returncode == 0, done.stderr
-    again = json.loads(out.read_text(encoding="utf-8"))
-    assert strip_seconds(again["records"]) == strip_seconds(report.records)
-    assert again["settings"]["effective_bounds"] == report.settings["effective_bounds"]
+    # The same JSON (floats as report_to_json writes them), all but the seconds.
+    again, first = json.loads(out.read_text(encoding="utf-8")), json.loads(report_to_json(report))
+    assert strip_seconds(again["records"]) == strip_seconds(first["records"])
+    assert again["settings"]["effective_bounds"] == first["settings"]["effective_bounds"]
     assert again["settings"]["model_id"] == report.settings["model_id"]
 
 

@@ -32,7 +32,9 @@ def test_a_file_from_an_older_version_loads_and_a_damaged_one_is_an_input_error(
     path.write_text(json.dumps(document), encoding="utf-8")
     (back,) = load_results(path)
     assert back.nnfb_version == "" and back.data_sha256 == ""  # unknown, not this version
-    assert back.folds == result.folds and table1([back]).equals(table1([result]))
+    current = tmp_path / "current.json"
+    current.write_text(results_to_json([result]), encoding="utf-8")
+    assert back.folds == load_results(current)[0].folds and table1([back]).equals(table1([result]))
     del document["results"][0]["folds"][0]["methods"][0]["n_strokes"]
     path.write_text(json.dumps(document), encoding="utf-8")
     with pytest.raises(InputError, match="damaged benchmark results file"):

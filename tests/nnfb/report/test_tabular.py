@@ -13,7 +13,7 @@ from collections import Counter
 import pytest
 
 from nnfb.data import StrokeTable
-from nnfb.export import to_json
+from nnfb.export import plain_floats, to_json
 from nnfb.feedback import generate_feedback
 from nnfb.report import (
     REPORT_FORMAT,
@@ -65,8 +65,8 @@ def test_json_has_the_debrief_and_decisions(decided):
     assert [StrokeDecision.from_dict(d) for d in document["decisions"]] == list(decided.decisions)
     edit = next(d for d in document["decisions"] if d["action"] == "edit")
     assert edit["suggested_by"] == "educator" and edit["changes"][0]["to"] == 0.55
-    # The records are the methods' own, untouched by the edit.
-    assert document["records"] == decided.records
+    # The records are the methods' own, untouched by the edit (their floats as JSON writes them).
+    assert document["records"] == plain_floats(decided.records)
     record = next(r for r in document["records"] if r["row"] == edit["row"] and r["method"] == "nnfb")
     assert all(c["to"] != 0.55 for c in record["changes"])
 
@@ -82,8 +82,15 @@ def test_json_strokes_keep_values_and_ids(report, session):
 
 def test_json_summary_matches_report(report):
     summary = json.loads(report_to_json(report))["summary"]
-    assert summary == json.loads(json.dumps(report.summary.to_dict()))
+    assert summary == json.loads(json.dumps(plain_floats(report.summary.to_dict())))
     assert summary["generated_at"] == "2025-01-02T03:04:05Z"
+
+
+def test_json_numbers_carry_no_binary_noise(report):
+    numbers: list[str] = []
+    json.loads(report_to_json(report), parse_float=lambda text: numbers.append(text))
+    digits = [n.lower().split("e")[0].replace(".", "").lstrip("-0").rstrip("0") for n in numbers]
+    assert len(numbers) > 1000 and max(map(len, digits)) <= 12, max(numbers, key=len)
 
 
 def test_json_without_time_column_stays_strict(small_bundle, session):
@@ -171,7 +178,7 @@ def test_hostile_csv_cells_are_neutralised_and_round_trip(hostile):
 
 def test_hostile_json_keeps_text_exactly(hostile):
     document = json.loads(report_to_json(hostile))
-    assert document["records"] == hostile.records
+    assert document["records"] == plain_floats(hostile.records)
     assert {s["participant"][:-1] for s in document["strokes"]} <= set(HOSTILE)
     assert HOSTILE[0] in document["settings"]["effective_bounds"]
     assert document["settings"]["frozen"] == [HOSTILE[2]]
