@@ -445,3 +445,16 @@ def test_the_report_says_what_each_method_of_its_tables_is(report, html_text):
     assert report.summary.outcomes
     for o in report.summary.outcomes:
         assert str(escape(METHODS[o.method].label)) in outcomes, METHODS[o.method].label
+
+
+def test_stroke_table_headers_of_short_columns_stand_upright(report, html_text):
+    """So that a long metric name does not widen its column (the table fits a laptop's width): the stroke, time and
+    confidence columns, one per metric, and the confidence before → after have upright headers; no cell of the
+    table is kept on one line."""
+    head = html_text.split("<table class='strokes'><thead><tr>", 1)[1].split("</tr>", 1)[0]
+    upright = re.findall(r"<th class='up'><span>(.*?)</span></th>", head)
+    assert upright[:3] == ["stroke", "time (s)", "confidence"] and upright[-1] == "confidence before → after"
+    assert len(upright) == 3 + len(report.feature_names) + 1, upright
+    assert "<th>NNFB suggestion</th>" in head and "<th>#</th>" in head
+    css = (resources.files("nnfb.report") / "templates" / "report.css").read_text(encoding="utf-8")
+    assert "nowrap" not in css
