@@ -20,6 +20,7 @@ import streamlit as st
 from streamlit.testing.v1 import AppTest
 
 from nnfb import SessionStore
+from nnfb.export import plain_floats
 from tests.app.apptest import ROOT, SESSIONS, heldout_training, open_app, shown_tables, three_sessions, unescaped
 
 FEATURES = ("stroke_length", "drill_speed", "acceleration", "duration", "straightness", "drill_force")
@@ -102,7 +103,7 @@ def test_the_report_page_command_reproduces_its_records_with_the_narrowed_ranges
     assert main(argv) == 0
     again = json.loads(out.read_text(encoding="utf-8"))
     assert again["settings"]["model_id"] == shown["model_id"]  # the same model: same subset, same seed
-    assert again["settings"]["effective_bounds"] == bounds
+    assert again["settings"]["effective_bounds"] == plain_floats(bounds)  # as the report's JSON writes numbers
     messages = {(r["stroke"], r["method"]): r["message"] for r in again["records"]}
     strokes = table_with(at, "NNFB suggestion")
     page = {

@@ -116,7 +116,9 @@ def test_records_round_trip_with_their_drivers(setting_held_back):
     _, run = setting_held_back
     for result in run.results[:10]:
         back = FeedbackResult.from_dict(json.loads(to_json(result.to_dict())))
-        assert back.drivers == result.drivers
+        # The same drivers, their numbers as JSON writes them (12 significant digits): written again, the same text.
+        assert [d.feature for d in back.drivers] == [d.feature for d in result.drivers]
+        assert to_json(back.to_dict()["drivers"]) == to_json(result.to_dict()["drivers"])
 
 
 # -- λ on strokes no single change fixes -------------------------------------------------------------------------

@@ -44,7 +44,7 @@ def test_a_numeric_column_with_some_text_is_still_refused(folder):
 def test_a_table_of_text_columns_only_says_it_has_no_numbers(folder):
     path = folder / "words.csv"
     path.write_text("participant,notes,comment\nP1,steady,ok\nP2,fast,\n", encoding="utf-8")
-    with pytest.raises(InputError, match=r"no numeric feature columns.*'notes', 'comment'"):
+    with pytest.raises(InputError, match=r"no numeric feature columns: 'notes' and 'comment' hold text"):
         load_strokes(path)
 
 
