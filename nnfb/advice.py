@@ -37,7 +37,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from nnfb.advice_scoring import ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
-from nnfb.ranges import whole_number_ends
+from nnfb.ranges import nearest_whole_numbers
 from nnfb.results import NOVICE_THRESHOLD
 
 _MARGIN_FLOOR = float(np.log(NOVICE_THRESHOLD / (1 - NOVICE_THRESHOLD)))  # the margin at which H = threshold
@@ -198,9 +198,9 @@ def _whole_numbers(
     for j in columns:
         values = cands[:, :, j]
         changed = np.abs(values - x0[None, :, j]) > min_change
-        lo, hi = whole_number_ends(minimum[j] + lower[:, j] * span[j], minimum[j] + upper[:, j] * span[j])
-        rounded = np.round(minimum[j] + values * span[j])
-        snapped = np.where((lo <= hi)[None], np.clip(rounded, lo[None], hi[None]), rounded)
+        snapped, _ = nearest_whole_numbers(
+            minimum[j] + values * span[j], minimum[j] + lower[:, j] * span[j], minimum[j] + upper[:, j] * span[j]
+        )
         cands[:, :, j] = np.where(changed, (snapped - minimum[j]) / span[j], values)
     return cands
 

@@ -51,6 +51,17 @@ def whole_number_ends(lower: np.ndarray | float, upper: np.ndarray | float) -> t
     return np.ceil(np.asarray(lower) - 1e-9), np.floor(np.asarray(upper) + 1e-9)
 
 
+def nearest_whole_numbers(
+    values: np.ndarray, lower: np.ndarray | float, upper: np.ndarray | float
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(nearest, inside)``: the whole number nearest each of ``values`` inside ``[lower, upper]`` (original units,
+    broadcast together), and whether the range holds one; where it holds none, ``nearest`` is the value rounded."""
+    lo, hi = whole_number_ends(lower, upper)
+    inside = lo <= hi
+    rounded = np.round(values)
+    return np.where(inside, np.clip(rounded, lo, hi), rounded), inside
+
+
 def expert_quantile_table(X_expert: np.ndarray, whole: np.ndarray | None = None) -> np.ndarray:
     """Quantiles of the expert strokes at :data:`QUANTILE_LEVELS`, shape (101, m), original units.
 

@@ -18,6 +18,7 @@ import numpy as np
 
 from nnfb.constraints import FeedbackProblem
 from nnfb.params import HasParams
+from nnfb.ranges import nearest_whole_numbers, whole_number_ends
 
 
 @dataclass(frozen=True, eq=False)
@@ -29,6 +30,49 @@ class SearchOutput:
     seconds: np.ndarray
     optimal: np.ndarray | None = None
     details: dict | None = None
+
+
+@dataclass(frozen=True, eq=False)
+class WholeNumbers:
+    """The metrics a problem keeps whole (``Constraints.whole``: counts, zoom steps, recorded as whole numbers by
+    every training stroke) and the scale between their original units (``minimum + scaled · span``) and the scaled
+    units methods search in. Every method sets such a metric only to a whole number inside its bounds."""
+
+    mask: np.ndarray  # (m,)
+    minimum: np.ndarray  # (m,)
+    span: np.ndarray  # (m,)
+
+    @classmethod
+    def of(cls, problem: FeedbackProblem) -> WholeNumbers | None:
+        """The problem's whole-number metrics; None when it has none (then every method searches as it always did)."""
+        c = problem.constraints
+        if c.scaler is None or c.whole is None or not np.any(c.whole):
+            return None
+        return cls(np.asarray(c.whole, dtype=bool), c.scaler.minimum, c.scaler.span)
+
+    @property
+    def columns(self) -> list[int]:
+        return np.flatnonzero(self.mask).tolist()
+
+    def original(self, scaled: np.ndarray | float, j: int) -> np.ndarray:
+        return self.minimum[j] + np.asarray(scaled) * self.span[j]
+
+    def scaled(self, whole: np.ndarray | float, j: int) -> np.ndarray:
+        """Whole numbers of metric ``j`` in scaled units, computed as the scaler does (so a record's whole number,
+        scaled again, is the very value searched)."""
+        return (np.asarray(whole, dtype=np.float64) - self.minimum[j]) / self.span[j]
+
+    def ends(self, lower: np.ndarray | float, upper: np.ndarray | float, j: int) -> tuple[np.ndarray, np.ndarray]:
+        """The smallest and largest whole number (original units) inside scaled bounds of metric ``j``."""
+        return whole_number_ends(self.original(lower, j), self.original(upper, j))
+
+    def nearest(
+        self, values: np.ndarray, lower: np.ndarray | float, upper: np.ndarray | float, j: int
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """``(nearest, inside)`` in scaled units: the whole number nearest each scaled value of metric ``j`` inside
+        the scaled bounds, and whether they hold one (where not, ``nearest`` is meaningless)."""
+        near, inside = nearest_whole_numbers(self.original(values, j), self.original(lower, j), self.original(upper, j))
+        return self.scaled(near, j), inside
 
 
 class FeedbackMethod(HasParams, ABC):

@@ -3,7 +3,9 @@
 For C = 1 it tries ``grid_size`` evenly spaced values across [a, b] of every mutable feature; for C ≥ 2 it also
 tries every pair of features on a coarser ``pair_grid_size`` × ``pair_grid_size`` grid. Up to the grid's
 resolution this is the optimum of Problem 1 for the network, which tells how close NNFB's gradient search gets.
-Cost grows with m·G (and m²·G² for pairs), so it is a yardstick, not a real-time method.
+Cost grows with m·G (and m²·G² for pairs), so it is a yardstick, not a real-time method. A whole-number metric
+(a count) takes the whole number nearest each grid value inside its bounds (every one of them when the range holds
+fewer than ``grid_size``), none where the bounds hold no whole number.
 """
 
 from __future__ import annotations
@@ -16,7 +18,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from nnfb.constraints import FeedbackProblem
-from nnfb.methods.base import FeedbackMethod, SearchOutput
+from nnfb.methods.base import FeedbackMethod, SearchOutput, WholeNumbers
 from nnfb.params import check_param
 
 if TYPE_CHECKING:
@@ -52,6 +54,7 @@ class Exhaustive(
         best = X.copy()
         best_score = model.expert_probability(X) + 1e-9  # a change must beat the stroke itself
         mutable = np.flatnonzero(problem.mutable)
+        whole = WholeNumbers.of(problem)
         groups: list[tuple[int, ...]] = [(j,) for j in mutable.tolist()]
         if problem.max_changes >= 2:
             groups += list(combinations(mutable.tolist(), 2))
@@ -65,6 +68,8 @@ class Exhaustive(
                 cols = list(group)
                 lo, hi = lower[rows][:, cols], upper[rows][:, cols]
                 values = lo[:, None, :] + grid[None, :, :] * (hi - lo)[:, None, :]  # (r, G, |group|)
+                if whole is not None:
+                    values = _whole_values(whole, values, cols, lo, hi, X[rows])
                 candidates = np.repeat(X[rows][:, None, :], len(grid), axis=1)
                 candidates[:, :, cols] = values
                 scores = model.expert_probability(candidates.reshape(-1, m)).reshape(-1, len(grid))
@@ -76,3 +81,16 @@ class Exhaustive(
                 best_score[idx] = top[better]
         seconds = (time.perf_counter() - started) / max(n, 1)
         return SearchOutput(best, np.full(n, seconds))
+
+
+def _whole_values(
+    whole: WholeNumbers, values: np.ndarray, cols: list[int], lo: np.ndarray, hi: np.ndarray, X: np.ndarray
+) -> np.ndarray:
+    """The grid ``values`` (r, G, |cols|) with each whole-number metric at the whole number nearest each value
+    inside its bounds ``lo``/``hi`` (r, |cols|); the stroke's own value where they hold none."""
+    values = values.copy()
+    for c, j in enumerate(cols):
+        if whole.mask[j]:
+            nearest, inside = whole.nearest(values[:, :, c], lo[:, None, c], hi[:, None, c], j)
+            values[:, :, c] = np.where(inside, nearest, X[:, None, j])
+    return values

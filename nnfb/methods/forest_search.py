@@ -7,14 +7,21 @@ a suggestion lands in the cell the search meant whatever rounding happens later.
 which leaves a stroke agrees with, and how many features it must change to reach each one;
 :func:`best_single_change` is the exact best change of one feature (RI, and ILP for C = 1), and :func:`recheck`
 re-rates near-best candidates with the exact evaluator.
+
+A whole-number metric (a count; :class:`~nnfb.methods.base.WholeNumbers`) has as feasible values the whole numbers
+in [a, b] only: a cell's value is the whole number of the cell nearest the stroke's own value (the smallest
+whole-number change into that cell), a cell holding no whole number in [a, b] has none (it is not a candidate),
+and a leaf box is reachable on it only if it holds such a whole number. Which cell a whole number is in is decided
+as the forest decides it, on the float32 of its scaled value.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
+from nnfb.methods.base import WholeNumbers
 from nnfb.models.forest import RandomForestModel, float32_ceil, float32_floor
 
 
@@ -40,6 +47,40 @@ def cell_values(thresholds: np.ndarray, low: np.float32, high: np.float32) -> np
     last[:-1] = np.minimum(t, high)
     mid = ((first.astype(np.float64) + last.astype(np.float64)) / 2).astype(np.float32).astype(np.float64)
     return np.where(first <= last, mid, np.nan)
+
+
+def first_whole_above(thresholds: np.ndarray, minimum: float, span: float) -> np.ndarray:
+    """The smallest whole number k (original units) whose scaled value ``(k - minimum) / span``, as the forest reads
+    it (float32), is above each float32 threshold: -inf for a threshold of -inf, +inf for +inf.
+
+    Exact: a float estimate, then steps of one while it is wrong (k's float32 value never decreases with k, so
+    each estimate moves one way only; one check for any span a whole-number metric has in practice)."""
+    t32 = np.asarray(thresholds, dtype=np.float32)
+    finite = np.isfinite(t32)
+    k = np.ceil(minimum + np.where(finite, t32, 0).astype(np.float64) * span)
+
+    def above(v: np.ndarray) -> np.ndarray:
+        return ((v - minimum) / span).astype(np.float32) > t32
+
+    while True:
+        up = finite & ~above(k)  # k's value is not above the threshold yet
+        down = finite & above(k - 1)  # a smaller whole number is above it already
+        if not (up.any() or down.any()):
+            break
+        k = k + up - down
+    return np.where(finite, k, np.where(t32 > 0, np.inf, -np.inf))
+
+
+def whole_cell_values(
+    thresholds: np.ndarray, first: float, last: float, near: float, minimum: float, span: float
+) -> np.ndarray:
+    """:func:`cell_values` for a whole-number metric: per cell, the scaled value of its whole number nearest
+    ``near`` (original units) among the whole numbers ``first``–``last`` allowed; NaN where the cell holds none."""
+    above = first_whole_above(thresholds, minimum, span)
+    lowest = np.concatenate([[first], np.maximum(above, first)])
+    highest = np.concatenate([np.minimum(above - 1, last), [last]])
+    value = np.clip(np.round(near), lowest, highest)
+    return np.where(lowest <= highest, (value - minimum) / span, np.nan)
 
 
 def cell_of(thresholds: np.ndarray, value32: np.float32) -> int:
@@ -73,7 +114,9 @@ class StrokeGeometry:
 
     ``x32`` the stroke as float32; ``low``/``high`` the float32 feasible ranges (:func:`feasible_range`);
     ``disagree`` (L, m) leaf box excludes x's value; ``reachable`` (L, m) leaf box holds a feasible value;
-    ``n_disagree`` (L,) how many features must change to reach each leaf.
+    ``n_disagree`` (L,) how many features must change to reach each leaf. With whole-number metrics: ``whole`` their
+    scale, ``whole_range`` (m, 2) the whole numbers allowed (original units; first > last: none), and per such
+    metric f ``whole_boxes[f]`` (L, 2) the whole numbers allowed inside each leaf's box.
     """
 
     x: np.ndarray
@@ -83,21 +126,73 @@ class StrokeGeometry:
     disagree: np.ndarray
     reachable: np.ndarray
     n_disagree: np.ndarray
+    whole: WholeNumbers | None = None
+    whole_range: np.ndarray | None = None
+    whole_boxes: dict[int, np.ndarray] = field(default_factory=dict)
 
     @classmethod
-    def of(cls, model: RandomForestModel, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> StrokeGeometry:
+    def of(
+        cls,
+        model: RandomForestModel,
+        x: np.ndarray,
+        lower: np.ndarray,
+        upper: np.ndarray,
+        whole: WholeNumbers | None = None,
+    ) -> StrokeGeometry:
         x32 = np.asarray(x, dtype=np.float64).astype(np.float32)
         low, high = feasible_range(lower, upper)
         disagree = _excluding_boxes(model, x32)
+        reachable = _reachable_boxes(model, x32, low, high, disagree)
+        whole_range = None
+        boxes: dict[int, np.ndarray] = {}
+        if whole is not None:
+            whole_range = np.zeros((len(x32), 2))
+            for f in whole.columns:
+                m, s = float(whole.minimum[f]), float(whole.span[f])
+                ends = whole.ends(lower[f], upper[f], f)
+                # Only whole numbers the forest reads inside the float32 range [low, high] (the search's cells).
+                first = max(float(ends[0]), float(first_whole_above(np.nextafter(low[f : f + 1], -np.inf), m, s)[0]))
+                last = min(float(ends[1]), float(first_whole_above(high[f : f + 1], m, s)[0]) - 1)
+                whole_range[f] = first, last
+                box = np.stack(
+                    [
+                        np.maximum(first_whole_above(model.leaf_lower_[:, f], m, s), first),
+                        np.minimum(first_whole_above(model.leaf_upper_[:, f], m, s) - 1, last),
+                    ],
+                    axis=1,
+                )
+                boxes[f] = box
+                reachable[:, f] = ~disagree[:, f] | (box[:, 0] <= box[:, 1])
         return cls(
             np.asarray(x, dtype=np.float64),
             x32,
             low,
             high,
             disagree,
-            _reachable_boxes(model, x32, low, high, disagree),
+            reachable,
             disagree.sum(axis=1),
+            whole,
+            whole_range,
+            boxes,
         )
+
+    @property
+    def feasible(self) -> np.ndarray:
+        """(m,) bool: the feature has a feasible value besides x's own (a float32 in [a, b]; a whole number in
+        [a, b] for a whole-number metric)."""
+        ok = self.low <= self.high
+        if self.whole_range is not None and self.whole is not None:
+            ok = ok & (~self.whole.mask | (self.whole_range[:, 0] <= self.whole_range[:, 1]))
+        return ok
+
+    def cell_values(self, thresholds: np.ndarray, f: int) -> np.ndarray:
+        """One feasible value per cell of feature f's ``thresholds`` (:func:`cell_values`; for a whole-number
+        metric :func:`whole_cell_values`, the whole number nearest x's own value), NaN where the cell has none."""
+        if self.whole is None or self.whole_range is None or not self.whole.mask[f]:
+            return cell_values(thresholds, self.low[f], self.high[f])
+        first, last = self.whole_range[f]
+        m, s = float(self.whole.minimum[f]), float(self.whole.span[f])
+        return whole_cell_values(thresholds, first, last, float(self.whole.original(self.x[f], f)), m, s)
 
     def hull(self, f: int) -> tuple[np.float32, np.float32]:
         """Smallest and largest feasible float32 value of feature f (x's own value counts)."""
@@ -123,7 +218,7 @@ class StrokeGeometry:
         # A box edge that every feasible value passes on the same side is open-ended for this stroke.
         start = np.where(lower < lo, 0, np.searchsorted(t, lower, side="right"))
         end = np.where(upper >= hi, len(t) + 1, np.searchsorted(t, upper, side="right"))
-        values = cell_values(t, self.low[f], self.high[f])
+        values = self.cell_values(t, f)
         own = cell_of(t, self.x32[f])
         values[own] = self.x[f]
         return Axis(t, leaves, start, end, values, own)
@@ -200,7 +295,7 @@ def best_single_change(
     rows: list[np.ndarray] = []
     scores: list[np.ndarray] = []
     for f in np.asarray(features, dtype=int).tolist():
-        if not geometry.low[f] <= geometry.high[f]:
+        if not geometry.feasible[f]:
             continue
         values, score = geometry.single_feature_scores(model, f)
         block = np.repeat(x[None, :], len(values), axis=0)
@@ -223,5 +318,6 @@ __all__ = [
     "cell_of",
     "cell_values",
     "feasible_range",
+    "first_whole_above",
     "recheck",
 ]

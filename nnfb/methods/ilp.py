@@ -25,6 +25,10 @@ frozen features unchanged. Solved exactly in three ways:
   on some feature, is dropped; thresholds are those of splits on the paths of kept leaves, minus splits that
   every feasible value passes on the same side. Any z that the solver may pick then determines y exactly.
 
+A whole-number metric (a count) takes only whole numbers in [a, b]: every way above sets it to the whole number of
+the chosen cell nearest the stroke's own, and a cell holding none is not a candidate (in the MILP, a row forbids
+it); the answer is then the exact optimum over whole-number targets.
+
 Every decoded answer is re-evaluated with the forest: the leaves the solver chose must be the leaves the
 evaluator reaches, or :class:`~nnfb.errors.SolverError` is raised (an encoding bug, never silently returned).
 The answer is never worse than x nor than the exact best of at most two changes. ``optimal`` is True when
@@ -43,13 +47,12 @@ import numpy as np
 
 from nnfb.constraints import FeedbackProblem
 from nnfb.errors import SolverError
-from nnfb.methods.base import FeedbackMethod, SearchOutput, search_each
+from nnfb.methods.base import FeedbackMethod, SearchOutput, WholeNumbers, search_each
 from nnfb.methods.forest_search import (
     RECHECK_ATOL,
     StrokeGeometry,
     best_single_change,
     cell_of,
-    cell_values,
     recheck,
 )
 from nnfb.models.forest import RandomForestModel
@@ -92,9 +95,10 @@ class ILP(FeedbackMethod, name="ilp", short_name="ILP", model_kind="forest", lab
     def search(self, model: RandomForestModel, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         self.validate_params()
         optimal = np.ones(problem.n_strokes, dtype=bool)
+        whole = WholeNumbers.of(problem)
 
         def target(i: int, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-            solution = self.solve(model, x, lower, upper, problem.mutable, problem.max_changes)
+            solution = self.solve(model, x, lower, upper, problem.mutable, problem.max_changes, whole)
             optimal[i] = solution.optimal
             return solution.x_f
 
@@ -109,10 +113,12 @@ class ILP(FeedbackMethod, name="ilp", short_name="ILP", model_kind="forest", lab
         upper: np.ndarray,
         mutable: np.ndarray,
         max_changes: int,
+        whole: WholeNumbers | None = None,
     ) -> ILPSolution:
-        """The best target for one stroke ``x`` (scaled) within per-feature ``lower``/``upper``."""
-        g = StrokeGeometry.of(model, x, lower, upper)
-        features = np.flatnonzero(mutable & (g.low <= g.high))
+        """The best target for one stroke ``x`` (scaled) within per-feature ``lower``/``upper``; the metrics of
+        ``whole`` only ever set to whole numbers."""
+        g = StrokeGeometry.of(model, x, lower, upper, whole)
+        features = np.flatnonzero(mutable & g.feasible)
         x1, h1, base = best_single_change(model, g, features)
         if max_changes <= 1 or len(features) <= 1:
             return ILPSolution(x1, h1, True, "decomposition")
@@ -244,7 +250,7 @@ class _Program:
             cell = len(t) - int(z.sum())
             if cell == cell_of(t, g.x32[f]):
                 continue
-            value = cell_values(t, g.low[f], g.high[f])[cell]
+            value = g.cell_values(t, f)[cell]
             if np.isnan(value):
                 raise SolverError("The forest program chose an empty cell; this is a bug in the ILP encoding.")
             x_f[f] = value
@@ -339,11 +345,17 @@ def _build_program(
             add(np.array([d, z0 + kx]), np.array([1.0, 1.0]), 1.0, np.inf)
         if kx > 0:  # cell < kx (z[kx-1] = 1) means changed
             add(np.array([d, z0 + kx - 1]), np.array([1.0, -1.0]), 0.0, np.inf)
-        valid = np.flatnonzero(~np.isnan(cell_values(t, g.low[f], g.high[f])))
+        has_value = ~np.isnan(g.cell_values(t, f))
+        valid = np.flatnonzero(has_value)
         if not valid.size:
             var_ub[d] = 0.0  # no value in [a, b] on any cell: the feature stays
             continue
         klo, khi = int(valid[0]), int(valid[-1])
+        # A cell between them without a value (a whole-number metric's cell holding no whole number) is never
+        # chosen, unless it is x's own: cell c (0 < c < k) is chosen iff z[c-1] = 0 and z[c] = 1, so z[c] ≤ z[c-1].
+        for cell in range(klo + 1, khi):
+            if not has_value[cell] and cell != kx:
+                add(np.array([z0 + cell, z0 + cell - 1]), np.array([1.0, -1.0]), -np.inf, 0.0)
         # Cells below min(klo, kx) and above max(khi, kx) are never feasible.
         var_ub[z0 : z0 + min(klo, kx)] = 0.0
         var_lb[z0 + max(khi, kx) : z0 + k] = 1.0

@@ -8,7 +8,9 @@ Two selections share the update:
   new values and λ·(size in experts' IQRs) — a target experts actually use, the smallest change that gets there
   when λ asks for it, and an honest outcome when none does.
 * ``selection="paper"`` (:class:`NNFBPaper`, ``--method nnfb-paper``): Problem 1 as written — the post-selected
-  candidate of highest H — searched on the data's range, for the paper's tables.
+  candidate of highest H — searched on the data's range, for the paper's tables. The update itself is continuous;
+  a whole-number metric (a count) takes the whole number nearest each path point inside its bounds, so the
+  candidates rated, and the target, are whole numbers.
 
 Per iteration (Eqs. 4–6): ``S = sign(∇x [CE(net(x), expert) + λ‖x − x0‖₁])`` and
 ``x ← x − ε·S·(x·S − a/2·(1+S) + b/2·(1−S))``: a step of relative size ε towards the lower bound where the
@@ -33,7 +35,7 @@ import numpy as np
 
 from nnfb.constraints import FeedbackProblem
 from nnfb.errors import InputError
-from nnfb.methods.base import FeedbackMethod, SearchOutput, subset_masks
+from nnfb.methods.base import FeedbackMethod, SearchOutput, WholeNumbers, subset_masks
 from nnfb.params import check_param
 
 if TYPE_CHECKING:
@@ -139,9 +141,8 @@ class NNFB(
         # No gradient path here: the line search along every metric covers what the paper's sign update proposes
         # (on the tuning folds its proposals changed no target's quality at C = 1 or 2, and cost half the time).
         consequences = c.with_consequences if c.relations is not None else None
-        whole = None
-        if c.scaler is not None and c.whole is not None and c.whole.any():
-            whole = (c.whole, c.scaler.minimum, c.scaler.span)
+        integers = WholeNumbers.of(problem)
+        whole = None if integers is None else (integers.mask, integers.minimum, integers.span)
 
         def choose(rows: slice | np.ndarray, max_changes: int) -> Choice:
             """The advice for strokes ``rows`` with at most ``max_changes`` metrics changed."""
@@ -254,6 +255,9 @@ class NNFB(
         if path.shape[0] == 1 or n == 0:
             return x0.copy()
         checkpoints = np.concatenate([path[self.path_picks(path)], self._continuation(problem, path)])  # (K, n, m)
+        whole = WholeNumbers.of(problem)
+        if whole is not None:
+            checkpoints = _whole_checkpoints(problem, checkpoints, whole)
         subsets = self.subset_candidates(problem, checkpoints)
         if subsets is None:
             return x0.copy()
@@ -291,6 +295,19 @@ class NNFBPaper(
     advice_range: ClassVar[str | None] = "data"
 
     selection: str = "paper"
+
+
+def _whole_checkpoints(problem: FeedbackProblem, checkpoints: np.ndarray, whole: WholeNumbers) -> np.ndarray:
+    """The path's points (K, n, m) with every mutable whole-number metric at the whole number nearest its value
+    inside the stroke's bounds (post-selection then rates whole-number targets); where the bounds hold no whole
+    number the metric stays at the stroke's own value (not moved, so no candidate changes it)."""
+    lower, upper = problem.stroke_bounds()
+    out = checkpoints.copy()
+    for j in whole.columns:
+        if problem.mutable[j]:
+            nearest, inside = whole.nearest(checkpoints[:, :, j], lower[:, j], upper[:, j], j)
+            out[:, :, j] = np.where(inside, nearest, problem.X[:, j])
+    return out
 
 
 def _join_details(parts: list[dict]) -> dict | None:

@@ -6,7 +6,8 @@ the forest's split thresholds is tried (one value strictly inside each cell, wit
 highest forest expert probability is kept — the stroke itself if no cell beats it, so H(x_f) ≥ H(x). Only the
 cells that a single change can tell apart are evaluated (splits on the paths of leaves that agree with the stroke
 on every other feature): the same best probability as trying every threshold, far fewer evaluations. It changes
-one feature whatever C is.
+one feature whatever C is. On a whole-number metric (a count) a cell's value is its whole number nearest the
+stroke's own, and a cell holding no whole number in [a, b] is not tried.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from typing import ClassVar
 import numpy as np
 
 from nnfb.constraints import FeedbackProblem
-from nnfb.methods.base import FeedbackMethod, SearchOutput, search_each, stroke_uniforms
+from nnfb.methods.base import FeedbackMethod, SearchOutput, WholeNumbers, search_each, stroke_uniforms
 from nnfb.methods.forest_search import StrokeGeometry, best_single_change
 from nnfb.models.forest import RandomForestModel
 
@@ -37,7 +38,9 @@ class RandomIterative(
         u = stroke_uniforms(rng, problem.X, 1)[:, 0]
         picks = mutable[np.minimum((u * mutable.size).astype(np.intp), mutable.size - 1)]
 
+        whole = WholeNumbers.of(problem)
+
         def target(i: int, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-            return best_single_change(model, StrokeGeometry.of(model, x, lower, upper), picks[i : i + 1])[0]
+            return best_single_change(model, StrokeGeometry.of(model, x, lower, upper, whole), picks[i : i + 1])[0]
 
         return search_each(problem, target)

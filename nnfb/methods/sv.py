@@ -10,7 +10,8 @@ The reading implemented here (the original text is not available; DESIGN §3):
    the near edge of the leaf's box, clipped into [a, b]). A tree votes once for each (feature, direction).
 3. The (feature, direction) with the most votes wins (ties: the one whose best proposal gives the higher forest
    probability); the suggested value is the winning group's proposal with the highest forest expert probability
-   (ties: the smaller move).
+   (ties: the smaller move). On a whole-number metric (a count) the proposal is the whole number of the leaf's
+   box nearest x within [a, b] (a box holding none proposes nothing).
 4. If no tree proposes anything, or the winner does not raise the forest's probability, x is returned unchanged
    (so H(x_f) ≥ H(x)). It changes one feature whatever C is; it is deterministic (``rng`` is unused).
 """
@@ -23,7 +24,7 @@ from typing import ClassVar
 import numpy as np
 
 from nnfb.constraints import FeedbackProblem
-from nnfb.methods.base import FeedbackMethod, SearchOutput, search_each
+from nnfb.methods.base import FeedbackMethod, SearchOutput, WholeNumbers, search_each
 from nnfb.methods.forest_search import StrokeGeometry
 from nnfb.models.forest import RandomForestModel
 
@@ -40,8 +41,10 @@ class SplitVoting(
         if not problem.mutable.any():
             return SearchOutput(problem.X.copy(), np.zeros(problem.n_strokes))
 
+        whole = WholeNumbers.of(problem)
+
         def target(i: int, x: np.ndarray, lower: np.ndarray, upper: np.ndarray) -> np.ndarray:
-            return split_vote(model, StrokeGeometry.of(model, x, lower, upper), problem.mutable)
+            return split_vote(model, StrokeGeometry.of(model, x, lower, upper, whole), problem.mutable)
 
         return search_each(problem, target)
 
@@ -55,7 +58,7 @@ def split_vote(model: RandomForestModel, g: StrokeGeometry, mutable: np.ndarray)
     if not one.size:
         return g.x.copy()
     feats = g.disagree[one].argmax(axis=1)
-    ok = mutable[feats] & g.reachable[one, feats] & (g.low[feats] <= g.high[feats])
+    ok = mutable[feats] & g.reachable[one, feats] & g.feasible[feats]
     one, feats = one[ok], feats[ok]
     if not one.size:
         return g.x.copy()
@@ -89,7 +92,19 @@ def _near_values(
     model: RandomForestModel, g: StrokeGeometry, leaves: np.ndarray, feats: np.ndarray, up: np.ndarray
 ) -> np.ndarray:
     """Per proposal: the midpoint of the forest's threshold cell at the edge of the leaf's box nearest x (on its
-    feature, within [a, b])."""
+    feature, within [a, b]); on a whole-number metric, the whole number of the box nearest x (within [a, b])."""
+    values = _near_midpoints(model, g, leaves, feats, up)
+    for f, box in g.whole_boxes.items():
+        on_f = np.flatnonzero(feats == f)
+        if on_f.size and g.whole is not None:
+            near = np.where(up[on_f], box[leaves[on_f], 0], box[leaves[on_f], 1])
+            values[on_f] = g.whole.scaled(near, f)
+    return values
+
+
+def _near_midpoints(
+    model: RandomForestModel, g: StrokeGeometry, leaves: np.ndarray, feats: np.ndarray, up: np.ndarray
+) -> np.ndarray:
     first = np.maximum(model.leaf_lower_next_[leaves, feats], g.low[feats])
     last = np.minimum(model.leaf_upper_[leaves, feats], g.high[feats])
     for f in np.unique(feats).tolist():
