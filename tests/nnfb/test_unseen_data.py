@@ -237,3 +237,28 @@ def test_a_converted_format1_bundle_knows_its_whole_number_metrics(tmp_path):
     converted = convert(read_format1(v1), table)
     assert converted.integer_features == bundle.integer_features and "n_corrections" in bundle.integer_features
     np.testing.assert_array_equal(converted.expert_quantiles, bundle.expert_quantiles)
+
+
+@pytest.fixture(scope="module")
+def wide_both_bundle():
+    table = validate(unseen_tables.wide())
+    return table, train_bundle(table, kinds=("nn", "forest"), random_state=0)
+
+
+def test_every_method_says_the_whole_number_it_recorded(wide_both_bundle):
+    """The baselines and the paper's NNFB searched counts continuously and only their sentence rounded the target
+    ('decrease n corrections to 1' while the record said 1.37, rated at 1.37). Now every method's recorded target of
+    ``n_corrections`` is a whole number, and the sentence says that very number."""
+    table, bundle = wide_both_bundle
+    methods = ("nnfb", "nnfb-paper", "exhaustive", "rr", "ri", "sv", "ilp")
+    run = generate_feedback(bundle, novice_session(table), methods=methods, settings=FeedbackSettings.create(2))
+    said: dict[str, int] = {}
+    for result in run.results:
+        for change in result.changes:
+            if change.feature != "n_corrections":
+                continue
+            assert change.to_value == round(change.to_value), (result.method, change)
+            words = re.findall(r"n corrections (?:from -?\d+ )?to (-?\d+(?:\.\d+)?)", result.message)
+            assert words and all(float(w) == change.to_value for w in words), (result.method, result.message)
+            said[result.method] = said.get(result.method, 0) + 1
+    assert {"rr", "ri", "ilp", "exhaustive"} <= set(said), said
