@@ -151,7 +151,9 @@ class StrokeGeometry:
                 m, s = float(whole.minimum[f]), float(whole.span[f])
                 ends = whole.ends(lower[f], upper[f], f)
                 # Only whole numbers the forest reads inside the float32 range [low, high] (the search's cells).
-                first = max(float(ends[0]), float(first_whole_above(np.nextafter(low[f : f + 1], -np.inf), m, s)[0]))
+                first = max(
+                    float(ends[0]), float(first_whole_above(np.nextafter(low[f : f + 1], np.float32(-np.inf)), m, s)[0])
+                )
                 last = min(float(ends[1]), float(first_whole_above(high[f : f + 1], m, s)[0]) - 1)
                 whole_range[f] = first, last
                 box = np.stack(
