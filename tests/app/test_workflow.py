@@ -390,7 +390,7 @@ def test_the_report_command_names_the_schema_uploaded_with_the_training_table(li
         (tmp_path / name).write_bytes(data)
     again = rerun_report_command(code, tmp_path, tmp_path / "again.json", monkeypatch)
     assert again["settings"]["model_id"] == shown["model_id"]  # the schema's model, not the schemaless one
-    assert again["settings"]["effective_bounds"] == shown["effective_bounds"]
+    assert again["settings"]["effective_bounds"] == plain_floats(shown["effective_bounds"])
     assert (
         shown["effective_bounds"]["tip_force"]["unit"] == "mN"
         and not shown["effective_bounds"]["magnification"]["mutable"]
