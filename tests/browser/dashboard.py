@@ -217,3 +217,22 @@ def until(page, look: Callable[[], T], timeout: float = 10_000) -> T:
     while not (seen := look()) and time.monotonic() < deadline:
         page.wait_for_timeout(100)
     return seen
+
+
+# An expander opens by growing its height for half a second, its content clipped meanwhile (Streamlit's frontend
+# animates the <details> element). Done when the details is open and no longer animated.
+_OPENED = "details => details.open && details.getAnimations().length === 0"
+
+
+def open_expander(page, label: str | re.Pattern[str]):
+    """Open the expander labelled ``label`` as a person does, and return its content once it stands still: click
+    the label (unless it is open already), then wait until the expander has finished opening. A click on what it
+    holds while it still opens can miss: Playwright scrolls the clipped content into the growing box, the content
+    slides back as the box grows, and the press and the release land on different elements, of which the browser
+    makes no click (seen under load: the press on "Restore it", the release on the select box above it, no run)."""
+    expander = page.locator('[data-testid="stExpander"]').filter(has=page.locator("summary").get_by_text(label))
+    details = expander.locator("details")
+    if not details.evaluate("details => details.open"):
+        expander.locator("summary").click()
+    page.wait_for_function(_OPENED, arg=details.element_handle(), timeout=30_000)
+    return expander.locator('[data-testid="stExpanderDetails"]')

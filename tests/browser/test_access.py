@@ -13,7 +13,7 @@ import pytest
 
 import nnfb.accounts
 from nnfb import Actor, InputError, SessionStore
-from tests.browser.dashboard import ROOT, browser_api, new_page, running, settle, until
+from tests.browser.dashboard import ROOT, browser_api, new_page, open_expander, running, settle, until
 from tests.conftest import CHEAP_SCRYPT
 
 PASSWORD = "correct horse battery"
@@ -133,8 +133,8 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     assert deleted.deleted_by == "alice" and deleted.id in alice
     entry = store.audit_log(action="delete")[0]
     assert entry.educator == "alice" and entry.object == f"session:{deleted.id}"
-    a.get_by_text(re.compile(r"Recently deleted \(1\)")).click()
-    a.get_by_role("button", name="Restore it").click()
+    # The bin: its button is clicked once the expander has finished opening (see open_expander).
+    open_expander(a, re.compile(r"Recently deleted \(1\)")).get_by_role("button", name="Restore it").click()
     settle(a)
     expect(stored_count(a)).to_have_text(str(len(SAMPLES)))
     assert store.audit_log(action="restore")[0].educator == "alice"
