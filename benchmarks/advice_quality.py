@@ -22,6 +22,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
+from nnfb.errors import InputError  # noqa: E402
 from nnfb.evaluation import load_results  # noqa: E402
 
 CLASSIFIERS = ("NN", "RF", "LR", "SVM", "NB", "KNN")
@@ -97,4 +98,7 @@ def main() -> None:
 
 
 if __name__ == "__main__":
-    main()
+    try:
+        main()
+    except InputError as err:  # a missing or unreadable results file: say which, not a traceback
+        sys.exit(f"error: {err}")
