@@ -13,12 +13,14 @@ from __future__ import annotations
 
 import time
 from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 import streamlit as st
 from streamlit.delta_generator import DeltaGenerator
 
 from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
+from nnfb.plausibility import EDGE_LIMIT
 from ui.advice import (
     DRIVERS_SHOWN,
     advice_band,
@@ -124,17 +126,20 @@ def stroke_review(ctx: ReviewContext, row: int) -> None:
     st.caption(f"Methods shown: {', '.join(plain_method(m) for m in ('nnfb', *ctx.methods))}.")
 
 
-def _typicality_words(applied: object, chosen: object) -> str:
-    """How strongly the suggestion prefers values typical of experts, and where that weight came from."""
+def _typicality_words(applied: object, advice: Mapping[str, Any]) -> str:
+    """How strongly the suggestion prefers values typical of experts, and where that weight came from
+    (:mod:`nnfb.plausibility`: chosen per model on its training strokes)."""
     if not isinstance(applied, (int, float)):
         return ""
-    if applied == chosen:
-        return (
-            f" Weight of typical expert values β = {applied:g}, chosen for this model: the smallest that keeps "
-            "suggestions off the edge of the experts' range on its training strokes (or, where none does, the one "
-            "that keeps most off it)."
-        )
-    return f" Weight of typical expert values β = {applied:g}."
+    if applied != advice.get("plausibility"):
+        return f" Weight of typical expert values β = {applied:g}."
+    shares = dict(advice.get("plausibility_trials", {}).get("on_edge", []))
+    why = (
+        "the smallest that keeps suggestions off the edge of the experts' range on its training strokes"
+        if shares.get(applied, 1.0) <= EDGE_LIMIT
+        else "of those tried, the one that puts the fewest suggestions on the edge of the experts' range"
+    )
+    return f" Weight of typical expert values β = {applied:g}, chosen for this model: {why}."
 
 
 def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> DeltaGenerator:
@@ -149,7 +154,7 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
         f"NNFB ran with λ = {used.get('lam', float('nan')):g} (preference for small changes){step} and at most "
         f"C = {ctx.settings.max_changes} changed metric(s) within the ranges set on the Tuning page"
         + (", kept where experts are." if ctx.settings.advice_range == "experts" else ".")
-        + _typicality_words(used.get("plausibility"), ctx.bundle.advice.get("plausibility"))
+        + _typicality_words(used.get("plausibility"), ctx.bundle.advice)
     )
     cols = st.columns(3 if second else 2)
     cols[0].metric(
