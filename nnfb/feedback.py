@@ -19,7 +19,7 @@ from nnfb.bundle import ModelBundle
 from nnfb.constraints import Constraints, FeedbackProblem, FeedbackSettings, verify_targets
 from nnfb.data import StrokeTable
 from nnfb.errors import InputError
-from nnfb.feedback_records import RecordWriter, applied_params
+from nnfb.feedback_records import RecordWriter
 from nnfb.methods import FeedbackMethod, expand_method_names, get_method
 from nnfb.results import NOVICE_THRESHOLD, FeedbackResult, FeedbackRun
 from nnfb.text import names_text, quote
@@ -124,7 +124,7 @@ def generate_feedback(
     record = {
         "methods": list(names),
         "method_params": {
-            n: applied_params(m, constraint_sets[getattr(m, "advice_range", None)]) for n, m in instances.items()
+            n: m.applied_params(constraint_sets[getattr(m, "advice_range", None)]) for n, m in instances.items()
         },
         "random_state": random_state,
         "model_id": bundle.model_id,

@@ -10,7 +10,7 @@ Python once), so writing them costs about what the search does.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -39,9 +39,6 @@ from nnfb.wording import (
     smaller_preferred_message,
     with_confidence_after,
 )
-
-if TYPE_CHECKING:
-    from nnfb.methods import FeedbackMethod
 
 
 class RecordWriter:
@@ -173,7 +170,7 @@ class RecordWriter:
         stroke_ids = table.stroke_ids(rows)
         participants = table.column_or_none("participant", rows)
         sessions = table.column_or_none("session", rows)
-        params = tuple(sorted(applied_params(method, self.constraints).items()))
+        params = tuple(sorted(method.applied_params(self.constraints).items()))
         drivers = self.drivers(X_all, X_orig)
         any_mutable = bool(self.constraints.mutable.any())
         # One vectorised pass over every stroke (and every alternative) instead of one small array call each:
@@ -329,12 +326,3 @@ class RecordWriter:
             text = with_confidence_after(self._phrase(changes, consequences), p)
             out.append(Alternative(changes, p, text, consequences))
         return tuple(out)
-
-
-def applied_params(method: FeedbackMethod, constraints: Constraints) -> dict[str, Any]:
-    """A method's parameters as they were applied: NNFB's β is the model's own unless one was asked for."""
-    params = method.get_params()
-    plausibility_for = getattr(method, "plausibility_for", None)
-    if callable(plausibility_for) and "plausibility" in params:
-        params["plausibility"] = plausibility_for(constraints)
-    return params

@@ -17,7 +17,6 @@ from nnfb.data import EXPERT
 from nnfb.evaluation.folds import MAJORITY
 from nnfb.evaluation.results import MethodScores
 from nnfb.feedback import method_rng
-from nnfb.feedback_records import applied_params
 from nnfb.methods import FeedbackMethod
 from nnfb.plausibility import share_on_edge
 from nnfb.results import NOVICE_THRESHOLD
@@ -84,7 +83,7 @@ def score_found(
     latency = _single_stroke_latency(method, model, problem, seed, latency_strokes)
     return MethodScores(
         method=method.name,
-        params=applied_params(method, problem.constraints),
+        params=method.applied_params(problem.constraints),
         n_strokes=problem.n_strokes,
         effectiveness=effectiveness,
         seconds_mean=float(seconds.mean()) if seconds.size else float("nan"),

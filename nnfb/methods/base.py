@@ -16,7 +16,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from nnfb.constraints import FeedbackProblem
+from nnfb.constraints import Constraints, FeedbackProblem
 from nnfb.params import HasParams
 from nnfb.ranges import nearest_whole_numbers, whole_number_ends
 
@@ -113,6 +113,11 @@ class FeedbackMethod(HasParams, ABC):
 
     def params_name(self) -> str:
         return self.name
+
+    def applied_params(self, constraints: Constraints) -> dict[str, Any]:
+        """The hyper-parameters as a search under ``constraints`` applies them (what records say it ran with):
+        :meth:`get_params`, unless a method takes a default from the model (NNFB's β)."""
+        return self.get_params()
 
     @abstractmethod
     def search(self, model: Any, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:

@@ -29,7 +29,7 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
@@ -128,6 +128,9 @@ class NNFB(
                 details.append(info)
         seconds = (time.perf_counter() - started) / max(problem.n_strokes, 1)
         return SearchOutput(X_f, np.full(problem.n_strokes, seconds), details=_join_details(details))
+
+    def applied_params(self, constraints: Constraints) -> dict[str, Any]:
+        return {**self.get_params(), "plausibility": self.plausibility_for(constraints)}
 
     def plausibility_for(self, constraints: Constraints) -> float:
         """β as applied: the one asked for, else the one the model chose at training, else the default."""
