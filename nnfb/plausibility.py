@@ -18,6 +18,7 @@ bundle from before this rule records no β and keeps :data:`DEFAULT_PLAUSIBILITY
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
 
@@ -58,6 +59,13 @@ class PlausibilityChoice:
                 "on_edge": [[beta, round(share, 6)] for beta, share in self.edge_shares],
             },
         }
+
+
+def within_edge_limit(advice: Mapping[str, Any]) -> bool:
+    """Whether a bundle's recorded β (``advice``: its ``advice`` record) met :data:`EDGE_LIMIT` on its training
+    strokes, rather than being the best of a grid that none met."""
+    shares = dict(advice.get("plausibility_trials", {}).get("on_edge", []))
+    return shares.get(advice.get("plausibility"), 1.0) <= EDGE_LIMIT
 
 
 def share_on_edge(problem: FeedbackProblem, X_f: np.ndarray, valid: np.ndarray | None = None) -> float:
@@ -112,4 +120,5 @@ __all__ = [
     "PlausibilityChoice",
     "choose_plausibility",
     "share_on_edge",
+    "within_edge_limit",
 ]

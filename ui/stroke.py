@@ -20,7 +20,7 @@ import streamlit as st
 from streamlit.delta_generator import DeltaGenerator
 
 from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
-from nnfb.plausibility import EDGE_LIMIT
+from nnfb.plausibility import within_edge_limit
 from ui.advice import (
     DRIVERS_SHOWN,
     advice_band,
@@ -133,10 +133,9 @@ def _typicality_words(applied: object, advice: Mapping[str, Any]) -> str:
         return ""
     if applied != advice.get("plausibility"):
         return f" Weight of typical expert values β = {applied:g}."
-    shares = dict(advice.get("plausibility_trials", {}).get("on_edge", []))
     why = (
         "the smallest that keeps suggestions off the edge of the experts' range on its training strokes"
-        if shares.get(applied, 1.0) <= EDGE_LIMIT
+        if within_edge_limit(advice)
         else "of those tried, the one that puts the fewest suggestions on the edge of the experts' range"
     )
     return f" Weight of typical expert values β = {applied:g}, chosen for this model: {why}."

@@ -15,7 +15,7 @@ from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress,
 from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, Whole, add_shared_option
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
-from nnfb.plausibility import EDGE_LIMIT
+from nnfb.plausibility import EDGE_LIMIT, within_edge_limit
 
 HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)
 
@@ -93,7 +93,7 @@ def typicality_line(advice: dict[str, Any]) -> str:
     shares = ", ".join(f"{b:g}: {share:.0%}" for b, share in trials["on_edge"])
     why = (
         "the smallest that keeps suggestions off the edge of the experts' range"
-        if dict(trials["on_edge"]).get(beta, 1.0) <= EDGE_LIMIT
+        if within_edge_limit(advice)
         else f"no β tried brings the share on the edge of the experts' range down to {EDGE_LIMIT:.0%}; this one has "
         "the fewest there"
     )

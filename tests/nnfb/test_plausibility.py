@@ -20,6 +20,7 @@ from nnfb.plausibility import (
     PLAUSIBILITY_GRID,
     choose_plausibility,
     share_on_edge,
+    within_edge_limit,
 )
 from nnfb.results import NOVICE_THRESHOLD
 from tests.nnfb import unseen_tables
@@ -51,6 +52,7 @@ def test_the_bundle_records_the_smallest_beta_of_the_grid_that_keeps_suggestions
     tried = [b for b, _ in trials]
     assert tried == list(PLAUSIBILITY_GRID[: len(tried)])  # in order, stopping at the first that meets the limit
     shares = dict(trials)
+    assert within_edge_limit(advice) == (shares[beta] <= EDGE_LIMIT)
     if shares[beta] <= EDGE_LIMIT:
         assert all(shares[b] > EDGE_LIMIT for b in tried if b < beta) and tried[-1] == beta
     else:  # none met it: all were tried, and the chosen one has the fewest on an edge
