@@ -95,7 +95,11 @@ def test_every_method_sets_whole_number_metrics_to_whole_numbers_within_bounds(
         bounds["tremor_um"] = tuple(sorted(tremor))
     fs = FeedbackSettings.create(max_changes, bounds=bounds, advice_range="data" if data_range else "experts")
     session = table.subset(np.flatnonzero(table.labels == 0)[start : start + 4])
-    run = generate_feedback(bundle, session, methods=ALL_METHODS, settings=fs, method_params={"ilp": {"time_limit": 2}})
+    # The MILP (C = 3) stops at its time limit on these strokes either way; what it returns then is the better of its
+    # incumbent and the exact C = 1 optimum, which must hold the property as a proven optimum does. Its optimality
+    # is tested below and in test_ilp.py; a longer limit only makes each example slower.
+    ilp = {"ilp": {"time_limit": 0.5}}
+    run = generate_feedback(bundle, session, methods=ALL_METHODS, settings=fs, method_params=ilp)
     for result in run.results:
         applied = _applied(run, result.method)
         assert len(result.changes) <= max_changes, result
@@ -128,16 +132,15 @@ def _best_whole_changes(bundle, kind: str, result, C: int, applied: dict) -> dic
         j: np.arange(np.ceil(applied[f][0]), np.floor(applied[f][1]) + 1) for f, j in zip(WHOLE, columns, strict=True)
     }
     model = bundle.model(kind)
+    minimum, span = bundle.scaler.minimum, bundle.scaler.span
     best = {}
     for size in range(1, C + 1):
         for group in combinations(columns, size):
-            candidates = [x]
-            for combo in product(*(values[j] for j in group)):
-                c = x.copy()
-                for j, v in zip(group, combo, strict=True):
-                    c[j] = (v - bundle.scaler.minimum[j]) / bundle.scaler.span[j]
-                candidates.append(c)
-            best[group] = float(model.expert_probability(np.array(candidates)).max())
+            # Every combination of the group's whole numbers (itertools.product's order), one candidate a row.
+            combos = np.array(list(product(*(values[j] for j in group))), dtype=np.float64).reshape(-1, size)
+            candidates = np.repeat(x[None, :], len(combos) + 1, axis=0)
+            candidates[1:, list(group)] = (combos - minimum[list(group)]) / span[list(group)]
+            best[group] = float(model.expert_probability(candidates).max())
     return best
 
 
@@ -243,7 +246,8 @@ def test_the_milp_keeps_whole_numbers_and_matches_the_exact_decomposition(wide, 
     table, bundle = wide
     forest = bundle.model("forest")
     X = bundle.scale(novices(table, 60).X)
-    X = X[forest.expert_probability(X) < 0.5][:12]
+    # 12 strokes at C = 2 (exact decomposition, fast); 6 at C = 3, where the MILP may run to its limit per stroke.
+    X = X[forest.expert_probability(X) < 0.5][: 12 if C == 2 else 6]
     # Bounds that cut cells: 0.5–2.7 corrections (whole numbers 1 and 2) and 60.5–150.2 µm.
     fs = FeedbackSettings.create(
         C, frozen=CONTINUOUS[:3], bounds={"n_corrections": (0.5, 2.7), "tremor_um": (60.5, 150.2)}
