@@ -253,8 +253,9 @@ def test_the_milp_keeps_whole_numbers_and_matches_the_exact_decomposition(wide, 
         C, frozen=CONTINUOUS[:3], bounds={"n_corrections": (0.5, 2.7), "tremor_um": (60.5, 150.2)}
     )
     problem = FeedbackProblem(X, bundle.constraints(fs))
-    milp = get_method("ilp", solver="milp", time_limit=5.0).search(forest, problem, np.random.default_rng(0))
-    exact = get_method("ilp").search(forest, problem, np.random.default_rng(0))
+    limit = 5.0 if C == 2 else 2.0  # at C = 3 the default solver is the MILP too: both may run to the limit
+    milp = get_method("ilp", solver="milp", time_limit=limit).search(forest, problem, np.random.default_rng(0))
+    exact = get_method("ilp", time_limit=limit).search(forest, problem, np.random.default_rng(0))
     assert check_targets(problem, milp.X_f) == [None] * len(X)
     whole = WholeNumbers.of(problem)
     assert whole is not None
