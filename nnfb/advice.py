@@ -103,6 +103,7 @@ def select(
     extra_values: np.ndarray | None = None,
     min_change: float = 1e-9,
     whole: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
+    alternatives: bool = True,
 ) -> Choice:
     """The advice for strokes ``x0`` (n, m, scaled) within per-stroke bounds ``lower``/``upper`` (n, m).
 
@@ -112,7 +113,8 @@ def select(
     not move (a change that would move one is not allowed). Any other metric never changes. ``extra_values``
     (E, n, m) are more values to try for each metric (e.g. the points of NNFB's path), checked like the grid's.
     ``whole`` = (mask (m,), minimum (m,), span (m,)) of the scaler: the metrics it marks (counts, zoom steps) are
-    only ever set to whole numbers in original units, inside their bounds.
+    only ever set to whole numbers in original units, inside their bounds. ``alternatives=False`` leaves
+    :attr:`Choice.alternatives` empty (the targets are the same; a caller that needs only them saves the search).
     """
     n, m = x0.shape
     changeable = np.asarray(changeable, dtype=bool)
@@ -175,7 +177,7 @@ def select(
             break
         frontier = evaluate(extended, every)
         blocks.append(frontier)
-    return _decide(_join(blocks), base_margin, settings, x0)
+    return _decide(_join(blocks), base_margin, settings, x0, alternatives)
 
 
 def _whole_numbers(
@@ -260,7 +262,9 @@ def _extend(
     return np.concatenate(out) if out else None
 
 
-def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0: np.ndarray) -> Choice:
+def _decide(
+    pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0: np.ndarray, with_alternatives: bool = True
+) -> Choice:
     n, m = x0.shape
     rows = np.arange(n)
     improves = pool.ok & (pool.margin > base_margin[None] + 1e-9)
@@ -299,7 +303,9 @@ def _decide(pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0
     closest_margin = np.full(n, np.nan)
     closest_target[smaller_step] = pool.cands[closest[smaller_step], rows[smaller_step]]
     closest_margin[smaller_step] = pool.margin[closest[smaller_step], rows[smaller_step]]
-    alternatives = _alternatives(pool, score, improves, pick, any_improves)
+    alternatives = (
+        _alternatives(pool, score, improves, pick, any_improves) if with_alternatives else [[] for _ in range(n)]
+    )
     return Choice(
         target, target_margin, outcome, reaching, reaching_margin, alternatives, closest_target, closest_margin
     )

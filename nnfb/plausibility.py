@@ -40,7 +40,7 @@ DEFAULT_PLAUSIBILITY = 0.1
 # typicality alone would decide, and the confidence other classifiers give the target falls (BENCHMARKS.md).
 PLAUSIBILITY_GRID: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 1.0, 2.0, 3.0)
 EDGE_LIMIT = 0.05  # the tuning rule's limit (the target is 10 %: half of it leaves room for new trainees)
-SAMPLE_STROKES = 500  # a share to ±2 %; each β tried costs one NNFB run on them (≈ 0.05–0.6 s on one core)
+SAMPLE_STROKES = 500  # a share to ±2 %; each β tried costs one selection of NNFB's targets for them
 
 
 @dataclass(frozen=True)
@@ -103,8 +103,9 @@ def choose_plausibility(bundle: ModelBundle, table: StrokeTable, random_state: i
     problem = FeedbackProblem(X[rows], bundle.constraints(FeedbackSettings()))
     shares: list[tuple[float, float]] = []
     for beta in PLAUSIBILITY_GRID:
-        output = NNFB(plausibility=beta).search(network, problem, np.random.default_rng(0))
-        share = share_on_edge(problem, problem.finalise(output.X_f))
+        # The main targets only (no alternatives, no C + 1 check): the same targets as NNFB's search, for less.
+        targets = NNFB(plausibility=beta).main_targets(network, problem)
+        share = share_on_edge(problem, problem.finalise(targets))
         shares.append((beta, 0.0 if np.isnan(share) else share))
         if shares[-1][1] <= EDGE_LIMIT:
             break

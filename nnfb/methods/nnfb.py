@@ -28,6 +28,7 @@ search usually changes several features at once, and the best *single* change of
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
 
@@ -40,6 +41,7 @@ from nnfb.params import check_param
 from nnfb.plausibility import DEFAULT_PLAUSIBILITY
 
 if TYPE_CHECKING:
+    from nnfb.advice import Choice
     from nnfb.models.network import TrainedNetwork
 
 # λ, the preference for small changes: the values the dashboard's slider offers and the Tuning page's curve is
@@ -140,7 +142,41 @@ class NNFB(
 
     def advise(self, model: TrainedNetwork, problem: FeedbackProblem) -> tuple[np.ndarray, dict]:
         """The shipped selection on one chunk: targets and what the records say of them (see the module)."""
-        from nnfb.advice import AdviceSettings, Choice, ExpertProfile, select
+        choose = self._chooser(model, problem)
+        choice = choose(slice(None), problem.max_changes)
+        one_more = np.full_like(problem.X, np.nan)
+        stuck = np.flatnonzero(choice.outcome == "not_reached")
+        if stuck.size and problem.max_changes < int(problem.mutable.sum()):
+            extra = choose(stuck, problem.max_changes + 1, alternatives=False)  # only its targets are used
+            reached = extra.outcome == "reached"
+            one_more[stuck[reached]] = extra.target[reached]
+        info = {
+            "outcome": choice.outcome,
+            "reaching": choice.reaching,
+            "reaching_margin": choice.reaching_margin,
+            "one_more": one_more,
+            "closest": choice.closest,
+            "closest_margin": choice.closest_margin,
+            "alternatives": choice.alternatives,
+        }
+        return choice.target, info
+
+    def main_targets(self, model: TrainedNetwork, problem: FeedbackProblem) -> np.ndarray:
+        """The targets :meth:`search` suggests (``selection="advice"``), in the same chunks, without what only the
+        records need (the alternatives, the check whether one more metric would reach): what
+        :func:`nnfb.plausibility.choose_plausibility` rates at each β."""
+        self.validate_params()
+        X_f = np.empty_like(problem.X)
+        for start in range(0, problem.n_strokes, self.chunk_size):
+            part = problem.take(slice(start, start + self.chunk_size))
+            choice = self._chooser(model, part)(slice(None), part.max_changes, alternatives=False)
+            X_f[start : start + self.chunk_size] = choice.target
+        return X_f
+
+    def _chooser(self, model: TrainedNetwork, problem: FeedbackProblem) -> Callable[..., Choice]:
+        """``choose(rows, max_changes, alternatives=True)``: the advice for strokes ``rows`` of one chunk with at
+        most ``max_changes`` metrics changed (:func:`nnfb.advice.select` with this method's settings)."""
+        from nnfb.advice import AdviceSettings, ExpertProfile, select
 
         c = problem.constraints
         if c.expert_quantiles is None:
@@ -160,8 +196,7 @@ class NNFB(
         integers = WholeNumbers.of(problem)
         whole = None if integers is None else (integers.mask, integers.minimum, integers.span)
 
-        def choose(rows: slice | np.ndarray, max_changes: int) -> Choice:
-            """The advice for strokes ``rows`` with at most ``max_changes`` metrics changed."""
+        def choose(rows: slice | np.ndarray, max_changes: int, alternatives: bool = True) -> Choice:
             return select(
                 network,
                 problem.X[rows],
@@ -175,25 +210,10 @@ class NNFB(
                 dependants=c.dependants,
                 frozen_derived=c.frozen_derived,
                 whole=whole,
+                alternatives=alternatives,
             )
 
-        choice = choose(slice(None), problem.max_changes)
-        one_more = np.full_like(problem.X, np.nan)
-        stuck = np.flatnonzero(choice.outcome == "not_reached")
-        if stuck.size and problem.max_changes < int(problem.mutable.sum()):
-            extra = choose(stuck, problem.max_changes + 1)
-            reached = extra.outcome == "reached"
-            one_more[stuck[reached]] = extra.target[reached]
-        info = {
-            "outcome": choice.outcome,
-            "reaching": choice.reaching,
-            "reaching_margin": choice.reaching_margin,
-            "one_more": one_more,
-            "closest": choice.closest,
-            "closest_margin": choice.closest_margin,
-            "alternatives": choice.alternatives,
-        }
-        return choice.target, info
+        return choose
 
     def search_path(self, model: TrainedNetwork, problem: FeedbackProblem, lam: float | None = None) -> np.ndarray:
         """The update's iterates, shape (n_iterations + 1, n, m), starting with the clipped stroke."""

@@ -18,6 +18,8 @@ from nnfb.plausibility import (
     DEFAULT_PLAUSIBILITY,
     EDGE_LIMIT,
     PLAUSIBILITY_GRID,
+    SAMPLE_STROKES,
+    PlausibilityChoice,
     choose_plausibility,
     share_on_edge,
     within_edge_limit,
@@ -77,6 +79,67 @@ def test_the_recorded_shares_are_what_nnfb_gives_on_the_training_novices(three):
         problem = _advised_novices(bundle, table, novice)
         for beta, share in bundle.advice["plausibility_trials"]["on_edge"]:
             assert _edge_share(bundle, problem, beta) == pytest.approx(share, abs=1e-6)
+
+
+def _full_search_choice(bundle, table, random_state=0):
+    """The choice as it was first written: NNFB's whole search (alternatives, the C + 1 check) at each β."""
+    network = bundle.model("nn")
+    X = bundle.scale(table.X)
+    novice = np.flatnonzero((table.labels != EXPERT) & (network.expert_probability(X) < NOVICE_THRESHOLD))
+    rng = np.random.default_rng([random_state, 0x5EED])
+    rows = np.sort(rng.choice(novice, size=min(SAMPLE_STROKES, novice.size), replace=False))
+    problem = FeedbackProblem(X[rows], bundle.constraints(FeedbackSettings()))
+    shares = []
+    for beta in PLAUSIBILITY_GRID:
+        share = _edge_share(bundle, problem, beta)
+        shares.append((beta, 0.0 if np.isnan(share) else share))
+        if shares[-1][1] <= EDGE_LIMIT:
+            break
+    within = [b for b, s in shares if s <= EDGE_LIMIT]
+    chosen = within[0] if within else min(shares, key=lambda s: (s[1], s[0]))[0]
+    return PlausibilityChoice(chosen, tuple(shares), int(rows.size)), problem
+
+
+@pytest.fixture(scope="module")
+def constant_expert(tmp_path_factory):
+    """A table on which the choice tries every β of the grid (none meets the limit before 2)."""
+    train_path, _ = unseen_tables.write(unseen_tables.constant_expert(), tmp_path_factory.mktemp("constant"))
+    table = load_strokes(train_path, require_labels=True)
+    return table, train_bundle(table, kinds=("nn",), random_state=0)
+
+
+@pytest.mark.parametrize("name", ["three", "constant_expert"])
+def test_the_lean_choice_gives_the_full_searchs_targets_trials_and_beta(name, request):
+    """choose_plausibility rates NNFB's main targets only (NNFB.main_targets): they must be the targets of the
+    whole search at every β of the grid, so the trials and the β chosen are the same to the last digit."""
+    table, bundle = request.getfixturevalue(name)[:2]
+    full, problem = _full_search_choice(bundle, table)
+    assert choose_plausibility(bundle, table, random_state=0) == full
+    assert len(full.edge_shares) > 1  # more than one β was compared
+    network = bundle.model("nn")
+    for beta in PLAUSIBILITY_GRID:
+        searched = NNFB(plausibility=beta).search(network, problem, np.random.default_rng(0)).X_f
+        assert np.array_equal(NNFB(plausibility=beta).main_targets(network, problem), searched), beta
+
+
+def test_main_targets_keep_nnfbs_chunks(three, monkeypatch):
+    """Strokes of a chunk share a selection call: main_targets must cut the strokes where search does."""
+    table, bundle, _ = three
+    network = bundle.model("nn")
+    problem = _advised_novices(bundle, table, np.flatnonzero(table.labels != EXPERT)[:40])
+    monkeypatch.setattr(NNFB, "chunk_size", 16)
+    calls = []
+    original = NNFB._chooser
+
+    def spy(self, model, part):
+        calls.append(part.n_strokes)
+        return original(self, model, part)
+
+    monkeypatch.setattr(NNFB, "_chooser", spy)
+    lean = NNFB().main_targets(network, problem)
+    assert calls == [16, 16, 8]
+    calls.clear()
+    assert np.array_equal(lean, NNFB().search(network, problem, np.random.default_rng(0)).X_f) and calls == [16, 16, 8]
 
 
 def test_default_nnfb_uses_the_bundles_beta_and_an_explicit_one_wins(three):
