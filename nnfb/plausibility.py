@@ -13,7 +13,9 @@ edge. So each bundle chooses its own, at training, by the second step of that ru
 
 Training data only, the network's own suggestions only (no evaluation classifier); deterministic for a seed. A
 bundle from before this rule records no β and keeps :data:`DEFAULT_PLAUSIBILITY`; an explicit ``plausibility``
-(``NNFB(plausibility=...)``) always wins.
+(``NNFB(plausibility=...)``, ``--typicality B`` of ``feedback``/``report``/``stream``, the Tuning page) always wins.
+Training may fix β instead of choosing it (``train_bundle(plausibility=...)``, ``nnfb train --typicality B``): the
+bundle records it as the user's (:func:`user_choice`, :func:`chosen_by_user`), with no trials.
 """
 
 from __future__ import annotations
@@ -26,7 +28,9 @@ import numpy as np
 
 from nnfb.constraints import BOUND_ATOL, FeedbackProblem, FeedbackSettings, changed_mask
 from nnfb.data import EXPERT
+from nnfb.errors import InputError
 from nnfb.results import NOVICE_THRESHOLD
+from nnfb.text import quote
 
 if TYPE_CHECKING:
     from nnfb.bundle import ModelBundle
@@ -40,6 +44,7 @@ DEFAULT_PLAUSIBILITY = 0.1
 # typicality alone would decide, and the confidence other classifiers give the target falls (BENCHMARKS.md).
 PLAUSIBILITY_GRID: tuple[float, ...] = (0.1, 0.2, 0.3, 0.5, 1.0, 2.0, 3.0)
 EDGE_LIMIT = 0.05  # the tuning rule's limit (the issue's target is 10 %: half of it leaves room for new trainees)
+MAX_PLAUSIBILITY = 1e6  # the largest β a bundle or a command accepts (any finite weight; the grid's are far below)
 SAMPLE_STROKES = 500  # a share to ±2 %; each β tried costs one selection of NNFB's targets for them
 
 
@@ -59,6 +64,29 @@ class PlausibilityChoice:
                 "on_edge": [[beta, round(share, 6)] for beta, share in self.edge_shares],
             },
         }
+
+
+def user_choice(plausibility: float) -> dict[str, Any]:
+    """The ``advice`` record of a β fixed at training rather than chosen (no trials: nothing was measured)."""
+    value = float(plausibility)
+    if not 0 <= value <= MAX_PLAUSIBILITY:  # NaN fails too
+        raise InputError(
+            f"The weight of values typical of experts (β) must be a number from 0 to {MAX_PLAUSIBILITY:g}, got "
+            f"{quote(plausibility)}."
+        )
+    return {"plausibility": value, "plausibility_chosen_by": "user"}
+
+
+def model_plausibility(advice: Mapping[str, Any]) -> float:
+    """The β NNFB applies with a bundle (``advice``: its ``advice`` record) when none is asked for: the one it
+    records, else :data:`DEFAULT_PLAUSIBILITY` (:meth:`nnfb.methods.nnfb.NNFB.plausibility_for` gives the same)."""
+    beta = advice.get("plausibility")
+    return DEFAULT_PLAUSIBILITY if beta is None else float(beta)
+
+
+def chosen_by_user(advice: Mapping[str, Any]) -> bool:
+    """Whether a bundle's β (``advice``: its ``advice`` record) was fixed at training (:func:`user_choice`)."""
+    return advice.get("plausibility_chosen_by") == "user"
 
 
 def within_edge_limit(advice: Mapping[str, Any]) -> bool:
@@ -117,9 +145,13 @@ def choose_plausibility(bundle: ModelBundle, table: StrokeTable, random_state: i
 __all__ = [
     "DEFAULT_PLAUSIBILITY",
     "EDGE_LIMIT",
+    "MAX_PLAUSIBILITY",
     "PLAUSIBILITY_GRID",
     "PlausibilityChoice",
     "choose_plausibility",
+    "chosen_by_user",
+    "model_plausibility",
     "share_on_edge",
+    "user_choice",
     "within_edge_limit",
 ]

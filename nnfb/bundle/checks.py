@@ -155,7 +155,12 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
             )
     training = _check_training(metadata["training"], m, "nn" in models, check)
     quantiles = _check_quantiles(metadata["expert_quantiles"], scaler, check)
-    advice = check.obj(metadata["advice"], "advice", ("policy", "quantile"), ("plausibility", "plausibility_trials"))
+    advice = check.obj(
+        metadata["advice"],
+        "advice",
+        ("policy", "quantile"),
+        ("plausibility", "plausibility_trials", "plausibility_chosen_by"),
+    )
     if advice["policy"] not in POLICIES:
         check.fail("advice.policy", f"one of {names_text(POLICIES, last='or')}", advice["policy"])
     try:
@@ -166,6 +171,8 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
         check.number(advice["plausibility"], "advice.plausibility", 0.0, MAX_PLAUSIBILITY)
     if "plausibility_trials" in advice:
         _check_plausibility_trials(advice["plausibility_trials"], check)
+    if "plausibility_chosen_by" in advice and advice["plausibility_chosen_by"] != "user":  # fixed at training
+        check.fail("advice.plausibility_chosen_by", quote("user"), advice["plausibility_chosen_by"])
     notes = tuple(check.texts(metadata["warnings"], "warnings", max_len=10_000))
     distribution = None
     if "stroke_distribution" in metadata:

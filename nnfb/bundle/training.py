@@ -19,7 +19,7 @@ from nnfb.bundle.kinds import MODEL_KINDS
 from nnfb.data import EXPERT, StrokeTable, check_training_table
 from nnfb.errors import InputError
 from nnfb.models.network import MAX_SEED
-from nnfb.plausibility import choose_plausibility
+from nnfb.plausibility import choose_plausibility, user_choice
 from nnfb.ranges import expert_quantile_table
 from nnfb.scaling import RangeScaler
 from nnfb.schema import Schema
@@ -71,13 +71,15 @@ def train_bundle(
     random_state: int = 0,
     subset: Mapping[str, int] | None = None,
     progress: Callable[[str, int, int], None] | None = None,
+    plausibility: float | None = None,
 ) -> ModelBundle:
     """Fit the scaler on ``table`` and train each model kind on the scaled strokes.
 
     A constant feature cannot be scaled or changed: it is frozen, with a warning in ``bundle.warnings``.
     ``subset`` ({"rows": N, "seed": S}) records that ``table`` is a seeded subset of a larger one.
     ``progress(kind, done, total)`` hears how each kind's training goes (the network: epochs of at most
-    ``max_epochs``; the forest: its start and end); it never changes what is trained.
+    ``max_epochs``; the forest: its start and end); it never changes what is trained. ``plausibility`` fixes NNFB's
+    β instead of choosing it on ``table`` (:func:`nnfb.plausibility.user_choice`; part of the model id).
     """
     random_state = check_seed(random_state)
     check_training_table(table)
@@ -120,6 +122,8 @@ def train_bundle(
             "kinds": kinds,
             "seed": random_state,
             **schema_identity(schema, valid_from_data),
+            # Only when fixed: other bundles keep their ids (a chosen β follows from what the id already holds).
+            **({} if plausibility is None else {"plausibility": float(plausibility)}),
         },
         sort_keys=True,
         default=str,
@@ -141,8 +145,9 @@ def train_bundle(
         training.update(network_records(models["nn"]))
     bundle = bundle_of(table, schema, scaler, models, training, warnings)
     # How strongly NNFB keeps its suggestions where experts are, measured on this table (nnfb.plausibility).
-    choice = choose_plausibility(bundle, table, random_state)
-    if choice is not None:
+    if plausibility is not None:
+        bundle.advice.update(user_choice(plausibility))
+    elif (choice := choose_plausibility(bundle, table, random_state)) is not None:
         bundle.advice.update(choice.to_dict())
     return bundle
 

@@ -186,6 +186,8 @@ def nnfb_params(args: argparse.Namespace) -> dict[str, dict[str, float]]:
         params["lam"] = args.lam
     if args.eps is not None:
         params["eps"] = args.eps
+    if args.plausibility is not None:  # --typicality; None: the model's own β (nnfb.plausibility)
+        params["plausibility"] = args.plausibility
     return {"nnfb": params} if params else {}
 
 

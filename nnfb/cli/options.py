@@ -106,6 +106,7 @@ DATABASE = PathOption("database")
 SEED = Whole(0, SEED_MAX)
 MAX_CHANGES = Whole(1, MAX_COLUMNS)  # a stroke has at most MAX_COLUMNS features to change
 LAMBDA = Real(0.0, 1e6)
+TYPICALITY = Real(0.0, 1e6)  # β, NNFB's weight of values typical of experts (nnfb.plausibility); any finite one
 EPSILON = Real(0.0, 1.0, open_minimum=True, open_maximum=True)
 EXPERT_QUANTILE = Real(0.0, 0.5, open_maximum=True)  # nnfb.ranges.check_expert_quantile's range
 TRAIN_ROWS = Whole(1, 100_000_000)
@@ -130,6 +131,7 @@ SHARED_OPTIONS: dict[str, dict[str, Any]] = {
     "--schema": {"type": INPUT_FILE, "metavar": "SCHEMA.json"},
     "--seed": {"type": SEED, "default": 0},
     "--lambda": {"dest": "lam", "type": LAMBDA, "default": None},
+    "--typicality": {"dest": "plausibility", "type": TYPICALITY, "default": None, "metavar": "B"},
     "--max-changes": {"type": MAX_CHANGES, "default": 1, "metavar": "C"},
 }
 
@@ -186,7 +188,7 @@ def add_session_source(parser: argparse.ArgumentParser, session_help: str) -> No
 
 
 def add_method_options(parser: argparse.ArgumentParser) -> None:
-    """``--method`` and the constraint options (λ, ε, C, frozen features, bounds)."""
+    """``--method`` and the constraint options (λ, β, ε, C, frozen features, bounds)."""
     parser.add_argument(
         "--method",
         default="nnfb",
@@ -201,6 +203,12 @@ def add_constraint_options(parser: argparse.ArgumentParser) -> None:
         parser,
         "--lambda",
         f"preference for small changes, {LAMBDA.describe()} (0 = none; larger = smaller suggestions)",
+    )
+    add_shared_option(
+        parser,
+        "--typicality",
+        f"NNFB's weight for values typical of experts, {TYPICALITY.describe()} (0 = none; larger = suggestions "
+        "nearer the experts' median; default: the model's own, chosen at training)",
     )
     parser.add_argument(
         "--epsilon", dest="eps", type=EPSILON, default=None, help=f"NNFB's relative step ε, {EPSILON.describe()}"

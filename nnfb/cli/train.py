@@ -12,10 +12,10 @@ from typing import Any
 
 from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, Whole, add_shared_option
+from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, TYPICALITY, Whole, add_shared_option
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
-from nnfb.plausibility import EDGE_LIMIT, within_edge_limit
+from nnfb.plausibility import EDGE_LIMIT, chosen_by_user, within_edge_limit
 
 HIDDEN_SIZE = Whole(1, MAX_HIDDEN_SIZE)
 
@@ -43,6 +43,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         metavar="H",
         help=f"hidden units of the network, 1 to {MAX_HIDDEN_SIZE}",
     )
+    add_shared_option(
+        parser,
+        "--typicality",
+        f"fix NNFB's weight for values typical of experts at B, {TYPICALITY.describe()} (0 = none), instead of "
+        "choosing it on the training strokes (default: chosen; see BENCHMARKS.md 'β per training table')",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -56,7 +62,12 @@ def run(args: argparse.Namespace) -> int:
     limit_torch_threads()
     with _TrainingBars() as bars:
         bundle = train_bundle(
-            table, kinds=tuple(MODEL_KINDS), params=params, random_state=args.seed, progress=bars.update
+            table,
+            kinds=tuple(MODEL_KINDS),
+            params=params,
+            random_state=args.seed,
+            progress=bars.update,
+            plausibility=args.plausibility,
         )
     for message in bundle.warnings:
         warn(message)
@@ -86,9 +97,15 @@ def run(args: argparse.Namespace) -> int:
 
 
 def typicality_line(advice: dict[str, Any]) -> str:
-    """What the bundle chose for NNFB's weight of typical expert values (nnfb.plausibility), and why."""
+    """NNFB's weight of typical expert values in the bundle (nnfb.plausibility): set by the user (``--typicality``),
+    or chosen on the training strokes, and why."""
     if "plausibility" not in advice:
         return ""
+    if chosen_by_user(advice):
+        return (
+            f"Advice weight of typical expert values β = {advice['plausibility']:g}: set with --typicality "
+            "(not chosen on the training strokes)\n"
+        )
     beta, trials = advice["plausibility"], advice["plausibility_trials"]
     shares = ", ".join(f"{b:g}: {share:.0%}" for b, share in trials["on_edge"])
     why = (
@@ -98,7 +115,7 @@ def typicality_line(advice: dict[str, Any]) -> str:
         "the fewest there"
     )
     return (
-        f"Advice weight of typical expert values β = {beta:g}: {why} (share on an edge of {trials['strokes']} "
+        f"Advice weight of typical expert values β = {beta:g}: chosen at training, {why} (share on an edge of {trials['strokes']} "
         f"training novice strokes, by β: {shares})\n"
     )
 

@@ -13,7 +13,9 @@ from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY
 from nnfb.report.inputs import PRIMARY_METHOD
 
 
-def reproduce_command(settings: Mapping[str, Any], *, out: str = "report.html") -> str:
+def reproduce_command(
+    settings: Mapping[str, Any], *, out: str = "report.html", model_plausibility: float | None = None
+) -> str:
     """The ``python -m nnfb report`` command line that makes this report again (from its settings).
 
     It names the model as the report got it — the stored bundle (``--model``) or the training table with the same
@@ -21,7 +23,9 @@ def reproduce_command(settings: Mapping[str, Any], *, out: str = "report.html") 
     of the file's sessions), the methods and their options, the advice range as applied (``--expert-range Q`` or
     ``--data-range``, then the educator's ``--bound``\\ s), and the debrief's inputs (``--previous``,
     ``--decisions``, ``--title``, ``--note``, ``--date``). The chunk size is the run's, or one chunk for a run made
-    in one call, so the batches (and their float arithmetic) are the same.
+    in one call, so the batches (and their float arithmetic) are the same. NNFB's β is given (``--typicality``)
+    when it is not the model's own, ``model_plausibility`` (:func:`nnfb.plausibility.model_plausibility`; None:
+    always when recorded).
     """
     source = settings.get("source") or {}
     session = settings.get("session") or {}
@@ -49,6 +53,8 @@ def reproduce_command(settings: Mapping[str, Any], *, out: str = "report.html") 
         parts += ["--lambda", repr(params["lam"])]
     if "eps" in params:
         parts += ["--epsilon", repr(params["eps"])]
+    if "plausibility" in params and params["plausibility"] != model_plausibility:
+        parts += ["--typicality", repr(params["plausibility"])]
     parts += ["--max-changes", str(settings.get("max_changes", 1))]
     if settings.get("frozen"):
         parts += ["--freeze", ",".join(settings["frozen"])]

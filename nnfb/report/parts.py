@@ -16,6 +16,7 @@ import pandas as pd
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import FeedbackSettings
 from nnfb.data import EXPERT, NOVICE, StrokeTable
+from nnfb.plausibility import model_plausibility
 from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY
 from nnfb.report.command import reproduce_command
 from nnfb.report.inputs import DECISION_ACTIONS, ReportSource, SessionPoint, StrokeDecision
@@ -222,7 +223,7 @@ def build_settings(
         },
         "schema": bundle.schema.to_dict(),
     }
-    out["command"] = reproduce_command(out)
+    out["command"] = reproduce_command(out, model_plausibility=model_plausibility(bundle.advice))
     return out, ranges or {}
 
 
