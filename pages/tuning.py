@@ -1,5 +1,6 @@
 """Tuning: the range every metric may take in a suggestion (with the valid, experts' and applied range), which are
-frozen, their effect at once, and what the preference for small changes (λ) does to the advice."""
+frozen, NNFB's weight of values typical of experts (β), their effect at once, and what the preference for small
+changes (λ) does to the advice."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import streamlit as st
 from nnfb import is_novice
 from nnfb.plots.evaluation import advice_curve_figure, lambda_curve
 from ui.advice import percentile_words, ranges_frame
-from ui.bounds import bounds_editor, fill_range_cells, reset_bounds
+from ui.bounds import bounds_editor, fill_range_cells, reset_bounds, typicality_input
 from ui.cache import advice_curve_data, feedback_for, lambda_curve_data, novice_rows
 from ui.config import plain_method
 from ui.context import refreshed
@@ -55,6 +56,7 @@ if advice_ranges is not None:
     )
     fill_range_cells(ctx, cells, advice_ranges, row)
 st.button("Reset all ranges and unfreeze everything", key="tuning.reset", on_click=reset_bounds, args=(ctx,))
+typicality_input(ctx)
 if ctx.settings.frozen or ctx.settings.bounds:
     parts = []
     if ctx.settings.frozen:

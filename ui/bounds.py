@@ -1,5 +1,5 @@
 """The Tuning page's bounds editor: the range every metric may take in a suggestion, which are frozen, and — next to
-them — the valid, experts' and applied range with who set it.
+them — the valid, experts' and applied range with who set it; and NNFB's weight of values typical of experts (β).
 
 The inputs show the range applied. Where nobody set a bound, that is the default of the advice policy (the
 experts' range, or the valid range with "Keep suggestions where experts are" off) or the schema's advice range; an
@@ -17,6 +17,7 @@ import numpy as np
 import streamlit as st
 
 from nnfb import format_value
+from nnfb.plausibility import PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
@@ -33,6 +34,9 @@ from ui.widgets import (
 )
 
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
+# β the Tuning page offers: the model's own (the default), none, and the grid the models choose from.
+MODELS_OWN = "model"  # not None: a selectbox shows None as "nothing chosen"
+TYPICALITY_CHOICES: tuple[str | float, ...] = (MODELS_OWN, 0.0, *PLAUSIBILITY_GRID)
 FILLED = "tuning.filled_from"  # the defaults the inputs were last filled from
 
 
@@ -169,3 +173,29 @@ def _span(ctx: AppContext, name: str, low: float, high: float) -> str:
     if whole_number(ctx.bundle, name):
         return rounding(ctx.bundle, name, span).span(low, high)
     return with_unit(f"{format_value(low, span)}–{format_value(high, span)}", ctx.unit(name))
+
+
+def typicality_input(ctx: AppContext) -> None:
+    """NNFB's weight of values typical of experts (β): the model's own (the default, showing its value) or one of
+    :data:`TYPICALITY_CHOICES`. Kept for the whole browser session (``Keys.TYPICALITY``); every page's advice
+    uses it, as it uses the sidebar's λ (:func:`ui.state.current_method_params`)."""
+    own = model_plausibility(ctx.bundle.advice)
+    how = "fixed when it was trained" if chosen_by_user(ctx.bundle.advice) else "chosen on its training strokes"
+
+    def label(choice: str | float) -> str:
+        if choice == MODELS_OWN:
+            return f"the model's ({own:g}, {how})"
+        return "0 (none)" if choice == 0 else f"{choice:g}"
+
+    st.selectbox(
+        "β — preference for values typical of experts",
+        TYPICALITY_CHOICES,
+        format_func=label,
+        key=Keys.TYPICALITY,
+        persist_state="session",
+        help="How strongly a suggestion prefers values experts commonly use over values at the edge of the "
+        "experts' range, where the network is most confident but other models often disagree. The model's own "
+        "is the smallest that keeps suggestions off that edge on its training strokes; 0 ignores typicality; "
+        "larger values pull suggestions towards the experts' median, at some cost in confidence. "
+        "Applies to NNFB's advice on every page, and to the Report page's command (--typicality).",
+    )

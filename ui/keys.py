@@ -21,6 +21,7 @@ class Keys:
     LAM = "nnfb.lam"
     EXPERT_RANGE = "nnfb.expert_range"
     EPS = "nnfb.eps"
+    TYPICALITY = "nnfb.typicality"  # NNFB's β set on the Tuning page: a number, or "model" (the model's own)
     METHODS = "nnfb.methods"
     SEED = "nnfb.seed"
     RETRAIN = "nnfb.retrain"

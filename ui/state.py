@@ -42,6 +42,7 @@ def _defaults() -> dict[str, Any]:
         Keys.LAM: DEFAULT_LAMBDA,
         Keys.EXPERT_RANGE: True,
         Keys.EPS: DEFAULT_EPS,
+        Keys.TYPICALITY: "model",  # the model's own β (ui.bounds.MODELS_OWN)
         Keys.METHODS: [m for m in baseline_choices() if m in PAPER_METHODS],
         Keys.SEED: 0,
         Keys.BOUNDS: {},
@@ -169,11 +170,15 @@ def current_settings(bundle: ModelBundle) -> tuple[FeedbackSettings, tuple[str, 
 
 
 def current_method_params() -> dict[str, dict[str, Any]]:
-    """The options of each method set in the sidebar (NNFB's λ and ε)."""
+    """The options of each method set in the sidebar (NNFB's λ and ε) and on the Tuning page (NNFB's β, only
+    when set: else the model's own)."""
+    beta = st.session_state.get(Keys.TYPICALITY)  # a number, or "model"
+    numeric = isinstance(beta, (int, float)) and not isinstance(beta, bool)
     return {
         "nnfb": {
             "lam": float(st.session_state.get(Keys.LAM, DEFAULT_LAMBDA)),
             "eps": float(st.session_state.get(Keys.EPS, DEFAULT_EPS)),
+            **({"plausibility": float(beta)} if numeric else {}),
         }
     }
 

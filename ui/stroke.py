@@ -20,7 +20,7 @@ import streamlit as st
 from streamlit.delta_generator import DeltaGenerator
 
 from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
-from nnfb.plausibility import within_edge_limit
+from nnfb.plausibility import chosen_by_user, within_edge_limit
 from ui.advice import (
     DRIVERS_SHOWN,
     advice_band,
@@ -133,6 +133,8 @@ def _typicality_words(applied: object, advice: Mapping[str, Any]) -> str:
         return ""
     if applied != advice.get("plausibility"):
         return f" Weight of typical expert values β = {applied:g}."
+    if chosen_by_user(advice):
+        return f" Weight of typical expert values β = {applied:g}, fixed when this model was trained."
     why = (
         "the smallest that keeps suggestions off the edge of the experts' range on its training strokes"
         if within_edge_limit(advice)
