@@ -13,6 +13,7 @@ from nnfb import FeedbackProblem, FeedbackSettings, generate_feedback, load_stro
 from nnfb.bundle import train_bundle
 from nnfb.constraints import Constraints
 from nnfb.data import EXPERT
+from nnfb.errors import BundleError, InputError
 from nnfb.methods.nnfb import NNFB
 from nnfb.plausibility import (
     DEFAULT_PLAUSIBILITY,
@@ -21,7 +22,10 @@ from nnfb.plausibility import (
     SAMPLE_STROKES,
     PlausibilityChoice,
     choose_plausibility,
+    chosen_by_user,
+    model_plausibility,
     share_on_edge,
+    user_choice,
     within_edge_limit,
 )
 from nnfb.results import NOVICE_THRESHOLD
@@ -177,6 +181,41 @@ def test_the_choice_is_reproducible_and_saved_with_the_bundle(three, tmp_path):
     again = train_bundle(table, kinds=("nn",), random_state=0)
     assert again.advice == bundle.advice
     assert type(bundle).load(bundle.save(tmp_path / "m")).advice == bundle.advice
+
+
+def test_a_beta_fixed_at_training_is_recorded_as_the_users_saved_and_applied(three, tmp_path):
+    table, chosen, session_path = three
+    fixed = train_bundle(table, kinds=("nn",), random_state=0, plausibility=0.3)
+    assert {k: v for k, v in fixed.advice.items() if k.startswith("plausibility")} == user_choice(0.3)
+    assert chosen_by_user(fixed.advice) and not chosen_by_user(chosen.advice)
+    assert (
+        model_plausibility(fixed.advice) == 0.3 and model_plausibility(chosen.advice) == chosen.advice["plausibility"]
+    )
+    assert model_plausibility({}) == DEFAULT_PLAUSIBILITY  # a bundle saved before the rule
+    assert fixed.model_id != chosen.model_id  # other advice, other model
+    reloaded = type(fixed).load(fixed.save(tmp_path / "fixed"))
+    assert reloaded.advice == fixed.advice and reloaded.model_id == fixed.model_id
+    session = load_strokes(session_path, features=fixed.feature_names)
+    run = generate_feedback(reloaded, session, methods="nnfb")
+    same = generate_feedback(chosen, session, methods="nnfb", method_params={"nnfb": {"plausibility": 0.3}})
+    assert run.settings["method_params"]["nnfb"]["plausibility"] == 0.3
+    assert [r.message for r in run.results] == [r.message for r in same.results]
+
+
+@pytest.mark.parametrize("beta", [-0.1, float("nan"), float("inf"), 2e6])
+def test_a_fixed_beta_out_of_range_is_refused_before_training(three, beta):
+    table, _, _ = three
+    with pytest.raises(InputError, match=r"typical of experts \(β\) must be a number from 0 to 1e\+06"):
+        user_choice(beta)
+    with pytest.raises(InputError, match="must be a number from 0"):
+        train_bundle(table, kinds=("nn",), random_state=0, plausibility=beta)
+
+
+def test_a_bundle_whose_beta_says_another_origin_is_refused(three, tmp_path):
+    _, bundle, _ = three
+    odd = dataclasses.replace(bundle, advice={**bundle.advice, "plausibility_chosen_by": "someone"})
+    with pytest.raises(BundleError, match="advice.plausibility_chosen_by must be 'user'"):
+        type(bundle).load(odd.save(tmp_path / "odd"))
 
 
 def test_a_bundle_without_a_network_records_no_beta(three):
