@@ -82,6 +82,7 @@ def train_bundle(
     β instead of choosing it on ``table`` (:func:`nnfb.plausibility.user_choice`; part of the model id).
     """
     random_state = check_seed(random_state)
+    fixed = None if plausibility is None else user_choice(plausibility)  # a bad β fails before any training
     check_training_table(table)
     unknown = [k for k in kinds if k not in MODEL_KINDS]
     if unknown:
@@ -123,7 +124,7 @@ def train_bundle(
             "seed": random_state,
             **schema_identity(schema, valid_from_data),
             # Only when fixed: other bundles keep their ids (a chosen β follows from what the id already holds).
-            **({} if plausibility is None else {"plausibility": float(plausibility)}),
+            **({} if fixed is None else {"plausibility": fixed["plausibility"]}),
         },
         sort_keys=True,
         default=str,
@@ -145,8 +146,8 @@ def train_bundle(
         training.update(network_records(models["nn"]))
     bundle = bundle_of(table, schema, scaler, models, training, warnings)
     # How strongly NNFB keeps its suggestions where experts are, measured on this table (nnfb.plausibility).
-    if plausibility is not None:
-        bundle.advice.update(user_choice(plausibility))
+    if fixed is not None:
+        bundle.advice.update(fixed)
     elif (choice := choose_plausibility(bundle, table, random_state)) is not None:
         bundle.advice.update(choice.to_dict())
     return bundle

@@ -115,8 +115,8 @@ def typicality_line(advice: dict[str, Any]) -> str:
         "the fewest there"
     )
     return (
-        f"Advice weight of typical expert values β = {beta:g}: chosen at training, {why} (share on an edge of {trials['strokes']} "
-        f"training novice strokes, by β: {shares})\n"
+        f"Advice weight of typical expert values β = {beta:g}: chosen at training, {why} (share on an edge of "
+        f"{trials['strokes']} training novice strokes, by β: {shares})\n"
     )
 
 

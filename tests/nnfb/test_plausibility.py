@@ -203,10 +203,15 @@ def test_a_beta_fixed_at_training_is_recorded_as_the_users_saved_and_applied(thr
 
 
 @pytest.mark.parametrize("beta", [-0.1, float("nan"), float("inf"), 2e6])
-def test_a_fixed_beta_out_of_range_is_refused_before_training(three, beta):
+def test_a_fixed_beta_out_of_range_is_refused_before_training(three, beta, monkeypatch):
     table, _, _ = three
     with pytest.raises(InputError, match=r"typical of experts \(β\) must be a number from 0 to 1e\+06"):
         user_choice(beta)
+
+    def no_training(table):
+        raise AssertionError("the table was checked for training before the β")
+
+    monkeypatch.setattr("nnfb.bundle.training.check_training_table", no_training)
     with pytest.raises(InputError, match="must be a number from 0"):
         train_bundle(table, kinds=("nn",), random_state=0, plausibility=beta)
 
