@@ -195,7 +195,8 @@ def typicality_input(ctx: AppContext) -> None:
         persist_state="session",
         help="How strongly a suggestion prefers values experts commonly use over values at the edge of the "
         "experts' range, where the network is most confident but other models often disagree. The model's own "
-        "is the smallest that keeps suggestions off that edge on its training strokes; 0 ignores typicality; "
+        "is chosen when it is trained: the smallest that keeps suggestions off that edge on its training strokes. "
+        "0 ignores typicality; "
         "larger values pull suggestions towards the experts' median, at some cost in confidence. "
         "Applies to NNFB's advice on every page, and to the Report page's command (--typicality).",
     )
