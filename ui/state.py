@@ -173,12 +173,12 @@ def current_method_params() -> dict[str, dict[str, Any]]:
     """The options of each method set in the sidebar (NNFB's λ and ε) and on the Tuning page (NNFB's β, only
     when set: else the model's own)."""
     beta = st.session_state.get(Keys.TYPICALITY)  # a number, or "model"
-    numeric = isinstance(beta, (int, float)) and not isinstance(beta, bool)
+    typicality = {"plausibility": float(beta)} if isinstance(beta, (int, float)) and not isinstance(beta, bool) else {}
     return {
         "nnfb": {
             "lam": float(st.session_state.get(Keys.LAM, DEFAULT_LAMBDA)),
             "eps": float(st.session_state.get(Keys.EPS, DEFAULT_EPS)),
-            **({"plausibility": float(beta)} if numeric else {}),
+            **typicality,
         }
     }
 
