@@ -86,6 +86,8 @@ def train_bundle(
         raise InputError(
             f"Unknown model kind {quote(unknown[0])}; available: {names_text(sorted(MODEL_KINDS), last='or')}."
         )
+    # Each kind once, in the registry's order: the same kinds named in another order are the same model (same id).
+    kinds = tuple(kind for kind in MODEL_KINDS if kind in kinds)
     X = table.X
     scaler = RangeScaler.fit(X, table.feature_names)
     schema, valid_from_data = effective_schema(table, schema, scaler=scaler)

@@ -51,15 +51,21 @@ def limit_torch_threads(*, only_if_imported: bool = False) -> None:
     torch.set_num_threads(int(text))
 
 
+# The model kinds of a whole bundle, as ``nnfb train`` saves it and the dashboard trains it (``MODEL_KINDS``, whose
+# import needs torch: a test ties the two). ``report --train`` trains them whatever ``--method`` asks for: the model
+# id covers the kinds, so a report of NNFB alone names the dashboard's model, and its printed command (which names
+# the methods, never the kinds) gives that model again.
+REPORT_KINDS = ("nn", "forest")
+
+
 def model_kinds_for(methods: tuple[str, ...]) -> tuple[str, ...]:
+    """The model kinds ``methods`` search on (the network when none), in the registry's order (``MODEL_KINDS``):
+    what ``feedback`` and ``stream`` train with ``--train``, as little as the methods need."""
+    from nnfb.bundle.kinds import MODEL_KINDS
     from nnfb.methods import METHODS
 
-    kinds = []
-    for name in methods:
-        kind = METHODS[name].model_kind
-        if kind not in kinds:
-            kinds.append(kind)
-    return tuple(kinds) or ("nn",)
+    needed = {METHODS[name].model_kind for name in methods}
+    return tuple(kind for kind in MODEL_KINDS if kind in needed) or ("nn",)
 
 
 def get_bundle(args: argparse.Namespace, kinds: tuple[str, ...] = ("nn",)) -> ModelBundle:
@@ -207,10 +213,16 @@ class FeedbackInputs:
         return {f.name: getattr(self, f.name) for f in fields(self) if f.name not in ("bundle", "session")}
 
 
-def read_feedback_inputs(args: argparse.Namespace, outputs: Mapping[str, str | None] | None = None) -> FeedbackInputs:
+def read_feedback_inputs(
+    args: argparse.Namespace,
+    outputs: Mapping[str, str | None] | None = None,
+    *,
+    kinds: tuple[str, ...] | None = None,
+) -> FeedbackInputs:
     """Methods, constraints, the input files and the outputs (``outputs``: option → path) are checked first, so
     that a bad option fails before a model is trained; then the model and the session (checked against the
-    model's features)."""
+    model's features). With ``--train`` the model has ``kinds`` (default: what the methods need,
+    :func:`model_kinds_for`)."""
     from nnfb.methods import expand_method_names
 
     methods = expand_method_names(args.method)
@@ -219,7 +231,7 @@ def read_feedback_inputs(args: argparse.Namespace, outputs: Mapping[str, str | N
         check_outputs(outputs, inputs=table_inputs(args), bundles=bundle_inputs(args), databases=library_paths())
     bundle = load_bundle(args) if args.model else None  # quick, and first on the command line
     check_inputs(args)
-    bundle = bundle or get_bundle(args, model_kinds_for(methods))
+    bundle = bundle or get_bundle(args, kinds or model_kinds_for(methods))
     session = load_session(args.session or args.log, bundle, raw=not args.session)
     return FeedbackInputs(methods, settings, bundle, session, nnfb_params(args), args.seed)
 

@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from nnfb.cli import warn
-from nnfb.cli.inputs import check_small_file, read_feedback_inputs, reading_progress
+from nnfb.cli.inputs import REPORT_KINDS, check_small_file, read_feedback_inputs, reading_progress
 from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, Whole, add_method_options, add_session_source
 from nnfb.cli.outputs import write_output
 from nnfb.errors import InputError
@@ -116,7 +116,9 @@ def run(args: argparse.Namespace) -> int:
     if len(args.note) > MAX_NOTE:
         raise InputError(f"--note has {len(args.note):,} characters; keep it to {MAX_NOTE:,} (it must fit the page).")
     decisions = _read_decisions(args.decisions) if args.decisions else ()
-    inputs = read_feedback_inputs(args, outputs={"--out": args.out, "--debrief": args.debrief})
+    # The whole bundle whatever the methods (REPORT_KINDS): the report names its model, and its printed command
+    # must give the same one.
+    inputs = read_feedback_inputs(args, outputs={"--out": args.out, "--debrief": args.debrief}, kinds=REPORT_KINDS)
     bundle, n_methods = inputs.bundle, len(inputs.methods)
     groups = table_sessions(inputs.session)
     if len(groups) > 1 and args.participant is None and args.session_id is None and not args.all_sessions:

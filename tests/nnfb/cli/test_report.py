@@ -176,7 +176,10 @@ def test_cli_train_rows_trains_on_the_dashboards_subset(small_table, session_csv
         capsys.readouterr().err
     )
     document = json.loads(out.read_text())
-    expected = load_or_train(load_strokes(train, require_labels=True), None, limit=700, random_state=2)
+    # The dashboard's model: the network and the forest (a report trains both whatever its methods).
+    expected = load_or_train(
+        load_strokes(train, require_labels=True), None, limit=700, random_state=2, kinds=("nn", "forest")
+    )
     assert document["settings"]["model_training"]["n_strokes"] == 700
     assert document["settings"]["model_id"] == expected.model_id
     assert "--train-rows 700" in document["settings"]["command"] and "--seed 2" in document["settings"]["command"]
@@ -233,7 +236,7 @@ def test_the_printed_command_reproduces_the_reports_records(small_table, tmp_pat
     small_table.subset(novice_rows(small_table, "N07")).frame.to_csv(session_path, index=False)
     table = load_strokes(train, require_labels=True)
     with torch_threads(1):
-        bundle = load_or_train(table, None, limit=800, random_state=2, kinds=("nn",))
+        bundle = load_or_train(table, None, limit=800, random_state=2, kinds=("nn", "forest"))  # the dashboard's
         session = load_strokes(session_path, features=bundle.feature_names, schema=bundle.schema)
         settings = FeedbackSettings.create(
             bounds={"drill_force": (0.2, None)}, frozen=["duration"], expert_quantile=0.1
