@@ -174,7 +174,7 @@ class LifecyclePart(StoreBase):
             rewritten = removed = 0
             for fingerprint in tables:
                 row = conn.execute(
-                    "SELECT name, owner, csv_zlib, schema_json FROM training_tables WHERE fingerprint = ?",
+                    "SELECT name, owner, csv_zlib, schema_json, schema_name FROM training_tables WHERE fingerprint = ?",
                     (fingerprint,),
                 ).fetchone()
                 delete_table(conn, fingerprint)
@@ -183,7 +183,7 @@ class LifecyclePart(StoreBase):
                 table = decode_table(row[2], row[0], row[3])
                 keep = np.flatnonzero(np.array([p != code for p in table.column_or_none("participant")], dtype=bool))
                 if len(keep):
-                    insert_table(conn, table.subset(keep), row[0], row[1], self._now())
+                    insert_table(conn, table.subset(keep), row[0], row[1], self._now(), row[4])
                     rewritten += 1
                 else:
                     removed += 1

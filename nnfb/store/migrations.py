@@ -16,7 +16,7 @@ from nnfb.errors import InputError
 from nnfb.store.connection import transaction
 from nnfb.text import quote
 
-SCHEMA_VERSION = 4
+SCHEMA_VERSION = 5
 # PRAGMA application_id marks the file as ours ("nnfb" in ASCII), so another program's database is never migrated.
 APPLICATION_ID = 0x6E6E6662
 
@@ -236,12 +236,23 @@ def _migrate_to_4(conn: sqlite3.Connection) -> None:
     )
 
 
+def _migrate_to_5(conn: sqlite3.Connection) -> None:
+    """Version 5: a training table remembers the file name of the schema it was uploaded with
+    (``training_tables.schema_name``), so that a report's printed command names ``--schema FILE`` for a table
+    chosen from the library after a restart (without it, the command would train a schemaless model: another id,
+    other units). ``NULL`` for every existing table (its schema's file name was never recorded) and for a table
+    without a schema. No existing row changes.
+    """
+    _run_script(conn, "ALTER TABLE training_tables ADD COLUMN schema_name TEXT")
+
+
 # (version reached, step) in order; a database at version v runs every step whose version is above v.
 MIGRATIONS: tuple[tuple[int, Callable[[sqlite3.Connection], None]], ...] = (
     (1, _migrate_to_1),
     (2, _migrate_to_2),
     (3, _migrate_to_3),
     (4, _migrate_to_4),
+    (5, _migrate_to_5),
 )
 
 

@@ -166,6 +166,7 @@ class StoredTrainingTable:
     created_at: str
     n_strokes: int
     participants: tuple[str, ...]
+    schema_name: str | None = None  # the file name of the schema it was uploaded with (--schema), when known
 
     def to_dict(self) -> dict[str, Any]:
         return {

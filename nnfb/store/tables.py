@@ -30,7 +30,7 @@ from nnfb.text import quote
 ZLIB_LEVEL = 3
 _TABLE_COLUMNS = (
     "t.fingerprint AS fingerprint, t.name AS name, t.owner AS owner, t.created_at AS created_at, "
-    "t.n_strokes AS n_strokes"
+    "t.n_strokes AS n_strokes, t.schema_name AS schema_name"
 )
 _PARTICIPANTS = "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant"
 
@@ -55,16 +55,43 @@ def decode_table(csv_zlib: bytes, name: str, schema_json: str | None) -> StrokeT
     return load_strokes(raw, name=name, schema=schema, features=features, max_bytes=len(raw) + 1)
 
 
-def insert_table(conn: sqlite3.Connection, table: StrokeTable, name: str, owner: str | None, created_at: str) -> bool:
-    """Store ``table`` under its fingerprint unless it is there already; whether it was added."""
+def insert_table(
+    conn: sqlite3.Connection,
+    table: StrokeTable,
+    name: str,
+    owner: str | None,
+    created_at: str,
+    schema_name: str | None = None,
+) -> bool:
+    """Store ``table`` under its fingerprint unless it is there already; whether it was added.
+
+    ``schema_name`` is the file name of the schema the table was read with (kept only when the table has a
+    schema). A table stored before without that name (an older library, or stored where the name was not known)
+    gets it now, when its stored schema is this table's."""
     fingerprint = table.fingerprint
-    if conn.execute("SELECT 1 FROM training_tables WHERE fingerprint = ?", (fingerprint,)).fetchone():
-        return False
     schema_json = json.dumps(table.schema.to_dict()) if table.schema is not None else None
+    schema_name = str(schema_name) if schema_name and schema_json is not None else None
+    if conn.execute("SELECT 1 FROM training_tables WHERE fingerprint = ?", (fingerprint,)).fetchone():
+        if schema_name is not None:
+            conn.execute(
+                "UPDATE training_tables SET schema_name = ? "
+                "WHERE fingerprint = ? AND schema_name IS NULL AND schema_json = ?",
+                (schema_name, fingerprint, schema_json),
+            )
+        return False
     conn.execute(
-        "INSERT INTO training_tables (fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json) "
-        "VALUES (?, ?, ?, ?, ?, ?, ?)",
-        (fingerprint, name, owner, created_at, len(table), zlib.compress(table_csv(table), ZLIB_LEVEL), schema_json),
+        "INSERT INTO training_tables (fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json, "
+        "schema_name) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+        (
+            fingerprint,
+            name,
+            owner,
+            created_at,
+            len(table),
+            zlib.compress(table_csv(table), ZLIB_LEVEL),
+            schema_json,
+            schema_name,
+        ),
     )
     conn.executemany(
         "INSERT INTO training_participants (fingerprint, participant) VALUES (?, ?)",
@@ -92,9 +119,16 @@ class TablesPart(StoreBase):
     """Storing training tables and reading them back (see :class:`SessionStore`)."""
 
     def store_training_table(
-        self, table: StrokeTable, *, name: str | None = None, actor: Actor | None = None
+        self,
+        table: StrokeTable,
+        *,
+        name: str | None = None,
+        schema_name: str | None = None,
+        actor: Actor | None = None,
     ) -> StoredTrainingTable:
-        """Store a labelled, validated training table (``name``: how it is shown, default ``table.name``).
+        """Store a labelled, validated training table (``name``: how it is shown, default ``table.name``;
+        ``schema_name``: the file name of the schema it was read with, which a report's command names as
+        ``--schema``, see :func:`insert_table`).
 
         Content already stored (same fingerprint) is kept once; the actor may then use it. Writes one
         ``store_table`` audit row.
@@ -103,7 +137,7 @@ class TablesPart(StoreBase):
             raise InputError(f"{quote(table.name)} has no label column; a training table needs expert/novice labels.")
         label = str(name or table.name)
         with self._write() as conn:
-            insert_table(conn, table, label, owner_of(actor), self._now())
+            insert_table(conn, table, label, owner_of(actor), self._now(), schema_name)
             self._audit(
                 conn,
                 actor,
@@ -117,6 +151,13 @@ class TablesPart(StoreBase):
         """The stored training tables ``actor`` may use, newest first."""
         with self._connect() as conn:
             return select_tables(conn, actor)
+
+    def training_table_entry(self, fingerprint: str, *, actor: Actor | None = None) -> StoredTrainingTable | None:
+        """The library's record of the stored training table ``fingerprint`` (name, schema file name, ...), or
+        ``None`` when ``actor`` has none by that fingerprint."""
+        with self._connect() as conn:
+            found = select_tables(conn, actor, "AND t.fingerprint = ?", [str(fingerprint)])
+        return found[0] if found else None
 
     def training_table(self, fingerprint: str, *, actor: Actor | None = None) -> StrokeTable:
         """The stored training table ``fingerprint``, equal to the one stored (same fingerprint, checked)."""

@@ -280,7 +280,7 @@ def test_a_version_3_library_is_upgraded_to_4_with_every_row_kept(tmp_path):
     before = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
     conn.close()
     store = SessionStore(db)
-    assert store.schema_version() == 4
+    assert store.schema_version() == SCHEMA_VERSION  # through 4 (and on)
     with sqlite3.connect(db) as conn:
         after = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
         assert conn.execute("SELECT COUNT(*) FROM login_tokens").fetchone()[0] == 0
@@ -289,3 +289,47 @@ def test_a_version_3_library_is_upgraded_to_4_with_every_row_kept(tmp_path):
     assert store.actor_for_token("0" * 32 + ".1." + "0" * 64) is None
     token = store.issue_login_token(Actor("alice", "admin"))
     assert store.actor_for_token(token) == Actor("alice", "admin")
+
+
+def test_a_version_4_library_is_upgraded_to_5_with_its_tables_and_models_kept(tmp_path, small_table, small_bundle):
+    """Version 5 adds the schema file name of a training table (``schema_name``): an old library keeps every
+    row, its training tables read back the same and its models load, and a table's schema name is unknown
+    (``None``) until the table is stored again with its schema."""
+    from dataclasses import replace
+
+    from nnfb.schema import Schema
+
+    db = tmp_path / "v4.db"
+    table = replace(small_table, schema=Schema.infer(small_table.feature_names))
+    store = SessionStore(db)
+    kept = store.store_training_table(table, name="train.csv")
+    model = store.store_model(small_bundle.save(tmp_path / "model"), training_fingerprint=table.fingerprint)
+    assert store.import_bytes(session_csv(41), "s41.csv").created
+    with sqlite3.connect(db) as conn:  # the same file as version 4 wrote it: no schema_name column
+        conn.execute("ALTER TABLE training_tables DROP COLUMN schema_name")
+        conn.execute("PRAGMA user_version = 4")
+        tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+        before = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
+    conn.close()
+    store = SessionStore(db)
+    assert store.schema_version() == SCHEMA_VERSION == 5
+    with sqlite3.connect(db) as conn:
+        after = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
+        columns = [c[1] for c in conn.execute("PRAGMA table_info(training_tables)")]
+        old_columns = f"SELECT {', '.join(c for c in columns if c != 'schema_name')} FROM training_tables"
+        assert sorted(map(repr, conn.execute(old_columns))) == before["training_tables"]
+        assert conn.execute("SELECT schema_name FROM training_tables").fetchall() == [(None,)]
+    conn.close()
+    assert {t: rows for t, rows in after.items() if t != "training_tables"} == {
+        t: rows for t, rows in before.items() if t != "training_tables"
+    }
+    assert sum(map(len, before.values())) >= 10
+    (listed,) = store.training_tables()
+    assert (listed.fingerprint, listed.name, listed.schema_name) == (kept.fingerprint, "train.csv", None)
+    back = store.training_table(kept.fingerprint)
+    assert back.fingerprint == table.fingerprint and back.schema == table.schema
+    assert [m.hash for m in store.list_models()] == [model.hash]
+    assert store.load_model(model.hash).model_id == small_bundle.model_id
+    # Stored again with its schema's file name (the educator uploads it again), the table remembers it.
+    store.store_training_table(table, name="train.csv", schema_name="units.json")
+    assert store.training_table_entry(kept.fingerprint).schema_name == "units.json"
