@@ -75,8 +75,8 @@ class ModelSource:
     """Where the run's model came from, as the command line would get it again: the training table (a path under
     the repository for the sample data, else the table's file name), the seeded subset (``limit`` strokes, or
     ``None`` for all) and the seed; ``stored`` is the library's hash when the model was loaded from the library;
-    ``schema`` the file name of a schema uploaded with the table (the sample's sits next to its CSV, where the
-    command line looks by default)."""
+    ``schema`` the file name of a schema uploaded with the table, as the library remembers it for a kept table or
+    its stored model (the sample's sits next to its CSV, where the command line looks by default)."""
 
     kind: str  # "sample", "library" (a training table kept in the library), "upload" or "stored"
     training_name: str
@@ -230,6 +230,8 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
         int(subset["rows"]) if subset.get("rows") else None,
         int(training.get("random_state", 0)),
         stored=digest,
+        # The schema file the table was uploaded with (the sample's sits next to its CSV).
+        schema=None if sample else library.training_table_schema(table.fingerprint),
     )
     # Named by the table it was trained on, as every other training choice is ("trained on 7,000 strokes of
     # Library: train.csv"), not by the session it was opened with (``label``, the sidebar's "Model of …").
@@ -259,7 +261,8 @@ def resolve_model() -> ResolvedModel:
         except InputError as err:
             warnings.append(f"The training table kept in the library cannot be read ({err}); using the sample.")
         else:
-            return _table_model(table, "library", f"Library: {table.name}")
+            schema = library.training_table_schema(fingerprint)  # as uploaded with it, so --schema names it
+            return _table_model(table, "library", f"Library: {table.name}", schema)
     else:
         return _sample_model(str(choice))
     return _sample_model(st.session_state.get(Keys.LAST_TRAINING, DEFAULT_TRAINING), tuple(warnings))

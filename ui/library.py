@@ -52,6 +52,7 @@ from nnfb.errors import BundleError
 from ui.auth import current_actor
 from ui.cache import session_ratings
 from ui.config import SESSIONS_DIR
+from ui.keys import Keys
 
 SECRET_KEY = "nnfb_db"
 LOCAL = "local"  # how the single-user install (no login) is named as the educator of a decision
@@ -211,9 +212,30 @@ def session_label(session: StoredSession) -> str:
 # -- models and training tables -----------------------------------------------------------------------------------
 
 
-def keep_training_table(table: StrokeTable, name: str | None = None) -> StoredTrainingTable:
-    """Store a labelled training table (kept once by content)."""
-    return get_store().store_training_table(table, name=name, actor=current_actor())
+def keep_training_table(
+    table: StrokeTable, name: str | None = None, schema_name: str | None = None
+) -> StoredTrainingTable:
+    """Store a labelled training table (kept once by content), with the file name of the schema uploaded with it
+    (what the Report page's command names as ``--schema`` when the table is chosen from the library)."""
+    return get_store().store_training_table(table, name=name, schema_name=schema_name, actor=current_actor())
+
+
+def training_table_schema(fingerprint: str) -> str | None:
+    """The file name of the schema the stored training table ``fingerprint`` was uploaded with, or ``None`` (no
+    schema, not recorded, or the library cannot be read)."""
+    try:
+        entry = get_store().training_table_entry(fingerprint, actor=current_actor())
+    except InputError:
+        return None
+    return None if entry is None else entry.schema_name
+
+
+def uploaded_schema_name(table: StrokeTable) -> str | None:
+    """The file name of the schema uploaded with ``table`` when it is this session's training upload."""
+    if st.session_state.get(Keys.UPLOADED_TRAINING) is not table:
+        return None
+    name = st.session_state.get(Keys.UPLOADED_SCHEMA)
+    return None if name is None else str(name)
 
 
 def training_tables() -> list[StoredTrainingTable]:
@@ -252,7 +274,7 @@ def model_hash(bundle: ModelBundle, training: StrokeTable) -> str:
     except ModelNotStoredError:
         pass
     if training.has_labels:
-        store.store_training_table(training, actor=actor)
+        store.store_training_table(training, schema_name=uploaded_schema_name(training), actor=actor)
     with tempfile.TemporaryDirectory(prefix="nnfb-model-") as folder:
         write_bundle_files(files, Path(folder))
         stored = store.store_model(folder, training_fingerprint=training.fingerprint, actor=actor)

@@ -129,11 +129,12 @@ def training_uploader(bar: Any) -> None:
             st.session_state[Keys.TRAINING_STATUS] = ("error", f"Not loaded — {err}", ())
         else:
             st.session_state[Keys.UPLOADED_TRAINING] = table
-            st.session_state[Keys.UPLOADED_SCHEMA] = None if schema_file is None else schema_file.name
+            schema_name = None if schema_file is None else schema_file.name
+            st.session_state[Keys.UPLOADED_SCHEMA] = schema_name
             kept = ""
             if storing_uploads():
                 try:
-                    library.keep_training_table(table, upload.name)
+                    library.keep_training_table(table, upload.name, schema_name)
                     kept = " Kept in the session library (choose it there after a restart)."
                 except InputError as err:
                     kept = f" Not kept in the session library: {err}"

@@ -395,3 +395,102 @@ def test_the_report_command_names_the_schema_uploaded_with_the_training_table(li
         shown["effective_bounds"]["tip_force"]["unit"] == "mN"
         and not shown["effective_bounds"]["magnification"]["mutable"]
     )
+
+
+# -- the printed command reproduces the report whatever the methods, and after a restart ---------------------------
+
+
+def page_report(monkeypatch) -> list:
+    """The reports the Report page builds from now on (appended as they are built), to compare with a rerun."""
+    import ui.report
+
+    made, real = [], ui.report.build_report
+
+    def build_report(*args, **kwargs):
+        made.append(real(*args, **kwargs))
+        return made[-1]
+
+    monkeypatch.setattr(ui.report, "build_report", build_report)
+    return made
+
+
+def records_of(document: dict) -> list[dict]:
+    """A report JSON's records without their timings."""
+    return [{k: v for k, v in r.items() if k != "seconds"} for r in document["records"]]
+
+
+@pytest.mark.parametrize("baselines", [[], ["ilp"]], ids=["nnfb", "nnfb+ilp"])
+def test_the_report_command_reproduces_the_model_and_records_of_a_subset_of_methods(baselines, tmp_path, monkeypatch):
+    """The dashboard trains the network and the forest whatever the methods; the printed command must give the
+    same model (same id) when the report has NNFB only, not a network-only model of another id."""
+    from nnfb import render_report
+
+    made = page_report(monkeypatch)
+    at = open_app("pages/report.py", **{"nnfb.methods": baselines})
+    code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
+    assert f"--method {','.join(['nnfb', *baselines])} " in code
+    page = json.loads(render_report(made[-1], "json"))
+    assert page["settings"]["methods"] == ["nnfb", *baselines] and records_of(page)
+    again = rerun_report_command(code, ROOT, tmp_path / "again.json", monkeypatch)
+    assert again["settings"]["model_id"] == page["settings"]["model_id"]
+    assert records_of(again) == records_of(page)
+
+
+def report_of(at: AppTest, switch: bool = True) -> tuple[dict, str]:
+    """The Report page's recorded settings and its printed command (``switch``: switch to the page first)."""
+    if switch:
+        at.switch_page("pages/report.py").run()
+    assert not at.exception, at.exception
+    code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
+    return json.loads(next(j.value for j in at.json)), code
+
+
+def test_a_library_training_table_s_report_command_names_its_schema_after_a_restart(library, tmp_path, monkeypatch):
+    """A training table uploaded with a schema and kept in the library: after a restart, chosen from the library,
+    or its stored model opened with a session, the printed command still gives the schema file, so it trains the
+    same model (same id, same units, the frozen metric still frozen)."""
+    schema = json.loads((ROOT / "sample_data" / "schema.json").read_text(encoding="utf-8"))
+    schema["features"]["tip_force"] = {**schema["features"].pop("drill_force"), "unit": "mN"}
+    schema["features"]["magnification"] = {"unit": "×", "mutable": False}
+    files = {"train.csv": heldout_training(), "units.json": json.dumps(schema).encode(), "p11.csv": three_sessions()}
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
+    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
+    at.file_uploader(key="nnfb.schema_upload").set_value(("units.json", files["units.json"], "application/json"))
+    at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
+    assert not at.exception, at.exception
+    upload_session(at, files["p11.csv"], "p11.csv")
+    before, code = report_of(at)
+    assert "--schema units.json" in code
+    (kept,) = library.training_tables()
+    stored = library.list_sessions(trainee="P11")
+
+    restart()  # a new server: the uploaded table, its schema's name and its model are gone from memory
+    at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
+    at.selectbox(key="nnfb.training_choice").set_value(f"table:{kept.fingerprint}").run()
+    assert not at.exception, at.exception
+    upload_session(at, files["p11.csv"], "p11.csv")
+    shown, code = report_of(at)
+    assert "--train train.csv" in code and "--schema units.json" in code, code
+    assert shown["model_id"] == before["model_id"]  # the library's model of the table, with its schema
+    again = rerun_report_command(code, tmp_path, tmp_path / "again.json", monkeypatch)
+    assert again["settings"]["model_id"] == shown["model_id"]
+    assert again["settings"]["effective_bounds"] == plain_floats(shown["effective_bounds"])
+    assert not shown["effective_bounds"]["magnification"]["mutable"]
+
+    restart()  # and the stored model, opened with a stored session on the Sessions page
+    at = open_app("pages/sessions.py", **{"nnfb.methods": ["rr"]})
+    at.selectbox(key="sessions.chosen").set_value(stored[1].id).run()
+    at.button(key="sessions.open").click().run()
+    assert not at.exception, at.exception
+    assert at.selectbox(key="nnfb.training_choice").value == "stored-model"
+    # The Report page with what opening put in the session state (AppTest cannot switch pages here: it formats
+    # the sidebar's "Opened: …" choice outside the script run, where that label cannot be found).
+    keys = ("nnfb.training_choice", "_nnfb.pinned_model", "nnfb.session_choice", "_nnfb.opened_session")
+    at = open_app("pages/report.py", **{"nnfb.methods": ["rr"]}, **{k: at.session_state[k] for k in keys})
+    shown, code = report_of(at, switch=False)
+    assert "--schema units.json" in code, code
+    again = rerun_report_command(code, tmp_path, tmp_path / "stored.json", monkeypatch)
+    assert again["settings"]["model_id"] == shown["model_id"] == before["model_id"]
+    assert again["settings"]["effective_bounds"] == plain_floats(shown["effective_bounds"])

@@ -53,7 +53,9 @@ def test_a_report_trained_from_a_table_is_the_whole_bundle_and_its_command_repro
     methods, files, full_model_id, tmp_path, capsys
 ):
     trained = ["--train", str(files["train"]), "--train-rows", str(ROWS), "--seed", str(SEED)]
-    first = report(["report", *trained, "--session", str(files["session"]), "--method", methods], tmp_path / "a.json", capsys)
+    first = report(
+        ["report", *trained, "--session", str(files["session"]), "--method", methods], tmp_path / "a.json", capsys
+    )
     assert first["settings"]["model_id"] == full_model_id  # not a network-only (or forest-only) model
     assert first["settings"]["methods"] == methods.split(",") and records_of(first)
     command = shlex.split(first["settings"]["command"])
