@@ -76,7 +76,8 @@ class ModelSource:
     the repository for the sample data, else the table's file name), the seeded subset (``limit`` strokes, or
     ``None`` for all) and the seed; ``stored`` is the library's hash when the model was loaded from the library;
     ``schema`` the file name of a schema uploaded with the table, as the library remembers it for a kept table or
-    its stored model (the sample's sits next to its CSV, where the command line looks by default)."""
+    its stored model (the sample's sits next to its CSV, where the command line looks by default);
+    ``schema_unnamed`` that the table has a schema but the library kept no file name for it (stored before it did)."""
 
     kind: str  # "sample", "library" (a training table kept in the library), "upload" or "stored"
     training_name: str
@@ -84,6 +85,7 @@ class ModelSource:
     seed: int
     stored: str | None = None
     schema: str | None = None
+    schema_unnamed: bool = False
 
 
 @dataclass(frozen=True, eq=False)
@@ -178,7 +180,9 @@ def _applied_limit(table: StrokeTable, limit: int | None) -> int | None:
     return limit if limit is not None and len(table) > limit else None
 
 
-def _table_model(table: StrokeTable, kind: str, label: str, schema: str | None = None) -> ResolvedModel:
+def _table_model(
+    table: StrokeTable, kind: str, label: str, schema: str | None = None, schema_unnamed: bool = False
+) -> ResolvedModel:
     """The model for a training table that is not a sample: the one the library holds for it with these options,
     else trained now (and, with the sidebar's "keep uploads" switch on, stored in the library)."""
     from ui import library
@@ -186,7 +190,7 @@ def _table_model(table: StrokeTable, kind: str, label: str, schema: str | None =
     size, seed = applied_model_options()
     limit = _applied_limit(table, train_rows_limit() if size == "subset" else None)
     kinds = model_kinds()
-    source = ModelSource(kind, table.name, limit, seed, schema=schema)
+    source = ModelSource(kind, table.name, limit, seed, schema=schema, schema_unnamed=schema_unnamed)
     db = str(library.db_path())
     digest = library_model_for(db, training_table_key(table), limit, seed, kinds, table, library.find_model)
     if digest is not None:
@@ -224,6 +228,7 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
         return None
     training = info.metadata.get("training", {})
     subset = training.get("subset") or {}
+    schema = None if sample else library.training_table_schema(table.fingerprint)
     source = ModelSource(
         "stored",
         _sample_path(sample) if sample else table.name,
@@ -231,7 +236,8 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
         int(training.get("random_state", 0)),
         stored=digest,
         # The schema file the table was uploaded with (the sample's sits next to its CSV).
-        schema=None if sample else library.training_table_schema(table.fingerprint),
+        schema=schema,
+        schema_unnamed=not sample and schema is None and table.schema is not None,
     )
     # Named by the table it was trained on, as every other training choice is ("trained on 7,000 strokes of
     # Library: train.csv"), not by the session it was opened with (``label``, the sidebar's "Model of …").
@@ -262,7 +268,8 @@ def resolve_model() -> ResolvedModel:
             warnings.append(f"The training table kept in the library cannot be read ({err}); using the sample.")
         else:
             schema = library.training_table_schema(fingerprint)  # as uploaded with it, so --schema names it
-            return _table_model(table, "library", f"Library: {table.name}", schema)
+            unnamed = schema is None and table.schema is not None  # kept before the library recorded the name
+            return _table_model(table, "library", f"Library: {table.name}", schema, unnamed)
     else:
         return _sample_model(str(choice))
     return _sample_model(st.session_state.get(Keys.LAST_TRAINING, DEFAULT_TRAINING), tuple(warnings))

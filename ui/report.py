@@ -137,6 +137,7 @@ def report_source(ctx: ReviewContext) -> ReportSource:
         train_rows=model.limit,
         model_seed=model.seed,
         schema=model.schema,
+        schema_unnamed=model.schema_unnamed,
         session=ctx.session_source or ctx.session.name,
         # A session opened from the library may come from a file that holds several: name it, as --participant and
         # --session-id do.

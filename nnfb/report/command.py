@@ -12,6 +12,9 @@ from typing import Any
 from nnfb.ranges import DEFAULT_EXPERT_QUANTILE, DEFAULT_POLICY
 from nnfb.report.inputs import PRIMARY_METHOD
 
+# What the command names for a schema file whose name was not recorded (ReportSource.schema_unnamed).
+UNNAMED_SCHEMA = "SCHEMA.json"
+
 
 def reproduce_command(
     settings: Mapping[str, Any], *, out: str = "report.html", model_plausibility: float | None = None
@@ -38,6 +41,8 @@ def reproduce_command(
             parts += ["--train-rows", str(source["train_rows"])]
         if source.get("schema"):
             parts += ["--schema", str(source["schema"])]
+        elif source.get("schema_unnamed"):
+            parts += ["--schema", UNNAMED_SCHEMA]
     parts += ["--log" if source.get("log") else "--session", str(source.get("session") or session.get("name") or "")]
     trainee_scope = settings.get("scope") == "trainee"
     if source.get("picked"):
@@ -92,11 +97,20 @@ def _command_seed(settings: Mapping[str, Any]) -> int:
 
 def source_warnings(settings: Mapping[str, Any]) -> list[str]:
     source = settings.get("source") or {}
+    warnings = []
+    if not source.get("model_dir") and not source.get("schema") and source.get("schema_unnamed"):
+        warnings.append(
+            "The training table was read with a schema file whose name the session library did not record (it was "
+            f"kept before the library recorded schema names): in the printed command, replace {UNNAMED_SCHEMA} with "
+            "that file, or the command trains a model without its units, ranges and frozen metrics. Uploading the "
+            "table again with its schema records the name."
+        )
     seed, model_seed = settings.get("random_state"), source.get("model_seed")
     if source.get("model_dir") or model_seed is None or seed is None or int(seed) == int(model_seed):
-        return []
+        return warnings
     return [
+        *warnings,
         f"The model was trained with seed {model_seed} and the feedback used seed {seed}; the printed command takes "
         "one seed for both, so seeded methods (RR, RI) may differ: save the model ('python -m nnfb train') and "
-        "report with --model to reproduce them exactly."
+        "report with --model to reproduce them exactly.",
     ]

@@ -114,7 +114,9 @@ class ReportSource:
     on a seeded random ``train_rows`` of its strokes (``--train-rows N``; ``None`` = all) with ``model_seed``
     (``--seed S``; :func:`nnfb.model_cache.training_subset` with that seed). ``session`` is the session file;
     ``picked`` says the reported session was picked out of a file that holds several (``--participant``,
-    ``--session-id``). ``reference`` is the labelled table the charts compare with, when it is not the training
+    ``--session-id``). ``schema_unnamed`` says the model's table was read with a schema file whose name is not known
+    (a training table kept by a session library from before it recorded schema names): the command then names a
+    placeholder the educator replaces, and the report says so. ``reference`` is the labelled table the charts compare with, when it is not the training
     table (``--reference``). ``log`` says the session file is a raw simulator log (``--log``). The debrief's inputs,
     so the printed command makes the whole report again: the earlier sessions of its trend (``previous``,
     ``--previous``, oldest first), the educator's ``decisions`` file, ``title``, ``note`` and ``date``.
@@ -125,6 +127,7 @@ class ReportSource:
     train_rows: int | None = None
     model_seed: int | None = None
     schema: str | None = None
+    schema_unnamed: bool = False
     session: str | None = None
     picked: bool = False
     reference: str | None = None
@@ -151,6 +154,7 @@ class ReportSource:
             "train_rows": self.train_rows,
             "model_seed": self.model_seed,
             "schema": self.schema,
+            "schema_unnamed": self.schema_unnamed,
             "session": self.session,
             "picked": self.picked,
             "reference": self.reference,

@@ -112,6 +112,21 @@ def test_command_names_a_stored_model_or_the_training_subset(report):
     assert got["--lambda"] == ["0.07"] and got["--method"] == ["nnfb,exhaustive"]
 
 
+def test_a_schema_whose_file_name_is_unknown_is_a_placeholder_and_a_note(report, small_bundle, session, run):
+    """A table read with a schema whose file name was not kept: the command names SCHEMA.json and a note says to
+    replace it; a known name wins, and a stored bundle (--model) needs neither."""
+    unnamed = ReportSource(training="t.csv", model_seed=3, session="s.csv", schema_unnamed=True)
+    got = options(reproduce_command({**report.settings, "source": unnamed.to_dict()}))
+    assert got["--schema"] == ["SCHEMA.json"]
+    built = build_report(small_bundle, session, run, source=unnamed)
+    assert any("replace SCHEMA.json with that file" in w for w in built.warnings), built.warnings
+    named = ReportSource(training="t.csv", model_seed=3, schema="units.json", schema_unnamed=True)
+    assert options(reproduce_command({**report.settings, "source": named.to_dict()}))["--schema"] == ["units.json"]
+    assert not any("SCHEMA.json" in w for w in build_report(small_bundle, session, run, source=named).warnings)
+    plain = ReportSource(training="t.csv", model_seed=3)
+    assert "--schema" not in options(reproduce_command({**report.settings, "source": plain.to_dict()}))
+
+
 def test_different_model_and_method_seeds_are_warned_about(small_bundle, session, run):
     report = build_report(small_bundle, session, run, source=ReportSource(training="t.csv", model_seed=0))
     assert any("trained with seed 0 and the feedback used seed 3" in w for w in report.warnings)
