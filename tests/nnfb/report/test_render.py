@@ -13,6 +13,7 @@ from dataclasses import replace
 from html.parser import HTMLParser
 from importlib import resources
 
+import numpy as np
 import pytest
 from markupsafe import escape
 
@@ -458,3 +459,48 @@ def test_stroke_table_headers_of_short_columns_stand_upright(report, html_text):
     assert "<th>NNFB suggestion</th>" in head and "<th>#</th>" in head
     css = (resources.files("nnfb.report") / "templates" / "report.css").read_text(encoding="utf-8")
     assert "nowrap" not in css
+
+
+@pytest.fixture(scope="module")
+def wide_html():
+    """The report of an 8-metric session with times, NNFB and every baseline: the widest stroke table there is."""
+    from nnfb.bundle import train_bundle
+    from nnfb.data import validate_frame
+    from nnfb.feedback import generate_feedback
+    from nnfb.schema import Schema
+    from tests.nnfb import unseen_tables
+
+    unseen = unseen_tables.wide(n=900)
+    frame = unseen.frame.drop(columns=["trial_id", "notes"]).astype(str)
+    train = validate_frame(frame, name="wide.csv", schema=Schema.from_dict(unseen.schema), require_labels=True)
+    params = {"nn": {"hidden_size": 16, "max_epochs": 20}, "forest": {"n_estimators": 20, "max_depth": 5}}
+    bundle = train_bundle(train, kinds=("nn", "forest"), params=params, random_state=0)
+    first = np.flatnonzero(train.labels == 0)[0]
+    one = np.asarray(train.column_or_none("session")) == train.column_or_none("session")[first]
+    session = train.subset(np.flatnonzero(one)[:40], name="wide_session.csv")
+    run = generate_feedback(bundle, session, methods=("nnfb", "rr", "ri", "sv", "ilp"), random_state=0)
+    return report_to_html(build_report(bundle, session, run, train))
+
+
+@pytest.mark.browser
+@pytest.mark.parametrize("width", [1024, 1366])
+def test_the_stroke_table_of_8_metrics_and_every_method_fits_a_laptop_without_scrolling(
+    wide_html, tmp_path, browser, width
+):
+    """At 1024 px (a small laptop, a tablet) the table of every stroke scrolled sideways (1,204 px in a 976 px
+    section), and at 1366 px it stuck out of its section: every column fits its section, none dropped. (Printed, the
+    table is on landscape pages and Chromium shrinks a page that is too wide: checked by eye on A4 and Letter.)"""
+    path = tmp_path / "report.html"
+    path.write_text(wide_html, encoding="utf-8")
+    measure = (
+        "() => { const t = document.querySelector('table.strokes'); return [t.getBoundingClientRect().width, "
+        "t.closest('section').clientWidth, document.documentElement.scrollWidth, t.querySelectorAll('thead th').length] }"
+    )
+    page = browser.new_page(viewport={"width": width, "height": 800})
+    try:
+        page.goto(path.as_uri(), timeout=120_000)
+        table, section, document, columns = page.evaluate(measure)
+    finally:
+        page.close()
+    assert columns == 1 + 3 + 8 + 5 + 4, columns  # #, stroke, time, confidence, the metrics, NNFB's five, 4 baselines
+    assert table <= section + 0.5 and document <= width, (table, section, document)
