@@ -112,9 +112,14 @@ class _TableBuilder:
                 )
             extra = [c for c in candidates if c not in wanted_set]
             if extra:  # a wide file's list is cut: the warning stays one readable line
-                self.warnings.append(
-                    f"Ignored column(s) {names_text(extra, limit=10)}: they are not features of this model."
+                # Without a model the schema's list decides: a schema written to freeze one metric drops the rest.
+                why = (
+                    "they are not features of this model."
+                    if features is not None
+                    else "the schema does not list them, so they are not trained on; to train on a metric column, "
+                    'add it to the schema\'s "features".'
                 )
+                self.warnings.append(f"Ignored column(s) {names_text(extra, limit=10)}: {why}")
             chosen = wanted
         if not chosen:
             raise InputError(

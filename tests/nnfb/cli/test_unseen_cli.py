@@ -61,7 +61,9 @@ def test_stream_says_a_warning_once(files, wide_model, capsys, monkeypatch):
     monkeypatch.setattr(sys, "stdin", io.TextIOWrapper(io.BytesIO("".join(lines).encode())))
     code, out, err = run_cli(capsys, "stream", "--model", wide_model)
     assert code == 0, err
-    assert err.count("Ignored column(s) 'trial_id' and 'notes':") == 1, err
+    lines = err.splitlines()
+    assert len(lines) == len(set(lines)), err  # the model's table and the session each say theirs, once
+    assert err.count("Ignored column(s) 'trial_id' and 'notes': they are not features of this model.") == 1, err
     assert len([json.loads(line) for line in out.splitlines()]) == 5
 
 

@@ -274,3 +274,23 @@ def test_a_windows_1252_file_is_read_with_its_accents_and_a_warning():
     np.testing.assert_array_equal(cp1252.X, utf8.X)
     assert not any("Windows-1252" in w for w in utf8.warnings)
     assert any("'cp1252.csv' is not UTF-8 text; it was read as Windows-1252" in w for w in cp1252.warnings)
+
+
+def test_columns_a_schema_leaves_out_are_said_to_be_left_out_by_the_schema(tmp_path):
+    """A schema written to freeze one metric and give another's range lists only those two: the other metric
+    columns are not trained on. Before a model existed the warning said they 'are not features of this model', which
+    names no cause; it says the schema does not list them, and how to use them."""
+    path = tmp_path / "mine.csv"
+    path.write_text(
+        "participant,label,force_N,time_ms,depth_mm\nE1,expert,0.4,500,2.5\nN1,novice,0.9,900,1.8\n", encoding="utf-8"
+    )
+    (tmp_path / "mine.schema.json").write_text(
+        '{"version": 2, "features": {"depth_mm": {"mutable": false}, "force_N": {"lower": 0, "upper": 5}}}',
+        encoding="utf-8",
+    )
+    table = load_strokes(path, require_labels=True)
+    assert list(table.feature_names) == ["depth_mm", "force_N"]
+    (warning,) = table.warnings
+    assert warning.startswith("Ignored column(s) 'time_ms':"), warning
+    assert "the schema does not list them" in warning and "add it to the schema" in warning, warning
+    assert "of this model" not in warning
