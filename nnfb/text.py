@@ -10,10 +10,12 @@ _MAX_ECHO = 40
 
 
 def quote(value: Any) -> str:
-    """Echo a user-supplied value safely in a message: repr-quoted, control characters escaped, truncated."""
+    """Echo a user-supplied value safely in a message: repr-quoted, control characters escaped, cut in the middle
+    when long (ids and paths differ at their ends: '…-S1' and '…-S2', '…/session2.csv')."""
     text = str(value)  # str() also turns numpy's np.str_ into plain text, so repr shows 'x', not np.str_('x')
     if len(text) > _MAX_ECHO:
-        text = text[: _MAX_ECHO - 1] + "…"
+        head = _MAX_ECHO // 2
+        text = text[:head] + "…" + text[len(text) - (_MAX_ECHO - head - 1) :]
     return repr(text)
 
 

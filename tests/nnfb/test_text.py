@@ -54,3 +54,11 @@ def test_messages_that_list_names_write_words() -> None:
         text = str(err.value)
         assert "[" not in text and all(quote(n) in text for n in names), text
     assert str(method.value).endswith(f" or {quote('all')}.")
+
+
+@given(st.text(min_size=41, max_size=200))
+def test_a_long_value_keeps_its_start_and_its_end(value: str) -> None:
+    """File names and session ids differ at their ends ('…/session2.csv', '…-S2'): a cut keeps both ends."""
+    shown = quote(value)
+    assert shown == repr(value[:20] + "…" + value[-19:])
+    assert len(value[:20] + "…" + value[-19:]) == 40

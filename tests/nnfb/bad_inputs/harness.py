@@ -13,6 +13,7 @@ import torch
 
 from nnfb.bundle import MODEL_KINDS, ModelBundle, train_bundle
 from nnfb.data import load_strokes, validate_frame
+from nnfb.text import quote
 from tests.conftest import run_cli as cli  # noqa: F401 (the command-line half's runner)
 from tests.nnfb.bad_inputs import CATALOGUE, PICKLE_MARKER, session_frame, to_csv, training_frame
 
@@ -77,7 +78,7 @@ def write_case(directory: Path, case) -> Path:
 def assert_one_line_message(err: BaseException, name: str) -> None:
     message = str(err)
     assert "\n" not in message and "\r" not in message, message
-    assert repr(name) in message or repr(name[:39] + "…") in message, f"message does not name the file: {message}"
+    assert quote(name) in message, f"message does not name the file: {message}"
 
 
 def assert_cli_error(code: int, err: str, pattern: str) -> None:

@@ -78,3 +78,17 @@ def test_a_choice_that_names_no_single_session_is_refused(course, kwargs, match)
 def test_every_session_is_one_of_the_groups(course):
     rows = np.sort(np.concatenate([g.rows for g in table_sessions(course)]))
     assert rows.tolist() == list(range(len(course)))
+
+
+def test_sessions_whose_long_names_differ_at_the_end_are_told_apart_in_the_refusal():
+    """A trainee code of 25 characters and sessions '<code>-S1', '<code>-S2': the message listed both as
+    '…· Dr. Anna Maria Gonzalez-Ri…', the same text twice, so the educator could not tell which to pick."""
+    code = "Dr. Anna Maria Gonzalez-Rivera"
+    frame = pd.DataFrame(
+        {"participant": [code] * 4, "session": [f"{code}-S1"] * 2 + [f"{code}-S2"] * 2, "force": [0.1, 0.2, 0.3, 0.4]}
+    )
+    table = validate_frame(frame, name="long.csv", content_hash="long")
+    with pytest.raises(InputError) as err:
+        select_sessions(table, session=None, participant=code)
+    shown = str(err.value)
+    assert "S1'" in shown and "S2'" in shown, shown
