@@ -323,3 +323,26 @@ def test_the_what_if_and_decision_inputs_of_a_whole_number_metric_step_by_one_wi
     target = at.number_input(key="decision.value")
     assert target.step == 1 and "." not in _shown(target), (target.step, _shown(target))
     assert not re.search(r"\d\.\d", target.label), target.label  # "Target value (3 as performed)"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="ui/uploads.py is helper repro's (its help text), and whether a schema may describe some metrics only is "
+    "the lead's call (nnfb/data/builder.py); see the audit's report",
+)
+def test_the_schema_example_of_the_uploader_s_help_keeps_every_metric_of_the_table():
+    """The help of 'Feature units and ranges (schema JSON, optional)' offers an example schema of one metric
+    (drill_force). Saved next to the sample table, that schema trained a model of drill force alone (the other five
+    metrics ignored, held-out accuracy 0.74): an educator who copies the example loses every other metric."""
+    import json
+
+    from nnfb.data import validate_frame
+    from nnfb.schema import Schema
+    from tests.conftest import SAMPLE
+
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    example = json.loads(at.file_uploader(key=Keys.SCHEMA_UPLOAD).help.split("Example:", 1)[1])
+    frame = pd.read_csv(SAMPLE / "mastoidectomy.csv", nrows=400).astype(str)
+    table = validate_frame(frame, name="mine.csv", schema=Schema.from_dict(example), require_labels=True)
+    assert len(table.feature_names) == 6, table.feature_names
