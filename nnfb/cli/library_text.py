@@ -24,6 +24,19 @@ def cell_text(value: object) -> str:
     return terminal_text(value, keep_lines=False)
 
 
+TABLE_CELL = 40  # characters of a listed id or name; a longer one is cut in the middle (the JSON keeps it whole)
+
+
+def short_cell(value: object) -> str:
+    """:func:`cell_text` of ``value``, cut in the middle to :data:`TABLE_CELL` characters: one pasted note as a
+    trainee code would otherwise widen every line of a table (ids differ at their ends: '…-S1', '…-S2')."""
+    text = cell_text(value)
+    if len(text) <= TABLE_CELL:
+        return text
+    head = TABLE_CELL // 2
+    return text[:head] + "…" + text[len(text) - (TABLE_CELL - head - 1) :]
+
+
 def _json_escape(ch: str) -> str:
     code = ord(ch)
     if code > 0xFFFF:  # as a UTF-16 surrogate pair, the way JSON spells characters beyond the BMP

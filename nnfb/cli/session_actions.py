@@ -8,7 +8,7 @@ from __future__ import annotations
 import argparse
 import json
 
-from nnfb.cli.library_text import cell_text, column_table, say, terminal_json
+from nnfb.cli.library_text import cell_text, column_table, say, short_cell, terminal_json
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
 from nnfb.store import Actor, SessionStore, StoredSession, decisions_csv
@@ -126,13 +126,13 @@ def list_sessions(args: argparse.Namespace) -> int:
 def _row(s: StoredSession) -> dict[str, str]:
     return {
         "id": str(s.id),
-        "trainee": cell_text(s.trainee or "–"),
-        "session": cell_text(s.session),
+        "trainee": short_cell(s.trainee or "–"),
+        "session": short_cell(s.session),
         "date": s.date or "–",
         "strokes": f"{s.n_strokes:,}",
         "novice": _share(s.novice_share),
         "runs": str(s.n_runs),
-        "source": cell_text(s.source_name),
+        "source": short_cell(s.source_name),
         "imported": s.imported_at[:19].replace("T", " "),
     }
 

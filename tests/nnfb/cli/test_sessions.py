@@ -6,6 +6,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pandas as pd
 import pytest
 
 from nnfb.cli import main
@@ -207,3 +208,21 @@ def test_ids_with_terminal_escapes_never_reach_the_terminal_raw(db, capsys):
     assert main(["sessions", "list", "--format", "json", "--db", str(db)]) == 0
     listed = json.loads(capsys.readouterr().out)
     assert evil in {r["trainee"] for r in listed}  # escaped for the terminal, exact in the JSON
+
+
+def test_cli_list_keeps_a_long_trainee_code_from_widening_every_line(db, tmp_path, capsys):
+    """A 500-character participant code (a pasted note, a broken export) made every line of 'sessions list' 500+
+    characters wide, padded with spaces: the table's cells are cut in the middle at 40 characters (the JSON keeps
+    them whole)."""
+    long_code = "Z" * 480 + "-trainee-N7"
+    path = tmp_path / "long.csv"
+    frame = pd.read_csv(NOVICE_FILES[0])
+    frame.assign(participant=long_code, session=long_code + "-S1").to_csv(path, index=False)
+    assert main(["sessions", "import", str(NOVICE_FILES[1]), str(path), "--db", str(db)]) == 0
+    capsys.readouterr()
+    assert main(["sessions", "list", "--db", str(db)]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert max(len(line) for line in lines) < 200, max(len(line) for line in lines)
+    assert any("-trainee-N7" in line and "…" in line for line in lines), lines
+    assert main(["sessions", "list", "--db", str(db), "--format", "json"]) == 0
+    assert long_code in {r["trainee"] for r in json.loads(capsys.readouterr().out)}
