@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 _MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -90,7 +90,7 @@ class _LabelProblems(_BadCells):
             )
         raise InputError(
             f"{where}: column 'label' has unexpected value {quote(self.value)} on line {self.line} "
-            f"({self.count} such cell(s); values seen: {[quote(v) for v in sorted(self.seen)]}); use expert/novice "
+            f"({self.count} such cell(s); values seen: {names_text(sorted(self.seen))}); use expert/novice "
             "or 1/0."
         )
 

@@ -294,3 +294,14 @@ def test_columns_a_schema_leaves_out_are_said_to_be_left_out_by_the_schema(tmp_p
     assert warning.startswith("Ignored column(s) 'time_ms':"), warning
     assert "the schema does not list them" in warning and "add it to the schema" in warning, warning
     assert "of this model" not in warning
+
+
+def test_labels_spelt_otherwise_are_listed_in_words_not_as_a_python_list():
+    """Labels 'Experte'/'Anfänger' (or True/False from a spreadsheet) are refused; the message listed what it saw
+    as a Python list of quoted strings: values seen: ["'Anfänger'", "'Experte'"]."""
+    frame = pd.DataFrame({"label": ["Experte", "Anfänger", "Experte"], "force_N": ["0.4", "0.9", "0.5"]})
+    with pytest.raises(InputError) as err:
+        validate_frame(frame, name="mine.csv", require_labels=True)
+    message = str(err.value)
+    assert "values seen: 'Anfänger' and 'Experte')" in message, message
+    assert "[" not in message and '"' not in message, message
