@@ -43,6 +43,7 @@ _SPEC_KEYS = {"unit", "description", "lower", "upper", "advice_lower", "advice_u
 # ``drill_speed`` stays "drill speed" and never becomes "drill (speed)".
 _UNIT_WORDS = {
     "s": "s",
+    "sec": "s",
     "ms": "ms",
     "min": "min",
     "h": "h",
@@ -73,6 +74,11 @@ _UNIT_WORDS = {
 _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
 
+def _unit_word(word: str) -> bool:
+    match = re.fullmatch(r"([a-zµ]+?)(\d?)", word.lower())
+    return match is not None and match.group(1) in _UNIT_WORDS
+
+
 def unit_from_name(name: str) -> tuple[str, str]:
     """``(label, unit)`` read off a column name: ``acceleration_mm_s2`` → ``("acceleration", "mm/s²")``.
 
@@ -81,6 +87,9 @@ def unit_from_name(name: str) -> tuple[str, str]:
     words = [w for w in re.split(r"[_\s]+", name.strip()) if w]
     units: list[str] = []
     while len(words) > 1:
+        if units and len(words) > 2 and words[-1].lower() == "per" and _unit_word(words[-2]):
+            words.pop()  # "mm_per_s" is "mm_s"
+            continue
         match = re.fullmatch(r"([a-zµ]+?)(\d?)", words[-1].lower())
         if not match or match.group(1) not in _UNIT_WORDS:
             break

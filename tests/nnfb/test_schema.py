@@ -23,6 +23,10 @@ from nnfb.schema import Schema, unit_from_name
         ("irrigation_flow_ml_min", "irrigation flow", "ml/min"),  # was "irrigation flow ml" in min
         ("dose_ul", "dose", "µl"),
         ("s", "s", ""),  # a name is never all unit
+        # A speed written with "per" read as a time: "speed mm per (s)"; "sec" was not read as seconds.
+        ("speed_mm_per_s", "speed", "mm/s"),
+        ("irrigation_flow_ml_per_min", "irrigation flow", "ml/min"),
+        ("duration_sec", "duration", "s"),
     ],
 )
 def test_units_are_read_off_column_names(name, label, unit):
