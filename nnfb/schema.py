@@ -270,7 +270,9 @@ class Schema:
             mutable = raw.get("mutable", True)
             if not isinstance(mutable, bool):
                 raise InputError(f"{where}: 'mutable' must be true or false, got {quote(mutable)}.")
-            unit, description = raw.get("unit", ""), raw.get("description", "")
+            # Without a "unit" key the column name's suffix gives it, as without a schema ("jerk_m_s3" → m/s³).
+            unit = raw["unit"] if "unit" in raw else unit_from_name(str(name))[1]
+            description = raw.get("description", "")
             if not isinstance(unit, str) or not isinstance(description, str):
                 raise InputError(f"{where}: 'unit' and 'description' must be text.")
             derived = raw.get("derived")

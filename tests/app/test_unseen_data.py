@@ -346,3 +346,34 @@ def test_the_schema_example_of_the_uploader_s_help_keeps_every_metric_of_the_tab
     frame = pd.read_csv(SAMPLE / "mastoidectomy.csv", nrows=400).astype(str)
     table = validate_frame(frame, name="mine.csv", schema=Schema.from_dict(example), require_labels=True)
     assert len(table.feature_names) == 6, table.feature_names
+
+
+def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_page():
+    """The schema marks magnification as not changeable ("mutable": false). When it held a stroke back, the
+    Stroke page said "Unfreeze it on the Tuning page", where its switch is disabled ("The schema marks this metric
+    as not changeable"): the educator was sent to a switch that does not move."""
+    import json
+
+    schema = {"version": 2, "features": {m.name: {} for m in unseen.SIX}}
+    schema["features"]["magnification"] = {"mutable": False}
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    at.file_uploader(key=Keys.SCHEMA_UPLOAD).set_value(
+        ("train.schema.json", json.dumps(schema).encode(), "application/json")
+    ).run()
+    at.file_uploader(key=Keys.TRAINING_UPLOAD).set_value(("train.csv", unseen.csv(unseen.training_six()), "text/csv"))
+    at.run()
+    at.selectbox(key=Keys.SESSION).set_value("upload").run()
+    session = unseen.csv(unseen.session_for(unseen.SIX))
+    at.file_uploader(key=Keys.SESSION_UPLOAD).set_value(("mine.csv", session, "text/csv")).run()
+    assert not at.exception, at.exception
+    at.switch_page("pages/stroke.py").run()
+    session_key = at.session_state[Keys.SESSION_KEY]
+    said = []
+    for row in range(40):
+        at.session_state[Keys.STROKE] = (session_key, row)
+        at.run()
+        said += [w.value for w in at.main.warning if "among the three that hold this stroke back" in w.value]
+    assert said, "magnification holds some strokes back"
+    assert not any("Tuning page" in s for s in said), said[0]
+    assert all("schema" in s for s in said), said[0]

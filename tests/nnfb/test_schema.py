@@ -87,3 +87,18 @@ def test_restricting_drops_a_relation_whose_inputs_are_gone():
     schema = Schema.from_dict({"version": 2, "features": {"l": {}, "d": {}, "v": {"derived": "l / d"}}})
     assert schema.restricted_to(["l", "v"])["v"].derived is None
     assert schema.restricted_to(["v", "d", "l"])["v"].derived == "l / d"
+
+
+def test_a_schema_entry_without_a_unit_keeps_the_unit_of_the_column_name():
+    """A schema written to freeze one metric ({"jerk_m_s3": {"mutable": false}}) lost the unit the column name
+    gives: every page and sentence said "jerk m s3" with no unit, where the same table without a schema says
+    "jerk (m/s³)". A unit given in the schema, even "" (no unit), is kept as given."""
+    schema = Schema.from_dict(
+        {"version": 2, "features": {"jerk_m_s3": {"mutable": False}, "force_N": {"unit": ""}, "tilt_deg": {}}}
+    )
+    assert [(f.unit, f.title) for f in schema.features] == [
+        ("m/s³", "jerk (m/s³)"),
+        ("", "force N"),
+        ("°", "tilt (°)"),
+    ]
+    assert Schema.from_dict(schema.to_dict()) == schema  # a bundle's stored schema reads back the same
