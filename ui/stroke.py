@@ -197,9 +197,17 @@ def _why_novice(ctx: ReviewContext, result: FeedbackResult, spreads: Mapping[str
         with st.expander(f"Show all {len(drivers)} metrics"):
             show_table(drivers, key="stroke.drivers_all", column_config=drivers_columns())
     if drivers.head(DRIVERS_SHOWN)["can it change?"].str.startswith("frozen").any():
+        top = [d.feature for d in result.drivers[:DRIVERS_SHOWN]]
+        # The Tuning page can unfreeze what the educator froze, not what the schema marks as not changeable.
+        if any(f in ctx.settings.frozen and ctx.bundle.schema[f].mutable for f in top):
+            how = "Unfreeze it on the Tuning page if the trainee can work on it."
+        else:
+            how = (
+                'The schema marks it as not changeable ("mutable": false); if the trainee can work on it, make it '
+                "changeable in the schema file and train the model again."
+            )
         st.warning(
-            "A frozen metric is among the three that hold this stroke back most: no suggestion may change it. "
-            "Unfreeze it on the Tuning page if the trainee can work on it.",
+            f"A frozen metric is among the three that hold this stroke back most: no suggestion may change it. {how}",
             icon=":material/lock:",
         )
     st.subheader("Other changes to coach")

@@ -349,13 +349,13 @@ def test_the_schema_example_of_the_uploader_s_help_keeps_every_metric_of_the_tab
 
 
 def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_page():
-    """The schema marks magnification as not changeable ("mutable": false). When it held a stroke back, the
-    Stroke page said "Unfreeze it on the Tuning page", where its switch is disabled ("The schema marks this metric
-    as not changeable"): the educator was sent to a switch that does not move."""
+    """The schema marks jerk as not changeable ("mutable": false). When it held a stroke back, the Stroke page
+    said "Unfreeze it on the Tuning page", where its switch is disabled ("The schema marks this metric as not
+    changeable"): the educator was sent to a switch that does not move."""
     import json
 
     schema = {"version": 2, "features": {m.name: {} for m in unseen.SIX}}
-    schema["features"]["magnification"] = {"mutable": False}
+    schema["features"]["jerk_m_s3"] = {"mutable": False}
     at = open_app()
     at.selectbox(key=Keys.TRAINING).set_value("upload").run()
     at.file_uploader(key=Keys.SCHEMA_UPLOAD).set_value(
@@ -374,6 +374,6 @@ def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_pa
         at.session_state[Keys.STROKE] = (session_key, row)
         at.run()
         said += [w.value for w in at.main.warning if "among the three that hold this stroke back" in w.value]
-    assert said, "magnification holds some strokes back"
+    assert said, "jerk holds some strokes back"
     assert not any("Tuning page" in s for s in said), said[0]
     assert all("schema" in s for s in said), said[0]
