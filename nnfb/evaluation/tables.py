@@ -172,11 +172,15 @@ def frame_to_markdown(frame: pd.DataFrame) -> str:
     if frame.empty:
         return "_no results_"
     flat = frame.reset_index()
-    header = [str(c) for c in flat.columns]
+    header = [_cell(c) for c in flat.columns]  # a dataset's name (a file's) heads a column of Table 2
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for row in flat.itertuples(index=False):
-        lines.append("| " + " | ".join(str(v).replace("|", "\\|") for v in row) + " |")
+        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
     return "\n".join(lines)
+
+
+def _cell(value: Any) -> str:
+    return str(value).replace("|", "\\|")
 
 
 def _pm(values: Sequence[float], digits: int) -> str:

@@ -40,3 +40,19 @@ def test_pooled_time_statistics_equal_those_of_all_strokes(groups):
     everything = np.concatenate(groups)
     assert mean == pytest.approx(everything.mean(), abs=1e-9)
     assert std == pytest.approx(everything.std(), abs=1e-6)
+
+
+def test_a_dataset_named_with_a_pipe_keeps_every_markdown_table_in_its_columns():
+    """Table 2 has one column per dataset, named after its file: 'pipe|name.csv' gave the header
+    '| method | pipe|name |', three cells over rows of two, and the table fell apart. Headers are escaped as cells are."""
+    import re
+
+    import pandas as pd
+
+    from nnfb.evaluation.tables import frame_to_markdown
+
+    frame = pd.DataFrame({"pipe|name": ["0.001 ± 0.000"]}, index=pd.Index(["nnfb"], name="method"))
+    lines = frame_to_markdown(frame).splitlines()
+    cells = [len(re.findall(r"(?<!\\)\|", line)) for line in lines]
+    assert len(set(cells)) == 1, lines
+    assert lines[0] == "| method | pipe\\|name |"
