@@ -377,3 +377,28 @@ def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_pa
     assert said, "jerk holds some strokes back"
     assert not any("Tuning page" in s for s in said), said[0]
     assert all("schema" in s for s in said), said[0]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the sidebar says a training table's load warnings under its uploader (ui/uploads.py, helper repro's) "
+    "and again under the model (ui/sidebar.py, helper knob's); the fix is theirs",
+)
+def test_the_sidebar_says_each_warning_of_an_uploaded_training_table_once(tmp_path):
+    """The unseen 8-metric table with its schema has two text columns (trial_id, notes): the sidebar showed the same
+    'Ignored column(s) …' box twice, one under the training uploader and one under the model's summary."""
+    from tests.nnfb import unseen_tables
+
+    unseen_tables.write(unseen_tables.wide(), tmp_path)
+    folder = tmp_path
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    at.file_uploader(key=Keys.SCHEMA_UPLOAD).set_value(
+        ("wide.schema.json", (folder / "wide.schema.json").read_bytes(), "application/json")
+    ).run()
+    at.file_uploader(key=Keys.TRAINING_UPLOAD).set_value(("wide.csv", (folder / "wide.csv").read_bytes(), "text/csv"))
+    at.run()
+    assert not at.exception, at.exception
+    said = [w.value for w in at.sidebar.warning]
+    assert any("Ignored column(s)" in unescaped(w) for w in said), said
+    assert len(said) == len(set(said)), said
