@@ -206,6 +206,9 @@ def _row_keys(X: np.ndarray, block: int = 64) -> np.ndarray:
     return keys
 
 
+_UNIT_HINT_ROWS = 5  # strokes, all outside a metric's range, that make the warning ask about the column's unit
+
+
 def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
     """One warning per feature with values outside the schema's range (kept: a trainee may exceed it)."""
     warnings = []
@@ -219,9 +222,16 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
         if outside.any():
             lo = "-inf" if spec.lower is None else f"{spec.lower:g}"
             hi = "inf" if spec.upper is None else f"{spec.upper:g}"
+            # Every value outside (a few strokes at least) is more likely a unit than a trainee: s for ms, m for mm.
+            unit = (
+                " Every value is outside it: is the column recorded in another unit"
+                f"{f' (the range is in {spec.unit})' if spec.unit else ''}?"
+                if outside.all() and len(values) >= _UNIT_HINT_ROWS
+                else ""
+            )
             warnings.append(
                 f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}], "
                 f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
-                "searches from the value moved into the range."
+                f"searches from the value moved into the range.{unit}"
             )
     return warnings

@@ -305,3 +305,17 @@ def test_labels_spelt_otherwise_are_listed_in_words_not_as_a_python_list():
     message = str(err.value)
     assert "values seen: 'Anfänger' and 'Experte')" in message, message
     assert "[" not in message and '"' not in message, message
+
+
+def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
+    """A session exported in seconds for a model of milliseconds: all 40 values of time_ms lay outside
+    [100, 1416], and the warning said only that they were kept, not that the column looks like another unit.
+    A few values outside stay a plain warning."""
+    schema = Schema.from_dict({"version": 2, "features": {"time_ms": {"unit": "ms", "lower": 100, "upper": 1416}}})
+    seconds = pd.DataFrame({"time_ms": [f"{0.4 + 0.01 * i:.2f}" for i in range(40)]})
+    (warning,) = validate_frame(seconds, name="s.csv", schema=schema).warnings
+    assert "40 value(s) outside its range" in warning and "Every value is outside it" in warning, warning
+    assert "another unit (the range is in ms)?" in warning, warning
+    some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
+    (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
+    assert "1 value(s) outside its range" in plain and "unit" not in plain, plain
