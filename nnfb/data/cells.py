@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 _MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -90,7 +90,7 @@ class _LabelProblems(_BadCells):
             )
         raise InputError(
             f"{where}: column 'label' has unexpected value {quote(self.value)} on line {self.line} "
-            f"({self.count} such cell(s); values seen: {[quote(v) for v in sorted(self.seen)]}); use expert/novice "
+            f"({self.count} such cell(s); values seen: {names_text(sorted(self.seen))}); use expert/novice "
             "or 1/0."
         )
 
@@ -206,6 +206,9 @@ def _row_keys(X: np.ndarray, block: int = 64) -> np.ndarray:
     return keys
 
 
+_UNIT_HINT_ROWS = 5  # strokes, all outside a metric's range, that make the warning ask about the column's unit
+
+
 def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
     """One warning per feature with values outside the schema's range (kept: a trainee may exceed it)."""
     warnings = []
@@ -219,9 +222,16 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
         if outside.any():
             lo = "-inf" if spec.lower is None else f"{spec.lower:g}"
             hi = "inf" if spec.upper is None else f"{spec.upper:g}"
+            # Every value outside (a few strokes at least) is more likely a unit than a trainee: s for ms, m for mm.
+            unit = (
+                " Every value is outside it: is the column recorded in another unit"
+                f"{f' (the range is in {spec.unit})' if spec.unit else ''}?"
+                if outside.all() and len(values) >= _UNIT_HINT_ROWS
+                else ""
+            )
             warnings.append(
                 f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}], "
                 f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
-                "searches from the value moved into the range."
+                f"searches from the value moved into the range.{unit}"
             )
     return warnings

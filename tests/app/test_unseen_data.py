@@ -323,3 +323,82 @@ def test_the_what_if_and_decision_inputs_of_a_whole_number_metric_step_by_one_wi
     target = at.number_input(key="decision.value")
     assert target.step == 1 and "." not in _shown(target), (target.step, _shown(target))
     assert not re.search(r"\d\.\d", target.label), target.label  # "Target value (3 as performed)"
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="ui/uploads.py is helper repro's (its help text), and whether a schema may describe some metrics only is "
+    "the lead's call (nnfb/data/builder.py); see the audit's report",
+)
+def test_the_schema_example_of_the_uploader_s_help_keeps_every_metric_of_the_table():
+    """The help of 'Feature units and ranges (schema JSON, optional)' offers an example schema of one metric
+    (drill_force). Saved next to the sample table, that schema trained a model of drill force alone (the other five
+    metrics ignored, held-out accuracy 0.74): an educator who copies the example loses every other metric."""
+    import json
+
+    from nnfb.data import validate_frame
+    from nnfb.schema import Schema
+    from tests.conftest import SAMPLE
+
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    example = json.loads(at.file_uploader(key=Keys.SCHEMA_UPLOAD).help.split("Example:", 1)[1])
+    frame = pd.read_csv(SAMPLE / "mastoidectomy.csv", nrows=400).astype(str)
+    table = validate_frame(frame, name="mine.csv", schema=Schema.from_dict(example), require_labels=True)
+    assert len(table.feature_names) == 6, table.feature_names
+
+
+def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_page():
+    """The schema marks jerk as not changeable ("mutable": false). When it held a stroke back, the Stroke page
+    said "Unfreeze it on the Tuning page", where its switch is disabled ("The schema marks this metric as not
+    changeable"): the educator was sent to a switch that does not move."""
+    import json
+
+    schema = {"version": 2, "features": {m.name: {} for m in unseen.SIX}}
+    schema["features"]["jerk_m_s3"] = {"mutable": False}
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    at.file_uploader(key=Keys.SCHEMA_UPLOAD).set_value(
+        ("train.schema.json", json.dumps(schema).encode(), "application/json")
+    ).run()
+    at.file_uploader(key=Keys.TRAINING_UPLOAD).set_value(("train.csv", unseen.csv(unseen.training_six()), "text/csv"))
+    at.run()
+    at.selectbox(key=Keys.SESSION).set_value("upload").run()
+    session = unseen.csv(unseen.session_for(unseen.SIX))
+    at.file_uploader(key=Keys.SESSION_UPLOAD).set_value(("mine.csv", session, "text/csv")).run()
+    assert not at.exception, at.exception
+    at.switch_page("pages/stroke.py").run()
+    session_key = at.session_state[Keys.SESSION_KEY]
+    said = []
+    for row in range(40):
+        at.session_state[Keys.STROKE] = (session_key, row)
+        at.run()
+        said += [w.value for w in at.main.warning if "among the three that hold this stroke back" in w.value]
+    assert said, "jerk holds some strokes back"
+    assert not any("Tuning page" in s for s in said), said[0]
+    assert all("schema" in s for s in said), said[0]
+
+
+@pytest.mark.xfail(
+    strict=True,
+    reason="the sidebar says a training table's load warnings under its uploader (ui/uploads.py, helper repro's) "
+    "and again under the model (ui/sidebar.py, helper knob's); the fix is theirs",
+)
+def test_the_sidebar_says_each_warning_of_an_uploaded_training_table_once(tmp_path):
+    """The unseen 8-metric table with its schema has two text columns (trial_id, notes): the sidebar showed the same
+    'Ignored column(s) …' box twice, one under the training uploader and one under the model's summary."""
+    from tests.nnfb import unseen_tables
+
+    unseen_tables.write(unseen_tables.wide(), tmp_path)
+    folder = tmp_path
+    at = open_app()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    at.file_uploader(key=Keys.SCHEMA_UPLOAD).set_value(
+        ("wide.schema.json", (folder / "wide.schema.json").read_bytes(), "application/json")
+    ).run()
+    at.file_uploader(key=Keys.TRAINING_UPLOAD).set_value(("wide.csv", (folder / "wide.csv").read_bytes(), "text/csv"))
+    at.run()
+    assert not at.exception, at.exception
+    said = [w.value for w in at.sidebar.warning]
+    assert any("Ignored column(s)" in unescaped(w) for w in said), said
+    assert len(said) == len(set(said)), said

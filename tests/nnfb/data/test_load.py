@@ -274,3 +274,48 @@ def test_a_windows_1252_file_is_read_with_its_accents_and_a_warning():
     np.testing.assert_array_equal(cp1252.X, utf8.X)
     assert not any("Windows-1252" in w for w in utf8.warnings)
     assert any("'cp1252.csv' is not UTF-8 text; it was read as Windows-1252" in w for w in cp1252.warnings)
+
+
+def test_columns_a_schema_leaves_out_are_said_to_be_left_out_by_the_schema(tmp_path):
+    """A schema written to freeze one metric and give another's range lists only those two: the other metric
+    columns are not trained on. Before a model existed the warning said they 'are not features of this model', which
+    names no cause; it says the schema does not list them, and how to use them."""
+    path = tmp_path / "mine.csv"
+    path.write_text(
+        "participant,label,force_N,time_ms,depth_mm\nE1,expert,0.4,500,2.5\nN1,novice,0.9,900,1.8\n", encoding="utf-8"
+    )
+    (tmp_path / "mine.schema.json").write_text(
+        '{"version": 2, "features": {"depth_mm": {"mutable": false}, "force_N": {"lower": 0, "upper": 5}}}',
+        encoding="utf-8",
+    )
+    table = load_strokes(path, require_labels=True)
+    assert list(table.feature_names) == ["depth_mm", "force_N"]
+    (warning,) = table.warnings
+    assert warning.startswith("Ignored column(s) 'time_ms':"), warning
+    assert "the schema does not list them" in warning and "add it to the schema" in warning, warning
+    assert "of this model" not in warning
+
+
+def test_labels_spelt_otherwise_are_listed_in_words_not_as_a_python_list():
+    """Labels 'Experte'/'Anfänger' (or True/False from a spreadsheet) are refused; the message listed what it saw
+    as a Python list of quoted strings: values seen: ["'Anfänger'", "'Experte'"]."""
+    frame = pd.DataFrame({"label": ["Experte", "Anfänger", "Experte"], "force_N": ["0.4", "0.9", "0.5"]})
+    with pytest.raises(InputError) as err:
+        validate_frame(frame, name="mine.csv", require_labels=True)
+    message = str(err.value)
+    assert "values seen: 'Anfänger' and 'Experte')" in message, message
+    assert "[" not in message and '"' not in message, message
+
+
+def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
+    """A session exported in seconds for a model of milliseconds: all 40 values of time_ms lay outside
+    [100, 1416], and the warning said only that they were kept, not that the column looks like another unit.
+    A few values outside stay a plain warning."""
+    schema = Schema.from_dict({"version": 2, "features": {"time_ms": {"unit": "ms", "lower": 100, "upper": 1416}}})
+    seconds = pd.DataFrame({"time_ms": [f"{0.4 + 0.01 * i:.2f}" for i in range(40)]})
+    (warning,) = validate_frame(seconds, name="s.csv", schema=schema).warnings
+    assert "40 value(s) outside its range" in warning and "Every value is outside it" in warning, warning
+    assert "another unit (the range is in ms)?" in warning, warning
+    some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
+    (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
+    assert "1 value(s) outside its range" in plain and "unit" not in plain, plain
