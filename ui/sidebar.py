@@ -7,14 +7,11 @@ switches. :func:`render_sidebar` also takes in uploads and returns the run's :cl
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any, Final
 
-import numpy as np
 import streamlit as st
 
-from nnfb import StrokeTable
-from nnfb.data import EXPERT
+from nnfb.bundle import majority_words
 from ui.config import (
     EPS_CHOICES,
     LAMBDA_CHOICES,
@@ -229,31 +226,6 @@ def _advanced(research: bool) -> None:
     )
 
 
-# Above this share of one class, an accuracy says little by itself: naming that class every time scores as much.
-IMBALANCED = 0.6
-
-
-def majority_words(training: StrokeTable, participants: Sequence[str]) -> str:
-    """`` Of them, 86% are novice strokes: saying "novice" every time would be right as often.`` — what a held-out
-    accuracy is to be compared with when one class has most of the held-out strokes (those of ``participants``
-    in the training table; all its strokes when the split named none), else ``""``."""
-    if training.labels is None or not len(training):
-        return ""
-    labels = np.asarray(training.labels)
-    ids = training.column_or_none("participant")
-    held_out = np.isin(np.asarray(ids, dtype=object), list(participants)) if participants else None
-    if held_out is not None and held_out.any():
-        labels = labels[held_out]
-    expert_share = float(np.mean(labels == EXPERT))
-    share, word = (expert_share, "expert") if expert_share >= 0.5 else (1 - expert_share, "novice")
-    if share <= IMBALANCED:
-        return ""
-    whose = "Of them" if held_out is not None and held_out.any() else "Of the training strokes"
-    return (
-        f' {whose}, {share:.0%} are {word} strokes: saying "{word}" every time would be right {share:.0%} of the time.'
-    )
-
-
 def _model_summary(bar: Any, ctx: AppContext) -> None:
     info = ctx.bundle.training
     kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)
@@ -284,5 +256,9 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
             f"**Held-out accuracy:** {float(validation['accuracy']):.0%} right on {strokes:,} strokes {whose}."
             + majority_words(ctx.training, validation.get("participants") or ())
         )
+    # The uploaded training table's load warnings are already under its uploader (the model repeats them).
+    uploaded = st.session_state.get(Keys.UPLOADED_TRAINING)
+    said = set(uploaded.warnings) if uploaded is not None and uploaded is ctx.training else set()
     for warning in ctx.bundle.warnings:
-        bar.warning(inline_text(warning))
+        if warning not in said:
+            bar.warning(inline_text(warning))

@@ -32,6 +32,13 @@ from ui.widgets import inline_text
 if TYPE_CHECKING:
     from ui.context import ResolvedModel
 
+SCHEMA_HELP = (
+    "Units, valid ranges and which metrics may change. List every metric the model should learn from: a metric "
+    "the schema leaves out is not used. Example: "
+    '{"version": 2, "features": {"stroke_length": {"unit": "mm"}, "drill_speed": {"unit": "mm/s"}, '
+    '"acceleration": {"unit": "mm/s²"}, "duration": {"unit": "s"}, "straightness": {}, '
+    '"drill_force": {"unit": "N", "lower": 0, "upper": 1.5, "mutable": false}}}'
+)
 Status = tuple[str, str, tuple[str, ...]]  # (kind "success" | "error", message, the file's warnings)
 OUTCOMES = "sessions.upload_outcomes"  # {upload id: (stored, message, the loader's warnings)}, Sessions page
 
@@ -111,7 +118,9 @@ def training_uploader(bar: Any) -> None:
         "Feature units and ranges (schema JSON, optional)",
         type=["json"],
         key=Keys.SCHEMA_UPLOAD,
-        help='Example: {"version": 1, "features": {"drill_force": {"unit": "N", "lower": 0, "upper": 1.5}}}',
+        # The example lists every metric of the sample table: a metric a schema leaves out is not learnt from, so
+        # an example of one metric, copied, trained a model of that metric alone.
+        help=SCHEMA_HELP,
     )
     message, notes = bar.empty(), bar.empty()
     if upload is None:

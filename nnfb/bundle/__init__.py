@@ -33,6 +33,7 @@ from nnfb.bundle.storage import read_listed_files as read_listed_files
 from nnfb.bundle.storage import read_manifest as read_manifest
 from nnfb.bundle.strict import FORMAT_TAG, MANIFEST_FILE, METADATA_FILE
 from nnfb.bundle.training import check_seed, train_bundle
+from nnfb.bundle.training import majority_words as majority_words
 from nnfb.bundle.training import network_records as network_records
 from nnfb.bundle.training import participant_groups as participant_groups
 from nnfb.bundle.training import valid_bounds_from_data as valid_bounds_from_data

@@ -9,7 +9,7 @@ import functools
 import hashlib
 import json
 import time
-from collections.abc import Callable, Iterable, Mapping
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import Any
 
 import numpy as np
@@ -239,3 +239,28 @@ def training_distribution(table: StrokeTable) -> StrokeDistribution | None:
 def _params_of(model: Any) -> dict[str, Any]:
     get = getattr(model, "get_params", None)
     return dict(get()) if callable(get) else {}
+
+
+# Above this share of one class, an accuracy says little by itself: naming that class every time scores as much.
+IMBALANCED = 0.6
+
+
+def majority_words(training: StrokeTable, participants: Sequence[str]) -> str:
+    """`` Of them, 86% are novice strokes: saying "novice" every time would be right as often.`` — what a held-out
+    accuracy is to be compared with when one class has most of the held-out strokes (those of ``participants``
+    in the training table; all its strokes when the split named none), else ``""``."""
+    if training.labels is None or not len(training):
+        return ""
+    labels = np.asarray(training.labels)
+    ids = training.column_or_none("participant")
+    held_out = np.isin(np.asarray(ids, dtype=object), list(participants)) if participants else None
+    if held_out is not None and held_out.any():
+        labels = labels[held_out]
+    expert_share = float(np.mean(labels == EXPERT))
+    share, word = (expert_share, "expert") if expert_share >= 0.5 else (1 - expert_share, "novice")
+    if share <= IMBALANCED:
+        return ""
+    whose = "Of them" if held_out is not None and held_out.any() else "Of the training strokes"
+    return (
+        f' {whose}, {share:.0%} are {word} strokes: saying "{word}" every time would be right {share:.0%} of the time.'
+    )

@@ -54,7 +54,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 def run(args: argparse.Namespace) -> int:
     check_inputs(args)
     check_bundle_destination(args.out, inputs=table_inputs(args))
-    from nnfb.bundle import MODEL_KINDS, train_bundle
+    from nnfb.bundle import MODEL_KINDS, majority_words, train_bundle
     from nnfb.data import load_strokes
 
     table = load_strokes(args.data, schema=args.schema, require_labels=True, progress=reading_progress(args.data))
@@ -74,8 +74,8 @@ def run(args: argparse.Namespace) -> int:
     save_bundle(bundle, args.out)
     t = bundle.training
     write_stdout(
-        f"Trained model {bundle.model_id} ({', '.join(bundle.models)}) on {t['n_strokes']} strokes "
-        f"({t['n_expert']} expert, {t['n_novice']} novice) in {t['seconds']:.1f} s; saved to {shown_path(args.out)}\n"
+        f"Trained model {bundle.model_id} ({', '.join(bundle.models)}) on {t['n_strokes']:,} strokes "
+        f"({t['n_expert']:,} expert, {t['n_novice']:,} novice) in {t['seconds']:.1f} s; saved to {shown_path(args.out)}\n"
     )
     validation = t.get("validation") or {}
     if validation.get("accuracy") is not None:
@@ -89,8 +89,10 @@ def run(args: argparse.Namespace) -> int:
             "lower accuracy on a new trainee)"
         )
         write_stdout(
-            f"Held-out accuracy {validation['accuracy']:.2f} on {validation['n_strokes']} strokes {whose}; "
-            f"confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})\n"
+            f"Held-out accuracy {validation['accuracy']:.2f} on {validation['n_strokes']:,} strokes {whose}; "
+            f"confidence calibrated (temperature {validation.get('temperature', 1.0):.2f})."
+            # One class with most of the held-out strokes: the accuracy to compare with (as the dashboard says).
+            f"{terminal_text(majority_words(table, validation.get('participants') or ()))}\n"
         )
     write_stdout(typicality_line(bundle.advice))
     return 0

@@ -325,11 +325,6 @@ def test_the_what_if_and_decision_inputs_of_a_whole_number_metric_step_by_one_wi
     assert not re.search(r"\d\.\d", target.label), target.label  # "Target value (3 as performed)"
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="ui/uploads.py is helper repro's (its help text), and whether a schema may describe some metrics only is "
-    "the lead's call (nnfb/data/builder.py); see the audit's report",
-)
 def test_the_schema_example_of_the_uploader_s_help_keeps_every_metric_of_the_table():
     """The help of 'Feature units and ranges (schema JSON, optional)' offers an example schema of one metric
     (drill_force). Saved next to the sample table, that schema trained a model of drill force alone (the other five
@@ -379,11 +374,6 @@ def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_pa
     assert all("schema" in s for s in said), said[0]
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="the sidebar says a training table's load warnings under its uploader (ui/uploads.py, helper repro's) "
-    "and again under the model (ui/sidebar.py, helper knob's); the fix is theirs",
-)
 def test_the_sidebar_says_each_warning_of_an_uploaded_training_table_once(tmp_path):
     """The unseen 8-metric table with its schema has two text columns (trial_id, notes): the sidebar showed the same
     'Ignored column(s) …' box twice, one under the training uploader and one under the model's summary."""

@@ -28,7 +28,6 @@ def test_train_on_few_participants_says_how_the_accuracy_was_held_out(files, tmp
     assert "at random" in line and "fewer than 3 participants" in line
 
 
-@pytest.mark.xfail(strict=True, reason="nnfb/cli/train.py (helper knob's) prints the accuracy alone; the fix is theirs")
 def test_train_on_imbalanced_classes_says_what_always_naming_the_majority_would_score(files, tmp_path, capsys):
     """About 90 % of the strokes are novice: 'Held-out accuracy 0.99' reads as a good model, but saying 'novice'
     every time would be right about 90 % of the time. The dashboard's sidebar says so (ui.sidebar.majority_words);
