@@ -6,6 +6,7 @@ Windows-1252 file with accented names. Each test is a problem an educator saw (t
 from __future__ import annotations
 
 import re
+from collections.abc import Iterator
 
 import pandas as pd
 import pytest
@@ -114,6 +115,16 @@ def _freeze(at: AppTest, feature: str) -> None:
     assert feature in at.session_state[Keys.FROZEN]
 
 
+def each_stroke(at: AppTest, n: int) -> Iterator[int]:
+    """Open the Stroke page on each of the session's first ``n`` strokes in turn (its rows), yielding each row."""
+    at.switch_page("pages/stroke.py").run()
+    session_key = at.session_state[Keys.SESSION_KEY]
+    for row in range(n):
+        at.session_state[Keys.STROKE] = (session_key, row)
+        at.run()
+        yield row
+
+
 def _suggestions(at: AppTest) -> list[str]:
     at.switch_page("pages/session.py").run()
     table = next(t.value for t in shown_tables(at) if "NNFB suggestion" in t.value.columns)
@@ -129,12 +140,8 @@ def test_a_frozen_metric_is_never_changed_and_the_stroke_it_holds_back_says_to_u
     for sentence in said:  # jerk is only ever named as what may not change
         assert sentence.count("jerk") == sentence.count("which the suggestions may not change"), sentence
     assert any("What holds it back most is jerk" in s for s in said)
-    at.switch_page("pages/stroke.py").run()
-    session_key = at.session_state[Keys.SESSION_KEY]
     boxes = []
-    for row in range(30):
-        at.session_state[Keys.STROKE] = (session_key, row)
-        at.run()
+    for _ in each_stroke(at, 30):
         kind, box, sentence = suggestion(at)
         if kind == "warning" and "What holds it back most is jerk" in sentence:
             boxes.append(box)
@@ -362,12 +369,8 @@ def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_pa
     session = unseen.csv(unseen.session_for(unseen.SIX))
     at.file_uploader(key=Keys.SESSION_UPLOAD).set_value(("mine.csv", session, "text/csv")).run()
     assert not at.exception, at.exception
-    at.switch_page("pages/stroke.py").run()
-    session_key = at.session_state[Keys.SESSION_KEY]
     said = []
-    for row in range(40):
-        at.session_state[Keys.STROKE] = (session_key, row)
-        at.run()
+    for _ in each_stroke(at, 40):
         said += [w.value for w in at.main.warning if "among the three that hold this stroke back" in w.value]
     assert said, "jerk holds some strokes back"
     assert not any("Tuning page" in s for s in said), said[0]

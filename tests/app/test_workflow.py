@@ -445,12 +445,9 @@ def report_of(at: AppTest, switch: bool = True) -> tuple[dict, str]:
     return json.loads(next(j.value for j in at.json)), code
 
 
-def test_a_table_kept_before_the_library_recorded_schema_names_says_to_name_the_schema(library, tmp_path, monkeypatch):
-    """A training table kept with a schema by a library from before version 5 has no schema file name: after a
-    restart its printed command names a placeholder, not nothing (which trained a model without the schema's
-    units and frozen metric, under another id), and the page says to replace it; replaced, it is the same model."""
-    import sqlite3
-
+def upload_table_with_schema(tmp_path) -> tuple[AppTest, dict[str, bytes]]:
+    """The held-out training table uploaded with a schema of other units (tip force in mN) and a frozen
+    magnification, and trainee P11's sessions, all also written to ``tmp_path`` for the printed command."""
     schema = json.loads((ROOT / "sample_data" / "schema.json").read_text(encoding="utf-8"))
     schema["features"]["tip_force"] = {**schema["features"].pop("drill_force"), "unit": "mN"}
     schema["features"]["magnification"] = {"unit": "×", "mutable": False}
@@ -461,7 +458,18 @@ def test_a_table_kept_before_the_library_recorded_schema_names_says_to_name_the_
     at.selectbox(key="nnfb.training_choice").set_value("upload").run()
     at.file_uploader(key="nnfb.schema_upload").set_value(("units.json", files["units.json"], "application/json"))
     at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
+    assert not at.exception, at.exception
     upload_session(at, files["p11.csv"], "p11.csv")
+    return at, files
+
+
+def test_a_table_kept_before_the_library_recorded_schema_names_says_to_name_the_schema(library, tmp_path, monkeypatch):
+    """A training table kept with a schema by a library from before version 5 has no schema file name: after a
+    restart its printed command names a placeholder, not nothing (which trained a model without the schema's
+    units and frozen metric, under another id), and the page says to replace it; replaced, it is the same model."""
+    import sqlite3
+
+    at, files = upload_table_with_schema(tmp_path)
     before, _ = report_of(at)
     (kept,) = library.training_tables()
     with sqlite3.connect(library.path) as conn:  # as a version-4 library upgraded to 5 holds it
@@ -483,18 +491,7 @@ def test_a_library_training_table_s_report_command_names_its_schema_after_a_rest
     """A training table uploaded with a schema and kept in the library: after a restart, chosen from the library,
     or its stored model opened with a session, the printed command still gives the schema file, so it trains the
     same model (same id, same units, the frozen metric still frozen)."""
-    schema = json.loads((ROOT / "sample_data" / "schema.json").read_text(encoding="utf-8"))
-    schema["features"]["tip_force"] = {**schema["features"].pop("drill_force"), "unit": "mN"}
-    schema["features"]["magnification"] = {"unit": "×", "mutable": False}
-    files = {"train.csv": heldout_training(), "units.json": json.dumps(schema).encode(), "p11.csv": three_sessions()}
-    for name, data in files.items():
-        (tmp_path / name).write_bytes(data)
-    at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
-    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
-    at.file_uploader(key="nnfb.schema_upload").set_value(("units.json", files["units.json"], "application/json"))
-    at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
-    assert not at.exception, at.exception
-    upload_session(at, files["p11.csv"], "p11.csv")
+    at, files = upload_table_with_schema(tmp_path)
     before, code = report_of(at)
     assert "--schema units.json" in code
     (kept,) = library.training_tables()

@@ -8,9 +8,9 @@ import json
 
 import pytest
 
-from nnfb.cli import main
 from nnfb.results import RECORD_KEYS
 from tests.conftest import cli_files, run_cli
+from tests.nnfb.cli.helpers import trained_model
 
 
 @pytest.fixture(scope="module")
@@ -23,8 +23,7 @@ def files(tmp_path_factory, small_table):
 @pytest.fixture(scope="module")
 def model_dir(files):
     folder, train, _ = files
-    assert main(["train", "--data", str(train), "--out", str(folder / "model"), "--hidden-size", "32"]) == 0
-    return folder / "model"
+    return trained_model(folder, train)
 
 
 def test_train_writes_a_bundle_and_says_so(model_dir, capsys):

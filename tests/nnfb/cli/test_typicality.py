@@ -20,7 +20,7 @@ from nnfb.data import EXPERT
 from nnfb.plausibility import DEFAULT_PLAUSIBILITY, MAX_PLAUSIBILITY, model_plausibility
 from nnfb.report.command import reproduce_command
 from tests.conftest import cli_files, run_cli
-from tests.nnfb.cli.helpers import on_session
+from tests.nnfb.cli.helpers import on_session, trained_model
 
 PARSER = build_parser()
 
@@ -40,11 +40,8 @@ def files(tmp_path_factory, small_table):
 
 @pytest.fixture(scope="module")
 def model_dir(files):
-    from nnfb.cli import main
-
     folder, train, _ = files
-    assert main(["train", "--data", str(train), "--out", str(folder / "model"), "--hidden-size", "32"]) == 0
-    return folder / "model"
+    return trained_model(folder, train)
 
 
 def _messages(records):
