@@ -120,6 +120,9 @@ def cells() -> st.SearchStrategy[str]:
     )
 
 
+CELLS = cells()  # built once: a strategy is validated on first use, and a new one per row or column cost that each time
+
+
 @st.composite
 def tables(draw) -> tuple[bytes, dict]:
     """CSV bytes of a random table (hostile names and cells, any delimiter, line end and encoding) + load options."""
@@ -129,10 +132,8 @@ def tables(draw) -> tuple[bytes, dict]:
     )
     n_rows = draw(st.integers(0, 8))
     ragged = draw(st.booleans()) and draw(st.integers(0, 9)) == 0
-    rows = [
-        draw(st.lists(cells(), min_size=n_cols if not ragged else 0, max_size=n_cols if not ragged else n_cols + 2))
-        for _ in range(n_rows)
-    ]
+    row = st.lists(CELLS, min_size=n_cols if not ragged else 0, max_size=n_cols if not ragged else n_cols + 2)
+    rows = [draw(row) for _ in range(n_rows)]
     delimiter = draw(st.sampled_from([",", ",", ";", "\t", "|", ":"]))
     buffer = io.StringIO()
     writer = csv.writer(
@@ -240,10 +241,11 @@ def frames(draw):
         )
     )
     n_rows = draw(st.integers(0, 6))
-    cell = st.one_of(cells(), st.none(), st.booleans(), st.floats(), st.integers(-(10**400), 10**400))
+    cell = st.one_of(CELLS, st.none(), st.booleans(), st.floats(), st.integers(-(10**400), 10**400))
+    column = st.lists(cell, min_size=n_rows, max_size=n_rows)
     columns = {}
     for i, _ in enumerate(names):
-        columns[i] = draw(st.lists(cell, min_size=n_rows, max_size=n_rows))
+        columns[i] = draw(column)
     frame = pd.DataFrame(columns, dtype=object) if n_rows else pd.DataFrame({i: [] for i in columns})
     frame.columns = names
     if draw(st.booleans()):
