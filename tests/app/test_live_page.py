@@ -92,13 +92,19 @@ def test_play_takes_in_strokes_at_the_wall_clock_pace_then_pause_holds_still():
 def test_a_replay_runs_to_the_end_of_the_session_and_stops():
     at = open_live()
     at.select_slider(key="live.speed").set_value(60).run()
+    # The replay's clock runs ahead of the wall clock by what the test has "waited", so each tick finds half a
+    # second's strokes due without sleeping for it (the wall-clock pace itself is the test above's).
+    waited = [0.0]
+    replay = at.session_state["live.replay"]
+    replay.clock.clock = lambda: time.monotonic() + waited[0]
     click(at, "live.play")
     for _ in range(30):
         if at.button(key="live.play").label != "Pause":
             break
-        time.sleep(0.5)
+        waited[0] += 0.5
         at.run()
         assert not at.exception, at.exception
+    assert at.session_state["live.replay"] is replay, "the page replayed with the clock the test drives"
     assert metrics(at)["Strokes arrived"] == "320 of 320"
     assert at.button(key="live.play").label == "Replay"
     assert at.button(key="live.step").disabled
