@@ -38,12 +38,19 @@ def brute_force(model: RandomForestModel, x, lower, upper, mutable, max_changes)
             own = cell_of(t, np.float32(x[f]))
             values += [v for k, v in enumerate(cell_values(t, low[f], high[f])) if k != own and not np.isnan(v)]
         options.append(values)
-    rows = [
-        [options[f][k] for f, k in enumerate(combo)]
-        for combo in itertools.product(*(range(len(o)) for o in options))
-        if sum(k > 0 for k in combo) <= max_changes
-    ]
-    return float(model.expert_probability(np.array(rows)).max())
+    # Every combination with at most C features off their own value (index 0): for each set of at most C changed
+    # features, every choice of one of their other values; the same rows as filtering the whole product, without
+    # walking the millions of combinations that change more.
+    changeable = [f for f in range(M) if len(options[f]) > 1]
+    blocks = []
+    for c in range(min(max_changes, len(changeable)) + 1):
+        for changed in itertools.combinations(changeable, c):
+            grids = np.meshgrid(*(options[f][1:] for f in changed), indexing="ij")
+            block = np.tile(np.array([o[0] for o in options]), (grids[0].size if grids else 1, 1))
+            for f, grid in zip(changed, grids, strict=True):
+                block[:, f] = grid.ravel()
+            blocks.append(block)
+    return float(model.expert_probability(np.concatenate(blocks)).max())
 
 
 def random_case(rng: np.random.Generator):
