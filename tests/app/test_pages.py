@@ -243,11 +243,16 @@ def test_uploading_a_bad_training_table_keeps_the_model():
 def test_benchmark_page_runs_a_small_protocol():
     at = open_page("pages/benchmark.py", **{"nnfb.research": True})
     assert at.title[0].value == "Benchmark"
-    at.number_input(key="benchmark.rows").set_value(2500)
+    at.number_input(key="benchmark.rows").set_value(1000)
     at.number_input(key="benchmark.strokes").set_value(10)
     at.multiselect(key="benchmark.methods").set_value(["nnfb", "rr"])
     at.button[0].click().run(timeout=300)
     assert not at.exception
+    # A sample of 1,000 strokes is enough: the held-out novice still has the 10 strokes asked for scored (if not,
+    # the data no longer tests this run).
+    (result,) = at.session_state["benchmark.results"]
+    for fold in result.folds:
+        assert fold.n_evaluated == 10 and fold.n_train + fold.n_test == 1000, fold
     assert [s.value for s in at.subheader][:2] == ["Table 1 · Effectiveness", "Table 2 · Time per suggestion"]
     table = method_table(at, "benchmark.table1")
     # the methods by the names the form and the figure give them, not the library's ids
