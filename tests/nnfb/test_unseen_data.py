@@ -261,4 +261,4 @@ def test_every_method_says_the_whole_number_it_recorded(wide_both_bundle):
             words = re.findall(r"n corrections (?:from -?\d+ )?to (-?\d+(?:\.\d+)?)", result.message)
             assert words and all(float(w) == change.to_value for w in words), (result.method, result.message)
             said[result.method] = said.get(result.method, 0) + 1
-    assert {"rr", "ri", "ilp", "exhaustive"} <= set(said), said
+    assert {"nnfb", "nnfb-paper", "rr", "ri", "ilp", "exhaustive"} <= set(said), said
