@@ -229,6 +229,12 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     open_page(page, "Tuning")
     expect(page.get_by_role("heading", name="Allowed ranges (original units)")).to_be_visible()
     check_clean(page, "tuning")
+    # NNFB's β under the ranges: the model's own by default, with its value and how it was set.
+    beta = main.locator('[data-testid="stSelectbox"]').filter(has_text="β — preference for values typical of experts")
+    beta.scroll_into_view_if_needed()
+    shown = re.compile(r"the model.s \(\d+(\.\d+)?, chosen on its training strokes\)")
+    expect(beta.locator("input")).to_have_value(shown)  # the selected choice is the value of its input
+    check_clean(page, "tuning-typicality")
 
     if page.locator('[data-testid="stSidebarNav"]').get_by_text("Report", exact=True).count():
         open_page(page, "Report")
