@@ -230,7 +230,7 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
                 else ""
             )
             warnings.append(
-                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}], "
+                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}]{f' {spec.unit}' if spec.unit else ''}, "
                 f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
                 f"searches from the value moved into the range.{unit}"
             )

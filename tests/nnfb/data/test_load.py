@@ -318,4 +318,4 @@ def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
     assert "another unit (the range is in ms)?" in warning, warning
     some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
     (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
-    assert "1 value(s) outside its range" in plain and "unit" not in plain, plain
+    assert "1 value(s) outside its range [100, 1416] ms," in plain and "unit" not in plain, plain  # with its unit
