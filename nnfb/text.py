@@ -12,11 +12,17 @@ _MAX_ECHO = 40
 def quote(value: Any) -> str:
     """Echo a user-supplied value safely in a message: repr-quoted, control characters escaped, cut in the middle
     when long (ids and paths differ at their ends: '…-S1' and '…-S2', '…/session2.csv')."""
-    text = str(value)  # str() also turns numpy's np.str_ into plain text, so repr shows 'x', not np.str_('x')
-    if len(text) > _MAX_ECHO:
-        head = _MAX_ECHO // 2
-        text = text[:head] + "…" + text[len(text) - (_MAX_ECHO - head - 1) :]
-    return repr(text)
+    # str() also turns numpy's np.str_ into plain text, so repr shows 'x', not np.str_('x')
+    return repr(cut_middle(str(value), _MAX_ECHO))
+
+
+def cut_middle(text: str, limit: int) -> str:
+    """``text`` of at most ``limit`` characters: a longer one keeps its first ``limit // 2`` and its last characters
+    around '…' (ids and paths differ at their ends)."""
+    if len(text) <= limit:
+        return text
+    head = limit // 2
+    return text[:head] + "…" + text[len(text) - (limit - head - 1) :]
 
 
 def names_text(names: Iterable[Any], *, last: str = "and", limit: int | None = None) -> str:

@@ -12,6 +12,7 @@ from typing import Any
 
 from nnfb.cli.outputs import is_control, terminal_text
 from nnfb.export import to_json
+from nnfb.text import cut_middle
 
 # Every character that may be a control or format character (C0, DEL, and anything outside ASCII); the
 # categories are checked per match, so plain ASCII text passes at the speed of the regular expression.
@@ -30,11 +31,7 @@ TABLE_CELL = 40  # characters of a listed id or name; a longer one is cut in the
 def short_cell(value: object) -> str:
     """:func:`cell_text` of ``value``, cut in the middle to :data:`TABLE_CELL` characters: one pasted note as a
     trainee code would otherwise widen every line of a table (ids differ at their ends: '…-S1', '…-S2')."""
-    text = cell_text(value)
-    if len(text) <= TABLE_CELL:
-        return text
-    head = TABLE_CELL // 2
-    return text[:head] + "…" + text[len(text) - (TABLE_CELL - head - 1) :]
+    return cut_middle(cell_text(value), TABLE_CELL)
 
 
 def _json_escape(ch: str) -> str:
