@@ -180,6 +180,15 @@ def _applied_limit(table: StrokeTable, limit: int | None) -> int | None:
     return limit if limit is not None and len(table) > limit else None
 
 
+def _kept_schema(table: StrokeTable) -> tuple[str | None, bool]:
+    """The file name of the schema a training table kept in the library was uploaded with (what ``--schema``
+    names), and whether it has a schema whose name the library did not record (kept before it did)."""
+    from ui import library
+
+    name = library.training_table_schema(table.fingerprint)
+    return name, name is None and table.schema is not None
+
+
 def _table_model(
     table: StrokeTable, kind: str, label: str, schema: str | None = None, schema_unnamed: bool = False
 ) -> ResolvedModel:
@@ -228,7 +237,7 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
         return None
     training = info.metadata.get("training", {})
     subset = training.get("subset") or {}
-    schema = None if sample else library.training_table_schema(table.fingerprint)
+    schema, unnamed = (None, False) if sample else _kept_schema(table)
     source = ModelSource(
         "stored",
         _sample_path(sample) if sample else table.name,
@@ -237,7 +246,7 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
         stored=digest,
         # The schema file the table was uploaded with (the sample's sits next to its CSV).
         schema=schema,
-        schema_unnamed=not sample and schema is None and table.schema is not None,
+        schema_unnamed=unnamed,
     )
     # Named by the table it was trained on, as every other training choice is ("trained on 7,000 strokes of
     # Library: train.csv"), not by the session it was opened with (``label``, the sidebar's "Model of …").
@@ -267,9 +276,7 @@ def resolve_model() -> ResolvedModel:
         except InputError as err:
             warnings.append(f"The training table kept in the library cannot be read ({err}); using the sample.")
         else:
-            schema = library.training_table_schema(fingerprint)  # as uploaded with it, so --schema names it
-            unnamed = schema is None and table.schema is not None  # kept before the library recorded the name
-            return _table_model(table, "library", f"Library: {table.name}", schema, unnamed)
+            return _table_model(table, "library", f"Library: {table.name}", *_kept_schema(table))
     else:
         return _sample_model(str(choice))
     return _sample_model(st.session_state.get(Keys.LAST_TRAINING, DEFAULT_TRAINING), tuple(warnings))
