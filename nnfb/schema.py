@@ -74,9 +74,12 @@ _UNIT_WORDS = {
 _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
 
 
-def _unit_word(word: str) -> bool:
+def _unit_word(word: str) -> str | None:
+    """The unit a column name's word spells (``s2`` → ``s²``, ``sec`` → ``s``), or ``None`` when it is no unit."""
     match = re.fullmatch(r"([a-zµ]+?)(\d?)", word.lower())
-    return match is not None and match.group(1) in _UNIT_WORDS
+    if match is None or match.group(1) not in _UNIT_WORDS:
+        return None
+    return _UNIT_WORDS[match.group(1)] + match.group(2).translate(_SUPERSCRIPTS)
 
 
 def unit_from_name(name: str) -> tuple[str, str]:
@@ -87,13 +90,12 @@ def unit_from_name(name: str) -> tuple[str, str]:
     words = [w for w in re.split(r"[_\s]+", name.strip()) if w]
     units: list[str] = []
     while len(words) > 1:
-        if units and len(words) > 2 and words[-1].lower() == "per" and _unit_word(words[-2]):
+        if units and len(words) > 2 and words[-1].lower() == "per" and _unit_word(words[-2]) is not None:
             words.pop()  # "mm_per_s" is "mm_s"
             continue
-        match = re.fullmatch(r"([a-zµ]+?)(\d?)", words[-1].lower())
-        if not match or match.group(1) not in _UNIT_WORDS:
+        unit = _unit_word(words[-1])
+        if unit is None:
             break
-        unit = _UNIT_WORDS[match.group(1)] + match.group(2).translate(_SUPERSCRIPTS)
         # "per" words (s in mm_s) divide; keep the order they were written in.
         units.insert(0, unit)
         words.pop()
