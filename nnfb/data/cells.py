@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import names_text, quote
+from nnfb.text import names_text, quote, with_unit
 
 _MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -230,7 +230,7 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
                 else ""
             )
             warnings.append(
-                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range [{lo}, {hi}]{f' {spec.unit}' if spec.unit else ''}, "
+                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range {with_unit(f'[{lo}, {hi}]', spec.unit)}, "
                 f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
                 f"searches from the value moved into the range.{unit}"
             )
