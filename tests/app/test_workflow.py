@@ -365,29 +365,32 @@ def test_times_are_milliseconds_with_two_significant_digits():
     assert ms_table(table)["D1"].tolist() == ["0.12 ± 0.046 ms", "–"]
 
 
-def test_the_report_command_names_the_schema_uploaded_with_the_training_table(library, tmp_path, monkeypatch):
-    """A schema uploaded beside the training table changes the model (here: magnification may not change, tip
-    force is in mN), so the printed command must give it, or it trains another model (another id, other advice)."""
+def upload_table_with_schema(tmp_path, page: str = "pages/overview.py") -> tuple[AppTest, dict[str, bytes]]:
+    """The held-out training table uploaded with a schema of other units (tip force in mN) and a frozen
+    magnification, and trainee P11's sessions, all also written to ``tmp_path`` for the printed command; the app
+    open on ``page``, with RR beside NNFB (a forest method: the command trains the dashboard's model kinds)."""
     schema = json.loads((ROOT / "sample_data" / "schema.json").read_text(encoding="utf-8"))
     schema["features"]["tip_force"] = {**schema["features"].pop("drill_force"), "unit": "mN"}
     schema["features"]["magnification"] = {"unit": "×", "mutable": False}
-    files = {
-        "train.csv": heldout_training(),
-        "units.json": json.dumps(schema).encode(),
-        "p11.csv": three_sessions(),
-    }
-    # A forest method, so that the command trains the same model kinds as the dashboard (nn and forest).
-    at = open_app("pages/report.py", **{"nnfb.methods": ["rr"]})
+    files = {"train.csv": heldout_training(), "units.json": json.dumps(schema).encode(), "p11.csv": three_sessions()}
+    for name, data in files.items():
+        (tmp_path / name).write_bytes(data)
+    at = open_app(page, **{"nnfb.methods": ["rr"]})
     at.selectbox(key="nnfb.training_choice").set_value("upload").run()
     at.file_uploader(key="nnfb.schema_upload").set_value(("units.json", files["units.json"], "application/json"))
     at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
     assert not at.exception, at.exception
     upload_session(at, files["p11.csv"], "p11.csv")
+    return at, files
+
+
+def test_the_report_command_names_the_schema_uploaded_with_the_training_table(library, tmp_path, monkeypatch):
+    """A schema uploaded beside the training table changes the model (here: magnification may not change, tip
+    force is in mN), so the printed command must give it, or it trains another model (another id, other advice)."""
+    at, _ = upload_table_with_schema(tmp_path, "pages/report.py")
     shown = json.loads(next(j.value for j in at.json))
     code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
     assert "--schema units.json" in code
-    for name, data in files.items():
-        (tmp_path / name).write_bytes(data)
     again = rerun_report_command(code, tmp_path, tmp_path / "again.json", monkeypatch)
     assert again["settings"]["model_id"] == shown["model_id"]  # the schema's model, not the schemaless one
     assert again["settings"]["effective_bounds"] == plain_floats(shown["effective_bounds"])
@@ -443,24 +446,6 @@ def report_of(at: AppTest, switch: bool = True) -> tuple[dict, str]:
     assert not at.exception, at.exception
     code = next(c.value for c in at.code if c.value.startswith("python -m nnfb report"))
     return json.loads(next(j.value for j in at.json)), code
-
-
-def upload_table_with_schema(tmp_path) -> tuple[AppTest, dict[str, bytes]]:
-    """The held-out training table uploaded with a schema of other units (tip force in mN) and a frozen
-    magnification, and trainee P11's sessions, all also written to ``tmp_path`` for the printed command."""
-    schema = json.loads((ROOT / "sample_data" / "schema.json").read_text(encoding="utf-8"))
-    schema["features"]["tip_force"] = {**schema["features"].pop("drill_force"), "unit": "mN"}
-    schema["features"]["magnification"] = {"unit": "×", "mutable": False}
-    files = {"train.csv": heldout_training(), "units.json": json.dumps(schema).encode(), "p11.csv": three_sessions()}
-    for name, data in files.items():
-        (tmp_path / name).write_bytes(data)
-    at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
-    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
-    at.file_uploader(key="nnfb.schema_upload").set_value(("units.json", files["units.json"], "application/json"))
-    at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
-    assert not at.exception, at.exception
-    upload_session(at, files["p11.csv"], "p11.csv")
-    return at, files
 
 
 def test_a_table_kept_before_the_library_recorded_schema_names_says_to_name_the_schema(library, tmp_path, monkeypatch):
