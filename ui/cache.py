@@ -293,13 +293,13 @@ def session_ratings(
 
 @st.cache_resource(show_spinner=False, max_entries=8)
 def stored_model(db: str, digest: str, _load: Callable[[str], Any]) -> Any:
-    """A model stored in the library ``db`` (``_load(digest)`` is :func:`ui.library.load_model`), loaded once."""
+    """A model stored in the library ``db`` (``_load(digest)`` is :func:`ui.library_models.load_model`), loaded once."""
     return _load(digest)
 
 
 @st.cache_resource(show_spinner=False, max_entries=4)
 def stored_table(db: str, fingerprint: str, _load: Callable[[str], StrokeTable]) -> StrokeTable:
-    """A training table kept in the library ``db`` (``_load`` is :func:`ui.library.stored_training_table`)."""
+    """A training table kept in the library ``db`` (``_load`` is :func:`ui.library_models.stored_training_table`)."""
     return _load(fingerprint)
 
 
@@ -316,7 +316,7 @@ def library_model_for(
     """The hash of a model the library ``db`` held for this training table (``table_key``: its
     :func:`training_table_key`, strokes and schema) and options when first asked, or ``None`` (looked up once per
     server: a model trained afterwards is the in-memory one, :func:`trained_bundle`). ``_find`` is
-    :func:`ui.library.find_model`."""
+    :func:`ui.library_models.find_model`."""
     found = _find(_table, limit, seed, kinds)
     return None if found is None else found.hash
 

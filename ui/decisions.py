@@ -17,7 +17,7 @@ import streamlit as st
 
 from nnfb import Decision, FeedbackResult, InputError, StrokeDecision, select_sessions
 from nnfb.report.sessions import SessionGroup
-from ui import library
+from ui import library, library_models
 from ui.config import plain_method
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
@@ -108,7 +108,7 @@ def _store_session(ctx: ReviewContext) -> None:
     except InputError as err:
         st.error(f"Not stored — {inline_text(err)}")
         return
-    library.link_sessions(result.session_ids, ctx.bundle, ctx.training)
+    library_models.link_sessions(result.session_ids, ctx.bundle, ctx.training)
     st.rerun()
 
 
@@ -201,7 +201,7 @@ def decision_panel(ctx: ReviewContext, row: int, results: Mapping[str, FeedbackR
             st.error("Not saved:", icon=":material/error:")
             st.text(str(err))
         else:
-            library.link_sessions([sid], ctx.bundle, ctx.training)
+            library_models.link_sessions([sid], ctx.bundle, ctx.training)
             st.session_state[FILLED] = None  # the form starts afresh, showing the decision just made
             st.toast("Decision saved in the session library.", icon=":material/check:")
             st.rerun()

@@ -11,7 +11,7 @@ import streamlit as st
 
 from nnfb import FeedbackRun, InputError, StoredSession, StrokeTable, is_novice
 from nnfb.plots.progress import Advice, advice_counts, advice_figure, progress_figure
-from ui import library
+from ui import library, library_models
 from ui.context import AppContext
 from ui.figures import readable_progress, show_figure
 from ui.progress import SessionView, advice_table, experts_ranges, metrics_side_by_side, recurring_advice
@@ -39,8 +39,8 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
             f"{s.session} (#{s.id}): missing {library.missing_metrics(s, ctx.bundle) or 'nothing'}" for s in skipped
         )
     )
-    model = library.session_model(skipped[0].id)
-    digest = library.stored_hash(model)
+    model = library_models.session_model(skipped[0].id)
+    digest = library_models.stored_hash(model)
     if digest is not None and st.button(
         f"Rate with the model {skipped[0].session} was reviewed with",
         key="progress.use_model",

@@ -13,7 +13,7 @@ import pandas as pd
 import streamlit as st
 
 from nnfb import BundleError, InputError, StoredRun, StoredSession
-from ui import library
+from ui import library, library_models
 from ui.context import AppContext, session_source
 from ui.keys import Keys
 from ui.nav import go_to
@@ -107,7 +107,7 @@ def runs_frame(runs: Sequence[StoredRun]) -> pd.DataFrame:
 def session_details(session: StoredSession) -> None:
     """An expander with a stored session's file, hash, features, model and feedback runs (user strings as text)."""
     runs = library.session_runs(session.id)
-    model = library.session_model(session.id)
+    model = library_models.session_model(session.id)
     with st.expander(f"Details: {len(runs)} stored feedback run(s), {len(library.decisions(session.id))} decision(s)"):
         st.text(
             f"File: {session.source_name}\nContent SHA-256: {session.content_sha256}\nImported: {session.imported_at}\n"
@@ -198,11 +198,11 @@ def recently_deleted() -> None:
 def open_session(ctx: AppContext, chosen: StoredSession, with_current: bool = False) -> str | None:
     """Review ``chosen``: with the model it was reviewed with when the library still holds it, else (or with
     ``with_current``) with the current model; the reason when neither can be used."""
-    model = library.session_model(chosen.id)
-    digest = library.stored_hash(model)
+    model = library_models.session_model(chosen.id)
+    digest = library_models.stored_hash(model)
     if digest is not None and not with_current:
         try:
-            bundle, _ = library.load_model(digest)
+            bundle, _ = library_models.load_model(digest)
         except (InputError, BundleError) as err:
             return f"The model this session was reviewed with cannot be loaded ({err}); retrain it or choose another."
         try:
@@ -210,7 +210,7 @@ def open_session(ctx: AppContext, chosen: StoredSession, with_current: bool = Fa
         except InputError as err:
             return str(err)
         label = library.session_label(chosen)
-        if digest != (ctx.model_source.stored or library.bundle_digest(ctx.bundle)):
+        if digest != (ctx.model_source.stored or library_models.bundle_digest(ctx.bundle)):
             pin_model(digest, f"{label} ({model.model_id or digest[:12]})")
     else:
         if model.status == "gone" and not with_current:
@@ -219,7 +219,7 @@ def open_session(ctx: AppContext, chosen: StoredSession, with_current: bool = Fa
             table = library.table_for_model(chosen, ctx.bundle)
         except InputError as err:
             return str(err)
-        library.link_sessions([chosen.id], ctx.bundle, ctx.training)
+        library_models.link_sessions([chosen.id], ctx.bundle, ctx.training)
     set_session(
         table, library.session_label(chosen), chosen.id, session_source(chosen.source_name, chosen.content_sha256)
     )

@@ -27,8 +27,9 @@ from ui.config import (
     sample_sessions,
     train_rows_limit,
 )
-from ui.context import AppContext, build_context, resolve_model
+from ui.context import AppContext, build_context
 from ui.keys import Keys
+from ui.model_source import resolve_model
 from ui.state import applied_model_options, init_state, research_view, retrain
 from ui.uploads import accept_session, session_uploader, training_uploader
 from ui.widgets import inline_text
@@ -75,7 +76,7 @@ def render_sidebar() -> AppContext:
 def _training_options() -> dict[str, str]:
     """The training choices (value → label): the samples, the tables the library keeps, a stored model opened
     with a session, and the upload."""
-    from ui.library import training_tables
+    from ui.library_models import training_tables
 
     options = dict(SAMPLE_TRAINING)
     pinned = st.session_state.get(Keys.PINNED_MODEL)

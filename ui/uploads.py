@@ -24,13 +24,13 @@ from nnfb import (
     load_strokes,
     table_sessions,
 )
-from ui import library
+from ui import library, library_models
 from ui.keys import Keys
 from ui.state import storing_uploads
 from ui.widgets import inline_text
 
 if TYPE_CHECKING:
-    from ui.context import ResolvedModel
+    from ui.model_source import ResolvedModel
 
 SCHEMA_HELP = (
     "Units, valid ranges and which metrics may change. List every metric the model should learn from: a metric "
@@ -143,7 +143,7 @@ def training_uploader(bar: Any) -> None:
             kept = ""
             if storing_uploads():
                 try:
-                    library.keep_training_table(table, upload.name, schema_name)
+                    library_models.keep_training_table(table, upload.name, schema_name)
                     kept = " Kept in the session library (choose it there after a restart)."
                 except InputError as err:
                     kept = f" Not kept in the session library: {err}"
@@ -205,7 +205,7 @@ def accept_session(upload: Any, model: ResolvedModel, message: Any, notes: Any) 
                     ids = dict(st.session_state.get(Keys.UPLOADED_IDS, {}))
                     ids.update({s.fingerprint: s.id for s in result.sessions if s.fingerprint})
                     st.session_state[Keys.UPLOADED_IDS] = ids
-                    library.link_sessions(result.session_ids, bundle, model.training)
+                    library_models.link_sessions(result.session_ids, bundle, model.training)
                     kept = " " + stored_words(result)
             st.session_state[Keys.SESSION_STATUS] = (
                 "success",

@@ -5,7 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from nnfb import FeedbackSettings
-from ui.context import AppContext, ModelSource
+from ui.context import AppContext
+from ui.model_source import ModelSource
 
 
 def synthetic_context(small_table, small_bundle, *, seed: int, methods: tuple[str, ...], **fields: Any) -> AppContext:

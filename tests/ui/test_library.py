@@ -107,8 +107,8 @@ def test_a_stored_model_is_opened_only_for_the_schema_it_was_trained_with(small_
     schema, in the same server and after a restart."""
     import streamlit as st
 
-    from ui.context import _table_model
     from ui.keys import Keys
+    from ui.model_source import _table_model
 
     monkeypatch.setenv("NNFB_DB", str(tmp_path / "lib.db"))
     for key in list(st.session_state):
