@@ -26,7 +26,7 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.bundle import ModelBundle, train_bundle
+from nnfb.bundle import MODEL_KINDS, ModelBundle, train_bundle
 from nnfb.bundle.storage import write_folder
 from nnfb.bundle.training import effective_schema, schema_identity
 from nnfb.data import StrokeTable
@@ -94,8 +94,17 @@ def trained_schema(table: StrokeTable, limit: int | None, random_state: int) -> 
 def bundle_key(table: StrokeTable, limit: int | None, random_state: int, kinds: tuple[str, ...]) -> str:
     """The folder name of the bundle trained on ``table`` (its strokes and its schema: the same strokes with
     another schema file — other units, a metric marked not changeable — make another model) with these options by
-    this code."""
-    identity = f"{table.fingerprint}:{schema_key(table)}:{limit}:{random_state}:{','.join(kinds)}:{code_fingerprint()}"
+    this code.
+
+    The kinds count as a set, in the registry's order (:data:`~nnfb.bundle.MODEL_KINDS`), as
+    :func:`~nnfb.bundle.train_bundle` trains them: ``("forest", "nn")`` is the bundle of ``("nn", "forest")``, one
+    training and one folder. Kinds the registry does not know are kept after them, in the order given (training
+    them fails all the same)."""
+    known = [kind for kind in MODEL_KINDS if kind in kinds]
+    ordered = known + [kind for kind in dict.fromkeys(kinds) if kind not in MODEL_KINDS]
+    identity = (
+        f"{table.fingerprint}:{schema_key(table)}:{limit}:{random_state}:{','.join(ordered)}:{code_fingerprint()}"
+    )
     return hashlib.sha256(identity.encode()).hexdigest()[:20]
 
 

@@ -149,3 +149,25 @@ def test_the_schema_a_bundle_records_is_known_before_training(tmp_path, counted_
     assert model_cache.trained_schema(table, 300, 1) != model_cache.trained_schema(
         replace(table, schema=frozen), 300, 1
     )
+
+
+def test_the_kinds_name_one_bundle_whatever_their_order(tmp_path, counted_training):
+    """The same kinds in another order (or named twice) are the same bundle: one key, one training, one folder;
+    the key of kinds in the registry's order is the one it always was (folders kept today are still found)."""
+    import hashlib
+
+    table = make_table(n=200)
+    key = model_cache.bundle_key(table, None, 0, ("nn", "forest"))
+    assert model_cache.bundle_key(table, None, 0, ("forest", "nn")) == key
+    assert model_cache.bundle_key(table, None, 0, ("forest", "nn", "forest")) == key
+    assert model_cache.bundle_key(table, None, 0, ("nn",)) != key
+    assert model_cache.bundle_key(table, None, 0, ("forest",)) not in (
+        key,
+        model_cache.bundle_key(table, None, 0, ("nn",)),
+    )
+    identity = f"{table.fingerprint}:{model_cache.schema_key(table)}:None:0:nn,forest:{model_cache.code_fingerprint()}"
+    assert key == hashlib.sha256(identity.encode()).hexdigest()[:20]
+    first = load_or_train(table, tmp_path, kinds=("forest", "nn"))
+    again = load_or_train(table, tmp_path, kinds=("nn", "forest"))
+    assert counted_training == [200] and again.model_id == first.model_id
+    assert [p.name for p in tmp_path.iterdir()] == [key]
