@@ -72,12 +72,23 @@ _UNIT_WORDS = {
     "w": "W",
 }
 _SUPERSCRIPTS = str.maketrans("0123456789-", "⁰¹²³⁴⁵⁶⁷⁸⁹⁻")
+# A lone ``n`` is newtons only in the name of a force (``drill_force_n``, ``tip_load_N``): elsewhere it is a count
+# or an index (``count_n``, ``trial_n``, ``attempts_n``), with no unit. A word counts in singular or plural.
+_FORCE_WORDS = frozenset({"force", "load", "tension", "thrust", "weight", "pressure", "grip", "push", "pull"})
 
 
-def _unit_word(word: str) -> str | None:
-    """The unit a column name's word spells (``s2`` → ``s²``, ``sec`` → ``s``), or ``None`` when it is no unit."""
+def _unit_word(word: str, rest: Iterable[str] = ()) -> str | None:
+    """The unit a column name's word spells (``s2`` → ``s²``, ``sec`` → ``s``), or ``None`` when it is no unit.
+
+    ``rest`` are the name's words before it. ``n`` (newtons) is ambiguous: it is a unit only when one of them is
+    a force word (force, load, tension, thrust, weight, pressure, grip, push, pull, or their plurals), so that
+    ``drill_force_n`` is in N while ``count_n``, ``trial_n`` and ``attempts_n`` have no unit. ``mN`` and ``kN`` are
+    always units.
+    """
     match = re.fullmatch(r"([a-zµ]+?)(\d?)", word.lower())
     if match is None or match.group(1) not in _UNIT_WORDS:
+        return None
+    if match.group(1) == "n" and not any(w.lower().removesuffix("s") in _FORCE_WORDS for w in rest):
         return None
     return _UNIT_WORDS[match.group(1)] + match.group(2).translate(_SUPERSCRIPTS)
 
@@ -86,14 +97,16 @@ def unit_from_name(name: str) -> tuple[str, str]:
     """``(label, unit)`` read off a column name: ``acceleration_mm_s2`` → ``("acceleration", "mm/s²")``.
 
     A name without a unit suffix gives ``(name with spaces, "")``. At least one word of the name stays the label.
+    A trailing ``n`` is newtons only in a force's name (``drill_force_n`` → N; ``count_n`` → no unit: see
+    :func:`_unit_word`).
     """
     words = [w for w in re.split(r"[_\s]+", name.strip()) if w]
     units: list[str] = []
     while len(words) > 1:
-        if units and len(words) > 2 and words[-1].lower() == "per" and _unit_word(words[-2]) is not None:
+        if units and len(words) > 2 and words[-1].lower() == "per" and _unit_word(words[-2], words[:-2]) is not None:
             words.pop()  # "mm_per_s" is "mm_s"
             continue
-        unit = _unit_word(words[-1])
+        unit = _unit_word(words[-1], words[:-1])
         if unit is None:
             break
         # "per" words (s in mm_s) divide; keep the order they were written in.

@@ -27,6 +27,20 @@ from nnfb.schema import Schema, unit_from_name
         ("speed_mm_per_s", "speed", "mm/s"),
         ("irrigation_flow_ml_per_min", "irrigation flow", "ml/min"),
         ("duration_sec", "duration", "s"),
+        # A lone "n" is newtons in a force's name only; elsewhere a count or an index, with no unit.
+        ("drill_force_n", "drill force", "N"),
+        ("contact_force_N", "contact force", "N"),
+        ("tip_load_n", "tip load", "N"),
+        ("max_force_peak_n", "max force peak", "N"),
+        ("forces_n", "forces", "N"),
+        ("grip_tension_n_mm", "grip tension", "N/mm"),
+        ("tool_force_mn", "tool force", "mN"),
+        ("count_n", "count n", ""),
+        ("trial_n", "trial n", ""),
+        ("attempts_n", "attempts n", ""),
+        ("n_corrections", "n corrections", ""),
+        ("drill_n", "drill n", ""),
+        ("count_n_per_min", "count n per", "min"),  # not "count (N/min)"
     ],
 )
 def test_units_are_read_off_column_names(name, label, unit):
