@@ -12,10 +12,11 @@ from __future__ import annotations
 import argparse
 import contextlib
 import sys
+from collections.abc import Sequence
 from typing import TYPE_CHECKING, Any
 
 from nnfb.cli.inputs import check_inputs, library_paths, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, LAMBDA, OUTPUT_FILE, Whole, add_shared_option
+from nnfb.cli.options import INPUT_FILE, LAMBDA, OUTPUT_FILE, TYPICALITY, Whole, add_shared_option
 from nnfb.cli.outputs import check_outputs, write_output
 
 if TYPE_CHECKING:
@@ -66,6 +67,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         help="strokes the SVM evaluation classifier trains on (stratified subsample; default: the protocol's)",
     )
     add_shared_option(parser, "--lambda", f"NNFB's L1 weight λ, {LAMBDA.describe()}")
+    add_shared_option(
+        parser,
+        "--typicality",
+        f"NNFB's weight for values typical of experts, {TYPICALITY.describe()}, for nnfb and nnfb-paper on every "
+        "fold (0 = none; larger = suggestions nearer the experts' median; default: the model's own, chosen at "
+        "training on each fold)",
+    )
     add_shared_option(parser, "--max-changes", "most features a feedback changes")
     parser.add_argument("--jobs", type=JOBS, default=1, metavar="J", help="folds run at once (-1: one per core)")
     cluster = parser.add_mutually_exclusive_group()
@@ -105,7 +113,7 @@ def run(args: argparse.Namespace) -> int:
 
     methods = expand_method_names(",".join(args.methods))
     settings = FeedbackSettings(max_changes=args.max_changes)
-    method_params = {"nnfb": {"lam": args.lam}} if args.lam is not None and "nnfb" in methods else {}
+    method_params = benchmark_method_params(args, methods)
     on_cluster = args.scheduler is not None or args.cluster is not None
     if on_cluster and args.jobs != 1:
         raise InputError("--jobs is for a run on this machine; on a cluster its workers run the folds (drop --jobs).")
@@ -142,6 +150,25 @@ def run(args: argparse.Namespace) -> int:
         write_output(results_to_json(results), args.out)
     write_output(tables_markdown(results), args.markdown)
     return 0
+
+
+# The methods --typicality sets β for: those that take it (NNFB's two selections; nnfb-paper records it, though
+# its post-selection rates confidence alone).
+TYPICALITY_METHODS = ("nnfb", "nnfb-paper")
+
+
+def benchmark_method_params(args: argparse.Namespace, methods: Sequence[str]) -> dict[str, dict[str, Any]]:
+    """The method options the command's options give: ``--lambda`` for ``nnfb``, ``--typicality`` (β, instead of
+    each fold model's own) for ``nnfb`` and ``nnfb-paper``; only for the methods that run."""
+    params: dict[str, dict[str, Any]] = {}
+    if args.lam is not None and "nnfb" in methods:
+        params["nnfb"] = {"lam": args.lam}
+    beta = getattr(args, "plausibility", None)
+    if beta is not None:
+        for name in TYPICALITY_METHODS:
+            if name in methods:
+                params.setdefault(name, {})["plausibility"] = beta
+    return params
 
 
 def protocol_options(args: argparse.Namespace) -> dict[str, Any]:

@@ -155,9 +155,28 @@ def tables_markdown(results: Sequence[ProtocolResult]) -> str:
         parts.append(
             f"`{result.dataset}`: test novices {', '.join(c['test_novices'])} (strokes evaluated/held out: {sizes}); "
             f"seed {c['random_state']}; C = {c['settings']['max_changes']}; SVM trained on "
-            f"{c['svm_train_size']} strokes; {result.seconds:.0f} s {_where(c)}."
+            f"{c['svm_train_size']} strokes{_typicality(result)}; {result.seconds:.0f} s {_where(c)}."
         )
     return "\n".join(parts) + "\n"
+
+
+def _typicality(result: ProtocolResult) -> str:
+    """What β (the weight of values typical of experts) the methods that take one applied: the run's, set for
+    every fold (``--typicality``), or each fold model's own, chosen at training; "" when no method takes one."""
+    config = result.config
+    by_beta: dict[str, list[str]] = {}
+    for name in config.get("methods", []):
+        applied = [fold.method(name).params.get("plausibility") for fold in result.folds]
+        if not result.folds or any(beta is None for beta in applied):
+            continue
+        given = config.get("method_params", {}).get(name, {}).get("plausibility")
+        if given is not None:
+            text = f"β = {float(given):g} on every fold (set for the run)"
+        else:
+            folds = ", ".join(f"{fold.novice} {beta:g}" for fold, beta in zip(result.folds, applied, strict=True))
+            text = f"β chosen at training on each fold ({folds})"
+        by_beta.setdefault(text, []).append(name)
+    return "".join(f"; typicality weight of {' and '.join(names)}: {text}" for text, names in by_beta.items())
 
 
 def _where(config: dict[str, Any]) -> str:

@@ -148,7 +148,7 @@ def test_train_prints_that_a_chosen_beta_was_chosen(files, tmp_path, capsys):
     assert ": chosen at training, " in line
 
 
-@pytest.mark.parametrize("command", ["feedback", "report", "stream", "train"])
+@pytest.mark.parametrize("command", ["feedback", "report", "stream", "train", "benchmark"])
 @pytest.mark.parametrize("value", ["-1", "nan", "inf", "1e7", "lots", ""])
 def test_a_bad_beta_is_a_one_line_error_before_any_work(command, value, capsys):
     code, out, err = run_cli(capsys, command, "--typicality", value)
@@ -159,7 +159,7 @@ def test_a_bad_beta_is_a_one_line_error_before_any_work(command, value, capsys):
     )
 
 
-@pytest.mark.parametrize("command", ["feedback", "report", "stream", "train"])
+@pytest.mark.parametrize("command", ["feedback", "report", "stream", "train", "benchmark"])
 def test_the_help_says_what_beta_is_and_its_default(command):
     sub = next(a for a in PARSER._actions if a.dest == "command").choices[command]
     text = " ".join(next(a for a in sub._actions if "--typicality" in a.option_strings).help.split())
