@@ -17,7 +17,7 @@ import numpy as np
 import streamlit as st
 
 from nnfb import format_value
-from nnfb.plausibility import PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
+from nnfb.plausibility import MAX_PLAUSIBILITY, PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
@@ -34,9 +34,11 @@ from ui.widgets import (
 )
 
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
-# β the Tuning page offers: the model's own (the default), none, and the grid the models choose from.
+# β the Tuning page offers: the model's own (the default), none, the grid the models choose from, and another
+# value the educator types (Keys.TYPICALITY_TYPED).
 MODELS_OWN = "model"  # not None: a selectbox shows None as "nothing chosen"
-TYPICALITY_CHOICES: tuple[str | float, ...] = (MODELS_OWN, 0.0, *PLAUSIBILITY_GRID)
+ANOTHER = "other"
+TYPICALITY_CHOICES: tuple[str | float, ...] = (MODELS_OWN, 0.0, *PLAUSIBILITY_GRID, ANOTHER)
 FILLED = "tuning.filled_from"  # the defaults the inputs were last filled from
 
 
@@ -176,15 +178,19 @@ def _span(ctx: AppContext, name: str, low: float, high: float) -> str:
 
 
 def typicality_input(ctx: AppContext) -> None:
-    """NNFB's weight of values typical of experts (β): the model's own (the default, showing its value) or one of
-    :data:`TYPICALITY_CHOICES`. Kept for the whole browser session (``Keys.TYPICALITY``); every page's advice
-    uses it, as it uses the sidebar's λ (:func:`ui.state.current_method_params`)."""
+    """NNFB's weight of values typical of experts (β): the model's own (the default, showing its value), one of
+    :data:`TYPICALITY_CHOICES`, or "another value…", which shows a number input for any β the command line takes
+    (0 to 1e6; it starts at the model's own). Kept for the whole browser session (``Keys.TYPICALITY``, and the
+    typed value ``Keys.TYPICALITY_TYPED``); every page's advice uses it, as it uses the sidebar's λ
+    (:func:`ui.state.current_method_params`)."""
     own = model_plausibility(ctx.bundle.advice)
     how = "fixed when it was trained" if chosen_by_user(ctx.bundle.advice) else "chosen on its training strokes"
 
     def label(choice: str | float) -> str:
         if choice == MODELS_OWN:
             return f"the model's ({own:g}, {how})"
+        if choice == ANOTHER:
+            return "another value…"
         return "0 (none)" if choice == 0 else f"{choice:g}"
 
     st.selectbox(
@@ -198,5 +204,22 @@ def typicality_input(ctx: AppContext) -> None:
         "is chosen when it is trained: the smallest that keeps suggestions off that edge on its training strokes. "
         "0 ignores typicality; "
         "larger values pull suggestions towards the experts' median, at some cost in confidence. "
-        "Applies to NNFB's advice on every page, and to the Report page's command (--typicality).",
+        "Applies to NNFB's advice on every page, and to the Report page's command (--typicality). "
+        "Choose “another value…” to type one that is not in the list.",
+    )
+    if st.session_state.get(Keys.TYPICALITY) != ANOTHER:
+        return
+    if not isinstance(st.session_state.get(Keys.TYPICALITY_TYPED), (int, float)):
+        st.session_state[Keys.TYPICALITY_TYPED] = float(own)  # starts at the model's own
+    st.number_input(
+        "Your β",
+        min_value=0.0,
+        max_value=MAX_PLAUSIBILITY,
+        step=0.1,
+        format="%g",
+        key=Keys.TYPICALITY_TYPED,
+        persist_state="session",
+        help="Any weight from 0 to 1,000,000 for values typical of experts. 0 ignores typicality; the larger it "
+        f"is, the closer suggestions stay to what experts commonly do. The model's own is {own:g}; the list's "
+        "values go up to 3, beyond which typicality alone mostly decides.",
     )

@@ -21,7 +21,8 @@ class Keys:
     LAM = "nnfb.lam"
     EXPERT_RANGE = "nnfb.expert_range"
     EPS = "nnfb.eps"
-    TYPICALITY = "nnfb.typicality"  # NNFB's β set on the Tuning page: a number, or "model" (the model's own)
+    TYPICALITY = "nnfb.typicality"  # NNFB's β set on the Tuning page: a number, "model" (the model's own) or "other"
+    TYPICALITY_TYPED = "nnfb.typicality_typed"  # the β typed on the Tuning page, applied while TYPICALITY is "other"
     METHODS = "nnfb.methods"
     SEED = "nnfb.seed"
     RETRAIN = "nnfb.retrain"

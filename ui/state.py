@@ -172,7 +172,9 @@ def current_settings(bundle: ModelBundle) -> tuple[FeedbackSettings, tuple[str, 
 def current_method_params() -> dict[str, dict[str, Any]]:
     """The options of each method set in the sidebar (NNFB's λ and ε) and on the Tuning page (NNFB's β, only
     when set: else the model's own)."""
-    beta = st.session_state.get(Keys.TYPICALITY)  # a number, or "model"
+    beta = st.session_state.get(Keys.TYPICALITY)  # a number, "model", or "other" (the typed one)
+    if beta == "other":  # ui.bounds.ANOTHER
+        beta = st.session_state.get(Keys.TYPICALITY_TYPED)
     typicality = {"plausibility": float(beta)} if isinstance(beta, (int, float)) and not isinstance(beta, bool) else {}
     return {
         "nnfb": {
