@@ -28,8 +28,9 @@ A :class:`SessionStore` wraps one database file (standard-library :mod:`sqlite3`
   :class:`~nnfb.data.StrokeTable` with the same values. A feedback run keeps its methods, settings, method
   parameters, model id and version, seed and every result, so :meth:`SessionStore.load_run` returns a
   :class:`~nnfb.results.FeedbackRun` equal to the one saved.
-* **Models and training tables** are stored by content and checked when read back (``models``, ``tables``);
-  each session remembers the model it was reviewed with (:meth:`SessionStore.session_model`).
+* **Models and training tables** are stored by content and checked when read back (``models``, ``tables``); a
+  training table by its strokes and its schema (:func:`table_key`: the same strokes under another schema are
+  another table); each session remembers the model it was reviewed with (:meth:`SessionStore.session_model`).
 * **Decisions, audit, recoverable delete, erasure, accounts**: ``decisions``, ``audit``, ``lifecycle``,
   ``accounts`` (password hashing in :mod:`nnfb.accounts`).
 
@@ -63,6 +64,7 @@ from nnfb.store.records import (
 )
 from nnfb.store.rows import date_from_name
 from nnfb.store.session_store import SessionStore
+from nnfb.store.tables import table_key
 
 __all__ = [
     "APPLICATION_ID",
@@ -91,4 +93,5 @@ __all__ = [
     "decisions_csv",
     "default_db_path",
     "resolve_db_path",
+    "table_key",
 ]

@@ -85,7 +85,7 @@ def visible_sessions_column(
 
 
 # A stored model and a stored training table: (the table, its alias in queries, its key column).
-_OWNED = {"model": ("models", "m", "hash"), "table": ("training_tables", "t", "fingerprint")}
+_OWNED = {"model": ("models", "m", "hash"), "table": ("training_tables", "t", "table_key")}
 
 
 def owned_filter(actor: Actor | None, alias: str, kind: str) -> tuple[str, list[Any]]:

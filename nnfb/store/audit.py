@@ -3,7 +3,7 @@
 
 Actions: ``import``, ``delete``, ``restore``, ``purge``, ``decision``, ``store_model``, ``store_table``,
 ``account_add``, ``account_remove``, ``account_password``, ``account_role``, ``login``, ``login_token`` (issued at sign-in, revoked at sign-out) (``detail.ok`` says whether it succeeded)
-and ``erase_trainee``. Objects: ``session:ID``, ``sessions:ID,ID``, ``model:HASH``, ``table:FINGERPRINT``,
+and ``erase_trainee``. Objects: ``session:ID``, ``sessions:ID,ID``, ``model:HASH``, ``table:KEY``,
 ``account:USERNAME``, ``trainee``. Details hold ids, counts and names, never strokes or notes.
 """
 

@@ -169,17 +169,20 @@ class LifecyclePart(StoreBase):
             self._hard_delete(conn, ids)
             conn.execute("DELETE FROM trainees WHERE code = ?", (code,))
             tables = first_column(
-                conn, "SELECT DISTINCT fingerprint FROM training_participants WHERE participant = ?", (code,)
+                conn, "SELECT DISTINCT table_key FROM training_participants WHERE participant = ?", (code,)
             )
             rewritten = removed = 0
-            for fingerprint in tables:
+            fingerprints = set()  # of the tables the trainee is in: every model trained on those strokes goes
+            for key in tables:
                 row = conn.execute(
-                    "SELECT name, owner, csv_zlib, schema_json, schema_name FROM training_tables WHERE fingerprint = ?",
-                    (fingerprint,),
+                    "SELECT name, owner, csv_zlib, schema_json, schema_name, fingerprint FROM training_tables "
+                    "WHERE table_key = ?",
+                    (key,),
                 ).fetchone()
-                delete_table(conn, fingerprint)
+                delete_table(conn, key)
                 if row is None:
                     continue
+                fingerprints.add(row[5])
                 table = decode_table(row[2], row[0], row[3])
                 keep = np.flatnonzero(np.array([p != code for p in table.column_or_none("participant")], dtype=bool))
                 if len(keep):
@@ -193,7 +196,7 @@ class LifecyclePart(StoreBase):
             ).fetchall():
                 training = json.loads(metadata_json or "{}").get("training", {})
                 participants = training.get("participants", []) if isinstance(training, dict) else []
-                if trained_on in tables or code in [str(p) for p in participants or []]:
+                if trained_on in fingerprints or code in [str(p) for p in participants or []]:
                     doomed.append(digest)
             unlinked = 0
             if doomed:

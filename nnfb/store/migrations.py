@@ -16,7 +16,7 @@ from nnfb.errors import InputError
 from nnfb.store.connection import transaction
 from nnfb.text import quote
 
-SCHEMA_VERSION = 5
+SCHEMA_VERSION = 6
 # PRAGMA application_id marks the file as ours ("nnfb" in ASCII), so another program's database is never migrated.
 APPLICATION_ID = 0x6E6E6662
 
@@ -246,6 +246,72 @@ def _migrate_to_5(conn: sqlite3.Connection) -> None:
     _run_script(conn, "ALTER TABLE training_tables ADD COLUMN schema_name TEXT")
 
 
+def _migrate_to_6(conn: sqlite3.Connection) -> None:
+    """Version 6: a training table is named by its strokes *and* its schema, so that the same strokes uploaded
+    with another schema (other units, a metric frozen, other advice ranges) are another table, not the first
+    one's schema silently kept. ``training_tables`` is rebuilt keyed by ``table_key`` (``fingerprint:schema_sha``,
+    :func:`nnfb.store.tables.table_key`; ``schema_sha`` is the SHA-256 of the schema's canonical JSON, of the
+    empty text for a table without one), ``fingerprint`` indexed for look-ups by a model's training fingerprint;
+    ``training_participants`` names its table by ``table_key`` too; and the ``store_table`` audit rows'
+    objects become ``table:KEY`` (what the access rules match: ``table:FINGERPRINT`` would let an educator who
+    stored the strokes under one schema use everyone's table of them under any schema). Every table keeps its
+    row (name, owner, time, strokes, schema, schema name) and its participants; no other table changes.
+    """
+    from nnfb.store.tables import schema_sha  # the one definition of a table's key
+
+    _run_script(
+        conn,
+        """
+        CREATE TABLE training_tables_v6 (
+            table_key TEXT PRIMARY KEY,
+            fingerprint TEXT NOT NULL,
+            schema_sha TEXT NOT NULL,
+            name TEXT,
+            owner TEXT,
+            created_at TEXT,
+            n_strokes INTEGER,
+            csv_zlib BLOB,
+            schema_json TEXT,
+            schema_name TEXT,
+            CHECK (table_key = fingerprint || ':' || schema_sha)
+        );
+        CREATE TABLE training_participants_v6 (
+            table_key TEXT,
+            participant TEXT
+        )
+        """,
+    )
+    rows = conn.execute("SELECT fingerprint, schema_json FROM training_tables").fetchall()
+    keys = {fingerprint: f"{fingerprint}:{schema_sha(schema_json)}" for fingerprint, schema_json in rows}
+    conn.executemany(
+        "INSERT INTO training_tables_v6 (table_key, fingerprint, schema_sha, name, owner, created_at, n_strokes, "
+        "csv_zlib, schema_json, schema_name) SELECT ?, fingerprint, ?, name, owner, created_at, n_strokes, "
+        "csv_zlib, schema_json, schema_name FROM training_tables WHERE fingerprint = ?",
+        [(key, key.split(":", 1)[1], fingerprint) for fingerprint, key in keys.items()],
+    )
+    conn.executemany(
+        "INSERT INTO training_participants_v6 (table_key, participant) "
+        "SELECT ?, participant FROM training_participants WHERE fingerprint = ?",
+        [(key, fingerprint) for fingerprint, key in keys.items()],
+    )
+    conn.executemany(
+        "UPDATE audit SET object = ? WHERE action = 'store_table' AND object = ?",
+        [(f"table:{key}", f"table:{fingerprint}") for fingerprint, key in keys.items()],
+    )
+    _run_script(
+        conn,
+        """
+        DROP TABLE training_participants;
+        DROP TABLE training_tables;
+        ALTER TABLE training_tables_v6 RENAME TO training_tables;
+        ALTER TABLE training_participants_v6 RENAME TO training_participants;
+        CREATE INDEX training_tables_by_fingerprint ON training_tables (fingerprint);
+        CREATE INDEX training_participants_by_table ON training_participants (table_key);
+        CREATE INDEX training_participants_by_code ON training_participants (participant)
+        """,
+    )
+
+
 # (version reached, step) in order; a database at version v runs every step whose version is above v.
 MIGRATIONS: tuple[tuple[int, Callable[[sqlite3.Connection], None]], ...] = (
     (1, _migrate_to_1),
@@ -253,6 +319,7 @@ MIGRATIONS: tuple[tuple[int, Callable[[sqlite3.Connection], None]], ...] = (
     (3, _migrate_to_3),
     (4, _migrate_to_4),
     (5, _migrate_to_5),
+    (6, _migrate_to_6),
 )
 
 

@@ -23,8 +23,8 @@ from typing import TYPE_CHECKING, Any
 from nnfb.errors import BundleError, InputError
 from nnfb.store.access import Actor, owner_of, select_owned
 from nnfb.store.base import StoreBase
-from nnfb.store.records import SessionModel, StoredModel
-from nnfb.store.tables import TablesPart, select_tables
+from nnfb.store.records import SessionModel, StoredModel, StoredTrainingTable
+from nnfb.store.tables import TablesPart, pick_model_table
 from nnfb.text import quote
 
 if TYPE_CHECKING:
@@ -269,8 +269,19 @@ class ModelsPart(TablesPart, StoreBase):
                     (info.model_hash,),
                 ).fetchone()
                 model_id = row[0] if row and row[0] else None
-            table = None
-            if model is not None and model.training_fingerprint:
-                tables = select_tables(conn, actor, "AND t.fingerprint = ?", [model.training_fingerprint])
-                table = tables[0] if tables else None
+        table = None if model is None else self._model_table(model, actor)
         return SessionModel(info.id, info.model_hash, model, model_id, table)
+
+    def model_training_table(self, model_hash: str, *, actor: Actor | None = None) -> StoredTrainingTable | None:
+        """The stored training table the stored model ``model_hash`` was trained on: of the tables with its
+        training fingerprint, the only one, else the one with the model's schema (:func:`pick_model_table`), else
+        ``None``; :class:`ModelNotStoredError` when ``actor`` has no model by that hash."""
+        with self._connect() as conn:
+            model = require_model(conn, self.path, model_hash, actor)
+        return self._model_table(model, actor)
+
+    def _model_table(self, model: StoredModel, actor: Actor | None) -> StoredTrainingTable | None:
+        if not model.training_fingerprint:
+            return None
+        candidates = self.training_tables(fingerprint=model.training_fingerprint, actor=actor)
+        return pick_model_table(candidates, model.metadata, lambda key: self.training_table(key, actor=actor))

@@ -158,7 +158,8 @@ class StoredModel:
 @dataclass(frozen=True)
 class StoredTrainingTable:
     """A training table stored in the library (its validated CSV, zlib-compressed, its schema and participants);
-    :meth:`SessionStore.training_table` gives back a table with the same ``fingerprint``."""
+    :meth:`SessionStore.training_table` of its :attr:`key` gives back a table with the same ``fingerprint`` and
+    schema. The same strokes under two schemas are two stored tables (same ``fingerprint``, other ``key``)."""
 
     fingerprint: str
     name: str
@@ -167,9 +168,16 @@ class StoredTrainingTable:
     n_strokes: int
     participants: tuple[str, ...]
     schema_name: str | None = None  # the file name of the schema it was uploaded with (--schema), when known
+    schema_sha: str = ""  # SHA-256 of its schema's canonical JSON (of the empty text without a schema)
+
+    @property
+    def key(self) -> str:
+        """What names it in the library: its strokes and its schema (:func:`nnfb.store.table_key`)."""
+        return f"{self.fingerprint}:{self.schema_sha}"
 
     def to_dict(self) -> dict[str, Any]:
         return {
+            "key": self.key,
             "fingerprint": self.fingerprint,
             "name": self.name,
             "owner": self.owner,

@@ -1,20 +1,24 @@
 """Training tables kept in the library: the validated table as zlib-compressed CSV, its schema and participants.
 
-A stored table is keyed by its :attr:`~nnfb.data.StrokeTable.fingerprint`; reading it back parses the CSV with
-the one loader (:func:`~nnfb.data.load_strokes`) and checks that the fingerprint is the same, so what comes back
-equals what was stored (values are written as the shortest text that reads back to the same float).
-``training_participants`` lists who is in each table, so that a trainee's strokes can be found and removed
-(:meth:`SessionStore.erase_trainee`).
+A stored table is named by its strokes and its schema, :func:`table_key` (``FINGERPRINT:SCHEMA_SHA``): the same
+strokes uploaded with another schema (other units, a metric frozen, other advice ranges) are another table, each
+read back with its own schema and schema file name. Reading a table back parses the CSV with the one loader
+(:func:`~nnfb.data.load_strokes`) and checks that the fingerprint is the same, so what comes back equals what was
+stored (values are written as the shortest text that reads back to the same float). ``training_participants``
+lists who is in each table, so that a trainee's strokes can be found and removed (:meth:`SessionStore.erase_trainee`).
+A stored model names its table by fingerprint only (``models.training_fingerprint``): :func:`pick_model_table`
+finds, among the tables with those strokes, the one whose schema the model was trained with.
 """
 
 from __future__ import annotations
 
 import csv
+import hashlib
 import io
 import json
 import sqlite3
 import zlib
-from collections.abc import Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
 from nnfb.data import ID_COLUMNS, LABEL_COLUMN, StrokeTable, load_strokes
@@ -29,10 +33,29 @@ from nnfb.text import quote
 # Level 3: the 60K-stroke sample table's 3.8 MB of CSV becomes 1.38 MB in 0.08 s (level 6: 1.25 MB in 0.27 s).
 ZLIB_LEVEL = 3
 _TABLE_COLUMNS = (
-    "t.fingerprint AS fingerprint, t.name AS name, t.owner AS owner, t.created_at AS created_at, "
-    "t.n_strokes AS n_strokes, t.schema_name AS schema_name"
+    "t.table_key AS table_key, t.fingerprint AS fingerprint, t.schema_sha AS schema_sha, t.name AS name, "
+    "t.owner AS owner, t.created_at AS created_at, t.n_strokes AS n_strokes, t.schema_name AS schema_name"
 )
-_PARTICIPANTS = "SELECT participant FROM training_participants WHERE fingerprint = ? ORDER BY participant"
+_PARTICIPANTS = "SELECT participant FROM training_participants WHERE table_key = ? ORDER BY participant"
+
+
+def schema_sha(schema_json: str | None) -> str:
+    """The SHA-256 of a stored schema's canonical JSON (sorted keys; the empty text for a table without a schema):
+    with the fingerprint, what names a stored table (:func:`table_key`). The same value as
+    :func:`nnfb.model_cache.schema_key` of the table, so the library and the dashboard's caches name a training
+    table alike."""
+    canonical = "" if schema_json is None else json.dumps(json.loads(schema_json), sort_keys=True)
+    return hashlib.sha256(canonical.encode()).hexdigest()
+
+
+def _schema_json(table: StrokeTable) -> str | None:
+    return json.dumps(table.schema.to_dict()) if table.schema is not None else None
+
+
+def table_key(table: StrokeTable) -> str:
+    """The library's name of ``table`` as a training table: its strokes and its schema, ``FINGERPRINT:SCHEMA_SHA``
+    (:attr:`StoredTrainingTable.key` once stored)."""
+    return f"{table.fingerprint}:{schema_sha(_schema_json(table))}"
 
 
 def table_csv(table: StrokeTable) -> bytes:
@@ -63,27 +86,30 @@ def insert_table(
     created_at: str,
     schema_name: str | None = None,
 ) -> bool:
-    """Store ``table`` under its fingerprint unless it is there already; whether it was added.
+    """Store ``table`` under its :func:`table_key` (strokes and schema) unless it is there already; whether it was
+    added.
 
     ``schema_name`` is the file name of the schema the table was read with (kept only when the table has a
     schema). A table stored before without that name (an older library, or stored where the name was not known)
-    gets it now, when its stored schema is this table's."""
-    fingerprint = table.fingerprint
-    schema_json = json.dumps(table.schema.to_dict()) if table.schema is not None else None
+    gets it now."""
+    schema_json = _schema_json(table)
+    sha = schema_sha(schema_json)
+    key = f"{table.fingerprint}:{sha}"
     schema_name = str(schema_name) if schema_name and schema_json is not None else None
-    if conn.execute("SELECT 1 FROM training_tables WHERE fingerprint = ?", (fingerprint,)).fetchone():
+    if conn.execute("SELECT 1 FROM training_tables WHERE table_key = ?", (key,)).fetchone():
         if schema_name is not None:
             conn.execute(
-                "UPDATE training_tables SET schema_name = ? "
-                "WHERE fingerprint = ? AND schema_name IS NULL AND schema_json = ?",
-                (schema_name, fingerprint, schema_json),
+                "UPDATE training_tables SET schema_name = ? WHERE table_key = ? AND schema_name IS NULL",
+                (schema_name, key),
             )
         return False
     conn.execute(
-        "INSERT INTO training_tables (fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json, "
-        "schema_name) VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+        "INSERT INTO training_tables (table_key, fingerprint, schema_sha, name, owner, created_at, n_strokes, "
+        "csv_zlib, schema_json, schema_name) VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
         (
-            fingerprint,
+            key,
+            table.fingerprint,
+            sha,
             name,
             owner,
             created_at,
@@ -94,25 +120,73 @@ def insert_table(
         ),
     )
     conn.executemany(
-        "INSERT INTO training_participants (fingerprint, participant) VALUES (?, ?)",
-        [(fingerprint, p) for p in participants_of(table)],
+        "INSERT INTO training_participants (table_key, participant) VALUES (?, ?)",
+        [(key, p) for p in participants_of(table)],
     )
     return True
 
 
-def delete_table(conn: sqlite3.Connection, fingerprint: str) -> None:
-    conn.execute("DELETE FROM training_participants WHERE fingerprint = ?", (fingerprint,))
-    conn.execute("DELETE FROM training_tables WHERE fingerprint = ?", (fingerprint,))
+def delete_table(conn: sqlite3.Connection, key: str) -> None:
+    """Remove the stored table ``key`` (its :func:`table_key`) and its participants."""
+    conn.execute("DELETE FROM training_participants WHERE table_key = ?", (key,))
+    conn.execute("DELETE FROM training_tables WHERE table_key = ?", (key,))
 
 
 def select_tables(
     conn: sqlite3.Connection, actor: Actor | None, where: str = "", params: Sequence[Any] = ()
 ) -> list[StoredTrainingTable]:
     """Training tables ``actor`` may use matching ``where`` (SQL on ``training_tables t``, starting with AND)."""
-    return [
-        StoredTrainingTable(**r, participants=tuple(first_column(conn, _PARTICIPANTS, (r["fingerprint"],))))
-        for r in select_owned(conn, actor, "table", _TABLE_COLUMNS, where, params)
-    ]
+    out = []
+    for row in select_owned(conn, actor, "table", _TABLE_COLUMNS, where, params):
+        key = row.pop("table_key")
+        out.append(StoredTrainingTable(**row, participants=tuple(first_column(conn, _PARTICIPANTS, (key,)))))
+    return out
+
+
+def _by_key(key: str) -> tuple[str, list[str]]:
+    """The condition that finds the table(s) ``key`` names: a table's :func:`table_key`, or a fingerprint (every
+    table with those strokes)."""
+    return ("AND t.table_key = ?", [key]) if ":" in key else ("AND t.fingerprint = ?", [key])
+
+
+def trained_on(table: StrokeTable, metadata: Mapping[str, Any]) -> bool:
+    """Whether the model whose ``metadata.json`` is ``metadata`` was trained on ``table`` under ``table``'s schema:
+    training on it (the model's seeded subset of it) gives the schema the model records
+    (:func:`nnfb.model_cache.trained_schema`, :func:`nnfb.bundle.training.stored_schema_identity`)."""
+    from nnfb.bundle.training import stored_schema_identity  # torch: only when a model's table is ambiguous
+    from nnfb.model_cache import trained_schema
+
+    training = metadata.get("training") or {}
+    subset = training.get("subset") or {}
+    limit = int(subset["rows"]) if subset.get("rows") else None
+    return trained_schema(table, limit, int(training.get("random_state", 0))) == stored_schema_identity(metadata)
+
+
+def pick_model_table(
+    candidates: Sequence[StoredTrainingTable],
+    metadata: Mapping[str, Any],
+    load: Callable[[str], StrokeTable],
+) -> StoredTrainingTable | None:
+    """The table a stored model (``metadata``: its ``metadata.json``) was trained on, among ``candidates`` (the
+    stored tables with its training fingerprint): the only one, else the one with the model's schema
+    (:func:`trained_on`; ``load(key)`` reads a candidate back), else ``None``."""
+    if len(candidates) == 1:
+        return candidates[0]
+    for candidate in candidates:
+        try:
+            table = load(candidate.key)
+        except InputError:
+            continue
+        if trained_on(table, metadata):
+            return candidate
+    return None
+
+
+def _several(path: str, fingerprint: str, count: int) -> InputError:
+    return InputError(
+        f"{quote(path)} keeps {count} training tables with the strokes {fingerprint[:12]}, each under another "
+        "schema; name one by its key (fingerprint:schema hash)."
+    )
 
 
 class TablesPart(StoreBase):
@@ -130,47 +204,59 @@ class TablesPart(StoreBase):
         ``schema_name``: the file name of the schema it was read with, which a report's command names as
         ``--schema``, see :func:`insert_table`).
 
-        Content already stored (same fingerprint) is kept once; the actor may then use it. Writes one
-        ``store_table`` audit row.
+        Content already stored (the same strokes under the same schema: :func:`table_key`) is kept once; the
+        actor may then use it. The same strokes under another schema are another table. Writes one
+        ``store_table`` audit row (object ``table:KEY``).
         """
         if table.labels is None:
             raise InputError(f"{quote(table.name)} has no label column; a training table needs expert/novice labels.")
         label = str(name or table.name)
+        key = table_key(table)
         with self._write() as conn:
             insert_table(conn, table, label, owner_of(actor), self._now(), schema_name)
             self._audit(
                 conn,
                 actor,
                 "store_table",
-                f"table:{table.fingerprint}",
+                f"table:{key}",
                 {"name": label, "strokes": len(table), "participants": len(participants_of(table))},
             )
-            return select_tables(conn, actor, "AND t.fingerprint = ?", [table.fingerprint])[0]
+            return select_tables(conn, actor, "AND t.table_key = ?", [key])[0]
 
-    def training_tables(self, *, actor: Actor | None = None) -> list[StoredTrainingTable]:
-        """The stored training tables ``actor`` may use, newest first."""
+    def training_tables(
+        self, *, fingerprint: str | None = None, actor: Actor | None = None
+    ) -> list[StoredTrainingTable]:
+        """The stored training tables ``actor`` may use (only those of these strokes, with ``fingerprint``),
+        newest first."""
+        where, params = ("", []) if fingerprint is None else ("AND t.fingerprint = ?", [str(fingerprint)])
         with self._connect() as conn:
-            return select_tables(conn, actor)
+            return select_tables(conn, actor, where, params)
 
-    def training_table_entry(self, fingerprint: str, *, actor: Actor | None = None) -> StoredTrainingTable | None:
-        """The library's record of the stored training table ``fingerprint`` (name, schema file name, ...), or
-        ``None`` when ``actor`` has none by that fingerprint."""
+    def training_table_entry(self, key: str, *, actor: Actor | None = None) -> StoredTrainingTable | None:
+        """The library's record of the stored training table ``key`` (name, schema file name, ...): ``key`` is its
+        :attr:`~StoredTrainingTable.key` (:func:`table_key`), or a fingerprint when ``actor`` has one table of
+        those strokes. ``None`` when ``actor`` has none by that key (or several with that fingerprint)."""
         with self._connect() as conn:
-            found = select_tables(conn, actor, "AND t.fingerprint = ?", [str(fingerprint)])
-        return found[0] if found else None
+            found = select_tables(conn, actor, *_by_key(str(key)))
+        return found[0] if len(found) == 1 else None
 
-    def training_table(self, fingerprint: str, *, actor: Actor | None = None) -> StrokeTable:
-        """The stored training table ``fingerprint``, equal to the one stored (same fingerprint, checked)."""
+    def training_table(self, key: str, *, actor: Actor | None = None) -> StrokeTable:
+        """The stored training table ``key`` (see :meth:`training_table_entry`), equal to the one stored (same
+        fingerprint, checked)."""
+        key = str(key)
         with self._connect() as conn:
-            found = select_tables(conn, actor, "AND t.fingerprint = ?", [str(fingerprint)])
+            found = select_tables(conn, actor, *_by_key(key))
             if not found:
                 raise InputError(
-                    f"There is no stored training table {quote(fingerprint)} in "
+                    f"There is no stored training table {quote(key)} in "
                     f"{quote(str(self.path))}; store it first, or train from a file."
                 )
+            if len(found) > 1:
+                raise _several(str(self.path), key, len(found))
             csv_zlib, schema_json = conn.execute(
-                "SELECT csv_zlib, schema_json FROM training_tables WHERE fingerprint = ?", (found[0].fingerprint,)
+                "SELECT csv_zlib, schema_json FROM training_tables WHERE table_key = ?", (found[0].key,)
             ).fetchone()
+        fingerprint = found[0].fingerprint
         try:
             table = decode_table(csv_zlib, found[0].name, schema_json)
         except (zlib.error, UnicodeDecodeError, InputError) as err:
@@ -178,7 +264,7 @@ class TablesPart(StoreBase):
                 f"The stored training table {fingerprint[:12]} in {quote(str(self.path))} is corrupt "
                 f"({err}); store it again."
             ) from err
-        if table.fingerprint != found[0].fingerprint:
+        if table.fingerprint != fingerprint:
             raise InputError(
                 f"The stored training table {fingerprint[:12]} in {quote(str(self.path))} is corrupt "
                 "(its content does not match its fingerprint); store it again."

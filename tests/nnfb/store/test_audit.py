@@ -39,7 +39,7 @@ def test_every_change_writes_one_audit_row(db, saved_bundle, small_table, fast_h
         ("alice", "delete", f"session:{s.id}"),
         ("root", "purge", f"sessions:{s.id}"),
         ("alice", "store_model", f"model:{model.hash}"),
-        ("alice", "store_table", f"table:{table.fingerprint}"),
+        ("alice", "store_table", f"table:{table.key}"),  # strokes and schema: fingerprint:schema sha
         ("root", "account_add", "account:bob"),
         ("root", "account_password", "account:bob"),
         ("bob", "login", "account:bob"),

@@ -291,6 +291,62 @@ def test_a_version_3_library_is_upgraded_to_4_with_every_row_kept(tmp_path):
     assert store.actor_for_token(token) == Actor("alice", "admin")
 
 
+# -- versions 4 -> 5 -> 6: training tables ---------------------------------------------------------------------------
+
+# Version 5's training tables, as migrations 3 and 5 made them: one table per fingerprint, participants by it.
+V5_TABLES = """
+DROP INDEX training_tables_by_fingerprint;
+DROP INDEX training_participants_by_table;
+DROP INDEX training_participants_by_code;
+CREATE TABLE training_tables_v5 (fingerprint TEXT PRIMARY KEY, name TEXT, owner TEXT, created_at TEXT,
+  n_strokes INTEGER, csv_zlib BLOB, schema_json TEXT, schema_name TEXT);
+INSERT INTO training_tables_v5 SELECT fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json,
+  schema_name FROM training_tables;
+CREATE TABLE training_participants_v5 (fingerprint TEXT, participant TEXT);
+INSERT INTO training_participants_v5 SELECT t.fingerprint, p.participant FROM training_participants p
+  JOIN training_tables t ON t.table_key = p.table_key;
+UPDATE audit SET object = 'table:' || substr(object, 7, instr(substr(object, 7), ':') - 1)
+  WHERE action = 'store_table';
+DROP TABLE training_participants;
+DROP TABLE training_tables;
+ALTER TABLE training_tables_v5 RENAME TO training_tables;
+ALTER TABLE training_participants_v5 RENAME TO training_participants;
+CREATE INDEX training_participants_by_table ON training_participants (fingerprint);
+CREATE INDEX training_participants_by_code ON training_participants (participant);
+PRAGMA user_version = 5
+"""
+
+
+def layout(conn: sqlite3.Connection) -> dict[str, list]:
+    """Every table's columns and every index's columns: what a version's migrations made of an empty file."""
+    names = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
+    indexes = conn.execute("SELECT name, tbl_name FROM sqlite_master WHERE type = 'index' AND sql IS NOT NULL")
+    out = {t: [c[1:] for c in conn.execute(f"PRAGMA table_info({t})")] for t in names}
+    out.update({f"index {n} on {t}": [c[2] for c in conn.execute(f"PRAGMA index_info({n})")] for n, t in indexes})
+    return out
+
+
+def as_version_5(db) -> None:
+    """Rewrite the current library ``db`` as version 5 stored it (checked against migrations 1 to 5's layout)."""
+    with sqlite3.connect(db, isolation_level=None) as conn:
+        for statement in V5_TABLES.split(";"):
+            conn.execute(statement)
+        made = sqlite3.connect(":memory:", isolation_level=None)
+        made.execute("BEGIN")
+        for _, step in MIGRATIONS[:5]:
+            step(made)
+        assert layout(conn) == layout(made)
+    conn.close()
+
+
+def rows(db, *tables: str) -> dict[str, list[str]]:
+    with sqlite3.connect(db) as conn:
+        names = tables or [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+        out = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in names}
+    conn.close()
+    return out
+
+
 def test_a_version_4_library_is_upgraded_to_5_with_its_tables_and_models_kept(tmp_path, small_table, small_bundle):
     """Version 5 adds the schema file name of a training table (``schema_name``): an old library keeps every
     row, its training tables read back the same and its models load, and a table's schema name is unknown
@@ -305,27 +361,32 @@ def test_a_version_4_library_is_upgraded_to_5_with_its_tables_and_models_kept(tm
     kept = store.store_training_table(table, name="train.csv")
     model = store.store_model(small_bundle.save(tmp_path / "model"), training_fingerprint=table.fingerprint)
     assert store.import_bytes(session_csv(41), "s41.csv").created
+    as_version_5(db)
     with sqlite3.connect(db) as conn:  # the same file as version 4 wrote it: no schema_name column
         conn.execute("ALTER TABLE training_tables DROP COLUMN schema_name")
         conn.execute("PRAGMA user_version = 4")
-        tables = [r[0] for r in conn.execute("SELECT name FROM sqlite_master WHERE type = 'table' ORDER BY name")]
-        before = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
     conn.close()
-    store = SessionStore(db)
-    assert store.schema_version() == SCHEMA_VERSION == 5
-    with sqlite3.connect(db) as conn:
-        after = {t: sorted(map(repr, conn.execute(f"SELECT * FROM {t}"))) for t in tables}
-        columns = [c[1] for c in conn.execute("PRAGMA table_info(training_tables)")]
-        old_columns = f"SELECT {', '.join(c for c in columns if c != 'schema_name')} FROM training_tables"
-        assert sorted(map(repr, conn.execute(old_columns))) == before["training_tables"]
-        assert conn.execute("SELECT schema_name FROM training_tables").fetchall() == [(None,)]
+    before = rows(db)
+    conn = sqlite3.connect(db, isolation_level=None)  # migration 5 alone (the store goes on to the current one)
+    conn.execute("BEGIN")
+    MIGRATIONS[4][1](conn)
+    conn.execute("PRAGMA user_version = 5")
+    conn.execute("COMMIT")
+    columns = [c[1] for c in conn.execute("PRAGMA table_info(training_tables)")]
+    assert columns[-1] == "schema_name"
+    old_columns = f"SELECT {', '.join(columns[:-1])} FROM training_tables"
+    assert sorted(map(repr, conn.execute(old_columns))) == before["training_tables"]
+    assert conn.execute("SELECT schema_name FROM training_tables").fetchall() == [(None,)]
     conn.close()
-    assert {t: rows for t, rows in after.items() if t != "training_tables"} == {
-        t: rows for t, rows in before.items() if t != "training_tables"
+    after = rows(db)
+    assert {t: r for t, r in after.items() if t != "training_tables"} == {
+        t: r for t, r in before.items() if t != "training_tables"
     }
     assert sum(map(len, before.values())) >= 10
+    store = SessionStore(db)
+    assert store.schema_version() == SCHEMA_VERSION  # through 6 (and on)
     (listed,) = store.training_tables()
-    assert (listed.fingerprint, listed.name, listed.schema_name) == (kept.fingerprint, "train.csv", None)
+    assert (listed.key, listed.name, listed.schema_name) == (kept.key, "train.csv", None)
     back = store.training_table(kept.fingerprint)
     assert back.fingerprint == table.fingerprint and back.schema == table.schema
     assert [m.hash for m in store.list_models()] == [model.hash]
@@ -333,3 +394,63 @@ def test_a_version_4_library_is_upgraded_to_5_with_its_tables_and_models_kept(tm
     # Stored again with its schema's file name (the educator uploads it again), the table remembers it.
     store.store_training_table(table, name="train.csv", schema_name="units.json")
     assert store.training_table_entry(kept.fingerprint).schema_name == "units.json"
+
+
+def test_a_version_5_library_is_upgraded_to_6_with_every_table_and_model_kept(tmp_path, small_table, small_bundle):
+    """Version 6 names a training table by its strokes and its schema (``table_key``): a version-5 library keeps
+    every row of every table (its training tables' and participants' under the new key, the ``store_table``
+    audit rows naming the table by it), each table reads back with its schema, each educator still uses the
+    tables it stored, its models load and find their table, and the same strokes stored under another schema
+    are then a second table."""
+    from dataclasses import replace
+
+    from nnfb.schema import Schema
+    from nnfb.store import Actor, table_key
+
+    alice, bob = Actor("alice"), Actor("bob")
+    db = tmp_path / "v5.db"
+    with_schema = replace(small_table, schema=Schema.infer(small_table.feature_names))
+    plain = small_table.subset(list(range(600)), name="half.csv")  # other strokes, no schema
+    store = SessionStore(db)
+    kept = store.store_training_table(with_schema, name="train.csv", schema_name="units.json", actor=alice)
+    store.store_training_table(with_schema, name="train.csv", actor=bob)  # the same content: kept once
+    half = store.store_training_table(plain, actor=bob)
+    model = store.store_model(small_bundle.save(tmp_path / "model"), training_fingerprint=kept.fingerprint)
+    assert store.import_bytes(session_csv(51, participants=("P1", "P2")), "s51.csv", actor=alice).created
+    as_version_5(db)
+    before = rows(db)
+    assert len(before["training_tables"]) == 2 and len(before["training_participants"]) == 8 + 8
+
+    store = SessionStore(db)
+    assert store.schema_version() == SCHEMA_VERSION == 6
+    after = rows(db)
+    changed = ("training_tables", "training_participants", "audit")
+    assert {t: r for t, r in after.items() if t not in changed} == {t: r for t, r in before.items() if t not in changed}
+    with sqlite3.connect(db) as conn:
+        v5_columns = "fingerprint, name, owner, created_at, n_strokes, csv_zlib, schema_json, schema_name"
+        assert sorted(map(repr, conn.execute(f"SELECT {v5_columns} FROM training_tables"))) == before["training_tables"]
+        keys = dict(conn.execute("SELECT fingerprint, table_key FROM training_tables").fetchall())
+        assert keys == {with_schema.fingerprint: table_key(with_schema), plain.fingerprint: table_key(plain)}
+        participants = conn.execute(
+            "SELECT t.fingerprint, p.participant FROM training_participants p JOIN training_tables t "
+            "ON t.table_key = p.table_key"
+        ).fetchall()
+        assert sorted(map(repr, participants)) == before["training_participants"]
+        audit = sorted(map(repr, conn.execute("SELECT * FROM audit WHERE action != 'store_table'")))
+        objects = [r[0] for r in conn.execute("SELECT object FROM audit WHERE action = 'store_table' ORDER BY id")]
+    conn.close()
+    assert len(audit) == len(before["audit"]) - 3
+    assert objects == [f"table:{kept.key}", f"table:{kept.key}", f"table:{half.key}"]
+    assert store.training_table(kept.key).schema == with_schema.schema
+    assert store.training_table(half.key).schema is None
+    assert {t.key for t in store.training_tables(actor=bob)} == {kept.key, half.key}  # Bob's, as before
+    assert [t.key for t in store.training_tables(actor=alice)] == [kept.key]
+    assert store.training_table_entry(kept.key, actor=alice).schema_name == "units.json"
+    assert store.load_model(model.hash).model_id == small_bundle.model_id
+    assert store.model_training_table(model.hash).key == kept.key
+    # The same strokes under another schema: a second table, the first one unchanged.
+    first, *rest = with_schema.schema.features
+    other = replace(with_schema, schema=Schema((replace(first, unit="cm"), *rest)))
+    store.store_training_table(other, name="train.csv", schema_name="cm.json", actor=alice)
+    assert {t.schema_name for t in store.training_tables(actor=alice)} == {"units.json", "cm.json"}
+    assert store.training_table(kept.key).schema == with_schema.schema

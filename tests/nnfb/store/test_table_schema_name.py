@@ -9,7 +9,7 @@ from dataclasses import replace
 import pytest
 
 from nnfb.schema import Schema
-from nnfb.store import SessionStore
+from nnfb.store import SessionStore, table_key
 
 
 @pytest.fixture
@@ -37,8 +37,9 @@ def test_a_table_without_a_schema_has_no_schema_name(db, small_table):
 def test_a_table_stored_without_the_name_gets_it_from_the_same_table_and_schema_only(db, with_schema, small_table):
     store = SessionStore(db)
     store.store_training_table(small_table)  # the strokes without a schema: a schema name would not fit
-    store.store_training_table(with_schema, schema_name="units.json")
-    assert store.training_table_entry(small_table.fingerprint).schema_name is None
+    store.store_training_table(with_schema, schema_name="units.json")  # another table (another schema)
+    assert store.training_table_entry(table_key(small_table)).schema_name is None
+    assert store.training_table_entry(table_key(with_schema)).schema_name == "units.json"
     other = SessionStore(db.with_name("other.db"))
     other.store_training_table(with_schema)
     other.store_training_table(with_schema, schema_name="units.json")
