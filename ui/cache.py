@@ -298,9 +298,10 @@ def stored_model(db: str, digest: str, _load: Callable[[str], Any]) -> Any:
 
 
 @st.cache_resource(show_spinner=False, max_entries=4)
-def stored_table(db: str, fingerprint: str, _load: Callable[[str], StrokeTable]) -> StrokeTable:
-    """A training table kept in the library ``db`` (``_load`` is :func:`ui.library_models.stored_training_table`)."""
-    return _load(fingerprint)
+def stored_table(db: str, key: str, _load: Callable[[str], StrokeTable]) -> StrokeTable:
+    """The training table kept in the library ``db`` under ``key`` (its strokes and its schema,
+    :attr:`nnfb.StoredTrainingTable.key`; ``_load`` is :func:`ui.library_models.stored_training_table`)."""
+    return _load(key)
 
 
 @st.cache_resource(show_spinner=False, max_entries=16)

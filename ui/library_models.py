@@ -39,11 +39,13 @@ def keep_training_table(
     return get_store().store_training_table(table, name=name, schema_name=schema_name, actor=current_actor())
 
 
-def training_table_schema(fingerprint: str) -> str | None:
-    """The file name of the schema the stored training table ``fingerprint`` was uploaded with, or ``None`` (no
-    schema, not recorded, or the library cannot be read)."""
+def training_table_schema(table: StrokeTable) -> str | None:
+    """The file name of the schema the training table ``table`` (its strokes and its schema) was kept with, or
+    ``None`` (no schema, not recorded, not kept, or the library cannot be read)."""
+    from nnfb.store import table_key
+
     try:
-        entry = get_store().training_table_entry(fingerprint, actor=current_actor())
+        entry = get_store().training_table_entry(table_key(table), actor=current_actor())
     except InputError:
         return None
     return None if entry is None else entry.schema_name
@@ -57,17 +59,19 @@ def uploaded_schema_name(table: StrokeTable) -> str | None:
     return None if name is None else str(name)
 
 
-def training_tables() -> list[StoredTrainingTable]:
-    """The training tables kept in the library, newest first (nothing when the library cannot be read)."""
+def training_tables(fingerprint: str | None = None) -> list[StoredTrainingTable]:
+    """The training tables kept in the library (only those of these strokes, with ``fingerprint``), newest first
+    (nothing when the library cannot be read). The same strokes kept under two schemas are two tables."""
     try:
-        return get_store().training_tables(actor=current_actor())
+        return get_store().training_tables(fingerprint=fingerprint, actor=current_actor())
     except InputError:
         return []
 
 
-def stored_training_table(fingerprint: str) -> StrokeTable:
-    """A training table kept in the library, read back checked; :class:`InputError` when it is not there."""
-    return get_store().training_table(fingerprint, actor=current_actor())
+def stored_training_table(key: str) -> StrokeTable:
+    """The training table kept in the library under ``key`` (:attr:`StoredTrainingTable.key`: its strokes and its
+    schema), read back checked; :class:`InputError` when it is not there."""
+    return get_store().training_table(key, actor=current_actor())
 
 
 def bundle_digest(bundle: ModelBundle) -> str:

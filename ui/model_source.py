@@ -14,7 +14,7 @@ from dataclasses import dataclass, replace
 
 import streamlit as st
 
-from nnfb import BundleError, InputError, ModelBundle, StrokeTable
+from nnfb import BundleError, InputError, ModelBundle, StoredModel, StrokeTable
 from ui.cache import (
     kept_model,
     library_model_for,
@@ -91,8 +91,27 @@ def _kept_schema(table: StrokeTable) -> tuple[str | None, bool]:
     names), and whether it has a schema whose name the library did not record (kept before it did)."""
     from ui import library_models
 
-    name = library_models.training_table_schema(table.fingerprint)
+    name = library_models.training_table_schema(table)
     return name, name is None and table.schema is not None
+
+
+def _model_table(db: str, model: StoredModel) -> StrokeTable:
+    """The training table kept in the library that the stored ``model`` was trained on: of the tables with its
+    strokes, the only one, else the one with the model's schema (:func:`nnfb.store.tables.pick_model_table`; each
+    read back once per server). :class:`InputError` when there is none."""
+    from nnfb.store.tables import pick_model_table
+    from ui import library_models
+
+    def load(key: str) -> StrokeTable:
+        return stored_table(db, key, library_models.stored_training_table)
+
+    fingerprint = model.training_fingerprint or ""
+    found = pick_model_table(library_models.training_tables(fingerprint), model.metadata, load)
+    if found is None:
+        raise InputError(
+            f"the session library keeps no training table {fingerprint[:12]} with the schema it was trained with"
+        )
+    return load(found.key)
 
 
 def _table_model(
@@ -137,7 +156,7 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
             (f for f in SAMPLE_TRAINING if (SAMPLE_DIR / f).is_file() and sample_table(f).fingerprint == fingerprint),
             None,
         )
-        table = sample_table(sample) if sample else stored_table(db, fingerprint, library_models.stored_training_table)
+        table = sample_table(sample) if sample else _model_table(db, info)
     except (InputError, BundleError) as err:
         warnings.append(f"The stored model {label} cannot be used ({err}); using the sample model instead.")
         return None
@@ -176,9 +195,9 @@ def resolve_model() -> ResolvedModel:
             schema = st.session_state.get(Keys.UPLOADED_SCHEMA)
             return _table_model(uploaded, "upload", f"Uploaded: {uploaded.name}", schema)
     elif str(choice).startswith(TABLE):
-        fingerprint = str(choice)[len(TABLE) :]
+        key = str(choice)[len(TABLE) :]  # its strokes and its schema (a fingerprint alone in an older session)
         try:
-            table = stored_table(str(library.db_path()), fingerprint, library_models.stored_training_table)
+            table = stored_table(str(library.db_path()), key, library_models.stored_training_table)
         except InputError as err:
             warnings.append(f"The training table kept in the library cannot be read ({err}); using the sample.")
         else:

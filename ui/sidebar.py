@@ -7,10 +7,12 @@ switches. :func:`render_sidebar` also takes in uploads and returns the run's :cl
 
 from __future__ import annotations
 
+from collections import Counter
 from typing import Any, Final
 
 import streamlit as st
 
+from nnfb import StoredTrainingTable
 from nnfb.bundle import majority_words
 from ui.config import (
     EPS_CHOICES,
@@ -48,6 +50,8 @@ def render_sidebar() -> AppContext:
     bar = st.sidebar
     bar.markdown("### 1 · Training data")
     options = _training_options()
+    if Keys.TRAINING in st.session_state:
+        st.session_state[Keys.TRAINING] = _known_training(st.session_state[Keys.TRAINING], options)
     if st.session_state.get(Keys.TRAINING) not in options:
         st.session_state[Keys.TRAINING] = next(iter(options))  # the first choice (options is a dict)
     bar.selectbox(
@@ -82,11 +86,36 @@ def _training_options() -> dict[str, str]:
     pinned = st.session_state.get(Keys.PINNED_MODEL)
     if pinned is not None:
         options = {PINNED: f"Model of {pinned[1]}", **options}
-    for table in training_tables():
-        if table.name not in SAMPLE_TRAINING:
-            options[f"{TABLE}{table.fingerprint}"] = f"Library: {table.name} ({table.n_strokes:,} strokes)"
+    options.update(_library_options([t for t in training_tables() if t.name not in SAMPLE_TRAINING]))
     options[UPLOAD] = "Upload my own labelled table (CSV)…"
     return options
+
+
+def _library_options(tables: list[StoredTrainingTable]) -> dict[str, str]:
+    """The choices of the training tables the library keeps (value: ``TABLE`` + the table's key, its strokes and
+    its schema). The same strokes kept under several schemas are told apart by their schema file's name, and by
+    when each was kept where that is the same too."""
+    shared = Counter(t.fingerprint for t in tables)
+    words = {}
+    for t in tables:
+        words[t.key] = [f"{t.n_strokes:,} strokes"]
+        if shared[t.fingerprint] > 1:
+            schema = f"schema {t.schema_name}" if t.schema_name else "schema not recorded"
+            words[t.key].append(schema if t.has_schema else "no schema")
+    alike = Counter((t.name, *words[t.key]) for t in tables)
+    for t in tables:
+        if shared[t.fingerprint] > 1 and alike[(t.name, *words[t.key])] > 1:
+            words[t.key].append(f"kept {t.created_at[:16].replace('T', ' ')}")
+    return {f"{TABLE}{t.key}": f"Library: {t.name} ({', '.join(words[t.key])})" for t in tables}
+
+
+def _known_training(value: Any, options: dict[str, str]) -> Any:
+    """``value`` as one of ``options``: a library table chosen by its fingerprint alone (before the library told
+    the same strokes under two schemas apart) is the one table of those strokes, if there is one."""
+    if value in options or not str(value).startswith(TABLE) or ":" in str(value)[len(TABLE) :]:
+        return value
+    found = [o for o in options if o.startswith(f"{value}:")]
+    return found[0] if len(found) == 1 else value
 
 
 def _session_choice(bar: Any) -> tuple[Any, Any, Any] | None:

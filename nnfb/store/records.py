@@ -3,10 +3,13 @@ educator decisions, audit rows and accounts. Each has ``to_dict()`` (JSON-ready,
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass, field
 from typing import Any
 
 from nnfb.results import DecisionFields
+
+_NO_SCHEMA_SHA = hashlib.sha256(b"").hexdigest()  # a training table's schema_sha when it has no schema
 
 
 @dataclass(frozen=True)
@@ -174,6 +177,11 @@ class StoredTrainingTable:
     def key(self) -> str:
         """What names it in the library: its strokes and its schema (:func:`nnfb.store.table_key`)."""
         return f"{self.fingerprint}:{self.schema_sha}"
+
+    @property
+    def has_schema(self) -> bool:
+        """Whether it was stored with a schema (units, ranges, frozen metrics)."""
+        return self.schema_sha != _NO_SCHEMA_SHA
 
     def to_dict(self) -> dict[str, Any]:
         return {

@@ -462,7 +462,7 @@ def test_a_table_kept_before_the_library_recorded_schema_names_says_to_name_the_
 
     restart()
     at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
-    at.selectbox(key="nnfb.training_choice").set_value(f"table:{kept.fingerprint}").run()
+    at.selectbox(key="nnfb.training_choice").set_value(f"table:{kept.key}").run()
     upload_session(at, files["p11.csv"], "p11.csv")
     shown, code = report_of(at)
     assert "--schema SCHEMA.json" in code, code
@@ -484,7 +484,7 @@ def test_a_library_training_table_s_report_command_names_its_schema_after_a_rest
 
     restart()  # a new server: the uploaded table, its schema's name and its model are gone from memory
     at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
-    at.selectbox(key="nnfb.training_choice").set_value(f"table:{kept.fingerprint}").run()
+    at.selectbox(key="nnfb.training_choice").set_value(f"table:{kept.key}").run()
     assert not at.exception, at.exception
     upload_session(at, files["p11.csv"], "p11.csv")
     shown, code = report_of(at)
@@ -510,3 +510,54 @@ def test_a_library_training_table_s_report_command_names_its_schema_after_a_rest
     again = rerun_report_command(code, tmp_path, tmp_path / "stored.json", monkeypatch)
     assert again["settings"]["model_id"] == shown["model_id"] == before["model_id"]
     assert again["settings"]["effective_bounds"] == plain_floats(shown["effective_bounds"])
+
+
+def test_the_same_training_table_kept_under_two_schemas_is_two_library_choices(library, tmp_path, monkeypatch):
+    """The library kept a training table once by its strokes: ``train.csv`` kept with ``units.json``, then
+    uploaded again with a corrected ``b.schema.json`` (tip force in N, magnification changeable), trained with B
+    for that run but came back from the library with A's schema and A's ``--schema`` after a restart. Now the
+    sidebar offers both, each loads the model of its own schema and each one's command names its own schema."""
+    at, files = upload_table_with_schema(tmp_path)
+    first, code = report_of(at)
+    assert "--schema units.json" in code
+    schema = json.loads(files["units.json"])
+    schema["features"]["tip_force"]["unit"] = "N"
+    schema["features"]["magnification"]["mutable"] = True
+    files["b.schema.json"] = json.dumps(schema).encode()
+    (tmp_path / "b.schema.json").write_bytes(files["b.schema.json"])
+    at.file_uploader(key="nnfb.schema_upload").set_value(("b.schema.json", files["b.schema.json"], "application/json"))
+    at.file_uploader(key="nnfb.training_upload").set_value(("train.csv", files["train.csv"], "text/csv")).run()
+    second, code = report_of(at, switch=False)
+    assert "--schema b.schema.json" in code and second["model_id"] != first["model_id"]
+    kept = {t.schema_name: t for t in library.training_tables()}
+    assert set(kept) == {"units.json", "b.schema.json"}
+    assert kept["units.json"].fingerprint == kept["b.schema.json"].fingerprint  # the same strokes
+
+    restart()  # a new server: only the library remembers
+    import ui.cache
+
+    trained, real = [], ui.cache.load_or_train
+
+    def load_or_train(table, *args, **kwargs):
+        trained.append(table.name)
+        return real(table, *args, **kwargs)
+
+    monkeypatch.setattr(ui.cache, "load_or_train", load_or_train)
+    for name, before, unit, frozen in (("b.schema.json", second, "N", False), ("units.json", first, "mN", True)):
+        at = open_app("pages/overview.py", **{"nnfb.methods": ["rr"]})
+        choice = at.selectbox(key="nnfb.training_choice")
+        assert {o for o in choice.options if o.startswith("Library:")} == {
+            "Library: train.csv (3,000 strokes, schema units.json)",
+            "Library: train.csv (3,000 strokes, schema b.schema.json)",
+        }
+        choice.set_value(f"table:{kept[name].key}").run()
+        assert not at.exception, at.exception
+        upload_session(at, files["p11.csv"], "p11.csv")
+        shown, code = report_of(at)
+        assert "--train train.csv " in code and f"--schema {name} " in code, code
+        assert shown["model_id"] == before["model_id"]  # the library's model of this schema, not retrained
+        assert shown["effective_bounds"]["tip_force"]["unit"] == unit
+        assert shown["effective_bounds"]["magnification"]["mutable"] is not frozen
+    assert "train.csv" not in trained
+    again = rerun_report_command(code, tmp_path, tmp_path / "again.json", monkeypatch)  # units.json's, as printed
+    assert again["settings"]["model_id"] == first["model_id"]

@@ -133,3 +133,94 @@ def test_a_stored_model_is_opened_only_for_the_schema_it_was_trained_with(small_
     assert _table_model(first, "upload", "Uploaded: first").source.stored == a.source.stored
     for key in list(st.session_state):
         del st.session_state[key]
+
+
+def test_the_same_strokes_kept_under_two_schemas_are_two_library_tables_each_with_its_model(
+    small_table, tmp_path, monkeypatch
+):
+    """The library kept a training table once by its strokes: the same table kept with schema A, then with a
+    corrected schema B, came back with A's schema and A's file name, for the sidebar's choice and for B's stored
+    model opened with a session. After a restart, each is its own choice, trains or loads the model of its own
+    schema, and names its own schema file."""
+    import streamlit as st
+
+    from nnfb.store import table_key
+    from ui import library_models
+    from ui.config import PINNED, TABLE
+    from ui.keys import Keys
+    from ui.model_source import _table_model, resolve_model
+    from ui.sidebar import _known_training, _training_options
+
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "lib.db"))
+    for key in list(st.session_state):
+        del st.session_state[key]
+    st.session_state[Keys.STORE_UPLOADS] = True
+    st.cache_resource.clear()
+    strokes = small_table.subset(list(range(300)), name="train.csv")
+    first = _under_schema(strokes, stroke_length={"unit": "mm"})
+    second = _under_schema(strokes, stroke_length={"unit": "cm"}, drill_force={"mutable": False})
+    digests = {}
+    for table, schema in ((first, "a.schema.json"), (second, "b.schema.json")):  # uploaded, kept, its model stored
+        library_models.keep_training_table(table, "train.csv", schema)
+        digests[schema] = _table_model(table, "upload", "Uploaded: train.csv", schema).source.stored
+    assert None not in digests.values() and len(set(digests.values())) == 2
+
+    st.cache_resource.clear()  # a server restart: only the library remembers
+    options = _training_options()
+    library = {value: label for value, label in options.items() if value.startswith(TABLE)}
+    assert library == {
+        f"{TABLE}{table_key(first)}": "Library: train.csv (300 strokes, schema a.schema.json)",
+        f"{TABLE}{table_key(second)}": "Library: train.csv (300 strokes, schema b.schema.json)",
+    }
+    for value, schema, unit in ((table_key(first), "a.schema.json", "mm"), (table_key(second), "b.schema.json", "cm")):
+        st.session_state[Keys.TRAINING] = f"{TABLE}{value}"
+        resolved = resolve_model()
+        assert (resolved.source.kind, resolved.source.schema) == ("library", schema)
+        assert resolved.source.stored == digests[schema] and resolved.training.schema["stroke_length"].unit == unit
+        assert resolved.bundle.schema["stroke_length"].unit == unit
+    # The stored model of each schema, opened with a session: trained on the table of its own schema.
+    for schema, unit in (("b.schema.json", "cm"), ("a.schema.json", "mm")):
+        st.cache_resource.clear()
+        st.session_state[Keys.TRAINING] = PINNED
+        st.session_state[Keys.PINNED_MODEL] = (digests[schema], "Library #1")
+        resolved = resolve_model()
+        assert (resolved.source.kind, resolved.source.stored, resolved.source.schema) == (
+            "stored",
+            digests[schema],
+            schema,
+        )
+        assert resolved.training.schema["stroke_length"].unit == unit == resolved.bundle.schema["stroke_length"].unit
+    # A choice made by fingerprint alone (a session from before) is no choice now that two tables share it.
+    assert _known_training(f"{TABLE}{strokes.fingerprint}", options) == f"{TABLE}{strokes.fingerprint}"
+    for key in list(st.session_state):
+        del st.session_state[key]
+
+
+def test_library_choices_tell_tables_apart_only_when_their_strokes_are_the_same():
+    from ui.config import TABLE
+    from ui.sidebar import _known_training, _library_options
+
+    def kept(fingerprint, sha, schema_name, name="train.csv", at="2026-12-25T07:00:00"):
+        from nnfb import StoredTrainingTable
+
+        return StoredTrainingTable(fingerprint, name, None, at, 1200, (), schema_name, sha)
+
+    no_schema = __import__("hashlib").sha256(b"").hexdigest()
+    tables = [
+        kept("f1", "s1", "units.json"),
+        kept("f1", "s2", "units.json", at="2026-12-25T08:30:00"),  # the same file name, corrected content
+        kept("f1", no_schema, None),
+        kept("f1", "s3", None),  # kept before the library recorded schema file names
+        kept("f2", "s1", "units.json", name="other.csv"),
+    ]
+    assert list(_library_options(tables).values()) == [
+        "Library: train.csv (1,200 strokes, schema units.json, kept 2026-12-25 07:00)",
+        "Library: train.csv (1,200 strokes, schema units.json, kept 2026-12-25 08:30)",
+        "Library: train.csv (1,200 strokes, no schema)",
+        "Library: train.csv (1,200 strokes, schema not recorded)",
+        "Library: other.csv (1,200 strokes)",
+    ]
+    options = _library_options(tables)
+    assert _known_training(f"{TABLE}f2", options) == f"{TABLE}f2:s1"  # an older session's choice: the one table
+    assert _known_training(f"{TABLE}f1", options) == f"{TABLE}f1"  # several: not guessed
+    assert _known_training("sample.csv", options) == "sample.csv"
