@@ -59,11 +59,11 @@ def uploaded_schema_name(table: StrokeTable) -> str | None:
     return None if name is None else str(name)
 
 
-def training_tables(fingerprint: str | None = None) -> list[StoredTrainingTable]:
-    """The training tables kept in the library (only those of these strokes, with ``fingerprint``), newest first
-    (nothing when the library cannot be read). The same strokes kept under two schemas are two tables."""
+def training_tables() -> list[StoredTrainingTable]:
+    """The training tables kept in the library, newest first (nothing when the library cannot be read). The same
+    strokes kept under two schemas are two tables."""
     try:
-        return get_store().training_tables(fingerprint=fingerprint, actor=current_actor())
+        return get_store().training_tables(actor=current_actor())
     except InputError:
         return []
 
@@ -72,6 +72,12 @@ def stored_training_table(key: str) -> StrokeTable:
     """The training table kept in the library under ``key`` (:attr:`StoredTrainingTable.key`: its strokes and its
     schema), read back checked; :class:`InputError` when it is not there."""
     return get_store().training_table(key, actor=current_actor())
+
+
+def model_training_table(digest: str) -> StoredTrainingTable | None:
+    """The training table kept in the library that the stored model ``digest`` was trained on (of the tables with
+    its strokes, the one with its schema), or ``None``."""
+    return get_store().model_training_table(digest, actor=current_actor())
 
 
 def bundle_digest(bundle: ModelBundle) -> str:

@@ -97,21 +97,17 @@ def _kept_schema(table: StrokeTable) -> tuple[str | None, bool]:
 
 def _model_table(db: str, model: StoredModel) -> StrokeTable:
     """The training table kept in the library that the stored ``model`` was trained on: of the tables with its
-    strokes, the only one, else the one with the model's schema (:func:`nnfb.store.tables.pick_model_table`; each
-    read back once per server). :class:`InputError` when there is none."""
-    from nnfb.store.tables import pick_model_table
+    strokes, the only one, else the one with the model's schema (:meth:`nnfb.SessionStore.model_training_table`),
+    read back once per server. :class:`InputError` when there is none."""
     from ui import library_models
 
-    def load(key: str) -> StrokeTable:
-        return stored_table(db, key, library_models.stored_training_table)
-
-    fingerprint = model.training_fingerprint or ""
-    found = pick_model_table(library_models.training_tables(fingerprint), model.metadata, load)
+    found = library_models.model_training_table(model.hash)
     if found is None:
         raise InputError(
-            f"the session library keeps no training table {fingerprint[:12]} with the schema it was trained with"
+            f"the session library keeps no training table {str(model.training_fingerprint)[:12]} with the "
+            "schema it was trained with"
         )
-    return load(found.key)
+    return stored_table(db, found.key, library_models.stored_training_table)
 
 
 def _table_model(

@@ -24,7 +24,7 @@ from nnfb.errors import BundleError, InputError
 from nnfb.store.access import Actor, owner_of, select_owned
 from nnfb.store.base import StoreBase
 from nnfb.store.records import SessionModel, StoredModel, StoredTrainingTable
-from nnfb.store.tables import TablesPart, pick_model_table
+from nnfb.store.tables import TablesPart, pick_model_table, select_tables
 from nnfb.text import quote
 
 if TYPE_CHECKING:
@@ -283,5 +283,12 @@ class ModelsPart(TablesPart, StoreBase):
     def _model_table(self, model: StoredModel, actor: Actor | None) -> StoredTrainingTable | None:
         if not model.training_fingerprint:
             return None
-        candidates = self.training_tables(fingerprint=model.training_fingerprint, actor=actor)
-        return pick_model_table(candidates, model.metadata, lambda key: self.training_table(key, actor=actor))
+        with self._connect() as conn:
+            candidates = select_tables(conn, actor, "AND t.fingerprint = ?", [model.training_fingerprint])
+            schemas = dict(
+                conn.execute(
+                    "SELECT table_key, schema_json FROM training_tables WHERE fingerprint = ?",
+                    (model.training_fingerprint,),
+                ).fetchall()
+            )
+        return pick_model_table(candidates, model.metadata, schemas)

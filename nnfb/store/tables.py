@@ -7,7 +7,8 @@ read back with its own schema and schema file name. Reading a table back parses 
 stored (values are written as the shortest text that reads back to the same float). ``training_participants``
 lists who is in each table, so that a trainee's strokes can be found and removed (:meth:`SessionStore.erase_trainee`).
 A stored model names its table by fingerprint only (``models.training_fingerprint``): :func:`pick_model_table`
-finds, among the tables with those strokes, the one whose schema the model was trained with.
+finds, among the tables with those strokes, the one whose schema the model was trained with (from the schemas
+alone, without reading the strokes back).
 """
 
 from __future__ import annotations
@@ -18,7 +19,7 @@ import io
 import json
 import sqlite3
 import zlib
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from nnfb.data import ID_COLUMNS, LABEL_COLUMN, StrokeTable, load_strokes
@@ -149,37 +150,39 @@ def _by_key(key: str) -> tuple[str, list[str]]:
     return ("AND t.table_key = ?", [key]) if ":" in key else ("AND t.fingerprint = ?", [key])
 
 
-def trained_on(table: StrokeTable, metadata: Mapping[str, Any]) -> bool:
-    """Whether the model whose ``metadata.json`` is ``metadata`` was trained on ``table`` under ``table``'s schema:
-    training on it (the model's seeded subset of it) gives the schema the model records
-    (:func:`nnfb.model_cache.trained_schema`, :func:`nnfb.bundle.training.stored_schema_identity`)."""
-    from nnfb.bundle.training import stored_schema_identity  # torch: only when a model's table is ambiguous
-    from nnfb.model_cache import trained_schema
+def trained_under(schema_json: str | None, metadata: Mapping[str, Any]) -> bool:
+    """Whether the model whose ``metadata.json`` is ``metadata`` was trained under the schema ``schema_json`` (a
+    stored table's, of the model's training strokes; ``None``: no schema), read without the table's strokes.
 
-    training = metadata.get("training") or {}
-    subset = training.get("subset") or {}
-    limit = int(subset["rows"]) if subset.get("rows") else None
-    return trained_schema(table, limit, int(training.get("random_state", 0))) == stored_schema_identity(metadata)
+    Training records the table's schema (else the one its column names give) restricted to its features, with
+    the valid bounds it leaves open filled from the data (:func:`nnfb.bundle.training.effective_schema`); the
+    model's schema gives those data bounds, so the schema training under ``schema_json`` gives is computed here
+    and compared with the model's (:func:`nnfb.bundle.training.stored_schema_identity`)."""
+    from nnfb.bundle.training import schema_identity, stored_schema_identity, valid_bounds_from_data
+
+    try:
+        trained = Schema.from_dict(metadata.get("schema"))
+        names = trained.names
+        declared = (Schema.from_dict(json.loads(schema_json)) if schema_json else Schema.infer(names)).restricted_to(
+            names
+        )
+        lower = [spec.lower if spec.lower is not None else float("nan") for spec in trained.features]
+        upper = [spec.upper if spec.upper is not None else float("nan") for spec in trained.features]
+        expected = schema_identity(declared.with_data_bounds(lower, upper), valid_bounds_from_data(declared))
+    except (InputError, TypeError, ValueError):  # a model or table schema this code cannot read: not this one
+        return False
+    return expected == stored_schema_identity(metadata)
 
 
 def pick_model_table(
-    candidates: Sequence[StoredTrainingTable],
-    metadata: Mapping[str, Any],
-    load: Callable[[str], StrokeTable],
+    candidates: Sequence[StoredTrainingTable], metadata: Mapping[str, Any], schemas: Mapping[str, str | None]
 ) -> StoredTrainingTable | None:
     """The table a stored model (``metadata``: its ``metadata.json``) was trained on, among ``candidates`` (the
-    stored tables with its training fingerprint): the only one, else the one with the model's schema
-    (:func:`trained_on`; ``load(key)`` reads a candidate back), else ``None``."""
+    stored tables with its training fingerprint, ``schemas`` their schema JSON by key): the only one, else the
+    one with the model's schema (:func:`trained_under`), else ``None``."""
     if len(candidates) == 1:
         return candidates[0]
-    for candidate in candidates:
-        try:
-            table = load(candidate.key)
-        except InputError:
-            continue
-        if trained_on(table, metadata):
-            return candidate
-    return None
+    return next((c for c in candidates if trained_under(schemas.get(c.key), metadata)), None)
 
 
 def _several(path: str, fingerprint: str, count: int) -> InputError:

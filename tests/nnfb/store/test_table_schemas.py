@@ -141,3 +141,28 @@ def test_a_stored_model_s_table_is_the_one_with_its_schema(db, pair, tmp_path):
     session = store.import_bytes(a.frame.head(30).to_csv(index=False).encode(), "s.csv").sessions[0]
     store.set_session_model(session.id, model_b.hash)
     assert store.session_model(session.id).training_table.schema_name == "b.schema.json"
+
+
+def test_a_model_s_schema_is_told_from_the_table_s_schema_alone_as_training_would_make_it(pair, tmp_path):
+    """:func:`trained_under` reads no strokes (a 60K-stroke table takes a second to read back): it must say what
+    comparing the schema training on the table gives (``trained_schema``) with the model's says, for a table
+    without a schema, with set valid bounds and advice ranges, and for a model of a seeded subset."""
+    import json
+
+    from nnfb.bundle.training import stored_schema_identity
+    from nnfb.model_cache import load_or_train, trained_schema
+    from nnfb.store.tables import trained_under
+
+    a, b = pair
+    c = replace(a, schema=None)
+    d = under_schema(a, stroke_length={"unit": "mm", "lower": 0.0, "upper": 80.0}, duration={"advice_upper": 0.6})
+    tables = {"a": a, "b": b, "c": c, "d": d}
+    models = {name: (tiny_bundle(t), None) for name, t in tables.items()}
+    models["d250"] = (load_or_train(d, None, limit=250, random_state=3), 250)
+    for model_name, (bundle, limit) in models.items():
+        metadata = json.loads((bundle.save(tmp_path / model_name) / "metadata.json").read_text())
+        seed = 3 if limit else 0
+        for name, table in tables.items():
+            schema_json = None if table.schema is None else json.dumps(table.schema.to_dict())
+            by_training = trained_schema(table, limit, seed) == stored_schema_identity(metadata)
+            assert trained_under(schema_json, metadata) == by_training == (model_name[0] == name), (model_name, name)
