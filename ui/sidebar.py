@@ -50,8 +50,9 @@ def render_sidebar() -> AppContext:
     bar = st.sidebar
     bar.markdown("### 1 · Training data")
     options = _training_options()
-    if Keys.TRAINING in st.session_state:
-        st.session_state[Keys.TRAINING] = _known_training(st.session_state[Keys.TRAINING], options)
+    chosen = st.session_state.get(Keys.TRAINING)
+    if chosen is not None and _known_training(chosen, options) != chosen:
+        st.session_state[Keys.TRAINING] = _known_training(chosen, options)
     if st.session_state.get(Keys.TRAINING) not in options:
         st.session_state[Keys.TRAINING] = next(iter(options))  # the first choice (options is a dict)
     bar.selectbox(
