@@ -49,6 +49,7 @@ def test_the_same_strokes_under_two_schemas_are_two_tables_each_with_its_schema(
     assert {k: t.schema_name for k, t in listed.items()} == {kept_a.key: "a.schema.json", kept_b.key: "b.schema.json"}
     assert store.training_table(kept_a.key).schema == a.schema
     assert store.training_table(kept_b.key).schema == b.schema  # the library kept A's for both
+    assert table_key(store.training_table(kept_b.key)) == kept_b.key  # read back, it names itself the same
     assert store.training_table_entry(table_key(b)).schema_name == "b.schema.json"
     # Stored again (the same strokes and schema): kept once.
     store.store_training_table(b, name="train.csv", schema_name="b.schema.json")
