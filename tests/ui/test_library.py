@@ -91,6 +91,22 @@ def test_missing_metrics_are_said_by_their_labels(small_bundle):
     assert missing_metrics(everything, small_bundle) == ""
 
 
+@pytest.fixture
+def keeping_library(tmp_path, monkeypatch):
+    """A new session library and a fresh session and server (no cached models), with the sidebar's "keep uploads"
+    switch on; the session state is emptied again afterwards."""
+    import streamlit as st
+
+    from ui.keys import Keys
+
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "lib.db"))
+    st.session_state.clear()
+    st.session_state[Keys.STORE_UPLOADS] = True
+    st.cache_resource.clear()
+    yield
+    st.session_state.clear()
+
+
 def _under_schema(table, **changes):
     """``table``'s strokes under a schema of its own (``changes`` per feature name: FeatureSpec fields)."""
     from dataclasses import replace
@@ -101,20 +117,14 @@ def _under_schema(table, **changes):
     return replace(table, schema=Schema(tuple(specs)))
 
 
-def test_a_stored_model_is_opened_only_for_the_schema_it_was_trained_with(small_table, tmp_path, monkeypatch):
+def test_a_stored_model_is_opened_only_for_the_schema_it_was_trained_with(small_table, keeping_library):
     """The library matched a stored model by the training table's fingerprint alone: the same strokes uploaded with
     another schema file (other units, a metric marked not changeable) opened the model stored for the first
     schema, in the same server and after a restart."""
     import streamlit as st
 
-    from ui.keys import Keys
     from ui.model_source import _table_model
 
-    monkeypatch.setenv("NNFB_DB", str(tmp_path / "lib.db"))
-    for key in list(st.session_state):
-        del st.session_state[key]
-    st.session_state[Keys.STORE_UPLOADS] = True
-    st.cache_resource.clear()
     strokes = small_table.subset(list(range(300)), name="schema-test.csv")
     first = _under_schema(strokes, stroke_length={"unit": "mm"})
     second = _under_schema(strokes, stroke_length={"unit": "cm"}, drill_force={"mutable": False})
@@ -131,12 +141,10 @@ def test_a_stored_model_is_opened_only_for_the_schema_it_was_trained_with(small_
     assert again.source.stored == b.source.stored  # the model stored for this schema, not the first one's
     assert again.bundle.schema["stroke_length"].unit == "cm" and not again.bundle.schema["drill_force"].mutable
     assert _table_model(first, "upload", "Uploaded: first").source.stored == a.source.stored
-    for key in list(st.session_state):
-        del st.session_state[key]
 
 
 def test_the_same_strokes_kept_under_two_schemas_are_two_library_tables_each_with_its_model(
-    small_table, tmp_path, monkeypatch
+    small_table, keeping_library
 ):
     """The library kept a training table once by its strokes: the same table kept with schema A, then with a
     corrected schema B, came back with A's schema and A's file name, for the sidebar's choice and for B's stored
@@ -151,11 +159,6 @@ def test_the_same_strokes_kept_under_two_schemas_are_two_library_tables_each_wit
     from ui.model_source import _table_model, resolve_model
     from ui.sidebar import _known_training, _training_options
 
-    monkeypatch.setenv("NNFB_DB", str(tmp_path / "lib.db"))
-    for key in list(st.session_state):
-        del st.session_state[key]
-    st.session_state[Keys.STORE_UPLOADS] = True
-    st.cache_resource.clear()
     strokes = small_table.subset(list(range(300)), name="train.csv")
     first = _under_schema(strokes, stroke_length={"unit": "mm"})
     second = _under_schema(strokes, stroke_length={"unit": "cm"}, drill_force={"mutable": False})
@@ -192,8 +195,6 @@ def test_the_same_strokes_kept_under_two_schemas_are_two_library_tables_each_wit
         assert resolved.training.schema["stroke_length"].unit == unit == resolved.bundle.schema["stroke_length"].unit
     # A choice made by fingerprint alone (a session from before) is no choice now that two tables share it.
     assert _known_training(f"{TABLE}{strokes.fingerprint}", options) == f"{TABLE}{strokes.fingerprint}"
-    for key in list(st.session_state):
-        del st.session_state[key]
 
 
 def test_library_choices_tell_tables_apart_only_when_their_strokes_are_the_same():
