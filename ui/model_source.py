@@ -171,8 +171,14 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
     )
     # Named by the table it was trained on, as every other training choice is ("trained on 7,000 strokes of
     # Library: train.csv"), not by the session it was opened with (``label``, the sidebar's "Model of …").
-    trained_on = SAMPLE_TRAINING[sample] if sample else f"Library: {table.name}"
+    trained_on = SAMPLE_TRAINING[sample] if sample else _library_label(table, schema)
     return ResolvedModel(bundle, table, trained_on, source)
+
+
+def _library_label(table: StrokeTable, schema: str | None) -> str:
+    """How a training table kept in the library is named where the model is described: with the schema file it
+    was uploaded with, since the same strokes may be kept under two schemas (two tables, two models)."""
+    return f"Library: {table.name}" + (f" (schema {schema})" if schema else "")
 
 
 def resolve_model() -> ResolvedModel:
@@ -197,7 +203,8 @@ def resolve_model() -> ResolvedModel:
         except InputError as err:
             warnings.append(f"The training table kept in the library cannot be read ({err}); using the sample.")
         else:
-            return _table_model(table, "library", f"Library: {table.name}", *_kept_schema(table))
+            schema, unnamed = _kept_schema(table)
+            return _table_model(table, "library", _library_label(table, schema), schema, unnamed)
     else:
         return _sample_model(str(choice))
     return _sample_model(st.session_state.get(Keys.LAST_TRAINING, DEFAULT_TRAINING), tuple(warnings))

@@ -179,6 +179,7 @@ def test_the_same_strokes_kept_under_two_schemas_are_two_library_tables_each_wit
         st.session_state[Keys.TRAINING] = f"{TABLE}{value}"
         resolved = resolve_model()
         assert (resolved.source.kind, resolved.source.schema) == ("library", schema)
+        assert resolved.label == f"Library: train.csv (schema {schema})"  # the sidebar's summary tells them apart
         assert resolved.source.stored == digests[schema] and resolved.training.schema["stroke_length"].unit == unit
         assert resolved.bundle.schema["stroke_length"].unit == unit
     # The stored model of each schema, opened with a session: trained on the table of its own schema.
@@ -193,6 +194,7 @@ def test_the_same_strokes_kept_under_two_schemas_are_two_library_tables_each_wit
             schema,
         )
         assert resolved.training.schema["stroke_length"].unit == unit == resolved.bundle.schema["stroke_length"].unit
+        assert resolved.label == f"Library: train.csv (schema {schema})"
     # A choice made by fingerprint alone (a session from before) is no choice now that two tables share it.
     assert _known_training(f"{TABLE}{strokes.fingerprint}", options) == f"{TABLE}{strokes.fingerprint}"
 
