@@ -76,15 +76,62 @@ class Choice:
 
 
 @dataclass(frozen=True, eq=False)
-class _Scored:
-    """A block of candidates and what the selection needs of each: arrays of shape (K, n) (cands: (K, n, m))."""
+class _Block:
+    """K candidates of n strokes, kept as the few columns in which each differs from its stroke: candidate k of
+    stroke i has ``vals[k, i, s]`` in column ``cols[k, i, s]`` (shape (K, n, S), ascending along s, −1 an unused
+    slot; consequences applied), every other column is the stroke's. And what the selection needs of each
+    candidate, arrays of shape (K, n)."""
 
-    cands: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
     margin: np.ndarray
     quality: np.ndarray
     size: np.ndarray
     ok: np.ndarray
     keys: np.ndarray  # which metrics each candidate changes directly, as a bit mask
+
+
+class _Pool:
+    """Blocks of candidates one after another, as one candidate axis: the (K, n) arrays joined, the candidates
+    themselves built as whole strokes only for the ones asked for (:meth:`rows`)."""
+
+    def __init__(self, blocks: list[_Block], x0: np.ndarray) -> None:
+        self.blocks = blocks
+        self.x0 = x0
+        self.offsets = np.cumsum([0] + [len(block.margin) for block in blocks])
+        join = (lambda arrays: np.concatenate(arrays)) if len(blocks) > 1 else (lambda arrays: arrays[0])
+        self.margin = join([block.margin for block in blocks])
+        self.quality = join([block.quality for block in blocks])
+        self.size = join([block.size for block in blocks])
+        self.ok = join([block.ok for block in blocks])
+        self.keys = join([block.keys for block in blocks])
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def slots(self, index: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Columns and values (N, S) of candidates ``index`` of strokes ``rows`` (ascending, −1 unused)."""
+        width = max(block.cols.shape[2] for block in self.blocks)
+        cols = np.full((len(index), width), -1, dtype=np.int64)
+        vals = np.zeros((len(index), width))
+        for block, start, stop in zip(self.blocks, self.offsets[:-1], self.offsets[1:], strict=True):
+            here = np.flatnonzero((index >= start) & (index < stop))
+            S = block.cols.shape[2]
+            if here.size and S:
+                local = index[here] - start
+                # unused slots first, so that the columns stay ascending
+                cols[here, width - S :] = block.cols[local, rows[here]]
+                vals[here, width - S :] = block.vals[local, rows[here]]
+        return cols, vals
+
+    def rows(self, index: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Candidates ``index`` of strokes ``rows`` as whole strokes (N, m)."""
+        cols, vals = self.slots(index, rows)
+        out = self.x0[rows].copy()
+        used = cols >= 0
+        at = np.broadcast_to(np.arange(len(index))[:, None], cols.shape)
+        out[at[used], cols[used]] = vals[used]
+        return out
 
 
 def select(
@@ -115,6 +162,10 @@ def select(
     ``whole`` = (mask (m,), minimum (m,), span (m,)) of the scaler: the metrics it marks (counts, zoom steps) are
     only ever set to whole numbers in original units, inside their bounds. ``alternatives=False`` leaves
     :attr:`Choice.alternatives` empty (the targets are the same; a caller that needs only them saves the search).
+
+    A candidate is kept as the columns it changes (and the derived ones), not as a whole stroke, so the cost grows
+    with the number of metrics m, not with m²; a table with relations builds whole strokes for
+    ``consequences``, a block at a time.
     """
     n, m = x0.shape
     changeable = np.asarray(changeable, dtype=bool)
@@ -125,15 +176,30 @@ def select(
     fixed = ~changeable & ~derived
     bits = (1 << np.arange(m)).astype(np.int64)
     base_margin = network.margin(x0)
+    # With relations every candidate keeps every derived column: recomputing them may leave a last-digit trace
+    # even where no input moved, and the target is the candidate as the consequences left it.
+    kept_derived = [int(d) for d in np.flatnonzero(derived)]
+    rows = np.arange(n)
 
-    def evaluate(cands: np.ndarray, cols: list[int]) -> _Scored:
-        """Score a block whose candidates differ from x0 only in ``cols`` (plus the derived ones they move)."""
-        if whole is not None:
-            cands = _whole_numbers(cands, cols, x0, lower, upper, whole, min_change)
+    def evaluate(values: np.ndarray | None, j: int | None) -> _Block:
+        """Score the candidates that set metric ``j`` to ``values`` (K, n) (no metric: the stroke itself)."""
+        cols = [] if j is None else [j]
         moved = sorted(set(cols) | {int(d) for c in cols for d in np.flatnonzero(dependants[c])})
         if derived.any():
+            cands = np.repeat(x0[None], 1 if values is None else len(values), axis=0)
+            if j is not None:
+                cands[:, :, j] = values
+            if whole is not None:
+                cands = _whole_numbers(cands, cols, x0, lower, upper, whole, min_change)
             cands = apply(x0, cands)
-        sub = cands[:, :, moved]
+            sub = cands[:, :, moved]
+            stored = sorted(set(moved) | set(kept_derived))
+            vals = cands[:, :, stored]
+        else:
+            assert values is not None and j is not None  # without derived metrics, moved == [j]
+            value = values if whole is None else _snap(values, j, x0, lower, upper, whole, min_change)
+            sub = value[:, :, None]
+            stored, vals = moved, sub
         start = x0[None][:, :, moved]
         changed = np.abs(sub - start) > min_change
         inside = (sub >= lower[None][:, :, moved] - 1e-9) & (sub <= upper[None][:, :, moved] + 1e-9)
@@ -142,15 +208,16 @@ def select(
         direct = changed & changeable[moved][None, None, :]
         count = direct.sum(axis=2)
         ok &= (count >= 1) & (count <= max_changes)
-        margin = network.margins(x0, cands, cols=moved)
+        margin = network.margins_at(x0, moved, sub)
         typical = np.where(changed, profile.typicality_of(sub, moved), 0.0).sum(axis=2)
         size = (np.abs(sub - start) * direct / profile.iqr[moved][None, None, :]).sum(axis=2)
         quality = log_confidence(margin) + settings.plausibility * typical
         keys = (direct * bits[moved][None, None, :]).sum(axis=2)
-        return _Scored(cands, margin, quality, size, ok, keys)
+        cols_of = np.broadcast_to(np.asarray(stored, dtype=np.int64), vals.shape)
+        return _Block(cols_of, vals, margin, quality, size, ok, keys)
 
     fractions = np.linspace(0.0, 1.0, settings.grid_size)
-    blocks: list[_Scored] = []
+    blocks: list[_Block] = []
     for j in np.flatnonzero(changeable):
         values = lower[None, :, j] + fractions[:, None] * (upper[:, j] - lower[:, j])[None]  # (G, n)
         if extra_values is not None and len(extra_values):
@@ -158,26 +225,123 @@ def select(
                 np.asarray(extra_values, dtype=np.float64)[:, :, j], lower[None, :, j], upper[None, :, j]
             )
             values = np.concatenate([values, proposed])
-        block = np.repeat(x0[None], len(values), axis=0)
-        block[:, :, j] = values
-        coarse = evaluate(block, [int(j)])
+        coarse = evaluate(values, int(j))
         blocks.append(coarse)
         if settings.refine > 0 and settings.grid_size > 1:
-            blocks.append(
-                evaluate(_refined(coarse, values[: settings.grid_size], int(j), settings.refine, x0), [int(j)])
-            )
+            blocks.append(evaluate(_refined(coarse, values[: settings.grid_size], settings.refine), int(j)))
     if not blocks:
-        blocks.append(evaluate(x0[None].copy(), []))
+        if derived.any():
+            blocks.append(evaluate(None, None))
+        else:
+            # Nothing may change: the stroke itself, not allowed (it changes nothing).
+            empty = np.zeros((1, n, 0))
+            margin = base_margin[None].copy()
+            blocks.append(
+                _Block(
+                    empty.astype(np.int64), empty, margin, log_confidence(margin), np.zeros((1, n)),
+                    np.zeros((1, n), dtype=bool), np.zeros((1, n), dtype=np.int64),
+                )
+            )  # fmt: skip
     # Multi-metric candidates: extend the best `beam` candidates by one more metric's grid, C − 1 times.
-    frontier = _join(blocks)
+    frontier = _Pool(blocks, x0)
     every = [int(j) for j in np.flatnonzero(changeable | derived)]
+    position = np.full(m, -1, dtype=np.int64)
+    position[every] = np.arange(len(every))
+    names = [int(j) for j in np.flatnonzero(changeable)]
+
+    def extension(cols: np.ndarray, vals: np.ndarray, keys: np.ndarray, valid: np.ndarray) -> _Block:
+        """The candidates (one per metric not yet changed, on its grid) extending starts ``cols``/``vals`` (n, S)
+        of every stroke; ``keys``/``valid`` (n,): the starts' metrics and whether a start is allowed."""
+        at = rows[:, None]
+        used = cols >= 0
+        vals = np.where(used, vals, x0[at, np.where(used, cols, 0)])
+        if whole is not None:
+            vals = _snap_slots(cols, vals, x0, lower, upper, whole, min_change)
+        start_typical = _typicality_of_slots(profile, cols, vals)
+        G, J = len(fractions), len(names)
+        new = np.repeat(np.asarray(names, dtype=np.int64), G)  # candidate k sets metric new[k] ...
+        grid = lower[None, :, names] + fractions[:, None, None] * (upper[:, names] - lower[:, names])[None]
+        value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k]
+        typical_new = np.empty_like(value)
+        for q, j in enumerate(names):
+            part = slice(q * G, (q + 1) * G)
+            if whole is not None:
+                value[part] = _snap(value[part], j, x0, lower, upper, whole, min_change)
+            typical_new[part] = profile.typicality_of(value[part][..., None], [j])[..., 0]
+        # A metric already changed, or a start that is not allowed, gives no new candidate (not allowed).
+        keep = ((keys[None] >> new[:, None]) & 1 == 0) & valid[None]
+        K = J * G
+        starts = np.broadcast_to(cols[None], (K, n, cols.shape[1]))
+        all_cols = np.concatenate(
+            [np.where(starts == new[:, None, None], -1, starts), np.broadcast_to(new[:, None, None], (K, n, 1))], axis=2
+        )
+        all_vals = np.concatenate([np.broadcast_to(vals[None], starts.shape), value[..., None]], axis=2)
+        all_typical = np.concatenate(
+            [np.broadcast_to(start_typical[None], starts.shape), typical_new[..., None]], axis=2
+        )
+        order = np.argsort(all_cols, axis=2, kind="stable")
+        all_cols = np.take_along_axis(all_cols, order, axis=2)
+        all_vals = np.take_along_axis(all_vals, order, axis=2)
+        all_typical = np.take_along_axis(all_typical, order, axis=2)
+        used = all_cols >= 0
+        safe = np.where(used, all_cols, 0)
+        start = x0[rows[None, :, None], safe]
+        all_vals = np.where(used, all_vals, start)
+        if derived.any():
+            all_vals, all_typical = _consequences_of_slots(
+                apply, profile, x0, all_cols, all_vals, all_typical, kept_derived
+            )
+        changed = (np.abs(all_vals - start) > min_change) & used
+        r = rows[None, :, None]
+        inside = (all_vals >= lower[r, safe] - 1e-9) & (all_vals <= upper[r, safe] + 1e-9)
+        ok = (~changed | inside).all(axis=2)
+        ok &= ~(changed & (frozen_derived | fixed)[safe]).any(axis=2)
+        direct = changed & changeable[safe]
+        count = direct.sum(axis=2)
+        ok &= (count >= 1) & (count <= max_changes) & keep
+        margin = network.margins_of_slots(x0, all_cols, all_vals)
+        typical = _sum_as_every(np.where(changed, all_typical, 0.0), changed, all_cols, position, len(every))
+        size = _sum_as_every(
+            np.abs(all_vals - start) * direct / profile.iqr[safe], direct, all_cols, position, len(every)
+        )
+        quality = log_confidence(margin) + settings.plausibility * typical
+        keys_of = (direct * bits[safe]).sum(axis=2)
+        return _Block(all_cols, all_vals, margin, quality, size, ok, keys_of)
+
     for _ in range(max_changes - 1):
-        extended = _extend(frontier, settings, changeable, lower, upper, fractions, x0)
-        if extended is None:
+        if not names or len(frontier) == 0:
             break
-        frontier = evaluate(extended, every)
-        blocks.append(frontier)
-    return _decide(_join(blocks), base_margin, settings, x0, alternatives)
+        # The beam is chosen by quality alone, so the candidate set does not depend on λ (see the module docstring).
+        masked = np.where(frontier.ok, frontier.quality, -np.inf)
+        best = np.argsort(-masked, axis=0, kind="stable")[: settings.beam]  # (B, n)
+        extended = []
+        for b in range(best.shape[0]):
+            cols, vals = frontier.slots(best[b], rows)
+            extended.append(extension(cols, vals, frontier.keys[best[b], rows], np.isfinite(masked[best[b], rows])))
+        blocks.extend(extended)
+        frontier = _Pool(extended, x0)
+    return _decide(_Pool(blocks, x0), base_margin, settings, x0, alternatives)
+
+
+def _snap(
+    values: np.ndarray,
+    j: int,
+    x0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    whole: tuple[np.ndarray, np.ndarray, np.ndarray],
+    min_change: float,
+) -> np.ndarray:
+    """``values`` (K, n) of metric ``j`` with every changed one rounded to a whole number in original units
+    within the stroke's bounds, if ``whole`` marks ``j`` (see :func:`_whole_numbers`)."""
+    mask, minimum, span = whole
+    if not mask[j]:
+        return values
+    changed = np.abs(values - x0[None, :, j]) > min_change
+    snapped, _ = nearest_whole_numbers(
+        minimum[j] + values * span[j], minimum[j] + lower[:, j] * span[j], minimum[j] + upper[:, j] * span[j]
+    )
+    return np.where(changed, (snapped - minimum[j]) / span[j], values)
 
 
 def _whole_numbers(
@@ -192,24 +356,100 @@ def _whole_numbers(
     """``cands`` with every changed value of a whole-number metric among ``cols`` rounded to a whole number in
     original units, within the stroke's bounds (the nearest whole number inside them; none inside: the rounded
     value, which the bounds check then refuses)."""
-    mask, minimum, span = whole
-    columns = [j for j in cols if mask[j]]
+    columns = [j for j in cols if whole[0][j]]
     if not columns:
         return cands
     cands = cands.copy()
     for j in columns:
-        values = cands[:, :, j]
-        changed = np.abs(values - x0[None, :, j]) > min_change
-        snapped, _ = nearest_whole_numbers(
-            minimum[j] + values * span[j], minimum[j] + lower[:, j] * span[j], minimum[j] + upper[:, j] * span[j]
-        )
-        cands[:, :, j] = np.where(changed, (snapped - minimum[j]) / span[j], values)
+        cands[:, :, j] = _snap(cands[:, :, j], j, x0, lower, upper, whole, min_change)
     return cands
 
 
-def _refined(coarse: _Scored, grid: np.ndarray, j: int, points: int, x0: np.ndarray) -> np.ndarray:
-    """``points`` values of metric ``j`` between the neighbours of each stroke's best coarse grid value (by
-    quality among allowed candidates), as a block of candidates (points, n, m)."""
+def _snap_slots(
+    cols: np.ndarray,
+    vals: np.ndarray,
+    x0: np.ndarray,
+    lower: np.ndarray,
+    upper: np.ndarray,
+    whole: tuple[np.ndarray, np.ndarray, np.ndarray],
+    min_change: float,
+) -> np.ndarray:
+    """:func:`_snap` on slot values ``vals`` (n, S) of columns ``cols`` (n, S) of the strokes ``x0``."""
+    vals = vals.copy()
+    for j in np.unique(cols[cols >= 0]):
+        if whole[0][j]:
+            where = np.nonzero(cols == j)
+            column = np.full((1, x0.shape[0]), 0.0)
+            column[0, where[0]] = vals[where]
+            vals[where] = _snap(column, int(j), x0, lower, upper, whole, min_change)[0, where[0]]
+    return vals
+
+
+def _typicality_of_slots(profile: ExpertProfile, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
+    """Typicality of slot values ``vals`` of columns ``cols`` (any shape; −1 unused: 0)."""
+    out = np.zeros(vals.shape)
+    for j in np.unique(cols[cols >= 0]):
+        where = cols == j
+        out[where] = profile.typicality_of(vals[where][:, None], [int(j)])[:, 0]
+    return out
+
+
+def _consequences_of_slots(
+    apply: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    profile: ExpertProfile,
+    x0: np.ndarray,
+    cols: np.ndarray,
+    vals: np.ndarray,
+    typical: np.ndarray,
+    derived: list[int],
+    block: int = 64,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Slot candidates (K, n, S) with their derived columns recomputed by ``apply`` (which needs whole strokes:
+    built ``block`` candidates at a time) and those columns' typicality with them."""
+    K, n, S = cols.shape
+    vals = vals.copy()
+    used = cols >= 0
+    at = np.broadcast_to(np.arange(n)[None, :, None], cols.shape)
+    for k0 in range(0, K, block):
+        part = slice(k0, k0 + block)
+        c, u = cols[part], used[part]
+        whole_rows = np.repeat(x0[None], c.shape[0], axis=0)
+        which = np.broadcast_to(np.arange(c.shape[0])[:, None, None], c.shape)
+        whole_rows[which[u], at[part][u], c[u]] = vals[part][u]
+        whole_rows = apply(x0, whole_rows)
+        vals[part] = np.where(u, whole_rows[which, at[part], np.where(u, c, 0)], vals[part])
+    typical = typical.copy()
+    for d in derived:
+        where = cols == d
+        typical[where] = profile.typicality_of(vals[where][:, None], [d])[:, 0]
+    return vals, typical
+
+
+def _sum_as_every(
+    terms: np.ndarray, nonzero: np.ndarray, cols: np.ndarray, position: np.ndarray, width: int, rows: int = 1 << 15
+) -> np.ndarray:
+    """Σ over slots of ``terms`` (K, n, S), added as numpy adds a row of ``width`` columns holding them at
+    ``position[cols]`` and 0 elsewhere (its pairwise order): two terms add the same in any order, so only a
+    candidate with three or more ``nonzero`` terms is spread on such a row, ``rows`` at a time."""
+    out = terms.sum(axis=2)
+    many = np.nonzero(nonzero.sum(axis=2) >= 3)
+    if len(many[0]):
+        t, c = terms[many], cols[many]  # (N, S)
+        sums = np.empty(len(t))
+        for s0 in range(0, len(t), rows):
+            tt, cc = t[s0 : s0 + rows], c[s0 : s0 + rows]
+            dense = np.zeros((len(tt), width))
+            used = cc >= 0
+            at = np.broadcast_to(np.arange(len(tt))[:, None], cc.shape)
+            dense[at[used], position[cc[used]]] = tt[used]
+            sums[s0 : s0 + rows] = dense.sum(axis=1)
+        out[many] = sums
+    return out
+
+
+def _refined(coarse: _Block, grid: np.ndarray, points: int) -> np.ndarray:
+    """``points`` values (points, n) of the block's metric between the neighbours of each stroke's best coarse
+    grid value ``grid`` (G, n) (by quality among allowed candidates)."""
     G, n = grid.shape
     quality = np.where(coarse.ok[:G], coarse.quality[:G], -np.inf)
     best = quality.argmax(axis=0)
@@ -218,52 +458,11 @@ def _refined(coarse: _Scored, grid: np.ndarray, j: int, points: int, x0: np.ndar
     high = grid[np.minimum(best + 1, G - 1), rows]
     # Interior points only: the coarse grid has the ends already.
     fractions = np.linspace(0.0, 1.0, points + 2)[1:-1]
-    block = np.repeat(x0[None], points, axis=0)
-    block[:, :, j] = low[None] + fractions[:, None] * (high - low)[None]
-    return block
-
-
-def _join(blocks: list[_Scored]) -> _Scored:
-    if len(blocks) == 1:
-        return blocks[0]
-    fields = ("cands", "margin", "quality", "size", "ok", "keys")
-    return _Scored(*(np.concatenate([getattr(b, f) for b in blocks]) for f in fields))
-
-
-def _extend(
-    frontier: _Scored,
-    settings: AdviceSettings,
-    changeable: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    fractions: np.ndarray,
-    x0: np.ndarray,
-) -> np.ndarray | None:
-    """The best ``beam`` allowed candidates of ``frontier`` per stroke, each with one more metric on its grid."""
-    K, n, m = frontier.cands.shape
-    if K == 0:
-        return None
-    # The beam is chosen by quality alone, so the candidate set does not depend on λ (see the module docstring).
-    masked = np.where(frontier.ok, frontier.quality, -np.inf)
-    order = np.argsort(-masked, axis=0, kind="stable")[: settings.beam]  # (B, n)
-    rows = np.arange(n)
-    out = []
-    for b in range(order.shape[0]):
-        start = frontier.cands[order[b], rows]  # (n, m)
-        keys = frontier.keys[order[b], rows]
-        valid = np.isfinite(masked[order[b], rows])
-        for j in np.flatnonzero(changeable):
-            block = np.repeat(start[None], len(fractions), axis=0)
-            block[:, :, j] = lower[None, :, j] + fractions[:, None] * (upper[:, j] - lower[:, j])[None]
-            # A metric already changed, or a start that is not allowed, gives no new candidate: x0 stands there
-            # (and is discarded, since it changes nothing).
-            keep = ((keys >> j) & 1 == 0) & valid
-            out.append(np.where(keep[None, :, None], block, x0[None]))
-    return np.concatenate(out) if out else None
+    return low[None] + fractions[:, None] * (high - low)[None]
 
 
 def _decide(
-    pool: _Scored, base_margin: np.ndarray, settings: AdviceSettings, x0: np.ndarray, with_alternatives: bool = True
+    pool: _Pool, base_margin: np.ndarray, settings: AdviceSettings, x0: np.ndarray, with_alternatives: bool = True
 ) -> Choice:
     n, m = x0.shape
     rows = np.arange(n)
@@ -286,7 +485,7 @@ def _decide(
     # fixes too (otherwise λ leaves every such stroke's advice as it is) — and the closest attempt is reported.
     closest = np.where(improves, pool.quality, -np.inf).argmax(axis=0)
     pick = np.where(any_reaches, best, closest if settings.lam == 0 else best)
-    target = np.where(any_improves[:, None], pool.cands[pick, rows], x0)
+    target = np.where(any_improves[:, None], pool.rows(pick, rows), x0)
     target_margin = np.where(any_improves, pool.margin[pick, rows], base_margin)
     outcome = np.where(
         ~any_improves,
@@ -296,12 +495,12 @@ def _decide(
     reaching = np.full((n, m), np.nan)
     reaching_margin = np.full(n, np.nan)
     smaller = outcome == "smaller_preferred"
-    reaching[smaller] = pool.cands[reach_best[smaller], rows[smaller]]
+    reaching[smaller] = pool.rows(reach_best[smaller], rows[smaller])
     reaching_margin[smaller] = pool.margin[reach_best[smaller], rows[smaller]]
     smaller_step = (outcome == "not_reached") & (pick != closest)
     closest_target = np.full((n, m), np.nan)
     closest_margin = np.full(n, np.nan)
-    closest_target[smaller_step] = pool.cands[closest[smaller_step], rows[smaller_step]]
+    closest_target[smaller_step] = pool.rows(closest[smaller_step], rows[smaller_step])
     closest_margin[smaller_step] = pool.margin[closest[smaller_step], rows[smaller_step]]
     alternatives = (
         _alternatives(pool, score, improves, pick, any_improves) if with_alternatives else [[] for _ in range(n)]
@@ -312,10 +511,10 @@ def _decide(
 
 
 def _alternatives(
-    pool: _Scored, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
+    pool: _Pool, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
 ) -> list[list[tuple[np.ndarray, float]]]:
     """Per stroke, the best candidate of each other set of changed metrics (up to ``limit``), best first."""
-    K, n, m = pool.cands.shape
+    n = pool.x0.shape[0]
     rows = np.arange(n)
     own = pool.keys[pick, rows]
     valid = improves & (pool.keys != own[None])
@@ -326,8 +525,10 @@ def _alternatives(
         found = np.isfinite(masked[k, rows]) & any_improves
         if not found.any():
             break
-        for i in np.flatnonzero(found):
-            out[i].append((pool.cands[k[i], i].copy(), float(pool.margin[k[i], i])))
+        strokes = np.flatnonzero(found)
+        targets = pool.rows(k[strokes], strokes)
+        for t, i in enumerate(strokes):
+            out[i].append((targets[t], float(pool.margin[k[i], i])))
         # Every candidate with the metric set just taken is done for that stroke.
         taken = np.where(found, pool.keys[k, rows], -1)
         masked = np.where(pool.keys == taken[None], -np.inf, masked)

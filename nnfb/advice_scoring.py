@@ -117,8 +117,15 @@ class Network:
         ``cols`` lists the only columns in which candidates may differ from ``x0``: a change of c columns moves
         the hidden pre-activations along c rows of W1, so a candidate costs (c + 1)·H operations, not (m + 1)·H.
         """
-        K, n, m = candidates.shape
+        m = candidates.shape[2]
         cols = list(range(m)) if cols is None else list(cols)
+        return self.margins_at(x0, cols, candidates[:, :, cols], chunk)
+
+    def margins_at(self, x0: np.ndarray, cols: Sequence[int], values: np.ndarray, chunk: int = 512) -> np.ndarray:
+        """Calibrated margins (K, n) of candidates that are strokes ``x0`` (n, m) with columns ``cols`` set to
+        ``values`` (K, n, len(cols)): the candidates' other columns are never built."""
+        K, n = values.shape[:2]
+        cols = list(cols)
         out = np.empty((K, n), dtype=np.float64)
         x0_32 = np.asarray(x0, dtype=np.float32)
         for start in range(0, n, chunk):
@@ -127,7 +134,7 @@ class Network:
             if not cols:
                 pre = np.repeat(base[None], K, axis=0)  # (K, r, H)
             for k, j in enumerate(cols):
-                delta = (candidates[:, rows, j] - x0[None, rows, j]).astype(np.float32)  # (K, r)
+                delta = (values[:, rows, k] - x0[None, rows, j]).astype(np.float32)  # (K, r)
                 if k == 0:
                     # base + δ·W1[j] in one pass (addition commutes exactly: the same numbers as adding to a copy)
                     pre = delta[..., None] * self.W1T[j][None, None, :]
@@ -136,6 +143,42 @@ class Network:
                     pre += delta[..., None] * self.W1T[j][None, None, :]
             np.maximum(pre, 0.0, out=pre)
             out[:, rows] = pre @ self.w + self.c
+        return out / self.temperature
+
+    def margins_of_slots(
+        self, x0: np.ndarray, cols: np.ndarray, values: np.ndarray, chunk: int = 512, floats: int = 1 << 22
+    ) -> np.ndarray:
+        """Calibrated margins (K, n) of candidates that differ from strokes ``x0`` (n, m) only in their own few
+        columns: candidate k of stroke i has ``values[k, i, s]`` in column ``cols[k, i, s]`` (K, n, S; ascending
+        along s, −1 for an unused slot). The same arithmetic as :meth:`margins` with every column listed (a
+        column a candidate leaves alone adds exactly 0), at (S + 1)·H operations a candidate; candidates are
+        rated ``floats`` hidden values at a time, so memory does not grow with K."""
+        K, n, S = cols.shape
+        out = np.empty((K, n), dtype=np.float64)
+        x0_32 = np.asarray(x0, dtype=np.float32)
+        H = self.W1T.shape[1]
+        for start in range(0, n, chunk):
+            rows = slice(start, start + chunk)
+            base = x0_32[rows] @ self.W1T + self.b1  # (r, H)
+            r = base.shape[0]
+            step = max(1, floats // max(r * H, 1))
+            x0_rows = np.asarray(x0[rows], dtype=np.float64)
+            at = np.arange(r)[None, :, None]
+            for k0 in range(0, K, step):
+                c = cols[k0 : k0 + step, rows]
+                used = c >= 0
+                safe = np.where(used, c, 0)
+                delta = np.where(used, values[k0 : k0 + step, rows] - x0_rows[at, safe], 0.0).astype(np.float32)
+                if S == 0:
+                    pre = np.repeat(base[None], c.shape[0], axis=0)
+                for s in range(S):
+                    if s == 0:
+                        pre = delta[..., s, None] * self.W1T[safe[..., s]]
+                        pre += base[None]
+                    else:
+                        pre += delta[..., s, None] * self.W1T[safe[..., s]]
+                np.maximum(pre, 0.0, out=pre)
+                out[k0 : k0 + step, rows] = pre @ self.w + self.c
         return out / self.temperature
 
     def margin(self, X: np.ndarray) -> np.ndarray:
