@@ -117,19 +117,29 @@ class NNFB(
     def search(self, model: TrainedNetwork, problem: FeedbackProblem, rng: np.random.Generator) -> SearchOutput:
         self.validate_params()
         started = time.perf_counter()
-        X_f = np.empty_like(problem.X)
-        details: list[dict] = []
-        # Chunks bound the memory of post-selection (checkpoints × strokes × subsets × features).
-        for start in range(0, problem.n_strokes, self.chunk_size):
-            part = problem.take(slice(start, start + self.chunk_size))
-            if self.selection == "paper":
-                X_f[start : start + self.chunk_size] = self.post_select(model, part, self.search_path(model, part))
-            else:
+        if self.selection == "paper":
+            X_f = self._by_chunk(problem, lambda part: self.post_select(model, part, self.search_path(model, part)))
+            details = None
+        else:
+            parts: list[dict] = []
+
+            def advise(part: FeedbackProblem) -> np.ndarray:
                 target, info = self.advise(model, part)
-                X_f[start : start + self.chunk_size] = target
-                details.append(info)
+                parts.append(info)
+                return target
+
+            X_f = self._by_chunk(problem, advise)
+            details = _join_details(parts)
         seconds = (time.perf_counter() - started) / max(problem.n_strokes, 1)
-        return SearchOutput(X_f, np.full(problem.n_strokes, seconds), details=_join_details(details))
+        return SearchOutput(X_f, np.full(problem.n_strokes, seconds), details=details)
+
+    def _by_chunk(self, problem: FeedbackProblem, targets: Callable[[FeedbackProblem], np.ndarray]) -> np.ndarray:
+        """``targets`` of ``problem``'s strokes, :attr:`chunk_size` strokes at a time (the chunks bound the memory
+        of post-selection, checkpoints × strokes × subsets × features; and a target depends on its chunk)."""
+        X_f = np.empty_like(problem.X)
+        for start in range(0, problem.n_strokes, self.chunk_size):
+            X_f[start : start + self.chunk_size] = targets(problem.take(slice(start, start + self.chunk_size)))
+        return X_f
 
     def applied_params(self, constraints: Constraints) -> dict[str, Any]:
         return {**self.get_params(), "plausibility": self.plausibility_for(constraints)}
@@ -166,12 +176,9 @@ class NNFB(
         records need (the alternatives, the check whether one more metric would reach): what
         :func:`nnfb.plausibility.choose_plausibility` rates at each β."""
         self.validate_params()
-        X_f = np.empty_like(problem.X)
-        for start in range(0, problem.n_strokes, self.chunk_size):
-            part = problem.take(slice(start, start + self.chunk_size))
-            choice = self._chooser(model, part)(slice(None), part.max_changes, alternatives=False)
-            X_f[start : start + self.chunk_size] = choice.target
-        return X_f
+        return self._by_chunk(
+            problem, lambda part: self._chooser(model, part)(slice(None), part.max_changes, alternatives=False).target
+        )
 
     def _chooser(self, model: TrainedNetwork, problem: FeedbackProblem) -> Callable[..., Choice]:
         """``choose(rows, max_changes, alternatives=True)``: the advice for strokes ``rows`` of one chunk with at
