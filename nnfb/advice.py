@@ -301,9 +301,7 @@ def select(
         ok &= (count >= 1) & (count <= max_changes) & keep
         margin = network.margins_of_slots(x0, all_cols, all_vals)
         typical = _sum_as_every(np.where(changed, all_typical, 0.0), changed, all_cols, position, len(every))
-        size = _sum_as_every(
-            np.abs(all_vals - start) * direct / profile.iqr[safe], direct, all_cols, position, len(every)
-        )
+        size = _sum_in_column_order(np.abs(all_vals - start) * direct / profile.iqr[safe])
         quality = log_confidence(margin) + settings.plausibility * typical
         keys_of = (direct * bits[safe]).sum(axis=2)
         return _Block(all_cols, all_vals, margin, quality, size, ok, keys_of)
@@ -425,12 +423,28 @@ def _consequences_of_slots(
     return vals, typical
 
 
+# A candidate's typicality and size are sums over the metrics it moves, in an order that decides their last
+# digit once three or more terms are added. Both are the sums a candidate built as a whole stroke gets (a row
+# over every metric, zeros where nothing moved), so that the scores, and with them every tie, are the same
+# numbers whichever way the candidates are kept: numpy adds a contiguous row of typicality terms pairwise
+# (_sum_as_every), and the sizes, taken from columns of whole strokes, one metric after another in column
+# order (_sum_in_column_order).
+
+
+def _sum_in_column_order(terms: np.ndarray) -> np.ndarray:
+    """Σ over the slots of ``terms`` (K, n, S), one slot after another (ascending columns; an unused slot adds 0)."""
+    out = np.zeros(terms.shape[:2])
+    for s in range(terms.shape[2]):
+        out += terms[:, :, s]
+    return out
+
+
 def _sum_as_every(
     terms: np.ndarray, nonzero: np.ndarray, cols: np.ndarray, position: np.ndarray, width: int, rows: int = 1 << 15
 ) -> np.ndarray:
-    """Σ over slots of ``terms`` (K, n, S), added as numpy adds a row of ``width`` columns holding them at
-    ``position[cols]`` and 0 elsewhere (its pairwise order): two terms add the same in any order, so only a
-    candidate with three or more ``nonzero`` terms is spread on such a row, ``rows`` at a time."""
+    """Σ over slots of ``terms`` (K, n, S), added as numpy adds a contiguous row of ``width`` columns holding them
+    at ``position[cols]`` and 0 elsewhere (pairwise): two terms add the same in any order, so only a candidate
+    with three or more ``nonzero`` terms is spread on such a row, ``rows`` at a time."""
     out = terms.sum(axis=2)
     many = np.nonzero(nonzero.sum(axis=2) >= 3)
     if len(many[0]):
