@@ -114,10 +114,12 @@ class _Pool:
         width = max(block.cols.shape[2] for block in self.blocks)
         cols = np.full((len(index), width), -1, dtype=np.int64)
         vals = np.zeros((len(index), width))
-        for block, start, stop in zip(self.blocks, self.offsets[:-1], self.offsets[1:], strict=True):
-            here = np.flatnonzero((index >= start) & (index < stop))
+        which = np.searchsorted(self.offsets, index, side="right") - 1
+        for b in np.unique(which):
+            block, start = self.blocks[b], self.offsets[b]
+            here = np.flatnonzero(which == b)
             S = block.cols.shape[2]
-            if here.size and S:
+            if S:
                 local = index[here] - start
                 # unused slots first, so that the columns stay ascending
                 cols[here, width - S :] = block.cols[local, rows[here]]
@@ -249,25 +251,24 @@ def select(
     position[every] = np.arange(len(every))
     names = [int(j) for j in np.flatnonzero(changeable)]
 
-    def extension(cols: np.ndarray, vals: np.ndarray, keys: np.ndarray, valid: np.ndarray) -> _Block:
-        """The candidates (one per metric not yet changed, on its grid) extending starts ``cols``/``vals`` (n, S)
-        of every stroke; ``keys``/``valid`` (n,): the starts' metrics and whether a start is allowed."""
-        at = rows[:, None]
-        used = cols >= 0
-        vals = np.where(used, vals, x0[at, np.where(used, cols, 0)])
-        if whole is not None:
-            vals = _snap_slots(cols, vals, x0, lower, upper, whole, min_change)
-        start_typical = _typicality_of_slots(profile, cols, vals)
-        G, J = len(fractions), len(names)
-        new = np.repeat(np.asarray(names, dtype=np.int64), G)  # candidate k sets metric new[k] ...
-        grid = lower[None, :, names] + fractions[:, None, None] * (upper[:, names] - lower[:, names])[None]
-        value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k]
-        typical_new = np.empty_like(value)
-        for q, j in enumerate(names):
+    G, J = len(fractions), len(names)
+    new = np.repeat(np.asarray(names, dtype=np.int64), G)  # extension candidate k sets metric new[k] ...
+    grid = lower[None, :, names] + fractions[:, None, None] * (upper[:, names] - lower[:, names])[None]
+    value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k], with typicality typical_new[k]
+    typical_new = np.empty_like(value)
+    if max_changes > 1:
+        for q, metric in enumerate(names):
             part = slice(q * G, (q + 1) * G)
             if whole is not None:
-                value[part] = _snap(value[part], j, x0, lower, upper, whole, min_change)
-            typical_new[part] = profile.typicality_of(value[part][..., None], [j])[..., 0]
+                value[part] = _snap(value[part], metric, x0, lower, upper, whole, min_change)
+            typical_new[part] = profile.typicality_of(value[part][..., None], [metric])[..., 0]
+
+    def extension(
+        cols: np.ndarray, vals: np.ndarray, start_typical: np.ndarray, keys: np.ndarray, valid: np.ndarray
+    ) -> _Block:
+        """The candidates (one per metric not yet changed, on its grid) extending starts ``cols``/``vals`` (n, S)
+        of every stroke (their typicality ``start_typical``); ``keys``/``valid`` (n,): the starts' metrics and
+        whether a start is allowed."""
         # A metric already changed, or a start that is not allowed, gives no new candidate (not allowed).
         keep = ((keys[None] >> new[:, None]) & 1 == 0) & valid[None]
         K = J * G
@@ -312,10 +313,17 @@ def select(
         # The beam is chosen by quality alone, so the candidate set does not depend on λ (see the module docstring).
         masked = np.where(frontier.ok, frontier.quality, -np.inf)
         best = np.argsort(-masked, axis=0, kind="stable")[: settings.beam]  # (B, n)
-        extended = []
-        for b in range(best.shape[0]):
-            cols, vals = frontier.slots(best[b], rows)
-            extended.append(extension(cols, vals, frontier.keys[best[b], rows], np.isfinite(masked[best[b], rows])))
+        starts = [frontier.slots(best[b], rows) for b in range(best.shape[0])]
+        cols, vals = np.stack([c for c, _ in starts]), np.stack([v for _, v in starts])  # (B, n, S)
+        used = cols >= 0
+        vals = np.where(used, vals, x0[rows[None, :, None], np.where(used, cols, 0)])
+        if whole is not None:
+            vals = _snap_slots(cols, vals, x0, lower, upper, whole, min_change)
+        typical = _typicality_of_slots(profile, cols, vals)
+        extended = [
+            extension(cols[b], vals[b], typical[b], frontier.keys[best[b], rows], np.isfinite(masked[best[b], rows]))
+            for b in range(best.shape[0])
+        ]
         blocks.extend(extended)
         frontier = _Pool(extended, x0)
     return _decide(_Pool(blocks, x0), base_margin, settings, x0, alternatives)
@@ -372,14 +380,15 @@ def _snap_slots(
     whole: tuple[np.ndarray, np.ndarray, np.ndarray],
     min_change: float,
 ) -> np.ndarray:
-    """:func:`_snap` on slot values ``vals`` (n, S) of columns ``cols`` (n, S) of the strokes ``x0``."""
+    """:func:`_snap` on slot values ``vals`` (B, n, S) of columns ``cols`` (B, n, S) of the strokes ``x0``."""
     vals = vals.copy()
     for j in np.unique(cols[cols >= 0]):
         if whole[0][j]:
-            where = np.nonzero(cols == j)
-            column = np.full((1, x0.shape[0]), 0.0)
-            column[0, where[0]] = vals[where]
-            vals[where] = _snap(column, int(j), x0, lower, upper, whole, min_change)[0, where[0]]
+            for s in range(cols.shape[2]):
+                here = cols[:, :, s] == j
+                if here.any():
+                    snapped = _snap(vals[:, :, s], int(j), x0, lower, upper, whole, min_change)
+                    vals[:, :, s] = np.where(here, snapped, vals[:, :, s])
     return vals
 
 
