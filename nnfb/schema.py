@@ -80,15 +80,15 @@ _FORCE_WORDS = frozenset({"force", "load", "tension", "thrust", "weight", "press
 def _unit_word(word: str, rest: Iterable[str] = ()) -> str | None:
     """The unit a column name's word spells (``s2`` → ``s²``, ``sec`` → ``s``), or ``None`` when it is no unit.
 
-    ``rest`` are the name's words before it. ``n`` (newtons) is ambiguous: it is a unit only when one of them is
-    a force word (force, load, tension, thrust, weight, pressure, grip, push, pull, or their plurals), so that
-    ``drill_force_n`` is in N while ``count_n``, ``trial_n`` and ``attempts_n`` have no unit. ``mN`` and ``kN`` are
-    always units.
+    ``rest`` are the name's words before it. A lower-case ``n`` (newtons) is ambiguous: it is a unit only when
+    one of them is a force word (force, load, tension, thrust, weight, pressure, grip, push, pull, or their
+    plurals), so that ``drill_force_n`` is in N while ``count_n``, ``trial_n`` and ``attempts_n`` have no unit. A
+    capital ``N``, the unit's own symbol, is always newtons (``contact_N``), and so are ``mN`` and ``kN``.
     """
     match = re.fullmatch(r"([a-zµ]+?)(\d?)", word.lower())
     if match is None or match.group(1) not in _UNIT_WORDS:
         return None
-    if match.group(1) == "n" and not any(w.lower().removesuffix("s") in _FORCE_WORDS for w in rest):
+    if word[0] == "n" and match.group(1) == "n" and not any(w.lower().removesuffix("s") in _FORCE_WORDS for w in rest):
         return None
     return _UNIT_WORDS[match.group(1)] + match.group(2).translate(_SUPERSCRIPTS)
 
@@ -97,8 +97,8 @@ def unit_from_name(name: str) -> tuple[str, str]:
     """``(label, unit)`` read off a column name: ``acceleration_mm_s2`` → ``("acceleration", "mm/s²")``.
 
     A name without a unit suffix gives ``(name with spaces, "")``. At least one word of the name stays the label.
-    A trailing ``n`` is newtons only in a force's name (``drill_force_n`` → N; ``count_n`` → no unit: see
-    :func:`_unit_word`).
+    A trailing lower-case ``n`` is newtons only in a force's name (``drill_force_n`` → N; ``count_n`` → no unit),
+    a capital ``N`` always (see :func:`_unit_word`).
     """
     words = [w for w in re.split(r"[_\s]+", name.strip()) if w]
     units: list[str] = []

@@ -27,7 +27,7 @@ from nnfb.schema import Schema, unit_from_name
         ("speed_mm_per_s", "speed", "mm/s"),
         ("irrigation_flow_ml_per_min", "irrigation flow", "ml/min"),
         ("duration_sec", "duration", "s"),
-        # A lone "n" is newtons in a force's name only; elsewhere a count or an index, with no unit.
+        # A lone lower-case "n" is newtons in a force's name only; elsewhere a count or an index, with no unit.
         ("drill_force_n", "drill force", "N"),
         ("contact_force_N", "contact force", "N"),
         ("tip_load_n", "tip load", "N"),
@@ -40,6 +40,9 @@ from nnfb.schema import Schema, unit_from_name
         ("attempts_n", "attempts n", ""),
         ("n_corrections", "n corrections", ""),
         ("drill_n", "drill n", ""),
+        # A capital N is the unit's own symbol: newtons in any name.
+        ("m02_N", "m02", "N"),
+        ("contact_N", "contact", "N"),
         ("count_n_per_min", "count n per", "min"),  # not "count (N/min)"
     ],
 )
