@@ -257,29 +257,40 @@ def select(
     value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k], with typicality typical_new[k]
     typical_new = np.empty_like(value)
     if max_changes > 1:
-        for q, metric in enumerate(names):
-            part = slice(q * G, (q + 1) * G)
-            if whole is not None:
+        if whole is not None:
+            for q, metric in enumerate(names):
+                part = slice(q * G, (q + 1) * G)
                 value[part] = _snap(value[part], metric, x0, lower, upper, whole, min_change)
-            typical_new[part] = profile.typicality_of(value[part][..., None], [metric])[..., 0]
+        by_metric = np.moveaxis(value.reshape(J, G, n), 0, 2)  # (G, n, J): one typicality call for them all
+        typical_new[:] = np.moveaxis(profile.typicality_of(by_metric, names), 2, 0).reshape(J * G, n)
 
     def extension(
         cols: np.ndarray, vals: np.ndarray, start_typical: np.ndarray, keys: np.ndarray, valid: np.ndarray
     ) -> _Block:
-        """The candidates (one per metric not yet changed, on its grid) extending starts ``cols``/``vals`` (n, S)
-        of every stroke (their typicality ``start_typical``); ``keys``/``valid`` (n,): the starts' metrics and
-        whether a start is allowed."""
-        # A metric already changed, or a start that is not allowed, gives no new candidate (not allowed).
-        keep = ((keys[None] >> new[:, None]) & 1 == 0) & valid[None]
+        """The candidates (one per metric not yet changed, on its grid) extending each of B starts
+        ``cols``/``vals`` (B, n, S) of every stroke (their typicality ``start_typical``); ``keys``/``valid``
+        (B, n): the starts' metrics and whether a start is allowed. One block of B·K candidates, start by start
+        (the blocks of the starts one after another), so that one stroke pays the bookkeeping once, not B times."""
+        B, S = cols.shape[0], cols.shape[2]
         K = J * G
-        starts = np.broadcast_to(cols[None], (K, n, cols.shape[1]))
+        # A metric already changed, or a start that is not allowed, gives no new candidate (not allowed).
+        keep = (((keys[:, None] >> new[None, :, None]) & 1 == 0) & valid[:, None]).reshape(B * K, n)
+        starts = np.broadcast_to(cols[:, None], (B, K, n, S))
+        slot = (B, K, n, 1)
         all_cols = np.concatenate(
-            [np.where(starts == new[:, None, None], -1, starts), np.broadcast_to(new[:, None, None], (K, n, 1))], axis=2
-        )
-        all_vals = np.concatenate([np.broadcast_to(vals[None], starts.shape), value[..., None]], axis=2)
+            [np.where(starts == new[None, :, None, None], -1, starts), np.broadcast_to(new[None, :, None, None], slot)],
+            axis=3,
+        ).reshape(B * K, n, S + 1)
+        all_vals = np.concatenate(
+            [np.broadcast_to(vals[:, None], starts.shape), np.broadcast_to(value[None, ..., None], slot)], axis=3
+        ).reshape(B * K, n, S + 1)
         all_typical = np.concatenate(
-            [np.broadcast_to(start_typical[None], starts.shape), typical_new[..., None]], axis=2
-        )
+            [
+                np.broadcast_to(start_typical[:, None], starts.shape),
+                np.broadcast_to(typical_new[None, ..., None], slot),
+            ],
+            axis=3,
+        ).reshape(B * K, n, S + 1)
         order = np.argsort(all_cols, axis=2, kind="stable")
         all_cols = np.take_along_axis(all_cols, order, axis=2)
         all_vals = np.take_along_axis(all_vals, order, axis=2)
@@ -320,12 +331,9 @@ def select(
         if whole is not None:
             vals = _snap_slots(cols, vals, x0, lower, upper, whole, min_change)
         typical = _typicality_of_slots(profile, cols, vals)
-        extended = [
-            extension(cols[b], vals[b], typical[b], frontier.keys[best[b], rows], np.isfinite(masked[best[b], rows]))
-            for b in range(best.shape[0])
-        ]
-        blocks.extend(extended)
-        frontier = _Pool(extended, x0)
+        extended = extension(cols, vals, typical, frontier.keys[best, rows], np.isfinite(masked[best, rows]))
+        blocks.append(extended)
+        frontier = _Pool([extended], x0)
     return _decide(_Pool(blocks, x0), base_margin, settings, x0, alternatives)
 
 

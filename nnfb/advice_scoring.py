@@ -87,16 +87,16 @@ class ExpertProfile:
         """−z²/2 of ``values`` whose last axis holds the columns ``cols`` (in that order)."""
         values = np.asarray(values, dtype=np.float64)
         levels = np.linspace(0, 1, self.quantiles.shape[0])
-        out = np.empty(values.shape)
+        u = np.empty(values.shape)
         for k, j in enumerate(cols):
             column = self.quantiles[:, j]
-            u = np.interp(values[..., k], column, levels)
+            u[..., k] = np.interp(values[..., k], column, levels)
             if not np.all(np.diff(column) > 0):
                 # Tied quantiles (a value many experts share: a count, a setting every expert uses): the value
                 # sits in the middle of its levels, not at their top (every expert at 3 makes 3 typical, z = 0).
-                u = 0.5 * (u + np.interp(-values[..., k], -column[::-1], levels[::-1]))
-            out[..., k] = -0.5 * ndtri(np.clip(u, _Z_CLIP, 1 - _Z_CLIP)) ** 2
-        return out
+                u[..., k] = 0.5 * (u[..., k] + np.interp(-values[..., k], -column[::-1], levels[::-1]))
+        # One normal-score call for every column: its cost is mostly per call, not per value.
+        return -0.5 * ndtri(np.clip(u, _Z_CLIP, 1 - _Z_CLIP)) ** 2
 
 
 class Network:
