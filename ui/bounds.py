@@ -19,6 +19,7 @@ import streamlit as st
 from nnfb import format_value
 from nnfb.plausibility import MAX_PLAUSIBILITY, PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
+from ui.config import TYPICALITY_OWN, TYPICALITY_TYPED
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
 from ui.state import set_bounds
@@ -36,9 +37,7 @@ from ui.widgets import (
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
 # β the Tuning page offers: the model's own (the default), none, the grid the models choose from, and another
 # value the educator types (Keys.TYPICALITY_TYPED).
-MODELS_OWN = "model"  # not None: a selectbox shows None as "nothing chosen"
-ANOTHER = "other"
-TYPICALITY_CHOICES: tuple[str | float, ...] = (MODELS_OWN, 0.0, *PLAUSIBILITY_GRID, ANOTHER)
+TYPICALITY_CHOICES: tuple[str | float, ...] = (TYPICALITY_OWN, 0.0, *PLAUSIBILITY_GRID, TYPICALITY_TYPED)
 FILLED = "tuning.filled_from"  # the defaults the inputs were last filled from
 
 
@@ -187,9 +186,9 @@ def typicality_input(ctx: AppContext) -> None:
     how = "fixed when it was trained" if chosen_by_user(ctx.bundle.advice) else "chosen on its training strokes"
 
     def label(choice: str | float) -> str:
-        if choice == MODELS_OWN:
+        if choice == TYPICALITY_OWN:
             return f"the model's ({own:g}, {how})"
-        if choice == ANOTHER:
+        if choice == TYPICALITY_TYPED:
             return "another value…"
         return "0 (none)" if choice == 0 else f"{choice:g}"
 
@@ -207,7 +206,7 @@ def typicality_input(ctx: AppContext) -> None:
         "Applies to NNFB's advice on every page, and to the Report page's command (--typicality). "
         "Choose “another value…” to type one that is not in the list.",
     )
-    if st.session_state.get(Keys.TYPICALITY) != ANOTHER:
+    if st.session_state.get(Keys.TYPICALITY) != TYPICALITY_TYPED:
         return
     if not isinstance(st.session_state.get(Keys.TYPICALITY_TYPED), (int, float)):
         st.session_state[Keys.TYPICALITY_TYPED] = float(own)  # starts at the model's own

@@ -30,6 +30,10 @@ DEFAULT_SESSION = "novice13_session1.csv"
 DEFAULT_TRAIN_ROWS = 10_000
 LAMBDA_CHOICES = LAMBDA_GRID  # the library's grid: what each step does is measured (BENCHMARKS.md)
 EPS_CHOICES = (0.01, 0.02, 0.05, 0.1, 0.2, 0.3, 0.5)
+# The Tuning page's β choices besides numbers: the model's own (the default; not None, which a selectbox shows as
+# "nothing chosen") and "another value…", typed into Keys.TYPICALITY_TYPED.
+TYPICALITY_OWN = "model"
+TYPICALITY_TYPED = "other"
 # The library's defaults, chosen by measurement on training data (BENCHMARKS.md, issue 2).
 _NNFB_DEFAULTS = get_method("nnfb").get_params()
 DEFAULT_LAMBDA = float(_NNFB_DEFAULTS["lam"])

@@ -21,6 +21,8 @@ from ui.config import (
     OPENED,
     PINNED,
     SESSIONS_DIR,
+    TYPICALITY_OWN,
+    TYPICALITY_TYPED,
     UPLOAD,
     baseline_choices,
     sample_sessions,
@@ -42,7 +44,7 @@ def _defaults() -> dict[str, Any]:
         Keys.LAM: DEFAULT_LAMBDA,
         Keys.EXPERT_RANGE: True,
         Keys.EPS: DEFAULT_EPS,
-        Keys.TYPICALITY: "model",  # the model's own β (ui.bounds.MODELS_OWN)
+        Keys.TYPICALITY: TYPICALITY_OWN,  # the model's own β
         Keys.METHODS: [m for m in baseline_choices() if m in PAPER_METHODS],
         Keys.SEED: 0,
         Keys.BOUNDS: {},
@@ -172,8 +174,8 @@ def current_settings(bundle: ModelBundle) -> tuple[FeedbackSettings, tuple[str, 
 def current_method_params() -> dict[str, dict[str, Any]]:
     """The options of each method set in the sidebar (NNFB's λ and ε) and on the Tuning page (NNFB's β, only
     when set: else the model's own)."""
-    beta = st.session_state.get(Keys.TYPICALITY)  # a number, "model", or "other" (the typed one)
-    if beta == "other":  # ui.bounds.ANOTHER
+    beta = st.session_state.get(Keys.TYPICALITY)  # a number, the model's own, or the typed one
+    if beta == TYPICALITY_TYPED:
         beta = st.session_state.get(Keys.TYPICALITY_TYPED)
     typicality = {"plausibility": float(beta)} if isinstance(beta, (int, float)) and not isinstance(beta, bool) else {}
     return {
