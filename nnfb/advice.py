@@ -3,7 +3,8 @@
 Everything here works in scaled units on a network's weights and on the experts' quantile table; it knows nothing
 about files, sentences or methods (:mod:`nnfb.methods.nnfb` drives it, :mod:`nnfb.feedback` words it). What a
 candidate is rated with — the network's margins, the experts' profile, the drivers — is in
-:mod:`nnfb.advice_scoring` (re-exported here).
+:mod:`nnfb.advice_scoring` (re-exported here); how candidates are kept (the columns each changes, not whole
+strokes) is in :mod:`nnfb.advice_candidates`.
 
 **Candidates.** For every mutable, non-derived metric, a line search along its advice range: a coarse grid, then
 finer values around its best point (see :class:`AdviceSettings`), plus any values the caller proposes. For C ≥ 2, the best ``beam`` candidates are each extended by another metric's grid, C − 1 times. Every
@@ -36,8 +37,16 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from nnfb.advice_candidates import (
+    Block,
+    Pool,
+    WholeNumbers,
+    consequences_of_slots,
+    sum_as_every,
+    sum_in_column_order,
+    typicality_of_slots,
+)
 from nnfb.advice_scoring import ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
-from nnfb.ranges import nearest_whole_numbers
 from nnfb.results import NOVICE_THRESHOLD
 
 _MARGIN_FLOOR = float(np.log(NOVICE_THRESHOLD / (1 - NOVICE_THRESHOLD)))  # the margin at which H = threshold
@@ -73,67 +82,6 @@ class Choice:
     # (n, m) for not_reached where λ chose a smaller step than the closest attempt: that attempt; else NaN
     closest: np.ndarray
     closest_margin: np.ndarray  # (n,)
-
-
-@dataclass(frozen=True, eq=False)
-class _Block:
-    """K candidates of n strokes, kept as the few columns in which each differs from its stroke: candidate k of
-    stroke i has ``vals[k, i, s]`` in column ``cols[k, i, s]`` (shape (K, n, S), ascending along s, −1 an unused
-    slot; consequences applied), every other column is the stroke's. And what the selection needs of each
-    candidate, arrays of shape (K, n)."""
-
-    cols: np.ndarray
-    vals: np.ndarray
-    margin: np.ndarray
-    quality: np.ndarray
-    size: np.ndarray
-    ok: np.ndarray
-    keys: np.ndarray  # which metrics each candidate changes directly, as a bit mask
-
-
-class _Pool:
-    """Blocks of candidates one after another, as one candidate axis: the (K, n) arrays joined, the candidates
-    themselves built as whole strokes only for the ones asked for (:meth:`rows`)."""
-
-    def __init__(self, blocks: list[_Block], x0: np.ndarray) -> None:
-        self.blocks = blocks
-        self.x0 = x0
-        self.offsets = np.cumsum([0] + [len(block.margin) for block in blocks])
-        join = (lambda arrays: np.concatenate(arrays)) if len(blocks) > 1 else (lambda arrays: arrays[0])
-        self.margin = join([block.margin for block in blocks])
-        self.quality = join([block.quality for block in blocks])
-        self.size = join([block.size for block in blocks])
-        self.ok = join([block.ok for block in blocks])
-        self.keys = join([block.keys for block in blocks])
-
-    def __len__(self) -> int:
-        return int(self.offsets[-1])
-
-    def slots(self, index: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Columns and values (N, S) of candidates ``index`` of strokes ``rows`` (ascending, −1 unused)."""
-        width = max(block.cols.shape[2] for block in self.blocks)
-        cols = np.full((len(index), width), -1, dtype=np.int64)
-        vals = np.zeros((len(index), width))
-        which = np.searchsorted(self.offsets, index, side="right") - 1
-        for b in np.unique(which):
-            block, start = self.blocks[b], self.offsets[b]
-            here = np.flatnonzero(which == b)
-            S = block.cols.shape[2]
-            if S:
-                local = index[here] - start
-                # unused slots first, so that the columns stay ascending
-                cols[here, width - S :] = block.cols[local, rows[here]]
-                vals[here, width - S :] = block.vals[local, rows[here]]
-        return cols, vals
-
-    def rows(self, index: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """Candidates ``index`` of strokes ``rows`` as whole strokes (N, m)."""
-        cols, vals = self.slots(index, rows)
-        out = self.x0[rows].copy()
-        used = cols >= 0
-        at = np.broadcast_to(np.arange(len(index))[:, None], cols.shape)
-        out[at[used], cols[used]] = vals[used]
-        return out
 
 
 def select(
@@ -178,12 +126,13 @@ def select(
     fixed = ~changeable & ~derived
     bits = (1 << np.arange(m)).astype(np.int64)
     base_margin = network.margin(x0)
+    rounding = None if whole is None else WholeNumbers(*whole, x0, lower, upper, min_change)
     # With relations every candidate keeps every derived column: recomputing them may leave a last-digit trace
     # even where no input moved, and the target is the candidate as the consequences left it.
     kept_derived = [int(d) for d in np.flatnonzero(derived)]
     rows = np.arange(n)
 
-    def evaluate(values: np.ndarray | None, j: int | None) -> _Block:
+    def evaluate(values: np.ndarray | None, j: int | None) -> Block:
         """Score the candidates that set metric ``j`` to ``values`` (K, n) (no metric: the stroke itself)."""
         cols = [] if j is None else [j]
         moved = sorted(set(cols) | {int(d) for c in cols for d in np.flatnonzero(dependants[c])})
@@ -191,15 +140,15 @@ def select(
             cands = np.repeat(x0[None], 1 if values is None else len(values), axis=0)
             if j is not None:
                 cands[:, :, j] = values
-            if whole is not None:
-                cands = _whole_numbers(cands, cols, x0, lower, upper, whole, min_change)
+            if rounding is not None:
+                cands = rounding.on_strokes(cands, cols)
             cands = apply(x0, cands)
             sub = cands[:, :, moved]
             stored = sorted(set(moved) | set(kept_derived))
             vals = cands[:, :, stored]
         else:
             assert values is not None and j is not None  # without derived metrics, moved == [j]
-            value = values if whole is None else _snap(values, j, x0, lower, upper, whole, min_change)
+            value = values if rounding is None else rounding.snap(values, j)
             sub = value[:, :, None]
             stored, vals = moved, sub
         start = x0[None][:, :, moved]
@@ -216,10 +165,10 @@ def select(
         quality = log_confidence(margin) + settings.plausibility * typical
         keys = (direct * bits[moved][None, None, :]).sum(axis=2)
         cols_of = np.broadcast_to(np.asarray(stored, dtype=np.int64), vals.shape)
-        return _Block(cols_of, vals, margin, quality, size, ok, keys)
+        return Block(cols_of, vals, margin, quality, size, ok, keys)
 
     fractions = np.linspace(0.0, 1.0, settings.grid_size)
-    blocks: list[_Block] = []
+    blocks: list[Block] = []
     for j in np.flatnonzero(changeable):
         values = lower[None, :, j] + fractions[:, None] * (upper[:, j] - lower[:, j])[None]  # (G, n)
         if extra_values is not None and len(extra_values):
@@ -239,13 +188,13 @@ def select(
             empty = np.zeros((1, n, 0))
             margin = base_margin[None].copy()
             blocks.append(
-                _Block(
+                Block(
                     empty.astype(np.int64), empty, margin, log_confidence(margin), np.zeros((1, n)),
                     np.zeros((1, n), dtype=bool), np.zeros((1, n), dtype=np.int64),
                 )
             )  # fmt: skip
     # Multi-metric candidates: extend the best `beam` candidates by one more metric's grid, C − 1 times.
-    frontier = _Pool(blocks, x0)
+    frontier = Pool(blocks, x0)
     every = [int(j) for j in np.flatnonzero(changeable | derived)]
     position = np.full(m, -1, dtype=np.int64)
     position[every] = np.arange(len(every))
@@ -257,16 +206,16 @@ def select(
     value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k], with typicality typical_new[k]
     typical_new = np.empty_like(value)
     if max_changes > 1:
-        if whole is not None:
+        if rounding is not None:
             for q, metric in enumerate(names):
                 part = slice(q * G, (q + 1) * G)
-                value[part] = _snap(value[part], metric, x0, lower, upper, whole, min_change)
+                value[part] = rounding.snap(value[part], metric)
         by_metric = np.moveaxis(value.reshape(J, G, n), 0, 2)  # (G, n, J): one typicality call for them all
         typical_new[:] = np.moveaxis(profile.typicality_of(by_metric, names), 2, 0).reshape(J * G, n)
 
     def extension(
         cols: np.ndarray, vals: np.ndarray, start_typical: np.ndarray, keys: np.ndarray, valid: np.ndarray
-    ) -> _Block:
+    ) -> Block:
         """The candidates (one per metric not yet changed, on its grid) extending each of B starts
         ``cols``/``vals`` (B, n, S) of every stroke (their typicality ``start_typical``); ``keys``/``valid``
         (B, n): the starts' metrics and whether a start is allowed. One block of B·K candidates, start by start
@@ -300,7 +249,7 @@ def select(
         start = x0[rows[None, :, None], safe]
         all_vals = np.where(used, all_vals, start)
         if derived.any():
-            all_vals, all_typical = _consequences_of_slots(
+            all_vals, all_typical = consequences_of_slots(
                 apply, profile, x0, all_cols, all_vals, all_typical, kept_derived
             )
         changed = (np.abs(all_vals - start) > min_change) & used
@@ -312,11 +261,11 @@ def select(
         count = direct.sum(axis=2)
         ok &= (count >= 1) & (count <= max_changes) & keep
         margin = network.margins_of_slots(x0, all_cols, all_vals)
-        typical = _sum_as_every(np.where(changed, all_typical, 0.0), changed, all_cols, position, len(every))
-        size = _sum_in_column_order(np.abs(all_vals - start) * direct / profile.iqr[safe])
+        typical = sum_as_every(np.where(changed, all_typical, 0.0), changed, all_cols, position, len(every))
+        size = sum_in_column_order(np.abs(all_vals - start) * direct / profile.iqr[safe])
         quality = log_confidence(margin) + settings.plausibility * typical
         keys_of = (direct * bits[safe]).sum(axis=2)
-        return _Block(all_cols, all_vals, margin, quality, size, ok, keys_of)
+        return Block(all_cols, all_vals, margin, quality, size, ok, keys_of)
 
     for _ in range(max_changes - 1):
         if not names or len(frontier) == 0:
@@ -328,157 +277,16 @@ def select(
         cols, vals = np.stack([c for c, _ in starts]), np.stack([v for _, v in starts])  # (B, n, S)
         used = cols >= 0
         vals = np.where(used, vals, x0[rows[None, :, None], np.where(used, cols, 0)])
-        if whole is not None:
-            vals = _snap_slots(cols, vals, x0, lower, upper, whole, min_change)
-        typical = _typicality_of_slots(profile, cols, vals)
+        if rounding is not None:
+            vals = rounding.on_slots(cols, vals)
+        typical = typicality_of_slots(profile, cols, vals)
         extended = extension(cols, vals, typical, frontier.keys[best, rows], np.isfinite(masked[best, rows]))
         blocks.append(extended)
-        frontier = _Pool([extended], x0)
-    return _decide(_Pool(blocks, x0), base_margin, settings, x0, alternatives)
+        frontier = Pool([extended], x0)
+    return _decide(Pool(blocks, x0), base_margin, settings, x0, alternatives)
 
 
-def _snap(
-    values: np.ndarray,
-    j: int,
-    x0: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    whole: tuple[np.ndarray, np.ndarray, np.ndarray],
-    min_change: float,
-) -> np.ndarray:
-    """``values`` (K, n) of metric ``j`` with every changed one rounded to a whole number in original units
-    within the stroke's bounds, if ``whole`` marks ``j`` (see :func:`_whole_numbers`)."""
-    mask, minimum, span = whole
-    if not mask[j]:
-        return values
-    changed = np.abs(values - x0[None, :, j]) > min_change
-    snapped, _ = nearest_whole_numbers(
-        minimum[j] + values * span[j], minimum[j] + lower[:, j] * span[j], minimum[j] + upper[:, j] * span[j]
-    )
-    return np.where(changed, (snapped - minimum[j]) / span[j], values)
-
-
-def _whole_numbers(
-    cands: np.ndarray,
-    cols: list[int],
-    x0: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    whole: tuple[np.ndarray, np.ndarray, np.ndarray],
-    min_change: float,
-) -> np.ndarray:
-    """``cands`` with every changed value of a whole-number metric among ``cols`` rounded to a whole number in
-    original units, within the stroke's bounds (the nearest whole number inside them; none inside: the rounded
-    value, which the bounds check then refuses)."""
-    columns = [j for j in cols if whole[0][j]]
-    if not columns:
-        return cands
-    cands = cands.copy()
-    for j in columns:
-        cands[:, :, j] = _snap(cands[:, :, j], j, x0, lower, upper, whole, min_change)
-    return cands
-
-
-def _snap_slots(
-    cols: np.ndarray,
-    vals: np.ndarray,
-    x0: np.ndarray,
-    lower: np.ndarray,
-    upper: np.ndarray,
-    whole: tuple[np.ndarray, np.ndarray, np.ndarray],
-    min_change: float,
-) -> np.ndarray:
-    """:func:`_snap` on slot values ``vals`` (B, n, S) of columns ``cols`` (B, n, S) of the strokes ``x0``."""
-    vals = vals.copy()
-    for j in np.unique(cols[cols >= 0]):
-        if whole[0][j]:
-            for s in range(cols.shape[2]):
-                here = cols[:, :, s] == j
-                if here.any():
-                    snapped = _snap(vals[:, :, s], int(j), x0, lower, upper, whole, min_change)
-                    vals[:, :, s] = np.where(here, snapped, vals[:, :, s])
-    return vals
-
-
-def _typicality_of_slots(profile: ExpertProfile, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
-    """Typicality of slot values ``vals`` of columns ``cols`` (any shape; −1 unused: 0)."""
-    out = np.zeros(vals.shape)
-    for j in np.unique(cols[cols >= 0]):
-        where = cols == j
-        out[where] = profile.typicality_of(vals[where][:, None], [int(j)])[:, 0]
-    return out
-
-
-def _consequences_of_slots(
-    apply: Callable[[np.ndarray, np.ndarray], np.ndarray],
-    profile: ExpertProfile,
-    x0: np.ndarray,
-    cols: np.ndarray,
-    vals: np.ndarray,
-    typical: np.ndarray,
-    derived: list[int],
-    block: int = 64,
-) -> tuple[np.ndarray, np.ndarray]:
-    """Slot candidates (K, n, S) with their derived columns recomputed by ``apply`` (which needs whole strokes:
-    built ``block`` candidates at a time) and those columns' typicality with them."""
-    K, n, S = cols.shape
-    vals = vals.copy()
-    used = cols >= 0
-    at = np.broadcast_to(np.arange(n)[None, :, None], cols.shape)
-    for k0 in range(0, K, block):
-        part = slice(k0, k0 + block)
-        c, u = cols[part], used[part]
-        whole_rows = np.repeat(x0[None], c.shape[0], axis=0)
-        which = np.broadcast_to(np.arange(c.shape[0])[:, None, None], c.shape)
-        whole_rows[which[u], at[part][u], c[u]] = vals[part][u]
-        whole_rows = apply(x0, whole_rows)
-        vals[part] = np.where(u, whole_rows[which, at[part], np.where(u, c, 0)], vals[part])
-    typical = typical.copy()
-    for d in derived:
-        where = cols == d
-        typical[where] = profile.typicality_of(vals[where][:, None], [d])[:, 0]
-    return vals, typical
-
-
-# A candidate's typicality and size are sums over the metrics it moves, in an order that decides their last
-# digit once three or more terms are added. Both are the sums a candidate built as a whole stroke gets (a row
-# over every metric, zeros where nothing moved), so that the scores, and with them every tie, are the same
-# numbers whichever way the candidates are kept: numpy adds a contiguous row of typicality terms pairwise
-# (_sum_as_every), and the sizes, taken from columns of whole strokes, one metric after another in column
-# order (_sum_in_column_order).
-
-
-def _sum_in_column_order(terms: np.ndarray) -> np.ndarray:
-    """Σ over the slots of ``terms`` (K, n, S), one slot after another (ascending columns; an unused slot adds 0)."""
-    out = np.zeros(terms.shape[:2])
-    for s in range(terms.shape[2]):
-        out += terms[:, :, s]
-    return out
-
-
-def _sum_as_every(
-    terms: np.ndarray, nonzero: np.ndarray, cols: np.ndarray, position: np.ndarray, width: int, rows: int = 1 << 15
-) -> np.ndarray:
-    """Σ over slots of ``terms`` (K, n, S), added as numpy adds a contiguous row of ``width`` columns holding them
-    at ``position[cols]`` and 0 elsewhere (pairwise): two terms add the same in any order, so only a candidate
-    with three or more ``nonzero`` terms is spread on such a row, ``rows`` at a time."""
-    out = terms.sum(axis=2)
-    many = np.nonzero(nonzero.sum(axis=2) >= 3)
-    if len(many[0]):
-        t, c = terms[many], cols[many]  # (N, S)
-        sums = np.empty(len(t))
-        for s0 in range(0, len(t), rows):
-            tt, cc = t[s0 : s0 + rows], c[s0 : s0 + rows]
-            dense = np.zeros((len(tt), width))
-            used = cc >= 0
-            at = np.broadcast_to(np.arange(len(tt))[:, None], cc.shape)
-            dense[at[used], position[cc[used]]] = tt[used]
-            sums[s0 : s0 + rows] = dense.sum(axis=1)
-        out[many] = sums
-    return out
-
-
-def _refined(coarse: _Block, grid: np.ndarray, points: int) -> np.ndarray:
+def _refined(coarse: Block, grid: np.ndarray, points: int) -> np.ndarray:
     """``points`` values (points, n) of the block's metric between the neighbours of each stroke's best coarse
     grid value ``grid`` (G, n) (by quality among allowed candidates)."""
     G, n = grid.shape
@@ -493,7 +301,7 @@ def _refined(coarse: _Block, grid: np.ndarray, points: int) -> np.ndarray:
 
 
 def _decide(
-    pool: _Pool, base_margin: np.ndarray, settings: AdviceSettings, x0: np.ndarray, with_alternatives: bool = True
+    pool: Pool, base_margin: np.ndarray, settings: AdviceSettings, x0: np.ndarray, with_alternatives: bool = True
 ) -> Choice:
     n, m = x0.shape
     rows = np.arange(n)
@@ -542,7 +350,7 @@ def _decide(
 
 
 def _alternatives(
-    pool: _Pool, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
+    pool: Pool, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
 ) -> list[list[tuple[np.ndarray, float]]]:
     """Per stroke, the best candidate of each other set of changed metrics (up to ``limit``), best first."""
     n = pool.x0.shape[0]

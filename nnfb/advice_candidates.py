@@ -1,0 +1,213 @@
+"""How NNFB's selection keeps its candidates: as the few columns each changes, not as whole strokes.
+
+A candidate of a stroke differs from it in one to C metrics (and the derived metrics they move), so a block of
+candidates is kept as (K, n, S) slot arrays of columns and values (:class:`Block`), and a run of blocks is one
+candidate axis (:class:`Pool`) whose whole strokes are built only for the candidates the selection reports.
+Memory and time then grow with the number of metrics m, not with m² (BENCHMARKS.md "Wide tables"). Whole-number
+metrics are rounded here (:class:`WholeNumbers`), and the slot arithmetic keeps the sums in the order whole
+strokes gave them, so the scores are the same numbers either way. :mod:`nnfb.advice` selects with them.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+
+from nnfb.advice_scoring import ExpertProfile
+from nnfb.ranges import nearest_whole_numbers
+
+
+@dataclass(frozen=True, eq=False)
+class Block:
+    """K candidates of n strokes, kept as the few columns in which each differs from its stroke: candidate k of
+    stroke i has ``vals[k, i, s]`` in column ``cols[k, i, s]`` (shape (K, n, S), ascending along s, −1 an unused
+    slot; consequences applied), every other column is the stroke's. And what the selection needs of each
+    candidate, arrays of shape (K, n)."""
+
+    cols: np.ndarray
+    vals: np.ndarray
+    margin: np.ndarray
+    quality: np.ndarray
+    size: np.ndarray
+    ok: np.ndarray
+    keys: np.ndarray  # which metrics each candidate changes directly, as a bit mask
+
+
+class Pool:
+    """Blocks of candidates one after another, as one candidate axis: the (K, n) arrays joined, the candidates
+    themselves built as whole strokes only for the ones asked for (:meth:`rows`)."""
+
+    def __init__(self, blocks: list[Block], x0: np.ndarray) -> None:
+        self.blocks = blocks
+        self.x0 = x0
+        self.offsets = np.cumsum([0] + [len(block.margin) for block in blocks])
+        join = (lambda arrays: np.concatenate(arrays)) if len(blocks) > 1 else (lambda arrays: arrays[0])
+        self.margin = join([block.margin for block in blocks])
+        self.quality = join([block.quality for block in blocks])
+        self.size = join([block.size for block in blocks])
+        self.ok = join([block.ok for block in blocks])
+        self.keys = join([block.keys for block in blocks])
+
+    def __len__(self) -> int:
+        return int(self.offsets[-1])
+
+    def slots(self, index: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Columns and values (N, S) of candidates ``index`` of strokes ``rows`` (ascending, −1 unused)."""
+        width = max(block.cols.shape[2] for block in self.blocks)
+        cols = np.full((len(index), width), -1, dtype=np.int64)
+        vals = np.zeros((len(index), width))
+        which = np.searchsorted(self.offsets, index, side="right") - 1
+        for b in np.unique(which):
+            block, start = self.blocks[b], self.offsets[b]
+            here = np.flatnonzero(which == b)
+            S = block.cols.shape[2]
+            if S:
+                local = index[here] - start
+                # unused slots first, so that the columns stay ascending
+                cols[here, width - S :] = block.cols[local, rows[here]]
+                vals[here, width - S :] = block.vals[local, rows[here]]
+        return cols, vals
+
+    @property
+    def cands(self) -> np.ndarray:
+        """Every candidate as a whole stroke (K, n, m), as the selection once kept them: for experiments that judge
+        the whole pool (``benchmarks/tune_smooth.py``); the selection itself never builds it."""
+        K, n = self.margin.shape
+        return self.rows(np.repeat(np.arange(K), n), np.tile(np.arange(n), K)).reshape(K, n, -1)
+
+    def rows(self, index: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Candidates ``index`` of strokes ``rows`` as whole strokes (N, m)."""
+        cols, vals = self.slots(index, rows)
+        out = self.x0[rows].copy()
+        used = cols >= 0
+        at = np.broadcast_to(np.arange(len(index))[:, None], cols.shape)
+        out[at[used], cols[used]] = vals[used]
+        return out
+
+
+@dataclass(frozen=True, eq=False)
+class WholeNumbers:
+    """The metrics the scaler marks as whole numbers (counts, zoom steps), for strokes ``x0`` within their bounds
+    ``lower``/``upper`` (scaled units): a changed value is only ever set to a whole number in original units inside
+    the bounds (the nearest one; none inside: the rounded value, which the bounds check then refuses). ``mask``,
+    ``minimum`` and ``span`` (m,) are the scaler's."""
+
+    mask: np.ndarray
+    minimum: np.ndarray
+    span: np.ndarray
+    x0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    min_change: float
+
+    def snap(self, values: np.ndarray, j: int) -> np.ndarray:
+        """``values`` (K, n) of metric ``j`` with every changed one rounded, if ``j`` is a whole-number metric."""
+        if not self.mask[j]:
+            return values
+        minimum, span = self.minimum[j], self.span[j]
+        changed = np.abs(values - self.x0[None, :, j]) > self.min_change
+        snapped, _ = nearest_whole_numbers(
+            minimum + values * span, minimum + self.lower[:, j] * span, minimum + self.upper[:, j] * span
+        )
+        return np.where(changed, (snapped - minimum) / span, values)
+
+    def on_strokes(self, cands: np.ndarray, cols: list[int]) -> np.ndarray:
+        """Whole strokes ``cands`` (K, n, m) with the whole-number metrics among ``cols`` rounded."""
+        columns = [j for j in cols if self.mask[j]]
+        if not columns:
+            return cands
+        cands = cands.copy()
+        for j in columns:
+            cands[:, :, j] = self.snap(cands[:, :, j], j)
+        return cands
+
+    def on_slots(self, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
+        """Slot values ``vals`` (B, n, S) of columns ``cols`` (B, n, S) with the whole-number metrics rounded."""
+        vals = vals.copy()
+        for j in np.unique(cols[cols >= 0]):
+            if self.mask[j]:
+                for s in range(cols.shape[2]):
+                    here = cols[:, :, s] == j
+                    if here.any():
+                        vals[:, :, s] = np.where(here, self.snap(vals[:, :, s], int(j)), vals[:, :, s])
+        return vals
+
+
+def typicality_of_slots(profile: ExpertProfile, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
+    """Typicality of slot values ``vals`` of columns ``cols`` (any shape; −1 unused: 0)."""
+    out = np.zeros(vals.shape)
+    for j in np.unique(cols[cols >= 0]):
+        where = cols == j
+        out[where] = profile.typicality_of(vals[where][:, None], [int(j)])[:, 0]
+    return out
+
+
+def consequences_of_slots(
+    apply: Callable[[np.ndarray, np.ndarray], np.ndarray],
+    profile: ExpertProfile,
+    x0: np.ndarray,
+    cols: np.ndarray,
+    vals: np.ndarray,
+    typical: np.ndarray,
+    derived: list[int],
+    block: int = 64,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Slot candidates (K, n, S) with their derived columns recomputed by ``apply`` (which needs whole strokes:
+    built ``block`` candidates at a time) and those columns' typicality with them."""
+    K, n, S = cols.shape
+    vals = vals.copy()
+    used = cols >= 0
+    at = np.broadcast_to(np.arange(n)[None, :, None], cols.shape)
+    for k0 in range(0, K, block):
+        part = slice(k0, k0 + block)
+        c, u = cols[part], used[part]
+        whole_rows = np.repeat(x0[None], c.shape[0], axis=0)
+        which = np.broadcast_to(np.arange(c.shape[0])[:, None, None], c.shape)
+        whole_rows[which[u], at[part][u], c[u]] = vals[part][u]
+        whole_rows = apply(x0, whole_rows)
+        vals[part] = np.where(u, whole_rows[which, at[part], np.where(u, c, 0)], vals[part])
+    typical = typical.copy()
+    for d in derived:
+        where = cols == d
+        typical[where] = profile.typicality_of(vals[where][:, None], [d])[:, 0]
+    return vals, typical
+
+
+# A candidate's typicality and size are sums over the metrics it moves, in an order that decides their last
+# digit once three or more terms are added. Both are the sums a candidate built as a whole stroke gets (a row
+# over every metric, zeros where nothing moved), so that the scores, and with them every tie, are the same
+# numbers whichever way the candidates are kept: numpy adds a contiguous row of typicality terms pairwise
+# (sum_as_every), and the sizes, taken from columns of whole strokes, one metric after another in column
+# order (sum_in_column_order).
+
+
+def sum_in_column_order(terms: np.ndarray) -> np.ndarray:
+    """Σ over the slots of ``terms`` (K, n, S), one slot after another (ascending columns; an unused slot adds 0)."""
+    out = np.zeros(terms.shape[:2])
+    for s in range(terms.shape[2]):
+        out += terms[:, :, s]
+    return out
+
+
+def sum_as_every(
+    terms: np.ndarray, nonzero: np.ndarray, cols: np.ndarray, position: np.ndarray, width: int, rows: int = 1 << 15
+) -> np.ndarray:
+    """Σ over slots of ``terms`` (K, n, S), added as numpy adds a contiguous row of ``width`` columns holding them
+    at ``position[cols]`` and 0 elsewhere (pairwise): two terms add the same in any order, so only a candidate
+    with three or more ``nonzero`` terms is spread on such a row, ``rows`` at a time."""
+    out = terms.sum(axis=2)
+    many = np.nonzero(nonzero.sum(axis=2) >= 3)
+    if len(many[0]):
+        t, c = terms[many], cols[many]  # (N, S)
+        sums = np.empty(len(t))
+        for s0 in range(0, len(t), rows):
+            tt, cc = t[s0 : s0 + rows], c[s0 : s0 + rows]
+            dense = np.zeros((len(tt), width))
+            used = cc >= 0
+            at = np.broadcast_to(np.arange(len(tt))[:, None], cc.shape)
+            dense[at[used], position[cc[used]]] = tt[used]
+            sums[s0 : s0 + rows] = dense.sum(axis=1)
+        out[many] = sums
+    return out
