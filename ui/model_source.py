@@ -15,6 +15,7 @@ from dataclasses import dataclass, replace
 import streamlit as st
 
 from nnfb import BundleError, InputError, ModelBundle, StoredModel, StrokeTable
+from nnfb.store import trained_on
 from ui.cache import (
     kept_model,
     library_model_for,
@@ -148,8 +149,14 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
     try:
         bundle, info = stored_model(db, digest, library_models.load_model)
         fingerprint = info.training_fingerprint or ""
+        # A sample table only when the model was trained on its strokes under its schema: the same strokes kept
+        # with another schema file are a library table of their own (another model, another --schema).
         sample = next(
-            (f for f in SAMPLE_TRAINING if (SAMPLE_DIR / f).is_file() and sample_table(f).fingerprint == fingerprint),
+            (
+                f
+                for f in SAMPLE_TRAINING
+                if (SAMPLE_DIR / f).is_file() and trained_on(sample_table(f), fingerprint, info.metadata)
+            ),
             None,
         )
         table = sample_table(sample) if sample else _model_table(db, info)
@@ -171,8 +178,8 @@ def _pinned_model(warnings: list[str]) -> ResolvedModel | None:
     )
     # Named by the table it was trained on, as every other training choice is ("trained on 7,000 strokes of
     # Library: train.csv"), not by the session it was opened with (``label``, the sidebar's "Model of …").
-    trained_on = SAMPLE_TRAINING[sample] if sample else _library_label(table, schema)
-    return ResolvedModel(bundle, table, trained_on, source)
+    trained_on_label = SAMPLE_TRAINING[sample] if sample else _library_label(table, schema)
+    return ResolvedModel(bundle, table, trained_on_label, source)
 
 
 def _library_label(table: StrokeTable, schema: str | None) -> str:

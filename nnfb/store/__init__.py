@@ -64,7 +64,7 @@ from nnfb.store.records import (
 )
 from nnfb.store.rows import date_from_name
 from nnfb.store.session_store import SessionStore
-from nnfb.store.tables import table_key
+from nnfb.store.tables import table_key, trained_on
 
 __all__ = [
     "APPLICATION_ID",
@@ -94,4 +94,5 @@ __all__ = [
     "default_db_path",
     "resolve_db_path",
     "table_key",
+    "trained_on",
 ]

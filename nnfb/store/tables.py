@@ -174,6 +174,12 @@ def trained_under(schema_json: str | None, metadata: Mapping[str, Any]) -> bool:
     return expected == stored_schema_identity(metadata)
 
 
+def trained_on(table: StrokeTable, fingerprint: str | None, metadata: Mapping[str, Any]) -> bool:
+    """Whether a model trained on the strokes ``fingerprint`` (its record's ``training_fingerprint``; metadata
+    ``metadata``) was trained on ``table``: the same strokes, under ``table``'s schema (:func:`trained_under`)."""
+    return table.fingerprint == fingerprint and trained_under(_schema_json(table), metadata)
+
+
 def pick_model_table(
     candidates: Sequence[StoredTrainingTable], metadata: Mapping[str, Any], schemas: Mapping[str, str | None]
 ) -> StoredTrainingTable | None:

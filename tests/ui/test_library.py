@@ -227,3 +227,42 @@ def test_library_choices_tell_tables_apart_only_when_their_strokes_are_the_same(
     assert _known_training(f"{TABLE}f2", options) == f"{TABLE}f2:s1"  # an older session's choice: the one table
     assert _known_training(f"{TABLE}f1", options) == f"{TABLE}f1"  # several: not guessed
     assert _known_training("sample.csv", options) == "sample.csv"
+
+
+def test_a_stored_model_of_the_samples_strokes_under_another_schema_is_opened_with_its_own_table(
+    small_table, keeping_library, monkeypatch
+):
+    """A stored model was matched to a sample table by its strokes alone: the sample's strokes uploaded with
+    another schema file, their model opened with a session, came back as the sample (its path, its schema, no
+    --schema), so the report's command trained another model. Only a model trained under the sample's schema is
+    the sample's."""
+    import streamlit as st
+
+    import ui.model_source
+    from ui import library_models
+    from ui.config import PINNED
+    from ui.keys import Keys
+    from ui.model_source import _table_model, resolve_model
+
+    strokes = small_table.subset(list(range(300)), name="train.csv")
+    sample = _under_schema(strokes, stroke_length={"unit": "mm"})  # the sample as it ships, with its schema
+    mine = _under_schema(strokes, stroke_length={"unit": "cm"}, drill_force={"mutable": False})
+    monkeypatch.setattr(ui.model_source, "SAMPLE_TRAINING", {"mastoidectomy.csv": "Mastoidectomy (sample)"})
+    monkeypatch.setattr(ui.model_source, "sample_table", lambda name: sample)
+    digests = {}
+    for table, schema in ((sample, None), (mine, "b.schema.json")):
+        library_models.keep_training_table(table, "train.csv", schema)
+        digests[schema] = _table_model(table, "upload", "Uploaded: train.csv", schema).source.stored
+
+    for schema, training_name, unit in (
+        (None, "sample_data/mastoidectomy.csv", "mm"),
+        ("b.schema.json", "train.csv", "cm"),
+    ):
+        st.cache_resource.clear()
+        st.session_state[Keys.TRAINING] = PINNED
+        st.session_state[Keys.PINNED_MODEL] = (digests[schema], "Library #1")
+        resolved = resolve_model()
+        assert (resolved.source.kind, resolved.source.stored) == ("stored", digests[schema])
+        assert (resolved.source.training_name, resolved.source.schema) == (training_name, schema)
+        assert resolved.training.schema["stroke_length"].unit == unit == resolved.bundle.schema["stroke_length"].unit
+    assert resolved.label == "Library: train.csv (schema b.schema.json)"
