@@ -113,6 +113,13 @@ def run(args: argparse.Namespace) -> int:
 
     methods = expand_method_names(",".join(args.methods))
     settings = FeedbackSettings(max_changes=args.max_changes)
+    # An option no method of the run takes would change nothing the run prints: say so, as --rate without --raw.
+    if args.lam is not None and "nnfb" not in methods:
+        raise InputError("--lambda applies to nnfb; add nnfb to --methods, or leave --lambda out.")
+    if getattr(args, "plausibility", None) is not None and not set(TYPICALITY_METHODS) & set(methods):
+        raise InputError(
+            "--typicality applies to nnfb and nnfb-paper; add one of them to --methods, or leave --typicality out."
+        )
     method_params = benchmark_method_params(args, methods)
     on_cluster = args.scheduler is not None or args.cluster is not None
     if on_cluster and args.jobs != 1:

@@ -181,3 +181,17 @@ def test_the_printed_command_gives_back_the_beta_applied(beta, own):
     assert ("--typicality" in command) == (beta != own)
     args = PARSER.parse_args(shlex.split(command)[3:])
     assert nnfb_params(args)["nnfb"].get("plausibility", own) == beta
+
+
+@pytest.mark.parametrize(
+    ("option", "methods", "named"),
+    [("--typicality", ["rr", "ilp"], "nnfb and nnfb-paper"), ("--lambda", ["nnfb-paper", "sv"], "nnfb")],
+)
+def test_benchmark_refuses_an_option_no_method_of_the_run_takes(option, methods, named, files, tmp_path, capsys):
+    """`benchmark --typicality 2 --methods rr ilp` ran the whole protocol and changed nothing, silently."""
+    _, train, _ = files
+    code, out, err = run_cli(
+        capsys, "benchmark", "--data", train, "--methods", *methods, option, "2", "--out", tmp_path / "r.json"
+    )
+    assert code == 2 and out == "" and not (tmp_path / "r.json").exists()
+    assert f"{option} applies to {named}; add" in err and "\n" not in err.strip()
