@@ -201,11 +201,11 @@ def select(
     names = [int(j) for j in np.flatnonzero(changeable)]
 
     G, J = len(fractions), len(names)
-    new = np.repeat(np.asarray(names, dtype=np.int64), G)  # extension candidate k sets metric new[k] ...
-    grid = lower[None, :, names] + fractions[:, None, None] * (upper[:, names] - lower[:, names])[None]
-    value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k], with typicality typical_new[k]
-    typical_new = np.empty_like(value)
-    if max_changes > 1:
+    if max_changes > 1:  # the extension's grid: not built for C = 1, the default
+        new = np.repeat(np.asarray(names, dtype=np.int64), G)  # extension candidate k sets metric new[k] ...
+        grid = lower[None, :, names] + fractions[:, None, None] * (upper[:, names] - lower[:, names])[None]
+        value = np.moveaxis(grid, 2, 0).reshape(J * G, n)  # ... to value[k], with typicality typical_new[k]
+        typical_new = np.empty_like(value)
         if rounding is not None:
             for q, metric in enumerate(names):
                 part = slice(q * G, (q + 1) * G)

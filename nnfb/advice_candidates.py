@@ -10,7 +10,7 @@ strokes gave them, so the scores are the same numbers either way. :mod:`nnfb.adv
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -135,10 +135,17 @@ class WholeNumbers:
         return vals
 
 
-def typicality_of_slots(profile: ExpertProfile, cols: np.ndarray, vals: np.ndarray) -> np.ndarray:
-    """Typicality of slot values ``vals`` of columns ``cols`` (any shape; −1 unused: 0)."""
-    out = np.zeros(vals.shape)
-    for j in np.unique(cols[cols >= 0]):
+def typicality_of_slots(
+    profile: ExpertProfile,
+    cols: np.ndarray,
+    vals: np.ndarray,
+    columns: Sequence[int] | None = None,
+    into: np.ndarray | None = None,
+) -> np.ndarray:
+    """Typicality of slot values ``vals`` of columns ``cols`` (any shape; −1 unused: 0). With ``columns``, only
+    the slots of those columns are rated, and the others keep their values in ``into``."""
+    out = np.zeros(vals.shape) if into is None else into.copy()
+    for j in np.unique(cols[cols >= 0]) if columns is None else columns:
         where = cols == j
         out[where] = profile.typicality_of(vals[where][:, None], [int(j)])[:, 0]
     return out
@@ -168,11 +175,7 @@ def consequences_of_slots(
         whole_rows[which[u], at[part][u], c[u]] = vals[part][u]
         whole_rows = apply(x0, whole_rows)
         vals[part] = np.where(u, whole_rows[which, at[part], np.where(u, c, 0)], vals[part])
-    typical = typical.copy()
-    for d in derived:
-        where = cols == d
-        typical[where] = profile.typicality_of(vals[where][:, None], [d])[:, 0]
-    return vals, typical
+    return vals, typicality_of_slots(profile, cols, vals, columns=derived, into=typical)
 
 
 # A candidate's typicality and size are sums over the metrics it moves, in an order that decides their last
