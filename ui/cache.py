@@ -35,7 +35,7 @@ from nnfb import (
     model_cache_dir,
     render_report,
 )
-from nnfb.model_cache import bundle_key, schema_key
+from nnfb.model_cache import bundle_key
 from ui.config import MODEL_LABELS, SAMPLE_DIR, model_kinds
 
 if TYPE_CHECKING:
@@ -315,17 +315,11 @@ def library_model_for(
     _find: Callable[..., Any],
 ) -> str | None:
     """The hash of a model the library ``db`` held for this training table (``table_key``: its
-    :func:`training_table_key`, strokes and schema) and options when first asked, or ``None`` (looked up once per
+    :func:`nnfb.store.table_key`, strokes and schema) and options when first asked, or ``None`` (looked up once per
     server: a model trained afterwards is the in-memory one, :func:`trained_bundle`). ``_find`` is
     :func:`ui.library_models.find_model`."""
     found = _find(_table, limit, seed, kinds)
     return None if found is None else found.hash
-
-
-def training_table_key(table: StrokeTable) -> str:
-    """What names a training table for the caches of models: its strokes (fingerprint) and its schema (the same
-    strokes under another schema file make another model)."""
-    return f"{table.fingerprint}:{schema_key(table)}"
 
 
 @st.cache_resource(show_spinner=False, max_entries=16)

@@ -15,7 +15,7 @@ from dataclasses import dataclass, replace
 import streamlit as st
 
 from nnfb import BundleError, InputError, ModelBundle, StoredModel, StrokeTable
-from nnfb.store import trained_on
+from nnfb.store import table_key, trained_on
 from ui.cache import (
     kept_model,
     library_model_for,
@@ -23,7 +23,6 @@ from ui.cache import (
     stored_model,
     stored_table,
     trained_bundle,
-    training_table_key,
 )
 from ui.config import (
     DEFAULT_TRAINING,
@@ -123,7 +122,7 @@ def _table_model(
     kinds = model_kinds()
     source = ModelSource(kind, table.name, limit, seed, schema=schema, schema_unnamed=schema_unnamed)
     db = str(library.db_path())
-    digest = library_model_for(db, training_table_key(table), limit, seed, kinds, table, library_models.find_model)
+    digest = library_model_for(db, table_key(table), limit, seed, kinds, table, library_models.find_model)
     if digest is not None:
         try:
             bundle, _ = stored_model(db, digest, library_models.load_model)

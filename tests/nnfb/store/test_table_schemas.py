@@ -88,13 +88,15 @@ def test_a_table_without_a_schema_is_another_table_than_with_one(db, pair):
     assert store.training_table(table_key(a)).schema == a.schema
 
 
-def test_the_key_is_the_dashboard_s_key_of_a_training_table(pair):
-    """The dashboard's caches name a training table by strokes and schema too (ui.cache.training_table_key)."""
-    from ui.cache import training_table_key
+def test_the_key_names_the_schema_as_the_model_cache_does(pair):
+    """The library's key of a training table (which the dashboard's caches use too) names its schema by the
+    hash the model cache names it by (nnfb.model_cache.schema_key): one table, one name."""
+    from nnfb.model_cache import schema_key
 
-    a, _ = pair
-    assert table_key(a) == training_table_key(a)
-    assert table_key(replace(a, schema=None)) == training_table_key(replace(a, schema=None))
+    a, b = pair
+    for table in (a, b, replace(a, schema=None)):
+        assert table_key(table) == f"{table.fingerprint}:{schema_key(table)}"
+    assert table_key(a) != table_key(b)
 
 
 def test_an_educator_sees_only_the_schema_it_stored_the_strokes_with(db, pair):
