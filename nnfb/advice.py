@@ -4,7 +4,7 @@ Everything here works in scaled units on a network's weights and on the experts'
 about files, sentences or methods (:mod:`nnfb.methods.nnfb` drives it, :mod:`nnfb.feedback` words it). What a
 candidate is rated with — the network's margins, the experts' profile, the drivers — is in
 :mod:`nnfb.advice_scoring` (re-exported here); how candidates are kept (the columns each changes, not whole
-strokes) is in :mod:`nnfb.advice_candidates`.
+strokes) and the rules that allow and rate a block of them are in :mod:`nnfb.advice_candidates`.
 
 **Candidates.** For every mutable, non-derived metric, a line search along its advice range: a coarse grid, then
 finer values around its best point (see :class:`AdviceSettings`), plus any values the caller proposes. For C ≥ 2, the best ``beam`` candidates are each extended by another metric's grid, C − 1 times. Every
@@ -40,6 +40,7 @@ import numpy as np
 from nnfb.advice_candidates import (
     Block,
     Pool,
+    Rules,
     WholeNumbers,
     consequences_of_slots,
     sum_as_every,
@@ -124,7 +125,9 @@ def select(
     derived = dependants.any(axis=0)
     frozen_derived = np.zeros(m, dtype=bool) if frozen_derived is None else np.asarray(frozen_derived, dtype=bool)
     fixed = ~changeable & ~derived
-    bits = (1 << np.arange(m)).astype(np.int64)
+    rules = Rules(
+        x0, lower, upper, changeable, frozen_derived | fixed, max_changes, min_change, profile, settings.plausibility
+    )
     base_margin = network.margin(x0)
     rounding = None if whole is None else WholeNumbers(*whole, x0, lower, upper, min_change)
     # With relations every candidate keeps every derived column: recomputing them may leave a last-digit trace
@@ -151,19 +154,8 @@ def select(
             value = values if rounding is None else rounding.snap(values, j)
             sub = value[:, :, None]
             stored, vals = moved, sub
-        start = x0[None][:, :, moved]
-        changed = np.abs(sub - start) > min_change
-        inside = (sub >= lower[None][:, :, moved] - 1e-9) & (sub <= upper[None][:, :, moved] + 1e-9)
-        ok = (~changed | inside).all(axis=2)
-        ok &= ~(changed & (frozen_derived | fixed)[moved][None, None, :]).any(axis=2)
-        direct = changed & changeable[moved][None, None, :]
-        count = direct.sum(axis=2)
-        ok &= (count >= 1) & (count <= max_changes)
         margin = network.margins_at(x0, moved, sub)
-        typical = np.where(changed, profile.typicality_of(sub, moved), 0.0).sum(axis=2)
-        size = (np.abs(sub - start) * direct / profile.iqr[moved][None, None, :]).sum(axis=2)
-        quality = log_confidence(margin) + settings.plausibility * typical
-        keys = (direct * bits[moved][None, None, :]).sum(axis=2)
+        ok, quality, size, keys = rules.rate(moved, sub, margin)
         cols_of = np.broadcast_to(np.asarray(stored, dtype=np.int64), vals.shape)
         return Block(cols_of, vals, margin, quality, size, ok, keys)
 
@@ -256,7 +248,7 @@ def select(
         r = rows[None, :, None]
         inside = (all_vals >= lower[r, safe] - 1e-9) & (all_vals <= upper[r, safe] + 1e-9)
         ok = (~changed | inside).all(axis=2)
-        ok &= ~(changed & (frozen_derived | fixed)[safe]).any(axis=2)
+        ok &= ~(changed & rules.still[safe]).any(axis=2)
         direct = changed & changeable[safe]
         count = direct.sum(axis=2)
         ok &= (count >= 1) & (count <= max_changes) & keep
@@ -264,7 +256,7 @@ def select(
         typical = sum_as_every(np.where(changed, all_typical, 0.0), changed, all_cols, position, len(every))
         size = sum_in_column_order(np.abs(all_vals - start) * direct / profile.iqr[safe])
         quality = log_confidence(margin) + settings.plausibility * typical
-        keys_of = (direct * bits[safe]).sum(axis=2)
+        keys_of = (direct * rules.bits[safe]).sum(axis=2)
         return Block(all_cols, all_vals, margin, quality, size, ok, keys_of)
 
     for _ in range(max_changes - 1):

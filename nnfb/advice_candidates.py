@@ -5,7 +5,8 @@ candidates is kept as (K, n, S) slot arrays of columns and values (:class:`Block
 candidate axis (:class:`Pool`) whose whole strokes are built only for the candidates the selection reports.
 Memory and time then grow with the number of metrics m, not with m² (BENCHMARKS.md "Wide tables"). Whole-number
 metrics are rounded here (:class:`WholeNumbers`), and the slot arithmetic keeps the sums in the order whole
-strokes gave them, so the scores are the same numbers either way. :mod:`nnfb.advice` selects with them.
+strokes gave them, so the scores are the same numbers either way. What allows a candidate, and what rates it, is
+:class:`Rules`. :mod:`nnfb.advice` selects with them.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnfb.advice_scoring import ExpertProfile
+from nnfb.advice_scoring import ExpertProfile, log_confidence
 from nnfb.ranges import nearest_whole_numbers
 
 
@@ -85,6 +86,52 @@ class Pool:
         at = np.broadcast_to(np.arange(len(index))[:, None], cols.shape)
         out[at[used], cols[used]] = vals[used]
         return out
+
+
+@dataclass(frozen=True, eq=False)
+class Rules:
+    """What a candidate of strokes ``x0`` (n, m) may change, and what it is rated with (scaled units).
+
+    A candidate is allowed when every column it changes (by more than ``min_change``) stays within
+    ``lower``/``upper`` (n, m), it changes no column that ``still`` (m,) marks (frozen derived metrics, and
+    metrics neither changeable nor derived), and it sets 1 to ``max_changes`` of the ``changeable`` (m,) metrics
+    itself. Its quality is log H + ``plausibility`` · Σ typicality over the columns it changes, its size
+    Σ |change| / IQR over the ones it sets itself (the consequences count in typicality, not in size)."""
+
+    x0: np.ndarray
+    lower: np.ndarray
+    upper: np.ndarray
+    changeable: np.ndarray
+    still: np.ndarray
+    max_changes: int
+    min_change: float
+    profile: ExpertProfile
+    plausibility: float
+
+    @property
+    def bits(self) -> np.ndarray:
+        """One bit a metric (m,): a candidate's key is the sum of the bits of the metrics it sets itself."""
+        return (1 << np.arange(self.x0.shape[1])).astype(np.int64)
+
+    def rate(
+        self, moved: list[int], sub: np.ndarray, margin: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """``ok``, ``quality``, ``size`` and ``keys`` (K, n) of the candidates that hold ``sub`` (K, n,
+        len(moved)) in the columns ``moved`` (ascending) and the stroke's values in every other, at the network's
+        margins ``margin`` (K, n); ``keys``: the metrics each candidate sets itself, as a bit mask."""
+        start = self.x0[None][:, :, moved]
+        changed = np.abs(sub - start) > self.min_change
+        inside = (sub >= self.lower[None][:, :, moved] - 1e-9) & (sub <= self.upper[None][:, :, moved] + 1e-9)
+        ok = (~changed | inside).all(axis=2)
+        ok &= ~(changed & self.still[moved][None, None, :]).any(axis=2)
+        direct = changed & self.changeable[moved][None, None, :]
+        count = direct.sum(axis=2)
+        ok &= (count >= 1) & (count <= self.max_changes)
+        typical = np.where(changed, self.profile.typicality_of(sub, moved), 0.0).sum(axis=2)
+        size = (np.abs(sub - start) * direct / self.profile.iqr[moved][None, None, :]).sum(axis=2)
+        quality = log_confidence(margin) + self.plausibility * typical
+        keys = (direct * self.bits[moved][None, None, :]).sum(axis=2)
+        return ok, quality, size, keys
 
 
 @dataclass(frozen=True, eq=False)

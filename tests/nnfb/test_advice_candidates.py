@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from nnfb.advice_candidates import Block, Pool
+from nnfb.advice_candidates import Block, Pool, Rules
+from nnfb.advice_scoring import ExpertProfile, log_confidence
 
 
 def _block(cols, vals):
@@ -30,3 +31,28 @@ def test_a_pool_builds_each_candidate_as_its_stroke_with_its_own_columns_set():
     assert np.array_equal(pool.rows(index, rows), expected[index, rows])
     cols, vals = pool.slots(index, rows)
     assert cols.tolist() == [[1, 3], [-1, 3], [-1, 1]]  # ascending, unused slots first
+
+
+def test_rules_allow_a_candidate_within_its_bounds_that_sets_one_to_c_metrics_and_moves_nothing_still():
+    x0 = np.full((1, 4), 0.5)  # one stroke, four metrics; metric 3 may not move (frozen derived)
+    experts = np.linspace(0.0, 1.0, 101)[:, None] * np.ones(4)  # expert values uniform on [0, 1]: IQR 0.5
+    profile = ExpertProfile.from_table(experts)
+    changeable = np.array([True, True, False, False])
+    still = np.array([False, False, False, True])
+    rules = Rules(x0, np.full((1, 4), 0.2), np.full((1, 4), 0.8), changeable, still, 1, 1e-9, profile, 0.0)
+    moved = [0, 1, 3]
+    sub = np.array(
+        [
+            [[0.6, 0.5, 0.5]],  # sets metric 0: allowed
+            [[0.9, 0.5, 0.5]],  # metric 0 out of its bounds
+            [[0.6, 0.7, 0.5]],  # two metrics set, C = 1
+            [[0.6, 0.5, 0.6]],  # moves the frozen derived metric 3
+            [[0.5, 0.5, 0.5]],  # changes nothing
+        ]
+    )
+    margin = np.zeros((5, 1))
+    ok, quality, size, keys = rules.rate(moved, sub, margin)
+    assert ok[:, 0].tolist() == [True, False, False, False, False]
+    assert np.allclose(size[:, 0], [0.2, 0.8, 0.6, 0.2, 0.0])  # |change| / IQR of the metrics set directly
+    assert keys[:, 0].tolist() == [1, 1, 3, 1, 0]
+    assert np.allclose(quality, log_confidence(margin))  # plausibility 0: the confidence alone

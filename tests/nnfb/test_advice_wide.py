@@ -2,7 +2,9 @@
 
 :func:`reference_select` is the selection as it was written before candidates were kept as their changed
 columns: every candidate a whole stroke (K, n, m), blocks concatenated, the multi-metric extension rated over
-every column. It is the brute force :func:`nnfb.advice.select` must agree with number for number.
+every column. It is the brute force :func:`nnfb.advice.select` must agree with number for number. Both rate a
+block of candidates with the library's one :meth:`~nnfb.advice_candidates.Rules.rate`; what is compared is how
+the candidates are kept, extended and chosen (the library's slots against whole strokes).
 """
 
 from __future__ import annotations
@@ -13,7 +15,8 @@ import numpy as np
 import pytest
 
 from nnfb import advice
-from nnfb.advice import _MARGIN_FLOOR, AdviceSettings, Choice, ExpertProfile, Network, log_confidence, select
+from nnfb.advice import _MARGIN_FLOOR, AdviceSettings, Choice, ExpertProfile, Network, select
+from nnfb.advice_candidates import Rules
 from nnfb.ranges import nearest_whole_numbers
 
 
@@ -27,7 +30,9 @@ def reference_select(
     derived = dependants.any(axis=0)
     frozen_derived = np.zeros(m, dtype=bool) if frozen_derived is None else frozen_derived
     fixed = ~changeable & ~derived
-    bits = (1 << np.arange(m)).astype(np.int64)
+    rules = Rules(
+        x0, lower, upper, changeable, frozen_derived | fixed, max_changes, min_change, profile, settings.plausibility
+    )
     base_margin = network.margin(x0)
 
     def snap(cands, cols):
@@ -49,20 +54,8 @@ def reference_select(
         moved = sorted(set(cols) | {int(d) for c in cols for d in np.flatnonzero(dependants[c])})
         if derived.any():
             cands = apply(x0, cands)
-        sub = cands[:, :, moved]
-        start = x0[None][:, :, moved]
-        changed = np.abs(sub - start) > min_change
-        inside = (sub >= lower[None][:, :, moved] - 1e-9) & (sub <= upper[None][:, :, moved] + 1e-9)
-        ok = (~changed | inside).all(axis=2)
-        ok &= ~(changed & (frozen_derived | fixed)[moved][None, None, :]).any(axis=2)
-        direct = changed & changeable[moved][None, None, :]
-        count = direct.sum(axis=2)
-        ok &= (count >= 1) & (count <= max_changes)
         margin = network.margins(x0, cands, cols=moved)
-        typical = np.where(changed, profile.typicality_of(sub, moved), 0.0).sum(axis=2)
-        size = (np.abs(sub - start) * direct / profile.iqr[moved][None, None, :]).sum(axis=2)
-        quality = log_confidence(margin) + settings.plausibility * typical
-        keys = (direct * bits[moved][None, None, :]).sum(axis=2)
+        ok, quality, size, keys = rules.rate(moved, cands[:, :, moved], margin)
         return [cands, margin, quality, size, ok, keys]
 
     def join(blocks):
