@@ -223,6 +223,16 @@ class Procedure:
     style_sd: dict[str, float] = field(default_factory=dict)  # between-participant spread of medians
 
 
+def novice_modes(
+    near_expert_spread: dict[str, float], **medians: tuple[float, float, float, float, float]
+) -> dict[str, Mode]:
+    """A procedure's novice types: the bad stroke of each, with its medians (duration, speed, force, jerk,
+    straight) as the procedure gives them, and its spread and coupling from :data:`NOVICE_SPREAD` (the same in
+    both procedures), or ``near_expert_spread`` for the near-expert resident (whose spread differs)."""
+    spread = {**NOVICE_SPREAD, "near_expert": near_expert_spread}
+    return {kind: Mode(*median, **spread[kind]) for kind, median in medians.items()}
+
+
 # fmt: off
 # (The parameter tables below are kept in a compact, aligned layout.)
 
@@ -248,21 +258,20 @@ MASTOIDECTOMY = Procedure(
     sessions_expert=(4, 6),
     sessions_novice=(4, 6),
     expert=MASTOID_EXPERT,
-    novice_types={
+    novice_types=novice_modes(
+        #             duration speed force jerk straight: the medians of the type's bad stroke
         # Afraid of the drill: short, slow, light strokes, many small corrections (jerkier than their
         # speed warrants), and long pauses between strokes.
-        "hesitant": Mode(duration=0.34, speed=5.5, force=0.20, jerk=2.1, straight=0.80, **NOVICE_SPREAD["hesitant"]),
+        hesitant=    (0.34,  5.5, 0.20, 2.1, 0.80),
         # Pushes through the bone: fast, forceful, jerky strokes that wander (straightness drops fast with
         # speed -- the defining novice coupling).
-        "aggressive": Mode(duration=0.36, speed=28.0, force=0.85, jerk=2.6, straight=0.78,
-                           **NOVICE_SPREAD["aggressive"]),
+        aggressive=  (0.36, 28.0, 0.85, 2.6, 0.78),
         # No settled technique: roughly expert medians but much wider spread in everything.
-        "inconsistent": Mode(duration=0.40, speed=10.0, force=0.32, jerk=2.2, straight=0.80,
-                             **NOVICE_SPREAD["inconsistent"]),
+        inconsistent=(0.40, 10.0, 0.32, 2.2, 0.80),
         # A senior resident: close to expert, but lighter on the drill and a little less smooth.
-        "near_expert": Mode(duration=0.40, speed=10.0, force=0.30, jerk=2.0, straight=0.85,
-                            sd_speed=0.45, sd_force=0.30, straight_on_speed=0.40),
-    },
+        near_expert= (0.40, 10.0, 0.30, 2.0, 0.85),
+        near_expert_spread=dict(sd_speed=0.45, sd_force=0.30, straight_on_speed=0.40),
+    ),
     gap=0.18,
     style_sd=STYLE_SD,
 )
@@ -285,15 +294,14 @@ TYMPANOTOMY = Procedure(
     # The same four behaviour types, scaled to the finer task.  Small errors in force and smoothness
     # matter more here, so every novice type is clearly lighter (or, if aggressive, heavier) and less
     # smooth and straight than an expert -- even the near-expert resident.
-    novice_types={
-        "hesitant": Mode(duration=0.42, speed=2.0, force=0.08, jerk=2.6, straight=0.76, **NOVICE_SPREAD["hesitant"]),
-        "aggressive": Mode(duration=0.42, speed=13.0, force=0.60, jerk=2.6, straight=0.77,
-                           **NOVICE_SPREAD["aggressive"]),
-        "inconsistent": Mode(duration=0.50, speed=3.4, force=0.13, jerk=2.7, straight=0.76,
-                             **NOVICE_SPREAD["inconsistent"]),
-        "near_expert": Mode(duration=0.52, speed=3.4, force=0.11, jerk=2.8, straight=0.76,
-                            sd_speed=0.40, sd_force=0.28, straight_on_speed=0.40),
-    },
+    novice_types=novice_modes(
+        #             duration speed force jerk straight
+        hesitant=    (0.42,  2.0, 0.08, 2.6, 0.76),
+        aggressive=  (0.42, 13.0, 0.60, 2.6, 0.77),
+        inconsistent=(0.50,  3.4, 0.13, 2.7, 0.76),
+        near_expert= (0.52,  3.4, 0.11, 2.8, 0.76),
+        near_expert_spread=dict(sd_speed=0.40, sd_force=0.28, straight_on_speed=0.40),
+    ),
     gap=0.30,
     # Next to the facial nerve even experts spend more of their time in careful, slow strokes (1.8 x the
     # share they have in the mastoidectomy) ...
