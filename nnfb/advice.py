@@ -245,19 +245,13 @@ def select(
                 apply, profile, x0, all_cols, all_vals, all_typical, kept_derived
             )
         changed = (np.abs(all_vals - start) > min_change) & used
-        r = rows[None, :, None]
-        inside = (all_vals >= lower[r, safe] - 1e-9) & (all_vals <= upper[r, safe] + 1e-9)
-        ok = (~changed | inside).all(axis=2)
-        ok &= ~(changed & rules.still[safe]).any(axis=2)
-        direct = changed & changeable[safe]
-        count = direct.sum(axis=2)
-        ok &= (count >= 1) & (count <= max_changes) & keep
+        ok, direct = rules.allowed(safe, all_vals, changed)
+        ok &= keep
         margin = network.margins_of_slots(x0, all_cols, all_vals)
+        # Summed as a whole stroke sums them (see nnfb.advice_candidates): each candidate has its own columns.
         typical = sum_as_every(np.where(changed, all_typical, 0.0), changed, all_cols, position, len(every))
         size = sum_in_column_order(np.abs(all_vals - start) * direct / profile.iqr[safe])
-        quality = log_confidence(margin) + settings.plausibility * typical
-        keys_of = (direct * rules.bits[safe]).sum(axis=2)
-        return Block(all_cols, all_vals, margin, quality, size, ok, keys_of)
+        return Block(all_cols, all_vals, margin, rules.quality(margin, typical), size, ok, rules.keys(direct, safe))
 
     for _ in range(max_changes - 1):
         if not names or len(frontier) == 0:

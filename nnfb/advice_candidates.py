@@ -108,10 +108,27 @@ class Rules:
     profile: ExpertProfile
     plausibility: float
 
-    @property
-    def bits(self) -> np.ndarray:
-        """One bit a metric (m,): a candidate's key is the sum of the bits of the metrics it sets itself."""
-        return (1 << np.arange(self.x0.shape[1])).astype(np.int64)
+    def allowed(self, cols: np.ndarray, vals: np.ndarray, changed: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Which candidates (K, n) are allowed, and which of their changes (K, n, S) they make themselves: the
+        candidates hold ``vals`` (K, n, S) in columns ``cols`` (the same for every candidate, (S,), or each its
+        own, (K, n, S)), and ``changed`` (K, n, S) marks the slots that differ from the stroke."""
+        at = np.arange(self.x0.shape[0])[:, None]
+        inside = (vals >= self.lower[at, cols] - 1e-9) & (vals <= self.upper[at, cols] + 1e-9)
+        ok = (~changed | inside).all(axis=2)
+        ok &= ~(changed & self.still[cols]).any(axis=2)
+        direct = changed & self.changeable[cols]
+        count = direct.sum(axis=2)
+        ok &= (count >= 1) & (count <= self.max_changes)
+        return ok, direct
+
+    def quality(self, margin: np.ndarray, typical: np.ndarray) -> np.ndarray:
+        """log H + β · Σ typicality, from the network's margins and the typicality sums (K, n)."""
+        return log_confidence(margin) + self.plausibility * typical
+
+    def keys(self, direct: np.ndarray, cols: np.ndarray) -> np.ndarray:
+        """The metrics each candidate sets itself (``direct`` (K, n, S) in columns ``cols``), as a bit mask (K, n)."""
+        bits = (1 << np.arange(self.x0.shape[1])).astype(np.int64)
+        return (direct * bits[cols]).sum(axis=2)
 
     def rate(
         self, moved: list[int], sub: np.ndarray, margin: np.ndarray
@@ -119,19 +136,13 @@ class Rules:
         """``ok``, ``quality``, ``size`` and ``keys`` (K, n) of the candidates that hold ``sub`` (K, n,
         len(moved)) in the columns ``moved`` (ascending) and the stroke's values in every other, at the network's
         margins ``margin`` (K, n); ``keys``: the metrics each candidate sets itself, as a bit mask."""
-        start = self.x0[None][:, :, moved]
+        cols = np.asarray(moved, dtype=np.int64)
+        start = self.x0[None][:, :, cols]
         changed = np.abs(sub - start) > self.min_change
-        inside = (sub >= self.lower[None][:, :, moved] - 1e-9) & (sub <= self.upper[None][:, :, moved] + 1e-9)
-        ok = (~changed | inside).all(axis=2)
-        ok &= ~(changed & self.still[moved][None, None, :]).any(axis=2)
-        direct = changed & self.changeable[moved][None, None, :]
-        count = direct.sum(axis=2)
-        ok &= (count >= 1) & (count <= self.max_changes)
+        ok, direct = self.allowed(cols, sub, changed)
         typical = np.where(changed, self.profile.typicality_of(sub, moved), 0.0).sum(axis=2)
-        size = (np.abs(sub - start) * direct / self.profile.iqr[moved][None, None, :]).sum(axis=2)
-        quality = log_confidence(margin) + self.plausibility * typical
-        keys = (direct * self.bits[moved][None, None, :]).sum(axis=2)
-        return ok, quality, size, keys
+        size = (np.abs(sub - start) * direct / self.profile.iqr[cols]).sum(axis=2)
+        return ok, self.quality(margin, typical), size, self.keys(direct, cols)
 
 
 @dataclass(frozen=True, eq=False)
