@@ -8,6 +8,12 @@ set -euo pipefail
 cd "$(dirname "$0")"
 VENV=.venv
 PY="$VENV/bin/python"
+# Python's bytecode cache, kept out of the source tree (in .venv, with the packages): every process of the suite
+# (each pytest worker, the CLI's subprocesses, the dashboard servers) then compiles nnfb's and the tests' modules
+# once instead of each time, which machines that set PYTHONDONTWRITEBYTECODE (to keep trees free of __pycache__)
+# would turn off. The tree stays as it was; `rm -rf .venv` removes the cache with the packages.
+export PYTHONPYCACHEPREFIX="$PWD/$VENV/pycache"
+unset PYTHONDONTWRITEBYTECODE
 CODE="nnfb ui tests app.py pages sample_data benchmarks"  # what lint and the format check cover
 
 setup_python() {
