@@ -72,6 +72,10 @@ def l1_subgradient_step(gradient: np.ndarray, offset: np.ndarray, lam: float) ->
     return np.where(moved, gradient + lam * np.sign(offset), at_start)
 
 
+# The candidates post-selection holds at once (8 bytes each); see NNFB.post_select.
+_POST_SELECT_BYTES = 256 * 2**20
+
+
 @dataclass(kw_only=True, eq=False)
 class NNFB(
     FeedbackMethod, name="nnfb", short_name="NNFB", model_kind="nn", label="NNFB (neural network, the paper's method)"
@@ -301,6 +305,25 @@ class NNFB(
         whole = WholeNumbers.of(problem)
         if whole is not None:
             checkpoints = _whole_checkpoints(problem, checkpoints, whole)
+        # Post-selection holds checkpoints × strokes × subsets × metrics candidates: on a wide table at C ≥ 2 that
+        # is tens of GB for one chunk (40 metrics, C = 3: 10,700 subsets, 44 MB a stroke), so it runs on blocks of
+        # strokes that fit _POST_SELECT_BYTES. Each stroke's choice is its own; a chunk that fits is one block.
+        n_subsets = len(subset_masks(m, problem.max_changes, problem.mutable))
+        rows = max(1, _POST_SELECT_BYTES // max(1, len(checkpoints) * n_subsets * m * 8))
+        if rows >= n:
+            return self._post_select_block(model, problem, checkpoints)
+        out = np.empty_like(x0)
+        for start in range(0, n, rows):
+            block = slice(start, start + rows)
+            out[block] = self._post_select_block(model, problem.take(block), checkpoints[:, block])
+        return out
+
+    def _post_select_block(
+        self, model: TrainedNetwork, problem: FeedbackProblem, checkpoints: np.ndarray
+    ) -> np.ndarray:
+        """:meth:`post_select` on strokes ``problem.X`` (n, m) with their path's ``checkpoints`` (K, n, m)."""
+        x0 = problem.X
+        n, m = x0.shape
         subsets = self.subset_candidates(problem, checkpoints)
         if subsets is None:
             return x0.copy()

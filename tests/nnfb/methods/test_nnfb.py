@@ -270,3 +270,49 @@ def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_i
         )
         assert r.consequences[0].to_value == pytest.approx(expected, rel=1e-6)
     assert sum(r.reached_expert for r in searched) >= 0.8 * len(searched)
+
+
+def test_post_selection_in_blocks_of_strokes_keeps_the_targets_and_the_memory_bound(
+    small_bundle, small_table, monkeypatch
+):
+    """The paper's post-selection holds checkpoints × strokes × subsets × metrics candidates (tens of GB for one chunk
+    of a 40-metric table at C = 3); it runs on blocks of strokes that fit its budget, and each stroke's choice is
+    its own, so blocks give the targets one block gives (up to the float32 screening of near-ties)."""
+    import nnfb.methods.nnfb as nnfb_module
+
+    fs = FeedbackSettings.create(max_changes=3, advice_range="data")
+    problem = _problem(small_bundle, small_table, fs, slice(0, 150))
+    model = small_bundle.model("nn")
+    method = NNFBPaper(max_iter=30)
+    whole = method.search(model, problem, np.random.default_rng(0)).X_f
+
+    blocks: list[int] = []
+    block_bytes: list[int] = []
+    one_block = NNFBPaper._post_select_block
+
+    def spy(self, model_, part, checkpoints):
+        blocks.append(part.n_strokes)
+        out = one_block(self, model_, part, checkpoints)
+        masks, _, candidates = self.subset_candidates(part, checkpoints)
+        block_bytes.append(candidates.nbytes)
+        return out
+
+    per_stroke = 0
+
+    def budget_of_seven_strokes(self, model_, part, path):
+        nonlocal per_stroke
+        checkpoints = len(self.path_picks(path)) + self._continuation(part, path).shape[0]
+        per_stroke = checkpoints * 41 * 6 * 8  # 41 subsets of at most 3 of 6 metrics
+        monkeypatch.setattr(nnfb_module, "_POST_SELECT_BYTES", 7 * per_stroke)
+        return post_select(self, model_, part, path)
+
+    post_select = NNFBPaper.post_select
+    monkeypatch.setattr(NNFBPaper, "_post_select_block", spy)
+    monkeypatch.setattr(NNFBPaper, "post_select", budget_of_seven_strokes)
+    blocked = method.search(model, problem, np.random.default_rng(0)).X_f
+
+    assert len(blocks) == -(-150 // 7) and max(blocks) == 7 and sum(blocks) == 150
+    assert max(block_bytes) <= 7 * per_stroke
+    assert check_targets(problem, blocked) == [None] * problem.n_strokes
+    np.testing.assert_allclose(model.expert_probability(blocked), model.expert_probability(whole), atol=1e-5)
+    assert (changed_mask(problem.X, blocked) == changed_mask(problem.X, whole)).mean() >= 0.98
