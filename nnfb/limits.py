@@ -8,6 +8,8 @@
 * :data:`MAX_HIDDEN_SIZE` — the widest hidden layer nnfb trains (the paper used 250 and 120 units).
 * :data:`DEFAULT_MAX_BYTES` — the largest stroke table :func:`nnfb.data.load_strokes` reads unless told otherwise
   (read at call time, so a test or a deployment may lower it here).
+* :data:`MAX_SCHEMA_BYTES` — the largest schema (or decisions) JSON file read: a schema is a few kilobytes, and a
+  folder, a device such as /dev/zero or a larger file is refused before it is read whole.
 """
 
 from __future__ import annotations
@@ -16,5 +18,6 @@ MAX_COLUMNS = 10_000
 MAX_VALUE = 3.4028234663852886e38  # float(numpy.finfo(numpy.float32).max), without importing numpy
 MAX_HIDDEN_SIZE = 4096
 DEFAULT_MAX_BYTES = 200 * 1024 * 1024
+MAX_SCHEMA_BYTES = 16 * 2**20
 
-__all__ = ["DEFAULT_MAX_BYTES", "MAX_COLUMNS", "MAX_HIDDEN_SIZE", "MAX_VALUE"]
+__all__ = ["DEFAULT_MAX_BYTES", "MAX_COLUMNS", "MAX_HIDDEN_SIZE", "MAX_SCHEMA_BYTES", "MAX_VALUE"]

@@ -32,6 +32,7 @@ from pathlib import Path
 from typing import Any
 
 from nnfb.errors import InputError
+from nnfb.limits import MAX_SCHEMA_BYTES
 from nnfb.text import names_text, quote
 
 SCHEMA_VERSION = 2
@@ -315,6 +316,12 @@ class Schema:
     @classmethod
     def load(cls, path: str | Path) -> Schema:
         path = Path(path)
+        # A folder, a device (/dev/zero never ends) or a huge file is refused before it is read whole.
+        if path.exists() and (not path.is_file() or path.stat().st_size > MAX_SCHEMA_BYTES):
+            raise InputError(
+                f"Schema file {quote(str(path))} is not a JSON file of at most {MAX_SCHEMA_BYTES // 2**20} MiB "
+                "(it is a folder, a device or too big); give the schema's .json file."
+            )
         try:
             text = path.read_text(encoding="utf-8-sig")
         except FileNotFoundError:

@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from nnfb.cli.options import INPUT_FILE, add_shared_option
 from nnfb.errors import InputError
 from nnfb.text import quote
 
@@ -18,8 +19,10 @@ DESCRIPTION = __doc__.split("\n\n")[1]
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("old_dir", metavar="OLD_DIR", help="the format-1 bundle folder")
-    parser.add_argument("--data", required=True, metavar="TRAIN.csv", help="the table the model was trained on")
-    parser.add_argument("--schema", metavar="SCHEMA.json", help="feature schema of the table (default: next to it)")
+    parser.add_argument(
+        "--data", required=True, type=INPUT_FILE, metavar="TRAIN.csv", help="the table the model was trained on"
+    )
+    add_shared_option(parser, "--schema", "feature schema of the table (default: next to it)")
     parser.add_argument("--out", required=True, metavar="NEW_DIR", help="a new folder for the converted bundle")
 
 

@@ -24,15 +24,13 @@ from typing import TYPE_CHECKING, Any
 from nnfb.cli.options import WHOLE_NUMBER
 from nnfb.cli.outputs import check_outputs, shown_path, terminal_text
 from nnfb.errors import InputError
-from nnfb.limits import MAX_VALUE
+from nnfb.limits import MAX_SCHEMA_BYTES, MAX_VALUE
 from nnfb.text import quote
 
 if TYPE_CHECKING:
     from nnfb.bundle import ModelBundle
     from nnfb.constraints import FeedbackSettings
     from nnfb.data import StrokeTable
-
-MAX_SCHEMA_BYTES = 16 * 2**20  # a schema is a few kilobytes of JSON
 
 
 def limit_torch_threads(*, only_if_imported: bool = False) -> None:

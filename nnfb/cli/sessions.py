@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 
-from nnfb.cli.options import INPUT_FILE, add_library_actions
+from nnfb.cli.options import INPUT_FILE, add_library_actions, add_shared_option
 from nnfb.cli.session_actions import (
     delete_session,
     erase_trainee,
@@ -68,7 +68,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     imp.add_argument("--trainee", help="trainee of files without a participant column")
     imp.add_argument("--date", metavar="YYYY-MM-DD", help="session date (default: a date in the file name)")
-    imp.add_argument("--schema", metavar="SCHEMA.json", help="feature schema (default: next to each file)")
+    add_shared_option(imp, "--schema", "feature schema (default: next to each file)")
     imp.set_defaults(run=import_files)
 
     lst = action("list", "list the stored sessions")

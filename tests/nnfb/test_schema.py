@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from pathlib import Path
 
 import pytest
 
@@ -119,3 +120,12 @@ def test_a_schema_entry_without_a_unit_keeps_the_unit_of_the_column_name():
         ("°", "tilt (°)"),
     ]
     assert Schema.from_dict(schema.to_dict()) == schema  # a bundle's stored schema reads back the same
+
+
+def test_a_schema_path_that_is_a_folder_or_a_device_is_refused_before_it_is_read(tmp_path):
+    """The library's loader (the session library's import and convert-model use it without the CLI's checks)
+    refuses a folder and a device such as /dev/zero in one line that says what to give, and never reads them
+    whole (/dev/zero never ends)."""
+    for path in (tmp_path, Path("/dev/zero")):
+        with pytest.raises(InputError, match=r"is not a JSON file of at most 16 MiB .* give the schema's \.json file"):
+            Schema.load(path)

@@ -88,7 +88,6 @@ UNTYPED_PATHS: dict[tuple[str, str], str] = {
     ("sessions", "--db"): "database",
     **{(f"sessions {action}", "--db"): "database" for action in SESSION_ACTIONS},
     ("sessions import", "files"): "input",
-    ("sessions import", "--schema"): "input",
     ("sessions export", "--out"): "output",
     ("sessions audit", "--out"): "output",
     ("sessions decisions", "--out"): "output",
@@ -97,8 +96,6 @@ UNTYPED_PATHS: dict[tuple[str, str], str] = {
     ("strokes", "--log"): "input",
     ("strokes", "--out"): "output",
     ("convert-model", "old_dir"): "bundle",
-    ("convert-model", "--data"): "input",
-    ("convert-model", "--schema"): "input",
     ("convert-model", "--out"): "bundle_out",
     ("trust-model", "directory"): "bundle",
 }
