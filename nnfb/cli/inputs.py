@@ -273,8 +273,7 @@ def check_inputs(args: argparse.Namespace) -> None:
 def check_schema_path(path: str) -> None:
     from nnfb.schema import Schema
 
-    check_small_file(path, "Schema file", "the schema's .json file")
-    Schema.load(path)  # its own one-line messages: missing, not JSON, an unknown key...
+    Schema.load(path)  # its own one-line messages: missing, a folder or device, not JSON, an unknown key...
 
 
 def check_small_file(path: str, what: str, give: str) -> None:
