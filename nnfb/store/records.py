@@ -208,7 +208,7 @@ class SessionModel:
     model_hash: str | None
     model: StoredModel | None
     model_id: str | None  # also known when gone, from the session's feedback runs
-    training_table: StoredTrainingTable | None  # the stored table it was trained on, if still stored
+    training_table: StoredTrainingTable | None  # the stored table a stored model was trained on, if still stored
 
     @property
     def status(self) -> str:
@@ -223,14 +223,11 @@ class SessionModel:
             return None
         if self.status == "none":
             return "No model is recorded for this session; choose a model or train one."
+        # Gone: the model's row, and with it the fingerprint that named its training table, is deleted (erasing a
+        # trainee removes the tables with their strokes too), so no stored table can be named here.
         which = f" ({self.model_id})" if self.model_id else ""
-        source = (
-            f"the stored training table {self.training_table.name!r}"
-            if self.training_table is not None
-            else "its training data"
-        )
         return (
-            f"The model this session was reviewed with{which} is no longer stored; retrain from {source} "
+            f"The model this session was reviewed with{which} is no longer stored; retrain from its training data "
             "or choose another model."
         )
 
