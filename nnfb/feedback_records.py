@@ -9,7 +9,9 @@ Python once), so writing them costs about what the search does.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+import gc
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -39,6 +41,23 @@ from nnfb.wording import (
     smaller_preferred_message,
     with_confidence_after,
 )
+
+
+@contextmanager
+def collector_paused() -> Iterator[None]:
+    """Python's cyclic garbage collector paused while a batch's records are built. Building them allocates a few
+    dozen small objects per stroke (tuples, lists, dicts, records), and every ~700 allocations start a collection;
+    the older generations' collections walk every object the process holds (torch, pandas and Streamlit hold
+    ~200,000), which took ~30 % of a 4,000-stroke batch (BENCHMARKS.md "Feedback speed"). Records form no
+    reference cycles, so reference counting frees all they drop; the collector's state is restored (it stays off
+    if it was off, and a thread that finds it paused leaves it to the thread that paused it)."""
+    was_enabled = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was_enabled:
+            gc.enable()
 
 
 class RecordWriter:
@@ -164,6 +183,26 @@ class RecordWriter:
 
     # -- records -----------------------------------------------------------------------------------------------
     def results(
+        self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched, details
+    ) -> list[FeedbackResult]:
+        with collector_paused():
+            return self._results(
+                table,
+                positions,
+                name,
+                method,
+                X_orig,
+                X_all,
+                X_f,
+                p_before,
+                p_after,
+                seconds,
+                optimal,
+                searched,
+                details,
+            )
+
+    def _results(
         self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched, details
     ) -> list[FeedbackResult]:
         rows = positions.tolist()

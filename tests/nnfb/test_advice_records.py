@@ -94,3 +94,39 @@ def test_worth_coaching_is_a_noticeable_gain_or_expert():
     assert worth_coaching(0.0001, 0.002)  # odds × 20 on a stroke far from expert
     assert not worth_coaching(0.0001, 0.00011)
     assert not worth_coaching(0.4, 0.38)  # a loss is never offered
+
+
+def test_the_garbage_collector_is_paused_while_records_are_built_and_restored_after(
+    small_bundle, small_table, monkeypatch
+):
+    """Records are built with the cyclic collector paused (its collections walked every object of the process,
+    ~30 % of a batch), and it is left as it was found: on after a run, still off when the caller had turned it off."""
+    import gc
+
+    from nnfb.feedback_records import RecordWriter, collector_paused
+
+    seen: list[bool] = []
+    build = RecordWriter._results
+
+    def spy(self, *args):
+        seen.append(gc.isenabled())
+        return build(self, *args)
+
+    monkeypatch.setattr(RecordWriter, "_results", spy)
+    assert gc.isenabled()
+    first = generate_feedback(small_bundle, small_table, methods=["nnfb", "nnfb-paper"], rows=range(60)).to_records()
+    assert seen == [False, False] and gc.isenabled()
+
+    gc.disable()
+    try:
+        again = generate_feedback(small_bundle, small_table, methods=["nnfb", "nnfb-paper"], rows=range(60)).to_records()
+        assert not gc.isenabled()
+        with collector_paused():
+            assert not gc.isenabled()
+        assert not gc.isenabled()
+    finally:
+        gc.enable()
+    assert [_same(a, b) for a, b in zip(first, again, strict=True)] == [True] * len(first)
+    with pytest.raises(ZeroDivisionError), collector_paused():
+        1 / 0
+    assert gc.isenabled()  # restored when the block raises
