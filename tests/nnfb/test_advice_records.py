@@ -127,6 +127,6 @@ def test_the_garbage_collector_is_paused_while_records_are_built_and_restored_af
     finally:
         gc.enable()
     assert [_same(a, b) for a, b in zip(first, again, strict=True)] == [True] * len(first)
-    with pytest.raises(ZeroDivisionError), collector_paused():
-        1 / 0
+    with pytest.raises(RuntimeError, match="inside"), collector_paused():
+        raise RuntimeError("inside the block")
     assert gc.isenabled()  # restored when the block raises
