@@ -119,7 +119,9 @@ def test_the_garbage_collector_is_paused_while_records_are_built_and_restored_af
 
     gc.disable()
     try:
-        again = generate_feedback(small_bundle, small_table, methods=["nnfb", "nnfb-paper"], rows=range(60)).to_records()
+        again = generate_feedback(
+            small_bundle, small_table, methods=["nnfb", "nnfb-paper"], rows=range(60)
+        ).to_records()
         assert not gc.isenabled()
         with collector_paused():
             assert not gc.isenabled()
