@@ -6,6 +6,7 @@ from __future__ import annotations
 
 import csv
 import itertools
+import re
 from collections.abc import Iterable, Iterator, Sequence
 from typing import Any
 
@@ -15,7 +16,8 @@ from nnfb.limits import MAX_COLUMNS
 from nnfb.text import quote
 
 _DELIMITERS = ",;\t|"
-_DELIMITERS = ",;\t|"
+# Excel's delimiter hint, a first line such as "sep=;" (files written for Excel carry it; Excel hides it).
+_EXCEL_SEP = re.compile(r'"?sep=(.)"?', re.IGNORECASE)
 # Characters common inside column names; any other punctuation in a one-column header suggests a delimiter we
 # do not read (e.g. "a:b:c").
 _NAME_CHARACTERS = set("_-.()[]%/'\"")
@@ -26,7 +28,13 @@ _CHUNK_CELLS = 1 << 17
 def read_header(line: str, name: str) -> tuple[list[str], str]:
     """The column names of a CSV header line and its delimiter, checked as :func:`load_strokes` checks a file's
     header (delimiter, empty or repeated names, a one-column header that hides another delimiter, the column
-    limit). Used by the stream, which reads its header alone."""
+    limit). Used by the stream, which reads its header alone: an Excel hint line ("sep=;") there is refused, as
+    the header it stands in for."""
+    if _EXCEL_SEP.fullmatch(line.strip(" \r\n")):
+        raise InputError(
+            f"{quote(name)}: the header line is Excel's delimiter hint ({line.strip()}), not the column names; send "
+            "the header first (the delimiter is read from it)."
+        )
     header, delimiter, _ = _csv_chunks(iter([line]), name)
     return header, delimiter
 
@@ -42,7 +50,9 @@ def _csv_chunks(stream: Iterable[str], name: str) -> tuple[list[str], str, Itera
         leading.append(line)
         if line.strip():
             break
-    delimiter = _guess_delimiter(leading[-1] if leading else "")
+    delimiter = _excel_delimiter(leading, where)
+    if delimiter is None:
+        delimiter = _guess_delimiter(leading[-1] if leading else "")
     reader = csv.reader(itertools.chain(leading, lines), delimiter=delimiter)
     header: list[str] | None = None
     header_line = 0
@@ -130,6 +140,22 @@ def check_unique_columns(shown: list[str], canonical: list[str], where: str) -> 
                 f"{i + 1}); give every column a unique name."
             )
         seen[column] = i
+
+
+def _excel_delimiter(leading: list[str], where: str) -> str | None:
+    """The delimiter an Excel hint line ("sep=;") as the first non-blank line of ``leading`` declares, if there is
+    one; the line is then read as blank, so that the header is the next line and line numbers stay the file's."""
+    match = _EXCEL_SEP.fullmatch(leading[-1].strip(" \r\n")) if leading else None
+    if match is None:
+        return None
+    delimiter = match.group(1)
+    if delimiter not in _DELIMITERS:
+        raise InputError(
+            f"{where}: line {len(leading)} ({leading[-1].strip()}) declares {quote(delimiter)} as the delimiter, "
+            "which is not read. Separate columns with commas (semicolons, tabs and '|' also work)."
+        )
+    leading[-1] = "\n"
+    return delimiter
 
 
 def _guess_delimiter(header_line: str) -> str:

@@ -141,6 +141,14 @@ def test_a_bad_header_or_no_input_is_fatal(small_bundle):
         list(FeedbackStream(small_bundle).run([]))
 
 
+def test_an_excel_delimiter_hint_as_the_header_is_refused_in_words(small_bundle, session):
+    """A file for Excel replayed into the stream starts with 'sep=;': it is not the header, and was refused as one
+    ("column 2 of the header (line 1) has no name"); the loader reads such a file, the stream says what the line is."""
+    lines = session_lines(session, 2)
+    with pytest.raises(InputError, match=r"the header line is Excel's delimiter hint \(sep=;\), not the column names"):
+        list(FeedbackStream(small_bundle).run(["sep=;\n", *lines]))
+
+
 def test_header_warnings_come_first_as_a_notice(small_bundle, session):
     lines = session_lines(session, 2)
     header = lines[0].rstrip("\n") + ",comment\n"

@@ -319,3 +319,35 @@ def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
     some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
     (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
     assert "1 value(s) outside its range [100, 1416] ms," in plain and "unit" not in plain, plain  # with its unit
+
+
+@pytest.mark.parametrize(
+    ("hint", "body"),
+    [
+        ("sep=;", b"label;force;depth\nexpert;0,25;1\nnovice;1,5;2\n"),
+        ("SEP=;", b"label;force;depth\nexpert;0,25;1\nnovice;1,5;2\n"),
+        ("sep=,", b"label,force,depth\nexpert,0.25,1\nnovice,1.5,2\n"),
+        ("sep=\t", b"label\tforce\tdepth\nexpert\t0.25\t1\nnovice\t1.5\t2\n"),
+        ('"sep=;"', b"label;force;depth\nexpert;0,25;1\nnovice;1,5;2\n"),
+    ],
+)
+def test_an_excel_sep_line_names_the_delimiter(hint, body):
+    """Excel reads a first line 'sep=;' as the file's delimiter, and files meant for Excel carry it. It was read as
+    the header: "column 2 of the header (line 1) has no name; name every column", about a header that has names."""
+    table = load_strokes(hint.encode() + b"\r\n" + body, name="excel.csv")
+    assert table.feature_names == ("force", "depth")
+    np.testing.assert_allclose(table.X, [[0.25, 1], [1.5, 2]])
+    assert table.labels.tolist() == [1, 0]
+
+
+def test_after_an_excel_sep_line_problems_name_the_file_lines():
+    with pytest.raises(InputError, match=r"column 'force' has text 'fast' on line 4 "):
+        load_strokes(b"sep=;\nlabel;force;depth\nexpert;0,25;1\nnovice;fast;2\nnovice;1,5;3\n", name="excel.csv")
+
+
+def test_an_excel_sep_line_with_a_delimiter_nnfb_does_not_read_says_so():
+    with pytest.raises(InputError) as err:
+        load_strokes(b"sep=:\nlabel:force\nexpert:0.25\nnovice:1.5\n", name="excel.csv")
+    message = str(err.value)
+    assert "'excel.csv': line 1 (sep=:) declares ':' as the delimiter" in message, message
+    assert "commas" in message and "\n" not in message, message
