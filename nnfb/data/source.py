@@ -1,5 +1,5 @@
 """Where a table's bytes come from and whether they are text at all: paths (missing, a folder, unreadable, too
-big), uploads and bytes, the encoding (UTF-8 with or without BOM, UTF-16 with BOM), files that are not CSV (images,
+big), uploads and bytes, the encoding (UTF-8 or UTF-16, with or without BOM), files that are not CSV (images,
 archives, pickles, web pages, JSON), and the text read back as lines, a block at a time."""
 
 from __future__ import annotations
@@ -186,7 +186,8 @@ _CP1252_UNDEFINED = (b"\x81", b"\x8d", b"\x8f", b"\x90", b"\x9d")
 
 def _inspect(source: _Input) -> tuple[str, str, list[str]]:
     """Check, a block at a time, that the bytes are text at all — not empty, not a known binary format, UTF-8 (or
-    UTF-16 with a BOM), not a web page or a JSON document — and return their encoding, SHA-256 and warnings.
+    UTF-16, with or without a BOM), not a web page or a JSON document — and return their encoding, SHA-256 and
+    warnings.
 
     Text that is not UTF-8 is read as Windows-1252 (what Excel's plain "CSV" writes on a Western-European Windows,
     so the usual file with an accented name in it) with a warning, if every byte is defined there and nothing
@@ -197,6 +198,7 @@ def _inspect(source: _Input) -> tuple[str, str, list[str]]:
     size = 0
     blank = True
     utf16 = False
+    utf16_codec: str | None = None
     head = ""
     utf16_decoder: Any = None
     pending = b""  # UTF-8 bytes of a character cut by the end of a block (never a line end)
@@ -211,8 +213,9 @@ def _inspect(source: _Input) -> tuple[str, str, list[str]]:
             for magic, kind in _MAGIC.items():
                 if block.startswith(magic):
                     raise InputError(f"{where} is {kind}, not CSV text; export the table as a .csv file.")
-            utf16 = block.startswith((b"\xff\xfe", b"\xfe\xff"))
-            utf16_decoder = codecs.getincrementaldecoder("utf-16")() if utf16 else None
+            utf16_codec = "utf-16" if block.startswith((b"\xff\xfe", b"\xfe\xff")) else _utf16_without_bom(block)
+            utf16 = utf16_codec is not None
+            utf16_decoder = codecs.getincrementaldecoder(utf16_codec)() if utf16_codec else None
         size += len(block)
         blank = blank and block.isspace()
         if utf16:
@@ -276,11 +279,25 @@ def _inspect(source: _Input) -> tuple[str, str, list[str]]:
             "with accents look wrong, save it as 'CSV UTF-8' and load it again."
         )
     else:
-        encoding = "utf-16" if utf16 else "utf-8-sig"
+        encoding = utf16_codec if utf16_codec else "utf-8-sig"
     document = _document_kind(head, lambda: source.all_text(encoding), size)
     if document:
         raise InputError(f"{where} is {document}, not CSV text; export the table as a .csv file.")
     return encoding, digest.hexdigest(), warnings
+
+
+def _utf16_without_bom(block: bytes) -> str | None:
+    """``utf-16-le`` or ``utf-16-be`` when ``block`` (a file's first) opens as UTF-16 text without a byte-order mark,
+    as some Windows tools write it: its first 32 characters (or all, if fewer) are ASCII, not NUL, each with a NUL
+    byte on the same side. A binary file's NULs do not fall every other byte with text between them."""
+    head = block[: min(64, len(block) // 2 * 2)]
+    if len(head) < 8:
+        return None
+    even, odd = head[0::2], head[1::2]
+    for text, zeros, codec in ((even, odd, "utf-16-le"), (odd, even, "utf-16-be")):
+        if not zeros.strip(b"\x00") and all(0 < byte < 0x80 for byte in text):
+            return codec
+    return None
 
 
 def _document_kind(head: str, text: Any, size: int) -> str | None:

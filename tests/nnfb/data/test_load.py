@@ -351,3 +351,24 @@ def test_an_excel_sep_line_with_a_delimiter_nnfb_does_not_read_says_so():
     message = str(err.value)
     assert "'excel.csv': line 1 (sep=:) declares ':' as the delimiter" in message, message
     assert "commas" in message and "\n" not in message, message
+
+
+@pytest.mark.parametrize("encoding", ["utf-16-le", "utf-16-be"])
+def test_utf16_without_a_byte_order_mark_reads_as_with_one(encoding):
+    """Some Windows tools write UTF-16 without the byte-order mark. Every other byte of such a file is NUL, and it
+    was refused as "binary data (a NUL byte on line 1), not CSV text; export it as a .csv file" — about a .csv file.
+    """
+    from tests.nnfb.bad_inputs import session_frame, to_csv
+
+    frame = session_frame()
+    frame.loc[:, "participant"] = "Gérard"
+    with_bom = load_strokes(to_csv(frame, encoding="utf-16"), name="bom.csv")
+    without = load_strokes(to_csv(frame, encoding=encoding), name="no-bom.csv")
+    np.testing.assert_array_equal(without.X, with_bom.X)
+    assert list(without.frame["participant"]) == ["Gérard"] * len(frame)
+    assert without.fingerprint == with_bom.fingerprint and not without.warnings
+
+
+def test_binary_data_that_is_not_utf16_is_still_refused():
+    with pytest.raises(InputError, match=r"contains binary data \(a NUL byte on line 1\)"):
+        load_strokes(b"label,force\x00\x00\x00\x01\x02\nexpert,1\n", name="odd.csv")
