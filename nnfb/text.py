@@ -66,6 +66,16 @@ def format_value(value: float, span: float) -> str:
 _TIGHT_UNITS = ("%", "°")
 
 
+def range_words(first: str, last: str) -> str:
+    """``0.23–0.53``: a range of two written numbers; one value when both are written alike (``3``); ``-3.3 to 1.5``
+    when an end is negative, where a dash would read as a minus sign. The sentences and the pages write ranges so."""
+    if first == last:
+        return first
+    if first.startswith("-") or last.startswith("-"):
+        return f"{first} to {last}"
+    return f"{first}–{last}"
+
+
 def with_unit(number: str, unit: str) -> str:
     """``0.48 N``, ``25°``, ``0.93`` (no unit): a formatted number (or range) and its unit, as every sentence,
     table and page writes them."""

@@ -15,7 +15,7 @@ from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
 from nnfb.schema import FeatureSpec
-from nnfb.text import with_unit
+from nnfb.text import range_words, with_unit
 
 # A confidence is shown with two decimals; "0.50" must not read as reached when it is 0.496.
 _CONFIDENCE_DECIMALS = 2
@@ -60,14 +60,7 @@ class Rounding:
     def span(self, low: float, high: float) -> str:
         """``0.23–0.53 s``; one value when both ends round alike (every expert uses 3: ``3``); ``−3.3 to 1.5 mm``
         when an end is negative, where a dash would read as a minus sign."""
-        first, last = self.number(low), self.number(high)
-        if first == last:
-            text = first
-        elif first.startswith("-") or last.startswith("-"):
-            text = f"{first} to {last}"
-        else:
-            text = f"{first}–{last}"
-        return with_unit(text, self.unit)
+        return with_unit(range_words(self.number(low), self.number(high)), self.unit)
 
 
 @dataclass(frozen=True)

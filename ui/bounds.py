@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import streamlit as st
 
-from nnfb import format_value
+from nnfb import format_value, range_words
 from nnfb.plausibility import MAX_PLAUSIBILITY, PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
 from ui.config import TYPICALITY_OWN, TYPICALITY_TYPED
@@ -168,12 +168,13 @@ def fill_range_cells(
 
 
 def _span(ctx: AppContext, name: str, low: float, high: float) -> str:
-    """``0.1–30.0 mm``: limits with the precision the training range calls for (as the tables show values); a
-    whole-number metric's as the sentences write its ranges (``0–8``)."""
+    """``0.1–30.0 mm``, ``-90.0 to 90.0°``: limits with the precision the training range calls for (as the tables
+    show values), joined as the sentences join them; a whole-number metric's as the sentences write its ranges
+    (``0–8``)."""
     span = float(ctx.bundle.scaler.span[ctx.bundle.feature_names.index(name)])
     if whole_number(ctx.bundle, name):
         return rounding(ctx.bundle, name, span).span(low, high)
-    return with_unit(f"{format_value(low, span)}–{format_value(high, span)}", ctx.unit(name))
+    return with_unit(range_words(format_value(low, span), format_value(high, span)), ctx.unit(name))
 
 
 def typicality_input(ctx: AppContext) -> None:

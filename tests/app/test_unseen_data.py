@@ -395,3 +395,21 @@ def test_the_sidebar_says_each_warning_of_an_uploaded_training_table_once(tmp_pa
     said = [w.value for w in at.sidebar.warning]
     assert any("Ignored column(s)" in unescaped(w) for w in said), said
     assert len(said) == len(set(said)), said
+
+
+# -- a metric with negative values: the sentences said "experts: -8 to 11°", the Tuning page "valid -90.0–90.0°"
+
+
+def test_ranges_with_a_negative_end_read_with_to_on_the_tuning_page():
+    """README, "Ranges in words": a range with a negative end is written with "to", where a dash would read as a
+    minus sign. The Tuning page's experts' range did; its valid range and the training table's range did not
+    ("valid -90.0–90.0°", "all -27.1–24.2°")."""
+    angle = unseen.Metric("needle_angle_deg", 1.0, -6.0, 5.0, lower=-90.0)
+    metrics = (*unseen.THREE, angle)
+    train = unseen.strokes(metrics, unseen.cohort(), seed=21)
+    at = reviewing(unseen.csv(train), unseen.csv(unseen.session_for(metrics, seed=22)), "pages/tuning.py")
+    valid = _captions(at, "valid ")[3]
+    seen = _captions(at, "experts ")[3]
+    assert re.fullmatch(r"valid -\d+\.\d to \d+\.\d°", valid), valid
+    assert re.fullmatch(r"experts -\d+ to \d+° · all -\d+\.\d to \d+\.\d°", seen), seen
+    assert _captions(at, "valid ")[0].count("–") == 1, _captions(at, "valid ")  # positive ranges keep the dash
