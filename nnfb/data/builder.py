@@ -4,6 +4,7 @@ problems are raised, and how the table is assembled)."""
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -105,9 +106,16 @@ class _TableBuilder:
             present = set(self.columns)
             missing = [f for f in wanted if f not in present]
             if missing:
+                near = _near_name(missing[0], [c for c in candidates if c not in wanted_set])
                 raise InputError(
                     f"{where}: column {quote(missing[0])} is missing"
                     + (f" (and {len(missing) - 1} more)" if len(missing) > 1 else "")
+                    + (
+                        f"; the file has {quote(near)}, which differs only in case or spacing: rename it "
+                        f"{quote(missing[0])}"
+                        if near is not None
+                        else ""
+                    )
                     + f"; expected feature columns: {names_text(wanted)}. Rename or add the column."
                 )
             extra = [c for c in candidates if c not in wanted_set]
@@ -314,3 +322,14 @@ class _Rows:
 
     def array(self) -> np.ndarray:
         return self.data[: self.size]
+
+
+def _loose_name(name: str) -> str:
+    return re.sub(r"[\s_\-]+", "_", name.strip()).casefold()
+
+
+def _near_name(wanted: str, columns: Sequence[str]) -> str | None:
+    """The column of ``columns`` whose name is ``wanted`` but for case, spaces, underscores or hyphens
+    (``Grip_Force_N``, ``grip force N`` for ``grip_force_N``), if there is one: what a spreadsheet's edit does."""
+    loose = _loose_name(wanted)
+    return next((c for c in columns if _loose_name(c) == loose), None)

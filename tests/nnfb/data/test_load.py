@@ -20,6 +20,7 @@ from nnfb.data import check_training_table, load_strokes, validate_frame
 from nnfb.errors import InputError
 from nnfb.limits import MAX_COLUMNS, MAX_VALUE
 from nnfb.schema import Schema
+from nnfb.text import quote
 from tests.conftest import FEATURES, SAMPLE
 
 
@@ -372,3 +373,24 @@ def test_utf16_without_a_byte_order_mark_reads_as_with_one(encoding):
 def test_binary_data_that_is_not_utf16_is_still_refused():
     with pytest.raises(InputError, match=r"contains binary data \(a NUL byte on line 1\)"):
         load_strokes(b"label,force\x00\x00\x00\x01\x02\nexpert,1\n", name="odd.csv")
+
+
+@pytest.mark.parametrize("written", ["Grip_Force_N", "grip force N", "GRIP-FORCE-N", " grip_force_n"])
+def test_a_missing_feature_names_the_column_that_differs_only_in_case_or_spacing(written):
+    """A spreadsheet that capitalised a header ('Grip_Force_N' for the model's 'grip_force_N') was refused with
+    "column 'grip_force_N' is missing; … Rename or add the column", leaving the educator to spot the difference."""
+    with pytest.raises(InputError) as err:
+        load_strokes(
+            f"stroke,{written},depth_mm\n1,0.5,2\n".encode(), name="s.csv", features=["grip_force_N", "depth_mm"]
+        )
+    message = str(err.value)
+    assert message.startswith("'s.csv': column 'grip_force_N' is missing; the file has ")
+    assert f"{quote(written.strip())}, which differs only in case or spacing: rename it 'grip_force_N'" in message
+    assert "\n" not in message
+
+
+def test_a_missing_feature_without_a_near_name_is_refused_as_before():
+    with pytest.raises(InputError) as err:
+        load_strokes(b"stroke,force,depth_mm\n1,0.5,2\n", name="s.csv", features=["grip_force_N", "depth_mm"])
+    assert "differs only" not in str(err.value)
+    assert "column 'grip_force_N' is missing; expected feature columns:" in str(err.value)
