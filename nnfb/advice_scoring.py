@@ -10,6 +10,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+# Network._bases keeps the hidden layer of the last strokes rated while it and their copy take at most this many
+# float32 values (32 MB).
+_KEPT_FLOATS = 1 << 23
 # Normal scores are clipped at the 0.5th/99.5th percentile: beyond the experts' extremes, all values are atypical.
 _Z_CLIP = 0.005
 
@@ -108,6 +111,22 @@ class Network:
         self.w = np.asarray(w, dtype=np.float32)
         self.c = float(c)
         self.temperature = float(temperature)
+        # The strokes rated last and their hidden pre-activations, a chunk at a time (see _bases).
+        self._rated: tuple[np.ndarray, int, list[np.ndarray]] | None = None
+
+    def _bases(self, x0_32: np.ndarray, chunk: int) -> list[np.ndarray]:
+        """The hidden pre-activations ``x0 · W1ᵀ + b1`` of strokes ``x0`` (float32), one (r, H) array per chunk of
+        ``chunk`` strokes. The selection rates the same strokes once per metric it tries: computed for each of
+        them, these products made its cost grow with the square of the metric count (m products of n·m·H). They are
+        kept for the last strokes rated (compared by value, so an array changed in place is rated afresh; the
+        comparison costs n·m, the product n·m·H), unless they would take more than 32 MB."""
+        rated = self._rated
+        if rated is not None and rated[1] == chunk and np.array_equal(rated[0], x0_32):
+            return rated[2]
+        bases = [x0_32[start : start + chunk] @ self.W1T + self.b1 for start in range(0, len(x0_32), chunk)]
+        if x0_32.size + len(x0_32) * self.W1T.shape[1] <= _KEPT_FLOATS:
+            self._rated = (x0_32.copy(), chunk, bases)
+        return bases
 
     def margins(
         self, x0: np.ndarray, candidates: np.ndarray, cols: Sequence[int] | None = None, chunk: int = 512
@@ -127,10 +146,10 @@ class Network:
         K, n = values.shape[:2]
         cols = list(cols)
         out = np.empty((K, n), dtype=np.float64)
-        x0_32 = np.asarray(x0, dtype=np.float32)
+        bases = self._bases(np.asarray(x0, dtype=np.float32), chunk)
         for start in range(0, n, chunk):
             rows = slice(start, start + chunk)
-            base = x0_32[rows] @ self.W1T + self.b1  # (r, H)
+            base = bases[start // chunk]  # (r, H)
             if not cols:
                 pre = np.repeat(base[None], K, axis=0)  # (K, r, H)
             for k, j in enumerate(cols):
@@ -155,11 +174,11 @@ class Network:
         rated ``floats`` hidden values at a time, so memory does not grow with K."""
         K, n, S = cols.shape
         out = np.empty((K, n), dtype=np.float64)
-        x0_32 = np.asarray(x0, dtype=np.float32)
+        bases = self._bases(np.asarray(x0, dtype=np.float32), chunk)
         H = self.W1T.shape[1]
         for start in range(0, n, chunk):
             rows = slice(start, start + chunk)
-            base = x0_32[rows] @ self.W1T + self.b1  # (r, H)
+            base = bases[start // chunk]  # (r, H)
             r = base.shape[0]
             step = max(1, floats // max(r * H, 1))
             x0_rows = np.asarray(x0[rows], dtype=np.float64)
