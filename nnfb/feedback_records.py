@@ -17,6 +17,7 @@ import numpy as np
 from nnfb.advice import confidence as confidence_of
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import Constraints, changed_mask
+from nnfb.models.network import ROWS_PER_BLOCK
 from nnfb.results import (
     HOLDS_BACK_LOG_ODDS,
     NOVICE_THRESHOLD,
@@ -39,6 +40,31 @@ from nnfb.wording import (
     smaller_preferred_message,
     with_confidence_after,
 )
+
+# single_moves builds at most about this many moved values at a time (16 MB of float64).
+_MOVED_VALUES = 1 << 21
+
+
+def single_moves(probability: Any, X: np.ndarray, to: np.ndarray) -> np.ndarray:
+    """``probability`` (n strokes → n values) of each stroke of ``X`` (n, m) with metric j alone set to ``to[j]``:
+    shape (m, n), as rating the (m, n, m) array of moved strokes in one call, a slice of rows at a time: that array
+    is m²·n values (3.9 GB for 120 strokes of 2,008 metrics). Slices are whole blocks of the network's matrix
+    products (:data:`~nnfb.models.network.ROWS_PER_BLOCK` rows) and the last takes the rest, so the network
+    computes exactly the products of one call."""
+    n, m = X.shape
+    total = m * n
+    per = ROWS_PER_BLOCK * max(1, _MOVED_VALUES // (ROWS_PER_BLOCK * max(m, 1)))
+    starts = list(range(0, total, per))
+    if len(starts) > 1 and total - starts[-1] < ROWS_PER_BLOCK // 2:
+        del starts[-1]  # a short tail belongs to the block before it, as in one call
+    out = np.empty(total, dtype=np.float64)
+    for a, b in zip(starts, [*starts[1:], total], strict=True):
+        r = np.arange(a, b)
+        j, i = np.divmod(r, n)
+        block = X[i]
+        block[np.arange(len(r)), j] = to[j]
+        out[a:b] = probability(block)
+    return out.reshape(m, n)
 
 
 class RecordWriter:
@@ -127,11 +153,7 @@ class RecordWriter:
             return [() for _ in range(len(X_scaled))]
         median_scaled = c.expert_quantiles[len(c.expert_quantiles) // 2]
         median_orig = self.bundle.scaler.inverse_transform(median_scaled[None])[0]
-        n, m = X_scaled.shape
-        moved = np.repeat(X_scaled[None], m, axis=0)
-        for j in range(m):
-            moved[j, :, j] = median_scaled[j]
-        p = self.model.expert_probability(moved.reshape(-1, m)).reshape(m, n)
+        p = single_moves(self.model.expert_probability, X_scaled, median_scaled)
         p0 = self.model.expert_probability(X_scaled)[None]
         effect = p - p0
         gain_log_odds = log_odds(p) - log_odds(p0)

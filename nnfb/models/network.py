@@ -31,7 +31,7 @@ MAX_HIDDEN_SIZE = 4096
 MAX_EPOCHS = 10_000
 MAX_SEED = 2**63 - 1
 WEIGHT_NAMES = ("W1", "b1", "W2", "b2")
-_ROWS_PER_BLOCK = 512  # strokes rated per matrix product (see TrainedNetwork.decision_margin)
+ROWS_PER_BLOCK = 512  # strokes rated per matrix product (see TrainedNetwork.decision_margin)
 
 
 @dataclass(kw_only=True, eq=False)
@@ -160,8 +160,8 @@ class TrainedNetwork:
         # Blocks of rows: a block this size stays in cache and on one BLAS thread (30,000 strokes at once cost 5×
         # the CPU on the shared 2-core machine). A short tail joins the block before it: BLAS may round a very
         # small product's last digit differently, and every block then has at least half the size.
-        edges = list(range(0, len(X), _ROWS_PER_BLOCK)) + [len(X)]
-        if len(edges) > 2 and edges[-1] - edges[-2] < _ROWS_PER_BLOCK // 2:
+        edges = list(range(0, len(X), ROWS_PER_BLOCK)) + [len(X)]
+        if len(edges) > 2 and edges[-1] - edges[-2] < ROWS_PER_BLOCK // 2:
             del edges[-2]
         for start, stop in zip(edges[:-1], edges[1:], strict=True):
             hidden = X[start:stop] @ W1.T

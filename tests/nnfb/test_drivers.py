@@ -8,6 +8,7 @@ import math
 import re
 
 import numpy as np
+import pandas as pd
 import pytest
 
 from nnfb import LAMBDA_GRID, FeedbackSettings, generate_feedback
@@ -15,6 +16,7 @@ from nnfb.bundle import train_bundle
 from nnfb.data import validate_frame
 from nnfb.evaluation import advice_curve
 from nnfb.export import to_json
+from nnfb.feedback_records import single_moves
 from nnfb.results import HOLDS_BACK_LOG_ODDS, Driver, FeedbackResult
 from tests.conftest import make_table
 
@@ -160,3 +162,47 @@ def test_lambda_moves_the_median_change_3x_across_the_slider_on_a_table_where_ha
     sizes = curve.set_index("lam")["median_change_iqr"]
     assert sizes.is_monotonic_decreasing
     assert sizes.iloc[0] >= 3 * sizes.iloc[-1], sizes.to_dict()
+
+
+def _wide_bundle_and_table(n: int = 400, m: int = 600):
+    rng = np.random.default_rng(0)
+    expert = rng.random(n) < 0.5
+    frame = pd.DataFrame(rng.normal(0, 1, (n, m)) + expert[:, None] * 0.3, columns=[f"m{j}" for j in range(m)])
+    frame.insert(0, "label", np.where(expert, "expert", "novice"))
+    frame.insert(0, "participant", [f"P{i % 8}" for i in range(n)])
+    table = validate_frame(frame, name="wide.csv", content_hash="wide-drivers")
+    bundle = train_bundle(table, params={"nn": {"hidden_size": 8, "max_epochs": 2}}, plausibility=0.5)
+    return bundle, table
+
+
+def test_drivers_of_a_wide_table_take_memory_linear_in_its_metrics():
+    """The drivers rated every stroke with each metric moved, as one (m, n, m) array: 173 MB for 60 strokes of 600
+    metrics, 3.9 GB for 120 strokes of 2,008 (feedback peaked at 4.3 GB), 80 GB at the 10,000-column limit."""
+    import tracemalloc
+
+    bundle, table = _wide_bundle_and_table()
+    tracemalloc.start()
+    try:
+        run = generate_feedback(bundle, table, rows=range(60))
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 60 * 2**20, f"{peak / 2**20:.0f} MB"
+    assert all(len(r.drivers) == 600 for r in run.results if r.predicted_novice)
+
+
+@pytest.mark.parametrize("n", [1, 7, 41, 60, 171])  # 41: a short tail (24 rows) after the last whole slice
+def test_single_moves_are_the_numbers_of_one_call_over_every_moved_stroke(n):
+    """Rated a slice at a time, every moved stroke gets the number rating them all at once gives (the network
+    multiplies whole blocks of rows; a slice boundary inside one, or a short tail on its own, could change a last
+    digit)."""
+    bundle, _ = _wide_bundle_and_table()
+    network = bundle.model("nn")
+    rng = np.random.default_rng(n)
+    m = len(bundle.feature_names)
+    X, to = rng.uniform(0, 1, (n, m)), rng.uniform(0, 1, m)
+    moved = np.repeat(X[None], m, axis=0)
+    for j in range(m):
+        moved[j, :, j] = to[j]
+    expected = network.expert_probability(moved.reshape(-1, m)).reshape(m, n)
+    np.testing.assert_array_equal(single_moves(network.expert_probability, X, to), expected)
