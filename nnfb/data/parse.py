@@ -35,14 +35,19 @@ def read_header(line: str, name: str) -> tuple[list[str], str]:
             f"{quote(name)}: the header line is Excel's delimiter hint ({line.strip()}), not the column names; send "
             "the header first (the delimiter is read from it)."
         )
-    header, delimiter, _ = _csv_chunks(iter([line]), name)
+    # The stream checks each line's fields itself: a trailing unnamed column is refused there, as before.
+    header, delimiter, _ = _csv_chunks(iter([line]), name, trailing_ok=False)
     return header, delimiter
 
 
-def _csv_chunks(stream: Iterable[str], name: str) -> tuple[list[str], str, Iterator[tuple[list[list[str]], list[int]]]]:
+def _csv_chunks(
+    stream: Iterable[str], name: str, *, trailing_ok: bool = True
+) -> tuple[list[str], str, Iterator[tuple[list[list[str]], list[int]]]]:
     """The header of CSV text (checked), its delimiter, and its data rows in chunks, each chunk a list of rows and
     the file line where each row starts. Blank rows (and rows of empty fields such as ",,,") are skipped; a row
-    with another number of fields than the header, or text that is not CSV, raises as soon as it is read."""
+    with another number of fields than the header, or text that is not CSV, raises as soon as it is read. With
+    ``trailing_ok``, a header whose last column alone has no name (a delimiter at the end of every line) is read
+    without it."""
     where = quote(name)
     lines = iter(stream)
     leading: list[str] = []
@@ -75,6 +80,11 @@ def _csv_chunks(stream: Iterable[str], name: str) -> tuple[list[str], str, Itera
             "and label columns (split a wider table into several files)."
         )
     header = [cell.strip() for cell in header]
+    # A delimiter at the end of every line ("a,b,c,", as some loggers write): the last column has no name, and
+    # rows hold nothing under it (checked as they are read).
+    trailing = trailing_ok and len(header) > 1 and not header[-1] and all(header[:-1])
+    if trailing:
+        header = header[:-1]
     if len(header) == 1:
         suspect = _suspect_delimiter(header[0])
         if suspect is not None:
@@ -89,10 +99,14 @@ def _csv_chunks(stream: Iterable[str], name: str) -> tuple[list[str], str, Itera
             f"{where}: column {position} of the header (line {header_line}) has no name; name every column."
         )
     check_unique_columns(header, [canonical_column(h) for h in header], where)
-    return header, delimiter, _data_chunks(reader, len(header), reader.line_num, where)
+    return header, delimiter, _data_chunks(reader, len(header), reader.line_num, where, header_line if trailing else 0)
 
 
-def _data_chunks(reader: Any, n_columns: int, previous: int, where: str) -> Iterator[tuple[list[list[str]], list[int]]]:
+def _data_chunks(
+    reader: Any, n_columns: int, previous: int, where: str, trailing_after: int = 0
+) -> Iterator[tuple[list[list[str]], list[int]]]:
+    """The rows in chunks (see :func:`_csv_chunks`); ``trailing_after``, the header's line when its last column
+    had no name and was dropped: a row's one extra field must then be empty, and is dropped too."""
     rows: list[list[str]] = []
     lines: list[int] = []
     per_chunk = max(1, _CHUNK_CELLS // max(1, n_columns))
@@ -102,7 +116,10 @@ def _data_chunks(reader: Any, n_columns: int, previous: int, where: str) -> Iter
             # Skip blank lines and lines of empty fields (",,,"); the first cell alone decides most rows.
             if (row and row[0].strip()) or "".join(row).strip():
                 if len(row) != n_columns:
-                    _raise_ragged(row, previous + 1, n_columns, where)
+                    if trailing_after and len(row) == n_columns + 1:
+                        row = _without_trailing(row, previous + 1, trailing_after, where)
+                    else:
+                        _raise_ragged(row, previous + 1, n_columns + (1 if trailing_after else 0), where)
                 rows.append(row)
                 lines.append(previous + 1)
                 # The first row comes alone: a problem the header's columns already decide (a missing feature) is
@@ -117,6 +134,15 @@ def _data_chunks(reader: Any, n_columns: int, previous: int, where: str) -> Iter
         ) from None
     if rows:
         yield rows, lines
+
+
+def _without_trailing(row: list[str], line_no: int, header_line: int, where: str) -> list[str]:
+    if row[-1].strip():
+        raise InputError(
+            f"{where}: column {len(row)} of the header (line {header_line}) has no name; name every column (line "
+            f"{line_no} has {quote(row[-1].strip())} in it)."
+        )
+    return row[:-1]
 
 
 def _raise_ragged(row: list[str], line_no: int, n_columns: int, where: str) -> None:

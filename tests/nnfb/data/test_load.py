@@ -394,3 +394,23 @@ def test_a_missing_feature_without_a_near_name_is_refused_as_before():
         load_strokes(b"stroke,force,depth_mm\n1,0.5,2\n", name="s.csv", features=["grip_force_N", "depth_mm"])
     assert "differs only" not in str(err.value)
     assert "column 'grip_force_N' is missing; expected feature columns:" in str(err.value)
+
+
+def test_a_delimiter_at_the_end_of_every_line_is_read_as_no_column():
+    """Some loggers end every line with the delimiter ("a,b,c,"): the header's last column has no name and every
+    row's last field is empty. It was refused with "column 4 of the header (line 1) has no name; name every
+    column", a column the educator cannot see in a spreadsheet."""
+    plain = load_strokes(b"label,force,depth\nexpert,0.25,1\nnovice,1.5,2\n", name="plain.csv")
+    trailing = load_strokes(b"label,force,depth,\nexpert,0.25,1,\nnovice,1.5,2,\n", name="trailing.csv")
+    assert trailing.feature_names == plain.feature_names == ("force", "depth")
+    np.testing.assert_array_equal(trailing.X, plain.X)
+    assert trailing.fingerprint == plain.fingerprint
+
+
+def test_a_value_under_a_trailing_unnamed_column_is_refused_with_its_line():
+    with pytest.raises(InputError) as err:
+        load_strokes(b"label;force;depth;\nexpert;0,25;1;\nnovice;1,5;2;7\n", name="t.csv")
+    message = str(err.value)
+    assert message == "'t.csv': column 4 of the header (line 1) has no name; name every column (line 3 has '7' in it)."
+    with pytest.raises(InputError, match=r"column 2 of the header \(line 1\) has no name"):
+        load_strokes(b"label,,depth\nexpert,0.25,1\n", name="t.csv")  # an unnamed column inside is still refused
