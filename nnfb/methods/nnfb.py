@@ -74,9 +74,14 @@ def l1_subgradient_step(gradient: np.ndarray, offset: np.ndarray, lam: float) ->
 
 @dataclass(kw_only=True, eq=False)
 class NNFB(
-    FeedbackMethod, name="nnfb", short_name="NNFB", model_kind="nn", label="NNFB (neural network, the paper's method)"
+    FeedbackMethod,
+    name="nnfb",
+    short_name="NNFB",
+    model_kind="nn",
+    label="NNFB — neural network, a value experts use",
 ):
-    """Neural-network feedback: the bounded, L1-regularised adversarial update, then post-selection (the paper's method)."""
+    """Neural-network feedback: the paper's bounded, L1-regularised adversarial update, then a target chosen where
+    experts are (``selection="advice"``, the default) or the paper's post-selection (``selection="paper"``)."""
 
     chunk_size: ClassVar[int] = 2048
     # The strokes of a chunk share the update's iteration count (it stops when all of them have converged), and

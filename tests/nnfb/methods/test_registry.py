@@ -22,6 +22,17 @@ def test_every_method_reads_its_parameters_back_and_has_one_cache_key(name):
     method.validate_params()
 
 
+def test_only_the_papers_nnfb_is_labelled_the_papers_method():
+    """The report lists its methods by label: 'NNFB (neural network, the paper's method)' beside 'NNFB as
+    published … (for the paper's tables)' said twice that each was the paper's method, and the first is not: its
+    targets are chosen where experts are (README, "How the target is chosen"; the dashboard calls it "NNFB:
+    neural network, a value experts use")."""
+    assert "paper" not in METHODS["nnfb"].label, METHODS["nnfb"].label
+    assert "experts" in METHODS["nnfb"].label, METHODS["nnfb"].label
+    assert "published" in METHODS["nnfb-paper"].label
+    assert len({m.label for m in METHODS.values()}) == len(METHODS)
+
+
 def test_equal_settings_share_a_key_across_number_types():
     assert get_method("nnfb", lam=0).params_key == get_method("nnfb", lam=0.0).params_key
     assert get_method("nnfb", lam=np.float64(0.1)).params_key == get_method("nnfb", lam=0.1).params_key
