@@ -150,7 +150,13 @@ def _ranges_note(report: Report) -> str:
             f"Shaded: the experts' range ({percentile_span(quantile)} of the expert strokes the model was trained "
             f"on) — the range every suggestion was kept in.{where} Boxes: this session."
         )
-    custom = [f"{r.feature}: {range_source(r.source, quantile)}" for r in report.expert_ranges if r.source != "experts"]
+    # Named as the charts title them ("drill force (N)"), not by the column ("drill_force").
+    specs = {f.name: f for f in report.schema.features}
+    custom = [
+        f"{specs[r.feature].label if r.feature in specs else r.feature}: {range_source(r.source, quantile)}"
+        for r in report.expert_ranges
+        if r.source != "experts"
+    ]
     return (
         "Shaded: the allowed range every suggestion was kept in — the experts' "
         f"{percentile_span(quantile)} except where it was set otherwise ({'; '.join(custom)}).{where} "

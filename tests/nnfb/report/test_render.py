@@ -504,3 +504,11 @@ def test_the_stroke_table_of_8_metrics_and_every_method_fits_a_laptop_without_sc
         page.close()
     assert columns == 1 + 3 + 8 + 5 + 4, columns  # #, stroke, time, confidence, the metrics, NNFB's five, 4 baselines
     assert table <= section + 0.5 and document <= width, (table, section, document)
+
+
+def test_the_shading_note_names_a_metric_set_otherwise_as_the_charts_do(html_text):
+    """The note under the metric charts named a range the educator or the schema set by its column
+    ('… except where it was set otherwise (drill_force: your bound)'), beside charts titled 'drill force (N)'."""
+    note = re.search(r"Shaded: the allowed range[^<]*", html_text)
+    assert note is not None
+    assert "(drill force: " in note.group(0) and "drill_force" not in note.group(0), note.group(0)
