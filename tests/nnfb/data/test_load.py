@@ -20,6 +20,7 @@ from nnfb.data import check_training_table, load_strokes, validate_frame
 from nnfb.errors import InputError
 from nnfb.limits import MAX_COLUMNS, MAX_VALUE
 from nnfb.schema import Schema
+from nnfb.text import quote
 from tests.conftest import FEATURES, SAMPLE
 
 
@@ -319,3 +320,97 @@ def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
     some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
     (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
     assert "1 value(s) outside its range [100, 1416] ms," in plain and "unit" not in plain, plain  # with its unit
+
+
+@pytest.mark.parametrize(
+    ("hint", "body"),
+    [
+        ("sep=;", b"label;force;depth\nexpert;0,25;1\nnovice;1,5;2\n"),
+        ("SEP=;", b"label;force;depth\nexpert;0,25;1\nnovice;1,5;2\n"),
+        ("sep=,", b"label,force,depth\nexpert,0.25,1\nnovice,1.5,2\n"),
+        ("sep=\t", b"label\tforce\tdepth\nexpert\t0.25\t1\nnovice\t1.5\t2\n"),
+        ('"sep=;"', b"label;force;depth\nexpert;0,25;1\nnovice;1,5;2\n"),
+    ],
+)
+def test_an_excel_sep_line_names_the_delimiter(hint, body):
+    """Excel reads a first line 'sep=;' as the file's delimiter, and files meant for Excel carry it. It was read as
+    the header: "column 2 of the header (line 1) has no name; name every column", about a header that has names."""
+    table = load_strokes(hint.encode() + b"\r\n" + body, name="excel.csv")
+    assert table.feature_names == ("force", "depth")
+    np.testing.assert_allclose(table.X, [[0.25, 1], [1.5, 2]])
+    assert table.labels.tolist() == [1, 0]
+
+
+def test_after_an_excel_sep_line_problems_name_the_file_lines():
+    with pytest.raises(InputError, match=r"column 'force' has text 'fast' on line 4 "):
+        load_strokes(b"sep=;\nlabel;force;depth\nexpert;0,25;1\nnovice;fast;2\nnovice;1,5;3\n", name="excel.csv")
+
+
+def test_an_excel_sep_line_with_a_delimiter_nnfb_does_not_read_says_so():
+    with pytest.raises(InputError) as err:
+        load_strokes(b"sep=:\nlabel:force\nexpert:0.25\nnovice:1.5\n", name="excel.csv")
+    message = str(err.value)
+    assert "'excel.csv': line 1 (sep=:) declares ':' as the delimiter" in message, message
+    assert "commas" in message and "\n" not in message, message
+
+
+@pytest.mark.parametrize("encoding", ["utf-16-le", "utf-16-be"])
+def test_utf16_without_a_byte_order_mark_reads_as_with_one(encoding):
+    """Some Windows tools write UTF-16 without the byte-order mark. Every other byte of such a file is NUL, and it
+    was refused as "binary data (a NUL byte on line 1), not CSV text; export it as a .csv file" — about a .csv file.
+    """
+    from tests.nnfb.bad_inputs import session_frame, to_csv
+
+    frame = session_frame()
+    frame.loc[:, "participant"] = "Gérard"
+    with_bom = load_strokes(to_csv(frame, encoding="utf-16"), name="bom.csv")
+    without = load_strokes(to_csv(frame, encoding=encoding), name="no-bom.csv")
+    np.testing.assert_array_equal(without.X, with_bom.X)
+    assert list(without.frame["participant"]) == ["Gérard"] * len(frame)
+    assert without.fingerprint == with_bom.fingerprint and not without.warnings
+
+
+def test_binary_data_that_is_not_utf16_is_still_refused():
+    with pytest.raises(InputError, match=r"contains binary data \(a NUL byte on line 1\)"):
+        load_strokes(b"label,force\x00\x00\x00\x01\x02\nexpert,1\n", name="odd.csv")
+
+
+@pytest.mark.parametrize("written", ["Grip_Force_N", "grip force N", "GRIP-FORCE-N", " grip_force_n"])
+def test_a_missing_feature_names_the_column_that_differs_only_in_case_or_spacing(written):
+    """A spreadsheet that capitalised a header ('Grip_Force_N' for the model's 'grip_force_N') was refused with
+    "column 'grip_force_N' is missing; … Rename or add the column", leaving the educator to spot the difference."""
+    with pytest.raises(InputError) as err:
+        load_strokes(
+            f"stroke,{written},depth_mm\n1,0.5,2\n".encode(), name="s.csv", features=["grip_force_N", "depth_mm"]
+        )
+    message = str(err.value)
+    assert message.startswith("'s.csv': column 'grip_force_N' is missing; the file has ")
+    assert f"{quote(written.strip())}, which differs only in case or spacing: rename it 'grip_force_N'" in message
+    assert "\n" not in message
+
+
+def test_a_missing_feature_without_a_near_name_is_refused_as_before():
+    with pytest.raises(InputError) as err:
+        load_strokes(b"stroke,force,depth_mm\n1,0.5,2\n", name="s.csv", features=["grip_force_N", "depth_mm"])
+    assert "differs only" not in str(err.value)
+    assert "column 'grip_force_N' is missing; expected feature columns:" in str(err.value)
+
+
+def test_a_delimiter_at_the_end_of_every_line_is_read_as_no_column():
+    """Some loggers end every line with the delimiter ("a,b,c,"): the header's last column has no name and every
+    row's last field is empty. It was refused with "column 4 of the header (line 1) has no name; name every
+    column", a column the educator cannot see in a spreadsheet."""
+    plain = load_strokes(b"label,force,depth\nexpert,0.25,1\nnovice,1.5,2\n", name="plain.csv")
+    trailing = load_strokes(b"label,force,depth,\nexpert,0.25,1,\nnovice,1.5,2,\n", name="trailing.csv")
+    assert trailing.feature_names == plain.feature_names == ("force", "depth")
+    np.testing.assert_array_equal(trailing.X, plain.X)
+    assert trailing.fingerprint == plain.fingerprint
+
+
+def test_a_value_under_a_trailing_unnamed_column_is_refused_with_its_line():
+    with pytest.raises(InputError) as err:
+        load_strokes(b"label;force;depth;\nexpert;0,25;1;\nnovice;1,5;2;7\n", name="t.csv")
+    message = str(err.value)
+    assert message == "'t.csv': column 4 of the header (line 1) has no name; name every column (line 3 has '7' in it)."
+    with pytest.raises(InputError, match=r"column 2 of the header \(line 1\) has no name"):
+        load_strokes(b"label,,depth\nexpert,0.25,1\n", name="t.csv")  # an unnamed column inside is still refused
