@@ -80,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
     validation = t.get("validation") or {}
     if validation.get("accuracy") is not None:
         # Participants the network never saw: the accuracy an educator can expect on a new trainee.
-        held = [terminal_text(str(p)) for p in validation.get("participants", [])]
+        held = [terminal_text(str(p), keep_lines=False) for p in validation.get("participants", [])]
         # Too few participants of a class to hold whole ones out: the split was of strokes, which says less.
         whose = (
             f"of participants not trained on ({', '.join(held)})"

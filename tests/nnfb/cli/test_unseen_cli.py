@@ -123,3 +123,20 @@ def test_feedback_and_report_on_eight_other_metrics_read_well(files, wide_model,
     assert code == 0, err
     text = html.read_text(encoding="utf-8")
     assert "n corrections" in text and "0.0–4.0" not in text
+
+
+def test_held_out_participants_with_line_breaks_in_their_ids_stay_on_the_accuracy_line(files, tmp_path, capsys):
+    """Ids are the data's text: one with a line break or a tab ("E05\\nline2") broke the "Held-out accuracy" line
+    in two; on one line it is written escaped, as every one-line value the command line prints."""
+    import pandas as pd
+
+    train, _ = files["three"]
+    table = pd.read_csv(train)
+    table["participant"] = table["participant"].astype(str) + "\nline2\tend"
+    odd = tmp_path / "odd_ids.csv"
+    table.to_csv(odd, index=False)
+    code, out, err = run_cli(capsys, "train", "--data", odd, "--out", tmp_path / "model")
+    assert code == 0, err
+    line = next(line for line in out.splitlines() if line.startswith("Held-out accuracy"))
+    assert "participants not trained on (E" in line and "\\x0aline2\\x09end" in line, line
+    assert not any(line.startswith("line2") for line in out.splitlines())
