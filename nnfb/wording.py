@@ -14,10 +14,11 @@ import math
 from collections.abc import Collection, Mapping, Sequence
 from dataclasses import dataclass
 
+from nnfb.results import rounds_up_to_threshold
 from nnfb.schema import FeatureSpec
 from nnfb.text import range_words, with_unit
 
-# A confidence is shown with two decimals; "0.50" must not read as reached when it is 0.496.
+# A confidence is shown with two decimals (see confidence: "0.50" must not read as reached when it is 0.496).
 _CONFIDENCE_DECIMALS = 2
 
 
@@ -200,7 +201,17 @@ def sentence(text: str) -> str:
 
 
 def confidence(p: float) -> str:
-    return f"{p:.{_CONFIDENCE_DECIMALS}f}"
+    """A confidence as every sentence, table and report writes it: two decimals ("0.44"), never rounded up to the
+    novice threshold (a novice stroke at 0.4996 reads "0.499", not "0.50" beside "novice below 0.5"); one that
+    would read "0.00" keeps one significant digit ("0.0003", "0.004"), so that a change from 0.0002 to 0.004
+    (twenty times the odds) does not read "0.00 → 0.00", as if it did nothing; below 0.0001, "< 0.0001"."""
+    if rounds_up_to_threshold(p):
+        return f"{math.floor(p * 1000) / 1000:.3f}"
+    if p <= 0 or p >= 0.005:
+        return f"{p:.{_CONFIDENCE_DECIMALS}f}"
+    if p < 0.0001:
+        return "< 0.0001"
+    return f"{p:.1g}"  # 0.0003, 0.004, 0.00096 → 0.001 (fixed-point down to 1e-4)
 
 
 def with_confidence_after(advice: str, p_after: float) -> str:

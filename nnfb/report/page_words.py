@@ -4,15 +4,14 @@ the report's numbers, outcomes, and the educator's decisions as sentences (all p
 
 from __future__ import annotations
 
-import math
 from typing import Any
 
 from nnfb.methods import METHODS
 from nnfb.report.inputs import StrokeDecision
 from nnfb.report.model import OUTCOME_WORDS, Report
 from nnfb.report.page_views import DecisionCell
-from nnfb.results import FeedbackResult, rounds_up_to_threshold
-from nnfb.wording import Phrase, Wording, sentence
+from nnfb.results import FeedbackResult
+from nnfb.wording import Phrase, Wording, confidence, sentence
 
 
 def method_name(method: str) -> str:
@@ -85,13 +84,8 @@ def percent(share: float) -> str:
 
 
 def probability(value: float | None) -> str:
-    """A confidence to two decimals (``"–"`` when unknown), never rounded up to the novice threshold: a novice
-    stroke at 0.4996 reads ``"0.499"``, not ``"0.50"`` next to "novice below 0.5"."""
-    if value is None:
-        return "–"
-    if rounds_up_to_threshold(value):
-        return f"{math.floor(value * 1000) / 1000:.3f}"
-    return f"{value:.2f}"
+    """A confidence as the sentences write it (:func:`nnfb.wording.confidence`), ``"–"`` when unknown."""
+    return "–" if value is None else confidence(value)
 
 
 def outcome_words(result: FeedbackResult) -> str:

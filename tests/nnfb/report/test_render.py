@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import base64
 import hashlib
+import html
 import re
 from collections import Counter
 from dataclasses import replace
@@ -33,6 +34,7 @@ from nnfb.report.model import OutcomeCounts
 from nnfb.report.page_debrief import _outcome_text
 from nnfb.report.page_words import percent, probability
 from nnfb.results import Driver
+from nnfb.wording import confidence
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
 
 
@@ -90,7 +92,7 @@ def test_html_shows_top_drivers_and_the_best_alternative(report, html_text):
             assert re.search(rf"<td class='drv'>{label}( \(frozen\))? \+{top.effect:.2f}", cells)
         if result.alternatives:
             best = max(result.alternatives, key=lambda a: a.p_expert_after)
-            assert f"(confidence {best.p_expert_after:.2f})</td>" in cells
+            assert f"(confidence {html.escape(confidence(best.p_expert_after))})</td>" in cells
             shown += 1
     assert shown > 0
 
@@ -104,8 +106,8 @@ def test_html_lists_every_stroke_with_suggestions(report, html_text, session):
     novice = [r for r in report.results if r.method == "nnfb" and r.predicted_novice]
     assert sum(kind == "novice" for kind, _ in rows) == len(novice)
     for result in novice:
-        assert result.message in body
-        assert f"{result.p_expert_before:.2f} → {result.p_expert_after:.2f}" in body
+        assert html.escape(result.message, quote=False) in body  # "confidence < 0.0001" is "&lt; 0.0001" in HTML
+        assert html.escape(f"{confidence(result.p_expert_before)} → {confidence(result.p_expert_after)}") in body
 
 
 def test_html_has_both_charts_and_inlines_plotly_once(html_text):
