@@ -31,7 +31,7 @@ from typing import Any
 
 import numpy as np
 
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 METHOD = "session-moments"
 LEVELS = np.round(np.linspace(0.0, 1.0, 101), 2)
@@ -281,12 +281,35 @@ def distribution_warning(bundle: Any, table: Any) -> str | None:
     return WARNING.format(detail=detail)
 
 
+TRAINED_ON_WARNING = (
+    "The model was trained on strokes of {names}, whose session this is: its confidence and advice are optimistic "
+    "for {them} (the model has seen this trainee's strokes). For a fair review, use a model trained without {them}."
+)
+
+
+def trained_participants_warning(bundle: Any, table: Any) -> str | None:
+    """One warning when participants of ``table`` are among the bundle's training participants (its
+    ``training["participants"]``): the network has seen their strokes, so its confidence for them, and the advice
+    it rates, are those of the training data, not of a new trainee. ``None`` otherwise, and for a table without a
+    participant column."""
+    trained = set((getattr(bundle, "training", None) or {}).get("participants") or ())
+    if not trained:
+        return None
+    seen = [p for p in dict.fromkeys(table.column_or_none("participant")) if p is not None and p in trained]
+    if not seen:
+        return None
+    them = "them" if len(seen) > 1 else "this trainee"
+    return TRAINED_ON_WARNING.format(names=names_text(seen, limit=3), them=them)
+
+
 __all__ = [
+    "TRAINED_ON_WARNING",
     "MAX_FEATURES",
     "METHOD",
     "MIN_STROKES",
     "StrokeDistribution",
     "distribution_warning",
+    "trained_participants_warning",
     "fit_stroke_distribution",
     "session_groups",
 ]

@@ -227,12 +227,13 @@ def build_context(resolved: ResolvedModel) -> AppContext:
 
 
 def _procedure_warning(bundle: ModelBundle, session: StrokeTable | None) -> tuple[str, ...]:
-    """The warning when the session under review does not look like the model's training sessions (another
-    procedure's data; see :mod:`nnfb.shift`)."""
-    from nnfb.shift import distribution_warning
+    """The warnings when the session under review does not look like the model's training sessions (another
+    procedure's data), or is of a participant the model was trained on (see :mod:`nnfb.shift`)."""
+    from nnfb.shift import distribution_warning, trained_participants_warning
 
-    found = None if session is None else distribution_warning(bundle, session)
-    return (found,) if found else ()
+    if session is None:
+        return ()
+    return tuple(w for w in (distribution_warning(bundle, session), trained_participants_warning(bundle, session)) if w)
 
 
 _Context = TypeVar("_Context", bound=AppContext)

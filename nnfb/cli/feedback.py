@@ -81,9 +81,13 @@ def run(args: argparse.Namespace) -> int:
             write("\n]" if written else "[]")
         elif not written:
             write(frame_to_csv(_empty_frame()))
-    from nnfb.shift import distribution_warning
+    from nnfb.shift import distribution_warning, trained_participants_warning
 
-    for message in (*warnings, distribution_warning(inputs.bundle, inputs.session)):
+    fit = (
+        distribution_warning(inputs.bundle, inputs.session),
+        trained_participants_warning(inputs.bundle, inputs.session),
+    )
+    for message in (*warnings, *fit):
         if message:
             warn(message)
     return 0

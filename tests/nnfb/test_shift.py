@@ -219,3 +219,34 @@ def test_fitting_the_distribution_imports_no_scipy():
         print(any(name.startswith('scipy') for name in sys.modules))
     """
     assert fresh_python(code) == "False"
+
+
+def test_a_session_of_a_training_participant_is_said_to_be_seen_by_the_model(
+    small_bundle, saved_bundle, small_table, tmp_path, capsys
+):
+    """Reviewing a trainee whose strokes trained the model gives the training data's confidence, not a new
+    trainee's: the CLI's feedback and report and the library's report say so once, naming the participant; a
+    session of a participant the model never saw gets no such warning."""
+    from nnfb.feedback import generate_feedback
+    from nnfb.report import build_report
+    from nnfb.shift import trained_participants_warning
+    from tests.conftest import run_cli
+
+    trained = set(small_bundle.training["participants"])
+    ids = np.asarray(small_table.column_or_none("participant"), dtype=object)
+    seen = small_table.subset(np.flatnonzero(ids == sorted(trained)[0]))
+    message = trained_participants_warning(small_bundle, seen)
+    assert message is not None and f"'{sorted(trained)[0]}'" in message and "optimistic" in message
+    unseen = validate_frame(seen.frame.assign(participant="NEW01"))
+    assert trained_participants_warning(small_bundle, unseen) is None
+
+    report = build_report(small_bundle, seen, generate_feedback(small_bundle, seen))
+    assert [w for w in report.warnings if "optimistic" in w] == [message]
+    report = build_report(small_bundle, unseen, generate_feedback(small_bundle, unseen))
+    assert not [w for w in report.warnings if "optimistic" in w]
+
+    for table, said in ((seen, 1), (unseen, 0)):
+        session = tmp_path / "session.csv"
+        table.frame.drop(columns=["label"]).to_csv(session, index=False)
+        code, _, err = run_cli(capsys, "feedback", "--model", saved_bundle, "--session", session)
+        assert code == 0 and err.count("optimistic for this trainee") == said, err
