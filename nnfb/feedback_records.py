@@ -204,27 +204,8 @@ class RecordWriter:
         ]
 
     # -- records -----------------------------------------------------------------------------------------------
+    @collector_paused()
     def results(
-        self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched, details
-    ) -> list[FeedbackResult]:
-        with collector_paused():
-            return self._results(
-                table,
-                positions,
-                name,
-                method,
-                X_orig,
-                X_all,
-                X_f,
-                p_before,
-                p_after,
-                seconds,
-                optimal,
-                searched,
-                details,
-            )
-
-    def _results(
         self, table, positions, name, method, X_orig, X_all, X_f, p_before, p_after, seconds, optimal, searched, details
     ) -> list[FeedbackResult]:
         rows = positions.tolist()

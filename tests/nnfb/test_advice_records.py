@@ -106,13 +106,13 @@ def test_the_garbage_collector_is_paused_while_records_are_built_and_restored_af
     from nnfb.feedback_records import RecordWriter, collector_paused
 
     seen: list[bool] = []
-    build = RecordWriter._results
+    drivers = RecordWriter.drivers  # called while the records are built
 
     def spy(self, *args):
         seen.append(gc.isenabled())
-        return build(self, *args)
+        return drivers(self, *args)
 
-    monkeypatch.setattr(RecordWriter, "_results", spy)
+    monkeypatch.setattr(RecordWriter, "drivers", spy)
     assert gc.isenabled()
     first = generate_feedback(small_bundle, small_table, methods=["nnfb", "nnfb-paper"], rows=range(60)).to_records()
     assert seen == [False, False] and gc.isenabled()
