@@ -319,3 +319,15 @@ def test_the_overview_s_example_is_this_session_s_own_advice():
     box, _, sentence = suggestion(at)
     if at.title[0].value == f"Stroke {stroke}":  # the Stroke page opens the first novice stroke
         assert box == "success" and sentence == example
+
+
+def test_the_sample_s_expert_session_warns_that_the_model_has_seen_this_trainee():
+    """The sample's expert session is a later session of E03, whose earlier sessions train the sample model: the
+    Session page says, as a warning, that its confidence is optimistic for this trainee; the default novice
+    session (N13, never trained on) does not."""
+    at = open_page("pages/session.py", **{"nnfb.session_choice": "expert03_session7.csv"})
+    assert not at.exception
+    seen = [w.value for w in at.warning if "optimistic" in unescaped(w.value)]
+    assert len(seen) == 1 and "E03" in unescaped(seen[0]), [w.value for w in at.warning]
+    at = open_page("pages/session.py")
+    assert not at.exception and not [w.value for w in at.warning if "optimistic" in unescaped(w.value)]
