@@ -283,7 +283,7 @@ def distribution_warning(bundle: Any, table: Any) -> str | None:
 
 TRAINED_ON_WARNING = (
     "The model was trained on strokes of {names}, whose session this is: its confidence and advice are optimistic "
-    "for {them} (the model has seen this trainee's strokes). For a fair review, use a model trained without {them}."
+    "for {them} (the model has seen {whose} strokes). For a fair review, use a model trained without {them}."
 )
 
 
@@ -298,8 +298,16 @@ def trained_participants_warning(bundle: Any, table: Any) -> str | None:
     seen = [p for p in dict.fromkeys(table.column_or_none("participant")) if p is not None and p in trained]
     if not seen:
         return None
-    them = "them" if len(seen) > 1 else "this trainee"
-    return TRAINED_ON_WARNING.format(names=names_text(seen, limit=3), them=them)
+    them, whose = ("them", "their") if len(seen) > 1 else ("this trainee", "this trainee's")
+    return TRAINED_ON_WARNING.format(names=names_text(seen, limit=3), them=them, whose=whose)
+
+
+def session_fit_warnings(bundle: Any, table: Any) -> tuple[str, ...]:
+    """What to say before a session of ``table`` is reviewed with ``bundle``: it does not look like the training
+    sessions (:func:`distribution_warning`), or the model was trained on its participants
+    (:func:`trained_participants_warning`). The command line, the report and the dashboard say these."""
+    found = (distribution_warning(bundle, table), trained_participants_warning(bundle, table))
+    return tuple(w for w in found if w)
 
 
 __all__ = [
@@ -311,5 +319,6 @@ __all__ = [
     "distribution_warning",
     "trained_participants_warning",
     "fit_stroke_distribution",
+    "session_fit_warnings",
     "session_groups",
 ]

@@ -229,11 +229,9 @@ def build_context(resolved: ResolvedModel) -> AppContext:
 def _procedure_warning(bundle: ModelBundle, session: StrokeTable | None) -> tuple[str, ...]:
     """The warnings when the session under review does not look like the model's training sessions (another
     procedure's data), or is of a participant the model was trained on (see :mod:`nnfb.shift`)."""
-    from nnfb.shift import distribution_warning, trained_participants_warning
+    from nnfb.shift import session_fit_warnings
 
-    if session is None:
-        return ()
-    return tuple(w for w in (distribution_warning(bundle, session), trained_participants_warning(bundle, session)) if w)
+    return () if session is None else session_fit_warnings(bundle, session)
 
 
 _Context = TypeVar("_Context", bound=AppContext)

@@ -81,13 +81,9 @@ def run(args: argparse.Namespace) -> int:
             write("\n]" if written else "[]")
         elif not written:
             write(frame_to_csv(_empty_frame()))
-    from nnfb.shift import distribution_warning, trained_participants_warning
+    from nnfb.shift import session_fit_warnings
 
-    fit = (
-        distribution_warning(inputs.bundle, inputs.session),
-        trained_participants_warning(inputs.bundle, inputs.session),
-    )
-    for message in (*warnings, *fit):
+    for message in (*warnings, *session_fit_warnings(inputs.bundle, inputs.session)):
         if message:
             warn(message)
     return 0

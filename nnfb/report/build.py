@@ -24,7 +24,7 @@ from nnfb.report.inputs import MAX_NOTE, PRIMARY_METHOD, ReportSource, StrokeDec
 from nnfb.report.model import Report
 from nnfb.report.parts import build_debrief, build_expert_ranges, build_settings, build_strokes_frame, build_summary
 from nnfb.results import FeedbackRun
-from nnfb.shift import distribution_warning, trained_participants_warning
+from nnfb.shift import session_fit_warnings
 from nnfb.text import names_text, quote
 
 DEFAULT_CHUNK_SIZE = 100
@@ -87,8 +87,7 @@ def build_report(
     ranges = build_expert_ranges(bundle, constraints_ranges)
     summary = build_summary(session, run, p_expert, primary, methods, bundle.schema, title, generated_at, scope, groups)
     debrief = build_debrief(summary, run, primary, ranges, chosen, points, note, session_date)
-    fit = [w for w in (distribution_warning(bundle, session), trained_participants_warning(bundle, session)) if w]
-    notes = (*run.warnings, *session.warnings, *source_warnings(settings), *fit)
+    notes = (*run.warnings, *session.warnings, *source_warnings(settings), *session_fit_warnings(bundle, session))
     warnings = tuple(dict.fromkeys(notes))
     return Report(
         summary,

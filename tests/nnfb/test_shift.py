@@ -239,6 +239,9 @@ def test_a_session_of_a_training_participant_is_said_to_be_seen_by_the_model(
     assert message is not None and f"'{sorted(trained)[0]}'" in message and "optimistic" in message
     unseen = validate_frame(seen.frame.assign(participant="NEW01"))
     assert trained_participants_warning(small_bundle, unseen) is None
+    two = small_table.subset(np.flatnonzero(np.isin(ids, sorted(trained)[:2])))
+    assert "optimistic for them (the model has seen their strokes)" in trained_participants_warning(small_bundle, two)
+    assert "this trainee's strokes" in message
 
     report = build_report(small_bundle, seen, generate_feedback(small_bundle, seen))
     assert [w for w in report.warnings if "optimistic" in w] == [message]
