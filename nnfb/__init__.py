@@ -105,6 +105,7 @@ _EXPORTS: dict[str, str] = {
     "range_words": "nnfb.text",
     "with_unit": "nnfb.text",
     "Rounding": "nnfb.wording",
+    "confidence_text": "nnfb.wording",
     "without_confidence_after": "nnfb.wording",
     # errors
     "NNFBError": "nnfb.errors",
@@ -200,6 +201,7 @@ if TYPE_CHECKING:  # what a type checker reads: each name of _EXPORTS from its m
     from nnfb.trajectory.convert import StrokeExtraction as StrokeExtraction
     from nnfb.trajectory.convert import session_from_log as session_from_log
     from nnfb.wording import Rounding as Rounding
+    from nnfb.wording import confidence_text as confidence_text
     from nnfb.wording import without_confidence_after as without_confidence_after
 
 __all__ = sorted([*_EXPORTS, "__version__"])  # every name of the table: one list, no copy to forget

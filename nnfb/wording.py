@@ -200,7 +200,7 @@ def sentence(text: str) -> str:
     return text if text.endswith(".") else text + "."
 
 
-def confidence(p: float) -> str:
+def confidence_text(p: float) -> str:
     """A confidence as every sentence, table and report writes it: two decimals ("0.44"), never rounded up to the
     novice threshold (a novice stroke at 0.4996 reads "0.499", not "0.50" beside "novice below 0.5"); one that
     would read "0.00" keeps one significant digit ("0.0003", "0.004"), so that a change from 0.0002 to 0.004
@@ -226,11 +226,11 @@ def without_confidence_after(message: str, p_after: float) -> str:
 
 
 def _confidence_after(p_after: float) -> str:
-    return f"; confidence then {confidence(p_after)}"
+    return f"; confidence then {confidence_text(p_after)}"
 
 
 def expert_message(p_expert: float) -> str:
-    return f"Expert-like stroke (confidence {confidence(p_expert)}): no change needed."
+    return f"Expert-like stroke (confidence {confidence_text(p_expert)}): no change needed."
 
 
 def all_frozen_message() -> str:
@@ -240,7 +240,7 @@ def all_frozen_message() -> str:
 def no_improvement_message(p_expert: float) -> str:
     return (
         f"No change within the allowed ranges makes this stroke more expert-like (confidence stays "
-        f"{confidence(p_expert)}); widen the ranges, unfreeze a metric or allow more changes."
+        f"{confidence_text(p_expert)}); widen the ranges, unfreeze a metric or allow more changes."
     )
 
 
@@ -261,14 +261,14 @@ def not_reached_message(
     if closest is None:
         text = (
             f"No {count} within {where} makes this stroke expert-like; the closest is to {advice} "
-            f"(confidence {confidence(p_before)} → {confidence(p_after)})."
+            f"(confidence {confidence_text(p_before)} → {confidence_text(p_after)})."
         )
     else:
         closest_text, p_closest = closest
         text = (
             f"No {count} within {where} makes this stroke expert-like; as the preference for small changes asks, "
-            f"a smaller step is to {advice} (confidence {confidence(p_before)} → {confidence(p_after)}); the "
-            f"closest is to {closest_text} (confidence {confidence(p_closest)})."
+            f"a smaller step is to {advice} (confidence {confidence_text(p_before)} → {confidence_text(p_after)}); the "
+            f"closest is to {closest_text} (confidence {confidence_text(p_closest)})."
         )
     if one_more:
         text += f" Changing {max_changes + 1} metrics would: {one_more}."
@@ -279,6 +279,6 @@ def smaller_preferred_message(chosen: str, p_after: float, reaching: str, p_reac
     """λ chose a smaller change that does not reach expert although one that does exists."""
     return (
         f"{sentence(chosen)[:-1]}: the preference for small changes chose this smaller change, which leaves the "
-        f"stroke novice-like (confidence {confidence(p_after)}); to make it expert-like, {reaching} "
-        f"(confidence {confidence(p_reaching)})."
+        f"stroke novice-like (confidence {confidence_text(p_after)}); to make it expert-like, {reaching} "
+        f"(confidence {confidence_text(p_reaching)})."
     )

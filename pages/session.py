@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import streamlit as st
 
-from nnfb import NOVICE_THRESHOLD
+from nnfb import NOVICE_THRESHOLD, confidence_text
 from nnfb.plots.session import feature_ranges, probability_timeline
 from ui.advice import REACHES, advice_band, reach_label
 from ui.cache import feedback_for, session_probabilities
@@ -96,7 +96,7 @@ choice = pick_col.selectbox(
     order,
     index=order.index(current) if current in order else 0,
     format_func=lambda r: (
-        f"Stroke {ids[r]} — {'novice' if novice[r] else 'expert-like'}, confidence {p[r]:.2f}"
+        f"Stroke {ids[r]} — {'novice' if novice[r] else 'expert-like'}, confidence {confidence_text(float(p[r]))}"
         + (f"; suggestion makes it expert-like: {reach[r]}" if reach[r] else "")
     ),
     key="session.pick",

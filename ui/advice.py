@@ -18,7 +18,7 @@ from typing import Any
 import pandas as pd
 import streamlit as st
 
-from nnfb import FeedbackResult, ModelBundle, without_confidence_after
+from nnfb import FeedbackResult, ModelBundle, confidence_text, without_confidence_after
 from ui.widgets import column_title, format_feature, inline_text, rounding
 
 # What the Session page's column says of each outcome (sortable: "yes" first, then the two kinds of "not enough").
@@ -70,16 +70,20 @@ def headline(result: FeedbackResult, lam: float, unfreeze: str | None = None) ->
     metric the educator froze that holds the stroke back most (:func:`frozen_holding_back`), the first thing to
     try when nothing allowed is enough."""
     before, after = result.p_expert_before, result.p_expert_after
-    change = f"confidence {before:.2f} → {after:.2f}"
+    change = f"confidence {confidence_text(before)} → {confidence_text(after)}"
     outcome = result.outcome or ("reached" if result.reached_expert else "not_reached")
     if not result.predicted_novice or outcome == "expert":
-        return "info", ":material/verified:", f"Already expert-like (confidence {before:.2f}): nothing to change."
+        return (
+            "info",
+            ":material/verified:",
+            f"Already expert-like (confidence {confidence_text(before)}): nothing to change.",
+        )
     if outcome == "no_change":
         return (
             "info",
             ":material/block:",
             (
-                f"No change possible: nothing allowed makes this stroke more expert-like (confidence stays {before:.2f})."
+                f"No change possible: nothing allowed makes this stroke more expert-like (confidence stays {confidence_text(before)})."
             ),
         )
     if outcome == "reached" and result.reached_expert:

@@ -6,7 +6,7 @@ from collections.abc import Sequence
 
 import streamlit as st
 
-from nnfb import Arrival, StrokeTable, is_novice
+from nnfb import Arrival, StrokeTable, confidence_text, is_novice
 from nnfb.plots.session import probability_timeline
 from ui.figures import show_figure
 from ui.widgets import confidence_change, ms_text, plain_caption
@@ -46,13 +46,13 @@ def card(item: Arrival, big: bool) -> None:
         # words, whether following it makes the stroke expert-like.
         if big and item.changed and not is_novice(item.after):
             st.success(
-                f"Makes the stroke expert-like (confidence {item.before:.2f} → {item.after:.2f}).",
+                f"Makes the stroke expert-like (confidence {confidence_text(item.before)} → {confidence_text(item.after)}).",
                 icon=":material/check_circle:",
             )
         elif big and item.changed:
             st.warning(
-                f"Not enough on its own: the stroke stays novice-like (confidence {item.before:.2f} → "
-                f"{item.after:.2f}); the closest change is below.",
+                f"Not enough on its own: the stroke stays novice-like (confidence "
+                f"{confidence_text(item.before)} → {confidence_text(item.after)}); the closest change is below.",
                 icon=":material/warning:",
             )
         elif big:
@@ -63,7 +63,7 @@ def card(item: Arrival, big: bool) -> None:
             left, right = st.columns(2)
             left.metric(
                 "Confidence",
-                f"{item.after:.2f}",
+                confidence_text(item.after),
                 **confidence_change(item.before, item.after),
                 help="Confidence that the stroke is expert-like, before → after following the suggestion (neural "
                 "network).",
@@ -76,7 +76,7 @@ def card(item: Arrival, big: bool) -> None:
             plain_caption(f"Stroke {item.stroke}{when}", [item.stroke])
         else:
             plain_caption(
-                f"Stroke {item.stroke}{when} · confidence {item.before:.2f} → {item.after:.2f} · "
+                f"Stroke {item.stroke}{when} · confidence {confidence_text(item.before)} → {confidence_text(item.after)} · "
                 f"{ms_text(item.latency_ms / 1000.0)}",
                 [item.stroke],
             )

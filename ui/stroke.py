@@ -19,7 +19,7 @@ import numpy as np
 import streamlit as st
 from streamlit.delta_generator import DeltaGenerator
 
-from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, is_novice
+from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, confidence_text, is_novice
 from nnfb.plausibility import chosen_by_user, within_edge_limit
 from ui.advice import (
     DRIVERS_SHOWN,
@@ -90,7 +90,7 @@ def stroke_header(ctx: ReviewContext, row: int) -> None:
         range(len(session)),
         key="stroke.pick",
         format_func=lambda r: (
-            f"{ids[r]} — {'novice' if is_novice(float(p[r])) else 'expert-like'} (confidence {p[r]:.2f})"
+            f"{ids[r]} — {'novice' if is_novice(float(p[r])) else 'expert-like'} (confidence {confidence_text(float(p[r]))})"
         ),
         on_change=lambda: select_stroke(int(st.session_state["stroke.pick"])),
     )
@@ -160,7 +160,7 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
     cols = st.columns(3 if second else 2)
     cols[0].metric(
         "Confidence (neural network)",
-        f"{result.p_expert_after:.2f}",
+        confidence_text(result.p_expert_after),
         **confidence_change(result.p_expert_before, result.p_expert_after),
         help="The network's confidence that the stroke is expert-like, before → after the suggested change "
         f"(calibrated: of the strokes it rates 0.7, about 70 % are expert strokes). From {NOVICE_THRESHOLD:g} on a "
@@ -171,7 +171,7 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
         before, after = other_model_probability(ctx.bundle, np.vstack([values, result.target]), second)
         cols[1].metric(
             f"Second opinion ({MODEL_LABELS[second]})",
-            f"{after:.2f}",
+            confidence_text(after),
             **confidence_change(before, after),
             help="A different model rates the same suggestion: agreement means the advice does not rely on one "
             "model's quirks.",
@@ -264,7 +264,7 @@ def _all_methods(
     before = {kind: float(other_model_probability(ctx.bundle, values, kind)[0]) for kind in ctx.bundle.models}
     st.caption(
         "Confidence that the stroke as performed is expert-like: "
-        + ", ".join(f"{MODEL_LABELS.get(k, k)} {v:.2f}" for k, v in before.items())
+        + ", ".join(f"{MODEL_LABELS.get(k, k)} {confidence_text(v)}" for k, v in before.items())
         + ". Each row is one method's suggestion; the last two columns rate the suggested stroke (0–1) by the neural "
         "network and, as a second opinion, by the random forest. The sidebar's *Other methods* help gives the "
         "paper's names."

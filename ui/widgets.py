@@ -25,6 +25,7 @@ from nnfb import (
     ModelBundle,
     Rounding,
     StrokeTable,
+    confidence_text,
     format_value,
     rounds_up_to_threshold,
     with_unit,
@@ -83,8 +84,8 @@ def confidence_change(before: float, after: float, unchanged: str | None = None)
     defaults to "unchanged from 0.09"."""
     return metric_delta(
         after - before,
-        f"{after - before:+.2f} from {before:.2f}",
-        unchanged=f"unchanged from {before:.2f}" if unchanged is None else unchanged,
+        f"{after - before:+.2f} from {confidence_text(before)}",
+        unchanged=f"unchanged from {confidence_text(before)}" if unchanged is None else unchanged,
     )
 
 

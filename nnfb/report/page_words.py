@@ -11,7 +11,7 @@ from nnfb.report.inputs import StrokeDecision
 from nnfb.report.model import OUTCOME_WORDS, Report
 from nnfb.report.page_views import DecisionCell
 from nnfb.results import FeedbackResult
-from nnfb.wording import Phrase, Wording, confidence, sentence
+from nnfb.wording import Phrase, Wording, confidence_text, sentence
 
 
 def method_name(method: str) -> str:
@@ -84,8 +84,8 @@ def percent(share: float) -> str:
 
 
 def probability(value: float | None) -> str:
-    """A confidence as the sentences write it (:func:`nnfb.wording.confidence`), ``"–"`` when unknown."""
-    return "–" if value is None else confidence(value)
+    """A confidence as the sentences write it (:func:`nnfb.wording.confidence_text`), ``"–"`` when unknown."""
+    return "–" if value is None else confidence_text(value)
 
 
 def outcome_words(result: FeedbackResult) -> str:

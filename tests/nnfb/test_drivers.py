@@ -18,7 +18,7 @@ from nnfb.evaluation import advice_curve
 from nnfb.export import to_json
 from nnfb.feedback_records import single_moves
 from nnfb.results import HOLDS_BACK_LOG_ODDS, Driver, FeedbackResult
-from nnfb.wording import confidence
+from nnfb.wording import confidence_text
 from tests.conftest import make_table
 
 
@@ -112,7 +112,7 @@ def test_alternatives_read_as_one_sentence_with_the_confidence_after(setting_hel
     assert alternatives
     for alternative in alternatives:
         assert ". (" not in alternative.message and alternative.message.endswith(".")
-        assert f"confidence then {confidence(alternative.p_expert_after)}." in alternative.message
+        assert f"confidence then {confidence_text(alternative.p_expert_after)}." in alternative.message
 
 
 def test_records_round_trip_with_their_drivers(setting_held_back):

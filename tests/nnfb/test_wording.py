@@ -99,10 +99,10 @@ def test_not_reached_says_so_and_what_one_more_change_would_do():
 def test_a_tiny_confidence_keeps_a_significant_digit_so_a_rise_does_not_read_as_nothing():
     """ "(confidence 0.00 → 0.00)" was written for a change that multiplied the odds by twenty: two decimals keep
     nothing of 0.0002 or 0.004. Such values keep one significant digit; two decimals everywhere else."""
-    from nnfb.wording import confidence
+    from nnfb.wording import confidence_text
 
-    assert [confidence(p) for p in (0.0002, 0.004, 0.00096, 0.0049)] == ["0.0002", "0.004", "0.001", "0.005"]
-    assert [confidence(p) for p in (0.0, 0.005, 0.44, 0.999)] == ["0.00", "0.01", "0.44", "1.00"]
-    assert confidence(3e-7) == "< 0.0001"
+    assert [confidence_text(p) for p in (0.0002, 0.004, 0.00096, 0.0049)] == ["0.0002", "0.004", "0.001", "0.005"]
+    assert [confidence_text(p) for p in (0.0, 0.005, 0.44, 0.999)] == ["0.00", "0.01", "0.44", "1.00"]
+    assert confidence_text(3e-7) == "< 0.0001"
     text = not_reached_message("increase grip force from 1.0 N to 1.5 N", 0.0002, 0.004, 1, None, False)
     assert "0.0002 → 0.004" in text and "0.00 → 0.00" not in text

@@ -196,3 +196,17 @@ def test_a_whole_number_metric_s_values_and_ranges_are_written_as_the_sentences_
     assert span_text(counting, "straightness", 0.0, 4.0) == "0–4"
     assert span_text(small_bundle, "straightness", 0.0, 4.0) == "0.0–4.0"  # a measured metric as before
     assert value_text(counting, "drill_force", 0.48, spreads) == value_text(small_bundle, "drill_force", 0.48, spreads)
+
+
+def test_the_outcome_box_writes_the_confidence_as_the_sentence_does(run):
+    """The box above the sentence wrote two decimals of its own: "(confidence 0.00 → 0.00)" over a sentence saying
+    "0.0002 → 0.004", and "0.50" in a "not enough" warning for a stroke at 0.4996. It uses the library's one way."""
+    from nnfb import confidence_text
+
+    result = next(r for r in run.results if r.predicted_novice and r.outcome in ("not_reached", "reached"))
+    tiny = replace(result, p_expert_before=0.0002, p_expert_after=0.004, outcome="not_reached")
+    kind, _, words = headline(tiny, 0.0)
+    assert kind == "warning" and "0.0002 → 0.004" in words and "0.00 →" not in words
+    short = replace(tiny, p_expert_after=0.4996)
+    _, _, words = headline(short, 0.0)
+    assert f"→ {confidence_text(0.4996)}" in words and "0.50" not in words

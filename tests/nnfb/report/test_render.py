@@ -34,7 +34,7 @@ from nnfb.report.model import OutcomeCounts
 from nnfb.report.page_debrief import _outcome_text
 from nnfb.report.page_words import percent, probability
 from nnfb.results import Driver
-from nnfb.wording import confidence
+from nnfb.wording import confidence_text
 from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
 
 
@@ -92,7 +92,7 @@ def test_html_shows_top_drivers_and_the_best_alternative(report, html_text):
             assert re.search(rf"<td class='drv'>{label}( \(frozen\))? \+{top.effect:.2f}", cells)
         if result.alternatives:
             best = max(result.alternatives, key=lambda a: a.p_expert_after)
-            assert f"(confidence {html.escape(confidence(best.p_expert_after))})</td>" in cells
+            assert f"(confidence {html.escape(confidence_text(best.p_expert_after))})</td>" in cells
             shown += 1
     assert shown > 0
 
@@ -107,7 +107,9 @@ def test_html_lists_every_stroke_with_suggestions(report, html_text, session):
     assert sum(kind == "novice" for kind, _ in rows) == len(novice)
     for result in novice:
         assert html.escape(result.message, quote=False) in body  # "confidence < 0.0001" is "&lt; 0.0001" in HTML
-        assert html.escape(f"{confidence(result.p_expert_before)} → {confidence(result.p_expert_after)}") in body
+        assert (
+            html.escape(f"{confidence_text(result.p_expert_before)} → {confidence_text(result.p_expert_after)}") in body
+        )
 
 
 def test_html_has_both_charts_and_inlines_plotly_once(html_text):
