@@ -281,15 +281,17 @@ class NNFB(
         return np.unique(np.geomspace(1, steps, num=min(self.n_checkpoints, steps)).round().astype(int))
 
     def subset_candidates(
-        self, problem: FeedbackProblem, checkpoints: np.ndarray
+        self, problem: FeedbackProblem, checkpoints: np.ndarray, masks: np.ndarray | None = None
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-        """Every subset of ≤ C mutable features, its values from each of ``checkpoints`` (K, n, m), on the stroke.
+        """Every subset of ≤ C mutable features (``masks``, when the caller has them), its values from each of
+        ``checkpoints`` (K, n, m), on the stroke.
 
         Returns ``masks`` (S, m), ``valid`` (K, n, S) — every feature of the subset moved by ``min_change`` or
         more at that checkpoint — and ``candidates`` (K, n, S, m); None when no feature may change.
         """
         x0 = problem.X
-        masks = subset_masks(x0.shape[1], problem.max_changes, problem.mutable)  # (S, m)
+        if masks is None:
+            masks = subset_masks(x0.shape[1], problem.max_changes, problem.mutable)  # (S, m)
         if len(masks) == 0:
             return None
         moved = np.abs(checkpoints - x0[None]) >= self.min_change  # (K, n, m)
@@ -313,23 +315,24 @@ class NNFB(
         # Post-selection holds checkpoints × strokes × subsets × metrics candidates: on a wide table at C ≥ 2 that
         # is tens of GB for one chunk (40 metrics, C = 3: 10,700 subsets, 44 MB a stroke), so it runs on blocks of
         # strokes that fit _POST_SELECT_BYTES. Each stroke's choice is its own; a chunk that fits is one block.
-        n_subsets = len(subset_masks(m, problem.max_changes, problem.mutable))
-        rows = max(1, _POST_SELECT_BYTES // max(1, len(checkpoints) * n_subsets * m * 8))
+        masks = subset_masks(m, problem.max_changes, problem.mutable)  # once: every block has the same subsets
+        rows = max(1, _POST_SELECT_BYTES // max(1, len(checkpoints) * len(masks) * m * 8))
         if rows >= n:
-            return self._post_select_block(model, problem, checkpoints)
+            return self._post_select_block(model, problem, checkpoints, masks)
         out = np.empty_like(x0)
         for start in range(0, n, rows):
             block = slice(start, start + rows)
-            out[block] = self._post_select_block(model, problem.take(block), checkpoints[:, block])
+            out[block] = self._post_select_block(model, problem.take(block), checkpoints[:, block], masks)
         return out
 
     def _post_select_block(
-        self, model: TrainedNetwork, problem: FeedbackProblem, checkpoints: np.ndarray
+        self, model: TrainedNetwork, problem: FeedbackProblem, checkpoints: np.ndarray, masks: np.ndarray
     ) -> np.ndarray:
-        """:meth:`post_select` on strokes ``problem.X`` (n, m) with their path's ``checkpoints`` (K, n, m)."""
+        """:meth:`post_select` on strokes ``problem.X`` (n, m) with their path's ``checkpoints`` (K, n, m) and the
+        subsets ``masks`` (S, m)."""
         x0 = problem.X
         n, m = x0.shape
-        subsets = self.subset_candidates(problem, checkpoints)
+        subsets = self.subset_candidates(problem, checkpoints, masks)
         if subsets is None:
             return x0.copy()
         masks, valid, candidates = subsets

@@ -290,10 +290,10 @@ def test_post_selection_in_blocks_of_strokes_keeps_the_targets_and_the_memory_bo
     block_bytes: list[int] = []
     one_block = NNFBPaper._post_select_block
 
-    def spy(self, model_, part, checkpoints):
+    def spy(self, model_, part, checkpoints, masks):
         blocks.append(part.n_strokes)
-        out = one_block(self, model_, part, checkpoints)
-        masks, _, candidates = self.subset_candidates(part, checkpoints)
+        out = one_block(self, model_, part, checkpoints, masks)
+        _, _, candidates = self.subset_candidates(part, checkpoints, masks)
         block_bytes.append(candidates.nbytes)
         return out
 
