@@ -33,7 +33,7 @@ H at all.
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 
@@ -47,7 +47,7 @@ from nnfb.advice_candidates import (
     sum_in_column_order,
     typicality_of_slots,
 )
-from nnfb.advice_scoring import ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
+from nnfb.advice_scoring import RATING_CHUNK, ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
 from nnfb.results import NOVICE_THRESHOLD
 
 _MARGIN_FLOOR = float(np.log(NOVICE_THRESHOLD / (1 - NOVICE_THRESHOLD)))  # the margin at which H = threshold
@@ -120,8 +120,24 @@ def select(
     """
     n, m = x0.shape
     changeable = np.asarray(changeable, dtype=bool)
-    apply = consequences or (lambda base, cand: cand)
     dependants = np.zeros((m, m), dtype=bool) if dependants is None else np.asarray(dependants, dtype=bool)
+    per_block = strokes_per_block(int(changeable.sum()), int(dependants.any(axis=0).sum()), max_changes, settings)
+    if n > per_block:
+        # Each stroke's choice is its own, so strokes are taken a block at a time: the candidate pool of a block
+        # fits _SELECT_BYTES whatever the number of metrics (2,000 metrics: ≈ 5 MB a stroke at C = 1).
+        parts = []
+        for start in range(0, n, per_block):
+            part = slice(start, start + per_block)
+            parts.append(
+                select(
+                    network, x0[part], lower[part], upper[part], changeable, max_changes, profile, settings,
+                    consequences=consequences, dependants=dependants, frozen_derived=frozen_derived,
+                    extra_values=None if extra_values is None else np.asarray(extra_values)[:, part],
+                    min_change=min_change, whole=whole, alternatives=alternatives,
+                )
+            )  # fmt: skip
+        return _joined(parts)
+    apply = consequences or (lambda base, cand: cand)
     derived = dependants.any(axis=0)
     frozen_derived = np.zeros(m, dtype=bool) if frozen_derived is None else np.asarray(frozen_derived, dtype=bool)
     fixed = ~changeable & ~derived
@@ -186,7 +202,7 @@ def select(
                 )
             )  # fmt: skip
     # Multi-metric candidates: extend the best `beam` candidates by one more metric's grid, C − 1 times.
-    frontier = Pool(blocks, x0)
+    frontier = Pool(blocks, x0) if max_changes > 1 else None  # the singles as one pool, for the first extension
     every = [int(j) for j in np.flatnonzero(changeable | derived)]
     position = np.full(m, -1, dtype=np.int64)
     position[every] = np.arange(len(every))
@@ -254,6 +270,7 @@ def select(
         return Block(all_cols, all_vals, margin, rules.quality(margin, typical), size, ok, rules.keys(direct, safe))
 
     for _ in range(max_changes - 1):
+        assert frontier is not None
         if not names or len(frontier) == 0:
             break
         # The beam is chosen by quality alone, so the candidate set does not depend on λ (see the module docstring).
@@ -269,7 +286,49 @@ def select(
         extended = extension(cols, vals, typical, frontier.keys[best, rows], np.isfinite(masked[best, rows]))
         blocks.append(extended)
         frontier = Pool([extended], x0)
-    return _decide(Pool(blocks, x0), base_margin, settings, x0, alternatives)
+        del extended
+    # The pool joins the blocks' ratings and keeps only their candidates' columns and values: dropping the blocks
+    # here frees their own ratings before the decision (a third of the selection's peak on a wide table).
+    pool, frontier = Pool(blocks, x0), None
+    del blocks
+    return _decide(pool, base_margin, settings, x0, alternatives)
+
+
+# The candidate pool one call of select holds at once (an estimate of its arrays, see strokes_per_block).
+_SELECT_BYTES = 2**30
+
+
+def strokes_per_block(n_changeable: int, n_derived: int, max_changes: int, settings: AdviceSettings) -> int:
+    """How many strokes :func:`select` takes at once so that their candidate pool stays within _SELECT_BYTES.
+
+    An upper estimate, per stroke: the line search's candidates (grid + refined values of every metric) and each
+    extension's (beam × metrics × grid), each with its columns, values and typicalities (24 bytes a slot) and its
+    margin, quality, size, key and allowed flag (≈ 40 bytes), twice (the blocks and the pool joined from them).
+    The six-metric tables (≈ 15 KB a stroke at C = 1) and 40 metrics at C ≤ 2 never split NNFB's chunk of 2,048
+    strokes; 40 metrics at C = 3 take 1,536 at a time, 2,000 metrics at C = 1 208.
+    """
+    refine = settings.refine if settings.grid_size > 1 else 0
+    per_stroke = n_changeable * (settings.grid_size + refine) * (24 * (1 + n_derived) + 40)
+    for c in range(2, max_changes + 1):
+        per_stroke += settings.beam * n_changeable * settings.grid_size * (24 * (c + n_derived) + 40)
+    per_block = max(1, _SELECT_BYTES // max(1, 2 * per_stroke))
+    # In whole chunks of the network's rating (Network.margins_at), where a block can be that large: each chunk's
+    # float32 products are then those of the unsplit call, to the last bit.
+    return per_block - per_block % RATING_CHUNK if per_block >= RATING_CHUNK else per_block
+
+
+def _joined(parts: list[Choice]) -> Choice:
+    """One :class:`Choice` of the strokes of ``parts``, in order."""
+    return Choice(
+        **{
+            field.name: (
+                [per_stroke for part in parts for per_stroke in part.alternatives]
+                if field.name == "alternatives"
+                else np.concatenate([getattr(part, field.name) for part in parts])
+            )
+            for field in fields(Choice)
+        }
+    )
 
 
 def _refined(coarse: Block, grid: np.ndarray, points: int) -> np.ndarray:

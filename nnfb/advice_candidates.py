@@ -41,7 +41,8 @@ class Pool:
     themselves built as whole strokes only for the ones asked for (:meth:`rows`)."""
 
     def __init__(self, blocks: list[Block], x0: np.ndarray) -> None:
-        self.blocks = blocks
+        # Only the candidates themselves (columns, values) are kept of each block; its ratings are joined below.
+        self.candidates = [(block.cols, block.vals) for block in blocks]
         self.x0 = x0
         self.offsets = np.cumsum([0] + [len(block.margin) for block in blocks])
         join = (lambda arrays: np.concatenate(arrays)) if len(blocks) > 1 else (lambda arrays: arrays[0])
@@ -56,19 +57,19 @@ class Pool:
 
     def slots(self, index: np.ndarray, rows: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Columns and values (N, S) of candidates ``index`` of strokes ``rows`` (ascending, −1 unused)."""
-        width = max(block.cols.shape[2] for block in self.blocks)
+        width = max(block_cols.shape[2] for block_cols, _ in self.candidates)
         cols = np.full((len(index), width), -1, dtype=np.int64)
         vals = np.zeros((len(index), width))
         which = np.searchsorted(self.offsets, index, side="right") - 1
         for b in np.unique(which):
-            block, start = self.blocks[b], self.offsets[b]
+            (block_cols, block_vals), start = self.candidates[b], self.offsets[b]
             here = np.flatnonzero(which == b)
-            S = block.cols.shape[2]
+            S = block_cols.shape[2]
             if S:
                 local = index[here] - start
                 # unused slots first, so that the columns stay ascending
-                cols[here, width - S :] = block.cols[local, rows[here]]
-                vals[here, width - S :] = block.vals[local, rows[here]]
+                cols[here, width - S :] = block_cols[local, rows[here]]
+                vals[here, width - S :] = block_vals[local, rows[here]]
         return cols, vals
 
     @property

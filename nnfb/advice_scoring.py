@@ -102,6 +102,10 @@ class ExpertProfile:
         return -0.5 * ndtri(np.clip(u, _Z_CLIP, 1 - _Z_CLIP)) ** 2
 
 
+# The strokes a Network rates at once (its methods' ``chunk``): a stroke's float32 products are those of its chunk.
+RATING_CHUNK = 512
+
+
 class Network:
     """Margins of candidate strokes from a two-layer ReLU network's weights (float32 arithmetic for ranking)."""
 
@@ -129,7 +133,7 @@ class Network:
         return bases
 
     def margins(
-        self, x0: np.ndarray, candidates: np.ndarray, cols: Sequence[int] | None = None, chunk: int = 512
+        self, x0: np.ndarray, candidates: np.ndarray, cols: Sequence[int] | None = None, chunk: int = RATING_CHUNK
     ) -> np.ndarray:
         """Calibrated margins of ``candidates`` (K, n, m) of strokes ``x0`` (n, m): shape (K, n).
 
@@ -140,7 +144,9 @@ class Network:
         cols = list(range(m)) if cols is None else list(cols)
         return self.margins_at(x0, cols, candidates[:, :, cols], chunk)
 
-    def margins_at(self, x0: np.ndarray, cols: Sequence[int], values: np.ndarray, chunk: int = 512) -> np.ndarray:
+    def margins_at(
+        self, x0: np.ndarray, cols: Sequence[int], values: np.ndarray, chunk: int = RATING_CHUNK
+    ) -> np.ndarray:
         """Calibrated margins (K, n) of candidates that are strokes ``x0`` (n, m) with columns ``cols`` set to
         ``values`` (K, n, len(cols)): the candidates' other columns are never built."""
         K, n = values.shape[:2]
@@ -165,7 +171,7 @@ class Network:
         return out / self.temperature
 
     def margins_of_slots(
-        self, x0: np.ndarray, cols: np.ndarray, values: np.ndarray, chunk: int = 512, floats: int = 1 << 22
+        self, x0: np.ndarray, cols: np.ndarray, values: np.ndarray, chunk: int = RATING_CHUNK, floats: int = 1 << 22
     ) -> np.ndarray:
         """Calibrated margins (K, n) of candidates that differ from strokes ``x0`` (n, m) only in their own few
         columns: candidate k of stroke i has ``values[k, i, s]`` in column ``cols[k, i, s]`` (K, n, S; ascending

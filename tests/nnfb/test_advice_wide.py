@@ -243,3 +243,81 @@ def test_peak_memory_grows_linearly_with_the_metrics():
     for max_changes in (1, 2):
         ratio = peak_bytes(48, max_changes) / peak_bytes(24, max_changes)
         assert ratio < 2.6, (max_changes, ratio)
+
+
+def blocks_of(monkeypatch, per_block: int, *, m: int, max_changes: int, settings: AdviceSettings, derived: int = 0):
+    """Set the pool budget so that :func:`select` takes ``per_block`` strokes at a time."""
+    monkeypatch.setattr(advice, "_SELECT_BYTES", 2**40)
+    per_stroke = 2**40 // advice.strokes_per_block(m, derived, max_changes, settings)
+    monkeypatch.setattr(advice, "_SELECT_BYTES", per_block * per_stroke)
+    if per_block < advice.RATING_CHUNK:
+        assert advice.strokes_per_block(m, derived, max_changes, settings) == per_block
+
+
+@pytest.mark.parametrize("max_changes", [1, 2])
+def test_strokes_taken_a_block_at_a_time_get_the_same_advice(monkeypatch, max_changes):
+    m = 12
+    network, profile, x0, lower, upper = wide_problem(m, n=23, seed=4)
+    relation, changeable = relations(m)
+    mask = np.zeros(m, dtype=bool)
+    mask[3] = True
+    whole = (mask, np.zeros(m), np.full(m, 20.0))
+    lower[:, m - 1], upper[:, m - 1] = -5, 5
+    extra = np.clip(x0[None] + np.random.default_rng(1).normal(0, 0.1, size=(2, *x0.shape)), 0, 1)
+    settings = AdviceSettings(lam=0.1, grid_size=7, refine=2)
+    args = (network, x0, lower, upper, changeable, max_changes, profile, settings)
+    kwargs = {**relation, "whole": whole, "extra_values": extra}
+    whole_chunk = select(*args, **kwargs)
+
+    calls = []
+    real = advice._decide
+    monkeypatch.setattr(advice, "_decide", lambda pool, *rest: calls.append(len(pool.x0)) or real(pool, *rest))
+    blocks_of(monkeypatch, 5, m=int(changeable.sum()), max_changes=max_changes, settings=settings, derived=1)
+    in_blocks = select(*args, **kwargs)
+
+    assert calls == [5, 5, 5, 5, 3]
+    # The same choice; the network's float32 products of 5 strokes and of 23 may round their last bit apart.
+    np.testing.assert_array_equal(in_blocks.outcome, whole_chunk.outcome)
+    for name in ("target", "reaching", "closest"):
+        np.testing.assert_allclose(getattr(in_blocks, name), getattr(whole_chunk, name), atol=1e-9, err_msg=name)
+    for name in ("margin", "reaching_margin", "closest_margin"):
+        np.testing.assert_allclose(getattr(in_blocks, name), getattr(whole_chunk, name), rtol=1e-5, err_msg=name)
+    assert len(in_blocks.alternatives) == len(x0)
+    for got, want in zip(in_blocks.alternatives, whole_chunk.alternatives, strict=True):
+        np.testing.assert_allclose([mg for _, mg in got], [mg for _, mg in want], rtol=1e-5)
+        for (a, _), (b, _) in zip(got, want, strict=True):
+            np.testing.assert_allclose(a, b, atol=1e-9)
+    assert set(whole_chunk.outcome) - {"no_change"}, "the problem should give advice to compare"
+
+
+def test_the_candidate_pool_is_bounded_by_the_block_not_the_strokes(monkeypatch):
+    # 2,000 metrics hold ≈ 4 MB of candidates a stroke: without blocks, training's 500-stroke choice of β held
+    # 3.5 GB. With blocks the peak stays that of one block, however many strokes come.
+    m, settings = 120, AdviceSettings(grid_size=12, refine=8)
+    blocks_of(monkeypatch, 40, m=m, max_changes=1, settings=settings)
+
+    def peak(n: int) -> int:
+        network, profile, x0, lower, upper = wide_problem(m, n=n, hidden=16)
+        tracemalloc.start()
+        try:
+            select(network, x0, lower, upper, np.ones(m, dtype=bool), 1, profile, settings, alternatives=False)
+            return tracemalloc.get_traced_memory()[1]
+        finally:
+            tracemalloc.stop()
+
+    assert peak(400) / peak(80) < 1.5  # the whole pool at once: ≈ 5×
+
+
+def test_blocks_of_whole_rating_chunks_give_the_advice_to_the_last_bit(monkeypatch):
+    m, settings = 30, AdviceSettings(lam=0.1, grid_size=8, refine=3)
+    network, profile, x0, lower, upper = wide_problem(m, n=1100, seed=7)
+    args = (network, x0, lower, upper, np.ones(m, dtype=bool), 2, profile, settings)
+    whole_chunk = select(*args)
+    blocks_of(monkeypatch, 700, m=m, max_changes=2, settings=settings)  # asks for 700 strokes ...
+    assert advice.strokes_per_block(m, 0, 2, settings) == 512  # ... and takes the network's chunk of 512
+    in_blocks = select(*args)
+    for name in ("target", "margin", "outcome", "reaching", "reaching_margin", "closest", "closest_margin"):
+        np.testing.assert_array_equal(getattr(in_blocks, name), getattr(whole_chunk, name), err_msg=name)
+    assert [[mg for _, mg in a] for a in in_blocks.alternatives] == [
+        [mg for _, mg in a] for a in whole_chunk.alternatives
+    ]
