@@ -66,6 +66,15 @@ def format_value(value: float, span: float) -> str:
 _TIGHT_UNITS = ("%", "°")
 
 
+def significant(value: float, digits: int = 2) -> str:
+    """``value`` with ``digits`` significant digits and no exponent: 0.0123 → ``0.012``, 1234 → ``1,200``."""
+    if not math.isfinite(value):
+        return "–"
+    if value == 0:
+        return "0"
+    return f"{float(f'{value:.{digits}g}'):,g}" if abs(value) < 1e15 else f"{value:.{digits}g}"
+
+
 def range_words(first: str, last: str) -> str:
     """``0.23–0.53``: a range of two written numbers; one value when both are written alike (``3``); ``-3.3 to 1.5``
     when an end is negative, where a dash would read as a minus sign. The sentences and the pages write ranges so."""

@@ -11,6 +11,7 @@ import pandas as pd
 
 from nnfb.evaluation.classifiers import CLASSIFIERS
 from nnfb.evaluation.results import ProtocolResult
+from nnfb.text import significant
 
 
 def _std(values: Sequence[float]) -> float:
@@ -73,11 +74,15 @@ def table1(results: Sequence[ProtocolResult], digits: int = 2) -> pd.DataFrame:
     return pd.DataFrame(rows).set_index(["dataset", "method"]) if rows else pd.DataFrame()
 
 
-def table2(results: Sequence[ProtocolResult], digits: int = 3, latency: bool = False) -> pd.DataFrame:
+def table2(
+    results: Sequence[ProtocolResult], digits: int = 3, latency: bool = False, milliseconds: bool = False
+) -> pd.DataFrame:
     """The paper's Table 2: seconds per feedback, rows methods, one column per data set.
 
     Each cell pools every evaluated stroke of every fold: mean ± std of the per-stroke seconds within the method's
     batch (``latency=True``: of one stroke searched alone, over the first ``latency_strokes`` strokes per fold).
+    ``milliseconds=True`` writes milliseconds with ``digits`` significant digits (``0.21 ± 0.04``): the shipped
+    methods take well under a millisecond a stroke in a batch, which seconds to three decimals write as 0.000.
     """
     columns: dict[str, dict[str, str]] = {}
     order: list[str] = []
@@ -94,7 +99,12 @@ def table2(results: Sequence[ProtocolResult], digits: int = 3, latency: bool = F
                 n = [s.n_strokes for s in per_fold]
                 stats = [(s.seconds_mean, s.seconds_std) for s in per_fold]
             mean, std = _pooled(n, stats)
-            column[method] = f"{mean:.{digits}f} ± {std:.{digits}f}" if np.isfinite(mean) else "–"
+            if not np.isfinite(mean):
+                column[method] = "–"
+            elif milliseconds:
+                column[method] = f"{significant(mean * 1000, digits)} ± {significant(std * 1000, digits)}"
+            else:
+                column[method] = f"{mean:.{digits}f} ± {std:.{digits}f}"
         columns[result.dataset] = column
     frame = pd.DataFrame(columns, index=order)
     frame.index.name = "method"
@@ -133,14 +143,14 @@ def tables_markdown(results: Sequence[ProtocolResult]) -> str:
         "",
         frame_to_markdown(_bold_best(table1(results))),
         "",
-        "**Table 2.** Seconds per feedback (mean ± std over every evaluated stroke; batched methods report the batch "
-        "time divided by its strokes).",
+        "**Table 2.** Milliseconds per feedback (mean ± std over every evaluated stroke; batched methods report "
+        "the batch time divided by its strokes).",
         "",
-        frame_to_markdown(table2(results)),
+        frame_to_markdown(table2(results, digits=2, milliseconds=True)),
         "",
-        "Latency of one stroke searched alone (seconds, mean ± std):",
+        "Latency of one stroke searched alone (milliseconds, mean ± std):",
         "",
-        frame_to_markdown(table2(results, latency=True)),
+        frame_to_markdown(table2(results, digits=2, latency=True, milliseconds=True)),
         "",
         "Feedback quality beyond the paper (violations must be 0; plausibility = share of x_f whose 10 nearest "
         "training strokes are mostly expert; no-feedback baseline = share of the unchanged strokes the six "

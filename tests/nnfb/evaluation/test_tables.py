@@ -56,3 +56,18 @@ def test_a_dataset_named_with_a_pipe_keeps_every_markdown_table_in_its_columns()
     cells = [len(re.findall(r"(?<!\\)\|", line)) for line in lines]
     assert len(set(cells)) == 1, lines
     assert lines[0] == "| method | pipe\\|name |"
+
+
+def test_time_per_feedback_is_written_so_that_sub_millisecond_methods_do_not_read_zero(result):
+    # The shipped methods take well under a millisecond a stroke in a batch: "0.000 ± 0.000" said nothing.
+    text = tables_markdown([result])
+    table = text.split("**Table 2.**")[1].split("Feedback quality")[0]
+    assert "Milliseconds per feedback" in table and "0.000 ± 0.000" not in table
+    frame = table2([result], digits=2, milliseconds=True)
+    for method in METHODS_USED:
+        fold_means = [f.method(method).seconds_mean for f in result.folds]
+        mean = float(frame.loc[method, result.dataset].split(" ± ")[0].replace(",", ""))
+        assert mean == pytest.approx(
+            1000 * np.average(fold_means, weights=[f.method(method).n_strokes for f in result.folds]), rel=0.05
+        )
+        assert mean > 0
