@@ -74,6 +74,14 @@ class WholeNumbers:
         near, inside = nearest_whole_numbers(self.original(values, j), self.original(lower, j), self.original(upper, j))
         return self.scaled(near, j), inside
 
+    def nearest_or_own(
+        self, values: np.ndarray, lower: np.ndarray | float, upper: np.ndarray | float, own: np.ndarray, j: int
+    ) -> np.ndarray:
+        """Each scaled value of metric ``j`` at the whole number nearest it inside the bounds; where the bounds hold
+        none, the stroke's ``own`` value (not moved, so no candidate changes the metric)."""
+        nearest, inside = self.nearest(values, lower, upper, j)
+        return np.where(inside, nearest, own)
+
 
 class FeedbackMethod(HasParams, ABC):
     """Base class: a method declares what it is in its class statement and its hyper-parameters as fields.

@@ -91,6 +91,5 @@ def _whole_values(
     values = values.copy()
     for c, j in enumerate(cols):
         if whole.mask[j]:
-            nearest, inside = whole.nearest(values[:, :, c], lo[:, None, c], hi[:, None, c], j)
-            values[:, :, c] = np.where(inside, nearest, X[:, None, j])
+            values[:, :, c] = whole.nearest_or_own(values[:, :, c], lo[:, None, c], hi[:, None, c], X[:, None, j], j)
     return values

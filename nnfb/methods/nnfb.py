@@ -379,8 +379,7 @@ def _whole_checkpoints(problem: FeedbackProblem, checkpoints: np.ndarray, whole:
     out = checkpoints.copy()
     for j in whole.columns:
         if problem.mutable[j]:
-            nearest, inside = whole.nearest(checkpoints[:, :, j], lower[:, j], upper[:, j], j)
-            out[:, :, j] = np.where(inside, nearest, problem.X[:, j])
+            out[:, :, j] = whole.nearest_or_own(checkpoints[:, :, j], lower[:, j], upper[:, j], problem.X[:, j], j)
     return out
 
 
