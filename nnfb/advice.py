@@ -42,12 +42,14 @@ from nnfb.advice_candidates import (
     Pool,
     Rules,
     WholeNumbers,
+    alternatives_of,
     consequences_of_slots,
+    strokes_per_block,
     sum_as_every,
     sum_in_column_order,
     typicality_of_slots,
 )
-from nnfb.advice_scoring import RATING_CHUNK, ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
+from nnfb.advice_scoring import ExpertProfile, Network, confidence, drivers, log_confidence, ndtri
 from nnfb.results import NOVICE_THRESHOLD
 
 _MARGIN_FLOOR = float(np.log(NOVICE_THRESHOLD / (1 - NOVICE_THRESHOLD)))  # the margin at which H = threshold
@@ -121,7 +123,10 @@ def select(
     n, m = x0.shape
     changeable = np.asarray(changeable, dtype=bool)
     dependants = np.zeros((m, m), dtype=bool) if dependants is None else np.asarray(dependants, dtype=bool)
-    per_block = strokes_per_block(int(changeable.sum()), int(dependants.any(axis=0).sum()), max_changes, settings)
+    per_block = strokes_per_block(
+        int(changeable.sum()), int(dependants.any(axis=0).sum()), max_changes, settings.grid_size, settings.refine,
+        settings.beam,
+    )  # fmt: skip
     if n > per_block:
         # Each stroke's choice is its own, so strokes are taken a block at a time: the candidate pool of a block
         # fits _SELECT_BYTES whatever the number of metrics (2,000 metrics: ≈ 5 MB a stroke at C = 1).
@@ -294,41 +299,14 @@ def select(
     return _decide(pool, base_margin, settings, x0, alternatives)
 
 
-# The candidate pool one call of select holds at once (an estimate of its arrays, see strokes_per_block).
-_SELECT_BYTES = 2**30
-
-
-def strokes_per_block(n_changeable: int, n_derived: int, max_changes: int, settings: AdviceSettings) -> int:
-    """How many strokes :func:`select` takes at once so that their candidate pool stays within _SELECT_BYTES.
-
-    An upper estimate, per stroke: the line search's candidates (grid + refined values of every metric) and each
-    extension's (beam × metrics × grid), each with its columns, values and typicalities (24 bytes a slot) and its
-    margin, quality, size, key and allowed flag (≈ 40 bytes), twice (the blocks and the pool joined from them).
-    The six-metric tables (≈ 15 KB a stroke at C = 1) and 40 metrics at C ≤ 2 never split NNFB's chunk of 2,048
-    strokes; 40 metrics at C = 3 take 1,536 at a time, 2,000 metrics at C = 1 208.
-    """
-    refine = settings.refine if settings.grid_size > 1 else 0
-    per_stroke = n_changeable * (settings.grid_size + refine) * (24 * (1 + n_derived) + 40)
-    for c in range(2, max_changes + 1):
-        per_stroke += settings.beam * n_changeable * settings.grid_size * (24 * (c + n_derived) + 40)
-    per_block = max(1, _SELECT_BYTES // max(1, 2 * per_stroke))
-    # In whole chunks of the network's rating (Network.margins_at), where a block can be that large: each chunk's
-    # float32 products are then those of the unsplit call, to the last bit.
-    return per_block - per_block % RATING_CHUNK if per_block >= RATING_CHUNK else per_block
-
-
 def _joined(parts: list[Choice]) -> Choice:
     """One :class:`Choice` of the strokes of ``parts``, in order."""
-    return Choice(
-        **{
-            field.name: (
-                [per_stroke for part in parts for per_stroke in part.alternatives]
-                if field.name == "alternatives"
-                else np.concatenate([getattr(part, field.name) for part in parts])
-            )
-            for field in fields(Choice)
-        }
-    )
+    arrays = {
+        field.name: np.concatenate([getattr(part, field.name) for part in parts])
+        for field in fields(Choice)
+        if field.name != "alternatives"
+    }
+    return Choice(**arrays, alternatives=[per_stroke for part in parts for per_stroke in part.alternatives])
 
 
 def _refined(coarse: Block, grid: np.ndarray, points: int) -> np.ndarray:
@@ -387,36 +365,11 @@ def _decide(
     closest_target[smaller_step] = pool.rows(closest[smaller_step], rows[smaller_step])
     closest_margin[smaller_step] = pool.margin[closest[smaller_step], rows[smaller_step]]
     alternatives = (
-        _alternatives(pool, score, improves, pick, any_improves) if with_alternatives else [[] for _ in range(n)]
+        alternatives_of(pool, score, improves, pick, any_improves) if with_alternatives else [[] for _ in range(n)]
     )
     return Choice(
         target, target_margin, outcome, reaching, reaching_margin, alternatives, closest_target, closest_margin
     )
-
-
-def _alternatives(
-    pool: Pool, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
-) -> list[list[tuple[np.ndarray, float]]]:
-    """Per stroke, the best candidate of each other set of changed metrics (up to ``limit``), best first."""
-    n = pool.x0.shape[0]
-    rows = np.arange(n)
-    own = pool.keys[pick, rows]
-    valid = improves & (pool.keys != own[None])
-    masked = np.where(valid, score, -np.inf)
-    out: list[list[tuple[np.ndarray, float]]] = [[] for _ in range(n)]
-    for _ in range(limit):
-        k = masked.argmax(axis=0)
-        found = np.isfinite(masked[k, rows]) & any_improves
-        if not found.any():
-            break
-        strokes = np.flatnonzero(found)
-        targets = pool.rows(k[strokes], strokes)
-        for t, i in enumerate(strokes):
-            out[i].append((targets[t], float(pool.margin[k[i], i])))
-        # Every candidate with the metric set just taken is done for that stroke.
-        taken = np.where(found, pool.keys[k, rows], -1)
-        masked = np.where(pool.keys == taken[None], -np.inf, masked)
-    return out
 
 
 __all__ = [

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from nnfb.advice_scoring import ExpertProfile, log_confidence
+from nnfb.advice_scoring import RATING_CHUNK, ExpertProfile, log_confidence
 from nnfb.ranges import nearest_whole_numbers
 
 
@@ -272,4 +272,54 @@ def sum_as_every(
             dense[at[used], position[cc[used]]] = tt[used]
             sums[s0 : s0 + rows] = dense.sum(axis=1)
         out[many] = sums
+    return out
+
+
+# The candidate pool one call of nnfb.advice.select holds at once (an estimate of its arrays, see strokes_per_block).
+_SELECT_BYTES = 2**30
+
+
+def strokes_per_block(
+    n_changeable: int, n_derived: int, max_changes: int, grid_size: int, refine: int, beam: int
+) -> int:
+    """How many strokes :func:`nnfb.advice.select` takes at once so that their candidate pool stays within _SELECT_BYTES.
+
+    An upper estimate, per stroke: the line search's candidates (grid + refined values of every metric) and each
+    extension's (beam × metrics × grid), each with its columns, values and typicalities (24 bytes a slot) and its
+    margin, quality, size, key and allowed flag (≈ 40 bytes), twice (the blocks and the pool joined from them).
+    The six-metric tables (≈ 15 KB a stroke at C = 1) and 40 metrics at C ≤ 2 never split NNFB's chunk of 2,048
+    strokes; 40 metrics at C = 3 take 1,536 at a time, 2,000 metrics at C = 1 208.
+    """
+    refine = refine if grid_size > 1 else 0
+    per_stroke = n_changeable * (grid_size + refine) * (24 * (1 + n_derived) + 40)
+    for c in range(2, max_changes + 1):
+        per_stroke += beam * n_changeable * grid_size * (24 * (c + n_derived) + 40)
+    per_block = max(1, _SELECT_BYTES // max(1, 2 * per_stroke))
+    # In whole chunks of the network's rating (Network.margins_at), where a block can be that large: each chunk's
+    # float32 products are then those of the unsplit call, to the last bit.
+    return per_block - per_block % RATING_CHUNK if per_block >= RATING_CHUNK else per_block
+
+
+def alternatives_of(
+    pool: Pool, score: np.ndarray, improves: np.ndarray, pick: np.ndarray, any_improves: np.ndarray, limit: int = 3
+) -> list[list[tuple[np.ndarray, float]]]:
+    """Per stroke, the best candidate of each other set of changed metrics (up to ``limit``), best first."""
+    n = pool.x0.shape[0]
+    rows = np.arange(n)
+    own = pool.keys[pick, rows]
+    valid = improves & (pool.keys != own[None])
+    masked = np.where(valid, score, -np.inf)
+    out: list[list[tuple[np.ndarray, float]]] = [[] for _ in range(n)]
+    for _ in range(limit):
+        k = masked.argmax(axis=0)
+        found = np.isfinite(masked[k, rows]) & any_improves
+        if not found.any():
+            break
+        strokes = np.flatnonzero(found)
+        targets = pool.rows(k[strokes], strokes)
+        for t, i in enumerate(strokes):
+            out[i].append((targets[t], float(pool.margin[k[i], i])))
+        # Every candidate with the metric set just taken is done for that stroke.
+        taken = np.where(found, pool.keys[k, rows], -1)
+        masked = np.where(pool.keys == taken[None], -np.inf, masked)
     return out

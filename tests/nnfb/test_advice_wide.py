@@ -14,9 +14,10 @@ import tracemalloc
 import numpy as np
 import pytest
 
-from nnfb import advice
+from nnfb import advice, advice_candidates
 from nnfb.advice import _MARGIN_FLOOR, AdviceSettings, Choice, ExpertProfile, Network, select
-from nnfb.advice_candidates import Rules
+from nnfb.advice_candidates import Rules, strokes_per_block
+from nnfb.advice_scoring import RATING_CHUNK
 from nnfb.ranges import nearest_whole_numbers
 
 
@@ -245,13 +246,17 @@ def test_peak_memory_grows_linearly_with_the_metrics():
         assert ratio < 2.6, (max_changes, ratio)
 
 
+def per_block_of(m: int, derived: int, max_changes: int, settings: AdviceSettings) -> int:
+    return strokes_per_block(m, derived, max_changes, settings.grid_size, settings.refine, settings.beam)
+
+
 def blocks_of(monkeypatch, per_block: int, *, m: int, max_changes: int, settings: AdviceSettings, derived: int = 0):
     """Set the pool budget so that :func:`select` takes ``per_block`` strokes at a time."""
-    monkeypatch.setattr(advice, "_SELECT_BYTES", 2**40)
-    per_stroke = 2**40 // advice.strokes_per_block(m, derived, max_changes, settings)
-    monkeypatch.setattr(advice, "_SELECT_BYTES", per_block * per_stroke)
-    if per_block < advice.RATING_CHUNK:
-        assert advice.strokes_per_block(m, derived, max_changes, settings) == per_block
+    monkeypatch.setattr(advice_candidates, "_SELECT_BYTES", 2**40)
+    per_stroke = 2**40 // per_block_of(m, derived, max_changes, settings)
+    monkeypatch.setattr(advice_candidates, "_SELECT_BYTES", per_block * per_stroke)
+    if per_block < RATING_CHUNK:
+        assert per_block_of(m, derived, max_changes, settings) == per_block
 
 
 @pytest.mark.parametrize("max_changes", [1, 2])
@@ -314,7 +319,7 @@ def test_blocks_of_whole_rating_chunks_give_the_advice_to_the_last_bit(monkeypat
     args = (network, x0, lower, upper, np.ones(m, dtype=bool), 2, profile, settings)
     whole_chunk = select(*args)
     blocks_of(monkeypatch, 700, m=m, max_changes=2, settings=settings)  # asks for 700 strokes ...
-    assert advice.strokes_per_block(m, 0, 2, settings) == 512  # ... and takes the network's chunk of 512
+    assert per_block_of(m, 0, 2, settings) == 512  # ... and takes the network's chunk of 512
     in_blocks = select(*args)
     for name in ("target", "margin", "outcome", "reaching", "reaching_margin", "closest", "closest_margin"):
         np.testing.assert_array_equal(getattr(in_blocks, name), getattr(whole_chunk, name), err_msg=name)
