@@ -150,10 +150,12 @@ def add_library_actions(
 
     actions = parser.add_subparsers(dest="action", metavar="ACTION", parser_class=type(parser))
     db_help = f"the library's SQLite file (default: ${DB_ENV}, else {default_db_path()})"
-    parser.add_argument("--db", metavar="PATH", default=None, help=db_help)
+    # DATABASE refuses an empty path: '--db ""' (an unset variable in a script) would otherwise fall back to
+    # $NNFB_DB or the default library, and an import, delete or erase would act on a library nobody named.
+    parser.add_argument("--db", type=DATABASE, metavar="PATH", default=None, help=db_help)
     # Also accepted after the action; SUPPRESS keeps a --db given before the action when none follows it.
     common = type(parser)(add_help=False)  # the CLI's parser class: an option given twice is refused
-    common.add_argument("--db", metavar="PATH", default=argparse.SUPPRESS, help=db_help)
+    common.add_argument("--db", type=DATABASE, metavar="PATH", default=argparse.SUPPRESS, help=db_help)
     return actions, common
 
 

@@ -85,14 +85,10 @@ TEXT: dict[tuple[str, str], tuple[str, ...]] = {
 # Options of the session library (nnfb/cli/sessions.py, owned by another helper) that do not use the shared option
 # types yet, by role, so that their bad values can still be tried.
 UNTYPED_PATHS: dict[tuple[str, str], str] = {
-    ("sessions", "--db"): "database",
-    **{(f"sessions {action}", "--db"): "database" for action in SESSION_ACTIONS},
     ("sessions import", "files"): "input",
     ("sessions export", "--out"): "output",
     ("sessions audit", "--out"): "output",
     ("sessions decisions", "--out"): "output",
-    ("accounts", "--db"): "database",
-    **{(f"accounts {action}", "--db"): "database" for action in ACCOUNT_ACTIONS},
     ("strokes", "--log"): "input",
     ("strokes", "--out"): "output",
     ("convert-model", "old_dir"): "bundle",
@@ -180,7 +176,7 @@ def bad_values(command: str, action: argparse.Action) -> list[str]:
     if kind == "bundle":
         return ["", "{tmp}/missing", "{session}", "{dir}"]
     if kind == "database":
-        return ["{session}", "{dir}"]
+        return ["", "{session}", "{dir}"]
     if kind == "output":
         values = ["", "{dir}", "{db}"]
         if command in ("feedback", "report"):
