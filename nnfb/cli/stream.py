@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         raise InputError("--rate applies to raw samples only; add --raw, or leave --rate out for stroke lines.")
     methods = expand_method_names(args.method)
     settings = parse_settings(args)
-    out = _stdout()
+    out, source = _stdout(), _stdin()
     bundle = load_bundle(args) if args.model else None
     check_inputs(args)
     bundle = bundle or get_bundle(args, model_kinds_for(methods))
@@ -94,7 +94,7 @@ def run(args: argparse.Namespace) -> int:
     stream.warm_up()  # before the first stroke arrives, so it is not the slow one
     escape = out.isatty()
     try:
-        for answer in stream.run(read_lines(sys.stdin.buffer)):
+        for answer in stream.run(read_lines(source)):
             for message in answer.warnings:
                 if message not in said:
                     warn(message)
@@ -123,6 +123,16 @@ def _stdout() -> BinaryIO:
             "output open (a pipe, a file or a terminal)."
         )
     return sys.stdout.buffer
+
+
+def _stdin() -> BinaryIO:
+    # Closed before Python started (a launcher's '<&-'): sys.stdin is None. Said before the model is loaded.
+    if sys.stdin is None or getattr(sys.stdin, "closed", False):
+        raise InputError(
+            "Standard input is closed; the stream reads its strokes there. Send the header line, then one CSV line "
+            "per stroke, on standard input (a pipe or '< SESSION.csv')."
+        )
+    return sys.stdin.buffer
 
 
 def read_lines(source: BinaryIO) -> Iterator[bytes]:

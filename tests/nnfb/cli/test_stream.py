@@ -88,6 +88,23 @@ def test_command_bad_header_exits_2_with_one_line(saved_bundle):
     assert len(err) == 1 and err[0].startswith("error: 'standard input': column 'stroke_length' is missing")
 
 
+@pytest.mark.parametrize("options", [(), ("--raw", "--rate", "30")], ids=["strokes", "raw"])
+def test_command_with_standard_input_closed_exits_2_with_one_line(saved_bundle, options):
+    """``stream <&-`` (a launcher that closed fd 0): Python's ``sys.stdin`` is None. It said "internal error:
+    AttributeError: 'NoneType' object has no attribute 'buffer'" (exit 1), after loading the model."""
+    done = subprocess.run(
+        stream_command(saved_bundle, *options),
+        capture_output=True,
+        cwd=ROOT,
+        env=environment(),
+        timeout=120,
+        preexec_fn=lambda: os.close(0),
+    )
+    err = done.stderr.decode().strip().splitlines()
+    assert done.returncode == 2 and done.stdout == b"", err
+    assert len(err) == 1 and err[0].startswith("error: Standard input is closed; the stream reads"), err
+
+
 def test_command_answers_each_line_while_input_is_open_and_stops_quietly_on_hang_up(saved_bundle, session):
     """A simulator waits for the answer to a stroke: it must come while standard input is still open. A reader
     that goes away (like '| head -3') ends the command quietly with status 0."""
