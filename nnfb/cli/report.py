@@ -19,10 +19,11 @@ from nnfb.cli.inputs import REPORT_KINDS, check_small_file, read_feedback_inputs
 from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, Whole, add_method_options, add_session_source
 from nnfb.cli.outputs import write_output
 from nnfb.errors import InputError
-from nnfb.text import quote
+from nnfb.text import names_text, quote
 
 if TYPE_CHECKING:
     from nnfb.bundle import ModelBundle
+    from nnfb.data import StrokeTable
     from nnfb.report import SessionPoint, StrokeDecision
 
 CHUNK_SIZE = Whole(1, 1_000_000)
@@ -129,7 +130,7 @@ def run(args: argparse.Namespace) -> int:
     session = select_sessions(
         inputs.session, participant=args.participant, session=args.session_id, all_sessions=args.all_sessions
     )
-    history = [point for path in args.previous for point in _previous(path, bundle)]
+    history = [point for path in args.previous for point in _previous(path, bundle, session)]
     reference = None
     if args.reference or args.train:
         from nnfb.data import load_strokes
@@ -216,19 +217,35 @@ def _read_decisions(path: str) -> tuple[StrokeDecision, ...]:
         ) from None
 
 
-def _previous(path: str, bundle: ModelBundle) -> list[SessionPoint]:
-    """One point per session of an earlier file: its share of strokes the model rates novice."""
+def _previous(path: str, bundle: ModelBundle, session: StrokeTable) -> list[SessionPoint]:
+    """One point per session of an earlier file: its share of strokes the model rates novice.
+
+    The trend is the trainee's own: a session of another participant (when both files name one), or the strokes
+    of ``session`` itself, is refused with what it is."""
     from nnfb.data import load_strokes
     from nnfb.report import SessionPoint, table_sessions
+    from nnfb.report.sessions import trainees
     from nnfb.results import NOVICE_THRESHOLD
     from nnfb.store import date_from_name
 
     table = load_strokes(path, features=bundle.feature_names, schema=bundle.schema, progress=reading_progress(path))
     date = date_from_name(Path(path).name)
     novice = bundle.expert_probability(table.X) < NOVICE_THRESHOLD if len(table) else None
+    people = [p for p in trainees(table_sessions(session)) if p is not None]
     points = []
     for group in table_sessions(table):
         if novice is None or not len(group.rows):
             continue
+        if group.participant is not None and people and group.participant not in people:
+            raise InputError(
+                f"--previous {quote(path)} is a session of {quote(group.participant)}, and this report is about "
+                f"{names_text(people)}; the debrief's trend compares a trainee's own sessions: give their earlier "
+                "sessions."
+            )
+        if table.subset(group.rows).fingerprint == session.fingerprint:
+            raise InputError(
+                f"--previous {quote(path)} holds the strokes of the session this report is about "
+                f"({group.label}); give an earlier session."
+            )
         points.append(SessionPoint(group.session or Path(path).stem, date, float(novice[group.rows].mean())))
     return points

@@ -127,6 +127,37 @@ def test_cli_debrief_note_history_date_and_decisions(saved_bundle, session_csv, 
     assert decision.action == "edit" and decision.suggested_by == "educator" and decision.note == "Press harder."
 
 
+def test_cli_previous_must_be_another_session_of_the_same_trainee(
+    saved_bundle, session_csv, small_table, tmp_path, capsys
+):
+    """The debrief's trend compares a trainee with their own earlier sessions. A --previous holding this very session
+    (its file, or a copy) said "change from previous: 0.0", and another trainee's session (an expert's, at 12 %
+    novice) was drawn in the trainee's trend; both without a word."""
+    copy = tmp_path / "copy.csv"
+    copy.write_bytes(session_csv.read_bytes())
+    other = tmp_path / "n06.csv"
+    small_table.subset(novice_rows(small_table, "N06")).frame.to_csv(other, index=False)
+    out = ["--out", str(tmp_path / "r.json"), "--quiet"]
+    for previous, message in (
+        (session_csv, "holds the strokes of the session this report is about (N05"),
+        (copy, "holds the strokes of the session this report is about (N05"),
+        (other, "is a session of 'N06', and this report is about 'N05'"),
+    ):
+        assert main(on_session("report", saved_bundle, session_csv, "--previous", previous, *out)) == 2
+        *warnings, error = capsys.readouterr().err.splitlines()  # the session's warnings (N05 trained the model)
+        assert all(w.startswith("warning: ") for w in warnings), warnings
+        assert error.startswith("error: --previous '") and f"{previous.name}' " in error and message in error, error
+    assert not (tmp_path / "r.json").exists()
+    # An earlier file without a participant column is the user's word that it is this trainee's.
+    anonymous = tmp_path / "earlier.csv"
+    small_table.subset(novice_rows(small_table, "N05", 120)[60:]).frame.drop(columns="participant").to_csv(
+        anonymous, index=False
+    )
+    assert main(on_session("report", saved_bundle, session_csv, "--previous", anonymous, *out)) == 0
+    history = json.loads((tmp_path / "r.json").read_text())["debrief"]["history"]
+    assert len(history) == 1
+
+
 def test_the_printed_command_names_the_debrief_inputs_too(saved_bundle, session_csv, small_table, tmp_path):
     """A report's printed command makes the report again: the trend (--previous), the educator's note, the date,
     the title and the decisions are part of it (the command named only what the records depend on)."""
