@@ -44,8 +44,8 @@ def debrief_view(report: Report) -> DebriefView:
     facts = [("Trainee", who), ("Sessions" if s.scope == "trainee" else "Session", ", ".join(d.sessions) or "–")]
     if d.session_date:
         facts.append(("Date", d.session_date))
-    length = f"{d.n_strokes} strokes"
-    if s.time_start is not None and s.time_end is not None and s.scope == "session":
+    length = f"{d.n_strokes} stroke" + ("" if d.n_strokes == 1 else "s")
+    if s.time_start is not None and s.time_end is not None and s.scope == "session" and d.n_strokes > 1:
         length += f" over {_duration(s.time_end - s.time_start)}"
     facts.append(("Strokes", length))
     if d.reviewed_by:

@@ -19,6 +19,7 @@ import pytest
 from markupsafe import escape
 
 from nnfb.errors import InputError
+from nnfb.feedback import generate_feedback
 from nnfb.methods import METHODS
 from nnfb.report import (
     MAX_NOTE,
@@ -35,7 +36,7 @@ from nnfb.report.page_debrief import _outcome_text
 from nnfb.report.page_words import percent, probability
 from nnfb.results import Driver
 from nnfb.wording import confidence_text
-from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, make_decisions
+from tests.nnfb.report.conftest import HOSTILE_NOTE, NOTE, SETTINGS, STAMP, make_decisions
 
 
 def test_html_contains_summary_and_advice(report, html_text):
@@ -255,6 +256,18 @@ def test_debrief_page_has_who_when_trend_coaching_decisions_and_note(decided):
     parser = _Resources()
     parser.feed(text)
     assert parser.urls == [] and parser.csp.startswith("default-src 'none'") and "script-src" not in parser.csp
+
+
+def test_debrief_of_a_one_stroke_session_says_one_stroke(small_bundle, session, small_table):
+    """It said "1 strokes over 0 s"."""
+    one = session.subset([0], name="one.csv")
+    run = generate_feedback(small_bundle, one, methods="nnfb", settings=SETTINGS)
+    text = report_to_debrief_html(build_report(small_bundle, one, run, small_table, generated_at=STAMP))
+    assert "<dt>Strokes</dt><dd>1 stroke</dd>" in text
+    two = session.subset([0, 1], name="two.csv")
+    run = generate_feedback(small_bundle, two, methods="nnfb", settings=SETTINGS)
+    text = report_to_debrief_html(build_report(small_bundle, two, run, small_table, generated_at=STAMP))
+    assert re.search(r"<dt>Strokes</dt><dd>2 strokes over \d+ s</dd>", text), text
 
 
 def test_edited_suggestion_is_marked_as_the_educators(decided):
