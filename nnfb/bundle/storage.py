@@ -30,6 +30,14 @@ from nnfb.text import names_text, quote
 MAX_FILE_BYTES = 512 * 2**20
 # Every name a bundle of any format has held: a folder of only these may be replaced by a new bundle.
 BUNDLE_NAMES = frozenset({MANIFEST_FILE, METADATA_FILE, "nn.npz", "forest.npz", "nn.pt"})
+# What file managers leave in a folder they show or copy: macOS Finder's .DS_Store (and its "._" AppleDouble twins
+# on FAT, exFAT and SMB volumes), Windows Explorer's Thumbs.db and desktop.ini. A bundle never reads them, so as
+# plain files they are passed over: a bundle looked at in Finder stays loadable and replaceable.
+FILE_MANAGER_NAMES = frozenset({".DS_Store", "Thumbs.db", "desktop.ini"})
+
+
+def is_file_manager_litter(name: str) -> bool:
+    return name in FILE_MANAGER_NAMES or name.startswith("._")
 
 
 def where_label(directory: Path) -> str:
@@ -47,7 +55,8 @@ def check_folder(directory: Path, where: str) -> None:
 
 
 def list_plain_files(directory: Path, where: str) -> list[str]:
-    """The names in a bundle folder, all regular files (symbolic links, folders, devices refused)."""
+    """The names in a bundle folder, all regular files (symbolic links, folders, devices refused), without a file
+    manager's litter (:func:`is_file_manager_litter`)."""
     try:
         entries = sorted(os.scandir(directory), key=lambda e: e.name)
     except OSError as err:
@@ -64,7 +73,8 @@ def list_plain_files(directory: Path, where: str) -> list[str]:
                 f"{where}: {quote(entry.name)} is not a plain file (a folder or a device); a model bundle holds "
                 f"plain files only. Remove it, or {RETRAIN}."
             )
-        names.append(entry.name)
+        if not is_file_manager_litter(entry.name):
+            names.append(entry.name)
     return names
 
 
@@ -190,7 +200,7 @@ def check_destination(directory: str | os.PathLike[str]) -> Path:
             names = {p.name for p in path.iterdir()}
         except OSError as err:
             raise BundleError(f"Cannot save a model to {shown} ({err.strerror}); choose another folder.") from err
-        others = sorted(names - BUNDLE_NAMES)
+        others = sorted(n for n in names - BUNDLE_NAMES if not is_file_manager_litter(n))
         if others:
             listed = ", ".join(quote(n) for n in others[:3]) + (", …" if len(others) > 3 else "")
             raise BundleError(

@@ -83,6 +83,31 @@ def test_a_removed_file_is_refused_and_so_is_an_added_one(pair, tmp_path, name):
         ModelBundle.load(target)
 
 
+def test_a_file_managers_litter_is_passed_over_and_nothing_else(pair, tmp_path):
+    """A bundle folder opened in macOS Finder gets a .DS_Store, copied by a Mac onto a USB stick it gets '._' twins,
+    shown by Windows Explorer a Thumbs.db or desktop.ini: the bundle was refused ("holds '.DS_Store', which is not
+    one of its files"). None of them is ever read; anything else extra is still refused, and so is litter that is
+    not a plain file."""
+    target = copy(pair[0], tmp_path)
+    for name in (".DS_Store", "._nn.npz", "._metadata.json", "Thumbs.db", "desktop.ini"):
+        (target / name).write_bytes(b"\x00\x05\x16\x07 Finder's or Explorer's own data")
+    assert ModelBundle.load(target).model_id == ModelBundle.load(pair[0]).model_id
+    (target / "ds_store").write_bytes(b"")
+    with pytest.raises(BundleError, match=r"holds 'ds_store', which is not one of its files"):
+        ModelBundle.load(target)
+    (target / "ds_store").unlink()
+    (target / "._link").symlink_to(target / "nn.npz")
+    with pytest.raises(BundleError, match=r"'\._link' is a symbolic link"):
+        ModelBundle.load(target)
+
+
+def test_a_bundle_folder_with_a_file_managers_litter_may_be_replaced(pair, tmp_path):
+    target = copy(pair[0], tmp_path)
+    (target / ".DS_Store").write_bytes(b"\x00")
+    bundle = ModelBundle.load(pair[1])
+    assert ModelBundle.load(bundle.save(target)).model_id == bundle.model_id
+
+
 def test_dropping_the_forest_everywhere_without_the_key_is_refused(pair, tmp_path):
     target = copy(pair[0], tmp_path)
     meta = json.loads((target / "metadata.json").read_text())
