@@ -122,6 +122,13 @@ def load_bundle(args: argparse.Namespace) -> ModelBundle:
         raise InputError(
             f"--train-rows takes a positive number of strokes and goes with --train, got {args.train_rows}."
         )
+    if getattr(args, "schema", None) and not getattr(args, "reference", None):
+        # It was ignored: a user who froze metrics or set advice ranges in it got a run without them, unsaid.
+        raise InputError(
+            f"--schema goes with --train (or report's --reference): the model keeps the schema it was trained with "
+            f"(units, ranges, frozen metrics), so {quote(args.schema)} would change nothing. For this run use "
+            "--freeze and --bound; to change the model's schema, train it again with --schema."
+        )
     limit_torch_threads(only_if_imported=True)  # a bundle that still needs torch to rate strokes
     return ModelBundle.load(args.model)
 

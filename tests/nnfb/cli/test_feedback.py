@@ -9,7 +9,7 @@ import json
 import pytest
 
 from nnfb.results import RECORD_KEYS
-from tests.conftest import cli_files, run_cli
+from tests.conftest import ROOT, cli_files, run_cli
 from tests.nnfb.cli.helpers import trained_model
 
 
@@ -113,13 +113,21 @@ def test_feedback_can_train_on_the_fly(files, capsys):
         (["feedback", "--model", "{model}", "--session", "{session}", "--freeze", "nose"], "Unknown feature 'nose'"),
         (["feedback", "--model", "{model}", "--session", "{session}", "--max-changes", "0"], "at least 1"),
         (["feedback", "--model", "{model}", "--session", "{train_dir}"], "is a folder"),
+        # --schema is the --train table's: with --model it was ignored, the run kept the bundle's schema unsaid
+        (["feedback", "--model", "{model}", "--session", "{session}", "--schema", "{schema}"], "--schema goes with"),
+        (["stream", "--model", "{model}", "--schema", "{schema}"], "--schema goes with --train"),
+        (
+            ["report", "--model", "{model}", "--session", "{session}", "--schema", "{schema}", "--out", "r.json"],
+            "the model keeps",
+        ),
         (["train", "--data", "nowhere.csv", "--out", "x"], "does not exist"),
         (["frobnicate"], "invalid choice"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
     folder, _, session = files
-    argv = [a.format(model=model_dir, session=session, train_dir=folder) for a in argv]
+    schema = ROOT / "sample_data" / "schema.json"
+    argv = [a.format(model=model_dir, session=session, train_dir=folder, schema=schema) for a in argv]
     code, out, err = run_cli(capsys, *argv)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("error: ")
