@@ -9,6 +9,7 @@ member gets a fixed timestamp and is stored uncompressed: the same arrays always
 from __future__ import annotations
 
 import io
+import pickletools
 import zipfile
 from collections.abc import Mapping, Sequence
 
@@ -46,8 +47,9 @@ def read_npz(
     numpy's dtype kind letters), at most ``max_bytes`` unpacked, never unpickled. :class:`ArrayFileError` for
     anything else — a pickle, a zip of other members, an object array (numpy refuses to load it without
     ``allow_pickle``), a small archive that unpacks to gigabytes."""
+    is_zip = zipfile.is_zipfile(io.BytesIO(data))
     try:
-        if zipfile.is_zipfile(io.BytesIO(data)):
+        if is_zip:
             with zipfile.ZipFile(io.BytesIO(data)) as archive:
                 unpacked = sum(info.file_size for info in archive.infolist())
             if unpacked > max_bytes:
@@ -65,13 +67,22 @@ def read_npz(
     except ArrayFileError:
         raise
     except (ValueError, OSError, EOFError, zipfile.BadZipFile, KeyError, RuntimeError) as err:
-        if "pickle" in str(err).lower():
+        # numpy takes anything that is neither an .npy nor a zip for a pickle; a file zeroed or cut short is not one.
+        if "pickle" in str(err).lower() and (is_zip or _is_pickle(data)):
             raise ArrayFileError("it holds Python objects (pickled data), which nnfb never loads") from err
         raise ArrayFileError(f"it is not a readable array archive ({type(err).__name__})") from err
     for name, array in arrays.items():
         if array.dtype.kind not in kinds:
             raise ArrayFileError(f"array {name!r} has dtype {array.dtype}, not a plain number type")
     return arrays
+
+
+def _is_pickle(data: bytes) -> bool:
+    """Whether ``data`` is a well-formed pickle: its opcodes are read up to STOP, never run."""
+    try:
+        return any(opcode.name == "STOP" for opcode, _, _ in pickletools.genops(io.BytesIO(data)))
+    except Exception:  # noqa: BLE001 (any malformation: not a pickle)
+        return False
 
 
 __all__ = ["MAX_ARRAY_BYTES", "ArrayFileError", "npz_bytes", "read_npz"]

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import io
+import pickle
 import zipfile
 
 import numpy as np
@@ -13,6 +14,7 @@ from hypothesis import strategies as st
 from nnfb.errors import InputError
 from nnfb.models.network import TrainedNetwork, fit_temperature, validation_split
 from nnfb.models.npz import ArrayFileError, npz_bytes, read_npz
+from tests.nnfb.bad_inputs import hostile_pickle
 
 
 def _network(hidden: int = 5, m: int = 3, seed: int = 0, temperature: float = 1.0) -> TrainedNetwork:
@@ -73,6 +75,23 @@ def test_read_npz_never_unpickles_and_refuses_archives_that_unpack_to_too_much()
         buffer = io.BytesIO()
         np.save(buffer, np.zeros(3))
         read_npz(buffer.getvalue(), ["a"])
+
+
+@pytest.mark.parametrize(
+    "data",
+    [b"\0" * 5000, b"", b"<html>404 Not Found</html>", bytes(range(256)) * 20],
+    ids=["zeros", "empty", "html", "noise"],
+)
+def test_a_damaged_file_is_not_said_to_hold_python_objects(data) -> None:
+    """A file zeroed by a disk error or cut short by a copy was refused as "it holds Python objects (pickled data)":
+    numpy reads whatever is neither an .npy nor a zip as a pickle. Only a pickle is said to be one."""
+    with pytest.raises(ArrayFileError, match=r"^it is not a readable array archive") as refused:
+        read_npz(data, ["a"])
+    assert "pickle" not in str(refused.value) and "Python objects" not in str(refused.value)
+    with pytest.raises(ArrayFileError, match=r"it holds Python objects \(pickled data\)"):
+        read_npz(hostile_pickle(), ["a"])
+    with pytest.raises(ArrayFileError, match=r"it holds Python objects \(pickled data\)"):
+        read_npz(pickle.dumps([1.0, 2.0], protocol=0), ["a"])
 
 
 def test_probabilities_are_the_logistic_of_the_tempered_margin() -> None:
