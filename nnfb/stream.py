@@ -226,9 +226,9 @@ class FeedbackStream:
             return
         row = self.strokes
         self.strokes += 1
-        # One generator per stroke (from the seed and the stroke's position), so a random method does not draw the
-        # same numbers for every stroke, and a replay with the same seed gives the same feedback.
-        seed = int(np.random.SeedSequence([self.random_state, row]).generate_state(1)[0])
+        # The run's seed as it is: a random method draws per stroke from the stroke's own values
+        # (nnfb.methods.base.stroke_uniforms), so each stroke gets the target batch feedback gives it, wherever in
+        # the stream it comes.
         warnings = table.warnings
         for method in self.methods:
             run = generate_feedback(
@@ -237,7 +237,7 @@ class FeedbackStream:
                 methods=[method],
                 settings=self.settings,
                 method_params=self.method_params,
-                random_state=seed,
+                random_state=self.random_state,
                 only_novice=self.only_novice,
             )
             result = run.results[0]

@@ -206,6 +206,27 @@ def test_every_method_answers_in_turn_and_seeded_methods_vary_per_stroke(forest_
     assert [r["changes"] for r in again] == [r["changes"] for r in got], "same seed, same feedback"
 
 
+def test_a_seeded_method_gives_a_stroke_the_target_batch_feedback_gives_it(forest_bundle, session):
+    """RR and RI draw per stroke from the stroke's own values (stroke_uniforms), so that a stroke gets the same
+    target alone, in a batch or in a stream. The stream reseeded every stroke from its position, so `stream --method
+    rr --seed 3` and `feedback --method rr --seed 3` told the trainee different things for the same stroke (and a
+    replay that started one line later, different things again)."""
+    lines = session_lines(session, 40)
+    streamed = records(list(FeedbackStream(forest_bundle, methods=("rr", "ri"), random_state=3).run(lines)))
+    batch = generate_feedback(
+        forest_bundle,
+        validate_frame(session.frame.iloc[:40].drop(columns=["label"]), features=forest_bundle.feature_names),
+        methods=("rr", "ri"),
+        random_state=3,
+    ).to_records()
+    key = ("method", "row", "changes", "p_expert_after", "message")
+    assert sorted([tuple(str(r[k]) for k in key) for r in streamed]) == sorted(
+        [tuple(str(r[k]) for k in key) for r in batch]
+    )
+    later = records(list(FeedbackStream(forest_bundle, methods=("rr",), random_state=3).run([lines[0], *lines[11:]])))
+    assert [r["changes"] for r in later] == [r["changes"] for r in streamed if r["method"] == "rr"][10:]
+
+
 def test_unknown_method_or_missing_model_fails_before_any_stroke(small_bundle):
     with pytest.raises(InputError, match="Unknown method 'nope'"):
         FeedbackStream(small_bundle, methods="nope")
