@@ -122,15 +122,27 @@ def load_bundle(args: argparse.Namespace) -> ModelBundle:
         raise InputError(
             f"--train-rows takes a positive number of strokes and goes with --train, got {args.train_rows}."
         )
+    limit_torch_threads(only_if_imported=True)  # a bundle that still needs torch to rate strokes
+    bundle = ModelBundle.load(args.model)
     if getattr(args, "schema", None) and not getattr(args, "reference", None):
-        # It was ignored: a user who froze metrics or set advice ranges in it got a run without them, unsaid.
+        _check_model_schema(args.schema, bundle)
+    return bundle
+
+
+def _check_model_schema(path: str, bundle: ModelBundle) -> None:
+    """``--schema`` with ``--model`` (it belongs to ``--train``): taken when it says what the model's own schema
+    says of its features, refused otherwise. It was ignored: a user who froze metrics or set advice ranges in it
+    got a run without them, and nothing said so."""
+    from nnfb.schema import Schema
+
+    given = Schema.load(path)
+    if given.restricted_to(bundle.feature_names).to_dict() != bundle.schema.to_dict():
         raise InputError(
             f"--schema goes with --train (or report's --reference): the model keeps the schema it was trained with "
-            f"(units, ranges, frozen metrics), so {quote(args.schema)} would change nothing. For this run use "
-            "--freeze and --bound; to change the model's schema, train it again with --schema."
+            f"(units, ranges, frozen metrics), and {quote(path)} differs from it; given here it would change "
+            "nothing. For this run use --freeze and --bound; to change the model's schema, train it again with "
+            "--schema."
         )
-    limit_torch_threads(only_if_imported=True)  # a bundle that still needs torch to rate strokes
-    return ModelBundle.load(args.model)
 
 
 def load_session(path: str, bundle: ModelBundle, *, raw: bool = False) -> StrokeTable:

@@ -9,7 +9,7 @@ import json
 import pytest
 
 from nnfb.results import RECORD_KEYS
-from tests.conftest import ROOT, cli_files, run_cli
+from tests.conftest import cli_files, run_cli
 from tests.nnfb.cli.helpers import trained_model
 
 
@@ -102,6 +102,22 @@ def test_feedback_can_train_on_the_fly(files, capsys):
     assert len(json.loads(out)) == 60
 
 
+def frozen_schema(model_dir) -> dict:
+    schema = json.loads((model_dir / "metadata.json").read_text(encoding="utf-8"))["schema"]
+    for spec in schema["features"].values():
+        spec["mutable"] = False
+    return schema
+
+
+def test_a_schema_with_a_model_is_taken_when_it_is_the_models_own(model_dir, files, capsys):
+    folder, _, session = files
+    own = folder / "own.schema.json"
+    own.write_text(json.dumps(json.loads((model_dir / "metadata.json").read_text())["schema"]), encoding="utf-8")
+    code, out, err = run_cli(capsys, "feedback", "--model", str(model_dir), "--session", str(session), "--schema", own)
+    assert code == 0, err
+    assert len(json.loads(out)) == 60
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
@@ -126,7 +142,8 @@ def test_feedback_can_train_on_the_fly(files, capsys):
 )
 def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
     folder, _, session = files
-    schema = ROOT / "sample_data" / "schema.json"
+    schema = folder / "frozen.schema.json"  # the model's schema with every metric frozen
+    schema.write_text(json.dumps(frozen_schema(model_dir)), encoding="utf-8")
     argv = [a.format(model=model_dir, session=session, train_dir=folder, schema=schema) for a in argv]
     code, out, err = run_cli(capsys, *argv)
     assert code == 2
