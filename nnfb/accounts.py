@@ -80,7 +80,7 @@ def check_username(name: object) -> str:
     text = str(name).strip().lower() if name is not None else ""
     if not _USERNAME.fullmatch(text):
         raise InputError(
-            f"Username {quote(name)} is not valid; use 1-128 letters, digits or . _ @ + - "
+            f"Username {quote(name)} is not valid; use 1-128 unaccented letters a-z, digits or . _ @ + - "
             "(e.g. 'j.smith' or an e-mail address)."
         )
     return text

@@ -62,5 +62,8 @@ def test_passwords_usernames_and_roles_are_checked():
     for bad in ("", "a b", "x" * 129, "bob\x1b[2J", "<script>"):
         with pytest.raises(InputError, match="Username"):
             accounts.check_username(bad)
+    # "use 1-128 letters" refused 'josé' without saying why: only unaccented letters are taken.
+    with pytest.raises(InputError, match=r"unaccented letters a-z, digits or \. _ @ \+ -"):
+        accounts.check_username("josé")
     with pytest.raises(InputError, match="Role"):
         accounts.check_role("root")
