@@ -63,6 +63,11 @@ def list_plain_files(directory: Path, where: str) -> list[str]:
         raise BundleError(f"Cannot read the model directory {where} ({err.strerror}); check its permissions.") from err
     names = []
     for entry in entries:
+        if not entry.is_file(follow_symlinks=False) and not is_bundle_like(entries):
+            # Not a bundle at all (`--model ~/Documents`): say so, never "remove 'Photos'".
+            raise BundleError(
+                f"{where} is not an nnfb model bundle (no {MANIFEST_FILE}); train one with 'python -m nnfb train'."
+            )
         if entry.is_symlink():
             raise BundleError(
                 f"{where}: {quote(entry.name)} is a symbolic link; a model bundle holds plain files only, so nnfb "
@@ -76,6 +81,11 @@ def list_plain_files(directory: Path, where: str) -> list[str]:
         if not is_file_manager_litter(entry.name):
             names.append(entry.name)
     return names
+
+
+def is_bundle_like(entries: list[os.DirEntry[str]]) -> bool:
+    """Whether a folder's entries hold a bundle's manifest or metadata (of any format), whatever their type."""
+    return any(e.name in (MANIFEST_FILE, METADATA_FILE) for e in entries)
 
 
 def read_plain_file(path: Path, where: str) -> bytes:

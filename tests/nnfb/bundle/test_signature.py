@@ -108,6 +108,23 @@ def test_a_bundle_folder_with_a_file_managers_litter_may_be_replaced(pair, tmp_p
     assert ModelBundle.load(bundle.save(target)).model_id == bundle.model_id
 
 
+def test_a_folder_that_is_no_bundle_is_said_to_be_none_before_its_sub_folders(pair, tmp_path):
+    """`--model ~/Documents` said "'Photos' is not a plain file (a folder or a device); a model bundle holds plain
+    files only. Remove it, or retrain the model": advice to remove the user's own folder. A folder without a
+    manifest.json or a metadata.json is not a bundle, whatever it holds; a bundle's sub-folder is still refused."""
+    documents = tmp_path / "Documents"
+    (documents / "Photos").mkdir(parents=True)
+    (documents / "notes.txt").write_text("mine")
+    for load in (ModelBundle.load, trust_bundle):
+        with pytest.raises(BundleError, match=r"Documents' is not an nnfb model bundle \(no manifest\.json\)") as no:
+            load(documents)
+        assert "Remove" not in str(no.value) and "Photos" not in str(no.value)
+    target = copy(pair[0], tmp_path)
+    (target / "Photos").mkdir()
+    with pytest.raises(BundleError, match=r"'Photos' is not a plain file \(a folder or a device\)"):
+        ModelBundle.load(target)
+
+
 def test_dropping_the_forest_everywhere_without_the_key_is_refused(pair, tmp_path):
     target = copy(pair[0], tmp_path)
     meta = json.loads((target / "metadata.json").read_text())
