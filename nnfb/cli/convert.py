@@ -10,7 +10,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from nnfb.cli.options import INPUT_FILE, add_shared_option
+from nnfb.cli.options import INPUT_FILE, MODEL_DIR, add_shared_option
 from nnfb.errors import InputError
 from nnfb.text import quote
 
@@ -18,7 +18,7 @@ DESCRIPTION = __doc__.split("\n\n")[1]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("old_dir", metavar="OLD_DIR", help="the format-1 bundle folder")
+    parser.add_argument("old_dir", type=MODEL_DIR, metavar="OLD_DIR", help="the format-1 bundle folder")
     parser.add_argument(
         "--data", required=True, type=INPUT_FILE, metavar="TRAIN.csv", help="the table the model was trained on"
     )

@@ -9,13 +9,14 @@ from __future__ import annotations
 
 import argparse
 
+from nnfb.cli.options import MODEL_DIR
 from nnfb.text import quote
 
 DESCRIPTION = __doc__.split("\n\n")[1]
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("directory", metavar="DIR", help="the model bundle folder")
+    parser.add_argument("directory", type=MODEL_DIR, metavar="DIR", help="the model bundle folder")
 
 
 def run(args: argparse.Namespace) -> int:

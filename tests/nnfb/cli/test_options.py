@@ -91,9 +91,7 @@ UNTYPED_PATHS: dict[tuple[str, str], str] = {
     ("sessions decisions", "--out"): "output",
     ("strokes", "--log"): "input",
     ("strokes", "--out"): "output",
-    ("convert-model", "old_dir"): "bundle",
     ("convert-model", "--out"): "bundle_out",
-    ("trust-model", "directory"): "bundle",
 }
 # Known gaps in commands other helpers own: each case is expected to fail, strictly, so that the day it passes this
 # list is shortened. None is left (issue 15 closed the last: sessions import '' and --date '', strokes --out onto a
@@ -325,6 +323,20 @@ def test_a_bad_value_exits_2_with_one_line(
     assert "Traceback" not in err and "Warning" not in err
     assert out == "", (argv, out)
     assert not (files["tmp"] / "new-model").exists(), "train wrote a model for a bad option"
+
+
+@pytest.mark.parametrize(
+    "argv",
+    [["trust-model", ""], ["convert-model", "", "--data", "t.csv", "--out", "new"]],
+    ids=["trust-model", "convert-model"],
+)
+def test_an_empty_bundle_folder_name_needs_a_path(argv, capsys, tmp_path, monkeypatch):
+    """'' was the current folder: `trust-model ""` in a checkout said "'.': '.ci' is not a plain file"."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "t.csv").write_text("a,label\n1,expert\n")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "DIR: needs a path, got an empty one" in err, err
 
 
 SINGLE = [(c, a) for c, a in ALL if isinstance(a, argparse._StoreAction) and a.option_strings]
