@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import argparse
 
-from nnfb.cli.options import INPUT_FILE, add_library_actions, add_shared_option
+from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, add_library_actions, add_shared_option
 from nnfb.cli.session_actions import (
     delete_session,
     erase_trainee,
@@ -84,7 +84,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
     exp = action("export", "write a stored session's stroke table as CSV")
     exp.add_argument("session_id", type=int, metavar="SESSION_ID")
-    exp.add_argument("--out", required=True, metavar="FILE.csv", help="where to write the CSV")
+    exp.add_argument("--out", required=True, type=OUTPUT_FILE, metavar="FILE.csv", help="where to write the CSV")
     exp.set_defaults(run=export_session)
 
     delete = action("delete", "move a stored session to the bin (needs --yes)")
@@ -117,14 +117,14 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     audit.add_argument("--action", dest="only", metavar="ACTION", help="only this kind (import, delete, ...)")
     audit.add_argument("--limit", type=int, default=1000, help="at most this many rows (default 1000)")
     audit.add_argument("--format", choices=("table", "json"), default="table")
-    audit.add_argument("--out", metavar="FILE", help="write to this file instead of the terminal")
+    audit.add_argument("--out", type=OUTPUT_FILE, metavar="FILE", help="write to this file instead of the terminal")
     audit.set_defaults(run=show_audit)
 
     dec = action("decisions", "educators' decisions on a session's suggestions")
     dec.add_argument("session_id", type=int, metavar="SESSION_ID")
     dec.add_argument("--history", action="store_true", help="every decision, not only the current one per stroke")
     dec.add_argument("--format", choices=("csv", "json"), default="csv")
-    dec.add_argument("--out", metavar="FILE", help="write to this file instead of the terminal")
+    dec.add_argument("--out", type=OUTPUT_FILE, metavar="FILE", help="write to this file instead of the terminal")
     dec.set_defaults(run=show_decisions)
 
 

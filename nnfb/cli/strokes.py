@@ -13,6 +13,7 @@ import tempfile
 from pathlib import Path
 
 from nnfb.cli import warn
+from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE
 from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
@@ -24,8 +25,12 @@ DESCRIPTION = (
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--log", required=True, metavar="RAW.csv", help="the raw log: time (s), x, y, z (mm), ...")
-    parser.add_argument("--out", required=True, metavar="STROKES.csv", help="the stroke table to write")
+    parser.add_argument(
+        "--log", required=True, type=INPUT_FILE, metavar="RAW.csv", help="the raw log: time (s), x, y, z (mm), ..."
+    )
+    parser.add_argument(
+        "--out", required=True, type=OUTPUT_FILE, metavar="STROKES.csv", help="the stroke table to write"
+    )
     parser.add_argument(
         "--rate",
         type=float,

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import re
 import sys
 from pathlib import Path
 
@@ -86,11 +87,6 @@ TEXT: dict[tuple[str, str], tuple[str, ...]] = {
 # types yet, by role, so that their bad values can still be tried.
 UNTYPED_PATHS: dict[tuple[str, str], str] = {
     ("sessions import", "files"): "input",
-    ("sessions export", "--out"): "output",
-    ("sessions audit", "--out"): "output",
-    ("sessions decisions", "--out"): "output",
-    ("strokes", "--log"): "input",
-    ("strokes", "--out"): "output",
     ("convert-model", "--out"): "bundle_out",
 }
 # Known gaps in commands other helpers own: each case is expected to fail, strictly, so that the day it passes this
@@ -326,17 +322,26 @@ def test_a_bad_value_exits_2_with_one_line(
 
 
 @pytest.mark.parametrize(
-    "argv",
-    [["trust-model", ""], ["convert-model", "", "--data", "t.csv", "--out", "new"]],
-    ids=["trust-model", "convert-model"],
+    ("argv", "option"),
+    [
+        (["trust-model", ""], "DIR"),
+        (["convert-model", "", "--data", "t.csv", "--out", "new"], "OLD_DIR"),
+        (["strokes", "--log", "", "--out", "s.csv"], "--log"),
+        (["strokes", "--log", "t.csv", "--out", ""], "--out"),
+        (["sessions", "export", "1", "--out", ""], "--out"),
+        (["sessions", "audit", "--out", ""], "--out"),
+        (["sessions", "decisions", "1", "--out", ""], "--out"),
+    ],
+    ids=["trust-model", "convert-model", "strokes --log", "strokes --out", "export", "audit", "decisions"],
 )
-def test_an_empty_bundle_folder_name_needs_a_path(argv, capsys, tmp_path, monkeypatch):
-    """'' was the current folder: `trust-model ""` in a checkout said "'.': '.ci' is not a plain file"."""
+def test_an_empty_path_needs_a_path(argv, option, capsys, tmp_path, monkeypatch):
+    """'' was the current folder: `trust-model ""` in a checkout said "'.': '.ci' is not a plain file", and
+    `strokes --log ''` "'.' is not a usable file path"."""
     monkeypatch.chdir(tmp_path)
     (tmp_path / "t.csv").write_text("a,label\n1,expert\n")
     assert main(argv) == 2
     err = capsys.readouterr().err
-    assert err.count("\n") == 1 and "DIR: needs a path, got an empty one" in err, err
+    assert err.count("\n") == 1 and re.search(rf" {option}:? needs a path, got an empty one", err), err
 
 
 SINGLE = [(c, a) for c, a in ALL if isinstance(a, argparse._StoreAction) and a.option_strings]
