@@ -102,6 +102,22 @@ def test_feedback_can_train_on_the_fly(files, capsys):
     assert len(json.loads(out)) == 60
 
 
+def frozen_schema(model_dir) -> dict:
+    schema = json.loads((model_dir / "metadata.json").read_text(encoding="utf-8"))["schema"]
+    for spec in schema["features"].values():
+        spec["mutable"] = False
+    return schema
+
+
+def test_a_schema_with_a_model_is_taken_when_it_is_the_models_own(model_dir, files, capsys):
+    folder, _, session = files
+    own = folder / "own.schema.json"
+    own.write_text(json.dumps(json.loads((model_dir / "metadata.json").read_text())["schema"]), encoding="utf-8")
+    code, out, err = run_cli(capsys, "feedback", "--model", str(model_dir), "--session", str(session), "--schema", own)
+    assert code == 0, err
+    assert len(json.loads(out)) == 60
+
+
 @pytest.mark.parametrize(
     ("argv", "match"),
     [
@@ -113,13 +129,22 @@ def test_feedback_can_train_on_the_fly(files, capsys):
         (["feedback", "--model", "{model}", "--session", "{session}", "--freeze", "nose"], "Unknown feature 'nose'"),
         (["feedback", "--model", "{model}", "--session", "{session}", "--max-changes", "0"], "at least 1"),
         (["feedback", "--model", "{model}", "--session", "{train_dir}"], "is a folder"),
+        # --schema is the --train table's: with --model it was ignored, the run kept the bundle's schema unsaid
+        (["feedback", "--model", "{model}", "--session", "{session}", "--schema", "{schema}"], "--schema goes with"),
+        (["stream", "--model", "{model}", "--schema", "{schema}"], "--schema goes with --train"),
+        (
+            ["report", "--model", "{model}", "--session", "{session}", "--schema", "{schema}", "--out", "r.json"],
+            "the model keeps",
+        ),
         (["train", "--data", "nowhere.csv", "--out", "x"], "does not exist"),
         (["frobnicate"], "invalid choice"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
     folder, _, session = files
-    argv = [a.format(model=model_dir, session=session, train_dir=folder) for a in argv]
+    schema = folder / "frozen.schema.json"  # the model's schema with every metric frozen
+    schema.write_text(json.dumps(frozen_schema(model_dir)), encoding="utf-8")
+    argv = [a.format(model=model_dir, session=session, train_dir=folder, schema=schema) for a in argv]
     code, out, err = run_cli(capsys, *argv)
     assert code == 2
     assert err.count("\n") == 1 and err.startswith("error: ")

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import argparse
 import io
+import re
 import sys
 from pathlib import Path
 
@@ -85,19 +86,8 @@ TEXT: dict[tuple[str, str], tuple[str, ...]] = {
 # Options of the session library (nnfb/cli/sessions.py, owned by another helper) that do not use the shared option
 # types yet, by role, so that their bad values can still be tried.
 UNTYPED_PATHS: dict[tuple[str, str], str] = {
-    ("sessions", "--db"): "database",
-    **{(f"sessions {action}", "--db"): "database" for action in SESSION_ACTIONS},
     ("sessions import", "files"): "input",
-    ("sessions export", "--out"): "output",
-    ("sessions audit", "--out"): "output",
-    ("sessions decisions", "--out"): "output",
-    ("accounts", "--db"): "database",
-    **{(f"accounts {action}", "--db"): "database" for action in ACCOUNT_ACTIONS},
-    ("strokes", "--log"): "input",
-    ("strokes", "--out"): "output",
-    ("convert-model", "old_dir"): "bundle",
     ("convert-model", "--out"): "bundle_out",
-    ("trust-model", "directory"): "bundle",
 }
 # Known gaps in commands other helpers own: each case is expected to fail, strictly, so that the day it passes this
 # list is shortened. None is left (issue 15 closed the last: sessions import '' and --date '', strokes --out onto a
@@ -180,7 +170,7 @@ def bad_values(command: str, action: argparse.Action) -> list[str]:
     if kind == "bundle":
         return ["", "{tmp}/missing", "{session}", "{dir}"]
     if kind == "database":
-        return ["{session}", "{dir}"]
+        return ["", "{session}", "{dir}"]
     if kind == "output":
         values = ["", "{dir}", "{db}"]
         if command in ("feedback", "report"):
@@ -329,6 +319,29 @@ def test_a_bad_value_exits_2_with_one_line(
     assert "Traceback" not in err and "Warning" not in err
     assert out == "", (argv, out)
     assert not (files["tmp"] / "new-model").exists(), "train wrote a model for a bad option"
+
+
+@pytest.mark.parametrize(
+    ("argv", "option"),
+    [
+        (["trust-model", ""], "DIR"),
+        (["convert-model", "", "--data", "t.csv", "--out", "new"], "OLD_DIR"),
+        (["strokes", "--log", "", "--out", "s.csv"], "--log"),
+        (["strokes", "--log", "t.csv", "--out", ""], "--out"),
+        (["sessions", "export", "1", "--out", ""], "--out"),
+        (["sessions", "audit", "--out", ""], "--out"),
+        (["sessions", "decisions", "1", "--out", ""], "--out"),
+    ],
+    ids=["trust-model", "convert-model", "strokes --log", "strokes --out", "export", "audit", "decisions"],
+)
+def test_an_empty_path_needs_a_path(argv, option, capsys, tmp_path, monkeypatch):
+    """'' was the current folder: `trust-model ""` in a checkout said "'.': '.ci' is not a plain file", and
+    `strokes --log ''` "'.' is not a usable file path"."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "t.csv").write_text("a,label\n1,expert\n")
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and re.search(rf" {option}:? needs a path, got an empty one", err), err
 
 
 SINGLE = [(c, a) for c, a in ALL if isinstance(a, argparse._StoreAction) and a.option_strings]
