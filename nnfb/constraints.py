@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass, field, replace
+from functools import cached_property
 
 import numpy as np
 
@@ -225,9 +226,18 @@ class FeedbackProblem:
     def max_changes(self) -> int:
         return self.constraints.max_changes
 
-    @property
+    @cached_property
     def mutable(self) -> np.ndarray:
-        return self.constraints.mutable
+        """What a method may set: the constraints' mutable metrics, less the inputs of a frozen derived metric.
+        Changing such an input moves the metric the educator froze (drill speed = length / duration: a new length
+        at the same duration is a new speed), so no change of it is allowed — only a change of several inputs in
+        exact step would be, which no search finds on a grid. Left in, a method that rates changes without their
+        consequences (the paper's NNFB, the exhaustive grid, the forest baselines) chose one and had it refused:
+        "no change" for strokes that other metrics could help."""
+        c = self.constraints
+        if c.frozen_derived is None or not c.frozen_derived.any() or c.relations is None:
+            return c.mutable
+        return c.mutable & ~c.dependants[:, c.frozen_derived].any(axis=1)
 
     def take(self, rows: slice | np.ndarray) -> FeedbackProblem:
         """The same problem for a subset of the strokes."""
@@ -236,8 +246,8 @@ class FeedbackProblem:
     def stroke_bounds(self) -> tuple[np.ndarray, np.ndarray]:
         """Per-stroke bounds (n, m): a metric a method may not set has a = b = x_i (the paper's convention)."""
         c = self.constraints
-        lower = np.where(c.mutable, c.lower, self.X)
-        upper = np.where(c.mutable, c.upper, self.X)
+        lower = np.where(self.mutable, c.lower, self.X)
+        upper = np.where(self.mutable, c.upper, self.X)
         return lower, upper
 
     def advice_bounds(self) -> tuple[np.ndarray, np.ndarray]:
@@ -245,7 +255,7 @@ class FeedbackProblem:
         :meth:`stroke_bounds`, but a derived metric that is not frozen keeps its advice range, since a change of
         its inputs may move it within that range (a method that cannot follow relations must not use this)."""
         c = self.constraints
-        movable = c.mutable | (c.derived & ~self._frozen_derived)
+        movable = self.mutable | (c.derived & ~self._frozen_derived)
         return np.where(movable, c.lower, self.X), np.where(movable, c.upper, self.X)
 
     @property
@@ -256,7 +266,7 @@ class FeedbackProblem:
     def start(self) -> np.ndarray:
         """Where a search starts: the stroke, with mutable values outside their bounds moved onto them."""
         c = self.constraints
-        return np.where(c.mutable, np.clip(self.X, c.lower, c.upper), self.X)
+        return np.where(self.mutable, np.clip(self.X, c.lower, c.upper), self.X)
 
     def finalise(self, X_f: np.ndarray) -> np.ndarray:
         """A method's targets with derived metrics recomputed; a target whose consequence leaves its advice range

@@ -52,7 +52,9 @@ class Exhaustive(
         n, m = X.shape
         lower, upper = problem.stroke_bounds()
         best = X.copy()
-        best_score = model.expert_probability(X) + 1e-9  # a change must beat the stroke itself
+        # Rated by the network's margin, of which H is an increasing function: the same optimum, and one that a
+        # stroke far from expert still has where H itself rounds to 0 (a gain of 1e-9 in H was then no gain).
+        best_score = model.decision_margin(X) + 1e-9  # a change must beat the stroke itself
         mutable = np.flatnonzero(problem.mutable)
         whole = WholeNumbers.of(problem)
         groups: list[tuple[int, ...]] = [(j,) for j in mutable.tolist()]
@@ -72,7 +74,7 @@ class Exhaustive(
                     values = _whole_values(whole, values, cols, lo, hi, X[rows])
                 candidates = np.repeat(X[rows][:, None, :], len(grid), axis=1)
                 candidates[:, :, cols] = values
-                scores = model.expert_probability(candidates.reshape(-1, m)).reshape(-1, len(grid))
+                scores = model.decision_margin(candidates.reshape(-1, m)).reshape(-1, len(grid))
                 arg = scores.argmax(axis=1)
                 top = scores[np.arange(len(arg)), arg]
                 better = top > best_score[rows]

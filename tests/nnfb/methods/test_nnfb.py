@@ -316,3 +316,47 @@ def test_post_selection_in_blocks_of_strokes_keeps_the_targets_and_the_memory_bo
     assert check_targets(problem, blocked) == [None] * problem.n_strokes
     np.testing.assert_allclose(model.expert_probability(blocked), model.expert_probability(whole), atol=1e-5)
     assert (changed_mask(problem.X, blocked) == changed_mask(problem.X, whole)).mean() >= 0.98
+
+
+def test_a_frozen_derived_metric_leaves_every_method_the_other_metrics():
+    """Speed = length / duration, and the educator freezes speed: a change of length or of duration alone would move
+    it, so no method may make one. Methods that rate changes without their consequences (the paper's NNFB, the
+    exhaustive grid, the forest's ILP) chose such a change, had it refused, and said "no change" for strokes that
+    force — which experts differ in too — would have helped. (The exhaustive grid also rated H itself, which rounds
+    to 0 for half of these strokes: no gain was then a gain; it rates the network's margin now.)"""
+    import pandas as pd
+
+    from nnfb.bundle import train_bundle
+    from nnfb.data import validate_frame
+
+    rng = np.random.default_rng(5)
+    n = 1600
+    expert = np.arange(n) % 2 == 0
+    duration = rng.uniform(0.2, 0.8, n)
+    speed = np.where(expert, rng.normal(30, 3, n), rng.normal(15, 3, n))
+    frame = pd.DataFrame(
+        {
+            "participant": [f"{'E' if e else 'N'}{i % 5}" for i, e in enumerate(expert)],
+            "label": np.where(expert, "expert", "novice"),
+            "stroke_length": speed * duration,
+            "drill_speed": speed,
+            "duration": duration,
+            "drill_force": np.where(expert, rng.normal(0.6, 0.08, n), rng.normal(0.35, 0.08, n)),
+        }
+    )
+    table = validate_frame(frame, name="relation.csv", schema=speed_relation_schema(force="drill_force"))
+    bundle = train_bundle(
+        table, kinds=("nn", "forest"), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0
+    )
+    novices = table.subset(np.flatnonzero(~expert)[:60])
+    settings = FeedbackSettings(frozen=("drill_speed",))
+    problem = FeedbackProblem(bundle.scale(novices.X), bundle.constraints(settings))
+    names = bundle.feature_names
+    assert [names[j] for j in np.flatnonzero(problem.mutable)] == ["drill_force"]
+    methods = ["nnfb", "nnfb-paper", "exhaustive", "ilp"]
+    run = generate_feedback(bundle, novices, methods=methods, settings=settings)
+    for method in methods:
+        records = [r for r in run if r.method == method and r.predicted_novice]
+        assert records, method
+        assert all({c.feature for c in r.changes} <= {"drill_force"} for r in records), method
+        assert not [r for r in records if r.outcome == "no_change"], method
