@@ -213,6 +213,12 @@ class NNFB(
         whole = None if integers is None else (integers.mask, integers.minimum, integers.span)
 
         def choose(rows: slice | np.ndarray, max_changes: int, alternatives: bool = True) -> Choice:
+            # A relation that divides by a metric whose range reaches 0 (speed = length / duration) gives candidates
+            # an infinite derived value; they are rated NaN and never allowed, which is the answer, not a fault.
+            with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
+                return _select(rows, max_changes, alternatives)
+
+        def _select(rows: slice | np.ndarray, max_changes: int, alternatives: bool) -> Choice:
             return select(
                 network,
                 problem.X[rows],

@@ -360,3 +360,42 @@ def test_a_frozen_derived_metric_leaves_every_method_the_other_metrics():
         assert records, method
         assert all({c.feature for c in r.changes} <= {"drill_force"} for r in records), method
         assert not [r for r in records if r.outcome == "no_change"], method
+
+
+def test_a_relation_dividing_by_a_range_that_reaches_zero_warns_nothing():
+    """Speed = length / duration with duration allowed down to 0: candidates at duration 0 have an infinite speed.
+    They are never allowed (the answer is right), but numpy's "invalid value encountered in matmul" reached the
+    terminal three times per run of feedback, report and stream."""
+    import warnings
+
+    import pandas as pd
+
+    from nnfb.bundle import train_bundle
+    from nnfb.data import validate_frame
+    from nnfb.schema import Schema
+
+    rng = np.random.default_rng(7)
+    n = 1200
+    expert = np.arange(n) % 2 == 0
+    duration = rng.uniform(0.2, 0.8, n)
+    speed = np.where(expert, rng.normal(30, 3, n), rng.normal(15, 3, n))
+    frame = pd.DataFrame(
+        {
+            "participant": [f"{'E' if e else 'N'}{i % 5}" for i, e in enumerate(expert)],
+            "label": np.where(expert, "expert", "novice"),
+            "stroke_length": speed * duration,
+            "drill_speed": speed,
+            "duration": duration,
+            "drill_force": rng.normal(0.5, 0.1, n),
+        }
+    )
+    features = {"stroke_length": {}, "drill_speed": {"derived": "stroke_length / duration"}}
+    features |= {"duration": {"lower": 0.0, "upper": 5.0}, "drill_force": {}}
+    table = validate_frame(frame, name="zero.csv", schema=Schema.from_dict({"version": 2, "features": features}))
+    bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 16, "max_epochs": 20}}, random_state=0)
+    novices = table.subset(np.flatnonzero(~expert)[:40])
+    settings = FeedbackSettings.create(bounds={"duration": (0.0, 1.0)})
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        run = generate_feedback(bundle, novices, methods=["nnfb", "nnfb-paper"], settings=settings)
+    assert all(np.isfinite(c.to_value) for r in run for c in r.changes)
