@@ -9,10 +9,14 @@ from __future__ import annotations
 
 import argparse
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from nnfb.cli.options import INPUT_FILE, MODEL_DIR, add_shared_option
-from nnfb.errors import InputError
+from nnfb.errors import BundleError, InputError
 from nnfb.text import quote
+
+if TYPE_CHECKING:
+    from nnfb.bundle.format1 import Format1Bundle
 
 DESCRIPTION = __doc__.split("\n\n")[1]
 
@@ -40,6 +44,8 @@ def run(args: argparse.Namespace) -> int:
                 "write the converted model to a new folder."
             )
     old = read_format1(old_dir)
+    if args.schema:
+        _check_schema(args.schema, old)
     table = load_strokes(args.data, schema=args.schema, require_labels=True, progress=reading_progress(args.data))
     bundle = convert(old, table)
     bundle.save(out)
@@ -56,6 +62,23 @@ def run(args: argparse.Namespace) -> int:
         )
     print(f"Converted model {bundle.model_id} ({', '.join(bundle.models)}) to bundle format 2{network}; saved to {out}")
     return 0
+
+
+def _check_schema(path: str, old: Format1Bundle) -> None:
+    """``--schema`` must say what the format-1 bundle's own schema says of its features: the converted bundle keeps
+    that one (the model was trained with it), so a schema that differs would have read the table one way and been
+    silently not the model's."""
+    from nnfb.schema import Schema
+
+    try:
+        recorded = Schema.from_dict(old.metadata.get("schema"), source=f"{old.where}: metadata.json's schema")
+    except InputError as err:
+        raise BundleError(str(err)) from None
+    if Schema.load(path).restricted_to(recorded.names).to_dict() != recorded.to_dict():
+        raise InputError(
+            f"--schema {quote(path)} differs from the schema the model was trained with (units, ranges, frozen "
+            "metrics), which the converted model keeps; leave --schema out, or give the schema it was trained with."
+        )
 
 
 def _overlaps(a: Path, b: Path) -> bool:

@@ -190,3 +190,22 @@ def test_a_format2_bundle_needs_no_conversion(trained, tmp_path):
         read_format1(v2)
     with pytest.raises(InputError):
         read_format1(tmp_path / "missing")
+
+
+def test_convert_model_refuses_a_schema_that_is_not_the_models(trained, tmp_path, capsys):
+    """The converted bundle keeps the schema the model was trained with; a --schema that says otherwise (here: a
+    frozen metric) read the table with it and was then silently not the model's."""
+    csv, table, bundle, v1 = trained
+    own = tmp_path / "own.schema.json"
+    own.write_text(json.dumps(bundle.schema.to_dict()))
+    assert main(["convert-model", str(v1), "--data", str(csv), "--schema", str(own), "--out", str(tmp_path / "a")]) == 0
+    capsys.readouterr()
+    other = bundle.schema.to_dict()
+    other["features"][bundle.feature_names[0]]["mutable"] = False
+    edited = tmp_path / "frozen.schema.json"
+    edited.write_text(json.dumps(other))
+    out = tmp_path / "b"
+    assert main(["convert-model", str(v1), "--data", str(csv), "--schema", str(edited), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "differs from the schema the model was trained with" in err and len(err.splitlines()) == 1
+    assert not out.exists()
