@@ -529,3 +529,14 @@ def test_the_shading_note_names_a_metric_set_otherwise_as_the_charts_do(html_tex
     note = re.search(r"Shaded: the allowed range[^<]*", html_text)
     assert note is not None
     assert "(drill force: " in note.group(0) and "drill_force" not in note.group(0), note.group(0)
+
+
+def test_debrief_with_every_metric_frozen_says_so(small_bundle, session, small_table):
+    """Every metric frozen: the debrief said "No change within the allowed ranges helps …; see the drivers", as if
+    the search had found nothing, where the records say every metric is frozen."""
+    from nnfb.constraints import FeedbackSettings
+
+    frozen = FeedbackSettings.create(frozen=small_bundle.feature_names)
+    run = generate_feedback(small_bundle, session, methods="nnfb", settings=frozen)
+    text = report_to_debrief_html(build_report(small_bundle, session, run, small_table, generated_at=STAMP))
+    assert "Every metric is frozen" in text and "No change within the allowed ranges" not in text
