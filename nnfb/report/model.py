@@ -313,6 +313,12 @@ class Report:
     def feature_names(self) -> tuple[str, ...]:
         return self.schema.names
 
+    @property
+    def every_metric_frozen(self) -> bool:
+        """Whether the run left no metric a suggestion could set (each frozen, or derived from others)."""
+        bounds = self.settings.get("effective_bounds", {})
+        return bool(bounds) and not any(b.get("mutable", True) and not b.get("derived") for b in bounds.values())
+
     def results_by_row(self) -> dict[int, dict[str, FeedbackResult]]:
         """``{row: {method: result}}`` for the per-stroke table."""
         table: dict[int, dict[str, FeedbackResult]] = {}

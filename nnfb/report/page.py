@@ -77,6 +77,7 @@ def page_view(report: Report) -> PageView:
         primary_method=method_name(s.primary_method),
         n_searched=s.n_searched,
         n_no_change=s.n_no_change,
+        every_metric_frozen=report.every_metric_frozen,
         outcomes=tuple(
             OutcomeRow(
                 method_name(o.method),

@@ -67,7 +67,7 @@ def debrief_view(report: Report) -> DebriefView:
             "No stroke of this session was rated novice: nothing to coach."
             if not d.n_novice
             else "Every metric is frozen, so no change could be suggested; unfreeze a metric to coach these strokes."
-            if _all_frozen(report)
+            if report.every_metric_frozen
             else "No change within the allowed ranges helps the novice strokes; see the drivers in the stroke table."
         ),
         decisions=_decisions_text(d),
@@ -84,12 +84,6 @@ def _duration(seconds: float) -> str:
     if seconds < 120:
         return f"{seconds:.0f} s"
     return f"{seconds / 60:.0f} min"
-
-
-def _all_frozen(report: Report) -> bool:
-    """Whether the run left no metric a suggestion could set (every one frozen, or derived from frozen ones)."""
-    bounds = report.settings.get("effective_bounds", {})
-    return bool(bounds) and not any(b.get("mutable", True) and not b.get("derived") for b in bounds.values())
 
 
 def _trend(d: Debrief) -> tuple[str, str]:

@@ -149,6 +149,7 @@ class PageView:
     primary_method: str
     n_searched: int
     n_no_change: int
+    every_metric_frozen: bool
     outcomes: tuple[OutcomeRow, ...]
     advice: tuple[AdviceLine, ...]
     ranges_note: str

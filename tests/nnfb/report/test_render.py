@@ -538,5 +538,6 @@ def test_debrief_with_every_metric_frozen_says_so(small_bundle, session, small_t
 
     frozen = FeedbackSettings.create(frozen=small_bundle.feature_names)
     run = generate_feedback(small_bundle, session, methods="nnfb", settings=frozen)
-    text = report_to_debrief_html(build_report(small_bundle, session, run, small_table, generated_at=STAMP))
-    assert "Every metric is frozen" in text and "No change within the allowed ranges" not in text
+    report = build_report(small_bundle, session, run, small_table, generated_at=STAMP)
+    for text in (report_to_debrief_html(report), report_to_html(report)):
+        assert "Every metric is frozen" in text and "No change within the allowed ranges" not in text
