@@ -18,6 +18,7 @@ from ui.report import (
     debrief_cards,
     download_buttons,
     make_report,
+    note_key,
     outcomes_frame,
     report_scope,
     sessions_frame,
@@ -35,6 +36,7 @@ include = st.toggle(
     "Include the other methods",
     value=True,
     key="report.baselines",
+    persist_state="session",
     disabled=not ctx.methods,
     help="The methods picked in the sidebar get a column each in the stroke table and a row each in the CSV.",
 )
@@ -42,7 +44,8 @@ methods = ["nnfb", *ctx.methods] if include else ["nnfb"]
 st.text("Methods in the report: " + ", ".join(plain_method(m) for m in methods))
 note = st.text_area(
     "Educator's note (printed on the debrief)",
-    key="report.note",
+    key=note_key(sub),  # each session (or trainee report) its own note, kept while the educator visits other pages
+    persist_state="session",
     max_chars=MAX_NOTE,
     placeholder="What to work on before the next session…",
     help="Plain text. It is printed in the debrief's note box; the downloaded page lets you edit it again.",

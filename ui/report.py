@@ -87,6 +87,7 @@ RECORDED = (
     "source",
 )
 ALL_SESSIONS = "report.all_sessions"
+NOTE = "report.note"  # prefix of the educator's note of each reported table (see note_key)
 
 
 def report_scope(ctx: ReviewContext) -> tuple[ReviewContext, list[SessionGroup], bool]:
@@ -100,6 +101,7 @@ def report_scope(ctx: ReviewContext) -> tuple[ReviewContext, list[SessionGroup],
         all_sessions = st.toggle(
             f"All {len(siblings)} sessions of this trainee in the file, together",
             key=ALL_SESSIONS,
+            persist_state="session",
             help="One report about the trainee's sessions in this file (it says so and lists them); off: the "
             "session picked above.",
         )
@@ -107,6 +109,12 @@ def report_scope(ctx: ReviewContext) -> tuple[ReviewContext, list[SessionGroup],
     if all_sessions and ctx.session_file is not None and picked is not None:
         table = select_sessions(ctx.session_file, participant=picked.participant, all_sessions=True)
     return replace(ctx, session=table, session_key=table.fingerprint), siblings, all_sessions
+
+
+def note_key(sub: ReviewContext) -> str:
+    """The key of the educator's note for the reported table (one session, or all of a trainee's in the file): a
+    note written for one session is never printed on the debrief of the next one opened."""
+    return f"{NOTE}.{sub.session_key}"
 
 
 def trainee_history(ctx: AppContext, table: StrokeTable, all_sessions: bool) -> tuple[list[SessionPoint], str | None]:

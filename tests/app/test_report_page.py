@@ -112,9 +112,41 @@ def test_a_file_with_several_sessions_gets_a_session_picker():
 def test_ids_and_the_note_are_shown_as_text():
     frame = pd.read_csv(SESSIONS / "novice13_session1.csv").head(40)
     frame["participant"] = HOSTILE_ID
-    at = open_report(**uploaded(frame, "hostile.csv"), **{"report.note": "**not bold** <i>x</i>"})
+    at = open_report(**uploaded(frame, "hostile.csv"))
+    _note(at).input("**not bold** <i>x</i>").run()
     texts = [t.value for t in at.text]
     assert f"Feedback report: {HOSTILE_ID}, session N13-S1" in texts
     rendered = [m.value for m in at.markdown] + [c.value for c in at.caption]
     assert not any("127.0.0.1:9" in value or "N13**" in value for value in rendered)
-    assert at.text_area(key="report.note").value == "**not bold** <i>x</i>"
+    assert _note(at).value == "**not bold** <i>x</i>"
+
+
+def _note(at: AppTest):
+    return next(t for t in at.text_area if t.label.startswith("Educator's note"))
+
+
+def test_the_note_and_the_choices_are_kept_after_a_visit_to_another_page():
+    """An educator types the debrief's note, looks at a stroke and comes back: the note and the toggle were gone
+    (widget values are dropped when their page is left), and the debrief was downloaded without the note."""
+    at = open_report()
+    _note(at).input("Lighter grip first").run()
+    at.toggle(key="report.baselines").set_value(False).run()
+    for page in ("pages/stroke.py", "pages/report.py"):
+        at.switch_page(page).run()
+        assert not at.exception, at.exception
+    assert _note(at).value == "Lighter grip first"
+    assert at.toggle(key="report.baselines").value is False
+    assert "RR" not in table_with(at, "#", "NNFB suggestion").columns
+
+
+def test_a_note_belongs_to_the_session_it_was_written_for():
+    """The note written for one session of a file was printed on the debrief of the next one picked."""
+    frame = pd.concat([pd.read_csv(SESSIONS / f"novice13_session{i}.csv") for i in (1, 2)], ignore_index=True)
+    at = open_report(**uploaded(frame, "n13_both.csv"))
+    _note(at).input("For S1 only").run()
+    at.selectbox(key="nnfb.pick").select_index(1).run()
+    assert not at.exception, at.exception
+    assert "Feedback report: N13, session N13-S2" in [t.value for t in at.text]
+    assert not _note(at).value
+    at.selectbox(key="nnfb.pick").select_index(0).run()
+    assert _note(at).value == "For S1 only"
