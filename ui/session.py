@@ -4,7 +4,7 @@ for every novice stroke and whether it makes the stroke expert-like."""
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import Any, Final
 
 import numpy as np
 import pandas as pd
@@ -19,6 +19,13 @@ from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, inline_text, markdown_safe, 
 # The Overview's illustration when the session gives no example of its own; its metric is the sample data's.
 SAMPLE_EXAMPLE = "Increase drill force from 0.22 N to 0.48 N (experts: 0.25–0.86 N)."
 SAMPLE_EXAMPLE_FEATURE = "drill_force"
+# The filters are kept for the browser session: an educator opens a stroke from the filtered table and comes back
+# to it (Streamlit drops the values of a page's widgets when the page is left). The time window and the
+# participants are each session's own (their keys end with the session's fingerprint): a window kept from another
+# session would lie outside this one's times.
+KEPT: Final = "session"
+TIME: Final = "session.time"
+PARTICIPANTS: Final = "session.participants"
 FIRST_COLUMNS = ("stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion")
 
 
@@ -33,7 +40,10 @@ def stroke_filters(
     widths = [1.4, 1.6, 1.6, 2.0] if len(choices) > 1 else [1.4, 1.6, 2.4]
     left, reach_col, *middle, right = st.columns(widths, vertical_alignment="bottom")
     only_novice = left.toggle(
-        "Novice strokes only", key="session.only_novice", help=f"Strokes the model rates below {NOVICE_THRESHOLD:g}."
+        "Novice strokes only",
+        key="session.only_novice",
+        persist_state=KEPT,
+        help=f"Strokes the model rates below {NOVICE_THRESHOLD:g}.",
     )
     keep = novice.copy() if only_novice else np.ones(len(session), dtype=bool)
     by_reach = reach_col.selectbox(
@@ -41,20 +51,33 @@ def stroke_filters(
         list(REACH_FILTERS),
         format_func=lambda choice: REACH_FILTERS[choice],
         key="session.reach",
+        persist_state=KEPT,
         help="Keep the strokes whose suggestion makes them expert-like, or those where it is not enough (no allowed "
         "change is, or the preference for small changes chose a smaller one).",
     )
     keep &= np.array([keep_by_reach(label, by_reach) for label in reach], dtype=bool)
     if len(choices) > 1:
         picked = middle[0].multiselect(
-            "Participants", choices, key="session.participants", placeholder="All participants"
+            "Participants",
+            choices,
+            key=f"{PARTICIPANTS}.{ctx.session_key}",
+            persist_state=KEPT,
+            placeholder="All participants",
         )
         if picked:
             keep &= np.isin(np.asarray(participants, dtype=object), picked)
     times = session.frame["time"].to_numpy(dtype=float) if "time" in session.frame.columns else None
     if times is not None and len(times) and float(times.min()) < float(times.max()):
         low, high = float(np.floor(times.min())), float(np.ceil(times.max()))
-        window = right.slider("Time in the session (s)", low, high, (low, high), step=1.0, key="session.time")
+        window = right.slider(
+            "Time in the session (s)",
+            low,
+            high,
+            (low, high),
+            step=1.0,
+            key=f"{TIME}.{ctx.session_key}",
+            persist_state=KEPT,
+        )
         keep &= (times >= window[0]) & (times <= window[1])
     return np.flatnonzero(keep), times
 

@@ -52,6 +52,11 @@ def test_entry_point_opens_on_the_sample_data_with_a_trained_model():
     assert "trained on 2,500 strokes" in summary and "novice13_session1" in summary
 
 
+def time_window(at: AppTest):
+    """The Session page's time filter (its key ends with the session's fingerprint)."""
+    return next(s for s in at.slider if s.label == "Time in the session (s)")
+
+
 def test_session_page_shows_timeline_table_and_filters():
     at = open_page("pages/session.py")
     assert at.title[0].value == "Session"
@@ -67,10 +72,34 @@ def test_session_page_shows_timeline_table_and_filters():
     assert len(table) == novice_count
     assert (table["confidence"] < NOVICE_THRESHOLD).all()
     assert table["NNFB suggestion"].str.len().gt(0).all()
-    window = at.slider(key="session.time")
+    window = time_window(at)
     window.set_value((window.min, window.min + 30.0)).run()
     times = method_table(at, "session.table")["time (s)"]
     assert 0 < len(times) < novice_count and times.max() <= window.min + 30.0
+
+
+def test_the_session_page_s_filters_are_kept_after_opening_a_stroke_and_coming_back():
+    """An educator keeps the novice strokes whose suggestion is enough, in a time window, opens one of them and comes
+    back: every filter was back to "all" (widget values are dropped when their page is left)."""
+    at = open_page("pages/session.py")
+    at.toggle(key="session.only_novice").set_value(True).run()
+    at.selectbox(key="session.reach").set_value("reached").run()
+    window = time_window(at)
+    window.set_value((window.min, window.min + 100.0)).run()
+    shown = at.metric[0].value
+    assert not shown.startswith("320 of")
+    at.button(key="session.open").click().run()
+    assert at.title[0].value.startswith("Stroke ")
+    at.switch_page("pages/session.py").run()
+    assert not at.exception, at.exception
+    assert at.toggle(key="session.only_novice").value is True
+    assert at.selectbox(key="session.reach").value == "reached"
+    assert time_window(at).value == (window.min, window.min + 100.0)
+    assert at.metric[0].value == shown
+    at.selectbox(key="nnfb.session_choice").set_value("novice13_session2.csv").run()  # another session's times
+    assert not at.exception, at.exception
+    other = time_window(at)
+    assert other.value == (other.min, other.max)
 
 
 def test_session_page_opens_the_chosen_stroke():
