@@ -13,6 +13,7 @@ from typing import Any, Final
 import numpy as np
 import streamlit as st
 
+from nnfb import confidence_text
 from ui.config import MODEL_LABELS
 from ui.context import ReviewContext
 from ui.keys import Keys
@@ -93,8 +94,8 @@ def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | N
         now, then = other_model_probability(bundle, np.vstack([edited, values]), kind)
         col.metric(
             f"Confidence ({MODEL_LABELS.get(kind, kind)})",
-            f"{now:.2f}",
-            **confidence_change(then, now, unchanged=f"as performed: {then:.2f}"),
+            confidence_text(now),  # as the sentences and the outcome box write it ("0.0002", never "0.00")
+            **confidence_change(then, now, unchanged=f"as performed: {confidence_text(then)}"),
             help="Confidence that the edited stroke is expert-like, by this model (0–1).",
         )
     specs = bundle.schema.features

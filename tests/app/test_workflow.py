@@ -92,6 +92,19 @@ def test_what_if_keeps_the_stroke_values_after_leaving_the_stroke_page():
     assert at.number_input(key="whatif.drill_force").value != pytest.approx(values["drill_force"] + 0.1)
 
 
+def test_the_what_if_confidence_is_written_as_every_other_confidence():
+    """An edit that leaves the stroke far from expert read "0.00" in the what-if box (two decimals of its own), where
+    the sentences, the outcome box and the pickers write a tiny confidence with one significant digit."""
+    at = open_app("pages/stroke.py")
+    far = {"acceleration": 3000.0, "stroke_length": 30.0, "duration": 0.05, "straightness": 0.3, "drill_force": 1.5}
+    for feature, value in far.items():
+        at.number_input(key=f"whatif.{feature}").set_value(value)
+    at.run()
+    assert not at.exception, at.exception
+    network = [m for m in at.metric if m.label == "Confidence (neural network)"][-1]  # the what-if's, after NNFB's
+    assert re.fullmatch(r"< 0\.0001|0\.000[1-9]|0\.00[1-4]", network.value), network.value
+
+
 # -- bug 2: the report reproduces itself ---------------------------------------------------------------------------
 
 
