@@ -53,6 +53,7 @@ sample = sample_col.selectbox(
     samples,
     index=None,
     key=SAMPLE_KEY,
+    persist_state="session",  # still chosen when the educator comes back from another page
     placeholder="Choose a sample log",
     disabled=upload is not None,
 )

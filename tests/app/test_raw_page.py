@@ -130,3 +130,16 @@ def test_a_stroke_s_start_and_end_are_shown_with_as_many_decimals_on_every_row()
     page.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
     columns = json.loads(page.dataframe[0].proto.columns)
     assert columns["start (s)"]["type_config"]["format"] == columns["end (s)"]["type_config"]["format"] == "%.2f"
+
+
+def test_the_sample_log_chosen_is_kept_after_a_visit_to_another_page():
+    """The log chosen was forgotten when the educator looked at another page: back on Raw log, "Choose a sample
+    log" again, and nothing shown."""
+    at = open_app("pages/raw.py")
+    at.selectbox(key="raw.sample").set_value("novice_N02_30hz.csv").run()
+    strokes = {m.label: m.value for m in at.metric}["Strokes found"]
+    at.switch_page("pages/overview.py").run()
+    at.switch_page("pages/raw.py").run()
+    assert not at.exception, at.exception
+    assert at.selectbox(key="raw.sample").value == "novice_N02_30hz.csv"
+    assert {m.label: m.value for m in at.metric}["Strokes found"] == strokes
