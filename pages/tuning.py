@@ -15,10 +15,10 @@ from ui.cache import advice_curve_data, feedback_for, lambda_curve_data, novice_
 from ui.config import plain_method
 from ui.context import refreshed
 from ui.figures import readable_lambda_curve, show_figure
-from ui.frame import review_context
+from ui.frame import redraw_warnings, review_context
 from ui.nav import go_to
 from ui.state import research_view, selected_stroke
-from ui.widgets import comparison_frame, plain_caption, show_table, show_warnings, stroke_name, wrapped_table
+from ui.widgets import comparison_frame, plain_caption, show_table, stroke_name, wrapped_table
 
 ctx = review_context()
 research = research_view()
@@ -35,8 +35,8 @@ st.subheader("Allowed ranges (original units)")
 intro = st.empty()
 changed, cells = bounds_editor(ctx)
 if changed:
-    ctx, notes = refreshed(ctx)
-    show_warnings(notes)
+    ctx, _ = refreshed(ctx)
+    redraw_warnings(ctx)
 methods = ("nnfb", *ctx.methods)
 results = feedback_for(ctx, methods, rows=[row])
 advice_ranges = results.settings.get("advice_ranges")

@@ -61,6 +61,7 @@ class AppContext:
     library_id: int | None = None  # the session's id in the library, when known without a look-up
     no_session: str = ""  # why there is no session to review (names metrics and files: show it with inline_text)
     warnings: tuple[str, ...] = ()  # shown once, above the page
+    setting_warnings: tuple[str, ...] = ()  # those of ``warnings`` about the settings (replaced by ``refreshed``)
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -222,6 +223,7 @@ def build_context(resolved: ResolvedModel) -> AppContext:
         library_id=library_id,
         no_session=found.no_session,
         warnings=(*resolved.warnings, *found.warnings, *notes, *_procedure_warning(bundle, session)),
+        setting_warnings=notes,
     )
     return ctx if session is None else with_session(ctx, session)
 
@@ -239,6 +241,8 @@ _Context = TypeVar("_Context", bound=AppContext)
 
 def refreshed(ctx: _Context) -> tuple[_Context, tuple[str, ...]]:
     """``ctx`` with the settings as they are now (after a page changed bounds or frozen features this run), and
-    why any of them cannot be used."""
+    why any of them cannot be used; its ``warnings`` say that instead of what was said of the settings before
+    (redraw them with :func:`ui.frame.redraw_warnings`)."""
     settings, notes = current_settings(ctx.bundle)
-    return replace(ctx, settings=settings), notes
+    others = tuple(w for w in ctx.warnings if w not in ctx.setting_warnings)
+    return replace(ctx, settings=settings, warnings=(*others, *notes), setting_warnings=notes), notes

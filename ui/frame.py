@@ -20,6 +20,7 @@ from __future__ import annotations
 from collections.abc import Iterator
 from contextlib import contextmanager
 from contextvars import ContextVar
+from typing import Any
 
 import streamlit as st
 from streamlit.navigation.page import StreamlitPage
@@ -32,6 +33,7 @@ from ui.state import research_view
 from ui.widgets import inline_text, show_warnings
 
 _ACTIVE: ContextVar[AppContext | None] = ContextVar("nnfb_app_context", default=None)
+_WARNINGS: ContextVar[Any] = ContextVar("nnfb_frame_warnings", default=None)  # where the frame drew the warnings
 
 
 def draw_frame() -> tuple[StreamlitPage, AppContext]:
@@ -44,8 +46,23 @@ def draw_frame() -> tuple[StreamlitPage, AppContext]:
     require_login()  # here, not in app.py: a deep link runs this frame without app.py (see the module's text)
     page = build_navigation(research=research_view())
     ctx = render_sidebar()
-    show_warnings(ctx.warnings)
+    _WARNINGS.set(st.empty())
+    redraw_warnings(ctx)
     return page, ctx
+
+
+def redraw_warnings(ctx: AppContext) -> None:
+    """The context's warnings above the page, in place of those drawn before in this run: a page that changes the
+    settings (the Tuning page's bounds) redraws them with its refreshed context, so nothing said of the settings
+    before the change stays on the page, and nothing is said twice."""
+    slot = _WARNINGS.get()
+    if slot is None:  # a page run without the frame (tests of a page's parts)
+        show_warnings(ctx.warnings)
+        return
+    slot.empty()  # what was drawn there before goes, every box of it
+    if ctx.warnings:
+        with slot.container():
+            show_warnings(ctx.warnings)
 
 
 @contextmanager

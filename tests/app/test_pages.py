@@ -208,6 +208,26 @@ def test_tuning_rejects_an_inverted_range_and_keeps_the_settings():
     assert at.session_state["nnfb.bounds"] == {}
 
 
+def test_a_bound_the_simulator_cannot_produce_is_said_once_and_no_longer_once_it_is_fixed():
+    """A lowest allowed drill force of -5 was said twice on the Tuning page (by the frame, from the run before, and
+    by the page); once the educator had put it right, the frame still said "Ignoring the custom bounds: … -5 …"."""
+    at = open_page("pages/tuning.py")
+
+    def ignored() -> list[str]:
+        return [unescaped(w.value) for w in at.warning if "Ignoring the custom bounds" in unescaped(w.value)]
+
+    at.number_input(key="tuning.lo.drill_force").set_value(-5.0).run()
+    assert len(ignored()) == 1 and "-5" in ignored()[0], ignored()
+    at.number_input(key="tuning.hi.drill_force").set_value(1.0).run()  # another change, the bad bound still there
+    assert len(ignored()) == 1, ignored()
+    at.number_input(key="tuning.lo.drill_force").set_value(0.1).run()
+    assert not at.exception, at.exception
+    assert not ignored()
+    assert at.session_state["nnfb.bounds"]["drill_force"] == (0.1, 1.0)
+    at.switch_page("pages/stroke.py").run()
+    assert not ignored()
+
+
 def test_an_upload_s_file_and_column_names_are_text_in_the_sidebar_never_markdown():
     """The sidebar's "Loaded … from FILE" and the file's warnings quote the user's file and column names: a column
     "**note** [x](http://evil.example)" is shown as written (escaped), not bold, not a link."""
