@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import streamlit as st
 
-from nnfb import format_value, range_words
+from nnfb import FeedbackSettings, InputError, format_value, range_words
 from nnfb.plausibility import MAX_PLAUSIBILITY, PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
 from ui.config import TYPICALITY_OWN, TYPICALITY_TYPED
@@ -26,6 +26,7 @@ from ui.state import set_bounds
 from ui.widgets import (
     column_title,
     format_feature,
+    inline_text,
     input_format,
     markdown_or_none,
     plain_caption,
@@ -131,20 +132,41 @@ def bounds_editor(ctx: AppContext) -> tuple[bool, dict[str, tuple[Any, Any]]]:
         )
         cells[spec.name] = (range_col.container(), seen_col.container())
         if lo > hi:
-            problems.append(f"{spec.label}: the lowest allowed value {lo:g} is above the highest {hi:g}")
+            problems.append(f"{spec.label}: the lowest allowed value {lo:g} is above the highest {hi:g}.")
             continue
         sides = (_side(lo, low), _side(hi, high))
         if sides != (None, None):
             new_bounds[spec.name] = sides
         if is_frozen and spec.mutable:
             new_frozen.append(spec.name)
+    if not problems and (new_bounds != stored or set(new_frozen) != frozen):
+        problem = _refusal(ctx, new_bounds, new_frozen)
+        if problem is None:
+            set_bounds(new_bounds, new_frozen)
+            return True, cells
+        problems.append(problem)
     if problems:
-        st.error("Not applied — " + "; ".join(problems) + ". Fix the range to apply your changes.")
-        return False, cells
-    if new_bounds != stored or set(new_frozen) != frozen:
-        set_bounds(new_bounds, new_frozen)
-        return True, cells
+        st.error(inline_text("Not applied — " + "; ".join(problems) + " Fix the range to apply your changes."))
     return False, cells
+
+
+def _refusal(ctx: AppContext, bounds: Mapping[str, tuple[float | None, float | None]], frozen: list[str]) -> str | None:
+    """Why the model cannot apply these bounds (one outside what the simulator can produce...), or ``None``.
+    Refused here, the settings stay as they were; stored, every bound would be ignored."""
+    settings = ctx.settings
+    try:
+        ctx.bundle.constraints(
+            FeedbackSettings.create(
+                max_changes=settings.max_changes,
+                bounds=bounds,
+                frozen=frozen,
+                advice_range=settings.advice_range,
+                expert_quantile=settings.expert_quantile,
+            )
+        )
+    except InputError as err:
+        return str(err)
+    return None
 
 
 def fill_range_cells(

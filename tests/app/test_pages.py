@@ -208,24 +208,42 @@ def test_tuning_rejects_an_inverted_range_and_keeps_the_settings():
     assert at.session_state["nnfb.bounds"] == {}
 
 
-def test_a_bound_the_simulator_cannot_produce_is_said_once_and_no_longer_once_it_is_fixed():
-    """A lowest allowed drill force of -5 was said twice on the Tuning page (by the frame, from the run before, and
-    by the page); once the educator had put it right, the frame still said "Ignoring the custom bounds: … -5 …"."""
-    at = open_page("pages/tuning.py")
+def test_a_kept_bound_the_simulator_cannot_produce_is_said_once_and_no_longer_once_it_is_fixed():
+    """A bound kept from another model (here a lowest allowed drill force of -5) is ignored, and said so above every
+    page. On the Tuning page it was said twice (by the frame, and again by the page after another change); once the
+    educator had put it right, the frame still said "Ignoring the custom bounds: … -5 …"."""
+    at = open_page("pages/tuning.py", **{"nnfb.bounds": {"drill_force": (-5.0, None)}})
 
     def ignored() -> list[str]:
         return [unescaped(w.value) for w in at.warning if "Ignoring the custom bounds" in unescaped(w.value)]
 
-    at.number_input(key="tuning.lo.drill_force").set_value(-5.0).run()
     assert len(ignored()) == 1 and "-5" in ignored()[0], ignored()
-    at.number_input(key="tuning.hi.drill_force").set_value(1.0).run()  # another change, the bad bound still there
+    at.toggle(key="tuning.frozen.duration").set_value(True).run()  # another change, the bad bound still there
     assert len(ignored()) == 1, ignored()
     at.number_input(key="tuning.lo.drill_force").set_value(0.1).run()
     assert not at.exception, at.exception
     assert not ignored()
-    assert at.session_state["nnfb.bounds"]["drill_force"] == (0.1, 1.0)
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (0.1, None)}
     at.switch_page("pages/stroke.py").run()
     assert not ignored()
+
+
+def test_one_bound_the_simulator_cannot_produce_is_refused_and_the_other_bounds_stay_applied():
+    """With drill force capped at 0.6 N, a lowest allowed duration of -1 s was stored, and then every bound the
+    educator had set was ignored (the inputs still showed 0.6 N). It is refused like an inverted range: the
+    settings stay as they were, and the page says which bound and why."""
+    at = open_page("pages/tuning.py")
+    at.number_input(key="tuning.hi.drill_force").set_value(0.6).run()
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (None, 0.6)}
+    at.number_input(key="tuning.lo.duration").set_value(-1.0).run()
+    assert not at.exception, at.exception
+    errors = [unescaped(e.value) for e in at.error]
+    assert any(e.startswith("Not applied") and "duration" in e and "-1" in e for e in errors), errors
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (None, 0.6)}
+    assert not [w for w in at.warning if "Ignoring the custom bounds" in unescaped(w.value)]
+    at.number_input(key="tuning.lo.duration").set_value(0.1).run()
+    assert not at.error
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (None, 0.6), "duration": (0.1, None)}
 
 
 def test_an_upload_s_file_and_column_names_are_text_in_the_sidebar_never_markdown():
