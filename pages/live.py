@@ -18,7 +18,7 @@ import streamlit as st
 from nnfb import Replay
 from ui.frame import review_context
 from ui.live import REAL_TIME_LIMIT_MS, card, timeline
-from ui.widgets import inline_text, literal, markdown_safe, ms_text, session_picker
+from ui.widgets import inline_text, literal, markdown_safe, ms_text, session_picker, strokes_text
 
 TICK_SECONDS = 0.5
 SPEEDS = (1, 2, 5, 10, 15, 30, 60)  # strokes per second; the simulator of the paper makes about 15
@@ -54,7 +54,7 @@ replay: Replay = st.session_state[REPLAY]
 st.title("Live")
 session_picker(ctx)
 st.caption(
-    f"Replays {inline_text(ctx.session_label)} ({len(session):,} strokes) as a simulator would send it. Each stroke's NNFB "
+    f"Replays {inline_text(ctx.session_label)} ({strokes_text(len(session))}) as a simulator would send it. Each stroke's NNFB "
     "feedback is computed when the stroke arrives, and its latency is measured (the paper asks for under 1 s)."
 )
 playing, at_end = replay.playing, replay.at_end

@@ -23,12 +23,12 @@ from ui.report import (
     report_scope,
     sessions_frame,
 )
-from ui.widgets import session_picker, show_table
+from ui.widgets import session_picker, show_table, strokes_text
 
 ctx = review_context()
 st.title("Report")
 session_picker(ctx)
-st.text(f"{ctx.session_label} · {len(ctx.session):,} strokes · model: {ctx.source_label}")
+st.text(f"{ctx.session_label} · {strokes_text(len(ctx.session))} · model: {ctx.source_label}")
 
 # -- what goes into the report: which session(s), which methods, the educator's note ------------------------------
 sub, siblings, all_sessions = report_scope(ctx)

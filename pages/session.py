@@ -16,14 +16,15 @@ from ui.frame import review_context
 from ui.nav import go_to
 from ui.session import column_order, stroke_filters, suggestions_columns, suggestions_table
 from ui.state import select_stroke, selected_stroke
-from ui.widgets import plain_caption, session_picker, show_table
+from ui.widgets import plain_caption, session_picker, show_table, strokes_text
 
 ctx = review_context()
 session = ctx.session
 st.title("Session")
 session_picker(ctx)
 plain_caption(
-    f"{ctx.session_label} · {len(session):,} strokes · model: {ctx.source_label}", [ctx.session_label, ctx.source_label]
+    f"{ctx.session_label} · {strokes_text(len(session))} · model: {ctx.source_label}",
+    [ctx.session_label, ctx.source_label],
 )
 
 p = session_probabilities(ctx)

@@ -19,7 +19,7 @@ from ui.sessions import (
     sessions_frame,
 )
 from ui.uploads import library_uploader
-from ui.widgets import show_table
+from ui.widgets import show_table, strokes_text
 
 ctx = page_context()
 st.title("Sessions")
@@ -93,7 +93,7 @@ st.selectbox(
     "Session",
     ids,
     key=CHOSEN,
-    format_func=lambda i: f"#{i} · {by_id[i].trainee or '–'} · {by_id[i].session} · {by_id[i].n_strokes:,} strokes",
+    format_func=lambda i: f"#{i} · {by_id[i].trainee or '–'} · {by_id[i].session} · {strokes_text(by_id[i].n_strokes)}",
 )
 chosen = by_id[int(st.session_state[CHOSEN])]
 session_actions(ctx, chosen)

@@ -18,7 +18,7 @@ from ui.figures import readable_lambda_curve, show_figure
 from ui.frame import redraw_warnings, review_context
 from ui.nav import go_to
 from ui.state import research_view, selected_stroke
-from ui.widgets import comparison_frame, plain_caption, show_table, stroke_name, wrapped_table
+from ui.widgets import comparison_frame, plain_caption, show_table, stroke_name, strokes_text, wrapped_table
 
 ctx = review_context()
 research = research_view()
@@ -95,7 +95,7 @@ if novices.size:
             counts[bundle.schema[change.feature].label] += 1
     reached = sum(not is_novice(r.p_expert_after) for r in run.results) / len(run.results)
     st.caption(
-        f"{len(run.results)} novice strokes; {reached:.0%} of the suggestions make the stroke expert-like "
+        f"{strokes_text(len(run.results), 'novice')}; {reached:.0%} of the suggestions make the stroke expert-like "
         "(network's rating). How often each metric is changed:"
     )
     st.bar_chart(pd.Series(counts, name="suggestions changing it"), horizontal=True, height=220)

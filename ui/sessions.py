@@ -18,7 +18,7 @@ from ui.context import AppContext, session_source
 from ui.keys import Keys
 from ui.nav import go_to
 from ui.state import pin_model, set_session
-from ui.widgets import inline_text
+from ui.widgets import inline_text, strokes_text
 
 CHOSEN = "sessions.chosen"
 CONFIRM = "sessions.confirm_delete"
@@ -269,7 +269,7 @@ def session_actions(ctx: AppContext, chosen: StoredSession) -> None:
 def _confirm_delete(chosen: StoredSession) -> None:
     st.warning(
         f"Delete session #{chosen.id} ({inline_text(chosen.session)} of {inline_text(chosen.trainee or 'no trainee')}, "
-        f"{chosen.n_strokes:,} strokes) with its {chosen.n_runs} feedback run(s) and decisions? It moves to the "
+        f"{strokes_text(chosen.n_strokes)}) with its {chosen.n_runs} feedback run(s) and decisions? It moves to the "
         f"bin, where it can be restored for {library.retention_days()} days."
     )
     yes, no = st.columns(2)

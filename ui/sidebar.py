@@ -34,7 +34,7 @@ from ui.keys import Keys
 from ui.model_source import resolve_model
 from ui.state import applied_model_options, init_state, research_view, retrain
 from ui.uploads import accept_session, session_uploader, training_uploader
-from ui.widgets import inline_text
+from ui.widgets import inline_text, strokes_text
 
 # Sidebar widgets live in app.py but Streamlit scopes a widget's value to the page by default: "session" keeps the
 # settings when the user moves to another page.
@@ -262,7 +262,7 @@ def _model_summary(bar: Any, ctx: AppContext) -> None:
     kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)
     stored = " (kept in the session library)" if ctx.model_source.stored else ""
     reviewing = (
-        f"{inline_text(ctx.session_label)} — {len(ctx.session):,} strokes"
+        f"{inline_text(ctx.session_label)} — {strokes_text(len(ctx.session))}"
         if ctx.session is not None
         else "no session yet"
     )

@@ -27,7 +27,7 @@ from nnfb import (
 from ui import library, library_models
 from ui.keys import Keys
 from ui.state import storing_uploads
-from ui.widgets import inline_text
+from ui.widgets import inline_text, strokes_text
 
 if TYPE_CHECKING:
     from ui.model_source import ResolvedModel
@@ -209,7 +209,7 @@ def accept_session(upload: Any, model: ResolvedModel, message: Any, notes: Any) 
                     kept = " " + stored_words(result)
             st.session_state[Keys.SESSION_STATUS] = (
                 "success",
-                f"Loaded {len(table):,} strokes from {upload.name}.{several}{kept}",
+                f"Loaded {strokes_text(len(table))} from {upload.name}.{several}{kept}",
                 table.warnings,
             )
     show_status(st.session_state.get(Keys.SESSION_STATUS), message, notes)

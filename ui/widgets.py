@@ -56,6 +56,11 @@ def significant(value: float, digits: int = 2) -> str:
     return f"{float(f'{value:.{digits}g}'):,g}" if abs(value) < 1e15 else f"{value:.{digits}g}"
 
 
+def strokes_text(n: int, kind: str = "") -> str:
+    """``1 stroke``, ``2,400 strokes``, ``1 novice stroke``: a count of strokes as a sentence says it."""
+    return f"{n:,} {kind + ' ' if kind else ''}stroke{'' if n == 1 else 's'}"
+
+
 def ms_text(seconds: float) -> str:
     """A duration in milliseconds with two significant digits: 0.000123 s → ``0.12 ms``."""
     return f"{significant(seconds * 1000.0)} ms"
@@ -105,7 +110,7 @@ def session_picker(ctx: AppContext, *, key: str = Keys.PICK, container=st) -> No
     container.selectbox(
         f"This file holds {len(groups)} sessions; you review one at a time",
         list(range(len(groups))),
-        format_func=lambda i: f"{groups[i].label} ({len(groups[i].rows):,} strokes)",
+        format_func=lambda i: f"{groups[i].label} ({strokes_text(len(groups[i].rows))})",
         key=key,
         on_change=picked,
         help="Each (participant, session) pair of the file is its own session: its timeline, strokes, report and "

@@ -9,6 +9,8 @@ from __future__ import annotations
 import json
 import re
 
+import pandas as pd
+
 from streamlit.testing.v1 import AppTest
 
 from nnfb import NOVICE_THRESHOLD, get_method
@@ -100,6 +102,37 @@ def test_the_session_page_s_filters_are_kept_after_opening_a_stroke_and_coming_b
     assert not at.exception, at.exception
     other = time_window(at)
     assert other.value == (other.min, other.max)
+
+
+def _every_text(at: AppTest) -> list[str]:
+    """What the reader sees on the page and in the sidebar: texts, boxes, metrics and select boxes' choices."""
+    kinds = ("markdown", "caption", "text", "info", "success", "warning", "error", "title", "subheader")
+    out = [unescaped(str(e.value)) for kind in kinds for e in at.get(kind)]
+    out += [f"{m.label} {m.value}" for m in at.metric]
+    out += [str(o) for box in at.selectbox for o in box.options]
+    return out
+
+
+def test_a_session_of_one_stroke_is_one_stroke_on_every_page(tmp_path, monkeypatch):
+    """A session of one stroke read "1 strokes" in the sidebar, the page captions, the session pickers, the Live
+    page and the Tuning page's "1 novice strokes"."""
+    import io
+
+    from nnfb import load_strokes
+
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "sessions.db"))
+    frame = pd.read_csv(SESSION_CSV).head(1)
+    frame["session"] = "one"
+    table = load_strokes(io.BytesIO(frame.to_csv(index=False).encode()), name="one.csv")
+    state = {"_nnfb.uploaded_session": (table, "one.csv"), "nnfb.session_choice": "upload", "nnfb.methods": []}
+    at = open_page("pages/overview.py", **state)
+    seen = {}
+    for page in ("session", "stroke", "report", "tuning", "live", "sessions"):
+        at.switch_page(f"pages/{page}.py").run()
+        assert not at.exception, at.exception
+        seen[page] = [t for t in _every_text(at) if re.search(r"(?<![\d,.])1 (novice )?strokes", t)]
+    assert not {k: v for k, v in seen.items() if v}, seen
+    assert any("1 stroke" in t for t in _every_text(at))  # the Sessions page lists it, in the singular
 
 
 def test_session_page_opens_the_chosen_stroke():
