@@ -10,7 +10,6 @@ import json
 import re
 
 import pandas as pd
-
 from streamlit.testing.v1 import AppTest
 
 from nnfb import NOVICE_THRESHOLD, get_method
