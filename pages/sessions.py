@@ -55,6 +55,7 @@ frame = sessions_frame(sessions, ratings, reasons)
 search = st.text_input(
     "Search",
     key="sessions.search",
+    persist_state="session",  # still there when the educator comes back from the session opened
     placeholder="trainee, session, date or file name",
     help="Every word must occur; click a column header to sort.",
 )

@@ -46,6 +46,18 @@ def test_sessions_page_lists_what_was_imported_and_searches(library):
     assert list(sessions_table(at)["session"]) == ["N13-S2"]
 
 
+def test_the_search_is_kept_after_a_visit_to_another_page(library):
+    """An educator searched the library, looked at another page and came back: the search box was empty and every
+    session listed again."""
+    at = open_page("pages/sessions.py")
+    at.text_input(key="sessions.search").input("n13 s2").run()
+    at.switch_page("pages/progress.py").run()
+    at.switch_page("pages/sessions.py").run()
+    assert not at.exception, at.exception
+    assert at.text_input(key="sessions.search").value == "n13 s2"
+    assert list(sessions_table(at)["session"]) == ["N13-S2"]
+
+
 def test_import_button_fills_an_empty_library(tmp_path):
     os.environ["NNFB_DB"] = str(tmp_path / "empty.db")
     at = open_page("pages/sessions.py")
