@@ -19,6 +19,8 @@ from ui.raw import (
     extraction_log,
     feedback_frame,
     figure,
+    forget_upload,
+    kept_upload,
     model_problem,
     rate,
     read_log,
@@ -40,6 +42,7 @@ if problem is not None:  # said before a log is picked: none of its strokes coul
     show_text("info", problem)
     st.stop()
 upload_col, sample_col = st.columns([3, 2], vertical_alignment="bottom")
+returning = UPLOAD_KEY not in st.session_state  # the uploader had no state: the educator comes from another page
 upload = upload_col.file_uploader(
     "Raw log (CSV)",
     type=["csv", "txt"],
@@ -47,6 +50,7 @@ upload = upload_col.file_uploader(
     help="Columns: time, x, y, z, and optionally force (or force_x, force_y, force_z), "
     "drill, participant, session and context columns such as magnification.",
 )
+kept = kept_upload(upload, returning)
 samples = sample_logs()
 sample = sample_col.selectbox(
     "…or a sample log",
@@ -55,9 +59,15 @@ sample = sample_col.selectbox(
     key=SAMPLE_KEY,
     persist_state="session",  # still chosen when the educator comes back from another page
     placeholder="Choose a sample log",
-    disabled=upload is not None,
+    disabled=upload is not None or kept is not None,
 )
-chosen = chosen_log(upload, sample)
+if kept is not None:
+    note_col, forget_col = st.columns([3, 2], vertical_alignment="center")
+    plain_caption(
+        f"Showing {kept[1]}, uploaded before; upload another log to replace it.", [kept[1]], container=note_col
+    )
+    forget_col.button("Remove it", key="raw.forget", on_click=forget_upload, icon=":material/close:")
+chosen = chosen_log(upload, sample, kept)
 if chosen is None:
     st.info("Upload a raw log, or choose one of the sample logs, to see its strokes.")
     st.stop()

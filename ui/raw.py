@@ -41,6 +41,24 @@ RAW_DIR = SAMPLE_DIR / "raw"
 UPLOAD_KEY = "raw.upload"
 SAMPLE_KEY = "raw.sample"
 SESSION_KEY = "raw.session"
+KEPT_KEY = "_nnfb.raw_log"  # (bytes, name) of the last raw log uploaded, kept across pages (see kept_upload)
+
+
+def kept_upload(upload: Any, returning: bool) -> tuple[bytes, str] | None:
+    """The raw log uploaded before, to show while the uploader is empty because the educator left the page and came
+    back (``returning``: the uploader had no state when this run began; Streamlit's uploader keeps nothing across
+    pages), or ``None``. A new upload replaces it; removing the file from the uploader forgets it."""
+    if upload is not None:
+        st.session_state[KEPT_KEY] = (upload.getvalue(), upload.name)
+        return None
+    if not returning:
+        st.session_state.pop(KEPT_KEY, None)
+    return st.session_state.get(KEPT_KEY)
+
+
+def forget_upload() -> None:
+    """Forget the raw log kept across pages (a button's callback)."""
+    st.session_state.pop(KEPT_KEY, None)
 
 
 def sample_logs() -> list[str]:
@@ -79,10 +97,13 @@ def read_log(raw: bytes, name: str, bundle: ModelBundle) -> StrokeExtraction:
     return _extracted(digest, name, tuple(bundle.feature_names), raw, bundle)
 
 
-def chosen_log(upload: Any, sample: str | None) -> tuple[bytes, str] | None:
-    """The bytes and name of the uploaded file, else of the chosen sample log, else None."""
+def chosen_log(upload: Any, sample: str | None, kept: tuple[bytes, str] | None = None) -> tuple[bytes, str] | None:
+    """The bytes and name of the uploaded file, else of the one uploaded before (``kept``), else of the chosen
+    sample log, else None."""
     if upload is not None:
         return upload.getvalue(), upload.name
+    if kept is not None:
+        return kept
     if sample:
         path = RAW_DIR / Path(sample).name
         return path.read_bytes(), path.name

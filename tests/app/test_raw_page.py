@@ -11,7 +11,7 @@ import pytest
 from streamlit.testing.v1 import AppTest
 
 from nnfb.trajectory import load_raw_log, log_to_strokes
-from tests.app.apptest import ROOT, open_app
+from tests.app.apptest import ROOT, open_app, unescaped
 from ui.widgets import CONFIDENCE
 
 RAW = ROOT / "sample_data" / "raw"
@@ -143,3 +143,20 @@ def test_the_sample_log_chosen_is_kept_after_a_visit_to_another_page():
     assert not at.exception, at.exception
     assert at.selectbox(key="raw.sample").value == "novice_N02_30hz.csv"
     assert {m.label: m.value for m in at.metric}["Strokes found"] == strokes
+
+
+def test_an_uploaded_log_is_kept_after_a_visit_to_another_page_until_it_is_removed():
+    """An educator uploaded a log, went to the Tuning page to freeze a metric and came back: the upload was gone
+    (Streamlit's uploader keeps nothing across pages), and the log had to be uploaded again."""
+    at = open_app("pages/raw.py")
+    data = (RAW / "novice_N02_30hz.csv").read_bytes()
+    at.file_uploader(key="raw.upload").set_value(("mine.csv", data, "text/csv")).run()
+    strokes = {m.label: m.value for m in at.metric}["Strokes found"]
+    at.switch_page("pages/tuning.py").run()
+    at.switch_page("pages/raw.py").run()
+    assert not at.exception, at.exception
+    assert {m.label: m.value for m in at.metric}.get("Strokes found") == strokes
+    assert any("Showing mine.csv, uploaded before" in unescaped(c.value) for c in at.caption)
+    at.button(key="raw.forget").click().run()  # the educator removes it
+    assert not at.exception, at.exception
+    assert any("Upload a raw log" in i.value for i in at.info)
