@@ -193,6 +193,15 @@ def test_deep_link_then_upload_open_a_novice_stroke_and_move_lambda(page):
     )
     check_clean(page, "stroke, not enough", screenshot=False)
 
+    # Back on the Session page, its filters are as they were left (novice strokes whose suggestion is not enough).
+    open_page(page, "Session")
+    expect(page.get_by_text(re.compile(r"^\d+ of 320$"))).to_be_visible()
+    expect(page.get_by_text("320 of 320")).to_have_count(0)
+    choose(page, main, "NNFB's suggestion", "Every stroke")
+    main.get_by_text("Novice strokes only").click()
+    settle(page)
+    expect(page.get_by_text("320 of 320")).to_be_visible()
+
     # Upload a session through the sidebar.
     choose(page, sidebar, "Trainee session", "Upload a session (CSV)…")
     upload(page, "Session CSV", SESSION_CSV.name, SESSION_CSV.read_bytes())
