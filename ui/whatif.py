@@ -79,14 +79,16 @@ def render_what_if(ctx: ReviewContext, row: int, suggestion: Sequence[float] | N
         label = markdown_or_none(column_title(spec))
         if label is None:
             column.text(column_title(spec))
-        as_performed = f"As performed: {format_feature(bundle, spec.name, values[j])}."
-        description = markdown_or_none(spec.description)
+        # The value as performed carries the schema's unit, a user string too: each part only when Markdown
+        # cannot change it.
+        parts = (spec.description, f"As performed: {format_feature(bundle, spec.name, values[j])}.")
+        tip = " ".join(shown for shown in map(markdown_or_none, parts) if shown)
         edited[j] = column.number_input(
             label or f"metric {j + 1}",
             key=_key(spec.name),
             step=1 if whole[j] else float(f"{span / 100:.1g}"),
             format="%d" if whole[j] else input_format(bundle, spec.name),
-            help=f"{description} {as_performed}" if description else markdown_or_none(as_performed),
+            help=tip or None,
             label_visibility="visible" if label else "collapsed",
             persist_state=SCOPE,
         )

@@ -339,3 +339,23 @@ def test_the_stroke_page_says_which_weight_of_typical_values_the_model_chose():
     beta = sample_bundle().advice["plausibility"]
     caption = next(c.value for c in at.caption if c.value.startswith("NNFB ran with"))
     assert f"β = {beta:g}, chosen for this model" in caption
+
+
+def test_a_schema_unit_is_text_in_the_what_if_inputs_help_also_next_to_a_plain_description():
+    """With a plain description, the what-if input's tooltip put the value "as performed" with the schema's unit
+    through Markdown unescaped: a unit ``![u](http://…)`` became an image fetched from that address."""
+    unit = "![u](http://127.0.0.1:9/u.png)"
+    schema = json.loads((ROOT / "sample_data" / "schema.json").read_text())
+    schema["features"]["drill_force"].update(unit=unit, description="Force on the drill tip.")
+    training = pd.read_csv(ROOT / "sample_data" / "mastoidectomy.csv").groupby("participant").head(250)
+    at = open_app("pages/overview.py")
+    at.selectbox(key="nnfb.training_choice").set_value("upload").run()
+    at.file_uploader(key="nnfb.training_upload").set_value(("t.csv", _csv(training), "text/csv")).run()
+    at.file_uploader(key="nnfb.schema_upload").set_value(("t.json", json.dumps(schema).encode(), "application/json"))
+    at.run()
+    assert not at.exception, at.exception
+    at.switch_page("pages/stroke.py").run()
+    assert not at.exception, at.exception
+    helps = [w.help or "" for w in at.number_input if (w.key or "").startswith("whatif.")]
+    assert any("Force on the drill tip." in unescaped(h) for h in helps), helps
+    assert not [h for h in helps if "](http" in unescaped(h)], helps
