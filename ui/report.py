@@ -194,10 +194,13 @@ def make_report(
 
 
 def file_stem(report: Report) -> str:
-    """The downloads' file name without suffix: ``nnfb_report_<sessions>``, safe on every file system."""
+    """The downloads' file name without suffix: ``nnfb_report_<sessions>``, safe on every file system. Letters and
+    digits of every script are kept (a session named in Arabic or Greek is named so); anything else — separators,
+    controls, direction marks, runs of dots — becomes ``_``."""
     summary = report.summary
     names = "_".join(summary.sessions or summary.participants or (summary.session_name,))
-    return "nnfb_report_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", names)[:80].strip("_.")
+    safe = re.sub(r"\.{2,}", "_", re.sub(r"[^\w.-]+", "_", names))
+    return "nnfb_report_" + safe[:80].strip("_.")
 
 
 def download_buttons(report: Report) -> None:

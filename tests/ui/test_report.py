@@ -21,3 +21,21 @@ def test_the_debrief_s_history_tells_two_sessions_of_one_name_apart(monkeypatch)
     table = load_strokes(ROOT / "sample_data" / "sessions" / "novice13_session3.csv")
     history, _ = ui_report.trainee_history(SimpleNamespace(bundle=None), table, all_sessions=False)
     assert [p.name for p in history] == ["N13-S1 (#2)", "N13-S1 (#6)", "N13-S2"]
+
+
+def _stem(*sessions: str) -> str:
+    summary = SimpleNamespace(sessions=sessions, participants=(), session_name="")
+    return ui_report.file_stem(SimpleNamespace(summary=summary))
+
+
+def test_a_download_names_a_session_in_any_script_and_never_a_folder():
+    """A session named in Arabic, Hebrew or Greek was downloaded as "nnfb_report_.html", every one of them: the name
+    kept ASCII letters only. Letters of every script stay; separators, dots at the ends, controls and direction
+    marks do not."""
+    assert _stem("مريض-S1") == "nnfb_report_مريض-S1"
+    assert _stem("שלום") != _stem("Ελένη") and "Ελένη" in _stem("Ελένη")
+    assert _stem("N13-S1") == "nnfb_report_N13-S1"
+    for hostile in ("../../etc/passwd", "a\\b:c", "x\u202ey\x1b[2J", "<script>alert(1)</script>"):
+        stem = _stem(hostile)
+        assert not set(stem) & set("/\\:<>\u202e\x1b") and ".." not in stem, stem
+    assert len(_stem("Ü" * 300)) <= len("nnfb_report_") + 80
