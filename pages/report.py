@@ -18,16 +18,17 @@ from ui.report import (
     debrief_cards,
     download_buttons,
     make_report,
+    note_key,
     outcomes_frame,
     report_scope,
     sessions_frame,
 )
-from ui.widgets import session_picker, show_table
+from ui.widgets import session_picker, show_table, strokes_text
 
 ctx = review_context()
 st.title("Report")
 session_picker(ctx)
-st.text(f"{ctx.session_label} · {len(ctx.session):,} strokes · model: {ctx.source_label}")
+st.text(f"{ctx.session_label} · {strokes_text(len(ctx.session))} · model: {ctx.source_label}")
 
 # -- what goes into the report: which session(s), which methods, the educator's note ------------------------------
 sub, siblings, all_sessions = report_scope(ctx)
@@ -35,6 +36,7 @@ include = st.toggle(
     "Include the other methods",
     value=True,
     key="report.baselines",
+    persist_state="session",
     disabled=not ctx.methods,
     help="The methods picked in the sidebar get a column each in the stroke table and a row each in the CSV.",
 )
@@ -42,7 +44,8 @@ methods = ["nnfb", *ctx.methods] if include else ["nnfb"]
 st.text("Methods in the report: " + ", ".join(plain_method(m) for m in methods))
 note = st.text_area(
     "Educator's note (printed on the debrief)",
-    key="report.note",
+    key=note_key(sub),  # each session (or trainee report) its own note, kept while the educator visits other pages
+    persist_state="session",
     max_chars=MAX_NOTE,
     placeholder="What to work on before the next session…",
     help="Plain text. It is printed in the debrief's note box; the downloaded page lets you edit it again.",

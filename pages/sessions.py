@@ -19,7 +19,7 @@ from ui.sessions import (
     sessions_frame,
 )
 from ui.uploads import library_uploader
-from ui.widgets import show_table
+from ui.widgets import show_table, strokes_text
 
 ctx = page_context()
 st.title("Sessions")
@@ -55,6 +55,7 @@ frame = sessions_frame(sessions, ratings, reasons)
 search = st.text_input(
     "Search",
     key="sessions.search",
+    persist_state="session",  # still there when the educator comes back from the session opened
     placeholder="trainee, session, date or file name",
     help="Every word must occur; click a column header to sort.",
 )
@@ -93,7 +94,7 @@ st.selectbox(
     "Session",
     ids,
     key=CHOSEN,
-    format_func=lambda i: f"#{i} · {by_id[i].trainee or '–'} · {by_id[i].session} · {by_id[i].n_strokes:,} strokes",
+    format_func=lambda i: f"#{i} · {by_id[i].trainee or '–'} · {by_id[i].session} · {strokes_text(by_id[i].n_strokes)}",
 )
 chosen = by_id[int(st.session_state[CHOSEN])]
 session_actions(ctx, chosen)

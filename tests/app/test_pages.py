@@ -9,6 +9,7 @@ from __future__ import annotations
 import json
 import re
 
+import pandas as pd
 from streamlit.testing.v1 import AppTest
 
 from nnfb import NOVICE_THRESHOLD, get_method
@@ -52,6 +53,11 @@ def test_entry_point_opens_on_the_sample_data_with_a_trained_model():
     assert "trained on 2,500 strokes" in summary and "novice13_session1" in summary
 
 
+def time_window(at: AppTest):
+    """The Session page's time filter (its key ends with the session's fingerprint)."""
+    return next(s for s in at.slider if s.label == "Time in the session (s)")
+
+
 def test_session_page_shows_timeline_table_and_filters():
     at = open_page("pages/session.py")
     assert at.title[0].value == "Session"
@@ -67,10 +73,65 @@ def test_session_page_shows_timeline_table_and_filters():
     assert len(table) == novice_count
     assert (table["confidence"] < NOVICE_THRESHOLD).all()
     assert table["NNFB suggestion"].str.len().gt(0).all()
-    window = at.slider(key="session.time")
+    window = time_window(at)
     window.set_value((window.min, window.min + 30.0)).run()
     times = method_table(at, "session.table")["time (s)"]
     assert 0 < len(times) < novice_count and times.max() <= window.min + 30.0
+
+
+def test_the_session_page_s_filters_are_kept_after_opening_a_stroke_and_coming_back():
+    """An educator keeps the novice strokes whose suggestion is enough, in a time window, opens one of them and comes
+    back: every filter was back to "all" (widget values are dropped when their page is left)."""
+    at = open_page("pages/session.py")
+    at.toggle(key="session.only_novice").set_value(True).run()
+    at.selectbox(key="session.reach").set_value("reached").run()
+    window = time_window(at)
+    window.set_value((window.min, window.min + 100.0)).run()
+    shown = at.metric[0].value
+    assert not shown.startswith("320 of")
+    at.button(key="session.open").click().run()
+    assert at.title[0].value.startswith("Stroke ")
+    at.switch_page("pages/session.py").run()
+    assert not at.exception, at.exception
+    assert at.toggle(key="session.only_novice").value is True
+    assert at.selectbox(key="session.reach").value == "reached"
+    assert time_window(at).value == (window.min, window.min + 100.0)
+    assert at.metric[0].value == shown
+    at.selectbox(key="nnfb.session_choice").set_value("novice13_session2.csv").run()  # another session's times
+    assert not at.exception, at.exception
+    other = time_window(at)
+    assert other.value == (other.min, other.max)
+
+
+def _every_text(at: AppTest) -> list[str]:
+    """What the reader sees on the page and in the sidebar: texts, boxes, metrics and select boxes' choices."""
+    kinds = ("markdown", "caption", "text", "info", "success", "warning", "error", "title", "subheader")
+    out = [unescaped(str(e.value)) for kind in kinds for e in at.get(kind)]
+    out += [f"{m.label} {m.value}" for m in at.metric]
+    out += [str(o) for box in at.selectbox for o in box.options]
+    return out
+
+
+def test_a_session_of_one_stroke_is_one_stroke_on_every_page(tmp_path, monkeypatch):
+    """A session of one stroke read "1 strokes" in the sidebar, the page captions, the session pickers, the Live
+    page and the Tuning page's "1 novice strokes"."""
+    import io
+
+    from nnfb import load_strokes
+
+    monkeypatch.setenv("NNFB_DB", str(tmp_path / "sessions.db"))
+    frame = pd.read_csv(SESSION_CSV).head(1)
+    frame["session"] = "one"
+    table = load_strokes(io.BytesIO(frame.to_csv(index=False).encode()), name="one.csv")
+    state = {"_nnfb.uploaded_session": (table, "one.csv"), "nnfb.session_choice": "upload", "nnfb.methods": []}
+    at = open_page("pages/overview.py", **state)
+    seen = {}
+    for page in ("session", "stroke", "report", "tuning", "live", "sessions"):
+        at.switch_page(f"pages/{page}.py").run()
+        assert not at.exception, at.exception
+        seen[page] = [t for t in _every_text(at) if re.search(r"(?<![\d,.])1 (novice )?strokes", t)]
+    assert not {k: v for k, v in seen.items() if v}, seen
+    assert any("1 stroke" in t for t in _every_text(at))  # the Sessions page lists it, in the singular
 
 
 def test_session_page_opens_the_chosen_stroke():
@@ -177,6 +238,44 @@ def test_tuning_rejects_an_inverted_range_and_keeps_the_settings():
     assert table["suggestion"].str.len().gt(0).all()
     at.button(key="tuning.reset").click().run()
     assert at.session_state["nnfb.bounds"] == {}
+
+
+def test_a_kept_bound_the_simulator_cannot_produce_is_said_once_and_no_longer_once_it_is_fixed():
+    """A bound kept from another model (here a lowest allowed drill force of -5) is ignored, and said so above every
+    page. On the Tuning page it was said twice (by the frame, and again by the page after another change); once the
+    educator had put it right, the frame still said "Ignoring the custom bounds: … -5 …"."""
+    at = open_page("pages/tuning.py", **{"nnfb.bounds": {"drill_force": (-5.0, None)}})
+
+    def ignored() -> list[str]:
+        return [unescaped(w.value) for w in at.warning if "Ignoring the custom bounds" in unescaped(w.value)]
+
+    assert len(ignored()) == 1 and "-5" in ignored()[0], ignored()
+    at.toggle(key="tuning.frozen.duration").set_value(True).run()  # another change, the bad bound still there
+    assert len(ignored()) == 1, ignored()
+    at.number_input(key="tuning.lo.drill_force").set_value(0.1).run()
+    assert not at.exception, at.exception
+    assert not ignored()
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (0.1, None)}
+    at.switch_page("pages/stroke.py").run()
+    assert not ignored()
+
+
+def test_one_bound_the_simulator_cannot_produce_is_refused_and_the_other_bounds_stay_applied():
+    """With drill force capped at 0.6 N, a lowest allowed duration of -1 s was stored, and then every bound the
+    educator had set was ignored (the inputs still showed 0.6 N). It is refused like an inverted range: the
+    settings stay as they were, and the page says which bound and why."""
+    at = open_page("pages/tuning.py")
+    at.number_input(key="tuning.hi.drill_force").set_value(0.6).run()
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (None, 0.6)}
+    at.number_input(key="tuning.lo.duration").set_value(-1.0).run()
+    assert not at.exception, at.exception
+    errors = [unescaped(e.value) for e in at.error]
+    assert any(e.startswith("Not applied") and "duration" in e and "-1" in e for e in errors), errors
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (None, 0.6)}
+    assert not [w for w in at.warning if "Ignoring the custom bounds" in unescaped(w.value)]
+    at.number_input(key="tuning.lo.duration").set_value(0.1).run()
+    assert not at.error
+    assert at.session_state["nnfb.bounds"] == {"drill_force": (None, 0.6), "duration": (0.1, None)}
 
 
 def test_an_upload_s_file_and_column_names_are_text_in_the_sidebar_never_markdown():
