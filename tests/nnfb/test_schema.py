@@ -45,6 +45,17 @@ from nnfb.schema import Schema, unit_from_name
         ("m02_N", "m02", "N"),
         ("contact_N", "contact", "N"),
         ("count_n_per_min", "count n per", "min"),  # not "count (N/min)"
+        # A torque in newton-metres, energies, temperatures (read as "N/m" or as no unit before).
+        ("torque_Nm", "torque", "N·m"),
+        ("torque_N_m", "torque", "N·m"),
+        ("drill_moment_N_m", "drill moment", "N·m"),
+        ("spring_stiffness_N_m", "spring stiffness", "N/m"),
+        ("tip_offset_nm", "tip offset", "nm"),
+        ("energy_J", "energy", "J"),
+        ("energy_kj", "energy", "kJ"),
+        ("temp_C", "temp", "°C"),
+        ("tissue_temp_degC", "tissue temp", "°C"),
+        ("trial_c", "trial c", ""),
     ],
 )
 def test_units_are_read_off_column_names(name, label, unit):
