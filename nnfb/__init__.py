@@ -103,6 +103,7 @@ _EXPORTS: dict[str, str] = {
     "format_value": "nnfb.text",
     "names_text": "nnfb.text",
     "range_words": "nnfb.text",
+    "significant": "nnfb.text",
     "with_unit": "nnfb.text",
     "Rounding": "nnfb.wording",
     "confidence_text": "nnfb.wording",

@@ -11,8 +11,8 @@ import numpy as np
 import pandas as pd
 import plotly.graph_objects as go
 
+from nnfb import significant
 from ui.config import method_name
-from ui.widgets import significant
 
 _CELL = re.compile(r"^\s*(-?[\d.eE+-]+)\s*±\s*(-?[\d.eE+-]+)\s*$")
 

@@ -28,6 +28,7 @@ from nnfb import (
     confidence_text,
     format_value,
     rounds_up_to_threshold,
+    significant,
     with_unit,
 )
 from ui.config import MODEL_LABELS, method_help, method_name, plain_method
@@ -45,15 +46,6 @@ CONFIDENCE_HELP = (
     "the stroke counts as novice."
 )
 PLACEHOLDER = ""  # what a table shows for a missing value (never "None")
-
-
-def significant(value: float, digits: int = 2) -> str:
-    """``value`` with ``digits`` significant digits and no exponent: 0.0123 → ``0.012``, 1234 → ``1200``."""
-    if not np.isfinite(value):
-        return "–"
-    if value == 0:
-        return "0"
-    return f"{float(f'{value:.{digits}g}'):,g}" if abs(value) < 1e15 else f"{value:.{digits}g}"
 
 
 def strokes_text(n: int, kind: str = "") -> str:
