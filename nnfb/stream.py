@@ -32,10 +32,11 @@ import pandas as pd
 
 from nnfb.bundle import ModelBundle
 from nnfb.constraints import FeedbackSettings
-from nnfb.data import validate_frame
+from nnfb.data import StrokeTable, validate_frame
 from nnfb.errors import InputError
 from nnfb.feedback import generate_feedback
 from nnfb.methods import METHODS, expand_method_names
+from nnfb.results import FeedbackRun
 from nnfb.stream_parser import DEFAULT_NAME, StrokeParser
 from nnfb.text import quote
 
@@ -196,15 +197,7 @@ class FeedbackStream:
         middle = self.bundle.scaler.inverse_transform(np.full((1, len(names)), 0.5))
         table = validate_frame(pd.DataFrame(middle, columns=list(names)), name="warm-up", features=names)
         for method in self.methods:
-            generate_feedback(
-                self.bundle,
-                table,
-                methods=[method],
-                settings=self.settings,
-                method_params=self.method_params,
-                random_state=self.random_state,
-                only_novice=False,
-            )
+            self._feedback(table, method, only_novice=False)
 
     def start(self, header: str, line_no: int = 1) -> tuple[str, ...]:
         """Read the header line; returns the header's warnings (e.g. ignored columns). Raises InputError."""
@@ -231,20 +224,23 @@ class FeedbackStream:
         # the stream it comes.
         warnings = table.warnings
         for method in self.methods:
-            run = generate_feedback(
-                self.bundle,
-                table,
-                methods=[method],
-                settings=self.settings,
-                method_params=self.method_params,
-                random_state=self.random_state,
-                only_novice=self.only_novice,
-            )
-            result = run.results[0]
+            result = self._feedback(table, method, only_novice=self.only_novice).results[0]
             stroke = result.stroke if "stroke" in table.frame.columns else str(row + 1)
             record = replace(result, row=row, stroke=stroke).to_dict()
             yield StreamAnswer(line_no, record=record, warnings=warnings, read_at=read_at)
             warnings = ()  # a line's warnings are reported once, with its first record
+
+    def _feedback(self, table: StrokeTable, method: str, *, only_novice: bool) -> FeedbackRun:
+        """The stream's feedback on ``table`` by ``method``: its settings, parameters and seed."""
+        return generate_feedback(
+            self.bundle,
+            table,
+            methods=[method],
+            settings=self.settings,
+            method_params=self.method_params,
+            random_state=self.random_state,
+            only_novice=only_novice,
+        )
 
     def run(self, lines: Iterable[str | bytes]) -> Iterator[StreamAnswer]:
         """Answer ``lines`` (the header first) in order, each answer as soon as it is computed.

@@ -19,7 +19,7 @@ import argparse
 import json
 import sys
 from collections.abc import Iterator
-from typing import BinaryIO
+from typing import BinaryIO, TextIO
 
 from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, get_bundle, load_bundle, model_kinds_for, nnfb_params, parse_settings
@@ -116,23 +116,28 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _stdout() -> BinaryIO:
-    # UTF-8 whatever the locale: units such as "°" must not fail to encode.
-    if sys.stdout is None or getattr(sys.stdout, "closed", False):
-        raise InputError(
-            "Standard output is closed; the stream writes its answers there. Run it with standard "
-            "output open (a pipe, a file or a terminal)."
-        )
-    return sys.stdout.buffer
+    # Bytes, UTF-8 whatever the locale: units such as "°" must not fail to encode.
+    return _open_stream(
+        sys.stdout,
+        "Standard output is closed; the stream writes its answers there. Run it with standard output open (a pipe, "
+        "a file or a terminal).",
+    )
 
 
 def _stdin() -> BinaryIO:
-    # Closed before Python started (a launcher's '<&-'): sys.stdin is None. Said before the model is loaded.
-    if sys.stdin is None or getattr(sys.stdin, "closed", False):
-        raise InputError(
-            "Standard input is closed; the stream reads its strokes there. Send the header line, then one CSV line "
-            "per stroke, on standard input (a pipe or '< SESSION.csv')."
-        )
-    return sys.stdin.buffer
+    # Said before the model is loaded.
+    return _open_stream(
+        sys.stdin,
+        "Standard input is closed; the stream reads its strokes there. Send the header line, then one CSV line per "
+        "stroke, on standard input (a pipe or '< SESSION.csv').",
+    )
+
+
+def _open_stream(stream: TextIO | None, closed: str) -> BinaryIO:
+    """``stream``'s bytes; closed before Python started (a launcher's '<&-', '>&-'), it is None: ``closed`` says so."""
+    if stream is None or getattr(stream, "closed", False):
+        raise InputError(closed)
+    return stream.buffer
 
 
 def read_lines(source: BinaryIO) -> Iterator[bytes]:

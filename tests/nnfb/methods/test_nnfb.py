@@ -226,16 +226,12 @@ def test_raising_lambda_shrinks_the_median_suggestion_at_c_1(small_bundle, small
     assert medians[-1] * 3 <= medians[0], medians
 
 
-def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_its_range():
-    """Expertise lies in speed, and speed = length / duration: the advice must change duration (or length) and
-    move speed as a consequence, inside the experts' range — not give up because speed itself cannot be set."""
+def speed_table(seed: int, n: int, force: tuple[float, float]):
+    """Strokes whose expertise lies in speed (30 against 15 mm/s), with speed = length / duration, and a force of
+    mean ``force`` (experts, novices): ``(expert mask, frame)``; experts and novices alternate."""
     import pandas as pd
 
-    from nnfb.bundle import train_bundle
-    from nnfb.data import validate_frame
-
-    rng = np.random.default_rng(3)
-    n = 1600
+    rng = np.random.default_rng(seed)
     expert = np.arange(n) % 2 == 0
     duration = rng.uniform(0.2, 0.8, n)
     speed = np.where(expert, rng.normal(30, 3, n), rng.normal(15, 3, n))
@@ -246,9 +242,19 @@ def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_i
             "stroke_length": speed * duration,
             "drill_speed": speed,
             "duration": duration,
-            "drill_force": rng.normal(0.5, 0.1, n),
+            "drill_force": np.where(expert, rng.normal(force[0], 0.1, n), rng.normal(force[1], 0.1, n)),
         }
     )
+    return expert, frame
+
+
+def test_a_relation_input_is_suggested_when_it_moves_the_derived_metric_within_its_range():
+    """Expertise lies in speed, and speed = length / duration: the advice must change duration (or length) and
+    move speed as a consequence, inside the experts' range — not give up because speed itself cannot be set."""
+    from nnfb.bundle import train_bundle
+    from nnfb.data import validate_frame
+
+    expert, frame = speed_table(seed=3, n=1600, force=(0.5, 0.5))
     schema = speed_relation_schema(force="drill_force")
     table = validate_frame(frame, name="relation.csv", schema=schema, require_labels=True)
     bundle = train_bundle(table, kinds=("nn",), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0)
@@ -324,26 +330,10 @@ def test_a_frozen_derived_metric_leaves_every_method_the_other_metrics():
     exhaustive grid, the forest's ILP) chose such a change, had it refused, and said "no change" for strokes that
     force — which experts differ in too — would have helped. (The exhaustive grid also rated H itself, which rounds
     to 0 for half of these strokes: no gain was then a gain; it rates the network's margin now.)"""
-    import pandas as pd
-
     from nnfb.bundle import train_bundle
     from nnfb.data import validate_frame
 
-    rng = np.random.default_rng(5)
-    n = 1600
-    expert = np.arange(n) % 2 == 0
-    duration = rng.uniform(0.2, 0.8, n)
-    speed = np.where(expert, rng.normal(30, 3, n), rng.normal(15, 3, n))
-    frame = pd.DataFrame(
-        {
-            "participant": [f"{'E' if e else 'N'}{i % 5}" for i, e in enumerate(expert)],
-            "label": np.where(expert, "expert", "novice"),
-            "stroke_length": speed * duration,
-            "drill_speed": speed,
-            "duration": duration,
-            "drill_force": np.where(expert, rng.normal(0.6, 0.08, n), rng.normal(0.35, 0.08, n)),
-        }
-    )
+    expert, frame = speed_table(seed=5, n=1600, force=(0.6, 0.35))
     table = validate_frame(frame, name="relation.csv", schema=speed_relation_schema(force="drill_force"))
     bundle = train_bundle(
         table, kinds=("nn", "forest"), params={"nn": {"hidden_size": 32, "max_epochs": 40}}, random_state=0
@@ -368,27 +358,11 @@ def test_a_relation_dividing_by_a_range_that_reaches_zero_warns_nothing():
     terminal three times per run of feedback, report and stream."""
     import warnings
 
-    import pandas as pd
-
     from nnfb.bundle import train_bundle
     from nnfb.data import validate_frame
     from nnfb.schema import Schema
 
-    rng = np.random.default_rng(7)
-    n = 1200
-    expert = np.arange(n) % 2 == 0
-    duration = rng.uniform(0.2, 0.8, n)
-    speed = np.where(expert, rng.normal(30, 3, n), rng.normal(15, 3, n))
-    frame = pd.DataFrame(
-        {
-            "participant": [f"{'E' if e else 'N'}{i % 5}" for i, e in enumerate(expert)],
-            "label": np.where(expert, "expert", "novice"),
-            "stroke_length": speed * duration,
-            "drill_speed": speed,
-            "duration": duration,
-            "drill_force": rng.normal(0.5, 0.1, n),
-        }
-    )
+    expert, frame = speed_table(seed=7, n=1200, force=(0.5, 0.5))
     features = {"stroke_length": {}, "drill_speed": {"derived": "stroke_length / duration"}}
     features |= {"duration": {"lower": 0.0, "upper": 5.0}, "drill_force": {}}
     table = validate_frame(frame, name="zero.csv", schema=Schema.from_dict({"version": 2, "features": features}))
