@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 
 from nnfb.bundle import ModelBundle
-from nnfb.constraints import Constraints, FeedbackProblem, FeedbackSettings, verify_targets
+from nnfb.constraints import Constraints, FeedbackProblem, FeedbackSettings, changed_mask, verify_targets
 from nnfb.data import StrokeTable
 from nnfb.errors import InputError
 from nnfb.feedback_records import RecordWriter
@@ -96,6 +96,11 @@ def generate_feedback(
                 optimal = np.full(len(positions), None, dtype=object)
                 optimal[todo] = output.optimal
             details = _expand(output.details, todo, len(positions)) if output.details else None
+            # A target whose consequence (a derived metric a relation moves) leaves its range is refused: the
+            # method did suggest something, so its record says why nothing is given, not that nothing helps.
+            refused = changed_mask(problem.X, output.X_f).any(axis=1) & ~changed_mask(problem.X, targets).any(axis=1)
+            if refused.any():
+                details = {**(details or {}), "refused": _expand({"r": refused}, todo, len(positions))["r"]}
         p_after = model.expert_probability(X_f)
         writer = RecordWriter(bundle, constraints, model)
         results.extend(

@@ -38,6 +38,7 @@ from nnfb.wording import (
     expert_message,
     no_improvement_message,
     not_reached_message,
+    refused_message,
     sentence,
     smaller_preferred_message,
     with_confidence_after,
@@ -290,6 +291,9 @@ class RecordWriter:
             return "expert", expert_message(p_before), ()
         alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list, p_before)
         if not changes:
+            if details is not None and "refused" in details and details["refused"][i]:
+                derived = [self.specs[n].label for n, d in zip(self.names, self.derived_list, strict=True) if d]
+                return "no_change", refused_message(p_before, derived), alternatives
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
             return "no_change", self._with_unchangeable_driver(message, drivers, any_mutable), alternatives
         advice = self._phrase(changes, consequences)

@@ -244,6 +244,17 @@ def no_improvement_message(p_expert: float) -> str:
     )
 
 
+def refused_message(p_expert: float, derived: Sequence[str]) -> str:
+    """A method's change that a relation would carry outside the allowed ranges (``derived``: the labels of the
+    metrics relations move), so none is given — a method that rates changes without their consequences (the
+    forest baselines, the paper's NNFB) can choose one."""
+    moved = " or ".join(derived) if derived else "a derived metric"
+    return (
+        f"This method's change would move {moved} outside its allowed range, so it is not given (confidence stays "
+        f"{confidence_text(p_expert)})."
+    )
+
+
 def not_reached_message(
     advice: str,
     p_before: float,

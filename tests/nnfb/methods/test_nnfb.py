@@ -373,3 +373,22 @@ def test_a_relation_dividing_by_a_range_that_reaches_zero_warns_nothing():
         warnings.simplefilter("error")
         run = generate_feedback(bundle, novices, methods=["nnfb", "nnfb-paper"], settings=settings)
     assert all(np.isfinite(c.to_value) for r in run for c in r.changes)
+
+
+def test_a_baseline_change_a_relation_carries_out_of_range_says_so():
+    """RR sets a random length, which moves speed (= length / duration) as a consequence, often outside its
+    range: the change is refused. Its record said "No change within the allowed ranges makes this stroke more
+    expert-like … widen the ranges", which is false — RR did not search; its one draw was not allowed."""
+    from nnfb.bundle import train_bundle
+    from nnfb.data import validate_frame
+
+    expert, frame = speed_table(seed=9, n=1200, force=(0.6, 0.35))
+    table = validate_frame(frame, name="relation.csv", schema=speed_relation_schema(force="drill_force"))
+    bundle = train_bundle(table, kinds=("nn", "forest"), params={"forest": {"n_estimators": 10}}, random_state=0)
+    novices = table.subset(np.flatnonzero(~expert)[:200])
+    run = generate_feedback(bundle, novices, methods="rr", random_state=1)
+    nothing = [r for r in run if r.predicted_novice and not r.changes]
+    assert nothing, "some random change should leave speed's range here"
+    for r in nothing:
+        assert r.outcome == "no_change"
+        assert r.message.startswith("This method's change would move drill speed outside its allowed range"), r.message
