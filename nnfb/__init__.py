@@ -198,6 +198,7 @@ if TYPE_CHECKING:  # what a type checker reads: each name of _EXPORTS from its m
     from nnfb.text import format_value as format_value
     from nnfb.text import names_text as names_text
     from nnfb.text import range_words as range_words
+    from nnfb.text import significant as significant
     from nnfb.text import with_unit as with_unit
     from nnfb.trajectory.convert import StrokeExtraction as StrokeExtraction
     from nnfb.trajectory.convert import session_from_log as session_from_log
