@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import names_text, quote, with_unit
+from nnfb.text import format_value, names_text, quote, range_words, with_unit
 
 _MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -209,6 +209,17 @@ def _row_keys(X: np.ndarray, block: int = 64) -> np.ndarray:
 _UNIT_HINT_ROWS = 5  # strokes, all outside a metric's range, that make the warning ask about the column's unit
 
 
+def _range_text(lower: float | None, upper: float | None) -> str:
+    """A valid range as the Tuning page writes it, to a precision that suits its span: "1.0–89.3", not
+    "[1, 89.2912]" (a range taken from the training data's min/max has every digit of them)."""
+    if lower is not None and upper is not None:
+        span = upper - lower
+        return range_words(format_value(lower, span), format_value(upper, span))
+    if lower is not None:
+        return f"from {format_value(lower, abs(lower))}"
+    return f"up to {format_value(upper, abs(upper))}" if upper is not None else "(none)"
+
+
 def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> list[str]:
     """One warning per feature with values outside the schema's range (kept: a trainee may exceed it)."""
     warnings = []
@@ -220,8 +231,7 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
         if spec.upper is not None:
             outside |= values > spec.upper
         if outside.any():
-            lo = "-inf" if spec.lower is None else f"{spec.lower:g}"
-            hi = "inf" if spec.upper is None else f"{spec.upper:g}"
+            allowed = _range_text(spec.lower, spec.upper)
             # Every value outside (a few strokes at least) is more likely a unit than a trainee: s for ms, m for mm.
             unit = (
                 " Every value is outside it: is the column recorded in another unit"
@@ -230,7 +240,7 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
                 else ""
             )
             warnings.append(
-                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range {with_unit(f'[{lo}, {hi}]', spec.unit)}, "
+                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range {with_unit(allowed, spec.unit)}, "
                 f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
                 f"searches from the value moved into the range.{unit}"
             )

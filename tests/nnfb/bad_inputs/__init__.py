@@ -419,7 +419,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "feature values outside the training range",
         _out_of_bounds,
-        warning=r"Column 'drill_force' has 2 value\(s\) outside its range \[[-\d.e]+, [-\d.e]+\]( N)?, first on "
+        warning=r"Column 'drill_force' has 2 value\(s\) outside its range [-\d.e]+(–| to )[-\d.e]+( N)?, first on "
         r"line 3; they are kept as recorded, and feedback searches from the value moved into the range",
         outcome="loads with a warning naming the column and count; the search starts from the stroke "
         "clipped into the bounds",

@@ -319,7 +319,25 @@ def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
     assert "another unit (the range is in ms)?" in warning, warning
     some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
     (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
-    assert "1 value(s) outside its range [100, 1416] ms," in plain and "unit" not in plain, plain  # with its unit
+    assert "1 value(s) outside its range 100–1416 ms," in plain and "unit" not in plain, plain  # with its unit
+
+
+def test_a_range_outside_which_values_lie_is_written_as_the_tuning_page_writes_it():
+    """A range from the training data's min/max has all their digits: the warning said "[1, 89.2912] mm" where the
+    Tuning page says "1.0–89.3 mm"; a negative end is written "to", not with a dash that reads as a minus."""
+    schema = Schema.from_dict(
+        {
+            "version": 2,
+            "features": {
+                "length_mm": {"unit": "mm", "lower": 1, "upper": 89.2912},
+                "tilt": {"lower": -90, "upper": 90},
+            },
+        }
+    )
+    frame = pd.DataFrame({"length_mm": ["0.5", *(["20"] * 9)], "tilt": ["-95", *(["0"] * 9)]})
+    length, tilt = validate_frame(frame, name="s.csv", schema=schema).warnings
+    assert "outside its range 1.0–89.3 mm," in length, length
+    assert "outside its range -90 to 90," in tilt, tilt
 
 
 @pytest.mark.parametrize(
