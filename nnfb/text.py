@@ -72,7 +72,11 @@ def significant(value: float, digits: int = 2) -> str:
         return "–"
     if value == 0:
         return "0"
-    return f"{float(f'{value:.{digits}g}'):,g}" if abs(value) < 1e15 else f"{value:.{digits}g}"
+    rounded = float(f"{value:.{digits}g}")
+    if abs(rounded) >= 1e15:
+        return f"{value:.{digits}g}"
+    # A whole number is written out ("1,200,000"): ",g" switches to an exponent from a million on ("1.2e+06").
+    return f"{int(rounded):,}" if rounded == int(rounded) else f"{rounded:,g}"
 
 
 def range_words(first: str, last: str) -> str:

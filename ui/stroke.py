@@ -19,7 +19,15 @@ import numpy as np
 import streamlit as st
 from streamlit.delta_generator import DeltaGenerator
 
-from nnfb import MIN_COACHING_GAIN, NOVICE_THRESHOLD, FeedbackResult, FeedbackRun, confidence_text, is_novice
+from nnfb import (
+    MIN_COACHING_GAIN,
+    NOVICE_THRESHOLD,
+    FeedbackResult,
+    FeedbackRun,
+    confidence_text,
+    is_novice,
+    significant,
+)
 from nnfb.plausibility import chosen_by_user, within_edge_limit
 from ui.advice import (
     DRIVERS_SHOWN,
@@ -132,15 +140,15 @@ def _typicality_words(applied: object, advice: Mapping[str, Any]) -> str:
     if not isinstance(applied, (int, float)):
         return ""
     if applied != advice.get("plausibility"):
-        return f" Weight of typical expert values β = {applied:g}."
+        return f" Weight of typical expert values β = {significant(applied, 6)}."
     if chosen_by_user(advice):
-        return f" Weight of typical expert values β = {applied:g}, fixed when this model was trained."
+        return f" Weight of typical expert values β = {significant(applied, 6)}, fixed when this model was trained."
     why = (
         "the smallest that keeps suggestions off the edge of the experts' range on its training strokes"
         if within_edge_limit(advice)
         else "of those tried, the one that puts the fewest suggestions on the edge of the experts' range"
     )
-    return f" Weight of typical expert values β = {applied:g}, chosen for this model: {why}."
+    return f" Weight of typical expert values β = {significant(applied, 6)}, chosen for this model: {why}."
 
 
 def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> DeltaGenerator:

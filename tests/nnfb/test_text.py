@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from nnfb import InputError, names_text
 from nnfb.methods import METHODS, get_method
 from nnfb.schema import Schema
-from nnfb.text import quote
+from nnfb.text import quote, significant
 
 # Names as users type them (column headers, feature names), with hostile characters but no '[' of their own.
 _NAMES = st.lists(st.text(st.characters(blacklist_characters="[]"), max_size=60), max_size=12)
@@ -62,3 +62,21 @@ def test_a_long_value_keeps_its_start_and_its_end(value: str) -> None:
     shown = quote(value)
     assert shown == repr(value[:20] + "…" + value[-19:])
     assert len(value[:20] + "…" + value[-19:]) == 40
+
+
+@pytest.mark.parametrize(
+    ("value", "digits", "text"),
+    [
+        (0.0123, 2, "0.012"),
+        (1234, 2, "1,200"),
+        (2.5, 2, "2.5"),
+        (0, 2, "0"),
+        # From a million on, ",g" wrote an exponent: a typed β of 10⁶ read "β = 1e+06" on the Stroke page.
+        (1e6, 6, "1,000,000"),
+        (1234567, 2, "1,200,000"),
+        (-1200, 2, "-1,200"),
+        (float("nan"), 2, "–"),
+    ],
+)
+def test_significant_digits_without_an_exponent(value, digits, text):
+    assert significant(value, digits) == text
