@@ -153,6 +153,14 @@ def report_source(ctx: ReviewContext) -> ReportSource:
     )
 
 
+def progress_text(method: str, max_changes: int) -> str:
+    """What the report's progress bar says while ``method`` runs; the forest's exact search (ILP) solves an integer
+    program per stroke, which HiGHS takes seconds for from C = 3 on (README, "Command line"): it says so."""
+    slow = method == "ilp" and max_changes >= 3
+    hint = " — an integer program per stroke at C ≥ 3, seconds a stroke" if slow else ""
+    return f"Generating feedback with {plain_method(method)}…{hint}"
+
+
 def make_report(
     ctx: ReviewContext,
     sub: ReviewContext,
@@ -170,7 +178,7 @@ def make_report(
     # is then served from the cache.
     progress = st.progress(0.0, text="Generating feedback…")
     for i, method in enumerate(methods):
-        progress.progress(i / len(methods), text=f"Generating feedback with {plain_method(method)}…")
+        progress.progress(i / len(methods), text=progress_text(method, ctx.settings.max_changes))
         feedback_for(sub, [method])
     progress.empty()
     run = feedback_for(sub, methods)

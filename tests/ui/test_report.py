@@ -39,3 +39,11 @@ def test_a_download_names_a_session_in_any_script_and_never_a_folder():
         stem = _stem(hostile)
         assert not set(stem) & set("/\\:<>\u202e\x1b") and ".." not in stem, stem
     assert len(_stem("Ü" * 300)) <= len("nnfb_report_") + 80
+
+
+def test_the_progress_bar_warns_that_the_ilp_takes_seconds_a_stroke_from_c_3():
+    """A report at C = 5 took 214 s for 42 strokes in the ILP with nothing said (dash's finding)."""
+    from ui.report import progress_text
+
+    assert "seconds a stroke" in progress_text("ilp", 3) and "seconds a stroke" in progress_text("ilp", 5)
+    assert "seconds" not in progress_text("ilp", 2) and "seconds" not in progress_text("nnfb", 5)
