@@ -23,6 +23,7 @@ import sys
 from nnfb.accounts import ROLES, check_username
 from nnfb.cli.library_text import cell_text, say, terminal_json
 from nnfb.cli.options import add_library_actions
+from nnfb.cli.outputs import require_stdout
 from nnfb.errors import InputError
 from nnfb.store import Account, SessionStore
 from nnfb.text import quote
@@ -80,6 +81,7 @@ def read_password(name: str) -> str:
 
 def _add(args: argparse.Namespace) -> int:
     name = check_username(args.name)  # a bad name fails before the password is asked for
+    require_stdout("accounts")
     store = SessionStore(args.db)
     if store.account(name) is not None:
         raise InputError(
@@ -92,6 +94,7 @@ def _add(args: argparse.Namespace) -> int:
 
 
 def _list(args: argparse.Namespace) -> int:
+    require_stdout("accounts")
     store = SessionStore(args.db)
     accounts = store.list_accounts()
     if args.format == "json":
@@ -121,6 +124,7 @@ def _list(args: argparse.Namespace) -> int:
 def _existing_account(args: argparse.Namespace) -> tuple[SessionStore, Account]:
     """The library ``--db`` names and its account ``NAME``; remove, passwd and role all refuse a name it lacks
     with the same message."""
+    require_stdout("accounts")
     store = SessionStore(args.db)
     name = check_username(args.name)
     account = store.account(name)

@@ -261,6 +261,18 @@ def cannot_write(path: Path, err: OSError) -> InputError:
     )
 
 
+def require_stdout(command: str) -> None:
+    """Refuse before any work when standard output is closed (a launcher's '>&-'): ``command`` says what it did
+    there, and Python drops the writes to a closed one silently — an import, a delete or a listing that exits 0
+    having said nothing."""
+    stream = sys.stdout
+    if stream is None or getattr(stream, "closed", False):
+        raise InputError(
+            f"Standard output is closed; {command} says there what it did. Run it with standard output open (a "
+            "terminal, a pipe or a file)."
+        )
+
+
 def write_stdout(text: str) -> None:
     """Write ``text`` to standard output and flush it (control characters escaped when it is a terminal).
 

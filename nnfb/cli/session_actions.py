@@ -9,6 +9,7 @@ import argparse
 import json
 
 from nnfb.cli.library_text import cell_text, column_table, say, short_cell, terminal_json
+from nnfb.cli.outputs import require_stdout
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
 from nnfb.store import Actor, SessionStore, StoredSession, decisions_csv
@@ -17,6 +18,7 @@ from nnfb.text import quote
 
 
 def _store(args: argparse.Namespace) -> SessionStore:
+    require_stdout("sessions")
     return SessionStore(args.db)
 
 

@@ -325,3 +325,27 @@ def test_terminal_text_escapes_control_characters_but_keeps_text():
     assert not any(c in shown for c in "\x1b\x07\r\u202e\x9b")
     assert shown == "N07\\x1b]0;owned\\x07 \\x1b[2J\\x0d\\u202egnp.exe\\x9b31m\ttab\nnext"
     assert terminal_text("Müller ° ✓") == "Müller ° ✓"
+
+
+def test_the_library_commands_refuse_a_closed_standard_output_before_any_work(tmp_path):
+    """'sessions list' (and show, audit, accounts list …) with standard output closed exited 0 having printed
+    nothing (probe's finding): Python drops writes to a closed standard output silently. An import is refused
+    before it stores anything."""
+    db = tmp_path / "lib.db"
+    session = ROOT / "sample_data" / "sessions" / "novice13_session1.csv"
+    for argv in (
+        ["sessions", "--db", str(db), "list"],
+        ["sessions", "--db", str(db), "import", str(session)],
+        ["accounts", "--db", str(db), "list"],
+    ):
+        done = subprocess.run(
+            [sys.executable, "-m", "nnfb", *argv],
+            cwd=ROOT,
+            timeout=120,
+            stderr=subprocess.PIPE,
+            preexec_fn=lambda: os.close(1),
+            env={**os.environ, "PYTHONPATH": str(ROOT)},
+        )
+        err = done.stderr.decode().strip().splitlines()
+        assert done.returncode == 2 and len(err) == 1 and "Standard output is closed" in err[0], (argv, err)
+    assert not db.exists()  # nothing was opened, let alone stored
