@@ -100,7 +100,8 @@ class StrokeParser:
 
     def _cells(self, line: str, line_no: int) -> list[str]:
         where = quote(self.name)
-        text = line.rstrip("\r\n")
+        # A byte-order mark starts a line where files were joined (cat a.csv b.csv): it is no part of the first cell.
+        text = line.rstrip("\r\n").lstrip("\ufeff")
         if "\x00" in text:
             raise InputError(f"{where}: line {line_no} contains binary data (a NUL character), not CSV text.")
         try:

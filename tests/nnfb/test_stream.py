@@ -70,6 +70,15 @@ def test_every_line_is_answered_in_order_with_the_records_of_batch_feedback(smal
         assert mine["p_expert_after"] == pytest.approx(theirs["p_expert_after"], abs=1e-12)
 
 
+def test_a_byte_order_mark_inside_the_stream_is_no_part_of_the_participant(small_bundle, session):
+    """Two exported files joined (cat a.csv b.csv): b's byte-order mark starts a data line, and it ended up inside
+    the participant id ('\ufeffN13'), where no filter or trainee would find it (probe's finding)."""
+    lines = session_lines(session, 3)
+    joined = [lines[0], lines[1], "\ufeff" + lines[2]]
+    got = records(list(FeedbackStream(small_bundle, only_novice=False).run(joined)))
+    assert [r["participant"] for r in got] == list(session.frame["participant"].iloc[:2])
+
+
 def test_expert_strokes_get_a_record_without_changes(small_bundle, session):
     answers = list(FeedbackStream(small_bundle).run(session_lines(session, 120)))
     got = records(answers)
