@@ -134,11 +134,16 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
     check = Checker(where)
     if not isinstance(metadata, dict) or metadata.get("format") != FORMAT_TAG:
         raise BundleError(f"{where} is not an nnfb model bundle ({METADATA_FILE} has the wrong format tag); {RETRAIN}.")
-    if metadata.get("format_version") != BUNDLE_FORMAT_VERSION or isinstance(metadata.get("format_version"), bool):
-        raise BundleError(
-            f"{where}: {METADATA_FILE} says bundle format {quote(metadata.get('format_version'))}, but its manifest is "
-            f"of format {BUNDLE_FORMAT_VERSION}; {RETRAIN}."
+    said = metadata.get("format_version")
+    if said != BUNDLE_FORMAT_VERSION or isinstance(said, bool):
+        # "2" or true is an edit, not another format: say what is written there.
+        kind = {bool: "as true/false", str: f"as text ({quote(said)})"}.get(type(said))
+        told = (
+            f"writes its bundle format {kind}; it must be the number"
+            if kind
+            else (f"says bundle format {quote(said)}, but its manifest is of format")
         )
+        raise BundleError(f"{where}: {METADATA_FILE} {told} {BUNDLE_FORMAT_VERSION}; {RETRAIN}.")
     check.obj(metadata, "the metadata", TOP_KEYS, OPTIONAL_TOP_KEYS)
     version = check.text(metadata["nnfb_version"], "nnfb_version", 64)
     schema = _check_schema(metadata["schema"], check)

@@ -113,6 +113,9 @@ def _set(meta: dict, path: str, value: object) -> dict:
         ("models.svm", {"file": "svm.bin"}, r"models must be an object without unknown keys 'svm'"),
         ("models.nn.file", "../nn.npz", r"models\.nn\.file must be 'nn\.npz'"),
         ("format_version", 1, r"metadata\.json says bundle format '1', but its manifest is of format 2"),
+        # The format written as text: "says bundle format '2', but its manifest is of format 2" read as nonsense.
+        ("format_version", "2", r"metadata\.json writes its bundle format as text \('2'\); it must be the number 2"),
+        ("format_version", True, r"metadata\.json writes its bundle format as true/false"),
     ],
 )
 def test_an_inconsistent_value_is_refused_naming_its_key(metadata, path, value, message):
