@@ -102,6 +102,7 @@ _EXPORTS: dict[str, str] = {
     "tables_markdown": "nnfb.evaluation",
     "format_value": "nnfb.text",
     "names_text": "nnfb.text",
+    "range_text": "nnfb.text",
     "range_words": "nnfb.text",
     "significant": "nnfb.text",
     "with_unit": "nnfb.text",
@@ -197,6 +198,7 @@ if TYPE_CHECKING:  # what a type checker reads: each name of _EXPORTS from its m
     from nnfb.stream import FeedbackStream as FeedbackStream
     from nnfb.text import format_value as format_value
     from nnfb.text import names_text as names_text
+    from nnfb.text import range_text as range_text
     from nnfb.text import range_words as range_words
     from nnfb.text import significant as significant
     from nnfb.text import with_unit as with_unit

@@ -89,6 +89,12 @@ def range_words(first: str, last: str) -> str:
     return f"{first}–{last}"
 
 
+def range_text(low: float, high: float, span: float, unit: str = "") -> str:
+    """``1.0–89.3 mm``, ``-90 to 90°``: a range's ends to the precision ``span`` calls for (:func:`format_value`),
+    joined as the sentences join them (:func:`range_words`), with the unit."""
+    return with_unit(range_words(format_value(low, span), format_value(high, span)), unit)
+
+
 def with_unit(number: str, unit: str) -> str:
     """``0.48 N``, ``25°``, ``0.93`` (no unit): a formatted number (or range) and its unit, as every sentence,
     table and page writes them."""

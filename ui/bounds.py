@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import streamlit as st
 
-from nnfb import FeedbackSettings, InputError, format_value, range_words
+from nnfb import FeedbackSettings, InputError, range_text
 from nnfb.plausibility import MAX_PLAUSIBILITY, PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
 from ui.config import TYPICALITY_OWN, TYPICALITY_TYPED
@@ -32,7 +32,6 @@ from ui.widgets import (
     plain_caption,
     rounding,
     whole_number,
-    with_unit,
 )
 
 WIDTHS = [1.6, 1.1, 1.1, 0.8, 1.8, 2.4]
@@ -196,7 +195,7 @@ def _span(ctx: AppContext, name: str, low: float, high: float) -> str:
     span = float(ctx.bundle.scaler.span[ctx.bundle.feature_names.index(name)])
     if whole_number(ctx.bundle, name):
         return rounding(ctx.bundle, name, span).span(low, high)
-    return with_unit(range_words(format_value(low, span), format_value(high, span)), ctx.unit(name))
+    return range_text(low, high, span, ctx.unit(name))
 
 
 def typicality_input(ctx: AppContext) -> None:

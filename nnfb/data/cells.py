@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import format_value, names_text, quote, range_words, with_unit
+from nnfb.text import format_value, names_text, quote, range_text, with_unit
 
 _MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -213,8 +213,7 @@ def _range_text(lower: float | None, upper: float | None) -> str:
     """A valid range as the Tuning page writes it, to a precision that suits its span: "1.0–89.3", not
     "[1, 89.2912]" (a range taken from the training data's min/max has every digit of them)."""
     if lower is not None and upper is not None:
-        span = upper - lower
-        return range_words(format_value(lower, span), format_value(upper, span))
+        return range_text(lower, upper, upper - lower)
     if lower is not None:
         return f"from {format_value(lower, abs(lower))}"
     return f"up to {format_value(upper, abs(upper))}" if upper is not None else "(none)"
