@@ -261,12 +261,16 @@ def cannot_write(path: Path, err: OSError) -> InputError:
     )
 
 
+def is_closed(stream: Any) -> bool:
+    """Whether a standard stream is closed: closed before Python started (a launcher's '<&-', '>&-'), it is None."""
+    return stream is None or bool(getattr(stream, "closed", False))
+
+
 def require_stdout(command: str) -> None:
     """Refuse before any work when standard output is closed (a launcher's '>&-'): ``command`` says what it did
     there, and Python drops the writes to a closed one silently — an import, a delete or a listing that exits 0
     having said nothing."""
-    stream = sys.stdout
-    if stream is None or getattr(stream, "closed", False):
+    if is_closed(sys.stdout):
         raise InputError(
             f"Standard output is closed; {command} says there what it did. Run it with standard output open (a "
             "terminal, a pipe or a file)."
@@ -280,7 +284,7 @@ def write_stdout(text: str) -> None:
     standard output) raises one-line :class:`InputError`.
     """
     stream = sys.stdout
-    if stream is None or getattr(stream, "closed", False):
+    if is_closed(stream):
         raise InputError("Standard output is closed; give --out FILE or let the command write to a terminal or pipe.")
     try:
         stream.write(terminal_text(text) if _isatty(stream) else text)

@@ -24,7 +24,7 @@ from typing import BinaryIO, TextIO
 from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, get_bundle, load_bundle, model_kinds_for, nnfb_params, parse_settings
 from nnfb.cli.options import Real, add_constraint_options, add_model_source
-from nnfb.cli.outputs import silence_stdout, terminal_text
+from nnfb.cli.outputs import is_closed, silence_stdout, terminal_text
 from nnfb.errors import InputError
 
 # The stream's longest line (nnfb.stream.MAX_LINE_LENGTH; repeated here so that '--help' does not import it).
@@ -134,8 +134,8 @@ def _stdin() -> BinaryIO:
 
 
 def _open_stream(stream: TextIO | None, closed: str) -> BinaryIO:
-    """``stream``'s bytes; closed before Python started (a launcher's '<&-', '>&-'), it is None: ``closed`` says so."""
-    if stream is None or getattr(stream, "closed", False):
+    """``stream``'s bytes; ``closed`` says why not when it is closed (:func:`nnfb.cli.outputs.is_closed`)."""
+    if stream is None or is_closed(stream):  # (None named too, for the type checker)
         raise InputError(closed)
     return stream.buffer
 
