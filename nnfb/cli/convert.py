@@ -68,13 +68,14 @@ def _check_schema(path: str, old: Format1Bundle) -> None:
     """``--schema`` must say what the format-1 bundle's own schema says of its features: the converted bundle keeps
     that one (the model was trained with it), so a schema that differs would have read the table one way and been
     silently not the model's."""
+    from nnfb.cli.inputs import schema_differs
     from nnfb.schema import Schema
 
     try:
         recorded = Schema.from_dict(old.metadata.get("schema"), source=f"{old.where}: metadata.json's schema")
     except InputError as err:
         raise BundleError(str(err)) from None
-    if Schema.load(path).restricted_to(recorded.names).to_dict() != recorded.to_dict():
+    if schema_differs(path, recorded):
         raise InputError(
             f"--schema {quote(path)} differs from the schema the model was trained with (units, ranges, frozen "
             "metrics), which the converted model keeps; leave --schema out, or give the schema it was trained with."

@@ -31,6 +31,7 @@ if TYPE_CHECKING:
     from nnfb.bundle import ModelBundle
     from nnfb.constraints import FeedbackSettings
     from nnfb.data import StrokeTable
+    from nnfb.schema import Schema
 
 
 def limit_torch_threads(*, only_if_imported: bool = False) -> None:
@@ -133,16 +134,21 @@ def _check_model_schema(path: str, bundle: ModelBundle) -> None:
     """``--schema`` with ``--model`` (it belongs to ``--train``): taken when it says what the model's own schema
     says of its features, refused otherwise. It was ignored: a user who froze metrics or set advice ranges in it
     got a run without them, and nothing said so."""
-    from nnfb.schema import Schema
-
-    given = Schema.load(path)
-    if given.restricted_to(bundle.feature_names).to_dict() != bundle.schema.to_dict():
+    if schema_differs(path, bundle.schema):
         raise InputError(
             f"--schema goes with --train (or report's --reference): the model keeps the schema it was trained with "
             f"(units, ranges, frozen metrics), and {quote(path)} differs from it; given here it would change "
             "nothing. For this run use --freeze and --bound; to change the model's schema, train it again with "
             "--schema."
         )
+
+
+def schema_differs(path: str, schema: Schema) -> bool:
+    """Whether the schema file ``path`` says something else of ``schema``'s features than ``schema`` does (what it
+    says of other columns does not count): a ``--schema`` that a model's own schema would silently override."""
+    from nnfb.schema import Schema  # imported on use, as the command line imports the library
+
+    return Schema.load(path).restricted_to(schema.names).to_dict() != schema.to_dict()
 
 
 def load_session(path: str, bundle: ModelBundle, *, raw: bool = False) -> StrokeTable:
