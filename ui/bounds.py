@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 import streamlit as st
 
-from nnfb import FeedbackSettings, InputError, range_text
+from nnfb import FeedbackSettings, range_text
 from nnfb.plausibility import MAX_PLAUSIBILITY, PLAUSIBILITY_GRID, chosen_by_user, model_plausibility
 from ui.advice import range_texts
 from ui.config import TYPICALITY_OWN, TYPICALITY_TYPED
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
-from ui.state import set_bounds
+from ui.state import set_bounds, settings_problem
 from ui.widgets import (
     column_title,
     format_feature,
@@ -153,19 +153,14 @@ def _refusal(ctx: AppContext, bounds: Mapping[str, tuple[float | None, float | N
     """Why the model cannot apply these bounds (one outside what the simulator can produce...), or ``None``.
     Refused here, the settings stay as they were; stored, every bound would be ignored."""
     settings = ctx.settings
-    try:
-        ctx.bundle.constraints(
-            FeedbackSettings.create(
-                max_changes=settings.max_changes,
-                bounds=bounds,
-                frozen=frozen,
-                advice_range=settings.advice_range,
-                expert_quantile=settings.expert_quantile,
-            )
-        )
-    except InputError as err:
-        return str(err)
-    return None
+    wanted = FeedbackSettings.create(
+        max_changes=settings.max_changes,
+        bounds=bounds,
+        frozen=frozen,
+        advice_range=settings.advice_range,
+        expert_quantile=settings.expert_quantile,
+    )
+    return settings_problem(ctx.bundle, wanted)
 
 
 def fill_range_cells(

@@ -163,12 +163,20 @@ def current_settings(bundle: ModelBundle) -> tuple[FeedbackSettings, tuple[str, 
         experts = False
     advice = "experts" if experts else "data"
     settings = FeedbackSettings.create(max_changes=c, bounds=bounds, frozen=frozen, advice_range=advice)
+    problem = settings_problem(bundle, settings)
+    if problem is not None:
+        warnings.append(f"Ignoring the custom bounds: {problem}")
+        settings = FeedbackSettings.create(max_changes=c, frozen=frozen, advice_range=advice)
+    return settings, tuple(warnings)
+
+
+def settings_problem(bundle: ModelBundle, settings: FeedbackSettings) -> str | None:
+    """Why ``bundle`` cannot apply ``settings`` (a bound outside what the simulator can produce, …), or ``None``."""
     try:
         bundle.constraints(settings)
     except InputError as err:
-        warnings.append(f"Ignoring the custom bounds: {err}")
-        settings = FeedbackSettings.create(max_changes=c, frozen=frozen, advice_range=advice)
-    return settings, tuple(warnings)
+        return str(err)
+    return None
 
 
 def current_method_params() -> dict[str, dict[str, Any]]:
