@@ -100,7 +100,9 @@ def generate_feedback(
             # method did suggest something, so its record says why nothing is given, not that nothing helps.
             refused = changed_mask(problem.X, output.X_f).any(axis=1) & ~changed_mask(problem.X, targets).any(axis=1)
             if refused.any():
-                details = {**(details or {}), "refused": _expand({"r": refused}, todo, len(positions))["r"]}
+                at_rows = np.zeros(len(positions), dtype=bool)
+                at_rows[todo] = refused
+                details = {**(details or {}), "refused": at_rows}
         p_after = model.expert_probability(X_f)
         writer = RecordWriter(bundle, constraints, model)
         results.extend(

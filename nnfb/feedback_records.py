@@ -115,6 +115,7 @@ class RecordWriter:
         self.units = [self.specs[name].unit for name in self.names]
         self._held_of: dict[tuple[tuple[str, ...], tuple[str, ...]], list[str]] = {}
         self.derived_list = self.derived.tolist()
+        self.derived_labels = [self.specs[n].label for n, d in zip(self.names, self.derived_list, strict=True) if d]
 
     # -- changes and sentences -----------------------------------------------------------------------------
     def _unscale(self, x_scaled: np.ndarray, x_orig: np.ndarray, x_base_scaled: np.ndarray) -> np.ndarray:
@@ -292,8 +293,7 @@ class RecordWriter:
         alternatives = self._alternatives(alternatives_of.get(i, ()), orig_list, p_before)
         if not changes:
             if details is not None and "refused" in details and details["refused"][i]:
-                derived = [self.specs[n].label for n, d in zip(self.names, self.derived_list, strict=True) if d]
-                return "no_change", refused_message(p_before, derived), alternatives
+                return "no_change", refused_message(p_before, self.derived_labels), alternatives
             message = all_frozen_message() if not any_mutable else no_improvement_message(p_before)
             return "no_change", self._with_unchangeable_driver(message, drivers, any_mutable), alternatives
         advice = self._phrase(changes, consequences)

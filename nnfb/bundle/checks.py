@@ -141,7 +141,7 @@ def check_metadata(metadata: Any, where: str, kinds: Mapping[str, Any]) -> Conte
         told = (
             f"writes its bundle format {kind}; it must be the number"
             if kind
-            else (f"says bundle format {quote(said)}, but its manifest is of format")
+            else f"says bundle format {quote(said)}, but its manifest is of format"
         )
         raise BundleError(f"{where}: {METADATA_FILE} {told} {BUNDLE_FORMAT_VERSION}; {RETRAIN}.")
     check.obj(metadata, "the metadata", TOP_KEYS, OPTIONAL_TOP_KEYS)

@@ -216,24 +216,21 @@ class NNFB(
             # A relation that divides by a metric whose range reaches 0 (speed = length / duration) gives candidates
             # an infinite derived value; they are rated NaN and never allowed, which is the answer, not a fault.
             with np.errstate(invalid="ignore", divide="ignore", over="ignore"):
-                return _select(rows, max_changes, alternatives)
-
-        def _select(rows: slice | np.ndarray, max_changes: int, alternatives: bool) -> Choice:
-            return select(
-                network,
-                problem.X[rows],
-                lower[rows],
-                upper[rows],
-                problem.mutable,
-                max_changes,
-                profile,
-                settings,
-                consequences=consequences,
-                dependants=c.dependants,
-                frozen_derived=c.frozen_derived,
-                whole=whole,
-                alternatives=alternatives,
-            )
+                return select(
+                    network,
+                    problem.X[rows],
+                    lower[rows],
+                    upper[rows],
+                    problem.mutable,
+                    max_changes,
+                    profile,
+                    settings,
+                    consequences=consequences,
+                    dependants=c.dependants,
+                    frozen_derived=c.frozen_derived,
+                    whole=whole,
+                    alternatives=alternatives,
+                )
 
         return choose
 
