@@ -105,9 +105,18 @@ class RecordWriter:
                 for n, lo, hi in zip(self.names, ranges.expert_lower, ranges.expert_upper, strict=True)
             }
             self.custom = any(s in ("educator", "schema", "data") for s in (*ranges.source_lower, *ranges.source_upper))
+            # The applied range is said beside the experts' only where it is not theirs (educator, schema, data).
+            self.allowed = {
+                n: (float(lo), float(hi))
+                for n, lo, hi, elo, ehi in zip(
+                    self.names, ranges.lower, ranges.upper, ranges.expert_lower, ranges.expert_upper, strict=True
+                )
+                if lo != elo or hi != ehi
+            }
         else:
             spreads = dict(zip(self.names, bundle.scaler.span.tolist(), strict=True))
             self.experts = {}
+            self.allowed = {}
             self.custom = True
         self.wording = Wording(self.specs, spreads, bundle.integer_features)
         self.derived = constraints.derived
@@ -144,7 +153,10 @@ class RecordWriter:
         return tuple(direct), tuple(derived)
 
     def _phrase(self, changes: Sequence[Change], consequences: Sequence[Change], *, with_from: bool = True) -> str:
-        phrases = [Phrase(c.feature, c.from_value, c.to_value, self.experts.get(c.feature)) for c in changes]
+        phrases = [
+            Phrase(c.feature, c.from_value, c.to_value, self.experts.get(c.feature), self.allowed.get(c.feature))
+            for c in changes
+        ]
         moved = [Phrase(c.feature, c.from_value, c.to_value) for c in consequences]
         held = self._held(changes, consequences)
         return self.wording.changes(phrases, moved, held, with_from=with_from)

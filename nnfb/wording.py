@@ -5,7 +5,9 @@ becomes 19 mm/s.`` When the stroke's value is already inside the experts' range,
 acceleration from 470 mm/s² to 160 mm/s² (experts: 100–630 mm/s²; yours is within it, but with your other metrics
 experts use less)``. Values are rounded to steps of about a hundredth of the experts' spread (a 0.3 s spread shows
 hundredths, a 20 mm/s spread whole numbers, a 1,000 mm/s² spread tens); the experts' range is the one the advice
-was kept in by default. Sentences are plain text: callers render them as text, never as Markdown.
+was kept in by default. Where it was kept in another range (an educator's bound, the schema's advice range, the
+data's range), that range follows: ``Increase drill speed from 9 mm/s to 31 mm/s (experts: 6–22 mm/s; allowed:
+0–40 mm/s)``. Sentences are plain text: callers render them as text, never as Markdown.
 """
 
 from __future__ import annotations
@@ -66,12 +68,17 @@ class Rounding:
 
 @dataclass(frozen=True)
 class Phrase:
-    """One change to say: ``feature`` from ``old`` to ``new``; ``experts`` is the (low, high) shown alongside."""
+    """One change to say: ``feature`` from ``old`` to ``new``; ``experts`` is the (low, high) shown alongside.
+
+    ``allowed`` is the advice range the change was kept in, given only where it is not the experts' range (an
+    educator's or the schema's bound, or the data's range): a target outside the experts' range then says why it
+    may be there."""
 
     feature: str
     old: float
     new: float
     experts: tuple[float, float] | None = None
+    allowed: tuple[float, float] | None = None
 
     @property
     def direction(self) -> str:
@@ -159,6 +166,8 @@ class Wording:
             extra += 1
         text = f"{phrase.direction} {self._label(phrase.feature)}"
         text += f" from {old} to {new}" if with_from else f" to {new}"
+        notes = []
+        span = None
         if phrase.experts is not None:
             span = self._span(phrase.feature, rounding, *phrase.experts)
             if with_from and phrase.starts_inside:
@@ -166,9 +175,15 @@ class Wording:
                 # other metrics. Saying so keeps "decrease from 470 to 160 (experts: 100–630)" from reading as a
                 # contradiction.
                 more = "more" if phrase.new > phrase.old else "less"
-                text += f" (experts: {span}; yours is within it, but with your other metrics experts use {more})"
+                notes.append(f"experts: {span}; yours is within it, but with your other metrics experts use {more}")
             else:
-                text += f" (experts: {span})"
+                notes.append(f"experts: {span}")
+        if phrase.allowed is not None:
+            allowed = self._span(phrase.feature, rounding, *phrase.allowed)
+            if allowed != span:  # the same range written twice says nothing
+                notes.append(f"allowed: {allowed}")
+        if notes:
+            text += f" ({'; '.join(notes)})"
         return text
 
     def changes(

@@ -132,3 +132,25 @@ def test_the_garbage_collector_is_paused_while_records_are_built_and_restored_af
     with pytest.raises(RuntimeError, match="inside"), collector_paused():
         raise RuntimeError("inside the block")
     assert gc.isenabled()  # restored when the block raises
+
+
+def test_a_sentence_names_the_range_its_change_was_kept_in_when_it_is_not_the_experts(small_bundle, small_table):
+    # Under the paper's data range or an educator's bound a target may lie outside the experts' range; the sentence
+    # says the range it was kept in beside the experts', and under the default it stays the experts' alone.
+    from nnfb import FeedbackSettings
+
+    rows = np.flatnonzero(small_table.labels == NOVICE)[:40]
+
+    def messages(settings):
+        run = generate_feedback(small_bundle, small_table, methods="nnfb", rows=rows, settings=settings)
+        return [r for r in run.results if r.changes]
+
+    default = messages(FeedbackSettings())
+    assert default and not any("allowed:" in r.message for r in default)
+    data = messages(FeedbackSettings(advice_range="data"))
+    assert data and all("; allowed: " in r.message for r in data)
+    ranges = small_bundle.constraints(FeedbackSettings(advice_range="data")).ranges
+    for r in data:
+        j = small_bundle.feature_names.index(r.changes[0].feature)
+        lo, hi = ranges.lower[j], ranges.upper[j]
+        assert lo <= r.changes[0].to_value <= hi

@@ -64,6 +64,36 @@ def test_a_value_outside_the_experts_range_keeps_the_plain_sentence(old, new):
     assert text.endswith("(experts: 100–630 mm/s²)") and "within" not in text
 
 
+@pytest.mark.parametrize(
+    ("old", "new", "ends"),
+    [
+        (900.0, 1800.0, "(experts: 100–630 mm/s²; allowed: 0–3000 mm/s²)"),
+        (
+            470.0,
+            900.0,
+            "(experts: 100–630 mm/s²; yours is within it, but with your other metrics experts use more; "
+            "allowed: 0–3000 mm/s²)",
+        ),
+    ],
+)
+def test_a_range_other_than_the_experts_is_said_beside_theirs(old, new, ends):
+    # "Increase acceleration to 1800 mm/s² (experts: 100–630 mm/s²)" under an educator's wider range read as a
+    # target the method should never have given: the range it was kept in says why it may be there.
+    wording = Wording(ACCELERATION, {"acceleration": 530.0})
+    assert wording.change(Phrase("acceleration", old, new, (100, 630), (0, 3000))).endswith(ends)
+
+
+def test_an_allowed_range_that_reads_as_the_experts_is_not_written_twice():
+    wording = Wording(ACCELERATION, {"acceleration": 530.0})
+    text = wording.change(Phrase("acceleration", 900.0, 400.0, (100.0, 630.0), (100.4, 629.6)))
+    assert text.endswith("(experts: 100–630 mm/s²)")
+
+
+def test_an_allowed_range_alone_is_said_when_the_experts_is_unknown():
+    text = Wording(ACCELERATION, {"acceleration": 530.0}).change(Phrase("acceleration", 900.0, 400.0, None, (0, 3000)))
+    assert text.endswith("(allowed: 0–3000 mm/s²)")
+
+
 def test_a_target_alone_says_nothing_about_the_start():
     # "to make it expert-like, decrease acceleration to 160 mm/s²" names no start, so nothing to reconcile.
     text = Wording(ACCELERATION, {"acceleration": 530.0}).change(
