@@ -52,8 +52,10 @@ class Rounding:
                 text = f"{value:.2g}"
         else:
             rounded = round(value, self.decimals)
-            # Never round a non-zero value to 0: keep its own leading digits instead.
-            text = f"{rounded:.0f}" if rounded != 0 or value == 0 else f"{value:.2g}"
+            # Never round a non-zero value to 0: keep its own leading digits instead, unless it is float noise
+            # around a true 0 (under a twentieth of a step, as above): "to -2.7e-14 mm/s²" was a target of 0.
+            keep_digits = rounded == 0 and abs(value) >= 0.05 * 10.0**-self.decimals
+            text = f"{value:.2g}" if keep_digits else f"{rounded:.0f}"
         # A value a hair below zero rounds to "-0.00"; nobody should be told to reach minus zero.
         return text[1:] if text.startswith("-") and float(text) == 0 else text
 

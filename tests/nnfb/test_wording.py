@@ -23,6 +23,14 @@ def test_values_round_to_two_significant_digits_of_the_experts_spread(spread, va
     assert Rounding.for_spread(spread).number(value) == text
 
 
+@pytest.mark.parametrize("decimals", [-1, 0, 2])
+def test_float_noise_around_zero_is_written_as_zero_and_a_small_true_value_is_not(decimals):
+    # The paper's NNFB said "decrease acceleration to -2.7e-14 mm/s²" for a target of 0 (tens of mm/s²).
+    rounding = Rounding(decimals, "mm/s²")
+    assert rounding.number(-2.7e-14) == "0" if decimals <= 0 else rounding.number(-2.7e-14) == "0.00"
+    assert rounding.number(3.0 * 10.0**-decimals / 10) not in ("0", "0.00")
+
+
 def test_sentence_with_experts_range_and_a_consequence():
     specs = {
         "duration": FeatureSpec("duration", "s"),
