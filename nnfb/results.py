@@ -55,15 +55,25 @@ def worth_coaching(p_before: float, p_after: float) -> bool:
     return bool(log_odds(p_after) - log_odds(p_before) >= HOLDS_BACK_LOG_ODDS)
 
 
+_LOG_ODDS_EPS = 1e-15
+
+
 def log_odds(p: Any) -> Any:
     """log(p / (1 − p)) of a probability or an array of them, finite: a forest's probability can be exactly 0 or 1."""
-    p = np.clip(p, 1e-15, 1 - 1e-15)
+    if isinstance(p, float):
+        # One value: the records ask this of every alternative of every stroke, and numpy's call overhead on a
+        # scalar was 6 % of a batch's feedback.
+        p = min(max(p, _LOG_ODDS_EPS), 1 - _LOG_ODDS_EPS)
+        return math.log(p) - math.log1p(-p)
+    p = np.clip(p, _LOG_ODDS_EPS, 1 - _LOG_ODDS_EPS)
     return np.log(p) - np.log1p(-p)
 
 
 def rounds_up_to_threshold(p: Any) -> Any:
     """True where a novice probability (below :data:`NOVICE_THRESHOLD`) would read as the threshold with two
     decimals (0.4996 → "0.50", next to "novice below 0.5"): the places that show confidence write those otherwise."""
+    if isinstance(p, float):  # one value, asked once per sentence
+        return NOVICE_THRESHOLD - 0.005 <= p < NOVICE_THRESHOLD
     p = np.asarray(p, dtype=float)
     return (p < NOVICE_THRESHOLD) & (p >= NOVICE_THRESHOLD - 0.005)
 

@@ -5,9 +5,23 @@ library's decision records write the fields they share in one order."""
 from __future__ import annotations
 
 import json
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from nnfb.report.inputs import StrokeDecision
-from nnfb.results import RECORD_KEYS, Alternative, Change, Driver, FeedbackResult, record_dict
+from nnfb.results import (
+    RECORD_KEYS,
+    Alternative,
+    Change,
+    Driver,
+    FeedbackResult,
+    log_odds,
+    record_dict,
+    rounds_up_to_threshold,
+)
 from nnfb.store.records import Decision, EditedChange
 
 CHANGES = (Change("drill_force", 0.2, 0.4, "N"), Change("speed", 3.0, 1.5))
@@ -105,3 +119,13 @@ def test_both_decision_records_write_the_shared_fields_between_their_own_keys() 
         "decided_at": "t1",
     }
     assert list(reported.to_dict()) == ["row", *shared, "decided_at"]
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(min_value=0.0, max_value=1.0))
+def test_one_probability_is_rated_as_an_array_of_it_is(p: float) -> None:
+    # The records ask these of one value at a time (a faster path than numpy's); they must agree with the arrays'.
+    array = np.array([p])
+    assert math.isclose(log_odds(p), float(log_odds(array)[0]), rel_tol=1e-12, abs_tol=1e-12)
+    assert rounds_up_to_threshold(p) == bool(rounds_up_to_threshold(array)[0])
+    assert math.isfinite(log_odds(p))
