@@ -14,8 +14,8 @@ from ui.cache import feedback_for, session_probabilities
 from ui.figures import show_figure
 from ui.frame import review_context
 from ui.nav import go_to
-from ui.session import column_order, stroke_filters, suggestions_columns, suggestions_table
-from ui.state import select_stroke, selected_stroke
+from ui.session import column_order, stroke_filters, stroke_picker, suggestions_columns, suggestions_table
+from ui.state import select_stroke
 from ui.widgets import plain_caption, session_picker, show_table, strokes_text
 
 ctx = review_context()
@@ -90,17 +90,15 @@ if event.selection.rows:
 
 # A keyboard-friendly way to open a stroke, too (and one that lists novice strokes first).
 order = sorted(rows.tolist(), key=lambda r: (not novice[r], r))
-current = selected_stroke(ctx)
 pick_col, button_col = st.columns([3, 1], vertical_alignment="bottom")
-choice = pick_col.selectbox(
-    "Open a stroke",
+choice = stroke_picker(
+    ctx,
     order,
-    index=order.index(current) if current in order else 0,
-    format_func=lambda r: (
+    lambda r: (
         f"Stroke {ids[r]} — {'novice' if novice[r] else 'expert-like'}, confidence {confidence_text(float(p[r]))}"
         + (f"; suggestion makes it expert-like: {reach[r]}" if reach[r] else "")
     ),
-    key="session.pick",
+    pick_col,
 )
 if button_col.button("Open stroke", type="primary", key="session.open", use_container_width=True):
     select_stroke(int(choice))

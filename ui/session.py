@@ -3,7 +3,7 @@ for every novice stroke and whether it makes the stroke expert-like."""
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from typing import Any, Final
 
 import numpy as np
@@ -14,6 +14,7 @@ from nnfb import NOVICE_THRESHOLD, FeedbackResult
 from ui.advice import REACH_FILTERS, keep_by_reach
 from ui.cache import feedback_for, novice_rows
 from ui.context import AppContext, ReviewContext
+from ui.state import selected_stroke
 from ui.widgets import CONFIDENCE, CONFIDENCE_HELP, inline_text, markdown_safe, strokes_frame
 
 # The Overview's illustration when the session gives no example of its own; its metric is the sample data's.
@@ -26,6 +27,10 @@ SAMPLE_EXAMPLE_FEATURE = "drill_force"
 KEPT: Final = "session"
 TIME: Final = "session.time"
 PARTICIPANTS: Final = "session.participants"
+# The "Open a stroke" picker, and the stroke the educator chose in it but has not opened yet: (session key, the
+# stroke open when it was chosen, the chosen row). Opening any stroke (here, on the Stroke page) supersedes it.
+PICK: Final = "session.pick"
+CHOSEN: Final = "session.chosen"
 FIRST_COLUMNS = ("stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion")
 
 
@@ -80,6 +85,36 @@ def stroke_filters(
         )
         keep &= (times >= window[0]) & (times <= window[1])
     return np.flatnonzero(keep), times
+
+
+def stroke_picker(ctx: ReviewContext, order: Sequence[int], label: Callable[[int], str], place: Any) -> int:
+    """The "Open a stroke" picker over the filtered strokes ``order`` (in ``place``); returns the row it shows.
+
+    It shows the stroke the educator chose in it while the list holds it, else the stroke open on the Stroke page
+    when the list holds that, else the list's first. Left to Streamlit, it kept whatever it showed as long as that
+    row number was among the options: the first stroke of a narrowed list after the filters were set back, or the
+    same row of another session."""
+    chosen = st.session_state.get(CHOSEN)
+    opened = selected_stroke(ctx)
+    if chosen is not None and chosen[:2] == (ctx.session_key, opened) and chosen[2] in order:
+        shown = int(chosen[2])
+    else:
+        shown = opened if opened in order else int(order[0])
+    st.session_state[PICK] = shown
+    return int(
+        place.selectbox(
+            "Open a stroke",
+            order,
+            format_func=label,
+            key=PICK,
+            on_change=_choose,
+            args=(ctx.session_key, opened),
+        )
+    )
+
+
+def _choose(session_key: str, opened: int) -> None:
+    st.session_state[CHOSEN] = (session_key, opened, int(st.session_state[PICK]))
 
 
 def suggestions_table(

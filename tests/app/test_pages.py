@@ -103,6 +103,37 @@ def test_the_session_page_s_filters_are_kept_after_opening_a_stroke_and_coming_b
     assert other.value == (other.min, other.max)
 
 
+def _shown(at: AppTest) -> str:
+    """The stroke the Session page's "Open a stroke" picker shows, as it reads."""
+    picker = at.selectbox(key="session.pick")
+    return picker.options[picker.index]
+
+
+def test_the_session_page_s_stroke_picker_follows_the_filters_and_the_session():
+    """The "Open a stroke" picker kept the stroke it showed when the filters were set back (the first stroke of the
+    narrowed list, not the stroke open on the Stroke page) and when another session was chosen (the same row number
+    of another session, a stroke nobody picked). It shows the open stroke when the list has it, else the list's
+    first; a stroke the educator picks stays while the list holds it."""
+    at = open_page("pages/session.py")
+    opened = _shown(at)  # the stroke the Stroke page opens (the session's first novice one)
+    at.selectbox(key="session.reach").set_value("not_enough").run()
+    narrowed = at.selectbox(key="session.pick").options
+    assert opened not in narrowed and _shown(at) == narrowed[0]
+    at.selectbox(key="session.reach").set_value("all").run()
+    assert _shown(at) == opened
+    at.selectbox(key="session.pick").select_index(3).run()
+    chosen = _shown(at)
+    assert chosen != opened and "novice" in chosen
+    at.toggle(key="session.only_novice").set_value(True).run()  # the chosen (novice) stroke is still listed
+    assert _shown(at) == chosen
+    at.selectbox(key="nnfb.session_choice").set_value("novice13_session2.csv").run()
+    assert not at.exception, at.exception
+    first = at.selectbox(key="session.pick").options[0]
+    assert _shown(at) == first and "novice" in first  # this session's first novice stroke
+    at.button(key="session.open").click().run()
+    assert at.title[0].value == first.split(" — ")[0]
+
+
 def _every_text(at: AppTest) -> list[str]:
     """What the reader sees on the page and in the sidebar: texts, boxes, metrics and select boxes' choices."""
     kinds = ("markdown", "caption", "text", "info", "success", "warning", "error", "title", "subheader")
