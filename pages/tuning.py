@@ -17,7 +17,7 @@ from ui.context import refreshed
 from ui.figures import readable_lambda_curve, show_figure
 from ui.frame import redraw_warnings, review_context
 from ui.nav import go_to
-from ui.state import research_view, selected_stroke
+from ui.state import max_changes_too_high, research_view, selected_stroke
 from ui.widgets import comparison_frame, plain_caption, show_table, stroke_name, strokes_text, wrapped_table
 
 ctx = review_context()
@@ -35,6 +35,8 @@ st.subheader("Allowed ranges (original units)")
 intro = st.empty()
 changed, cells = bounds_editor(ctx)
 if changed:
+    if max_changes_too_high(bundle):  # the sidebar drew C before this freeze: it lowers C, and says so
+        st.rerun()
     ctx, _ = refreshed(ctx)
     redraw_warnings(ctx)
 methods = ("nnfb", *ctx.methods)

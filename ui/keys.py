@@ -18,6 +18,7 @@ class Keys:
     SESSION = "nnfb.session_choice"
     SESSION_UPLOAD = "nnfb.session_upload"
     MAX_CHANGES = "nnfb.max_changes"
+    MAX_CHANGES_NOTE = "_nnfb.max_changes_note"  # (model key, C, words) said under C after it was lowered to C
     LAM = "nnfb.lam"
     EXPERT_RANGE = "nnfb.expert_range"
     EPS = "nnfb.eps"

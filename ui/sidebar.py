@@ -12,7 +12,7 @@ from typing import Any, Final
 
 import streamlit as st
 
-from nnfb import StoredTrainingTable
+from nnfb import ModelBundle, StoredTrainingTable
 from nnfb.bundle import majority_words
 from ui.config import (
     EPS_CHOICES,
@@ -32,7 +32,15 @@ from ui.config import (
 from ui.context import AppContext, build_context
 from ui.keys import Keys
 from ui.model_source import resolve_model
-from ui.state import applied_model_options, init_state, research_view, retrain
+from ui.state import (
+    applied_model_options,
+    fit_max_changes,
+    forget_max_changes_note,
+    init_state,
+    max_changes_note,
+    research_view,
+    retrain,
+)
 from ui.uploads import accept_session, session_uploader, training_uploader
 from ui.widgets import inline_text, strokes_text
 
@@ -67,9 +75,10 @@ def render_sidebar() -> AppContext:
     if st.session_state[Keys.TRAINING] == UPLOAD:
         training_uploader(bar)
     upload = _session_choice(bar)
-    _feedback_settings(bar)
+    c_place = _feedback_settings(bar)
 
     resolved = resolve_model()
+    _max_changes(c_place, resolved.bundle)
     if upload is not None:
         file, message, notes = upload
         accept_session(file, resolved, message, notes)
@@ -159,17 +168,10 @@ def _session_option_label(choice: str) -> str:
     return f"Sample: {choice.removesuffix('.csv')}"
 
 
-def _feedback_settings(bar: Any) -> None:
+def _feedback_settings(bar: Any) -> Any:
+    """The feedback settings; returns the place of C, drawn once the model is known (:func:`_max_changes`)."""
     bar.markdown("### 3 · Feedback settings")
-    bar.number_input(
-        "Most metrics one suggestion may change (C)",
-        min_value=1,
-        max_value=6,
-        step=1,
-        key=Keys.MAX_CHANGES,
-        persist_state=SESSION_SCOPE,
-        help="The paper uses 1: one clear instruction per stroke is easiest to act on.",
-    )
+    c_place = bar.container()
     bar.select_slider(
         "λ — preference for small changes",
         LAMBDA_CHOICES,
@@ -214,6 +216,27 @@ def _feedback_settings(bar: Any) -> None:
         "size, the random seed, the methods' internal columns (which model each works on, whether its answer is "
         "proven optimal, its time), the paper's own NNFB and its Figure 3.",
     )
+    return c_place
+
+
+def _max_changes(place: Any, bundle: ModelBundle) -> None:
+    """C, up to what ``bundle``'s suggestions can change with the metrics frozen now; a C kept from another model
+    (or from before a metric was frozen) is lowered to that, and said so under it."""
+    limit = fit_max_changes(bundle)
+    place.number_input(
+        "Most metrics one suggestion may change (C)",
+        min_value=1,
+        max_value=limit,
+        step=1,
+        key=Keys.MAX_CHANGES,
+        persist_state=SESSION_SCOPE,
+        on_change=forget_max_changes_note,
+        help="The paper uses 1: one clear instruction per stroke is easiest to act on. At most the metrics this "
+        f"model's suggestions can change ({limit} here; frozen and derived metrics are not counted).",
+    )
+    note = max_changes_note(bundle)
+    if note:
+        place.info(inline_text(note), icon=":material/info:")
 
 
 def _advanced(research: bool) -> None:

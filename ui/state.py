@@ -9,9 +9,11 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, Any
 
+import numpy as np
 import streamlit as st
 
 from nnfb import METHODS, PAPER_METHODS, FeedbackSettings, InputError, ModelBundle, StrokeTable
+from nnfb.constraints import FeedbackProblem
 from ui.cache import novice_rows
 from ui.config import (
     DEFAULT_EPS,
@@ -143,6 +145,71 @@ def selected_stroke(ctx: ReviewContext) -> int:
         return int(stored[1])
     novices = novice_rows(ctx)
     return int(novices[0]) if novices.size else 0
+
+
+def changeable(bundle: ModelBundle) -> tuple[tuple[str, ...], dict[str, str]]:
+    """The metrics of ``bundle`` a suggestion may change with the metrics frozen now, and why each other one may
+    not (its label → "frozen", "derived", …): what C can count (a derived metric follows its inputs and is never
+    counted)."""
+    schema = bundle.schema
+    frozen = [f for f in st.session_state.get(Keys.FROZEN, []) if f in schema.names]
+    constraints = bundle.constraints(FeedbackSettings.create(frozen=frozen, advice_range="data"))
+    mutable = FeedbackProblem(np.empty((0, len(schema.names))), constraints).mutable
+    derived = constraints.derived
+    why = {}
+    for j, spec in enumerate(schema.features):
+        if mutable[j]:
+            continue
+        if not spec.mutable:
+            why[spec.label] = "not changeable in the schema"
+        elif spec.name in frozen:
+            why[spec.label] = "frozen"
+        elif derived[j]:
+            why[spec.label] = "derived from other metrics"
+        elif constraints.mutable[j]:
+            why[spec.label] = "it would move a frozen derived metric"
+        else:
+            why[spec.label] = "the same in every training stroke"
+    return tuple(n for n, m in zip(schema.names, mutable, strict=True) if m), why
+
+
+def fit_max_changes(bundle: ModelBundle) -> int:
+    """The largest C worth offering for ``bundle`` (what its suggestions can change, at least 1). A C in the
+    session state above it (kept from another model, or from before a metric was frozen) is lowered to it, with
+    the words the sidebar says under C until C is set again (:data:`Keys.MAX_CHANGES_NOTE`)."""
+    names, why = changeable(bundle)
+    limit = max(1, len(names))
+    asked = int(st.session_state.get(Keys.MAX_CHANGES, 1))
+    if asked > limit:
+        st.session_state[Keys.MAX_CHANGES] = limit
+        reasons = "; ".join(f"{label}: {reason}" for label, reason in why.items())
+        st.session_state[Keys.MAX_CHANGES_NOTE] = (
+            bundle.cache_key,
+            limit,
+            f"C is now {limit}, not {asked}: this model's suggestions can change "
+            f"{'no metric' if not names else f'at most {len(names)} of its {len(bundle.feature_names)} metrics'}"
+            + (f" ({reasons})." if reasons else "."),
+        )
+    return limit
+
+
+def max_changes_too_high(bundle: ModelBundle) -> bool:
+    """Whether C in the session state is above what ``bundle``'s suggestions can change (a metric was frozen
+    after the sidebar drew C): a rerun lets the sidebar lower it, and say so."""
+    return int(st.session_state.get(Keys.MAX_CHANGES, 1)) > max(1, len(changeable(bundle)[0]))
+
+
+def max_changes_note(bundle: ModelBundle) -> str:
+    """What the sidebar says under C about the last time it was lowered, while C is still that (else "")."""
+    note = st.session_state.get(Keys.MAX_CHANGES_NOTE)
+    if note is None or note[0] != bundle.cache_key or note[1] != st.session_state.get(Keys.MAX_CHANGES):
+        return ""
+    return str(note[2])
+
+
+def forget_max_changes_note() -> None:
+    """C was set in the sidebar: what was said of lowering it is old news (a widget callback)."""
+    st.session_state.pop(Keys.MAX_CHANGES_NOTE, None)
 
 
 def current_settings(bundle: ModelBundle) -> tuple[FeedbackSettings, tuple[str, ...]]:

@@ -45,7 +45,6 @@ from ui.config import MODEL_LABELS, plain_method
 from ui.context import ReviewContext
 from ui.decisions import decision_panel
 from ui.figures import show_figure
-from ui.keys import Keys
 from ui.state import research_view, select_stroke
 from ui.whatif import render_what_if
 from ui.widgets import (
@@ -152,14 +151,6 @@ def _typicality_words(applied: object, advice: Mapping[str, Any]) -> str:
     return f" Weight of typical expert values β = {significant(applied, 6)}, chosen for this model: {why}."
 
 
-def _capped_words(ctx: ReviewContext) -> str:
-    """Why C is below the sidebar's: it is capped at the model's number of metrics (the sidebar allows up to 6)."""
-    asked = int(st.session_state.get(Keys.MAX_CHANGES, ctx.settings.max_changes))
-    if asked <= ctx.settings.max_changes:
-        return ""
-    return f" (the sidebar's {asked} is more than this model's {len(ctx.bundle.feature_names)} metrics)"
-
-
 def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: float, research: bool) -> DeltaGenerator:
     """NNFB's suggestion, how it was made and the confidence before → after; returns the timing metric's place."""
     used = dict(result.params)  # read back from the result: what the search really ran with
@@ -170,8 +161,7 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
     step = f", ε = {used.get('eps', float('nan')):g} (step size)" if research else ""
     st.caption(
         f"NNFB ran with λ = {used.get('lam', float('nan')):g} (preference for small changes){step} and at most "
-        f"C = {ctx.settings.max_changes} changed metric(s){_capped_words(ctx)} within the ranges set on the Tuning "
-        "page"
+        f"C = {ctx.settings.max_changes} changed metric(s) within the ranges set on the Tuning page"
         + (", kept where experts are." if ctx.settings.advice_range == "experts" else ".")
         + _typicality_words(used.get("plausibility"), ctx.bundle.advice)
     )

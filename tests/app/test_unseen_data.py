@@ -413,3 +413,19 @@ def test_ranges_with_a_negative_end_read_with_to_on_the_tuning_page():
     assert re.fullmatch(r"valid -\d+\.\d to \d+\.\d°", valid), valid
     assert re.fullmatch(r"experts -\d+ to \d+° · all -\d+\.\d to \d+\.\d°", seen), seen
     assert _captions(at, "valid ")[0].count("–") == 1, _captions(at, "valid ")  # positive ranges keep the dash
+
+
+def test_a_c_kept_from_the_sample_model_is_lowered_to_a_narrower_table_s_metrics_with_a_note():
+    """C = 5 set on the sample model (5 changeable metrics), then a table of 3 metrics uploaded: C is lowered to 3,
+    said under it, and the pages run at 3 (the sidebar offered up to 6 for any model)."""
+    at = open_app()
+    at.sidebar.number_input(key=Keys.MAX_CHANGES).set_value(5).run()
+    at.selectbox(key=Keys.TRAINING).set_value("upload").run()
+    at.file_uploader(key=Keys.TRAINING_UPLOAD).set_value(
+        ("three.csv", unseen.csv(unseen.training_three()), "text/csv")
+    ).run()
+    assert not at.exception, at.exception
+    c = at.sidebar.number_input(key=Keys.MAX_CHANGES)
+    assert (c.value, c.max) == (3, 3)
+    notes = [unescaped(box.value) for box in at.sidebar.info]
+    assert any("C is now 3, not 5: this model's suggestions can change at most 3 of its 3 metrics." in n for n in notes)

@@ -25,18 +25,3 @@ def test_an_explicit_or_default_beta_claims_no_choice():
         _typicality_words(0.1, {"policy": "experts", "quantile": 0.05}) == " Weight of typical expert values β = 0.1."
     )
     assert _typicality_words(None, _advice(0.5, [])) == ""
-
-
-def test_the_caption_says_why_c_is_below_the_sidebars(monkeypatch):
-    """The sidebar allows C up to 6; a model of 5 metrics runs at C = 5, and the caption said "C = 5" under a
-    sidebar that says 6, without a word."""
-    from types import SimpleNamespace
-
-    import ui.stroke
-    from ui.keys import Keys
-
-    ctx = SimpleNamespace(settings=SimpleNamespace(max_changes=5), bundle=SimpleNamespace(feature_names=tuple("abcde")))
-    monkeypatch.setattr(ui.stroke, "st", SimpleNamespace(session_state={Keys.MAX_CHANGES: 6}))
-    assert ui.stroke._capped_words(ctx) == " (the sidebar's 6 is more than this model's 5 metrics)"
-    monkeypatch.setattr(ui.stroke, "st", SimpleNamespace(session_state={Keys.MAX_CHANGES: 5}))
-    assert ui.stroke._capped_words(ctx) == ""
