@@ -44,7 +44,7 @@ if skipped:
 if not usable:
     st.stop()
 labels = distinct_labels(usable)
-headline(trainee, usable, labels, ratings)
+headline(trainee, usable, labels, ratings, len(sessions))
 
 # -- recurring advice -----------------------------------------------------------------------------------------
 st.subheader("Which advice recurs")

@@ -28,10 +28,13 @@ COMPARE_A, COMPARE_B = "progress.compare_a", "progress.compare_b"
 def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
     """Say which sessions the current model cannot rate (other metrics), and offer the model the first was
     reviewed with."""
+    model = library_models.session_model(skipped[0].id)
+    digest = library_models.stored_hash(model)
+    choose = "choose their model below, or the training data" if digest is not None else "choose the training data"
     st.warning(
         f"{len(skipped)} session(s) of this trainee were recorded with other metrics than the current model's, so "
-        "it cannot rate them (the list says which metrics they lack). To see them, choose their model below, or "
-        "the training data they were recorded for in the sidebar.",
+        f"it cannot rate them (the list says which metrics they lack). To see them, {choose} they were recorded "
+        "for in the sidebar.",
         icon=":material/info:",
     )
     st.text(
@@ -39,8 +42,6 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
             f"{s.session} (#{s.id}): missing {library.missing_metrics(s, ctx.bundle) or 'nothing'}" for s in skipped
         )
     )
-    model = library_models.session_model(skipped[0].id)
-    digest = library_models.stored_hash(model)
     if digest is not None and st.button(
         f"Rate with the model {skipped[0].session} was reviewed with",
         key="progress.use_model",
@@ -51,10 +52,20 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
 
 
 def headline(
-    trainee: str, usable: Sequence[StoredSession], labels: Sequence[str], ratings: Mapping[int, tuple[float, float]]
+    trainee: str,
+    usable: Sequence[StoredSession],
+    labels: Sequence[str],
+    ratings: Mapping[int, tuple[float, float]],
+    stored: int,
 ) -> None:
-    """The number of sessions, the latest novice share and confidence against the first, and the figure."""
-    if len(usable) == 1:
+    """The number of sessions, the latest novice share and confidence against the first, and the figure
+    (``stored``: how many sessions the trainee has, the ones this model cannot rate included)."""
+    if len(usable) == 1 and stored > 1:
+        st.info(
+            f"1 of this trainee's {stored} sessions can be rated by the current model: progress shows once it can "
+            "rate more."
+        )
+    elif len(usable) == 1:
         st.info("Only one session so far: progress shows once the trainee has more.")
     first, last = ratings[usable[0].id], ratings[usable[-1].id]
     a, b, c = st.columns(3)

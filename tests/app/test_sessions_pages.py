@@ -234,3 +234,26 @@ def test_a_file_added_on_the_sessions_page_shows_the_loader_s_warnings_as_text(t
     assert not any("evil" in m.value for m in [*at.main.markdown, *at.main.warning, *at.main.caption])
     at.run()  # a rerun shows them again with the first outcome
     assert "Ignored column(s)" in "\n".join(t.value for t in at.main.text)
+
+
+def test_progress_of_a_trainee_with_a_session_of_other_metrics_says_what_it_can_and_offers_nothing_absent(tmp_path):
+    """A trainee with a session of the sample's metrics and one recorded with other metrics (and no stored model):
+    the page said "Only one session so far" of a trainee with two, and "choose their model below" above nothing."""
+    import pandas as pd
+
+    from tests.app import unseen
+
+    store = SessionStore(tmp_path / "sessions.db")
+    mine = pd.read_csv(SAMPLES[0]).assign(participant="Mixed", session="M-S1")
+    mine.to_csv(tmp_path / "m1_2026-01-05.csv", index=False)
+    other = unseen.session_for(unseen.THREE, participant="Mixed").assign(session="M-S2")
+    other.to_csv(tmp_path / "m2_2026-02-05.csv", index=False)
+    for name in ("m1_2026-01-05.csv", "m2_2026-02-05.csv"):
+        store.import_file(tmp_path / name)
+    os.environ["NNFB_DB"] = str(store.path)
+    at = open_page("pages/progress.py")
+    assert not at.exception, at.exception
+    said = " ".join(unescaped(e.value) for kind in ("info", "warning") for e in at.main.get(kind))
+    assert "Only one session so far" not in said
+    assert "1 of this trainee's 2 sessions can be rated" in said
+    assert "below" not in said and not [b for b in at.button if b.key == "progress.use_model"]
