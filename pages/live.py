@@ -18,6 +18,7 @@ import streamlit as st
 from nnfb import Replay
 from ui.frame import review_context
 from ui.live import REAL_TIME_LIMIT_MS, card, timeline
+from ui.state import arrived_on_page
 from ui.widgets import inline_text, literal, markdown_safe, ms_text, session_picker, strokes_text
 
 TICK_SECONDS = 0.5
@@ -49,6 +50,11 @@ if st.session_state.get(REPLAY_KEY) != replay_key or REPLAY not in st.session_st
     )
     st.session_state[REPLAY_KEY] = replay_key
 replay: Replay = st.session_state[REPLAY]
+# Nothing replays while the page is not shown: coming back, the replay is paused where it was left (else the wall
+# clock's strokes of the time away came due at once, said as "… behind the simulator's pace; lower the speed").
+left_playing = arrived_on_page() and replay.playing
+if left_playing:
+    replay.toggle()
 
 # -- header and controls --------------------------------------------------------------------------------------
 st.title("Live")
@@ -58,6 +64,11 @@ st.caption(
     "feedback is computed when the stroke arrives, and its latency is measured (the paper asks for under 1 s)."
 )
 playing, at_end = replay.playing, replay.at_end
+if left_playing:
+    st.info(
+        f"Paused when you left the page, after {strokes_text(replay.position)}: press Resume to go on.",
+        icon=":material/pause:",
+    )
 play, step, again, pace = st.columns([1, 1, 1, 3], vertical_alignment="bottom")
 play.button(
     "Pause" if playing else ("Replay" if at_end else ("Resume" if replay.position else "Play")),

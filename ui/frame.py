@@ -27,6 +27,7 @@ from streamlit.navigation.page import StreamlitPage
 
 from ui.auth import require_login
 from ui.context import AppContext, ReviewContext
+from ui.keys import Keys
 from ui.nav import build_navigation
 from ui.sidebar import render_sidebar
 from ui.state import research_view
@@ -45,6 +46,8 @@ def draw_frame() -> tuple[StreamlitPage, AppContext]:
     st.set_page_config(page_title="nnfb — stroke feedback", page_icon="🩺", layout="wide")
     require_login()  # here, not in app.py: a deep link runs this frame without app.py (see the module's text)
     page = build_navigation(research=research_view())
+    st.session_state[Keys.ARRIVED] = st.session_state.get(Keys.PAGE) != page.url_path
+    st.session_state[Keys.PAGE] = page.url_path
     ctx = render_sidebar()
     _WARNINGS.set(st.empty())
     redraw_warnings(ctx)

@@ -53,4 +53,6 @@ class Keys:
     MODEL_OPTIONS = "_nnfb.model_options"  # (train size, seed) the current model was trained with
     LAST_TRAINING = "_nnfb.last_training"
     LAST_SESSION = "_nnfb.last_session"
+    PAGE = "_nnfb.page"  # the url path of the page of the latest whole run (fragment reruns do not count)
+    ARRIVED = "_nnfb.arrived"  # whether this run's page is another than the previous run's (the user came to it)
     SESSION_KEY = "_nnfb.session_key"  # key of the session reviewed in the latest run

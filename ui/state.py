@@ -74,6 +74,11 @@ def research_view() -> bool:
     return bool(st.session_state.get(Keys.RESEARCH, False))
 
 
+def arrived_on_page() -> bool:
+    """Whether this run's page was just opened (the previous run showed another page, or none)."""
+    return bool(st.session_state.get(Keys.ARRIVED, True))
+
+
 def storing_uploads() -> bool:
     """Whether uploads are kept in the session library (the sidebar's switch, on by default)."""
     return bool(st.session_state.get(Keys.STORE_UPLOADS, True))

@@ -108,3 +108,30 @@ def test_a_replay_runs_to_the_end_of_the_session_and_stops():
     assert metrics(at)["Strokes arrived"] == "320 of 320"
     assert at.button(key="live.play").label == "Replay"
     assert at.button(key="live.step").disabled
+
+
+def test_leaving_the_page_mid_replay_pauses_it_where_it_was():
+    """An educator who left the Live page while it played came back to a replay that had run on by the wall clock,
+    under "281 stroke(s) behind the simulator's pace; lower the speed" (nothing was slow: nobody was watching). It
+    is paused where it was left, and says so."""
+    at = open_live()
+    waited = [0.0]
+    replay = at.session_state["live.replay"]
+    replay.clock.clock = lambda: time.monotonic() + waited[0]
+    click(at, "live.play")
+    waited[0] += 0.5
+    at.run()
+    left = arrived(at)
+    assert 1 <= left < 320
+    at.switch_page("pages/overview.py").run()
+    waited[0] += 60.0
+    at.switch_page("pages/live.py").run()
+    assert not at.exception, at.exception
+    assert arrived(at) == left and at.button(key="live.play").label == "Resume"
+    captions = " ".join(c.value for c in at.caption)
+    assert "behind the simulator's pace" not in captions
+    assert any("Paused when you left the page" in i.value for i in at.info)
+    click(at, "live.play")
+    waited[0] += 0.5
+    at.run()
+    assert arrived(at) > left and "behind" not in " ".join(c.value for c in at.caption)
