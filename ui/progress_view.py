@@ -68,23 +68,34 @@ def headline(
     elif len(usable) == 1:
         st.info("Only one session so far: progress shows once the trainee has more.")
     first, last = ratings[usable[0].id], ratings[usable[-1].id]
+    several = len(usable) > 1  # one session has no first to be compared with
     a, b, c = st.columns(3)
     a.metric("Sessions", len(usable))
     b.metric(
         "Rated novice, latest session",
         f"{last[0]:.0%}",
-        **metric_delta(
-            last[0] - first[0],
-            f"{(last[0] - first[0]) * 100:+.0f} points since the first",
-            digits=2,
-            inverse=True,
-            unchanged="same as the first",
+        **(
+            metric_delta(
+                last[0] - first[0],
+                f"{(last[0] - first[0]) * 100:+.0f} points since the first",
+                digits=2,
+                inverse=True,
+                unchanged="same as the first",
+            )
+            if several
+            else {}
         ),
     )
     c.metric(
         "Mean confidence, latest",
         f"{last[1]:.2f}",
-        **metric_delta(last[1] - first[1], f"{last[1] - first[1]:+.2f} since the first", unchanged="same as the first"),
+        **(
+            metric_delta(
+                last[1] - first[1], f"{last[1] - first[1]:+.2f} since the first", unchanged="same as the first"
+            )
+            if several
+            else {}
+        ),
         help="Mean confidence that a stroke is expert-like (0–1).",
     )
     show_figure(

@@ -257,3 +257,17 @@ def test_progress_of_a_trainee_with_a_session_of_other_metrics_says_what_it_can_
     assert "Only one session so far" not in said
     assert "1 of this trainee's 2 sessions can be rated" in said
     assert "below" not in said and not [b for b in at.button if b.key == "progress.use_model"]
+
+
+def test_progress_of_a_trainee_with_one_session_compares_it_with_nothing(tmp_path):
+    """One stored session: its metrics said "same as the first" under the novice share and the confidence, as if
+    it had been compared with an earlier session."""
+    store = SessionStore(tmp_path / "sessions.db")
+    store.import_file(SAMPLES[0])
+    os.environ["NNFB_DB"] = str(store.path)
+    at = open_page("pages/progress.py")
+    assert not at.exception, at.exception
+    assert any("Only one session so far" in unescaped(i.value) for i in at.main.info)
+    shown = {m.label: m for m in at.metric}
+    assert shown["Sessions"].value == "1"
+    assert not shown["Rated novice, latest session"].delta and not shown["Mean confidence, latest"].delta
