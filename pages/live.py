@@ -128,7 +128,10 @@ def live_view() -> None:
 
     timeline(strokes, session)
     if not feed:
-        st.info("Press **Play** to replay the session, or **Next stroke** to send one stroke at a time.")
+        if replay.playing:
+            st.info("Playing: the first stroke arrives in a moment.", icon=":material/play_arrow:")
+        else:
+            st.info("Press **Play** to replay the session, or **Next stroke** to send one stroke at a time.")
         return
     if not novices:
         st.success("No novice stroke so far: nothing to correct yet.")

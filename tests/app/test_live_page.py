@@ -135,3 +135,14 @@ def test_leaving_the_page_mid_replay_pauses_it_where_it_was():
     waited[0] += 0.5
     at.run()
     assert arrived(at) > left and "behind" not in " ".join(c.value for c in at.caption)
+
+
+def test_while_the_first_stroke_is_on_its_way_the_page_does_not_ask_to_press_play():
+    """Just after Play (or Replay, at the end of a one-stroke session), before the first stroke is due, the page
+    said "Press **Play** to replay the session" under a button that reads Pause."""
+    at = open_live()
+    at.select_slider(key="live.speed").set_value(1).run()
+    click(at, "live.play")
+    assert at.button(key="live.play").label == "Pause" and arrived(at) == 0
+    said = [i.value for i in at.info]
+    assert not any("Press **Play**" in s for s in said) and any("first stroke" in s for s in said), said
