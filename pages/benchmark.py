@@ -3,6 +3,8 @@
 
 from __future__ import annotations
 
+from typing import Final
+
 import streamlit as st
 
 from nnfb import PAPER_METHODS, effectiveness_summary, quality_table, results_to_json, table1, table2
@@ -14,6 +16,7 @@ from ui.frame import page_context
 from ui.widgets import show_table
 
 RESULTS = "benchmark.results"  # list of ProtocolResult, kept for the whole browser session
+KEPT: Final = "session"  # the form's choices are kept too: they are what the results below were asked for with
 
 ctx = page_context()
 st.title("Benchmark")
@@ -32,6 +35,7 @@ with st.form("benchmark.form"):
         list(tables),
         default=[ctx.source_label],
         key="benchmark.datasets",
+        persist_state=KEPT,
         help="Table 2 has one column per data set. The first entry is the training data chosen in the sidebar.",
     )
     left, middle, right = st.columns(3)
@@ -41,6 +45,7 @@ with st.form("benchmark.form"):
         5,
         1,
         key="benchmark.folds",
+        persist_state=KEPT,
         help="The paper averages over several; each one retrains every model.",
     )
     per_novice = middle.number_input(
@@ -50,6 +55,7 @@ with st.form("benchmark.form"):
         60,
         step=10,
         key="benchmark.strokes",
+        persist_state=KEPT,
         help="A random sample of the held-out novice's strokes (the paper scores all of them).",
     )
     train_rows = right.number_input(
@@ -59,10 +65,16 @@ with st.form("benchmark.form"):
         8000,
         step=1000,
         key="benchmark.rows",
+        persist_state=KEPT,
         help="A random sample of the table keeps a run to a few minutes; 0 uses every stroke, as the paper does.",
     )
     methods = st.multiselect(
-        "Methods", list(PAPER_METHODS), default=list(PAPER_METHODS), format_func=method_label, key="benchmark.methods"
+        "Methods",
+        list(PAPER_METHODS),
+        default=list(PAPER_METHODS),
+        format_func=method_label,
+        key="benchmark.methods",
+        persist_state=KEPT,
     )
     st.caption(
         f"Uses the sidebar's C = {ctx.settings.max_changes} (the paper uses 1), λ = "

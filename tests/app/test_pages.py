@@ -397,6 +397,28 @@ def test_benchmark_page_runs_a_small_protocol():
     assert not times.map(lambda cell: cell.startswith("0.000")).any().any()
 
 
+def _small_benchmark(at: AppTest) -> None:
+    at.number_input(key="benchmark.rows").set_value(1000)
+    at.number_input(key="benchmark.strokes").set_value(10)
+    at.multiselect(key="benchmark.methods").set_value(["nnfb", "rr"])
+
+
+def test_the_benchmark_form_is_kept_after_a_visit_to_another_page():
+    """The form was back to its defaults after a visit to another page (1 novice, 60 strokes, 8,000 rows, every
+    method) under the results of the options chosen before."""
+    at = open_page("pages/benchmark.py", **{"nnfb.research": True})
+    _small_benchmark(at)
+    at.button[0].click().run(timeout=300)
+    assert not at.exception, at.exception
+    (done,) = at.session_state["benchmark.results"]
+    at.switch_page("pages/overview.py").run()
+    at.switch_page("pages/benchmark.py").run()
+    assert at.number_input(key="benchmark.rows").value == 1000
+    assert at.number_input(key="benchmark.strokes").value == 10
+    assert at.multiselect(key="benchmark.methods").value == ["nnfb", "rr"]
+    assert not at.warning
+
+
 def test_sample_models_are_saved_and_reused_across_server_starts(tmp_path, monkeypatch):
     from ui import cache
 
