@@ -9,7 +9,7 @@ import streamlit as st
 
 from nnfb import PAPER_METHODS, effectiveness_summary, quality_table, results_to_json, table1, table2
 from nnfb.plots.evaluation import effectiveness_vs_time
-from ui.benchmark import benchmark_tables, run_evaluation
+from ui.benchmark import benchmark_tables, run_evaluation, say_unfinished, unfinished_run
 from ui.config import method_label
 from ui.figures import means_only, ms_table, readable_figure4, readable_methods, show_figure
 from ui.frame import page_context
@@ -29,6 +29,7 @@ st.markdown(
 )
 
 tables = benchmark_tables(ctx)
+unfinished = unfinished_run()  # before this run's form: a run started now marks itself again
 with st.form("benchmark.form"):
     chosen = st.multiselect(
         "Data sets",
@@ -95,6 +96,8 @@ if submitted:
             st.session_state[RESULTS] = done
 
 results = st.session_state.get(RESULTS)
+if unfinished and not submitted:
+    say_unfinished(bool(results))
 if not results:
     st.info("Set the options above and press **Run the evaluation**; with these defaults a run takes 10–20 s.")
     st.stop()

@@ -24,6 +24,24 @@ def benchmark_tables(ctx: AppContext) -> dict[str, StrokeTable]:
     return tables
 
 
+RUNNING = "benchmark.running"  # set while a run is under way; still set on the next run: it was stopped half-way
+
+
+def unfinished_run() -> bool:
+    """Whether the last evaluation was stopped before it finished (the educator left the page, or pressed Stop:
+    Streamlit ends the script where it is); said once."""
+    return bool(st.session_state.pop(RUNNING, False))
+
+
+def say_unfinished(results: bool) -> None:
+    """The warning that the last run was stopped half-way: the ``results`` on the page are the run's before it."""
+    st.warning(
+        "The last run did not finish (it was stopped, or you left the page while it ran)"
+        + ("; the results below are from the run before it." if results else "; press Run the evaluation again."),
+        icon=":material/warning:",
+    )
+
+
 def run_evaluation(
     ctx: AppContext,
     tables: Mapping[str, StrokeTable],
@@ -37,6 +55,7 @@ def run_evaluation(
     """The protocol on each chosen data set (a seeded ``train_rows`` sample of it, 0 = all) with the context's
     settings, a progress bar across them; ``None`` when it cannot run (said on the page)."""
     results = []
+    st.session_state[RUNNING] = True  # no try/finally: a stopped script must leave it set
     bar = st.progress(0.0, text="Starting…")
     try:
         for i, label in enumerate(chosen):
@@ -60,8 +79,10 @@ def run_evaluation(
                 )
             )
     except InputError as err:
+        st.session_state.pop(RUNNING, None)
         bar.empty()
         st.error(f"Not run — {inline_text(err)}")
         return None
+    st.session_state.pop(RUNNING, None)
     bar.progress(1.0, text=f"Done in {sum(r.seconds for r in results):.0f} s.")
     return results

@@ -403,9 +403,10 @@ def _small_benchmark(at: AppTest) -> None:
     at.multiselect(key="benchmark.methods").set_value(["nnfb", "rr"])
 
 
-def test_the_benchmark_form_is_kept_after_a_visit_to_another_page():
+def test_the_benchmark_form_and_an_unfinished_run_are_kept_and_said_after_a_visit_to_another_page(monkeypatch):
     """The form was back to its defaults after a visit to another page (1 novice, 60 strokes, 8,000 rows, every
-    method) under the results of the options chosen before."""
+    method) under the results of the options chosen before; and a run stopped half-way (the educator left the page
+    while it ran) left the earlier results on the page as if they were its own."""
     at = open_page("pages/benchmark.py", **{"nnfb.research": True})
     _small_benchmark(at)
     at.button[0].click().run(timeout=300)
@@ -417,6 +418,24 @@ def test_the_benchmark_form_is_kept_after_a_visit_to_another_page():
     assert at.number_input(key="benchmark.strokes").value == 10
     assert at.multiselect(key="benchmark.methods").value == ["nnfb", "rr"]
     assert not at.warning
+
+    import streamlit as st
+
+    import ui.benchmark
+
+    def stopped(*args, **kwargs):  # what leaving the page does to a run: Streamlit stops the script there
+        st.stop()
+
+    monkeypatch.setattr(ui.benchmark, "run_protocol", stopped)
+    at.button[0].click().run(timeout=300)
+    at.switch_page("pages/overview.py").run()
+    at.switch_page("pages/benchmark.py").run()
+    assert not at.exception, at.exception
+    said = [unescaped(w.value) for w in at.main.warning]
+    assert any("The last run did not finish" in w and "the results below are from the run before it" in w for w in said)
+    assert at.session_state["benchmark.results"] == [done]
+    at.run()  # said once: the next rerun is about the results as they are
+    assert not at.main.warning
 
 
 def test_sample_models_are_saved_and_reused_across_server_starts(tmp_path, monkeypatch):
