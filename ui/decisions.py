@@ -125,7 +125,16 @@ def decision_panel(ctx: ReviewContext, row: int, results: Mapping[str, FeedbackR
             _store_session(ctx)
         return
     _reset(ctx, row)
-    current = {d.position: d for d in library.decisions(sid)}.get(row)
+    try:
+        kept = library.decisions(sid)
+    except InputError:  # deleted (or erased) since it was opened: here, in another tab, on the command line
+        st.warning(
+            "This session is no longer in the session library (deleted since it was opened), so no decision on its "
+            "strokes can be kept. Restore it on the Sessions page (Recently deleted) to decide on them.",
+            icon=":material/warning:",
+        )  # the library's own words name its file, which the Sessions page shows administrators only
+        return
+    current = {d.position: d for d in kept}.get(row)
     if current is not None:
         (st.success if current.action == "accept" else st.info)(
             "Current decision on this stroke:", icon=":material/how_to_reg:"

@@ -271,3 +271,20 @@ def test_progress_of_a_trainee_with_one_session_compares_it_with_nothing(tmp_pat
     shown = {m.label: m for m in at.metric}
     assert shown["Sessions"].value == "1"
     assert not shown["Rated novice, latest session"].delta and not shown["Mean confidence, latest"].delta
+
+
+def test_the_stroke_page_of_a_session_deleted_from_the_library_says_so_instead_of_a_traceback(library):
+    """A session opened for review, then deleted (on the Sessions page, in another tab, from the command line): the
+    Stroke page's decision panel raised "There is no stored session 1 in '…/sessions.db'" as a traceback."""
+    from ui.config import OPENED
+    from ui.keys import Keys
+
+    target = next(s for s in library.list_sessions() if s.session == "N13-S2")
+    table = library.session_table(target.id)
+    library.delete_session(target.id)
+    opened = (table, f"Library #{target.id}: N13 · N13-S2", target.id, "novice13_session2.csv")
+    at = open_app("pages/stroke.py", **{Keys.OPENED_SESSION: opened, Keys.SESSION: OPENED})
+    assert not at.exception, at.exception
+    said = " ".join(unescaped(w.value) for w in at.main.warning)
+    assert "no longer in the session library" in said and "Restore it on the Sessions page" in said
+    assert not [b for b in at.button if b.key == "decision.save"]
