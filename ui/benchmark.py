@@ -37,7 +37,7 @@ def say_unfinished(results: bool) -> None:
     """The warning that the last run was stopped half-way: the ``results`` on the page are the run's before it."""
     st.warning(
         "The last run did not finish (it was stopped, or you left the page while it ran)"
-        + ("; the results below are from the run before it." if results else "; press Run the evaluation again."),
+        + ("; the results below are from the run before it." if results else "."),  # the box below says what to do
         icon=":material/warning:",
     )
 
