@@ -12,8 +12,15 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import streamlit as st
 
-from nnfb import METHODS, PAPER_METHODS, FeedbackSettings, InputError, ModelBundle, StrokeTable
-from nnfb.constraints import FeedbackProblem
+from nnfb import (
+    METHODS,
+    PAPER_METHODS,
+    FeedbackProblem,
+    FeedbackSettings,
+    InputError,
+    ModelBundle,
+    StrokeTable,
+)
 from ui.cache import novice_rows
 from ui.config import (
     DEFAULT_EPS,
@@ -158,7 +165,10 @@ def changeable(bundle: ModelBundle) -> tuple[tuple[str, ...], dict[str, str]]:
     counted)."""
     schema = bundle.schema
     frozen = [f for f in st.session_state.get(Keys.FROZEN, []) if f in schema.names]
-    constraints = bundle.constraints(FeedbackSettings.create(frozen=frozen, advice_range="data"))
+    try:
+        constraints = bundle.constraints(FeedbackSettings.create(frozen=frozen, advice_range="data"))
+    except InputError:  # a model that cannot say: every metric may count (the pages say what is wrong with it)
+        return schema.names, {}
     mutable = FeedbackProblem(np.empty((0, len(schema.names))), constraints).mutable
     derived = constraints.derived
     why = {}
