@@ -30,7 +30,7 @@ PARTICIPANTS: Final = "session.participants"
 # The "Open a stroke" picker, and the stroke the educator chose in it but has not opened yet: (session key, the
 # stroke open when it was chosen, the chosen row). Opening any stroke (here, on the Stroke page) supersedes it.
 PICK: Final = "session.pick"
-CHOSEN: Final = "session.chosen"
+PENDING: Final = "session.pending_stroke"
 FIRST_COLUMNS = ("stroke", "time (s)", CONFIDENCE, "rated", "makes it expert-like", "NNFB suggestion")
 
 
@@ -94,7 +94,7 @@ def stroke_picker(ctx: ReviewContext, order: Sequence[int], label: Callable[[int
     when the list holds that, else the list's first. Left to Streamlit, it kept whatever it showed as long as that
     row number was among the options: the first stroke of a narrowed list after the filters were set back, or the
     same row of another session."""
-    chosen = st.session_state.get(CHOSEN)
+    chosen = st.session_state.get(PENDING)
     opened = selected_stroke(ctx)
     if chosen is not None and chosen[:2] == (ctx.session_key, opened) and chosen[2] in order:
         shown = int(chosen[2])
@@ -114,7 +114,7 @@ def stroke_picker(ctx: ReviewContext, order: Sequence[int], label: Callable[[int
 
 
 def _choose(session_key: str, opened: int) -> None:
-    st.session_state[CHOSEN] = (session_key, opened, int(st.session_state[PICK]))
+    st.session_state[PENDING] = (session_key, opened, int(st.session_state[PICK]))
 
 
 def suggestions_table(
