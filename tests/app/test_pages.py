@@ -103,6 +103,37 @@ def test_the_session_page_s_filters_are_kept_after_opening_a_stroke_and_coming_b
     assert other.value == (other.min, other.max)
 
 
+def _shown(at: AppTest) -> str:
+    """The stroke the Session page's "Open a stroke" picker shows, as it reads."""
+    picker = at.selectbox(key="session.pick")
+    return picker.options[picker.index]
+
+
+def test_the_session_page_s_stroke_picker_follows_the_filters_and_the_session():
+    """The "Open a stroke" picker kept the stroke it showed when the filters were set back (the first stroke of the
+    narrowed list, not the stroke open on the Stroke page) and when another session was chosen (the same row number
+    of another session, a stroke nobody picked). It shows the open stroke when the list has it, else the list's
+    first; a stroke the educator picks stays while the list holds it."""
+    at = open_page("pages/session.py")
+    opened = _shown(at)  # the stroke the Stroke page opens (the session's first novice one)
+    at.selectbox(key="session.reach").set_value("not_enough").run()
+    narrowed = at.selectbox(key="session.pick").options
+    assert opened not in narrowed and _shown(at) == narrowed[0]
+    at.selectbox(key="session.reach").set_value("all").run()
+    assert _shown(at) == opened
+    at.selectbox(key="session.pick").select_index(3).run()
+    chosen = _shown(at)
+    assert chosen != opened and "novice" in chosen
+    at.toggle(key="session.only_novice").set_value(True).run()  # the chosen (novice) stroke is still listed
+    assert _shown(at) == chosen
+    at.selectbox(key="nnfb.session_choice").set_value("novice13_session2.csv").run()
+    assert not at.exception, at.exception
+    first = at.selectbox(key="session.pick").options[0]
+    assert _shown(at) == first and "novice" in first  # this session's first novice stroke
+    at.button(key="session.open").click().run()
+    assert at.title[0].value == first.split(" — ")[0]
+
+
 def _every_text(at: AppTest) -> list[str]:
     """What the reader sees on the page and in the sidebar: texts, boxes, metrics and select boxes' choices."""
     kinds = ("markdown", "caption", "text", "info", "success", "warning", "error", "title", "subheader")
@@ -364,6 +395,47 @@ def test_benchmark_page_runs_a_small_protocol():
     assert legend and all(name.split(" · ")[0] in {"NNFB", "RR"} for name in legend), legend
     assert times.map(lambda cell: bool(re.fullmatch(r"[\d,.]+ ± [\d,.]+ ms", cell))).all().all(), times
     assert not times.map(lambda cell: cell.startswith("0.000")).any().any()
+
+
+def _small_benchmark(at: AppTest) -> None:
+    at.number_input(key="benchmark.rows").set_value(1000)
+    at.number_input(key="benchmark.strokes").set_value(10)
+    at.multiselect(key="benchmark.methods").set_value(["nnfb", "rr"])
+
+
+def test_the_benchmark_form_and_an_unfinished_run_are_kept_and_said_after_a_visit_to_another_page(monkeypatch):
+    """The form was back to its defaults after a visit to another page (1 novice, 60 strokes, 8,000 rows, every
+    method) under the results of the options chosen before; and a run stopped half-way (the educator left the page
+    while it ran) left the earlier results on the page as if they were its own."""
+    at = open_page("pages/benchmark.py", **{"nnfb.research": True})
+    _small_benchmark(at)
+    at.button[0].click().run(timeout=300)
+    assert not at.exception, at.exception
+    (done,) = at.session_state["benchmark.results"]
+    at.switch_page("pages/overview.py").run()
+    at.switch_page("pages/benchmark.py").run()
+    assert at.number_input(key="benchmark.rows").value == 1000
+    assert at.number_input(key="benchmark.strokes").value == 10
+    assert at.multiselect(key="benchmark.methods").value == ["nnfb", "rr"]
+    assert not at.warning
+
+    import streamlit as st
+
+    import ui.benchmark
+
+    def stopped(*args, **kwargs):  # what leaving the page does to a run: Streamlit stops the script there
+        st.stop()
+
+    monkeypatch.setattr(ui.benchmark, "run_protocol", stopped)
+    at.button[0].click().run(timeout=300)
+    at.switch_page("pages/overview.py").run()
+    at.switch_page("pages/benchmark.py").run()
+    assert not at.exception, at.exception
+    said = [unescaped(w.value) for w in at.main.warning]
+    assert any("The last run did not finish" in w and "the results below are from the run before it" in w for w in said)
+    assert at.session_state["benchmark.results"] == [done]
+    at.run()  # said once: the next rerun is about the results as they are
+    assert not at.main.warning
 
 
 def test_sample_models_are_saved_and_reused_across_server_starts(tmp_path, monkeypatch):
