@@ -122,8 +122,8 @@ def live_view() -> None:
     if replay.playing and n:
         behind = replay.clock.behind
         st.caption(
-            f"Latest tick: {n} stroke(s) in {ms:.0f} ms of a {TICK_SECONDS * 1000:.0f} ms tick"
-            + (f" — {behind} stroke(s) behind the simulator's pace; lower the speed." if behind else ".")
+            f"Latest tick: {strokes_text(n)} in {ms:.0f} ms of a {TICK_SECONDS * 1000:.0f} ms tick"
+            + (f" — {strokes_text(behind)} behind the simulator's pace; lower the speed." if behind else ".")
         )
 
     timeline(strokes, session)

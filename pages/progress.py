@@ -13,7 +13,7 @@ from ui.frame import page_context
 from ui.keys import Keys
 from ui.progress import cohort_frame, default_trainee, distinct_labels, under_review_trainee
 from ui.progress_view import SCOPE, advice_per_session, compare_two, headline, recurring, unrated_sessions
-from ui.widgets import plain_caption, show_table
+from ui.widgets import count_text, plain_caption, show_table
 
 ctx = page_context()
 st.title("Progress")
@@ -30,7 +30,7 @@ trainee = st.selectbox("Trainee", trainees, key=Keys.PROGRESS_TRAINEE, persist_s
 sessions = library.list_sessions(trainee=trainee)
 kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)
 plain_caption(
-    f"{len(sessions)} stored session(s) of {trainee}, oldest first (by date when known, else by session name). "
+    f"{count_text(len(sessions), 'stored session')} of {trainee}, oldest first (by date when known, else by session name). "
     f"Every session is rated by one model, the current one: {kinds} trained on "
     f"{ctx.bundle.training.get('n_strokes', 0):,} strokes of {ctx.source_label} (model {ctx.bundle.model_id}).",
     [trainee, ctx.source_label],

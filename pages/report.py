@@ -23,7 +23,7 @@ from ui.report import (
     report_scope,
     sessions_frame,
 )
-from ui.widgets import session_picker, show_table, strokes_text
+from ui.widgets import count_text, session_picker, show_table, strokes_text
 
 ctx = review_context()
 st.title("Report")
@@ -91,7 +91,7 @@ st.subheader("Every stroke (as in the HTML report)")
 show_table(stroke_table(report), key="report.table")
 if report.decisions:
     st.caption(
-        f"{len(report.decisions)} educator decision(s) from the session library are in the report; an "
+        f"{count_text(len(report.decisions), 'educator decision')} from the session library are in the report; an "
         "edited suggestion is marked as the educator's, not a method's."
     )
 

@@ -21,7 +21,7 @@ from ui import library, library_models
 from ui.config import plain_method
 from ui.context import AppContext, ReviewContext
 from ui.keys import Keys
-from ui.widgets import column_title, format_feature, inline_text, input_format, input_value, whole_input
+from ui.widgets import column_title, count_text, format_feature, inline_text, input_format, input_value, whole_input
 
 ACTIONS = {"accept": "Accept the suggestion", "reject": "Reject it", "edit": "Write my own change"}
 DONE = {"accept": "Accepted", "reject": "Rejected", "edit": "Replaced by the educator's own change"}
@@ -217,7 +217,7 @@ def decision_panel(ctx: ReviewContext, row: int, results: Mapping[str, FeedbackR
     every = library.decisions(sid, history=True)
     if every:
         files = library.decisions_files(every)
-        st.caption(f"{len(every)} decision(s) recorded on this session, every change kept. Download them:")
+        st.caption(f"{count_text(len(every), 'decision')} recorded on this session, every change kept. Download them:")
         for column, (fmt, mime, icon) in zip(st.columns([1, 1, 2]), DECISION_DOWNLOADS, strict=False):
             column.download_button(
                 f"Decisions ({fmt.upper()})",

@@ -16,7 +16,7 @@ from ui.context import AppContext
 from ui.figures import readable_progress, show_figure
 from ui.progress import SessionView, advice_table, experts_ranges, metrics_side_by_side, recurring_advice
 from ui.state import pin_model
-from ui.widgets import metric_delta, show_table
+from ui.widgets import count_text, metric_delta, show_table
 
 PerSession = list[tuple[StrokeTable | None, FeedbackRun | None]]
 SCOPE: Final = (
@@ -32,7 +32,7 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
     digest = library_models.stored_hash(model)
     choose = "choose their model below, or the training data" if digest is not None else "choose the training data"
     st.warning(
-        f"{len(skipped)} session(s) of this trainee were recorded with other metrics than the current model's, so "
+        f"{count_text(len(skipped), 'session')} of this trainee {'was' if len(skipped) == 1 else 'were'} recorded with other metrics than the current model's, so "
         f"it cannot rate them (the list says which metrics they lack). To see them, {choose} they were recorded "
         "for in the sidebar.",
         icon=":material/info:",

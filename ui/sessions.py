@@ -18,7 +18,7 @@ from ui.context import AppContext, session_source
 from ui.keys import Keys
 from ui.nav import go_to
 from ui.state import pin_model, set_session
-from ui.widgets import inline_text, strokes_text
+from ui.widgets import count_text, inline_text, strokes_text
 
 CHOSEN = "sessions.chosen"
 CONFIRM = "sessions.confirm_delete"
@@ -108,7 +108,9 @@ def session_details(session: StoredSession) -> None:
     """An expander with a stored session's file, hash, features, model and feedback runs (user strings as text)."""
     runs = library.session_runs(session.id)
     model = library_models.session_model(session.id)
-    with st.expander(f"Details: {len(runs)} stored feedback run(s), {len(library.decisions(session.id))} decision(s)"):
+    with st.expander(
+        f"Details: {count_text(len(runs), 'stored feedback run')}, {count_text(len(library.decisions(session.id)), 'decision')}"
+    ):
         st.text(
             f"File: {session.source_name}\nContent SHA-256: {session.content_sha256}\nImported: {session.imported_at}\n"
             f"Metrics: {', '.join(session.feature_names)}\n"
@@ -163,7 +165,12 @@ def import_samples_button(container: Any) -> None:
     else:
         added = sum(len(r.created_ids) for r in results)
         again = sum(not r.created for r in results)
-        st.success(f"Imported {added} new session(s); {again} file(s) were stored already.")
+        if not added:  # nothing happened: not a success to celebrate
+            files = "the sample file is" if again == 1 else f"all {again:,} sample files are"
+            st.info(f"Nothing new to import: {files} stored already.")
+        else:
+            stored = f"; {count_text(again, 'file')} {'was' if again == 1 else 'were'} stored already" if again else ""
+            st.success(f"Imported {count_text(added, 'new session')}{stored}.")
 
 
 def recently_deleted() -> None:
@@ -269,7 +276,7 @@ def session_actions(ctx: AppContext, chosen: StoredSession) -> None:
 def _confirm_delete(chosen: StoredSession) -> None:
     st.warning(
         f"Delete session #{chosen.id} ({inline_text(chosen.session)} of {inline_text(chosen.trainee or 'no trainee')}, "
-        f"{strokes_text(chosen.n_strokes)}) with its {chosen.n_runs} feedback run(s) and decisions? It moves to the "
+        f"{strokes_text(chosen.n_strokes)}) with its {count_text(chosen.n_runs, 'feedback run')} and decisions? It moves to the "
         f"bin, where it can be restored for {library.retention_days()} days."
     )
     yes, no = st.columns(2)

@@ -48,9 +48,14 @@ CONFIDENCE_HELP = (
 PLACEHOLDER = ""  # what a table shows for a missing value (never "None")
 
 
+def count_text(n: int, noun: str, plural: str | None = None) -> str:
+    """``1 session``, ``6 sessions``, ``2,400 strokes``: a count as a sentence says it (not "session(s)")."""
+    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
+
+
 def strokes_text(n: int, kind: str = "") -> str:
     """``1 stroke``, ``2,400 strokes``, ``1 novice stroke``: a count of strokes as a sentence says it."""
-    return f"{n:,} {kind + ' ' if kind else ''}stroke{'' if n == 1 else 's'}"
+    return count_text(n, f"{kind + ' ' if kind else ''}stroke")
 
 
 def ms_text(seconds: float) -> str:

@@ -67,7 +67,9 @@ def test_import_button_fills_an_empty_library(tmp_path):
     assert len(sessions_table(at)) == len(SAMPLES)
     at.button(key="sessions.import_samples").click().run()  # a second time: recognised, nothing added
     assert len(SessionStore(tmp_path / "empty.db").list_sessions()) == len(SAMPLES)
-    assert "were stored already" in at.success[0].value
+    # Nothing happened, so it is said as information, not celebrated as a success.
+    assert not at.success
+    assert at.info[-1].value == f"Nothing new to import: all {len(SAMPLES)} sample files are stored already."
 
 
 def test_opening_a_session_reviews_it_on_the_session_page(library):

@@ -285,7 +285,7 @@ def test_a_decision_is_stored_with_who_and_when_shown_and_put_in_the_report(libr
     assert "the educator's advice, not a method's" in " ".join(t.value for t in at.main.text)
     at.switch_page("pages/report.py").run()
     assert not at.exception, at.exception
-    assert any("1 educator decision(s)" in c.value for c in at.caption)
+    assert any("1 educator decision from" in c.value for c in at.caption)
     strokes = table_with(at, "NNFB suggestion")
     assert strokes["decision"].str.len().gt(0).sum() == 1 if "decision" in strokes.columns else True
 

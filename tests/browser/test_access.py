@@ -94,7 +94,7 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     expect(a.get_by_text("The library is empty")).to_be_visible()
     a.get_by_role("button", name="Import the sample sessions").click()
     settle(a)
-    expect(a.get_by_text(f"Imported {len(SAMPLES)} new session(s)")).to_be_visible()
+    expect(a.get_by_text(f"Imported {len(SAMPLES)} new sessions")).to_be_visible()
     expect(stored_count(a)).to_have_text(str(len(SAMPLES)))
     alice = [s.id for s in store.list_sessions(actor=Actor("alice"))]
     assert len(alice) == len(SAMPLES)
@@ -106,7 +106,7 @@ def test_two_educators_see_only_their_own_sessions_and_the_administrator_sees_bo
     assert b.get_by_role("button", name="Delete…").count() == 0  # ...nor delete them
     b.get_by_role("button", name="Import the sample sessions").click()  # the same files: B is not told A has them
     settle(b)
-    expect(b.get_by_text(f"Imported {len(SAMPLES)} new session(s); 0 file(s) were stored already.")).to_be_visible()
+    expect(b.get_by_text(f"Imported {len(SAMPLES)} new sessions.")).to_be_visible()
     bob = [s.id for s in store.list_sessions(actor=Actor("bob"))]
     assert len(bob) == len(SAMPLES) and not set(bob) & set(alice)
     for session_id in alice:  # nor through the library on B's behalf
