@@ -284,7 +284,16 @@ def _confirm_delete(chosen: StoredSession) -> None:
         library.delete_session(chosen.id)
         st.session_state[CONFIRM] = False
         st.session_state.pop(CHOSEN, None)
-        st.toast(f"Deleted session #{chosen.id}; restore it below within {library.retention_days()} days.")
+        under_review = ""
+        opened = st.session_state.get(Keys.OPENED_SESSION)
+        if opened is not None and opened[2] == chosen.id:
+            # A deleted session is not to be shown any more: the pages go back to a sample session.
+            st.session_state.pop(Keys.OPENED_SESSION)
+            under_review = " It is no longer under review"
+        st.toast(
+            f"Deleted session #{chosen.id}; restore it below within {library.retention_days()} days."
+            + (f"{under_review}; the pages show a sample session." if under_review else "")
+        )
         st.rerun()
     if no.button("Cancel", key="sessions.delete_no"):
         st.session_state[CONFIRM] = False

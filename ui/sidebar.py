@@ -136,10 +136,13 @@ def _session_choice(bar: Any) -> tuple[Any, Any, Any] | None:
         options.insert(0, OPENED)
     if st.session_state.get(Keys.SESSION) not in options:
         st.session_state[Keys.SESSION] = options[0]
+    # The labels are written now, not by reading the session state when the widget asks: its format_func may be
+    # called outside this run (AppTest does, and could not run a page twice with a session opened).
+    labels = {choice: _session_option_label(choice) for choice in options}
     bar.selectbox(
         "Trainee session (one row per stroke)",
         options,
-        format_func=_session_option_label,
+        format_func=labels.__getitem__,
         key=Keys.SESSION,
         persist_state=SESSION_SCOPE,
         help="A session needs the same metric columns as the training data; a 'label' column is optional. A file "

@@ -275,6 +275,24 @@ def test_progress_of_a_trainee_with_one_session_compares_it_with_nothing(tmp_pat
     assert not shown["Rated novice, latest session"].delta and not shown["Mean confidence, latest"].delta
 
 
+def test_deleting_the_session_under_review_stops_reviewing_it(library):
+    # It stayed under review in the browser (the pages kept showing its strokes) after the educator deleted it.
+    from ui.config import OPENED
+    from ui.keys import Keys
+
+    target = next(s for s in library.list_sessions() if s.session == "N13-S2")
+    table = library.session_table(target.id)
+    opened = (table, f"Library #{target.id}: N13 · N13-S2", target.id, "novice13_session2.csv")
+    at = open_app("pages/sessions.py", **{Keys.OPENED_SESSION: opened, Keys.SESSION: OPENED})
+    at.selectbox(key="sessions.chosen").set_value(target.id).run()
+    at.button(key="sessions.delete").click().run()
+    at.button(key="sessions.delete_yes").click().run()
+    assert not at.exception, at.exception
+    assert Keys.OPENED_SESSION not in at.session_state
+    assert at.session_state[Keys.SESSION] != OPENED
+    assert "no longer under review" in " ".join(t.value for t in at.toast)
+
+
 def test_the_stroke_page_of_a_session_deleted_from_the_library_says_so_instead_of_a_traceback(library):
     """A session opened for review, then deleted (on the Sessions page, in another tab, from the command line): the
     Stroke page's decision panel raised "There is no stored session 1 in '…/sessions.db'" as a traceback."""
