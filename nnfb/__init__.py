@@ -100,6 +100,7 @@ _EXPORTS: dict[str, str] = {
     "table1": "nnfb.evaluation",
     "table2": "nnfb.evaluation",
     "tables_markdown": "nnfb.evaluation",
+    "count_text": "nnfb.text",
     "format_value": "nnfb.text",
     "names_text": "nnfb.text",
     "range_text": "nnfb.text",
@@ -196,6 +197,7 @@ if TYPE_CHECKING:  # what a type checker reads: each name of _EXPORTS from its m
     from nnfb.store import decisions_csv as decisions_csv
     from nnfb.store import resolve_db_path as resolve_db_path
     from nnfb.stream import FeedbackStream as FeedbackStream
+    from nnfb.text import count_text as count_text
     from nnfb.text import format_value as format_value
     from nnfb.text import names_text as names_text
     from nnfb.text import range_text as range_text

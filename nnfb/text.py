@@ -79,6 +79,11 @@ def significant(value: float, digits: int = 2) -> str:
     return f"{int(rounded):,}" if rounded == int(rounded) else f"{rounded:,g}"
 
 
+def count_text(n: int, noun: str, plural: str | None = None) -> str:
+    """``1 session``, ``6 sessions``, ``2,400 strokes``: a count as a sentence says it (not "session(s)")."""
+    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
+
+
 def range_words(first: str, last: str) -> str:
     """``0.23–0.53``: a range of two written numbers; one value when both are written alike (``3``); ``-3.3 to 1.5``
     when an end is negative, where a dash would read as a minus sign. The sentences and the pages write ranges so."""

@@ -26,6 +26,7 @@ from nnfb import (
     Rounding,
     StrokeTable,
     confidence_text,
+    count_text,
     format_value,
     rounds_up_to_threshold,
     significant,
@@ -46,11 +47,6 @@ CONFIDENCE_HELP = (
     "the stroke counts as novice."
 )
 PLACEHOLDER = ""  # what a table shows for a missing value (never "None")
-
-
-def count_text(n: int, noun: str, plural: str | None = None) -> str:
-    """``1 session``, ``6 sessions``, ``2,400 strokes``: a count as a sentence says it (not "session(s)")."""
-    return f"{n:,} {noun if n == 1 else plural or noun + 's'}"
 
 
 def strokes_text(n: int, kind: str = "") -> str:

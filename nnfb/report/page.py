@@ -69,7 +69,7 @@ def page_view(report: Report) -> PageView:
         if s.scope == "trainee"
         else (),
         scope_note=(
-            f"This report covers all {len(s.session_list)} session(s) of trainee "
+            f"This report covers {'the one session' if len(s.session_list) == 1 else f'all {len(s.session_list)} sessions'} of trainee "
             f"{', '.join(s.participants) or '–'} in {s.session_name}."
             if s.scope == "trainee"
             else None

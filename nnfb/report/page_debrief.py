@@ -24,6 +24,7 @@ from nnfb.report.page_words import (
     wording_for,
 )
 from nnfb.results import NOVICE_THRESHOLD
+from nnfb.text import count_text
 from nnfb.version import __version__
 from nnfb.wording import Wording
 
@@ -199,7 +200,7 @@ def _decisions_text(d: Debrief) -> str | None:
         return None
     words = {"accept": "accepted", "reject": "rejected", "edit": "changed by the educator"}
     parts = [f"{d.decisions[k]} {w}" for k, w in words.items() if d.decisions.get(k)]
-    return f"Educator's decisions on {total} stroke(s): {', '.join(parts)}."
+    return f"Educator's decisions on {count_text(total, 'stroke')}: {', '.join(parts)}."
 
 
 def _decision_lines(report: Report, wording: Wording) -> tuple[str, ...]:

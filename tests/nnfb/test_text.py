@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from nnfb import InputError, names_text
 from nnfb.methods import METHODS, get_method
 from nnfb.schema import Schema
-from nnfb.text import quote, significant
+from nnfb.text import count_text, quote, significant
 
 # Names as users type them (column headers, feature names), with hostile characters but no '[' of their own.
 _NAMES = st.lists(st.text(st.characters(blacklist_characters="[]"), max_size=60), max_size=12)
@@ -80,3 +80,11 @@ def test_a_long_value_keeps_its_start_and_its_end(value: str) -> None:
 )
 def test_significant_digits_without_an_exponent(value, digits, text):
     assert significant(value, digits) == text
+
+
+@pytest.mark.parametrize(
+    ("n", "noun", "text"),
+    [(0, "decision", "0 decisions"), (1, "decision", "1 decision"), (2400, "stored session", "2,400 stored sessions")],
+)
+def test_a_count_is_said_as_a_sentence_says_it_not_as_name_s(n, noun, text):
+    assert count_text(n, noun) == text

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from nnfb import NOVICE_THRESHOLD
-from ui.widgets import column_title, count_text, format_feature, literal, strokes_frame, strokes_text
+from ui.widgets import column_title, format_feature, literal, strokes_frame, strokes_text
 
 
 def test_strokes_frame_rates_with_the_novice_threshold(small_table, small_bundle):
@@ -112,10 +112,5 @@ def test_a_whole_number_metric_is_written_without_decimals_as_the_sentences_writ
     assert frame[title].dtype.kind == "i" and list(frame[title]) == [int(v) for v in counts["straightness"][:3]]
 
 
-@pytest.mark.parametrize(
-    ("n", "noun", "text"),
-    [(0, "decision", "0 decisions"), (1, "decision", "1 decision"), (2400, "stored session", "2,400 stored sessions")],
-)
-def test_a_count_is_said_as_a_sentence_says_it_not_as_name_s(n, noun, text):
-    assert count_text(n, noun) == text
+def test_strokes_are_counted_as_a_sentence_says_it():
     assert strokes_text(1, "novice") == "1 novice stroke" and strokes_text(3) == "3 strokes"

@@ -225,7 +225,7 @@ def test_all_sessions_of_one_trainee_are_reported_together(small_bundle, several
     assert s.title == "Feedback report: P11, all sessions (P11-S1, P11-S2, P11-S3)"
     assert "--all-sessions" in report.settings["command"]
     text = report_to_html(report, include_plotlyjs=False)
-    assert "This report covers all 3 session(s) of trainee P11" in text
+    assert "This report covers all 3 sessions of trainee P11" in text
 
 
 def test_one_session_picked_from_the_file(small_bundle, several):

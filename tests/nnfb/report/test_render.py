@@ -249,7 +249,7 @@ def test_debrief_page_has_who_when_trend_coaching_decisions_and_note(decided):
         assert f"Example: stroke {c.example_stroke}," in text and c.example_message in text
     lo, hi = d.coaching[0].range.lower, d.coaching[0].range.upper
     assert "Experts: " in text and "(5th–95th percentile)" in text and lo < hi
-    assert "Educator&#39;s decisions on 3 stroke(s): 1 accepted, 1 rejected, 1 changed by the educator." in text
+    assert "Educator&#39;s decisions on 3 strokes: 1 accepted, 1 rejected, 1 changed by the educator." in text
     assert "educator&#39;s change — Increase drill force from" in text and "Note: Press harder." in text
     assert f">{NOTE}</textarea>" in text
     assert "<script" not in text
