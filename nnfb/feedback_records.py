@@ -98,8 +98,6 @@ class RecordWriter:
         self.span = bundle.scaler.span  # computed once: the records unscale thousands of targets
         self.specs = {f.name: f for f in bundle.schema.features}
         ranges = constraints.ranges
-        hair = 1e-6 * self.span  # the search may rate in float32: a millionth of the span is far below any shown digit
-        self.bounds = None if ranges is None else (ranges.lower, ranges.upper, hair)
         if ranges is not None:
             spreads = dict(zip(self.names, (ranges.expert_upper - ranges.expert_lower).tolist(), strict=True))
             self.experts = {
@@ -132,11 +130,6 @@ class RecordWriter:
     def _unscale(self, x_scaled: np.ndarray, x_orig: np.ndarray, x_base_scaled: np.ndarray) -> np.ndarray:
         """Targets in original units, one row or many (rows of ``x_scaled`` against the same-shaped bases)."""
         target = np.asarray(x_scaled, dtype=np.float64) * self.span + self.bundle.scaler.minimum
-        if self.bounds is not None:
-            # A target on a bound comes back from the scaled search a hair off it (0 as -2.7e-14): write the bound.
-            lower, upper, hair = self.bounds
-            target = np.where(np.abs(target - lower) <= hair, lower, target)
-            target = np.where(np.abs(target - upper) <= hair, upper, target)
         # Unchanged values are copied exactly, so the records show the stroke's own numbers, not a round trip.
         return np.where(changed_mask(x_base_scaled, x_scaled), target, x_orig)
 

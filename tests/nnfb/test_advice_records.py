@@ -156,20 +156,19 @@ def test_a_sentence_names_the_range_its_change_was_kept_in_when_it_is_not_the_ex
         assert lo <= r.changes[0].to_value <= hi
 
 
-def test_a_target_on_a_bound_is_the_bound_itself(small_bundle, small_table):
-    # The search works on scaled values; a target on a bound came back a hair off it ("to -2.7e-14 mm/s²").
+def test_a_target_on_a_bound_is_written_as_the_bound_not_as_float_noise(small_bundle, small_table):
+    # The search works on scaled values; a target on a bound comes back a hair off it, and the sentence said
+    # "decrease acceleration to -2.7e-14 mm/s²". The record keeps the value the method rated; the sentence rounds it.
     from nnfb import FeedbackSettings
 
     rows = np.flatnonzero(small_table.labels == NOVICE)[:60]
     run = generate_feedback(small_bundle, small_table, methods="nnfb-paper", rows=rows)
     ranges = small_bundle.constraints(FeedbackSettings(advice_range="data")).ranges
-    on_a_bound = 0
+    near_a_bound = 0
     for r in run.results:
         for c in r.changes:
             j = small_bundle.feature_names.index(c.feature)
-            for bound in (ranges.lower[j], ranges.upper[j]):
-                if abs(c.to_value - bound) <= 1e-6 * (ranges.valid_upper[j] - ranges.valid_lower[j]):
-                    assert c.to_value == bound
-                    on_a_bound += 1
-        assert "e-" not in r.message
-    assert on_a_bound
+            span = ranges.valid_upper[j] - ranges.valid_lower[j]
+            near_a_bound += any(abs(c.to_value - b) <= 1e-6 * span for b in (ranges.lower[j], ranges.upper[j]))
+        assert "e-" not in r.message, r.message
+    assert near_a_bound
