@@ -341,7 +341,7 @@ def test_the_educator_s_workflow_survives_a_server_restart(browser, shots, app_e
         expect(decided).to_contain_text(NOTE)
 
         open_page(page, "Report")
-        expect(main.get_by_text(re.compile(r"1 educator decision\(s\)"))).to_be_visible()
+        expect(main.get_by_text(re.compile(r"1 educator decision from"))).to_be_visible()
         check_clean(page, "report-reopened")
         with page.expect_download(timeout=60_000) as download:
             page.get_by_role("button", name="Debrief (one page)").click()
