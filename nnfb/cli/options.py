@@ -110,6 +110,7 @@ TYPICALITY = Real(0.0, 1e6)  # β, NNFB's weight of values typical of experts (n
 EPSILON = Real(0.0, 1.0, open_minimum=True, open_maximum=True)
 EXPERT_QUANTILE = Real(0.0, 0.5, open_maximum=True)  # nnfb.ranges.check_expert_quantile's range
 TRAIN_ROWS = Whole(1, 100_000_000)
+RATE = Real(0.0, 100_000.0, open_minimum=True)  # Hz: nnfb.trajectory.windows.MAX_RATE (so that --help imports no numpy)
 
 
 class StoreOnce(argparse._StoreAction):

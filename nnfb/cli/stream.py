@@ -23,13 +23,12 @@ from typing import BinaryIO, TextIO
 
 from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, get_bundle, load_bundle, model_kinds_for, nnfb_params, parse_settings
-from nnfb.cli.options import Real, add_constraint_options, add_model_source
+from nnfb.cli.options import RATE, add_constraint_options, add_model_source
 from nnfb.cli.outputs import is_closed, silence_stdout, terminal_text
 from nnfb.errors import InputError
 
 # The stream's longest line (nnfb.stream.MAX_LINE_LENGTH; repeated here so that '--help' does not import it).
 _READ_SIZE = 64 * 1024
-RATE = Real(0.0, 100_000.0, open_minimum=True)  # Hz
 
 
 DESCRIPTION = (

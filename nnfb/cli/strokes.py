@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 
 from nnfb.cli import warn
-from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE
+from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, RATE
 from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
@@ -33,7 +33,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rate",
-        type=float,
+        type=RATE,
         default=None,
         metavar="HZ",
         help="sampling rate (default: from the log's median sample interval)",
@@ -47,8 +47,6 @@ def run(args: argparse.Namespace) -> int:
     if _same_file(out, Path(args.log)):
         raise InputError(f"--out {quote(args.out)} is the raw log itself; write the strokes to another file.")
     check_outputs({"--out": args.out}, inputs={"--log": args.log})  # nor onto a library, a folder or into a bundle
-    if args.rate is not None and not args.rate > 0:
-        raise InputError(f"--rate {args.rate:g} must be a positive number of samples per second.")
     log = load_raw_log(args.log)
     extraction = log_to_strokes(log, sample_rate=args.rate)
     for message in extraction.warnings:

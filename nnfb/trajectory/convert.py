@@ -13,7 +13,7 @@ from nnfb.export import frame_to_csv
 from nnfb.text import names_text, quote
 from nnfb.trajectory.log import RawLog
 from nnfb.trajectory.metrics import FEATURES
-from nnfb.trajectory.segment import SegmentedStroke, segment_log
+from nnfb.trajectory.segment import SegmentedStroke, longest_session, segment_log
 from nnfb.trajectory.windows import SegmentationParams
 
 # Digits written per column (the sample tables' precision, one more where it costs nothing).
@@ -57,6 +57,11 @@ def log_to_strokes(
     params = params or SegmentationParams()
     rate = log.sample_rate if sample_rate is None else sample_rate
     strokes = segment_log(log, params, sample_rate=rate)
+    if not strokes and longest_session(log) < params.min_samples:
+        raise InputError(
+            f"{quote(log.name)}: no strokes found: its longest session has {longest_session(log)} sample(s), and a "
+            f"stroke needs at least {params.min_samples}; log the whole session."
+        )
     if not strokes:
         raise InputError(
             f"{quote(log.name)}: no strokes found in {len(log)} samples (about {rate:.3g} Hz): the tip never moved "

@@ -45,7 +45,7 @@ from nnfb.trajectory.log import (
 )
 from nnfb.trajectory.metrics import FEATURES
 from nnfb.trajectory.segment import SegmentedStroke, StreamSegmenter
-from nnfb.trajectory.windows import SegmentationParams
+from nnfb.trajectory.windows import SegmentationParams, check_sample_rate
 
 # A decimal number as CSV writes it (ASCII digits, optional sign, point and exponent).
 _DECIMAL = re.compile(r"[-+]?(?:\d+(?:\.\d*)?|\.\d+)(?:[eE][-+]?\d+)?", re.ASCII)
@@ -150,10 +150,8 @@ class RawFeedbackStream:
         params: SegmentationParams | None = None,
         **options: Unpack[StreamOptions],
     ) -> None:
-        if not (isinstance(sample_rate, (int, float)) and math.isfinite(sample_rate) and sample_rate > 0):
-            raise InputError(f"The sample rate {sample_rate!r} must be a positive number of samples per second (Hz).")
+        self.sample_rate = check_sample_rate(sample_rate)
         self.bundle = bundle
-        self.sample_rate = float(sample_rate)
         self.params = params or SegmentationParams()
         self.feedback = FeedbackStream(bundle, **options)
         self.name = self.feedback.name

@@ -56,7 +56,7 @@ from nnfb.errors import InputError
 from nnfb.text import quote
 from nnfb.trajectory.engine import CUT_DRILL, CUT_GAP, CUT_SESSION, Cut, RunEngine
 from nnfb.trajectory.log import RawLog, SessionSpan
-from nnfb.trajectory.windows import SampleWindows, SegmentationParams
+from nnfb.trajectory.windows import SampleWindows, SegmentationParams, check_sample_rate
 
 
 @dataclass(frozen=True)
@@ -105,8 +105,7 @@ class StreamSegmenter:
         has_drill: bool = False,
         name: str = "stream",
     ) -> None:
-        if not (isinstance(sample_rate, (int, float)) and math.isfinite(sample_rate) and sample_rate > 0):
-            raise InputError(f"sample_rate={sample_rate!r} must be a positive number of samples per second (Hz).")
+        sample_rate = check_sample_rate(sample_rate)
         self.params = params or SegmentationParams()
         self.cfg = SampleWindows.of(self.params, 1.0 / sample_rate)
         self.has_force, self.has_drill, self.name = has_force, has_drill, name
@@ -227,11 +226,9 @@ def segment_log(
 ) -> list[SegmentedStroke]:
     """All strokes of ``log``, session by session (the rate defaults to the log's own, ``log.sample_rate``)."""
     params = params or SegmentationParams()
-    rate = log.sample_rate if sample_rate is None else sample_rate
-    if not (isinstance(rate, (int, float)) and math.isfinite(rate) and rate > 0):
-        raise InputError(
-            f"{quote(log.name)}: cannot tell the sample rate (fewer than two samples per session); give sample_rate."
-        )
+    if longest_session(log) < params.min_samples:
+        return []  # no stroke fits, whatever the rate (which a log of single samples does not show)
+    rate = check_sample_rate(log.sample_rate if sample_rate is None else sample_rate)
     cfg = SampleWindows.of(params, 1.0 / rate)
     strokes: list[SegmentedStroke] = []
     for span in log.sessions:
@@ -262,6 +259,11 @@ def segment_log(
                     )
                 )
     return strokes
+
+
+def longest_session(log: RawLog) -> int:
+    """The number of samples of the log's longest session."""
+    return max(span.stop - span.start for span in log.sessions)
 
 
 def _context_row(log: RawLog, row: int) -> dict[str, Any]:

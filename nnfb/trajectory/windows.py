@@ -15,6 +15,24 @@ from nnfb.errors import InputError
 from nnfb.text import quote
 
 ACCEL_NOISE = 100.0  # mm/s²: the sensor noise the metrics' smoothing allows in an acceleration
+# The fastest sampling whose windows are counted in samples (the metrics' smoothing grows with the rate's square;
+# past this its interval squared underflows). ``python -m nnfb strokes/stream --rate`` take the same range.
+MAX_RATE = 100_000.0  # Hz
+
+
+def check_sample_rate(rate: object) -> float:
+    """``rate`` as a float if it is a sample rate the segmentation can use (a number in (0, MAX_RATE] Hz), else
+    :class:`InputError` saying so.
+
+    >>> check_sample_rate(30)
+    30.0
+    """
+    number = isinstance(rate, (int, float)) and not isinstance(rate, bool)
+    if not (number and math.isfinite(rate) and 0 < rate <= MAX_RATE):  # type: ignore[arg-type]
+        raise InputError(
+            f"The sample rate {rate!r} must be a positive number of samples per second (Hz), at most {MAX_RATE:,.0f}."
+        )
+    return float(rate)  # type: ignore[arg-type]
 
 
 @dataclass(frozen=True)
@@ -86,6 +104,8 @@ class SampleWindows:
     def of(cls, params: SegmentationParams, interval: float) -> SampleWindows:
         if not (isinstance(interval, (int, float)) and math.isfinite(interval) and interval > 0):
             raise InputError(f"sample interval {interval!r} must be a positive number of seconds (1 / rate).")
+        if interval < 1.0 / MAX_RATE:
+            check_sample_rate(1.0 / interval)
 
         def count(seconds: float, least: int) -> int:
             return max(least, int(seconds / interval + 0.5))

@@ -38,7 +38,7 @@ def test_rate_option_overrides_the_log_rate(tmp_path, capsys):
         ("time,x,y\n0,1,2\n", [], "column 'z' is missing"),
         ("time,x,y,z\n0,0,0,0\n0,0,0,0\n", [], "repeats line 2"),
         ("time,x,y,z\n" + "".join(f"{i / 30},1,1,1\n" for i in range(90)), [], "no strokes found"),
-        ("time,x,y,z\n0,0,0,0\n0.1,1,0,0\n", ["--rate", "-5"], "--rate -5 must be a positive number"),
+        ("time,x,y,z\n0,0,0,0\n0.1,1,0,0\n", ["--rate", "-5"], "must be a number in (0, 100000], got '-5'"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(tmp_path, capsys, content, extra, match):
@@ -63,3 +63,16 @@ def test_a_missing_option_exits_2_and_help_lists_the_command(capsys):
     code, stdout, err = run_cli(capsys, "strokes", "--log", str(SAMPLE_LOG))
     assert code == 2 and stdout == "" and err.count("\n") == 1 and "--out" in err
     assert "strokes" in build_parser().format_help()
+
+
+@pytest.mark.parametrize("rate", ["nan", "inf", "1e300", "0", "-5", "fast"])
+def test_a_rate_that_is_no_rate_is_refused_as_stream_refuses_it(tmp_path, capsys, rate):
+    """strokes --rate takes the values stream --rate takes (a number in (0, 100000] Hz): '--rate inf' said "cannot
+    tell the sample rate (fewer than two samples per session)" and '--rate 1e300' was an internal error."""
+    code, stdout, err = run_cli(
+        capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"), f"--rate={rate}"
+    )
+    assert code == 2 and stdout == "" and err.count("\n") == 1
+    assert f"--rate must be a number in (0, 100000], got '{rate}'" in err
+    assert not (tmp_path / "s.csv").exists()
+

@@ -11,6 +11,7 @@ from nnfb.trajectory import (
     SegmentationParams,
     boundary_scores,
     decision_delay,
+    log_to_strokes,
     segment_log,
     validate_raw_frame,
 )
@@ -184,3 +185,27 @@ def test_parameters_are_checked_by_name():
 def test_decision_delay_is_a_fraction_of_a_second():
     for rate in RATES:
         assert 0.1 < decision_delay(SegmentationParams(), rate) < 1.0
+
+
+@pytest.mark.parametrize("rate", [1e300, 1e6, float("inf"), 0.0, -30.0])
+def test_a_rate_no_simulator_samples_at_is_refused_by_name(rate):
+    """A rate whose windows cannot be counted in samples (over 100 kHz: 1e300 Hz squared its interval to 0 and
+    raised ZeroDivisionError) is refused with the rate, as a zero or negative one is."""
+    log = validate_raw_frame(track(30.0, [("rest", 0.6), ("move", 0.4, (15, 0, 0)), ("rest", 0.6)]))
+    with pytest.raises(InputError, match=r"sample rate .* must be a positive number of samples per second \(Hz\)"):
+        segment_log(log, sample_rate=rate)
+
+
+def test_a_log_of_single_samples_says_a_stroke_needs_three():
+    """Every session one sample long: no rate can be read off it, and no stroke fits in it whatever the rate. It has
+    no strokes (as any short log), and cutting it into a table says why; it said "cannot tell the sample rate ...;
+    give sample_rate" (the library's argument, on the command line too)."""
+    log = validate_raw_frame(pd.DataFrame({"time": ["0"], "x": ["0"], "y": ["0"], "z": ["0"]}), name="one.csv")
+    assert segment_log(log) == []
+    with pytest.raises(
+        InputError,
+        match=r"'one.csv': no strokes found: its longest session has 1 sample\(s\), and a "
+        r"stroke needs at least 3",
+    ) as caught:
+        log_to_strokes(log)
+    assert "sample_rate" not in str(caught.value)

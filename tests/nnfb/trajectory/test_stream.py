@@ -117,7 +117,7 @@ def test_stream_refuses_out_of_order_samples_with_one_line():
         seg.push(0.2, (0, 0, 0), session="A")
     with pytest.raises(InputError, match=r"not a finite number"):
         seg.push(0.3, (float("nan"), 0, 0), session="B")
-    with pytest.raises(InputError, match=r"sample_rate=0 must be a positive number"):
+    with pytest.raises(InputError, match=r"The sample rate 0 must be a positive number"):
         StreamSegmenter(sample_rate=0)
     forceful = StreamSegmenter(sample_rate=30.0, has_force=True)
     with pytest.raises(InputError, match=r"has no usable force"):
