@@ -44,6 +44,11 @@ class StrokeExtraction:
         return frame_to_csv(self.table.frame)
 
 
+# A given sample rate this close to the one the log's time stamps show is the same rate (a simulator's nominal
+# rate beside its measured one); further off, the segmentation's windows are not the ones chosen.
+_RATE_AGREES = (0.8, 1.25)
+
+
 def log_to_strokes(
     log: RawLog, params: SegmentationParams | None = None, *, sample_rate: float | None = None
 ) -> StrokeExtraction:
@@ -69,6 +74,14 @@ def log_to_strokes(
             "while drilling."
         )
     warnings = list(log.warnings)
+    stretch = rate / log.sample_rate
+    if sample_rate is not None and not _RATE_AGREES[0] <= stretch <= _RATE_AGREES[1]:
+        warnings.append(
+            f"{quote(log.name)} is sampled at about {log.sample_rate:.3g} Hz, but the segmentation was told "
+            f"{rate:.3g} Hz: its windows, counted in samples of that rate, last {stretch:.2g} times as long as "
+            "they should, so strokes may be merged or split; give the log's own rate, or leave the rate out to read "
+            "it off the time stamps."
+        )
     if log.force is None:
         warnings.append(
             f"{quote(log.name)} has no force column, so its strokes have no drill_force; a model that "

@@ -76,3 +76,20 @@ def test_a_rate_that_is_no_rate_is_refused_as_stream_refuses_it(tmp_path, capsys
     assert f"--rate must be a number in (0, 100000], got '{rate}'" in err
     assert not (tmp_path / "s.csv").exists()
 
+
+def test_a_rate_far_from_the_logs_own_warns(tmp_path, capsys):
+    """--rate sets the segmentation's windows in samples; one far from the rate the log's time stamps show (100 Hz
+    given for a 30 Hz log) cuts its strokes with windows three times too short, and nothing said so."""
+    code, stdout, err = run_cli(
+        capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"), "--rate", "100"
+    )
+    assert code == 0 and "at 100 Hz" in stdout
+    assert "--rate" not in err  # the library's words: it does not know the option
+    assert (
+        "is sampled at about 30 Hz, but the segmentation was told 100 Hz: its windows, counted in samples of that rate, last 3.3 times"
+        in err
+    )
+    code, _, err = run_cli(
+        capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "t.csv"), "--rate", "31"
+    )
+    assert code == 0 and err == ""
