@@ -110,17 +110,20 @@ def stroke_metrics(
 
 
 def _smoothed(q: np.ndarray, m: int) -> np.ndarray:
-    """Centred moving average of half-width m, the window shrinking symmetrically at both ends (ends kept)."""
+    """Centred moving average of half-width m, the window shrinking symmetrically at both ends (ends kept).
+
+    One array slice per offset d: the rows whose window reaches d are those at least |d| from both ends, and each
+    row adds its offsets in order from -h to h, as one loop per half-width h did (the same sums to the bit) in
+    O(m) slices instead of O(m²) (at 1 kHz m is 500).
+    """
     n = len(q)
     if m <= 0 or n < 3:
         return q
     rows = np.arange(n)
     half = np.minimum(np.minimum(rows, n - 1 - rows), m)
-    out = np.empty_like(q)
-    for h in np.unique(half).tolist():  # rows sharing a half-width are averaged together, offsets in a fixed order
-        sel = rows[half == h]
-        acc = np.zeros((len(sel), q.shape[1]))
-        for d in range(-h, h + 1):
-            acc += q[sel + d]
-        out[half == h] = acc / (2 * h + 1)
-    return out
+    widest = int(half.max())
+    acc = np.zeros(q.shape)
+    for d in range(-widest, widest + 1):
+        k = abs(d)
+        acc[k : n - k] += q[k + d : n - k + d]
+    return acc / (2 * half + 1)[:, None]

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -105,3 +107,40 @@ def test_raw_log_strokes_have_the_generator_s_metrics(rate):
     for name in ("stroke_length", "drill_speed", "duration", "straightness", "drill_force"):
         assert median[name] == pytest.approx(1.0, abs=0.06), (name, median)
     assert median["acceleration"] == pytest.approx(1.0, abs=0.4), median  # noise and sampling blur it most
+
+
+def _smoothed_one_width_at_a_time(q: np.ndarray, m: int) -> np.ndarray:
+    """The moving average as first written (rows of one half-width at a time, offsets in order): the reference."""
+    n = len(q)
+    if m <= 0 or n < 3:
+        return q
+    rows = np.arange(n)
+    half = np.minimum(np.minimum(rows, n - 1 - rows), m)
+    out = np.empty_like(q)
+    for h in np.unique(half).tolist():
+        sel = rows[half == h]
+        acc = np.zeros((len(sel), q.shape[1]))
+        for d in range(-h, h + 1):
+            acc += q[sel + d]
+        out[half == h] = acc / (2 * h + 1)
+    return out
+
+
+@pytest.mark.parametrize(("samples", "smoothing"), [(3, 1), (4, 100), (7, 3), (30, 5), (300, 500), (2001, 20)])
+def test_the_moving_average_is_the_reference_to_the_bit(samples, smoothing):
+    rng = np.random.default_rng(samples)
+    t = np.arange(samples) / RATE
+    p = rng.normal(size=(samples, 3)).cumsum(axis=0) * 30.0
+    smoothed = stroke_metrics(t, p, None, 0, samples - 1, smoothing=smoothing)
+    assert smoothed == stroke_metrics(t, _smoothed_one_width_at_a_time(p, smoothing), None, 0, samples - 1)
+
+
+def test_a_long_stroke_at_1_khz_is_measured_in_milliseconds():
+    """At 1 kHz the metrics average 500 samples each side (sensor_noise / (100 mm/s² x interval²)); the average
+    looped over every half-width and offset, 250,000 array operations for a 1,000-sample stroke (about 0.5-1 s),
+    so a 30-minute log at 1 kHz (1.8 million samples, 3,300 strokes) took 9 minutes to cut."""
+    t = np.arange(1000) / 1000.0
+    p = np.random.default_rng(0).normal(size=(1000, 3)).cumsum(axis=0)
+    start = time.perf_counter()
+    stroke_metrics(t, p, None, 0, 999, smoothing=500, noise=0.05)
+    assert time.perf_counter() - start < 0.1
