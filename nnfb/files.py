@@ -16,6 +16,14 @@ from pathlib import Path
 from typing import BinaryIO
 
 
+def new_file_mode() -> int:
+    """The mode the umask gives an ordinary new file (0o644 under the usual 022): mkstemp makes its temporary file
+    private (0o600), which a file written for someone else to read must not keep."""
+    umask = os.umask(0)
+    os.umask(umask)
+    return 0o666 & ~umask
+
+
 @contextmanager
 def _atomic_handle(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
     """A binary handle on a temporary file next to ``path``, renamed onto ``path`` when the block ends without an
@@ -28,6 +36,7 @@ def _atomic_handle(path: str | os.PathLike[str]) -> Iterator[BinaryIO]:
             yield handle
             handle.flush()
             os.fsync(handle.fileno())
+        os.chmod(tmp, new_file_mode())
         os.replace(tmp, path)
     except BaseException:
         try:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
 from pathlib import Path
 
 from nnfb.cli import warn
@@ -68,16 +67,11 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    """Write to a temporary file next to ``path`` and rename it into place."""
+    """Write to a temporary file next to ``path`` and rename it into place (:mod:`nnfb.files`)."""
+    from nnfb.files import write_text_atomic
+
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-                handle.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_text_atomic(path, text)
     except OSError as err:
         raise InputError(f"Cannot write {quote(str(path))}: {err.strerror or err}; choose another --out.") from err

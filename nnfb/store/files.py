@@ -13,6 +13,7 @@ from collections.abc import Iterable
 from pathlib import Path
 
 from nnfb.errors import InputError
+from nnfb.files import new_file_mode
 from nnfb.text import quote
 
 _SQLITE_MAGIC = b"SQLite format 3\x00"
@@ -33,9 +34,7 @@ def write_bytes_atomic(path: str | os.PathLike[str], data: bytes) -> Path:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # as an ordinary new file (mkstemp makes it private)
+        os.chmod(tmp, new_file_mode())  # as an ordinary new file (mkstemp makes it private)
         os.replace(tmp, target)
     except OSError as err:
         Path(tmp).unlink(missing_ok=True)

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import errno
+import os
+import stat
 
 import pytest
 
@@ -41,3 +43,19 @@ def test_a_failure_leaves_the_old_file_and_no_temporary_file(tmp_path, monkeypat
                 raise OSError(errno.ENOSPC, "No space left on device")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["out.json"]
+
+
+@pytest.mark.parametrize("umask", [0o022, 0o077])
+def test_a_written_file_has_an_ordinary_new_files_mode(tmp_path, umask):
+    """What the umask gives any new file (0644 under the usual 022), as a session export and a model bundle get:
+    reports, feedback, stroke tables and benchmark tables were 0600 (mkstemp's private mode), unreadable by the
+    colleague or web server they were written for."""
+    old = os.umask(umask)
+    try:
+        write_text_atomic(tmp_path / "whole.csv", "a\n")
+        with atomic_text_writer(tmp_path / "pieces.csv") as write:
+            write("a\n")
+    finally:
+        os.umask(old)
+    for name in ("whole.csv", "pieces.csv"):
+        assert stat.S_IMODE((tmp_path / name).stat().st_mode) == 0o666 & ~umask

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import os
+import stat
 from pathlib import Path
 
 import pytest
@@ -93,3 +95,14 @@ def test_a_rate_far_from_the_logs_own_warns(tmp_path, capsys):
         capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "t.csv"), "--rate", "31"
     )
     assert code == 0 and err == ""
+
+
+def test_the_stroke_table_is_written_with_an_ordinary_new_files_mode(tmp_path, capsys):
+    """As every other output (nnfb.files): it was 0600, mkstemp's private mode."""
+    old = os.umask(0o022)
+    try:
+        code, _, err = run_cli(capsys, "strokes", "--log", str(SAMPLE_LOG), "--out", str(tmp_path / "s.csv"))
+    finally:
+        os.umask(old)
+    assert code == 0, err
+    assert stat.S_IMODE((tmp_path / "s.csv").stat().st_mode) == 0o644
