@@ -8,6 +8,7 @@ trains on a seeded, stratified subsample of ``svm_train_size`` strokes because i
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
@@ -44,7 +45,10 @@ def train_classifiers(X: np.ndarray, y: np.ndarray, *, random_state: int, svm_tr
     }
     for name, classifier in classifiers.items():
         rows = svm_rows if name == "SVM" else slice(None)
-        classifier.fit(X[rows], y[rows])
+        with warnings.catch_warnings():
+            # A fold under 512 strokes: scikit-learn clips the batches to it, as wanted, and would say so.
+            warnings.filterwarnings("ignore", message="Got `batch_size` less than 1 or larger than sample size")
+            classifier.fit(X[rows], y[rows])
     return classifiers
 
 

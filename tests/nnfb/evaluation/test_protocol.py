@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 
@@ -155,3 +157,19 @@ def test_methods_are_names_or_configured_instances():
         resolve_methods(["nnfb", METHODS["nnfb"]()])
     with pytest.raises(InputError, match="Unknown method"):
         resolve_methods(["nope"])
+
+
+def test_the_evaluation_network_trains_on_a_small_fold_without_a_warning():
+    """A fold of fewer than 512 strokes (a small table): scikit-learn clips the MLP's batches of 512 to the fold
+    and said so, 'warning: UserWarning: Got `batch_size` less than 1 or larger than sample size. It is going to be
+    clipped' on benchmark's standard error. The batches are clipped as before (the same network)."""
+    from nnfb.evaluation.classifiers import train_classifiers
+
+    rng = np.random.default_rng(0)
+    y = np.repeat([0, 1], 150)
+    X = rng.normal(size=(300, 3)) + y[:, None]
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        fitted = train_classifiers(X, y, random_state=0, svm_train_size=5000)
+    assert [str(w.message) for w in caught] == []
+    assert fitted["NN"].batch_size == 512  # the recorded configuration (describe_classifiers) still holds
