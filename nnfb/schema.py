@@ -165,8 +165,13 @@ class Schema:
         return {"version": SCHEMA_VERSION, "features": {f.name: f.to_dict() for f in self.features}}
 
     @classmethod
-    def from_dict(cls, data: Any, *, source: str = "schema") -> Schema:
-        """Validate a parsed schema document; every problem names the feature and the key."""
+    def from_dict(cls, data: Any, *, source: str = "schema", stored: bool = False) -> Schema:
+        """Validate a parsed schema document; every problem names the feature and the key.
+
+        A valid range of one value (``lower == upper``) is refused in a user's document: no other value could be
+        recorded without being flagged, and every suggestion would be rated with the metric moved onto it. A
+        model's ``stored`` schema keeps it (a metric constant in the training strokes, frozen at training).
+        """
         if not isinstance(data, Mapping) or not isinstance(data.get("features"), Mapping):
             raise InputError(
                 f"{source}: expected a JSON object with a 'features' object, e.g. "
@@ -192,6 +197,12 @@ class Schema:
             upper = _optional_number(raw.get("upper"), f"{where}, 'upper'")
             if lower is not None and upper is not None and lower > upper:
                 raise InputError(f"{where}: lower bound {lower} is above upper bound {upper}; swap them.")
+            if lower is not None and lower == upper and not stored:
+                raise InputError(
+                    f"{where}: lower and upper are both {lower:g}, a valid range of one value (no stroke could record "
+                    "another, and no advice could change it); give the range the simulator can produce (lower below "
+                    'upper), or leave lower and upper out and set "mutable": false to keep it from being advised.'
+                )
             advice_lower = _optional_number(raw.get("advice_lower"), f"{where}, 'advice_lower'")
             advice_upper = _optional_number(raw.get("advice_upper"), f"{where}, 'advice_upper'")
             if advice_lower is not None and advice_upper is not None and advice_lower > advice_upper:

@@ -251,7 +251,7 @@ def _check_schema(raw: Any, check: Checker) -> Schema:
     if not 1 <= len(features) <= MAX_FEATURES:
         check.fail("schema.features", f"1 to {MAX_FEATURES:,} features", f"{len(features)} features")
     try:
-        schema = Schema.from_dict(raw, source=f"{check.where}: {METADATA_FILE}'s schema")
+        schema = Schema.from_dict(raw, source=f"{check.where}: {METADATA_FILE}'s schema", stored=True)
     except BundleError:
         raise
     except InputError as err:

@@ -179,7 +179,7 @@ def convert(old: Format1Bundle, table: StrokeTable) -> ModelBundle:
         if key not in training:
             check.fail("training", f"an object with {key!r}", None, show=False)
     try:
-        schema = Schema.from_dict(meta.get("schema"), source=f"{where}: {METADATA_FILE}'s schema")
+        schema = Schema.from_dict(meta.get("schema"), source=f"{where}: {METADATA_FILE}'s schema", stored=True)
     except InputError as err:
         raise BundleError(f"{err} ({FIX})") from None
     if schema.names != trained_on.feature_names:

@@ -72,7 +72,9 @@ def _check_schema(path: str, old: Format1Bundle) -> None:
     from nnfb.schema import Schema
 
     try:
-        recorded = Schema.from_dict(old.metadata.get("schema"), source=f"{old.where}: metadata.json's schema")
+        recorded = Schema.from_dict(
+            old.metadata.get("schema"), source=f"{old.where}: metadata.json's schema", stored=True
+        )
     except InputError as err:
         raise BundleError(str(err)) from None
     if schema_differs(path, recorded):

@@ -224,7 +224,7 @@ def read_table(conn: sqlite3.Connection, info: StoredSession) -> StrokeTable:
     rows = conn.execute(
         "SELECT stroke, time, label, values_json FROM strokes WHERE session_id = ? ORDER BY position", (info.id,)
     ).fetchall()
-    schema = Schema.from_dict(json.loads(schema_json)) if schema_json else None
+    schema = Schema.from_dict(json.loads(schema_json), stored=True) if schema_json else None
     frame = frame_from_rows(info, json.loads(columns_json), rows)
     return validate_frame(
         frame,

@@ -75,7 +75,7 @@ def decode_table(csv_zlib: bytes, name: str, schema_json: str | None) -> StrokeT
     raw = zlib.decompress(csv_zlib)
     header = next(csv.reader([raw.split(b"\n", 1)[0].decode("utf-8")]))
     features = [c for c in header if c not in ID_COLUMNS and c != LABEL_COLUMN]
-    schema = Schema.from_dict(json.loads(schema_json)) if schema_json else None
+    schema = Schema.from_dict(json.loads(schema_json), stored=True) if schema_json else None
     return load_strokes(raw, name=name, schema=schema, features=features, max_bytes=len(raw) + 1)
 
 
@@ -161,11 +161,11 @@ def trained_under(schema_json: str | None, metadata: Mapping[str, Any]) -> bool:
     from nnfb.bundle.training import schema_identity, stored_schema_identity, valid_bounds_from_data
 
     try:
-        trained = Schema.from_dict(metadata.get("schema"))
+        trained = Schema.from_dict(metadata.get("schema"), stored=True)
         names = trained.names
-        declared = (Schema.from_dict(json.loads(schema_json)) if schema_json else Schema.infer(names)).restricted_to(
-            names
-        )
+        declared = (
+            Schema.from_dict(json.loads(schema_json), stored=True) if schema_json else Schema.infer(names)
+        ).restricted_to(names)
         lower = [spec.lower if spec.lower is not None else float("nan") for spec in trained.features]
         upper = [spec.upper if spec.upper is not None else float("nan") for spec in trained.features]
         expected = schema_identity(declared.with_data_bounds(lower, upper), valid_bounds_from_data(declared))

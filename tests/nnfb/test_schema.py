@@ -140,3 +140,28 @@ def test_a_schema_path_that_is_a_folder_or_a_device_is_refused_before_it_is_read
     for path in (tmp_path, Path("/dev/zero")):
         with pytest.raises(InputError, match=r"is not a JSON file of at most 16 MiB .* give the schema's \.json file"):
             Schema.load(path)
+
+
+def test_a_valid_range_of_one_value_is_refused_naming_the_metric_and_the_fix(tmp_path):
+    """lower == upper says the simulator records one value: every other recorded value was then flagged at load
+    (2,998 of 3,000 training strokes), and each suggestion was rated with that metric moved to the one value (195
+    of 196 confidences of novice13_session1 differed) while nothing said it was changed. Refused at load, as an
+    inverted range is; the dashboard's uploader reads the same document (Schema.from_dict)."""
+    document = {"version": 2, "features": {"drill_force": {"unit": "N", "lower": 0.5, "upper": 0.5}, "duration": {}}}
+    message = (
+        r"schema: feature 'drill_force': lower and upper are both 0.5, a valid range of one value .*; give the range "
+        r"the simulator can produce \(lower below upper\), or leave lower and upper out and set \"mutable\": false"
+    )
+    with pytest.raises(InputError, match=message):
+        Schema.from_dict(document)
+    path = tmp_path / "eq.schema.json"
+    path.write_text(json.dumps(document))
+    with pytest.raises(InputError, match="feature 'drill_force': lower and upper are both 0.5"):
+        Schema.load(path)
+    frozen = {"version": 2, "features": {"drill_force": {"lower": 0.5, "upper": 0.5, "mutable": False}}}
+    with pytest.raises(InputError, match="lower and upper are both 0.5"):
+        Schema.from_dict(frozen)
+    # A model's own schema keeps a constant training metric's range of one value (it is frozen at training).
+    assert Schema.from_dict(document, stored=True)["drill_force"].lower == 0.5
+    # An advice range of one value is still advice (every expert records the metric alike).
+    Schema.from_dict({"version": 2, "features": {"a": {"lower": 0, "upper": 9, "advice_lower": 3, "advice_upper": 3}}})

@@ -1135,6 +1135,12 @@ SCHEMAS: tuple[BadSchema, ...] = (
         r"lower bound 2\.0 is above upper bound 1\.0; swap them",
     ),
     BadSchema(
+        "one_value_range",
+        "lower equal to upper (a valid range of one value)",
+        b'{"features": {"drill_force": {"lower": 0.5, "upper": 0.5}}}',
+        r"feature 'drill_force': lower and upper are both 0\.5, a valid range of one value",
+    ),
+    BadSchema(
         "mutable_text",
         'mutable: "yes"',
         b'{"features": {"drill_force": {"mutable": "yes"}}}',

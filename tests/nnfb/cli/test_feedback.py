@@ -9,7 +9,7 @@ import json
 import pytest
 
 from nnfb.results import RECORD_KEYS
-from tests.conftest import cli_files, run_cli
+from tests.conftest import SAMPLE, cli_files, run_cli
 from tests.nnfb.cli.helpers import trained_model
 
 
@@ -150,3 +150,26 @@ def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
     assert err.count("\n") == 1 and err.startswith("error: ")
     assert match in err
     assert "Traceback" not in err
+
+
+def test_train_refuses_a_schema_whose_valid_range_is_one_value(tmp_path, capsys):
+    """train, feedback --train and report --train read the schema alike: one line, exit 2, before training."""
+    schema = json.loads((SAMPLE / "schema.json").read_text())
+    schema["features"]["drill_force"].update(lower=0.5, upper=0.5)
+    (tmp_path / "eq.schema.json").write_text(json.dumps(schema))
+    train = tmp_path / "train.csv"
+    lines = (SAMPLE / "mastoidectomy.csv").read_text().splitlines(keepends=True)
+    train.write_text("".join(lines[:300] + lines[-300:]))  # experts first, novices last
+    code, stdout, err = run_cli(
+        capsys,
+        "train",
+        "--data",
+        str(train),
+        "--schema",
+        str(tmp_path / "eq.schema.json"),
+        "--out",
+        str(tmp_path / "m"),
+    )
+    assert code == 2 and stdout == "" and err.count("\n") == 1
+    assert "feature 'drill_force': lower and upper are both 0.5" in err
+    assert not (tmp_path / "m").exists()
