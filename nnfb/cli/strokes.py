@@ -52,8 +52,9 @@ def run(args: argparse.Namespace) -> int:
         warn(message)
     _write_atomically(out, extraction.to_csv())
     sessions = len({(s.participant, s.session) for s in extraction.strokes})
+    found = len(extraction.strokes)
     print(
-        f"Found {len(extraction.strokes)} strokes in {sessions} session(s) of {log.name} ({len(log)} samples at "
+        f"Found {found:,} stroke{'' if found == 1 else 's'} in {sessions} session(s) of {log.name} ({len(log):,} samples at "
         f"{extraction.sample_rate:.3g} Hz); wrote {out}"
     )
     return 0

@@ -106,3 +106,13 @@ def test_the_stroke_table_is_written_with_an_ordinary_new_files_mode(tmp_path, c
         os.umask(old)
     assert code == 0, err
     assert stat.S_IMODE((tmp_path / "s.csv").stat().st_mode) == 0o644
+
+
+def test_one_stroke_is_counted_as_a_sentence_says_it(tmp_path, capsys):
+    """'Found 1 strokes' read as the sidebar's '1 strokes' did before ad49c40."""
+    log = tmp_path / "one.csv"
+    x = [0.0] * 18 + [15 / 30 * (i + 1) for i in range(12)] + [6.0] * 18  # rest, one 0.4 s sweep at 15 mm/s, rest
+    log.write_text("time,x,y,z\n" + "".join(f"{i / 30:.4f},{v:.4f},0,0\n" for i, v in enumerate(x)))
+    code, stdout, err = run_cli(capsys, "strokes", "--log", str(log), "--out", str(tmp_path / "s.csv"))
+    assert code == 0, err
+    assert stdout.startswith("Found 1 stroke in 1 session(s) of one.csv (48 samples at 30 Hz)")
