@@ -3,6 +3,7 @@ quality table beyond the paper, their Markdown, and the frames Figure 4 is drawn
 
 from __future__ import annotations
 
+import re
 from collections.abc import Sequence
 from typing import Any
 
@@ -161,9 +162,10 @@ def tables_markdown(results: Sequence[ProtocolResult]) -> str:
     ]
     for result in results:
         c = result.config
-        sizes = ", ".join(f"{f.novice} {f.n_evaluated}/{f.n_test}" for f in result.folds)
+        sizes = ", ".join(f"{_text(f.novice)} {f.n_evaluated}/{f.n_test}" for f in result.folds)
+        novices = ", ".join(_text(n) for n in c["test_novices"])
         parts.append(
-            f"`{result.dataset}`: test novices {', '.join(c['test_novices'])} (strokes evaluated/held out: {sizes}); "
+            f"{_text(result.dataset)}: test novices {novices} (strokes evaluated/held out: {sizes}); "
             f"seed {c['random_state']}; C = {c['settings']['max_changes']}; SVM trained on "
             f"{c['svm_train_size']} strokes{_typicality(result)}; {result.seconds:.0f} s {_where(c)}."
         )
@@ -183,7 +185,7 @@ def _typicality(result: ProtocolResult) -> str:
         if given is not None:
             text = f"β = {float(given):g} on every fold (set for the run)"
         else:
-            folds = ", ".join(f"{fold.novice} {beta:g}" for fold, beta in zip(result.folds, applied, strict=True))
+            folds = ", ".join(f"{_text(f.novice)} {beta:g}" for f, beta in zip(result.folds, applied, strict=True))
             text = f"β chosen at training on each fold ({folds})"
         by_beta.setdefault(text, []).append(name)
     return "".join(f"; typicality weight of {' and '.join(names)}: {text}" for text, names in by_beta.items())
@@ -201,11 +203,21 @@ def frame_to_markdown(frame: pd.DataFrame) -> str:
     if frame.empty:
         return "_no results_"
     flat = frame.reset_index()
-    header = [_cell(c) for c in flat.columns]  # a dataset's name (a file's) heads a column of Table 2
+    names = frame.index.nlevels  # the leading columns: data set and method names, as the header's
+    header = [_text(c) for c in flat.columns]  # a dataset's name (a file's) heads a column of Table 2
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     for row in flat.itertuples(index=False):
-        lines.append("| " + " | ".join(_cell(v) for v in row) + " |")
+        lines.append("| " + " | ".join(_text(v) if i < names else _cell(v) for i, v in enumerate(row)) + " |")
     return "\n".join(lines)
+
+
+# What would make Markdown of a name more than its text: HTML, links, emphasis, code spans, a table's pipes.
+_MARKDOWN = re.compile(r"([\\`*\[\]<>|])")
+
+
+def _text(value: Any) -> str:
+    """A name from the data (a data set's, a participant's) as Markdown text: its special characters escaped."""
+    return _MARKDOWN.sub(r"\\\1", str(value))
 
 
 def _cell(value: Any) -> str:

@@ -71,3 +71,26 @@ def test_time_per_feedback_is_written_so_that_sub_millisecond_methods_do_not_rea
             1000 * np.average(fold_means, weights=[f.method(method).n_strokes for f in result.folds]), rel=0.05
         )
         assert mean > 0
+
+
+def test_ids_from_the_data_are_text_in_the_markdown(result):
+    """A novice id or a data set's name is the data's, not Markdown: '<img src=x onerror=alert(1)>' went into the
+    run line as HTML, '[x](http://e.vil)' as a link and a backtick in a file name ended its code span, in a file
+    made to be rendered. They are escaped (backslashes), our own bold and table pipes are not."""
+    import dataclasses
+    import re
+
+    names = {
+        f.novice: name
+        for f, name in zip(result.folds, ["<img src=x onerror=alert(1)>", "[x](http://e.vil)", "*N*"], strict=False)
+    }
+    hostile = dataclasses.replace(
+        result,
+        dataset="d`a*ta",
+        config={**result.config, "test_novices": [names[n] for n in result.config["test_novices"]]},
+        folds=tuple(dataclasses.replace(f, novice=names[f.novice]) for f in result.folds),
+    )
+    text = tables_markdown([hostile])
+    assert not re.search(r"(?<!\\)<img|(?<!\\)\]\(http|d`a", text)
+    assert "\\<img src=x onerror=alert(1)\\>" in text and "\\[x\\](http://e.vil)" in text and "d\\`a\\*ta" in text
+    assert "**Table 1.**" in text and text.count("**0.") + text.count("**1.") >= 6
