@@ -27,12 +27,11 @@ def check_sample_rate(rate: object) -> float:
     >>> check_sample_rate(30)
     30.0
     """
-    number = isinstance(rate, (int, float)) and not isinstance(rate, bool)
-    if not (number and math.isfinite(rate) and 0 < rate <= MAX_RATE):  # type: ignore[arg-type]
-        raise InputError(
-            f"The sample rate {rate!r} must be a positive number of samples per second (Hz), at most {MAX_RATE:,.0f}."
-        )
-    return float(rate)  # type: ignore[arg-type]
+    if isinstance(rate, (int, float)) and not isinstance(rate, bool) and math.isfinite(rate) and 0 < rate <= MAX_RATE:
+        return float(rate)
+    raise InputError(
+        f"The sample rate {rate!r} must be a positive number of samples per second (Hz), at most {MAX_RATE:,.0f}."
+    )
 
 
 @dataclass(frozen=True)
