@@ -18,6 +18,17 @@ likelihood more than the procedure does (measured: see ``benchmarks/measure_shif
    and never less than the 99.9th percentile of chi-square with 2m degrees of freedom (what a session drawn from
    the training distribution itself would exceed once in a thousand), so that few training sessions do not make
    it jumpy.
+4. A session warns only when it is that far *and* at least one of its strokes lies where no training stroke is:
+   outside the region that holds 99.9 % of the training strokes' normal scores (a normal distribution with the
+   training sessions' mean and the between- plus within-session covariance of ``z``; :data:`OUTSIDE_LEVEL`).
+   Why: a session can be far from every training session without a single unfamiliar stroke — a selection of
+   ordinary ones, such as 20 textbook expert strokes, all further on the experts' side than any expert session's
+   level. Its ``z²`` then exceeds what the training sessions' covariance expects at that level (a level beyond
+   theirs raises ``z²`` as its square), and the distance alone warned ("distance 302; … at most 118" on the
+   dashboard's mastoidectomy model); nothing in it is another procedure's. Another procedure brings strokes of its
+   own: every tympanotomy session the distance flags has some outside that region (measured: the same 85 % of
+   them with or without this condition, and 99 % of mastoidectomy sessions against a tympanotomy model; held-out
+   sessions of the model's own procedure: 1 false alarm of 5 before, 0 after, with E01 and N08 held out).
 
 Arrays only (numpy; fitting also uses scipy's chi-square quantile): the fitted :class:`StrokeDistribution` is stored in a
 bundle's ``metadata.json`` as ``stroke_distribution`` and checked when loaded (:mod:`nnfb.bundle.checks`).
@@ -25,6 +36,8 @@ bundle's ``metadata.json`` as ``stroke_distribution`` and checked when loaded (:
 
 from __future__ import annotations
 
+import functools
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -40,6 +53,7 @@ MIN_PARTICIPANTS = 3  # the calibration holds out participants: fewer cannot say
 MIN_STROKES = 20  # a session with fewer strokes is not checked (its mean says too little)
 THRESHOLD_QUANTILE = 1.0  # of the held-out sessions' scores
 FLOOR_LEVEL = 0.999  # the threshold is at least this quantile of chi-square (2m degrees of freedom)
+OUTSIDE_LEVEL = 0.999  # a stroke outside the region holding this share of the training strokes is unfamiliar
 _CLIP = 1e-3  # normal scores are clipped at ±3.09 (a level outside the training range is "beyond the last one")
 _RIDGE = 1e-4  # added to every covariance's diagonal (a constant feature has none of its own)
 WARNING = (
@@ -74,6 +88,21 @@ class StrokeDistribution:
         n = min(len(phi), int(self.calibration.get("session_strokes", len(phi))))
         return _distance(phi.mean(axis=0), n, self.mean, self.between, self.within)
 
+    def strokes_outside(self, X: np.ndarray) -> int:
+        """How many strokes of ``X`` (n, m; original units) lie where no training stroke is: their normal scores
+        outside the region that holds :data:`OUTSIDE_LEVEL` of the training strokes' (see the module, step 4)."""
+        m = self.n_features
+        z = _normal_scores(self.quantiles, np.asarray(X, dtype=np.float64))
+        cov = self.between[:m, :m] + self.within[:m, :m] + _RIDGE * np.eye(m)
+        d = z - self.mean[:m]
+        squared = np.einsum("ij,ij->i", d, np.linalg.solve(cov, d.T).T)
+        return int(np.count_nonzero(squared > chi2_quantile(OUTSIDE_LEVEL, m)))
+
+    def flags(self, X: np.ndarray) -> bool:
+        """Whether the strokes ``X``, as one session, look like another procedure's: further from the training
+        sessions than :attr:`threshold`, with at least one stroke where no training stroke is (the module, step 4)."""
+        return self.score(X) > self.threshold and self.strokes_outside(X) > 0
+
     def to_dict(self) -> dict[str, Any]:
         return {
             "method": METHOD,
@@ -103,23 +132,39 @@ def _poly(coefficients: Sequence[float], x: np.ndarray) -> np.ndarray:
 
 
 def chi2_quantile_even(p: float, half_dof: int) -> float:
-    """The ``p`` quantile of chi-square with ``2 * half_dof`` degrees of freedom, exactly (to float precision).
-
-    With an even number of degrees of freedom the distribution function has a closed form, P(χ² ≤ x) =
-    P(Poisson(x / 2) ≥ half_dof), so bisection on it needs nothing but numpy — training would otherwise import
-    scipy.stats (half a second) only for this number.
-    """
-    if not 0.0 < p < 1.0 or half_dof < 1:
+    """The ``p`` quantile of chi-square with ``2 * half_dof`` degrees of freedom, exactly (to float precision)."""
+    if half_dof < 1:
         raise ValueError(f"chi2_quantile_even needs 0 < p < 1 and half_dof >= 1, got {p}, {half_dof}.")
+    return chi2_quantile(p, 2 * half_dof)
+
+
+@functools.lru_cache(maxsize=256)
+def chi2_quantile(p: float, dof: int) -> float:
+    """The ``p`` quantile of chi-square with ``dof`` degrees of freedom, exactly (to float precision).
+
+    The distribution function has a closed form for whole degrees of freedom — P(χ² ≤ x) = P(Poisson(x / 2) ≥ k)
+    for 2k of them, erf(√(x/2)) minus a finite sum for 2k + 1 — so bisection on it needs nothing but numpy and
+    ``math.erf``: training would otherwise import scipy.stats (half a second) only for this number.
+    """
+    if not 0.0 < p < 1.0 or dof < 1:
+        raise ValueError(f"chi2_quantile needs 0 < p < 1 and dof >= 1, got {p}, {dof}.")
+    half_dof, odd = divmod(dof, 2)
     i = np.arange(half_dof)
-    log_factorials = np.concatenate([[0.0], np.cumsum(np.log(np.arange(1, half_dof)))])
+    if odd:  # log of x^(i + 1/2) / Γ(i + 3/2) without x: -log Γ(i + 3/2)
+        log_gammas = np.array([math.lgamma(k + 1.5) for k in range(half_dof)])
+    else:
+        log_gammas = np.array([math.lgamma(k + 1.0) for k in range(half_dof)])
 
-    def below(x: float) -> float:  # P(chi-square <= x) = 1 - P(Poisson(x / 2) < half_dof)
+    def below(x: float) -> float:
         lam = x / 2.0
-        terms = i * np.log(lam) - lam - log_factorials if lam > 0 else np.where(i == 0, 0.0, -np.inf)
-        return 1.0 - float(np.exp(terms).sum())
+        if lam <= 0:
+            return 0.0
+        if not odd:  # 1 - P(Poisson(lam) < half_dof)
+            return 1.0 - float(np.exp(i * np.log(lam) - lam - log_gammas).sum())
+        # P(χ²_{2k+1} ≤ x) = erf(√lam) - e^-lam Σ_{i<k} lam^(i+1/2) / Γ(i + 3/2)
+        return math.erf(math.sqrt(lam)) - float(np.exp((i + 0.5) * np.log(lam) - lam - log_gammas).sum())
 
-    lo, hi = 0.0, 2.0 * half_dof
+    lo, hi = 0.0, 2.0 * max(half_dof, 1)
     while below(hi) < p:
         hi *= 2.0
     for _ in range(200):
@@ -266,13 +311,17 @@ def distribution_warning(bundle: Any, table: Any) -> str | None:
     if model is None or len(table) == 0 or tuple(table.feature_names) != tuple(bundle.feature_names):
         return None
     X = np.asarray(table.X, dtype=np.float64)
-    checked = [(label, model.score(X[rows])) for label, rows in session_groups(table) if len(rows) >= MIN_STROKES]
-    odd = [(label, score) for label, score in checked if score > model.threshold]
+    checked = [(label, rows) for label, rows in session_groups(table) if len(rows) >= MIN_STROKES]
+    odd = [(label, rows) for label, rows in checked if model.flags(X[rows])]
     if not odd:
         return None
     reach = f"the training participants' own sessions, held out, reach at most {model.threshold:.3g}"
     if len(checked) == 1:
-        detail = f"distance {odd[0][1]:.3g} from the training sessions; {reach}"
+        rows = odd[0][1]
+        detail = (
+            f"distance {model.score(X[rows]):.3g} from the training sessions, with {model.strokes_outside(X[rows]):,} "
+            f"of its {len(rows):,} strokes where no training stroke is; {reach}"
+        )
     else:
         named = ", ".join(quote(label) for label, _ in odd[:3]) + (", …" if len(odd) > 3 else "")
         detail = (

@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import copy
 import json
+import re
 import subprocess
 import sys
+import types
 
 import numpy as np
 import pytest
@@ -15,8 +17,9 @@ from nnfb.bundle import MODEL_KINDS, ModelBundle
 from nnfb.bundle.checks import check_metadata
 from nnfb.data import load_strokes, validate_frame
 from nnfb.errors import BundleError
+from nnfb.model_cache import training_subset
 from nnfb.report import build_report
-from nnfb.shift import MIN_STROKES, distribution_warning, fit_stroke_distribution, session_groups
+from nnfb.shift import MIN_STROKES, _normal_scores, distribution_warning, fit_stroke_distribution, session_groups
 from tests.conftest import ROOT, SAMPLE, make_table
 from tests.processes import fresh_python
 
@@ -253,3 +256,52 @@ def test_a_session_of_a_training_participant_is_said_to_be_seen_by_the_model(
         table.frame.drop(columns=["label"]).to_csv(session, index=False)
         code, _, err = run_cli(capsys, "feedback", "--model", saved_bundle, "--session", session)
         assert code == 0 and err.count("optimistic for this trainee") == said, err
+
+
+def _as_bundle(model, table):
+    return types.SimpleNamespace(stroke_distribution=model, feature_names=table.feature_names)
+
+
+def test_a_session_of_textbook_expert_strokes_does_not_warn(mastoidectomy):
+    """The 20 expert strokes furthest on the experts' side (their normal scores along the experts' mean minus the
+    novices'), each inside the region of the training strokes: as a session they are further from the training
+    sessions than any held-out one (a level beyond every expert session's, which the second moments read as an
+    odd spread), but no stroke of theirs is where no training stroke is, so they are not another procedure. The
+    dashboard's model (10,000 seeded strokes) warned: 'distance 302 …; … reach at most 118'."""
+    train = training_subset(mastoidectomy, 10_000, 0)
+    model = fit_stroke_distribution(train.X, _ids(train, "participant"), _ids(train, "session"))
+    experts = np.flatnonzero(mastoidectomy.labels == 1)
+    z = _normal_scores(model.quantiles, mastoidectomy.X)
+    axis = z[mastoidectomy.labels == 1].mean(axis=0) - z[mastoidectomy.labels == 0].mean(axis=0)
+    inside = np.array([model.strokes_outside(mastoidectomy.X[[i]]) == 0 for i in experts])
+    order = experts[inside][np.argsort(-(z[experts[inside]] @ axis))]
+    textbook = mastoidectomy.subset(order[:20], name="textbook.csv")
+    assert model.score(textbook.X) > model.threshold  # far as a session ...
+    assert model.strokes_outside(textbook.X) == 0  # ... of strokes where the training strokes are
+    assert distribution_warning(_as_bundle(model, textbook), textbook) is None
+
+
+def test_another_procedures_sessions_still_warn(mastoidectomy, tympanotomy):
+    model = _fit_without(mastoidectomy, HELD_OUT)
+    sessions = [tympanotomy.subset(rows) for _, rows in session_groups(tympanotomy)]
+    warned = [distribution_warning(_as_bundle(model, s), s) is not None for s in sessions]
+    assert np.mean(warned) >= 0.8  # measured 0.854 (41 of 48), as the distance alone
+    held = [mastoidectomy.subset(r) for label, r in session_groups(mastoidectomy) if label[:3] in HELD_OUT]
+    assert not any(distribution_warning(_as_bundle(model, s), s) for s in held)
+    message = distribution_warning(_as_bundle(model, sessions[0]), sessions[0])
+    assert re.search(
+        r"distance \d+ from the training sessions, with \d+ of its \d+ strokes where no training "
+        r"stroke is",
+        message,
+    ), message
+
+
+@pytest.mark.parametrize("dof", [1, 3, 5, 7, 13, 31])
+@pytest.mark.parametrize("p", [0.5, 0.9, 0.999, 0.999999])
+def test_the_odd_degrees_chi_square_quantile_is_scipys_too(dof, p):
+    """The unfamiliar strokes' region has m degrees of freedom, odd with 5 metrics."""
+    from scipy.stats import chi2
+
+    from nnfb.shift import chi2_quantile
+
+    assert chi2_quantile(p, dof) == pytest.approx(chi2.ppf(p, dof), rel=1e-10)
