@@ -38,10 +38,15 @@ def choose_test_novices(table: StrokeTable, n: int, random_state: int = 0) -> tu
     """``n`` novices drawn without replacement with a generator seeded by ``random_state`` (sorted order)."""
     check_param(n >= 1, "test_novices", "at least 1", n)
     novices = novice_participants(table)
+    if len(novices) < 2:
+        raise InputError(
+            f"{quote(table.name)} has {len(novices)} novice participant(s) (most of whose strokes are labelled "
+            "novice); leave-one-novice-out needs at least 2, one to hold out and one to train on."
+        )
     if len(novices) <= n:
         raise InputError(
             f"{quote(table.name)} has {len(novices)} novice participant(s), but {n} test novice(s) were asked for "
-            "and at least one novice must stay in training; ask for fewer test novices."
+            f"and at least one novice must stay in training; ask for at most {len(novices) - 1} test novices."
         )
     rng = np.random.default_rng(random_state)
     picked = rng.choice(len(novices), size=n, replace=False)
