@@ -12,7 +12,7 @@ from typing import Any
 
 from nnfb.cli import warn
 from nnfb.cli.inputs import check_inputs, limit_torch_threads, reading_progress, table_inputs
-from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, TYPICALITY, Whole, add_shared_option
+from nnfb.cli.options import INPUT_FILE, OUTPUT_DIR, SEED_MAX, TRAIN_ROWS, TYPICALITY, Whole, add_shared_option
 from nnfb.cli.outputs import check_bundle_destination, save_bundle, shown_path, terminal_text, write_stdout
 from nnfb.limits import MAX_HIDDEN_SIZE
 from nnfb.plausibility import EDGE_LIMIT, chosen_by_user, within_edge_limit
@@ -37,6 +37,13 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     add_shared_option(parser, "--schema", "feature schema (default: next to the CSV)")
     add_shared_option(parser, "--seed", f"random seed, 0 to {SEED_MAX} (same seed, same model)")
     parser.add_argument(
+        "--train-rows",
+        type=TRAIN_ROWS,
+        default=None,
+        metavar="N",
+        help="train on a seeded random N of the strokes (the dashboard's subset, as report --train-rows; same --seed)",
+    )
+    parser.add_argument(
         "--hidden-size",
         type=HIDDEN_SIZE,
         default=None,
@@ -58,6 +65,10 @@ def run(args: argparse.Namespace) -> int:
     from nnfb.data import load_strokes
 
     table = load_strokes(args.data, schema=args.schema, require_labels=True, progress=reading_progress(args.data))
+    if args.train_rows is not None:
+        from nnfb.model_cache import training_subset
+
+        table = training_subset(table, args.train_rows, args.seed)
     params = {"nn": {"hidden_size": args.hidden_size}} if args.hidden_size else {}
     limit_torch_threads()
     with _TrainingBars() as bars:

@@ -173,3 +173,37 @@ def test_train_refuses_a_schema_whose_valid_range_is_one_value(tmp_path, capsys)
     assert code == 2 and stdout == "" and err.count("\n") == 1
     assert "feature 'drill_force': lower and upper are both 0.5" in err
     assert not (tmp_path / "m").exists()
+
+
+def test_train_takes_the_dashboards_subset_with_train_rows(files, tmp_path, capsys):
+    """'train --train-rows N' trains on the seeded N strokes that the dashboard and 'report --train T --train-rows N'
+    train on (the same model id for the same --seed), so the dashboard's model can be saved; train refused it
+    ('unrecognized arguments: --train-rows')."""
+    from nnfb.bundle import MODEL_KINDS, train_bundle
+    from nnfb.data import load_strokes
+    from nnfb.model_cache import training_subset
+
+    _, train, _ = files
+    out = tmp_path / "m"
+    code, stdout, err = run_cli(
+        capsys,
+        "train",
+        "--data",
+        str(train),
+        "--out",
+        str(out),
+        "--train-rows",
+        "300",
+        "--seed",
+        "3",
+        "--hidden-size",
+        "8",
+    )
+    assert code == 0, err
+    expected = train_bundle(
+        training_subset(load_strokes(train, require_labels=True), 300, 3),
+        kinds=tuple(MODEL_KINDS),
+        params={"nn": {"hidden_size": 8}},
+        random_state=3,
+    )
+    assert stdout.startswith(f"Trained model {expected.model_id} (nn, forest) on 300 strokes")
