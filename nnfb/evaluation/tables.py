@@ -165,7 +165,7 @@ def tables_markdown(results: Sequence[ProtocolResult]) -> str:
         sizes = ", ".join(f"{_text(f.novice)} {f.n_evaluated}/{f.n_test}" for f in result.folds)
         novices = ", ".join(_text(n) for n in c["test_novices"])
         parts.append(
-            f"{_text(result.dataset)}: test novices {novices} (strokes evaluated/held out: {sizes}); "
+            f"{_code(result.dataset)}: test novices {novices} (strokes evaluated/held out: {sizes}); "
             f"seed {c['random_state']}; C = {c['settings']['max_changes']}; SVM trained on "
             f"{c['svm_train_size']} strokes{_typicality(result)}; {result.seconds:.0f} s {_where(c)}."
         )
@@ -218,6 +218,14 @@ _MARKDOWN = re.compile(r"([\\`*\[\]<>|])")
 def _text(value: Any) -> str:
     """A name from the data (a data set's, a participant's) as Markdown text: its special characters escaped."""
     return _MARKDOWN.sub(r"\\\1", str(value))
+
+
+def _code(name: str) -> str:
+    """``name`` as a Markdown code span (shown as written), fenced so that a backtick in it cannot end the span."""
+    if "`" not in name:
+        return f"`{name}`"
+    fence = "`" * (max(len(run) for run in re.findall(r"`+", name)) + 1)
+    return f"{fence} {name} {fence}"
 
 
 def _cell(value: Any) -> str:

@@ -76,7 +76,8 @@ def test_time_per_feedback_is_written_so_that_sub_millisecond_methods_do_not_rea
 def test_ids_from_the_data_are_text_in_the_markdown(result):
     """A novice id or a data set's name is the data's, not Markdown: '<img src=x onerror=alert(1)>' went into the
     run line as HTML, '[x](http://e.vil)' as a link and a backtick in a file name ended its code span, in a file
-    made to be rendered. They are escaped (backslashes), our own bold and table pipes are not."""
+    made to be rendered. They are escaped (backslashes; the data set's name stays in a code span, fenced by as many
+    backticks as it needs), our own bold and table pipes are not."""
     import dataclasses
     import re
 
@@ -91,6 +92,7 @@ def test_ids_from_the_data_are_text_in_the_markdown(result):
         folds=tuple(dataclasses.replace(f, novice=names[f.novice]) for f in result.folds),
     )
     text = tables_markdown([hostile])
-    assert not re.search(r"(?<!\\)<img|(?<!\\)\]\(http|d`a", text)
-    assert "\\<img src=x onerror=alert(1)\\>" in text and "\\[x\\](http://e.vil)" in text and "d\\`a\\*ta" in text
+    assert not re.search(r"(?<!\\)<img|(?<!\\)\]\(http", text)
+    assert "\\<img src=x onerror=alert(1)\\>" in text and "\\[x\\](http://e.vil)" in text
+    assert "\n`` d`a*ta ``: test novices" in text  # a code span shows its text as written; two backticks fence it
     assert "**Table 1.**" in text and text.count("**0.") + text.count("**1.") >= 6
