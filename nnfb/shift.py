@@ -325,7 +325,8 @@ def distribution_warning(bundle: Any, table: Any) -> str | None:
     else:
         named = ", ".join(quote(label) for label, _ in odd[:3]) + (", …" if len(odd) > 3 else "")
         detail = (
-            f"{len(odd)} of its {len(checked)} sessions, {named}, lie further from the training sessions than {reach}"
+            f"{len(odd)} of its {len(checked)} sessions, {named}, lie further from the training sessions, with strokes "
+            f"where no training stroke is, than {reach}"
         )
     return WARNING.format(detail=detail)
 

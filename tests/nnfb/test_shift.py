@@ -305,3 +305,15 @@ def test_the_odd_degrees_chi_square_quantile_is_scipys_too(dof, p):
     from nnfb.shift import chi2_quantile
 
     assert chi2_quantile(p, dof) == pytest.approx(chi2.ppf(p, dof), rel=1e-10)
+
+
+def test_a_file_of_several_sessions_says_which_have_unfamiliar_strokes(mastoidectomy, tympanotomy):
+    model = _fit_without(mastoidectomy, HELD_OUT)
+    rows = np.concatenate([rows for _, rows in session_groups(tympanotomy)[:3]])
+    table = tympanotomy.subset(rows, name="three.csv")
+    message = distribution_warning(_as_bundle(model, table), table)
+    assert re.search(
+        r"\(\d of its 3 sessions, .* lie further from the training sessions, with strokes where no "
+        r"training stroke is, than the training participants' own sessions",
+        message,
+    ), message
