@@ -46,13 +46,19 @@ def restore_cell(value: Any) -> Any:
     return value
 
 
+def _line_feeds(text: str) -> str:
+    # pandas quotes a cell holding "\n" but not one holding a bare "\r", which ends the row for a spreadsheet and
+    # for the loader; the loader reads a quoted "\r" or "\r\n" as "\n", so that is what is written.
+    return text.replace("\r\n", "\n").replace("\r", "\n") if "\r" in text else text
+
+
 def frame_to_csv(frame: pd.DataFrame) -> str:
     """CSV text of ``frame`` with every text cell (and header) made safe; numbers are left as numbers."""
     safe = frame.copy()
-    safe.columns = [safe_cell(str(c)) for c in safe.columns]
+    safe.columns = [safe_cell(_line_feeds(str(c))) for c in safe.columns]
     for column in safe.columns:
         if safe[column].dtype == object or pd.api.types.is_string_dtype(safe[column]):
-            safe[column] = safe[column].map(safe_cell)
+            safe[column] = safe[column].map(lambda v: safe_cell(_line_feeds(v) if isinstance(v, str) else v))
     buffer = io.StringIO()
     safe.to_csv(buffer, index=False, lineterminator="\n")
     return buffer.getvalue()

@@ -54,3 +54,20 @@ def test_json_writes_the_numbers_arithmetic_meant():
     assert "625.4800000000012" not in to_json([625.4800000000012]) and to_json([0.3036397935701719]) == (
         "[\n  0.30363979357\n]"
     )
+
+
+def test_a_carriage_return_inside_a_text_cell_keeps_the_row_whole():
+    """pandas quotes a cell holding a line feed but not one holding a bare carriage return ('x\\ry' went out as
+    'x\\ry,1'): a spreadsheet, and nnfb's own loader, broke the row in two there ('line 2 has 1 fields but the
+    header has 2'). Written as the loader reads a quoted one, with a line feed; every row reads back whole."""
+    import pandas as pd
+
+    from nnfb.data import load_strokes
+    from nnfb.export import frame_to_csv
+
+    frame = pd.DataFrame({"participant": ["x\ry", "a\r\nb", "=c\rd"], "v": [1.0, 2.0, 3.0]})
+    text = frame_to_csv(frame)
+    assert "\r" not in text
+    back = load_strokes(text.encode(), name="t.csv")
+    assert [restore_cell(p) for p in back.frame["participant"]] == ["x\ny", "a\nb", "=c\nd"]
+    assert list(back.frame["v"]) == [1.0, 2.0, 3.0]
