@@ -9,11 +9,10 @@ from __future__ import annotations
 
 import argparse
 import os
-import tempfile
 from pathlib import Path
 
 from nnfb.cli import warn
-from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE
+from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, RATE
 from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
 from nnfb.text import quote
@@ -33,7 +32,7 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )
     parser.add_argument(
         "--rate",
-        type=float,
+        type=RATE,
         default=None,
         metavar="HZ",
         help="sampling rate (default: from the log's median sample interval)",
@@ -47,16 +46,15 @@ def run(args: argparse.Namespace) -> int:
     if _same_file(out, Path(args.log)):
         raise InputError(f"--out {quote(args.out)} is the raw log itself; write the strokes to another file.")
     check_outputs({"--out": args.out}, inputs={"--log": args.log})  # nor onto a library, a folder or into a bundle
-    if args.rate is not None and not args.rate > 0:
-        raise InputError(f"--rate {args.rate:g} must be a positive number of samples per second.")
     log = load_raw_log(args.log)
     extraction = log_to_strokes(log, sample_rate=args.rate)
     for message in extraction.warnings:
         warn(message)
     _write_atomically(out, extraction.to_csv())
     sessions = len({(s.participant, s.session) for s in extraction.strokes})
+    found = len(extraction.strokes)
     print(
-        f"Found {len(extraction.strokes)} strokes in {sessions} session(s) of {log.name} ({len(log)} samples at "
+        f"Found {found:,} stroke{'' if found == 1 else 's'} in {sessions} session(s) of {log.name} ({len(log):,} samples at "
         f"{extraction.sample_rate:.3g} Hz); wrote {out}"
     )
     return 0
@@ -70,16 +68,11 @@ def _same_file(a: Path, b: Path) -> bool:
 
 
 def _write_atomically(path: Path, text: str) -> None:
-    """Write to a temporary file next to ``path`` and rename it into place."""
+    """Write to a temporary file next to ``path`` and rename it into place (:mod:`nnfb.files`)."""
+    from nnfb.files import write_text_atomic
+
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-        try:
-            with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
-                handle.write(text)
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
+        write_text_atomic(path, text)
     except OSError as err:
         raise InputError(f"Cannot write {quote(str(path))}: {err.strerror or err}; choose another --out.") from err

@@ -13,7 +13,7 @@ from nnfb.export import frame_to_csv
 from nnfb.text import names_text, quote
 from nnfb.trajectory.log import RawLog
 from nnfb.trajectory.metrics import FEATURES
-from nnfb.trajectory.segment import SegmentedStroke, segment_log
+from nnfb.trajectory.segment import SegmentedStroke, longest_session, segment_log
 from nnfb.trajectory.windows import SegmentationParams
 
 # Digits written per column (the sample tables' precision, one more where it costs nothing).
@@ -44,6 +44,11 @@ class StrokeExtraction:
         return frame_to_csv(self.table.frame)
 
 
+# A given sample rate this close to the one the log's time stamps show is the same rate (a simulator's nominal
+# rate beside its measured one); further off, the segmentation's windows are not the ones chosen.
+_RATE_AGREES = (0.8, 1.25)
+
+
 def log_to_strokes(
     log: RawLog, params: SegmentationParams | None = None, *, sample_rate: float | None = None
 ) -> StrokeExtraction:
@@ -57,6 +62,11 @@ def log_to_strokes(
     params = params or SegmentationParams()
     rate = log.sample_rate if sample_rate is None else sample_rate
     strokes = segment_log(log, params, sample_rate=rate)
+    if not strokes and longest_session(log) < params.min_samples:
+        raise InputError(
+            f"{quote(log.name)}: no strokes found: its longest session has {longest_session(log)} sample(s), and a "
+            f"stroke needs at least {params.min_samples}; log the whole session."
+        )
     if not strokes:
         raise InputError(
             f"{quote(log.name)}: no strokes found in {len(log)} samples (about {rate:.3g} Hz): the tip never moved "
@@ -64,6 +74,14 @@ def log_to_strokes(
             "while drilling."
         )
     warnings = list(log.warnings)
+    stretch = rate / log.sample_rate
+    if sample_rate is not None and not _RATE_AGREES[0] <= stretch <= _RATE_AGREES[1]:
+        warnings.append(
+            f"{quote(log.name)} is sampled at about {log.sample_rate:.3g} Hz, but the segmentation was told "
+            f"{rate:.3g} Hz: its windows, counted in samples of that rate, last {stretch:.2g} times as long as "
+            "they should, so strokes may be merged or split; give the log's own rate, or leave the rate out to read "
+            "it off the time stamps."
+        )
     if log.force is None:
         warnings.append(
             f"{quote(log.name)} has no force column, so its strokes have no drill_force; a model that "

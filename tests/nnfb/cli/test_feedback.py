@@ -9,7 +9,7 @@ import json
 import pytest
 
 from nnfb.results import RECORD_KEYS
-from tests.conftest import cli_files, run_cli
+from tests.conftest import SAMPLE, cli_files, run_cli
 from tests.nnfb.cli.helpers import trained_model
 
 
@@ -150,3 +150,60 @@ def test_bad_input_exits_2_with_one_line(model_dir, files, capsys, argv, match):
     assert err.count("\n") == 1 and err.startswith("error: ")
     assert match in err
     assert "Traceback" not in err
+
+
+def test_train_refuses_a_schema_whose_valid_range_is_one_value(tmp_path, capsys):
+    """train, feedback --train and report --train read the schema alike: one line, exit 2, before training."""
+    schema = json.loads((SAMPLE / "schema.json").read_text())
+    schema["features"]["drill_force"].update(lower=0.5, upper=0.5)
+    (tmp_path / "eq.schema.json").write_text(json.dumps(schema))
+    train = tmp_path / "train.csv"
+    lines = (SAMPLE / "mastoidectomy.csv").read_text().splitlines(keepends=True)
+    train.write_text("".join(lines[:300] + lines[-300:]))  # experts first, novices last
+    code, stdout, err = run_cli(
+        capsys,
+        "train",
+        "--data",
+        str(train),
+        "--schema",
+        str(tmp_path / "eq.schema.json"),
+        "--out",
+        str(tmp_path / "m"),
+    )
+    assert code == 2 and stdout == "" and err.count("\n") == 1
+    assert "feature 'drill_force': lower and upper are both 0.5" in err
+    assert not (tmp_path / "m").exists()
+
+
+def test_train_takes_the_dashboards_subset_with_train_rows(files, tmp_path, capsys):
+    """'train --train-rows N' trains on the seeded N strokes that the dashboard and 'report --train T --train-rows N'
+    train on (the same model id for the same --seed), so the dashboard's model can be saved; train refused it
+    ('unrecognized arguments: --train-rows')."""
+    from nnfb.bundle import MODEL_KINDS, train_bundle
+    from nnfb.data import load_strokes
+    from nnfb.model_cache import training_subset
+
+    _, train, _ = files
+    out = tmp_path / "m"
+    code, stdout, err = run_cli(
+        capsys,
+        "train",
+        "--data",
+        str(train),
+        "--out",
+        str(out),
+        "--train-rows",
+        "300",
+        "--seed",
+        "3",
+        "--hidden-size",
+        "8",
+    )
+    assert code == 0, err
+    expected = train_bundle(
+        training_subset(load_strokes(train, require_labels=True), 300, 3),
+        kinds=tuple(MODEL_KINDS),
+        params={"nn": {"hidden_size": 8}},
+        random_state=3,
+    )
+    assert stdout.startswith(f"Trained model {expected.model_id} (nn, forest) on 300 strokes")
