@@ -33,8 +33,8 @@ def measure(a: pd.DataFrame, b: pd.DataFrame, first: int | None) -> tuple[int, i
         model = fit_stroke_distribution(train[FEATURES].to_numpy(), train["participant"], train["session"])
         assert model is not None
         same = sessions(a[a["participant"] == person], first)
-        alarms += sum(model.score(x) > model.threshold for x in same)
-        hits += sum(model.score(x) > model.threshold for x in other)
+        alarms += sum(model.flags(x) for x in same)
+        hits += sum(model.flags(x) for x in other)
         n_same, n_other = n_same + len(same), n_other + len(other)
     return alarms, n_same, hits, n_other
 

@@ -14,7 +14,7 @@ from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
 from nnfb.store import Actor, SessionStore, StoredSession, decisions_csv
 from nnfb.store.files import check_output, write_text_atomic
-from nnfb.text import quote
+from nnfb.text import count_text, quote
 
 
 def _store(args: argparse.Namespace) -> SessionStore:
@@ -188,7 +188,7 @@ def export_session(args: argparse.Namespace) -> int:
     store, actor = _open(args, out=args.out)
     frame = store.session_frame(args.session_id, actor=actor)
     write_text_atomic(args.out, frame_to_csv(frame))
-    say(f"Wrote session {args.session_id} ({len(frame):,} strokes) to {args.out}")
+    say(f"Wrote session {args.session_id} ({count_text(len(frame), 'stroke')}) to {args.out}")
     return 0
 
 
@@ -231,7 +231,7 @@ def purge_sessions(args: argparse.Namespace) -> int:
     purged = store.purge_sessions(args.session_ids, actor=actor) if args.session_ids else []
     if args.all_expired:
         purged += store.purge_expired(actor=actor)
-    say(f"Purged {len(purged)} session(s){': ' + ', '.join(map(str, purged)) if purged else ''}.")
+    say(f"Purged {count_text(len(purged), 'session')}{': ' + ', '.join(map(str, purged)) if purged else ''}.")
     return 0
 
 
@@ -245,10 +245,12 @@ def erase_trainee(args: argparse.Namespace) -> int:
         )
     report = store.erase_trainee(args.code, actor=actor)
     say(
-        f"Erased trainee {cell_text(args.code)}: {report.sessions} session(s), {report.runs} feedback run(s), "
-        f"{report.decisions} decision(s); {report.tables_rewritten} training table(s) rewritten without them, "
-        f"{report.tables_removed} removed; {report.models_deleted} model(s) trained on their data deleted "
-        f"({report.sessions_unlinked} other session(s) were reviewed with them and must be reviewed with another "
+        f"Erased trainee {cell_text(args.code)}: {count_text(report.sessions, 'session')}, "
+        f"{count_text(report.runs, 'feedback run')}, {count_text(report.decisions, 'decision')}; "
+        f"{count_text(report.tables_rewritten, 'training table')} rewritten without them, "
+        f"{report.tables_removed} removed; {count_text(report.models_deleted, 'model')} trained on their data deleted "
+        f"({count_text(report.sessions_unlinked, 'other session')} "
+        f"{'was' if report.sessions_unlinked == 1 else 'were'} reviewed with them and must be reviewed with another "
         "model)."
     )
     return 0
@@ -284,5 +286,5 @@ def show_decisions(args: argparse.Namespace) -> int:
     text = decisions_csv(found) if args.format == "csv" else terminal_json([d.to_dict() for d in found]) + "\n"
     if args.out is None and args.format == "csv":
         text = "\n".join(cell_text(line) for line in text.split("\n"))
-    _output(args, text, f"{len(found)} decision(s) of session {args.session_id}")
+    _output(args, text, f"{count_text(len(found), 'decision')} of session {args.session_id}")
     return 0

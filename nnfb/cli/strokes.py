@@ -15,7 +15,7 @@ from nnfb.cli import warn
 from nnfb.cli.options import INPUT_FILE, OUTPUT_FILE, RATE
 from nnfb.cli.outputs import check_outputs
 from nnfb.errors import InputError
-from nnfb.text import quote
+from nnfb.text import count_text, quote
 
 DESCRIPTION = (
     "Segment the drill trajectory of a raw log into strokes (at pauses, drill on/off and abrupt changes of "
@@ -54,7 +54,7 @@ def run(args: argparse.Namespace) -> int:
     sessions = len({(s.participant, s.session) for s in extraction.strokes})
     found = len(extraction.strokes)
     print(
-        f"Found {found:,} stroke{'' if found == 1 else 's'} in {sessions} session(s) of {log.name} ({len(log):,} samples at "
+        f"Found {count_text(found, 'stroke')} in {count_text(sessions, 'session')} of {log.name} ({len(log):,} samples at "
         f"{extraction.sample_rate:.3g} Hz); wrote {out}"
     )
     return 0

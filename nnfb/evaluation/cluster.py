@@ -42,7 +42,7 @@ from nnfb.evaluation.steps import (
     train_fold_classifiers,
     train_fold_models,
 )
-from nnfb.text import quote
+from nnfb.text import count_text, quote
 from nnfb.version import __version__
 
 if TYPE_CHECKING:
@@ -246,7 +246,7 @@ def cluster_folds(
             folds.append((submit(None, _facts, models), submit(None, _facts, classifiers), scores))
         counted = [f for f in futures if f.key in messages]
         total = len(counted)
-        progress(0, total, f"{len(novices)} fold(s) in {total} tasks: {', '.join(novices)}")
+        progress(0, total, f"{count_text(len(novices), 'fold')} in {total} tasks: {', '.join(novices)}")
         for done, future in enumerate(as_completed(counted, loop=client.loop), start=1):
             if future.status == "error":
                 future.result()  # raises the task's own exception (an InputError stays one)

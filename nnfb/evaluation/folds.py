@@ -10,7 +10,7 @@ import pandas as pd
 from nnfb.data import NOVICE, StrokeTable
 from nnfb.errors import InputError
 from nnfb.params import check_param
-from nnfb.text import quote
+from nnfb.text import count_text, quote
 
 MAJORITY = 0.5  # "most of" a participant's strokes (not the model threshold nnfb.results.NOVICE_THRESHOLD)
 
@@ -40,12 +40,13 @@ def choose_test_novices(table: StrokeTable, n: int, random_state: int = 0) -> tu
     novices = novice_participants(table)
     if len(novices) < 2:
         raise InputError(
-            f"{quote(table.name)} has {len(novices)} novice participant(s) (most of whose strokes are labelled "
+            f"{quote(table.name)} has {count_text(len(novices), 'novice participant')} (most of whose strokes are labelled "
             "novice); leave-one-novice-out needs at least 2, one to hold out and one to train on."
         )
     if len(novices) <= n:
         raise InputError(
-            f"{quote(table.name)} has {len(novices)} novice participant(s), but {n} test novice(s) were asked for "
+            f"{quote(table.name)} has {count_text(len(novices), 'novice participant')}, but {count_text(n, 'test novice')} "
+            f"{'was' if n == 1 else 'were'} asked for "
             f"and at least one novice must stay in training; ask for at most {len(novices) - 1} test novices."
         )
     rng = np.random.default_rng(random_state)

@@ -41,6 +41,7 @@ from nnfb.evaluation.results import ProtocolResult
 from nnfb.evaluation.steps import FoldOptions, evaluate_fold, resolve_methods
 from nnfb.methods import PROTOCOL_METHODS, FeedbackMethod
 from nnfb.params import check_param
+from nnfb.text import count_text
 
 DEFAULT_CHUNK_STROKES = 500  # test strokes per search task on a cluster (a few seconds of RI/SV/ILP each)
 
@@ -105,7 +106,7 @@ def run_protocol(
             client, table, novices, instances, options, chunk_strokes=chunk_strokes, progress=progress
         )
     elif n_jobs == 1:
-        progress(0, total, f"{len(novices)} fold(s): {', '.join(novices)}")
+        progress(0, total, f"{count_text(len(novices), 'fold')}: {', '.join(novices)}")
         done = [0]
 
         def report(message: str) -> None:
@@ -114,7 +115,7 @@ def run_protocol(
 
         folds = [evaluate_fold(table, novice, instances, options, report=report) for novice in novices]
     else:
-        progress(0, total, f"{len(novices)} fold(s): {', '.join(novices)}")
+        progress(0, total, f"{count_text(len(novices), 'fold')}: {', '.join(novices)}")
         folds = parallel_folds(
             evaluate_fold,
             table,

@@ -12,7 +12,7 @@ import pandas as pd
 
 from nnfb.evaluation.classifiers import CLASSIFIERS
 from nnfb.evaluation.results import ProtocolResult
-from nnfb.text import significant
+from nnfb.text import count_text, significant
 
 
 def _std(values: Sequence[float]) -> float:
@@ -194,8 +194,10 @@ def _typicality(result: ProtocolResult) -> str:
 def _where(config: dict[str, Any]) -> str:
     """How a run was executed, as recorded in its configuration (files before Dask say only ``n_jobs``)."""
     if config.get("executor") == "dask":
-        return f"on a Dask cluster of {config.get('workers', '?')} worker(s)"
-    return f"with {config.get('n_jobs', 1)} job(s)"
+        workers = config.get("workers")
+        return f"on a Dask cluster of {count_text(workers, 'worker') if isinstance(workers, int) else '? workers'}"
+    jobs = config.get("n_jobs", 1)
+    return f"with {count_text(jobs, 'job') if isinstance(jobs, int) else f'{jobs} jobs'}"
 
 
 def frame_to_markdown(frame: pd.DataFrame) -> str:

@@ -166,7 +166,7 @@ def test_erase_trainee_needs_yes_and_removes_them(db, capsys):
     assert main(["sessions", "erase-trainee", "N13", "--db", str(db)]) == 2
     assert "--yes" in capsys.readouterr().err and counts(db)[1] == 1
     assert main(["sessions", "erase-trainee", "N13", "--yes", "--db", str(db)]) == 0
-    assert "1 session(s)" in capsys.readouterr().out and counts(db) == (0, 0, 0, 0)
+    assert "1 session" in capsys.readouterr().out and counts(db) == (0, 0, 0, 0)
 
 
 def test_decisions_and_audit_as_csv_json_and_files(db, capsys, tmp_path):
@@ -180,7 +180,7 @@ def test_decisions_and_audit_as_csv_json_and_files(db, capsys, tmp_path):
     out = tmp_path / "decisions.json"
     assert main(["sessions", "decisions", str(s.id), "--format", "json", "--out", str(out), "--db", str(db)]) == 0
     assert json.loads(out.read_text())[0]["note"] == "firmer"
-    assert "Wrote 1 decision(s)" in capsys.readouterr().out
+    assert "Wrote 1 decision of" in capsys.readouterr().out
     assert main(["sessions", "audit", "--db", str(db)]) == 0
     audit = capsys.readouterr().out
     assert audit.splitlines()[0].split() == ["id", "at", "educator", "action", "object", "detail"]

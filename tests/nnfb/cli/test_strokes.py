@@ -22,7 +22,7 @@ def test_strokes_writes_a_table_the_other_commands_read(tmp_path, capsys):
     table = load_strokes(out)
     assert len(table) > 40 and {"participant", "session", "stroke", "time"} <= set(table.frame.columns)
     assert "drill_force" in table.feature_names
-    assert stdout.startswith(f"Found {len(table)} strokes in 1 session(s) of expert_E03_30hz.csv")
+    assert stdout.startswith(f"Found {len(table)} strokes in 1 session of expert_E03_30hz.csv")
     assert err == ""
     assert [p.name for p in out.parent.iterdir()] == ["strokes.csv"]  # no temporary file left behind
 
@@ -115,4 +115,4 @@ def test_one_stroke_is_counted_as_a_sentence_says_it(tmp_path, capsys):
     log.write_text("time,x,y,z\n" + "".join(f"{i / 30:.4f},{v:.4f},0,0\n" for i, v in enumerate(x)))
     code, stdout, err = run_cli(capsys, "strokes", "--log", str(log), "--out", str(tmp_path / "s.csv"))
     assert code == 0, err
-    assert stdout.startswith("Found 1 stroke in 1 session(s) of one.csv (48 samples at 30 Hz)")
+    assert stdout.startswith("Found 1 stroke in 1 session of one.csv (48 samples at 30 Hz)")

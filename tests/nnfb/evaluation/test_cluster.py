@@ -93,7 +93,7 @@ def test_cli_on_a_scheduler_with_two_worker_processes_gives_the_local_tables(cli
     assert remote["config"]["chunk_strokes"] == 7
     assert _effectiveness_tables(remote_md) == _effectiveness_tables(local_md)
     assert comparable(remote) == comparable(local)
-    assert "on a Dask cluster of 2 worker(s)" in remote_md
+    assert "on a Dask cluster of 2 workers" in remote_md
 
 
 def test_run_protocol_on_the_cluster_splits_the_strokes_and_equals_the_local_run(client, table, result):

@@ -41,8 +41,11 @@ def test_a_folds_seed_depends_on_the_run_seed_and_the_novice_only():
 
 def test_too_many_test_novices_says_how_many_can_be_held_out(table):
     """'ask for fewer test novices' did not say how many; with a single novice no number is fewer enough."""
-    with pytest.raises(InputError, match=r"has 4 novice participant\(s\).* ask for at most 3 test novices"):
+    with pytest.raises(
+        InputError,
+        match=r"has 4 novice participants, but 9 test novices were asked for.* ask for at most 3 test novices",
+    ):
         choose_test_novices(table, 9)
     one = table.subset([i for i, p in enumerate(table.frame["participant"]) if p in ("E01", "E02", "E03", "N04")])
-    with pytest.raises(InputError, match=r"has 1 novice participant\(s\) .*leave-one-novice-out needs at least 2"):
+    with pytest.raises(InputError, match=r"has 1 novice participant .*leave-one-novice-out needs at least 2"):
         choose_test_novices(one, 1)
