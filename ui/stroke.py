@@ -161,7 +161,8 @@ def _suggestion(ctx: ReviewContext, row: int, result: FeedbackResult, nnfb_ms: f
     step = f", ε = {used.get('eps', float('nan')):g} (step size)" if research else ""
     st.caption(
         f"NNFB ran with λ = {used.get('lam', float('nan')):g} (preference for small changes){step} and at most "
-        f"C = {ctx.settings.max_changes} changed metric(s) within the ranges set on the Tuning page"
+        f"C = {ctx.settings.max_changes} changed {'metric' if ctx.settings.max_changes == 1 else 'metrics'} within "
+        "the ranges set on the Tuning page"
         + (", kept where experts are." if ctx.settings.advice_range == "experts" else ".")
         + _typicality_words(used.get("plausibility"), ctx.bundle.advice)
     )

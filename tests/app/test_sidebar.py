@@ -46,7 +46,7 @@ def test_a_c_above_what_the_model_can_change_is_lowered_with_a_note():
     assert at.sidebar.number_input(key=Keys.MAX_CHANGES).value == 4
     note = _c_note(at)
     assert "C is now 4, not 6" in note and "straightness: frozen" in note and "drill speed: derived" in note
-    assert any("C = 4 changed metric(s) within" in unescaped(c.value) for c in at.caption)
+    assert any("C = 4 changed metrics within" in unescaped(c.value) for c in at.caption)
     at.switch_page("pages/session.py").run()
     assert _c_note(at) == note  # said until C is set again
     at.sidebar.number_input(key=Keys.MAX_CHANGES).set_value(2).run()
