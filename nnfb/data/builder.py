@@ -127,7 +127,9 @@ class _TableBuilder:
                     else "the schema does not list them, so they are not trained on; to train on a metric column, "
                     'add it to the schema\'s "features".'
                 )
-                self.warnings.append(f"Ignored column(s) {names_text(extra, limit=10)}: {why}")
+                self.warnings.append(
+                    f"Ignored column{'s' if len(extra) > 1 else ''} {names_text(extra, limit=10)}: {why}"
+                )
             chosen = wanted
         if not chosen:
             raise InputError(
@@ -284,7 +286,7 @@ class _TableBuilder:
                 "numeric columns such as stroke_length or drill_force."
             )
         self.warnings.append(
-            f"Ignored column(s) {names_text(names, limit=10)}: they hold text, not numbers, so they are not features."
+            f"Ignored column{'s' if len(names) > 1 else ''} {names_text(names, limit=10)}: they hold text, not numbers, so they are not features."
         )
         numbers = self._numbers.array()
         # The time column (if any) stays after the features.

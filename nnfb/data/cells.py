@@ -14,7 +14,7 @@ import pandas as pd
 from nnfb.errors import InputError
 from nnfb.limits import MAX_VALUE
 from nnfb.schema import Schema
-from nnfb.text import format_value, names_text, quote, range_text, with_unit
+from nnfb.text import count_text, format_value, names_text, quote, range_text, with_unit
 
 _MISSING_TEXT = ("", "nan", "na", "n/a", "null", "none")
 _GOLDEN = np.uint64(0x9E3779B97F4A7C15)
@@ -60,16 +60,16 @@ class _NumberProblems:
         if self.text.count:
             raise InputError(
                 f"{where}: column {quote(name)} has text {quote(self.text.value)} on line {self.text.line} where a "
-                f"number is expected ({self.text.count} such cell(s)); fix or remove those rows."
+                f"number is expected ({count_text(self.text.count, 'such cell')}); fix or remove those rows."
             )
         if self.missing.count:
             raise InputError(
-                f"{where}: column {quote(name)} has {self.missing.count} empty or NaN value(s), first on line "
+                f"{where}: column {quote(name)} has {count_text(self.missing.count, 'empty or NaN value')}, first on line "
                 f"{self.missing.line}; fill them in or remove those rows."
             )
         if self.large.count:
             raise InputError(
-                f"{where}: column {quote(name)} has {self.large.count} infinite or too large value(s), first on line "
+                f"{where}: column {quote(name)} has {count_text(self.large.count, 'infinite or too large value')}, first on line "
                 f"{self.large.line}; replace them with finite numbers within ±{MAX_VALUE:.2g}."
             )
 
@@ -85,12 +85,12 @@ class _LabelProblems(_BadCells):
             return
         if self.value == "":
             raise InputError(
-                f"{where}: column 'label' is empty on line {self.line} ({self.count} unlabelled or "
-                "unreadable cell(s)); label every stroke expert or novice (or 1/0), or remove those rows."
+                f"{where}: column 'label' is empty on line {self.line} "
+                f"({count_text(self.count, 'unlabelled or unreadable cell')}); label every stroke expert or novice (or 1/0), or remove those rows."
             )
         raise InputError(
             f"{where}: column 'label' has unexpected value {quote(self.value)} on line {self.line} "
-            f"({self.count} such cell(s); values seen: {names_text(sorted(self.seen))}); use expert/novice "
+            f"({count_text(self.count, 'such cell')}; values seen: {names_text(sorted(self.seen))}); use expert/novice "
             "or 1/0."
         )
 
@@ -179,7 +179,7 @@ def _contradiction_warnings(X: np.ndarray, labels: np.ndarray, lines: np.ndarray
     pair = candidates[group == group[mixed][0]]
     n_groups = len(np.unique(group[mixed]))
     return [
-        f"{involved.size} strokes ({n_groups} group(s) of equal feature values) are labelled both expert and novice, "
+        f"{involved.size} strokes ({count_text(n_groups, 'group')} of equal feature values) are labelled both expert and novice, "
         f"first on lines {int(lines[pair[0]])} and {int(lines[pair[1]])}; no model can tell them apart, so check "
         "those labels (the model is trained on them as they are)."
     ]
@@ -239,7 +239,7 @@ def bounds_warnings(frame: pd.DataFrame, schema: Schema, lines: np.ndarray) -> l
                 else ""
             )
             warnings.append(
-                f"Column {quote(spec.name)} has {int(outside.sum())} value(s) outside its range {with_unit(allowed, spec.unit)}, "
+                f"Column {quote(spec.name)} has {count_text(int(outside.sum()), 'value')} outside its range {with_unit(allowed, spec.unit)}, "
                 f"first on line {lines[int(np.flatnonzero(outside)[0])]}; they are kept as recorded, and feedback "
                 f"searches from the value moved into the range.{unit}"
             )

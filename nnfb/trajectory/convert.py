@@ -10,7 +10,7 @@ import pandas as pd
 from nnfb.data import LABEL_COLUMN, StrokeTable, validate_frame
 from nnfb.errors import InputError
 from nnfb.export import frame_to_csv
-from nnfb.text import names_text, quote
+from nnfb.text import count_text, names_text, quote
 from nnfb.trajectory.log import RawLog
 from nnfb.trajectory.metrics import FEATURES
 from nnfb.trajectory.segment import SegmentedStroke, longest_session, segment_log
@@ -64,7 +64,7 @@ def log_to_strokes(
     strokes = segment_log(log, params, sample_rate=rate)
     if not strokes and longest_session(log) < params.min_samples:
         raise InputError(
-            f"{quote(log.name)}: no strokes found: its longest session has {longest_session(log)} sample(s), and a "
+            f"{quote(log.name)}: no strokes found: its longest session has {count_text(longest_session(log), 'sample')}, and a "
             f"stroke needs at least {params.min_samples}; log the whole session."
         )
     if not strokes:
@@ -94,7 +94,8 @@ def log_to_strokes(
     if dropped:
         frame = frame.drop(columns=dropped)
         warnings.append(
-            f"Text column(s) {names_text(dropped)} of {quote(log.name)} are not carried into the stroke table "
+            f"Text column{'s' if len(dropped) > 1 else ''} {names_text(dropped)} of {quote(log.name)} "
+            f"{'are' if len(dropped) > 1 else 'is'} not carried into the stroke table "
             "(besides its ids and label, a stroke table holds numbers)."
         )
     warnings.extend(_context_warnings(strokes, log, [c for c in log.context_columns if c not in dropped]))
@@ -132,7 +133,7 @@ def _context_warnings(strokes: Sequence[SegmentedStroke], log: RawLog, names: Se
         varying = sum(1 for s in strokes if len(pd.unique(values[s.start : s.end + 1])) > 1)
         if varying:
             out.append(
-                f"Context column {quote(name)} changes within {varying} stroke(s); each stroke carries its "
+                f"Context column {quote(name)} changes within {count_text(varying, 'stroke')}; each stroke carries its "
                 "value at the stroke's first sample."
             )
     return out

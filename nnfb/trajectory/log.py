@@ -43,7 +43,7 @@ from nnfb.data import (
     read_bytes,
 )
 from nnfb.errors import InputError
-from nnfb.text import names_text, quote
+from nnfb.text import count_text, names_text, quote
 
 TIME, POSITION = "time", ("x", "y", "z")
 FORCE, FORCE_COMPONENTS = "force", ("force_x", "force_y", "force_z")
@@ -171,7 +171,7 @@ def validate_raw_frame(
         negative = np.flatnonzero(force < 0)
         if negative.size:
             raise InputError(
-                f"{where}: column 'force' has {negative.size} negative value(s), first {force[negative[0]]:g} on "
+                f"{where}: column 'force' has {count_text(negative.size, 'negative value')}, first {force[negative[0]]:g} on "
                 f"line {lines[negative[0]]}; force is a magnitude in N (give signed components as force_x, "
                 "force_y, force_z)."
             )
@@ -234,8 +234,8 @@ def _drill(column: pd.Series, where: str, lines: np.ndarray) -> np.ndarray:
     if bad.any():
         row = int(np.flatnonzero(bad)[0])
         raise InputError(
-            f"{where}: column 'drill' has {quote(text.iloc[row])} on line {lines[row]} ({int(bad.sum())} such "
-            "cell(s)); write the drill state as 1/0, on/off, true/false or yes/no."
+            f"{where}: column 'drill' has {quote(text.iloc[row])} on line {lines[row]} ({count_text(int(bad.sum()), 'such cell')}); "
+            "write the drill state as 1/0, on/off, true/false or yes/no."
         )
     return mapped.to_numpy(dtype=bool)
 
@@ -253,8 +253,8 @@ def _sessions(frame: pd.DataFrame, where: str, lines: np.ndarray) -> tuple[Sessi
         empty = np.flatnonzero(values.to_numpy() == "")
         if empty.size:
             raise InputError(
-                f"{where}: column {quote(column)} is empty on line {lines[empty[0]]} ({empty.size} empty "
-                f"cell(s)); give every sample its {column}."
+                f"{where}: column {quote(column)} is empty on line {lines[empty[0]]} "
+                f"({count_text(empty.size, 'empty cell')}); give every sample its {column}."
             )
     keys = list(zip(*(ids[c].tolist() for c in present), strict=True))
     change = np.flatnonzero([keys[i] != keys[i - 1] for i in range(1, n)]) + 1 if n > 1 else np.array([], int)
@@ -341,7 +341,7 @@ def _unit_warnings(
             gaps.extend(span.start + int(i) for i in np.flatnonzero(step > GAP_FACTOR * interval))
         if gaps and interval < 1.0:
             warnings.append(
-                f"{where}: {len(gaps)} gap(s) in the sampling longer than {GAP_FACTOR:g} x the median interval "
+                f"{where}: {count_text(len(gaps), 'gap')} in the sampling longer than {GAP_FACTOR:g} x the median interval "
                 f"({interval:.3g} s), first after line {lines[gaps[0]]}; no stroke spans a gap longer than the "
                 "segmentation's max_gap."
             )

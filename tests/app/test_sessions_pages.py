@@ -231,11 +231,11 @@ def test_a_file_added_on_the_sessions_page_shows_the_loader_s_warnings_as_text(t
     assert not at.exception, at.exception
     assert any(unescaped(c.value).startswith("Stored noted.csv as session") for c in at.caption)
     said = "\n".join(t.value for t in at.main.text)
-    assert "Ignored column(s) '**note** [x](http://evil.example)':" in said, said
-    assert "Column 'drill_force' has 1 value(s) outside its range" in said, said
+    assert "Ignored column '**note** [x](http://evil.example)':" in said, said
+    assert "Column 'drill_force' has 1 value outside its range" in said, said
     assert not any("evil" in m.value for m in [*at.main.markdown, *at.main.warning, *at.main.caption])
     at.run()  # a rerun shows them again with the first outcome
-    assert "Ignored column(s)" in "\n".join(t.value for t in at.main.text)
+    assert "Ignored column" in "\n".join(t.value for t in at.main.text)
 
 
 def test_progress_of_a_trainee_with_a_session_of_other_metrics_says_what_it_can_and_offers_nothing_absent(tmp_path):

@@ -379,7 +379,7 @@ def test_a_metric_the_schema_freezes_is_not_said_to_be_unfrozen_on_the_tuning_pa
 
 def test_the_sidebar_says_each_warning_of_an_uploaded_training_table_once(tmp_path):
     """The unseen 8-metric table with its schema has two text columns (trial_id, notes): the sidebar showed the same
-    'Ignored column(s) …' box twice, one under the training uploader and one under the model's summary."""
+    'Ignored column …' box twice, one under the training uploader and one under the model's summary."""
     from tests.nnfb import unseen_tables
 
     unseen_tables.write(unseen_tables.wide(), tmp_path)
@@ -393,7 +393,7 @@ def test_the_sidebar_says_each_warning_of_an_uploaded_training_table_once(tmp_pa
     at.run()
     assert not at.exception, at.exception
     said = [w.value for w in at.sidebar.warning]
-    assert any("Ignored column(s)" in unescaped(w) for w in said), said
+    assert any("Ignored column" in unescaped(w) for w in said), said
     assert len(said) == len(set(said)), said
 
 

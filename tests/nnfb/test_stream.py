@@ -99,14 +99,14 @@ def test_expert_strokes_get_a_record_without_changes(small_bundle, session):
         ("N01,S1,5,0.3,12,30,100,0.4,0.9,0.3,7\n", "line 3 has 11 fields but the header has 10"),
         (
             "N01,S1,5,0.3,NaN,30,100,0.4,0.9,0.3\n",
-            "column 'stroke_length' has 1 empty or NaN value(s), first on line 3",
+            "column 'stroke_length' has 1 empty or NaN value, first on line 3",
         ),
-        ("N01,S1,5,0.3,12,,100,0.4,0.9,0.3\n", "column 'drill_speed' has 1 empty or NaN value(s), first on line 3"),
+        ("N01,S1,5,0.3,12,,100,0.4,0.9,0.3\n", "column 'drill_speed' has 1 empty or NaN value, first on line 3"),
         ("N01,S1,5,0.3,12,30,1e999,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite"),
         ("N01,S1,5,0.3,12,30,inf,0.4,0.9,0.3\n", "column 'acceleration' has 1 infinite"),
         (
             "N01,S1,5,0.3,12,30,1e300,0.4,0.9,0.3\n",
-            "column 'acceleration' has 1 infinite or too large value(s), "
+            "column 'acceleration' has 1 infinite or too large value, "
             "first on line 3; replace them with finite numbers within ±3.4e+38",
         ),
         ("N01,S1,5,later,12,30,100,0.4,0.9,0.3\n", "column 'time' has text 'later' on line 3"),
@@ -162,7 +162,7 @@ def test_header_warnings_come_first_as_a_notice(small_bundle, session):
     lines = session_lines(session, 2)
     header = lines[0].rstrip("\n") + ",comment\n"
     answers = list(FeedbackStream(small_bundle).run([header, lines[1].rstrip("\n") + ",ok\n"]))
-    assert answers[0].is_notice and "Ignored column(s) 'comment':" in answers[0].warnings[0]
+    assert answers[0].is_notice and "Ignored column 'comment':" in answers[0].warnings[0]
     with pytest.raises(ValueError, match="notice"):
         answers[0].to_dict()
     assert answers[1].record is not None
@@ -175,7 +175,7 @@ def test_out_of_range_values_are_kept_with_the_loaders_warning(small_bundle, ses
     answers = list(FeedbackStream(small_bundle).run([lines[0], ",".join(cells) + "\n"]))
     (answer,) = answers
     assert answer.record is not None
-    assert any("Column 'drill_force' has 1 value(s) outside its range" in w and "line 2" in w for w in answer.warnings)
+    assert any("Column 'drill_force' has 1 value outside its range" in w and "line 2" in w for w in answer.warnings)
 
 
 def test_semicolons_with_decimal_commas_read_as_the_loader_reads_them(small_bundle, session):

@@ -31,7 +31,7 @@ def test_a_session_is_read_against_the_model_features_and_schema(small_bundle):
     assert table.feature_names == small_bundle.feature_names
     assert table.schema.names == small_bundle.schema.names
     assert table.name == "mine.csv" and "extra" not in table.frame.columns
-    assert any("Ignored column(s) 'extra':" in w for w in table.warnings)
+    assert any("Ignored column 'extra':" in w for w in table.warnings)
 
 
 def test_a_session_without_a_model_metric_is_refused_with_the_file_name(small_bundle):

@@ -244,13 +244,13 @@ def _session_cell(id: str, what: str, row: int, column: str, text: str, error: s
 # One cell of a good session holding what the loader must refuse: (id, what, row, column, text, error).
 # fmt: off
 _SESSION_CELLS: tuple[tuple[str, str, int, str, str, str], ...] = (
-    ("text_in_number", "text in a numeric column", 2, "drill_speed", "fast", r"column 'drill_speed' has text 'fast' on line 4 where a number is expected \(1 such cell\(s\)\)"),
-    ("nan", "NaN in a feature", 1, "drill_force", "NaN", r"column 'drill_force' has 1 empty or NaN value\(s\), first on line 3; fill them in or remove"),
-    ("empty_cell", "an empty cell", 5, "duration", "", r"column 'duration' has 1 empty or NaN value\(s\), first on line 7"),
-    ("infinite", "an infinite value", 3, "acceleration", "-inf", r"column 'acceleration' has 1 infinite or too large value\(s\), first on line 5; replace them with finite numbers"),
-    ("beyond_float32", "a value beyond the 32-bit float range (1e300)", 2, "drill_force", "1e300", r"column 'drill_force' has 1 infinite or too large value\(s\), first on line 4; replace them with finite numbers within ±3\.4e\+38"),
-    ("label_unexpected", "a label spelled unexpectedly ('beginner')", 2, "label", "beginner", r"column 'label' has unexpected value 'beginner' on line 4 \(1 such cell\(s\).*use expert/novice or 1/0"),
-    ("label_empty", "an empty label", 6, "label", "", r"column 'label' is empty on line 8 \(1 unlabelled or unreadable cell\(s\)\); label every stroke"),
+    ("text_in_number", "text in a numeric column", 2, "drill_speed", "fast", r"column 'drill_speed' has text 'fast' on line 4 where a number is expected \(1 such cell\)"),
+    ("nan", "NaN in a feature", 1, "drill_force", "NaN", r"column 'drill_force' has 1 empty or NaN value, first on line 3; fill them in or remove"),
+    ("empty_cell", "an empty cell", 5, "duration", "", r"column 'duration' has 1 empty or NaN value, first on line 7"),
+    ("infinite", "an infinite value", 3, "acceleration", "-inf", r"column 'acceleration' has 1 infinite or too large value, first on line 5; replace them with finite numbers"),
+    ("beyond_float32", "a value beyond the 32-bit float range (1e300)", 2, "drill_force", "1e300", r"column 'drill_force' has 1 infinite or too large value, first on line 4; replace them with finite numbers within ±3\.4e\+38"),
+    ("label_unexpected", "a label spelled unexpectedly ('beginner')", 2, "label", "beginner", r"column 'label' has unexpected value 'beginner' on line 4 \(1 such cell;.*use expert/novice or 1/0"),
+    ("label_empty", "an empty label", 6, "label", "", r"column 'label' is empty on line 8 \(1 unlabelled or unreadable cell\); label every stroke"),
 )
 # fmt: on
 
@@ -345,7 +345,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "an extra column the model does not know",
         lambda: to_csv(_S().assign(tremor=0.1)),
-        warning=r"Ignored column\(s\) 'tremor':",
+        warning=r"Ignored column 'tremor':",
         outcome="loads; the column is ignored with a warning",
     ),
     BadInput(
@@ -382,7 +382,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "a number too large for a float (1e999, or 400 digits)",
         lambda: to_csv(_with_cell(_with_cell(_S(), 0, "stroke_length", "1e999"), 3, "stroke_length", "9" * 400)),
-        r"column 'stroke_length' has 2 infinite or too large value\(s\), first on line 2",
+        r"column 'stroke_length' has 2 infinite or too large values, first on line 2",
     ),
     BadInput(
         "too_many_columns",
@@ -397,7 +397,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "3,000 columns the model does not know",
         _wide_but_allowed,
-        warning=r"Ignored column\(s\) 'extra0', .*'extra9' and 2,990 more: they are not features",
+        warning=r"Ignored columns 'extra0', .*'extra9' and 2,990 more: they are not features",
         outcome="loads; the columns are ignored with one short warning",
     ),
     BadInput(
@@ -419,7 +419,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         S,
         "feature values outside the training range",
         _out_of_bounds,
-        warning=r"Column 'drill_force' has 2 value\(s\) outside its range [-\d.e]+(–| to )[-\d.e]+( N)?, first on "
+        warning=r"Column 'drill_force' has 2 values outside its range [-\d.e]+(–| to )[-\d.e]+( N)?, first on "
         r"line 3; they are kept as recorded, and feedback searches from the value moved into the range",
         outcome="loads with a warning naming the column and count; the search starts from the stroke "
         "clipped into the bounds",
@@ -491,7 +491,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         T,
         "values beyond a 32-bit float (±1.7e308)",
         lambda: to_csv(_with_cell(_with_cell(_T(), 0, "drill_speed", "1.7e308"), 1, "drill_speed", "-1.7e308")),
-        r"column 'drill_speed' has 2 infinite or too large value\(s\), first on line 2; replace them with finite "
+        r"column 'drill_speed' has 2 infinite or too large values, first on line 2; replace them with finite "
         r"numbers within ±3\.4e\+38",
     ),
     BadInput(
@@ -500,7 +500,7 @@ CATALOGUE: tuple[BadInput, ...] = (
         "the same strokes labelled both expert and novice",
         _contradictory_labels,
         stage="train",
-        warning=r"6 strokes \(3 group\(s\) of equal feature values\) are labelled both expert and novice, first "
+        warning=r"6 strokes \(3 groups of equal feature values\) are labelled both expert and novice, first "
         r"on lines 2 and 32; no model can tell them apart",
         outcome="trains, with a warning saying how many strokes and where",
     ),

@@ -66,7 +66,7 @@ def test_command_answers_every_line_survives_bad_ones_and_ends_cleanly(saved_bun
     errors = [r for r in out if "error" in r]
     assert [e["line"] for e in errors] == [11, 12, 13]
     assert "has text 'abc' on line 11" in errors[0]["error"] and "2 fields" in errors[1]["error"]
-    assert "NaN value(s), first on line 13" in errors[2]["error"]
+    assert "NaN value, first on line 13" in errors[2]["error"]
     good = [r for r in out if "error" not in r]
     assert [r["stroke"] for r in good] == session.stroke_ids()[:25]
     for record in good:

@@ -63,7 +63,7 @@ def wide_model(files, tmp_path_factory):
 
 def test_stream_says_a_warning_once(files, wide_model, capsys, monkeypatch):
     """The model's training table and the streamed session both have 'trial_id' and 'notes' columns: the
-    'Ignored column(s)' warning was printed twice, identically, before the first answer."""
+    'Ignored column' warning was printed twice, identically, before the first answer."""
     import io
     import sys
 
@@ -74,7 +74,7 @@ def test_stream_says_a_warning_once(files, wide_model, capsys, monkeypatch):
     assert code == 0, err
     lines = err.splitlines()
     assert len(lines) == len(set(lines)), err  # the model's table and the session each say theirs, once
-    assert err.count("Ignored column(s) 'trial_id' and 'notes': they are not features of this model.") == 1, err
+    assert err.count("Ignored columns 'trial_id' and 'notes': they are not features of this model.") == 1, err
     assert len([json.loads(line) for line in out.splitlines()]) == 5
 
 

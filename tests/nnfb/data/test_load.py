@@ -93,7 +93,7 @@ def test_a_table_of_exactly_the_column_limit_loads_and_one_more_is_refused():
 
 def test_numbers_up_to_the_float32_range_load_and_beyond_are_refused():
     assert load_strokes(f"label,f\nexpert,{MAX_VALUE!r}\nnovice,-1\n".encode()).X.max() == MAX_VALUE
-    with pytest.raises(InputError, match=r"column 'f' has 1 infinite or too large value\(s\), first on line 3"):
+    with pytest.raises(InputError, match=r"column 'f' has 1 infinite or too large value, first on line 3"):
         load_strokes(b"label,f\nexpert,1\nnovice,-3.5e38\n")
 
 
@@ -175,7 +175,7 @@ def test_problems_are_counted_over_every_chunk_and_the_first_is_named(monkeypatc
     with pytest.raises(
         InputError,
         match=r"column 'f' has text 'fast' on line 19 where a number is expected "
-        r"\(2 such cell\(s\)\)",
+        r"\(2 such cells\)",
     ):
         load_strokes(("label,f\n" + "\n".join(rows)).encode(), name="t.csv")
 
@@ -217,7 +217,7 @@ def test_a_wide_file_of_ignored_columns_warns_in_one_short_line(small_bundle):
     frame = pd.DataFrame(np.ones((2, 506)), columns=[*small_bundle.feature_names, *(f"x{i}" for i in range(500))])
     table = validate_frame(frame, features=small_bundle.feature_names)
     (warning,) = table.warnings
-    assert warning.startswith("Ignored column(s) 'x0', 'x1'") and "and 490 more: they are not features" in warning
+    assert warning.startswith("Ignored columns 'x0', 'x1'") and "and 490 more: they are not features" in warning
     assert len(warning) < 200
 
 
@@ -238,7 +238,9 @@ def test_contradictory_labels_are_counted_exactly(rows):
     involved = sum(1 for a, b in zip(frame["a"], frame["b"] + 0.0, strict=True) if (a, b) in mixed)
     found = [w for w in table.warnings if "labelled both expert and novice" in w]
     if mixed:
-        assert len(found) == 1 and found[0].startswith(f"{involved} strokes ({len(mixed)} group(s)")
+        assert len(found) == 1 and found[0].startswith(
+            f"{involved} strokes ({len(mixed)} group{'' if len(mixed) == 1 else 's'} "
+        )
     else:
         assert found == []
 
@@ -292,7 +294,7 @@ def test_columns_a_schema_leaves_out_are_said_to_be_left_out_by_the_schema(tmp_p
     table = load_strokes(path, require_labels=True)
     assert list(table.feature_names) == ["depth_mm", "force_N"]
     (warning,) = table.warnings
-    assert warning.startswith("Ignored column(s) 'time_ms':"), warning
+    assert warning.startswith("Ignored column 'time_ms':"), warning
     assert "the schema does not list them" in warning and "add it to the schema" in warning, warning
     assert "of this model" not in warning
 
@@ -315,11 +317,11 @@ def test_a_column_whose_every_value_is_outside_its_range_asks_about_its_unit():
     schema = Schema.from_dict({"version": 2, "features": {"time_ms": {"unit": "ms", "lower": 100, "upper": 1416}}})
     seconds = pd.DataFrame({"time_ms": [f"{0.4 + 0.01 * i:.2f}" for i in range(40)]})
     (warning,) = validate_frame(seconds, name="s.csv", schema=schema).warnings
-    assert "40 value(s) outside its range" in warning and "Every value is outside it" in warning, warning
+    assert "40 values outside its range" in warning and "Every value is outside it" in warning, warning
     assert "another unit (the range is in ms)?" in warning, warning
     some = pd.DataFrame({"time_ms": ["50", *(str(300 + i) for i in range(39))]})
     (plain,) = validate_frame(some, name="s.csv", schema=schema).warnings
-    assert "1 value(s) outside its range 100–1416 ms," in plain and "unit" not in plain, plain  # with its unit
+    assert "1 value outside its range 100–1416 ms," in plain and "unit" not in plain, plain  # with its unit
 
 
 def test_a_range_outside_which_values_lie_is_written_as_the_tuning_page_writes_it():

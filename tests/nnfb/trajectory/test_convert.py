@@ -42,7 +42,7 @@ def test_a_label_column_becomes_the_stroke_label_and_text_context_is_left_out():
     extraction = log_to_strokes(validate_raw_frame(frame, name="n04.csv"))
     assert extraction.table.has_labels and set(extraction.table.labels.tolist()) == {0}
     assert "procedure" not in extraction.table.frame.columns
-    assert any("Text column(s) 'procedure' of" in w for w in extraction.warnings)
+    assert any("Text column 'procedure' of" in w for w in extraction.warnings)
 
 
 def test_without_force_there_is_no_drill_force_and_a_warning():

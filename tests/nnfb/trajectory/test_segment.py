@@ -204,7 +204,7 @@ def test_a_log_of_single_samples_says_a_stroke_needs_three():
     assert segment_log(log) == []
     with pytest.raises(
         InputError,
-        match=r"'one.csv': no strokes found: its longest session has 1 sample\(s\), and a "
+        match=r"'one.csv': no strokes found: its longest session has 1 sample, and a "
         r"stroke needs at least 3",
     ) as caught:
         log_to_strokes(log)
