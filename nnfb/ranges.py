@@ -80,6 +80,11 @@ def expert_quantile_table(X_expert: np.ndarray, whole: np.ndarray | None = None)
 def quantile_from_table(table: np.ndarray, q: float) -> np.ndarray:
     """The ``q`` quantile per feature, interpolated from a (101, m) table."""
     table = np.asarray(table, dtype=np.float64)
+    step = q * (table.shape[0] - 1)
+    if abs(step - round(step)) < 1e-9:
+        # q is one of the table's levels (0.95 = level 95): its row exactly. Interpolating against linspace's
+        # 0.9500000000000001 read a whole-number metric's 4 as 3.999999999999989.
+        return table[int(round(step))].copy()
     levels = np.linspace(0.0, 1.0, table.shape[0])
     return np.array([np.interp(q, levels, table[:, j]) for j in range(table.shape[1])])
 

@@ -50,6 +50,18 @@ def test_any_quantile_is_read_off_the_table(q):
     assert quantile_from_table(TABLE, q) == pytest.approx(np.quantile(EXPERTS, q, axis=0), rel=1e-6)
 
 
+@pytest.mark.parametrize("q", [0.05, 0.06, 0.1, 0.25, 0.3, 0.35, 0.5])
+def test_a_quantile_on_a_level_of_the_table_is_that_level_exactly(q):
+    # 1 − 0.05 against linspace's 0.9500000000000001 interpolated a hair below level 95: a whole-number metric's
+    # experts' range read 0–3.999999999999989 instead of 0–4.
+    levels = np.linspace(0.0, 1.0, 101)
+    table = np.repeat(np.arange(101.0)[:, None], 2, axis=1)
+    table[:, 1] = np.round(levels * 4)  # a count: whole numbers at every level
+    for level in (q, 1.0 - q):
+        row = int(round(level * 100))
+        assert np.array_equal(quantile_from_table(table, level), table[row])
+
+
 @pytest.mark.parametrize(
     "bounds, match",
     [
