@@ -6,8 +6,8 @@ acceleration from 470 mm/s² to 160 mm/s² (experts: 100–630 mm/s²; yours is 
 experts use less)``. Values are rounded to steps of about a hundredth of the experts' spread (a 0.3 s spread shows
 hundredths, a 20 mm/s spread whole numbers, a 1,000 mm/s² spread tens); the experts' range is the one the advice
 was kept in by default. Where it was kept in another range (an educator's bound, the schema's advice range, the
-data's range), that range follows: ``Increase drill speed from 9 mm/s to 31 mm/s (experts: 6–22 mm/s; allowed:
-0–40 mm/s)``. Sentences are plain text: callers render them as text, never as Markdown.
+data's range), that range follows: ``Decrease acceleration from 730 mm/s² to 180 mm/s² (experts: 100–630 mm/s²;
+allowed: 0–3000 mm/s²)``. Sentences are plain text: callers render them as text, never as Markdown.
 """
 
 from __future__ import annotations
