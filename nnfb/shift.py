@@ -131,13 +131,6 @@ def _poly(coefficients: Sequence[float], x: np.ndarray) -> np.ndarray:
     return out
 
 
-def chi2_quantile_even(p: float, half_dof: int) -> float:
-    """The ``p`` quantile of chi-square with ``2 * half_dof`` degrees of freedom, exactly (to float precision)."""
-    if half_dof < 1:
-        raise ValueError(f"chi2_quantile_even needs 0 < p < 1 and half_dof >= 1, got {p}, {half_dof}.")
-    return chi2_quantile(p, 2 * half_dof)
-
-
 @functools.lru_cache(maxsize=256)
 def chi2_quantile(p: float, dof: int) -> float:
     """The ``p`` quantile of chi-square with ``dof`` degrees of freedom, exactly (to float precision).
@@ -276,7 +269,7 @@ def fit_stroke_distribution(
     scores = np.asarray(held_out)
     # A few calibration sessions say little about the tail: never below what a session drawn from the training
     # distribution itself exceeds once in a thousand (the score is then about chi-square with 2m degrees of freedom).
-    floor = chi2_quantile_even(FLOOR_LEVEL, X.shape[1])
+    floor = chi2_quantile(FLOOR_LEVEL, 2 * X.shape[1])
     threshold = max(float(np.quantile(scores, THRESHOLD_QUANTILE)), floor)
     calibration = {
         "split": "participants",

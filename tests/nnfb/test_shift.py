@@ -207,9 +207,9 @@ def test_normal_scores_match_scipy_without_importing_it():
 def test_the_threshold_floor_is_scipys_chi_square_quantile_without_scipy(half_dof, p):
     from scipy.stats import chi2
 
-    from nnfb.shift import chi2_quantile_even
+    from nnfb.shift import chi2_quantile
 
-    assert chi2_quantile_even(p, half_dof) == pytest.approx(chi2.ppf(p, 2 * half_dof), rel=1e-10)
+    assert chi2_quantile(p, 2 * half_dof) == pytest.approx(chi2.ppf(p, 2 * half_dof), rel=1e-10)
 
 
 def test_fitting_the_distribution_imports_no_scipy():
