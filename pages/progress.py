@@ -30,7 +30,8 @@ trainee = st.selectbox("Trainee", trainees, key=Keys.PROGRESS_TRAINEE, persist_s
 sessions = library.list_sessions(trainee=trainee)
 kinds = " + ".join(MODEL_LABELS.get(k, k) for k in ctx.bundle.models)
 plain_caption(
-    f"{count_text(len(sessions), 'stored session')} of {trainee}, oldest first (by date when known, else by session name). "
+    f"{count_text(len(sessions), 'stored session')} of {trainee}, oldest first (by date when known, else by session "
+    "name). "
     f"Every session is rated by one model, the current one: {kinds} trained on "
     f"{ctx.bundle.training.get('n_strokes', 0):,} strokes of {ctx.source_label} (model {ctx.bundle.model_id}).",
     [trainee, ctx.source_label],

@@ -31,10 +31,11 @@ def unrated_sessions(ctx: AppContext, skipped: Sequence[StoredSession]) -> None:
     model = library_models.session_model(skipped[0].id)
     digest = library_models.stored_hash(model)
     choose = "choose their model below, or the training data" if digest is not None else "choose the training data"
+    were = "was" if len(skipped) == 1 else "were"
     st.warning(
-        f"{count_text(len(skipped), 'session')} of this trainee {'was' if len(skipped) == 1 else 'were'} recorded with other metrics than the current model's, so "
-        f"it cannot rate them (the list says which metrics they lack). To see them, {choose} they were recorded "
-        "for in the sidebar.",
+        f"{count_text(len(skipped), 'session')} of this trainee {were} recorded with other metrics than the current "
+        f"model's, so it cannot rate them (the list says which metrics they lack). To see them, {choose} they were "
+        "recorded for in the sidebar.",
         icon=":material/info:",
     )
     st.text(

@@ -108,8 +108,9 @@ def session_details(session: StoredSession) -> None:
     """An expander with a stored session's file, hash, features, model and feedback runs (user strings as text)."""
     runs = library.session_runs(session.id)
     model = library_models.session_model(session.id)
+    decisions = library.decisions(session.id)
     with st.expander(
-        f"Details: {count_text(len(runs), 'stored feedback run')}, {count_text(len(library.decisions(session.id)), 'decision')}"
+        f"Details: {count_text(len(runs), 'stored feedback run')}, {count_text(len(decisions), 'decision')}"
     ):
         st.text(
             f"File: {session.source_name}\nContent SHA-256: {session.content_sha256}\nImported: {session.imported_at}\n"
@@ -276,24 +277,21 @@ def session_actions(ctx: AppContext, chosen: StoredSession) -> None:
 def _confirm_delete(chosen: StoredSession) -> None:
     st.warning(
         f"Delete session #{chosen.id} ({inline_text(chosen.session)} of {inline_text(chosen.trainee or 'no trainee')}, "
-        f"{strokes_text(chosen.n_strokes)}) with its {count_text(chosen.n_runs, 'feedback run')} and decisions? It moves to the "
-        f"bin, where it can be restored for {library.retention_days()} days."
+        f"{strokes_text(chosen.n_strokes)}) with its {count_text(chosen.n_runs, 'feedback run')} and decisions? It "
+        f"moves to the bin, where it can be restored for {library.retention_days()} days."
     )
     yes, no = st.columns(2)
     if yes.button("Yes, delete it", key="sessions.delete_yes", type="primary"):
         library.delete_session(chosen.id)
         st.session_state[CONFIRM] = False
         st.session_state.pop(CHOSEN, None)
-        under_review = ""
+        note = ""
         opened = st.session_state.get(Keys.OPENED_SESSION)
         if opened is not None and opened[2] == chosen.id:
             # A deleted session is not to be shown any more: the pages go back to a sample session.
             st.session_state.pop(Keys.OPENED_SESSION)
-            under_review = " It is no longer under review"
-        st.toast(
-            f"Deleted session #{chosen.id}; restore it below within {library.retention_days()} days."
-            + (f"{under_review}; the pages show a sample session." if under_review else "")
-        )
+            note = " It is no longer under review; the pages show a sample session."
+        st.toast(f"Deleted session #{chosen.id}; restore it below within {library.retention_days()} days.{note}")
         st.rerun()
     if no.button("Cancel", key="sessions.delete_no"):
         st.session_state[CONFIRM] = False
