@@ -62,12 +62,13 @@ def log_to_strokes(
     params = params or SegmentationParams()
     rate = log.sample_rate if sample_rate is None else sample_rate
     strokes = segment_log(log, params, sample_rate=rate)
-    if not strokes and longest_session(log) < params.min_samples:
-        raise InputError(
-            f"{quote(log.name)}: no strokes found: its longest session has {count_text(longest_session(log), 'sample')}, and a "
-            f"stroke needs at least {params.min_samples}; log the whole session."
-        )
     if not strokes:
+        longest = longest_session(log)
+        if longest < params.min_samples:
+            raise InputError(
+                f"{quote(log.name)}: no strokes found: its longest session has {count_text(longest, 'sample')}, and "
+                f"a stroke needs at least {params.min_samples}; log the whole session."
+            )
         raise InputError(
             f"{quote(log.name)}: no strokes found in {len(log)} samples (about {rate:.3g} Hz): the tip never moved "
             "like a stroke; check that x, y, z are in mm, time is in seconds and the drill column (if any) is 1 "
